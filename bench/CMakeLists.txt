@@ -1,0 +1,1 @@
+# Benchmarks are registered with the label `bench` and excluded from the default test run.

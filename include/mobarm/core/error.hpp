@@ -1,0 +1,242 @@
+#pragma once
+// Errors as values, for construction-time validation and for the few step-path functions that can
+// fail on geometry (arm IK).  A firmware build (-fno-exceptions) uses `Expected<T>` returned by the
+// `create()` factories; a host build may also use the throwing constructors, which wrap the same
+// validation and throw `mobarm::ParameterError` / `mobarm::UnreachableError`.
+//
+// An `Error` is a trivially copyable value: a code, the parameter's name (a static string) and up to
+// three numbers whose meaning the code fixes (see `ErrorCode`).  `describe()` turns it into the
+// message text that both the exceptions and the Python bindings carry.
+
+#include <cmath>
+#include <cstdint>
+#include <cstdio>
+#include <optional>
+#include <utility>
+
+#if defined(__cpp_exceptions)
+#include <stdexcept>
+#include <string>
+#define MOBARM_HAS_EXCEPTIONS 1
+#else
+#define MOBARM_HAS_EXCEPTIONS 0
+#endif
+
+namespace mobarm {
+
+/// What went wrong.  The comment gives the meaning of (value, bound, bound2) for each code.
+enum class ErrorCode : std::uint8_t {
+  kNonFinite,            ///< value: the offending value (NaN or inf)
+  kNotPositive,          ///< value must be > 0
+  kNegative,             ///< value must be >= 0
+  kOutOfRange,           ///< value must lie in [bound, bound2]
+  kNotLess,              ///< value must be < bound
+  kNotIntegerSamples,    ///< value: delay [s]; bound: dt [s]; bound2: delay/dt
+  kExceedsCapacity,      ///< value: required samples; bound: compile-time capacity
+  kLeadingCoefficientZero,  ///< value: the coefficient (zero)
+  kImproper,             ///< value: numerator degree; bound: denominator degree
+  kWrongSize,            ///< value: given size; bound: expected size
+  kTooFewPoints,         ///< value: given count; bound: minimum count
+  kUnordered,            ///< value: lower end; bound: upper end
+  kSingular,             ///< value: dt [s] at which the named matrix is singular
+  kFourBarNeverCloses,   ///< value: l4 [m]; bound: smallest |l4 - l3I| reachable
+  // Arm workspace limits (MODEL.md section 5), in the order arm_ik checks them.
+  kAsinDomain,           ///< value: rho_xy [m]; bound: d5 [m]  (needs rho_xy >= d5)
+  kBehindYawAxis,        ///< value: r + l1 + l5 [m]; bound: 0  (needs > 0)
+  kTriangle,             ///< value: s [m]; bound, bound2: |l2 - l3|, l2 + l3
+  kFourBarClosure,       ///< value: e [m]; bound, bound2: |l4 - l3I|, l4 + l3I
+  kServoRange,           ///< value: the servo angle [rad]; bound, bound2: the servo's range
+};
+
+struct Error {
+  ErrorCode code{};
+  const char* parameter = "";
+  double value = 0.0;
+  double bound = 0.0;
+  double bound2 = 0.0;
+
+  /// True for the workspace limits that arm IK reports (an unreachable target, not a bad parameter).
+  [[nodiscard]] constexpr bool is_unreachable() const noexcept {
+    return code >= ErrorCode::kAsinDomain;
+  }
+};
+
+/// Writes the message into `out` (always NUL-terminated) and returns its length.  No allocation,
+/// so it is usable on firmware too.
+inline int describe(const Error& e, char* out, std::size_t size) noexcept {
+  const char* p = e.parameter;
+  switch (e.code) {
+    case ErrorCode::kNonFinite:
+      return std::snprintf(out, size, "%s = %g: must be finite", p, e.value);
+    case ErrorCode::kNotPositive:
+      return std::snprintf(out, size, "%s = %.17g: must be > 0", p, e.value);
+    case ErrorCode::kNegative:
+      return std::snprintf(out, size, "%s = %.17g: must be >= 0", p, e.value);
+    case ErrorCode::kOutOfRange:
+      return std::snprintf(out, size, "%s = %.17g: must lie in [%.17g, %.17g]", p, e.value, e.bound,
+                           e.bound2);
+    case ErrorCode::kNotLess:
+      return std::snprintf(out, size, "%s = %.17g: must be < %.17g", p, e.value, e.bound);
+    case ErrorCode::kNotIntegerSamples:
+      return std::snprintf(out, size,
+                           "%s = %.17g s is not a whole number of samples of dt = %.17g s "
+                           "(delay/dt = %.17g)",
+                           p, e.value, e.bound, e.bound2);
+    case ErrorCode::kExceedsCapacity:
+      return std::snprintf(out, size, "%s needs %.0f samples, more than the capacity %.0f", p,
+                           e.value, e.bound);
+    case ErrorCode::kLeadingCoefficientZero:
+      return std::snprintf(out, size, "%s = %g: the leading denominator coefficient must be non-zero",
+                           p, e.value);
+    case ErrorCode::kImproper:
+      return std::snprintf(out, size,
+                           "%s: numerator degree %.0f exceeds denominator degree %.0f (improper)", p,
+                           e.value, e.bound);
+    case ErrorCode::kWrongSize:
+      return std::snprintf(out, size, "%s has size %.0f, expected %.0f", p, e.value, e.bound);
+    case ErrorCode::kTooFewPoints:
+      return std::snprintf(out, size, "%s has %.0f points, needs at least %.0f", p, e.value, e.bound);
+    case ErrorCode::kUnordered:
+      return std::snprintf(out, size, "%s = [%.17g, %.17g]: lower end must be below upper end", p,
+                           e.value, e.bound);
+    case ErrorCode::kSingular:
+      return std::snprintf(out, size, "%s is singular at dt = %.17g s", p, e.value);
+    case ErrorCode::kFourBarNeverCloses:
+      return std::snprintf(out, size, "%s: the four-bar can never close (l4 = %g m, gap %g m)", p,
+                           e.value, e.bound);
+    case ErrorCode::kAsinDomain:
+      return std::snprintf(out, size,
+                           "%s: unreachable, asin domain: rho_xy = %.6g m < d5 = %.6g m", p, e.value,
+                           e.bound);
+    case ErrorCode::kBehindYawAxis:
+      return std::snprintf(out, size,
+                           "%s: unreachable, behind the yaw axis: r + l1 + l5 = %.6g m <= 0", p,
+                           e.value);
+    case ErrorCode::kTriangle:
+      return std::snprintf(out, size,
+                           "%s: unreachable, triangle: s = %.6g m outside [%.6g, %.6g] m", p, e.value,
+                           e.bound, e.bound2);
+    case ErrorCode::kFourBarClosure:
+      return std::snprintf(out, size,
+                           "%s: unreachable, four-bar closure: e = %.6g m outside [%.6g, %.6g] m", p,
+                           e.value, e.bound, e.bound2);
+    case ErrorCode::kServoRange:
+      return std::snprintf(out, size,
+                           "%s: unreachable, servo range: %.6g rad (%.4g deg) outside [%.6g, %.6g] rad",
+                           p, e.value, e.value * 57.29577951308232, e.bound, e.bound2);
+  }
+  return std::snprintf(out, size, "%s: unknown error", p);
+}
+
+/// A value or the first validation error.  Minimal stand-in for C++23 std::expected.
+template <class T>
+class Expected {
+ public:
+  Expected(T value) : value_(std::move(value)) {}  // NOLINT(google-explicit-constructor)
+  Expected(const Error& error) : error_(error) {}  // NOLINT(google-explicit-constructor)
+
+  [[nodiscard]] bool has_value() const noexcept { return value_.has_value(); }
+  explicit operator bool() const noexcept { return has_value(); }
+  /// Precondition: has_value().
+  T& value() & noexcept { return *value_; }
+  const T& value() const& noexcept { return *value_; }
+  T&& value() && noexcept { return std::move(*value_); }
+  T* operator->() noexcept { return &*value_; }
+  const T* operator->() const noexcept { return &*value_; }
+  /// Precondition: !has_value().
+  [[nodiscard]] const Error& error() const noexcept { return error_; }
+
+ private:
+  std::optional<T> value_;
+  Error error_{};
+};
+
+/// Chains the checks of one validation routine and keeps the first failure.
+class Checks {
+ public:
+  constexpr Checks& finite(const char* name, double v) noexcept {
+    if (!failed() && !std::isfinite(v)) first_ = Error{ErrorCode::kNonFinite, name, v};
+    return *this;
+  }
+  constexpr Checks& positive(const char* name, double v) noexcept {
+    finite(name, v);
+    if (!failed() && !(v > 0.0)) first_ = Error{ErrorCode::kNotPositive, name, v};
+    return *this;
+  }
+  constexpr Checks& non_negative(const char* name, double v) noexcept {
+    finite(name, v);
+    if (!failed() && v < 0.0) first_ = Error{ErrorCode::kNegative, name, v};
+    return *this;
+  }
+  constexpr Checks& in_range(const char* name, double v, double lo, double hi) noexcept {
+    finite(name, v);
+    if (!failed() && !(v >= lo && v <= hi)) first_ = Error{ErrorCode::kOutOfRange, name, v, lo, hi};
+    return *this;
+  }
+  constexpr Checks& ordered(const char* name, double lo, double hi) noexcept {
+    finite(name, lo).finite(name, hi);
+    if (!failed() && !(lo < hi)) first_ = Error{ErrorCode::kUnordered, name, lo, hi};
+    return *this;
+  }
+  template <class Derived>
+  constexpr Checks& all_finite(const char* name, const Derived& m) noexcept {
+    for (decltype(m.size()) i = 0; i < m.size() && !failed(); ++i)
+      finite(name, static_cast<double>(m.data()[i]));
+    return *this;
+  }
+  constexpr Checks& fail(const Error& e) noexcept {
+    if (!failed()) first_ = e;
+    return *this;
+  }
+  constexpr Checks& merge(const std::optional<Error>& e) noexcept {
+    if (e) fail(*e);
+    return *this;
+  }
+  [[nodiscard]] constexpr bool failed() const noexcept { return first_.has_value(); }
+  [[nodiscard]] constexpr const std::optional<Error>& result() const noexcept { return first_; }
+
+ private:
+  std::optional<Error> first_;
+};
+
+#if MOBARM_HAS_EXCEPTIONS
+inline std::string describe(const Error& e) {
+  char buffer[512];
+  describe(e, buffer, sizeof buffer);
+  return buffer;
+}
+
+/// A parameter or input failed validation.  Derives from std::invalid_argument (Python: ValueError).
+class ParameterError : public std::invalid_argument {
+ public:
+  explicit ParameterError(const Error& e) : std::invalid_argument(describe(e)), error_(e) {}
+  [[nodiscard]] const Error& error() const noexcept { return error_; }
+
+ private:
+  Error error_;
+};
+
+/// An arm target lies outside the workspace; the error names the limit, the quantity and its bound.
+class UnreachableError : public ParameterError {
+ public:
+  using ParameterError::ParameterError;
+};
+
+[[noreturn]] inline void throw_error(const Error& e) {
+  if (e.is_unreachable()) throw UnreachableError(e);
+  throw ParameterError(e);
+}
+
+inline void throw_if(const std::optional<Error>& e) {
+  if (e) throw_error(*e);
+}
+
+/// Host convenience: the value, or the error thrown as an exception.
+template <class T>
+T value_or_throw(Expected<T>&& r) {
+  if (!r) throw_error(r.error());
+  return std::move(r).value();
+}
+#endif
+
+}  // namespace mobarm

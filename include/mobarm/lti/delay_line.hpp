@@ -1,0 +1,92 @@
+#pragma once
+// Exact transport delay of a whole number of samples, on a ring buffer.
+//
+//     y[k] = u[k - N]      (y[k] = 0 for k < N)
+//
+// N = round(delay / dt) is fixed at construction and must not exceed the compile-time `Capacity`.
+// The buffer is never shifted: one read and one write at a moving index per step, O(1) whatever N.
+// N = 0 is a pass-through.
+//
+// A ratio delay/dt that is not an integer (beyond 1e-9 relative) is rejected: silently rounding a
+// delay changes the loop's phase margin.  round(), never a truncating cast: 0.0127 / 1e-4
+// evaluates to 126.99999999999999.
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+
+#include "mobarm/core/error.hpp"
+
+namespace mobarm::lti {
+
+/// Whole samples in `delay_s` at `dt_s`.  Errors: "delay_s" negative or non-finite, "dt" <= 0,
+/// "delay_s" not a whole number of samples (the message quotes delay, dt and the ratio).
+[[nodiscard]] inline Expected<std::size_t> delay_samples(double delay_s, double dt_s) noexcept {
+  Checks checks;
+  checks.non_negative("delay_s", delay_s).positive("dt", dt_s);
+  if (checks.failed()) return *checks.result();
+  const double ratio = delay_s / dt_s;
+  const double samples = std::round(ratio);
+  constexpr double kRelativeTolerance = 1e-9;
+  if (!std::isfinite(ratio) || std::abs(ratio - samples) > kRelativeTolerance * std::max(1.0, ratio))
+    return Error{ErrorCode::kNotIntegerSamples, "delay_s", delay_s, dt_s, ratio};
+  return static_cast<std::size_t>(samples);
+}
+
+template <typename ScalarT, std::size_t Capacity>
+class DelayLine {
+ public:
+  using Scalar = ScalarT;
+  static constexpr std::size_t kCapacity = Capacity;
+
+  [[nodiscard]] static Expected<DelayLine> create(std::size_t samples) noexcept {
+    if (samples > Capacity)
+      return Error{ErrorCode::kExceedsCapacity, "delay samples", static_cast<double>(samples),
+                   static_cast<double>(Capacity)};
+    return DelayLine(samples, Unchecked{});
+  }
+  [[nodiscard]] static Expected<DelayLine> create(double delay_s, double dt_s) noexcept {
+    auto n = delay_samples(delay_s, dt_s);
+    if (!n) return n.error();
+    if (n.value() > Capacity)
+      return Error{ErrorCode::kExceedsCapacity, "delay_s", static_cast<double>(n.value()),
+                   static_cast<double>(Capacity)};
+    return DelayLine(n.value(), Unchecked{});
+  }
+
+#if MOBARM_HAS_EXCEPTIONS
+  explicit DelayLine(std::size_t samples) : DelayLine(value_or_throw(create(samples))) {}
+  DelayLine(double delay_s, double dt_s) : DelayLine(value_or_throw(create(delay_s, dt_s))) {}
+#endif
+
+  Scalar step(Scalar u) noexcept {
+    if (samples_ == 0) return u;
+    const Scalar y = buffer_[head_];
+    buffer_[head_] = u;
+    head_ = (head_ + 1 == samples_) ? 0 : head_ + 1;
+    return y;
+  }
+
+  /// u[k - N]: the value the next step() returns, without advancing.
+  [[nodiscard]] Scalar front() const noexcept { return samples_ == 0 ? Scalar(0) : buffer_[head_]; }
+  [[nodiscard]] std::size_t samples() const noexcept { return samples_; }
+  void reset(Scalar value = Scalar(0)) noexcept {
+    buffer_.fill(value);
+    head_ = 0;
+  }
+  /// Oldest-first contents, for inspection and for restarting from a recorded state.
+  [[nodiscard]] Scalar at(std::size_t age_from_oldest) const noexcept {
+    return buffer_[(head_ + age_from_oldest) % (samples_ == 0 ? 1 : samples_)];
+  }
+
+ private:
+  struct Unchecked {};
+  DelayLine(std::size_t samples, Unchecked) noexcept : samples_(samples) { buffer_.fill(Scalar(0)); }
+
+  std::array<Scalar, (Capacity == 0 ? 1 : Capacity)> buffer_{};
+  std::size_t samples_ = 0;
+  std::size_t head_ = 0;
+};
+
+}  // namespace mobarm::lti

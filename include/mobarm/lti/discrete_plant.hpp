@@ -1,0 +1,111 @@
+#pragma once
+// Fixed-size discrete LTI block, the unit every plant of the robot is made of.
+//
+//     y[k] = Cd x[k] + Dd u[k],     x[k+1] = Ad x[k] + Bd u[k]
+//
+// | member | size    | unit                 |
+// |--------|---------|----------------------|
+// | x      | Nx      | the plant's states   |
+// | u      | Nu      | the plant's input    |
+// | y      | Ny      | the plant's output   |
+//
+// `step(u)` returns y[k] (which sees u[k] through Dd) and advances the state to x[k+1], as a
+// Simulink Discrete State-Space block does.  It is noexcept, allocates nothing and branches on
+// nothing.  Matrices are computed in double (see discretize.hpp) and stored as `Scalar`, so the
+// float instantiation used on a Cortex-M4F differs from the double one only by rounding.
+// Parameters are immutable after construction; the state is plain and can be read and set, so the
+// block can be driven by any controller or restarted from a recorded state.
+
+#include <Eigen/Core>
+#include <type_traits>
+
+#include "mobarm/core/error.hpp"
+#include "mobarm/lti/discretize.hpp"
+#include "mobarm/lti/state_space.hpp"
+
+namespace mobarm::lti {
+
+template <typename ScalarT, int NumStates, int NumInputs, int NumOutputs>
+class DiscretePlant {
+ public:
+  using Scalar = ScalarT;
+  static constexpr int kStates = NumStates;
+  static constexpr int kInputs = NumInputs;
+  static constexpr int kOutputs = NumOutputs;
+  using State = Eigen::Matrix<Scalar, NumStates, 1>;
+  using Input = Eigen::Matrix<Scalar, NumInputs, 1>;
+  using Output = Eigen::Matrix<Scalar, NumOutputs, 1>;
+  using StateMatrix = Eigen::Matrix<Scalar, NumStates, NumStates>;
+  using InputMatrix = Eigen::Matrix<Scalar, NumStates, NumInputs>;
+  using OutputMatrix = Eigen::Matrix<Scalar, NumOutputs, NumStates>;
+  using FeedthroughMatrix = Eigen::Matrix<Scalar, NumOutputs, NumInputs>;
+  using Continuous = StateSpace<NumStates, NumInputs, NumOutputs>;
+  using Discrete = DiscreteStateSpace<NumStates, NumInputs, NumOutputs>;
+
+  /// From an already discretized system (its validation is c2d's).
+  explicit DiscretePlant(const Discrete& sys) noexcept
+      : a_(sys.a.template cast<Scalar>()),
+        b_(sys.b.template cast<Scalar>()),
+        c_(sys.c.template cast<Scalar>()),
+        d_(sys.d.template cast<Scalar>()),
+        dt_(sys.dt),
+        x_(State::Zero()) {}
+
+  /// Firmware factory: discretizes `sys` at `dt` [s] and reports a bad dt or matrix as a value.
+  [[nodiscard]] static Expected<DiscretePlant> create(const Continuous& sys, double dt,
+                                                      Discretization method =
+                                                          Discretization::kZeroOrderHold,
+                                                      double prewarp_frequency = 0.0) noexcept {
+    auto discrete = c2d(sys, dt, method, prewarp_frequency);
+    if (!discrete) return discrete.error();
+    return DiscretePlant(discrete.value());
+  }
+
+#if MOBARM_HAS_EXCEPTIONS
+  /// Host constructor: as create(), throwing mobarm::ParameterError on bad input.
+  DiscretePlant(const Continuous& sys, double dt,
+                Discretization method = Discretization::kZeroOrderHold,
+                double prewarp_frequency = 0.0)
+      : DiscretePlant(value_or_throw(c2d(sys, dt, method, prewarp_frequency))) {}
+#endif
+
+  Output step(const Input& u) noexcept {
+    const Output y = c_ * x_ + d_ * u;
+    x_ = a_ * x_ + b_ * u;
+    return y;
+  }
+
+  /// SISO convenience.
+  Scalar step(Scalar u) noexcept
+    requires(NumInputs == 1 && NumOutputs == 1)
+  {
+    const Scalar y = (c_ * x_)(0) + d_(0, 0) * u;
+    x_ = a_ * x_ + b_ * u;
+    return y;
+  }
+
+  /// y[k] for the current state without advancing it (the measurement a controller reads).
+  [[nodiscard]] Output output(const Input& u = Input::Zero()) const noexcept {
+    return c_ * x_ + d_ * u;
+  }
+
+  [[nodiscard]] const State& state() const noexcept { return x_; }
+  void set_state(const State& x) noexcept { x_ = x; }
+  void reset() noexcept { x_.setZero(); }
+
+  [[nodiscard]] const StateMatrix& a() const noexcept { return a_; }
+  [[nodiscard]] const InputMatrix& b() const noexcept { return b_; }
+  [[nodiscard]] const OutputMatrix& c() const noexcept { return c_; }
+  [[nodiscard]] const FeedthroughMatrix& d() const noexcept { return d_; }
+  [[nodiscard]] double dt() const noexcept { return dt_; }
+
+ private:
+  StateMatrix a_;
+  InputMatrix b_;
+  OutputMatrix c_;
+  FeedthroughMatrix d_;
+  double dt_;
+  State x_;
+};
+
+}  // namespace mobarm::lti

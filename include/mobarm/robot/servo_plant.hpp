@@ -1,0 +1,102 @@
+#pragma once
+// The reduced servo model, eq. 16 (corrected sign of the delay, MODEL.md section 6):
+//
+//     G(s) = K e^{-lambda s} / (1 + tau s),   K = 0.001, tau = 0.0271 s, lambda = 0.0128 s
+//
+// Input: the servo command; output: the joint angle [rad] (the unit of K is not given by the
+// source, see MODEL.md Q2).  Two discrete realisations of the same model:
+//
+// * ServoPlant (exact): ZOH first-order lag then a DelayLine of round(lambda/dt) samples.  At
+//   dt = 1e-4 the step response equals the continuous one at every sample; the first non-zero
+//   output is at k = 129.  This is what the closed loop runs.
+// * ServoPlantPade<N>: the lag in series with the order-N Padé state space, both continuous,
+//   discretized together by ZOH.  For comparison and linear analysis.
+//
+// Errors: "servo.gain" not finite or 0; "servo.time_constant_s" <= 0; "servo.delay_s" < 0 or not
+// a whole number of samples of dt; the delay exceeding the buffer capacity.
+
+#include <cstddef>
+
+#include "mobarm/core/error.hpp"
+#include "mobarm/lti/delay_line.hpp"
+#include "mobarm/lti/discrete_plant.hpp"
+#include "mobarm/lti/pade.hpp"
+#include "mobarm/lti/series.hpp"
+#include "mobarm/lti/state_space.hpp"
+
+namespace mobarm::robot {
+
+/// Room for delays up to 25.6 ms at 0.1 ms; 1 KiB per servo in float.
+inline constexpr std::size_t kServoDelayCapacity = 256;
+
+struct ServoPlantParameters {
+  double gain = 0.001;            ///< K [rad per command unit]
+  double time_constant_s = 0.0271;  ///< tau [s]
+  double delay_s = 0.0128;        ///< lambda [s]
+
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    checks.finite("servo.gain", gain).positive("servo.time_constant_s", time_constant_s)
+        .non_negative("servo.delay_s", delay_s);
+    if (!checks.failed() && gain == 0.0) checks.fail(Error{ErrorCode::kNotPositive, "servo.gain", gain});
+    return checks.result();
+  }
+};
+
+/// The delay-free part K / (1 + tau s).
+[[nodiscard]] inline Expected<lti::StateSpace<1, 1, 1>> servo_lag_model(
+    const ServoPlantParameters& p) noexcept {
+  if (auto e = p.validate()) return *e;
+  const std::array<double, 1> num{p.gain};
+  const std::array<double, 2> den{p.time_constant_s, 1.0};
+  return lti::tf2ss<1>(num, den);
+}
+
+/// Lag in series with the order-N Padé delay (continuous; the lag's state comes first).
+template <int N>
+[[nodiscard]] Expected<lti::StateSpace<1 + N, 1, 1>> servo_pade_model(
+    const ServoPlantParameters& p) noexcept {
+  auto lag = servo_lag_model(p);
+  if (!lag) return lag.error();
+  auto delay = lti::pade_state_space<N>(p.delay_s);
+  if (!delay) {
+    Error e = delay.error();
+    e.parameter = "servo.delay_s";
+    return e;
+  }
+  return lti::series(lag.value(), delay.value());
+}
+
+template <typename Scalar, std::size_t Capacity = kServoDelayCapacity>
+using ServoPlant = lti::Series<lti::DiscretePlant<Scalar, 1, 1, 1>, lti::DelayLine<Scalar, Capacity>>;
+
+template <typename Scalar, int PadeOrder>
+using ServoPlantPade = lti::DiscretePlant<Scalar, 1 + PadeOrder, 1, 1>;
+
+template <typename Scalar, std::size_t Capacity = kServoDelayCapacity>
+[[nodiscard]] Expected<ServoPlant<Scalar, Capacity>> make_servo_plant(const ServoPlantParameters& p,
+                                                                      double dt) noexcept {
+  auto lag_model = servo_lag_model(p);
+  if (!lag_model) return lag_model.error();
+  auto lag = lti::DiscretePlant<Scalar, 1, 1, 1>::create(lag_model.value(), dt);
+  if (!lag) return lag.error();
+  auto samples = lti::delay_samples(p.delay_s, dt);
+  auto delay = samples ? lti::DelayLine<Scalar, Capacity>::create(samples.value())
+                       : Expected<lti::DelayLine<Scalar, Capacity>>(samples.error());
+  if (!delay) {
+    Error e = delay.error();
+    e.parameter = "servo.delay_s";
+    return e;
+  }
+  return ServoPlant<Scalar, Capacity>(std::move(lag).value(), std::move(delay).value());
+}
+
+template <typename Scalar, int PadeOrder>
+[[nodiscard]] Expected<ServoPlantPade<Scalar, PadeOrder>> make_servo_plant_pade(
+    const ServoPlantParameters& p, double dt) noexcept {
+  auto model = servo_pade_model<PadeOrder>(p);
+  if (!model) return model.error();
+  return ServoPlantPade<Scalar, PadeOrder>::create(model.value(), dt);
+}
+
+}  // namespace mobarm::robot

@@ -1,0 +1,38 @@
+find_package(Catch2 2.13 REQUIRED)
+include(Catch)
+
+# Catch2's main is compiled once and shared by every test executable.
+add_library(mobarm_catch_main OBJECT support/catch_main.cpp)
+target_link_libraries(mobarm_catch_main PUBLIC Catch2::Catch2)
+
+# mobarm_add_test(NAME name SOURCES ... [LABELS ...] [LIBRARIES ...])
+function(mobarm_add_test)
+  cmake_parse_arguments(T "" "NAME" "SOURCES;LABELS;LIBRARIES" ${ARGN})
+  add_executable(${T_NAME} ${T_SOURCES} $<TARGET_OBJECTS:mobarm_catch_main>)
+  target_link_libraries(${T_NAME} PRIVATE mobarm::mobarm mobarm_warnings Catch2::Catch2 ${T_LIBRARIES})
+  target_include_directories(${T_NAME} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+  catch_discover_tests(${T_NAME} TEST_PREFIX "${T_NAME}: " PROPERTIES LABELS "unit;${T_LABELS}")
+endfunction()
+
+mobarm_add_test(NAME test_lti SOURCES
+  lti/test_state_space.cpp
+  lti/test_discretize.cpp
+  lti/test_discrete_plant.cpp
+  lti/test_delay_line.cpp
+  lti/test_pade.cpp
+  lti/test_instantiations.cpp)
+
+mobarm_add_test(NAME test_robot_plants SOURCES
+  robot/test_wheel_plant.cpp
+  robot/test_servo_plant.cpp)
+
+# Counts every heap allocation in the process, so it must not share a binary with other tests.
+mobarm_add_test(NAME test_no_allocation SOURCES support/test_no_allocation.cpp LABELS realtime)
+
+add_test(NAME install_and_consume
+  COMMAND ${CMAKE_COMMAND}
+    -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_and_consume
+    -DGENERATOR=${CMAKE_GENERATOR}
+    -P ${CMAKE_CURRENT_SOURCE_DIR}/support/install_and_consume.cmake)
+set_tests_properties(install_and_consume PROPERTIES LABELS "unit;install" TIMEOUT 600)

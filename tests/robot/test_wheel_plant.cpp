@@ -1,0 +1,57 @@
+#include "mobarm/robot/wheel_plant.hpp"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+
+#include "support/tolerances.hpp"
+
+using mobarm::robot::make_wheel_plant;
+using mobarm::robot::WheelPlantParameters;
+using mobarm::test::close_relative;
+using mobarm::test::message_of;
+using Catch::Matchers::Contains;
+
+namespace {
+/// MODEL.md section 4: y(t) = K_s [1 - (p2 e^{-p1 t} - p1 e^{-p2 t}) / (p2 - p1)].
+double analytic_step(double t) {
+  const WheelPlantParameters p;
+  const double p1 = 1.0 / p.slow_time_constant(), p2 = 1.0 / p.fast_time_constant();
+  return p.static_gain() * (1.0 - (p2 * std::exp(-p1 * t) - p1 * std::exp(-p2 * t)) / (p2 - p1));
+}
+}  // namespace
+
+TEST_CASE("wheel plant parameters: gain, frequency, damping and poles of MODEL.md section 11",
+          "[robot][wheel]") {
+  const WheelPlantParameters p;
+  CHECK(close_relative(p.static_gain(), 3.240123934934, 1e-12));
+  CHECK(close_relative(p.natural_frequency(), 3.593048844644, 1e-12));
+  CHECK(close_relative(p.damping_ratio(), 1.210531831896, 1e-12));
+  CHECK(close_relative(1.0 / p.slow_time_constant(), 1.898347158988, 1e-12));
+  CHECK(close_relative(1.0 / p.fast_time_constant(), 6.800652841012, 1e-12));
+}
+
+TEST_CASE("wheel plant unit-step response equals the analytic one", "[robot][wheel]") {
+  auto wheel = make_wheel_plant<double>({}, 1e-4);
+  REQUIRE(wheel);
+  const std::pair<int, double> samples[] = {
+      {5000, 1.542216807362}, {10000, 2.568125069082}, {20000, 3.139240059657}, {50000, 3.239784697820}};
+  int k = 0;
+  for (const auto& [at, quoted] : samples) {
+    for (; k < at; ++k) wheel->step(1.0);
+    const double y = wheel->output()(0);
+    CHECK(close_relative(y, analytic_step(at * 1e-4), 1e-9));
+    CHECK(close_relative(y, quoted, 1e-9));
+  }
+}
+
+TEST_CASE("wheel plant parameters are validated, naming the field", "[robot][wheel][errors]") {
+  WheelPlantParameters p;
+  p.a0 = -12.91;
+  auto r = make_wheel_plant<float>(p, 1e-4);
+  REQUIRE_FALSE(r);
+  CHECK_THAT(message_of(r.error()), Contains("wheel.a0 = -12.91") && Contains("> 0"));
+  p = {};
+  p.b0 = std::nan("");
+  CHECK_THAT(message_of(make_wheel_plant<double>(p, 1e-4).error()), Contains("wheel.b0 = nan"));
+  CHECK_THAT(message_of(make_wheel_plant<double>({}, 0.0).error()), Contains("dt = 0"));
+}

@@ -1,0 +1,68 @@
+// Counts every heap allocation in this process by replacing the global allocation functions, then
+// proves that the step path allocates nothing.
+#include <atomic>
+#include <catch2/catch.hpp>
+#include <cstdlib>
+#include <new>
+
+#include "mobarm/robot/servo_plant.hpp"
+#include "mobarm/robot/wheel_plant.hpp"
+
+namespace {
+std::atomic<long> g_allocations{0};
+}
+
+void* operator new(std::size_t size) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  if (void* p = std::malloc(size == 0 ? 1 : size)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size) { return operator new(size); }
+void* operator new(std::size_t size, std::align_val_t align) {
+  g_allocations.fetch_add(1, std::memory_order_relaxed);
+  const auto a = static_cast<std::size_t>(align);
+  if (void* p = std::aligned_alloc(a, (size + a - 1) / a * a)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t size, std::align_val_t align) { return operator new(size, align); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+void operator delete(void* p, std::align_val_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::align_val_t) noexcept { std::free(p); }
+
+/// Allocations made while running f.
+template <class F>
+long allocations_during(F&& f) {
+  const long before = g_allocations.load();
+  f();
+  return g_allocations.load() - before;
+}
+
+TEST_CASE("the counter sees allocations", "[realtime][allocation]") {
+  CHECK(allocations_during([] {
+          int* p = new int(3);
+          asm volatile("" : : "g"(p) : "memory");  // keep the compiler from eliding the pair
+          delete p;
+        }) == 1);
+}
+
+TEST_CASE("plant steps allocate nothing over 1e6 steps", "[realtime][allocation]") {
+  auto wheel = mobarm::robot::make_wheel_plant<double>({}, 1e-4);
+  auto servo = mobarm::robot::make_servo_plant<float>({}, 1e-4);
+  auto pade = mobarm::robot::make_servo_plant_pade<double, 5>({}, 1e-4);
+  REQUIRE(wheel);
+  REQUIRE(servo);
+  REQUIRE(pade);
+  double sink = 0.0;
+  const long count = allocations_during([&] {
+    for (int k = 0; k < 1'000'000; ++k) {
+      sink += wheel->step(1.0);
+      sink += servo->step(1000.0f);
+      sink += pade->step(1000.0);
+    }
+  });
+  CHECK(count == 0);
+  CHECK(std::isfinite(sink));
+}
