@@ -22,6 +22,10 @@ mobarm_add_test(NAME test_lti SOURCES
   lti/test_pade.cpp
   lti/test_instantiations.cpp)
 
+mobarm_add_test(NAME test_kinematics SOURCES
+  kinematics/test_diff_drive.cpp
+  kinematics/test_arm.cpp)
+
 mobarm_add_test(NAME test_robot_plants SOURCES
   robot/test_wheel_plant.cpp
   robot/test_servo_plant.cpp)

@@ -44,7 +44,8 @@ enum class ErrorCode : std::uint8_t {
   kAsinDomain,           ///< value: rho_xy [m]; bound: d5 [m]  (needs rho_xy >= d5)
   kBehindYawAxis,        ///< value: r + l1 + l5 [m]; bound: 0  (needs > 0)
   kTriangle,             ///< value: s [m]; bound, bound2: |l2 - l3|, l2 + l3
-  kFourBarClosure,       ///< value: e [m]; bound, bound2: |l4 - l3I|, l4 + l3I
+  kFourBarClosure,       ///< value: s [m]; bound, bound2: the s range over which the four-bar closes
+  kFourBarAssembly,      ///< (servo angles) value: f [m]; bound, bound2: |l4 - l3O|, l4 + l3O
   kServoRange,           ///< value: the servo angle [rad]; bound, bound2: the servo's range
 };
 
@@ -118,8 +119,13 @@ inline int describe(const Error& e, char* out, std::size_t size) noexcept {
                            e.bound, e.bound2);
     case ErrorCode::kFourBarClosure:
       return std::snprintf(out, size,
-                           "%s: unreachable, four-bar closure: e = %.6g m outside [%.6g, %.6g] m", p,
+                           "%s: unreachable, four-bar closure: s = %.6g m outside [%.6g, %.6g] m", p,
                            e.value, e.bound, e.bound2);
+    case ErrorCode::kFourBarAssembly:
+      return std::snprintf(out, size,
+                           "%s: the four-bar cannot be assembled: f = %.6g m outside [%.6g, %.6g] m or "
+                           "crank angle outside (0, pi)",
+                           p, e.value, e.bound, e.bound2);
     case ErrorCode::kServoRange:
       return std::snprintf(out, size,
                            "%s: unreachable, servo range: %.6g rad (%.4g deg) outside [%.6g, %.6g] rad",

@@ -1,0 +1,338 @@
+#pragma once
+// Closed-form kinematics of the MeArm-type arm, MODEL.md sections 2, 5 and 8 (eq. 7-12 with the
+// corrections T5-T14, plus the forward four-bar 12F the paper lacks).
+//
+// Frames: arm frame {X_a forward, Y_a left, Z_a up}; joint-1 axis l0 in front of its origin; the
+// shoulder axis l1 in front of the joint-1 axis and h1 above the origin.  Directions in the plane:
+//     u(theta1) = (sin theta1, -cos theta1, 0),   n(theta1) = (-cos theta1, -sin theta1, 0)
+//
+// Angles [rad]: theta1 base servo, theta2 shoulder servo (link 2 from the backward horizontal),
+// theta3 elbow servo (crank l3I from the upward vertical, positive backward), theta3_0 elbow joint
+// (exterior angle from link 2's prolongation to link 3).
+//
+//   (7)   r = -l2 cos theta2 - l3 cos(theta2 + theta3_0)              (from the shoulder axis)
+//   (8)   z = h1 + l2 sin theta2 + l3 sin(theta2 + theta3_0)
+//   (9)   p_xy = (l0, 0) + (r + l1 + l5) u + d5 n
+//   (10)  rho = |p_xy - (l0, 0)|,  theta1 = atan2(p_x - l0, -p_y) + asin(d5 / rho)
+//   (11)  r = sqrt(rho^2 - d5^2) - l1 - l5,  z_e = z - h1,  s = |(r, z_e)|,  alpha = atan2(z_e, r)
+//         gamma = acos((l2^2 + l3^2 - s^2)/(2 l2 l3)),  beta = acos((s^2 + l2^2 - l3^2)/(2 s l2))
+//         theta3_0 = pi - gamma,  theta2 = pi - alpha - beta                 (elbow up)
+//   (12)  e = sqrt(l3O^2 + l2^2 - 2 l3O l2 cos theta3_0),  rho' = atan2(l3O sin theta3_0, l2 - l3O cos theta3_0)
+//         phi = acos((e^2 + l3I^2 - l4^2)/(2 e l3I)),  theta3 = rho' + phi + pi/2 - theta2   (+phi)
+//   (12F) Omega = theta2 + theta3 - pi/2,  f = sqrt(l2^2 + l3I^2 - 2 l2 l3I cos Omega)
+//         theta3_0 = acos((l2^2 + f^2 - l3I^2)/(2 l2 f)) + acos((l3O^2 + f^2 - l4^2)/(2 l3O f))
+//         for 0 < Omega < pi; evaluated geometrically so that it also holds for Omega > pi.
+//
+// Lengths are in [m].  inverse() checks, in this order: asin domain (rho >= d5), the tool in front
+// of the yaw axis (r + l1 + l5 > 0), the triangle (0 < s, |l2 - l3| <= s <= l2 + l3), four-bar
+// closure (|l4 - l3I| <= e <= l4 + l3I, reported as the equivalent range of s), the servo ranges.
+// It returns the angles or an Error naming the limit, the quantity and its bounds: never a NaN,
+// never a clamped angle.  The only clamping is of acos/asin arguments that a passed limit check
+// guarantees to lie in [-1, 1] up to rounding.
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <numbers>
+#include <optional>
+#include <string_view>
+
+#include "mobarm/core/error.hpp"
+#include "mobarm/kinematics/angles.hpp"
+#include "mobarm/kinematics/diff_drive.hpp"
+
+namespace mobarm::kinematics {
+
+inline constexpr int kArmServos = 3;
+
+struct ArmParameters {
+  double l0 = 0.005;         ///< arm-frame origin to the joint-1 axis, along X_a [m]
+  double l1 = 0.0151;        ///< joint-1 axis to the shoulder axis [m]
+  double l2 = 0.080;         ///< shoulder to elbow (link 2) [m]
+  double l3 = 0.080;         ///< elbow to wrist (link 3) [m]
+  double l3_inner = 0.0239;  ///< crank l3I of the elbow servo, at the shoulder [m]
+  double l3_outer = 0.035;   ///< rear lever l3O of link 3, behind the elbow [m]
+  double l4 = 0.080;         ///< rod from the crank tip to the rear lever [m]
+  double d5 = 0.0107;        ///< lateral tool offset along n [m]
+  double h1 = 0.0;           ///< shoulder axis height above the arm-frame origin [m]
+  double l5 = 0.0;           ///< wrist to tool point along u [m]
+  std::array<double, kArmServos> servo_min{0.0, 0.0, 0.0};  ///< theta1..3 lower limits [rad]
+  std::array<double, kArmServos> servo_max{std::numbers::pi, std::numbers::pi, std::numbers::pi};  ///< [rad]
+  /// Home pose as joint angles (theta1, theta2, theta3_0) [rad] (MODEL.md Q6: 90 deg each).
+  std::array<double, 3> home{std::numbers::pi / 2, std::numbers::pi / 2, std::numbers::pi / 2};
+
+  [[nodiscard]] std::optional<Error> validate() const noexcept;
+};
+
+/// The named parameter sets of MODEL.md section 8 (they differ in h1 and l5 only).
+enum class ArmParameterSet : std::uint8_t { kDefault, kH60, kFig30, kArme, kMearmLib };
+
+[[nodiscard]] inline ArmParameters arm_parameters(ArmParameterSet set) noexcept {
+  ArmParameters p;
+  switch (set) {
+    case ArmParameterSet::kDefault: break;
+    case ArmParameterSet::kH60: p.h1 = 0.060; break;
+    case ArmParameterSet::kFig30: p.h1 = 0.065; p.l5 = 0.040; break;
+    case ArmParameterSet::kArme: p.h1 = 0.060; p.l5 = 0.075; break;
+    case ArmParameterSet::kMearmLib: p.l5 = 0.0529; break;
+  }
+  return p;
+}
+
+/// "default", "h60", "fig30", "arme", "mearm_lib".
+[[nodiscard]] inline std::optional<ArmParameterSet> arm_parameter_set(std::string_view name) noexcept {
+  if (name == "default") return ArmParameterSet::kDefault;
+  if (name == "h60") return ArmParameterSet::kH60;
+  if (name == "fig30") return ArmParameterSet::kFig30;
+  if (name == "arme") return ArmParameterSet::kArme;
+  if (name == "mearm_lib") return ArmParameterSet::kMearmLib;
+  return std::nullopt;
+}
+
+inline constexpr std::array<std::string_view, 5> kArmParameterSetNames{"default", "h60", "fig30", "arme",
+                                                                      "mearm_lib"};
+
+template <typename Scalar>
+struct ArmAngles {
+  Scalar theta1 = 0;    ///< base servo [rad]
+  Scalar theta2 = 0;    ///< shoulder servo [rad]
+  Scalar theta3 = 0;    ///< elbow servo [rad]
+  Scalar theta3_0 = 0;  ///< elbow joint (not a servo) [rad]
+};
+
+namespace detail {
+template <typename Scalar>
+[[nodiscard]] Scalar acos_clamped(Scalar c) noexcept {
+  return std::acos(std::clamp(c, Scalar(-1), Scalar(1)));
+}
+/// Law of cosines: the side opposite the angle between sides a and b.
+template <typename Scalar>
+[[nodiscard]] Scalar opposite_side(Scalar a, Scalar b, Scalar angle) noexcept {
+  return std::sqrt(std::max(Scalar(0), a * a + b * b - 2 * a * b * std::cos(angle)));
+}
+}  // namespace detail
+
+template <typename ScalarT>
+class ArmKinematics {
+ public:
+  using Scalar = ScalarT;
+  using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+  using Angles = ArmAngles<Scalar>;
+
+  [[nodiscard]] static Expected<ArmKinematics> create(const ArmParameters& p) noexcept {
+    if (auto e = p.validate()) return *e;
+    return ArmKinematics(p, Unchecked{});
+  }
+#if MOBARM_HAS_EXCEPTIONS
+  explicit ArmKinematics(const ArmParameters& p = {}) : ArmKinematics(value_or_throw(create(p))) {}
+#endif
+
+  /// (9)'s directions u(theta1) and n(theta1), horizontal.
+  [[nodiscard]] static Vector3 arm_direction(Scalar theta1) noexcept {
+    return {std::sin(theta1), -std::cos(theta1), 0};
+  }
+  [[nodiscard]] static Vector3 offset_direction(Scalar theta1) noexcept {
+    return {-std::cos(theta1), -std::sin(theta1), 0};
+  }
+
+  /// (7)-(9): tool point p_T [m] in the arm frame from the joint angles.
+  [[nodiscard]] Vector3 forward_joint(Scalar theta1, Scalar theta2, Scalar theta3_0) const noexcept {
+    const Scalar elbow_sum = theta2 + theta3_0;
+    const Scalar r = -l2_ * std::cos(theta2) - l3_ * std::cos(elbow_sum);
+    const Scalar z = h1_ + l2_ * std::sin(theta2) + l3_ * std::sin(elbow_sum);
+    const Scalar reach = r + l1_ + l5_;
+    return {l0_ + reach * std::sin(theta1) - d5_ * std::cos(theta1),
+            -reach * std::cos(theta1) - d5_ * std::sin(theta1), z};
+  }
+
+  /// (12F): elbow joint angle theta3_0 from the servo angles.
+  ///
+  /// MODEL.md's closed form holds for the convex quadrilateral S-E-B-C (0 < Omega < pi).  Near the
+  /// lower elbow limit the assembly the IK picks (+phi) has Omega > pi, so the same relation is
+  /// evaluated geometrically: B is the intersection of the circles |B - E| = l3O and |B - C| = l4
+  /// that puts C on the far side of line S-B from E with rho, phi > 0 (the +phi branch), and theta3_0 is the angle
+  /// from link 2 to link 3 (E - B).  In the convex case this is exactly (12F).
+  /// Fails (kFourBarAssembly on "theta3": value f = |E - C|, bounds |l4 - l3O|, l4 + l3O) where the
+  /// four-bar cannot be assembled in that branch.
+  [[nodiscard]] Expected<Scalar> elbow_from_servo(Scalar theta2, Scalar theta3) const noexcept {
+    using Vector2 = Eigen::Matrix<Scalar, 2, 1>;
+    const auto cross = [](const Vector2& a, const Vector2& b) { return a.x() * b.y() - a.y() * b.x(); };
+    // (r, z) plane with the shoulder S at the origin.
+    const Vector2 link2(-std::cos(theta2), std::sin(theta2));
+    const Vector2 elbow = l2_ * link2;
+    const Vector2 crank = l3_inner_ * Vector2(-std::sin(theta3), std::cos(theta3));
+    const Vector2 e_to_c = crank - elbow;
+    const Scalar f = e_to_c.norm();
+    const Scalar f_lo = std::abs(l4_ - l3_outer_), f_hi = l4_ + l3_outer_;
+    const Error cannot{ErrorCode::kFourBarAssembly, "theta3", static_cast<double>(f),
+                       static_cast<double>(f_lo), static_cast<double>(f_hi)};
+    if (!(f >= f_lo && f <= f_hi && f > 0)) return cannot;
+    const Vector2 along = e_to_c / f;
+    const Vector2 across(-along.y(), along.x());
+    const Scalar a = (l3_outer_ * l3_outer_ - l4_ * l4_ + f * f) / (2 * f);
+    const Scalar h = std::sqrt(std::max(Scalar(0), l3_outer_ * l3_outer_ - a * a));
+    for (const Scalar side : {Scalar(1), Scalar(-1)}) {
+      const Vector2 lever = elbow + a * along + side * h * across;  // B
+      // theta3_0 in (0, pi) turns S->E to S->B counter-clockwise (rho > 0); +phi turns S->B to
+      // S->C the same way.  The mirror assembly turns both clockwise.
+      if (cross(elbow, lever) > 0 && cross(lever, crank) >= 0) {
+        const Vector2 link3 = (elbow - lever) / l3_outer_;
+        return std::atan2(cross(link3, link2), link2.dot(link3));
+      }
+    }
+    return cannot;
+  }
+
+  /// (12): elbow servo angle theta3 from (theta2, theta3_0).  Fails (kFourBarClosure on
+  /// "theta3_0", value s, bounds the s range of closure) where the four-bar cannot close.
+  [[nodiscard]] Expected<Scalar> servo_from_elbow(Scalar theta2, Scalar theta3_0) const noexcept {
+    constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
+    const Scalar e = detail::opposite_side(l3_outer_, l2_, theta3_0);
+    if (!(e >= e_min_ && e <= e_max_ && e > 0)) {
+      const Scalar s = detail::opposite_side(l2_, l3_, kPi - theta3_0);
+      return Error{ErrorCode::kFourBarClosure, "theta3_0", static_cast<double>(s),
+                   static_cast<double>(s_min_), static_cast<double>(s_max_)};
+    }
+    const Scalar rho = std::atan2(l3_outer_ * std::sin(theta3_0), l2_ - l3_outer_ * std::cos(theta3_0));
+    const Scalar phi = detail::acos_clamped((e * e + l3_inner_ * l3_inner_ - l4_ * l4_) / (2 * e * l3_inner_));
+    return rho + phi + kPi / 2 - theta2;
+  }
+
+  /// (12F) then (7)-(9): tool point from the servo angles.
+  [[nodiscard]] Expected<Vector3> forward(Scalar theta1, Scalar theta2, Scalar theta3) const noexcept {
+    auto elbow = elbow_from_servo(theta2, theta3);
+    if (!elbow) return elbow.error();
+    return forward_joint(theta1, theta2, elbow.value());
+  }
+
+  /// (W): wrist point relative to the joint-1 axis, p_W^0 = p_T - l0 e_x - l5 u - d5 n.
+  [[nodiscard]] Vector3 wrist_point(Scalar theta1, const Vector3& tool) const noexcept {
+    return tool - Vector3(l0_, 0, 0) - l5_ * arm_direction(theta1) - d5_ * offset_direction(theta1);
+  }
+
+  /// (10)-(12): servo angles (and theta3_0) that put the tool at `tool` [m] (arm frame).
+  [[nodiscard]] Expected<Angles> inverse(const Vector3& tool) const noexcept {
+    constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
+    if (!tool.allFinite())
+      return Error{ErrorCode::kNonFinite, "target",
+                   static_cast<double>(!std::isfinite(tool.x()) ? tool.x()
+                                       : !std::isfinite(tool.y()) ? tool.y() : tool.z())};
+    const Scalar dx = tool.x() - l0_, dy = tool.y();
+    const Scalar rho_xy = std::hypot(dx, dy);
+    if (!(rho_xy >= d5_))
+      return Error{ErrorCode::kAsinDomain, "target", static_cast<double>(rho_xy), static_cast<double>(d5_)};
+    const Scalar theta1 = wrap_angle(std::atan2(dx, -dy) + std::asin(std::min(Scalar(1), d5_ / rho_xy)));
+    const Scalar reach = std::sqrt(std::max(Scalar(0), rho_xy * rho_xy - d5_ * d5_));
+    if (!(reach > 0)) return Error{ErrorCode::kBehindYawAxis, "target", static_cast<double>(reach), 0.0};
+    const Scalar r = reach - l1_ - l5_;
+    const Scalar z_e = tool.z() - h1_;
+    const Scalar s = std::hypot(r, z_e);
+    const Scalar s_lo = std::abs(l2_ - l3_), s_hi = l2_ + l3_;
+    if (!(s > 0 && s >= s_lo && s <= s_hi))
+      return Error{ErrorCode::kTriangle, "target", static_cast<double>(s), static_cast<double>(s_lo),
+                   static_cast<double>(s_hi)};
+    const Scalar alpha = std::atan2(z_e, r);
+    const Scalar gamma = detail::acos_clamped((l2_ * l2_ + l3_ * l3_ - s * s) / (2 * l2_ * l3_));
+    const Scalar beta = detail::acos_clamped((s * s + l2_ * l2_ - l3_ * l3_) / (2 * s * l2_));
+    Angles q;
+    q.theta1 = theta1;
+    q.theta3_0 = kPi - gamma;
+    q.theta2 = kPi - alpha - beta;
+    auto theta3 = servo_from_elbow(q.theta2, q.theta3_0);
+    if (!theta3) {
+      Error e = theta3.error();
+      e.parameter = "target";
+      return e;
+    }
+    q.theta3 = theta3.value();
+    static constexpr const char* kServoNames[kArmServos] = {"theta1", "theta2", "theta3"};
+    const Scalar servo[kArmServos] = {q.theta1, q.theta2, q.theta3};
+    for (int j = 0; j < kArmServos; ++j)
+      if (!(servo[j] >= servo_min_[j] && servo[j] <= servo_max_[j]))
+        return Error{ErrorCode::kServoRange, kServoNames[j], static_cast<double>(servo[j]),
+                     static_cast<double>(servo_min_[j]), static_cast<double>(servo_max_[j])};
+    return q;
+  }
+
+  /// Range of s = |shoulder -> wrist| over which the four-bar closes [m].
+  [[nodiscard]] Scalar four_bar_s_min() const noexcept { return s_min_; }
+  [[nodiscard]] Scalar four_bar_s_max() const noexcept { return s_max_; }
+  [[nodiscard]] const ArmParameters& parameters() const noexcept { return parameters_; }
+
+ private:
+  friend std::optional<Error> ArmParameters::validate() const noexcept;
+  struct Unchecked {};
+  ArmKinematics(const ArmParameters& p, Unchecked) noexcept
+      : parameters_(p),
+        l0_(Scalar(p.l0)), l1_(Scalar(p.l1)), l2_(Scalar(p.l2)), l3_(Scalar(p.l3)),
+        l3_inner_(Scalar(p.l3_inner)), l3_outer_(Scalar(p.l3_outer)), l4_(Scalar(p.l4)),
+        d5_(Scalar(p.d5)), h1_(Scalar(p.h1)), l5_(Scalar(p.l5)),
+        e_min_(Scalar(std::abs(p.l4 - p.l3_inner))), e_max_(Scalar(p.l4 + p.l3_inner)) {
+    for (int j = 0; j < kArmServos; ++j) {
+      servo_min_[j] = Scalar(p.servo_min[static_cast<std::size_t>(j)]);
+      servo_max_[j] = Scalar(p.servo_max[static_cast<std::size_t>(j)]);
+    }
+    // e grows with theta3_0 on [0, pi] and s shrinks, so the e limits map to s limits in reverse.
+    const auto elbow_at = [&p](double e) {
+      return std::acos(std::clamp((p.l3_outer * p.l3_outer + p.l2 * p.l2 - e * e) / (2 * p.l3_outer * p.l2),
+                                  -1.0, 1.0));
+    };
+    const auto s_at = [&p](double theta3_0) {
+      return std::sqrt(p.l2 * p.l2 + p.l3 * p.l3 + 2 * p.l2 * p.l3 * std::cos(theta3_0));
+    };
+    s_max_ = Scalar(s_at(elbow_at(std::abs(p.l4 - p.l3_inner))));
+    s_min_ = Scalar(s_at(elbow_at(p.l4 + p.l3_inner)));
+  }
+
+  ArmParameters parameters_;
+  Scalar l0_, l1_, l2_, l3_, l3_inner_, l3_outer_, l4_, d5_, h1_, l5_;
+  Scalar e_min_, e_max_;
+  Scalar s_min_ = 0, s_max_ = 0;
+  Scalar servo_min_[kArmServos]{};
+  Scalar servo_max_[kArmServos]{};
+};
+
+inline std::optional<Error> ArmParameters::validate() const noexcept {
+  Checks checks;
+  checks.non_negative("arm.l0", l0).positive("arm.l1", l1).positive("arm.l2", l2).positive("arm.l3", l3)
+      .positive("arm.l3_inner", l3_inner).positive("arm.l3_outer", l3_outer).positive("arm.l4", l4)
+      .non_negative("arm.d5", d5).finite("arm.h1", h1).non_negative("arm.l5", l5);
+  static constexpr const char* kRangeNames[kArmServos] = {"arm.servo_range[theta1]", "arm.servo_range[theta2]",
+                                                          "arm.servo_range[theta3]"};
+  for (std::size_t j = 0; j < kArmServos; ++j) checks.ordered(kRangeNames[j], servo_min[j], servo_max[j]);
+  checks.finite("arm.home[theta1]", home[0]).finite("arm.home[theta2]", home[1]).finite("arm.home[theta3_0]", home[2]);
+  if (checks.failed()) return checks.result();
+  // The four-bar closes for some theta3_0 in [0, pi] iff e's range |l2 - l3O| .. l2 + l3O meets
+  // the closure range |l4 - l3I| .. l4 + l3I.
+  const double e_lo = std::abs(l2 - l3_outer), e_hi = l2 + l3_outer;
+  const double closure_lo = std::abs(l4 - l3_inner), closure_hi = l4 + l3_inner;
+  if (e_hi < closure_lo || e_lo > closure_hi)
+    return Error{ErrorCode::kFourBarNeverCloses, "arm.l4", l4, e_hi < closure_lo ? closure_lo - e_hi : e_lo - closure_hi};
+  // The home pose must be a pose the arm can hold: four-bar closed, servos in range.
+  const ArmKinematics<double> kinematics(*this, ArmKinematics<double>::Unchecked{});
+  auto theta3 = kinematics.servo_from_elbow(home[1], home[2]);
+  if (!theta3) {
+    Error e = theta3.error();
+    e.parameter = "arm.home[theta3_0]";
+    return e;
+  }
+  const double servo[kArmServos] = {home[0], home[1], theta3.value()};
+  static constexpr const char* kHomeNames[kArmServos] = {"arm.home[theta1]", "arm.home[theta2]",
+                                                         "arm.home (elbow servo theta3)"};
+  for (std::size_t j = 0; j < kArmServos; ++j)
+    checks.in_range(kHomeNames[j], servo[j], servo_min[j], servo_max[j]);
+  return checks.result();
+}
+
+/// Tool point in the world: p_world = [x, y, 0] + Rz(theta) (p_mount + p_T)  (MODEL.md section 2).
+template <typename Scalar>
+[[nodiscard]] Eigen::Matrix<Scalar, 3, 1> tool_in_world(const Pose<Scalar>& base,
+                                                        const Eigen::Matrix<Scalar, 3, 1>& mount,
+                                                        const Eigen::Matrix<Scalar, 3, 1>& tool) noexcept {
+  const Eigen::Matrix<Scalar, 3, 1> in_chassis = mount + tool;
+  const Eigen::Matrix<Scalar, 2, 1> xy = chassis_to_world(base, Eigen::Matrix<Scalar, 2, 1>(in_chassis.x(), in_chassis.y()));
+  return {xy.x(), xy.y(), in_chassis.z()};
+}
+
+}  // namespace mobarm::kinematics

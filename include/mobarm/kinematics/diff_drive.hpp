@@ -1,0 +1,175 @@
+#pragma once
+// Differential-drive kinematics, MODEL.md section 3 (eq. 1-5, with the corrections T1-T3).
+//
+// Frames: world {X_I, Y_I}; chassis {X_r forward, Y_r left} at A, the middle of the wheel axle.
+// Pose q = [x, y, theta]: position of A in the world [m], heading counter-clockwise from X_I [rad].
+//
+//   direct (4):   v = (R_R phi_R + R_L phi_L) / 2,   w = (R_R phi_R - R_L phi_L) / (2 L)
+//   inverse (5):  phi_R = (v + L w) / R_R,          phi_L = (v - L w) / R_L
+//   unicycle (3): x' = v cos theta,  y' = v sin theta,  theta' = w
+//   exact arc for (v, w) held over h:
+//       x+ = x + v h sinc(w h / 2) cos(theta + w h / 2),  y+ likewise with sin,  theta+ = theta + w h
+//
+// L is the half-track [m] (0.24 m, half of the paper's "2b = 0.48 m"), R_R and R_L the wheel radii
+// [m] (0.0095 m each by default; the paper's eq. 4 assumes them equal).  Wheel speeds are in
+// [rad/s], v in [m/s], w in [rad/s].
+// Errors (construction): "half_track_m", "wheel_radius_right_m", "wheel_radius_left_m" not finite
+// or <= 0.
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <cmath>
+
+#include "mobarm/core/error.hpp"
+#include "mobarm/kinematics/angles.hpp"
+
+namespace mobarm::kinematics {
+
+struct DiffDriveParameters {
+  double half_track_m = 0.24;
+  double wheel_radius_right_m = 0.0095;
+  double wheel_radius_left_m = 0.0095;
+
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    checks.positive("half_track_m", half_track_m)
+        .positive("wheel_radius_right_m", wheel_radius_right_m)
+        .positive("wheel_radius_left_m", wheel_radius_left_m);
+    return checks.result();
+  }
+};
+
+template <typename Scalar>
+struct WheelSpeeds {
+  Scalar right = 0;  ///< phi_R [rad/s]
+  Scalar left = 0;   ///< phi_L [rad/s]
+};
+
+template <typename Scalar>
+struct BodyTwist {
+  Scalar v = 0;      ///< forward speed [m/s]
+  Scalar omega = 0;  ///< yaw rate [rad/s]
+};
+
+/// Pose of the chassis.  `theta` is wrapped to (-pi, pi] (use it for geometry and display);
+/// `heading` is the integrated heading, continuous across +-pi (use it for unwinding, winding
+/// counts and comparisons against a continuous-time reference).
+template <typename Scalar>
+struct Pose {
+  Scalar x = 0;        ///< [m]
+  Scalar y = 0;        ///< [m]
+  Scalar theta = 0;    ///< heading wrapped to (-pi, pi] [rad]
+  Scalar heading = 0;  ///< heading, continuous [rad]
+
+  [[nodiscard]] static Pose at(Scalar x, Scalar y, Scalar heading) noexcept {
+    return Pose{x, y, wrap_angle(heading), heading};
+  }
+};
+
+/// Eq. 3: time derivative of (x, y, heading) for the body twist.  The right-hand side of the pose,
+/// shared by the exact update and the variable-step reference.
+template <typename Scalar>
+[[nodiscard]] Eigen::Matrix<Scalar, 3, 1> pose_derivative(const Pose<Scalar>& q,
+                                                          const BodyTwist<Scalar>& twist) noexcept {
+  return {twist.v * std::cos(q.theta), twist.v * std::sin(q.theta), twist.omega};
+}
+
+/// Exact pose update for (v, w) held over `h` [s]; finite and exact for w -> 0 (series sinc).
+template <typename Scalar>
+[[nodiscard]] Pose<Scalar> propagate(const Pose<Scalar>& q, const BodyTwist<Scalar>& twist,
+                                     Scalar h) noexcept {
+  const Scalar half_turn = twist.omega * h / 2;
+  const Scalar chord = twist.v * h * sinc(half_turn);
+  const Scalar mid = q.theta + half_turn;
+  const Scalar turn = twist.omega * h;
+  return Pose<Scalar>{q.x + chord * std::cos(mid), q.y + chord * std::sin(mid),
+                      wrap_angle(q.theta + turn), q.heading + turn};
+}
+
+/// Rz(theta) of eq. 3: chassis-frame vector (point offset or velocity) into world axes.
+template <typename Scalar>
+[[nodiscard]] Eigen::Matrix<Scalar, 2, 1> rotate_to_world(Scalar theta,
+                                                          const Eigen::Matrix<Scalar, 2, 1>& v) noexcept {
+  const Scalar c = std::cos(theta), s = std::sin(theta);
+  return {c * v.x() - s * v.y(), s * v.x() + c * v.y()};
+}
+
+/// A point given in the chassis frame, in world coordinates (the pose is a translation plus this
+/// rotation, not the rotation alone: correction T1 of eq. 1).
+template <typename Scalar>
+[[nodiscard]] Eigen::Matrix<Scalar, 2, 1> chassis_to_world(const Pose<Scalar>& q,
+                                                           const Eigen::Matrix<Scalar, 2, 1>& p) noexcept {
+  return Eigen::Matrix<Scalar, 2, 1>(q.x, q.y) + rotate_to_world(q.theta, p);
+}
+
+template <typename Scalar>
+[[nodiscard]] Eigen::Matrix<Scalar, 2, 1> world_to_chassis(const Pose<Scalar>& q,
+                                                           const Eigen::Matrix<Scalar, 2, 1>& p) noexcept {
+  return rotate_to_world(-q.theta, Eigen::Matrix<Scalar, 2, 1>(p.x() - q.x, p.y() - q.y));
+}
+
+/// World-frame velocity of A for a body twist (eq. 2 then eq. 3: no sideways slip).
+template <typename Scalar>
+[[nodiscard]] Eigen::Matrix<Scalar, 3, 1> twist_to_world(Scalar theta, const BodyTwist<Scalar>& t) noexcept {
+  return {t.v * std::cos(theta), t.v * std::sin(theta), t.omega};
+}
+
+/// Result of limit_wheel_speeds: the scaled speeds and the common factor in (0, 1].
+template <typename Scalar>
+struct LimitedWheelSpeeds {
+  WheelSpeeds<Scalar> speeds;
+  Scalar factor = 1;
+};
+
+/// Scales both wheel references by one factor so that neither exceeds `max_speed` [rad/s] in
+/// magnitude.  The ratio phi_R / phi_L, hence the path curvature w / v, is kept: a single
+/// saturated wheel would turn the robot.  Precondition: max_speed > 0 (validated by the owner).
+template <typename Scalar>
+[[nodiscard]] LimitedWheelSpeeds<Scalar> limit_wheel_speeds(const WheelSpeeds<Scalar>& w,
+                                                            Scalar max_speed) noexcept {
+  const Scalar peak = std::max(std::abs(w.right), std::abs(w.left));
+  if (!(peak > max_speed)) return {w, Scalar(1)};
+  const Scalar factor = max_speed / peak;
+  return {{w.right * factor, w.left * factor}, factor};
+}
+
+template <typename ScalarT>
+class DiffDrive {
+ public:
+  using Scalar = ScalarT;
+
+  [[nodiscard]] static Expected<DiffDrive> create(const DiffDriveParameters& p) noexcept {
+    if (auto e = p.validate()) return *e;
+    return DiffDrive(p, Unchecked{});
+  }
+#if MOBARM_HAS_EXCEPTIONS
+  explicit DiffDrive(const DiffDriveParameters& p = {}) : DiffDrive(value_or_throw(create(p))) {}
+#endif
+
+  /// Eq. 4 (direct kinematics).
+  [[nodiscard]] BodyTwist<Scalar> twist(const WheelSpeeds<Scalar>& w) const noexcept {
+    const Scalar rim_right = radius_right_ * w.right, rim_left = radius_left_ * w.left;
+    return {(rim_right + rim_left) / 2, (rim_right - rim_left) / (2 * half_track_)};
+  }
+  /// Eq. 5 (inverse kinematics), the exact inverse of twist().
+  [[nodiscard]] WheelSpeeds<Scalar> wheel_speeds(const BodyTwist<Scalar>& t) const noexcept {
+    return {(t.v + half_track_ * t.omega) / radius_right_, (t.v - half_track_ * t.omega) / radius_left_};
+  }
+
+  [[nodiscard]] Scalar half_track() const noexcept { return half_track_; }
+  [[nodiscard]] Scalar wheel_radius_right() const noexcept { return radius_right_; }
+  [[nodiscard]] Scalar wheel_radius_left() const noexcept { return radius_left_; }
+
+ private:
+  struct Unchecked {};
+  DiffDrive(const DiffDriveParameters& p, Unchecked) noexcept
+      : half_track_(static_cast<Scalar>(p.half_track_m)),
+        radius_right_(static_cast<Scalar>(p.wheel_radius_right_m)),
+        radius_left_(static_cast<Scalar>(p.wheel_radius_left_m)) {}
+
+  Scalar half_track_;
+  Scalar radius_right_;
+  Scalar radius_left_;
+};
+
+}  // namespace mobarm::kinematics

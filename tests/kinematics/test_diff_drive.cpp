@@ -1,0 +1,139 @@
+#include "mobarm/kinematics/diff_drive.hpp"
+
+#include <catch2/catch.hpp>
+#include <cmath>
+#include <numbers>
+#include <random>
+
+#include "mobarm/kinematics/angles.hpp"
+#include "support/tolerances.hpp"
+
+using namespace mobarm::kinematics;
+using mobarm::test::message_of;
+using Catch::Matchers::Contains;
+
+TEST_CASE("wrap_angle maps to (-pi, pi] and sinc is finite and accurate near 0", "[kinematics][angles]") {
+  constexpr double kPi = std::numbers::pi;
+  CHECK(wrap_angle(kPi) == kPi);
+  CHECK(wrap_angle(-kPi) == kPi);
+  CHECK(wrap_angle(3 * kPi) == Approx(kPi));
+  CHECK(wrap_angle(-3 * kPi) == Approx(kPi));
+  CHECK(wrap_angle(0.5) == 0.5);
+  CHECK(wrap_angle(2 * kPi + 0.5) == Approx(0.5).epsilon(1e-15));
+  for (double a = -50.0; a < 50.0; a += 0.137) {
+    const double w = wrap_angle(a);
+    CHECK(w > -kPi);
+    CHECK(w <= kPi);
+    CHECK(std::abs(std::remainder(w - a, 2 * kPi)) < 1e-13);
+  }
+  CHECK(sinc(0.0) == 1.0);
+  for (double x : {1e-12, 1e-6, 9.99e-4, 1.001e-3, 0.1, 1.0}) CHECK(sinc(x) == Approx(std::sin(x) / x).epsilon(1e-15));
+  CHECK(sinc(1e-20f) == 1.0f);
+}
+
+TEST_CASE("eq. 4 -> eq. 5 round trip is the identity", "[kinematics][diff_drive]") {
+  const DiffDrive<double> drive;
+  std::mt19937 rng(4u);
+  std::uniform_real_distribution<double> uniform(-30.0, 30.0);
+  for (int i = 0; i < 1000; ++i) {
+    const WheelSpeeds<double> w{uniform(rng), uniform(rng)};
+    const auto back = drive.wheel_speeds(drive.twist(w));
+    CHECK(std::abs(back.right - w.right) <= 1e-15 * std::max(1.0, std::abs(w.right)) * 4);
+    CHECK(std::abs(back.left - w.left) <= 1e-15 * std::max(1.0, std::abs(w.left)) * 4);
+  }
+  // Wheels of different radii: the round trip still holds and a straight line needs unequal speeds.
+  const DiffDrive<double> uneven({0.24, 0.0095, 0.0100});
+  const auto straight = uneven.wheel_speeds({0.2, 0.0});
+  CHECK(straight.right * 0.0095 == Approx(straight.left * 0.0100));
+  CHECK(uneven.twist(straight).omega == Approx(0.0).margin(1e-15));
+}
+
+TEST_CASE("eq. 4 uses the half-track: the paper's wheel speeds give w = 0.3958 rad/s, not 0.1979",
+          "[kinematics][diff_drive]") {
+  const DiffDrive<double> drive;
+  // phi_R - phi_L = 2 L w / R: pick w = 0.3958 and check the forward map recovers it.
+  const auto wheels = drive.wheel_speeds({0.1, 0.3958});
+  CHECK(drive.twist(wheels).omega == Approx(0.3958));
+  CHECK((wheels.right - wheels.left) * 0.0095 / (2 * 0.24) == Approx(0.3958));
+}
+
+TEST_CASE("the exact arc agrees with a 1e-7 s RK4 integration over a 1 s arc", "[kinematics][diff_drive]") {
+  const BodyTwist<double> twist{0.3, 0.9};
+  const auto start = Pose<double>::at(1.0, -2.0, 2.5);
+  const auto exact = propagate(start, twist, 1.0);
+  // The reference runs in long double: 1e7 additions in double would round off ~1e-9 by themselves.
+  using Long = long double;
+  using Vector3L = Eigen::Matrix<Long, 3, 1>;
+  Vector3L q(start.x, start.y, start.heading);
+  const BodyTwist<Long> twist_l{twist.v, twist.omega};
+  const Long h = 1e-7L;
+  const auto rhs = [&](const Vector3L& s) { return pose_derivative(Pose<Long>::at(s.x(), s.y(), s.z()), twist_l); };
+  for (int i = 0; i < 10'000'000; ++i) {
+    const Vector3L k1 = rhs(q), k2 = rhs(q + h / 2 * k1), k3 = rhs(q + h / 2 * k2), k4 = rhs(q + h * k3);
+    q += h / 6 * (k1 + 2 * k2 + 2 * k3 + k4);
+  }
+  CHECK(std::hypot(exact.x - static_cast<double>(q.x()), exact.y - static_cast<double>(q.y())) < 1e-9);
+  CHECK(std::abs(exact.heading - static_cast<double>(q.z())) < 1e-11);
+}
+
+TEST_CASE("straight line, pure rotation and w = 1e-12 are exact and finite", "[kinematics][diff_drive]") {
+  const auto start = Pose<double>::at(0.5, 0.25, 0.0);
+  const auto line = propagate(start, BodyTwist<double>{0.2, 0.0}, 2.0);
+  CHECK(line.x == 0.5 + 0.4);
+  CHECK(line.y == 0.25);
+  CHECK(line.theta == 0.0);
+  const auto spin = propagate(start, BodyTwist<double>{0.0, 1.5}, 1.0);
+  CHECK(spin.x == 0.5);
+  CHECK(spin.y == 0.25);
+  CHECK(spin.theta == 1.5);
+  const auto tiny = propagate(start, BodyTwist<double>{0.2, 1e-12}, 1e-4);
+  CHECK(std::isfinite(tiny.x));
+  CHECK(tiny.x == Approx(0.5 + 0.2e-4).epsilon(1e-15));
+  CHECK(std::abs(tiny.y - 0.25 - 0.2e-4 * 0.5e-16) < 1e-20);
+  const auto tiny_f = propagate(Pose<float>{}, BodyTwist<float>{0.2f, 1e-12f}, 1e-4f);
+  CHECK(std::isfinite(tiny_f.x));
+}
+
+TEST_CASE("wrapped theta stays in (-pi, pi] while heading is continuous", "[kinematics][diff_drive]") {
+  auto pose = Pose<double>::at(0.0, 0.0, 3.0);
+  for (int k = 0; k < 100'000; ++k) pose = propagate(pose, BodyTwist<double>{0.1, 1.0}, 1e-4);
+  // 1e5 rounded additions of 1e-4: ~1e-11 relative.
+  CHECK(pose.heading == Approx(13.0).epsilon(1e-10));
+  CHECK(pose.theta == Approx(wrap_angle(13.0)).epsilon(1e-10));
+  CHECK(pose.theta > -std::numbers::pi);
+  CHECK(pose.theta <= std::numbers::pi);
+}
+
+TEST_CASE("chassis <-> world transforms invert each other and rotate velocities", "[kinematics][diff_drive]") {
+  const auto pose = Pose<double>::at(2.0, 3.0, 0.7);
+  const Eigen::Vector2d p(0.3, -0.1);
+  const Eigen::Vector2d w = chassis_to_world(pose, p);
+  CHECK((world_to_chassis(pose, w) - p).norm() < 1e-15);
+  const Eigen::Vector3d v = twist_to_world(0.7, BodyTwist<double>{0.5, 0.2});
+  CHECK(v.x() == Approx(0.5 * std::cos(0.7)));
+  CHECK(v.y() == Approx(0.5 * std::sin(0.7)));
+  CHECK(v.z() == 0.2);
+}
+
+TEST_CASE("wheel-speed limiting keeps the curvature", "[kinematics][diff_drive]") {
+  const DiffDrive<double> drive;
+  const BodyTwist<double> wanted{0.4, 0.8};
+  const auto raw = drive.wheel_speeds(wanted);
+  const auto limited = limit_wheel_speeds(raw, 24.5);
+  CHECK(std::max(std::abs(limited.speeds.right), std::abs(limited.speeds.left)) == Approx(24.5));
+  CHECK(limited.factor < 1.0);
+  const auto got = drive.twist(limited.speeds);
+  CHECK(got.omega / got.v == Approx(wanted.omega / wanted.v).epsilon(1e-14));
+  const auto untouched = limit_wheel_speeds(WheelSpeeds<double>{1.0, -2.0}, 24.5);
+  CHECK(untouched.factor == 1.0);
+  CHECK(untouched.speeds.left == -2.0);
+}
+
+TEST_CASE("diff-drive parameters are validated", "[kinematics][diff_drive][errors]") {
+  CHECK_THAT(message_of(DiffDrive<double>::create({0.0, 0.0095, 0.0095}).error()), Contains("half_track_m = 0"));
+  CHECK_THAT(message_of(DiffDrive<float>::create({0.24, -1.0, 0.0095}).error()),
+             Contains("wheel_radius_right_m = -1"));
+  CHECK_THAT(message_of(DiffDrive<double>::create({0.24, 0.0095, std::nan("")}).error()),
+             Contains("wheel_radius_left_m = nan"));
+  CHECK_THROWS_AS(DiffDrive<double>({-0.24, 0.0095, 0.0095}), mobarm::ParameterError);
+}
