@@ -6,6 +6,6 @@ int main() {
   auto wheel = mobarm::robot::make_wheel_plant<double>({}, 1e-4);
   if (!wheel) return 1;
   for (int k = 0; k < 10000; ++k) wheel->step(1.0);  // 1 V held for 1 s
-  std::printf("wheel speed after 1 s at 1 V: %.9f rad/s\n", wheel->output()(0));
+  std::printf("wheel speed after 1 s at 1 V: %.9f rad/s\n", wheel->speed());
   return 0;
 }

@@ -26,9 +26,14 @@ mobarm_add_test(NAME test_kinematics SOURCES
   kinematics/test_diff_drive.cpp
   kinematics/test_arm.cpp)
 
-mobarm_add_test(NAME test_robot_plants SOURCES
+mobarm_add_test(NAME test_control SOURCES
+  control/test_pi_controller.cpp
+  control/test_base_controller.cpp)
+
+mobarm_add_test(NAME test_robot SOURCES
   robot/test_wheel_plant.cpp
-  robot/test_servo_plant.cpp)
+  robot/test_servo_plant.cpp
+  robot/test_mobile_manipulator.cpp)
 
 # Counts every heap allocation in the process, so it must not share a binary with other tests.
 mobarm_add_test(NAME test_no_allocation SOURCES support/test_no_allocation.cpp LABELS realtime)

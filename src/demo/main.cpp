@@ -31,7 +31,7 @@ int main() {
   for (double t : wheel_times) {
     const long until = std::lround(t / kDt);
     for (; k < until; ++k) wheel->step(1.0);
-    std::printf("%10.3f %16.12f\n", t, wheel->output()(0));
+    std::printf("%10.3f %16.12f\n", t, wheel->speed());
   }
 
   const mobarm::robot::ServoPlantParameters servo_parameters;
@@ -39,7 +39,7 @@ int main() {
   if (!servo) return report(servo.error());
   std::printf("\nServo plant %g e^{-%g s}/(1 + %g s): lag by ZOH, then a %zu-sample delay line\n",
               servo_parameters.gain, servo_parameters.delay_s, servo_parameters.time_constant_s,
-              servo->second().samples());
+              servo->delay().samples());
   std::printf("%10s %8s %16s\n", "t [ms]", "k", "y/K");
   const long servo_samples[] = {100, 128, 129, 200, 399, 407, 1000};
   double y = 0.0;

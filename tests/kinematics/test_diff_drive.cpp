@@ -12,7 +12,7 @@ using namespace mobarm::kinematics;
 using mobarm::test::message_of;
 using Catch::Matchers::Contains;
 
-TEST_CASE("wrap_angle maps to (-pi, pi] and sinc is finite and accurate near 0", "[kinematics][angles]") {
+TEST_CASE("wrap_angle maps into (-pi, pi) plus pi itself, and sinc is finite and accurate near 0", "[kinematics][angles]") {
   constexpr double kPi = std::numbers::pi;
   CHECK(wrap_angle(kPi) == kPi);
   CHECK(wrap_angle(-kPi) == kPi);
@@ -94,7 +94,7 @@ TEST_CASE("straight line, pure rotation and w = 1e-12 are exact and finite", "[k
   CHECK(std::isfinite(tiny_f.x));
 }
 
-TEST_CASE("wrapped theta stays in (-pi, pi] while heading is continuous", "[kinematics][diff_drive]") {
+TEST_CASE("wrapped theta stays within pi of zero while heading is continuous", "[kinematics][diff_drive]") {
   auto pose = Pose<double>::at(0.0, 0.0, 3.0);
   for (int k = 0; k < 100'000; ++k) pose = propagate(pose, BodyTwist<double>{0.1, 1.0}, 1e-4);
   // 1e5 rounded additions of 1e-4: ~1e-11 relative.

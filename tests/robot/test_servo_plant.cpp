@@ -38,7 +38,7 @@ double pade_step_error() {
 TEST_CASE("servo: first non-zero output sample is k = 129", "[robot][servo]") {
   auto servo = make_servo_plant<double>({}, kDt);
   REQUIRE(servo);
-  CHECK(servo->second().samples() == 128);
+  CHECK(servo->delay().samples() == 128);
   int first = -1;
   for (int k = 0; k < 200 && first < 0; ++k)
     if (servo->step(1.0) != 0.0) first = k;

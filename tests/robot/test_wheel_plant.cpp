@@ -38,7 +38,7 @@ TEST_CASE("wheel plant unit-step response equals the analytic one", "[robot][whe
   int k = 0;
   for (const auto& [at, quoted] : samples) {
     for (; k < at; ++k) wheel->step(1.0);
-    const double y = wheel->output()(0);
+    const double y = wheel->speed();
     CHECK(close_relative(y, analytic_step(at * 1e-4), 1e-9));
     CHECK(close_relative(y, quoted, 1e-9));
   }

@@ -58,7 +58,7 @@ TEST_CASE("plant steps allocate nothing over 1e6 steps", "[realtime][allocation]
   double sink = 0.0;
   const long count = allocations_during([&] {
     for (int k = 0; k < 1'000'000; ++k) {
-      sink += wheel->step(1.0);
+      sink += wheel->step(1.0).speed;
       sink += servo->step(1000.0f);
       sink += pade->step(1000.0);
     }

@@ -19,6 +19,7 @@
 #include <Eigen/Core>
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/kinematics/angles.hpp"
@@ -74,17 +75,96 @@ template <typename Scalar>
   return {twist.v * std::cos(q.theta), twist.v * std::sin(q.theta), twist.omega};
 }
 
-/// Exact pose update for (v, w) held over `h` [s]; finite and exact for w -> 0 (series sinc).
+/// The exact arc's increments (dx, dy, dtheta) for (v, w) held over `h` [s] from heading `theta`;
+/// finite and exact for w -> 0 (series sinc).
+template <typename Scalar>
+[[nodiscard]] Eigen::Matrix<Scalar, 3, 1> arc_increment(Scalar theta, const BodyTwist<Scalar>& twist,
+                                                        Scalar h) noexcept {
+  const Scalar half_turn = twist.omega * h / 2;
+  const Scalar chord = twist.v * h * sinc(half_turn);
+  const Scalar mid = theta + half_turn;
+  return {chord * std::cos(mid), chord * std::sin(mid), twist.omega * h};
+}
+
+/// Exact pose update for (v, w) held over `h` [s].
 template <typename Scalar>
 [[nodiscard]] Pose<Scalar> propagate(const Pose<Scalar>& q, const BodyTwist<Scalar>& twist,
                                      Scalar h) noexcept {
-  const Scalar half_turn = twist.omega * h / 2;
-  const Scalar chord = twist.v * h * sinc(half_turn);
-  const Scalar mid = q.theta + half_turn;
-  const Scalar turn = twist.omega * h;
-  return Pose<Scalar>{q.x + chord * std::cos(mid), q.y + chord * std::sin(mid),
-                      wrap_angle(q.theta + turn), q.heading + turn};
+  const auto d = arc_increment(q.theta, twist, h);
+  return Pose<Scalar>{q.x + d.x(), q.y + d.y(), wrap_angle(q.theta + d.z()), q.heading + d.z()};
 }
+
+/// Neumaier's compensated sum: the running total plus the rounding error it has shed.
+template <typename Scalar>
+class CompensatedSum {
+ public:
+  constexpr CompensatedSum() noexcept = default;
+  explicit constexpr CompensatedSum(Scalar value) noexcept : sum_(value) {}
+  constexpr void add(Scalar v) noexcept {
+    const Scalar t = sum_ + v;
+    compensation_ += std::abs(sum_) >= std::abs(v) ? (sum_ - t) + v : (v - t) + sum_;
+    sum_ = t;
+  }
+  [[nodiscard]] constexpr Scalar value() const noexcept { return sum_ + compensation_; }
+
+ private:
+  Scalar sum_ = 0;
+  Scalar compensation_ = 0;
+};
+
+/// Integrates the pose step by step with the exact arc, in compensated sums.
+///
+/// A 0.1 ms step moves the base ~4e-5 m; at x = 10 m one float ulp is 1e-6 m, so plain float
+/// accumulation would lose 2 % of every step.  Compensated sums keep the float pose within a few
+/// ulps of the exact sum, and cost four additions per coordinate.  Heading wraps subtract 2 pi as
+/// a two-term constant, so no error builds up with the number of turns.
+template <typename Scalar>
+class PoseIntegrator {
+ public:
+  PoseIntegrator() noexcept = default;
+  explicit PoseIntegrator(const Pose<Scalar>& q) noexcept { reset(q); }
+
+  void reset(const Pose<Scalar>& q) noexcept {
+    x_ = CompensatedSum<Scalar>(q.x);
+    y_ = CompensatedSum<Scalar>(q.y);
+    theta_ = CompensatedSum<Scalar>(wrap_angle(q.theta));
+    heading_ = CompensatedSum<Scalar>(q.heading);
+    refresh();
+  }
+  void advance(const BodyTwist<Scalar>& twist, Scalar h) noexcept {
+    const auto d = arc_increment(pose_.theta, twist, h);
+    x_.add(d.x());
+    y_.add(d.y());
+    heading_.add(d.z());
+    theta_.add(d.z());
+    constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
+    if (theta_.value() > kPi) {
+      theta_.add(-kTwoPiHigh);
+      theta_.add(-kTwoPiLow);
+    } else if (theta_.value() <= -kPi) {
+      theta_.add(kTwoPiHigh);
+      theta_.add(kTwoPiLow);
+    }
+    refresh();
+  }
+  /// A displacement of the base in world axes [m] (a push).
+  void translate(Scalar dx, Scalar dy) noexcept {
+    x_.add(dx);
+    y_.add(dy);
+    refresh();
+  }
+  [[nodiscard]] const Pose<Scalar>& pose() const noexcept { return pose_; }
+
+ private:
+  static constexpr Scalar kTwoPiHigh = static_cast<Scalar>(2 * std::numbers::pi_v<long double>);
+  static constexpr Scalar kTwoPiLow =
+      static_cast<Scalar>(2 * std::numbers::pi_v<long double> - static_cast<long double>(kTwoPiHigh));
+
+  void refresh() noexcept { pose_ = Pose<Scalar>{x_.value(), y_.value(), theta_.value(), heading_.value()}; }
+
+  CompensatedSum<Scalar> x_, y_, theta_, heading_;
+  Pose<Scalar> pose_{};
+};
 
 /// Rz(theta) of eq. 3: chassis-frame vector (point offset or velocity) into world axes.
 template <typename Scalar>

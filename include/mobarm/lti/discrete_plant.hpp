@@ -11,8 +11,13 @@
 //
 // `step(u)` returns y[k] (which sees u[k] through Dd) and advances the state to x[k+1], as a
 // Simulink Discrete State-Space block does.  It is noexcept, allocates nothing and branches on
-// nothing.  Matrices are computed in double (see discretize.hpp) and stored as `Scalar`, so the
-// float instantiation used on a Cortex-M4F differs from the double one only by rounding.
+// nothing.  Matrices are computed in double (see discretize.hpp) and stored as `Scalar`.
+//
+// The update is evaluated in increment form, x[k+1] = x[k] + ((Ad - I) x[k] + Bd u[k]), with
+// Ad - I stored rather than Ad.  At dt = 1e-4 the wheel plant's Ad(0,0) = 1 - 6.45e-8 is within
+// one float epsilon of 1: stored as Ad in float the slow pole would move by 8 %; stored as
+// Ad - I it keeps full relative precision, so the float instantiation used on a Cortex-M4F
+// differs from the double one only by rounding of the state.
 // Parameters are immutable after construction; the state is plain and can be read and set, so the
 // block can be driven by any controller or restarted from a recorded state.
 
@@ -44,7 +49,7 @@ class DiscretePlant {
 
   /// From an already discretized system (its validation is c2d's).
   explicit DiscretePlant(const Discrete& sys) noexcept
-      : a_(sys.a.template cast<Scalar>()),
+      : a_minus_identity_((sys.a - Discrete::StateMatrix::Identity()).template cast<Scalar>()),
         b_(sys.b.template cast<Scalar>()),
         c_(sys.c.template cast<Scalar>()),
         d_(sys.d.template cast<Scalar>()),
@@ -71,7 +76,7 @@ class DiscretePlant {
 
   Output step(const Input& u) noexcept {
     const Output y = c_ * x_ + d_ * u;
-    x_ = a_ * x_ + b_ * u;
+    x_ += a_minus_identity_ * x_ + b_ * u;
     return y;
   }
 
@@ -80,7 +85,7 @@ class DiscretePlant {
     requires(NumInputs == 1 && NumOutputs == 1)
   {
     const Scalar y = (c_ * x_)(0) + d_(0, 0) * u;
-    x_ = a_ * x_ + b_ * u;
+    x_ += a_minus_identity_ * x_ + b_ * u;
     return y;
   }
 
@@ -93,14 +98,16 @@ class DiscretePlant {
   void set_state(const State& x) noexcept { x_ = x; }
   void reset() noexcept { x_.setZero(); }
 
-  [[nodiscard]] const StateMatrix& a() const noexcept { return a_; }
+  /// Ad (reconstructed from the stored Ad - I).
+  [[nodiscard]] StateMatrix a() const noexcept { return a_minus_identity_ + StateMatrix::Identity(); }
+  [[nodiscard]] const StateMatrix& a_minus_identity() const noexcept { return a_minus_identity_; }
   [[nodiscard]] const InputMatrix& b() const noexcept { return b_; }
   [[nodiscard]] const OutputMatrix& c() const noexcept { return c_; }
   [[nodiscard]] const FeedthroughMatrix& d() const noexcept { return d_; }
   [[nodiscard]] double dt() const noexcept { return dt_; }
 
  private:
-  StateMatrix a_;
+  StateMatrix a_minus_identity_;
   InputMatrix b_;
   OutputMatrix c_;
   FeedthroughMatrix d_;

@@ -15,6 +15,7 @@
 // Errors: "servo.gain" not finite or 0; "servo.time_constant_s" <= 0; "servo.delay_s" < 0 or not
 // a whole number of samples of dt; the delay exceeding the buffer capacity.
 
+#include <Eigen/LU>
 #include <cstddef>
 
 #include "mobarm/core/error.hpp"
@@ -67,36 +68,94 @@ template <int N>
   return lti::series(lag.value(), delay.value());
 }
 
-template <typename Scalar, std::size_t Capacity = kServoDelayCapacity>
-using ServoPlant = lti::Series<lti::DiscretePlant<Scalar, 1, 1, 1>, lti::DelayLine<Scalar, Capacity>>;
+/// Exact servo: the lag then the delay line, one block.  `angle()` is the measurement y[k], which
+/// does not depend on u[k] (the lag has no feedthrough), so a controller reads it before stepping.
+template <typename ScalarT, std::size_t Capacity = kServoDelayCapacity>
+class ServoPlant : public lti::Series<lti::DiscretePlant<ScalarT, 1, 1, 1>, lti::DelayLine<ScalarT, Capacity>> {
+ public:
+  using Scalar = ScalarT;
+  using Lag = lti::DiscretePlant<Scalar, 1, 1, 1>;
+  using Delay = lti::DelayLine<Scalar, Capacity>;
+  using lti::Series<Lag, Delay>::Series;
 
-template <typename Scalar, int PadeOrder>
-using ServoPlantPade = lti::DiscretePlant<Scalar, 1 + PadeOrder, 1, 1>;
+  [[nodiscard]] static Expected<ServoPlant> create(const ServoPlantParameters& p, double dt) noexcept;
 
-template <typename Scalar, std::size_t Capacity = kServoDelayCapacity>
-[[nodiscard]] Expected<ServoPlant<Scalar, Capacity>> make_servo_plant(const ServoPlantParameters& p,
-                                                                      double dt) noexcept {
+  [[nodiscard]] Scalar angle() const noexcept {
+    return delay().samples() == 0 ? (lag().c() * lag().state())(0) : delay().front();
+  }
+  /// Puts the servo at rest at `angle`: the lag at its steady state, the delay line full of it.
+  void hold(Scalar angle_value) noexcept {
+    // Steady state of x+ = a x + b u with y = c x: x = y / c.
+    this->first().set_state(typename Lag::State(angle_value / lag().c()(0, 0)));
+    this->second().reset(angle_value);
+  }
+  /// The command that holds the output at `angle` in steady state (angle / K).
+  [[nodiscard]] Scalar command_for(Scalar angle_value) const noexcept {
+    const Scalar one_minus_a = -lag().a_minus_identity()(0, 0), b = lag().b()(0, 0), c = lag().c()(0, 0);
+    return angle_value * one_minus_a / (b * c);
+  }
+  [[nodiscard]] const Lag& lag() const noexcept { return this->first(); }
+  [[nodiscard]] const Delay& delay() const noexcept { return this->second(); }
+};
+
+/// Padé servo: lag and Padé delay discretized together.
+template <typename ScalarT, int PadeOrder>
+class ServoPlantPade : public lti::DiscretePlant<ScalarT, 1 + PadeOrder, 1, 1> {
+ public:
+  using Scalar = ScalarT;
+  using Base = lti::DiscretePlant<Scalar, 1 + PadeOrder, 1, 1>;
+  explicit ServoPlantPade(const Base& plant) noexcept : Base(plant) {}
+
+  [[nodiscard]] static Expected<ServoPlantPade> create(const ServoPlantParameters& p, double dt) noexcept {
+    auto model = servo_pade_model<PadeOrder>(p);
+    if (!model) return model.error();
+    auto plant = Base::create(model.value(), dt);
+    if (!plant) return plant.error();
+    return ServoPlantPade(plant.value());
+  }
+
+  /// Strictly proper (the lag has no feedthrough), so y[k] = C x[k].
+  [[nodiscard]] Scalar angle() const noexcept { return (this->c() * this->state())(0); }
+  void hold(Scalar angle_value) noexcept {
+    this->set_state(unit_steady_state() * (angle_value / dc_gain()));
+  }
+  [[nodiscard]] Scalar command_for(Scalar angle_value) const noexcept { return angle_value / dc_gain(); }
+
+ private:
+  // x = (I - Ad)^-1 Bd for a unit input; computed on demand (initialisation only).
+  [[nodiscard]] typename Base::State unit_steady_state() const noexcept {
+    return (-this->a_minus_identity()).partialPivLu().solve(this->b());
+  }
+  [[nodiscard]] Scalar dc_gain() const noexcept { return (this->c() * unit_steady_state())(0); }
+};
+
+template <typename ScalarT, std::size_t Capacity>
+Expected<ServoPlant<ScalarT, Capacity>> ServoPlant<ScalarT, Capacity>::create(const ServoPlantParameters& p,
+                                                                             double dt) noexcept {
   auto lag_model = servo_lag_model(p);
   if (!lag_model) return lag_model.error();
-  auto lag = lti::DiscretePlant<Scalar, 1, 1, 1>::create(lag_model.value(), dt);
+  auto lag = Lag::create(lag_model.value(), dt);
   if (!lag) return lag.error();
   auto samples = lti::delay_samples(p.delay_s, dt);
-  auto delay = samples ? lti::DelayLine<Scalar, Capacity>::create(samples.value())
-                       : Expected<lti::DelayLine<Scalar, Capacity>>(samples.error());
+  auto delay = samples ? Delay::create(samples.value()) : Expected<Delay>(samples.error());
   if (!delay) {
     Error e = delay.error();
     e.parameter = "servo.delay_s";
     return e;
   }
-  return ServoPlant<Scalar, Capacity>(std::move(lag).value(), std::move(delay).value());
+  return ServoPlant(std::move(lag).value(), std::move(delay).value());
+}
+
+template <typename Scalar, std::size_t Capacity = kServoDelayCapacity>
+[[nodiscard]] Expected<ServoPlant<Scalar, Capacity>> make_servo_plant(const ServoPlantParameters& p,
+                                                                      double dt) noexcept {
+  return ServoPlant<Scalar, Capacity>::create(p, dt);
 }
 
 template <typename Scalar, int PadeOrder>
 [[nodiscard]] Expected<ServoPlantPade<Scalar, PadeOrder>> make_servo_plant_pade(
     const ServoPlantParameters& p, double dt) noexcept {
-  auto model = servo_pade_model<PadeOrder>(p);
-  if (!model) return model.error();
-  return ServoPlantPade<Scalar, PadeOrder>::create(model.value(), dt);
+  return ServoPlantPade<Scalar, PadeOrder>::create(p, dt);
 }
 
 }  // namespace mobarm::robot

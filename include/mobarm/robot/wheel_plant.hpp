@@ -48,16 +48,73 @@ struct WheelPlantParameters {
   return lti::tf2ss<2>(num, den);
 }
 
-template <typename Scalar>
-using WheelPlant = lti::DiscretePlant<Scalar, 2, 1, 1>;
+/// The discrete wheel: ZOH of G(s) plus the exact wheel-angle increment over each step.
+///
+///     speed[k] = C x[k],   x[k+1] = Ad x[k] + Bd u[k],   dphi[k] = g x[k] + h u[k] = int_k^{k+1} speed dt
+///
+/// (g, h) is the last row of the ZOH of G augmented with the integrator phi' = speed, so the
+/// increment is exact for the held voltage: the odometry (eq. 4 with the mean speeds dphi / dt) then
+/// integrates the heading exactly, w being linear in the wheel speeds.
+template <typename ScalarT>
+class WheelPlant {
+ public:
+  using Scalar = ScalarT;
+  using Plant = lti::DiscretePlant<Scalar, 2, 1, 1>;
+  using State = typename Plant::State;
+
+  struct Step {
+    Scalar speed;            ///< speed[k] [rad/s] (the measurement at the start of the step)
+    Scalar angle_increment;  ///< dphi[k] [rad] over the step
+  };
+
+  [[nodiscard]] static Expected<WheelPlant> create(const WheelPlantParameters& p, double dt) noexcept {
+    auto model = wheel_plant_model(p);
+    if (!model) return model.error();
+    auto discrete = lti::c2d(model.value(), dt, lti::Discretization::kZeroOrderHold);
+    if (!discrete) return discrete.error();
+    lti::StateSpace<3, 1, 1> with_angle;
+    with_angle.a.template topLeftCorner<2, 2>() = model->a;
+    with_angle.a.template block<1, 2>(2, 0) = model->c;
+    with_angle.b.template topRows<2>() = model->b;
+    with_angle.b(2, 0) = model->d(0, 0);
+    with_angle.c(0, 2) = 1.0;
+    auto augmented = lti::c2d(with_angle, dt, lti::Discretization::kZeroOrderHold);
+    if (!augmented) return augmented.error();
+    return WheelPlant(Plant(discrete.value()), augmented->a.template block<1, 2>(2, 0).template cast<Scalar>(),
+                      static_cast<Scalar>(augmented->b(2, 0)));
+  }
+#if MOBARM_HAS_EXCEPTIONS
+  explicit WheelPlant(const WheelPlantParameters& p = {}, double dt = 1e-4)
+      : WheelPlant(value_or_throw(create(p, dt))) {}
+#endif
+
+  /// Applies `voltage` [V] for one step.
+  Step step(Scalar voltage) noexcept {
+    const Scalar increment = (increment_state_ * plant_.state())(0) + increment_input_ * voltage;
+    return {plant_.step(voltage), increment};
+  }
+  /// speed[k] [rad/s] without advancing.
+  [[nodiscard]] Scalar speed() const noexcept { return (plant_.c() * plant_.state())(0); }
+
+  [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
+  [[nodiscard]] const State& state() const noexcept { return plant_.state(); }
+  void set_state(const State& x) noexcept { plant_.set_state(x); }
+  void reset() noexcept { plant_.reset(); }
+
+ private:
+  WheelPlant(const Plant& plant, const Eigen::Matrix<Scalar, 1, 2>& g, Scalar h) noexcept
+      : plant_(plant), increment_state_(g), increment_input_(h) {}
+
+  Plant plant_;
+  Eigen::Matrix<Scalar, 1, 2> increment_state_;
+  Scalar increment_input_;
+};
 
 /// ZOH-discretized wheel plant at `dt` [s].
 template <typename Scalar>
 [[nodiscard]] Expected<WheelPlant<Scalar>> make_wheel_plant(const WheelPlantParameters& p,
                                                             double dt) noexcept {
-  auto model = wheel_plant_model(p);
-  if (!model) return model.error();
-  return WheelPlant<Scalar>::create(model.value(), dt);
+  return WheelPlant<Scalar>::create(p, dt);
 }
 
 }  // namespace mobarm::robot

@@ -1,0 +1,167 @@
+#pragma once
+// Base position control through a list of waypoints (MODEL.md Q1).
+//
+// Move-to-point (Corke), toward the current waypoint (default):
+//     rho = |goal - p|,  alpha = wrap(atan2(dy, dx) - theta)
+//     v = min(k_rho rho, v_max) max(cos alpha, 0),   w = sat(k_alpha alpha, +-w_max)
+// Polar pose controller (Astolfi; Siegwart & Nourbakhsh 3.6), with a goal heading theta_g:
+//     beta = wrap(theta_g - atan2(dy, dx)),  v = sat(k_rho rho, v_max),  w = sat(k_alpha alpha + k_beta beta, +-w_max)
+//     locally exponentially stable for k_rho > 0, k_beta < 0, k_alpha > k_rho.
+// Goal headings for the polar law: the direction of the next segment, and `final_heading_rad` at
+// the last waypoint.
+//
+// Waypoint 0 is the start; the controller steers to waypoints 1, 2, ... in order, accepting an
+// intermediate one at rho < accept_radius_m and the last at rho < final_accept_radius_m.  Wheel
+// speed limiting (curvature kept) happens after this block, in wheel space.
+// Units: [m], [rad], [m/s], [rad/s], gains [1/s].
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <limits>
+#include <cstdint>
+#include <numbers>
+
+#include "mobarm/core/error.hpp"
+#include "mobarm/core/static_vector.hpp"
+#include "mobarm/kinematics/angles.hpp"
+#include "mobarm/kinematics/diff_drive.hpp"
+
+namespace mobarm::control {
+
+inline constexpr std::size_t kMaxWaypoints = 32;
+
+enum class BaseControlLaw : std::uint8_t { kMoveToPoint, kPolarPose };
+
+struct Waypoint {
+  double x = 0.0;  ///< [m], world frame
+  double y = 0.0;  ///< [m]
+};
+using WaypointList = StaticVector<Waypoint, kMaxWaypoints>;
+
+struct BaseControllerParameters {
+  BaseControlLaw law = BaseControlLaw::kMoveToPoint;
+  double k_rho = 0.5;       ///< move-to-point distance gain [1/s]
+  double k_alpha = 2.0;     ///< move-to-point heading gain [1/s]
+  double polar_k_rho = 3.0;     ///< polar law [1/s]
+  double polar_k_alpha = 8.0;   ///< polar law [1/s]
+  double polar_k_beta = -1.5;   ///< polar law [1/s]
+  double final_heading_rad = std::numeric_limits<double>::quiet_NaN();  ///< polar only; NaN: last segment's
+  double v_max = 0.2;       ///< [m/s]
+  double omega_max = 1.0;   ///< [rad/s]
+  double accept_radius_m = 0.05;
+  double final_accept_radius_m = 0.01;
+
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    checks.positive("base.k_rho", k_rho).positive("base.k_alpha", k_alpha)
+        .positive("base.v_max", v_max).positive("base.omega_max", omega_max)
+        .positive("base.accept_radius_m", accept_radius_m)
+        .positive("base.final_accept_radius_m", final_accept_radius_m);
+    if (law == BaseControlLaw::kPolarPose) {
+      checks.positive("base.polar_k_rho", polar_k_rho);
+      checks.finite("base.polar_k_beta", polar_k_beta);
+      if (!checks.failed() && !(polar_k_beta < 0.0))
+        checks.fail(Error{ErrorCode::kNotLess, "base.polar_k_beta", polar_k_beta, 0.0});
+      checks.finite("base.polar_k_alpha", polar_k_alpha);
+      if (!checks.failed() && !(polar_k_alpha > polar_k_rho))
+        checks.fail(Error{ErrorCode::kNotLess, "base.polar_k_rho", polar_k_rho, polar_k_alpha});
+      if (!std::isnan(final_heading_rad)) checks.finite("base.final_heading_rad", final_heading_rad);
+    }
+    return checks.result();
+  }
+};
+
+/// Validates a waypoint list: at least a start and one goal, all finite.
+[[nodiscard]] inline std::optional<Error> validate_waypoints(const WaypointList& w) noexcept {
+  if (w.overflowed())
+    return Error{ErrorCode::kExceedsCapacity, "waypoints", static_cast<double>(kMaxWaypoints + 1),
+                 static_cast<double>(kMaxWaypoints)};
+  if (w.size() < 2) return Error{ErrorCode::kTooFewPoints, "waypoints", static_cast<double>(w.size()), 2.0};
+  static constexpr const char* kNames[] = {"waypoints[].x", "waypoints[].y"};
+  Checks checks;
+  for (const auto& p : w) checks.finite(kNames[0], p.x).finite(kNames[1], p.y);
+  return checks.result();
+}
+
+template <typename ScalarT>
+class BaseController {
+ public:
+  using Scalar = ScalarT;
+  using Pose = kinematics::Pose<Scalar>;
+  using Twist = kinematics::BodyTwist<Scalar>;
+
+  [[nodiscard]] static Expected<BaseController> create(const BaseControllerParameters& p,
+                                                       const WaypointList& waypoints) noexcept {
+    Checks checks;
+    checks.merge(p.validate()).merge(validate_waypoints(waypoints));
+    if (checks.failed()) return *checks.result();
+    return BaseController(p, waypoints);
+  }
+
+  /// The twist toward the current waypoint; accepts waypoints on the way.  At the last waypoint,
+  /// arrived() tells whether the pose is inside the final radius.
+  Twist command(const Pose& q) noexcept {
+    Scalar dx = 0, dy = 0, rho = 0;
+    for (;;) {
+      dx = goals_x_[index_] - q.x;
+      dy = goals_y_[index_] - q.y;
+      rho = std::hypot(dx, dy);
+      if (index_ + 1 < count_ && rho < accept_) {
+        ++index_;
+        continue;
+      }
+      break;
+    }
+    arrived_ = (index_ + 1 == count_) && rho < accept_final_;
+    const Scalar bearing = std::atan2(dy, dx);
+    const Scalar alpha = kinematics::wrap_angle(bearing - q.theta);
+    if (law_ == BaseControlLaw::kMoveToPoint) {
+      const Scalar v = std::min(k_rho_ * rho, v_max_) * std::max(std::cos(alpha), Scalar(0));
+      return {v, std::clamp(k_alpha_ * alpha, -omega_max_, omega_max_)};
+    }
+    const Scalar beta = kinematics::wrap_angle(goal_heading_[index_] - bearing);
+    return {std::min(polar_k_rho_ * rho, v_max_),
+            std::clamp(polar_k_alpha_ * alpha + polar_k_beta_ * beta, -omega_max_, omega_max_)};
+  }
+
+  /// Distance [m] from `q` to the last waypoint.
+  [[nodiscard]] Scalar distance_to_final(const Pose& q) const noexcept {
+    return std::hypot(goals_x_[count_ - 1] - q.x, goals_y_[count_ - 1] - q.y);
+  }
+  [[nodiscard]] bool arrived() const noexcept { return arrived_; }
+  /// Index of the waypoint being steered to (1 .. count - 1).
+  [[nodiscard]] std::size_t waypoint_index() const noexcept { return index_; }
+  [[nodiscard]] Scalar final_accept_radius() const noexcept { return accept_final_; }
+
+ private:
+  BaseController(const BaseControllerParameters& p, const WaypointList& w) noexcept
+      : law_(p.law), k_rho_(Scalar(p.k_rho)), k_alpha_(Scalar(p.k_alpha)),
+        polar_k_rho_(Scalar(p.polar_k_rho)), polar_k_alpha_(Scalar(p.polar_k_alpha)),
+        polar_k_beta_(Scalar(p.polar_k_beta)), v_max_(Scalar(p.v_max)), omega_max_(Scalar(p.omega_max)),
+        accept_(Scalar(p.accept_radius_m)), accept_final_(Scalar(p.final_accept_radius_m)), count_(w.size()) {
+    for (std::size_t i = 0; i < count_; ++i) {
+      goals_x_[i] = Scalar(w[i].x);
+      goals_y_[i] = Scalar(w[i].y);
+    }
+    for (std::size_t i = 1; i < count_; ++i) {
+      const bool last = i + 1 == count_;
+      const std::size_t from = last ? i - 1 : i, to = last ? i : i + 1;
+      goal_heading_[i] = Scalar(std::atan2(w[to].y - w[from].y, w[to].x - w[from].x));
+    }
+    if (!std::isnan(p.final_heading_rad)) goal_heading_[count_ - 1] = Scalar(p.final_heading_rad);
+  }
+
+  BaseControlLaw law_;
+  Scalar k_rho_, k_alpha_, polar_k_rho_, polar_k_alpha_, polar_k_beta_, v_max_, omega_max_;
+  Scalar accept_, accept_final_;
+  std::size_t count_;
+  std::size_t index_ = 1;
+  bool arrived_ = false;
+  std::array<Scalar, kMaxWaypoints> goals_x_{};
+  std::array<Scalar, kMaxWaypoints> goals_y_{};
+  std::array<Scalar, kMaxWaypoints> goal_heading_{};
+};
+
+}  // namespace mobarm::control

@@ -1,0 +1,153 @@
+#pragma once
+// The base-then-arm supervisor (MODEL.md section 7, Q5, Q6, section 13).
+//
+//   driving    the base steers through the waypoints; the arm holds its home pose
+//   braking    the last waypoint is accepted; wheel references are 0 until the wheels are still
+//   arm        latched once max(|phi_R|, |phi_L|) < wheel_still_rad_s; the wheels stay braked and
+//              the joint setpoints step through the arm targets in order
+//   recovering (robust mode only) the base was pushed beyond the final radius while at rest; the
+//              arm holds its setpoints, the base drives back, brakes, and the arm resumes
+//   done       every target reached; setpoints held
+//
+// The paper's "wheel speeds are 0" is already true at t = 0, hence the latch on "final waypoint
+// accepted AND wheels still".  A target is reached when every |theta*_j - theta_j| <
+// joint_tolerance_rad has held for settle_time_s (Q6), or, with the fixed-dwell rule, after
+// dwell_s.  Without robust mode a push at rest is ignored: the base stays displaced (the paper's
+// reported behaviour).
+
+#include <cmath>
+#include <cstdint>
+#include <numbers>
+
+#include "mobarm/core/error.hpp"
+
+namespace mobarm::control {
+
+enum class Mode : std::uint8_t { kDriving = 0, kBraking = 1, kArm = 2, kRecovering = 3, kDone = 4 };
+
+[[nodiscard]] constexpr const char* mode_name(Mode m) noexcept {
+  switch (m) {
+    case Mode::kDriving: return "driving";
+    case Mode::kBraking: return "braking";
+    case Mode::kArm: return "arm";
+    case Mode::kRecovering: return "recovering";
+    case Mode::kDone: return "done";
+  }
+  return "?";
+}
+
+enum class AdvanceRule : std::uint8_t { kSettled, kFixedDwell };
+
+struct SupervisorParameters {
+  double wheel_still_rad_s = 1e-3;                     ///< epsilon_w [rad/s]
+  double joint_tolerance_rad = 0.5 * std::numbers::pi / 180.0;  ///< [rad]
+  double settle_time_s = 0.1;                          ///< [s]
+  AdvanceRule advance = AdvanceRule::kSettled;
+  double dwell_s = 1.0;                                ///< fixed-dwell rule [s]
+  bool robust = false;                                 ///< re-engage the base after a push at rest
+
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    checks.positive("supervisor.wheel_still_rad_s", wheel_still_rad_s)
+        .positive("supervisor.joint_tolerance_rad", joint_tolerance_rad)
+        .non_negative("supervisor.settle_time_s", settle_time_s)
+        .positive("supervisor.dwell_s", dwell_s);
+    return checks.result();
+  }
+};
+
+/// What the supervisor reads each tick.
+template <typename Scalar>
+struct SupervisorInputs {
+  bool base_arrived = false;        ///< last waypoint inside its radius
+  Scalar peak_wheel_speed = 0;      ///< max(|phi_R|, |phi_L|) [rad/s]
+  Scalar distance_to_goal = 0;      ///< [m]
+  Scalar goal_radius = 0;           ///< [m]
+  Scalar peak_joint_error = 0;      ///< max_j |theta*_j - theta_j| [rad]
+};
+
+template <typename ScalarT>
+class Supervisor {
+ public:
+  using Scalar = ScalarT;
+
+  [[nodiscard]] static Expected<Supervisor> create(const SupervisorParameters& p, double dt,
+                                                   std::size_t target_count) noexcept {
+    Checks checks;
+    checks.merge(p.validate()).positive("dt", dt);
+    if (checks.failed()) return *checks.result();
+    return Supervisor(p, dt, target_count);
+  }
+
+  /// Advances the state machine by one tick; returns the mode for this tick.
+  Mode update(const SupervisorInputs<Scalar>& in) noexcept {
+    switch (mode_) {
+      case Mode::kDriving:
+      case Mode::kRecovering:
+        if (in.base_arrived) mode_ = Mode::kBraking;
+        break;
+      case Mode::kBraking:
+        if (in.peak_wheel_speed < wheel_still_) {
+          latched_ = true;
+          mode_ = target_ < target_count_ ? Mode::kArm : Mode::kDone;
+          ticks_in_target_ = ticks_settled_ = 0;
+        }
+        break;
+      case Mode::kArm:
+        if (pushed_away(in)) {
+          mode_ = Mode::kRecovering;
+          break;
+        }
+        ++ticks_in_target_;
+        ticks_settled_ = in.peak_joint_error < joint_tolerance_ ? ticks_settled_ + 1 : 0;
+        if (advance_ == AdvanceRule::kSettled ? ticks_settled_ >= settle_ticks_ : ticks_in_target_ >= dwell_ticks_) {
+          ++target_;
+          ticks_in_target_ = ticks_settled_ = 0;
+          if (target_ == target_count_) mode_ = Mode::kDone;
+        }
+        break;
+      case Mode::kDone:
+        if (pushed_away(in)) mode_ = Mode::kRecovering;
+        break;
+    }
+    return mode_;
+  }
+
+  [[nodiscard]] Mode mode() const noexcept { return mode_; }
+  /// True once the base -> arm switch has happened (it stays true: the latch).
+  [[nodiscard]] bool latched() const noexcept { return latched_; }
+  /// Target being worked on (== target count when done).
+  [[nodiscard]] std::size_t target_index() const noexcept { return target_; }
+  [[nodiscard]] bool base_should_drive() const noexcept {
+    return mode_ == Mode::kDriving || mode_ == Mode::kRecovering;
+  }
+
+ private:
+  Supervisor(const SupervisorParameters& p, double dt, std::size_t target_count) noexcept
+      : wheel_still_(Scalar(p.wheel_still_rad_s)),
+        joint_tolerance_(Scalar(p.joint_tolerance_rad)),
+        settle_ticks_(static_cast<std::uint32_t>(std::llround(p.settle_time_s / dt))),
+        dwell_ticks_(static_cast<std::uint32_t>(std::llround(p.dwell_s / dt))),
+        advance_(p.advance),
+        robust_(p.robust),
+        target_count_(target_count) {}
+
+  [[nodiscard]] bool pushed_away(const SupervisorInputs<Scalar>& in) const noexcept {
+    return robust_ && in.distance_to_goal > in.goal_radius;
+  }
+
+  Scalar wheel_still_;
+  Scalar joint_tolerance_;
+  std::uint32_t settle_ticks_;
+  std::uint32_t dwell_ticks_;
+  AdvanceRule advance_;
+  bool robust_;
+  std::size_t target_count_;
+  Mode mode_ = Mode::kDriving;
+  bool latched_ = false;
+  std::size_t target_ = 0;
+  std::uint32_t ticks_in_target_ = 0;
+  std::uint32_t ticks_settled_ = 0;
+};
+
+}  // namespace mobarm::control

@@ -1,0 +1,84 @@
+#pragma once
+// Every parameter of the composed robot, with the defaults of MODEL.md section 8 and the
+// controller choices of section 10, and the gains the tuning rules derive from them.
+
+#include <array>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <optional>
+
+#include "mobarm/control/base_controller.hpp"
+#include "mobarm/control/pi_controller.hpp"
+#include "mobarm/control/supervisor.hpp"
+#include "mobarm/core/error.hpp"
+#include "mobarm/kinematics/arm.hpp"
+#include "mobarm/robot/robot_plant.hpp"
+
+namespace mobarm::robot {
+
+/// MODEL.md Q2: (b) the identified plant K/(1 + tau s) under an outer PI (default), or (a) the
+/// servo's own closed loop, unit gain, commanded with the reference directly.
+enum class ServoReading : std::uint8_t { kOuterLoop, kUnitGain };
+
+struct RobotParameters {
+  RobotPlantParameters plant;  ///< dt, diff drive, wheel plant, servo plant
+  /// |u| limit of the wheel voltages [V]; infinity: none (the paper preset).
+  double voltage_limit_v = std::numeric_limits<double>::infinity();
+  /// Wheel-speed PI; unset: modulus optimum from the wheel plant's two time constants (Q4).
+  std::optional<control::PiGains> wheel_gains;
+  ServoReading servo_reading = ServoReading::kOuterLoop;
+  /// Joint-position PI; unset: SIMC for FOPDT with tau_c = servo_closed_loop_time_constant_s.
+  std::optional<control::PiGains> servo_gains;
+  /// SIMC's tau_c [s]; NaN: the servo's dead time (tight tuning, Q2).
+  double servo_closed_loop_time_constant_s = std::numeric_limits<double>::quiet_NaN();
+  /// Wheel references are scaled (curvature kept) to at most this fraction of K_s u_max (Q1).
+  double wheel_reference_margin = 0.9;
+  kinematics::ArmParameters arm;
+  std::array<double, 3> mount_m{0.0, 0.0, 0.0};  ///< arm-frame origin in the chassis frame [m] (Q9)
+  double gripper_home_rad = std::numbers::pi / 2;  ///< gripper servo setpoint when a target sets none
+  control::BaseControllerParameters base;
+  control::SupervisorParameters supervisor;
+
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    checks.merge(plant.validate()).merge(arm.validate()).merge(base.validate()).merge(supervisor.validate());
+    if (!std::isinf(voltage_limit_v) || voltage_limit_v < 0) checks.positive("voltage_limit_v", voltage_limit_v);
+    if (wheel_gains) checks.positive("wheel_gains.kc", wheel_gains->kc).positive("wheel_gains.ti_s", wheel_gains->ti_s);
+    if (servo_gains) checks.positive("servo_gains.kc", servo_gains->kc).positive("servo_gains.ti_s", servo_gains->ti_s);
+    if (!std::isnan(servo_closed_loop_time_constant_s))
+      checks.positive("servo_closed_loop_time_constant_s", servo_closed_loop_time_constant_s);
+    checks.in_range("wheel_reference_margin", wheel_reference_margin, 1e-3, 1.0);
+    checks.finite("mount_m", mount_m[0]).finite("mount_m", mount_m[1]).finite("mount_m", mount_m[2]);
+    checks.finite("gripper_home_rad", gripper_home_rad);
+    if (!checks.failed() && servo_reading == ServoReading::kOuterLoop && plant.servo.gain < 0)
+      checks.fail(Error{ErrorCode::kNotPositive, "servo.gain", plant.servo.gain});
+    return checks.result();
+  }
+
+  /// The wheel-speed PI gains in force (Q4: Kc = T1 / (2 K_s Tsigma), Ti = T1).
+  [[nodiscard]] Expected<control::PiGains> wheel_pi_gains() const noexcept {
+    if (wheel_gains) return *wheel_gains;
+    if (auto e = plant.wheel.validate()) return *e;
+    if (!(plant.wheel.damping_ratio() >= 1.0))
+      return Error{ErrorCode::kOutOfRange, "wheel (damping ratio, modulus optimum needs real poles)",
+                   plant.wheel.damping_ratio(), 1.0, std::numeric_limits<double>::infinity()};
+    return control::modulus_optimum(plant.wheel.static_gain(), plant.wheel.slow_time_constant(),
+                                    plant.wheel.fast_time_constant());
+  }
+  /// The joint PI gains in force (Q2: SIMC, tau_c = lambda: Kc = tau / (K 2 lambda), Ti = tau).
+  [[nodiscard]] Expected<control::PiGains> servo_pi_gains() const noexcept {
+    if (servo_gains) return *servo_gains;
+    const double tau_c = std::isnan(servo_closed_loop_time_constant_s) ? plant.servo.delay_s
+                                                                        : servo_closed_loop_time_constant_s;
+    return control::simc_first_order_dead_time(plant.servo.gain, plant.servo.time_constant_s, plant.servo.delay_s,
+                                               tau_c);
+  }
+  /// Largest wheel-speed reference [rad/s]: margin K_s u_max, or infinity without a voltage limit.
+  [[nodiscard]] double wheel_speed_limit() const noexcept {
+    return std::isinf(voltage_limit_v) ? std::numeric_limits<double>::infinity()
+                                       : wheel_reference_margin * plant.wheel.static_gain() * voltage_limit_v;
+  }
+};
+
+}  // namespace mobarm::robot

@@ -1,0 +1,195 @@
+#pragma once
+// The robot without its controllers: two wheel plants, four servo plants (base, shoulder, elbow,
+// gripper) and the base pose.  Inputs are actuator commands, outputs are what sensors read, so a
+// user can close the loop with a controller of their own (C++ or Python).
+//
+//   inputs   wheel voltages u_R, u_L [V]; servo commands (the servo plant's input unit)
+//   outputs  wheel speeds phi_R, phi_L [rad/s]; servo angles [rad]; pose (x, y, theta, heading);
+//            body twist (v, w) averaged over the last step
+//
+// Per step: each wheel advances by ZOH and yields its exact angle increment; eq. 4 turns the mean
+// wheel speeds into (v, w); the exact arc advances the pose, accumulated in compensated sums
+// (kinematics::PoseIntegrator) so that a float build keeps millimetres over tens of metres.  The heading is therefore exact for the
+// held voltages, and the position is second-order accurate in dt.
+// A non-finite input is not applied: the plant holds its last valid inputs, sets
+// kFaultNonFiniteInput in the returned flags and in faults(), and never propagates the NaN.
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+
+#include "mobarm/core/error.hpp"
+#include "mobarm/kinematics/diff_drive.hpp"
+#include "mobarm/robot/servo_plant.hpp"
+#include "mobarm/robot/wheel_plant.hpp"
+
+namespace mobarm::robot {
+
+inline constexpr int kServos = 4;  ///< base (theta1), shoulder (theta2), elbow (theta3), gripper
+
+/// Fault flags (bit mask), shared by RobotPlant and MobileManipulator.
+enum Fault : std::uint32_t {
+  kFaultNone = 0,
+  kFaultNonFiniteInput = 1u << 0,   ///< a step input was NaN or inf; the last valid one was held
+  kFaultToolPointUnavailable = 1u << 1,  ///< the four-bar could not be assembled at the measured angles
+  kFaultNonFiniteState = 1u << 2,   ///< a state left the finite range; outputs are frozen
+};
+
+template <typename Scalar>
+struct PlantInputs {
+  Scalar voltage_right = 0;                 ///< [V]
+  Scalar voltage_left = 0;                  ///< [V]
+  std::array<Scalar, kServos> servo_command{};  ///< servo plant input
+};
+
+template <typename Scalar>
+struct PlantOutputs {
+  Scalar wheel_speed_right = 0;             ///< [rad/s]
+  Scalar wheel_speed_left = 0;              ///< [rad/s]
+  std::array<Scalar, kServos> joint_angle{};  ///< servo angles [rad]
+  kinematics::Pose<Scalar> pose;
+  kinematics::BodyTwist<Scalar> twist;      ///< mean over the last step
+};
+
+struct RobotPlantParameters {
+  double dt = 1e-4;  ///< [s]
+  kinematics::DiffDriveParameters drive;
+  WheelPlantParameters wheel;
+  ServoPlantParameters servo;
+
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    checks.positive("dt", dt).merge(drive.validate()).merge(wheel.validate()).merge(servo.validate());
+    return checks.result();
+  }
+};
+
+template <typename ScalarT, class ServoT = ServoPlant<ScalarT>>
+class RobotPlant {
+ public:
+  using Scalar = ScalarT;
+  using Servo = ServoT;
+  using Inputs = PlantInputs<Scalar>;
+  using Outputs = PlantOutputs<Scalar>;
+  using Pose = kinematics::Pose<Scalar>;
+
+  [[nodiscard]] static Expected<RobotPlant> create(const RobotPlantParameters& p) noexcept {
+    if (auto e = p.validate()) return *e;
+    auto wheel = WheelPlant<Scalar>::create(p.wheel, p.dt);
+    if (!wheel) return wheel.error();
+    auto servo = Servo::create(p.servo, p.dt);
+    if (!servo) return servo.error();
+    auto drive = kinematics::DiffDrive<Scalar>::create(p.drive);
+    if (!drive) return drive.error();
+    return RobotPlant(p.dt, wheel.value(), servo.value(), drive.value());
+  }
+#if MOBARM_HAS_EXCEPTIONS
+  explicit RobotPlant(const RobotPlantParameters& p = {}) : RobotPlant(value_or_throw(create(p))) {}
+#endif
+
+  /// Sensor readings at the current tick (before step()).
+  [[nodiscard]] const Outputs& outputs() const noexcept { return outputs_; }
+
+  /// Applies `in` for one step.  Returns the faults raised by this step (0 when none).
+  std::uint32_t step(const Inputs& in) noexcept {
+    std::uint32_t raised = kFaultNone;
+    if (all_finite(in)) {
+      last_inputs_ = in;
+    } else {
+      raised |= kFaultNonFiniteInput;
+    }
+    if (frozen_) return record(raised | kFaultNonFiniteState);
+    const auto right = wheels_[0].step(last_inputs_.voltage_right);
+    const auto left = wheels_[1].step(last_inputs_.voltage_left);
+    for (int j = 0; j < kServos; ++j) servos_[j].step(last_inputs_.servo_command[j]);
+    const kinematics::WheelSpeeds<Scalar> mean{right.angle_increment / dt_, left.angle_increment / dt_};
+    const auto twist = drive_.twist(mean);
+    kinematics::PoseIntegrator<Scalar> next = pose_;
+    next.advance(twist, dt_);
+    Outputs candidate;
+    candidate.wheel_speed_right = wheels_[0].speed();
+    candidate.wheel_speed_left = wheels_[1].speed();
+    for (int j = 0; j < kServos; ++j) candidate.joint_angle[j] = servos_[j].angle();
+    candidate.pose = next.pose();
+    candidate.twist = twist;
+    if (!all_finite(candidate)) {
+      frozen_ = true;  // hold the last finite outputs rather than publish a NaN
+      return record(raised | kFaultNonFiniteState);
+    }
+    pose_ = next;
+    outputs_ = candidate;
+    return record(raised);
+  }
+
+  /// Puts the plant at rest: pose, wheels stopped, each servo holding `joint_angles` with the
+  /// steady command that keeps it there.
+  void reset(const Pose& pose, const std::array<Scalar, kServos>& joint_angles) noexcept {
+    for (auto& w : wheels_) w.reset();
+    for (int j = 0; j < kServos; ++j) {
+      servos_[j].hold(joint_angles[j]);
+      last_inputs_.servo_command[j] = servos_[j].command_for(joint_angles[j]);
+      outputs_.joint_angle[j] = joint_angles[j];
+    }
+    last_inputs_.voltage_right = last_inputs_.voltage_left = 0;
+    outputs_.wheel_speed_right = outputs_.wheel_speed_left = 0;
+    pose_.reset(pose);
+    outputs_.pose = pose_.pose();
+    outputs_.twist = {};
+    faults_ = kFaultNone;
+    frozen_ = false;
+  }
+
+  /// A disturbance: the base is displaced by (dx, dy) [m] in the world frame.
+  void push(Scalar dx, Scalar dy) noexcept {
+    pose_.translate(dx, dy);
+    outputs_.pose = pose_.pose();
+  }
+
+  /// Steady servo command for an angle (the inverse of the servo's DC gain).
+  [[nodiscard]] Scalar servo_command_for(int joint, Scalar angle) const noexcept {
+    return servos_[joint].command_for(angle);
+  }
+  [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
+  void clear_faults() noexcept { faults_ = kFaultNone; }
+  [[nodiscard]] const Inputs& applied_inputs() const noexcept { return last_inputs_; }
+  [[nodiscard]] const kinematics::DiffDrive<Scalar>& drive() const noexcept { return drive_; }
+  [[nodiscard]] const WheelPlant<Scalar>& wheel(int side) const noexcept { return wheels_[side]; }
+  [[nodiscard]] const Servo& servo(int joint) const noexcept { return servos_[joint]; }
+  [[nodiscard]] Scalar dt() const noexcept { return dt_; }
+
+ private:
+  RobotPlant(double dt, const WheelPlant<Scalar>& wheel, const Servo& servo,
+             const kinematics::DiffDrive<Scalar>& drive) noexcept
+      : dt_(static_cast<Scalar>(dt)),
+        wheels_{wheel, wheel},
+        servos_{servo, servo, servo, servo},
+        drive_(drive) {}
+
+  static bool all_finite(const Inputs& in) noexcept {
+    bool ok = std::isfinite(in.voltage_right) && std::isfinite(in.voltage_left);
+    for (Scalar c : in.servo_command) ok = ok && std::isfinite(c);
+    return ok;
+  }
+  static bool all_finite(const Outputs& o) noexcept {
+    bool ok = std::isfinite(o.wheel_speed_right) && std::isfinite(o.wheel_speed_left) &&
+              std::isfinite(o.pose.x) && std::isfinite(o.pose.y) && std::isfinite(o.pose.heading);
+    for (Scalar a : o.joint_angle) ok = ok && std::isfinite(a);
+    return ok;
+  }
+  std::uint32_t record(std::uint32_t raised) noexcept {
+    faults_ |= raised;
+    return raised;
+  }
+
+  Scalar dt_;
+  std::array<WheelPlant<Scalar>, 2> wheels_;  // right, left
+  std::array<Servo, kServos> servos_;
+  kinematics::DiffDrive<Scalar> drive_;
+  Inputs last_inputs_{};
+  kinematics::PoseIntegrator<Scalar> pose_{};
+  Outputs outputs_{};
+  std::uint32_t faults_ = kFaultNone;
+  bool frozen_ = false;
+};
+
+}  // namespace mobarm::robot

@@ -1,0 +1,96 @@
+#pragma once
+// A scenario is data: the robot's parameters, the waypoints (the first is the start), the arm
+// targets (arm frame, visited in order after the switch), the pushes and the duration.  The two
+// presets of MODEL.md section 13 are `paper` and `battery`.
+
+#include <array>
+#include <cmath>
+#include <optional>
+#include <string_view>
+
+#include "mobarm/control/base_controller.hpp"
+#include "mobarm/core/error.hpp"
+#include "mobarm/core/static_vector.hpp"
+#include "mobarm/robot/parameters.hpp"
+
+namespace mobarm::robot {
+
+inline constexpr std::size_t kMaxArmTargets = 16;
+inline constexpr std::size_t kMaxPushes = 16;
+
+struct ArmTarget {
+  double x = 0.0;  ///< tool point in the arm frame [m]
+  double y = 0.0;  ///< [m]
+  double z = 0.0;  ///< [m]
+  double gripper_rad = std::numeric_limits<double>::quiet_NaN();  ///< NaN: gripper_home_rad
+};
+
+/// A disturbance (MODEL.md Q7): at time_s the base is displaced by (dx, dy) in the world frame.
+struct Push {
+  double time_s = 0.0;
+  double dx_m = 0.0;
+  double dy_m = 0.0;
+};
+
+struct Scenario {
+  const char* name = "custom";
+  RobotParameters robot;
+  control::WaypointList waypoints;
+  double initial_heading_rad = 0.0;
+  StaticVector<ArmTarget, kMaxArmTargets> arm_targets;
+  StaticVector<Push, kMaxPushes> pushes;
+  double duration_s = 0.0;
+
+  /// Everything but the targets' reachability (MobileManipulator::create checks that with IK).
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    checks.merge(robot.validate()).merge(control::validate_waypoints(waypoints));
+    checks.finite("initial_heading_rad", initial_heading_rad).positive("duration_s", duration_s);
+    if (arm_targets.overflowed())
+      checks.fail(Error{ErrorCode::kExceedsCapacity, "arm_targets", double(kMaxArmTargets + 1), double(kMaxArmTargets)});
+    if (pushes.overflowed())
+      checks.fail(Error{ErrorCode::kExceedsCapacity, "pushes", double(kMaxPushes + 1), double(kMaxPushes)});
+    for (const auto& t : arm_targets) {
+      checks.finite("arm_targets[].x", t.x).finite("arm_targets[].y", t.y).finite("arm_targets[].z", t.z);
+      if (!std::isnan(t.gripper_rad)) checks.finite("arm_targets[].gripper_rad", t.gripper_rad);
+    }
+    for (const auto& p : pushes)
+      checks.non_negative("pushes[].time_s", p.time_s).finite("pushes[].dx_m", p.dx_m).finite("pushes[].dy_m", p.dy_m);
+    return checks.result();
+  }
+};
+
+/// Table 2 and Table 3 as printed (MODEL.md section 13 `paper`): DEFAULT arm set, servo reading
+/// (b), no voltage limit, v_max chosen so that the base comes to rest at 95 s +- 5 s, pushes of
+/// +1 m along X_I at 10 s and 100 s.
+[[nodiscard]] inline Scenario paper_scenario() noexcept {
+  Scenario s;
+  s.name = "paper";
+  s.robot.base.v_max = 0.4;
+  s.waypoints = {{0, 0}, {2, 3}, {10, 3}, {12, 2}, {10, 1}, {2, 1}, {0, 2}};
+  s.arm_targets = {{0.100, 0.050, 0.100}, {0.080, 0.070, 0.020}, {0.020, 0.100, 0.050}};
+  s.pushes = {{10.0, 1.0, 0.0}, {100.0, 1.0, 0.0}};
+  s.duration_s = 120.0;
+  return s;
+}
+
+/// `battery`: the paper scenario with |u| <= 8.4 V, anti-windup, wheel references scaled to
+/// 0.9 K_s u_max, and the Q1 default v_max = 0.2 m/s.  It arrives later than the paper's 95 s.
+[[nodiscard]] inline Scenario battery_scenario() noexcept {
+  Scenario s = paper_scenario();
+  s.name = "battery";
+  s.robot.voltage_limit_v = 8.4;
+  s.robot.base.v_max = 0.2;
+  s.duration_s = 200.0;
+  return s;
+}
+
+inline constexpr std::array<std::string_view, 2> kScenarioNames{"paper", "battery"};
+
+[[nodiscard]] inline std::optional<Scenario> scenario_by_name(std::string_view name) noexcept {
+  if (name == "paper") return paper_scenario();
+  if (name == "battery") return battery_scenario();
+  return std::nullopt;
+}
+
+}  // namespace mobarm::robot
