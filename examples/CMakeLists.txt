@@ -10,3 +10,13 @@ add_test(NAME readme_quickstart_matches_example
           -DSNIPPET=${CMAKE_CURRENT_SOURCE_DIR}/quickstart.cpp
           -P ${CMAKE_CURRENT_SOURCE_DIR}/readme_contains.cmake)
 set_tests_properties(readme_quickstart_matches_example PROPERTIES LABELS "unit;example")
+
+# The firmware loop: float, no exceptions, no RTTI, Eigen forbidden to allocate.  NDEBUG is undone
+# so that Eigen's EIGEN_NO_MALLOC check is live and any heap use would abort the run.
+add_executable(firmware_loop firmware_loop.cpp)
+target_link_libraries(firmware_loop PRIVATE mobarm::mobarm mobarm_warnings)
+target_compile_options(firmware_loop PRIVATE -fno-exceptions -fno-rtti -UNDEBUG)
+target_compile_definitions(firmware_loop PRIVATE EIGEN_NO_MALLOC)
+add_test(NAME example_firmware_loop COMMAND firmware_loop)
+set_tests_properties(example_firmware_loop PROPERTIES LABELS "unit;example;firmware"
+  PASS_REGULAR_EXPRESSION "configuration rejected: arm_targets\\[0\\].*targets reached: 3, faults 0x0")

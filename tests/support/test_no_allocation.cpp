@@ -66,3 +66,22 @@ TEST_CASE("plant steps allocate nothing over 1e6 steps", "[realtime][allocation]
   CHECK(count == 0);
   CHECK(std::isfinite(sink));
 }
+
+#include "mobarm/robot/mobile_manipulator.hpp"
+
+TEST_CASE("the closed loop allocates nothing over the whole paper scenario", "[realtime][allocation]") {
+  const auto scenario = mobarm::robot::paper_scenario();
+  mobarm::robot::MobileManipulator<double> robot(scenario);
+  mobarm::robot::MobileManipulator<float, mobarm::robot::ServoPlantPade<float, 3>> pade(scenario);
+  const auto ticks = std::llround(scenario.duration_s / scenario.robot.plant.dt);
+  double sink = 0.0;
+  const long count = allocations_during([&] {
+    for (long long k = 0; k < ticks; ++k) {
+      sink += robot.step().x;
+      sink += static_cast<double>(pade.step().x);
+    }
+  });
+  CHECK(count == 0);
+  CHECK(robot.last().mode == mobarm::control::Mode::kDone);
+  CHECK(std::isfinite(sink));
+}
