@@ -11,6 +11,7 @@ set(MOBARM_IS_TOP_LEVEL ${PROJECT_IS_TOP_LEVEL})
 option(MOBARM_BUILD_TESTS "Build the Catch2 test suite" ${MOBARM_IS_TOP_LEVEL})
 option(MOBARM_BUILD_BENCHMARKS "Build the benchmarks (ctest label bench)" ${MOBARM_IS_TOP_LEVEL})
 option(MOBARM_BUILD_APPS "Build the demo application" ${MOBARM_IS_TOP_LEVEL})
+option(MOBARM_BUILD_PYTHON "Build the Python extension mobarm._core (pybind11)" OFF)
 option(MOBARM_WARNINGS_AS_ERRORS "Treat warnings as errors in mobarm's own targets" ${MOBARM_IS_TOP_LEVEL})
 
 if(NOT TARGET Eigen3::Eigen)
@@ -55,6 +56,10 @@ install(FILES
 # ---------------------------------------------------------------------------------------------
 if(MOBARM_BUILD_APPS)
   add_subdirectory(src)
+endif()
+
+if(MOBARM_BUILD_PYTHON)
+  add_subdirectory(bindings)
 endif()
 
 if(MOBARM_BUILD_TESTS)

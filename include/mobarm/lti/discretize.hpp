@@ -36,58 +36,70 @@ struct DiscreteStateSpace : StateSpace<NumStates, NumInputs, NumOutputs> {
   double dt = 0.0;  ///< sample period [s]
 };
 
-template <int Nx, int Nu, int Ny>
-[[nodiscard]] Expected<DiscreteStateSpace<Nx, Nu, Ny>> c2d(const StateSpace<Nx, Nu, Ny>& sys,
-                                                           double dt,
-                                                           Discretization method,
-                                                           double prewarp_frequency = 0.0) noexcept {
+namespace detail {
+
+/// The conversion itself, for fixed-size (the core) and dynamic-size (the Python edge) matrices
+/// alike.  Writes (Ad, Bd, Cd, Dd) or returns the first error.
+template <class A, class B, class C, class D>
+[[nodiscard]] std::optional<Error> discretize(const A& a, const B& b, const C& c, const D& d, double dt,
+                                              Discretization method, double prewarp_frequency, A& ad, B& bd,
+                                              C& cd, D& dd) noexcept {
   Checks checks;
-  checks.positive("dt", dt)
-      .all_finite("A", sys.a)
-      .all_finite("B", sys.b)
-      .all_finite("C", sys.c)
-      .all_finite("D", sys.d);
+  checks.positive("dt", dt).all_finite("A", a).all_finite("B", b).all_finite("C", c).all_finite("D", d);
   if (method == Discretization::kTustin && prewarp_frequency != 0.0)
     checks.positive("prewarp_frequency", prewarp_frequency);
-  if (checks.failed()) return *checks.result();
+  if (checks.failed()) return checks.result();
 
-  DiscreteStateSpace<Nx, Nu, Ny> out;
-  out.dt = dt;
+  const Eigen::Index nx = a.rows(), nu = b.cols();
   if (method == Discretization::kZeroOrderHold) {
-    constexpr int kAug = Nx + Nu;
-    Eigen::Matrix<double, kAug, kAug> m = Eigen::Matrix<double, kAug, kAug>::Zero();
-    m.template topLeftCorner<Nx, Nx>() = sys.a * dt;
-    m.template topRightCorner<Nx, Nu>() = sys.b * dt;
-    const Eigen::Matrix<double, kAug, kAug> e = m.exp();
-    out.a = e.template topLeftCorner<Nx, Nx>();
-    out.b = e.template topRightCorner<Nx, Nu>();
-    out.c = sys.c;
-    out.d = sys.d;
+    constexpr int kNx = A::RowsAtCompileTime, kNu = B::ColsAtCompileTime;
+    constexpr int kAug = (kNx == Eigen::Dynamic || kNu == Eigen::Dynamic) ? Eigen::Dynamic : kNx + kNu;
+    using Augmented = Eigen::Matrix<double, kAug, kAug>;
+    Augmented m = Augmented::Zero(nx + nu, nx + nu);
+    m.topLeftCorner(nx, nx) = a * dt;
+    m.topRightCorner(nx, nu) = b * dt;
+    const Augmented e = m.exp();
+    ad = e.topLeftCorner(nx, nx);
+    bd = e.topRightCorner(nx, nu);
+    cd = c;
+    dd = d;
   } else {
     double h = dt;
     if (prewarp_frequency != 0.0) {
       const double half_angle = prewarp_frequency * dt / 2.0;
       if (!(half_angle < std::numbers::pi / 2.0))
-        return Error{ErrorCode::kNotLess, "prewarp_frequency", prewarp_frequency,
-                     std::numbers::pi / dt};
+        return Error{ErrorCode::kNotLess, "prewarp_frequency", prewarp_frequency, std::numbers::pi / dt};
       h = 2.0 * std::tan(half_angle) / prewarp_frequency;
     }
-    using StateMatrix = typename StateSpace<Nx, Nu, Ny>::StateMatrix;
-    const StateMatrix identity = StateMatrix::Identity();
-    const Eigen::PartialPivLU<StateMatrix> lu(identity - sys.a * (h / 2.0));
-    // A rank test on the LU factor: partial pivoting exposes an exactly singular I - A h/2.
+    const A identity = A::Identity(nx, nx);
+    const Eigen::PartialPivLU<A> lu(identity - a * (h / 2.0));
+    // Partial pivoting exposes an exactly singular I - A h/2 (a pole at s = 2/h).
     if (!std::isfinite(lu.determinant()) || lu.determinant() == 0.0)
       return Error{ErrorCode::kSingular, "I - A*dt/2", dt};
-    const StateMatrix m = lu.inverse();
-    out.a = m * (identity + sys.a * (h / 2.0));
-    out.b = m * sys.b * h;
-    out.c = sys.c * m;
-    out.d = sys.d + sys.c * m * sys.b * (h / 2.0);
+    const A m = lu.inverse();
+    ad = m * (identity + a * (h / 2.0));
+    bd = m * b * h;
+    cd = c * m;
+    dd = d + c * m * b * (h / 2.0);
   }
   // Overflow of expm for a huge |A| dt surfaces here rather than as NaN in the first step.
   Checks result;
-  result.all_finite("Ad", out.a).all_finite("Bd", out.b).all_finite("Cd", out.c).all_finite("Dd", out.d);
-  if (result.failed()) return *result.result();
+  result.all_finite("Ad", ad).all_finite("Bd", bd).all_finite("Cd", cd).all_finite("Dd", dd);
+  return result.result();
+}
+
+}  // namespace detail
+
+template <int Nx, int Nu, int Ny>
+[[nodiscard]] Expected<DiscreteStateSpace<Nx, Nu, Ny>> c2d(const StateSpace<Nx, Nu, Ny>& sys,
+                                                           double dt,
+                                                           Discretization method,
+                                                           double prewarp_frequency = 0.0) noexcept {
+  DiscreteStateSpace<Nx, Nu, Ny> out;
+  out.dt = dt;
+  if (auto e = detail::discretize(sys.a, sys.b, sys.c, sys.d, dt, method, prewarp_frequency, out.a, out.b, out.c,
+                                  out.d))
+    return *e;
   return out;
 }
 

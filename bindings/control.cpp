@@ -1,0 +1,44 @@
+// Controllers and tuning rules.
+#include <limits>
+
+#include "common.hpp"
+#include "mobarm/control/pi_controller.hpp"
+
+namespace mobarm::bindings {
+
+void bind_control(py::module_& m) {
+  using Pi = control::PiController<double>;
+  constexpr double kInf = std::numeric_limits<double>::infinity();
+  py::class_<Pi>(m, "PiController",
+                 "Discrete PI at dt [s] with output limits and conditional-integration anti-windup:\n"
+                 "u = clamp(kc e + I), I += kc dt / ti e unless clamped and e pushes further.")
+      .def(py::init([](double kc, double ti_s, double dt, double output_min, double output_max) {
+             return unwrap(Pi::create({{kc, ti_s}, dt, output_min, output_max}));
+           }),
+           py::arg("kc"), py::arg("ti_s"), py::arg("dt"), py::arg("output_min") = -kInf, py::arg("output_max") = kInf)
+      .def("step", &Pi::step, py::arg("error"), "One sample: the command for the error.")
+      .def("hold", &Pi::hold, py::arg("u"), "Sets the integrator so that zero error gives u.")
+      .def("reset", &Pi::reset)
+      .def_property_readonly("integral", &Pi::integral)
+      .def_property_readonly("saturated", &Pi::saturated);
+  m.def(
+      "modulus_optimum",
+      [](double gain, double dominant_time_constant_s, double small_time_constant_s) {
+        const auto g = unwrap(control::modulus_optimum(gain, dominant_time_constant_s, small_time_constant_s));
+        return py::make_tuple(g.kc, g.ti_s);
+      },
+      py::arg("gain"), py::arg("dominant_time_constant_s"), py::arg("small_time_constant_s"),
+      "Kessler's modulus optimum for K/((1+T1 s)(1+Ts s)): (kc = T1/(2 K Ts), ti_s = T1).");
+  m.def(
+      "simc_first_order_dead_time",
+      [](double gain, double time_constant_s, double dead_time_s, double closed_loop_time_constant_s) {
+        const auto g = unwrap(
+            control::simc_first_order_dead_time(gain, time_constant_s, dead_time_s, closed_loop_time_constant_s));
+        return py::make_tuple(g.kc, g.ti_s);
+      },
+      py::arg("gain"), py::arg("time_constant_s"), py::arg("dead_time_s"), py::arg("closed_loop_time_constant_s"),
+      "SIMC / lambda tuning for K e^{-theta s}/(1 + tau s): (kc = tau/(K(tau_c + theta)),\n"
+      "ti_s = min(tau, 4(tau_c + theta))).");
+}
+
+}  // namespace mobarm::bindings

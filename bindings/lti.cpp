@@ -1,0 +1,99 @@
+// LTI helpers with python-control / scipy.signal conventions: dynamic sizes at this edge only.
+#include <array>
+#include <string>
+
+#include "common.hpp"
+#include "mobarm/lti/delay_line.hpp"
+#include "mobarm/lti/discretize.hpp"
+#include "mobarm/lti/pade.hpp"
+#include "mobarm/lti/state_space.hpp"
+
+namespace mobarm::bindings {
+namespace {
+
+using Matrix = Eigen::MatrixXd;
+using Matrices = std::tuple<Matrix, Matrix, Matrix, Matrix>;
+
+template <int N>
+Matrices tf2ss_order(std::span<const double> num, std::span<const double> den) {
+  const auto s = unwrap(lti::tf2ss<N>(num, den));
+  return {s.a, s.b, s.c, s.d};
+}
+
+template <int... N>
+Matrices tf2ss_dispatch(std::span<const double> num, std::span<const double> den, std::integer_sequence<int, N...>) {
+  const int order = static_cast<int>(den.size()) - 1;
+  Matrices out;
+  const bool found = ((order == N + 1 ? (out = tf2ss_order<N + 1>(num, den), true) : false) || ...);
+  if (!found) throw ParameterError(Error{ErrorCode::kOutOfRange, "len(den) - 1 (order)", double(order), 1.0, 10.0});
+  return out;
+}
+
+lti::Discretization method_from(const std::string& name) {
+  if (name == "zoh") return lti::Discretization::kZeroOrderHold;
+  if (name == "tustin" || name == "bilinear") return lti::Discretization::kTustin;
+  throw py::value_error("method = '" + name + "': expected 'zoh', 'tustin' or 'bilinear'");
+}
+
+void require_shape(const Matrix& m, Eigen::Index rows, Eigen::Index cols, const char* name) {
+  if (m.rows() != rows) throw ParameterError(Error{ErrorCode::kWrongSize, name, double(m.rows()), double(rows)});
+  if (m.cols() != cols) throw ParameterError(Error{ErrorCode::kWrongSize, name, double(m.cols()), double(cols)});
+}
+
+using PyDelayLine = lti::DelayLine<double, 16384>;
+
+}  // namespace
+
+void bind_lti(py::module_& m) {
+  m.def(
+      "tf2ss",
+      [](const std::vector<double>& num, const std::vector<double>& den) {
+        return tf2ss_dispatch(num, den, std::make_integer_sequence<int, 10>{});
+      },
+      py::arg("num"), py::arg("den"),
+      "Transfer function num(s)/den(s) (highest power first, order 1..10) to controllable canonical\n"
+      "form (A, B, C, D) as float64 arrays. Raises ParameterError for den[0] = 0, an improper or\n"
+      "non-finite transfer function.");
+  m.def(
+      "c2d",
+      [](const Matrix& a, const Matrix& b, const Matrix& c, const Matrix& d, double dt, const std::string& method,
+         std::optional<double> prewarp_frequency) {
+        require_shape(a, a.rows(), a.rows(), "A (square)");
+        require_shape(b, a.rows(), b.cols(), "B rows");
+        require_shape(c, c.rows(), a.rows(), "C cols");
+        require_shape(d, c.rows(), b.cols(), "D");
+        Matrix ad(a.rows(), a.cols()), bd(b.rows(), b.cols()), cd(c.rows(), c.cols()), dd(d.rows(), d.cols());
+        throw_if(lti::detail::discretize(a, b, c, d, dt, method_from(method), prewarp_frequency.value_or(0.0), ad, bd,
+                                         cd, dd));
+        return Matrices{ad, bd, cd, dd};
+      },
+      py::arg("A"), py::arg("B"), py::arg("C"), py::arg("D"), py::arg("dt"), py::arg("method") = "zoh",
+      py::arg("prewarp_frequency") = py::none(),
+      "Continuous (A, B, C, D) to discrete at sample period dt [s]: 'zoh' through the matrix\n"
+      "exponential of [[A, B], [0, 0]] dt, or 'tustin'/'bilinear' (optional prewarp frequency\n"
+      "[rad/s]). Same realisation as scipy.signal.cont2discrete.");
+  m.def(
+      "pade",
+      [](double delay_s, int order) {
+        const auto p = unwrap(lti::pade(delay_s, order));
+        const auto n = p.numerator(), d = p.denominator();
+        return py::make_tuple(std::vector<double>(n.begin(), n.end()), std::vector<double>(d.begin(), d.end()));
+      },
+      py::arg("delay_s"), py::arg("order"),
+      "(n, n) Padé approximant of exp(-delay_s s), order 1..10: (num, den), highest power first,\n"
+      "monic denominator (the python-control / MATLAB convention).");
+  m.def(
+      "delay_samples", [](double delay_s, double dt) { return unwrap(lti::delay_samples(delay_s, dt)); },
+      py::arg("delay_s"), py::arg("dt"),
+      "Whole samples in delay_s [s] at dt [s]; raises ParameterError if the ratio is not an integer.");
+
+  py::class_<PyDelayLine>(m, "DelayLine",
+                          "Exact transport delay of round(delay_s/dt) samples on a ring buffer: y[k] = u[k-N].")
+      .def(py::init([](double delay_s, double dt) { return unwrap(PyDelayLine::create(delay_s, dt)); }),
+           py::arg("delay_s"), py::arg("dt"))
+      .def("step", &PyDelayLine::step, py::arg("u"), "Pushes u[k], returns u[k-N].")
+      .def_property_readonly("samples", &PyDelayLine::samples, "N [samples]")
+      .def("reset", &PyDelayLine::reset, py::arg("value") = 0.0);
+}
+
+}  // namespace mobarm::bindings

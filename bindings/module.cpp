@@ -1,0 +1,24 @@
+// mobarm._core: the module definition only; each layer binds itself in its own file.
+#include "common.hpp"
+
+PYBIND11_MODULE(_core, m) {
+  namespace py = pybind11;
+  m.doc() = "mobarm C++ core (private; import mobarm instead)";
+  m.attr("__version__") = MOBARM_VERSION;
+  static py::exception<mobarm::ParameterError> parameter_error(m, "ParameterError", PyExc_ValueError);
+  static py::exception<mobarm::UnreachableError> unreachable_error(m, "UnreachableError", parameter_error.ptr());
+  // Translators run newest first, so the derived type is tried before its base.
+  py::register_exception_translator([](std::exception_ptr p) {
+    try {
+      if (p) std::rethrow_exception(p);
+    } catch (const mobarm::UnreachableError& e) {
+      py::set_error(unreachable_error, e.what());
+    } catch (const mobarm::ParameterError& e) {
+      py::set_error(parameter_error, e.what());
+    }
+  });
+  mobarm::bindings::bind_lti(m);
+  mobarm::bindings::bind_kinematics(m);
+  mobarm::bindings::bind_control(m);
+  mobarm::bindings::bind_robot(m);
+}

@@ -1,0 +1,63 @@
+"""mobarm: real-time simulation core for a differential-drive base carrying a 4-DOF servo arm.
+
+The C++ core (header-only, fixed 0.1 ms step) with numpy in and out. SI units throughout.
+"""
+from ._core import (
+    ARM_PARAMETER_SETS,
+    FAULT_NON_FINITE_INPUT,
+    FAULT_NON_FINITE_STATE,
+    FAULT_TOOL_POINT_UNAVAILABLE,
+    ArmKinematics,
+    DelayLine,
+    DiffDrive,
+    MobileManipulator,
+    ParameterError,
+    PiController,
+    RobotPlant,
+    RunResult,
+    Signals,
+    UnreachableError,
+    __version__,
+    c2d,
+    delay_samples,
+    modulus_optimum,
+    pade,
+    propagate,
+    scenario_fields,
+    scenario_names,
+    simc_first_order_dead_time,
+    tf2ss,
+)
+from .result import Result, run
+from .scenario import ScenarioError, load_scenario
+
+__all__ = [
+    "ARM_PARAMETER_SETS",
+    "FAULT_NON_FINITE_INPUT",
+    "FAULT_NON_FINITE_STATE",
+    "FAULT_TOOL_POINT_UNAVAILABLE",
+    "ArmKinematics",
+    "DelayLine",
+    "DiffDrive",
+    "MobileManipulator",
+    "ParameterError",
+    "PiController",
+    "Result",
+    "RobotPlant",
+    "RunResult",
+    "ScenarioError",
+    "Signals",
+    "UnreachableError",
+    "__version__",
+    "c2d",
+    "delay_samples",
+    "load_scenario",
+    "modulus_optimum",
+    "pade",
+    "propagate",
+    "run",
+    "scenario_fields",
+    "scenario_names",
+    "simc_first_order_dead_time",
+    "tf2ss",
+]
