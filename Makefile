@@ -1,13 +1,16 @@
 # Thin driver: installs what is missing, then configures, builds and acts through CMake presets.
-#   make demo    the main job (paper scenario on the embedded defaults)
-#   make test    every test
+#   make demo    the main job: the paper scenario on the embedded defaults -> results/ (signals, figures)
+#   make test    every test (C++ through ctest, Python through pytest)
 #   make bench   the benchmarks (ctest label bench)
 SHELL := /bin/bash
-APT_PACKAGES := cmake ninja-build g++ libeigen3-dev catch2 libsundials-dev
+APT_PACKAGES := cmake ninja-build g++ libeigen3-dev catch2 libsundials-dev python3 python3-venv python3-dev
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
+VENV := .venv
+PY := $(VENV)/bin/python
+PY_PACKAGES := pybind11 scikit-build-core numpy matplotlib pillow pytest scipy control
 
-.PHONY: demo test bench deps build clean
+.PHONY: demo test bench deps build python clean
 
 deps:
 	@missing=""; for p in $(APT_PACKAGES); do \
@@ -18,17 +21,28 @@ deps:
 	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
 	fi
 
+# The virtual environment inside the repo, created only if absent.
+$(VENV)/.ready: | deps
+	@[ -x $(PY) ] || python3 -m venv $(VENV)
+	$(PY) -m pip install -q --upgrade pip
+	$(PY) -m pip install -q $(PY_PACKAGES)
+	@touch $@
+
 build: deps
 	cmake --preset $(PRESET)
 	cmake --build --preset $(PRESET)
 
-demo: build
-	./build/$(PRESET)/src/mobarm_demo
+python: $(VENV)/.ready
+	$(PY) -m pip install -q --no-build-isolation .
 
-test: build
+demo: build python
+	$(PY) -m mobarm run paper --out results --animate robot.gif
+
+test: build python
 	ctest --preset $(PRESET)
+	MOBARM_DEMO=$(CURDIR)/build/$(PRESET)/src/mobarm_demo $(PY) -m pytest -q tests/python
 
-bench: build
+bench: build python
 	ctest --preset bench
 
 clean:

@@ -1,7 +1,6 @@
 """Run results: numpy views on the C++ columns, CSV/NPZ export and a dict view."""
 from __future__ import annotations
 
-import csv
 import json
 from pathlib import Path
 from typing import Any
@@ -66,14 +65,13 @@ class Result:
         return out
 
     def to_csv(self, path: str | Path) -> Path:
+        """One row per record, one column per signal component, named with its unit; floats with
+        17 significant digits so that the CSV round-trips the doubles exactly."""
         path = Path(path)
         cols = self.columns()
-        with path.open("w", newline="") as f:
-            writer = csv.writer(f)
-            writer.writerow(cols)
-            arrays = list(cols.values())
-            for i in range(len(self)):
-                writer.writerow([repr(float(a[i])) if a.dtype.kind == "f" else int(a[i]) for a in arrays])
+        table = np.column_stack([a.astype(np.float64) for a in cols.values()]) if len(self) else np.empty((0, len(cols)))
+        formats = ["%.17g" if a.dtype.kind == "f" else "%d" for a in cols.values()]
+        np.savetxt(path, table, fmt=formats, delimiter=",", header=",".join(cols), comments="")
         return path
 
     def to_npz(self, path: str | Path) -> Path:

@@ -2,6 +2,8 @@
 // the summary the paper reports, and writes the recorded signals as CSV.
 //
 //   mobarm_demo [--scenario paper|battery] [--out DIR] [--decimation N] [--robust] [--plants]
+//               [--raw FILE]   (binary float64 rows, for bit-for-bit comparison with the Python run:
+//                               time, x, y, heading, wheel_speed[2], wheel_voltage[2], joint_angle[4], tool_arm[3])
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -91,6 +93,7 @@ int main(int argc, char** argv) {
   std::string scenario_name = "paper", out_dir = "results";
   std::size_t decimation = 100;
   bool robust = false, plants = false;
+  std::string raw_path;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
     const auto value = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
@@ -99,6 +102,7 @@ int main(int argc, char** argv) {
     else if (arg == "--decimation") decimation = std::strtoul(value().c_str(), nullptr, 10);
     else if (arg == "--robust") robust = true;
     else if (arg == "--plants") plants = true;
+    else if (arg == "--raw") raw_path = value();
     else return fail("unknown argument '" + arg + "' (use --scenario, --out, --decimation, --robust, --plants)");
   }
   auto preset = mobarm::robot::scenario_by_name(scenario_name);
@@ -128,5 +132,16 @@ int main(int argc, char** argv) {
   const std::string path = out_dir + "/" + scenario_name + "_signals.csv";
   if (!mobarm::apps::write_signals_csv(path, recorder.records())) return fail("cannot write '" + path + "': " + std::strerror(errno));
   std::printf("  signals (every %zu ticks, %zu rows): %s\n", decimation, recorder.size(), path.c_str());
+  if (!raw_path.empty()) {
+    std::FILE* f = std::fopen(raw_path.c_str(), "wb");
+    if (!f) return fail("cannot write '" + raw_path + "'");
+    for (const Record& r : recorder.records()) {
+      const double row[] = {r.time_s, r.x, r.y, r.heading, r.wheel_speed[0], r.wheel_speed[1], r.wheel_voltage[0],
+                            r.wheel_voltage[1], r.joint_angle[0], r.joint_angle[1], r.joint_angle[2], r.joint_angle[3],
+                            r.tool_arm[0], r.tool_arm[1], r.tool_arm[2]};
+      std::fwrite(row, sizeof row, 1, f);
+    }
+    if (std::fclose(f) != 0) return fail("cannot write '" + raw_path + "'");
+  }
   return 0;
 }

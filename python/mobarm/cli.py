@@ -1,0 +1,135 @@
+"""python -m mobarm / mobarm: run, verify, params, bench."""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Any, Sequence
+
+from . import _core
+from .result import Result
+from .scenario import ScenarioError, load_scenario
+
+
+def _summary_text(result: Result) -> str:
+    s, sc = result.summary, result.scenario
+    lines = [
+        f"scenario {sc['name']!r}: {s['duration_s']:.1f} s simulated, voltage limit "
+        f"{'none' if math.isinf(sc['voltage_limit_v']) else str(sc['voltage_limit_v']) + ' V'}, "
+        f"v_max {sc['base.v_max']} m/s, supervisor {'robust' if sc['supervisor.robust'] else 'paper'}",
+        f"  base at rest, arm switched on at {s['switch_time_s']:.3f} s "
+        f"(last waypoint accepted at {s['braking_time_s']:.3f} s)",
+    ]
+    for i, (err, at) in enumerate(zip(s["target_error_m"], s["target_reached_s"])):
+        lines.append(f"  arm target {i + 1}: closest {err * 1e3:.4f} mm at {at:.3f} s "
+                     f"({'reached' if err < 1e-3 else 'NOT reached'})")
+    lines.append(f"  peak wheel voltage: right {s['peak_voltage_v'][0]:.3f} V, left {s['peak_voltage_v'][1]:.3f} V")
+    x, y = s["final_position_m"]
+    lines.append(f"  final base position ({x:.4f}, {y:.4f}) m, {s['final_distance_to_goal_m']:.4f} m from the goal; "
+                 f"mode {s['final_mode']}; faults 0x{s['faults']:x}")
+    return "\n".join(lines)
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, float) and not math.isfinite(value):
+        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, dict):
+        return {k: _jsonable(v) for k, v in value.items()}
+    return value
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from . import plots  # matplotlib only when figures are made
+
+    scenario = load_scenario(args.scenario)
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    robot = _core.MobileManipulator(scenario)
+    result = Result(robot.run(decimation=args.decimation))
+    wall = time.perf_counter() - start
+    print(_summary_text(result))
+    print(f"  {len(result)} records (every {args.decimation} ticks), {wall:.2f} s wall")
+    name = scenario["name"]
+    written = [result.to_csv(out / f"{name}_signals.csv"), result.to_npz(out / f"{name}_signals.npz")]
+    summary_path = out / f"{name}_summary.json"
+    summary_path.write_text(json.dumps({"summary": _jsonable(result.summary), "scenario": _jsonable(scenario)}, indent=2))
+    written.append(summary_path)
+    written += plots.all_figures(result, out)
+    if args.animate:
+        written.append(plots.animate(result, out / args.animate))
+    print("wrote:")
+    for p in written:
+        print(f"  {p}")
+    return 0
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario)
+    print(f"{'key':36} {'value':>24}  {'unit':12} description (source)")
+    for key, unit, doc in _core.scenario_fields():
+        value = scenario[key]
+        shown = json.dumps(_jsonable(value)) if isinstance(value, (list, tuple)) else str(value)
+        if len(shown) > 24:
+            shown = shown[:21] + "..."
+        print(f"{key:36} {shown:>24}  {unit:12} {doc}")
+    return 0
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    verify = getattr(_core, "verify", None)
+    if verify is None:
+        raise ScenarioError("this build has no SUNDIALS verification (mobarm_verify); build with SUNDIALS")
+    print(verify(load_scenario(args.scenario)))
+    return 0
+
+
+def cmd_bench(args: argparse.Namespace) -> int:
+    root = Path(__file__).resolve().parents[2]
+    if not (root / "CMakePresets.json").exists() or shutil.which("ctest") is None:
+        raise ScenarioError("the benchmarks run from a source checkout: make bench")
+    return subprocess.call(["ctest", "--preset", "bench"], cwd=root)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="mobarm", description=__doc__)
+    parser.add_argument("--version", action="version", version=_core.__version__)
+    sub = parser.add_subparsers(dest="command", required=True)
+    run = sub.add_parser("run", help="run a scenario (preset or TOML file), write signals, summary and figures")
+    run.add_argument("scenario", help="paper, battery, or a .toml file")
+    run.add_argument("--out", default="results", help="output folder (default: results)")
+    run.add_argument("--decimation", type=int, default=10, help="record every N-th tick (default 10)")
+    run.add_argument("--animate", metavar="FILE.gif", help="also write an animation into the output folder")
+    run.set_defaults(func=cmd_run)
+    verify = sub.add_parser("verify", help="print the SUNDIALS verification report")
+    verify.add_argument("scenario")
+    verify.set_defaults(func=cmd_verify)
+    params = sub.add_parser("params", help="print every parameter with unit and source")
+    params.add_argument("scenario")
+    params.set_defaults(func=cmd_params)
+    bench = sub.add_parser("bench", help="run the benchmarks")
+    bench.set_defaults(func=cmd_bench)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    args = build_parser().parse_args(argv)
+    if getattr(args, "decimation", 1) is not None and getattr(args, "decimation", 1) < 1:
+        print("mobarm: error: --decimation must be >= 1", file=sys.stderr)
+        return 2
+    try:
+        return args.func(args)
+    except (ValueError, OSError) as e:  # ParameterError, UnreachableError, ScenarioError are ValueErrors
+        print(f"mobarm: error: {e}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,40 @@
+"""The package surface: version in one place, stubs that match the extension."""
+import ast
+import re
+from pathlib import Path
+
+import mobarm
+from mobarm import _core
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_version_comes_from_cmakelists():
+    cmake = (ROOT / "CMakeLists.txt").read_text()
+    assert re.search(r"project\(mobarm\s+VERSION\s+([0-9.]+)", cmake).group(1) == mobarm.__version__
+
+
+def test_stub_declares_exactly_the_extension():
+    stub = ast.parse((Path(_core.__file__).parent / "_core.pyi").read_text())
+    declared = set()
+    methods = {}
+    for node in stub.body:
+        if isinstance(node, (ast.FunctionDef, ast.ClassDef)):
+            declared.add(node.name)
+        if isinstance(node, ast.ClassDef):
+            methods[node.name] = {n.name for n in node.body if isinstance(n, ast.FunctionDef)} | {
+                n.target.id for n in node.body if isinstance(n, ast.AnnAssign)}
+        if isinstance(node, ast.AnnAssign):
+            declared.add(node.target.id)
+    public = {n for n in dir(_core) if not n.startswith("_")} | {"__version__"}
+    assert public - declared == set(), "missing from the stub"
+    assert {d for d in declared if d not in ("Matrix", "ArrayLike")} - public == set(), "stub declares extras"
+    for cls, names in methods.items():
+        obj = getattr(_core, cls)
+        for name in names - {"__init__"}:
+            assert hasattr(obj, name), f"{cls}.{name}"
+
+
+def test_all_is_importable():
+    for name in mobarm.__all__:
+        assert hasattr(mobarm, name), name

@@ -1,0 +1,136 @@
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import mobarm
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return mobarm.run("paper", decimation=100)
+
+
+def test_paper_run_reproduces_the_scenario(paper):
+    s = paper.summary
+    assert 90 < s["switch_time_s"] < 100
+    assert all(e < 1e-3 for e in s["target_error_m"])
+    assert s["final_mode"] == "done"
+    assert s["final_distance_to_goal_m"] == pytest.approx(1.0, abs=0.02)  # the 100 s push is not recovered
+    assert len(paper) == 12000
+
+
+def test_results_are_zero_copy_views(paper):
+    for name in mobarm.Result.SIGNALS:
+        a = getattr(paper, name)
+        assert not a.flags.owndata, name
+        assert not a.flags.writeable, name
+        assert a.shape[0] == len(paper)
+    assert paper.pose.shape == (len(paper), 4)
+    assert paper.as_dict()["pose"] is paper.pose
+
+
+def test_python_and_cpp_runs_are_bit_identical(paper, demo_binary, tmp_path):
+    raw = tmp_path / "paper.raw"
+    subprocess.run([str(demo_binary), "--out", str(tmp_path), "--decimation", "100", "--raw", str(raw)],
+                   check=True, capture_output=True)
+    cpp = np.fromfile(raw, dtype=np.float64).reshape(-1, 15)
+    py = np.column_stack([paper.time, paper.pose[:, [0, 1, 3]], paper.wheel_speed, paper.wheel_voltage,
+                          paper.joint_angle, paper.tool_arm])
+    assert cpp.shape == py.shape
+    assert np.array_equal(cpp.view(np.uint64), py.view(np.uint64))
+
+
+def test_step_from_python_matches_run():
+    robot = mobarm.MobileManipulator("paper")
+    for _ in range(1000):
+        s = robot.step()
+    reference = mobarm.run("paper", duration_s=0.1)
+    assert s.x == reference.pose[-1, 0] and s.time_s == reference.time[-1]
+    assert s.mode == "driving"
+
+
+def test_toml_override_round_trip(tmp_path):
+    path = tmp_path / "fast.toml"
+    path.write_text('preset = "battery"\nduration_s = 50.0\npushes = [[5.0, 0.5, 0.0]]\n[base]\nv_max = 0.25\n'
+                    '[supervisor]\nrobust = true\n')
+    scenario = mobarm.load_scenario(path)
+    assert scenario["base.v_max"] == 0.25 and scenario["supervisor.robust"] is True
+    assert scenario["voltage_limit_v"] == 8.4 and scenario["pushes"] == [[5.0, 0.5, 0.0]]
+    assert mobarm.MobileManipulator(scenario).scenario == scenario
+    again = mobarm.load_scenario("battery", duration_s=50.0, base__v_max=0.25, supervisor__robust=True,
+                                 pushes=[[5.0, 0.5, 0.0]])
+    again["name"] = scenario["name"]
+    assert again == scenario
+
+
+@pytest.mark.parametrize(
+    "text, error, message",
+    [
+        ("[base]\nvmax = 1.0\n", mobarm.ScenarioError, "unknown scenario key 'base.vmax'"),
+        ("[base]\nv_max = 'fast'\n", mobarm.ScenarioError, "'base.v_max' = 'fast'"),
+        ("[base]\nv_max = -0.1\n", mobarm.ParameterError, "base.v_max = -0.1"),
+        ("dt = 0.0\n", mobarm.ParameterError, "dt = 0"),
+        ("waypoints = [[0.0, 0.0]]\n", mobarm.ParameterError, "waypoints has 1 points"),
+        ("arm_targets = [[0.5, 0.0, 0.0]]\n", mobarm.UnreachableError, "arm_targets[0]: unreachable, triangle"),
+        ("[servo]\ndelay_s = 0.01285\n", mobarm.ParameterError, "128.5"),
+        ("[supervisor]\nrobust = 1\n", mobarm.ScenarioError, "expected true or false"),
+        ("base.law = 'zigzag'\n", mobarm.ScenarioError, "'move_to_point'"),
+        ("preset = 'moon'\n", mobarm.ScenarioError, "preset = 'moon'"),
+        ("duration_s = \n", mobarm.ScenarioError, "not valid TOML"),
+    ],
+)
+def test_bad_scenario_files(tmp_path, text, error, message):
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    with pytest.raises(error) as info:
+        mobarm.load_scenario(path)
+    assert message in str(info.value)
+
+
+def test_robot_plant_holds_on_nan():
+    plant = mobarm.RobotPlant()
+    plant.reset([0, 0, 0], [1.5, 1.5, 1.5, 1.5])
+    cmd = [plant.servo_command_for(j, 1.5) for j in range(4)]
+    for _ in range(100):
+        assert plant.step([2.0, 2.0], cmd) == 0
+    assert plant.step([float("nan"), 2.0], cmd) == mobarm.FAULT_NON_FINITE_INPUT
+    assert np.isfinite(plant.wheel_speeds).all() and plant.faults & mobarm.FAULT_NON_FINITE_INPUT
+    np.testing.assert_allclose(plant.joint_angles, 1.5, rtol=1e-12)
+
+
+def test_cli_run_writes_every_file(tmp_path):
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "mobarm", "run", "paper", "--out", str(out), "--decimation", "200",
+                           "--animate", "robot.gif"], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    for name in ["paper_signals.csv", "paper_signals.npz", "paper_summary.json", "fig13_14_wheel_speeds.png",
+                 "fig15_17_joint_angles.png", "fig18_disturbance.png", "base_path.png", "tool_path_3d.png",
+                 "robot.gif"]:
+        assert (out / name).stat().st_size > 0, name
+    data = np.load(out / "paper_signals.npz")
+    assert data["pose"].shape[1] == 4
+    header = (out / "paper_signals.csv").read_text().splitlines()[0]
+    assert header.startswith("time_s,x_m,y_m")
+
+
+@pytest.mark.parametrize("args, message", [
+    (["run", "nowhere.toml"], "cannot read scenario file"),
+    (["run", "moon"], "preset = 'moon'"),
+    (["params", "paper", "extra"], "unrecognized arguments"),
+    (["run", "paper", "--decimation", "0"], "--decimation must be >= 1"),
+])
+def test_cli_bad_input_is_one_line_and_nonzero(tmp_path, args, message):
+    done = subprocess.run([sys.executable, "-m", "mobarm", *args], capture_output=True, text=True, cwd=tmp_path)
+    assert done.returncode != 0
+    assert message in done.stderr
+    assert "Traceback" not in done.stderr
+
+
+def test_cli_params_lists_every_key_with_units():
+    done = subprocess.run([sys.executable, "-m", "mobarm", "params", "paper"], capture_output=True, text=True)
+    assert done.returncode == 0
+    for key, unit, _ in mobarm.scenario_fields():
+        assert key in done.stdout
+    assert "base.v_max" in done.stdout and "m/s" in done.stdout
