@@ -11,6 +11,7 @@ set(MOBARM_IS_TOP_LEVEL ${PROJECT_IS_TOP_LEVEL})
 option(MOBARM_BUILD_TESTS "Build the Catch2 test suite" ${MOBARM_IS_TOP_LEVEL})
 option(MOBARM_BUILD_BENCHMARKS "Build the benchmarks (ctest label bench)" ${MOBARM_IS_TOP_LEVEL})
 option(MOBARM_BUILD_APPS "Build the demo application" ${MOBARM_IS_TOP_LEVEL})
+option(MOBARM_BUILD_VERIFY "Build the SUNDIALS verification library mobarm::verify" ON)
 option(MOBARM_BUILD_PYTHON "Build the Python extension mobarm._core (pybind11)" OFF)
 option(MOBARM_WARNINGS_AS_ERRORS "Treat warnings as errors in mobarm's own targets" ${MOBARM_IS_TOP_LEVEL})
 
@@ -54,6 +55,11 @@ install(FILES
   DESTINATION ${CMAKE_INSTALL_DATADIR}/mobarm/cmake)
 
 # ---------------------------------------------------------------------------------------------
+# The SUNDIALS reference (host only; nothing on the firmware path depends on it).
+if(MOBARM_BUILD_VERIFY)
+  add_subdirectory(src/verify)
+endif()
+
 if(MOBARM_BUILD_APPS)
   add_subdirectory(src)
 endif()

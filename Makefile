@@ -36,7 +36,7 @@ python: $(VENV)/.ready
 	$(PY) -m pip install -q --no-build-isolation .
 
 demo: build python
-	$(PY) -m mobarm run paper --out results --animate robot.gif
+	$(PY) -m mobarm run paper --out results --animate robot.gif --verify
 
 test: build python
 	ctest --preset $(PRESET)

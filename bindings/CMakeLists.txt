@@ -6,8 +6,9 @@ pybind11_add_module(_core MODULE WITH_SOABI
   lti.cpp
   kinematics.cpp
   control.cpp
-  robot.cpp)
-target_link_libraries(_core PRIVATE mobarm::mobarm mobarm_warnings)
+  robot.cpp
+  verify.cpp)
+target_link_libraries(_core PRIVATE mobarm::mobarm mobarm::verify mobarm_warnings)
 # The version comes from project(); scikit-build-core passes the same one as SKBUILD_PROJECT_VERSION.
 target_compile_definitions(_core PRIVATE MOBARM_VERSION="${PROJECT_VERSION}")
 install(TARGETS _core LIBRARY DESTINATION mobarm COMPONENT python)

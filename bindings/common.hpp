@@ -6,6 +6,7 @@
 #include <pybind11/stl.h>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/robot/scenario.hpp"
 
 namespace mobarm::bindings {
 
@@ -15,6 +16,9 @@ void bind_lti(py::module_& m);
 void bind_kinematics(py::module_& m);
 void bind_control(py::module_& m);
 void bind_robot(py::module_& m);
+void bind_verify(py::module_& m);
+/// The scenario argument every robot-level binding takes: a preset name or a scenario dict.
+robot::Scenario scenario_arg(const py::object& scenario);
 
 /// A C++ Expected as a Python value, or the error as mobarm.ParameterError / UnreachableError.
 template <class T>

@@ -45,6 +45,8 @@ const std::vector<Field>& fields() {
       {"initial_heading_rad", "rad", "heading at the first waypoint (MODEL.md s8: 0, assumed)", Kind::kReal,
        MOBARM_AT(s.initial_heading_rad)},
       {"dt", "s", "fixed step (Table 1)", Kind::kReal, MOBARM_AT(s.robot.plant.dt)},
+      {"discretization", "", "plants discretized by zoh (exact, default) or tustin", Kind::kEnum,
+       MOBARM_AT(s.robot.plant.discretization), {"zoh", "tustin"}},
       {"voltage_limit_v", "V", "|u| limit of the wheel voltages; inf = none (Q3)", Kind::kReal,
        MOBARM_AT(s.robot.voltage_limit_v)},
       {"wheel_reference_margin", "1", "wheel references <= margin K_s u_max (Q1)", Kind::kReal,
@@ -286,17 +288,6 @@ Scenario from_dict(const py::dict& d) {
   return s;
 }
 
-Scenario scenario_arg(const py::object& scenario) {
-  if (py::isinstance<py::str>(scenario)) {
-    const auto name = scenario.cast<std::string>();
-    auto preset = robot::scenario_by_name(name);
-    if (!preset) throw py::value_error("scenario = '" + name + "': expected 'paper', 'battery' or a dict");
-    return *preset;
-  }
-  if (!py::isinstance<py::dict>(scenario)) throw py::value_error("scenario: expected a preset name or a dict");
-  return from_dict(scenario.cast<py::dict>());
-}
-
 // ---------------------------------------------------------------------------------------------
 // Run results: one contiguous column per signal, (N,) or (N, k) float64 row-major.
 struct Columns {
@@ -381,6 +372,18 @@ py::dict summary_dict(const robot::RunSummary& r) {
 }
 
 }  // namespace
+
+robot::Scenario scenario_arg(const py::object& scenario) {
+  if (py::isinstance<py::str>(scenario)) {
+    const auto name = scenario.cast<std::string>();
+    auto preset = robot::scenario_by_name(name);
+    if (!preset) throw py::value_error("scenario = '" + name + "': expected 'paper', 'battery' or a dict");
+    return *preset;
+  }
+  if (!py::isinstance<py::dict>(scenario)) throw py::value_error("scenario: expected a preset name or a dict");
+  return from_dict(scenario.cast<py::dict>());
+}
+
 
 void bind_robot(py::module_& m) {
   m.def("scenario_dict", [](const std::string& name) { return to_dict(scenario_arg(py::str(name))); },

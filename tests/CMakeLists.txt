@@ -11,7 +11,11 @@ function(mobarm_add_test)
   add_executable(${T_NAME} ${T_SOURCES} $<TARGET_OBJECTS:mobarm_catch_main>)
   target_link_libraries(${T_NAME} PRIVATE mobarm::mobarm mobarm_warnings Catch2::Catch2 ${T_LIBRARIES})
   target_include_directories(${T_NAME} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
-  catch_discover_tests(${T_NAME} TEST_PREFIX "${T_NAME}: " PROPERTIES LABELS "unit;${T_LABELS}")
+  # One label per test: Catch's discovery script cannot pass a list as a property value.
+  if(NOT T_LABELS)
+    set(T_LABELS unit)
+  endif()
+  catch_discover_tests(${T_NAME} TEST_PREFIX "${T_NAME}: " PROPERTIES LABELS ${T_LABELS})
 endfunction()
 
 mobarm_add_test(NAME test_lti SOURCES
@@ -45,3 +49,7 @@ add_test(NAME install_and_consume
     -DGENERATOR=${CMAKE_GENERATOR}
     -P ${CMAKE_CURRENT_SOURCE_DIR}/support/install_and_consume.cmake)
 set_tests_properties(install_and_consume PROPERTIES LABELS "unit;install" TIMEOUT 600)
+
+if(TARGET mobarm_verify)
+  mobarm_add_test(NAME test_verify SOURCES verify/test_verification.cpp LABELS verify LIBRARIES mobarm::verify)
+endif()

@@ -27,6 +27,7 @@ from ._core import (
     scenario_names,
     simc_first_order_dead_time,
     tf2ss,
+    verify,
 )
 from .result import Result, run
 from .scenario import ScenarioError, load_scenario
@@ -60,4 +61,5 @@ __all__ = [
     "scenario_names",
     "simc_first_order_dead_time",
     "tf2ss",
+    "verify",
 ]

@@ -65,6 +65,12 @@ def cmd_run(args: argparse.Namespace) -> int:
     written += plots.all_figures(result, out)
     if args.animate:
         written.append(plots.animate(result, out / args.animate))
+    if args.verify:
+        report = _core.verify(scenario)
+        path = out / f"{name}_verification.txt"
+        path.write_text(report)
+        print("\n" + report)
+        written.append(path)
     print("wrote:")
     for p in written:
         print(f"  {p}")
@@ -84,10 +90,7 @@ def cmd_params(args: argparse.Namespace) -> int:
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    verify = getattr(_core, "verify", None)
-    if verify is None:
-        raise ScenarioError("this build has no SUNDIALS verification (mobarm_verify); build with SUNDIALS")
-    print(verify(load_scenario(args.scenario)))
+    print(_core.verify(load_scenario(args.scenario)))
     return 0
 
 
@@ -107,6 +110,7 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="results", help="output folder (default: results)")
     run.add_argument("--decimation", type=int, default=10, help="record every N-th tick (default 10)")
     run.add_argument("--animate", metavar="FILE.gif", help="also write an animation into the output folder")
+    run.add_argument("--verify", action="store_true", help="also run the SUNDIALS verification and print its report")
     run.set_defaults(func=cmd_run)
     verify = sub.add_parser("verify", help="print the SUNDIALS verification report")
     verify.add_argument("scenario")

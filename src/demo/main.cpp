@@ -2,6 +2,7 @@
 // the summary the paper reports, and writes the recorded signals as CSV.
 //
 //   mobarm_demo [--scenario paper|battery] [--out DIR] [--decimation N] [--robust] [--plants]
+//               [--verify]     (then prints the SUNDIALS verification report)
 //               [--raw FILE]   (binary float64 rows, for bit-for-bit comparison with the Python run:
 //                               time, x, y, heading, wheel_speed[2], wheel_voltage[2], joint_angle[4], tool_arm[3])
 #include <cerrno>
@@ -21,6 +22,7 @@
 #include "mobarm/robot/scenario.hpp"
 #include "mobarm/robot/servo_plant.hpp"
 #include "mobarm/robot/wheel_plant.hpp"
+#include "mobarm/verify/verification.hpp"
 #include "signals_csv.hpp"
 
 namespace {
@@ -92,7 +94,7 @@ void print_summary(const Scenario& s, const RunSummary& r, double wall_s, std::s
 int main(int argc, char** argv) {
   std::string scenario_name = "paper", out_dir = "results";
   std::size_t decimation = 100;
-  bool robust = false, plants = false;
+  bool robust = false, plants = false, verify = false;
   std::string raw_path;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
@@ -102,6 +104,7 @@ int main(int argc, char** argv) {
     else if (arg == "--decimation") decimation = std::strtoul(value().c_str(), nullptr, 10);
     else if (arg == "--robust") robust = true;
     else if (arg == "--plants") plants = true;
+    else if (arg == "--verify") verify = true;
     else if (arg == "--raw") raw_path = value();
     else return fail("unknown argument '" + arg + "' (use --scenario, --out, --decimation, --robust, --plants)");
   }
@@ -143,5 +146,6 @@ int main(int argc, char** argv) {
     }
     if (std::fclose(f) != 0) return fail("cannot write '" + raw_path + "'");
   }
+  if (verify) std::printf("\n%s", mobarm::verify::full_report(scenario).c_str());
   return 0;
 }

@@ -100,21 +100,24 @@ class BaseController {
     return BaseController(p, waypoints);
   }
 
-  /// The twist toward the current waypoint; accepts waypoints on the way.  At the last waypoint,
-  /// arrived() tells whether the pose is inside the final radius.
+  /// Accepts waypoints reached from `q` and returns the twist toward the current one.  At the last
+  /// waypoint, arrived() tells whether the pose is inside the final radius.
   Twist command(const Pose& q) noexcept {
-    Scalar dx = 0, dy = 0, rho = 0;
-    for (;;) {
-      dx = goals_x_[index_] - q.x;
-      dy = goals_y_[index_] - q.y;
-      rho = std::hypot(dx, dy);
-      if (index_ + 1 < count_ && rho < accept_) {
-        ++index_;
-        continue;
-      }
-      break;
-    }
-    arrived_ = (index_ + 1 == count_) && rho < accept_final_;
+    advance(q);
+    return twist_toward(q);
+  }
+
+  /// The waypoint logic alone: moves past every waypoint `q` is inside, updates arrived().
+  void advance(const Pose& q) noexcept {
+    while (index_ + 1 < count_ && distance_to(index_, q) < accept_) ++index_;
+    arrived_ = (index_ + 1 == count_) && distance_to(index_, q) < accept_final_;
+  }
+
+  /// The control law toward the current waypoint, without touching the sequencing: a pure function
+  /// of the pose, also usable inside a continuous-time right-hand side.
+  [[nodiscard]] Twist twist_toward(const Pose& q) const noexcept {
+    const Scalar dx = goals_x_[index_] - q.x, dy = goals_y_[index_] - q.y;
+    const Scalar rho = std::hypot(dx, dy);
     const Scalar bearing = std::atan2(dy, dx);
     const Scalar alpha = kinematics::wrap_angle(bearing - q.theta);
     if (law_ == BaseControlLaw::kMoveToPoint) {
@@ -126,10 +129,12 @@ class BaseController {
             std::clamp(polar_k_alpha_ * alpha + polar_k_beta_ * beta, -omega_max_, omega_max_)};
   }
 
-  /// Distance [m] from `q` to the last waypoint.
-  [[nodiscard]] Scalar distance_to_final(const Pose& q) const noexcept {
-    return std::hypot(goals_x_[count_ - 1] - q.x, goals_y_[count_ - 1] - q.y);
+  [[nodiscard]] Scalar distance_to(std::size_t i, const Pose& q) const noexcept {
+    return std::hypot(goals_x_[i] - q.x, goals_y_[i] - q.y);
   }
+
+  /// Distance [m] from `q` to the last waypoint.
+  [[nodiscard]] Scalar distance_to_final(const Pose& q) const noexcept { return distance_to(count_ - 1, q); }
   [[nodiscard]] bool arrived() const noexcept { return arrived_; }
   /// Index of the waypoint being steered to (1 .. count - 1).
   [[nodiscard]] std::size_t waypoint_index() const noexcept { return index_; }

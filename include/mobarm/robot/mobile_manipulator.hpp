@@ -18,6 +18,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <utility>
 
 #include "mobarm/control/base_controller.hpp"
 #include "mobarm/control/pi_controller.hpp"
@@ -56,21 +57,34 @@ struct Signals {
   std::uint32_t faults = kFaultNone;  ///< Fault bits raised so far
 };
 
-template <typename ScalarT, class ServoT = ServoPlant<ScalarT>>
+/// `PlantT` is RobotPlant (the fixed-step core) unless a verification substitutes a plant with the
+/// same interface (verify::SampledDataPlant integrates the continuous plants with SUNDIALS).
+template <typename ScalarT, class ServoT = ServoPlant<ScalarT>, class PlantT = RobotPlant<ScalarT, ServoT>>
 class MobileManipulator {
  public:
   using Scalar = ScalarT;
-  using Plant = RobotPlant<Scalar, ServoT>;
+  using Plant = PlantT;
   using Pose = kinematics::Pose<Scalar>;
   using Angles = kinematics::ArmAngles<Scalar>;
   using Record = Signals<Scalar>;
 
+  /// The plant parameters in force: reading (a) runs the servo at unit gain.
+  [[nodiscard]] static RobotPlantParameters plant_parameters(const Scenario& s) noexcept {
+    RobotPlantParameters p = s.robot.plant;
+    if (s.robot.servo_reading == ServoReading::kUnitGain) p.servo.gain = 1.0;
+    return p;
+  }
+
   [[nodiscard]] static Expected<MobileManipulator> create(const Scenario& s) noexcept {
     if (auto e = s.validate()) return *e;
-    RobotPlantParameters plant_parameters = s.robot.plant;
-    if (s.robot.servo_reading == ServoReading::kUnitGain) plant_parameters.servo.gain = 1.0;
-    auto plant = Plant::create(plant_parameters);
+    auto plant = Plant::create(plant_parameters(s));
     if (!plant) return plant.error();
+    return create(s, std::move(plant).value());
+  }
+
+  /// With a plant built by the caller (from plant_parameters(s)).
+  [[nodiscard]] static Expected<MobileManipulator> create(const Scenario& s, Plant plant) noexcept {
+    if (auto e = s.validate()) return *e;
     auto arm = kinematics::ArmKinematics<Scalar>::create(s.robot.arm);
     if (!arm) return arm.error();
     auto base = control::BaseController<Scalar>::create(s.robot.base, s.waypoints);
@@ -87,7 +101,7 @@ class MobileManipulator {
     auto servo_pi = control::PiController<Scalar>::create({servo_gains.value(), s.robot.plant.dt});
     if (!servo_pi) return servo_pi.error();
 
-    MobileManipulator m(s, plant.value(), arm.value(), base.value(), supervisor.value(), wheel_pi.value(),
+    MobileManipulator m(s, std::move(plant), arm.value(), base.value(), supervisor.value(), wheel_pi.value(),
                         servo_pi.value());
     // Every target must be reachable: the setpoints are the IK of each, computed once here.
     static constexpr const char* kTargetNames[kMaxArmTargets] = {
@@ -112,7 +126,7 @@ class MobileManipulator {
     m.home_.theta3_0 = Scalar(home[2]);
     m.home_.theta3 = m.arm_.servo_from_elbow(m.home_.theta2, m.home_.theta3_0).value();
     m.reset();
-    return m;
+    return Expected<MobileManipulator>(std::move(m));
   }
 #if MOBARM_HAS_EXCEPTIONS
   explicit MobileManipulator(const Scenario& s) : MobileManipulator(value_or_throw(create(s))) {}
@@ -238,11 +252,11 @@ class MobileManipulator {
   [[nodiscard]] double wheel_speed_limit() const noexcept { return static_cast<double>(wheel_speed_limit_); }
 
  private:
-  MobileManipulator(const Scenario& s, const Plant& plant, const kinematics::ArmKinematics<Scalar>& arm,
+  MobileManipulator(const Scenario& s, Plant&& plant, const kinematics::ArmKinematics<Scalar>& arm,
                     const control::BaseController<Scalar>& base, const control::Supervisor<Scalar>& supervisor,
                     const control::PiController<Scalar>& wheel_pi, const control::PiController<Scalar>& servo_pi) noexcept
       : dt_(s.robot.plant.dt),
-        plant_(plant),
+        plant_(std::move(plant)),
         arm_(arm),
         base_(base),
         base_initial_(base),

@@ -53,6 +53,8 @@ struct PlantOutputs {
 
 struct RobotPlantParameters {
   double dt = 1e-4;  ///< [s]
+  /// ZOH is exact for held inputs (default); Tustin is offered for comparison with other tools.
+  lti::Discretization discretization = lti::Discretization::kZeroOrderHold;
   kinematics::DiffDriveParameters drive;
   WheelPlantParameters wheel;
   ServoPlantParameters servo;
@@ -75,9 +77,9 @@ class RobotPlant {
 
   [[nodiscard]] static Expected<RobotPlant> create(const RobotPlantParameters& p) noexcept {
     if (auto e = p.validate()) return *e;
-    auto wheel = WheelPlant<Scalar>::create(p.wheel, p.dt);
+    auto wheel = WheelPlant<Scalar>::create(p.wheel, p.dt, p.discretization);
     if (!wheel) return wheel.error();
-    auto servo = Servo::create(p.servo, p.dt);
+    auto servo = Servo::create(p.servo, p.dt, p.discretization);
     if (!servo) return servo.error();
     auto drive = kinematics::DiffDrive<Scalar>::create(p.drive);
     if (!drive) return drive.error();

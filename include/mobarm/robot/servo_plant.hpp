@@ -78,7 +78,9 @@ class ServoPlant : public lti::Series<lti::DiscretePlant<ScalarT, 1, 1, 1>, lti:
   using Delay = lti::DelayLine<Scalar, Capacity>;
   using lti::Series<Lag, Delay>::Series;
 
-  [[nodiscard]] static Expected<ServoPlant> create(const ServoPlantParameters& p, double dt) noexcept;
+  [[nodiscard]] static Expected<ServoPlant> create(
+      const ServoPlantParameters& p, double dt,
+      lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept;
 
   [[nodiscard]] Scalar angle() const noexcept {
     return delay().samples() == 0 ? (lag().c() * lag().state())(0) : delay().front();
@@ -106,10 +108,12 @@ class ServoPlantPade : public lti::DiscretePlant<ScalarT, 1 + PadeOrder, 1, 1> {
   using Base = lti::DiscretePlant<Scalar, 1 + PadeOrder, 1, 1>;
   explicit ServoPlantPade(const Base& plant) noexcept : Base(plant) {}
 
-  [[nodiscard]] static Expected<ServoPlantPade> create(const ServoPlantParameters& p, double dt) noexcept {
+  [[nodiscard]] static Expected<ServoPlantPade> create(
+      const ServoPlantParameters& p, double dt,
+      lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
     auto model = servo_pade_model<PadeOrder>(p);
     if (!model) return model.error();
-    auto plant = Base::create(model.value(), dt);
+    auto plant = Base::create(model.value(), dt, method);
     if (!plant) return plant.error();
     return ServoPlantPade(plant.value());
   }
@@ -131,10 +135,11 @@ class ServoPlantPade : public lti::DiscretePlant<ScalarT, 1 + PadeOrder, 1, 1> {
 
 template <typename ScalarT, std::size_t Capacity>
 Expected<ServoPlant<ScalarT, Capacity>> ServoPlant<ScalarT, Capacity>::create(const ServoPlantParameters& p,
-                                                                             double dt) noexcept {
+                                                                             double dt,
+                                                                             lti::Discretization method) noexcept {
   auto lag_model = servo_lag_model(p);
   if (!lag_model) return lag_model.error();
-  auto lag = Lag::create(lag_model.value(), dt);
+  auto lag = Lag::create(lag_model.value(), dt, method);
   if (!lag) return lag.error();
   auto samples = lti::delay_samples(p.delay_s, dt);
   auto delay = samples ? Delay::create(samples.value()) : Expected<Delay>(samples.error());

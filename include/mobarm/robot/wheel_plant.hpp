@@ -52,8 +52,9 @@ struct WheelPlantParameters {
 ///
 ///     speed[k] = C x[k],   x[k+1] = Ad x[k] + Bd u[k],   dphi[k] = g x[k] + h u[k] = int_k^{k+1} speed dt
 ///
-/// (g, h) is the last row of the ZOH of G augmented with the integrator phi' = speed, so the
-/// increment is exact for the held voltage: the odometry (eq. 4 with the mean speeds dphi / dt) then
+/// (g, h) is the last row of the ZOH of G augmented with the integrator phi' = speed (the matching
+/// row of the Tustin discretization when that is chosen), so the increment is exact for the held
+/// voltage: the odometry (eq. 4 with the mean speeds dphi / dt) then
 /// integrates the heading exactly, w being linear in the wheel speeds.
 template <typename ScalarT>
 class WheelPlant {
@@ -67,10 +68,12 @@ class WheelPlant {
     Scalar angle_increment;  ///< dphi[k] [rad] over the step
   };
 
-  [[nodiscard]] static Expected<WheelPlant> create(const WheelPlantParameters& p, double dt) noexcept {
+  /// `method` is ZOH (exact for the held voltage, the default) or Tustin (for comparison).
+  [[nodiscard]] static Expected<WheelPlant> create(const WheelPlantParameters& p, double dt,
+                                                   lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
     auto model = wheel_plant_model(p);
     if (!model) return model.error();
-    auto discrete = lti::c2d(model.value(), dt, lti::Discretization::kZeroOrderHold);
+    auto discrete = lti::c2d(model.value(), dt, method);
     if (!discrete) return discrete.error();
     lti::StateSpace<3, 1, 1> with_angle;
     with_angle.a.template topLeftCorner<2, 2>() = model->a;
@@ -78,7 +81,7 @@ class WheelPlant {
     with_angle.b.template topRows<2>() = model->b;
     with_angle.b(2, 0) = model->d(0, 0);
     with_angle.c(0, 2) = 1.0;
-    auto augmented = lti::c2d(with_angle, dt, lti::Discretization::kZeroOrderHold);
+    auto augmented = lti::c2d(with_angle, dt, method);
     if (!augmented) return augmented.error();
     return WheelPlant(Plant(discrete.value()), augmented->a.template block<1, 2>(2, 0).template cast<Scalar>(),
                       static_cast<Scalar>(augmented->b(2, 0)));

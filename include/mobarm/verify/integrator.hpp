@@ -1,0 +1,66 @@
+#pragma once
+// A variable-step SUNDIALS integrator behind a small C++ interface, so the verification code and
+// its headers never include SUNDIALS (src/verify/integrator.cpp does).  Host only: it allocates,
+// it throws std::runtime_error when SUNDIALS reports a failure.
+//
+//   kCvodeBdf            CVODE, BDF orders 1-5, Newton iteration with the dense direct solver
+//   kCvodeAdams          CVODE, Adams-Moulton orders 1-12, fixed-point iteration
+//   kArkodeDormandPrince ARKODE ERKStep with the Dormand-Prince 5(4) table (MATLAB's ode45)
+
+#include <cstddef>
+#include <functional>
+#include <memory>
+#include <string>
+
+namespace mobarm::verify {
+
+enum class Method { kCvodeBdf, kCvodeAdams, kArkodeDormandPrince };
+
+[[nodiscard]] const char* method_name(Method m) noexcept;
+
+struct Tolerances {
+  double relative = 1e-10;
+  double absolute = 1e-12;
+};
+
+struct IntegratorStats {
+  long steps = 0;
+  long rhs_evaluations = 0;
+  long reinitialisations = 0;
+  double wall_s = 0.0;
+};
+
+class Integrator {
+ public:
+  using Rhs = std::function<void(double t, const double* y, double* dydt)>;
+  /// Root functions g_i(t, y); a root is a sign change of any g_i.
+  using Roots = std::function<void(double t, const double* y, double* g)>;
+
+  Integrator(Method method, std::size_t size, Rhs rhs, Tolerances tolerances, std::size_t root_count = 0,
+             Roots roots = {});
+  ~Integrator();
+  Integrator(Integrator&&) noexcept;
+  Integrator& operator=(Integrator&&) noexcept;
+  Integrator(const Integrator&) = delete;
+  Integrator& operator=(const Integrator&) = delete;
+
+  /// Restarts from (t, y): a discontinuity in the right-hand side (new held inputs, a mode change).
+  void reset(double t, const double* y);
+
+  struct Advance {
+    double t = 0.0;     ///< time reached
+    bool root = false;  ///< stopped early at a root (CVODE only)
+  };
+  /// Integrates to `t_out` without stepping past it; `y` receives the state at the time reached.
+  Advance advance(double t_out, double* y);
+
+  [[nodiscard]] IntegratorStats stats() const;
+  [[nodiscard]] Method method() const noexcept;
+  [[nodiscard]] std::size_t size() const noexcept;
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace mobarm::verify

@@ -1,0 +1,211 @@
+#pragma once
+// The robot's plants as one continuous ODE, integrated by SUNDIALS between samples with the inputs
+// held: a drop-in replacement for RobotPlant inside MobileManipulator, so the controllers, the
+// supervisor and the delay lines run at the samples exactly as in the fixed-step core.
+//
+// States (13): wheel R (2), wheel L (2), wheel angles phi_R, phi_L, pose x, y, heading, servo lags (4).
+// Every right-hand side comes from the model headers (StateSpace::derivative of the wheel and servo
+// models, kinematics::pose_derivative, DiffDrive::twist): the same equations the fixed-step core
+// discretizes, written once.
+//
+// Pose, two choices (PoseModel):
+//   kHeldMeanTwist      per sample, first the wheels, wheel angles and lags are integrated with the
+//                       pose frozen; then the unicycle ODE is integrated with the twist held at its
+//                       step mean (from the wheel-angle increments).  This is the core's model, so
+//                       agreement proves the implementation (ZOH, increments, exact arc).
+//   kInstantaneousTwist the pose follows the instantaneous twist of the continuous wheels; the
+//                       difference is the core's odometry model error, second order in dt.
+// The servo's transport delay stays a DelayLine fed with the lag output at the samples: the delay is
+// exact in both, and ZOH of the lag is what is being checked.
+
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <memory>
+
+#include "mobarm/core/error.hpp"
+#include "mobarm/kinematics/diff_drive.hpp"
+#include "mobarm/lti/delay_line.hpp"
+#include "mobarm/lti/state_space.hpp"
+#include "mobarm/robot/robot_plant.hpp"
+#include "mobarm/robot/servo_plant.hpp"
+#include "mobarm/robot/wheel_plant.hpp"
+#include "mobarm/verify/integrator.hpp"
+
+namespace mobarm::verify {
+
+class SampledDataPlant {
+ public:
+  using Scalar = double;
+  using Inputs = robot::PlantInputs<double>;
+  using Outputs = robot::PlantOutputs<double>;
+  using Pose = kinematics::Pose<double>;
+  static constexpr std::size_t kStates = 13;
+  enum : std::size_t { kWheelR = 0, kWheelL = 2, kPhiR = 4, kPhiL = 5, kX = 6, kY = 7, kHeading = 8, kLag = 9 };
+
+  /// Method and tolerances of the integrator every SampledDataPlant built after this call uses
+  /// (create() has MobileManipulator's signature).
+  enum class PoseModel { kHeldMeanTwist, kInstantaneousTwist };
+
+  static void configure(Method method, Tolerances tolerances, PoseModel pose = PoseModel::kHeldMeanTwist) noexcept {
+    settings().method = method;
+    settings().tolerances = tolerances;
+    settings().pose = pose;
+  }
+
+  [[nodiscard]] static Expected<SampledDataPlant> create(const robot::RobotPlantParameters& p) {
+    if (auto e = p.validate()) return *e;
+    auto wheel = robot::wheel_plant_model(p.wheel);
+    auto lag = robot::servo_lag_model(p.servo);
+    auto drive = kinematics::DiffDrive<double>::create(p.drive);
+    auto samples = lti::delay_samples(p.servo.delay_s, p.dt);
+    if (!wheel) return wheel.error();
+    if (!lag) return lag.error();
+    if (!drive) return drive.error();
+    if (!samples) return samples.error();
+    auto delay = lti::DelayLine<double, robot::kServoDelayCapacity>::create(samples.value());
+    if (!delay) return delay.error();
+    return SampledDataPlant(p.dt, wheel.value(), lag.value(), drive.value(), delay.value());
+  }
+
+  SampledDataPlant(SampledDataPlant&&) noexcept = default;
+  SampledDataPlant& operator=(SampledDataPlant&&) noexcept = default;
+
+  [[nodiscard]] const Outputs& outputs() const noexcept { return outputs_; }
+
+  std::uint32_t step(const Inputs& in) {
+    model_->held = in;
+    // The lag output at the sample enters the delay line, as ServoPlant::step does.
+    for (int j = 0; j < robot::kServos; ++j) delays_[j].step(model_->lag.c(0, 0) * y_[kLag + j]);
+    const double phi_r = y_[kPhiR], phi_l = y_[kPhiL];
+    const bool held_twist = model_->pose == PoseModel::kHeldMeanTwist;
+    model_->stage = held_twist ? Stage::kPlantsOnly : Stage::kAll;
+    integrator_->reset(t_, y_.data());
+    integrator_->advance(t_ + dt_, y_.data());
+    const kinematics::WheelSpeeds<double> mean{(y_[kPhiR] - phi_r) / dt_, (y_[kPhiL] - phi_l) / dt_};
+    outputs_.twist = model_->drive.twist(mean);
+    if (held_twist) {
+      model_->stage = Stage::kPoseOnly;
+      model_->held_twist = outputs_.twist;
+      integrator_->reset(t_, y_.data());
+      integrator_->advance(t_ + dt_, y_.data());
+    }
+    t_ += dt_;
+    publish();
+    return robot::kFaultNone;
+  }
+
+  void reset(const Pose& pose, const std::array<double, robot::kServos>& joint_angles) {
+    y_.fill(0.0);
+    y_[kX] = pose.x;
+    y_[kY] = pose.y;
+    y_[kHeading] = pose.heading;
+    for (int j = 0; j < robot::kServos; ++j) {
+      y_[kLag + j] = joint_angles[j] / model_->lag.c(0, 0);
+      delays_[j].reset(joint_angles[j]);
+    }
+    t_ = 0.0;
+    outputs_.twist = {};
+    publish();
+  }
+
+  void push(double dx, double dy) noexcept {
+    y_[kX] += dx;
+    y_[kY] += dy;
+    publish();
+  }
+
+  [[nodiscard]] double servo_command_for(int /*joint*/, double angle) const noexcept {
+    return angle / model_->lag.dc_gain()(0, 0);
+  }
+  [[nodiscard]] const kinematics::DiffDrive<double>& drive() const noexcept { return model_->drive; }
+  [[nodiscard]] std::uint32_t faults() const noexcept { return 0; }
+  [[nodiscard]] IntegratorStats stats() const { return integrator_->stats(); }
+  [[nodiscard]] double dt() const noexcept { return dt_; }
+
+ private:
+  struct Settings {
+    Method method = Method::kArkodeDormandPrince;
+    Tolerances tolerances{1e-13, 1e-15};
+    PoseModel pose = PoseModel::kHeldMeanTwist;
+  };
+  enum class Stage { kAll, kPlantsOnly, kPoseOnly };
+  static Settings& settings() noexcept {
+    static thread_local Settings s;
+    return s;
+  }
+
+  /// The continuous models and the held inputs, at a stable address for the integrator's callback
+  /// (the plant itself moves).
+  struct Model {
+    lti::StateSpace<2, 1, 1> wheel;
+    lti::StateSpace<1, 1, 1> lag;
+    kinematics::DiffDrive<double> drive;
+    PoseModel pose;
+    Inputs held{};
+    Stage stage = Stage::kAll;
+    kinematics::BodyTwist<double> held_twist{};
+
+    /// The plants' right-hand side with the inputs held.
+    void rhs(const double* y, double* dy) const noexcept;
+  };
+
+  SampledDataPlant(double dt, const lti::StateSpace<2, 1, 1>& wheel, const lti::StateSpace<1, 1, 1>& lag,
+                   const kinematics::DiffDrive<double>& drive,
+                   const lti::DelayLine<double, robot::kServoDelayCapacity>& delay)
+      : dt_(dt), model_(std::make_unique<Model>(Model{wheel, lag, drive, settings().pose})), delays_{delay, delay, delay, delay} {
+    Model* model = model_.get();
+    integrator_ = std::make_unique<Integrator>(
+        settings().method, kStates, [model](double, const double* y, double* dy) { model->rhs(y, dy); },
+        settings().tolerances);
+  }
+
+  void publish() noexcept {
+    const auto& c = model_->wheel.c;
+    outputs_.wheel_speed_right = c(0, 0) * y_[kWheelR] + c(0, 1) * y_[kWheelR + 1];
+    outputs_.wheel_speed_left = c(0, 0) * y_[kWheelL] + c(0, 1) * y_[kWheelL + 1];
+    for (int j = 0; j < robot::kServos; ++j) outputs_.joint_angle[j] = delays_[j].front();
+    outputs_.pose = Pose::at(y_[kX], y_[kY], y_[kHeading]);
+  }
+
+  double dt_;
+  std::unique_ptr<Model> model_;
+  std::array<lti::DelayLine<double, robot::kServoDelayCapacity>, robot::kServos> delays_;
+  std::unique_ptr<Integrator> integrator_;
+  std::array<double, kStates> y_{};
+  double t_ = 0.0;
+  Outputs outputs_{};
+};
+
+inline void SampledDataPlant::Model::rhs(const double* y, double* dy) const noexcept {
+  if (stage == Stage::kPoseOnly) {
+    for (std::size_t i = 0; i < kStates; ++i) dy[i] = 0.0;
+    const Eigen::Vector3d dq = kinematics::pose_derivative(Pose{y[kX], y[kY], y[kHeading], y[kHeading]}, held_twist);
+    dy[kX] = dq(0);
+    dy[kY] = dq(1);
+    dy[kHeading] = dq(2);
+    return;
+  }
+  const double voltage[2] = {held.voltage_right, held.voltage_left};
+  double speed[2];
+  for (int side = 0; side < 2; ++side) {
+    const Eigen::Vector2d x(y[kWheelR + 2 * side], y[kWheelR + 2 * side + 1]);
+    const Eigen::Vector2d dx = wheel.derivative(x, Eigen::Matrix<double, 1, 1>(voltage[side]));
+    dy[kWheelR + 2 * side] = dx(0);
+    dy[kWheelR + 2 * side + 1] = dx(1);
+    speed[side] = wheel.output(x, Eigen::Matrix<double, 1, 1>(voltage[side]))(0);
+  }
+  dy[kPhiR] = speed[0];
+  dy[kPhiL] = speed[1];
+  const auto twist = drive.twist({speed[0], speed[1]});
+  const Eigen::Vector3d dq = stage == Stage::kAll
+                                 ? kinematics::pose_derivative(Pose{y[kX], y[kY], y[kHeading], y[kHeading]}, twist)
+                                 : Eigen::Vector3d::Zero();
+  dy[kX] = dq(0);
+  dy[kY] = dq(1);
+  dy[kHeading] = dq(2);
+  for (int j = 0; j < robot::kServos; ++j)
+    dy[kLag + j] = lag.derivative(Eigen::Matrix<double, 1, 1>(y[kLag + j]),
+                                   Eigen::Matrix<double, 1, 1>(held.servo_command[j]))(0);
+}
+}  // namespace mobarm::verify

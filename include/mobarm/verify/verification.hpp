@@ -1,0 +1,92 @@
+#pragma once
+// The SUNDIALS reference for the fixed-step core (host only; link mobarm::verify).
+//
+// 1. sampled_data(): controllers, supervisor and delay lines at the samples exactly as in the core;
+//    between samples SUNDIALS integrates the continuous plants with the inputs held.  The core's
+//    states must agree to ~1e-9 relative: this checks the ZOH discretization, the wheel-angle
+//    increments and the exact-arc pose update.
+// 2. continuous(): a fully continuous closed loop (continuous PI, Padé delay, pose ODE; waypoint and
+//    supervisor logic evaluated on the sample grid) against the fixed-step core with the same Padé
+//    servo, plus the convergence of the fixed-step error over dt.
+// 3. switch_event(): CVODE root finding on the supervisor's switch condition in the continuous
+//    model, against the fixed-step switch tick.
+// Every report records the method, table, tolerances and horizon so that it can be reproduced.
+
+#include <string>
+#include <vector>
+
+#include "mobarm/robot/scenario.hpp"
+#include "mobarm/verify/integrator.hpp"
+
+namespace mobarm::verify {
+
+struct SignalError {
+  std::string name;
+  double max_abs = 0.0;   ///< max_k |core - reference|
+  double rms = 0.0;       ///< sqrt(mean_k (core - reference)^2)
+  double at_s = 0.0;      ///< time of the maximum
+  double scale = 0.0;     ///< max_k |reference|
+  [[nodiscard]] double relative() const noexcept { return scale > 0 ? max_abs / scale : max_abs; }
+};
+
+struct IntegratorReport {
+  Method method{};
+  Tolerances tolerances{};
+  IntegratorStats stats{};
+};
+
+struct Report {
+  std::string title;
+  std::string setup;  ///< horizon, dt, model choices
+  std::vector<IntegratorReport> integrators;
+  std::vector<SignalError> signals;
+  double core_wall_s = 0.0;
+  [[nodiscard]] double worst_relative() const noexcept;
+};
+
+/// Verification 1 over `horizon_s` (<= 0: the scenario's duration).  With `instantaneous_twist`
+/// the reference pose follows the continuous wheels (the report then includes the odometry model
+/// error); without, it uses the core's held step-mean twist, so the check is of the implementation.
+[[nodiscard]] Report sampled_data(const robot::Scenario& scenario, Method method, Tolerances tolerances,
+                                  double horizon_s = 0.0, bool instantaneous_twist = false);
+
+struct ContinuousOptions {
+  int pade_order = 3;
+  double horizon_s = 0.0;   ///< <= 0: the scenario's duration
+  double compare_every_s = 1e-3;
+  Tolerances tolerances{1e-10, 1e-12};
+};
+
+/// Verification 2 with one integrator: the continuous closed loop against the core at dt.
+[[nodiscard]] Report continuous(const robot::Scenario& scenario, Method method, const ContinuousOptions& options,
+                                double dt);
+
+struct ConvergenceRow {
+  double dt = 0.0;
+  double max_error = 0.0;   ///< worst relative error over the compared signals
+  double observed_order = 0.0;  ///< log(e_prev / e) / log(dt_prev / dt); 0 on the first row
+};
+
+/// Verification 2's convergence study over `dts` against one continuous reference (CVODE BDF).
+[[nodiscard]] std::vector<ConvergenceRow> convergence(const robot::Scenario& scenario, const ContinuousOptions& options,
+                                                      const std::vector<double>& dts);
+
+struct SwitchEvent {
+  double fixed_step_s = 0.0;   ///< first tick in arm mode
+  double continuous_s = 0.0;   ///< CVODE root of the switch condition
+  double difference_samples = 0.0;
+  IntegratorReport integrator;
+};
+
+/// Verification 3.
+[[nodiscard]] SwitchEvent switch_event(const robot::Scenario& scenario, const ContinuousOptions& options);
+
+[[nodiscard]] std::string format(const Report& r);
+[[nodiscard]] std::string format(const std::vector<ConvergenceRow>& rows);
+[[nodiscard]] std::string format(const SwitchEvent& e);
+
+/// All three on `scenario` with the defaults of the verify tests; what `mobarm_demo --verify` and
+/// `python -m mobarm verify` print.
+[[nodiscard]] std::string full_report(const robot::Scenario& scenario);
+
+}  // namespace mobarm::verify

@@ -1,0 +1,348 @@
+// The three verifications of the fixed-step core against SUNDIALS (see verification.hpp).
+#include "mobarm/verify/verification.hpp"
+
+#include <chrono>
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <sstream>
+#include <stdexcept>
+
+#include "mobarm/robot/mobile_manipulator.hpp"
+#include "mobarm/verify/sampled_data_plant.hpp"
+#include "continuous_loop.hpp"
+
+namespace mobarm::verify {
+
+double Report::worst_relative() const noexcept {
+  double worst = 0.0;
+  for (const auto& s : signals) worst = std::max(worst, s.relative());
+  return worst;
+}
+
+namespace {
+
+using Record = robot::Signals<double>;
+
+/// The signals every comparison looks at, read from a record.
+struct Probe {
+  const char* name;
+  double (*read)(const Record&);
+};
+constexpr Probe kProbes[] = {
+    {"x [m]", [](const Record& r) { return r.x; }},
+    {"y [m]", [](const Record& r) { return r.y; }},
+    {"heading [rad]", [](const Record& r) { return r.heading; }},
+    {"wheel speed R [rad/s]", [](const Record& r) { return r.wheel_speed[0]; }},
+    {"wheel speed L [rad/s]", [](const Record& r) { return r.wheel_speed[1]; }},
+    {"voltage R [V]", [](const Record& r) { return r.wheel_voltage[0]; }},
+    {"voltage L [V]", [](const Record& r) { return r.wheel_voltage[1]; }},
+    {"theta1 [rad]", [](const Record& r) { return r.joint_angle[0]; }},
+    {"theta2 [rad]", [](const Record& r) { return r.joint_angle[1]; }},
+    {"theta3 [rad]", [](const Record& r) { return r.joint_angle[2]; }},
+    {"tool x (arm) [m]", [](const Record& r) { return r.tool_arm[0]; }},
+    {"tool y (arm) [m]", [](const Record& r) { return r.tool_arm[1]; }},
+    {"tool z (arm) [m]", [](const Record& r) { return r.tool_arm[2]; }},
+};
+constexpr std::size_t kProbeCount = sizeof(kProbes) / sizeof(kProbes[0]);
+
+class Comparison {
+ public:
+  Comparison() {
+    for (const Probe& p : kProbes) errors_.push_back({p.name});
+    squares_.assign(kProbeCount, 0.0);
+  }
+  /// `reference` may be a record or any set of probe values.
+  void add(double t, const Record& core, const std::array<double, kProbeCount>& reference) {
+    ++count_;
+    for (std::size_t i = 0; i < kProbeCount; ++i) {
+      const double e = std::abs(kProbes[i].read(core) - reference[i]);
+      auto& s = errors_[i];
+      if (e > s.max_abs || !std::isfinite(e)) {
+        s.max_abs = e;
+        s.at_s = t;
+      }
+      s.scale = std::max(s.scale, std::abs(reference[i]));
+      squares_[i] += e * e;
+    }
+  }
+  void add(double t, const Record& core, const Record& reference) { add(t, core, values(reference)); }
+  static std::array<double, kProbeCount> values(const Record& r) {
+    std::array<double, kProbeCount> v{};
+    for (std::size_t i = 0; i < kProbeCount; ++i) v[i] = kProbes[i].read(r);
+    return v;
+  }
+  std::vector<SignalError> result() const {
+    auto out = errors_;
+    for (std::size_t i = 0; i < kProbeCount; ++i)
+      out[i].rms = count_ ? std::sqrt(squares_[i] / static_cast<double>(count_)) : 0.0;
+    return out;
+  }
+
+ private:
+  std::vector<SignalError> errors_;
+  std::vector<double> squares_;
+  std::size_t count_ = 0;
+};
+
+double horizon_of(const robot::Scenario& s, double horizon_s) { return horizon_s > 0 ? horizon_s : s.duration_s; }
+
+std::string describe_tolerances(const Tolerances& t) {
+  char buffer[96];
+  std::snprintf(buffer, sizeof buffer, "rtol %.0e, atol %.0e", t.relative, t.absolute);
+  return buffer;
+}
+
+}  // namespace
+
+Report sampled_data(const robot::Scenario& scenario, Method method, Tolerances tolerances, double horizon_s,
+                    bool instantaneous_twist) {
+  using Core = robot::MobileManipulator<double>;
+  using Reference = robot::MobileManipulator<double, robot::ServoPlant<double>, SampledDataPlant>;
+  SampledDataPlant::configure(method, tolerances,
+                              instantaneous_twist ? SampledDataPlant::PoseModel::kInstantaneousTwist
+                                                  : SampledDataPlant::PoseModel::kHeldMeanTwist);
+  Core core = value_or_throw(Core::create(scenario));
+  Reference reference = value_or_throw(Reference::create(scenario));
+  const double horizon = horizon_of(scenario, horizon_s);
+  const auto ticks = std::llround(horizon / scenario.robot.plant.dt);
+  Comparison comparison;
+  double core_wall = 0.0;
+  for (long long k = 0; k < ticks; ++k) {
+    const auto start = std::chrono::steady_clock::now();
+    const Record& a = core.step();
+    core_wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const Record& b = reference.step();
+    comparison.add(a.time_s, a, b);
+  }
+  Report r;
+  r.title = "Verification 1: sampled-data exactness (controllers at the samples, plants by SUNDIALS)";
+  char setup[256];
+  std::snprintf(setup, sizeof setup,
+                "scenario '%s', %.1f s, dt = %g s, %lld samples; inputs held over each sample, integrator "
+                "restarted at every sample; pose from the %s",
+                scenario.name, horizon, scenario.robot.plant.dt, ticks,
+                instantaneous_twist ? "instantaneous twist (odometry model error included)"
+                                    : "step-mean twist held (the core's model)");
+  r.setup = setup;
+  r.integrators.push_back({method, tolerances, reference.plant().stats()});
+  r.signals = comparison.result();
+  r.core_wall_s = core_wall;
+  return r;
+}
+
+namespace {
+
+/// Runs the continuous loop of Padé order N, sampling every `every` s.
+template <int N, class Sink>
+double run_continuous(const robot::Scenario& s, Method method, Tolerances tol, bool exact_switch, double horizon,
+                      double every, Sink&& sink, IntegratorStats* stats) {
+  detail::ContinuousLoop<N> loop(s, method, tol, exact_switch);
+  const double switch_time = loop.run(horizon, every, sink);
+  if (stats) *stats = loop.stats();
+  return switch_time;
+}
+
+template <class Sink>
+double run_continuous_order(int order, const robot::Scenario& s, Method method, Tolerances tol, bool exact_switch,
+                            double horizon, double every, Sink&& sink, IntegratorStats* stats) {
+  switch (order) {
+    case 1: return run_continuous<1>(s, method, tol, exact_switch, horizon, every, sink, stats);
+    case 2: return run_continuous<2>(s, method, tol, exact_switch, horizon, every, sink, stats);
+    case 3: return run_continuous<3>(s, method, tol, exact_switch, horizon, every, sink, stats);
+    case 4: return run_continuous<4>(s, method, tol, exact_switch, horizon, every, sink, stats);
+    case 5: return run_continuous<5>(s, method, tol, exact_switch, horizon, every, sink, stats);
+    default: throw std::invalid_argument("pade_order must lie in [1, 5], got " + std::to_string(order));
+  }
+}
+
+/// The fixed-step core with the Padé servo of the same order, sampled like the continuous loop.
+template <int N>
+std::vector<std::array<double, kProbeCount>> run_core_pade(const robot::Scenario& s, double horizon, double every,
+                                                           double* wall) {
+  using Core = robot::MobileManipulator<double, robot::ServoPlantPade<double, N>>;
+  Core core = value_or_throw(Core::create(s));
+  std::vector<std::array<double, kProbeCount>> out;
+  const auto ticks = std::llround(horizon / s.robot.plant.dt);
+  const auto stride = std::max<long long>(1, std::llround(every / s.robot.plant.dt));
+  const auto start = std::chrono::steady_clock::now();
+  for (long long k = 0; k <= ticks; ++k) {
+    const Record& r = core.step();
+    if (k % stride == 0) out.push_back(Comparison::values(r));
+  }
+  if (wall) *wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  return out;
+}
+
+std::vector<std::array<double, kProbeCount>> run_core_pade_order(int order, const robot::Scenario& s, double horizon,
+                                                                 double every, double* wall) {
+  switch (order) {
+    case 1: return run_core_pade<1>(s, horizon, every, wall);
+    case 2: return run_core_pade<2>(s, horizon, every, wall);
+    case 3: return run_core_pade<3>(s, horizon, every, wall);
+    case 4: return run_core_pade<4>(s, horizon, every, wall);
+    case 5: return run_core_pade<5>(s, horizon, every, wall);
+    default: throw std::invalid_argument("pade_order must lie in [1, 5], got " + std::to_string(order));
+  }
+}
+
+struct Reference {
+  std::vector<double> t;
+  std::vector<std::array<double, kProbeCount>> values;
+  IntegratorStats stats;
+};
+
+Reference continuous_reference(const robot::Scenario& s, Method method, const ContinuousOptions& o, double horizon) {
+  Reference ref;
+  run_continuous_order(
+      o.pade_order, s, method, o.tolerances, false, horizon, o.compare_every_s,
+      [&](double t, const Record& r) {
+        ref.t.push_back(t);
+        ref.values.push_back(Comparison::values(r));
+      },
+      &ref.stats);
+  return ref;
+}
+
+std::vector<SignalError> compare(const Reference& ref, const std::vector<std::array<double, kProbeCount>>& core) {
+  Comparison c;
+  const std::size_t n = std::min(ref.values.size(), core.size());
+  for (std::size_t i = 0; i < n; ++i) {
+    Record r;
+    // Comparison reads records; rebuild one from the core's probe values.
+    r.x = core[i][0];
+    r.y = core[i][1];
+    r.heading = core[i][2];
+    r.wheel_speed = {core[i][3], core[i][4]};
+    r.wheel_voltage = {core[i][5], core[i][6]};
+    r.joint_angle = {core[i][7], core[i][8], core[i][9], 0.0};
+    r.tool_arm = {core[i][10], core[i][11], core[i][12]};
+    c.add(ref.t[i], r, ref.values[i]);
+  }
+  return c.result();
+}
+
+robot::Scenario with_dt(robot::Scenario s, double dt) {
+  s.robot.plant.dt = dt;
+  return s;
+}
+
+}  // namespace
+
+Report continuous(const robot::Scenario& scenario, Method method, const ContinuousOptions& o, double dt) {
+  const double horizon = horizon_of(scenario, o.horizon_s);
+  const Reference ref = continuous_reference(scenario, method, o, horizon);
+  Report r;
+  r.title = "Verification 2: continuous-time fidelity (continuous PI, Pade delay, pose ODE)";
+  char setup[320];
+  std::snprintf(setup, sizeof setup,
+                "scenario '%s', %.1f s; continuous loop with Pade(%d) servos, logic on the %g s grid; "
+                "fixed-step core at dt = %g s with the same Pade servo; compared every %g s",
+                scenario.name, horizon, o.pade_order, scenario.robot.plant.dt, dt, o.compare_every_s);
+  r.setup = setup;
+  r.integrators.push_back({method, o.tolerances, ref.stats});
+  r.signals = compare(ref, run_core_pade_order(o.pade_order, with_dt(scenario, dt), horizon, o.compare_every_s,
+                                               &r.core_wall_s));
+  return r;
+}
+
+std::vector<ConvergenceRow> convergence(const robot::Scenario& scenario, const ContinuousOptions& o,
+                                        const std::vector<double>& dts) {
+  const double horizon = horizon_of(scenario, o.horizon_s);
+  const Reference ref = continuous_reference(scenario, Method::kCvodeBdf, o, horizon);
+  std::vector<ConvergenceRow> rows;
+  for (double dt : dts) {
+    const auto errors = compare(ref, run_core_pade_order(o.pade_order, with_dt(scenario, dt), horizon,
+                                                         o.compare_every_s, nullptr));
+    // The base signals carry the sampling error; the arm ones are exact zeros while it is at home.
+    double worst = 0.0;
+    for (std::size_t i = 0; i < 7; ++i) worst = std::max(worst, errors[i].relative());
+    ConvergenceRow row{dt, worst, 0.0};
+    if (!rows.empty()) row.observed_order = std::log(rows.back().max_error / worst) / std::log(rows.back().dt / dt);
+    rows.push_back(row);
+  }
+  return rows;
+}
+
+SwitchEvent switch_event(const robot::Scenario& scenario, const ContinuousOptions& o) {
+  SwitchEvent e;
+  // Fixed-step: the first tick in arm mode.
+  robot::MobileManipulator<double> core = value_or_throw(robot::MobileManipulator<double>::create(scenario));
+  const auto ticks = std::llround(horizon_of(scenario, o.horizon_s) / scenario.robot.plant.dt);
+  e.fixed_step_s = std::numeric_limits<double>::quiet_NaN();
+  for (long long k = 0; k < ticks; ++k)
+    if (core.step().mode == control::Mode::kArm) {
+      e.fixed_step_s = core.last().time_s;
+      break;
+    }
+  IntegratorStats stats;
+  e.continuous_s = run_continuous_order(o.pade_order, scenario, Method::kCvodeBdf, o.tolerances, true,
+                                        horizon_of(scenario, o.horizon_s), 1e9, [](double, const Record&) {}, &stats);
+  e.difference_samples = (e.fixed_step_s - e.continuous_s) / scenario.robot.plant.dt;
+  e.integrator = {Method::kCvodeBdf, o.tolerances, stats};
+  return e;
+}
+
+std::string format(const std::vector<ConvergenceRow>& rows) {
+  std::ostringstream out;
+  out << "Convergence of the fixed-step error against the continuous reference (CVODE BDF)\n";
+  char line[160];
+  std::snprintf(line, sizeof line, "  %10s %16s %16s\n", "dt [s]", "worst rel. err", "observed order");
+  out << line;
+  for (const auto& r : rows) {
+    std::snprintf(line, sizeof line, "  %10.1e %16.3e %16.2f\n", r.dt, r.max_error, r.observed_order);
+    out << line;
+  }
+  return out.str();
+}
+
+std::string format(const SwitchEvent& e) {
+  char out[512];
+  std::snprintf(out, sizeof out,
+                "Verification 3: base -> arm switch event\n  fixed-step core: %.4f s (first tick in arm mode)\n"
+                "  continuous model, CVODE root finding: %.6f s (%s, rtol %.0e)\n  difference: %+.1f samples\n",
+                e.fixed_step_s, e.continuous_s, method_name(e.integrator.method), e.integrator.tolerances.relative,
+                e.difference_samples);
+  return out;
+}
+
+std::string full_report(const robot::Scenario& scenario) {
+  std::string out = format(sampled_data(scenario, Method::kArkodeDormandPrince, {1e-14, 1e-16}));
+  out += "\n" + format(sampled_data(scenario, Method::kCvodeBdf, {1e-14, 1e-16}, 5.0));
+  out += "\n" + format(sampled_data(scenario, Method::kCvodeAdams, {1e-14, 1e-16}, 5.0));
+  out += "\n" + format(sampled_data(scenario, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, true));
+  ContinuousOptions o;
+  out += "\n" + format(continuous(scenario, Method::kArkodeDormandPrince, o, scenario.robot.plant.dt));
+  out += "\n" + format(continuous(scenario, Method::kCvodeBdf, o, scenario.robot.plant.dt));
+  out += "\n" + format(convergence(scenario, o, {1e-3, 5e-4, 2e-4, 1e-4}));
+  out += "\n" + format(switch_event(scenario, o));
+  return out;
+}
+
+std::string format(const Report& r) {
+  std::ostringstream out;
+  out << r.title << "\n  " << r.setup << "\n";
+  for (const auto& i : r.integrators) {
+    char line[256];
+    std::snprintf(line, sizeof line, "  %s, %s: %ld steps, %ld RHS evaluations, %ld restarts, %.2f s wall\n",
+                  method_name(i.method), describe_tolerances(i.tolerances).c_str(), i.stats.steps,
+                  i.stats.rhs_evaluations, i.stats.reinitialisations, i.stats.wall_s);
+    out << line;
+  }
+  char line[256];
+  std::snprintf(line, sizeof line, "  fixed-step core: %.3f s wall\n", r.core_wall_s);
+  out << line;
+  std::snprintf(line, sizeof line, "  %-24s %12s %12s %12s %10s\n", "signal", "max |err|", "rms err", "relative",
+                "at [s]");
+  out << line;
+  for (const auto& s : r.signals) {
+    std::snprintf(line, sizeof line, "  %-24s %12.3e %12.3e %12.3e %10.4f\n", s.name.c_str(), s.max_abs, s.rms,
+                  s.relative(), s.at_s);
+    out << line;
+  }
+  std::snprintf(line, sizeof line, "  worst relative error: %.3e\n", r.worst_relative());
+  out << line;
+  return out.str();
+}
+
+}  // namespace mobarm::verify
