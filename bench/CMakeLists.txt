@@ -1,1 +1,16 @@
-# Benchmarks are registered with the label `bench` and excluded from the default test run.
+# Benchmarks: separate executables, ctest label `bench` (excluded from the default test run).
+# Each prints a table and appends JSON lines to $MOBARM_BENCH_JSON for bench/update_readme.py.
+function(mobarm_add_bench name)
+  add_executable(${name} ${name}.cpp)
+  target_link_libraries(${name} PRIVATE mobarm::mobarm mobarm_warnings ${ARGN})
+  add_test(NAME ${name} COMMAND ${name})
+  set_tests_properties(${name} PROPERTIES LABELS bench RUN_SERIAL TRUE TIMEOUT 1800
+    ENVIRONMENT "MOBARM_BENCH_JSON=${PROJECT_BINARY_DIR}/bench_results.jsonl")
+endfunction()
+
+mobarm_add_bench(bench_workload)
+mobarm_add_bench(bench_closed_loop)
+mobarm_add_bench(bench_kinematics)
+if(TARGET mobarm_verify)
+  mobarm_add_bench(bench_verify mobarm::verify)
+endif()

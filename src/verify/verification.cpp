@@ -314,7 +314,11 @@ std::string full_report(const robot::Scenario& scenario) {
   ContinuousOptions o;
   out += "\n" + format(continuous(scenario, Method::kArkodeDormandPrince, o, scenario.robot.plant.dt));
   out += "\n" + format(continuous(scenario, Method::kCvodeBdf, o, scenario.robot.plant.dt));
-  out += "\n" + format(convergence(scenario, o, {1e-3, 5e-4, 2e-4, 1e-4}));
+  // The convergence study covers the driving phase with the 10 s push (20 s): over the whole run
+  // the arm's step setpoints advance on different ticks at different dt, which dominates the error.
+  ContinuousOptions driving = o;
+  driving.horizon_s = std::min(20.0, scenario.duration_s);
+  out += "\n" + format(convergence(scenario, driving, {1e-3, 5e-4, 2e-4, 1e-4}));
   out += "\n" + format(switch_event(scenario, o));
   return out;
 }

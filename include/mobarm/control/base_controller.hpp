@@ -117,7 +117,7 @@ class BaseController {
   /// of the pose, also usable inside a continuous-time right-hand side.
   [[nodiscard]] Twist twist_toward(const Pose& q) const noexcept {
     const Scalar dx = goals_x_[index_] - q.x, dy = goals_y_[index_] - q.y;
-    const Scalar rho = std::hypot(dx, dy);
+    const Scalar rho = std::sqrt(dx * dx + dy * dy);  // metres: no overflow for hypot to guard against
     const Scalar bearing = std::atan2(dy, dx);
     const Scalar alpha = kinematics::wrap_angle(bearing - q.theta);
     if (law_ == BaseControlLaw::kMoveToPoint) {
@@ -130,7 +130,8 @@ class BaseController {
   }
 
   [[nodiscard]] Scalar distance_to(std::size_t i, const Pose& q) const noexcept {
-    return std::hypot(goals_x_[i] - q.x, goals_y_[i] - q.y);
+    const Scalar dx = goals_x_[i] - q.x, dy = goals_y_[i] - q.y;
+    return std::sqrt(dx * dx + dy * dy);
   }
 
   /// Distance [m] from `q` to the last waypoint.

@@ -17,6 +17,7 @@
 #include <limits>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/numeric.hpp"
 
 namespace mobarm::control {
 
@@ -88,7 +89,7 @@ class PiController {
     const Scalar u = std::clamp(raw, output_min_, output_max_);
     saturated_ = raw != u;
     const bool deeper = (raw > output_max_ && e > 0) || (raw < output_min_ && e < 0);
-    if (!deeper) integral_ += integral_gain_ * e;
+    if (!deeper) integral_ = flush_tiny(integral_ + integral_gain_ * e);  // core/numeric.hpp
     return u;
   }
 

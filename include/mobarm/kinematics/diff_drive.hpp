@@ -131,8 +131,10 @@ class PoseIntegrator {
     heading_ = CompensatedSum<Scalar>(q.heading);
     refresh();
   }
-  void advance(const BodyTwist<Scalar>& twist, Scalar h) noexcept {
-    const auto d = arc_increment(pose_.theta, twist, h);
+  void advance(const BodyTwist<Scalar>& twist, Scalar h) noexcept { apply(arc_increment(pose_.theta, twist, h)); }
+
+  /// Adds increments (dx, dy, dtheta) computed by arc_increment() from pose().theta.
+  void apply(const Eigen::Matrix<Scalar, 3, 1>& d) noexcept {
     x_.add(d.x());
     y_.add(d.y());
     heading_.add(d.z());

@@ -18,13 +18,17 @@
 // one float epsilon of 1: stored as Ad in float the slow pole would move by 8 %; stored as
 // Ad - I it keeps full relative precision, so the float instantiation used on a Cortex-M4F
 // differs from the double one only by rounding of the state.
+// States that decay toward the subnormal range are flushed to zero (core/numeric.hpp).
 // Parameters are immutable after construction; the state is plain and can be read and set, so the
 // block can be driven by any controller or restarted from a recorded state.
 
 #include <Eigen/Core>
+#include <cmath>
+#include <limits>
 #include <type_traits>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/numeric.hpp"
 #include "mobarm/lti/discretize.hpp"
 #include "mobarm/lti/state_space.hpp"
 
@@ -77,6 +81,7 @@ class DiscretePlant {
   Output step(const Input& u) noexcept {
     const Output y = c_ * x_ + d_ * u;
     x_ += a_minus_identity_ * x_ + b_ * u;
+    flush_subnormals();
     return y;
   }
 
@@ -86,6 +91,7 @@ class DiscretePlant {
   {
     const Scalar y = (c_ * x_)(0) + d_(0, 0) * u;
     x_ += a_minus_identity_ * x_ + b_ * u;
+    flush_subnormals();
     return y;
   }
 
@@ -107,6 +113,11 @@ class DiscretePlant {
   [[nodiscard]] double dt() const noexcept { return dt_; }
 
  private:
+  /// See core/numeric.hpp: a state at rest must not decay into the subnormal range.
+  void flush_subnormals() noexcept {
+    for (int i = 0; i < NumStates; ++i) x_(i) = flush_tiny(x_(i));
+  }
+
   StateMatrix a_minus_identity_;
   InputMatrix b_;
   OutputMatrix c_;

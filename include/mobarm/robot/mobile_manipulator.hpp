@@ -146,6 +146,7 @@ class MobileManipulator {
     faults_ = kFaultNone;
     last_tool_ = arm_.forward_joint(home_.theta1, home_.theta2, home_.theta3_0);
     last_elbow_ = home_.theta3_0;
+    fk_angles_ = {home_.theta1, home_.theta2, home_.theta3};
     record_ = Record{};
   }
 
@@ -187,13 +188,18 @@ class MobileManipulator {
     for (int j = 0; j < kServos; ++j)
       in.servo_command[j] = outer_loop_ ? servo_pi_[j].step(joint_ref[j] - meas.joint_angle[j]) : joint_ref[j];
 
-    // The tool point from what the servos measure now.
-    auto elbow = arm_.elbow_from_servo(meas.joint_angle[1], meas.joint_angle[2]);
-    if (elbow) {
-      last_elbow_ = elbow.value();
-      last_tool_ = arm_.forward_joint(meas.joint_angle[0], meas.joint_angle[1], last_elbow_);
-    } else {
-      faults_ |= kFaultToolPointUnavailable;
+    // The tool point from what the servos measure now; recomputed only when they moved (the arm is
+    // still for most of a run, and FK costs half a dozen transcendental calls).
+    const std::array<Scalar, 3> servo_angles{meas.joint_angle[0], meas.joint_angle[1], meas.joint_angle[2]};
+    if (servo_angles != fk_angles_) {
+      auto elbow = arm_.elbow_from_servo(servo_angles[1], servo_angles[2]);
+      if (elbow) {
+        last_elbow_ = elbow.value();
+        last_tool_ = arm_.forward_joint(servo_angles[0], servo_angles[1], last_elbow_);
+        fk_angles_ = servo_angles;
+      } else {
+        faults_ |= kFaultToolPointUnavailable;
+      }
     }
     const Eigen::Matrix<Scalar, 3, 1> world = kinematics::tool_in_world(pose, mount_, last_tool_);
 
@@ -322,6 +328,7 @@ class MobileManipulator {
   std::uint32_t faults_ = kFaultNone;
   Eigen::Matrix<Scalar, 3, 1> last_tool_ = Eigen::Matrix<Scalar, 3, 1>::Zero();
   Scalar last_elbow_ = 0;
+  std::array<Scalar, 3> fk_angles_{};  // servo angles last_tool_ was computed from
   Record record_{};
 };
 

@@ -106,20 +106,23 @@ class RobotPlant {
     for (int j = 0; j < kServos; ++j) servos_[j].step(last_inputs_.servo_command[j]);
     const kinematics::WheelSpeeds<Scalar> mean{right.angle_increment / dt_, left.angle_increment / dt_};
     const auto twist = drive_.twist(mean);
-    kinematics::PoseIntegrator<Scalar> next = pose_;
-    next.advance(twist, dt_);
-    Outputs candidate;
-    candidate.wheel_speed_right = wheels_[0].speed();
-    candidate.wheel_speed_left = wheels_[1].speed();
-    for (int j = 0; j < kServos; ++j) candidate.joint_angle[j] = servos_[j].angle();
-    candidate.pose = next.pose();
-    candidate.twist = twist;
-    if (!all_finite(candidate)) {
-      frozen_ = true;  // hold the last finite outputs rather than publish a NaN
+    const auto increment = kinematics::arc_increment(outputs_.pose.theta, twist, dt_);
+    const Scalar speed_right = wheels_[0].speed(), speed_left = wheels_[1].speed();
+    std::array<Scalar, kServos> angles;
+    for (int j = 0; j < kServos; ++j) angles[j] = servos_[j].angle();
+    // Checked before anything is published: a non-finite value freezes the last finite outputs.
+    bool finite = std::isfinite(speed_right) && std::isfinite(speed_left) && increment.allFinite();
+    for (Scalar a : angles) finite = finite && std::isfinite(a);
+    if (!finite) {
+      frozen_ = true;
       return record(raised | kFaultNonFiniteState);
     }
-    pose_ = next;
-    outputs_ = candidate;
+    pose_.apply(increment);
+    outputs_.wheel_speed_right = speed_right;
+    outputs_.wheel_speed_left = speed_left;
+    outputs_.joint_angle = angles;
+    outputs_.pose = pose_.pose();
+    outputs_.twist = twist;
     return record(raised);
   }
 
@@ -170,12 +173,6 @@ class RobotPlant {
   static bool all_finite(const Inputs& in) noexcept {
     bool ok = std::isfinite(in.voltage_right) && std::isfinite(in.voltage_left);
     for (Scalar c : in.servo_command) ok = ok && std::isfinite(c);
-    return ok;
-  }
-  static bool all_finite(const Outputs& o) noexcept {
-    bool ok = std::isfinite(o.wheel_speed_right) && std::isfinite(o.wheel_speed_left) &&
-              std::isfinite(o.pose.x) && std::isfinite(o.pose.y) && std::isfinite(o.pose.heading);
-    for (Scalar a : o.joint_angle) ok = ok && std::isfinite(a);
     return ok;
   }
   std::uint32_t record(std::uint32_t raised) noexcept {
