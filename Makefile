@@ -43,7 +43,9 @@ test: build python
 	MOBARM_DEMO=$(CURDIR)/build/$(PRESET)/src/mobarm_demo $(PY) -m pytest -q tests/python
 
 bench: build python
+	rm -f build/$(PRESET)/bench_results.jsonl
 	ctest --preset bench
+	$(PY) bench/update_readme.py build/$(PRESET)/bench_results.jsonl
 
 clean:
 	rm -rf build

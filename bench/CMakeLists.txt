@@ -14,3 +14,9 @@ mobarm_add_bench(bench_kinematics)
 if(TARGET mobarm_verify)
   mobarm_add_bench(bench_verify mobarm::verify)
 endif()
+
+# The Python benchmarks run in the repository's virtual environment (make bench builds it).
+set(MOBARM_VENV_PYTHON ${PROJECT_SOURCE_DIR}/.venv/bin/python)
+add_test(NAME bench_python COMMAND ${MOBARM_VENV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/bench_python.py)
+set_tests_properties(bench_python PROPERTIES LABELS bench RUN_SERIAL TRUE TIMEOUT 1800
+  ENVIRONMENT "MOBARM_BENCH_JSON=${PROJECT_BINARY_DIR}/bench_results.jsonl")

@@ -1,5 +1,6 @@
 // Scenarios (as flat dicts of dotted keys), the composed robot, the plant-only robot and run results
 // as numpy arrays that view C++-owned columns without copying.
+#include <chrono>
 #include <cmath>
 #include <limits>
 #include <memory>
@@ -470,8 +471,9 @@ void bind_robot(py::module_& m) {
              return PyRobot{s, std::move(robot)};
            }),
            py::arg("scenario") = "paper", "From a preset name or a scenario dict (mobarm.load_scenario).")
-      .def("step", [](PyRobot& r) -> const Record& { return r.robot.step(); }, py::return_value_policy::reference_internal,
-           "One tick; returns its Signals (a view valid until the next step).")
+      .def("step", [](PyRobot& r) { r.robot.step(); },
+           "One tick. Read the tick's record from `last` (a view, valid until the next step); step()\n"
+           "itself returns nothing so that a Python loop pays only for the call.")
       .def("reset", [](PyRobot& r) { r.robot.reset(); }, "Back to t = 0.")
       .def(
           "run",
@@ -531,6 +533,50 @@ void bind_robot(py::module_& m) {
                         {joint_angles(0), joint_angles(1), joint_angles(2), joint_angles(3)});
           },
           py::arg("pose"), py::arg("joint_angles"), "At rest at pose (x, y, heading), servos holding joint_angles [rad].")
+      .def(
+          "simulate",
+          [](Plant& plant, const py::object& voltages, const py::object& servo_commands) {
+            const auto u = rows_of(voltages, "voltages (N, 2)", 2);
+            const auto c = rows_of(servo_commands, "servo_commands (N, 4)", 4);
+            const py::ssize_t n = u.shape(0);
+            if (c.shape(0) != n)
+              throw ParameterError(Error{ErrorCode::kWrongSize, "servo_commands rows", double(c.shape(0)), double(n)});
+            py::array_t<double> speeds({n, py::ssize_t(2)}), angles({n, py::ssize_t(4)}), pose({n, py::ssize_t(4)});
+            py::array_t<std::uint32_t> faults(n);
+            const double* pu = u.data();
+            const double* pc = c.data();
+            double *ps = speeds.mutable_data(), *pa = angles.mutable_data(), *pp = pose.mutable_data();
+            std::uint32_t* pf = faults.mutable_data();
+            {
+              py::gil_scoped_release release;
+              robot::PlantInputs<double> in;
+              for (py::ssize_t k = 0; k < n; ++k) {
+                in.voltage_right = pu[2 * k];
+                in.voltage_left = pu[2 * k + 1];
+                for (int j = 0; j < robot::kServos; ++j) in.servo_command[j] = pc[4 * k + j];
+                pf[k] = plant.step(in);
+                const auto& o = plant.outputs();
+                ps[2 * k] = o.wheel_speed_right;
+                ps[2 * k + 1] = o.wheel_speed_left;
+                for (int j = 0; j < robot::kServos; ++j) pa[4 * k + j] = o.joint_angle[j];
+                pp[4 * k] = o.pose.x;
+                pp[4 * k + 1] = o.pose.y;
+                pp[4 * k + 2] = o.pose.theta;
+                pp[4 * k + 3] = o.pose.heading;
+              }
+            }
+            py::dict out;
+            out["wheel_speeds"] = speeds;
+            out["joint_angles"] = angles;
+            out["pose"] = pose;
+            out["faults"] = faults;
+            return out;
+          },
+          py::arg("voltages"), py::arg("servo_commands"),
+          "Open-loop run (python-control's forced_response for the robot): row k of voltages (N, 2) [V]\n"
+          "and servo_commands (N, 4) is applied at step k; returns the outputs after each step as\n"
+          "wheel_speeds (N, 2), joint_angles (N, 4), pose (N, 4: x, y, theta, heading) and faults (N,).\n"
+          "Runs in C++ with the GIL released.")
       .def_property_readonly("wheel_speeds",
                              [](const Plant& p) {
                                return Eigen::Vector2d(p.outputs().wheel_speed_right, p.outputs().wheel_speed_left);
@@ -548,6 +594,49 @@ void bind_robot(py::module_& m) {
       .def("servo_command_for", &Plant::servo_command_for, py::arg("joint"), py::arg("angle"),
            "Steady servo command that holds `angle` [rad].")
       .def_property_readonly("faults", &Plant::faults);
+
+  // Benchmark probes (private): the same work timed inside C++, for ratios measured in one process.
+  m.def("_noop", [] {}, "A trivial function: the cost of a bare pybind11 call.");
+  m.def(
+      "_time_core_run",
+      [](const py::object& scenario, std::optional<double> duration_s) {
+        const Scenario s = scenario_arg(scenario);
+        auto robot = unwrap(Manipulator::create(s));
+        py::gil_scoped_release release;
+        const auto start = std::chrono::steady_clock::now();
+        double sink = 0.0;
+        robot.run(duration_s.value_or(s.duration_s), [&](const Record& r) noexcept { sink += r.x; });
+        const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+        return sink == sink ? wall : -wall;
+      },
+      py::arg("scenario"), py::arg("duration_s") = py::none(), "Seconds for robot.run() in C++ with a no-op sink.");
+  m.def(
+      "_time_plant_run",
+      [](const py::object& scenario, long steps) {
+        auto plant = unwrap(Plant::create(scenario_arg(scenario).robot.plant));
+        plant.reset(kinematics::Pose<double>{}, {0.0, 0.0, 0.0, 0.0});
+        robot::PlantInputs<double> in;
+        in.voltage_right = 1.0;
+        in.voltage_left = 0.8;
+        in.servo_command = {1000.0, 1000.0, 1000.0, 1000.0};
+        std::vector<double> out(static_cast<std::size_t>(steps) * 10);
+        py::gil_scoped_release release;
+        const auto start = std::chrono::steady_clock::now();
+        for (long k = 0; k < steps; ++k) {
+          plant.step(in);
+          const auto& o = plant.outputs();
+          double* row = out.data() + 10 * k;
+          row[0] = o.wheel_speed_right;
+          row[1] = o.wheel_speed_left;
+          for (int j = 0; j < 4; ++j) row[2 + j] = o.joint_angle[j];
+          row[6] = o.pose.x;
+          row[7] = o.pose.y;
+          row[8] = o.pose.theta;
+          row[9] = o.pose.heading;
+        }
+        return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+      },
+      py::arg("scenario"), py::arg("steps"), "Seconds for workload W through RobotPlant in C++ (outputs stored).");
 
   m.attr("FAULT_NON_FINITE_INPUT") = static_cast<unsigned>(robot::kFaultNonFiniteInput);
   m.attr("FAULT_TOOL_POINT_UNAVAILABLE") = static_cast<unsigned>(robot::kFaultToolPointUnavailable);

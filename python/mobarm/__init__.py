@@ -29,6 +29,7 @@ from ._core import (
     tf2ss,
     verify,
 )
+from .batch import run_batch, run_one
 from .result import Result, run
 from .scenario import ScenarioError, load_scenario
 
@@ -57,6 +58,8 @@ __all__ = [
     "pade",
     "propagate",
     "run",
+    "run_batch",
+    "run_one",
     "scenario_fields",
     "scenario_names",
     "simc_first_order_dead_time",

@@ -45,7 +45,8 @@ def test_python_and_cpp_runs_are_bit_identical(paper, demo_binary, tmp_path):
 def test_step_from_python_matches_run():
     robot = mobarm.MobileManipulator("paper")
     for _ in range(1000):
-        s = robot.step()
+        robot.step()
+    s = robot.last
     reference = mobarm.run("paper", duration_s=0.1)
     assert s.x == reference.pose[-1, 0] and s.time_s == reference.time[-1]
     assert s.mode == "driving"
