@@ -3,14 +3,15 @@
 #   make test    every test (C++ through ctest, Python through pytest)
 #   make bench   the benchmarks (ctest label bench)
 SHELL := /bin/bash
-APT_PACKAGES := cmake ninja-build g++ libeigen3-dev catch2 libsundials-dev python3 python3-venv python3-dev
+APT_PACKAGES := cmake ninja-build g++ libeigen3-dev catch2 libsundials-dev python3 python3-venv python3-dev \
+  clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv
 PY := $(VENV)/bin/python
 PY_PACKAGES := pybind11 scikit-build-core numpy matplotlib pillow pytest scipy control
 
-.PHONY: demo test bench deps build python clean
+.PHONY: demo test bench deps build python firmware clean
 
 deps:
 	@missing=""; for p in $(APT_PACKAGES); do \
@@ -41,11 +42,24 @@ demo: build python
 test: build python
 	ctest --preset $(PRESET)
 	MOBARM_DEMO=$(CURDIR)/build/$(PRESET)/src/mobarm_demo $(PY) -m pytest -q tests/python
+	@echo "== the C++ suite again under AddressSanitizer + UndefinedBehaviorSanitizer"
+	cmake --preset sanitize
+	cmake --build --preset sanitize
+	ctest --preset sanitize
+	@echo "== libFuzzer: short bounded runs"
+	cmake --preset fuzz
+	cmake --build --preset fuzz
+	ctest --preset fuzz
+	@echo "== Cortex-M4F cross-compile of the firmware loop"
+	cmake/firmware.sh
 
 bench: build python
 	rm -f build/$(PRESET)/bench_results.jsonl
 	ctest --preset bench
 	$(PY) bench/update_readme.py build/$(PRESET)/bench_results.jsonl
+
+firmware: deps
+	cmake/firmware.sh
 
 clean:
 	rm -rf build

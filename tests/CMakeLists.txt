@@ -37,7 +37,8 @@ mobarm_add_test(NAME test_control SOURCES
 mobarm_add_test(NAME test_robot SOURCES
   robot/test_wheel_plant.cpp
   robot/test_servo_plant.cpp
-  robot/test_mobile_manipulator.cpp)
+  robot/test_mobile_manipulator.cpp
+  robot/test_reliability.cpp)
 
 # Counts every heap allocation in the process, so it must not share a binary with other tests.
 mobarm_add_test(NAME test_no_allocation SOURCES support/test_no_allocation.cpp LABELS realtime)

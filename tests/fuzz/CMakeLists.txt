@@ -1,0 +1,11 @@
+# libFuzzer targets (clang only), each also run briefly as a ctest test (label fuzz).
+foreach(target fuzz_arm_ik fuzz_lti fuzz_scenario)
+  add_executable(${target} ${target}.cpp)
+  target_link_libraries(${target} PRIVATE mobarm::mobarm)
+  target_compile_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=all -g -O1)
+  target_link_options(${target} PRIVATE -fsanitize=fuzzer,address,undefined)
+  set(corpus ${CMAKE_CURRENT_BINARY_DIR}/${target}_corpus)
+  file(MAKE_DIRECTORY ${corpus})
+  add_test(NAME ${target} COMMAND ${target} -max_total_time=${MOBARM_FUZZ_SECONDS} -seed=1 -print_final_stats=1 ${corpus})
+  set_tests_properties(${target} PROPERTIES LABELS fuzz TIMEOUT 600)
+endforeach()
