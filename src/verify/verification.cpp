@@ -7,6 +7,7 @@
 #include <functional>
 #include <sstream>
 #include <stdexcept>
+#include <type_traits>
 
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/verify/sampled_data_plant.hpp"
@@ -143,17 +144,25 @@ double run_continuous(const robot::Scenario& s, Method method, Tolerances tol, b
   return switch_time;
 }
 
+/// Calls f(std::integral_constant<int, N>) for the Padé order N the options ask for.
+template <class F>
+decltype(auto) with_pade_order(int order, F&& f) {
+  switch (order) {
+    case 1: return f(std::integral_constant<int, 1>{});
+    case 2: return f(std::integral_constant<int, 2>{});
+    case 3: return f(std::integral_constant<int, 3>{});
+    case 4: return f(std::integral_constant<int, 4>{});
+    case 5: return f(std::integral_constant<int, 5>{});
+    default: throw std::invalid_argument("pade_order must lie in [1, 5], got " + std::to_string(order));
+  }
+}
+
 template <class Sink>
 double run_continuous_order(int order, const robot::Scenario& s, Method method, Tolerances tol, bool exact_switch,
                             double horizon, double every, Sink&& sink, IntegratorStats* stats) {
-  switch (order) {
-    case 1: return run_continuous<1>(s, method, tol, exact_switch, horizon, every, sink, stats);
-    case 2: return run_continuous<2>(s, method, tol, exact_switch, horizon, every, sink, stats);
-    case 3: return run_continuous<3>(s, method, tol, exact_switch, horizon, every, sink, stats);
-    case 4: return run_continuous<4>(s, method, tol, exact_switch, horizon, every, sink, stats);
-    case 5: return run_continuous<5>(s, method, tol, exact_switch, horizon, every, sink, stats);
-    default: throw std::invalid_argument("pade_order must lie in [1, 5], got " + std::to_string(order));
-  }
+  return with_pade_order(order, [&](auto n) {
+    return run_continuous<decltype(n)::value>(s, method, tol, exact_switch, horizon, every, sink, stats);
+  });
 }
 
 /// The fixed-step core with the Padé servo of the same order, sampled like the continuous loop.
@@ -176,14 +185,7 @@ std::vector<std::array<double, kProbeCount>> run_core_pade(const robot::Scenario
 
 std::vector<std::array<double, kProbeCount>> run_core_pade_order(int order, const robot::Scenario& s, double horizon,
                                                                  double every, double* wall) {
-  switch (order) {
-    case 1: return run_core_pade<1>(s, horizon, every, wall);
-    case 2: return run_core_pade<2>(s, horizon, every, wall);
-    case 3: return run_core_pade<3>(s, horizon, every, wall);
-    case 4: return run_core_pade<4>(s, horizon, every, wall);
-    case 5: return run_core_pade<5>(s, horizon, every, wall);
-    default: throw std::invalid_argument("pade_order must lie in [1, 5], got " + std::to_string(order));
-  }
+  return with_pade_order(order, [&](auto n) { return run_core_pade<decltype(n)::value>(s, horizon, every, wall); });
 }
 
 struct Reference {

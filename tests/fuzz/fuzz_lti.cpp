@@ -25,6 +25,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const int order = 1 + data[0] % 4;
   const std::uint8_t mode = data[1];
   const std::size_t doubles = (size - 2) / sizeof(double);
+  if (doubles == 0) return 0;
   std::vector<double> values(doubles);
   std::memcpy(values.data(), data + 2, doubles * sizeof(double));
   const std::size_t den_size = static_cast<std::size_t>(order) + 1;

@@ -25,6 +25,10 @@ TEST_CASE("delay_samples rounds exact ratios and refuses the others", "[lti][del
   CHECK_THAT(message_of(delay_samples(0.01, 0.0).error()), Contains("dt = 0"));
   CHECK_THAT(message_of(delay_samples(std::numeric_limits<double>::infinity(), 1e-4).error()),
              Contains("delay_s = inf"));
+  // Regression (fuzz_scenario): a ratio beyond any buffer is refused, not converted with overflow.
+  auto huge = delay_samples(8.2e62, 1e-4);
+  REQUIRE_FALSE(huge);
+  CHECK(huge.error().code == ErrorCode::kExceedsCapacity);
 }
 
 TEMPLATE_TEST_CASE("DelayLine delays by exactly N samples on a ring buffer", "[lti][delay]", float,

@@ -135,3 +135,51 @@ def test_cli_params_lists_every_key_with_units():
     for key, unit, _ in mobarm.scenario_fields():
         assert key in done.stdout
     assert "base.v_max" in done.stdout and "m/s" in done.stdout
+
+
+@pytest.mark.parametrize(
+    "overrides, message",
+    [
+        ({"pushes": [[-1.0, 1.0, 0.0]]}, "pushes[].time_s = -1"),
+        ({"pushes": [[float("nan"), 1.0, 0.0]]}, "pushes[].time_s = nan"),
+        ({"supervisor__wheel_still_rad_s": -1.0}, "supervisor.wheel_still_rad_s = -1"),
+        ({"voltage_limit_v": 0.0}, "voltage_limit_v = 0"),
+        ({"arm__servo_min": [0.0, 2.0, 0.0], "arm__servo_max": [3.1, 1.0, 3.1]}, "arm.servo_range[theta2]"),
+        ({"arm__home": [1.5, 1.5, 0.1]}, "arm.home[theta3_0]"),
+        ({"arm__l2": float("inf")}, "arm.l2 = inf"),
+        ({"wheel__a0": -12.91}, "wheel.a0 = -12.91"),
+        ({"servo__time_constant_s": 0.0}, "servo.time_constant_s = 0"),
+        ({"drive__half_track_m": -0.24}, "half_track_m = -0.24"),
+        ({"wheel_gains__kc": -1.0}, "wheel_gains.kc = -1"),
+        ({"base__law": "polar_pose", "base__polar_k_beta": 0.5}, "base.polar_k_beta = 0.5"),
+        ({"servo__delay_s": 0.03}, "capacity 256"),
+    ],
+)
+def test_every_bad_parameter_is_named(overrides, message):
+    with pytest.raises(mobarm.ParameterError) as info:
+        mobarm.load_scenario("paper", **overrides)
+    assert message in str(info.value)
+
+
+def test_bad_controller_and_discretization_input():
+    with pytest.raises(mobarm.ParameterError, match="kc = -1"):
+        mobarm.PiController(kc=-1.0, ti_s=1.0, dt=1e-4)
+    with pytest.raises(mobarm.ParameterError, match="output_limits"):
+        mobarm.PiController(kc=1.0, ti_s=1.0, dt=1e-4, output_min=2.0, output_max=1.0)
+    a, b, c, d = mobarm.tf2ss([1.0], [1.0, 1.0])
+    with pytest.raises(mobarm.ParameterError, match="prewarp_frequency"):
+        mobarm.c2d(a, b, c, d, 0.01, method="tustin", prewarp_frequency=1000.0)
+    with pytest.raises(ValueError, match="method = 'euler'"):
+        mobarm.c2d(a, b, c, d, 0.01, method="euler")
+
+
+def test_run_batch_stacks_and_accepts_an_executor():
+    from concurrent.futures import ThreadPoolExecutor
+
+    scenarios = [mobarm.load_scenario("paper", duration_s=5.0, base__v_max=v) for v in (0.3, 0.4)]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        batch = mobarm.run_batch(scenarios, decimation=100, executor=pool)
+    assert batch["pose"].shape == (2, 500, 4)
+    for i, s in enumerate(scenarios):
+        single = mobarm.run(s, decimation=100)
+        assert np.array_equal(batch["pose"][i], single.pose)

@@ -109,3 +109,35 @@ TEST_CASE("1e7 steps driving a circle: heading well defined, no drift off the ci
   CHECK(std::abs(std::remainder(q.heading - q.theta, 2 * std::numbers::pi)) < 1e-9);
   CHECK(plant.faults() == 0);
 }
+
+#include "mobarm/robot/batch.hpp"
+
+TEST_CASE("run_batch on threads returns each run as the serial run would", "[reliability][batch]") {
+  std::vector<Scenario> sweep;
+  for (double v : {0.3, 0.4, 0.5}) {
+    Scenario s = paper_scenario();
+    s.duration_s = 20.0;
+    s.robot.base.v_max = v;
+    sweep.push_back(s);
+  }
+  Scenario bad = paper_scenario();
+  bad.robot.plant.dt = -1.0;
+  sweep.push_back(bad);
+  const auto runs = run_batch(sweep, 100, 2);
+  REQUIRE(runs.size() == 4);
+  CHECK_FALSE(runs[3].ok);
+  CHECK(std::string(runs[3].error.parameter) == "dt");
+  for (std::size_t i = 0; i < 3; ++i) {
+    REQUIRE(runs[i].ok);
+    MobileManipulator<double> m(sweep[i]);
+    std::size_t k = 0, row = 0;
+    bool same = runs[i].records.size() == 2000;
+    m.run(sweep[i].duration_s, [&](const Signals<double>& r) noexcept {
+      if (k++ % 100 == 0 && row < runs[i].records.size()) {
+        same = same && r.x == runs[i].records[row].x && r.heading == runs[i].records[row].heading;
+        ++row;
+      }
+    });
+    CHECK(same);
+  }
+}

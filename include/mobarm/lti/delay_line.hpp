@@ -31,6 +31,10 @@ namespace mobarm::lti {
   constexpr double kRelativeTolerance = 1e-9;
   if (!std::isfinite(ratio) || std::abs(ratio - samples) > kRelativeTolerance * std::max(1.0, ratio))
     return Error{ErrorCode::kNotIntegerSamples, "delay_s", delay_s, dt_s, ratio};
+  // Found by fuzz_scenario: a huge ratio would overflow the conversion (undefined behaviour).  No
+  // buffer holds 2^32 samples, so that is the largest count worth representing.
+  constexpr double kMaxSamples = 4294967296.0;
+  if (samples > kMaxSamples) return Error{ErrorCode::kExceedsCapacity, "delay_s", samples, kMaxSamples};
   return static_cast<std::size_t>(samples);
 }
 
