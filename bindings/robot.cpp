@@ -273,10 +273,9 @@ Scenario from_dict(const py::dict& d) {
       }
       case Kind::kGain: {
         auto& g = *static_cast<std::optional<control::PiGains>*>(p);
-        if (value.is_none()) {
-          g.reset();
-          break;
-        }
+        // None means "derived": it sets nothing, so that the other member of the pair can still be
+        // given (the full dict of a preset carries None for both).
+        if (value.is_none()) break;
         if (!g) {
           auto derived = field->servo_gain ? s.robot.servo_pi_gains() : s.robot.wheel_pi_gains();
           g = derived ? derived.value() : control::PiGains{};

@@ -11,6 +11,7 @@
 #include <cmath>
 #include <cstdint>
 #include <cstdio>
+#include <cstdlib>
 #include <optional>
 #include <utility>
 
@@ -62,27 +63,43 @@ struct Error {
   }
 };
 
+namespace detail {
+/// The shortest of %.15g, %.16g, %.17g that reads back as `v`: -0.24 prints as -0.24, not as
+/// -0.23999999999999999, and no value is ever shown rounded to something else.
+struct Number {
+  char text[32];
+  explicit Number(double v) noexcept {
+    for (int precision = 15; precision <= 17; ++precision) {
+      std::snprintf(text, sizeof text, "%.*g", precision, v);
+      if (!std::isfinite(v) || std::strtod(text, nullptr) == v) return;
+    }
+  }
+};
+}  // namespace detail
+
 /// Writes the message into `out` (always NUL-terminated) and returns its length.  No allocation,
 /// so it is usable on firmware too.
 inline int describe(const Error& e, char* out, std::size_t size) noexcept {
   const char* p = e.parameter;
+  const detail::Number value(e.value), bound(e.bound), bound2(e.bound2);
+  const char* v = value.text;
+  const char* b = bound.text;
+  const char* b2 = bound2.text;
   switch (e.code) {
     case ErrorCode::kNonFinite:
-      return std::snprintf(out, size, "%s = %g: must be finite", p, e.value);
+      return std::snprintf(out, size, "%s = %s: must be finite", p, v);
     case ErrorCode::kNotPositive:
-      return std::snprintf(out, size, "%s = %.17g: must be > 0", p, e.value);
+      return std::snprintf(out, size, "%s = %s: must be > 0", p, v);
     case ErrorCode::kNegative:
-      return std::snprintf(out, size, "%s = %.17g: must be >= 0", p, e.value);
+      return std::snprintf(out, size, "%s = %s: must be >= 0", p, v);
     case ErrorCode::kOutOfRange:
-      return std::snprintf(out, size, "%s = %.17g: must lie in [%.17g, %.17g]", p, e.value, e.bound,
-                           e.bound2);
+      return std::snprintf(out, size, "%s = %s: must lie in [%s, %s]", p, v, b, b2);
     case ErrorCode::kNotLess:
-      return std::snprintf(out, size, "%s = %.17g: must be < %.17g", p, e.value, e.bound);
+      return std::snprintf(out, size, "%s = %s: must be < %s", p, v, b);
     case ErrorCode::kNotIntegerSamples:
       return std::snprintf(out, size,
-                           "%s = %.17g s is not a whole number of samples of dt = %.17g s "
-                           "(delay/dt = %.17g)",
-                           p, e.value, e.bound, e.bound2);
+                           "%s = %s s is not a whole number of samples of dt = %s s (delay/dt = %s)", p, v, b,
+                           b2);
     case ErrorCode::kExceedsCapacity:
       return std::snprintf(out, size, "%s needs %.0f samples, more than the capacity %.0f", p,
                            e.value, e.bound);
@@ -98,10 +115,9 @@ inline int describe(const Error& e, char* out, std::size_t size) noexcept {
     case ErrorCode::kTooFewPoints:
       return std::snprintf(out, size, "%s has %.0f points, needs at least %.0f", p, e.value, e.bound);
     case ErrorCode::kUnordered:
-      return std::snprintf(out, size, "%s = [%.17g, %.17g]: lower end must be below upper end", p,
-                           e.value, e.bound);
+      return std::snprintf(out, size, "%s = [%s, %s]: lower end must be below upper end", p, v, b);
     case ErrorCode::kSingular:
-      return std::snprintf(out, size, "%s is singular at dt = %.17g s", p, e.value);
+      return std::snprintf(out, size, "%s is singular at dt = %s s", p, v);
     case ErrorCode::kFourBarNeverCloses:
       return std::snprintf(out, size, "%s: the four-bar can never close (l4 = %g m, gap %g m)", p,
                            e.value, e.bound);
