@@ -7,6 +7,14 @@ project(mobarm
 
 include(GNUInstallDirs)
 
+# A compiler cache where one is installed: every preset rebuilds the same headers.
+if(PROJECT_IS_TOP_LEVEL AND NOT CMAKE_CXX_COMPILER_LAUNCHER)
+  find_program(MOBARM_CCACHE ccache)
+  if(MOBARM_CCACHE)
+    set(CMAKE_CXX_COMPILER_LAUNCHER ${MOBARM_CCACHE})
+  endif()
+endif()
+
 set(MOBARM_IS_TOP_LEVEL ${PROJECT_IS_TOP_LEVEL})
 option(MOBARM_BUILD_TESTS "Build the Catch2 test suite" ${MOBARM_IS_TOP_LEVEL})
 option(MOBARM_BUILD_BENCHMARKS "Build the benchmarks (ctest label bench)" ${MOBARM_IS_TOP_LEVEL})

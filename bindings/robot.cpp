@@ -11,7 +11,7 @@
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/recorder.hpp"
 #include "mobarm/robot/robot_plant.hpp"
-#include "mobarm/robot/run_summary.hpp"
+#include "mobarm/host/run_summary.hpp"
 #include "mobarm/robot/scenario.hpp"
 
 namespace mobarm::bindings {
@@ -336,7 +336,7 @@ struct PyRobot {
 struct RunResult {
   Scenario scenario;
   Columns columns;
-  std::unique_ptr<robot::RunSummary> summary;
+  std::unique_ptr<host::RunSummary> summary;
 };
 
 template <class T>
@@ -353,7 +353,7 @@ py::array view(const py::object& owner, const std::vector<T>& v, std::size_t row
   return a;
 }
 
-py::dict summary_dict(const robot::RunSummary& r) {
+py::dict summary_dict(const host::RunSummary& r) {
   py::dict d;
   d["duration_s"] = r.duration_s;
   d["braking_time_s"] = r.braking_time_s;
@@ -479,7 +479,7 @@ void bind_robot(py::module_& m) {
           [](PyRobot& self, std::optional<double> duration_s, std::size_t decimation) {
             auto result = std::make_unique<RunResult>();
             result->scenario = self.scenario;
-            result->summary = std::make_unique<robot::RunSummary>(result->scenario);
+            result->summary = std::make_unique<host::RunSummary>(result->scenario);
             const double duration = duration_s.value_or(self.scenario.duration_s);
             if (!(duration > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, "duration_s", duration});
             if (decimation == 0) throw ParameterError(Error{ErrorCode::kNotPositive, "decimation", 0.0});

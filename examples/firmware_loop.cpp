@@ -40,10 +40,10 @@ int main() {
   unsigned targets_reached = 0;
   for (long k = 0; k < ticks; ++k) {
     const auto& s = g_robot->step();
-    if (s.mode == mobarm::control::Mode::kDone) targets_reached = s.target_index;
+    if (s.mode == mobarm::control::Mode::kDone) targets_reached = s.target;
     if (k % 200000 == 0)
-      std::printf("t=%7.2f s  pose (%7.3f, %7.3f, %+6.3f)  wheels %+7.2f %+7.2f rad/s  mode %s\n", s.time_s,
-                  static_cast<double>(s.x), static_cast<double>(s.y), static_cast<double>(s.theta),
+      std::printf("t=%7.2f s  pose (%7.3f, %7.3f, %+6.3f)  wheels %+7.2f %+7.2f rad/s  mode %s\n", s.time,
+                  static_cast<double>(s.pose[0]), static_cast<double>(s.pose[1]), static_cast<double>(s.pose[2]),
                   static_cast<double>(s.wheel_speed[0]), static_cast<double>(s.wheel_speed[1]),
                   mobarm::control::mode_name(s.mode));
   }

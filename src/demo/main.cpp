@@ -18,7 +18,7 @@
 #include "mobarm/kinematics/angles.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/recorder.hpp"
-#include "mobarm/robot/run_summary.hpp"
+#include "mobarm/host/run_summary.hpp"
 #include "mobarm/robot/scenario.hpp"
 #include "mobarm/robot/servo_plant.hpp"
 #include "mobarm/robot/wheel_plant.hpp"
@@ -63,7 +63,7 @@ void print_plant_tables(double dt) {
   std::printf("\n");
 }
 
-void print_summary(const Scenario& s, const RunSummary& r, double wall_s, std::size_t ticks) {
+void print_summary(const Scenario& s, const host::RunSummary& r, double wall_s, std::size_t ticks) {
   std::printf("Scenario '%s': %.1f s simulated at dt = %g s (%zu ticks) in %.3f s wall (%.0f x real time)\n",
               s.name, s.duration_s, s.robot.plant.dt, ticks, wall_s, s.duration_s / wall_s);
   std::printf("  voltage limit: %s, v_max = %.3f m/s, servo reading %s, supervisor %s\n",
@@ -120,7 +120,7 @@ int main(int argc, char** argv) {
   const auto ticks = static_cast<std::size_t>(std::llround(scenario.duration_s / scenario.robot.plant.dt));
   std::vector<Record> storage(mobarm::robot::Recorder<Record>::capacity_for(ticks, decimation));
   mobarm::robot::Recorder<Record> recorder(storage, decimation);
-  RunSummary summary(scenario);
+  host::RunSummary summary(scenario);
   const auto start = std::chrono::steady_clock::now();
   robot->run(scenario.duration_s, [&](const Record& r) noexcept {
     recorder(r);

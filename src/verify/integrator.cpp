@@ -10,6 +10,7 @@
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
 #include <chrono>
+#include <cstdio>
 #include <cstring>
 #include <stdexcept>
 
@@ -49,6 +50,7 @@ struct Integrator::Impl {
   void* memory = nullptr;
   IntegratorStats banked;  // counters of the runs before the last reinitialisation
   double wall = 0.0;
+  char failure[192] = "";
   double t = 0.0;
 
   static int f(realtype t, N_Vector y, N_Vector ydot, void* self) {
@@ -132,7 +134,14 @@ Integrator::~Integrator() = default;
 Integrator::Integrator(Integrator&&) noexcept = default;
 Integrator& Integrator::operator=(Integrator&&) noexcept = default;
 
-void Integrator::reset(double t, const double* y) {
+bool Integrator::fail(int flag, const char* what) noexcept {
+  if (flag >= 0) return false;
+  std::snprintf(impl_->failure, sizeof impl_->failure, "SUNDIALS %s (%s) failed with flag %d at t = %.17g s", what,
+                method_name(impl_->method), flag, impl_->t);
+  return true;
+}
+
+bool Integrator::reset(double t, const double* y) noexcept {
   Impl& s = *impl_;
   long steps = 0, evaluations = 0;
   s.counters(steps, evaluations);
@@ -140,30 +149,31 @@ void Integrator::reset(double t, const double* y) {
   s.banked.rhs_evaluations += evaluations;
   ++s.banked.reinitialisations;
   std::memcpy(N_VGetArrayPointer(s.y), y, s.n * sizeof(double));
-  if (s.cvode()) check(CVodeReInit(s.memory, t, s.y), "CVodeReInit");
-  else check(ERKStepReInit(s.memory, &Impl::f, t, s.y), "ERKStepReInit");
   s.t = t;
+  if (s.cvode()) return !fail(CVodeReInit(s.memory, t, s.y), "CVodeReInit");
+  return !fail(ERKStepReInit(s.memory, &Impl::f, t, s.y), "ERKStepReInit");
 }
 
-Integrator::Advance Integrator::advance(double t_out, double* y) {
+Integrator::Advance Integrator::advance(double t_out, double* y) noexcept {
   Impl& s = *impl_;
   const auto start = std::chrono::steady_clock::now();
   realtype reached = s.t;
   int flag = 0;
+  bool failed = false;
   if (s.cvode()) {
-    check(CVodeSetStopTime(s.memory, t_out), "CVodeSetStopTime");
-    flag = CVode(s.memory, t_out, s.y, &reached, CV_NORMAL);
-    check(flag, "CVode");
+    failed = fail(CVodeSetStopTime(s.memory, t_out), "CVodeSetStopTime");
+    if (!failed) failed = fail(flag = CVode(s.memory, t_out, s.y, &reached, CV_NORMAL), "CVode");
   } else {
-    check(ERKStepSetStopTime(s.memory, t_out), "ERKStepSetStopTime");
-    flag = ERKStepEvolve(s.memory, t_out, s.y, &reached, ARK_NORMAL);
-    check(flag, "ERKStepEvolve");
+    failed = fail(ERKStepSetStopTime(s.memory, t_out), "ERKStepSetStopTime");
+    if (!failed) failed = fail(flag = ERKStepEvolve(s.memory, t_out, s.y, &reached, ARK_NORMAL), "ERKStepEvolve");
   }
   s.t = reached;
   std::memcpy(y, N_VGetArrayPointer(s.y), s.n * sizeof(double));
   s.wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  return {reached, s.cvode() && flag == CV_ROOT_RETURN};
+  return {reached, !failed && s.cvode() && flag == CV_ROOT_RETURN, !failed};
 }
+
+const char* Integrator::failure() const noexcept { return impl_->failure; }
 
 IntegratorStats Integrator::stats() const {
   IntegratorStats out = impl_->banked;

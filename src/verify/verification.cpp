@@ -6,11 +6,13 @@
 #include <cstdio>
 #include <functional>
 #include <sstream>
+#include <string_view>
 #include <stdexcept>
 #include <type_traits>
 
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/verify/sampled_data_plant.hpp"
+#include "mobarm/robot/signals.hpp"
 #include "continuous_loop.hpp"
 
 namespace mobarm::verify {
@@ -25,39 +27,47 @@ namespace {
 
 using Record = robot::Signals<double>;
 
-/// The signals every comparison looks at, read from a record.
+/// The signals every comparison looks at: components of the signal schema (robot/signals.hpp).
 struct Probe {
-  const char* name;
-  double (*read)(const Record&);
+  std::string_view signal;
+  std::size_t component;
 };
 constexpr Probe kProbes[] = {
-    {"x [m]", [](const Record& r) { return r.x; }},
-    {"y [m]", [](const Record& r) { return r.y; }},
-    {"heading [rad]", [](const Record& r) { return r.heading; }},
-    {"wheel speed R [rad/s]", [](const Record& r) { return r.wheel_speed[0]; }},
-    {"wheel speed L [rad/s]", [](const Record& r) { return r.wheel_speed[1]; }},
-    {"voltage R [V]", [](const Record& r) { return r.wheel_voltage[0]; }},
-    {"voltage L [V]", [](const Record& r) { return r.wheel_voltage[1]; }},
-    {"theta1 [rad]", [](const Record& r) { return r.joint_angle[0]; }},
-    {"theta2 [rad]", [](const Record& r) { return r.joint_angle[1]; }},
-    {"theta3 [rad]", [](const Record& r) { return r.joint_angle[2]; }},
-    {"tool x (arm) [m]", [](const Record& r) { return r.tool_arm[0]; }},
-    {"tool y (arm) [m]", [](const Record& r) { return r.tool_arm[1]; }},
-    {"tool z (arm) [m]", [](const Record& r) { return r.tool_arm[2]; }},
+    {"pose", 0},          {"pose", 1},          {"pose", 3},        {"wheel_speed", 0}, {"wheel_speed", 1},
+    {"wheel_voltage", 0}, {"wheel_voltage", 1}, {"joint_angle", 0}, {"joint_angle", 1}, {"joint_angle", 2},
+    {"tool_arm", 0},      {"tool_arm", 1},      {"tool_arm", 2},
 };
 constexpr std::size_t kProbeCount = sizeof(kProbes) / sizeof(kProbes[0]);
+using ProbeValues = std::array<double, kProbeCount>;
+
+/// The probe's column label and unit, as the CSV names it.
+std::string probe_name(const Probe& p) {
+  std::string name;
+  robot::for_each_signal<double>([&](const auto& f) {
+    if (f.name == p.signal) name = std::string(f.labels[p.component]);
+  });
+  return name;
+}
+
+ProbeValues probe_values(const Record& r) {
+  ProbeValues v{};
+  for (std::size_t i = 0; i < kProbeCount; ++i)
+    robot::for_each_signal<double>([&](const auto& f) {
+      if (f.name == kProbes[i].signal) v[i] = static_cast<double>(robot::signal_component(f, r, kProbes[i].component));
+    });
+  return v;
+}
 
 class Comparison {
  public:
   Comparison() {
-    for (const Probe& p : kProbes) errors_.push_back({p.name});
+    for (const Probe& p : kProbes) errors_.push_back({probe_name(p)});
     squares_.assign(kProbeCount, 0.0);
   }
-  /// `reference` may be a record or any set of probe values.
-  void add(double t, const Record& core, const std::array<double, kProbeCount>& reference) {
+  void add(double t, const ProbeValues& core, const ProbeValues& reference) {
     ++count_;
     for (std::size_t i = 0; i < kProbeCount; ++i) {
-      const double e = std::abs(kProbes[i].read(core) - reference[i]);
+      const double e = std::abs(core[i] - reference[i]);
       auto& s = errors_[i];
       if (e > s.max_abs || !std::isfinite(e)) {
         s.max_abs = e;
@@ -66,12 +76,6 @@ class Comparison {
       s.scale = std::max(s.scale, std::abs(reference[i]));
       squares_[i] += e * e;
     }
-  }
-  void add(double t, const Record& core, const Record& reference) { add(t, core, values(reference)); }
-  static std::array<double, kProbeCount> values(const Record& r) {
-    std::array<double, kProbeCount> v{};
-    for (std::size_t i = 0; i < kProbeCount; ++i) v[i] = kProbes[i].read(r);
-    return v;
   }
   std::vector<SignalError> result() const {
     auto out = errors_;
@@ -100,11 +104,12 @@ Report sampled_data(const robot::Scenario& scenario, Method method, Tolerances t
                     bool instantaneous_twist) {
   using Core = robot::MobileManipulator<double>;
   using Reference = robot::MobileManipulator<double, robot::ServoPlant<double>, SampledDataPlant>;
-  SampledDataPlant::configure(method, tolerances,
-                              instantaneous_twist ? SampledDataPlant::PoseModel::kInstantaneousTwist
-                                                  : SampledDataPlant::PoseModel::kHeldMeanTwist);
+  const SampledDataPlant::Options options{method, tolerances,
+                                         instantaneous_twist ? SampledDataPlant::PoseModel::kInstantaneousTwist
+                                                             : SampledDataPlant::PoseModel::kHeldMeanTwist};
   Core core = value_or_throw(Core::create(scenario));
-  Reference reference = value_or_throw(Reference::create(scenario));
+  Reference reference = value_or_throw(
+      Reference::create(scenario, value_or_throw(SampledDataPlant::create(Core::plant_parameters(scenario), options))));
   const double horizon = horizon_of(scenario, horizon_s);
   const auto ticks = std::llround(horizon / scenario.robot.plant.dt);
   Comparison comparison;
@@ -114,7 +119,10 @@ Report sampled_data(const robot::Scenario& scenario, Method method, Tolerances t
     const Record& a = core.step();
     core_wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     const Record& b = reference.step();
-    comparison.add(a.time_s, a, b);
+    // The step is noexcept: a SUNDIALS failure arrives as a fault bit and stops the check here.
+    if (b.faults & robot::kFaultIntegratorFailed)
+      throw std::runtime_error(std::string("verification 1 stopped: ") + reference.plant().failure());
+    comparison.add(a.time, probe_values(a), probe_values(b));
   }
   Report r;
   r.title = "Verification 1: sampled-data exactness (controllers at the samples, plants by SUNDIALS)";
@@ -167,30 +175,30 @@ double run_continuous_order(int order, const robot::Scenario& s, Method method, 
 
 /// The fixed-step core with the Padé servo of the same order, sampled like the continuous loop.
 template <int N>
-std::vector<std::array<double, kProbeCount>> run_core_pade(const robot::Scenario& s, double horizon, double every,
+std::vector<ProbeValues> run_core_pade(const robot::Scenario& s, double horizon, double every,
                                                            double* wall) {
   using Core = robot::MobileManipulator<double, robot::ServoPlantPade<double, N>>;
   Core core = value_or_throw(Core::create(s));
-  std::vector<std::array<double, kProbeCount>> out;
+  std::vector<ProbeValues> out;
   const auto ticks = std::llround(horizon / s.robot.plant.dt);
   const auto stride = std::max<long long>(1, std::llround(every / s.robot.plant.dt));
   const auto start = std::chrono::steady_clock::now();
   for (long long k = 0; k <= ticks; ++k) {
     const Record& r = core.step();
-    if (k % stride == 0) out.push_back(Comparison::values(r));
+    if (k % stride == 0) out.push_back(probe_values(r));
   }
   if (wall) *wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return out;
 }
 
-std::vector<std::array<double, kProbeCount>> run_core_pade_order(int order, const robot::Scenario& s, double horizon,
+std::vector<ProbeValues> run_core_pade_order(int order, const robot::Scenario& s, double horizon,
                                                                  double every, double* wall) {
   return with_pade_order(order, [&](auto n) { return run_core_pade<decltype(n)::value>(s, horizon, every, wall); });
 }
 
 struct Reference {
   std::vector<double> t;
-  std::vector<std::array<double, kProbeCount>> values;
+  std::vector<ProbeValues> values;
   IntegratorStats stats;
 };
 
@@ -198,29 +206,18 @@ Reference continuous_reference(const robot::Scenario& s, Method method, const Co
   Reference ref;
   run_continuous_order(
       o.pade_order, s, method, o.tolerances, false, horizon, o.compare_every_s,
-      [&](double t, const Record& r) {
-        ref.t.push_back(t);
-        ref.values.push_back(Comparison::values(r));
+      [&](const Record& r) {
+        ref.t.push_back(r.time);
+        ref.values.push_back(probe_values(r));
       },
       &ref.stats);
   return ref;
 }
 
-std::vector<SignalError> compare(const Reference& ref, const std::vector<std::array<double, kProbeCount>>& core) {
+std::vector<SignalError> compare(const Reference& ref, const std::vector<ProbeValues>& core) {
   Comparison c;
   const std::size_t n = std::min(ref.values.size(), core.size());
-  for (std::size_t i = 0; i < n; ++i) {
-    Record r;
-    // Comparison reads records; rebuild one from the core's probe values.
-    r.x = core[i][0];
-    r.y = core[i][1];
-    r.heading = core[i][2];
-    r.wheel_speed = {core[i][3], core[i][4]};
-    r.wheel_voltage = {core[i][5], core[i][6]};
-    r.joint_angle = {core[i][7], core[i][8], core[i][9], 0.0};
-    r.tool_arm = {core[i][10], core[i][11], core[i][12]};
-    c.add(ref.t[i], r, ref.values[i]);
-  }
+  for (std::size_t i = 0; i < n; ++i) c.add(ref.t[i], core[i], ref.values[i]);
   return c.result();
 }
 
@@ -274,12 +271,12 @@ SwitchEvent switch_event(const robot::Scenario& scenario, const ContinuousOption
   e.fixed_step_s = std::numeric_limits<double>::quiet_NaN();
   for (long long k = 0; k < ticks; ++k)
     if (core.step().mode == control::Mode::kArm) {
-      e.fixed_step_s = core.last().time_s;
+      e.fixed_step_s = core.last().time;
       break;
     }
   IntegratorStats stats;
   e.continuous_s = run_continuous_order(o.pade_order, scenario, Method::kCvodeBdf, o.tolerances, true,
-                                        horizon_of(scenario, o.horizon_s), 1e9, [](double, const Record&) {}, &stats);
+                                        horizon_of(scenario, o.horizon_s), 1e9, [](const Record&) {}, &stats);
   e.difference_samples = (e.fixed_step_s - e.continuous_s) / scenario.robot.plant.dt;
   e.integrator = {Method::kCvodeBdf, o.tolerances, stats};
   return e;

@@ -30,7 +30,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   if (!robot) return 0;
   for (int k = 0; k < 2000; ++k) {
     const auto& r = robot->step();
-    const bool finite = std::isfinite(r.x) && std::isfinite(r.y) && std::isfinite(r.wheel_speed[0]) &&
+    const bool finite = std::isfinite(r.pose[0]) && std::isfinite(r.pose[1]) && std::isfinite(r.wheel_speed[0]) &&
                         std::isfinite(r.joint_angle[0]) && std::isfinite(r.tool_arm[0]);
     if (!finite && r.faults == 0) __builtin_trap();
   }

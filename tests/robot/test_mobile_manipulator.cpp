@@ -38,29 +38,29 @@ Summary run(Manipulator& m, const Scenario& s) {
   Summary out;
   for (double& d : out.closest_waypoint) d = 1e9;
   for (double& d : out.closest_target) d = 1e9;
-  const auto& home = m.home();
+  const auto& home = m.controller().home();
   std::array<double, 4> previous_reference{};
   Mode previous_mode = Mode::kDriving;
   const auto ticks = std::llround(s.duration_s / m.dt());
   for (long long k = 0; k < ticks; ++k) {
     const auto& r = m.step();
     out.peak_voltage = std::max({out.peak_voltage, std::abs(double(r.wheel_voltage[0])), std::abs(double(r.wheel_voltage[1]))});
-    if (r.waypoint_index < out.last_waypoint) out.waypoints_in_order = false;
-    out.last_waypoint = r.waypoint_index;
+    if (r.waypoint < out.last_waypoint) out.waypoints_in_order = false;
+    out.last_waypoint = r.waypoint;
     for (std::size_t i = 1; i < s.waypoints.size(); ++i)
-      out.closest_waypoint[i] = std::min(out.closest_waypoint[i], std::hypot(double(r.x) - s.waypoints[i].x, double(r.y) - s.waypoints[i].y));
-    if (r.mode == Mode::kBraking && out.braking_time < 0) out.braking_time = r.time_s;
-    if (r.mode == Mode::kArm && out.switch_time < 0) out.switch_time = r.time_s;
+      out.closest_waypoint[i] = std::min(out.closest_waypoint[i], std::hypot(double(r.pose[0]) - s.waypoints[i].x, double(r.pose[1]) - s.waypoints[i].y));
+    if (r.mode == Mode::kBraking && out.braking_time < 0) out.braking_time = r.time;
+    if (r.mode == Mode::kArm && out.switch_time < 0) out.switch_time = r.time;
     if (out.switch_time < 0) {
       out.max_home_deviation = std::max({out.max_home_deviation, std::abs(double(r.joint_angle[0] - home.theta1)),
                                          std::abs(double(r.joint_angle[1] - home.theta2)),
                                          std::abs(double(r.joint_angle[2] - home.theta3))});
     }
-    if (r.mode == Mode::kArm && r.target_index < s.arm_targets.size()) {
-      const auto& t = s.arm_targets[r.target_index];
+    if (r.mode == Mode::kArm && r.target < s.arm_targets.size()) {
+      const auto& t = s.arm_targets[r.target];
       const double d = std::hypot(double(r.tool_arm[0]) - t.x, double(r.tool_arm[1]) - t.y, double(r.tool_arm[2]) - t.z);
-      out.closest_target[r.target_index] = std::min(out.closest_target[r.target_index], d);
-      for (std::size_t later = r.target_index + 1; later < s.arm_targets.size(); ++later)
+      out.closest_target[r.target] = std::min(out.closest_target[r.target], d);
+      for (std::size_t later = r.target + 1; later < s.arm_targets.size(); ++later)
         if (out.closest_target[later] < 1e9) ++out.target_order_violations;
     }
     if (r.mode == Mode::kRecovering) {
@@ -72,8 +72,8 @@ Summary run(Manipulator& m, const Scenario& s) {
     for (int j = 0; j < 4; ++j) previous_reference[j] = double(r.joint_reference[j]);
     previous_mode = r.mode;
   }
-  out.last.x = double(m.last().x);
-  out.last.y = double(m.last().y);
+  out.last.x = double(m.last().pose[0]);
+  out.last.y = double(m.last().pose[1]);
   out.last.mode = m.last().mode;
   out.last.faults = m.last().faults;
   return out;
@@ -249,7 +249,7 @@ TEST_CASE("Recorder keeps every n-th tick in caller storage and counts what does
   m.run(0.1, rec);
   CHECK(rec.size() == 10);
   CHECK_FALSE(rec.overflowed());
-  CHECK(rec.records()[3].time_s == Approx(0.03));
+  CHECK(rec.records()[3].time == Approx(0.03));
   m.run(0.01, rec);
   CHECK(rec.overflowed());
   CHECK(rec.dropped() == 1);

@@ -6,9 +6,11 @@
 #include <thread>
 #include <vector>
 
+#include "mobarm/host/batch.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 
 using namespace mobarm::robot;
+namespace host = mobarm::host;
 
 namespace {
 /// The state-carrying fields of a record, for bitwise comparison.
@@ -17,7 +19,7 @@ std::vector<double> fingerprint(MobileManipulator<double>& m, long long ticks, l
   for (long long k = 0; k < ticks; ++k) {
     const auto& r = m.step();
     if (k % every == 0)
-      out.insert(out.end(), {r.x, r.y, r.heading, r.wheel_speed[0], r.wheel_speed[1], r.wheel_voltage[0],
+      out.insert(out.end(), {r.pose[0], r.pose[1], r.pose[3], r.wheel_speed[0], r.wheel_speed[1], r.wheel_voltage[0],
                              r.joint_angle[0], r.joint_angle[1], r.joint_angle[2], r.tool_arm[0], r.tool_arm[2]});
   }
   return out;
@@ -69,9 +71,9 @@ TEST_CASE("1e7 steps parked: the settled states do not drift", "[reliability][lo
   for (long k = 0; k < 10'000'000; ++k) m.step();  // 1000 s more
   const auto& r = m.last();
   CHECK(r.faults == 0);
-  CHECK(std::abs(r.x - settled.x) < 1e-9);
-  CHECK(std::abs(r.y - settled.y) < 1e-9);
-  CHECK(std::abs(r.heading - settled.heading) < 1e-9);
+  CHECK(std::abs(r.pose[0] - settled.pose[0]) < 1e-9);
+  CHECK(std::abs(r.pose[1] - settled.pose[1]) < 1e-9);
+  CHECK(std::abs(r.pose[3] - settled.pose[3]) < 1e-9);
   for (int j = 0; j < 4; ++j) CHECK(std::abs(r.joint_angle[j] - settled.joint_angle[j]) < 1e-12);
   // The wheels have come to rest exactly (states flushed, no subnormal tail).
   CHECK(r.wheel_speed[0] == 0.0);
@@ -110,7 +112,6 @@ TEST_CASE("1e7 steps driving a circle: heading well defined, no drift off the ci
   CHECK(plant.faults() == 0);
 }
 
-#include "mobarm/robot/batch.hpp"
 
 TEST_CASE("run_batch on threads returns each run as the serial run would", "[reliability][batch]") {
   std::vector<Scenario> sweep;
@@ -123,7 +124,7 @@ TEST_CASE("run_batch on threads returns each run as the serial run would", "[rel
   Scenario bad = paper_scenario();
   bad.robot.plant.dt = -1.0;
   sweep.push_back(bad);
-  const auto runs = run_batch(sweep, 100, 2);
+  const auto runs = host::run_batch(sweep, 100, 2);
   REQUIRE(runs.size() == 4);
   CHECK_FALSE(runs[3].ok);
   CHECK(std::string(runs[3].error.parameter) == "dt");
@@ -134,7 +135,7 @@ TEST_CASE("run_batch on threads returns each run as the serial run would", "[rel
     bool same = runs[i].records.size() == 2000;
     m.run(sweep[i].duration_s, [&](const Signals<double>& r) noexcept {
       if (k++ % 100 == 0 && row < runs[i].records.size()) {
-        same = same && r.x == runs[i].records[row].x && r.heading == runs[i].records[row].heading;
+        same = same && r.pose[0] == runs[i].records[row].pose[0] && r.pose[3] == runs[i].records[row].pose[3];
         ++row;
       }
     });

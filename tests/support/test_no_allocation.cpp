@@ -102,8 +102,8 @@ TEST_CASE("the closed loop allocates nothing over the whole paper scenario", "[r
   double sink = 0.0;
   const long count = allocations_during([&] {
     for (long long k = 0; k < ticks; ++k) {
-      sink += robot.step().x;
-      sink += static_cast<double>(pade.step().x);
+      sink += robot.step().pose[0];
+      sink += static_cast<double>(pade.step().pose[0]);
     }
   });
   CHECK(count == 0);

@@ -83,13 +83,22 @@ class PiController {
   explicit PiController(const PiParameters& p) : PiController(value_or_throw(create(p))) {}
 #endif
 
+  /// The law itself, with the integrator state given: the command for the error `e`.  Pure, so
+  /// that a continuous-time right-hand side evaluates the same law as step().
+  [[nodiscard]] Scalar output(Scalar e, Scalar integral) const noexcept {
+    return std::clamp(kc_ * e + integral, output_min_, output_max_);
+  }
+  /// dI/dt [u/s] for the error `e`: Kc/Ti e, or 0 while the output is clamped and `e` would drive it
+  /// deeper (conditional integration).  step() is the forward-Euler sample of this rate.
+  [[nodiscard]] Scalar integral_rate(Scalar e, Scalar integral) const noexcept {
+    return winding_up(e, integral) ? Scalar(0) : rate_gain_ * e;
+  }
+
   /// One sample: the actuator command for the error `e`.
   Scalar step(Scalar e) noexcept {
-    const Scalar raw = kc_ * e + integral_;
-    const Scalar u = std::clamp(raw, output_min_, output_max_);
-    saturated_ = raw != u;
-    const bool deeper = (raw > output_max_ && e > 0) || (raw < output_min_ && e < 0);
-    if (!deeper) integral_ = flush_tiny(integral_ + integral_gain_ * e);  // core/numeric.hpp
+    const Scalar u = output(e, integral_);
+    saturated_ = kc_ * e + integral_ != u;
+    if (!winding_up(e, integral_)) integral_ = flush_tiny(integral_ + integral_gain_ * e);  // core/numeric.hpp
     return u;
   }
 
@@ -106,16 +115,22 @@ class PiController {
 
  private:
   struct Unchecked {};
+  [[nodiscard]] bool winding_up(Scalar e, Scalar integral) const noexcept {
+    const Scalar raw = kc_ * e + integral;
+    return (raw > output_max_ && e > 0) || (raw < output_min_ && e < 0);
+  }
   PiController(const PiParameters& p, Unchecked) noexcept
       : kc_(static_cast<Scalar>(p.gains.kc)),
         integral_gain_(static_cast<Scalar>(p.gains.kc * p.dt / p.gains.ti_s)),
+        rate_gain_(static_cast<Scalar>(p.gains.kc / p.gains.ti_s)),
         dt_(static_cast<Scalar>(p.dt)),
         // +-inf survives the cast to float; finite limits round to the nearest float.
         output_min_(static_cast<Scalar>(p.output_min)),
         output_max_(static_cast<Scalar>(p.output_max)) {}
 
   Scalar kc_;
-  Scalar integral_gain_;
+  Scalar integral_gain_;  // Kc dt / Ti: the rate's gain times dt, folded once
+  Scalar rate_gain_;      // Kc / Ti
   Scalar dt_;
   Scalar output_min_;
   Scalar output_max_;

@@ -20,6 +20,7 @@
 #include <numbers>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/ticks.hpp"
 
 namespace mobarm::control {
 
@@ -76,7 +77,12 @@ class Supervisor {
     Checks checks;
     checks.merge(p.validate()).positive("dt", dt);
     if (checks.failed()) return *checks.result();
-    return Supervisor(p, dt, target_count);
+    // Counted in 32 bits: a time whose tick count would wrap is refused, not shortened.
+    auto settle = ticks_for<std::uint32_t>("supervisor.settle_time_s", p.settle_time_s, dt);
+    if (!settle) return settle.error();
+    auto dwell = ticks_for<std::uint32_t>("supervisor.dwell_s", p.dwell_s, dt);
+    if (!dwell) return dwell.error();
+    return Supervisor(p, settle.value(), dwell.value(), target_count);
   }
 
   /// Advances the state machine by one tick; returns the mode for this tick.
@@ -123,11 +129,12 @@ class Supervisor {
   }
 
  private:
-  Supervisor(const SupervisorParameters& p, double dt, std::size_t target_count) noexcept
+  Supervisor(const SupervisorParameters& p, std::uint32_t settle_ticks, std::uint32_t dwell_ticks,
+             std::size_t target_count) noexcept
       : wheel_still_(Scalar(p.wheel_still_rad_s)),
         joint_tolerance_(Scalar(p.joint_tolerance_rad)),
-        settle_ticks_(static_cast<std::uint32_t>(std::llround(p.settle_time_s / dt))),
-        dwell_ticks_(static_cast<std::uint32_t>(std::llround(p.dwell_s / dt))),
+        settle_ticks_(settle_ticks),
+        dwell_ticks_(dwell_ticks),
         advance_(p.advance),
         robust_(p.robust),
         target_count_(target_count) {}

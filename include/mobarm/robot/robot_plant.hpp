@@ -16,6 +16,7 @@
 
 #include <array>
 #include <cmath>
+#include <concepts>
 #include <cstdint>
 
 #include "mobarm/core/error.hpp"
@@ -32,7 +33,18 @@ enum Fault : std::uint32_t {
   kFaultNone = 0,
   kFaultNonFiniteInput = 1u << 0,   ///< a step input was NaN or inf; the last valid one was held
   kFaultToolPointUnavailable = 1u << 1,  ///< the four-bar could not be assembled at the measured angles
-  kFaultNonFiniteState = 1u << 2,   ///< a state left the finite range; outputs are frozen
+  kFaultNonFiniteState = 1u << 2,   ///< a state left the finite range (or was reset to one); outputs are frozen
+  kFaultIntegratorFailed = 1u << 3,  ///< the reference integrator failed (verification plants); outputs are frozen
+};
+
+/// What a servo realisation offers the plant: a noexcept step of the command, the measured angle,
+/// a rest state holding an angle, and the steady command for an angle.
+template <class S>
+concept ServoPlantModel = requires(S servo, const S& cservo, typename S::Scalar u) {
+  { servo.step(u) } noexcept;
+  { cservo.angle() } noexcept -> std::convertible_to<typename S::Scalar>;
+  { servo.hold(u) } noexcept;
+  { cservo.command_for(u) } noexcept -> std::convertible_to<typename S::Scalar>;
 };
 
 template <typename Scalar>
@@ -67,6 +79,7 @@ struct RobotPlantParameters {
 };
 
 template <typename ScalarT, class ServoT = ServoPlant<ScalarT>>
+  requires ServoPlantModel<ServoT>
 class RobotPlant {
  public:
   using Scalar = ScalarT;
@@ -141,11 +154,16 @@ class RobotPlant {
     outputs_.pose = pose_.pose();
     outputs_.twist = {};
     faults_ = kFaultNone;
-    frozen_ = false;
+    // A non-finite rest state would otherwise propagate silently: refuse it the way a step does.
+    bool finite = std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.heading);
+    for (Scalar a : joint_angles) finite = finite && std::isfinite(a);
+    frozen_ = !finite;
+    if (frozen_) faults_ = kFaultNonFiniteState;
   }
 
   /// A disturbance: the base is displaced by (dx, dy) [m] in the world frame.
   void push(Scalar dx, Scalar dy) noexcept {
+    if (frozen_) return;
     pose_.translate(dx, dy);
     outputs_.pose = pose_.pose();
   }

@@ -1,7 +1,8 @@
 #pragma once
 // A variable-step SUNDIALS integrator behind a small C++ interface, so the verification code and
-// its headers never include SUNDIALS (src/verify/integrator.cpp does).  Host only: it allocates,
-// it throws std::runtime_error when SUNDIALS reports a failure.
+// its headers never include SUNDIALS (src/verify/integrator.cpp does).  Host only: construction
+// allocates and throws std::runtime_error if SUNDIALS cannot be set up; reset() and advance() are
+// noexcept and report a SUNDIALS failure as a status, with the message in failure().
 //
 //   kCvodeBdf            CVODE, BDF orders 1-5, Newton iteration with the dense direct solver
 //   kCvodeAdams          CVODE, Adams-Moulton orders 1-12, fixed-point iteration
@@ -45,14 +46,18 @@ class Integrator {
   Integrator& operator=(const Integrator&) = delete;
 
   /// Restarts from (t, y): a discontinuity in the right-hand side (new held inputs, a mode change).
-  void reset(double t, const double* y);
+  /// False if SUNDIALS failed (failure() says how).
+  bool reset(double t, const double* y) noexcept;
 
   struct Advance {
     double t = 0.0;     ///< time reached
     bool root = false;  ///< stopped early at a root (CVODE only)
+    bool ok = true;     ///< false: SUNDIALS failed (failure() says how), `t` is where it stopped
   };
   /// Integrates to `t_out` without stepping past it; `y` receives the state at the time reached.
-  Advance advance(double t_out, double* y);
+  Advance advance(double t_out, double* y) noexcept;
+  /// The last failure's message ("" if none).
+  [[nodiscard]] const char* failure() const noexcept;
 
   [[nodiscard]] IntegratorStats stats() const;
   [[nodiscard]] Method method() const noexcept;
@@ -60,6 +65,7 @@ class Integrator {
 
  private:
   struct Impl;
+  bool fail(int flag, const char* what) noexcept;
   std::unique_ptr<Impl> impl_;
 };
 

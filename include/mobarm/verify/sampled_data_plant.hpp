@@ -43,17 +43,17 @@ class SampledDataPlant {
   static constexpr std::size_t kStates = 13;
   enum : std::size_t { kWheelR = 0, kWheelL = 2, kPhiR = 4, kPhiL = 5, kX = 6, kY = 7, kHeading = 8, kLag = 9 };
 
-  /// Method and tolerances of the integrator every SampledDataPlant built after this call uses
-  /// (create() has MobileManipulator's signature).
   enum class PoseModel { kHeldMeanTwist, kInstantaneousTwist };
+  /// The integrator's method and tolerances, and the pose model.
+  struct Options {
+    Method method = Method::kArkodeDormandPrince;
+    Tolerances tolerances{1e-13, 1e-15};
+    PoseModel pose = PoseModel::kHeldMeanTwist;
+  };
 
-  static void configure(Method method, Tolerances tolerances, PoseModel pose = PoseModel::kHeldMeanTwist) noexcept {
-    settings().method = method;
-    settings().tolerances = tolerances;
-    settings().pose = pose;
-  }
-
-  [[nodiscard]] static Expected<SampledDataPlant> create(const robot::RobotPlantParameters& p) {
+  /// Host only: allocates the integrator (throws std::runtime_error if SUNDIALS cannot be set up).
+  /// Build it from MobileManipulator<...>::plant_parameters(s) and hand it to create(s, plant).
+  [[nodiscard]] static Expected<SampledDataPlant> create(const robot::RobotPlantParameters& p, const Options& o) {
     if (auto e = p.validate()) return *e;
     auto wheel = robot::wheel_plant_model(p.wheel);
     auto lag = robot::servo_lag_model(p.servo);
@@ -65,7 +65,7 @@ class SampledDataPlant {
     if (!samples) return samples.error();
     auto delay = lti::DelayLine<double, robot::kServoDelayCapacity>::create(samples.value());
     if (!delay) return delay.error();
-    return SampledDataPlant(p.dt, wheel.value(), lag.value(), drive.value(), delay.value());
+    return SampledDataPlant(p.dt, o, wheel.value(), lag.value(), drive.value(), delay.value());
   }
 
   SampledDataPlant(SampledDataPlant&&) noexcept = default;
@@ -73,29 +73,31 @@ class SampledDataPlant {
 
   [[nodiscard]] const Outputs& outputs() const noexcept { return outputs_; }
 
-  std::uint32_t step(const Inputs& in) {
+  /// One sample.  A SUNDIALS failure freezes the outputs and returns kFaultIntegratorFailed
+  /// (failure() says what failed); the caller decides to stop.
+  std::uint32_t step(const Inputs& in) noexcept {
+    if (failed_) return robot::kFaultIntegratorFailed;
     model_->held = in;
     // The lag output at the sample enters the delay line, as ServoPlant::step does.
     for (int j = 0; j < robot::kServos; ++j) delays_[j].step(model_->lag.c(0, 0) * y_[kLag + j]);
     const double phi_r = y_[kPhiR], phi_l = y_[kPhiL];
     const bool held_twist = model_->pose == PoseModel::kHeldMeanTwist;
     model_->stage = held_twist ? Stage::kPlantsOnly : Stage::kAll;
-    integrator_->reset(t_, y_.data());
-    integrator_->advance(t_ + dt_, y_.data());
+    if (!advance()) return robot::kFaultIntegratorFailed;
     const kinematics::WheelSpeeds<double> mean{(y_[kPhiR] - phi_r) / dt_, (y_[kPhiL] - phi_l) / dt_};
     outputs_.twist = model_->drive.twist(mean);
     if (held_twist) {
       model_->stage = Stage::kPoseOnly;
       model_->held_twist = outputs_.twist;
-      integrator_->reset(t_, y_.data());
-      integrator_->advance(t_ + dt_, y_.data());
+      if (!advance()) return robot::kFaultIntegratorFailed;
     }
     t_ += dt_;
     publish();
     return robot::kFaultNone;
   }
 
-  void reset(const Pose& pose, const std::array<double, robot::kServos>& joint_angles) {
+  void reset(const Pose& pose, const std::array<double, robot::kServos>& joint_angles) noexcept {
+    failed_ = false;
     y_.fill(0.0);
     y_[kX] = pose.x;
     y_[kY] = pose.y;
@@ -119,21 +121,13 @@ class SampledDataPlant {
     return angle / model_->lag.dc_gain()(0, 0);
   }
   [[nodiscard]] const kinematics::DiffDrive<double>& drive() const noexcept { return model_->drive; }
-  [[nodiscard]] std::uint32_t faults() const noexcept { return 0; }
+  [[nodiscard]] std::uint32_t faults() const noexcept { return failed_ ? robot::kFaultIntegratorFailed : 0u; }
+  [[nodiscard]] const char* failure() const noexcept { return integrator_->failure(); }
   [[nodiscard]] IntegratorStats stats() const { return integrator_->stats(); }
   [[nodiscard]] double dt() const noexcept { return dt_; }
 
  private:
-  struct Settings {
-    Method method = Method::kArkodeDormandPrince;
-    Tolerances tolerances{1e-13, 1e-15};
-    PoseModel pose = PoseModel::kHeldMeanTwist;
-  };
   enum class Stage { kAll, kPlantsOnly, kPoseOnly };
-  static Settings& settings() noexcept {
-    static thread_local Settings s;
-    return s;
-  }
 
   /// The continuous models and the held inputs, at a stable address for the integrator's callback
   /// (the plant itself moves).
@@ -150,14 +144,19 @@ class SampledDataPlant {
     void rhs(const double* y, double* dy) const noexcept;
   };
 
-  SampledDataPlant(double dt, const lti::StateSpace<2, 1, 1>& wheel, const lti::StateSpace<1, 1, 1>& lag,
+  SampledDataPlant(double dt, const Options& o, const lti::StateSpace<2, 1, 1>& wheel, const lti::StateSpace<1, 1, 1>& lag,
                    const kinematics::DiffDrive<double>& drive,
                    const lti::DelayLine<double, robot::kServoDelayCapacity>& delay)
-      : dt_(dt), model_(std::make_unique<Model>(Model{wheel, lag, drive, settings().pose})), delays_{delay, delay, delay, delay} {
+      : dt_(dt), model_(std::make_unique<Model>(Model{wheel, lag, drive, o.pose})), delays_{delay, delay, delay, delay} {
     Model* model = model_.get();
     integrator_ = std::make_unique<Integrator>(
-        settings().method, kStates, [model](double, const double* y, double* dy) { model->rhs(y, dy); },
-        settings().tolerances);
+        o.method, kStates, [model](double, const double* y, double* dy) { model->rhs(y, dy); }, o.tolerances);
+  }
+
+  /// One sample of the integrator from (t_, y_), restarted: the held inputs changed.
+  bool advance() noexcept {
+    failed_ = !integrator_->reset(t_, y_.data()) || !integrator_->advance(t_ + dt_, y_.data()).ok;
+    return !failed_;
   }
 
   void publish() noexcept {
@@ -175,6 +174,7 @@ class SampledDataPlant {
   std::array<double, kStates> y_{};
   double t_ = 0.0;
   Outputs outputs_{};
+  bool failed_ = false;
 };
 
 inline void SampledDataPlant::Model::rhs(const double* y, double* dy) const noexcept {

@@ -13,7 +13,15 @@
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/scenario.hpp"
 
-namespace mobarm::robot {
+namespace mobarm::host {
+
+using robot::ArmTarget;
+using robot::kMaxArmTargets;
+using robot::MobileManipulator;
+using robot::Recorder;
+using robot::Scenario;
+using robot::Signals;
+
 
 struct RunSummary {
   static constexpr double kNever = std::numeric_limits<double>::quiet_NaN();
@@ -44,26 +52,26 @@ struct RunSummary {
 
   template <typename Scalar>
   void operator()(const Signals<Scalar>& r) noexcept {
-    duration_s = r.time_s;
-    const double x = static_cast<double>(r.x), y = static_cast<double>(r.y);
+    duration_s = r.time;
+    const double x = static_cast<double>(r.pose[0]), y = static_cast<double>(r.pose[1]);
     for (int side = 0; side < 2; ++side)
       peak_voltage_v[side] = std::max(peak_voltage_v[side], std::abs(static_cast<double>(r.wheel_voltage[side])));
-    for (std::size_t i = 1; i < r.waypoint_index && i < waypoint_count; ++i)
-      if (std::isnan(waypoint_time_s[i])) waypoint_time_s[i] = r.time_s;
+    for (std::size_t i = 1; i < r.waypoint && i < waypoint_count; ++i)
+      if (std::isnan(waypoint_time_s[i])) waypoint_time_s[i] = r.time;
     if (r.mode == control::Mode::kBraking && std::isnan(braking_time_s)) {
-      braking_time_s = r.time_s;
-      waypoint_time_s[waypoint_count - 1] = r.time_s;
+      braking_time_s = r.time;
+      waypoint_time_s[waypoint_count - 1] = r.time;
     }
-    if (r.mode == control::Mode::kArm && std::isnan(switch_time_s)) switch_time_s = r.time_s;
-    if (r.mode == control::Mode::kDone && std::isnan(done_time_s)) done_time_s = r.time_s;
+    if (r.mode == control::Mode::kArm && std::isnan(switch_time_s)) switch_time_s = r.time;
+    if (r.mode == control::Mode::kDone && std::isnan(done_time_s)) done_time_s = r.time;
     if (r.mode == control::Mode::kRecovering) ++recovering_ticks;
-    if (r.mode == control::Mode::kArm && r.target_index < target_count) {
-      const ArmTarget& t = scenario_->arm_targets[r.target_index];
+    if (r.mode == control::Mode::kArm && r.target < target_count) {
+      const ArmTarget& t = scenario_->arm_targets[r.target];
       const double d = std::hypot(static_cast<double>(r.tool_arm[0]) - t.x, static_cast<double>(r.tool_arm[1]) - t.y,
                                   static_cast<double>(r.tool_arm[2]) - t.z);
-      if (d < target_error_m[r.target_index]) {
-        target_error_m[r.target_index] = d;
-        target_reached_s[r.target_index] = r.time_s;
+      if (d < target_error_m[r.target]) {
+        target_error_m[r.target] = d;
+        target_reached_s[r.target] = r.time;
       }
     }
     final_x = x;
@@ -78,4 +86,4 @@ struct RunSummary {
   const Scenario* scenario_;
 };
 
-}  // namespace mobarm::robot
+}  // namespace mobarm::host

@@ -12,9 +12,17 @@
 
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/recorder.hpp"
-#include "mobarm/robot/run_summary.hpp"
+#include "mobarm/host/run_summary.hpp"
 
-namespace mobarm::robot {
+namespace mobarm::host {
+
+using robot::ArmTarget;
+using robot::kMaxArmTargets;
+using robot::MobileManipulator;
+using robot::Recorder;
+using robot::Scenario;
+using robot::Signals;
+
 
 template <typename Scalar = double>
 struct BatchRun {
@@ -59,4 +67,4 @@ template <typename Scalar = double>
   return runs;
 }
 
-}  // namespace mobarm::robot
+}  // namespace mobarm::host

@@ -1,0 +1,255 @@
+#pragma once
+// The robot's controller, apart from the plant: measurements in, plant inputs out (docs/model.md,
+// "One tick").  It holds the waypoint base controller, the supervisor, the arm setpoints (the IK of
+// every target, computed once) and the PI laws of the wheels and the joints.
+//
+//   update(m)      the discrete logic of a tick: waypoint acceptance, the supervisor's modes and
+//                  timers, the setpoint in force.  Changes state only there.
+//   step(m)        the fixed-step loop's tick: update(m), then the PI laws with their integrators
+//                  advanced by one sample.
+//   evaluate(m, I) the same laws as a pure function of the measurements and the integrator states,
+//                  with dI/dt: what a continuous-time right-hand side calls between two updates.
+//
+// The fixed-step loop (MobileManipulator) and the continuous verification both drive this one
+// object, so the verification checks the controller that runs, not a copy of it.
+// Errors (create): every parameter of the scenario, and each arm target checked with IK (an
+// unreachable target names "arm_targets[i]", the limit and the value).
+
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+
+#include "mobarm/control/base_controller.hpp"
+#include "mobarm/control/pi_controller.hpp"
+#include "mobarm/control/supervisor.hpp"
+#include "mobarm/core/error.hpp"
+#include "mobarm/kinematics/arm.hpp"
+#include "mobarm/kinematics/diff_drive.hpp"
+#include "mobarm/robot/parameters.hpp"
+#include "mobarm/robot/robot_plant.hpp"
+#include "mobarm/robot/scenario.hpp"
+
+namespace mobarm::robot {
+
+template <typename ScalarT>
+class RobotController {
+ public:
+  using Scalar = ScalarT;
+  using Measurements = PlantOutputs<Scalar>;
+  using Inputs = PlantInputs<Scalar>;
+  using Pose = kinematics::Pose<Scalar>;
+  using Angles = kinematics::ArmAngles<Scalar>;
+  using Joints = std::array<Scalar, kServos>;
+  /// Integrator states: wheel right, wheel left, then the four joints.
+  static constexpr int kIntegrals = 2 + kServos;
+  using Integrals = std::array<Scalar, kIntegrals>;
+
+  [[nodiscard]] static Expected<RobotController> create(const Scenario& s) noexcept {
+    if (auto e = s.validate()) return *e;
+    auto arm = kinematics::ArmKinematics<Scalar>::create(s.robot.arm);
+    if (!arm) return arm.error();
+    auto drive = kinematics::DiffDrive<Scalar>::create(s.robot.plant.drive);
+    if (!drive) return drive.error();
+    auto base = control::BaseController<Scalar>::create(s.robot.base, s.waypoints);
+    if (!base) return base.error();
+    auto supervisor = control::Supervisor<Scalar>::create(s.robot.supervisor, s.robot.plant.dt, s.arm_targets.size());
+    if (!supervisor) return supervisor.error();
+    auto wheel_gains = s.robot.wheel_pi_gains();
+    if (!wheel_gains) return wheel_gains.error();
+    auto servo_gains = s.robot.servo_pi_gains();
+    if (!servo_gains) return servo_gains.error();
+    const double u_max = s.robot.voltage_limit_v;
+    auto wheel_pi = control::PiController<Scalar>::create({wheel_gains.value(), s.robot.plant.dt, -u_max, u_max});
+    if (!wheel_pi) return wheel_pi.error();
+    auto servo_pi = control::PiController<Scalar>::create({servo_gains.value(), s.robot.plant.dt});
+    if (!servo_pi) return servo_pi.error();
+
+    RobotController c(s, arm.value(), drive.value(), base.value(), supervisor.value(), wheel_pi.value(),
+                      servo_pi.value());
+    static constexpr const char* kTargetNames[kMaxArmTargets] = {
+        "arm_targets[0]",  "arm_targets[1]",  "arm_targets[2]",  "arm_targets[3]",
+        "arm_targets[4]",  "arm_targets[5]",  "arm_targets[6]",  "arm_targets[7]",
+        "arm_targets[8]",  "arm_targets[9]",  "arm_targets[10]", "arm_targets[11]",
+        "arm_targets[12]", "arm_targets[13]", "arm_targets[14]", "arm_targets[15]"};
+    for (std::size_t i = 0; i < s.arm_targets.size(); ++i) {
+      const ArmTarget& t = s.arm_targets[i];
+      auto q = c.arm_.inverse(Eigen::Matrix<Scalar, 3, 1>(Scalar(t.x), Scalar(t.y), Scalar(t.z)));
+      if (!q) {
+        Error e = q.error();
+        e.parameter = kTargetNames[i];
+        return e;
+      }
+      c.targets_[i] = q.value();
+      c.target_gripper_[i] = Scalar(std::isnan(t.gripper_rad) ? s.robot.gripper_home_rad : t.gripper_rad);
+    }
+    const auto& home = s.robot.arm.home;
+    c.home_.theta1 = Scalar(home[0]);
+    c.home_.theta2 = Scalar(home[1]);
+    c.home_.theta3_0 = Scalar(home[2]);
+    auto theta3 = c.arm_.servo_from_elbow(c.home_.theta2, c.home_.theta3_0);
+    if (!theta3) return theta3.error();
+    c.home_.theta3 = theta3.value();
+    c.reset(c.home_joints());
+    return c;
+  }
+#if MOBARM_HAS_EXCEPTIONS
+  explicit RobotController(const Scenario& s) : RobotController(value_or_throw(create(s))) {}
+#endif
+
+  /// Back to the start: driving toward waypoint 1, arm at home, wheel integrators at 0 and each
+  /// joint integrator holding `servo_hold[j]` (the plant's steady command at home: a bumpless start).
+  void reset(const Joints& servo_hold) noexcept {
+    base_ = base_initial_;
+    supervisor_ = supervisor_initial_;
+    for (auto& pi : wheel_pi_) pi.reset();
+    for (int j = 0; j < kServos; ++j) servo_pi_[j].hold(servo_hold[j]);
+    select_setpoint();
+    wheel_reference_ = {};
+    inputs_ = Inputs{};
+  }
+
+  /// The discrete logic of one tick from the measurements; returns the mode in force.
+  control::Mode update(const Measurements& m) noexcept {
+    const bool was_driving = supervisor_.base_should_drive();
+    if (was_driving) base_.advance(m.pose);
+    Scalar peak_joint_error = 0;
+    for (int j = 0; j < kServos; ++j)
+      peak_joint_error = std::max(peak_joint_error, std::abs(joint_reference_[j] - m.joint_angle[j]));
+    const Scalar distance = base_.distance_to_final(m.pose);
+    const control::Mode mode = supervisor_.update(
+        {was_driving ? base_.arrived() : distance < base_.final_accept_radius(),
+         std::max(std::abs(m.wheel_speed_right), std::abs(m.wheel_speed_left)), distance,
+         base_.final_accept_radius(), peak_joint_error});
+    select_setpoint();
+    return mode;
+  }
+
+  /// Wheel-speed references for the pose `q`: the base law while the supervisor lets the base
+  /// drive (zero otherwise), through eq. 5 and the curvature-keeping limiter.
+  [[nodiscard]] kinematics::WheelSpeeds<Scalar> wheel_reference(const Pose& q) const noexcept {
+    const kinematics::BodyTwist<Scalar> twist =
+        supervisor_.base_should_drive() ? base_.twist_toward(q) : kinematics::BodyTwist<Scalar>{};
+    return kinematics::limit_wheel_speeds(drive_.wheel_speeds(twist), wheel_speed_limit_).speeds;
+  }
+
+  /// The plant inputs of the laws for measurements `m` and integrator states `integrals`, and
+  /// dI/dt in `rates` when given.  No state changes.
+  [[nodiscard]] Inputs evaluate(const Measurements& m, const Integrals& integrals,
+                                Integrals* rates = nullptr) const noexcept {
+    Inputs in;
+    const auto reference = wheel_reference(m.pose);
+    const Scalar e_right = reference.right - m.wheel_speed_right, e_left = reference.left - m.wheel_speed_left;
+    in.voltage_right = wheel_pi_[0].output(e_right, integrals[0]);
+    in.voltage_left = wheel_pi_[1].output(e_left, integrals[1]);
+    if (rates) {
+      (*rates)[0] = wheel_pi_[0].integral_rate(e_right, integrals[0]);
+      (*rates)[1] = wheel_pi_[1].integral_rate(e_left, integrals[1]);
+    }
+    for (int j = 0; j < kServos; ++j) {
+      const Scalar e = joint_reference_[j] - m.joint_angle[j];
+      in.servo_command[j] = outer_loop_ ? servo_pi_[j].output(e, integrals[2 + j]) : joint_reference_[j];
+      if (rates) (*rates)[2 + j] = outer_loop_ ? servo_pi_[j].integral_rate(e, integrals[2 + j]) : Scalar(0);
+    }
+    return in;
+  }
+
+  /// One fixed-step tick: update(m), then the laws, their integrators advanced by one sample.
+  const Inputs& step(const Measurements& m) noexcept {
+    update(m);
+    const auto reference = wheel_reference(m.pose);
+    wheel_reference_ = reference;
+    inputs_.voltage_right = wheel_pi_[0].step(reference.right - m.wheel_speed_right);
+    inputs_.voltage_left = wheel_pi_[1].step(reference.left - m.wheel_speed_left);
+    for (int j = 0; j < kServos; ++j)
+      inputs_.servo_command[j] =
+          outer_loop_ ? servo_pi_[j].step(joint_reference_[j] - m.joint_angle[j]) : joint_reference_[j];
+    return inputs_;
+  }
+
+  /// The integrator states (the order of Integrals).
+  [[nodiscard]] Integrals integrals() const noexcept {
+    Integrals out{wheel_pi_[0].integral(), wheel_pi_[1].integral()};
+    for (int j = 0; j < kServos; ++j) out[2 + j] = servo_pi_[j].integral();
+    return out;
+  }
+
+  /// The arm at home as servo angles (theta1, theta2, theta3, gripper).
+  [[nodiscard]] Joints home_joints() const noexcept {
+    return {home_.theta1, home_.theta2, home_.theta3, gripper_home_};
+  }
+  [[nodiscard]] const Joints& joint_reference() const noexcept { return joint_reference_; }
+  /// theta3_0 of the setpoint in force.
+  [[nodiscard]] Scalar elbow_reference() const noexcept { return setpoint().theta3_0; }
+  /// The references of the last step() (not of evaluate()).
+  [[nodiscard]] const kinematics::WheelSpeeds<Scalar>& last_wheel_reference() const noexcept {
+    return wheel_reference_;
+  }
+  [[nodiscard]] control::Mode mode() const noexcept { return supervisor_.mode(); }
+  [[nodiscard]] const control::Supervisor<Scalar>& supervisor() const noexcept { return supervisor_; }
+  [[nodiscard]] const control::BaseController<Scalar>& base() const noexcept { return base_; }
+  [[nodiscard]] const kinematics::ArmKinematics<Scalar>& arm() const noexcept { return arm_; }
+  [[nodiscard]] const kinematics::DiffDrive<Scalar>& drive() const noexcept { return drive_; }
+  [[nodiscard]] const Angles& target_setpoint(std::size_t i) const noexcept { return targets_[i]; }
+  [[nodiscard]] const Angles& home() const noexcept { return home_; }
+  [[nodiscard]] std::size_t target_count() const noexcept { return target_count_; }
+  [[nodiscard]] const control::PiController<Scalar>& wheel_controller(int side) const noexcept {
+    return wheel_pi_[side];
+  }
+  [[nodiscard]] const control::PiController<Scalar>& joint_controller(int joint) const noexcept {
+    return servo_pi_[joint];
+  }
+  [[nodiscard]] double wheel_speed_limit() const noexcept { return static_cast<double>(wheel_speed_limit_); }
+
+ private:
+  RobotController(const Scenario& s, const kinematics::ArmKinematics<Scalar>& arm,
+                  const kinematics::DiffDrive<Scalar>& drive, const control::BaseController<Scalar>& base,
+                  const control::Supervisor<Scalar>& supervisor, const control::PiController<Scalar>& wheel_pi,
+                  const control::PiController<Scalar>& servo_pi) noexcept
+      : arm_(arm),
+        drive_(drive),
+        base_(base),
+        base_initial_(base),
+        supervisor_(supervisor),
+        supervisor_initial_(supervisor),
+        wheel_pi_{wheel_pi, wheel_pi},
+        servo_pi_{servo_pi, servo_pi, servo_pi, servo_pi},
+        outer_loop_(s.robot.servo_reading == ServoReading::kOuterLoop),
+        wheel_speed_limit_(static_cast<Scalar>(s.robot.wheel_speed_limit())),
+        gripper_home_(Scalar(s.robot.gripper_home_rad)),
+        target_count_(s.arm_targets.size()) {}
+
+  /// Home until the switch; then the target in progress (the last one once done).
+  [[nodiscard]] const Angles& setpoint() const noexcept {
+    if (!supervisor_.latched() || target_count_ == 0) return home_;
+    return targets_[std::min(supervisor_.target_index(), target_count_ - 1)];
+  }
+  void select_setpoint() noexcept {
+    const Angles& a = setpoint();
+    const bool home = !supervisor_.latched() || target_count_ == 0;
+    const Scalar gripper =
+        home ? gripper_home_ : target_gripper_[std::min(supervisor_.target_index(), target_count_ - 1)];
+    joint_reference_ = {a.theta1, a.theta2, a.theta3, gripper};
+  }
+
+  kinematics::ArmKinematics<Scalar> arm_;
+  kinematics::DiffDrive<Scalar> drive_;
+  control::BaseController<Scalar> base_;
+  control::BaseController<Scalar> base_initial_;
+  control::Supervisor<Scalar> supervisor_;
+  control::Supervisor<Scalar> supervisor_initial_;
+  std::array<control::PiController<Scalar>, 2> wheel_pi_;
+  std::array<control::PiController<Scalar>, kServos> servo_pi_;
+  bool outer_loop_;
+  Scalar wheel_speed_limit_;
+  Scalar gripper_home_;
+  std::size_t target_count_;
+  std::array<Angles, kMaxArmTargets> targets_{};
+  std::array<Scalar, kMaxArmTargets> target_gripper_{};
+  Angles home_{};
+  Joints joint_reference_{};
+  kinematics::WheelSpeeds<Scalar> wheel_reference_{};
+  Inputs inputs_{};
+};
+
+}  // namespace mobarm::robot
