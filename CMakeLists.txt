@@ -23,6 +23,7 @@ option(MOBARM_BUILD_VERIFY "Build the SUNDIALS verification library mobarm::veri
 option(MOBARM_BUILD_FUZZERS "Build the libFuzzer targets (needs clang)" OFF)
 set(MOBARM_FUZZ_SECONDS 10 CACHE STRING "Length of each fuzzer's run inside the test suite [s]")
 option(MOBARM_BUILD_PYTHON "Build the Python extension mobarm._core (pybind11)" OFF)
+option(MOBARM_BUILD_FIRMWARE "Build the firmware loop for the target (with a cross toolchain file)" OFF)
 option(MOBARM_WARNINGS_AS_ERRORS "Treat warnings as errors in mobarm's own targets" ${MOBARM_IS_TOP_LEVEL})
 
 if(NOT TARGET Eigen3::Eigen)
@@ -46,29 +47,56 @@ target_compile_options(mobarm_warnings INTERFACE
   $<$<BOOL:${MOBARM_WARNINGS_AS_ERRORS}>:-Werror>)
 
 # ---------------------------------------------------------------------------------------------
-# Install and export: headers, mobarmTargets.cmake, mobarmConfig.cmake, version file.
+# The host layer: scenario files (toml++), run summaries, batch runs.  Header-only, apart from the
+# firmware headers (include/mobarm/host/).
+option(MOBARM_BUILD_HOST "Build the host layer mobarm::host (scenario files through toml++)" ON)
+if(MOBARM_BUILD_HOST)
+  find_package(tomlplusplus 3.3 REQUIRED)
+  add_library(mobarm_host INTERFACE)
+  add_library(mobarm::host ALIAS mobarm_host)
+  set_target_properties(mobarm_host PROPERTIES EXPORT_NAME host)
+  target_link_libraries(mobarm_host INTERFACE mobarm tomlplusplus::tomlplusplus)
+endif()
+
+# The SUNDIALS reference (host only; nothing on the firmware path depends on it).
+if(MOBARM_BUILD_VERIFY)
+  add_subdirectory(src/verify)
+endif()
+
+# ---------------------------------------------------------------------------------------------
+# Install and export.  find_package(mobarm) gives mobarm::mobarm (the firmware-safe headers);
+# COMPONENTS host and verify add mobarm::host and mobarm::verify with their dependencies.  Every
+# installed header belongs to the target that is exported with it.
 include(CMakePackageConfigHelpers)
+set(MOBARM_CMAKE_DIR ${CMAKE_INSTALL_DATADIR}/mobarm/cmake)
 install(TARGETS mobarm EXPORT mobarmTargets)
-install(DIRECTORY include/mobarm DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT mobarmTargets
-  NAMESPACE mobarm::
-  DESTINATION ${CMAKE_INSTALL_DATADIR}/mobarm/cmake)
+install(DIRECTORY include/mobarm DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}
+  PATTERN host EXCLUDE PATTERN verify EXCLUDE)
+install(EXPORT mobarmTargets NAMESPACE mobarm:: DESTINATION ${MOBARM_CMAKE_DIR})
+set(MOBARM_COMPONENTS "")
+if(MOBARM_BUILD_HOST)
+  list(APPEND MOBARM_COMPONENTS host)
+  install(TARGETS mobarm_host EXPORT mobarmHostTargets)
+  install(DIRECTORY include/mobarm/host DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mobarm)
+  install(EXPORT mobarmHostTargets NAMESPACE mobarm:: DESTINATION ${MOBARM_CMAKE_DIR})
+endif()
+if(MOBARM_BUILD_VERIFY)
+  list(APPEND MOBARM_COMPONENTS verify)
+  install(TARGETS mobarm_verify EXPORT mobarmVerifyTargets ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR})
+  install(DIRECTORY include/mobarm/verify DESTINATION ${CMAKE_INSTALL_INCLUDEDIR}/mobarm)
+  install(EXPORT mobarmVerifyTargets NAMESPACE mobarm:: DESTINATION ${MOBARM_CMAKE_DIR})
+endif()
 configure_package_config_file(cmake/mobarmConfig.cmake.in
   ${PROJECT_BINARY_DIR}/mobarmConfig.cmake
-  INSTALL_DESTINATION ${CMAKE_INSTALL_DATADIR}/mobarm/cmake)
-# The library is header-only, so the package does not depend on the architecture.
+  INSTALL_DESTINATION ${MOBARM_CMAKE_DIR})
+# The verify component is a compiled library; the version file stays architecture-independent
+# because the core is header-only and the library's ABI is the compiler's, checked at link time.
 write_basic_package_version_file(${PROJECT_BINARY_DIR}/mobarmConfigVersion.cmake
   COMPATIBILITY SameMinorVersion ARCH_INDEPENDENT)
 install(FILES
   ${PROJECT_BINARY_DIR}/mobarmConfig.cmake
   ${PROJECT_BINARY_DIR}/mobarmConfigVersion.cmake
-  DESTINATION ${CMAKE_INSTALL_DATADIR}/mobarm/cmake)
-
-# ---------------------------------------------------------------------------------------------
-# The SUNDIALS reference (host only; nothing on the firmware path depends on it).
-if(MOBARM_BUILD_VERIFY)
-  add_subdirectory(src/verify)
-endif()
+  DESTINATION ${MOBARM_CMAKE_DIR})
 
 if(MOBARM_BUILD_APPS)
   add_subdirectory(src)
@@ -85,6 +113,23 @@ elseif(MOBARM_BUILD_TESTS)
   enable_testing()
   add_subdirectory(tests)
   add_subdirectory(examples)
+endif()
+
+# The firmware loop for a Cortex-M4F (preset cortex-m4f): float, no exceptions, no RTTI, Eigen
+# forbidden to allocate; the sizes land in size.txt.
+if(MOBARM_BUILD_FIRMWARE)
+  add_executable(firmware_loop examples/firmware_loop.cpp)
+  add_library(firmware_step OBJECT examples/firmware_step.cpp)
+  foreach(t firmware_loop firmware_step)
+    target_link_libraries(${t} PRIVATE mobarm mobarm_warnings)
+    target_compile_options(${t} PRIVATE -Os -Wno-psabi)
+    target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC NDEBUG)
+  endforeach()
+  set_target_properties(firmware_loop PROPERTIES SUFFIX .elf)
+  add_custom_command(TARGET firmware_loop POST_BUILD
+    COMMAND arm-none-eabi-size $<TARGET_FILE:firmware_loop> $<TARGET_OBJECTS:firmware_step> > ${PROJECT_BINARY_DIR}/size.txt
+    COMMAND_EXPAND_LISTS VERBATIM)
+  add_dependencies(firmware_loop firmware_step)
 endif()
 
 if(MOBARM_BUILD_BENCHMARKS)

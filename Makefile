@@ -1,42 +1,70 @@
 # Thin driver: installs what is missing, then configures, builds and acts through CMake presets.
 #   make demo    the main job: the paper scenario on the embedded defaults -> results/ (signals, figures)
-#   make test    every test (C++ through ctest, Python through pytest)
+#   make test    every test (C++ through ctest, Python through pytest, sanitizers, fuzzers, firmware)
 #   make bench   the benchmarks (ctest label bench)
+# Each target installs only what it needs: the demo needs no test framework, clang or cross compiler.
 SHELL := /bin/bash
-APT_PACKAGES := cmake ninja-build g++ libeigen3-dev catch2 libsundials-dev python3 python3-venv python3-dev \
-  clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib
+DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
+TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv
 PY := $(VENV)/bin/python
-PY_PACKAGES := pybind11 scikit-build-core numpy matplotlib pillow pytest scipy control
+DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow
+TEST_PY := $(DEMO_PY) pytest scipy control
 
-.PHONY: demo test bench deps build python firmware clean
+.PHONY: demo test bench demo-deps test-deps build-demo build python-demo python firmware clean
 
-deps:
-	@missing=""; for p in $(APT_PACKAGES); do \
+# apt-get only for the packages that are missing.
+define apt_install
+	@missing=""; for p in $(1); do \
 	  dpkg-query -W -f='$${Status}' $$p 2>/dev/null | grep -q "install ok installed" || missing="$$missing $$p"; \
 	done; \
 	if [ -n "$$missing" ]; then \
-	  echo "installing Debian packages:$$missing"; \
+	  echo "== installing Debian packages:$$missing"; \
 	  $(SUDO) apt-get update -qq && DEBIAN_FRONTEND=noninteractive $(SUDO) apt-get install -y -qq $$missing; \
 	fi
+endef
 
-# The virtual environment inside the repo, created only if absent.
-$(VENV)/.ready: | deps
+# The virtual environment inside the repo, created only if absent; a stamp per package set.
+define venv_install
 	@[ -x $(PY) ] || python3 -m venv $(VENV)
+	@echo "== Python packages: $(1)"
 	$(PY) -m pip install -q --upgrade pip
-	$(PY) -m pip install -q $(PY_PACKAGES)
+	$(PY) -m pip install -q $(1)
 	@touch $@
+endef
 
-build: deps
-	cmake --preset $(PRESET)
+demo-deps:
+	$(call apt_install,$(DEMO_APT))
+test-deps:
+	$(call apt_install,$(TEST_APT))
+
+$(VENV)/.demo-ready: | demo-deps
+	$(call venv_install,$(DEMO_PY))
+$(VENV)/.test-ready: | test-deps
+	$(call venv_install,$(TEST_PY))
+
+# The demo builds its own executable only; the test configuration adds tests and benchmarks to the
+# same build directory, so nothing is compiled twice.
+build-demo: demo-deps
+	@echo "== configure and build mobarm_demo"
+	cmake --preset $(PRESET) -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF
+	cmake --build --preset $(PRESET) --target mobarm_demo
+
+build: test-deps
+	cmake --preset $(PRESET) -DMOBARM_BUILD_TESTS=ON -DMOBARM_BUILD_BENCHMARKS=ON
 	cmake --build --preset $(PRESET)
 
-python: $(VENV)/.ready
+python-demo: $(VENV)/.demo-ready
+	@echo "== build the Python package (pip install .)"
 	$(PY) -m pip install -q --no-build-isolation .
 
-demo: build python
+python: $(VENV)/.test-ready
+	$(PY) -m pip install -q --no-build-isolation .
+
+demo: build-demo python-demo
+	./build/$(PRESET)/src/mobarm_demo --out results
 	$(PY) -m mobarm run paper --out results --animate robot.gif --verify
 
 test: build python
@@ -51,15 +79,18 @@ test: build python
 	cmake --build --preset fuzz
 	ctest --preset fuzz
 	@echo "== Cortex-M4F cross-compile of the firmware loop"
-	cmake/firmware.sh
+	cmake --preset cortex-m4f
+	cmake --build --preset cortex-m4f
+	cat build/cortex-m4f/size.txt
 
 bench: build python
 	rm -f build/$(PRESET)/bench_results.jsonl
 	ctest --preset bench
 	$(PY) bench/update_readme.py build/$(PRESET)/bench_results.jsonl
 
-firmware: deps
-	cmake/firmware.sh
+firmware: test-deps
+	cmake --preset cortex-m4f
+	cmake --build --preset cortex-m4f
 
 clean:
 	rm -rf build

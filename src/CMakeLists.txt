@@ -1,2 +1,2 @@
 add_executable(mobarm_demo demo/main.cpp)
-target_link_libraries(mobarm_demo PRIVATE mobarm::mobarm mobarm::verify mobarm_warnings)
+target_link_libraries(mobarm_demo PRIVATE mobarm::host mobarm::verify mobarm_warnings)

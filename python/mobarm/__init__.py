@@ -4,6 +4,7 @@ The C++ core (header-only, fixed 0.1 ms step) with numpy in and out. SI units th
 """
 from ._core import (
     ARM_PARAMETER_SETS,
+    FAULT_INTEGRATOR_FAILED,
     FAULT_NON_FINITE_INPUT,
     FAULT_NON_FINITE_STATE,
     FAULT_TOOL_POINT_UNAVAILABLE,
@@ -11,10 +12,12 @@ from ._core import (
     DelayLine,
     DiffDrive,
     MobileManipulator,
+    Mode,
     ParameterError,
     PiController,
     RobotPlant,
     RunResult,
+    ScenarioError,
     Signals,
     UnreachableError,
     __version__,
@@ -25,16 +28,18 @@ from ._core import (
     propagate,
     scenario_fields,
     scenario_names,
+    signal_fields,
     simc_first_order_dead_time,
     tf2ss,
     verify,
 )
 from .batch import run_batch, run_one
 from .result import Result, run
-from .scenario import ScenarioError, load_scenario
+from .scenario import load_scenario
 
 __all__ = [
     "ARM_PARAMETER_SETS",
+    "FAULT_INTEGRATOR_FAILED",
     "FAULT_NON_FINITE_INPUT",
     "FAULT_NON_FINITE_STATE",
     "FAULT_TOOL_POINT_UNAVAILABLE",
@@ -42,6 +47,7 @@ __all__ = [
     "DelayLine",
     "DiffDrive",
     "MobileManipulator",
+    "Mode",
     "ParameterError",
     "PiController",
     "Result",
@@ -62,6 +68,7 @@ __all__ = [
     "run_one",
     "scenario_fields",
     "scenario_names",
+    "signal_fields",
     "simc_first_order_dead_time",
     "tf2ss",
     "verify",

@@ -8,15 +8,14 @@ from typing import Any, Iterable
 import numpy as np
 
 from . import _core
+from .result import Result
 
 
 def run_one(scenario: str | dict[str, Any], duration_s: float | None = None, decimation: int = 100) -> dict[str, Any]:
     """One run as plain numpy arrays and the summary: picklable, so any Executor can carry it."""
     robot = _core.MobileManipulator(scenario)
     result = robot.run(duration_s=duration_s, decimation=decimation)
-    out: dict[str, Any] = {name: np.array(getattr(result, name)) for name in (
-        "time", "pose", "twist", "wheel_reference", "wheel_speed", "wheel_voltage", "joint_reference",
-        "joint_angle", "servo_command", "elbow", "tool_arm", "tool_world", "mode", "waypoint", "target", "faults")}
+    out: dict[str, Any] = {name: np.array(getattr(result, name)) for name in Result.SIGNALS}
     out["summary"] = result.summary
     return out
 

@@ -45,12 +45,18 @@ def _jsonable(value: Any) -> Any:
     return value
 
 
+def _progress(text: str) -> None:
+    print(f"  ... {text}", file=sys.stderr, flush=True)
+
+
 def cmd_run(args: argparse.Namespace) -> int:
+    _progress("loading matplotlib")
     from . import plots  # matplotlib only when figures are made
 
-    scenario = load_scenario(args.scenario)
+    scenario = load_scenario(args.scenario, *args.set)
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s")
     start = time.perf_counter()
     robot = _core.MobileManipulator(scenario)
     result = Result(robot.run(decimation=args.decimation))
@@ -62,11 +68,11 @@ def cmd_run(args: argparse.Namespace) -> int:
     summary_path = out / f"{name}_summary.json"
     summary_path.write_text(json.dumps({"summary": _jsonable(result.summary), "scenario": _jsonable(scenario)}, indent=2))
     written.append(summary_path)
-    written += plots.all_figures(result, out)
+    written += plots.all_figures(result, out, progress=_progress)
     if args.animate:
-        written.append(plots.animate(result, out / args.animate))
+        written.append(plots.animate(result, out / args.animate, progress=_progress))
     if args.verify:
-        report = _core.verify(scenario)
+        report = _core.verify(scenario, progress=_progress)
         path = out / f"{name}_verification.txt"
         path.write_text(report)
         print("\n" + report)
@@ -78,19 +84,13 @@ def cmd_run(args: argparse.Namespace) -> int:
 
 
 def cmd_params(args: argparse.Namespace) -> int:
-    scenario = load_scenario(args.scenario)
-    print(f"{'key':36} {'value':>24}  {'unit':12} description (source)")
-    for key, unit, doc in _core.scenario_fields():
-        value = scenario[key]
-        shown = json.dumps(_jsonable(value)) if isinstance(value, (list, tuple)) else str(value)
-        if len(shown) > 24:
-            shown = shown[:21] + "..."
-        print(f"{key:36} {shown:>24}  {unit:12} {doc}")
+    # The C++ table, the same text as `mobarm_demo --params`.
+    print(_core.describe_parameters(load_scenario(args.scenario, *args.set)), end="")
     return 0
 
 
 def cmd_verify(args: argparse.Namespace) -> int:
-    print(_core.verify(load_scenario(args.scenario)))
+    print(_core.verify(load_scenario(args.scenario, *args.set), progress=_progress))
     return 0
 
 
@@ -107,6 +107,7 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True)
     run = sub.add_parser("run", help="run a scenario (preset or TOML file), write signals, summary and figures")
     run.add_argument("scenario", help="paper, battery, or a .toml file")
+    run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field (repeatable)")
     run.add_argument("--out", default="results", help="output folder (default: results)")
     run.add_argument("--decimation", type=int, default=10, help="record every N-th tick (default 10)")
     run.add_argument("--animate", metavar="FILE.gif", help="also write an animation into the output folder")
@@ -114,9 +115,11 @@ def build_parser() -> argparse.ArgumentParser:
     run.set_defaults(func=cmd_run)
     verify = sub.add_parser("verify", help="print the SUNDIALS verification report")
     verify.add_argument("scenario")
+    verify.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
     verify.set_defaults(func=cmd_verify)
     params = sub.add_parser("params", help="print every parameter with unit and source")
     params.add_argument("scenario")
+    params.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
     params.set_defaults(func=cmd_params)
     bench = sub.add_parser("bench", help="run the benchmarks")
     bench.set_defaults(func=cmd_bench)
@@ -130,6 +133,9 @@ def main(argv: Sequence[str] | None = None) -> int:
         return 2
     try:
         return args.func(args)
+    except KeyboardInterrupt:
+        print("mobarm: interrupted", file=sys.stderr)
+        return 130
     except (ValueError, OSError) as e:  # ParameterError, UnreachableError, ScenarioError are ValueErrors
         print(f"mobarm: error: {e}", file=sys.stderr)
         return 2

@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
-from .result import Result  # noqa: E402
+from .result import MODES, Result  # noqa: E402
 
 _JOINTS = ("base servo θ1", "shoulder (left) servo θ2", "elbow (right) servo θ3")
 
@@ -144,15 +144,22 @@ def tool_path(result: Result, path: Path) -> Path:
     return path
 
 
-def all_figures(result: Result, out_dir: Path) -> list[Path]:
+def all_figures(result: Result, out_dir: Path, progress=None) -> list[Path]:
+    """Every figure; `progress(text)` is called before each."""
     out_dir.mkdir(parents=True, exist_ok=True)
-    return [
-        wheel_speeds(result, out_dir / "fig13_14_wheel_speeds.png"),
-        joint_angles(result, out_dir / "fig15_17_joint_angles.png"),
-        disturbance(result, out_dir / "fig18_disturbance.png"),
-        base_path(result, out_dir / "base_path.png"),
-        tool_path(result, out_dir / "tool_path_3d.png"),
+    figures = [
+        (wheel_speeds, "fig13_14_wheel_speeds.png"),
+        (joint_angles, "fig15_17_joint_angles.png"),
+        (disturbance, "fig18_disturbance.png"),
+        (base_path, "base_path.png"),
+        (tool_path, "tool_path_3d.png"),
     ]
+    written = []
+    for i, (draw, name) in enumerate(figures):
+        if progress:
+            progress(f"figure {i + 1}/{len(figures)}: {name}")
+        written.append(draw(result, out_dir / name))
+    return written
 
 
 def _arm_side_points(result: Result, k: int) -> np.ndarray:
@@ -167,7 +174,7 @@ def _arm_side_points(result: Result, k: int) -> np.ndarray:
     return np.vstack([shoulder, elbow, wrist]) * 1e3
 
 
-def animate(result: Result, path: Path, frames: int = 240, fps: int = 20) -> Path:
+def animate(result: Result, path: Path, frames: int = 240, fps: int = 20, progress=None) -> Path:
     """GIF: the base from above (left) and the arm from the side (right), Pillow writer."""
     n = len(result)
     # Spend half the frames on the drive and half on the arm phase, which lasts about a second.
@@ -198,6 +205,8 @@ def animate(result: Result, path: Path, frames: int = 240, fps: int = 20) -> Pat
     half_track = result.scenario["drive.half_track_m"]
 
     def frame(i: int):
+        if progress and i % 40 == 0:
+            progress(f"animation frame {i + 1}/{len(idx)}")
         k = idx[i]
         x, y, th = result.pose[k, 0], result.pose[k, 1], result.pose[k, 2]
         trail.set_data(result.pose[: k + 1, 0], result.pose[: k + 1, 1])
@@ -205,7 +214,7 @@ def animate(result: Result, path: Path, frames: int = 240, fps: int = 20) -> Pat
         body.set_data([x - nx, x + nx, x + 0.4 * math.cos(th)], [y - ny, y + ny, y + 0.4 * math.sin(th)])
         pts = _arm_side_points(result, k)
         arm_line.set_data(pts[:, 0], pts[:, 1])
-        title.set_text(f"t = {result.time[k]:7.2f} s   mode: {('driving', 'braking', 'arm', 'recovering', 'done')[result.mode[k]]}")
+        title.set_text(f"t = {result.time[k]:7.2f} s   mode: {MODES[result.mode[k]]}")
         return trail, body, arm_line, title
 
     anim = animation.FuncAnimation(fig, frame, frames=len(idx), blit=False)

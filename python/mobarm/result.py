@@ -9,26 +9,11 @@ import numpy as np
 
 from . import _core
 
-MODES = ("driving", "braking", "arm", "recovering", "done")
+MODES = tuple(m.name for m in sorted(_core.Mode.__members__.values(), key=int))
 
-# Column name -> (array attribute, labels of its columns, unit)
+# Signal name -> (labels of its columns, unit), from the C++ signal list (mobarm/robot/signals.hpp).
 _COLUMNS: dict[str, tuple[tuple[str, ...], str]] = {
-    "time": (("time_s",), "s"),
-    "pose": (("x_m", "y_m", "theta_rad", "heading_rad"), ""),
-    "twist": (("v_m_s", "omega_rad_s"), ""),
-    "wheel_reference": (("wheel_ref_right_rad_s", "wheel_ref_left_rad_s"), "rad/s"),
-    "wheel_speed": (("wheel_speed_right_rad_s", "wheel_speed_left_rad_s"), "rad/s"),
-    "wheel_voltage": (("voltage_right_v", "voltage_left_v"), "V"),
-    "joint_reference": (("ref_theta1_rad", "ref_theta2_rad", "ref_theta3_rad", "ref_gripper_rad"), "rad"),
-    "joint_angle": (("theta1_rad", "theta2_rad", "theta3_rad", "gripper_rad"), "rad"),
-    "servo_command": (("cmd_theta1", "cmd_theta2", "cmd_theta3", "cmd_gripper"), ""),
-    "elbow": (("elbow_ref_rad", "elbow_rad"), "rad"),
-    "tool_arm": (("tool_x_m", "tool_y_m", "tool_z_m"), "m"),
-    "tool_world": (("tool_world_x_m", "tool_world_y_m", "tool_world_z_m"), "m"),
-    "mode": (("mode",), ""),
-    "waypoint": (("waypoint",), ""),
-    "target": (("target",), ""),
-    "faults": (("faults",), ""),
+    name: (tuple(labels), unit) for name, unit, _, labels in _core.signal_fields()
 }
 
 
@@ -65,13 +50,11 @@ class Result:
         return out
 
     def to_csv(self, path: str | Path) -> Path:
-        """One row per record, one column per signal component, named with its unit; floats with
-        17 significant digits so that the CSV round-trips the doubles exactly."""
+        """One row per record, one column per signal component, named with its unit; numbers in
+        the shortest form that reads back exactly. Written by the C++ writer the demo uses (whole
+        or not at all)."""
         path = Path(path)
-        cols = self.columns()
-        table = np.column_stack([a.astype(np.float64) for a in cols.values()]) if len(self) else np.empty((0, len(cols)))
-        formats = ["%.17g" if a.dtype.kind == "f" else "%d" for a in cols.values()]
-        np.savetxt(path, table, fmt=formats, delimiter=",", header=",".join(cols), comments="")
+        self._core.to_csv(str(path))
         return path
 
     def to_npz(self, path: str | Path) -> Path:

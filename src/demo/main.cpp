@@ -1,10 +1,11 @@
-// The main job: runs a scenario preset (the paper's by default) on the embedded defaults, prints
+// The main job: runs a scenario (the paper's preset by default) on the embedded defaults, prints
 // the summary the paper reports, and writes the recorded signals as CSV.
 //
-//   mobarm_demo [--scenario paper|battery] [--out DIR] [--decimation N] [--robust] [--plants]
-//               [--verify]     (then prints the SUNDIALS verification report)
-//               [--raw FILE]   (binary float64 rows, for bit-for-bit comparison with the Python run:
-//                               time, x, y, heading, wheel_speed[2], wheel_voltage[2], joint_angle[4], tool_arm[3])
+//   mobarm_demo [--scenario paper|battery|FILE.toml] [--set KEY=VALUE ...] [--out DIR]
+//               [--decimation N] [--robust] [--plants] [--params] [--verify]
+//
+// --set overrides a field after the file (`--set base.v_max=0.3`); --params prints every field
+// with its value, unit and source and exits; --verify prints the SUNDIALS verification report.
 #include <cerrno>
 #include <chrono>
 #include <cmath>
@@ -19,16 +20,17 @@
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/recorder.hpp"
 #include "mobarm/host/run_summary.hpp"
+#include "mobarm/host/scenario_file.hpp"
+#include "mobarm/host/signal_table.hpp"
 #include "mobarm/robot/scenario.hpp"
 #include "mobarm/robot/servo_plant.hpp"
 #include "mobarm/robot/wheel_plant.hpp"
 #include "mobarm/verify/verification.hpp"
-#include "signals_csv.hpp"
 
 namespace {
 
 using mobarm::robot::MobileManipulator;
-using mobarm::robot::RunSummary;
+using mobarm::host::RunSummary;
 using mobarm::robot::Scenario;
 using Record = mobarm::robot::Signals<double>;
 
@@ -63,9 +65,9 @@ void print_plant_tables(double dt) {
   std::printf("\n");
 }
 
-void print_summary(const Scenario& s, const host::RunSummary& r, double wall_s, std::size_t ticks) {
+void print_summary(const std::string& name, const Scenario& s, const RunSummary& r, double wall_s, std::size_t ticks) {
   std::printf("Scenario '%s': %.1f s simulated at dt = %g s (%zu ticks) in %.3f s wall (%.0f x real time)\n",
-              s.name, s.duration_s, s.robot.plant.dt, ticks, wall_s, s.duration_s / wall_s);
+              name.c_str(), s.duration_s, s.robot.plant.dt, ticks, wall_s, s.duration_s / wall_s);
   std::printf("  voltage limit: %s, v_max = %.3f m/s, servo reading %s, supervisor %s\n",
               std::isinf(s.robot.voltage_limit_v) ? "none" : (std::to_string(s.robot.voltage_limit_v) + " V").c_str(),
               s.robot.base.v_max, s.robot.servo_reading == mobarm::robot::ServoReading::kOuterLoop ? "(b) outer PI" : "(a) unit gain",
@@ -89,63 +91,80 @@ void print_summary(const Scenario& s, const host::RunSummary& r, double wall_s, 
               mobarm::control::mode_name(r.final_mode), r.faults);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  std::string scenario_name = "paper", out_dir = "results";
+int run(int argc, char** argv) {
+  std::string source = "paper", out_dir = "results";
+  std::vector<std::string> sets;
   std::size_t decimation = 100;
-  bool robust = false, plants = false, verify = false;
-  std::string raw_path;
+  bool robust = false, plants = false, verify = false, params = false;
   for (int i = 1; i < argc; ++i) {
     const std::string arg = argv[i];
-    const auto value = [&]() -> std::string { return i + 1 < argc ? argv[++i] : ""; };
-    if (arg == "--scenario") scenario_name = value();
+    const auto value = [&]() -> std::string {
+      if (i + 1 >= argc) throw mobarm::host::ScenarioError(arg + " needs a value");
+      return argv[++i];
+    };
+    if (arg == "--scenario") source = value();
+    else if (arg == "--set") sets.push_back(value());
     else if (arg == "--out") out_dir = value();
-    else if (arg == "--decimation") decimation = std::strtoul(value().c_str(), nullptr, 10);
-    else if (arg == "--robust") robust = true;
+    else if (arg == "--decimation") {
+      const std::string text = value();
+      char* end = nullptr;
+      errno = 0;
+      const unsigned long long n = std::strtoull(text.c_str(), &end, 10);
+      if (text.empty() || *end != '\0' || errno == ERANGE || n == 0 || text[0] == '-')
+        return fail("--decimation = '" + text + "': expected a positive integer");
+      decimation = static_cast<std::size_t>(n);
+    } else if (arg == "--robust") robust = true;
     else if (arg == "--plants") plants = true;
+    else if (arg == "--params") params = true;
     else if (arg == "--verify") verify = true;
-    else if (arg == "--raw") raw_path = value();
-    else return fail("unknown argument '" + arg + "' (use --scenario, --out, --decimation, --robust, --plants)");
+    else return fail("unknown argument '" + arg + "' (use --scenario, --set, --out, --decimation, --robust, --plants, --params, --verify)");
   }
-  auto preset = mobarm::robot::scenario_by_name(scenario_name);
-  if (!preset) return fail("unknown scenario '" + scenario_name + "' (paper, battery)");
-  Scenario scenario = *preset;
-  scenario.robot.supervisor.robust = robust;
-  if (decimation == 0) return fail("--decimation must be a positive integer");
+  if (robust) sets.push_back("supervisor.robust=true");
+  auto named = mobarm::host::load_scenario(source, sets);
+  const Scenario& scenario = named.scenario;
+  if (params) {
+    std::printf("%s", mobarm::host::describe_parameters(scenario).c_str());
+    return 0;
+  }
   if (plants) print_plant_tables(scenario.robot.plant.dt);
 
   auto robot = MobileManipulator<double>::create(scenario);
   if (!robot) return fail(mobarm::describe(robot.error()));
-  const auto ticks = static_cast<std::size_t>(std::llround(scenario.duration_s / scenario.robot.plant.dt));
-  std::vector<Record> storage(mobarm::robot::Recorder<Record>::capacity_for(ticks, decimation));
-  mobarm::robot::Recorder<Record> recorder(storage, decimation);
-  host::RunSummary summary(scenario);
+  const auto ticks = static_cast<std::size_t>(mobarm::value_or_throw(
+      mobarm::ticks_for("duration_s", scenario.duration_s, scenario.robot.plant.dt)));
+  mobarm::host::SignalTable<double> table;
+  table.reserve((ticks + decimation - 1) / decimation);
+  RunSummary summary(scenario);
+  std::size_t k = 0;
   const auto start = std::chrono::steady_clock::now();
-  robot->run(scenario.duration_s, [&](const Record& r) noexcept {
-    recorder(r);
+  robot->run(scenario.duration_s, [&](const Record& r) {
+    if (k++ % decimation == 0) table.append(r);
     summary(r);
   });
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  print_summary(scenario, summary, wall, ticks);
+  print_summary(named.name, scenario, summary, wall, ticks);
 
   std::error_code ec;
   std::filesystem::create_directories(out_dir, ec);
   if (ec) return fail("cannot create '" + out_dir + "': " + ec.message());
-  const std::string path = out_dir + "/" + scenario_name + "_signals.csv";
-  if (!mobarm::apps::write_signals_csv(path, recorder.records())) return fail("cannot write '" + path + "': " + std::strerror(errno));
-  std::printf("  signals (every %zu ticks, %zu rows): %s\n", decimation, recorder.size(), path.c_str());
-  if (!raw_path.empty()) {
-    std::FILE* f = std::fopen(raw_path.c_str(), "wb");
-    if (!f) return fail("cannot write '" + raw_path + "'");
-    for (const Record& r : recorder.records()) {
-      const double row[] = {r.time_s, r.x, r.y, r.heading, r.wheel_speed[0], r.wheel_speed[1], r.wheel_voltage[0],
-                            r.wheel_voltage[1], r.joint_angle[0], r.joint_angle[1], r.joint_angle[2], r.joint_angle[3],
-                            r.tool_arm[0], r.tool_arm[1], r.tool_arm[2]};
-      std::fwrite(row, sizeof row, 1, f);
-    }
-    if (std::fclose(f) != 0) return fail("cannot write '" + raw_path + "'");
+  const std::string path = out_dir + "/" + named.name + "_signals.csv";
+  if (auto error = table.write_csv(path); !error.empty()) return fail(error);
+  std::printf("  signals (every %zu ticks, %zu rows): %s\n", decimation, table.rows(), path.c_str());
+  if (verify) {
+    const auto report = mobarm::verify::full_report(scenario, [](const char* stage) {
+      std::fprintf(stderr, "  ... %s\n", stage);
+    });
+    std::printf("\n%s", report.c_str());
   }
-  if (verify) std::printf("\n%s", mobarm::verify::full_report(scenario).c_str());
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  try {
+    return run(argc, argv);
+  } catch (const std::exception& e) {  // a bad scenario file, --set or parameter: one line, exit 2
+    return fail(e.what());
+  }
 }

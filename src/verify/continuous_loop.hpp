@@ -93,7 +93,9 @@ class ContinuousLoop {
         if (!a.root) continue;
         // Just past the crossing, so that the supervisor's strict comparisons see it; 1e-10 s is
         // above CVODE's root tolerance and 1e-6 of a sample.
+        // CVODE has stepped beyond the root internally: restart from it.
         const double past = std::min(next, reached + 1e-10);
+        restart(reached);
         while (reached < past) reached = advance(past).t;
         if (logic(reached)) restart(reached);
       }

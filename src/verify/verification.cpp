@@ -305,19 +305,28 @@ std::string format(const SwitchEvent& e) {
   return out;
 }
 
-std::string full_report(const robot::Scenario& scenario) {
+std::string full_report(const robot::Scenario& scenario, const Progress& progress) {
+  const auto stage = [&](const char* what) {
+    if (progress) progress(what);
+  };
+  stage("verification 1: sampled-data exactness, ARKODE Dormand-Prince, whole run");
   std::string out = format(sampled_data(scenario, Method::kArkodeDormandPrince, {1e-14, 1e-16}));
+  stage("verification 1: CVODE BDF and Adams, first 5 s");
   out += "\n" + format(sampled_data(scenario, Method::kCvodeBdf, {1e-14, 1e-16}, 5.0));
   out += "\n" + format(sampled_data(scenario, Method::kCvodeAdams, {1e-14, 1e-16}, 5.0));
+  stage("verification 1: instantaneous-twist pose model");
   out += "\n" + format(sampled_data(scenario, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, true));
   ContinuousOptions o;
+  stage("verification 2: continuous fidelity, ARKODE and CVODE");
   out += "\n" + format(continuous(scenario, Method::kArkodeDormandPrince, o, scenario.robot.plant.dt));
   out += "\n" + format(continuous(scenario, Method::kCvodeBdf, o, scenario.robot.plant.dt));
   // The convergence study covers the driving phase with the 10 s push (20 s): over the whole run
   // the arm's step setpoints advance on different ticks at different dt, which dominates the error.
   ContinuousOptions driving = o;
   driving.horizon_s = std::min(20.0, scenario.duration_s);
+  stage("verification 2: convergence over dt");
   out += "\n" + format(convergence(scenario, driving, {1e-3, 5e-4, 2e-4, 1e-4}));
+  stage("verification 3: switch event by CVODE root finding");
   out += "\n" + format(switch_event(scenario, o));
   return out;
 }

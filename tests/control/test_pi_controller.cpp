@@ -47,7 +47,7 @@ WheelRun wheel_loop(const std::vector<std::pair<double, double>>& schedule, doub
 }
 }  // namespace
 
-TEST_CASE("tuning rules give the MODEL.md section 11 gains", "[control][pi][tuning]") {
+TEST_CASE("tuning rules give the docs/model.md section 11 gains", "[control][pi][tuning]") {
   const mobarm::robot::RobotParameters params;
   const auto wheel = params.wheel_pi_gains().value();
   CHECK(close_relative(wheel.kc, 0.552819496, 1e-9));

@@ -22,7 +22,7 @@ struct Row {
 };
 }  // namespace
 
-TEST_CASE("Table 3 targets give the angles of MODEL.md section 8 (DEFAULT, H60)", "[kinematics][arm][ik]") {
+TEST_CASE("Table 3 targets give the angles of docs/model.md section 8 (DEFAULT, H60)", "[kinematics][arm][ik]") {
   const Row rows[] = {
       {ArmParameterSet::kDefault,
        {{123.479, 100.531, 63.993, 116.474}, {139.012, 110.928, 112.231, 32.162}, {177.543, 97.894, 103.546, 59.748}}},
@@ -43,7 +43,7 @@ TEST_CASE("Table 3 targets give the angles of MODEL.md section 8 (DEFAULT, H60)"
   }
 }
 
-TEST_CASE("FIG30, ARME and MEARM_LIB report the failing limit of MODEL.md section 8", "[kinematics][arm][ik]") {
+TEST_CASE("FIG30, ARME and MEARM_LIB report the failing limit of docs/model.md section 8", "[kinematics][arm][ik]") {
   struct Expect {
     ArmParameterSet set;
     int target;
@@ -58,7 +58,7 @@ TEST_CASE("FIG30, ARME and MEARM_LIB report the failing limit of MODEL.md sectio
     auto q = arm.inverse(kTargetsMm[f.target] * 1e-3);
     REQUIRE_FALSE(q);
     CHECK(q.error().code == ErrorCode::kFourBarClosure);
-    // MODEL.md rounds to 0.1 mm (its 62.5 for FIG30 target 1 is 62.4496 mm, so the margin is 0.06).
+    // docs/model.md rounds to 0.1 mm (its 62.5 for FIG30 target 1 is 62.4496 mm, so the margin is 0.06).
     CHECK(q.error().value * 1e3 == Approx(f.s_mm).margin(0.06));
     CHECK(q.error().bound * 1e3 == Approx(74.524).margin(1e-3));
     CHECK(q.error().bound2 * 1e3 == Approx(151.773).margin(1e-3));
@@ -184,7 +184,7 @@ TEST_CASE("parallelogram four-bar: theta3 = 3pi/2 - theta2 - theta3_0", "[kinema
     }
 }
 
-TEST_CASE("the home pose matches MODEL.md section 8", "[kinematics][arm]") {
+TEST_CASE("the home pose matches docs/model.md section 8", "[kinematics][arm]") {
   const ArmKinematics<double> arm;
   const auto& home = arm.parameters().home;
   auto theta3 = arm.servo_from_elbow(home[1], home[2]);
@@ -194,7 +194,7 @@ TEST_CASE("the home pose matches MODEL.md section 8", "[kinematics][arm]") {
   CHECK(p.x() == Approx(100.1).margin(0.05));
   CHECK(p.y() == Approx(-10.7).margin(0.05));
   CHECK(p.z() == Approx(80.0).margin(0.05));
-  // The wrist point lies on u at distance r + l1 (MODEL.md (W)).
+  // The wrist point lies on u at distance r + l1 (docs/model.md (W)).
   const Eigen::Vector3d tool = arm.forward_joint(home[0], home[1], home[2]);
   const Eigen::Vector3d wrist = arm.wrist_point(home[0], tool);
   const Eigen::Vector3d u = ArmKinematics<double>::arm_direction(home[0]);

@@ -70,7 +70,7 @@ std::complex<double> frequency_response(const mobarm::lti::DiscreteStateSpace<N,
 
 }  // namespace
 
-TEST_CASE("ZOH of the wheel plant at 0.1 ms equals MODEL.md section 4", "[lti][c2d][zoh]") {
+TEST_CASE("ZOH of the wheel plant at 0.1 ms equals docs/model.md section 4", "[lti][c2d][zoh]") {
   auto d = c2d(wheel(), 1e-4, Discretization::kZeroOrderHold);
   REQUIRE(d);
   CHECK(std::abs(d->a(0, 0) - 0.999999935468714) <= kMatrixTol);

@@ -10,7 +10,7 @@ using mobarm::test::close_relative;
 using mobarm::test::message_of;
 using Catch::Matchers::Contains;
 
-TEST_CASE("Padé coefficients equal MODEL.md section 11 for n = 1..3", "[lti][pade]") {
+TEST_CASE("Padé coefficients equal docs/model.md section 11 for n = 1..3", "[lti][pade]") {
   const double lambda = 0.0128;
   auto p1 = pade(lambda, 1).value();
   CHECK(p1.num[0] == -1.0);

@@ -15,7 +15,7 @@ using mobarm::lti::tf2ss;
 using mobarm::test::message_of;
 using Catch::Matchers::Contains;
 
-TEST_CASE("tf2ss gives the controllable canonical form of MODEL.md section 4", "[lti][tf2ss]") {
+TEST_CASE("tf2ss gives the controllable canonical form of docs/model.md section 4", "[lti][tf2ss]") {
   const std::array<double, 1> num{41.83};
   const std::array<double, 3> den{1.0, 8.699, 12.91};
   auto sys = tf2ss<2>(num, den);

@@ -38,3 +38,10 @@ def test_stub_declares_exactly_the_extension():
 def test_all_is_importable():
     for name in mobarm.__all__:
         assert hasattr(mobarm, name), name
+
+
+def test_stub_signals_are_generated_from_the_cpp_list():
+    from mobarm import _stubgen
+
+    stub = ROOT / "python" / "mobarm" / "_core.pyi"
+    assert _stubgen.main(["--check", "--stub", str(stub)]) == 0, "run: python -m mobarm._stubgen"

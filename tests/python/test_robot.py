@@ -31,15 +31,36 @@ def test_results_are_zero_copy_views(paper):
     assert paper.as_dict()["pose"] is paper.pose
 
 
-def test_python_and_cpp_runs_are_bit_identical(paper, demo_binary, tmp_path):
-    raw = tmp_path / "paper.raw"
-    subprocess.run([str(demo_binary), "--out", str(tmp_path), "--decimation", "100", "--raw", str(raw)],
-                   check=True, capture_output=True)
-    cpp = np.fromfile(raw, dtype=np.float64).reshape(-1, 15)
-    py = np.column_stack([paper.time, paper.pose[:, [0, 1, 3]], paper.wheel_speed, paper.wheel_voltage,
-                          paper.joint_angle, paper.tool_arm])
-    assert cpp.shape == py.shape
-    assert np.array_equal(cpp.view(np.uint64), py.view(np.uint64))
+def test_python_and_cpp_runs_are_bit_identical(demo_binary, tmp_path):
+    # The same scenario file and override through the C++ demo and through Python: the CSVs hold
+    # every signal in round-trip form, so equal bytes mean bit-identical runs.
+    path = tmp_path / "my.toml"
+    path.write_text('preset = "paper"\nduration_s = 110.0\n[supervisor]\nrobust = true\n')
+    subprocess.run([str(demo_binary), "--scenario", str(path), "--set", "base.v_max=0.3", "--out",
+                    str(tmp_path / "cpp"), "--decimation", "100"], check=True, capture_output=True)
+    scenario = mobarm.load_scenario(path, "base.v_max=0.3")
+    assert scenario["base.v_max"] == 0.3 and scenario["duration_s"] == 110.0
+    result = mobarm.run(scenario, decimation=100)
+    result.to_csv(tmp_path / "py.csv")
+    cpp = (tmp_path / "cpp" / "my_signals.csv").read_bytes()
+    assert cpp == (tmp_path / "py.csv").read_bytes()
+    table = np.loadtxt(tmp_path / "py.csv", delimiter=",", skiprows=1)
+    assert table.shape == (len(result), sum(len(labels) for *_, labels in mobarm.signal_fields()))
+    assert np.array_equal(table[:, 1], result.pose[:, 0])  # the text round-trips the doubles
+
+
+def test_signal_schema_is_one_list():
+    names = [name for name, *_ in mobarm.signal_fields()]
+    assert tuple(names) == mobarm.Result.SIGNALS
+    robot = mobarm.MobileManipulator("paper")
+    robot.step()
+    result = robot.run(duration_s=0.01)
+    for name, unit, doc, labels in mobarm.signal_fields():
+        column = getattr(result, name)
+        width = 1 if column.ndim == 1 else column.shape[1]
+        assert width == len(labels), name
+        assert hasattr(robot.last, name), name
+    assert isinstance(robot.last.mode, mobarm.Mode) and robot.last.mode == mobarm.Mode.driving
 
 
 def test_step_from_python_matches_run():
@@ -48,8 +69,8 @@ def test_step_from_python_matches_run():
         robot.step()
     s = robot.last
     reference = mobarm.run("paper", duration_s=0.1)
-    assert s.x == reference.pose[-1, 0] and s.time_s == reference.time[-1]
-    assert s.mode == "driving"
+    assert s.pose[0] == reference.pose[-1, 0] and s.time == reference.time[-1]
+    assert s.mode == mobarm.Mode.driving
 
 
 def test_toml_override_round_trip(tmp_path):
@@ -59,7 +80,8 @@ def test_toml_override_round_trip(tmp_path):
     scenario = mobarm.load_scenario(path)
     assert scenario["base.v_max"] == 0.25 and scenario["supervisor.robust"] is True
     assert scenario["voltage_limit_v"] == 8.4 and scenario["pushes"] == [[5.0, 0.5, 0.0]]
-    assert mobarm.MobileManipulator(scenario).scenario == scenario
+    assert scenario["name"] == "fast"  # results are filed under the file's name
+    assert {**mobarm.MobileManipulator(scenario).scenario, "name": "fast"} == scenario
     again = mobarm.load_scenario("battery", duration_s=50.0, base__v_max=0.25, supervisor__robust=True,
                                  pushes=[[5.0, 0.5, 0.0]])
     again["name"] = scenario["name"]
@@ -132,9 +154,41 @@ def test_cli_bad_input_is_one_line_and_nonzero(tmp_path, args, message):
 def test_cli_params_lists_every_key_with_units():
     done = subprocess.run([sys.executable, "-m", "mobarm", "params", "paper"], capture_output=True, text=True)
     assert done.returncode == 0
-    for key, unit, _ in mobarm.scenario_fields():
-        assert key in done.stdout
+    for key, unit, _, source in mobarm.scenario_fields():
+        assert key in done.stdout and source in done.stdout
     assert "base.v_max" in done.stdout and "m/s" in done.stdout
+
+
+def test_params_is_the_cpp_table(demo_binary):
+    # One table, printed by C++ for both the demo and the Python CLI.
+    cpp = subprocess.run([str(demo_binary), "--params", "--set", "base.v_max=0.3"], capture_output=True, text=True)
+    py = subprocess.run([sys.executable, "-m", "mobarm", "params", "paper", "--set", "base.v_max=0.3"],
+                        capture_output=True, text=True)
+    assert cpp.returncode == 0 and py.returncode == 0
+    assert cpp.stdout == py.stdout and "0.3" in cpp.stdout
+
+
+@pytest.mark.parametrize(
+    "value, message",
+    [("1e400", "expected a number"), ("'x'", "expected a number"), ("-5", "duration_s = -5"),
+     ("true", "expected a number"), ("nan", "duration_s = nan"), ("5e-324", "duration_s = 4.94"),
+     ("1e300", "duration_s = 1e+300")],
+)
+def test_set_rejects_bad_values_with_the_key(demo_binary, tmp_path, value, message):
+    # 5e-324 s is below one tick and 1e300 s overflows a tick count: both refused, not run empty.
+    done = subprocess.run([str(demo_binary), "--out", str(tmp_path), "--set", f"duration_s={value}"],
+                          capture_output=True, text=True)
+    assert done.returncode == 2 and message in done.stderr, done.stderr
+    assert not list(tmp_path.iterdir())
+
+
+def test_numpy_scalars_and_huge_ints_in_a_scenario_dict():
+    scenario = mobarm.load_scenario("paper", base__v_max=np.float32(0.25), duration_s=np.int64(30))
+    assert scenario["base.v_max"] == pytest.approx(0.25) and scenario["duration_s"] == 30.0
+    with pytest.raises(mobarm.ScenarioError, match="fits a double"):
+        mobarm.load_scenario("paper", duration_s=10**400)
+    with pytest.raises(mobarm.ScenarioError, match="expected a number"):
+        mobarm.load_scenario("paper", duration_s=np.bool_(True))
 
 
 @pytest.mark.parametrize(

@@ -133,7 +133,7 @@ TEST_CASE("robust mode: a push at rest re-engages the base; the arm pauses and r
   }
 }
 
-TEST_CASE("battery preset: |u| <= 8.4 V, no wind-up, and the arrival MODEL.md Q1 quotes",
+TEST_CASE("battery preset: |u| <= 8.4 V, no wind-up, and the arrival docs/model.md Q1 quotes",
           "[robot][closed_loop][battery]") {
   const Scenario s = battery_scenario();
   MobileManipulator<double> m(s);
@@ -143,7 +143,7 @@ TEST_CASE("battery preset: |u| <= 8.4 V, no wind-up, and the arrival MODEL.md Q1
   CHECK(r.switch_time > 100.0);
   CHECK(r.last.mode == Mode::kDone);
   for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < 1e-3);
-  // Without pushes MODEL.md Q1 quotes the switch at 153.279 s, stopping at (0.0074, 1.9963) m.
+  // Without pushes docs/model.md Q1 quotes the switch at 153.279 s, stopping at (0.0074, 1.9963) m.
   Scenario quiet = s;
   quiet.pushes.clear();
   MobileManipulator<double> q(quiet);

@@ -45,7 +45,7 @@ TEST_CASE("servo: first non-zero output sample is k = 129", "[robot][servo]") {
   CHECK(first == 129);
 }
 
-TEMPLATE_TEST_CASE("servo step values of MODEL.md section 6", "[robot][servo]", double, float) {
+TEMPLATE_TEST_CASE("servo step values of docs/model.md section 6", "[robot][servo]", double, float) {
   const ServoPlantParameters p;
   auto servo = make_servo_plant<TestType>(p, kDt);
   REQUIRE(servo);
@@ -72,7 +72,7 @@ TEMPLATE_TEST_CASE("servo step values of MODEL.md section 6", "[robot][servo]", 
   }
 }
 
-TEST_CASE("Padé(n) servo step error against the exact delay matches MODEL.md Q8 and decreases",
+TEST_CASE("Padé(n) servo step error against the exact delay matches docs/model.md Q8 and decreases",
           "[robot][servo][pade]") {
   const double errors[] = {pade_step_error<1>(), pade_step_error<2>(), pade_step_error<3>(),
                            pade_step_error<4>(), pade_step_error<5>()};

@@ -12,7 +12,7 @@ using mobarm::test::message_of;
 using Catch::Matchers::Contains;
 
 namespace {
-/// MODEL.md section 4: y(t) = K_s [1 - (p2 e^{-p1 t} - p1 e^{-p2 t}) / (p2 - p1)].
+/// docs/model.md section 4: y(t) = K_s [1 - (p2 e^{-p1 t} - p1 e^{-p2 t}) / (p2 - p1)].
 double analytic_step(double t) {
   const WheelPlantParameters p;
   const double p1 = 1.0 / p.slow_time_constant(), p2 = 1.0 / p.fast_time_constant();
@@ -20,7 +20,7 @@ double analytic_step(double t) {
 }
 }  // namespace
 
-TEST_CASE("wheel plant parameters: gain, frequency, damping and poles of MODEL.md section 11",
+TEST_CASE("wheel plant parameters: gain, frequency, damping and poles of docs/model.md section 11",
           "[robot][wheel]") {
   const WheelPlantParameters p;
   CHECK(close_relative(p.static_gain(), 3.240123934934, 1e-12));

@@ -18,7 +18,9 @@ run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${build} -G ${GENERATOR}
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=${prefix}
     -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF -DMOBARM_BUILD_APPS=OFF)
 run(${CMAKE_COMMAND} --install ${build})
-foreach(f include/mobarm/lti/discrete_plant.hpp share/mobarm/cmake/mobarmConfig.cmake
+foreach(f include/mobarm/lti/discrete_plant.hpp include/mobarm/host/scenario_file.hpp
+          include/mobarm/verify/verification.hpp share/mobarm/cmake/mobarmConfig.cmake
+          share/mobarm/cmake/mobarmHostTargets.cmake share/mobarm/cmake/mobarmVerifyTargets.cmake
           share/mobarm/cmake/mobarmConfigVersion.cmake share/mobarm/cmake/mobarmTargets.cmake)
   if(NOT EXISTS ${prefix}/${f})
     message(FATAL_ERROR "install did not write ${f}")
@@ -28,3 +30,4 @@ run(${CMAKE_COMMAND} -S ${SOURCE_DIR}/examples/consumer -B ${consumer} -G ${GENE
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_PREFIX_PATH=${prefix})
 run(${CMAKE_COMMAND} --build ${consumer})
 run(${consumer}/quickstart)
+run(${consumer}/consume_components)

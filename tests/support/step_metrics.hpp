@@ -1,5 +1,5 @@
 #pragma once
-// Overshoot and settling time of a sampled step response, the figures MODEL.md section 11 quotes.
+// Overshoot and settling time of a sampled step response, the figures docs/model.md section 11 quotes.
 #include <cmath>
 #include <vector>
 

@@ -11,7 +11,7 @@
 namespace mobarm::test {
 
 inline constexpr double kMachineEps = std::numeric_limits<double>::epsilon();
-/// MODEL.md section 12 item 2: ZOH matrices "to about 1e-15 absolute".
+/// docs/model.md section 12 item 2: ZOH matrices "to about 1e-15 absolute".
 inline constexpr double kMatrixTol = 1e-15;
 
 /// |a - b| <= rel * max(|a|, |b|).

@@ -1,5 +1,5 @@
 #pragma once
-// Base position control through a list of waypoints (MODEL.md Q1).
+// Base position control through a list of waypoints (docs/model.md Q1).
 //
 // Move-to-point (Corke), toward the current waypoint (default):
 //     rho = |goal - p|,  alpha = wrap(atan2(dy, dx) - theta)

@@ -1,6 +1,6 @@
 #pragma once
 // Discrete PI controller with output limits and conditional-integration anti-windup, and the
-// tuning rules that compute its gains from plant parameters (MODEL.md Q2, Q4, section 11).
+// tuning rules that compute its gains from plant parameters (docs/model.md Q2, Q4, section 11).
 //
 //     u_raw[k] = Kc e[k] + I[k],   u[k] = clamp(u_raw[k], u_min, u_max)
 //     I[k+1]   = I[k] + Kc dt / Ti e[k]      unless u_raw is beyond a limit and e pushes further
@@ -56,7 +56,7 @@ struct PiParameters {
 
 /// SIMC / lambda (IMC) tuning for first order plus dead time K e^{-theta s} / (1 + tau s) with the
 /// closed-loop time constant tau_c (Skogestad 2003): Kc = tau / (K (tau_c + theta)),
-/// Ti = min(tau, 4 (tau_c + theta)).  tau_c = theta is the "tight" choice of MODEL.md Q2.
+/// Ti = min(tau, 4 (tau_c + theta)).  tau_c = theta is the "tight" choice of docs/model.md Q2.
 [[nodiscard]] inline Expected<PiGains> simc_first_order_dead_time(double gain, double time_constant_s,
                                                                   double dead_time_s,
                                                                   double closed_loop_time_constant_s) noexcept {

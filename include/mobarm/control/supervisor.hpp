@@ -1,5 +1,5 @@
 #pragma once
-// The base-then-arm supervisor (MODEL.md section 7, Q5, Q6, section 13).
+// The base-then-arm supervisor (docs/model.md section 7, Q5, Q6, section 13).
 //
 //   driving    the base steers through the waypoints; the arm holds its home pose
 //   braking    the last waypoint is accepted; wheel references are 0 until the wheels are still

@@ -41,7 +41,7 @@ enum class ErrorCode : std::uint8_t {
   kUnordered,            ///< value: lower end; bound: upper end
   kSingular,             ///< value: dt [s] at which the named matrix is singular
   kFourBarNeverCloses,   ///< value: l4 [m]; bound: smallest |l4 - l3I| reachable
-  // Arm workspace limits (MODEL.md section 5), in the order arm_ik checks them.
+  // Arm workspace limits (docs/model.md section 5), in the order arm_ik checks them.
   kAsinDomain,           ///< value: rho_xy [m]; bound: d5 [m]  (needs rho_xy >= d5)
   kBehindYawAxis,        ///< value: r + l1 + l5 [m]; bound: 0  (needs > 0)
   kTriangle,             ///< value: s [m]; bound, bound2: |l2 - l3|, l2 + l3

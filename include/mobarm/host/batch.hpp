@@ -16,8 +16,6 @@
 
 namespace mobarm::host {
 
-using robot::ArmTarget;
-using robot::kMaxArmTargets;
 using robot::MobileManipulator;
 using robot::Recorder;
 using robot::Scenario;

@@ -17,8 +17,6 @@ namespace mobarm::host {
 
 using robot::ArmTarget;
 using robot::kMaxArmTargets;
-using robot::MobileManipulator;
-using robot::Recorder;
 using robot::Scenario;
 using robot::Signals;
 

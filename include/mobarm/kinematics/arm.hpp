@@ -1,5 +1,5 @@
 #pragma once
-// Closed-form kinematics of the MeArm-type arm, MODEL.md sections 2, 5 and 8 (eq. 7-12 with the
+// Closed-form kinematics of the MeArm-type arm, docs/model.md sections 2, 5 and 8 (eq. 7-12 with the
 // corrections T5-T14, plus the forward four-bar 12F the paper lacks).
 //
 // Frames: arm frame {X_a forward, Y_a left, Z_a up}; joint-1 axis l0 in front of its origin; the
@@ -59,13 +59,13 @@ struct ArmParameters {
   double l5 = 0.0;           ///< wrist to tool point along u [m]
   std::array<double, kArmServos> servo_min{0.0, 0.0, 0.0};  ///< theta1..3 lower limits [rad]
   std::array<double, kArmServos> servo_max{std::numbers::pi, std::numbers::pi, std::numbers::pi};  ///< [rad]
-  /// Home pose as joint angles (theta1, theta2, theta3_0) [rad] (MODEL.md Q6: 90 deg each).
+  /// Home pose as joint angles (theta1, theta2, theta3_0) [rad] (docs/model.md Q6: 90 deg each).
   std::array<double, 3> home{std::numbers::pi / 2, std::numbers::pi / 2, std::numbers::pi / 2};
 
   [[nodiscard]] std::optional<Error> validate() const noexcept;
 };
 
-/// The named parameter sets of MODEL.md section 8 (they differ in h1 and l5 only).
+/// The named parameter sets of docs/model.md section 8 (they differ in h1 and l5 only).
 enum class ArmParameterSet : std::uint8_t { kDefault, kH60, kFig30, kArme, kMearmLib };
 
 [[nodiscard]] inline ArmParameters arm_parameters(ArmParameterSet set) noexcept {
@@ -148,7 +148,7 @@ class ArmKinematics {
 
   /// (12F): elbow joint angle theta3_0 from the servo angles.
   ///
-  /// MODEL.md's closed form holds for the convex quadrilateral S-E-B-C (0 < Omega < pi).  Near the
+  /// docs/model.md's closed form holds for the convex quadrilateral S-E-B-C (0 < Omega < pi).  Near the
   /// lower elbow limit the assembly the IK picks (+phi) has Omega > pi, so the same relation is
   /// evaluated geometrically: B is the intersection of the circles |B - E| = l3O and |B - C| = l4
   /// that puts C on the far side of line S-B from E with rho, phi > 0 (the +phi branch), and theta3_0 is the angle
@@ -325,7 +325,7 @@ inline std::optional<Error> ArmParameters::validate() const noexcept {
   return checks.result();
 }
 
-/// Tool point in the world: p_world = [x, y, 0] + Rz(theta) (p_mount + p_T)  (MODEL.md section 2).
+/// Tool point in the world: p_world = [x, y, 0] + Rz(theta) (p_mount + p_T)  (docs/model.md section 2).
 template <typename Scalar>
 [[nodiscard]] Eigen::Matrix<Scalar, 3, 1> tool_in_world(const Pose<Scalar>& base,
                                                         const Eigen::Matrix<Scalar, 3, 1>& mount,

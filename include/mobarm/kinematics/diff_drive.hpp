@@ -1,5 +1,5 @@
 #pragma once
-// Differential-drive kinematics, MODEL.md section 3 (eq. 1-5, with the corrections T1-T3).
+// Differential-drive kinematics, docs/model.md section 3 (eq. 1-5, with the corrections T1-T3).
 //
 // Frames: world {X_I, Y_I}; chassis {X_r forward, Y_r left} at A, the middle of the wheel axle.
 // Pose q = [x, y, theta]: position of A in the world [m], heading counter-clockwise from X_I [rad].

@@ -10,7 +10,7 @@
 // (A = A_n / lambda, B = B_n / lambda, C = C_n, D = D_n): the monic coefficients of order 10 span
 // 30 decades at lambda = 12.8 ms, the normalised ones only 7.
 // The model is for continuous-time and linear analysis; its step response starts at (-1)^n, so a
-// time-domain simulation uses the exact DelayLine (MODEL.md Q8).
+// time-domain simulation uses the exact DelayLine (docs/model.md Q8).
 // Errors: "delay_s" not finite or <= 0; "order" outside [1, 10].
 
 #include <algorithm>

@@ -86,7 +86,7 @@ template <int Nx, int Nu, int Ny>
 ///     A = companion (ones on the superdiagonal, last row -a[0] ... -a[N-1]),  B = e_N,
 ///     C = [b[0] - a[0] b[N], ..., b[N-1] - a[N-1] b[N]],  D = b[N]
 ///
-/// so the states are z, z', ..., z^(N-1) of the denominator's response (MODEL.md section 4:
+/// so the states are z, z', ..., z^(N-1) of the denominator's response (docs/model.md section 4:
 /// x1 = y/41.83, x2 = y'/41.83 for the wheel).
 /// Errors: "num"/"den" non-finite; "den" wrong size; "den[0]" zero; "num" improper.
 template <int N>

@@ -86,6 +86,10 @@ class MobileManipulator {
     if (!pushes) return pushes.error();
     auto ticks = ticks_for("duration_s", s.duration_s, s.robot.plant.dt);
     if (!ticks) return ticks.error();
+    // A duration that rounds to no tick would give an empty run that looks like a finished one.
+    if (ticks.value() == 0)
+      return Error{ErrorCode::kOutOfRange, "duration_s", s.duration_s, 0.5 * s.robot.plant.dt,
+                   std::numeric_limits<double>::infinity()};
     MobileManipulator m(s, std::move(plant), std::move(controller).value(), pushes.value());
     m.reset();
     return Expected<MobileManipulator>(std::move(m));

@@ -1,5 +1,5 @@
 #pragma once
-// Every parameter of the composed robot, with the defaults of MODEL.md section 8 and the
+// Every parameter of the composed robot, with the defaults of docs/model.md section 8 and the
 // controller choices of section 10, and the gains the tuning rules derive from them.
 
 #include <array>
@@ -17,7 +17,7 @@
 
 namespace mobarm::robot {
 
-/// MODEL.md Q2: (b) the identified plant K/(1 + tau s) under an outer PI (default), or (a) the
+/// docs/model.md Q2: (b) the identified plant K/(1 + tau s) under an outer PI (default), or (a) the
 /// servo's own closed loop, unit gain, commanded with the reference directly.
 enum class ServoReading : std::uint8_t { kOuterLoop, kUnitGain };
 

@@ -1,7 +1,7 @@
 #pragma once
 // A scenario is data: the robot's parameters, the waypoints (the first is the start), the arm
 // targets (arm frame, visited in order after the switch), the pushes and the duration.  The two
-// presets of MODEL.md section 13 are `paper` and `battery`.
+// presets of docs/model.md section 13 are `paper` and `battery`.
 
 #include <array>
 #include <cmath>
@@ -25,7 +25,7 @@ struct ArmTarget {
   double gripper_rad = std::numeric_limits<double>::quiet_NaN();  ///< NaN: gripper_home_rad
 };
 
-/// A disturbance (MODEL.md Q7): at time_s the base is displaced by (dx, dy) in the world frame.
+/// A disturbance (docs/model.md Q7): at time_s the base is displaced by (dx, dy) in the world frame.
 struct Push {
   double time_s = 0.0;
   double dx_m = 0.0;
@@ -60,7 +60,7 @@ struct Scenario {
   }
 };
 
-/// Table 2 and Table 3 as printed (MODEL.md section 13 `paper`): DEFAULT arm set, servo reading
+/// Table 2 and Table 3 as printed (docs/model.md section 13 `paper`): DEFAULT arm set, servo reading
 /// (b), no voltage limit, v_max chosen so that the base comes to rest at 95 s +- 5 s, pushes of
 /// +1 m along X_I at 10 s and 100 s.
 [[nodiscard]] inline Scenario paper_scenario() noexcept {

@@ -1,10 +1,10 @@
 #pragma once
-// The reduced servo model, eq. 16 (corrected sign of the delay, MODEL.md section 6):
+// The reduced servo model, eq. 16 (corrected sign of the delay, docs/model.md section 6):
 //
 //     G(s) = K e^{-lambda s} / (1 + tau s),   K = 0.001, tau = 0.0271 s, lambda = 0.0128 s
 //
 // Input: the servo command; output: the joint angle [rad] (the unit of K is not given by the
-// source, see MODEL.md Q2).  Two discrete realisations of the same model:
+// source, see docs/model.md Q2).  Two discrete realisations of the same model:
 //
 // * ServoPlant (exact): ZOH first-order lag then a DelayLine of round(lambda/dt) samples.  At
 //   dt = 1e-4 the step response equals the continuous one at every sample; the first non-zero

@@ -1,5 +1,5 @@
 #pragma once
-// The identified wheel plant, eq. 6 (MODEL.md section 4): motor voltage u [V] -> wheel angular
+// The identified wheel plant, eq. 6 (docs/model.md section 4): motor voltage u [V] -> wheel angular
 // speed y [rad/s],
 //
 //     G(s) = b0 / (s^2 + a1 s + a0) = 41.83 / (s^2 + 8.699 s + 12.91)

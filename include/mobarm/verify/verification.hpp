@@ -12,6 +12,7 @@
 //    model, against the fixed-step switch tick.
 // Every report records the method, table, tolerances and horizon so that it can be reproduced.
 
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -85,8 +86,12 @@ struct SwitchEvent {
 [[nodiscard]] std::string format(const std::vector<ConvergenceRow>& rows);
 [[nodiscard]] std::string format(const SwitchEvent& e);
 
+/// Called before each stage of full_report with what it is about to do (progress, and the place
+/// where a caller may stop the work by throwing).
+using Progress = std::function<void(const char* stage)>;
+
 /// All three on `scenario` with the defaults of the verify tests; what `mobarm_demo --verify` and
 /// `python -m mobarm verify` print.
-[[nodiscard]] std::string full_report(const robot::Scenario& scenario);
+[[nodiscard]] std::string full_report(const robot::Scenario& scenario, const Progress& progress = {});
 
 }  // namespace mobarm::verify

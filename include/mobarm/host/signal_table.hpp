@@ -1,0 +1,141 @@
+#pragma once
+// A run's signals as one contiguous column per signal (host only: the columns grow).  Its columns,
+// their element types and their CSV labels all come from robot::signal_fields, so a new signal
+// appears here, in the CSV and in Python without an edit.  Python views the columns as numpy
+// arrays without copying.
+
+#include <charconv>
+#include <cstddef>
+#include <cstdint>
+#include <cstdio>
+#include <filesystem>
+#include <string>
+#include <system_error>
+#include <tuple>
+#include <type_traits>
+#include <utility>
+#include <vector>
+
+#include "mobarm/robot/signals.hpp"
+
+namespace mobarm::host {
+
+/// The type a column stores for a field: the element type, enums as their underlying integer.
+namespace detail {
+template <class T, bool = std::is_enum_v<T>>
+struct Stored {
+  using type = T;
+};
+template <class T>
+struct Stored<T, true> {
+  using type = std::underlying_type_t<T>;
+};
+}  // namespace detail
+template <class Field>
+using signal_storage_t = typename detail::Stored<robot::signal_element_t<Field>>::type;
+
+template <typename Scalar>
+class SignalTable {
+ public:
+  using Record = robot::Signals<Scalar>;
+  using Fields = decltype(robot::signal_fields<Scalar>());
+  static constexpr std::size_t kSignals = std::tuple_size_v<Fields>;
+
+  void reserve(std::size_t rows) {
+    each([&](const auto& field, auto& column) { column.reserve(rows * width(field)); });
+  }
+
+  void append(const Record& r) {
+    each([&](const auto& field, auto& column) {
+      for (std::size_t i = 0; i < width(field); ++i)
+        column.push_back(static_cast<typename std::remove_cvref_t<decltype(column)>::value_type>(
+            robot::signal_component(field, r, i)));
+    });
+    ++rows_;
+  }
+
+  [[nodiscard]] std::size_t rows() const noexcept { return rows_; }
+
+  /// Calls f(field, column) for every signal; column is a std::vector of signal_storage_t.
+  template <class F>
+  void for_each_column(F&& f) const {
+    [&]<std::size_t... I>(std::index_sequence<I...>) {
+      (f(std::get<I>(fields_), std::get<I>(columns_)), ...);
+    }(std::make_index_sequence<kSignals>{});
+  }
+
+  /// One row per record, one column per component, labelled with its unit; numbers in the shortest
+  /// form that reads back to the same double, so the file round-trips exactly.  Written to a
+  /// temporary file beside `path` and renamed: the file is whole or absent.  Returns an error text
+  /// ("" on success).
+  [[nodiscard]] std::string write_csv(const std::filesystem::path& path) const {
+    const std::filesystem::path partial = path.string() + ".partial";
+    std::FILE* out = std::fopen(partial.c_str(), "w");
+    if (!out) return "cannot write '" + partial.string() + "'";
+    std::string line;
+    bool first = true;
+    for_each_column([&](const auto& field, const auto&) {
+      for (std::size_t i = 0; i < width(field); ++i) {
+        line += first ? "" : ",";
+        line += field.labels[i];
+        first = false;
+      }
+    });
+    line += '\n';
+    bool ok = std::fputs(line.c_str(), out) >= 0;
+    char number[32];
+    for (std::size_t row = 0; row < rows_ && ok; ++row) {
+      line.clear();
+      first = true;
+      for_each_column([&](const auto& field, const auto& column) {
+        const std::size_t w = width(field);
+        for (std::size_t i = 0; i < w; ++i) {
+          const auto value = column[row * w + i];
+          std::to_chars_result r;
+          if constexpr (std::is_floating_point_v<std::remove_cvref_t<decltype(value)>>) {
+            r = std::to_chars(number, number + sizeof number, static_cast<double>(value));
+          } else {
+            r = std::to_chars(number, number + sizeof number, static_cast<std::uint64_t>(value));
+          }
+          line += first ? "" : ",";
+          line.append(number, r.ptr);
+          first = false;
+        }
+      });
+      line += '\n';
+      ok = std::fputs(line.c_str(), out) >= 0;
+    }
+    ok = (std::fclose(out) == 0) && ok;
+    std::error_code ec;
+    if (ok) std::filesystem::rename(partial, path, ec);
+    if (!ok || ec) {
+      std::filesystem::remove(partial, ec);
+      return "cannot write '" + path.string() + "'";
+    }
+    return "";
+  }
+
+ private:
+  template <class Field>
+  static constexpr std::size_t width(const Field&) noexcept {
+    return robot::signal_width_v<Field>;
+  }
+  template <class F>
+  void each(F&& f) {
+    [&]<std::size_t... I>(std::index_sequence<I...>) {
+      (f(std::get<I>(fields_), std::get<I>(columns_)), ...);
+    }(std::make_index_sequence<kSignals>{});
+  }
+  template <class Tuple>
+  struct ColumnsOf;
+  template <class... F>
+  struct ColumnsOf<std::tuple<F...>> {
+    using type = std::tuple<std::vector<signal_storage_t<F>>...>;
+  };
+
+  static constexpr Fields fields_ = robot::signal_fields<Scalar>();
+  typename ColumnsOf<Fields>::type columns_;
+  std::size_t rows_ = 0;
+};
+
+}  // namespace mobarm::host
