@@ -36,16 +36,28 @@ constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
                             expected);
 }
 
-/// A Python number (int, float, numpy scalar) as a double; bools and strings are not numbers.
-double as_real(const std::string& key, const py::handle& value) {
-  const std::string type = py::type::of(value).attr("__name__").cast<std::string>();
-  if (py::isinstance<py::bool_>(value) || type == "bool_" || py::isinstance<py::str>(value) ||
-      !py::hasattr(value, "__float__"))
-    reject(key, value, "a number");
-  try {
-    return py::float_(py::reinterpret_borrow<py::object>(value)).cast<double>();
-  } catch (const py::error_already_set&) {
-    reject(key, value, "a number that fits a double");
+/// A Python value as the TOML value the loader checks: bools, strings, numbers (int, float, numpy
+/// scalars), sequences as arrays; None inside a row as NaN (an optional value left out).
+void append_as_toml(toml::array& out, const std::string& key, const py::handle& value) {
+  static const py::handle numpy_bool = py::object(py::module_::import("numpy").attr("bool_")).release();  // kept for the process
+  if (py::isinstance<py::bool_>(value) || py::isinstance(value, numpy_bool)) {
+    out.push_back(value.cast<bool>());
+  } else if (py::isinstance<py::str>(value)) {
+    out.push_back(value.cast<std::string>());
+  } else if (value.is_none()) {
+    out.push_back(kNaN);
+  } else if (py::isinstance<py::sequence>(value) || py::isinstance<py::array>(value)) {
+    toml::array inner;
+    for (const auto& item : py::reinterpret_borrow<py::iterable>(value)) append_as_toml(inner, key, item);
+    out.push_back(std::move(inner));
+  } else if (py::hasattr(value, "__float__")) {
+    try {
+      out.push_back(py::float_(py::reinterpret_borrow<py::object>(value)).cast<double>());
+    } catch (const py::error_already_set&) {
+      reject(key, value, "a number that fits a double");
+    }
+  } else {
+    reject(key, value, "a number, a bool, a string or a list");
   }
 }
 
@@ -56,41 +68,6 @@ py::object field_to_python(const robot::ScenarioField& f, const FieldValue& v) {
     case FieldType::kTriple: return py::make_tuple(v.numbers[0], v.numbers[1], v.numbers[2]);
     default: return v.none ? py::object(py::none()) : py::object(py::float_(v.numbers[0]));
   }
-}
-
-FieldValue field_from_python(const robot::ScenarioField& f, const std::string& key, const py::handle& value) {
-  FieldValue v;
-  switch (f.type) {
-    case FieldType::kOptionalReal:
-    case FieldType::kGain:
-      if (value.is_none()) {
-        v.none = true;
-        break;
-      }
-      [[fallthrough]];
-    case FieldType::kReal: v.numbers[0] = as_real(key, value); break;
-    case FieldType::kBool:
-      if (!py::isinstance<py::bool_>(value)) reject(key, value, "true or false");
-      v.flag = value.cast<bool>();
-      break;
-    case FieldType::kChoice: {
-      const std::string name = py::isinstance<py::str>(value) ? value.cast<std::string>() : "";
-      std::string expected = "one of";
-      for (auto c : f.choices) expected += " '" + std::string(c) + "'";
-      while (v.choice < f.choices.size() && f.choices[v.choice] != name) ++v.choice;
-      if (v.choice == f.choices.size()) reject(key, value, expected);
-      break;
-    }
-    case FieldType::kTriple: {
-      if (!py::isinstance<py::sequence>(value) || py::isinstance<py::str>(value) || py::len(value) != 3)
-        reject(key, value, "3 numbers");
-      const auto seq = value.cast<py::sequence>();
-      for (std::size_t i = 0; i < 3; ++i) v.numbers[i] = as_real(key, seq[i]);
-      break;
-    }
-  }
-  throw_if(f.check(v));
-  return v;
 }
 
 py::dict to_dict(const Scenario& s) {
@@ -113,30 +90,6 @@ py::dict to_dict(const Scenario& s) {
   return d;
 }
 
-void list_from_python(Scenario& s, const robot::ScenarioList& l, const std::string& key, const py::handle& value) {
-  if (!py::isinstance<py::sequence>(value) || py::isinstance<py::str>(value)) reject(key, value, "a list of rows");
-  const auto rows = value.cast<py::sequence>();
-  if (rows.size() > l.capacity)
-    throw_error(Error{ErrorCode::kExceedsCapacity, l.key.data(), double(rows.size()), double(l.capacity)});
-  std::vector<std::array<double, 4>> parsed;
-  for (std::size_t i = 0; i < rows.size(); ++i) {
-    const std::string at = key + "[" + std::to_string(i) + "]";
-    const py::object row = rows[i];
-    const bool sequence = py::isinstance<py::sequence>(row) && !py::isinstance<py::str>(row);
-    const std::size_t n = sequence ? py::len(row) : 0;
-    if (!sequence || !(n == l.width || (l.last_optional && n + 1 == l.width)))
-      reject(at, row, l.last_optional ? std::to_string(l.width - 1) + " or " + std::to_string(l.width) + " numbers"
-                                      : std::to_string(l.width) + " numbers");
-    std::array<double, 4> r{kNaN, kNaN, kNaN, kNaN};
-    const auto seq = row.cast<py::sequence>();
-    for (std::size_t j = 0; j < n; ++j)
-      r[j] = l.last_optional && j + 1 == l.width && seq[j].is_none() ? kNaN : as_real(at, seq[j]);
-    parsed.push_back(r);
-  }
-  l.clear(s);
-  for (const auto& r : parsed) l.append(s, r.data());
-}
-
 Scenario from_dict(const py::dict& d) {
   Scenario s;
   s.name = "custom";
@@ -146,14 +99,9 @@ Scenario from_dict(const py::dict& d) {
   for (const auto& [k, value] : d) {
     const std::string key = py::str(k);
     if (key == "name") continue;
-    if (const auto* list = robot::find_list(key)) {
-      list_from_python(s, *list, key, value);
-    } else if (const auto* field = robot::find_field(key)) {
-      field->set(s, field_from_python(*field, key, value));
-    } else {
-      throw host::ScenarioError("unknown scenario key '" + key + "' = " + py::repr(value).cast<std::string>() +
-                                " (mobarm params lists the keys)");
-    }
+    toml::array holder;
+    if (!value.is_none()) append_as_toml(holder, key, value);
+    host::apply_value(s, key, value.is_none() ? nullptr : holder.get(0));
   }
   return s;
 }

@@ -31,6 +31,14 @@ def _mark_pushes(ax, result: Result) -> None:
                     color="tab:red", rotation=90, ha="right", va="bottom")
 
 
+def _save(fig, path: Path, tight: bool = True) -> Path:
+    if tight:
+        fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def wheel_speeds(result: Result, path: Path) -> Path:
     """Fig. 13 and 14: right and left wheel angular velocity, reference and measured."""
     fig, axes = plt.subplots(2, 1, figsize=(10, 6), sharex=True)
@@ -44,10 +52,7 @@ def wheel_speeds(result: Result, path: Path) -> Path:
         ax.legend(loc="upper right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle("Wheel angular velocities (paper Fig. 13, 14)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def joint_angles(result: Result, path: Path) -> Path:
@@ -69,10 +74,7 @@ def joint_angles(result: Result, path: Path) -> Path:
         ax.legend(loc="lower right", fontsize=8)
     axes[-1].set_xlabel("time [s]")
     fig.suptitle("Joint angles during the arm phase (paper Fig. 15-17); home until the switch")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def disturbance(result: Result, path: Path) -> Path:
@@ -89,10 +91,7 @@ def disturbance(result: Result, path: Path) -> Path:
     _mark_pushes(ax, result)
     ax.legend(loc="upper right")
     ax.set_title("Disturbance along X_I (paper Fig. 18)")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def base_path(result: Result, path: Path) -> Path:
@@ -116,10 +115,7 @@ def base_path(result: Result, path: Path) -> Path:
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8)
     ax.set_title("Base path, top view")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def tool_path(result: Result, path: Path) -> Path:
@@ -138,10 +134,7 @@ def tool_path(result: Result, path: Path) -> Path:
     ax.set_zlabel("Z_a [mm]")
     ax.legend(loc="upper left", fontsize=8)
     ax.set_title("Tool path in the arm frame")
-    fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    return _save(fig, path)
 
 
 def all_figures(result: Result, out_dir: Path, progress=None) -> list[Path]:

@@ -1,5 +1,5 @@
 # Installs mobarm into a temporary prefix, then configures and builds examples/consumer against the
-# installed package with find_package(mobarm REQUIRED) and runs it: what a firmware or application
+# installed package with find_package(mobarm REQUIRED COMPONENTS host verify) and runs it: what a firmware or application
 # project does.
 file(REMOVE_RECURSE ${WORK_DIR})
 set(build ${WORK_DIR}/build)
@@ -17,6 +17,7 @@ endfunction()
 run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${build} -G ${GENERATOR}
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=${prefix}
     -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF -DMOBARM_BUILD_APPS=OFF)
+run(${CMAKE_COMMAND} --build ${build})
 run(${CMAKE_COMMAND} --install ${build})
 foreach(f include/mobarm/lti/discrete_plant.hpp include/mobarm/host/scenario_file.hpp
           include/mobarm/verify/verification.hpp share/mobarm/cmake/mobarmConfig.cmake

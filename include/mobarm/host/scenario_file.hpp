@@ -123,25 +123,48 @@ inline void apply_list(robot::Scenario& s, const robot::ScenarioList& l, const t
   for (const auto& r : parsed) l.append(s, r.data());
 }
 
+[[noreturn]] inline void unknown_key(const std::string& key, const std::string& shown_value, std::string_view preset) {
+  throw ScenarioError("unknown scenario key '" + key + "' = " + shown_value + " (mobarm params " + std::string(preset) +
+                      " lists the keys)");
+}
+
+}  // namespace detail
+
+/// Applies `value` to the field or list named `key` with the checks of the schema; a null
+/// `value` means none (a derived value, for the fields that have one).  What the TOML loader, the
+/// --set assignments and the Python dicts all go through.
+inline void apply_value(robot::Scenario& s, std::string_view key, const toml::node* value,
+                        std::string_view preset = "paper") {
+  if (const auto* list = robot::find_list(key)) {
+    if (!value) throw ScenarioError("scenario key '" + std::string(key) + "' = None: expected a list of rows");
+    detail::apply_list(s, *list, *value);
+  } else if (const auto* field = robot::find_field(key)) {
+    if (value) return detail::apply_field(s, *field, *value);
+    if (field->type != robot::FieldType::kOptionalReal && field->type != robot::FieldType::kGain)
+      throw ScenarioError("scenario key '" + std::string(key) + "' = None: this field has no derived value");
+    robot::FieldValue none;
+    none.none = true;
+    field->set(s, none);
+  } else {
+    detail::unknown_key(std::string(key), value ? detail::shown(*value) : "None", preset);
+  }
+}
+
+namespace detail {
+
 /// Applies every key of `table` (nested tables are dotted keys) to `s`.
 inline void apply_table(robot::Scenario& s, const toml::table& table, const std::string& prefix,
                         std::string_view preset) {
   for (const auto& [k, node] : table) {
     const std::string key = prefix + std::string(k.str());
     if (prefix.empty() && key == "preset") continue;
-    if (const auto* list = robot::find_list(key)) {
-      apply_list(s, *list, node);
-    } else if (const auto* field = robot::find_field(key)) {
-      apply_field(s, *field, node);
-    } else if (const auto* sub = node.as_table()) {
-      apply_table(s, *sub, key + ".", preset);
+    if (!robot::find_list(key) && !robot::find_field(key) && node.is_table()) {
+      apply_table(s, *node.as_table(), key + ".", preset);
     } else {
-      throw ScenarioError("unknown scenario key '" + key + "' = " + shown(node) + " (mobarm params " +
-                          std::string(preset) + " lists the keys)");
+      apply_value(s, key, &node, preset);
     }
   }
 }
-
 inline robot::Scenario preset_or_throw(std::string_view name) {
   auto preset = robot::scenario_by_name(name);
   if (!preset) {
