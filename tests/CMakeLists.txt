@@ -38,7 +38,12 @@ mobarm_add_test(NAME test_robot SOURCES
   robot/test_wheel_plant.cpp
   robot/test_servo_plant.cpp
   robot/test_mobile_manipulator.cpp
+  robot/test_robot_controller.cpp
   robot/test_reliability.cpp)
+
+if(TARGET mobarm_host)
+  mobarm_add_test(NAME test_host SOURCES host/test_scenario_file.cpp LIBRARIES mobarm::host)
+endif()
 
 # Counts every heap allocation in the process, so it must not share a binary with other tests.
 mobarm_add_test(NAME test_no_allocation SOURCES support/test_no_allocation.cpp LABELS realtime)

@@ -52,7 +52,7 @@ void print_plant_tables(double dt) {
     std::printf("%10.3f %16.12f\n", t, wheel.speed());
   }
   const mobarm::robot::ServoPlantParameters sp;
-  auto servo = mobarm::robot::make_servo_plant<double>(sp, dt).value();
+  auto servo = mobarm::robot::ServoPlant<double>::create(sp, dt).value();
   std::printf("\nServo plant %g e^{-%g s}/(1 + %g s): lag by ZOH, then a %zu-sample delay line\n", sp.gain,
               sp.delay_s, sp.time_constant_s, servo.delay().samples());
   std::printf("%10s %8s %16s\n", "t [ms]", "k", "y/K");

@@ -77,7 +77,7 @@ TEST_CASE("servo loop: unit step with the 128-sample delay gives 4.20 % overshoo
           "[control][pi][servo]") {
   const mobarm::robot::RobotParameters params;
   PiController<double> pi({params.servo_pi_gains().value(), kDt});
-  auto servo = mobarm::robot::make_servo_plant<double>({}, kDt).value();
+  auto servo = mobarm::robot::ServoPlant<double>::create({}, kDt).value();
   std::vector<double> y;
   double at_100ms = 0.0;
   for (int k = 0; k < 3000; ++k) {

@@ -5,8 +5,10 @@
 
 #include "support/tolerances.hpp"
 
-using mobarm::robot::make_servo_plant;
-using mobarm::robot::make_servo_plant_pade;
+
+
+using mobarm::robot::ServoPlant;
+using mobarm::robot::ServoPlantPade;
 using mobarm::robot::ServoPlantParameters;
 using mobarm::test::close_relative;
 using mobarm::test::message_of;
@@ -23,11 +25,11 @@ double exact_step_over_gain(double t) {
 template <int N>
 double pade_step_error() {
   const ServoPlantParameters p;
-  auto pade = make_servo_plant_pade<double, N>(p, kDt);
+  auto pade = ServoPlantPade<double, N>::create(p, kDt);
   REQUIRE(pade);
   double worst = 0.0;
   for (int k = 0; k <= 2000; ++k) {
-    const double y = pade->output()(0) / p.gain;
+    const double y = pade->angle() / p.gain;
     worst = std::max(worst, std::abs(y - exact_step_over_gain(k * kDt)));
     pade->step(1.0);
   }
@@ -36,7 +38,7 @@ double pade_step_error() {
 }  // namespace
 
 TEST_CASE("servo: first non-zero output sample is k = 129", "[robot][servo]") {
-  auto servo = make_servo_plant<double>({}, kDt);
+  auto servo = ServoPlant<double>::create({}, kDt);
   REQUIRE(servo);
   CHECK(servo->delay().samples() == 128);
   int first = -1;
@@ -47,7 +49,7 @@ TEST_CASE("servo: first non-zero output sample is k = 129", "[robot][servo]") {
 
 TEMPLATE_TEST_CASE("servo step values of docs/model.md section 6", "[robot][servo]", double, float) {
   const ServoPlantParameters p;
-  auto servo = make_servo_plant<TestType>(p, kDt);
+  auto servo = ServoPlant<TestType>::create(p, kDt);
   REQUIRE(servo);
   // Quoted y/K at 10, 12.8, 20, 39.9, 40.7 and 100 ms.
   const std::pair<int, double> quoted[] = {{100, 0.0},
@@ -88,20 +90,20 @@ TEST_CASE("Padé(n) servo step error against the exact delay matches docs/model.
 TEST_CASE("servo parameters are validated, naming the field and value", "[robot][servo][errors]") {
   ServoPlantParameters p;
   p.delay_s = 0.01285;
-  auto r = make_servo_plant<double>(p, kDt);
+  auto r = ServoPlant<double>::create(p, kDt);
   REQUIRE_FALSE(r);
   CHECK_THAT(message_of(r.error()),
              Contains("servo.delay_s = 0.01285") && Contains("dt = 0.0001") && Contains("128.5"));
   p = {};
   p.time_constant_s = 0.0;
-  CHECK_THAT(message_of(make_servo_plant<double>(p, kDt).error()), Contains("servo.time_constant_s = 0"));
+  CHECK_THAT(message_of(ServoPlant<double>::create(p, kDt).error()), Contains("servo.time_constant_s = 0"));
   p = {};
   p.gain = std::numeric_limits<double>::infinity();
-  CHECK_THAT(message_of(make_servo_plant<float>(p, kDt).error()), Contains("servo.gain = inf"));
+  CHECK_THAT(message_of(ServoPlant<float>::create(p, kDt).error()), Contains("servo.gain = inf"));
   p = {};
   p.delay_s = 0.03;  // 300 samples > capacity 256
-  CHECK_THAT(message_of(make_servo_plant<double>(p, kDt).error()), Contains("capacity 256"));
+  CHECK_THAT(message_of(ServoPlant<double>::create(p, kDt).error()), Contains("capacity 256"));
   p = {};
   p.delay_s = 0.0;
-  CHECK_THAT(message_of(make_servo_plant_pade<double, 2>(p, kDt).error()), Contains("servo.delay_s = 0"));
+  CHECK_THAT(message_of(ServoPlantPade<double, 2>::create(p, kDt).error()), Contains("servo.delay_s = 0"));
 }

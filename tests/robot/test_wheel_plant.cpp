@@ -5,7 +5,8 @@
 
 #include "support/tolerances.hpp"
 
-using mobarm::robot::make_wheel_plant;
+
+using mobarm::robot::WheelPlant;
 using mobarm::robot::WheelPlantParameters;
 using mobarm::test::close_relative;
 using mobarm::test::message_of;
@@ -31,7 +32,7 @@ TEST_CASE("wheel plant parameters: gain, frequency, damping and poles of docs/mo
 }
 
 TEST_CASE("wheel plant unit-step response equals the analytic one", "[robot][wheel]") {
-  auto wheel = make_wheel_plant<double>({}, 1e-4);
+  auto wheel = WheelPlant<double>::create({}, 1e-4);
   REQUIRE(wheel);
   const std::pair<int, double> samples[] = {
       {5000, 1.542216807362}, {10000, 2.568125069082}, {20000, 3.139240059657}, {50000, 3.239784697820}};
@@ -47,11 +48,11 @@ TEST_CASE("wheel plant unit-step response equals the analytic one", "[robot][whe
 TEST_CASE("wheel plant parameters are validated, naming the field", "[robot][wheel][errors]") {
   WheelPlantParameters p;
   p.a0 = -12.91;
-  auto r = make_wheel_plant<float>(p, 1e-4);
+  auto r = WheelPlant<float>::create(p, 1e-4);
   REQUIRE_FALSE(r);
   CHECK_THAT(message_of(r.error()), Contains("wheel.a0 = -12.91") && Contains("> 0"));
   p = {};
   p.b0 = std::nan("");
-  CHECK_THAT(message_of(make_wheel_plant<double>(p, 1e-4).error()), Contains("wheel.b0 = nan"));
-  CHECK_THAT(message_of(make_wheel_plant<double>({}, 0.0).error()), Contains("dt = 0"));
+  CHECK_THAT(message_of(WheelPlant<double>::create(p, 1e-4).error()), Contains("wheel.b0 = nan"));
+  CHECK_THAT(message_of(WheelPlant<double>::create({}, 0.0).error()), Contains("dt = 0"));
 }

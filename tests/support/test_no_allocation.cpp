@@ -74,9 +74,9 @@ TEST_CASE("the counter sees allocations", "[realtime][allocation]") {
 }
 
 TEST_CASE("plant steps allocate nothing over 1e6 steps", "[realtime][allocation]") {
-  auto wheel = mobarm::robot::make_wheel_plant<double>({}, 1e-4);
-  auto servo = mobarm::robot::make_servo_plant<float>({}, 1e-4);
-  auto pade = mobarm::robot::make_servo_plant_pade<double, 5>({}, 1e-4);
+  auto wheel = mobarm::robot::WheelPlant<double>::create({}, 1e-4);
+  auto servo = mobarm::robot::ServoPlant<float>::create({}, 1e-4);
+  auto pade = mobarm::robot::ServoPlantPade<double, 5>::create({}, 1e-4);
   REQUIRE(wheel);
   REQUIRE(servo);
   REQUIRE(pade);

@@ -23,7 +23,24 @@
 #define MOBARM_HAS_EXCEPTIONS 0
 #endif
 
+/// Internal invariants (tier b): checked in debug builds, type-checked but not evaluated with
+/// NDEBUG.  Never used for user input, which gets an Error at construction.
+#if defined(NDEBUG)
+#define MOBARM_ASSERT(condition, what) ((void)sizeof(!(condition)))
+#else
+#define MOBARM_ASSERT(condition, what) \
+  ((condition) ? (void)0 : ::mobarm::detail::assertion_failed(#condition, what, __FILE__, __LINE__))
+#endif
+
 namespace mobarm {
+
+namespace detail {
+[[noreturn]] inline void assertion_failed(const char* condition, const char* what, const char* file,
+                                          int line) noexcept {
+  std::fprintf(stderr, "%s:%d: mobarm internal check failed: %s (%s)\n", file, line, what, condition);
+  std::abort();
+}
+}  // namespace detail
 
 /// What went wrong.  The comment gives the meaning of (value, bound, bound2) for each code.
 enum class ErrorCode : std::uint8_t {
@@ -159,12 +176,21 @@ class Expected {
 
   [[nodiscard]] bool has_value() const noexcept { return value_.has_value(); }
   explicit operator bool() const noexcept { return has_value(); }
-  /// Precondition: has_value().
-  T& value() & noexcept { return *value_; }
-  const T& value() const& noexcept { return *value_; }
-  T&& value() && noexcept { return std::move(*value_); }
-  T* operator->() noexcept { return &*value_; }
-  const T* operator->() const noexcept { return &*value_; }
+  /// Precondition: has_value() (asserted in debug builds).
+  T& value() & noexcept {
+    MOBARM_ASSERT(value_.has_value(), "Expected::value() of an error");
+    return *value_;
+  }
+  const T& value() const& noexcept {
+    MOBARM_ASSERT(value_.has_value(), "Expected::value() of an error");
+    return *value_;
+  }
+  T&& value() && noexcept {
+    MOBARM_ASSERT(value_.has_value(), "Expected::value() of an error");
+    return std::move(*value_);
+  }
+  T* operator->() noexcept { return &value(); }
+  const T* operator->() const noexcept { return &value(); }
   /// Precondition: !has_value().
   [[nodiscard]] const Error& error() const noexcept { return error_; }
 

@@ -142,6 +142,7 @@ class MobileManipulator {
     r.twist = {meas.twist.v, meas.twist.omega};
     r.wheel_reference = {controller_.last_wheel_reference().right, controller_.last_wheel_reference().left};
     r.wheel_speed = {meas.wheel_speed_right, meas.wheel_speed_left};
+    r.wheel_angle = meas.wheel_angle;
     r.wheel_voltage = {in.voltage_right, in.voltage_left};
     r.joint_reference = controller_.joint_reference();
     r.joint_angle = meas.joint_angle;

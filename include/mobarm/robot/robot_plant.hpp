@@ -58,6 +58,7 @@ template <typename Scalar>
 struct PlantOutputs {
   Scalar wheel_speed_right = 0;             ///< [rad/s]
   Scalar wheel_speed_left = 0;              ///< [rad/s]
+  std::array<Scalar, 2> wheel_angle{};      ///< right, left, from the exact per-step increments [rad]
   std::array<Scalar, kServos> joint_angle{};  ///< servo angles [rad]
   kinematics::Pose<Scalar> pose;
   kinematics::BodyTwist<Scalar> twist;      ///< mean over the last step
@@ -131,6 +132,9 @@ class RobotPlant {
       return record(raised | kFaultNonFiniteState);
     }
     pose_.apply(increment);
+    wheel_angle_[0].add(right.angle_increment);
+    wheel_angle_[1].add(left.angle_increment);
+    outputs_.wheel_angle = {wheel_angle_[0].value(), wheel_angle_[1].value()};
     outputs_.wheel_speed_right = speed_right;
     outputs_.wheel_speed_left = speed_left;
     outputs_.joint_angle = angles;
@@ -153,6 +157,8 @@ class RobotPlant {
     pose_.reset(pose);
     outputs_.pose = pose_.pose();
     outputs_.twist = {};
+    wheel_angle_ = {};
+    outputs_.wheel_angle = {};
     faults_ = kFaultNone;
     // A non-finite rest state would otherwise propagate silently: refuse it the way a step does.
     bool finite = std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.heading);
@@ -204,6 +210,8 @@ class RobotPlant {
   kinematics::DiffDrive<Scalar> drive_;
   Inputs last_inputs_{};
   kinematics::PoseIntegrator<Scalar> pose_{};
+  // Compensated, so that a float build keeps the angle to its increments over thousands of turns.
+  std::array<kinematics::CompensatedSum<Scalar>, 2> wheel_angle_{};
   Outputs outputs_{};
   std::uint32_t faults_ = kFaultNone;
   bool frozen_ = false;

@@ -70,67 +70,78 @@ template <int N>
 
 /// Exact servo: the lag then the delay line, one block.  `angle()` is the measurement y[k], which
 /// does not depend on u[k] (the lag has no feedthrough), so a controller reads it before stepping.
+/// Composed of the two blocks (lti::Series), not derived from them: its interface is the servo's.
 template <typename ScalarT, std::size_t Capacity = kServoDelayCapacity>
-class ServoPlant : public lti::Series<lti::DiscretePlant<ScalarT, 1, 1, 1>, lti::DelayLine<ScalarT, Capacity>> {
+class ServoPlant {
  public:
   using Scalar = ScalarT;
   using Lag = lti::DiscretePlant<Scalar, 1, 1, 1>;
   using Delay = lti::DelayLine<Scalar, Capacity>;
-  using lti::Series<Lag, Delay>::Series;
+
+  ServoPlant(Lag lag, Delay delay) noexcept : chain_(std::move(lag), std::move(delay)) {}
 
   [[nodiscard]] static Expected<ServoPlant> create(
       const ServoPlantParameters& p, double dt,
       lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept;
 
+  /// One step with the command `u`; returns the delayed lag output.
+  Scalar step(Scalar u) noexcept { return chain_.step(u); }
+  void reset() noexcept { chain_.reset(); }
   [[nodiscard]] Scalar angle() const noexcept {
     return delay().samples() == 0 ? (lag().c() * lag().state())(0) : delay().front();
   }
   /// Puts the servo at rest at `angle`: the lag at its steady state, the delay line full of it.
   void hold(Scalar angle_value) noexcept {
     // Steady state of x+ = a x + b u with y = c x: x = y / c.
-    this->first().set_state(typename Lag::State(angle_value / lag().c()(0, 0)));
-    this->second().reset(angle_value);
+    chain_.first().set_state(typename Lag::State(angle_value / lag().c()(0, 0)));
+    chain_.second().reset(angle_value);
   }
   /// The command that holds the output at `angle` in steady state (angle / K).
   [[nodiscard]] Scalar command_for(Scalar angle_value) const noexcept {
     const Scalar one_minus_a = -lag().a_minus_identity()(0, 0), b = lag().b()(0, 0), c = lag().c()(0, 0);
     return angle_value * one_minus_a / (b * c);
   }
-  [[nodiscard]] const Lag& lag() const noexcept { return this->first(); }
-  [[nodiscard]] const Delay& delay() const noexcept { return this->second(); }
+  [[nodiscard]] const Lag& lag() const noexcept { return chain_.first(); }
+  [[nodiscard]] const Delay& delay() const noexcept { return chain_.second(); }
+
+ private:
+  lti::Series<Lag, Delay> chain_;
 };
 
-/// Padé servo: lag and Padé delay discretized together.
+/// Padé servo: lag and Padé delay discretized together, one discrete plant.
 template <typename ScalarT, int PadeOrder>
-class ServoPlantPade : public lti::DiscretePlant<ScalarT, 1 + PadeOrder, 1, 1> {
+class ServoPlantPade {
  public:
   using Scalar = ScalarT;
-  using Base = lti::DiscretePlant<Scalar, 1 + PadeOrder, 1, 1>;
-  explicit ServoPlantPade(const Base& plant) noexcept : Base(plant) {}
+  using Plant = lti::DiscretePlant<Scalar, 1 + PadeOrder, 1, 1>;
+  explicit ServoPlantPade(const Plant& plant) noexcept : plant_(plant) {}
 
   [[nodiscard]] static Expected<ServoPlantPade> create(
       const ServoPlantParameters& p, double dt,
       lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
     auto model = servo_pade_model<PadeOrder>(p);
     if (!model) return model.error();
-    auto plant = Base::create(model.value(), dt, method);
+    auto plant = Plant::create(model.value(), dt, method);
     if (!plant) return plant.error();
     return ServoPlantPade(plant.value());
   }
 
+  Scalar step(Scalar u) noexcept { return plant_.step(u); }
+  void reset() noexcept { plant_.reset(); }
   /// Strictly proper (the lag has no feedthrough), so y[k] = C x[k].
-  [[nodiscard]] Scalar angle() const noexcept { return (this->c() * this->state())(0); }
-  void hold(Scalar angle_value) noexcept {
-    this->set_state(unit_steady_state() * (angle_value / dc_gain()));
-  }
+  [[nodiscard]] Scalar angle() const noexcept { return (plant_.c() * plant_.state())(0); }
+  void hold(Scalar angle_value) noexcept { plant_.set_state(unit_steady_state() * (angle_value / dc_gain())); }
   [[nodiscard]] Scalar command_for(Scalar angle_value) const noexcept { return angle_value / dc_gain(); }
+  [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
 
  private:
   // x = (I - Ad)^-1 Bd for a unit input; computed on demand (initialisation only).
-  [[nodiscard]] typename Base::State unit_steady_state() const noexcept {
-    return (-this->a_minus_identity()).partialPivLu().solve(this->b());
+  [[nodiscard]] typename Plant::State unit_steady_state() const noexcept {
+    return (-plant_.a_minus_identity()).partialPivLu().solve(plant_.b());
   }
-  [[nodiscard]] Scalar dc_gain() const noexcept { return (this->c() * unit_steady_state())(0); }
+  [[nodiscard]] Scalar dc_gain() const noexcept { return (plant_.c() * unit_steady_state())(0); }
+
+  Plant plant_;
 };
 
 template <typename ScalarT, std::size_t Capacity>
@@ -149,18 +160,6 @@ Expected<ServoPlant<ScalarT, Capacity>> ServoPlant<ScalarT, Capacity>::create(co
     return e;
   }
   return ServoPlant(std::move(lag).value(), std::move(delay).value());
-}
-
-template <typename Scalar, std::size_t Capacity = kServoDelayCapacity>
-[[nodiscard]] Expected<ServoPlant<Scalar, Capacity>> make_servo_plant(const ServoPlantParameters& p,
-                                                                      double dt) noexcept {
-  return ServoPlant<Scalar, Capacity>::create(p, dt);
-}
-
-template <typename Scalar, int PadeOrder>
-[[nodiscard]] Expected<ServoPlantPade<Scalar, PadeOrder>> make_servo_plant_pade(
-    const ServoPlantParameters& p, double dt) noexcept {
-  return ServoPlantPade<Scalar, PadeOrder>::create(p, dt);
 }
 
 }  // namespace mobarm::robot

@@ -25,6 +25,7 @@ struct Signals {
   std::array<Scalar, 2> twist{};                  ///< v [m/s], omega [rad/s], mean over the previous step
   std::array<Scalar, 2> wheel_reference{};        ///< [rad/s]
   std::array<Scalar, 2> wheel_speed{};            ///< [rad/s]
+  std::array<Scalar, 2> wheel_angle{};            ///< [rad], 0 at reset
   std::array<Scalar, 2> wheel_voltage{};          ///< [V]
   std::array<Scalar, kServos> joint_reference{};  ///< [rad]
   std::array<Scalar, kServos> joint_angle{};      ///< [rad]
@@ -106,6 +107,8 @@ template <typename Scalar>
                   {"wheel_ref_right_rad_s", "wheel_ref_left_rad_s"}, &R::wheel_reference},
       SignalField{"wheel_speed", "rad/s", "measured wheel speeds right, left",
                   {"wheel_speed_right_rad_s", "wheel_speed_left_rad_s"}, &R::wheel_speed},
+      SignalField{"wheel_angle", "rad", "wheel angles right, left since the start (what an encoder counts)",
+                  {"wheel_angle_right_rad", "wheel_angle_left_rad"}, &R::wheel_angle},
       SignalField{"wheel_voltage", "V", "wheel voltages right, left", {"voltage_right_v", "voltage_left_v"},
                   &R::wheel_voltage},
       SignalField{"joint_reference", "rad", "joint setpoints theta1, theta2, theta3 (servo), gripper",

@@ -114,10 +114,4 @@ class WheelPlant {
 };
 
 /// ZOH-discretized wheel plant at `dt` [s].
-template <typename Scalar>
-[[nodiscard]] Expected<WheelPlant<Scalar>> make_wheel_plant(const WheelPlantParameters& p,
-                                                            double dt) noexcept {
-  return WheelPlant<Scalar>::create(p, dt);
-}
-
 }  // namespace mobarm::robot

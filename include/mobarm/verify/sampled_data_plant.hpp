@@ -165,6 +165,7 @@ class SampledDataPlant {
     outputs_.wheel_speed_left = c(0, 0) * y_[kWheelL] + c(0, 1) * y_[kWheelL + 1];
     for (int j = 0; j < robot::kServos; ++j) outputs_.joint_angle[j] = delays_[j].front();
     outputs_.pose = Pose::at(y_[kX], y_[kY], y_[kHeading]);
+    outputs_.wheel_angle = {y_[kPhiR], y_[kPhiL]};
   }
 
   double dt_;
