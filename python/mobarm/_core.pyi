@@ -93,6 +93,7 @@ class Signals:
     twist: list[float]  # body twist v, omega, mean over the previous step [m/s, rad/s]
     wheel_reference: list[float]  # wheel-speed references right, left (after the limiter) [rad/s]
     wheel_speed: list[float]  # measured wheel speeds right, left [rad/s]
+    wheel_angle: list[float]  # wheel angles right, left since the start (what an encoder counts) [rad]
     wheel_voltage: list[float]  # wheel voltages right, left [V]
     joint_reference: list[float]  # joint setpoints theta1, theta2, theta3 (servo), gripper [rad]
     joint_angle: list[float]  # measured servo angles theta1, theta2, theta3, gripper [rad]
@@ -115,6 +116,7 @@ class RunResult:
     twist: Matrix
     wheel_reference: Matrix
     wheel_speed: Matrix
+    wheel_angle: Matrix
     wheel_voltage: Matrix
     joint_reference: Matrix
     joint_angle: Matrix

@@ -237,3 +237,46 @@ def test_run_batch_stacks_and_accepts_an_executor():
     for i, s in enumerate(scenarios):
         single = mobarm.run(s, decimation=100)
         assert np.array_equal(batch["pose"][i], single.pose)
+
+
+def test_plant_refuses_bad_joint_and_reports_a_nan_reset():
+    plant = mobarm.RobotPlant()
+    assert plant.servo_command_for(np.int64(2), 1.5) == pytest.approx(plant.servo_command_for(2, 1.5))
+    for joint in (-1, 4, 100):
+        with pytest.raises(mobarm.ParameterError, match=f"joint = {joint}"):
+            plant.servo_command_for(joint, 1.0)
+    plant.reset([float("nan"), 0.0, 0.0], [1.5, 1.5, 1.5, 1.5])
+    assert plant.faults & mobarm.FAULT_NON_FINITE_STATE
+    assert plant.step([1.0, 1.0], [1000.0] * 4) & mobarm.FAULT_NON_FINITE_STATE
+
+
+def test_one_object_from_two_threads_is_refused_not_corrupted():
+    import threading
+
+    robot = mobarm.MobileManipulator("paper")
+    done = threading.Event()
+    worker = threading.Thread(target=lambda: (robot.run(duration_s=2000.0, decimation=10000), done.set()))
+    worker.start()
+    errors = 0
+    while not done.is_set() and errors == 0:
+        try:
+            robot.step()
+        except RuntimeError as e:
+            assert "in use by another thread" in str(e)
+            errors += 1
+    worker.join()
+    assert errors == 1 or done.is_set()
+    assert errors == 1, "the run finished before the second call could be tried"
+
+
+def test_ctrl_c_stops_a_long_run_promptly():
+    import time
+
+    code = ("import os, signal, threading, mobarm\n"
+            "threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
+            "mobarm.run('paper', duration_s=1e5, decimation=100000)\n")
+    start = time.monotonic()
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    elapsed = time.monotonic() - start
+    assert done.returncode != 0 and "KeyboardInterrupt" in done.stderr
+    assert elapsed < 30, f"took {elapsed:.1f} s to stop (the run alone is ~300 s)"
