@@ -315,7 +315,7 @@ void bind_robot(py::module_& m) {
           "Back to t = 0.")
       .def(
           "run",
-          [](PyRobot& self, std::optional<double> duration_s, std::int64_t decimation) {
+          [](PyRobot& self, std::optional<double> duration_s, std::int64_t decimation, double max_record_bytes) {
             Exclusive hold(self);
             const double duration = duration_s.value_or(self.scenario.duration_s);
             if (!(duration > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, "duration_s", duration});
@@ -327,8 +327,7 @@ void bind_robot(py::module_& m) {
             auto out = std::make_unique<RunResult>();
             out->scenario = self.scenario;
             out->summary = std::make_unique<host::RunSummary>(out->scenario);
-            const auto rows = static_cast<std::size_t>((ticks + decimation - 1) / decimation);
-            out->table.reserve(rows);  // throws MemoryError before the run, not during it
+            out->table.reserve(unwrap(host::SignalTable<double>::plan_rows(ticks, decimation, max_record_bytes)));
             bool interrupted = false;
             {
               py::gil_scoped_release release;
@@ -352,8 +351,10 @@ void bind_robot(py::module_& m) {
             return out;
           },
           py::arg("duration_s") = py::none(), py::arg("decimation") = 1,
+          py::arg("max_record_bytes") = host::kDefaultMaxRecordBytes,
           "Runs in C++ with the GIL released, from the current state, for duration_s [s] (default: the\n"
-          "scenario's); records every `decimation`-th tick. Ctrl-C stops it (KeyboardInterrupt).")
+          "scenario's); records every `decimation`-th tick. A recording above max_record_bytes is refused\n"
+          "before the run. Ctrl-C stops it (KeyboardInterrupt).")
       .def_property_readonly("time_s", [](const PyRobot& r) { return r.robot.time_s(); })
       .def_property_readonly("tick", [](const PyRobot& r) { return r.robot.tick(); })
       .def_property_readonly("dt", [](const PyRobot& r) { return r.robot.dt(); })

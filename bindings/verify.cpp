@@ -7,10 +7,12 @@
 namespace mobarm::bindings {
 
 void bind_verify(py::module_& m) {
+  m.attr("VERIFY_MAX_HORIZON_S") = verify::kMaxHorizonS;
   m.def(
       "verify",
       [](const py::object& scenario, const py::object& progress) {
         const robot::Scenario s = scenario_arg(scenario);
+        throw_if(verify::check_horizon(s));
         py::gil_scoped_release release;
         // Between stages: report progress and look at Ctrl-C (a stage is tens of seconds at most).
         return verify::full_report(s, [&](const char* stage) {

@@ -54,6 +54,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     from . import plots  # matplotlib only when figures are made
 
     scenario = load_scenario(args.scenario, *args.set)
+    if args.verify and scenario["duration_s"] > _core.VERIFY_MAX_HORIZON_S:
+        raise ScenarioError(f"duration_s = {scenario['duration_s']}: the verification covers at most "
+                            f"{_core.VERIFY_MAX_HORIZON_S} s (run without --verify)")
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s")

@@ -127,13 +127,15 @@ int run(int argc, char** argv) {
     return 0;
   }
   if (plants) print_plant_tables(scenario.robot.plant.dt);
+  if (verify) mobarm::throw_if(mobarm::verify::check_horizon(scenario));  // before the run, not after
 
   auto robot = MobileManipulator<double>::create(scenario);
   if (!robot) return fail(mobarm::describe(robot.error()));
   const auto ticks = static_cast<std::size_t>(mobarm::value_or_throw(
       mobarm::ticks_for("duration_s", scenario.duration_s, scenario.robot.plant.dt)));
   mobarm::host::SignalTable<double> table;
-  table.reserve((ticks + decimation - 1) / decimation);
+  table.reserve(mobarm::value_or_throw(
+      mobarm::host::SignalTable<double>::plan_rows(static_cast<std::int64_t>(ticks), static_cast<std::int64_t>(decimation))));
   RunSummary summary(scenario);
   std::size_t k = 0;
   const auto start = std::chrono::steady_clock::now();

@@ -4,7 +4,11 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
+#include <atomic>
+#include <exception>
 #include <functional>
+#include <mutex>
+#include <thread>
 #include <sstream>
 #include <string_view>
 #include <stdexcept>
@@ -16,6 +20,11 @@
 #include "continuous_loop.hpp"
 
 namespace mobarm::verify {
+
+std::optional<Error> check_horizon(const robot::Scenario& scenario) noexcept {
+  if (scenario.duration_s <= kMaxHorizonS) return std::nullopt;
+  return Error{ErrorCode::kOutOfRange, "duration_s (verification horizon)", scenario.duration_s, 0.0, kMaxHorizonS};
+}
 
 double Report::worst_relative() const noexcept {
   double worst = 0.0;
@@ -305,29 +314,64 @@ std::string format(const SwitchEvent& e) {
   return out;
 }
 
-std::string full_report(const robot::Scenario& scenario, const Progress& progress) {
-  const auto stage = [&](const char* what) {
-    if (progress) progress(what);
-  };
-  stage("verification 1: sampled-data exactness, ARKODE Dormand-Prince, whole run");
-  std::string out = format(sampled_data(scenario, Method::kArkodeDormandPrince, {1e-14, 1e-16}));
-  stage("verification 1: CVODE BDF and Adams, first 5 s");
-  out += "\n" + format(sampled_data(scenario, Method::kCvodeBdf, {1e-14, 1e-16}, 5.0));
-  out += "\n" + format(sampled_data(scenario, Method::kCvodeAdams, {1e-14, 1e-16}, 5.0));
-  stage("verification 1: instantaneous-twist pose model");
-  out += "\n" + format(sampled_data(scenario, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, true));
+std::string full_report(const robot::Scenario& scenario, const Progress& progress, unsigned threads) {
+  throw_if(check_horizon(scenario));
   ContinuousOptions o;
-  stage("verification 2: continuous fidelity, ARKODE and CVODE");
-  out += "\n" + format(continuous(scenario, Method::kArkodeDormandPrince, o, scenario.robot.plant.dt));
-  out += "\n" + format(continuous(scenario, Method::kCvodeBdf, o, scenario.robot.plant.dt));
   // The convergence study covers the driving phase with the 10 s push (20 s): over the whole run
   // the arm's step setpoints advance on different ticks at different dt, which dominates the error.
   ContinuousOptions driving = o;
   driving.horizon_s = std::min(20.0, scenario.duration_s);
-  stage("verification 2: convergence over dt");
-  out += "\n" + format(convergence(scenario, driving, {1e-3, 5e-4, 2e-4, 1e-4}));
-  stage("verification 3: switch event by CVODE root finding");
-  out += "\n" + format(switch_event(scenario, o));
+  const robot::Scenario& s = scenario;
+  struct Stage {
+    const char* what;
+    std::function<std::string()> run;
+  };
+  const std::vector<Stage> stages = {
+      {"verification 1: sampled-data exactness, ARKODE Dormand-Prince, whole run",
+       [&] { return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16})); }},
+      {"verification 1: CVODE BDF, first 5 s", [&] { return format(sampled_data(s, Method::kCvodeBdf, {1e-14, 1e-16}, 5.0)); }},
+      {"verification 1: CVODE Adams, first 5 s",
+       [&] { return format(sampled_data(s, Method::kCvodeAdams, {1e-14, 1e-16}, 5.0)); }},
+      {"verification 1: instantaneous-twist pose model, whole run",
+       [&] { return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, true)); }},
+      {"verification 2: continuous fidelity, ARKODE Dormand-Prince",
+       [&] { return format(continuous(s, Method::kArkodeDormandPrince, o, s.robot.plant.dt)); }},
+      {"verification 2: continuous fidelity, CVODE BDF",
+       [&] { return format(continuous(s, Method::kCvodeBdf, o, s.robot.plant.dt)); }},
+      {"verification 2: convergence over dt", [&] { return format(convergence(s, driving, {1e-3, 5e-4, 2e-4, 1e-4})); }},
+      {"verification 3: switch event by CVODE root finding", [&] { return format(switch_event(s, o)); }},
+  };
+  // The stages are independent: workers take the next one in turn.  `progress` is called (on the
+  // worker) before each; if it throws, no further stage starts and the exception is rethrown here.
+  std::vector<std::string> parts(stages.size());
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> stop{false};
+  std::mutex guard;
+  std::exception_ptr failure;
+  const auto worker = [&] {
+    for (std::size_t i = next++; i < stages.size() && !stop; i = next++) {
+      try {
+        if (progress) {
+          const std::lock_guard<std::mutex> lock(guard);
+          progress(stages[i].what);
+        }
+        parts[i] = stages[i].run();
+      } catch (...) {
+        const std::lock_guard<std::mutex> lock(guard);
+        if (!failure) failure = std::current_exception();
+        stop = true;
+      }
+    }
+  };
+  const unsigned count = std::max(1u, std::min<unsigned>(threads ? threads : std::thread::hardware_concurrency(),
+                                                         static_cast<unsigned>(stages.size())));
+  std::vector<std::thread> pool;
+  for (unsigned t = 1; t < count; ++t) pool.emplace_back(worker);
+  worker();
+  for (auto& t : pool) t.join();
+  if (failure) std::rethrow_exception(failure);
+  std::string out;
+  for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? "\n" : "") + parts[i];
   return out;
 }
 

@@ -29,6 +29,11 @@ TEST_CASE("delay_samples rounds exact ratios and refuses the others", "[lti][del
   auto huge = delay_samples(8.2e62, 1e-4);
   REQUIRE_FALSE(huge);
   CHECK(huge.error().code == ErrorCode::kExceedsCapacity);
+  // Regression: at dt = 1e8 s the 12.8 ms delay rounded to 0 samples and vanished without a word.
+  auto vanished = delay_samples(0.0128, 1e8);
+  REQUIRE_FALSE(vanished);
+  CHECK(vanished.error().code == ErrorCode::kNotIntegerSamples);
+  CHECK(delay_samples(5e-324, 1e-4).error().code == ErrorCode::kNotIntegerSamples);
 }
 
 TEMPLATE_TEST_CASE("DelayLine delays by exactly N samples on a ring buffer", "[lti][delay]", float,

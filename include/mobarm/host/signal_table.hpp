@@ -16,6 +16,7 @@
 #include <utility>
 #include <vector>
 
+#include "mobarm/core/error.hpp"
 #include "mobarm/robot/signals.hpp"
 
 namespace mobarm::host {
@@ -34,9 +35,35 @@ struct Stored<T, true> {
 template <class Field>
 using signal_storage_t = typename detail::Stored<robot::signal_element_t<Field>>::type;
 
+/// Default ceiling of a recording's memory [bytes] (raise it explicitly for longer recordings).
+inline constexpr double kDefaultMaxRecordBytes = 4.0 * 1024 * 1024 * 1024;
+
 template <typename Scalar>
 class SignalTable {
  public:
+  /// Bytes one recorded row takes.
+  [[nodiscard]] static constexpr std::size_t bytes_per_row() noexcept {
+    std::size_t n = 0;
+    robot::for_each_signal<Scalar>([&](const auto& f) {
+      using F = std::remove_cvref_t<decltype(f)>;
+      n += robot::signal_width_v<F> * sizeof(signal_storage_t<F>);
+    });
+    return n;
+  }
+
+  /// Rows for `ticks` at `decimation`, or an error naming `decimation` when they would need more
+  /// than `max_bytes` (checked before anything runs or is written).
+  [[nodiscard]] static Expected<std::size_t> plan_rows(std::int64_t ticks, std::int64_t decimation,
+                                                       double max_bytes = kDefaultMaxRecordBytes) noexcept {
+    if (decimation <= 0) return Error{ErrorCode::kNotPositive, "decimation", double(decimation)};
+    const std::int64_t rows = ticks / decimation + (ticks % decimation != 0);
+    const double bytes = double(rows) * double(bytes_per_row());
+    if (!(bytes <= max_bytes))
+      return Error{ErrorCode::kOutOfRange, "recording size [bytes] (raise decimation or max_record_bytes)", bytes, 0.0,
+                   max_bytes};
+    return static_cast<std::size_t>(rows);
+  }
+
   using Record = robot::Signals<Scalar>;
   using Fields = decltype(robot::signal_fields<Scalar>());
   static constexpr std::size_t kSignals = std::tuple_size_v<Fields>;

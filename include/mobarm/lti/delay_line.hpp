@@ -29,7 +29,9 @@ namespace mobarm::lti {
   const double ratio = delay_s / dt_s;
   const double samples = std::round(ratio);
   constexpr double kRelativeTolerance = 1e-9;
-  if (!std::isfinite(ratio) || std::abs(ratio - samples) > kRelativeTolerance * std::max(1.0, ratio))
+  // A positive delay that rounds to no sample (dt = 1e8 s against 12.8 ms) would vanish silently.
+  if (!std::isfinite(ratio) || std::abs(ratio - samples) > kRelativeTolerance * std::max(1.0, ratio) ||
+      (delay_s > 0.0 && samples == 0.0))
     return Error{ErrorCode::kNotIntegerSamples, "delay_s", delay_s, dt_s, ratio};
   // Found by fuzz_scenario: a huge ratio would overflow the conversion (undefined behaviour).  No
   // buffer holds 2^32 samples, so that is the largest count worth representing.

@@ -13,6 +13,9 @@
 // Every report records the method, table, tolerances and horizon so that it can be reproduced.
 
 #include <functional>
+#include <optional>
+
+#include "mobarm/core/error.hpp"
 #include <string>
 #include <vector>
 
@@ -86,12 +89,20 @@ struct SwitchEvent {
 [[nodiscard]] std::string format(const std::vector<ConvergenceRow>& rows);
 [[nodiscard]] std::string format(const SwitchEvent& e);
 
+/// Every stage integrates each 0.1 ms sample with SUNDIALS (about a second of CPU per simulated
+/// second), so a horizon of days would run for days: full_report refuses more than this [s].
+inline constexpr double kMaxHorizonS = 3600.0;
+/// The horizon check of full_report, for callers that want it before other work.
+[[nodiscard]] std::optional<Error> check_horizon(const robot::Scenario& scenario) noexcept;
+
 /// Called before each stage of full_report with what it is about to do (progress, and the place
 /// where a caller may stop the work by throwing).
 using Progress = std::function<void(const char* stage)>;
 
 /// All three on `scenario` with the defaults of the verify tests; what `mobarm_demo --verify` and
-/// `python -m mobarm verify` print.
-[[nodiscard]] std::string full_report(const robot::Scenario& scenario, const Progress& progress = {});
+/// `python -m mobarm verify` print.  The eight independent stages run on `threads` threads (0: one
+/// per core); the report lists them in a fixed order, whatever the number of threads.
+[[nodiscard]] std::string full_report(const robot::Scenario& scenario, const Progress& progress = {},
+                                      unsigned threads = 0);
 
 }  // namespace mobarm::verify
