@@ -4,6 +4,8 @@
 #   make bench   the benchmarks (ctest label bench)
 # Each target installs only what it needs: the demo needs no test framework, clang or cross compiler.
 SHELL := /bin/bash
+# Relative paths in the compiler cache: a second clone (CI) reuses what the first compiled.
+export CCACHE_BASEDIR := $(CURDIR)
 DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
 TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <fstream>
 #include <sstream>
 #include <limits>
 #include <span>
@@ -197,6 +198,26 @@ inline void apply_assignment(NamedScenario& s, std::string_view assignment) {
   detail::apply_table(s.scenario, parsed, "", s.name);
 }
 
+/// A scenario from TOML text (the contents of a file named `name`).
+inline NamedScenario scenario_from_toml(std::string_view text, std::string name) {
+  toml::table table;
+  try {
+    table = toml::parse(text);
+  } catch (const toml::parse_error& e) {
+    throw ScenarioError("scenario file '" + name + "' is not valid TOML: " + std::string(e.description()) + " (line " +
+                        std::to_string(e.source().begin.line) + ")");
+  }
+  std::string preset = "paper";
+  if (const auto* node = table.get("preset")) {
+    if (!node->is_string()) detail::reject("preset", *node, "a preset name");
+    preset = node->as_string()->get();
+  }
+  NamedScenario out{std::move(name), detail::preset_or_throw(preset)};
+  out.scenario.name = "custom";
+  detail::apply_table(out.scenario, table, "", preset);
+  return out;
+}
+
 /// The scenario `source`: a preset name ("paper", "battery") or a TOML file, then each of `sets`.
 inline NamedScenario load_scenario(std::string_view source, std::span<const std::string> sets = {}) {
   NamedScenario out;
@@ -204,22 +225,11 @@ inline NamedScenario load_scenario(std::string_view source, std::span<const std:
   if (path.extension() == ".toml") {
     if (!std::filesystem::is_regular_file(path))
       throw ScenarioError("cannot read scenario file '" + path.string() + "': not a readable file");
-    toml::table table;
-    try {
-      table = toml::parse_file(path.string());
-    } catch (const toml::parse_error& e) {
-      throw ScenarioError("scenario file '" + path.string() + "' is not valid TOML: " + std::string(e.description()) +
-                          " (line " + std::to_string(e.source().begin.line) + ")");
-    }
-    std::string preset = "paper";
-    if (const auto* node = table.get("preset")) {
-      if (!node->is_string()) detail::reject("preset", *node, "a preset name");
-      preset = node->as_string()->get();
-    }
-    out.scenario = detail::preset_or_throw(preset);
-    out.name = path.stem().string();
-    out.scenario.name = "custom";
-    detail::apply_table(out.scenario, table, "", preset);
+    std::ifstream in(path);
+    std::stringstream text;
+    text << in.rdbuf();
+    if (!in && !in.eof()) throw ScenarioError("cannot read scenario file '" + path.string() + "'");
+    out = scenario_from_toml(text.str(), path.stem().string());
   } else {
     out.scenario = detail::preset_or_throw(source);
     out.name = std::string(source);
