@@ -65,8 +65,9 @@ python-demo: $(VENV)/.demo-ready
 python: $(VENV)/.test-ready
 	$(PY) -m pip install -q --no-build-isolation .
 
-demo: build-demo python-demo
-	./build/$(PRESET)/src/mobarm_demo --out results
+# The Python package carries the same C++ core (one build, not two); the C++ demo executable is
+# built by `make test` or `make build-demo`.
+demo: python-demo
 	$(PY) -m mobarm run paper --out results --animate robot.gif --verify
 
 test: build python
