@@ -13,7 +13,7 @@ PRESET := release
 VENV := .venv
 PY := $(VENV)/bin/python
 DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow
-TEST_PY := $(DEMO_PY) pytest scipy control
+TEST_PY := $(DEMO_PY) pytest scipy control hypothesis
 
 .PHONY: demo test bench demo-deps test-deps build-demo build python-demo python firmware clean
 
@@ -42,9 +42,9 @@ demo-deps:
 test-deps:
 	$(call apt_install,$(TEST_APT))
 
-$(VENV)/.demo-ready: | demo-deps
+$(VENV)/.demo-ready: Makefile | demo-deps
 	$(call venv_install,$(DEMO_PY))
-$(VENV)/.test-ready: | test-deps
+$(VENV)/.test-ready: Makefile | test-deps
 	$(call venv_install,$(TEST_PY))
 
 # The demo builds its own executable only; the test configuration adds tests and benchmarks to the

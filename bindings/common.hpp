@@ -5,6 +5,12 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <atomic>
+#include <cstdint>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
 #include "mobarm/core/error.hpp"
 #include "mobarm/robot/scenario.hpp"
 
@@ -21,6 +27,112 @@ void bind_probes(py::module_& m);
 /// The scenario argument every robot-level binding takes: a preset name or a scenario dict.
 robot::Scenario scenario_arg(const py::object& scenario);
 
+/// Raised as mobarm.ParameterError: an argument of the wrong kind (a string for a number, an
+/// integer beyond 64 bits), named with its value.
+struct BadArgument : std::invalid_argument {
+  using std::invalid_argument::invalid_argument;
+};
+
+/// repr(value), cut to a line (a 400-digit integer is named by its first digits).
+inline std::string shown(const py::handle& value) {
+  std::string text = py::repr(value).cast<std::string>();
+  if (text.size() > 60) text = text.substr(0, 40) + "...(" + std::to_string(text.size()) + " characters)";
+  return text;
+}
+
+[[noreturn]] inline void reject_argument(const char* name, const py::handle& value, const char* expected) {
+  throw BadArgument(std::string(name) + " = " + shown(value) + ": expected " + expected);
+}
+
+/// A number as the README promises them: int (any size that fits a double), float, numpy
+/// scalars, anything with __float__; not bool, str or None.  Range checks are the callee's.
+inline double real_arg(const char* name, const py::handle& value) {
+  if (py::isinstance<py::bool_>(value) || py::isinstance<py::str>(value) || py::isinstance<py::bytes>(value) ||
+      value.is_none() || !py::hasattr(value, "__float__"))
+    reject_argument(name, value, "a number");
+  if (py::hasattr(py::type::of(value), "dtype") && py::str(value.attr("dtype").attr("kind")).cast<std::string>() == "b")
+    reject_argument(name, value, "a number");
+  try {
+    return py::float_(py::reinterpret_borrow<py::object>(value)).cast<double>();
+  } catch (py::error_already_set&) {  // OverflowError: an int beyond the double range
+    reject_argument(name, value, "a number that fits a double");
+  }
+}
+
+/// A whole number in [lo, hi] (int, numpy integer, anything with __index__; not bool or float).
+inline std::int64_t count_arg(const char* name, const py::handle& value, std::int64_t lo, std::int64_t hi) {
+  if (py::isinstance<py::bool_>(value) || !py::hasattr(value, "__index__")) reject_argument(name, value, "an integer");
+  if (py::hasattr(py::type::of(value), "dtype") && py::str(value.attr("dtype").attr("kind")).cast<std::string>() == "b")
+    reject_argument(name, value, "an integer");
+  const py::int_ i = py::reinterpret_steal<py::int_>(PyNumber_Index(value.ptr()));
+  if (!i) throw py::error_already_set();
+  const py::int_ low(lo), high(hi);
+  if (i < low || i > high)
+    throw BadArgument(std::string(name) + " = " + shown(value) + ": must lie in [" +
+                      std::to_string(lo) + ", " + std::to_string(hi) + "]");
+  return i.cast<std::int64_t>();
+}
+
+/// Raised as mobarm.Cancelled when long work stops because its `cancel` event was set (run_batch
+/// sets it for the runs still going when one fails or Ctrl-C arrives).
+struct Cancelled : std::runtime_error {
+  using std::runtime_error::runtime_error;
+};
+
+/// One call at a time per object.  The GIL is released while the core works, so without this a
+/// second thread could step the same state mid-run; a concurrent call is refused, never queued
+/// (queueing would hide the bug and could deadlock a caller holding the object's other locks).
+class BusyFlag {
+ public:
+  class Hold {
+   public:
+    Hold(BusyFlag& flag, const char* type) : flag_(flag) {
+      if (flag_.busy_.exchange(true))
+        throw std::runtime_error(std::string(type) + " is in use by another thread (one call at a time per object)");
+    }
+    ~Hold() { flag_.busy_ = false; }
+    Hold(const Hold&) = delete;
+    Hold& operator=(const Hold&) = delete;
+
+   private:
+    BusyFlag& flag_;
+  };
+
+ private:
+  std::atomic<bool> busy_{false};
+};
+
+/// Ctrl-C and cancellation for work that runs with the GIL released: poll() reacquires the GIL
+/// briefly and looks at pending signals (they are delivered to the main thread only) and at
+/// `cancel` (anything with is_set(), e.g. threading.Event).  After poll() returned true, raise()
+/// (GIL held) throws KeyboardInterrupt, the Python error that occurred, or mobarm.Cancelled.
+class Interruption {
+ public:
+  explicit Interruption(py::object cancel = py::none()) : cancel_(std::move(cancel)) {
+    if (!cancel_.is_none() && !py::hasattr(cancel_, "is_set"))
+      reject_argument("cancel", cancel_, "an object with is_set() (threading.Event)");
+  }
+  bool poll() {
+    py::gil_scoped_acquire acquire;
+    if (PyErr_CheckSignals() != 0) return python_error_ = true;
+    if (cancel_.is_none()) return false;
+    try {
+      return cancel_.attr("is_set")().cast<bool>();
+    } catch (py::error_already_set& e) {
+      e.restore();
+      return python_error_ = true;
+    }
+  }
+  [[noreturn]] void raise(const char* what) const {
+    if (python_error_) throw py::error_already_set();
+    throw Cancelled(std::string(what) + " cancelled");
+  }
+
+ private:
+  py::object cancel_;
+  bool python_error_ = false;
+};
+
 /// A C++ Expected as a Python value, or the error as mobarm.ParameterError / UnreachableError.
 template <class T>
 T unwrap(Expected<T>&& r) {
@@ -30,13 +142,33 @@ T unwrap(Expected<T>&& r) {
 /// A (N, k) C-contiguous float64 array from any array-like, or a ParameterError naming `name`.
 inline py::array_t<double, py::array::c_style | py::array::forcecast> rows_of(const py::handle& values,
                                                                            const char* name, py::ssize_t k) {
+  // Casting is for numbers only: a complex array would lose its imaginary part, strings and
+  // objects ("1.5", None) would be parsed or fail half-way, booleans are masks given by mistake.
+  if (const auto raw = py::array::ensure(values)) {
+    const char kind = raw.dtype().kind();
+    if (kind != 'f' && kind != 'i' && kind != 'u')
+      reject_argument(name, values, ("an array of real numbers (got dtype " +
+                                     py::str(raw.dtype()).cast<std::string>() + ")").c_str());
+  } else {
+    PyErr_Clear();
+  }
   auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(values);
-  if (!a) throw ParameterError(Error{ErrorCode::kWrongSize, name, 0.0, static_cast<double>(k)});
+  if (!a) {
+    PyErr_Clear();
+    reject_argument(name, values, "an array of numbers");
+  }
   if (a.ndim() == 1 && a.shape(0) == k) a = a.reshape({py::ssize_t(1), k});
   if (a.ndim() != 2 || a.shape(1) != k)
     throw ParameterError(Error{ErrorCode::kWrongSize, name, static_cast<double>(a.ndim() == 2 ? a.shape(1) : a.size()),
                                static_cast<double>(k)});
   return a;
+}
+
+/// One row of k numbers (a list, tuple or array of shape (k,) or (1, k)).
+inline std::vector<double> one_row(const py::handle& values, const char* name, py::ssize_t k) {
+  const auto a = rows_of(values, name, k);
+  if (a.shape(0) != 1) throw ParameterError(Error{ErrorCode::kWrongSize, name, static_cast<double>(a.size()), double(k)});
+  return {a.data(), a.data() + k};
 }
 
 }  // namespace mobarm::bindings

@@ -43,8 +43,11 @@ void bind_kinematics(py::module_& m) {
   py::class_<Drive>(m, "DiffDrive",
                     "Differential-drive kinematics (eq. 4, 5): half_track_m is L, half the wheel track [m];\n"
                     "wheel radii in [m].")
-      .def(py::init([](double half_track_m, double wheel_radius_right_m, double wheel_radius_left_m) {
-             return unwrap(Drive::create({half_track_m, wheel_radius_right_m, wheel_radius_left_m}));
+      .def(py::init([](const py::object& half_track_m, const py::object& wheel_radius_right_m,
+                       const py::object& wheel_radius_left_m) {
+             return unwrap(Drive::create({real_arg("half_track_m", half_track_m),
+                                          real_arg("wheel_radius_right_m", wheel_radius_right_m),
+                                          real_arg("wheel_radius_left_m", wheel_radius_left_m)}));
            }),
            py::arg("half_track_m") = 0.24, py::arg("wheel_radius_right_m") = 0.0095,
            py::arg("wheel_radius_left_m") = 0.0095)
@@ -72,7 +75,8 @@ void bind_kinematics(py::module_& m) {
 
   m.def(
       "propagate",
-      [](const py::object& pose, double v, double omega, double h) {
+      [](const py::object& pose, const py::object& v_arg, const py::object& omega_arg, const py::object& h_arg) {
+        const double v = real_arg("v", v_arg), omega = real_arg("omega", omega_arg), h = real_arg("h", h_arg);
         const Rows p = rows_of(pose, "pose (x, y, heading)", 3);
         const auto q = kinematics::propagate(kinematics::Pose<double>::at(p.at(0, 0), p.at(0, 1), p.at(0, 2)),
                                              kinematics::BodyTwist<double>{v, omega}, h);
@@ -94,7 +98,7 @@ void bind_kinematics(py::module_& m) {
                              : k == "l3_inner" ? &p.l3_inner : k == "l3_outer" ? &p.l3_outer : k == "l4" ? &p.l4
                              : k == "d5" ? &p.d5 : k == "h1" ? &p.h1 : k == "l5" ? &p.l5 : nullptr;
                if (!field) throw py::value_error("unknown arm parameter '" + k + "'");
-               *field = value.cast<double>();
+               *field = real_arg(k.c_str(), value);
              }
              return unwrap(ArmKinematics<double>::create(p));
            }),
@@ -157,13 +161,13 @@ void bind_kinematics(py::module_& m) {
           },
           py::arg("joint_angles"), "FK (7)-(9): rows (theta1, theta2, theta3_0) [rad] -> tool rows (x, y, z) [m].")
       .def("elbow_from_servo",
-           [](const ArmKinematics<double>& arm, double theta2, double theta3) {
-             return unwrap(arm.elbow_from_servo(theta2, theta3));
+           [](const ArmKinematics<double>& arm, const py::object& theta2, const py::object& theta3) {
+             return unwrap(arm.elbow_from_servo(real_arg("theta2", theta2), real_arg("theta3", theta3)));
            },
            py::arg("theta2"), py::arg("theta3"), "(12F): elbow joint theta3_0 [rad] from the servo angles.")
       .def("servo_from_elbow",
-           [](const ArmKinematics<double>& arm, double theta2, double theta3_0) {
-             return unwrap(arm.servo_from_elbow(theta2, theta3_0));
+           [](const ArmKinematics<double>& arm, const py::object& theta2, const py::object& theta3_0) {
+             return unwrap(arm.servo_from_elbow(real_arg("theta2", theta2), real_arg("theta3_0", theta3_0)));
            },
            py::arg("theta2"), py::arg("theta3_0"), "(12): elbow servo theta3 [rad] from (theta2, theta3_0).")
       .def_property_readonly("four_bar_s_range",

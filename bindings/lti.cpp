@@ -56,14 +56,16 @@ void bind_lti(py::module_& m) {
       "non-finite transfer function.");
   m.def(
       "c2d",
-      [](const Matrix& a, const Matrix& b, const Matrix& c, const Matrix& d, double dt, const std::string& method,
-         std::optional<double> prewarp_frequency) {
+      [](const Matrix& a, const Matrix& b, const Matrix& c, const Matrix& d, const py::object& dt_arg,
+         const std::string& method, const py::object& prewarp) {
+        const double dt = real_arg("dt", dt_arg);
+        const double prewarp_frequency = prewarp.is_none() ? 0.0 : real_arg("prewarp_frequency", prewarp);
         require_shape(a, a.rows(), a.rows(), "A (square)");
         require_shape(b, a.rows(), b.cols(), "B rows");
         require_shape(c, c.rows(), a.rows(), "C cols");
         require_shape(d, c.rows(), b.cols(), "D");
         Matrix ad(a.rows(), a.cols()), bd(b.rows(), b.cols()), cd(c.rows(), c.cols()), dd(d.rows(), d.cols());
-        throw_if(lti::detail::discretize(a, b, c, d, dt, method_from(method), prewarp_frequency.value_or(0.0), ad, bd,
+        throw_if(lti::detail::discretize(a, b, c, d, dt, method_from(method), prewarp_frequency, ad, bd,
                                          cd, dd));
         return Matrices{ad, bd, cd, dd};
       },
@@ -74,8 +76,8 @@ void bind_lti(py::module_& m) {
       "[rad/s]). Same realisation as scipy.signal.cont2discrete.");
   m.def(
       "pade",
-      [](double delay_s, int order) {
-        const auto p = unwrap(lti::pade(delay_s, order));
+      [](const py::object& delay_s, const py::object& order) {
+        const auto p = unwrap(lti::pade(real_arg("delay_s", delay_s), static_cast<int>(count_arg("order", order, 1, 10))));
         const auto n = p.numerator(), d = p.denominator();
         return py::make_tuple(std::vector<double>(n.begin(), n.end()), std::vector<double>(d.begin(), d.end()));
       },
@@ -83,13 +85,18 @@ void bind_lti(py::module_& m) {
       "(n, n) Padé approximant of exp(-delay_s s), order 1..10: (num, den), highest power first,\n"
       "monic denominator (the python-control / MATLAB convention).");
   m.def(
-      "delay_samples", [](double delay_s, double dt) { return unwrap(lti::delay_samples(delay_s, dt)); },
+      "delay_samples",
+      [](const py::object& delay_s, const py::object& dt) {
+        return unwrap(lti::delay_samples(real_arg("delay_s", delay_s), real_arg("dt", dt)));
+      },
       py::arg("delay_s"), py::arg("dt"),
       "Whole samples in delay_s [s] at dt [s]; raises ParameterError if the ratio is not an integer.");
 
   py::class_<PyDelayLine>(m, "DelayLine",
                           "Exact transport delay of round(delay_s/dt) samples on a ring buffer: y[k] = u[k-N].")
-      .def(py::init([](double delay_s, double dt) { return unwrap(PyDelayLine::create(delay_s, dt)); }),
+      .def(py::init([](const py::object& delay_s, const py::object& dt) {
+             return unwrap(PyDelayLine::create(real_arg("delay_s", delay_s), real_arg("dt", dt)));
+           }),
            py::arg("delay_s"), py::arg("dt"))
       .def("step", &PyDelayLine::step, py::arg("u"), "Pushes u[k], returns u[k-N].")
       .def_property_readonly("samples", &PyDelayLine::samples, "N [samples]")

@@ -7,10 +7,15 @@ PYBIND11_MODULE(_core, m) {
   m.attr("__version__") = MOBARM_VERSION;
   static py::exception<mobarm::ParameterError> parameter_error(m, "ParameterError", PyExc_ValueError);
   static py::exception<mobarm::UnreachableError> unreachable_error(m, "UnreachableError", parameter_error.ptr());
+  static py::exception<mobarm::bindings::Cancelled> cancelled(m, "Cancelled", PyExc_RuntimeError);
   // Translators run newest first, so the derived type is tried before its base.
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
+    } catch (const mobarm::bindings::Cancelled& e) {
+      py::set_error(cancelled, e.what());
+    } catch (const mobarm::bindings::BadArgument& e) {
+      py::set_error(parameter_error, e.what());
     } catch (const mobarm::UnreachableError& e) {
       py::set_error(unreachable_error, e.what());
     } catch (const mobarm::ParameterError& e) {

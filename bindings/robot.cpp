@@ -27,6 +27,10 @@ using Manipulator = robot::MobileManipulator<double>;
 using Record = robot::Signals<double>;
 using Plant = robot::RobotPlant<double>;
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// Standard JSON has no infinity: the results files write it as "inf" / "-inf" (NaN as null).
+bool is_json_infinity(const std::string& text) { return text == "inf" || text == "+inf" || text == "-inf"; }
 
 // ---------------------------------------------------------------------------------------------
 // Scenarios as flat dicts of dotted keys, both directions, over the schema.
@@ -100,7 +104,12 @@ Scenario from_dict(const py::dict& d) {
     const std::string key = py::str(k);
     if (key == "name") continue;
     toml::array holder;
-    if (!value.is_none()) append_as_toml(holder, key, value);
+    const auto* field = robot::find_field(key);
+    const bool real = field && (field->type == FieldType::kReal || field->type == FieldType::kOptionalReal);
+    if (real && py::isinstance<py::str>(value) && is_json_infinity(value.cast<std::string>()))
+      holder.push_back(value.cast<std::string>()[0] == '-' ? -kInf : kInf);  // how the JSON files carry inf
+    else if (!value.is_none())
+      append_as_toml(holder, key, value);
     host::apply_value(s, key, value.is_none() ? nullptr : holder.get(0));
   }
   return s;
@@ -147,27 +156,20 @@ py::dict summary_dict(const host::RunSummary& r) {
   return d;
 }
 
-/// The robot with the scenario it was built from (the summary reads the targets), and a guard
-/// against two threads using it at once (the GIL is released while it runs).
+/// The robot with the scenario it was built from (the summary reads the targets).
 struct PyRobot {
   Scenario scenario;
   Manipulator robot;
-  std::atomic<bool> busy{false};
+  BusyFlag busy;
   PyRobot(const Scenario& s, Manipulator&& m) : scenario(s), robot(std::move(m)) {}
+  BusyFlag::Hold hold() { return {busy, "MobileManipulator"}; }
 };
 
-class Exclusive {
- public:
-  explicit Exclusive(PyRobot& r) : robot_(r) {
-    if (robot_.busy.exchange(true))
-      throw std::runtime_error("MobileManipulator is in use by another thread (one call at a time per object)");
-  }
-  ~Exclusive() { robot_.busy = false; }
-  Exclusive(const Exclusive&) = delete;
-  Exclusive& operator=(const Exclusive&) = delete;
-
- private:
-  PyRobot& robot_;
+struct PyPlant {
+  Plant plant;
+  BusyFlag busy;
+  explicit PyPlant(Plant&& p) : plant(std::move(p)) {}
+  BusyFlag::Hold hold() { return {busy, "RobotPlant"}; }
 };
 
 /// Ticks between two looks at Ctrl-C while the GIL is released (about 10 ms of simulation work).
@@ -301,7 +303,7 @@ void bind_robot(py::module_& m) {
       .def(
           "step",
           [](PyRobot& r) {
-            Exclusive hold(r);
+            const auto hold = r.hold();
             r.robot.step();
           },
           "One tick. Read the tick's record from `last` (a view, valid until the next step); step()\n"
@@ -309,17 +311,21 @@ void bind_robot(py::module_& m) {
       .def(
           "reset",
           [](PyRobot& r) {
-            Exclusive hold(r);
+            const auto hold = r.hold();
             r.robot.reset();
           },
           "Back to t = 0.")
       .def(
           "run",
-          [](PyRobot& self, std::optional<double> duration_s, std::int64_t decimation, double max_record_bytes) {
-            Exclusive hold(self);
-            const double duration = duration_s.value_or(self.scenario.duration_s);
+          [](PyRobot& self, const py::object& duration_s, const py::object& decimation_arg,
+             const py::object& max_record_bytes_arg, const py::object& cancel) {
+            const auto hold = self.hold();
+            Interruption interruption(cancel);
+            const double duration = duration_s.is_none() ? self.scenario.duration_s : real_arg("duration_s", duration_s);
+            const std::int64_t decimation =
+                count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
+            const double max_record_bytes = real_arg("max_record_bytes", max_record_bytes_arg);
             if (!(duration > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, "duration_s", duration});
-            if (decimation <= 0) throw ParameterError(Error{ErrorCode::kNotPositive, "decimation", double(decimation)});
             const auto ticks = unwrap(ticks_for("duration_s", duration, self.robot.dt()));
             if (ticks == 0)
               throw ParameterError(Error{ErrorCode::kOutOfRange, "duration_s", duration, self.robot.dt(),
@@ -337,62 +343,76 @@ void bind_robot(py::module_& m) {
               self.robot.run(duration, [&](const Record& r) {
                 summary(r);
                 if (k % decimation == 0) table.append(r);  // reserved: never reallocates
-                if (++k % kTicksPerSignalCheck == 0) {
-                  py::gil_scoped_acquire acquire;
-                  if (PyErr_CheckSignals() != 0) {
-                    interrupted = true;
-                    return false;
-                  }
+                if (++k % kTicksPerSignalCheck == 0 && interruption.poll()) {
+                  interrupted = true;
+                  return false;
                 }
                 return true;
               });
             }
-            if (interrupted) throw py::error_already_set();
+            if (interrupted) interruption.raise("run");
             return out;
           },
           py::arg("duration_s") = py::none(), py::arg("decimation") = 1,
-          py::arg("max_record_bytes") = host::kDefaultMaxRecordBytes,
+          py::arg("max_record_bytes") = host::kDefaultMaxRecordBytes, py::arg("cancel") = py::none(),
           "Runs in C++ with the GIL released, from the current state, for duration_s [s] (default: the\n"
           "scenario's); records every `decimation`-th tick. A recording above max_record_bytes is refused\n"
-          "before the run. Ctrl-C stops it (KeyboardInterrupt).")
-      .def_property_readonly("time_s", [](const PyRobot& r) { return r.robot.time_s(); })
-      .def_property_readonly("tick", [](const PyRobot& r) { return r.robot.tick(); })
+          "before the run. Ctrl-C stops it (KeyboardInterrupt), so does setting `cancel` (a\n"
+          "threading.Event; mobarm.Cancelled), each within about 10 ms.")
+      .def_property_readonly("time_s", [](PyRobot& r) {
+        const auto hold = r.hold();
+        return r.robot.time_s();
+      })
+      .def_property_readonly("tick", [](PyRobot& r) {
+        const auto hold = r.hold();
+        return r.robot.tick();
+      })
       .def_property_readonly("dt", [](const PyRobot& r) { return r.robot.dt(); })
       .def_property_readonly("scenario", [](const PyRobot& r) { return to_dict(r.scenario); })
-      .def_property_readonly("last", [](const PyRobot& r) -> const Record& { return r.robot.last(); },
+      .def_property_readonly("last", [](PyRobot& r) -> const Record& {
+        const auto hold = r.hold();
+        return r.robot.last();
+      },
                              py::return_value_policy::reference_internal);
 
-  py::class_<Plant>(m, "RobotPlant",
+  py::class_<PyPlant>(m, "RobotPlant",
                     "The robot without controllers: wheel voltages [V] and servo commands in; wheel speeds\n"
                     "[rad/s], servo angles [rad] and pose out. Close the loop with your own controller.")
       .def(py::init([](const py::object& scenario) {
-             return unwrap(Plant::create(Manipulator::plant_parameters(scenario_arg(scenario))));
+             return std::make_unique<PyPlant>(unwrap(Plant::create(Manipulator::plant_parameters(scenario_arg(scenario)))));
            }),
            py::arg("scenario") = "paper")
       .def(
           "step",
-          [](Plant& plant, const Eigen::Vector2d& voltages, const Eigen::Vector4d& servo_commands) {
+          [](PyPlant& self, const Eigen::Vector2d& voltages, const Eigen::Vector4d& servo_commands) {
+            const auto hold = self.hold();
             robot::PlantInputs<double> in;
             in.voltage_right = voltages(0);
             in.voltage_left = voltages(1);
             for (int j = 0; j < robot::kServos; ++j) in.servo_command[j] = servo_commands(j);
-            return plant.step(in);
+            return self.plant.step(in);
           },
           py::arg("voltages"), py::arg("servo_commands"),
           "One step with voltages (right, left) [V] and four servo commands; returns the fault bits raised\n"
           "(1: non-finite input, held the last valid one).")
       .def(
           "reset",
-          [](Plant& plant, const Eigen::Vector3d& pose, const Eigen::Vector4d& joint_angles) {
-            plant.reset(kinematics::Pose<double>::at(pose(0), pose(1), pose(2)),
-                        {joint_angles(0), joint_angles(1), joint_angles(2), joint_angles(3)});
+          [](PyPlant& self, const py::object& pose_arg, const py::object& joints_arg) {
+            const auto pose = one_row(pose_arg, "pose (x, y, heading)", 3);
+            const auto joints = one_row(joints_arg, "joint_angles", 4);
+            const auto hold = self.hold();
+            self.plant.reset(kinematics::Pose<double>::at(pose[0], pose[1], pose[2]),
+                             {joints[0], joints[1], joints[2], joints[3]});
           },
           py::arg("pose"), py::arg("joint_angles"),
           "At rest at pose (x, y, heading), servos holding joint_angles [rad]. A non-finite value\n"
           "raises FAULT_NON_FINITE_STATE and freezes the outputs.")
       .def(
           "simulate",
-          [](Plant& plant, const py::object& voltages, const py::object& servo_commands) {
+          [](PyPlant& self, const py::object& voltages, const py::object& servo_commands, const py::object& cancel) {
+            const auto hold = self.hold();
+            Interruption interruption(cancel);
+            auto& plant = self.plant;
             const auto u = rows_of(voltages, "voltages (N, 2)", 2);
             const auto c = rows_of(servo_commands, "servo_commands (N, 4)", 4);
             const py::ssize_t n = u.shape(0);
@@ -404,10 +424,15 @@ void bind_robot(py::module_& m) {
             const double* pc = c.data();
             double *ps = speeds.mutable_data(), *pa = angles.mutable_data(), *pp = pose.mutable_data();
             std::uint32_t* pf = faults.mutable_data();
+            bool interrupted = false;
             {
               py::gil_scoped_release release;
               robot::PlantInputs<double> in;
               for (py::ssize_t k = 0; k < n; ++k) {
+                if (k % kTicksPerSignalCheck == kTicksPerSignalCheck - 1 && interruption.poll()) {
+                  interrupted = true;
+                  break;
+                }
                 in.voltage_right = pu[2 * k];
                 in.voltage_left = pu[2 * k + 1];
                 for (int j = 0; j < robot::kServos; ++j) in.servo_command[j] = pc[4 * k + j];
@@ -422,6 +447,7 @@ void bind_robot(py::module_& m) {
                 pp[4 * k + 3] = o.pose.heading;
               }
             }
+            if (interrupted) interruption.raise("simulate");
             py::dict out;
             out["wheel_speeds"] = speeds;
             out["joint_angles"] = angles;
@@ -429,35 +455,46 @@ void bind_robot(py::module_& m) {
             out["faults"] = faults;
             return out;
           },
-          py::arg("voltages"), py::arg("servo_commands"),
+          py::arg("voltages"), py::arg("servo_commands"), py::arg("cancel") = py::none(),
           "Open-loop run (python-control's forced_response for the robot): row k of voltages (N, 2) [V]\n"
           "and servo_commands (N, 4) is applied at step k; returns the outputs after each step as\n"
           "wheel_speeds (N, 2), joint_angles (N, 4), pose (N, 4: x, y, theta, heading) and faults (N,).\n"
-          "Runs in C++ with the GIL released.")
+          "Runs in C++ with the GIL released; Ctrl-C or setting `cancel` stops it.")
       .def_property_readonly("wheel_speeds",
-                             [](const Plant& p) {
+                             [](PyPlant& self) {
+                               const auto hold = self.hold();
+                               const auto& p = self.plant;
                                return Eigen::Vector2d(p.outputs().wheel_speed_right, p.outputs().wheel_speed_left);
                              })
       .def_property_readonly("joint_angles",
-                             [](const Plant& p) {
+                             [](PyPlant& self) {
+                               const auto hold = self.hold();
+                               const auto& p = self.plant;
                                const auto& a = p.outputs().joint_angle;
                                return Eigen::Vector4d(a[0], a[1], a[2], a[3]);
                              })
       .def_property_readonly("pose",
-                             [](const Plant& p) {
+                             [](PyPlant& self) {
+                               const auto hold = self.hold();
+                               const auto& p = self.plant;
                                const auto& q = p.outputs().pose;
                                return Eigen::Vector4d(q.x, q.y, q.theta, q.heading);
                              })
       .def(
           "servo_command_for",
-          [](const Plant& p, long long joint, double angle) {
-            if (joint < 0 || joint >= robot::kServos)
-              throw ParameterError(Error{ErrorCode::kOutOfRange, "joint", double(joint), 0.0, double(robot::kServos - 1)});
-            return p.servo_command_for(static_cast<int>(joint), angle);
+          [](PyPlant& self, const py::object& joint, const py::object& angle) {
+            const auto joint_index = static_cast<int>(count_arg("joint", joint, 0, robot::kServos - 1));
+            const double value = real_arg("angle", angle);
+            const auto hold = self.hold();
+            return self.plant.servo_command_for(joint_index, value);
           },
           py::arg("joint"), py::arg("angle"), "Steady servo command that holds `angle` [rad] on joint 0..3.")
-      .def_property_readonly("faults", &Plant::faults);
+      .def_property_readonly("faults", [](PyPlant& self) {
+        const auto hold = self.hold();
+        return self.plant.faults();
+      });
 
+  m.attr("DEFAULT_MAX_RECORD_BYTES") = host::kDefaultMaxRecordBytes;
   m.attr("FAULT_NON_FINITE_INPUT") = static_cast<unsigned>(robot::kFaultNonFiniteInput);
   m.attr("FAULT_TOOL_POINT_UNAVAILABLE") = static_cast<unsigned>(robot::kFaultToolPointUnavailable);
   m.attr("FAULT_NON_FINITE_STATE") = static_cast<unsigned>(robot::kFaultNonFiniteState);

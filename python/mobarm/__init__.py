@@ -4,11 +4,13 @@ The C++ core (header-only, fixed 0.1 ms step) with numpy in and out. SI units th
 """
 from ._core import (
     ARM_PARAMETER_SETS,
+    DEFAULT_MAX_RECORD_BYTES,
     FAULT_INTEGRATOR_FAILED,
     FAULT_NON_FINITE_INPUT,
     FAULT_NON_FINITE_STATE,
     FAULT_TOOL_POINT_UNAVAILABLE,
     ArmKinematics,
+    Cancelled,
     DelayLine,
     DiffDrive,
     MobileManipulator,
@@ -39,11 +41,13 @@ from .scenario import load_scenario
 
 __all__ = [
     "ARM_PARAMETER_SETS",
+    "DEFAULT_MAX_RECORD_BYTES",
     "FAULT_INTEGRATOR_FAILED",
     "FAULT_NON_FINITE_INPUT",
     "FAULT_NON_FINITE_STATE",
     "FAULT_TOOL_POINT_UNAVAILABLE",
     "ArmKinematics",
+    "Cancelled",
     "DelayLine",
     "DiffDrive",
     "MobileManipulator",

@@ -7,13 +7,18 @@ import math
 import shutil
 import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 from typing import Any, Sequence
 
 from . import _core
+from ._files import jsonable, to_json, write_text
 from .result import Result
 from .scenario import ScenarioError, load_scenario
+
+# Indices below 2**63: what the core's tick counter and the C++ argument can hold.
+_MAX_COUNT = 2**63 - 1
 
 
 def _summary_text(result: Result) -> str:
@@ -35,30 +40,54 @@ def _summary_text(result: Result) -> str:
     return "\n".join(lines)
 
 
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, float) and not math.isfinite(value):
-        return None if math.isnan(value) else ("inf" if value > 0 else "-inf")
-    if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, dict):
-        return {k: _jsonable(v) for k, v in value.items()}
-    return value
-
-
 def _progress(text: str) -> None:
     print(f"  ... {text}", file=sys.stderr, flush=True)
 
 
-def cmd_run(args: argparse.Namespace) -> int:
-    _progress("loading matplotlib")
-    from . import plots  # matplotlib only when figures are made
+def _check_output(out: Path, name: str, scenario: dict[str, Any], animate: str | None, force: bool) -> None:
+    """Everything about the output folder that can fail, before the simulation runs: it can be
+    created and written, the animation name is a file in it, and it holds no results of a
+    different scenario under the same name (unless --force)."""
+    if out.exists() and not out.is_dir():
+        raise ScenarioError(f"--out {str(out)!r}: exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    with tempfile.TemporaryFile(dir=out):  # raises OSError naming the folder if it is not writable
+        pass
+    if animate is not None:
+        target = Path(animate)
+        if target.suffix.lower() != ".gif" or target.name != animate:
+            raise ScenarioError(f"--animate {animate!r}: expected a file name ending in .gif (written into --out)")
+    summary = out / f"{name}_summary.json"
+    if force:
+        return
+    if summary.exists():
+        try:
+            previous = json.loads(summary.read_text())["scenario"]
+        except (OSError, ValueError, KeyError, TypeError) as e:
+            raise ScenarioError(f"{summary}: unreadable results summary ({e}); use --force to overwrite") from e
+        current = jsonable(scenario)
+        changed = sorted(k for k in set(previous) | set(current) if previous.get(k) != current.get(k))
+        if changed:
+            shown = ", ".join(f"{k}: {previous.get(k)!r} -> {current.get(k)!r}" for k in changed[:3])
+            more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
+            raise ScenarioError(f"{out} holds results of a different scenario named {name!r} ({shown}{more}); "
+                                f"use another --out, or --force to overwrite them")
+    elif (out / f"{name}_signals.csv").exists():
+        raise ScenarioError(f"{out / (name + '_signals.csv')} exists without its summary (another tool's run?); "
+                            f"use another --out, or --force to overwrite it")
 
+
+def cmd_run(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, *args.set)
     if args.verify and scenario["duration_s"] > _core.VERIFY_MAX_HORIZON_S:
         raise ScenarioError(f"duration_s = {scenario['duration_s']}: the verification covers at most "
                             f"{_core.VERIFY_MAX_HORIZON_S} s (run without --verify)")
     out = Path(args.out)
-    out.mkdir(parents=True, exist_ok=True)
+    name = scenario["name"]
+    _check_output(out, name, scenario, args.animate, args.force)
+    _progress("loading matplotlib")
+    from . import plots  # matplotlib only when figures are made
+
     _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s")
     start = time.perf_counter()
     robot = _core.MobileManipulator(scenario)
@@ -66,20 +95,17 @@ def cmd_run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     print(_summary_text(result))
     print(f"  {len(result)} records (every {args.decimation} ticks), {wall:.2f} s wall")
-    name = scenario["name"]
-    written = [result.to_csv(out / f"{name}_signals.csv"), result.to_npz(out / f"{name}_signals.npz")]
-    summary_path = out / f"{name}_summary.json"
-    summary_path.write_text(json.dumps({"summary": _jsonable(result.summary), "scenario": _jsonable(scenario)}, indent=2))
-    written.append(summary_path)
+    # The summary first: it names the scenario the folder's files belong to.
+    written = [write_text(out / f"{name}_summary.json",
+                          to_json({"summary": result.summary, "scenario": scenario}))]
+    written += [result.to_csv(out / f"{name}_signals.csv"), result.to_npz(out / f"{name}_signals.npz")]
     written += plots.all_figures(result, out, progress=_progress)
     if args.animate:
         written.append(plots.animate(result, out / args.animate, progress=_progress))
     if args.verify:
         report = _core.verify(scenario, progress=_progress)
-        path = out / f"{name}_verification.txt"
-        path.write_text(report)
+        written.append(write_text(out / f"{name}_verification.txt", report))
         print("\n" + report)
-        written.append(path)
     print("wrote:")
     for p in written:
         print(f"  {p}")
@@ -115,6 +141,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--decimation", type=int, default=10, help="record every N-th tick (default 10)")
     run.add_argument("--animate", metavar="FILE.gif", help="also write an animation into the output folder")
     run.add_argument("--verify", action="store_true", help="also run the SUNDIALS verification and print its report")
+    run.add_argument("--force", action="store_true",
+                     help="overwrite results of a different scenario with the same name in --out")
     run.set_defaults(func=cmd_run)
     verify = sub.add_parser("verify", help="print the SUNDIALS verification report")
     verify.add_argument("scenario")
@@ -131,8 +159,9 @@ def build_parser() -> argparse.ArgumentParser:
 
 def main(argv: Sequence[str] | None = None) -> int:
     args = build_parser().parse_args(argv)
-    if getattr(args, "decimation", 1) is not None and getattr(args, "decimation", 1) < 1:
-        print("mobarm: error: --decimation must be >= 1", file=sys.stderr)
+    decimation = getattr(args, "decimation", 1)
+    if not 1 <= decimation <= _MAX_COUNT:
+        print(f"mobarm: error: --decimation {decimation}: must lie in [1, 2**63 - 1]", file=sys.stderr)
         return 2
     try:
         return args.func(args)

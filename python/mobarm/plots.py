@@ -11,6 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib import animation  # noqa: E402
 
+from ._files import atomic_path  # noqa: E402
 from .result import MODES, Result  # noqa: E402
 
 _JOINTS = ("base servo θ1", "shoulder (left) servo θ2", "elbow (right) servo θ3")
@@ -34,9 +35,12 @@ def _mark_pushes(ax, result: Result) -> None:
 def _save(fig, path: Path, tight: bool = True) -> Path:
     if tight:
         fig.tight_layout()
-    fig.savefig(path, dpi=120)
-    plt.close(fig)
-    return path
+    try:
+        with atomic_path(path) as tmp:
+            fig.savefig(tmp, dpi=120)
+    finally:
+        plt.close(fig)
+    return Path(path)
 
 
 def wheel_speeds(result: Result, path: Path) -> Path:
@@ -211,6 +215,9 @@ def animate(result: Result, path: Path, frames: int = 240, fps: int = 20, progre
         return trail, body, arm_line, title
 
     anim = animation.FuncAnimation(fig, frame, frames=len(idx), blit=False)
-    anim.save(path, writer=animation.PillowWriter(fps=fps))
-    plt.close(fig)
-    return path
+    try:
+        with atomic_path(path) as tmp:
+            anim.save(tmp, writer=animation.PillowWriter(fps=fps))
+    finally:
+        plt.close(fig)
+    return Path(path)

@@ -1,13 +1,13 @@
 """Run results: numpy views on the C++ columns, CSV/NPZ export and a dict view."""
 from __future__ import annotations
 
-import json
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from . import _core
+from ._files import atomic_path, to_json
 
 MODES = tuple(m.name for m in sorted(_core.Mode.__members__.values(), key=int))
 
@@ -58,13 +58,22 @@ class Result:
         return path
 
     def to_npz(self, path: str | Path) -> Path:
+        """Every signal as an array, plus the scenario as standard JSON (``scenario``). As numpy
+        does, ``.npz`` is appended to a path without it; the path written is returned. Written
+        whole or not at all."""
         path = Path(path)
-        np.savez_compressed(path, **self.as_dict(), scenario=json.dumps(self.scenario))
+        if path.suffix != ".npz":
+            path = path.with_name(path.name + ".npz")
+        with atomic_path(path) as tmp, open(tmp, "wb") as f:
+            np.savez_compressed(f, **self.as_dict(), scenario=to_json(self.scenario))
         return path
 
 
-def run(scenario: str | dict[str, Any] = "paper", duration_s: float | None = None, decimation: int = 1) -> Result:
+def run(scenario: str | dict[str, Any] = "paper", duration_s: float | None = None, decimation: int = 1,
+        max_record_bytes: float = _core.DEFAULT_MAX_RECORD_BYTES, cancel: Any = None) -> Result:
     """Builds the robot for `scenario` (a preset name or a dict from load_scenario) and runs it in
-    C++ with the GIL released; records every `decimation`-th tick."""
+    C++ with the GIL released; records every `decimation`-th tick. Ctrl-C raises KeyboardInterrupt
+    within milliseconds; setting `cancel` (a threading.Event) raises mobarm.Cancelled."""
     robot = _core.MobileManipulator(scenario)
-    return Result(robot.run(duration_s=duration_s, decimation=decimation))
+    return Result(robot.run(duration_s=duration_s, decimation=decimation, max_record_bytes=max_record_bytes,
+                            cancel=cancel))

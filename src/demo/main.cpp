@@ -131,6 +131,11 @@ int run(int argc, char** argv) {
 
   auto robot = MobileManipulator<double>::create(scenario);
   if (!robot) return fail(mobarm::describe(robot.error()));
+  // The output folder before the run: an unusable --out is reported at once, not after it.
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec || !std::filesystem::is_directory(out_dir))
+    return fail("cannot create '" + out_dir + "': " + (ec ? ec.message() : "not a directory"));
   const auto ticks = static_cast<std::size_t>(mobarm::value_or_throw(
       mobarm::ticks_for("duration_s", scenario.duration_s, scenario.robot.plant.dt)));
   mobarm::host::SignalTable<double> table;
@@ -146,9 +151,6 @@ int run(int argc, char** argv) {
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   print_summary(named.name, scenario, summary, wall, ticks);
 
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec) return fail("cannot create '" + out_dir + "': " + ec.message());
   const std::string path = out_dir + "/" + named.name + "_signals.csv";
   if (auto error = table.write_csv(path); !error.empty()) return fail(error);
   std::printf("  signals (every %zu ticks, %zu rows): %s\n", decimation, table.rows(), path.c_str());

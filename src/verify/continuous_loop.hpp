@@ -75,11 +75,13 @@ class ContinuousLoop {
 
   /// Integrates to `horizon_s`, calling `sample(signals)` every `every_s` (a multiple of dt).
   /// Returns the switch time (NaN if none).  Throws std::runtime_error if SUNDIALS fails.
-  template <class Sink>
-  double run(double horizon_s, double every_s, Sink&& sample) {
+  /// `at_sample(k)` is called before each sample (where a caller may stop the run by throwing).
+  template <class Sink, class AtSample>
+  double run(double horizon_s, double every_s, Sink&& sample, AtSample&& at_sample) {
     const auto ticks = std::llround(horizon_s / dt_);
     const auto every = std::max<long long>(1, std::llround(every_s / dt_));
     for (long long k = 0; k <= ticks; ++k) {
+      at_sample(k);
       const double t = static_cast<double>(k) * dt_;
       const bool pushed = pushes_.apply_due(k, [this](double dx, double dy) { y_[kX] += dx, y_[kY] += dy; });
       if (logic(t) || pushed) restart(t);

@@ -99,6 +99,13 @@ class Comparison {
   std::size_t count_ = 0;
 };
 
+/// Samples between two looks at the stop token: a few ms of SUNDIALS work, microseconds of core.
+constexpr long long kSamplesPerStopCheck = 256;
+
+void throw_if_stopped(const std::stop_token& stop, long long k) {
+  if (k % kSamplesPerStopCheck == 0 && stop.stop_requested()) throw Cancelled();
+}
+
 double horizon_of(const robot::Scenario& s, double horizon_s) { return horizon_s > 0 ? horizon_s : s.duration_s; }
 
 std::string describe_tolerances(const Tolerances& t) {
@@ -110,7 +117,7 @@ std::string describe_tolerances(const Tolerances& t) {
 }  // namespace
 
 Report sampled_data(const robot::Scenario& scenario, Method method, Tolerances tolerances, double horizon_s,
-                    bool instantaneous_twist) {
+                    bool instantaneous_twist, std::stop_token stop) {
   using Core = robot::MobileManipulator<double>;
   using Reference = robot::MobileManipulator<double, robot::ServoPlant<double>, SampledDataPlant>;
   const SampledDataPlant::Options options{method, tolerances,
@@ -124,6 +131,7 @@ Report sampled_data(const robot::Scenario& scenario, Method method, Tolerances t
   Comparison comparison;
   double core_wall = 0.0;
   for (long long k = 0; k < ticks; ++k) {
+    throw_if_stopped(stop, k);
     const auto start = std::chrono::steady_clock::now();
     const Record& a = core.step();
     core_wall += std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
@@ -154,9 +162,9 @@ namespace {
 /// Runs the continuous loop of Padé order N, sampling every `every` s.
 template <int N, class Sink>
 double run_continuous(const robot::Scenario& s, Method method, Tolerances tol, bool exact_switch, double horizon,
-                      double every, Sink&& sink, IntegratorStats* stats) {
+                      double every, Sink&& sink, IntegratorStats* stats, const std::stop_token& stop) {
   detail::ContinuousLoop<N> loop(s, method, tol, exact_switch);
-  const double switch_time = loop.run(horizon, every, sink);
+  const double switch_time = loop.run(horizon, every, sink, [&](long long k) { throw_if_stopped(stop, k); });
   if (stats) *stats = loop.stats();
   return switch_time;
 }
@@ -176,16 +184,17 @@ decltype(auto) with_pade_order(int order, F&& f) {
 
 template <class Sink>
 double run_continuous_order(int order, const robot::Scenario& s, Method method, Tolerances tol, bool exact_switch,
-                            double horizon, double every, Sink&& sink, IntegratorStats* stats) {
+                            double horizon, double every, Sink&& sink, IntegratorStats* stats,
+                            const std::stop_token& stop) {
   return with_pade_order(order, [&](auto n) {
-    return run_continuous<decltype(n)::value>(s, method, tol, exact_switch, horizon, every, sink, stats);
+    return run_continuous<decltype(n)::value>(s, method, tol, exact_switch, horizon, every, sink, stats, stop);
   });
 }
 
 /// The fixed-step core with the Padé servo of the same order, sampled like the continuous loop.
 template <int N>
-std::vector<ProbeValues> run_core_pade(const robot::Scenario& s, double horizon, double every,
-                                                           double* wall) {
+std::vector<ProbeValues> run_core_pade(const robot::Scenario& s, double horizon, double every, double* wall,
+                                       const std::stop_token& stop) {
   using Core = robot::MobileManipulator<double, robot::ServoPlantPade<double, N>>;
   Core core = value_or_throw(Core::create(s));
   std::vector<ProbeValues> out;
@@ -193,6 +202,7 @@ std::vector<ProbeValues> run_core_pade(const robot::Scenario& s, double horizon,
   const auto stride = std::max<long long>(1, std::llround(every / s.robot.plant.dt));
   const auto start = std::chrono::steady_clock::now();
   for (long long k = 0; k <= ticks; ++k) {
+    throw_if_stopped(stop, k);
     const Record& r = core.step();
     if (k % stride == 0) out.push_back(probe_values(r));
   }
@@ -200,9 +210,10 @@ std::vector<ProbeValues> run_core_pade(const robot::Scenario& s, double horizon,
   return out;
 }
 
-std::vector<ProbeValues> run_core_pade_order(int order, const robot::Scenario& s, double horizon,
-                                                                 double every, double* wall) {
-  return with_pade_order(order, [&](auto n) { return run_core_pade<decltype(n)::value>(s, horizon, every, wall); });
+std::vector<ProbeValues> run_core_pade_order(int order, const robot::Scenario& s, double horizon, double every,
+                                             double* wall, const std::stop_token& stop) {
+  return with_pade_order(order,
+                         [&](auto n) { return run_core_pade<decltype(n)::value>(s, horizon, every, wall, stop); });
 }
 
 struct Reference {
@@ -219,7 +230,7 @@ Reference continuous_reference(const robot::Scenario& s, Method method, const Co
         ref.t.push_back(r.time);
         ref.values.push_back(probe_values(r));
       },
-      &ref.stats);
+      &ref.stats, o.stop);
   return ref;
 }
 
@@ -250,7 +261,7 @@ Report continuous(const robot::Scenario& scenario, Method method, const Continuo
   r.setup = setup;
   r.integrators.push_back({method, o.tolerances, ref.stats});
   r.signals = compare(ref, run_core_pade_order(o.pade_order, with_dt(scenario, dt), horizon, o.compare_every_s,
-                                               &r.core_wall_s));
+                                               &r.core_wall_s, o.stop));
   return r;
 }
 
@@ -261,7 +272,7 @@ std::vector<ConvergenceRow> convergence(const robot::Scenario& scenario, const C
   std::vector<ConvergenceRow> rows;
   for (double dt : dts) {
     const auto errors = compare(ref, run_core_pade_order(o.pade_order, with_dt(scenario, dt), horizon,
-                                                         o.compare_every_s, nullptr));
+                                                         o.compare_every_s, nullptr, o.stop));
     // The base signals carry the sampling error; the arm ones are exact zeros while it is at home.
     double worst = 0.0;
     for (std::size_t i = 0; i < 7; ++i) worst = std::max(worst, errors[i].relative());
@@ -278,14 +289,16 @@ SwitchEvent switch_event(const robot::Scenario& scenario, const ContinuousOption
   robot::MobileManipulator<double> core = value_or_throw(robot::MobileManipulator<double>::create(scenario));
   const auto ticks = std::llround(horizon_of(scenario, o.horizon_s) / scenario.robot.plant.dt);
   e.fixed_step_s = std::numeric_limits<double>::quiet_NaN();
-  for (long long k = 0; k < ticks; ++k)
+  for (long long k = 0; k < ticks; ++k) {
+    throw_if_stopped(o.stop, k);
     if (core.step().mode == control::Mode::kArm) {
       e.fixed_step_s = core.last().time;
       break;
     }
+  }
   IntegratorStats stats;
   e.continuous_s = run_continuous_order(o.pade_order, scenario, Method::kCvodeBdf, o.tolerances, true,
-                                        horizon_of(scenario, o.horizon_s), 1e9, [](const Record&) {}, &stats);
+                                        horizon_of(scenario, o.horizon_s), 1e9, [](const Record&) {}, &stats, o.stop);
   e.difference_samples = (e.fixed_step_s - e.continuous_s) / scenario.robot.plant.dt;
   e.integrator = {Method::kCvodeBdf, o.tolerances, stats};
   return e;
@@ -314,9 +327,11 @@ std::string format(const SwitchEvent& e) {
   return out;
 }
 
-std::string full_report(const robot::Scenario& scenario, const Progress& progress, unsigned threads) {
+std::string full_report(const robot::Scenario& scenario, const Progress& progress, unsigned threads,
+                        std::stop_token stop) {
   throw_if(check_horizon(scenario));
   ContinuousOptions o;
+  o.stop = stop;
   // The convergence study covers the driving phase with the 10 s push (20 s): over the whole run
   // the arm's step setpoints advance on different ticks at different dt, which dominates the error.
   ContinuousOptions driving = o;
@@ -328,12 +343,12 @@ std::string full_report(const robot::Scenario& scenario, const Progress& progres
   };
   const std::vector<Stage> stages = {
       {"verification 1: sampled-data exactness, ARKODE Dormand-Prince, whole run",
-       [&] { return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16})); }},
-      {"verification 1: CVODE BDF, first 5 s", [&] { return format(sampled_data(s, Method::kCvodeBdf, {1e-14, 1e-16}, 5.0)); }},
+       [&] { return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, false, stop)); }},
+      {"verification 1: CVODE BDF, first 5 s", [&] { return format(sampled_data(s, Method::kCvodeBdf, {1e-14, 1e-16}, 5.0, false, stop)); }},
       {"verification 1: CVODE Adams, first 5 s",
-       [&] { return format(sampled_data(s, Method::kCvodeAdams, {1e-14, 1e-16}, 5.0)); }},
+       [&] { return format(sampled_data(s, Method::kCvodeAdams, {1e-14, 1e-16}, 5.0, false, stop)); }},
       {"verification 1: instantaneous-twist pose model, whole run",
-       [&] { return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, true)); }},
+       [&] { return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, true, stop)); }},
       {"verification 2: continuous fidelity, ARKODE Dormand-Prince",
        [&] { return format(continuous(s, Method::kArkodeDormandPrince, o, s.robot.plant.dt)); }},
       {"verification 2: continuous fidelity, CVODE BDF",
@@ -345,11 +360,11 @@ std::string full_report(const robot::Scenario& scenario, const Progress& progres
   // worker) before each; if it throws, no further stage starts and the exception is rethrown here.
   std::vector<std::string> parts(stages.size());
   std::atomic<std::size_t> next{0};
-  std::atomic<bool> stop{false};
+  std::atomic<bool> failed{false};
   std::mutex guard;
   std::exception_ptr failure;
   const auto worker = [&] {
-    for (std::size_t i = next++; i < stages.size() && !stop; i = next++) {
+    for (std::size_t i = next++; i < stages.size() && !failed && !stop.stop_requested(); i = next++) {
       try {
         if (progress) {
           const std::lock_guard<std::mutex> lock(guard);
@@ -359,7 +374,7 @@ std::string full_report(const robot::Scenario& scenario, const Progress& progres
       } catch (...) {
         const std::lock_guard<std::mutex> lock(guard);
         if (!failure) failure = std::current_exception();
-        stop = true;
+        failed = true;
       }
     }
   };
@@ -370,6 +385,7 @@ std::string full_report(const robot::Scenario& scenario, const Progress& progres
   worker();
   for (auto& t : pool) t.join();
   if (failure) std::rethrow_exception(failure);
+  if (stop.stop_requested()) throw Cancelled();
   std::string out;
   for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? "\n" : "") + parts[i];
   return out;

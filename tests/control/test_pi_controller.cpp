@@ -131,6 +131,10 @@ TEST_CASE("PI validates its parameters and is noexcept", "[control][pi][errors]"
   CHECK_THAT(message_of(PiController<double>::create({{1.0, 1.0}, kDt, 2.0, 1.0}).error()),
              Contains("output_limits"));
   CHECK_THAT(message_of(mobarm::control::modulus_optimum(0.0, 1.0, 0.1).error()), Contains("gain = 0"));
+  CHECK_THAT(message_of(mobarm::control::modulus_optimum(1.0, 1e308, 1e-308).error()),
+             Contains("kc (modulus optimum) = inf") && Contains("not representable"));
+  CHECK_THAT(message_of(mobarm::control::simc_first_order_dead_time(1e-308, 1e308, 0.0, 1e-308).error()),
+             Contains("kc (SIMC) = inf"));
   CHECK_THAT(message_of(mobarm::control::simc_first_order_dead_time(1.0, 1.0, -0.1, 0.1).error()),
              Contains("dead_time_s = -0.1"));
 }

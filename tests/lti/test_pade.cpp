@@ -75,4 +75,9 @@ TEST_CASE("pade rejects a bad order or delay", "[lti][pade][errors]") {
   CHECK_THAT(message_of(pade(0.0128, 11).error()), Contains("order = 11"));
   CHECK_THAT(message_of(pade(-0.5, 2).error()), Contains("delay_s = -0.5"));
   CHECK_THAT(message_of(mobarm::lti::pade_state_space<3>(0.0).error()), Contains("delay_s = 0"));
+  // Positive and finite, but delay^n overflows or underflows: inf / NaN coefficients are refused.
+  CHECK_THAT(message_of(pade(1e308, 3).error()), Contains("delay_s = 1e+308") && Contains("not representable"));
+  CHECK_THAT(message_of(pade(1e-308, 3).error()), Contains("delay_s = 1e-308"));
+  CHECK_THAT(message_of(mobarm::lti::pade_state_space<3>(1e-308).error()), Contains("delay_s = 1e-308"));
+  CHECK(pade(1e30, 3));  // large but representable
 }

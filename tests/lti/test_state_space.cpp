@@ -88,6 +88,15 @@ TEST_CASE("tf2ss rejects bad transfer functions, naming the argument and value",
     REQUIRE_FALSE(r2);
     CHECK_THAT(message_of(r2.error()), Contains("den") && Contains("inf"));
   }
+  SECTION("finite coefficients whose normalisation overflows") {
+    // 1 / 5e-324 is inf: the companion row would be inf and NaN, so the input is refused.
+    const std::array<double, 2> tiny{5e-324, 1.0};
+    const std::array<double, 1> one{1.0};
+    auto r = tf2ss<1>(one, tiny);
+    REQUIRE_FALSE(r);
+    CHECK(r.error().code == ErrorCode::kOverflow);
+    CHECK_THAT(message_of(r.error()), Contains("den[0] = 4.94") && Contains("not representable"));
+  }
   SECTION("empty numerator") {
     auto r = tf2ss<2>(std::span<const double>(), std::span<const double>(den));
     REQUIRE_FALSE(r);

@@ -28,8 +28,11 @@ def test_stub_declares_exactly_the_extension():
             declared.add(node.target.id)
     public = {n for n in dir(_core) if not n.startswith("_")} | {"__version__"}
     assert public - declared == set(), "missing from the stub"
-    assert {d for d in declared if d not in ("Matrix", "ArrayLike")} - public == set(), "stub declares extras"
+    private = {d for d in declared if d.startswith("_") and d != "__version__"}  # typing helpers
+    assert {d for d in declared - private if d not in ("Matrix", "ArrayLike")} - public == set(), "stub declares extras"
     for cls, names in methods.items():
+        if cls in private:
+            continue
         obj = getattr(_core, cls)
         for name in names - {"__init__"}:
             assert hasattr(obj, name), f"{cls}.{name}"

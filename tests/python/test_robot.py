@@ -142,7 +142,7 @@ def test_cli_run_writes_every_file(tmp_path):
     (["run", "nowhere.toml"], "cannot read scenario file"),
     (["run", "moon"], "preset = 'moon'"),
     (["params", "paper", "extra"], "unrecognized arguments"),
-    (["run", "paper", "--decimation", "0"], "--decimation must be >= 1"),
+    (["run", "paper", "--decimation", "0"], "--decimation 0: must lie in [1, 2**63 - 1]"),
 ])
 def test_cli_bad_input_is_one_line_and_nonzero(tmp_path, args, message):
     done = subprocess.run([sys.executable, "-m", "mobarm", *args], capture_output=True, text=True, cwd=tmp_path)

@@ -2,7 +2,13 @@
 #include "mobarm/verify/verification.hpp"
 
 #include <catch2/catch.hpp>
+#include <chrono>
 #include <cmath>
+#include <mutex>
+#include <stop_token>
+#include <string>
+#include <thread>
+#include <vector>
 
 #include "mobarm/robot/scenario.hpp"
 
@@ -67,4 +73,40 @@ TEST_CASE("verification 3: the switch found by CVODE root finding is within a fe
   REQUIRE(std::isfinite(e.fixed_step_s));
   REQUIRE(std::isfinite(e.continuous_s));
   CHECK(std::abs(e.difference_samples) <= 3.0);
+}
+
+TEST_CASE("a stop request ends every verification stage within a few samples", "[verify][cancel]") {
+  // Each stage of the full report takes seconds to tens of seconds; a stop requested 0.2 s in
+  // must end the whole report (all threads) long before any stage could have finished.
+  std::stop_source stop;
+  std::thread requester([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(200));
+    stop.request_stop();
+  });
+  std::vector<std::string> started;
+  std::mutex mutex;
+  const auto start = std::chrono::steady_clock::now();
+  CHECK_THROWS_AS(full_report(
+                      paper_scenario(),
+                      [&](const char* stage) {
+                        const std::lock_guard<std::mutex> lock(mutex);
+                        started.emplace_back(stage);
+                      },
+                      2, stop.get_token()),
+                  Cancelled);
+  const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  requester.join();
+  // Two workers: at most the two first stages started; none ran to completion (the shortest, the
+  // 5 s CVODE check, is several seconds).  The elapsed time is reported, not asserted.
+  CHECK(started.size() <= 2);
+  INFO("stopped after " << elapsed << " s");
+  // The individual stages honour the token too.
+  std::stop_source stopped;
+  stopped.request_stop();
+  CHECK_THROWS_AS(sampled_data(paper_scenario(), Method::kCvodeBdf, kTight, 5.0, false, stopped.get_token()),
+                  Cancelled);
+  ContinuousOptions options;
+  options.stop = stopped.get_token();
+  CHECK_THROWS_AS(switch_event(paper_scenario(), options), Cancelled);
+  CHECK_THROWS_AS(convergence(paper_scenario(), options, {1e-3}), Cancelled);
 }

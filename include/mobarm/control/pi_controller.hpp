@@ -51,7 +51,9 @@ struct PiParameters {
       .positive("dominant_time_constant_s", dominant_time_constant_s)
       .positive("small_time_constant_s", small_time_constant_s);
   if (checks.failed()) return *checks.result();
-  return PiGains{dominant_time_constant_s / (2.0 * gain * small_time_constant_s), dominant_time_constant_s};
+  const double kc = dominant_time_constant_s / (2.0 * gain * small_time_constant_s);
+  if (!std::isfinite(kc) || kc == 0.0) return Error{ErrorCode::kOverflow, "kc (modulus optimum)", kc};
+  return PiGains{kc, dominant_time_constant_s};
 }
 
 /// SIMC / lambda (IMC) tuning for first order plus dead time K e^{-theta s} / (1 + tau s) with the
@@ -67,7 +69,10 @@ struct PiParameters {
       .positive("closed_loop_time_constant_s", closed_loop_time_constant_s);
   if (checks.failed()) return *checks.result();
   const double horizon = closed_loop_time_constant_s + dead_time_s;
-  return PiGains{time_constant_s / (gain * horizon), std::min(time_constant_s, 4.0 * horizon)};
+  const double kc = time_constant_s / (gain * horizon);
+  if (!std::isfinite(kc) || kc == 0.0 || !std::isfinite(horizon))
+    return Error{ErrorCode::kOverflow, "kc (SIMC)", kc};
+  return PiGains{kc, std::min(time_constant_s, 4.0 * horizon)};
 }
 
 template <typename ScalarT>

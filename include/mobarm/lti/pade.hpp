@@ -13,6 +13,7 @@
 // time-domain simulation uses the exact DelayLine (docs/model.md Q8).
 // Errors: "delay_s" not finite or <= 0; "order" outside [1, 10].
 
+#include <cmath>
 #include <algorithm>
 #include <array>
 #include <cstddef>
@@ -71,6 +72,9 @@ inline std::optional<Error> validate_pade(double delay_s, int order) noexcept {
     p.den[n - k] = c[k] * power[k] / lead;
     p.num[n - k] = sign * c[k] * power[k] / lead;
   }
+  // delay_s^n overflows (1e308) or underflows to zero (1e-308): the quotients are inf or NaN.
+  for (std::size_t k = 0; k <= n; ++k)
+    if (!std::isfinite(p.den[k]) || !std::isfinite(p.num[k])) return Error{ErrorCode::kOverflow, "delay_s", delay_s};
   return p;
 }
 
@@ -90,6 +94,7 @@ template <int N>
   StateSpace<N, 1, 1> sys = normalised.value();
   sys.a /= delay_s;
   sys.b /= delay_s;
+  if (!sys.a.allFinite() || !sys.b.allFinite()) return Error{ErrorCode::kOverflow, "delay_s", delay_s};
   return sys;
 }
 

@@ -17,6 +17,7 @@
 // Built from matrices (`make_state_space`, all entries must be finite) or from a transfer function
 // (`tf2ss`, controllable canonical form).  `series()` connects two systems output-to-input.
 
+#include <cmath>
 #include <Eigen/Core>
 #include <Eigen/LU>
 #include <array>
@@ -124,6 +125,9 @@ template <int N>
   for (int i = 0; i < N; ++i)
     sys.c(0, i) = b_low[static_cast<std::size_t>(i)] - a_low[static_cast<std::size_t>(i)] * feedthrough;
   sys.d(0, 0) = feedthrough;
+  // Finite inputs can still overflow here: a tiny den[0] (5e-324) makes every quotient inf.
+  if (!sys.a.allFinite() || !sys.c.allFinite() || !std::isfinite(feedthrough))
+    return Error{ErrorCode::kOverflow, "den[0]", den[0]};
   return sys;
 }
 

@@ -69,8 +69,12 @@ struct RobotParameters {
   /// The joint PI gains in force (Q2: SIMC, tau_c = lambda: Kc = tau / (K 2 lambda), Ti = tau).
   [[nodiscard]] Expected<control::PiGains> servo_pi_gains() const noexcept {
     if (servo_gains) return *servo_gains;
-    const double tau_c = std::isnan(servo_closed_loop_time_constant_s) ? plant.servo.delay_s
-                                                                        : servo_closed_loop_time_constant_s;
+    const bool derived = std::isnan(servo_closed_loop_time_constant_s);
+    // tau_c = lambda by default: a delay-free servo then needs its closed-loop time constant given.
+    if (derived && !(plant.servo.delay_s > 0.0))
+      return Error{ErrorCode::kNotPositive, "servo.delay_s (servo_closed_loop_time_constant_s follows it; set that "
+                   "for a servo without delay)", plant.servo.delay_s};
+    const double tau_c = derived ? plant.servo.delay_s : servo_closed_loop_time_constant_s;
     return control::simc_first_order_dead_time(plant.servo.gain, plant.servo.time_constant_s, plant.servo.delay_s,
                                                tau_c);
   }

@@ -14,15 +14,23 @@
 
 #include <functional>
 #include <optional>
-
-#include "mobarm/core/error.hpp"
+#include <stdexcept>
+#include <stop_token>
 #include <string>
 #include <vector>
+
+#include "mobarm/core/error.hpp"
 
 #include "mobarm/robot/scenario.hpp"
 #include "mobarm/verify/integrator.hpp"
 
 namespace mobarm::verify {
+
+/// Thrown by a verification whose stop token was triggered (Ctrl-C in the bindings and the demo).
+/// Every stage looks at its token every few hundred samples, a few milliseconds of work.
+struct Cancelled : std::runtime_error {
+  Cancelled() : std::runtime_error("verification cancelled") {}
+};
 
 struct SignalError {
   std::string name;
@@ -52,13 +60,15 @@ struct Report {
 /// the reference pose follows the continuous wheels (the report then includes the odometry model
 /// error); without, it uses the core's held step-mean twist, so the check is of the implementation.
 [[nodiscard]] Report sampled_data(const robot::Scenario& scenario, Method method, Tolerances tolerances,
-                                  double horizon_s = 0.0, bool instantaneous_twist = false);
+                                  double horizon_s = 0.0, bool instantaneous_twist = false,
+                                  std::stop_token stop = {});
 
 struct ContinuousOptions {
   int pade_order = 3;
   double horizon_s = 0.0;   ///< <= 0: the scenario's duration
   double compare_every_s = 1e-3;
   Tolerances tolerances{1e-10, 1e-12};
+  std::stop_token stop;  ///< stop_requested(): the study throws Cancelled
 };
 
 /// Verification 2 with one integrator: the continuous closed loop against the core at dt.
@@ -101,8 +111,9 @@ using Progress = std::function<void(const char* stage)>;
 
 /// All three on `scenario` with the defaults of the verify tests; what `mobarm_demo --verify` and
 /// `python -m mobarm verify` print.  The eight independent stages run on `threads` threads (0: one
-/// per core); the report lists them in a fixed order, whatever the number of threads.
+/// per core); the report lists them in a fixed order, whatever the number of threads.  `stop`
+/// cancels every running stage within milliseconds (full_report then throws Cancelled).
 [[nodiscard]] std::string full_report(const robot::Scenario& scenario, const Progress& progress = {},
-                                      unsigned threads = 0);
+                                      unsigned threads = 0, std::stop_token stop = {});
 
 }  // namespace mobarm::verify
