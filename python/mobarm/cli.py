@@ -50,8 +50,14 @@ def _check_output(out: Path, name: str, scenario: dict[str, Any], animate: str |
     different scenario under the same name (unless --force)."""
     if out.exists() and not out.is_dir():
         raise ScenarioError(f"--out {str(out)!r}: exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
-    with tempfile.TemporaryFile(dir=out):  # raises OSError naming the folder if it is not writable
+    # The folder is created after the run (a refused run leaves nothing behind); here its nearest
+    # existing ancestor must take a file.
+    existing = out
+    while not existing.exists():
+        existing = existing.parent
+    if not existing.is_dir():
+        raise ScenarioError(f"--out {str(out)!r}: {str(existing)!r} is not a directory")
+    with tempfile.TemporaryFile(dir=existing):  # raises OSError naming the folder if it is not writable
         pass
     if animate is not None:
         target = Path(animate)
@@ -95,6 +101,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     wall = time.perf_counter() - start
     print(_summary_text(result))
     print(f"  {len(result)} records (every {args.decimation} ticks), {wall:.2f} s wall")
+    out.mkdir(parents=True, exist_ok=True)
     # The summary first: it names the scenario the folder's files belong to.
     written = [write_text(out / f"{name}_summary.json",
                           to_json({"summary": result.summary, "scenario": scenario}))]

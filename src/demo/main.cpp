@@ -131,16 +131,17 @@ int run(int argc, char** argv) {
 
   auto robot = MobileManipulator<double>::create(scenario);
   if (!robot) return fail(mobarm::describe(robot.error()));
-  // The output folder before the run: an unusable --out is reported at once, not after it.
-  std::error_code ec;
-  std::filesystem::create_directories(out_dir, ec);
-  if (ec || !std::filesystem::is_directory(out_dir))
-    return fail("cannot create '" + out_dir + "': " + (ec ? ec.message() : "not a directory"));
   const auto ticks = static_cast<std::size_t>(mobarm::value_or_throw(
       mobarm::ticks_for("duration_s", scenario.duration_s, scenario.robot.plant.dt)));
   mobarm::host::SignalTable<double> table;
   table.reserve(mobarm::value_or_throw(
       mobarm::host::SignalTable<double>::plan_rows(static_cast<std::int64_t>(ticks), static_cast<std::int64_t>(decimation))));
+  // The output folder before the run (after the memory plan, which may still refuse it): an
+  // unusable --out is reported at once, not after the simulation.
+  std::error_code ec;
+  std::filesystem::create_directories(out_dir, ec);
+  if (ec || !std::filesystem::is_directory(out_dir))
+    return fail("cannot create '" + out_dir + "': " + (ec ? ec.message() : "not a directory"));
   RunSummary summary(scenario);
   std::size_t k = 0;
   const auto start = std::chrono::steady_clock::now();
