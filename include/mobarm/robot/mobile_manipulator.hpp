@@ -26,6 +26,7 @@
 #include "mobarm/core/ticks.hpp"
 #include "mobarm/kinematics/arm.hpp"
 #include "mobarm/kinematics/diff_drive.hpp"
+#include "mobarm/robot/command.hpp"
 #include "mobarm/robot/parameters.hpp"
 #include "mobarm/robot/push_schedule.hpp"
 #include "mobarm/robot/robot_controller.hpp"
@@ -119,7 +120,7 @@ class MobileManipulator {
   const Record& step() noexcept {
     pushes_.apply_due(tick_, [this](Scalar dx, Scalar dy) { plant_.push(dx, dy); });
     const auto& meas = plant_.outputs();
-    const auto& in = controller_.step(meas);
+    const auto& in = controller_.step(meas, command_);
 
     // The tool point from what the servos measure now; recomputed only when they moved (the arm is
     // still for most of a run, and FK costs half a dozen transcendental calls).
@@ -147,14 +148,14 @@ class MobileManipulator {
     r.joint_reference = controller_.joint_reference();
     r.joint_angle = meas.joint_angle;
     r.servo_command = in.servo_command;
-    r.elbow = {controller_.elbow_reference(), last_elbow_};
+    r.elbow = {controller_.elbow_reference(command_.level), last_elbow_};
     r.tool_arm = {last_tool_.x(), last_tool_.y(), last_tool_.z()};
     r.tool_world = {world.x(), world.y(), world.z()};
     r.mode = controller_.mode();
     r.waypoint = static_cast<std::uint8_t>(controller_.base().waypoint_index());
     r.target = static_cast<std::uint8_t>(controller_.supervisor().target_index());
 
-    faults_ |= plant_.step(in);
+    faults_ |= plant_.step(in) | controller_.faults();
     r.faults = faults_;
     ++tick_;
     return r;
@@ -175,6 +176,17 @@ class MobileManipulator {
       }
     }
     return ticks.value();
+  }
+
+  /// What drives the robot (command.hpp): set its level and the values of that level, then step.
+  /// Kept by reset().
+  [[nodiscard]] Command<Scalar>& command() noexcept { return command_; }
+  [[nodiscard]] const Command<Scalar>& command() const noexcept { return command_; }
+
+  /// `n` ticks; the record of the last one.
+  const Record& step(std::int64_t n) noexcept {
+    for (std::int64_t k = 0; k < n; ++k) step();
+    return record_;
   }
 
   [[nodiscard]] const Record& last() const noexcept { return record_; }
@@ -210,6 +222,7 @@ class MobileManipulator {
   Scalar last_elbow_ = 0;
   std::array<Scalar, 3> fk_angles_{};  // servo angles last_tool_ was computed from
   Record record_{};
+  Command<Scalar> command_{};
 };
 
 }  // namespace mobarm::robot

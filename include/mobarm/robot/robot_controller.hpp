@@ -19,6 +19,8 @@
 #include <array>
 #include <cmath>
 #include <cstddef>
+#include <cstdint>
+#include <limits>
 
 #include "mobarm/control/base_controller.hpp"
 #include "mobarm/control/pi_controller.hpp"
@@ -26,6 +28,7 @@
 #include "mobarm/core/error.hpp"
 #include "mobarm/kinematics/arm.hpp"
 #include "mobarm/kinematics/diff_drive.hpp"
+#include "mobarm/robot/command.hpp"
 #include "mobarm/robot/parameters.hpp"
 #include "mobarm/robot/robot_plant.hpp"
 #include "mobarm/robot/scenario.hpp"
@@ -107,6 +110,10 @@ class RobotController {
     select_setpoint();
     wheel_reference_ = {};
     inputs_ = Inputs{};
+    task_angles_ = home_;
+    task_point_.fill(std::numeric_limits<Scalar>::quiet_NaN());  // never equal: the first task point is solved
+    task_reachable_ = true;
+    faults_ = 0;
   }
 
   /// The discrete logic of one tick from the measurements; returns the mode in force.
@@ -157,15 +164,49 @@ class RobotController {
   /// One fixed-step tick: update(m), then the laws, their integrators advanced by one sample.
   const Inputs& step(const Measurements& m) noexcept {
     update(m);
-    const auto reference = wheel_reference(m.pose);
-    wheel_reference_ = reference;
-    inputs_.voltage_right = wheel_pi_[0].step(reference.right - m.wheel_speed_right);
-    inputs_.voltage_left = wheel_pi_[1].step(reference.left - m.wheel_speed_left);
-    for (int j = 0; j < kServos; ++j)
-      inputs_.servo_command[j] =
-          outer_loop_ ? servo_pi_[j].step(joint_reference_[j] - m.joint_angle[j]) : joint_reference_[j];
+    wheel_reference_ = wheel_reference(m.pose);
+    return track(m);
+  }
+
+  /// One fixed-step tick driven by `c` at its level (command.hpp); kScenario is step(m).  The
+  /// supervisor and the base controller do not run at the other levels.
+  const Inputs& step(const Measurements& m, const Command<Scalar>& c) noexcept {
+    switch (c.level) {
+      case CommandLevel::kScenario: return step(m);
+      case CommandLevel::kPlantInputs:
+        inputs_.voltage_right = c.wheel_voltage[0];
+        inputs_.voltage_left = c.wheel_voltage[1];
+        inputs_.servo_command = c.servo_command;
+        return inputs_;
+      case CommandLevel::kSetpoints:
+        wheel_reference_ = {c.wheel_reference[0], c.wheel_reference[1]};
+        joint_reference_ = c.joint_reference;
+        return track(m);
+      case CommandLevel::kTask:
+        wheel_reference_ = kinematics::limit_wheel_speeds(
+                               drive_.wheel_speeds(kinematics::BodyTwist<Scalar>{c.twist[0], c.twist[1]}),
+                               wheel_speed_limit_)
+                               .speeds;
+        // IK only when the point moves (half a dozen transcendental calls).
+        if (c.tool_point != task_point_) {
+          task_point_ = c.tool_point;
+          auto q = arm_.inverse(Eigen::Matrix<Scalar, 3, 1>(c.tool_point[0], c.tool_point[1], c.tool_point[2]));
+          if (q) {
+            task_angles_ = q.value();
+            task_reachable_ = true;
+          } else {
+            task_reachable_ = false;
+          }
+        }
+        if (!task_reachable_) faults_ |= kFaultCommandUnreachable;
+        joint_reference_ = {task_angles_.theta1, task_angles_.theta2, task_angles_.theta3, c.gripper[0]};
+        return track(m);
+    }
     return inputs_;
   }
+
+  /// Faults raised by commands (kFaultCommandUnreachable); cleared by reset().
+  [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
 
   /// The integrator states (the order of Integrals).
   [[nodiscard]] Integrals integrals() const noexcept {
@@ -179,8 +220,13 @@ class RobotController {
     return {home_.theta1, home_.theta2, home_.theta3, gripper_home_};
   }
   [[nodiscard]] const Joints& joint_reference() const noexcept { return joint_reference_; }
-  /// theta3_0 of the setpoint in force.
-  [[nodiscard]] Scalar elbow_reference() const noexcept { return setpoint().theta3_0; }
+  /// theta3_0 of the setpoint in force (of the scenario's or the task level's; NaN at the
+  /// plant-input and setpoint levels, where the elbow joint angle is not set).
+  [[nodiscard]] Scalar elbow_reference(CommandLevel level = CommandLevel::kScenario) const noexcept {
+    if (level == CommandLevel::kTask) return task_angles_.theta3_0;
+    if (level != CommandLevel::kScenario) return std::numeric_limits<Scalar>::quiet_NaN();
+    return setpoint().theta3_0;
+  }
   /// The references of the last step() (not of evaluate()).
   [[nodiscard]] const kinematics::WheelSpeeds<Scalar>& last_wheel_reference() const noexcept {
     return wheel_reference_;
@@ -219,6 +265,16 @@ class RobotController {
         gripper_home_(Scalar(s.robot.gripper_home_rad)),
         target_count_(s.arm_targets.size()) {}
 
+  /// The wheel and joint PI laws on the references in force, integrators advanced by one sample.
+  const Inputs& track(const Measurements& m) noexcept {
+    inputs_.voltage_right = wheel_pi_[0].step(wheel_reference_.right - m.wheel_speed_right);
+    inputs_.voltage_left = wheel_pi_[1].step(wheel_reference_.left - m.wheel_speed_left);
+    for (int j = 0; j < kServos; ++j)
+      inputs_.servo_command[j] =
+          outer_loop_ ? servo_pi_[j].step(joint_reference_[j] - m.joint_angle[j]) : joint_reference_[j];
+    return inputs_;
+  }
+
   /// Home until the switch; then the target in progress (the last one once done).
   [[nodiscard]] const Angles& setpoint() const noexcept {
     if (!supervisor_.latched() || target_count_ == 0) return home_;
@@ -250,6 +306,11 @@ class RobotController {
   Joints joint_reference_{};
   kinematics::WheelSpeeds<Scalar> wheel_reference_{};
   Inputs inputs_{};
+  // The task level's IK, solved when its point moves.
+  std::array<Scalar, 3> task_point_{};
+  Angles task_angles_{};
+  bool task_reachable_ = true;
+  std::uint32_t faults_ = 0;
 };
 
 }  // namespace mobarm::robot

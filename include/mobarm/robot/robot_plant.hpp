@@ -35,6 +35,7 @@ enum Fault : std::uint32_t {
   kFaultToolPointUnavailable = 1u << 1,  ///< the four-bar could not be assembled at the measured angles
   kFaultNonFiniteState = 1u << 2,   ///< a state left the finite range (or was reset to one); outputs are frozen
   kFaultIntegratorFailed = 1u << 3,  ///< the reference integrator failed (verification plants); outputs are frozen
+  kFaultCommandUnreachable = 1u << 4,  ///< a task-level tool point was outside the workspace; the last reachable one is held
 };
 
 /// What a servo realisation offers the plant: a noexcept step of the command, the measured angle,

@@ -1,0 +1,74 @@
+#pragma once
+// What drives the robot, chosen per run: the scenario's own loop, or a user's controller at one of
+// three levels (the rest of the loop stays the core's):
+//
+//   scenario      waypoint base controller, supervisor and arm targets of the scenario (the paper)
+//   plant_inputs  wheel voltages [V] and servo commands: no controller of the core runs
+//   setpoints     wheel-speed references [rad/s] and joint (servo) angle references [rad]: the
+//                 core's wheel and joint PI loops track them
+//   task          base twist (v [m/s], omega [rad/s]) through eq. 5 and the curvature-keeping
+//                 limiter, and a tool point in the arm frame [m] through the IK (plus the gripper
+//                 angle [rad]); an unreachable point holds the last reachable one and raises
+//                 kFaultCommandUnreachable
+//
+// The fields are declared once here (command_fields): the Python views and the Gymnasium action
+// scaling are derived from this list.
+#include <array>
+#include <cstddef>
+#include <cstdint>
+#include <optional>
+#include <string_view>
+
+#include "mobarm/robot/robot_plant.hpp"
+
+namespace mobarm::robot {
+
+enum class CommandLevel : std::uint8_t { kScenario, kPlantInputs, kSetpoints, kTask };
+
+inline constexpr std::array<std::string_view, 4> kCommandLevelNames{"scenario", "plant_inputs", "setpoints", "task"};
+
+[[nodiscard]] constexpr std::string_view command_level_name(CommandLevel level) noexcept {
+  return kCommandLevelNames[static_cast<std::size_t>(level)];
+}
+[[nodiscard]] constexpr std::optional<CommandLevel> command_level_by_name(std::string_view name) noexcept {
+  for (std::size_t i = 0; i < kCommandLevelNames.size(); ++i)
+    if (kCommandLevelNames[i] == name) return static_cast<CommandLevel>(i);
+  return std::nullopt;
+}
+
+/// The values of every level; only those of `level` are read.
+template <typename Scalar>
+struct Command {
+  CommandLevel level = CommandLevel::kScenario;
+  std::array<Scalar, 2> wheel_voltage{};           ///< plant_inputs: right, left [V]
+  std::array<Scalar, kServos> servo_command{};     ///< plant_inputs: theta1, theta2, theta3, gripper
+  std::array<Scalar, 2> wheel_reference{};         ///< setpoints: right, left [rad/s]
+  std::array<Scalar, kServos> joint_reference{};   ///< setpoints: servo angles [rad]
+  std::array<Scalar, 2> twist{};                   ///< task: v [m/s], omega [rad/s]
+  std::array<Scalar, 3> tool_point{};              ///< task: x, y, z in the arm frame [m]
+  std::array<Scalar, 1> gripper{};                 ///< task: gripper angle [rad]
+};
+
+template <typename Scalar, std::size_t N>
+struct CommandField {
+  std::string_view name;
+  std::string_view unit;
+  CommandLevel level;
+  std::array<Scalar, N> Command<Scalar>::*member;
+  static constexpr std::size_t width = N;
+};
+
+/// Calls f(field) for each command field, in declaration order.
+template <typename Scalar, class F>
+constexpr void for_each_command_field(F&& f) {
+  using C = Command<Scalar>;
+  f(CommandField<Scalar, 2>{"wheel_voltage", "V", CommandLevel::kPlantInputs, &C::wheel_voltage});
+  f(CommandField<Scalar, kServos>{"servo_command", "servo input", CommandLevel::kPlantInputs, &C::servo_command});
+  f(CommandField<Scalar, 2>{"wheel_reference", "rad/s", CommandLevel::kSetpoints, &C::wheel_reference});
+  f(CommandField<Scalar, kServos>{"joint_reference", "rad", CommandLevel::kSetpoints, &C::joint_reference});
+  f(CommandField<Scalar, 2>{"twist", "m/s, rad/s", CommandLevel::kTask, &C::twist});
+  f(CommandField<Scalar, 3>{"tool_point", "m", CommandLevel::kTask, &C::tool_point});
+  f(CommandField<Scalar, 1>{"gripper", "rad", CommandLevel::kTask, &C::gripper});
+}
+
+}  // namespace mobarm::robot
