@@ -8,6 +8,7 @@ pybind11_add_module(_core MODULE WITH_SOABI
   control.cpp
   robot.cpp
   verify.cpp
+  tasks.cpp
   probes.cpp)
 target_link_libraries(_core PRIVATE mobarm::mobarm mobarm::host mobarm::verify mobarm_warnings)
 # The version comes from project(); scikit-build-core passes the same one as SKBUILD_PROJECT_VERSION.

@@ -27,5 +27,6 @@ PYBIND11_MODULE(_core, m) {
   mobarm::bindings::bind_control(m);
   mobarm::bindings::bind_robot(m);
   mobarm::bindings::bind_verify(m);
+  mobarm::bindings::bind_tasks(m);
   mobarm::bindings::bind_probes(m);
 }

@@ -12,6 +12,7 @@
 #include "mobarm/host/run_summary.hpp"
 #include "mobarm/host/scenario_file.hpp"
 #include "mobarm/host/signal_table.hpp"
+#include "mobarm/robot/command.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/robot_plant.hpp"
 #include "mobarm/robot/scenario.hpp"
@@ -168,9 +169,21 @@ struct PyRobot {
 struct PyPlant {
   Plant plant;
   BusyFlag busy;
+  robot::PlantInputs<double> inputs;  // what step() without arguments applies (the `inputs` view)
   explicit PyPlant(Plant&& p) : plant(std::move(p)) {}
   BusyFlag::Hold hold() { return {busy, "RobotPlant"}; }
 };
+
+// The zero-copy views below read these structs as arrays of doubles.
+static_assert(sizeof(robot::PlantInputs<double>) == 6 * sizeof(double));
+static_assert(sizeof(robot::PlantOutputs<double>) == 14 * sizeof(double));
+
+/// A writable or read-only float64 view of `n` doubles at `data`, kept alive by `owner`.
+py::array double_view(const py::object& owner, const double* data, py::ssize_t n, bool writable) {
+  py::array a(py::dtype::of<double>(), {n}, {py::ssize_t(sizeof(double))}, data, owner);
+  if (!writable) py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  return a;
+}
 
 /// Ticks between two looks at Ctrl-C while the GIL is released (about 10 ms of simulation work).
 constexpr std::int64_t kTicksPerSignalCheck = 1 << 17;
@@ -309,6 +322,57 @@ void bind_robot(py::module_& m) {
           "One tick. Read the tick's record from `last` (a view, valid until the next step); step()\n"
           "itself returns nothing so that a Python loop pays only for the call.")
       .def(
+          "step",
+          [](PyRobot& r, const py::object& n_arg) {
+            const std::int64_t n = count_arg("n", n_arg, 0, std::numeric_limits<std::int64_t>::max());
+            const auto hold = r.hold();
+            Interruption interruption;
+            bool interrupted = false;
+            {
+              py::gil_scoped_release release;
+              for (std::int64_t done = 0; done < n;) {
+                const std::int64_t chunk = std::min<std::int64_t>(n - done, kTicksPerSignalCheck);
+                r.robot.step(chunk);
+                done += chunk;
+                if (done < n && interruption.poll()) {
+                  interrupted = true;
+                  break;
+                }
+              }
+            }
+            if (interrupted) interruption.raise("step");
+          },
+          py::arg("n"), "n ticks in C++ (the GIL released; Ctrl-C stops it).")
+      .def_property(
+          "command_level",
+          [](PyRobot& r) { return std::string(robot::command_level_name(r.robot.command().level)); },
+          [](PyRobot& r, const std::string& name) {
+            const auto level = robot::command_level_by_name(name);
+            if (!level)
+              throw BadArgument("command_level = '" + name +
+                                "': expected 'scenario', 'plant_inputs', 'setpoints' or 'task'");
+            const auto hold = r.hold();
+            r.robot.command().level = *level;
+          },
+          "What drives the robot: 'scenario' (its own loop, default), 'plant_inputs', 'setpoints' or\n"
+          "'task'; the values of the level are the writable views in `command`.")
+      .def_property_readonly(
+          "command",
+          [](py::object self) {
+            // Made per access (not cached in the object: the views own a reference to it).
+            auto& c = self.cast<PyRobot&>().robot.command();
+            py::dict views;
+            robot::for_each_command_field<double>([&](const auto& f) {
+              views[py::str(std::string(f.name))] = double_view(self, (c.*(f.member)).data(), py::ssize_t(f.width), true);
+            });
+            return py::module_::import("types").attr("SimpleNamespace")(**views);
+          },
+          "Writable float64 views on the C++ command (robot/command.hpp): wheel_voltage (2) and\n"
+          "servo_command (4) for 'plant_inputs'; wheel_reference (2) and joint_reference (4) for\n"
+          "'setpoints'; twist (v, omega), tool_point (3, arm frame) and gripper (1) for 'task'.\n"
+          "Keep the namespace (cmd = robot.command), write into its views (cmd.twist[:] = v, w) and call\n"
+          "step(): no conversion per call.")
+      .def(
           "reset",
           [](PyRobot& r) {
             const auto hold = r.hold();
@@ -382,6 +446,15 @@ void bind_robot(py::module_& m) {
              return std::make_unique<PyPlant>(unwrap(Plant::create(Manipulator::plant_parameters(scenario_arg(scenario)))));
            }),
            py::arg("scenario") = "paper")
+      .def(
+          "step",
+          [](PyPlant& self) {
+            const auto hold = self.hold();
+            return self.plant.step(self.inputs);
+          },
+          "One step with the values in the `inputs` view; returns the fault bits raised. The fast path\n"
+          "for a Python controller: write plant.inputs[:] = u (or single entries), step(), read\n"
+          "plant.outputs.")
       .def(
           "step",
           [](PyPlant& self, const Eigen::Vector2d& voltages, const Eigen::Vector4d& servo_commands) {
@@ -460,6 +533,22 @@ void bind_robot(py::module_& m) {
           "and servo_commands (N, 4) is applied at step k; returns the outputs after each step as\n"
           "wheel_speeds (N, 2), joint_angles (N, 4), pose (N, 4: x, y, theta, heading) and faults (N,).\n"
           "Runs in C++ with the GIL released; Ctrl-C or setting `cancel` stops it.")
+      .def_property_readonly(
+          "inputs",
+          [](py::object self) {
+            auto& p = self.cast<PyPlant&>();
+            return double_view(self, &p.inputs.voltage_right, 6, true);
+          },
+          "Writable float64 view (6,) of what step() applies: voltage right, left [V], four servo commands.")
+      .def_property_readonly(
+          "outputs",
+          [](py::object self) {
+            auto& p = self.cast<PyPlant&>();
+            return double_view(self, &p.plant.outputs().wheel_speed_right, 14, false);
+          },
+          "Read-only float64 view (14,) of the measurements, updated in place by every step: wheel speed\n"
+          "right, left [rad/s], wheel angle right, left [rad], four servo angles [rad], x, y [m], theta,\n"
+          "heading [rad], v [m/s], omega [rad/s].")
       .def_property_readonly("wheel_speeds",
                              [](PyPlant& self) {
                                const auto hold = self.hold();
@@ -499,6 +588,7 @@ void bind_robot(py::module_& m) {
   m.attr("FAULT_TOOL_POINT_UNAVAILABLE") = static_cast<unsigned>(robot::kFaultToolPointUnavailable);
   m.attr("FAULT_NON_FINITE_STATE") = static_cast<unsigned>(robot::kFaultNonFiniteState);
   m.attr("FAULT_INTEGRATOR_FAILED") = static_cast<unsigned>(robot::kFaultIntegratorFailed);
+  m.attr("FAULT_COMMAND_UNREACHABLE") = static_cast<unsigned>(robot::kFaultCommandUnreachable);
 }
 
 }  // namespace mobarm::bindings

@@ -140,6 +140,8 @@ class BaseController {
   /// Index of the waypoint being steered to (1 .. count - 1).
   [[nodiscard]] std::size_t waypoint_index() const noexcept { return index_; }
   [[nodiscard]] Scalar final_accept_radius() const noexcept { return accept_final_; }
+  /// Waypoint `i` (x, y) [m].
+  [[nodiscard]] std::array<Scalar, 2> waypoint(std::size_t i) const noexcept { return {goals_x_[i], goals_y_[i]}; }
 
  private:
   BaseController(const BaseControllerParameters& p, const WaypointList& w) noexcept

@@ -1,0 +1,165 @@
+// Learning tasks (host/tasks.hpp): the batch that mobarm.gym's single and vector environments step.
+#include <cmath>
+#include <string>
+
+#include "common.hpp"
+#include "mobarm/host/tasks.hpp"
+
+namespace mobarm::bindings {
+namespace {
+
+using host::TaskBatch;
+using host::TaskEnv;
+
+struct PyBatch {
+  TaskBatch batch;
+  BusyFlag busy;
+  explicit PyBatch(TaskBatch&& b) : batch(std::move(b)) {}
+  BusyFlag::Hold hold() { return {busy, "TaskBatch"}; }
+};
+
+template <class T>
+py::array view(const py::object& owner, std::vector<T>& v, std::vector<py::ssize_t> shape, const py::dtype& dtype) {
+  py::array a(dtype, shape, v.data(), owner);
+  py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+  return a;
+}
+
+std::size_t env_index(const PyBatch& b, const py::object& i) {
+  return static_cast<std::size_t>(count_arg("env", i, 0, static_cast<std::int64_t>(b.batch.size()) - 1));
+}
+
+}  // namespace
+
+void bind_tasks(py::module_& m) {
+  m.attr("TASK_NAMES") = py::make_tuple("reach", "goto", "paper");
+  m.attr("COMMAND_LEVELS") = py::make_tuple("scenario", "plant_inputs", "setpoints", "task");
+  m.attr("ACTION_SIZE") = TaskEnv::kActionSize;
+  py::class_<PyBatch>(m, "TaskBatch",
+                      "N task environments stepped in one call in C++ (the GIL released, split over threads),\n"
+                      "next-step autoreset; what mobarm.gym wraps. See host/tasks.hpp for tasks, actions and\n"
+                      "rewards.")
+      .def(py::init([](const py::object& scenario, const std::string& task, const std::string& command_level,
+                       const py::object& num_envs, const py::object& control_ticks, const py::object& max_steps,
+                       const py::object& max_voltage_v, const py::object& max_wheel_speed_rad_s,
+                       const py::object& max_speed_m_s, const py::object& max_turn_rad_s,
+                       const py::object& gripper_max_rad, const py::object& goal_radius_m, bool autoreset) {
+             host::TaskOptions o;
+             const auto t = host::task_by_name(task);
+             if (!t) throw BadArgument("task = '" + task + "': expected 'reach', 'goto' or 'paper'");
+             o.task = *t;
+             const auto level = robot::command_level_by_name(command_level);
+             if (!level || *level == robot::CommandLevel::kScenario)
+               throw BadArgument("command_level = '" + command_level +
+                                 "': expected 'plant_inputs', 'setpoints' or 'task'");
+             o.level = *level;
+             o.control_ticks = count_arg("control_ticks", control_ticks, 1, std::int64_t{1} << 40);
+             o.max_steps = count_arg("max_steps", max_steps, 0, std::int64_t{1} << 40);
+             o.max_voltage_v = real_arg("max_voltage_v", max_voltage_v);
+             o.max_wheel_speed_rad_s = real_arg("max_wheel_speed_rad_s", max_wheel_speed_rad_s);
+             o.max_speed_m_s = real_arg("max_speed_m_s", max_speed_m_s);
+             o.max_turn_rad_s = real_arg("max_turn_rad_s", max_turn_rad_s);
+             o.gripper_max_rad = real_arg("gripper_max_rad", gripper_max_rad);
+             o.goal_radius_m = real_arg("goal_radius_m", goal_radius_m);
+             const auto n = static_cast<std::size_t>(count_arg("num_envs", num_envs, 1, std::int64_t{1} << 20));
+             return std::make_unique<PyBatch>(unwrap(TaskBatch::create(scenario_arg(scenario), o, n, autoreset)));
+           }),
+           py::arg("scenario") = "paper", py::kw_only(), py::arg("task") = "reach",
+           py::arg("command_level") = "setpoints", py::arg("num_envs") = 1, py::arg("control_ticks") = 200,
+           py::arg("max_steps") = 0, py::arg("max_voltage_v") = 12.0, py::arg("max_wheel_speed_rad_s") = 30.0,
+           py::arg("max_speed_m_s") = 0.4, py::arg("max_turn_rad_s") = 1.5,
+           py::arg("gripper_max_rad") = 1.5707963267948966, py::arg("goal_radius_m") = 2.0,
+           py::arg("autoreset") = true)
+      .def_property_readonly("num_envs", [](const PyBatch& b) { return b.batch.size(); })
+      .def_property_readonly("observation_size", [](const PyBatch& b) { return b.batch.observation_size(); })
+      .def_property_readonly("observation_bounds",
+                             [](const PyBatch& b) {
+                               const auto n = b.batch.observation_size();
+                               py::array_t<float> low{static_cast<py::ssize_t>(n)}, high{static_cast<py::ssize_t>(n)};
+                               b.batch.env(0).observation_bounds(low.mutable_data(), high.mutable_data());
+                               return py::make_tuple(low, high);
+                             })
+      .def_property_readonly("max_steps", [](const PyBatch& b) { return b.batch.env(0).max_steps(); })
+      .def_property_readonly("control_period_s", [](const PyBatch& b) { return b.batch.env(0).control_period_s(); })
+      .def(
+          "seed",
+          [](PyBatch& b, const py::object& i, const py::object& seed) {
+            const auto env = env_index(b, i);
+            const auto value = count_arg("seed", seed, 0, std::numeric_limits<std::int64_t>::max());
+            const auto hold = b.hold();
+            b.batch.seed(env, static_cast<std::uint64_t>(value));
+          },
+          py::arg("env"), py::arg("seed"), "Seeds environment `env`'s generator (0 <= seed < 2**63).")
+      .def(
+          "reset",
+          [](PyBatch& b, const py::object& i) {
+            const auto env = env_index(b, i);
+            const auto hold = b.hold();
+            b.batch.reset(env);
+          },
+          py::arg("env"), "A new episode in environment `env`; its observation row is updated.")
+      .def(
+          "step",
+          [](PyBatch& b, const py::object& actions, const py::object& threads) {
+            const auto a = rows_of(actions, "actions (num_envs, 6)", TaskEnv::kActionSize);
+            const auto n = static_cast<py::ssize_t>(b.batch.size());
+            if (a.shape(0) != n)
+              throw ParameterError(Error{ErrorCode::kWrongSize, "actions rows (num_envs)", double(a.shape(0)), double(n)});
+            const double* p = a.data();
+            for (py::ssize_t k = 0; k < n * py::ssize_t(TaskEnv::kActionSize); ++k)
+              if (!(p[k] >= -1.0 && p[k] <= 1.0))  // NaN fails too
+                throw BadArgument("actions[" + std::to_string(k / TaskEnv::kActionSize) + ", " +
+                                  std::to_string(k % TaskEnv::kActionSize) + "] = " + shown(py::float_(p[k])) +
+                                  ": must lie in [-1, 1]");
+            const auto count = static_cast<unsigned>(count_arg("threads", threads, 0, 4096));
+            const auto hold = b.hold();
+            py::gil_scoped_release release;
+            b.batch.step(p, count);
+          },
+          py::arg("actions"), py::arg("threads") = 0,
+          "Steps every environment with its row of actions in [-1, 1] (checked: NaN, a wrong shape or a\n"
+          "value outside the range raise ParameterError naming the entry), on `threads` threads\n"
+          "(0: one per core). Observations, rewards and flags are updated in place.")
+      .def_property_readonly("observations",
+                             [](py::object self) {
+                               auto& b = self.cast<PyBatch&>().batch;
+                               return view(self, b.observations(),
+                                           {py::ssize_t(b.size()), py::ssize_t(b.observation_size())},
+                                           py::dtype::of<float>());
+                             })
+      .def_property_readonly("rewards",
+                             [](py::object self) {
+                               auto& b = self.cast<PyBatch&>().batch;
+                               return view(self, b.rewards(), {py::ssize_t(b.size())}, py::dtype::of<double>());
+                             })
+      .def_property_readonly("terminated",
+                             [](py::object self) {
+                               auto& b = self.cast<PyBatch&>().batch;
+                               return view(self, b.terminated(), {py::ssize_t(b.size())}, py::dtype("bool"));
+                             })
+      .def_property_readonly("truncated",
+                             [](py::object self) {
+                               auto& b = self.cast<PyBatch&>().batch;
+                               return view(self, b.truncated(), {py::ssize_t(b.size())}, py::dtype("bool"));
+                             })
+      .def(
+          "state",
+          [](PyBatch& b, const py::object& i) {
+            const auto& env = b.batch.env(env_index(b, i));
+            const auto& r = env.robot().last();
+            py::dict d;
+            d["pose"] = r.pose;
+            d["joint_angle"] = r.joint_angle;
+            d["tool_arm"] = r.tool_arm;
+            d["tool_world"] = r.tool_world;
+            d["elbow"] = r.elbow[1];
+            d["goal"] = env.goal();
+            d["steps"] = env.steps();
+            d["time_s"] = r.time;
+            d["faults"] = r.faults;
+            return d;
+          },
+          py::arg("env"), "The robot's state in environment `env` (for rendering and inspection).");
+}
+
+}  // namespace mobarm::bindings
