@@ -43,7 +43,8 @@ void bind_tasks(py::module_& m) {
                        const py::object& num_envs, const py::object& control_ticks, const py::object& max_steps,
                        const py::object& max_voltage_v, const py::object& max_wheel_speed_rad_s,
                        const py::object& max_speed_m_s, const py::object& max_turn_rad_s,
-                       const py::object& gripper_max_rad, const py::object& goal_radius_m, bool autoreset) {
+                       const py::object& gripper_max_rad, const py::object& goal_radius_m,
+                       const py::object& tool_range_m, bool autoreset) {
              host::TaskOptions o;
              const auto t = host::task_by_name(task);
              if (!t) throw BadArgument("task = '" + task + "': expected 'reach', 'goto' or 'paper'");
@@ -61,6 +62,7 @@ void bind_tasks(py::module_& m) {
              o.max_turn_rad_s = real_arg("max_turn_rad_s", max_turn_rad_s);
              o.gripper_max_rad = real_arg("gripper_max_rad", gripper_max_rad);
              o.goal_radius_m = real_arg("goal_radius_m", goal_radius_m);
+             o.tool_range_m = real_arg("tool_range_m", tool_range_m);
              const auto n = static_cast<std::size_t>(count_arg("num_envs", num_envs, 1, std::int64_t{1} << 20));
              return std::make_unique<PyBatch>(unwrap(TaskBatch::create(scenario_arg(scenario), o, n, autoreset)));
            }),
@@ -69,7 +71,7 @@ void bind_tasks(py::module_& m) {
            py::arg("max_steps") = 0, py::arg("max_voltage_v") = 12.0, py::arg("max_wheel_speed_rad_s") = 30.0,
            py::arg("max_speed_m_s") = 0.4, py::arg("max_turn_rad_s") = 1.5,
            py::arg("gripper_max_rad") = 1.5707963267948966, py::arg("goal_radius_m") = 2.0,
-           py::arg("autoreset") = true)
+           py::arg("tool_range_m") = 0.1, py::arg("autoreset") = true)
       .def_property_readonly("num_envs", [](const PyBatch& b) { return b.batch.size(); })
       .def_property_readonly("observation_size", [](const PyBatch& b) { return b.batch.observation_size(); })
       .def_property_readonly("observation_bounds",

@@ -120,6 +120,8 @@ class MobarmEnv(gymnasium.Env):
         self._renderer = _Renderer()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        if seed is not None:
+            seed = _seed_value(seed)
         super().reset(seed=seed)
         if options and "scenario" in options:  # new scenario fields: the batch is rebuilt
             task, scenario, level, period, extra = self._args
@@ -128,7 +130,7 @@ class MobarmEnv(gymnasium.Env):
             self._core = _batch(task, base, level, period, 1, False, extra)
             self._seeded = False
         if seed is not None:
-            self._core.seed(0, _seed_value(seed))
+            self._core.seed(0, seed)
         elif not self._seeded:
             self._core.seed(0, int(self.np_random.integers(_SEED_LIMIT)))
         self._seeded = True
@@ -183,7 +185,7 @@ class MobarmVectorEnv(VectorEnv):
         self._seeded = False
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
-        super().reset(seed=seed)
+        super().reset(seed=seed if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None)
         n = self.num_envs
         seeds: list[int | None]
         if seed is None:

@@ -9,8 +9,8 @@
 //   plant_inputs  wheel voltages (x max_voltage_v), then the four servos' angles over their range
 //                 (sent as the steady servo command of that angle)
 //   setpoints     wheel-speed references (x max_wheel_speed_rad_s), then the four joint angles
-//   task          v (x max_speed_m_s), omega (x max_turn_rad_s), the tool point over the arm's
-//                 reach box, the gripper angle
+//   task          v (x max_speed_m_s), omega (x max_turn_rad_s), the tool point as an offset from
+//                 the arm's home point (x tool_range_m; 0 holds the arm at home), the gripper angle
 // held for control_ticks ticks (the action repeat).  Observations are float32: what the robot
 // measures (servo angles behind their dead time, wheel speeds, the pose) and the goal.  Rewards are
 // time integrals over the control period, so that they do not depend on it: reach -∫ distance
@@ -57,6 +57,7 @@ struct TaskOptions {
   double max_turn_rad_s = 1.5;          ///< task: |omega| at action 1
   double gripper_max_rad = std::numbers::pi / 2;  ///< the gripper's range is [0, gripper_max_rad]
   double goal_radius_m = 2.0;           ///< goto: goals within this distance of the start
+  double tool_range_m = 0.1;            ///< task: |tool point - home point| per axis at action 1
 
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
@@ -65,7 +66,8 @@ struct TaskOptions {
         .positive("max_speed_m_s", max_speed_m_s)
         .positive("max_turn_rad_s", max_turn_rad_s)
         .positive("gripper_max_rad", gripper_max_rad)
-        .positive("goal_radius_m", goal_radius_m);
+        .positive("goal_radius_m", goal_radius_m)
+        .positive("tool_range_m", tool_range_m);
     if (level == robot::CommandLevel::kScenario)
       checks.fail(Error{ErrorCode::kOutOfRange, "level (scenario drives itself; choose plant_inputs, setpoints or task)",
                         0.0, 1.0, 3.0});
@@ -179,9 +181,7 @@ class TaskEnv {
     c.servo_command = {robot_.plant().servo_command_for(0, home[0]), robot_.plant().servo_command_for(1, home[1]),
                        robot_.plant().servo_command_for(2, home[2]), robot_.plant().servo_command_for(3, home[3])};
     c.joint_reference = home;
-    const auto& h = robot_.controller().home();
-    const auto tool = robot_.controller().arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
-    c.tool_point = {tool.x(), tool.y(), tool.z()};
+    c.tool_point = home_tool_;
     c.gripper = {home[3]};
     if (options_.task == Task::kReach) goal_ = sample_reachable();
     if (options_.task == Task::kGoTo) {
@@ -223,8 +223,8 @@ class TaskEnv {
   [[nodiscard]] const std::array<double, 3>& goal() const noexcept { return goal_; }
   [[nodiscard]] std::int64_t steps() const noexcept { return steps_; }
   [[nodiscard]] const TaskOptions& options() const noexcept { return options_; }
-  /// The tool box the task level maps its action onto: half-width and centre [m].
-  [[nodiscard]] double reach_m() const noexcept { return reach_; }
+  /// The arm's home tool point in the arm frame [m] (the task level's zero action).
+  [[nodiscard]] const std::array<double, 3>& home_tool() const noexcept { return home_tool_; }
 
  private:
   TaskEnv(const robot::Scenario& s, const TaskOptions& o, Robot&& r, const control::BaseController<double>& base)
@@ -236,7 +236,9 @@ class TaskEnv {
     }
     servo_lo_[3] = 0.0;
     servo_hi_[3] = o.gripper_max_rad;
-    reach_ = a.l1 + a.l2 + a.l3 + a.l5;
+    const auto& h = robot_.controller().home();
+    const auto tool = robot_.controller().arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
+    home_tool_ = {tool.x(), tool.y(), tool.z()};
     const double period = double(o.control_ticks) * s.robot.plant.dt;
     const double seconds = o.task == Task::kReach ? 2.0 : o.task == Task::kGoTo ? 10.0 : s.duration_s;
     max_steps_ = o.max_steps > 0 ? o.max_steps : std::max<std::int64_t>(1, std::llround(seconds / period));
@@ -258,7 +260,7 @@ class TaskEnv {
         break;
       case robot::CommandLevel::kTask:
         c.twist = {a[0] * options_.max_speed_m_s, a[1] * options_.max_turn_rad_s};
-        c.tool_point = {a[2] * reach_, a[3] * reach_, a[4] * reach_};
+        for (int i = 0; i < 3; ++i) c.tool_point[i] = home_tool_[i] + a[2 + i] * options_.tool_range_m;
         c.gripper = {scaled(a[5], servo_lo_[3], servo_hi_[3])};
         break;
       case robot::CommandLevel::kScenario: break;
@@ -375,7 +377,7 @@ class TaskEnv {
   StaticVector<robot::ArmTarget, robot::kMaxArmTargets> scenario_targets_;
   Random random_;
   std::array<double, robot::kServos> servo_lo_{}, servo_hi_{};
-  double reach_ = 0.0;
+  std::array<double, 3> home_tool_{};
   std::int64_t max_steps_ = 1;
   std::int64_t steps_ = 0;
   std::size_t target_index_ = 0;
