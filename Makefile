@@ -13,7 +13,7 @@ PRESET := release
 VENV := .venv
 PY := $(VENV)/bin/python
 DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow
-TEST_PY := $(DEMO_PY) pytest scipy control hypothesis
+TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium
 
 .PHONY: demo test bench demo-deps test-deps build-demo build python-demo python firmware clean
 

@@ -140,6 +140,35 @@ def main() -> None:
     log("RobotPlant.step(voltages, commands) from a Python loop (ns)", t_plant, "ns",
         statistics.median(t_plant) / statistics.median(t_noop), "bare call")
 
+    # The per-step fast path (issue target: a step from a Python loop costs at most the C++ step
+    # plus 1.3 bare calls). The C++ step is timed in this process; the stepper is set as a
+    # controller sets it: six numbers per call for the plant, the command view for the robot.
+    fast_plant = plant.stepper()
+    fast_robot = mobarm.MobileManipulator("paper").stepper()
+
+    def plant_fast():
+        for _ in range(n):
+            fast_plant(1.0, 0.8, 1500.0, 1500.0, 1500.0, 1500.0)
+
+    def robot_fast():
+        for _ in range(n):
+            fast_robot()
+
+    cpp_plant_step = [t / STEPS * 1e9 for t in (_core._time_plant_run("paper", STEPS) for _ in range(5))]
+    cpp_robot_step = [t / STEPS * 1e9 for t in (_core._time_core_run("paper") for _ in range(5))]
+    t_noop2 = [t / n * 1e9 for t in timed(noops, 5)]
+    t_plant_fast = [t / n * 1e9 for t in timed(plant_fast, 5)]
+    t_robot_fast = [t / n * 1e9 for t in timed(robot_fast, 5)]
+    bare = statistics.median(t_noop2)
+    log("C++ RobotPlant step (ns)", cpp_plant_step, "ns")
+    log("RobotPlant.stepper()(6 numbers) from a Python loop (ns)", t_plant_fast, "ns",
+        (statistics.median(t_plant_fast) - statistics.median(cpp_plant_step)) / bare, "bare calls above the C++ step")
+    log("C++ MobileManipulator step (ns)", cpp_robot_step, "ns")
+    log("MobileManipulator.stepper()() from a Python loop (ns)", t_robot_fast, "ns",
+        (statistics.median(t_robot_fast) - statistics.median(cpp_robot_step)) / bare, "bare calls above the C++ step")
+
+    vector_envs()
+
     # W with the peers, checked against mobarm's outputs first.
     ref = w_scipy(STEPS)
     err = max(np.max(np.abs(ref["wheel"] - ours["wheel_speeds"])) / np.max(np.abs(ref["wheel"])),
@@ -174,6 +203,46 @@ def main() -> None:
     log("batch of 4 runs, serial (s)", serial, "s")
     log(f"batch of 4 runs, run_batch on {os.cpu_count()} cores (s)", parallel, "s",
         statistics.median(serial) / statistics.median(parallel), "speed-up over serial")
+
+
+def vector_envs() -> None:
+    """N = 64 robots on the reach task at a 20 ms control period: the native vector environment
+    against Gymnasium's SyncVectorEnv over the single environment, one thread against two, and the
+    wrapper against stepping the C++ batch directly."""
+    import gymnasium as gym
+
+    import mobarm.gym
+
+    envs, steps = 64, 50
+    actions = np.random.default_rng(0).uniform(-1, 1, (envs, 6))
+
+    def rollout(env) -> None:
+        env.reset(seed=0)
+        for _ in range(steps):
+            env.step(actions)
+
+    native = {t: mobarm.gym.MobarmVectorEnv(num_envs=envs, task="reach", threads=t) for t in (1, 2)}
+    sync = gym.make_vec("mobarm/Reach-v0", num_envs=envs, vectorization_mode="sync")
+    core = native[2].unwrapped._core
+
+    def direct() -> None:
+        for i in range(envs):
+            core.seed(i, i)
+            core.reset(i)
+        for _ in range(steps):
+            core.step(actions, 2)
+
+    per_step = envs * steps
+    t1 = [per_step / t for t in timed(lambda: rollout(native[1]), 5)]
+    t2 = [per_step / t for t in timed(lambda: rollout(native[2]), 5)]
+    ts = [per_step / t for t in timed(lambda: rollout(sync), 3)]
+    td = [per_step / t for t in timed(direct, 5)]
+    m = statistics.median
+    log("vector env N=64, 20 ms: SyncVectorEnv (env steps/s)", ts, "1/s")
+    log("vector env N=64, 20 ms: native, 1 thread (env steps/s)", t1, "1/s", m(t1) / m(ts), "SyncVectorEnv")
+    log("vector env N=64, 20 ms: native, 2 threads (env steps/s)", t2, "1/s", m(t2) / m(t1), "one thread")
+    log("vector env N=64, 20 ms: C++ batch stepped directly (env steps/s)", td, "1/s", m(td) / m(t2),
+        "the native vector env (wrapper overhead)")
 
 
 if __name__ == "__main__":

@@ -88,16 +88,21 @@ class BusyFlag {
   class Hold {
    public:
     Hold(BusyFlag& flag, const char* type) : flag_(flag) {
-      if (flag_.busy_.exchange(true))
-        throw std::runtime_error(std::string(type) + " is in use by another thread (one call at a time per object)");
+      if (!flag_.try_acquire()) throw std::runtime_error(in_use_message(type));
     }
-    ~Hold() { flag_.busy_ = false; }
+    ~Hold() { flag_.release(); }
     Hold(const Hold&) = delete;
     Hold& operator=(const Hold&) = delete;
 
    private:
     BusyFlag& flag_;
   };
+
+  [[nodiscard]] bool try_acquire() noexcept { return !busy_.exchange(true, std::memory_order_acquire); }
+  void release() noexcept { busy_.store(false, std::memory_order_release); }
+  static std::string in_use_message(const char* type) {
+    return std::string(type) + " is in use by another thread (one call at a time per object)";
+  }
 
  private:
   std::atomic<bool> busy_{false};

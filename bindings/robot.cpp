@@ -9,6 +9,8 @@
 #include <vector>
 
 #include "common.hpp"
+
+#include <structmember.h>  // after Python.h (through pybind11)
 #include "mobarm/host/run_summary.hpp"
 #include "mobarm/host/scenario_file.hpp"
 #include "mobarm/host/signal_table.hpp"
@@ -188,6 +190,109 @@ py::array double_view(const py::object& owner, const double* data, py::ssize_t n
 /// Ticks between two looks at Ctrl-C while the GIL is released (about 10 ms of simulation work).
 constexpr std::int64_t kTicksPerSignalCheck = 1 << 17;
 
+// ---------------------------------------------------------------------------------------------
+// Steppers: the per-step call of a Python controller loop as a native vectorcall object, so that a
+// step costs about one bare call (pybind11's dispatcher, which matches overloads and converts
+// arguments generically, is what a per-step loop would otherwise pay for).
+
+struct Stepper {
+  PyObject_HEAD
+  vectorcallfunc vectorcall;
+  PyObject* owner;  // the RobotPlant / MobileManipulator, kept alive
+  void* target;     // its PyPlant / PyRobot
+};
+
+PyObject* parameter_error_type = nullptr;  // mobarm.ParameterError, set by bind_robot
+
+/// args[i] as a double (int, float, numpy scalar; not bool), or a ParameterError naming it.
+bool read_number(PyObject* value, const char* name, double& out) {
+  if (!PyBool_Check(value)) {
+    out = PyFloat_AsDouble(value);
+    if (!(out == -1.0 && PyErr_Occurred())) return true;
+    PyErr_Clear();
+  }
+  const std::string text = py::repr(py::handle(value)).cast<std::string>();
+  PyErr_SetString(parameter_error_type, (std::string(name) + " = " + text + ": expected a number").c_str());
+  return false;
+}
+
+PyObject* step_plant(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
+  auto& s = *reinterpret_cast<Stepper*>(self);
+  auto& p = *static_cast<PyPlant*>(s.target);
+  const Py_ssize_t n = PyVectorcall_NARGS(nargsf);
+  if ((kwnames && PyTuple_GET_SIZE(kwnames)) || (n != 0 && n != 6)) {
+    PyErr_SetString(PyExc_TypeError,
+                    "step(): expected no arguments (the inputs view) or six numbers (voltage_right, "
+                    "voltage_left, servo_command 0..3)");
+    return nullptr;
+  }
+  static constexpr const char* kNames[6] = {"voltage_right",    "voltage_left",     "servo_command[0]",
+                                            "servo_command[1]", "servo_command[2]", "servo_command[3]"};
+  double v[6];
+  for (Py_ssize_t i = 0; i < n; ++i)
+    if (!read_number(args[i], kNames[i], v[i])) return nullptr;
+  if (!p.busy.try_acquire()) {
+    PyErr_SetString(PyExc_RuntimeError, BusyFlag::in_use_message("RobotPlant").c_str());
+    return nullptr;
+  }
+  if (n == 6) {
+    p.inputs.voltage_right = v[0];
+    p.inputs.voltage_left = v[1];
+    for (int j = 0; j < robot::kServos; ++j) p.inputs.servo_command[j] = v[2 + j];
+  }
+  const std::uint32_t faults = p.plant.step(p.inputs);
+  p.busy.release();
+  return PyLong_FromUnsignedLong(faults);
+}
+
+PyObject* step_robot(PyObject* self, PyObject* const*, size_t nargsf, PyObject* kwnames) {
+  auto& s = *reinterpret_cast<Stepper*>(self);
+  auto& r = *static_cast<PyRobot*>(s.target);
+  if ((kwnames && PyTuple_GET_SIZE(kwnames)) || PyVectorcall_NARGS(nargsf) != 0) {
+    PyErr_SetString(PyExc_TypeError, "step(): expected no arguments (set the command views, then step)");
+    return nullptr;
+  }
+  if (!r.busy.try_acquire()) {
+    PyErr_SetString(PyExc_RuntimeError, BusyFlag::in_use_message("MobileManipulator").c_str());
+    return nullptr;
+  }
+  r.robot.step();
+  r.busy.release();
+  Py_RETURN_NONE;
+}
+
+void stepper_dealloc(PyObject* self) {
+  PyTypeObject* type = Py_TYPE(self);
+  Py_XDECREF(reinterpret_cast<Stepper*>(self)->owner);
+  type->tp_free(self);
+  Py_DECREF(type);
+}
+
+PyMemberDef stepper_members[] = {
+    {"__vectorcalloffset__", T_PYSSIZET, offsetof(Stepper, vectorcall), READONLY, nullptr},
+    {nullptr, 0, 0, 0, nullptr}};
+
+PyType_Slot stepper_slots[] = {
+    {Py_tp_dealloc, reinterpret_cast<void*>(stepper_dealloc)},
+    {Py_tp_call, reinterpret_cast<void*>(PyVectorcall_Call)},
+    {Py_tp_members, stepper_members},
+    {Py_tp_doc, const_cast<char*>("The step of one object as a native callable (see RobotPlant.stepper).")},
+    {0, nullptr}};
+
+PyType_Spec stepper_spec = {"mobarm._core.Stepper", sizeof(Stepper), 0,
+                            Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_VECTORCALL, stepper_slots};
+
+PyTypeObject* stepper_type = nullptr;
+
+py::object make_stepper(const py::object& owner, void* target, vectorcallfunc call) {
+  auto* s = PyObject_New(Stepper, stepper_type);
+  if (!s) throw py::error_already_set();
+  s->vectorcall = call;
+  s->owner = owner.inc_ref().ptr();
+  s->target = target;
+  return py::reinterpret_steal<py::object>(reinterpret_cast<PyObject*>(s));
+}
+
 }  // namespace
 
 robot::Scenario scenario_arg(const py::object& scenario) {
@@ -210,6 +315,11 @@ void bind_robot(py::module_& m) {
       py::set_error(scenario_error, e.what());
     }
   });
+
+  parameter_error_type = m.attr("ParameterError").ptr();
+  stepper_type = reinterpret_cast<PyTypeObject*>(PyType_FromSpec(&stepper_spec));
+  if (!stepper_type) throw py::error_already_set();
+  m.attr("Stepper") = py::reinterpret_borrow<py::object>(reinterpret_cast<PyObject*>(stepper_type));
 
   py::enum_<control::Mode>(m, "Mode", "Supervisor mode (the `mode` signal).")
       .value("driving", control::Mode::kDriving)
@@ -343,6 +453,11 @@ void bind_robot(py::module_& m) {
             if (interrupted) interruption.raise("step");
           },
           py::arg("n"), "n ticks in C++ (the GIL released; Ctrl-C stops it).")
+      .def(
+          "stepper",
+          [](const py::object& self) { return make_stepper(self, &self.cast<PyRobot&>(), step_robot); },
+          "The step as a native callable for per-step loops: step = robot.stepper(); step() costs about\n"
+          "one bare call more than the C++ tick (set the `command` views between calls).")
       .def_property(
           "command_level",
           [](PyRobot& r) { return std::string(robot::command_level_name(r.robot.command().level)); },
@@ -533,6 +648,12 @@ void bind_robot(py::module_& m) {
           "and servo_commands (N, 4) is applied at step k; returns the outputs after each step as\n"
           "wheel_speeds (N, 2), joint_angles (N, 4), pose (N, 4: x, y, theta, heading) and faults (N,).\n"
           "Runs in C++ with the GIL released; Ctrl-C or setting `cancel` stops it.")
+      .def(
+          "stepper",
+          [](const py::object& self) { return make_stepper(self, &self.cast<PyPlant&>(), step_plant); },
+          "The step as a native callable for per-step loops: step = plant.stepper(); then step(vr, vl,\n"
+          "c0, c1, c2, c3) with six numbers, or step() with the `inputs` view; returns the fault bits.\n"
+          "Costs about one bare call more than the C++ step.")
       .def_property_readonly(
           "inputs",
           [](py::object self) {

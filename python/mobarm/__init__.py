@@ -5,6 +5,7 @@ The C++ core (header-only, fixed 0.1 ms step) with numpy in and out. SI units th
 from ._core import (
     ARM_PARAMETER_SETS,
     DEFAULT_MAX_RECORD_BYTES,
+    FAULT_COMMAND_UNREACHABLE,
     FAULT_INTEGRATOR_FAILED,
     FAULT_NON_FINITE_INPUT,
     FAULT_NON_FINITE_STATE,
@@ -42,6 +43,7 @@ from .scenario import load_scenario
 __all__ = [
     "ARM_PARAMETER_SETS",
     "DEFAULT_MAX_RECORD_BYTES",
+    "FAULT_COMMAND_UNREACHABLE",
     "FAULT_INTEGRATOR_FAILED",
     "FAULT_NON_FINITE_INPUT",
     "FAULT_NON_FINITE_STATE",

@@ -1,6 +1,6 @@
 """Type stubs for the private C++ extension; import from `mobarm` instead."""
 import enum
-from typing import Any, Callable, Protocol, Sequence
+from typing import Any, Callable, Protocol, Sequence, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -13,6 +13,10 @@ FAULT_NON_FINITE_STATE: int
 FAULT_INTEGRATOR_FAILED: int
 VERIFY_MAX_HORIZON_S: float
 DEFAULT_MAX_RECORD_BYTES: float
+FAULT_COMMAND_UNREACHABLE: int
+TASK_NAMES: tuple[str, ...]
+COMMAND_LEVELS: tuple[str, ...]
+ACTION_SIZE: int
 
 class ParameterError(ValueError): ...
 class UnreachableError(ParameterError): ...
@@ -137,9 +141,28 @@ class RunResult:
     faults: npt.NDArray[np.uint32]
 # </signals>
 
+class Stepper:
+    def __call__(self, *values: float) -> Any: ...
+
+class _CommandViews:
+    """The namespace MobileManipulator.command returns: writable float64 views."""
+    wheel_voltage: npt.NDArray[np.float64]
+    servo_command: npt.NDArray[np.float64]
+    wheel_reference: npt.NDArray[np.float64]
+    joint_reference: npt.NDArray[np.float64]
+    twist: npt.NDArray[np.float64]
+    tool_point: npt.NDArray[np.float64]
+    gripper: npt.NDArray[np.float64]
+
 class MobileManipulator:
     def __init__(self, scenario: str | dict[str, Any] = "paper") -> None: ...
+    @overload
     def step(self) -> None: ...
+    @overload
+    def step(self, n: int) -> None: ...
+    def stepper(self) -> Stepper: ...
+    command_level: str
+    command: _CommandViews
     def reset(self) -> None: ...
     def run(self, duration_s: float | None = None, decimation: int = 1, max_record_bytes: float = ...,
             cancel: _Event | None = None) -> RunResult: ...
@@ -151,7 +174,13 @@ class MobileManipulator:
 
 class RobotPlant:
     def __init__(self, scenario: str | dict[str, Any] = "paper") -> None: ...
+    @overload
+    def step(self) -> int: ...
+    @overload
     def step(self, voltages: ArrayLike, servo_commands: ArrayLike) -> int: ...
+    def stepper(self) -> Stepper: ...
+    inputs: npt.NDArray[np.float64]
+    outputs: npt.NDArray[np.float64]
     def reset(self, pose: ArrayLike, joint_angles: ArrayLike) -> None: ...
     def servo_command_for(self, joint: int, angle: float) -> float: ...
     def simulate(self, voltages: ArrayLike, servo_commands: ArrayLike,
@@ -160,3 +189,23 @@ class RobotPlant:
     joint_angles: Matrix
     pose: Matrix
     faults: int
+
+class TaskBatch:
+    def __init__(self, scenario: str | dict[str, Any] = "paper", *, task: str = "reach",
+                 command_level: str = "setpoints", num_envs: int = 1, control_ticks: int = 200,
+                 max_steps: int = 0, max_voltage_v: float = 12.0, max_wheel_speed_rad_s: float = 30.0,
+                 max_speed_m_s: float = 0.4, max_turn_rad_s: float = 1.5, gripper_max_rad: float = ...,
+                 goal_radius_m: float = 2.0, tool_range_m: float = 0.1, autoreset: bool = True) -> None: ...
+    num_envs: int
+    observation_size: int
+    observation_bounds: tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]
+    max_steps: int
+    control_period_s: float
+    def seed(self, env: int, seed: int) -> None: ...
+    def reset(self, env: int) -> None: ...
+    def step(self, actions: ArrayLike, threads: int = 0) -> None: ...
+    observations: npt.NDArray[np.float32]
+    rewards: npt.NDArray[np.float64]
+    terminated: npt.NDArray[np.bool_]
+    truncated: npt.NDArray[np.bool_]
+    def state(self, env: int) -> dict[str, Any]: ...
