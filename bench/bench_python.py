@@ -215,6 +215,24 @@ def vector_envs() -> None:
 
     envs, steps = 64, 50
     actions = np.random.default_rng(0).uniform(-1, 1, (envs, 6))
+    # At one tick per action the Python side is all there is to measure: the native batch's gain
+    # over SyncVectorEnv is the wrapper cost it saves.  At 20 ms (200 ticks) the simulation work
+    # itself (about 200 x the C++ step per env step) bounds the ratio.
+    for period, label in ((1e-4, "0.1 ms"),):
+        fast = mobarm.gym.MobarmVectorEnv(num_envs=envs, task="reach", control_period_s=period, threads=1)
+        fast_sync = gym.make_vec("mobarm/Reach-v0", num_envs=envs, vectorization_mode="sync",
+                                 control_period_s=period)
+
+        def roll(env, n=200) -> None:
+            env.reset(seed=0)
+            for _ in range(n):
+                env.step(actions)
+
+        tn = [envs * 200 / t for t in timed(lambda: roll(fast), 5)]
+        tsy = [envs * 200 / t for t in timed(lambda: roll(fast_sync), 3)]
+        log(f"vector env N=64, {label}: SyncVectorEnv (env steps/s)", tsy, "1/s")
+        log(f"vector env N=64, {label}: native, 1 thread (env steps/s)", tn, "1/s",
+            statistics.median(tn) / statistics.median(tsy), "SyncVectorEnv")
 
     def rollout(env) -> None:
         env.reset(seed=0)
