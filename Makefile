@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # Thin driver: installs what is missing, then configures, builds and acts through CMake presets.
 #   make demo    the main job: the paper scenario on the embedded defaults -> results/ (signals, figures)
 #   make test    every test (C++ through ctest, Python through pytest, sanitizers, fuzzers, firmware)
@@ -13,7 +14,7 @@ PRESET := release
 VENV := .venv
 PY := $(VENV)/bin/python
 DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow
-TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium
+TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build
 
 .PHONY: demo test bench demo-deps test-deps build-demo build python-demo python firmware clean
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # Benchmarks: separate executables, ctest label `bench` (excluded from the default test run).
 # Each prints a table and appends JSON lines to $MOBARM_BENCH_JSON for bench/update_readme.py.
 function(mobarm_add_bench name)

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The full closed loop: MobileManipulator::step() on the paper scenario, every step timed with the
 // time-stamp counter (calibrated against steady_clock), plus a parked tail to show that the cost
 // does not grow once the states have settled (denormals).

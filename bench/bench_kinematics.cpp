@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Arm IK and FK per call (the Table 3 targets and their angles, cycled).
 #include <array>
 #include <cstdio>

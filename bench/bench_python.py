@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Python-side benchmarks: run() and step() against the same work in C++, workload W against scipy,
 python-control and Drake, and the batch speed-up.  Ratios are measured in this one process."""
 from __future__ import annotations
@@ -15,7 +16,10 @@ from mobarm import _core
 
 STEPS = 1_200_000
 DT = 1e-4
-LOG = os.environ.get("MOBARM_BENCH_JSON", "bench_results.jsonl")
+# ctest sets MOBARM_BENCH_JSON to the build tree; run by hand, the results go there too, not to the
+# repository's top level.
+LOG = os.environ.get("MOBARM_BENCH_JSON",
+                     os.path.join(os.path.dirname(__file__), "..", "build", "bench_results.jsonl"))
 
 
 def log(name: str, values: list[float], unit: str, ratio: float | None = None, ratio_to: str = "") -> None:
@@ -23,6 +27,7 @@ def log(name: str, values: list[float], unit: str, ratio: float | None = None, r
     row = {"bench": "python", "name": name, "unit": unit, "median": statistics.median(v),
            "p99": v[min(len(v) - 1, int(0.99 * len(v)))], "max": v[-1], "min": v[0], "samples": len(v),
            "ratio": -1 if ratio is None else ratio, "ratio_to": ratio_to}
+    os.makedirs(os.path.dirname(os.path.abspath(LOG)), exist_ok=True)
     with open(LOG, "a") as f:
         f.write(json.dumps(row) + "\n")
     extra = f"   ratio {ratio:.3f} x {ratio_to}" if ratio is not None else ""

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // One verification run: sampled-data exactness over 5 s with ARKODE Dormand-Prince, against the
 // fixed-step core over the same horizon.
 #include <cstdio>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Workload W (issue: 1.2e6 steps at 0.1 ms): two ZOH wheel plants driven with 1.0 and 0.8 V, four
 // servo plants 0.001/(1 + 0.0271 s) each with the exact 128-sample delay, driven with 1000, the pose
 // from the wheels; all 6 outputs and the pose recorded every step.  Once through mobarm's

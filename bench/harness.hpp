@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // A small benchmark harness: repeated timed runs, median / p99 / max, and JSON lines that the
 // README's performance table is generated from (bench/update_readme.py).

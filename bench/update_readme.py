@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Writes the README's performance section from the JSON lines the benchmarks appended
 (build/release/bench_results.jsonl), between the two marker comments.  Run by `make bench`."""
 from __future__ import annotations

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Shared by the binding translation units: no logic beyond marshalling.
 #include <pybind11/eigen.h>

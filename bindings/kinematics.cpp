@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Differential-drive and arm kinematics, vectorised over rows of numpy arrays.
 #include <cmath>
 #include <string>

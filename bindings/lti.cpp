@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // LTI helpers with python-control / scipy.signal conventions: dynamic sizes at this edge only.
 #include <array>
 #include <string>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // mobarm._core: the module definition only; each layer binds itself in its own file.
 #include "common.hpp"
 

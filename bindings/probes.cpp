@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Benchmark probes (private): the same work timed inside C++, so that bench/bench_python.py reports
 // ratios measured in one process.
 #include <chrono>

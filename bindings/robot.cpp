@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The composed robot, the plant-only robot, scenarios and run results.  Marshalling only: the
 // scenario fields come from robot/scenario_schema.hpp, the signals from robot/signals.hpp, the
 // scenario files from host/scenario_file.hpp and the column store from host/signal_table.hpp.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Learning tasks (host/tasks.hpp): the batch that mobarm.gym's single and vector environments step.
 #include <cmath>
 #include <string>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The SUNDIALS verification report.
 #include <chrono>
 #include <condition_variable>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 add_executable(quickstart quickstart.cpp)
 target_link_libraries(quickstart PRIVATE mobarm::mobarm mobarm_warnings)
 add_test(NAME example_quickstart COMMAND quickstart)

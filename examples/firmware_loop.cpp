@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // A control loop as firmware writes it: a statically allocated float robot, no exceptions, no RTTI,
 // no heap (built with -fno-exceptions -fno-rtti -DEIGEN_NO_MALLOC), a fixed-rate loop calling
 // step(), and configuration errors reported as values.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The float closed-loop step compiled alone: its object size is the step's code size on the target.
 #include "mobarm/robot/mobile_manipulator.hpp"
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Cross-entropy search over a linear policy on the reach task, numpy only.
 
     python examples/reach_cem.py            # prints the mean return per iteration

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 file(READ ${README} readme)
 file(READ ${SNIPPET} snippet)
 string(FIND "${readme}" "${snippet}" at)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 find_package(Catch2 2.13 REQUIRED)
 include(Catch)
 

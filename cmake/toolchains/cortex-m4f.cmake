@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # Cross-compilation for a Cortex-M4F (single-precision FPU, hard float ABI) with Debian's
 # gcc-arm-none-eabi and newlib-nano.  Used by the `cortex-m4f` preset.
 set(CMAKE_SYSTEM_NAME Generic)

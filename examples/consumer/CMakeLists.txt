@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # A project outside the mobarm tree that uses the installed package, with both components.
 cmake_minimum_required(VERSION 3.25)
 project(mobarm_consumer LANGUAGES CXX)

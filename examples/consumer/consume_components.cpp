@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Links mobarm::host and mobarm::verify from the installed package: loads a preset with an
 // override, runs two seconds of the sampled-data check and prints its worst relative error.
 #include <cstdio>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """mobarm: real-time simulation core for a differential-drive base carrying a 4-DOF servo arm.
 
 The C++ core (header-only, fixed 0.1 ms step) with numpy in and out. SI units throughout.

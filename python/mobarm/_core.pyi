@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Type stubs for the private C++ extension; import from `mobarm` instead."""
 import enum
 from typing import Any, Callable, Protocol, Sequence, overload

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Output files: written whole or not at all, standard JSON."""
 from __future__ import annotations
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Writes the Signals and RunResult blocks of _core.pyi from the C++ signal list.
 
 ``python -m mobarm._stubgen`` rewrites the stub in place; ``--check`` exits 1 if it is stale (the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Many independent runs: parameter or disturbance sweeps, Monte Carlo over seeds."""
 from __future__ import annotations
 

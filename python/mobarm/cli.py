@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """python -m mobarm / mobarm: run, verify, params, bench."""
 from __future__ import annotations
 

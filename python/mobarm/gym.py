@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Gymnasium environments on the C++ closed loop, registered on import.
 
     import gymnasium as gym

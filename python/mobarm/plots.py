@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """The paper's figures (Fig. 13-18) and more, from a Result, with matplotlib's Agg backend."""
 from __future__ import annotations
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Run results: numpy views on the C++ columns, CSV/NPZ export and a dict view."""
 from __future__ import annotations
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Scenarios as flat dicts of dotted keys: a preset, optionally overridden by a TOML file.
 
 The file format, the keys and their checks are the C++ core's (``mobarm/robot/scenario_schema.hpp``

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The main job: runs a scenario (the paper's preset by default) on the embedded defaults, prints
 // the summary the paper reports, and writes the recorded signals as CSV.
 //

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 find_package(SUNDIALS 6.4 REQUIRED CONFIG)
 
 add_library(mobarm_verify STATIC integrator.cpp verification.cpp)

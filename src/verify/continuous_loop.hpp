@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The fully continuous closed loop of verifications 2 and 3 (private to src/verify).
 //

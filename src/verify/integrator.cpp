@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // SUNDIALS glue: CVODE (BDF + dense, Adams + fixed point) and ARKODE ERKStep (Dormand-Prince 5(4)).
 #include "mobarm/verify/integrator.hpp"
 

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The three verifications of the fixed-step core against SUNDIALS (see verification.hpp).
 #include "mobarm/verify/verification.hpp"
 

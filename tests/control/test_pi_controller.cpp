@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include "mobarm/control/pi_controller.hpp"
 
 #include <algorithm>

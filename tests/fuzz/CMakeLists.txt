@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # libFuzzer targets (clang only), each also run briefly as a ctest test (label fuzz).  A target
 # with a seed folder under corpus/ starts from those inputs.
 set(MOBARM_FUZZ_TARGETS fuzz_arm_ik fuzz_lti fuzz_scenario)

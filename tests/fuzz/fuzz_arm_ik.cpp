@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Any three doubles as a tool point: IK gives angles or an error, never a NaN or a crash, and a
 // reachable point comes back through FK.
 #include <cmath>

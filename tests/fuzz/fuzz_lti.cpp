@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Arbitrary transfer-function coefficients and sample periods: tf2ss and c2d give a finite system
 // or an error, never a NaN, an infinity or a crash.
 #include <cmath>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Scenario loading on the C++ side: arbitrary waypoints, targets, pushes and a few parameters
 // either build a robot or give an error; a built robot runs 2000 ticks without a NaN in its
 // outputs unless a fault flag says so.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Scenario files on the C++ side: any text either loads (and the robot it describes is built and
 // stepped, or refused with an Error) or raises ScenarioError / ParameterError.  Nothing else may
 // escape: no crash, no other exception, no NaN in the outputs without a fault flag.

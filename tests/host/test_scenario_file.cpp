@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Scenario files, --set assignments and the schema, and the CSV of the signal table.
 #include "mobarm/host/scenario_file.hpp"
 

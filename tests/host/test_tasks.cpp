@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Learning tasks: seeded episodes, rewards as the time integral they are documented as, the
 // observation inside its bounds, next-step autoreset, and threads that do not change results.
 #include "mobarm/host/tasks.hpp"

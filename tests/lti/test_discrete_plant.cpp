@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include "mobarm/lti/discrete_plant.hpp"
 
 #include <catch2/catch.hpp>

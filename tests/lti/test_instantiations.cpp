@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Every public class template is instantiated for float and double so that members no test calls
 // still compile, in both precisions the library supports.
 #include "mobarm/lti/delay_line.hpp"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include "mobarm/lti/pade.hpp"
 
 #include <catch2/catch.hpp>

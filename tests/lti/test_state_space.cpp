@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #include "mobarm/lti/state_space.hpp"
 
 #include <Eigen/LU>

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """The command levels and the per-step fast path from Python: same results as the slow paths."""
 import threading
 

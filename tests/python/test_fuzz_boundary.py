@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """The Python boundary fuzzed: scenario dicts and arrays of hostile values, seeded and bounded.
 
 Hypothesis runs derandomized (the same examples on every run, no example database), so the

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """Gymnasium environments: the checker, determinism, native vector = sync vector, bad actions,
 and a policy that learns."""
 import warnings

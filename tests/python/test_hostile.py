@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """A careless or hostile user: interruption, threads, arguments of every kind, files on a full disk."""
 import json
 import os

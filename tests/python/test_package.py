@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 """The package surface: version in one place, stubs that match the extension."""
 import ast
 import re
@@ -48,3 +49,18 @@ def test_stub_signals_are_generated_from_the_cpp_list():
 
     stub = ROOT / "python" / "mobarm" / "_core.pyi"
     assert _stubgen.main(["--check", "--stub", str(stub)]) == 0, "run: python -m mobarm._stubgen"
+
+
+def test_every_source_file_carries_the_licence_identifier():
+    import subprocess
+
+    files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
+    sources = [f for f in files if f.endswith((".cpp", ".hpp", ".py", ".pyi", ".cmake", ".in", ".toml"))
+               or Path(f).name in ("CMakeLists.txt", "Makefile")]
+    assert len(sources) > 100
+    missing = [f for f in sources if "SPDX-License-Identifier: BSD-3-Clause" not in (ROOT / f).read_text()[:300]]
+    assert missing == [], missing
+    assert "BSD 3-Clause License" in (ROOT / "LICENSE").read_text()
+    from importlib.metadata import metadata
+
+    assert metadata("mobarm")["License"] == "BSD-3-Clause"

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The three command levels: a user's controller drives the robot at plant inputs, at the inner
 // loops' setpoints or at task level, and the rest of the loop is the core's.
 #include <catch2/catch.hpp>

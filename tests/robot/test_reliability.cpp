@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Determinism, long runs and independent instances on several threads.
 #include <catch2/catch.hpp>
 #include <cmath>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The controller apart from the plant: its pure law (evaluate) is the law its fixed-step tick
 // (step) applies, and the PI law's integral rate is what step() integrates.
 #include "mobarm/robot/robot_controller.hpp"

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: BSD-3-Clause
 # Installs mobarm into a temporary prefix, then configures and builds examples/consumer against the
 # installed package with find_package(mobarm REQUIRED COMPONENTS host verify) and runs it: what a firmware or application
 # project does.

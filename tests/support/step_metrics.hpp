@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Overshoot and settling time of a sampled step response, the figures docs/model.md section 11 quotes.
 #include <cmath>

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // Counts every heap allocation in this process by replacing the global allocation functions, then
 // proves that the step path allocates nothing.
 // The replacements below are a matched pair (operator new -> malloc, operator delete -> free); GCC

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Named tolerances shared by the tests, each derived from epsilon or from a stated error bound.
 #include <cmath>

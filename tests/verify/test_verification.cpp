@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 // The fixed-step core against SUNDIALS on the paper scenario (label verify).
 #include "mobarm/verify/verification.hpp"
 

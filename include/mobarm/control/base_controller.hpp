@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Base position control through a list of waypoints (docs/model.md Q1).
 //

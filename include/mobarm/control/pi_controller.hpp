@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Discrete PI controller with output limits and conditional-integration anti-windup, and the
 // tuning rules that compute its gains from plant parameters (docs/model.md Q2, Q4, section 11).

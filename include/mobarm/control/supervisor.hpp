@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The base-then-arm supervisor (docs/model.md section 7, Q5, Q6, section 13).
 //

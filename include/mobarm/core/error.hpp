@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Errors as values, for construction-time validation and for the few step-path functions that can
 // fail on geometry (arm IK).  A firmware build (-fno-exceptions) uses `Expected<T>` returned by the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // A vector with compile-time capacity and no heap: the container for waypoints, arm targets and
 // pushes, so a whole scenario is a plain value a firmware image can hold statically.

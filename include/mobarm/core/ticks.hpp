@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Times given in seconds become tick counts once, at construction.  A count must be exactly
 // representable (below 2^53) and fit the integer that holds it, or it is refused: a settle time of

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Many independent runs on threads (host only): parameter or disturbance sweeps, Monte Carlo.
 // Each run builds its own MobileManipulator (instances share nothing), so results do not depend

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Folds the per-tick records of a run into the figures the paper reports: when the base stopped
 // and the arm started, when each waypoint was reached, how close the tool came to each target and

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Scenario files (host only; link mobarm::host, which brings toml++).  A file names its base
 // preset and overrides any field of robot/scenario_schema.hpp, as dotted keys or nested tables:

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // A run's signals as one contiguous column per signal (host only: the columns grow).  Its columns,
 // their element types and their CSV labels all come from robot::signal_fields, so a new signal

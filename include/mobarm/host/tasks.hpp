@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Learning tasks on the closed loop (host only; what mobarm.gym's environments step):
 //

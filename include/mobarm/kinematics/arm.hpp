@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Closed-form kinematics of the MeArm-type arm, docs/model.md sections 2, 5 and 8 (eq. 7-12 with the
 // corrections T5-T14, plus the forward four-bar 12F the paper lacks).

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Differential-drive kinematics, docs/model.md section 3 (eq. 1-5, with the corrections T1-T3).
 //

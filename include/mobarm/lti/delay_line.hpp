@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Exact transport delay of a whole number of samples, on a ring buffer.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Fixed-size discrete LTI block, the unit every plant of the robot is made of.
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Continuous -> discrete conversion of a StateSpace at sample period dt [s].
 //

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // (n, n) Padé approximant of the transport delay e^{-lambda s}, orders 1 to 10.
 //

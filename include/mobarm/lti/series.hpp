@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Series composition of two discrete blocks: y = second.step(first.step(u)).
 //

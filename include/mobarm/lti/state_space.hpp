@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Continuous-time LTI state space with compile-time sizes.
 //

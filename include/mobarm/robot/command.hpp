@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // What drives the robot, chosen per run: the scenario's own loop, or a user's controller at one of
 // three levels (the rest of the loop stays the core's):

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The composed closed loop of the paper's Fig. 12, stepped at a fixed dt (docs/model.md, one tick):
 // a plant and a RobotController, composed, plus the pushes and the tool point.

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Every parameter of the composed robot, with the defaults of docs/model.md section 8 and the
 // controller choices of section 10, and the gains the tuning rules derive from them.

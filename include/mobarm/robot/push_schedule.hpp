@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The disturbances of a scenario (docs/model.md, pushes) in time order, as tick indices, so that
 // the fixed-step loop and the continuous verification apply the same pushes on the same ticks.

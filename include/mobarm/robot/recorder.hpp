@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Stores every n-th record into storage the caller provides (a static array on firmware, a
 // pre-sized buffer on a host).  Never allocates; when the storage is full further records are

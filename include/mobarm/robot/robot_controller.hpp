@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The robot's controller, apart from the plant: measurements in, plant inputs out (docs/model.md,
 // "One tick").  It holds the waypoint base controller, the supervisor, the arm setpoints (the IK of

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The robot without its controllers: two wheel plants, four servo plants (base, shoulder, elbow,
 // gripper) and the base pose.  Inputs are actuator commands, outputs are what sensors read, so a

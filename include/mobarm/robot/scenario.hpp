@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // A scenario is data: the robot's parameters, the waypoints (the first is the start), the arm
 // targets (arm frame, visited in order after the switch), the pushes and the duration.  The two

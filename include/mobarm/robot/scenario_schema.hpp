@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Every scenario field, declared once: its dotted key, unit, description, source, type, valid range
 // and how to read and write it.  The TOML loader (host/scenario_file.hpp), the `params` listings of

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The reduced servo model, eq. 16 (corrected sign of the delay, docs/model.md section 6):
 //

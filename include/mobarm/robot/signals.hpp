@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The record of one tick of the closed loop, and its schema: every signal is declared once, here,
 // with its name, unit, description and column labels.  The recorder's column store, the CSV writer,

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The identified wheel plant, eq. 6 (docs/model.md section 4): motor voltage u [V] -> wheel angular
 // speed y [rad/s],

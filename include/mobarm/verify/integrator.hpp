@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // A variable-step SUNDIALS integrator behind a small C++ interface, so the verification code and
 // its headers never include SUNDIALS (src/verify/integrator.cpp does).  Host only: construction

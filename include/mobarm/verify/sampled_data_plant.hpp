@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The robot's plants as one continuous ODE, integrated by SUNDIALS between samples with the inputs
 // held: a drop-in replacement for RobotPlant inside MobileManipulator, so the controllers, the

@@ -1,3 +1,4 @@
+// SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The SUNDIALS reference for the fixed-step core (host only; link mobarm::verify).
 //

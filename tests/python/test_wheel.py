@@ -1,0 +1,34 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""The package as another machine gets it: an sdist and a wheel from `python -m build`, the wheel
+installed into a fresh virtual environment outside the source tree, a scenario run there."""
+import subprocess
+import sys
+import venv
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[2]
+
+
+def test_wheel_from_the_sdist_installs_and_runs_outside_the_tree(tmp_path):
+    dist = tmp_path / "dist"
+    # The sdist first, then the wheel built from it: a file missing from the sdist fails here.
+    subprocess.run([sys.executable, "-m", "build", "--no-isolation", "--outdir", str(dist), str(ROOT)],
+                   check=True, capture_output=True, text=True, timeout=1500)
+    wheels = list(dist.glob("mobarm-*.whl"))
+    assert len(wheels) == 1 and list(dist.glob("mobarm-*.tar.gz"))
+    env = tmp_path / "venv"
+    venv.create(env, with_pip=True)
+    python = env / "bin" / "python"
+    subprocess.run([str(python), "-m", "pip", "install", "-q", str(wheels[0])], check=True, timeout=900)
+    work = tmp_path / "elsewhere"
+    work.mkdir()
+    where = subprocess.run([str(python), "-c", "import mobarm; print(mobarm.__file__, mobarm.__version__)"],
+                           cwd=work, capture_output=True, text=True, check=True).stdout
+    assert str(env) in where and str(ROOT) not in where
+    done = subprocess.run([str(python), "-m", "mobarm", "run", "paper", "--out", "out", "--decimation", "1000"],
+                          cwd=work, capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert "arm switched on at 96.20" in done.stdout
+    assert (work / "out" / "paper_signals.csv").stat().st_size > 0
+    shown = subprocess.run([str(python), "-m", "pip", "show", "mobarm"], capture_output=True, text=True).stdout
+    assert "License: BSD-3-Clause" in shown
