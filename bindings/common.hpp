@@ -171,6 +171,15 @@ inline py::array_t<double, py::array::c_style | py::array::forcecast> rows_of(co
   return a;
 }
 
+/// A column of N numbers (shape (N,) or (N, 1)) as an (N, 1) float64 array, checked as rows_of does.
+inline py::array_t<double, py::array::c_style | py::array::forcecast> column_of(const py::handle& values,
+                                                                             const char* name) {
+  if (const auto raw = py::array::ensure(values); raw && raw.ndim() == 1)
+    return rows_of(raw.attr("reshape")(-1, 1), name, 1);
+  PyErr_Clear();
+  return rows_of(values, name, 1);
+}
+
 /// One row of k numbers (a list, tuple or array of shape (k,) or (1, k)).
 inline std::vector<double> one_row(const py::handle& values, const char* name, py::ssize_t k) {
   const auto a = rows_of(values, name, k);

@@ -74,6 +74,7 @@ py::object field_to_python(const robot::ScenarioField& f, const FieldValue& v) {
     case FieldType::kBool: return py::bool_(v.flag);
     case FieldType::kChoice: return py::str(std::string(f.choices[v.choice]));
     case FieldType::kTriple: return py::make_tuple(v.numbers[0], v.numbers[1], v.numbers[2]);
+    case FieldType::kInteger: return py::int_(static_cast<long long>(v.numbers[0]));
     default: return v.none ? py::object(py::none()) : py::object(py::float_(v.numbers[0]));
   }
 }
@@ -555,6 +556,63 @@ void bind_robot(py::module_& m) {
       },
                              py::return_value_policy::reference_internal);
 
+  using PyEncoder = robot::Encoder<double>;
+  py::class_<PyEncoder>(m, "Encoder",
+                        "One wheel encoder as the scenario's sensors.encoder.* fields describe it, at the\n"
+                        "scenario's dt: the count from the continuous wheel angle and the speed estimate.")
+      .def(py::init([](const py::object& scenario) {
+             const Scenario s = scenario_arg(scenario);
+             return unwrap(PyEncoder::create(s.robot.sensors.encoder, s.robot.plant.dt));
+           }),
+           py::arg("scenario") = "paper")
+      .def(
+          "run",
+          [](PyEncoder& self, const py::object& wheel_angle, const py::object& voltage) {
+            const auto a = column_of(wheel_angle, "wheel_angle (N,)");
+            const auto u = column_of(voltage, "voltage (N,)");
+            const py::ssize_t n = a.shape(0);
+            if (u.shape(0) != n) throw ParameterError(Error{ErrorCode::kWrongSize, "voltage rows", double(u.shape(0)), double(n)});
+            const double *pa = a.data(), *pu = u.data();
+            for (py::ssize_t k = 0; k < n; ++k) {
+              if (!std::isfinite(pa[k]))
+                reject_argument(("wheel_angle[" + std::to_string(k) + "]").c_str(), py::float_(pa[k]), "a finite number");
+              if (!std::isfinite(pu[k]))
+                reject_argument(("voltage[" + std::to_string(k) + "]").c_str(), py::float_(pu[k]), "a finite number");
+            }
+            py::array_t<std::int64_t> count(n);
+            py::array_t<double> speed(n);
+            std::int64_t* pc = count.mutable_data();
+            double* ps = speed.mutable_data();
+            {
+              py::gil_scoped_release release;
+              for (py::ssize_t k = 0; k < n; ++k) {
+                pc[k] = self.update(pa[k], pu[k]);
+                ps[k] = self.speed();
+              }
+            }
+            py::dict out;
+            out["count"] = count;
+            out["speed"] = speed;
+            return out;
+          },
+          py::arg("wheel_angle"), py::arg("voltage"),
+          "Ticks k = 1..N: the wheel at wheel_angle[k] [rad] after voltage[k] [V] was applied over the\n"
+          "tick (its sign is a single channel's direction); returns count (N,) and speed (N,) [rad/s].\n"
+          "A non-finite angle is refused.")
+      .def("reset",
+           [](PyEncoder& self, const py::object& angle_arg) {
+             const double angle = real_arg("angle", angle_arg);
+             if (!std::isfinite(angle)) reject_argument("angle", angle_arg, "a finite number");
+             self.reset(angle);
+           },
+           py::arg("angle") = 0.0, "At rest at `angle` [rad]: count and estimate zero.")
+      .def_property_readonly("count", &PyEncoder::count)
+      .def_property_readonly("speed", &PyEncoder::speed, "The speed estimate in force [rad/s].")
+      .def_property_readonly("resolution", &PyEncoder::resolution,
+                             "The counts-per-sample step 2 pi / (E Ts) [rad/s].")
+      .def_property_readonly("edges_per_revolution", &PyEncoder::edges_per_revolution)
+      .def_property_readonly("sample_ticks", &PyEncoder::sample_ticks);
+
   py::class_<PyPlant>(m, "RobotPlant",
                     "The robot without controllers: wheel voltages [V] and servo commands in; wheel speeds\n"
                     "[rad/s], servo angles [rad] and pose out. Close the loop with your own controller.")
@@ -607,11 +665,13 @@ void bind_robot(py::module_& m) {
             const py::ssize_t n = u.shape(0);
             if (c.shape(0) != n)
               throw ParameterError(Error{ErrorCode::kWrongSize, "servo_commands rows", double(c.shape(0)), double(n)});
-            py::array_t<double> speeds({n, py::ssize_t(2)}), angles({n, py::ssize_t(4)}), pose({n, py::ssize_t(4)});
+            py::array_t<double> speeds({n, py::ssize_t(2)}), wheel_angles({n, py::ssize_t(2)}),
+                angles({n, py::ssize_t(4)}), pose({n, py::ssize_t(4)});
             py::array_t<std::uint32_t> faults(n);
             const double* pu = u.data();
             const double* pc = c.data();
-            double *ps = speeds.mutable_data(), *pa = angles.mutable_data(), *pp = pose.mutable_data();
+            double *ps = speeds.mutable_data(), *pw = wheel_angles.mutable_data(), *pa = angles.mutable_data(),
+                   *pp = pose.mutable_data();
             std::uint32_t* pf = faults.mutable_data();
             bool interrupted = false;
             {
@@ -629,6 +689,8 @@ void bind_robot(py::module_& m) {
                 const auto& o = plant.outputs();
                 ps[2 * k] = o.wheel_speed_right;
                 ps[2 * k + 1] = o.wheel_speed_left;
+                pw[2 * k] = o.wheel_angle[0];
+                pw[2 * k + 1] = o.wheel_angle[1];
                 for (int j = 0; j < robot::kServos; ++j) pa[4 * k + j] = o.joint_angle[j];
                 pp[4 * k] = o.pose.x;
                 pp[4 * k + 1] = o.pose.y;
@@ -639,6 +701,7 @@ void bind_robot(py::module_& m) {
             if (interrupted) interruption.raise("simulate");
             py::dict out;
             out["wheel_speeds"] = speeds;
+            out["wheel_angles"] = wheel_angles;
             out["joint_angles"] = angles;
             out["pose"] = pose;
             out["faults"] = faults;
@@ -647,7 +710,8 @@ void bind_robot(py::module_& m) {
           py::arg("voltages"), py::arg("servo_commands"), py::arg("cancel") = py::none(),
           "Open-loop run (python-control's forced_response for the robot): row k of voltages (N, 2) [V]\n"
           "and servo_commands (N, 4) is applied at step k; returns the outputs after each step as\n"
-          "wheel_speeds (N, 2), joint_angles (N, 4), pose (N, 4: x, y, theta, heading) and faults (N,).\n"
+          "wheel_speeds (N, 2), wheel_angles (N, 2), joint_angles (N, 4), pose (N, 4: x, y, theta,\n"
+          "heading) and faults (N,).\n"
           "Runs in C++ with the GIL released; Ctrl-C or setting `cancel` stops it.")
       .def(
           "stepper",

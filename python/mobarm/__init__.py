@@ -15,6 +15,7 @@ from ._core import (
     Cancelled,
     DelayLine,
     DiffDrive,
+    Encoder,
     MobileManipulator,
     Mode,
     ParameterError,
@@ -38,6 +39,7 @@ from ._core import (
     verify,
 )
 from .batch import run_batch, run_one
+from .identify import Identification, LogError, identify, read_log, simulate_log
 from .result import Result, run
 from .scenario import load_scenario
 
@@ -53,6 +55,9 @@ __all__ = [
     "Cancelled",
     "DelayLine",
     "DiffDrive",
+    "Encoder",
+    "Identification",
+    "LogError",
     "MobileManipulator",
     "Mode",
     "ParameterError",
@@ -66,16 +71,19 @@ __all__ = [
     "__version__",
     "c2d",
     "delay_samples",
+    "identify",
     "load_scenario",
     "modulus_optimum",
     "pade",
     "propagate",
+    "read_log",
     "run",
     "run_batch",
     "run_one",
     "scenario_fields",
     "scenario_names",
     "signal_fields",
+    "simulate_log",
     "simc_first_order_dead_time",
     "tf2ss",
     "verify",

@@ -191,6 +191,16 @@ class RobotPlant:
     pose: Matrix
     faults: int
 
+class Encoder:
+    def __init__(self, scenario: str | dict[str, Any] = "paper") -> None: ...
+    def run(self, wheel_angle: ArrayLike, voltage: ArrayLike) -> dict[str, npt.NDArray[Any]]: ...
+    def reset(self, angle: float = 0.0) -> None: ...
+    count: int
+    speed: float
+    resolution: float
+    edges_per_revolution: int
+    sample_ticks: int
+
 class TaskBatch:
     def __init__(self, scenario: str | dict[str, Any] = "paper", *, task: str = "reach",
                  command_level: str = "setpoints", num_envs: int = 1, control_ticks: int = 200,

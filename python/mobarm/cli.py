@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""python -m mobarm / mobarm: run, verify, params, bench."""
+"""python -m mobarm / mobarm: run, verify, params, identify, log, bench."""
 from __future__ import annotations
 
 import argparse
@@ -131,6 +131,50 @@ def cmd_verify(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_identify(args: argparse.Namespace) -> int:
+    from .identify import identify
+
+    ident = identify(args.log, args.model, dead_time=args.dead_time or None,
+                     edges_per_revolution=args.edges_per_revolution, pwm_full_scale_v=args.pwm_full_scale_v,
+                     input_limit=args.input_limit)
+    print(ident.summary())
+    dt = load_scenario(args.scenario)["dt"]
+    block = ident.to_toml(dt)
+    print("\n" + block, end="")
+    stem = Path(args.log).stem
+    out = Path(args.out) if args.out else Path(args.log).parent
+    out.mkdir(parents=True, exist_ok=True)
+    written = [write_text(out / f"{stem}_{args.model}.toml", block)]
+    _progress("drawing the fit")
+    written.append(ident.plot(out / f"{stem}_{args.model}_fit.png"))
+    print("wrote:")
+    for p in written:
+        print(f"  {p}")
+    return 0
+
+
+def cmd_log(args: argparse.Namespace) -> int:
+    from .identify import simulate_log
+
+    steps = None
+    if args.steps:
+        steps = []
+        for item in args.steps.split(","):
+            when, sep, value = item.partition(":")
+            try:
+                steps.append((float(when), float(value)))
+            except ValueError:
+                raise ScenarioError(f"--steps {args.steps!r}: expected TIME:VALUE pairs separated by commas, "
+                                    f"e.g. 0:0,0.5:6") from None
+            if not sep:
+                raise ScenarioError(f"--steps item {item!r}: expected TIME:VALUE")
+    scenario = load_scenario(args.scenario, *args.set)
+    path = simulate_log(args.out, args.model, scenario, steps=steps, duration_s=args.duration,
+                        sample_period_s=args.sample_period, output=args.output, noise=args.noise, seed=args.seed)
+    print(f"wrote {path}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     root = Path(__file__).resolve().parents[2]
     if not (root / "CMakePresets.json").exists() or shutil.which("ctest") is None:
@@ -160,6 +204,32 @@ def build_parser() -> argparse.ArgumentParser:
     params.add_argument("scenario")
     params.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
     params.set_defaults(func=cmd_params)
+    ident = sub.add_parser("identify", help="fit a wheel or servo model to a logged step test (CSV)")
+    ident.add_argument("log", help="CSV with a header: time_s|time_ms|time_us, voltage_v|pwm|command, "
+                       "counts|speed_rad_s|angle_rad|angle_deg")
+    ident.add_argument("--model", choices=("wheel", "servo"), required=True)
+    ident.add_argument("--dead-time", action="store_true", help="wheel: fit a dead time too (the servo always has one)")
+    ident.add_argument("--edges-per-revolution", type=int, default=40,
+                       help="counts per wheel turn: slots x edges per slot (default 40: 20 slots, both edges)")
+    ident.add_argument("--pwm-full-scale-v", type=float, help="voltage at pwm 255 (for a pwm column)")
+    ident.add_argument("--input-limit", type=float, help="actuator range in the input's unit: a logged value beyond "
+                       "it is a saturated input")
+    ident.add_argument("--scenario", default="paper", help="scenario whose dt the servo dead time is rounded to")
+    ident.add_argument("--out", help="folder for the TOML block and the figure (default: the log's folder)")
+    ident.set_defaults(func=cmd_identify)
+    log = sub.add_parser("log", help="write a simulated step-test log in the format identify reads")
+    log.add_argument("--model", choices=("wheel", "servo"), required=True)
+    log.add_argument("--out", required=True, metavar="LOG.csv")
+    log.add_argument("--scenario", default="paper")
+    log.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
+    log.add_argument("--steps", help="input steps TIME:VALUE,... (wheel: volts; servo: commands)")
+    log.add_argument("--duration", type=float, help="log length [s] (wheel 10, servo 1)")
+    log.add_argument("--sample-period", type=float, help="log period [s] (wheel 0.01, servo 0.001)")
+    log.add_argument("--output", choices=("counts", "speed_rad_s", "angle_rad"), help="logged output")
+    log.add_argument("--noise", type=float, default=0.0,
+                     help="counts: RMS edge-position error of the disk [rad]; otherwise white noise on each sample")
+    log.add_argument("--seed", type=int, default=0)
+    log.set_defaults(func=cmd_log)
     bench = sub.add_parser("bench", help="run the benchmarks")
     bench.set_defaults(func=cmd_bench)
     return parser

@@ -222,3 +222,26 @@ def animate(result: Result, path: Path, frames: int = 240, fps: int = 20, progre
     finally:
         plt.close(fig)
     return Path(path)
+
+
+def identification(ident, path: Path) -> Path:
+    """An identified model against its log: data and fit over time, the input, the residual."""
+    log = ident.log
+    fig, axes = plt.subplots(3, 1, figsize=(10, 7), sharex=True, gridspec_kw={"height_ratios": [3, 1, 1]})
+    unit = "rad/s" if log.output_kind == "speed" else "rad"
+    label = {"counts": "angle from counts", "speed_rad_s": "speed", "angle_rad": "angle", "angle_deg": "angle"}
+    axes[0].plot(log.time_s, log.output, ".", ms=2, color="0.45", label=f"log ({label[log.output_column]})")
+    axes[0].plot(log.time_s, ident.fitted, lw=1.2, color="tab:blue", label=f"fit {ident.fit_percent:.2f} %")
+    axes[0].set_ylabel(f"output [{unit}]")
+    axes[0].legend(loc="best", fontsize=8)
+    axes[1].step(log.time_s, log.input, where="post", lw=1, color="tab:orange")
+    axes[1].set_ylabel("V" if log.input_column != "command" else "command")
+    axes[2].plot(log.time_s, log.output - ident.fitted, lw=0.8, color="tab:red")
+    axes[2].set_ylabel(f"residual [{unit}]")
+    axes[2].set_xlabel("time [s]")
+    for ax in axes:
+        ax.grid(alpha=0.3)
+    p = ident.parameters
+    text = ", ".join(f"{k} = {v:.4g}" for k, v in p.items())
+    fig.suptitle(f"{ident.model} identified from {Path(log.path).name}: {text}", fontsize=10)
+    return _save(fig, path)

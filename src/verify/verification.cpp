@@ -23,6 +23,11 @@
 namespace mobarm::verify {
 
 std::optional<Error> check_horizon(const robot::Scenario& scenario) noexcept {
+  // The continuous references close the wheel loop on the exact speed; a quantised feedback has no
+  // continuous counterpart to converge to.
+  if (scenario.robot.sensors.wheel_feedback != robot::WheelFeedback::kExact)
+    return Error{ErrorCode::kOutOfRange, "sensors.wheel_feedback (the verification needs 'exact', 0)",
+                 static_cast<double>(scenario.robot.sensors.wheel_feedback), 0.0, 0.0};
   if (scenario.duration_s <= kMaxHorizonS) return std::nullopt;
   return Error{ErrorCode::kOutOfRange, "duration_s (verification horizon)", scenario.duration_s, 0.0, kMaxHorizonS};
 }

@@ -74,6 +74,7 @@ TEST_CASE("every schema field reads back what it was set to", "[host]") {
     if (f.type == robot::FieldType::kBool) v.flag = !v.flag;
     if (f.type == robot::FieldType::kChoice) v.choice = f.choices.size() - 1;
     if (f.type == robot::FieldType::kGain || f.type == robot::FieldType::kOptionalReal) v = {{0.75, 0, 0}};
+    if (f.type == robot::FieldType::kInteger) v.numbers[0] = f.min + 1;
     f.set(s, v);
     const auto back = f.get(s);
     CHECK(back.numbers == v.numbers);

@@ -111,3 +111,17 @@ TEST_CASE("the closed loop allocates nothing over the whole paper scenario", "[r
   CHECK(robot.last().mode == mobarm::control::Mode::kDone);
   CHECK(std::isfinite(sink));
 }
+
+TEST_CASE("the closed loop on encoder feedback allocates nothing", "[realtime][allocation]") {
+  auto scenario = mobarm::robot::paper_scenario();
+  scenario.robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
+  scenario.robot.sensors.encoder.estimator = mobarm::robot::SpeedEstimator::kEdgeTiming;
+  mobarm::robot::MobileManipulator<float> robot(scenario);
+  const auto ticks = std::llround(scenario.duration_s / scenario.robot.plant.dt);
+  double sink = 0.0;
+  const long count = allocations_during([&] {
+    for (long long k = 0; k < ticks; ++k) sink += static_cast<double>(robot.step().wheel_speed_estimate[0]);
+  });
+  CHECK(count == 0);
+  CHECK(std::isfinite(sink));
+}

@@ -60,6 +60,7 @@ enum class ErrorCode : std::uint8_t {
   kSingular,             ///< value: dt [s] at which the named matrix is singular
   kFourBarNeverCloses,   ///< value: l4 [m]; bound: smallest |l4 - l3I| reachable
   kOverflow,             ///< value: the input whose result (a coefficient, a gain) is not a finite double
+  kNotWhole,             ///< value must be a whole number (a count)
   // Arm workspace limits (docs/model.md section 5), in the order arm_ik checks them.
   kAsinDomain,           ///< value: rho_xy [m]; bound: d5 [m]  (needs rho_xy >= d5)
   kBehindYawAxis,        ///< value: r + l1 + l5 [m]; bound: 0  (needs > 0)
@@ -137,6 +138,8 @@ inline int describe(const Error& e, char* out, std::size_t size) noexcept {
       return std::snprintf(out, size, "%s = [%s, %s]: lower end must be below upper end", p, v, b);
     case ErrorCode::kSingular:
       return std::snprintf(out, size, "%s is singular at dt = %s s", p, v);
+    case ErrorCode::kNotWhole:
+      return std::snprintf(out, size, "%s = %s: must be a whole number", p, v);
     case ErrorCode::kOverflow:
       return std::snprintf(out, size, "%s = %s: the result is not representable (overflows a double)", p, v);
     case ErrorCode::kFourBarNeverCloses:

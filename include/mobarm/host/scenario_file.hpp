@@ -74,7 +74,8 @@ inline void apply_field(robot::Scenario& s, const robot::ScenarioField& f, const
   switch (f.type) {
     case robot::FieldType::kReal:
     case robot::FieldType::kOptionalReal:
-    case robot::FieldType::kGain: v.numbers[0] = number(f.key, value); break;
+    case robot::FieldType::kGain:
+    case robot::FieldType::kInteger: v.numbers[0] = number(f.key, value); break;
     case robot::FieldType::kBool:
       if (!value.is_boolean()) reject(f.key, value, "true or false");
       v.flag = value.as_boolean()->get();

@@ -1,11 +1,12 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // The composed closed loop of the paper's Fig. 12, stepped at a fixed dt (docs/model.md, one tick):
-// a plant and a RobotController, composed, plus the pushes and the tool point.
+// a plant and a RobotController, composed, plus the pushes, the wheel encoders and the tool point.
 //
-//   pushes due -> measure (wheel speeds, servo angles, pose) -> controller (base law, supervisor,
-//   setpoints, wheel and joint PI) -> plant inputs -> plant;  measured servo angles -> (12F) +
-//   (7)-(9) -> tool point.
+//   pushes due -> measure (wheel speeds, or the encoders' estimates under encoder feedback; servo
+//   angles, pose) -> controller (base law, supervisor, setpoints, wheel and joint PI) -> plant
+//   inputs -> plant -> encoders (the new wheel angles, the voltages just applied);  measured servo
+//   angles -> (12F) + (7)-(9) -> tool point.
 //
 // step() is noexcept, allocates nothing, and returns the tick's Signals (robot/signals.hpp).
 // Everything that can be wrong with a scenario is rejected by create(): bad parameters, every arm
@@ -28,6 +29,7 @@
 #include "mobarm/kinematics/arm.hpp"
 #include "mobarm/kinematics/diff_drive.hpp"
 #include "mobarm/robot/command.hpp"
+#include "mobarm/robot/encoder.hpp"
 #include "mobarm/robot/parameters.hpp"
 #include "mobarm/robot/push_schedule.hpp"
 #include "mobarm/robot/robot_controller.hpp"
@@ -86,13 +88,15 @@ class MobileManipulator {
     if (!controller) return controller.error();
     auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
     if (!pushes) return pushes.error();
+    auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
+    if (!encoder) return encoder.error();
     auto ticks = ticks_for("duration_s", s.duration_s, s.robot.plant.dt);
     if (!ticks) return ticks.error();
     // A duration that rounds to no tick would give an empty run that looks like a finished one.
     if (ticks.value() == 0)
       return Error{ErrorCode::kOutOfRange, "duration_s", s.duration_s, 0.5 * s.robot.plant.dt,
                    std::numeric_limits<double>::infinity()};
-    MobileManipulator m(s, std::move(plant), std::move(controller).value(), pushes.value());
+    MobileManipulator m(s, std::move(plant), std::move(controller).value(), pushes.value(), encoder.value());
     m.reset();
     return Expected<MobileManipulator>(std::move(m));
   }
@@ -109,6 +113,7 @@ class MobileManipulator {
     std::array<Scalar, kServos> hold{};
     for (int j = 0; j < kServos; ++j) hold[j] = plant_.servo_command_for(j, home[j]);
     controller_.reset(hold);
+    for (auto& e : encoders_) e.reset();
     faults_ = kFaultNone;
     const Angles& h = controller_.home();
     last_tool_ = controller_.arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
@@ -121,7 +126,7 @@ class MobileManipulator {
   const Record& step() noexcept {
     pushes_.apply_due(tick_, [this](Scalar dx, Scalar dy) { plant_.push(dx, dy); });
     const auto& meas = plant_.outputs();
-    const auto& in = controller_.step(meas, command_);
+    const auto& in = controller_.step(encoder_feedback_ ? sensed(meas) : meas, command_);
 
     // The tool point from what the servos measure now; recomputed only when they moved (the arm is
     // still for most of a run, and FK costs half a dozen transcendental calls).
@@ -145,6 +150,8 @@ class MobileManipulator {
     r.wheel_reference = {controller_.last_wheel_reference().right, controller_.last_wheel_reference().left};
     r.wheel_speed = {meas.wheel_speed_right, meas.wheel_speed_left};
     r.wheel_angle = meas.wheel_angle;
+    r.encoder_count = {encoders_[0].count(), encoders_[1].count()};
+    r.wheel_speed_estimate = {encoders_[0].speed(), encoders_[1].speed()};
     r.wheel_voltage = {in.voltage_right, in.voltage_left};
     r.joint_reference = controller_.joint_reference();
     r.joint_angle = meas.joint_angle;
@@ -157,6 +164,9 @@ class MobileManipulator {
     r.target = static_cast<std::uint8_t>(controller_.supervisor().target_index());
 
     faults_ |= plant_.step(in) | controller_.faults();
+    const auto& after = plant_.outputs();
+    encoders_[0].update(after.wheel_angle[0], in.voltage_right);
+    encoders_[1].update(after.wheel_angle[1], in.voltage_left);
     r.faults = faults_;
     ++tick_;
     return r;
@@ -197,23 +207,38 @@ class MobileManipulator {
   [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
   [[nodiscard]] const Controller& controller() const noexcept { return controller_; }
   [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
+  /// The wheel encoder of `side` (0 right, 1 left).
+  [[nodiscard]] const Encoder<Scalar>& encoder(int side) const noexcept { return encoders_[side]; }
 
  private:
-  MobileManipulator(const Scenario& s, Plant&& plant, Controller&& controller,
-                    const PushSchedule<Scalar>& pushes) noexcept
+  MobileManipulator(const Scenario& s, Plant&& plant, Controller&& controller, const PushSchedule<Scalar>& pushes,
+                    const Encoder<Scalar>& encoder) noexcept
       : dt_(s.robot.plant.dt),
         plant_(std::move(plant)),
         controller_(std::move(controller)),
         pushes_(pushes),
+        encoders_{encoder, encoder},
+        encoder_feedback_(s.robot.sensors.wheel_feedback == WheelFeedback::kEncoder),
         mount_(Scalar(s.robot.mount_m[0]), Scalar(s.robot.mount_m[1]), Scalar(s.robot.mount_m[2])),
         start_x_(Scalar(s.waypoints[0].x)),
         start_y_(Scalar(s.waypoints[0].y)),
         initial_heading_(Scalar(s.initial_heading_rad)) {}
 
+  /// The measurements with the encoders' estimates in place of the exact wheel speeds.
+  const PlantOutputs<Scalar>& sensed(const PlantOutputs<Scalar>& exact) noexcept {
+    sensed_ = exact;
+    sensed_.wheel_speed_right = encoders_[0].speed();
+    sensed_.wheel_speed_left = encoders_[1].speed();
+    return sensed_;
+  }
+
   double dt_;
   Plant plant_;
   Controller controller_;
   PushSchedule<Scalar> pushes_;
+  std::array<Encoder<Scalar>, 2> encoders_;
+  bool encoder_feedback_;
+  PlantOutputs<Scalar> sensed_{};
   Eigen::Matrix<Scalar, 3, 1> mount_;
   Scalar start_x_, start_y_;
   Scalar initial_heading_;

@@ -14,6 +14,7 @@
 #include "mobarm/control/supervisor.hpp"
 #include "mobarm/core/error.hpp"
 #include "mobarm/kinematics/arm.hpp"
+#include "mobarm/robot/encoder.hpp"
 #include "mobarm/robot/robot_plant.hpp"
 
 namespace mobarm::robot {
@@ -40,10 +41,12 @@ struct RobotParameters {
   double gripper_home_rad = std::numbers::pi / 2;  ///< gripper servo setpoint when a target sets none
   control::BaseControllerParameters base;
   control::SupervisorParameters supervisor;
+  SensorParameters sensors;
 
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.merge(plant.validate()).merge(arm.validate()).merge(base.validate()).merge(supervisor.validate());
+    checks.merge(sensors.validate());
     if (!std::isinf(voltage_limit_v) || voltage_limit_v < 0) checks.positive("voltage_limit_v", voltage_limit_v);
     if (wheel_gains) checks.positive("wheel_gains.kc", wheel_gains->kc).positive("wheel_gains.ti_s", wheel_gains->ti_s);
     if (servo_gains) checks.positive("servo_gains.kc", servo_gains->kc).positive("servo_gains.ti_s", servo_gains->ti_s);

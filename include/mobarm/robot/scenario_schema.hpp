@@ -32,6 +32,7 @@ enum class FieldType : std::uint8_t {
   kChoice,        ///< one of `choices` (an enum)
   kTriple,        ///< three numbers
   kGain,          ///< one member of an optional PI gain pair; none: derived by the tuning rule
+  kInteger,       ///< a whole number (a count), in [min, max]
 };
 
 /// A field's value, whatever its type.
@@ -65,6 +66,13 @@ struct ScenarioField {
       return std::nullopt;
     }
     if (v.none && (type == FieldType::kOptionalReal || type == FieldType::kGain)) return std::nullopt;
+    if (type == FieldType::kInteger) {
+      const double x = v.numbers[0];
+      if (!std::isfinite(x)) return Error{ErrorCode::kNonFinite, key.data(), x};
+      if (x != std::floor(x)) return Error{ErrorCode::kNotWhole, key.data(), x};
+      if (!(x >= min && x <= max)) return Error{ErrorCode::kOutOfRange, key.data(), x, min, max};
+      return std::nullopt;
+    }
     const int n = type == FieldType::kTriple ? 3 : 1;
     for (int i = 0; i < n; ++i) {
       const double x = v.numbers[i];
@@ -125,6 +133,21 @@ template <class Ref>
 constexpr ScenarioField any(std::string_view key, std::string_view unit, std::string_view description,
                             std::string_view source, Ref ref) {
   return real(key, unit, description, source, -kInf, kInf, false, ref);
+}
+/// A count held in an int; [min, max] must fit it.
+template <class Ref>
+constexpr ScenarioField integer(std::string_view key, std::string_view unit, std::string_view description,
+                                std::string_view source, double min, double max, Ref) {
+  ScenarioField f{key, unit, description, source, FieldType::kInteger, min, max};
+  f.get = [](const Scenario& s) noexcept {
+    FieldValue v;
+    v.numbers[0] = static_cast<double>(Ref{}(s));
+    return v;
+  };
+  f.set = [](Scenario& s, const FieldValue& v) noexcept {
+    Ref{}(s) = static_cast<std::remove_cvref_t<decltype(Ref{}(s))>>(v.numbers[0]);
+  };
+  return f;
 }
 /// NaN in the struct means "derived"; the field shows it as none.
 template <class Ref>
@@ -211,6 +234,9 @@ inline constexpr std::string_view kDiscretizations[] = {"zoh", "tustin"};
 inline constexpr std::string_view kServoReadings[] = {"outer_loop", "unit_gain"};
 inline constexpr std::string_view kBaseLaws[] = {"move_to_point", "polar_pose"};
 inline constexpr std::string_view kAdvanceRules[] = {"settled", "fixed_dwell"};
+inline constexpr std::string_view kWheelFeedbacks[] = {"exact", "encoder"};
+inline constexpr std::string_view kEncoderChannels[] = {"single", "quadrature"};
+inline constexpr std::string_view kSpeedEstimators[] = {"counts_per_sample", "edge_timing"};
 
 }  // namespace schema_detail
 
@@ -295,6 +321,22 @@ inline constexpr auto kScenarioFields = [] {
              [](auto& s) -> auto& { return s.robot.supervisor.dwell_s; }),
     flag("supervisor.robust", "re-engage the base after a push at rest", "model s13",
          [](auto& s) -> auto& { return s.robot.supervisor.robust; }),
+    choice("sensors.wheel_feedback", "what the wheel PI and the supervisor read: exact speed or the encoder estimate",
+           "model s14", kWheelFeedbacks, [](auto& s) -> auto& { return s.robot.sensors.wheel_feedback; }),
+    integer("sensors.encoder.slots", "1", "slots per revolution of the encoder disk", "paper s3: 20", 1,
+            EncoderParameters::kMaxSlots, [](auto& s) -> auto& { return s.robot.sensors.encoder.slots; }),
+    choice("sensors.encoder.channels", "single (direction from the voltage sign) or quadrature", "model s14",
+           kEncoderChannels, [](auto& s) -> auto& { return s.robot.sensors.encoder.channels; }),
+    integer("sensors.encoder.edges_per_slot", "1", "edges counted per slot (single: 1, 2; quadrature: 1, 2, 4)",
+            "model s14", 1, 4, [](auto& s) -> auto& { return s.robot.sensors.encoder.edges_per_slot; }),
+    choice("sensors.encoder.estimator", "speed from counts_per_sample or edge_timing", "model s14",
+           kSpeedEstimators, [](auto& s) -> auto& { return s.robot.sensors.encoder.estimator; }),
+    positive("sensors.encoder.sample_period_s", "s", "speed estimate period (whole ticks)", "model s14",
+             [](auto& s) -> auto& { return s.robot.sensors.encoder.sample_period_s; }),
+    positive("sensors.encoder.timer_resolution_s", "s", "edge-timing clock resolution", "model s14 (Uno micros(): 4 us)",
+             [](auto& s) -> auto& { return s.robot.sensors.encoder.timer_resolution_s; }),
+    positive("sensors.encoder.timeout_s", "s", "edge timing: no edge this long reads as zero speed", "model s14",
+             [](auto& s) -> auto& { return s.robot.sensors.encoder.timeout_s; }),
   };
   // clang-format on
 }();

@@ -27,6 +27,8 @@ struct Signals {
   std::array<Scalar, 2> wheel_reference{};        ///< [rad/s]
   std::array<Scalar, 2> wheel_speed{};            ///< [rad/s]
   std::array<Scalar, 2> wheel_angle{};            ///< [rad], 0 at reset
+  std::array<std::int64_t, 2> encoder_count{};    ///< encoder edges counted since reset (robot/encoder.hpp)
+  std::array<Scalar, 2> wheel_speed_estimate{};   ///< [rad/s], the encoder's speed estimate
   std::array<Scalar, 2> wheel_voltage{};          ///< [V]
   std::array<Scalar, kServos> joint_reference{};  ///< [rad]
   std::array<Scalar, kServos> joint_angle{};      ///< [rad]
@@ -110,6 +112,10 @@ template <typename Scalar>
                   {"wheel_speed_right_rad_s", "wheel_speed_left_rad_s"}, &R::wheel_speed},
       SignalField{"wheel_angle", "rad", "wheel angles right, left since the start (what an encoder counts)",
                   {"wheel_angle_right_rad", "wheel_angle_left_rad"}, &R::wheel_angle},
+      SignalField{"encoder_count", "1", "encoder edges counted right, left since the start",
+                  {"encoder_count_right", "encoder_count_left"}, &R::encoder_count},
+      SignalField{"wheel_speed_estimate", "rad/s", "the encoders' speed estimates right, left (what encoder feedback reads)",
+                  {"wheel_speed_estimate_right_rad_s", "wheel_speed_estimate_left_rad_s"}, &R::wheel_speed_estimate},
       SignalField{"wheel_voltage", "V", "wheel voltages right, left", {"voltage_right_v", "voltage_left_v"},
                   &R::wheel_voltage},
       SignalField{"joint_reference", "rad", "joint setpoints theta1, theta2, theta3 (servo), gripper",

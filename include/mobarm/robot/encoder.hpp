@@ -1,0 +1,238 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// A slotted-disk wheel encoder (the paper's robot reads two optical slot sensors with 20-slot disks)
+// and the speed estimates a firmware makes from it (docs/model.md, "Encoder feedback").
+//
+// The count is a function of the continuous wheel angle, never an accumulated rate, so it cannot
+// drift or skip an edge however many edges pass in one tick:
+//
+//   index(phi) = floor(phi E / 2 pi),   E = slots * edges_per_slot edges per revolution
+//   quadrature (two channels): count = index(phi), the direction is seen by the sensor;
+//   single channel: count += s |index(phi_k) - index(phi_{k-1})|, s the sign of the wheel voltage
+//     applied over the tick (the last non-zero one; +1 before any): a slot sensor cannot see the
+//     direction, so the firmware takes it from its own command, and counts wrongly while the wheel
+//     still turns against a reversed command.
+//
+// Two speed estimates, refreshed every sample period Ts (a whole number of ticks) and held between:
+//   counts per sample   (count_k - count_{k-Ts}) 2 pi / (E Ts): steps of exactly 2 pi / (E Ts);
+//   edge timing         the edge times are stamped by a timer of resolution r (the edge's instant
+//                       is interpolated within its tick, then floored to the timer), and the speed is
+//                       the edges between the last two stamps over their time.  No edge for
+//                       `timeout_s`: zero.  The estimate never exceeds one edge over the time since
+//                       the last edge (a wheel that stops is seen slowing down, not held at speed).
+//
+// Errors (create): "sensors.encoder.slots" and "sensors.encoder.edges_per_slot" (1 or 2 for one channel, 1, 2 or 4
+// in quadrature), "sensors.encoder.sample_period_s" not a whole number of ticks, "sensors.encoder.timer_resolution_s",
+// "sensors.encoder.timeout_s".  Firmware-safe: noexcept, no allocation.
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <numbers>
+
+#include "mobarm/core/error.hpp"
+#include "mobarm/core/ticks.hpp"
+
+namespace mobarm::robot {
+
+enum class EncoderChannels : std::uint8_t { kSingle, kQuadrature };
+enum class SpeedEstimator : std::uint8_t { kCountsPerSample, kEdgeTiming };
+
+struct EncoderParameters {
+  int slots = 20;  ///< slots per revolution of the disk
+  EncoderChannels channels = EncoderChannels::kSingle;
+  /// Edges counted per slot: 1 (one edge of each slot) or 2 (both) on one channel; 1, 2 or 4 in quadrature.
+  int edges_per_slot = 2;
+  SpeedEstimator estimator = SpeedEstimator::kCountsPerSample;
+  double sample_period_s = 0.01;     ///< Ts of the speed estimate [s], a whole number of ticks
+  double timer_resolution_s = 4e-6;  ///< edge-timing clock (an Arduino Uno's micros() ticks by 4 us) [s]
+  double timeout_s = 0.1;            ///< edge timing: no edge for this long reads as standstill [s]
+
+  static constexpr int kMaxSlots = 1 << 20;  // keeps slots * 4 and the counts of any run far inside int64
+
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    if (!(slots >= 1 && slots <= kMaxSlots))
+      checks.fail(Error{ErrorCode::kOutOfRange, "sensors.encoder.slots", double(slots), 1.0, double(kMaxSlots)});
+    const bool quadrature = channels == EncoderChannels::kQuadrature;
+    const bool edges_ok = edges_per_slot == 1 || edges_per_slot == 2 || (quadrature && edges_per_slot == 4);
+    if (!edges_ok)
+      checks.fail(Error{ErrorCode::kOutOfRange, quadrature ? "sensors.encoder.edges_per_slot (quadrature: 1, 2 or 4)"
+                                                           : "sensors.encoder.edges_per_slot (one channel: 1 or 2)",
+                        double(edges_per_slot), 1.0, quadrature ? 4.0 : 2.0});
+    checks.positive("sensors.encoder.sample_period_s", sample_period_s)
+        .positive("sensors.encoder.timer_resolution_s", timer_resolution_s)
+        .positive("sensors.encoder.timeout_s", timeout_s);
+    return checks.result();
+  }
+  [[nodiscard]] int edges_per_revolution() const noexcept { return slots * edges_per_slot; }
+};
+
+/// What the wheel PI and the supervisor read as the wheel speeds.
+enum class WheelFeedback : std::uint8_t { kExact, kEncoder };
+
+/// The robot's sensors.  The encoders always run (their counts and estimates are signals); the
+/// feedback choice only decides what the loop reads.
+struct SensorParameters {
+  WheelFeedback wheel_feedback = WheelFeedback::kExact;
+  EncoderParameters encoder;
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return encoder.validate(); }
+};
+
+template <typename ScalarT>
+class Encoder {
+ public:
+  using Scalar = ScalarT;
+
+  /// `dt` is the tick at which update() is called [s].
+  [[nodiscard]] static Expected<Encoder> create(const EncoderParameters& p, double dt) noexcept {
+    if (auto e = p.validate()) return *e;
+    auto sample = ticks_for("sensors.encoder.sample_period_s", p.sample_period_s, dt);
+    if (!sample) return sample.error();
+    const double ratio = p.sample_period_s / dt;
+    if (sample.value() == 0 || std::abs(ratio - double(sample.value())) > 1e-9 * ratio)
+      return Error{ErrorCode::kNotIntegerSamples, "sensors.encoder.sample_period_s", p.sample_period_s, dt, ratio};
+    auto timeout = ticks_for("sensors.encoder.timeout_s", p.timeout_s, p.timer_resolution_s);
+    if (!timeout) return timeout.error();
+    return Encoder(p, dt, sample.value(), timeout.value());
+  }
+#if MOBARM_HAS_EXCEPTIONS
+  explicit Encoder(const EncoderParameters& p = {}, double dt = 1e-4) : Encoder(value_or_throw(create(p, dt))) {}
+#endif
+
+  /// At rest at wheel angle `angle` [rad], count zero, estimate zero, tick 0.
+  void reset(Scalar angle = 0) noexcept {
+    tick_ = 0;
+    index_ = 0;
+    index_ = index_of(angle);
+    origin_ = index_;
+    count_ = 0;
+    sampled_count_ = 0;
+    direction_ = 1;
+    last_angle_ = angle;
+    estimate_ = 0;
+    stamps_ = 0;
+    edges_since_stamp_ = 0;
+    last_stamp_ = previous_stamp_ = 0;
+    stamped_edges_ = 0;
+  }
+
+  /// One tick: the wheel is at `angle` [rad] now, after `voltage` [V] was applied over the tick
+  /// (its sign is the single-channel direction).  Returns the count.
+  std::int64_t update(Scalar angle, Scalar voltage) noexcept {
+    ++tick_;
+    if (voltage > 0) direction_ = 1;
+    if (voltage < 0) direction_ = -1;
+    const std::int64_t index = index_of(angle);
+    const std::int64_t moved = index - index_;
+    if (moved != 0) {
+      const std::int64_t edges = moved > 0 ? moved : -moved;
+      count_ = quadrature_ ? index - origin_ : count_ + direction_ * edges;
+      stamp(angle, moved, edges);
+      index_ = index;
+    }
+    last_angle_ = angle;
+    if (tick_ % sample_ticks_ == 0) refresh();
+    return count_;
+  }
+
+  [[nodiscard]] std::int64_t count() const noexcept { return count_; }
+  /// The speed estimate in force [rad/s] (refreshed every sample period).
+  [[nodiscard]] Scalar speed() const noexcept { return estimate_; }
+  /// The counts-per-sample estimate's step 2 pi / (E Ts) [rad/s].
+  [[nodiscard]] Scalar resolution() const noexcept { return counts_to_speed_; }
+  [[nodiscard]] int edges_per_revolution() const noexcept { return edges_; }
+  [[nodiscard]] std::int64_t sample_ticks() const noexcept { return sample_ticks_; }
+  /// The count as an angle [rad] (count 2 pi / E).
+  [[nodiscard]] Scalar angle_of_count() const noexcept { return Scalar(count_) * edge_angle_; }
+
+ private:
+  Encoder(const EncoderParameters& p, double dt, std::int64_t sample_ticks, std::int64_t timeout_stamps) noexcept
+      : dt_(dt),
+        resolution_s_(p.timer_resolution_s),
+        sample_ticks_(sample_ticks),
+        timeout_stamps_(timeout_stamps),
+        edges_(p.edges_per_revolution()),
+        quadrature_(p.channels == EncoderChannels::kQuadrature),
+        timing_(p.estimator == SpeedEstimator::kEdgeTiming),
+        edges_per_radian_(Scalar(p.edges_per_revolution() / (2.0 * std::numbers::pi))),
+        edge_angle_(Scalar(2.0 * std::numbers::pi / p.edges_per_revolution())),
+        counts_to_speed_(Scalar(2.0 * std::numbers::pi / (p.edges_per_revolution() * (double(sample_ticks) * dt)))) {
+    reset();
+  }
+
+  [[nodiscard]] std::int64_t index_of(Scalar angle) const noexcept {
+    const Scalar edges = std::floor(angle * edges_per_radian_);
+    // The plant freezes on a non-finite state, so `angle` is finite; a NaN or an absurd angle from
+    // another caller reads as no movement or the end of the range, never an undefined conversion.
+    if (std::isnan(edges)) return index_;
+    constexpr Scalar kLimit = Scalar(4.0e18);
+    return static_cast<std::int64_t>(std::clamp(edges, -kLimit, kLimit));
+  }
+
+  /// Stamps the last edge of this tick: its instant interpolated within the tick, floored to the timer.
+  void stamp(Scalar angle, std::int64_t moved, std::int64_t edges) noexcept {
+    edges_since_stamp_ += edges;
+    if (!timing_) return;
+    const std::int64_t boundary = moved > 0 ? index_ + moved : index_ + moved + 1;  // the last edge crossed
+    const double edge_angle = double(boundary) * double(edge_angle_);
+    const double span = double(angle) - double(last_angle_);
+    double fraction = span != 0.0 ? (edge_angle - double(last_angle_)) / span : 1.0;
+    fraction = std::clamp(fraction, 0.0, 1.0);
+    const double t = (double(tick_ - 1) + fraction) * dt_;
+    previous_stamp_ = last_stamp_;
+    last_stamp_ = static_cast<std::int64_t>(std::floor(t / resolution_s_));
+    stamped_edges_ = edges_since_stamp_;
+    edges_since_stamp_ = 0;
+    direction_seen_ = quadrature_ ? (moved > 0 ? 1 : -1) : direction_;
+    if (stamps_ < 2) ++stamps_;
+  }
+
+  void refresh() noexcept {
+    if (!timing_) {
+      estimate_ = Scalar(count_ - sampled_count_) * counts_to_speed_;
+      sampled_count_ = count_;
+      return;
+    }
+    const auto now = static_cast<std::int64_t>(std::floor(double(tick_) * dt_ / resolution_s_));
+    const std::int64_t since = now - last_stamp_;
+    if (stamps_ < 2 || since > timeout_stamps_) {
+      estimate_ = 0;
+      return;
+    }
+    // Two stamps in one timer tick (edges faster than the timer) count as one tick apart.
+    const double interval = double(std::max<std::int64_t>(last_stamp_ - previous_stamp_, 1)) * resolution_s_;
+    double speed = double(stamped_edges_) * double(edge_angle_) / interval;
+    if (since > 0) speed = std::min(speed, double(edge_angle_) / (double(since) * resolution_s_));
+    estimate_ = Scalar(double(direction_seen_) * speed);
+  }
+
+  double dt_;
+  double resolution_s_;
+  std::int64_t sample_ticks_;
+  std::int64_t timeout_stamps_;
+  int edges_;
+  bool quadrature_;
+  bool timing_;
+  Scalar edges_per_radian_;
+  Scalar edge_angle_;
+  Scalar counts_to_speed_;
+
+  std::int64_t tick_ = 0;
+  std::int64_t index_ = 0;
+  std::int64_t origin_ = 0;
+  std::int64_t count_ = 0;
+  std::int64_t sampled_count_ = 0;
+  std::int64_t direction_ = 1;
+  Scalar last_angle_ = 0;
+  Scalar estimate_ = 0;
+  int stamps_ = 0;
+  std::int64_t edges_since_stamp_ = 0;
+  std::int64_t stamped_edges_ = 0;
+  std::int64_t last_stamp_ = 0;
+  std::int64_t previous_stamp_ = 0;
+  std::int64_t direction_seen_ = 1;
+};
+
+}  // namespace mobarm::robot

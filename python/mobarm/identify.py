@@ -1,0 +1,537 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""System identification from logged step tests: the wheel plant b0 / (s^2 + a1 s + a0) (optionally
+with a dead time) and a servo K e^{-lambda s} / (1 + tau s), by output-error least squares.
+
+The log is a CSV with a header row, as an Arduino prints it over serial (``#`` lines are comments):
+
+    time_ms,voltage_v,counts
+    0,0,0
+    10,0,0
+    20,6,0
+    ...
+
+one time column   ``time_s`` | ``time_ms`` | ``time_us``
+one input column  ``voltage_v`` | ``pwm`` (-255..255, needs ``pwm_full_scale_v``) | ``command`` (servo)
+one output column ``counts`` (cumulative encoder edges) | ``speed_rad_s`` | ``angle_rad`` | ``angle_deg``
+
+The input is taken as held from its row to the next (what a sketch that sets the PWM, then logs,
+does); the plant is at rest when the log starts.  The model's response to the logged input is the
+superposition of its closed-form step responses, one per input change, so a dead time enters
+continuously (not rounded to a sample) and the fit costs one vectorised evaluation per iteration.
+Counts are fitted as the wheel angle (count 2 pi / E, at the middle of the edge interval), not
+differentiated into a speed: a difference of counts over 10 ms with 40 edges per turn is quantised
+to 15.7 rad/s, the angle only to 0.16 rad.
+"""
+from __future__ import annotations
+
+import math
+import time as _time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+
+import numpy as np
+
+from ._files import write_text
+
+_TIME = {"time_s": 1.0, "time_ms": 1e-3, "time_us": 1e-6}
+_INPUT = ("voltage_v", "pwm", "command")
+_OUTPUT = ("counts", "speed_rad_s", "angle_rad", "angle_deg")
+_PWM_LIMIT = 255
+MODELS = ("wheel", "servo")
+MIN_ROWS = 20
+# Changes of the input times samples the superposition evaluates at once: beyond this the log is
+# not a step test (a PRBS or a closed-loop record), which needs a recursive simulation instead.
+_MAX_CHANGE_SAMPLES = 5e7
+
+
+class LogError(ValueError):
+    """A log that cannot be identified from: the message names the file, the row and the problem."""
+
+
+@dataclass(frozen=True)
+class StepLog:
+    """A parsed step-test log in SI units."""
+
+    path: str
+    time_s: np.ndarray
+    input: np.ndarray
+    output: np.ndarray
+    input_column: str
+    output_column: str
+    output_kind: str  # "angle" (counts, angle_*) or "speed"
+    edges_per_revolution: int | None = None
+
+    @property
+    def sample_period_s(self) -> float:
+        return float(np.median(np.diff(self.time_s)))
+
+
+def _number(text: str, where: str, column: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        raise LogError(f"{where}: column {column!r} = {text.strip()!r} is not a number") from None
+    if not math.isfinite(value):
+        raise LogError(f"{where}: column {column!r} = {text.strip()} is not finite")
+    return value
+
+
+def read_log(path: str | Path, *, edges_per_revolution: int | None = None, pwm_full_scale_v: float | None = None,
+             input_limit: float | None = None) -> StepLog:
+    """Parses and checks a step-test log (see the module docstring for the columns).
+
+    `edges_per_revolution` converts counts to radians (slots x edges per slot; 40 for the paper's
+    20-slot disks counted on both edges); `pwm_full_scale_v` converts pwm to volts; `input_limit`
+    (in the input's own unit) is the actuator's range: a logged value beyond it means the plant did
+    not get what was logged.  Raises LogError naming the row for every problem."""
+    path = Path(path)
+    try:
+        lines = path.read_text().splitlines()
+    except UnicodeDecodeError as e:
+        raise LogError(f"{path}: not a text file ({e.reason})") from None
+    rows = [(i + 1, line) for i, line in enumerate(lines) if line.strip() and not line.lstrip().startswith("#")]
+    if not rows:
+        raise LogError(f"{path}: no header row (expected e.g. 'time_ms,voltage_v,counts')")
+    header_line, header = rows[0]
+    columns = [c.strip() for c in header.split(",")]
+    known = list(_TIME) + list(_INPUT) + list(_OUTPUT)
+    for c in columns:
+        if c not in known:
+            raise LogError(f"{path} line {header_line}: unknown column {c!r} (known: {', '.join(known)})")
+    if len(set(columns)) != len(columns):
+        raise LogError(f"{path} line {header_line}: a column appears twice in {header.strip()!r}")
+
+    def one_of(group: Sequence[str], what: str) -> str:
+        found = [c for c in columns if c in group]
+        if len(found) != 1:
+            raise LogError(f"{path} line {header_line}: expected exactly one {what} column of "
+                           f"{', '.join(group)} (found {', '.join(found) or 'none'})")
+        return found[0]
+
+    time_column = one_of(list(_TIME), "time")
+    input_column = one_of(_INPUT, "input")
+    output_column = one_of(_OUTPUT, "output")
+    index = {c: columns.index(c) for c in columns}
+    data = np.empty((len(rows) - 1, 3))
+    for r, (line_no, line) in enumerate(rows[1:]):
+        cells = line.split(",")
+        where = f"{path} line {line_no}"
+        if len(cells) != len(columns):
+            raise LogError(f"{where}: {len(cells)} values for {len(columns)} columns")
+        for j, c in enumerate((time_column, input_column, output_column)):
+            data[r, j] = _number(cells[index[c]], where, c)
+    n = data.shape[0]
+    if n < MIN_ROWS:
+        raise LogError(f"{path}: {n} data rows; a step test needs at least {MIN_ROWS}")
+    line_of = [line_no for line_no, _ in rows[1:]]
+    t = data[:, 0] * _TIME[time_column]
+    steps = np.diff(t)
+    bad = np.flatnonzero(~(steps > 0))
+    if bad.size:
+        k = int(bad[0]) + 1
+        raise LogError(f"{path} line {line_of[k]}: {time_column} = {data[k, 0]:g} does not increase "
+                       f"(previous row {data[k - 1, 0]:g})")
+    u = data[:, 1].copy()
+    if input_column == "pwm":
+        over = np.flatnonzero(np.abs(u) > _PWM_LIMIT)
+        if over.size:
+            k = int(over[0])
+            raise LogError(f"{path} line {line_of[k]}: pwm = {u[k]:g} outside -{_PWM_LIMIT}..{_PWM_LIMIT}")
+        if pwm_full_scale_v is None or not (math.isfinite(pwm_full_scale_v) and pwm_full_scale_v > 0):
+            raise LogError(f"{path}: a pwm column needs pwm_full_scale_v (--pwm-full-scale-v), the voltage at "
+                           f"pwm {_PWM_LIMIT}, a positive number (got {pwm_full_scale_v!r})")
+    if input_limit is not None:
+        if not (math.isfinite(input_limit) and input_limit > 0):
+            raise LogError(f"input_limit = {input_limit!r}: must be a positive number")
+        over = np.flatnonzero(np.abs(u) > input_limit)
+        if over.size:
+            k = int(over[0])
+            raise LogError(f"{path} line {line_of[k]}: saturated input: {input_column} = {u[k]:g} beyond the "
+                           f"input limit {input_limit:g}; the plant did not receive what was logged")
+    if input_column == "pwm":
+        u = u * (pwm_full_scale_v / _PWM_LIMIT)
+    if np.all(u == u[0]):
+        raise LogError(f"{path}: no step in the input: {input_column} is {data[0, 1]:g} on every row")
+    y = data[:, 2].copy()
+    kind = "speed" if output_column == "speed_rad_s" else "angle"
+    if output_column == "counts":
+        whole = np.flatnonzero(y != np.round(y))
+        if whole.size:
+            k = int(whole[0])
+            raise LogError(f"{path} line {line_of[k]}: counts = {y[k]:g} is not a whole number")
+        if edges_per_revolution is None or isinstance(edges_per_revolution, bool) or \
+                int(edges_per_revolution) != edges_per_revolution or not 1 <= edges_per_revolution <= 2**22:
+            raise LogError(f"{path}: a counts column needs edges_per_revolution (--edges-per-revolution), a whole "
+                           f"number in [1, 4194304] (got {edges_per_revolution!r})")
+        edge = 2 * math.pi / int(edges_per_revolution)
+        c = y - y[0]
+        # The angle is somewhere in the edge interval of its count: its middle, except at rest at 0.
+        y = c * edge + np.sign(c) * (edge / 2)
+    elif output_column == "angle_deg":
+        y = np.radians(y)
+    first_change = int(np.flatnonzero(u != u[0])[0])
+    if n - first_change < MIN_ROWS // 2:
+        raise LogError(f"{path}: the step at line {line_of[first_change]} leaves {n - first_change} rows; "
+                       f"log at least {MIN_ROWS // 2} rows after it")
+    return StepLog(str(path), t - t[0], u, y, input_column, output_column, kind,
+                   None if edges_per_revolution is None else int(edges_per_revolution))
+
+
+# ---------------------------------------------------------------------------------------------
+# Closed-form step responses (unit input step at t = 0; zero for t <= 0).
+
+def _wheel_step(t: np.ndarray, a1: float, a0: float, integrate: bool) -> np.ndarray:
+    """Step response of 1 / (s^2 + a1 s + a0) (its integral when `integrate`)."""
+    disc = complex(a1 * a1 - 4 * a0)
+    root = np.sqrt(disc)
+    p1, p2 = (-a1 + root) / 2, (-a1 - root) / 2
+    if abs(p1 - p2) < 1e-6 * abs(p1 + p2):  # a repeated pole: split it, the error is ~1e-12 relative
+        mid = (p1 + p2) / 2
+        p1, p2 = mid * (1 + 1e-6), mid * (1 - 1e-6)
+    tt = np.maximum(t, 0.0)
+    e1, e2 = np.exp(p1 * tt), np.exp(p2 * tt)
+    if integrate:
+        out = (tt + (p2 / p1 * (e1 - 1) - p1 / p2 * (e2 - 1)) / (p1 - p2)) / (p1 * p2)
+    else:
+        out = (1 + (p2 * e1 - p1 * e2) / (p1 - p2)) / (p1 * p2)
+    return np.where(t > 0, out.real, 0.0)
+
+
+def _lag_step(t: np.ndarray, tau: float) -> np.ndarray:
+    return np.where(t > 0, -np.expm1(-np.maximum(t, 0.0) / tau), 0.0)
+
+
+def _changes(log: StepLog, from_rest: bool) -> tuple[np.ndarray, np.ndarray]:
+    """Times and sizes of the input's changes (the first row's value is a change from 0 at rest)."""
+    du = np.diff(log.input, prepend=0.0 if from_rest else log.input[0])
+    k = np.flatnonzero(du)
+    return log.time_s[k], du[k]
+
+
+@dataclass
+class Identification:
+    """An identified model: parameters, standard errors, fit, and the data it came from."""
+
+    model: str
+    parameters: dict[str, float]
+    standard_errors: dict[str, float]
+    fit_percent: float
+    log: StepLog
+    fitted: np.ndarray
+    wall_s: float
+    notes: list[str] = field(default_factory=list)
+
+    @property
+    def static_gain(self) -> float:
+        p = self.parameters
+        return p["b0"] / p["a0"] if self.model == "wheel" else p["gain"]
+
+    def summary(self) -> str:
+        unit = {"b0": "rad/(V s^3)", "a1": "1/s", "a0": "1/s^2", "gain": "rad/unit", "time_constant_s": "s",
+                "delay_s": "s", "offset": "rad"}
+        lines = [f"{self.model} model from {self.log.path}: {len(self.log.time_s)} rows at "
+                 f"{self.log.sample_period_s * 1e3:.3g} ms, fit {self.fit_percent:.2f} % ({self.wall_s:.2f} s)"]
+        for k, v in self.parameters.items():
+            lines.append(f"  {k:16s} {v:12.6g} +- {self.standard_errors[k]:.3g} {unit.get(k, '')}")
+        lines.append(f"  static gain      {self.static_gain:12.6g}")
+        lines += [f"  note: {n}" for n in self.notes]
+        return "\n".join(lines)
+
+    def to_toml(self, dt: float = 1e-4) -> str:
+        """The result as a scenario TOML block (`mobarm run block.toml` takes it as it is; append
+        it to a scenario file of your own).  A servo dead time is rounded to whole ticks of `dt`,
+        as the core's delay line needs."""
+        p, se = self.parameters, self.standard_errors
+        head = [f"# identified by mobarm identify from {Path(self.log.path).name}: {self.model} model, "
+                f"fit {self.fit_percent:.2f} %"]
+        if self.model == "wheel":
+            body = ["[wheel]"] + [f"{k} = {p[k]!r}  # +- {se[k]:.3g}" for k in ("b0", "a1", "a0")]
+            if "delay_s" in p:
+                head.append(f"# dead time {p['delay_s'] * 1e3:.3f} ms +- {se['delay_s'] * 1e3:.2g} ms: the core's "
+                            "wheel plant has none, so this block leaves it out")
+        else:
+            ticks = round(p["delay_s"] / dt)
+            body = ["[servo]", f"gain = {p['gain']!r}  # +- {se['gain']:.3g}",
+                    f"time_constant_s = {p['time_constant_s']!r}  # +- {se['time_constant_s']:.3g}",
+                    f"delay_s = {ticks * dt!r}  # {ticks} ticks of {dt:g} s; identified {p['delay_s']!r} "
+                    f"+- {se['delay_s']:.3g}"]
+        return "\n".join(head + body) + "\n"
+
+    def plot(self, path: str | Path) -> Path:
+        """Data against fit, and the residual."""
+        from . import plots
+
+        return plots.identification(self, Path(path))
+
+
+def _wheel_response(log: StepLog, x: np.ndarray, times: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    b0, a1, a0 = np.exp(x[:3])
+    delay = x[3] if x.size > 3 else 0.0
+    lag = log.time_s[:, None] - times[None, :] - delay
+    s = _wheel_step(lag.ravel(), a1, a0, log.output_kind == "angle").reshape(lag.shape)
+    return b0 * (s @ sizes)
+
+
+def _servo_response(log: StepLog, x: np.ndarray, times: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+    gain, tau, delay, offset = x[0], math.exp(x[1]), x[2], x[3]
+    lag = log.time_s[:, None] - times[None, :] - delay
+    return offset + gain * (_lag_step(lag, tau) @ sizes)
+
+
+def identify(log: StepLog | str | Path, model: str = "wheel", *, dead_time: bool | None = None,
+             edges_per_revolution: int | None = 40, pwm_full_scale_v: float | None = None,
+             input_limit: float | None = None) -> Identification:
+    """Fits `model` ('wheel' or 'servo') to a step-test log (a path or a StepLog).
+
+    wheel: b0 / (s^2 + a1 s + a0), with a dead time when `dead_time`; the output is the speed
+    (speed_rad_s) or the angle (counts, angle_*), the log starts at rest.
+    servo: gain e^{-delay s} / (1 + time_constant s) from command to angle, plus the angle's offset
+    at the start (the servo rests at its first angle); the dead time is always fitted.
+    Standard errors come from the Jacobian at the optimum (s^2 (J^T J)^-1); the fit is MATLAB's
+    compare(): 100 (1 - |y - y_fit| / |y - mean(y)|)."""
+    from scipy.optimize import least_squares
+
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r}: expected one of {', '.join(map(repr, MODELS))}")
+    if dead_time is None:
+        dead_time = model == "servo"
+    if model == "servo" and not dead_time:
+        raise ValueError("dead_time = False: the servo model always has a dead time (set it free, it may come out 0)")
+    start = _time.perf_counter()
+    if not isinstance(log, StepLog):
+        log = read_log(log, edges_per_revolution=edges_per_revolution, pwm_full_scale_v=pwm_full_scale_v,
+                       input_limit=input_limit)
+    if model == "servo" and log.output_kind != "angle":
+        raise LogError(f"{log.path}: the servo model needs an angle output (angle_rad or angle_deg), "
+                       f"not {log.output_column}")
+    if model == "wheel" and log.input_column == "command":
+        raise LogError(f"{log.path}: the wheel model needs voltage_v or pwm as its input, not command")
+    times, sizes = _changes(log, from_rest=model == "wheel")
+    if times.size * log.time_s.size > _MAX_CHANGE_SAMPLES:
+        raise LogError(f"{log.path}: the input changes on {times.size} rows: not a step test (log a few steps)")
+    y = log.output
+    span = float(log.time_s[-1])
+    dt = log.sample_period_s
+
+    if model == "wheel":
+        response = _wheel_response
+        x0 = _wheel_start(log, times, sizes)
+        if dead_time:
+            x0 = np.append(x0, dt)
+        lower = [-np.inf] * 3 + ([0.0] if dead_time else [])
+        upper = [np.inf] * 3 + ([span / 4] if dead_time else [])
+        names = ["b0", "a1", "a0"] + (["delay_s"] if dead_time else [])
+    else:
+        response = _servo_response
+        x0 = _servo_start(log, times, sizes)
+        lower = [-np.inf, -np.inf, 0.0, -np.inf]
+        upper = [np.inf, np.inf, span / 4, np.inf]
+        names = ["gain", "time_constant_s", "delay_s", "offset"]
+    x0 = np.clip(x0, np.array(lower) + 1e-12 * np.isfinite(lower), np.array(upper) - 1e-12 * np.isfinite(upper))
+
+    def residual(x: np.ndarray) -> np.ndarray:
+        return response(log, x, times, sizes) - y
+
+    scale = float(np.std(y)) or 1.0
+    with np.errstate(over="ignore", invalid="ignore"):
+        sol = least_squares(lambda x: residual(x) / scale, x0, bounds=(lower, upper), method="trf",
+                            x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
+    if not np.all(np.isfinite(sol.x)):
+        raise LogError(f"{log.path}: the fit diverged (is the plant at rest at the start, and is it stable?)")
+    fitted = response(log, sol.x, times, sizes)
+    r = fitted - y
+    dof = max(y.size - sol.x.size, 1)
+    s2 = float(r @ r) / dof
+    jac = sol.jac * scale
+    try:
+        cov = np.linalg.inv(jac.T @ jac) * s2
+        se_x = np.sqrt(np.maximum(np.diag(cov), 0.0))
+    except np.linalg.LinAlgError:
+        se_x = np.full(sol.x.size, np.inf)
+    values, errors = {}, {}
+    for i, name in enumerate(names):
+        logarithmic = (model == "wheel" and i < 3) or (model == "servo" and i == 1)
+        v = math.exp(sol.x[i]) if logarithmic else float(sol.x[i])
+        values[name] = v
+        errors[name] = abs(v) * se_x[i] if logarithmic else float(se_x[i])
+    notes = []
+    if dead_time and values["delay_s"] >= 0.999 * (span / 4):
+        notes.append("the dead time reached its bound (a quarter of the log): the log may not show the step")
+    if not sol.success:
+        notes.append(f"least squares stopped: {sol.message}")
+    denom = float(np.linalg.norm(y - y.mean()))
+    fit = 100.0 * (1.0 - float(np.linalg.norm(r)) / denom) if denom > 0 else float("nan")
+    return Identification(model, values, errors, fit, log, fitted, _time.perf_counter() - start, notes)
+
+
+def _profile(log: StepLog, response, x_of, grid, times, sizes) -> np.ndarray:
+    """The grid point with the least squared error, the linear gain solved in closed form at each."""
+    best, best_x = math.inf, None
+    y = log.output
+    for point in grid:
+        x = x_of(point)
+        basis = response(log, x, times, sizes)
+        if response is _servo_response:  # offset + gain * shape: linear in both
+            shape = basis - x[3]
+            a = np.column_stack([shape, np.ones_like(shape)])
+            coef, *_ = np.linalg.lstsq(a, y, rcond=None)
+            x = x.copy()
+            x[0], x[3] = coef[0] * x[0], coef[1]
+            err = float(np.sum((a @ coef - y) ** 2))
+        else:
+            denom = float(basis @ basis)
+            if not denom > 0:
+                continue
+            g = float(basis @ y) / denom
+            if not g > 0:
+                continue
+            x = x.copy()
+            x[0] += math.log(g)
+            err = float(np.sum((g * basis - y) ** 2))
+        if err < best:
+            best, best_x = err, x
+    if best_x is None:
+        raise LogError(f"{log.path}: no model of this kind follows the log (does the output respond to the input?)")
+    return best_x
+
+
+def _wheel_start(log: StepLog, times, sizes) -> np.ndarray:
+    span = float(log.time_s[-1])
+    slow = np.geomspace(max(log.sample_period_s, 1e-3), max(span, 1e-2), 24)
+    grid = [(t1, t1 * r) for t1 in slow for r in (0.03, 0.1, 0.2, 0.35, 0.6, 0.9)]
+
+    def x_of(point):
+        t1, t2 = point
+        a0 = 1.0 / (t1 * t2)
+        return np.array([math.log(a0), math.log((t1 + t2) * a0), math.log(a0)])
+
+    return _profile(log, _wheel_response, x_of, grid, times, sizes)
+
+
+def _servo_start(log: StepLog, times, sizes) -> np.ndarray:
+    span = float(log.time_s[-1])
+    taus = np.geomspace(max(log.sample_period_s, 1e-4), max(span / 4, 1e-3), 20)
+    delays = np.linspace(0.0, span / 8, 17)
+    grid = [(tau, d) for tau in taus for d in delays]
+    return _profile(log, _servo_response, lambda p: np.array([1.0, math.log(p[0]), p[1], 0.0]), grid, times, sizes)
+
+
+# ---------------------------------------------------------------------------------------------
+# Logs from the simulator, in the same format.
+
+def default_steps(model: str) -> list[tuple[float, float]]:
+    """A step test that excites what the fit needs: rest first, then steps up and down of
+    different sizes, each held for several time constants (wheel: 0.53 s and 0.15 s; servo:
+    27 ms plus 12.8 ms)."""
+    if model == "wheel":
+        return [(0.0, 0.0), (0.5, 6.0), (3.5, 3.0), (6.0, 8.0), (8.5, 0.0)]
+    return [(0.0, 1570.8), (0.2, 1900.0), (0.5, 1300.0), (0.8, 1700.0)]
+
+
+def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper", *,
+                 steps: Sequence[tuple[float, float]] | None = None, duration_s: float | None = None,
+                 sample_period_s: float | None = None, output: str | None = None, noise: float = 0.0,
+                 seed: int = 0) -> Path:
+    """Writes a step-test log of the simulated robot in the format read_log reads.
+
+    wheel: the right wheel under voltage steps `steps` [(time_s, V), ...], its encoder (the
+    scenario's sensors.encoder.*) counted by the core; `noise` [rad] is the RMS error of the
+    disk's edge positions (a seeded, fixed irregularity of the slots: a real disk's error, which a
+    Schmitt-triggered sensor sees without chatter).  output 'counts' (default) or 'speed_rad_s'
+    (then `noise` [rad/s] is white noise on each sample).
+    servo: the base servo under command steps, the angle (angle_rad) with white noise `noise` [rad].
+    Time is written as time_ms when every sample falls on a whole millisecond, else time_us."""
+    from . import _core
+    from .scenario import load_scenario
+
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r}: expected one of {', '.join(map(repr, MODELS))}")
+    sc = load_scenario(scenario) if not isinstance(scenario, dict) else load_scenario(scenario)
+    dt = sc["dt"]
+    steps = list(default_steps(model) if steps is None else steps)
+    duration_s = (10.0 if model == "wheel" else 1.0) if duration_s is None else duration_s
+    sample_period_s = (0.01 if model == "wheel" else 1e-3) if sample_period_s is None else sample_period_s
+    output = ("counts" if model == "wheel" else "angle_rad") if output is None else output
+    allowed = ("counts", "speed_rad_s") if model == "wheel" else ("angle_rad",)
+    if output not in allowed:
+        raise ValueError(f"output = {output!r}: the {model} log offers {', '.join(allowed)}")
+    for name, v in (("duration_s", duration_s), ("sample_period_s", sample_period_s)):
+        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
+            raise ValueError(f"{name} = {v!r}: must be a positive finite number")
+    if not (isinstance(noise, (int, float)) and math.isfinite(noise) and noise >= 0):
+        raise ValueError(f"noise = {noise!r}: must be a finite number >= 0")
+    ratio = sample_period_s / dt
+    every = round(ratio)
+    if every < 1 or abs(ratio - every) > 1e-9 * ratio:
+        raise ValueError(f"sample_period_s = {sample_period_s!r}: must be a whole number of ticks of dt = {dt}")
+    ticks = round(duration_s / dt)
+    if ticks > 10**8:
+        raise ValueError(f"duration_s = {duration_s!r}: at most {10**8 * dt:g} s of log")
+    if not steps or any(len(s) != 2 for s in steps):
+        raise ValueError("steps: expected a list of (time_s, value) pairs")
+    t = np.arange(ticks) * dt
+    u = np.zeros(ticks)
+    for when, value in sorted(steps):
+        if not (math.isfinite(when) and math.isfinite(value)):
+            raise ValueError(f"steps: ({when!r}, {value!r}) is not finite")
+        u[t >= when - 0.5 * dt] = value
+    rng = np.random.default_rng(seed)
+    plant = _core.RobotPlant(sc)
+    # Only the driven joint matters; the others rest at a right angle.
+    rest_angles = [math.pi / 2] * 4
+    if model == "servo":
+        rest_angles[0] = u[0] / plant.servo_command_for(0, 1.0)  # the angle the first command holds
+    plant.reset((0.0, 0.0, 0.0), rest_angles)
+    commands = np.tile([plant.servo_command_for(j, a) for j, a in enumerate(rest_angles)], (ticks, 1))
+    if model == "wheel":
+        out = plant.simulate(np.column_stack([u, np.zeros(ticks)]), commands)
+        # Row k of the outputs is after step k: shifted so that row k is at t[k].
+        angle = np.concatenate([[0.0], out["wheel_angles"][:-1, 0]])
+        speed = np.concatenate([[0.0], out["wheel_speeds"][:-1, 0]])
+        if output == "counts":
+            encoder = _core.Encoder(sc)
+            warped = angle + _disk_error(angle, encoder.edges_per_revolution, noise, rng)
+            measured = np.concatenate([[0], encoder.run(warped[1:], u[:-1])["count"]])
+        else:
+            measured = speed + noise * rng.standard_normal(ticks)
+        columns = ("voltage_v", output)
+    else:
+        commands[:, 0] = u
+        out = plant.simulate(np.zeros((ticks, 2)), commands)
+        angle = np.concatenate([[rest_angles[0]], out["joint_angles"][:-1, 0]])
+        measured = angle + noise * rng.standard_normal(ticks)
+        columns = ("command", output)
+    rows = slice(0, ticks, every)
+    ts = t[rows]
+    millis = ts * 1e3
+    if np.all(np.abs(millis - np.round(millis)) < 1e-6):
+        time_column, times = "time_ms", [f"{int(round(v))}" for v in millis]
+    else:
+        time_column, times = "time_us", [f"{int(round(v))}" for v in ts * 1e6]
+    lines = [f"# mobarm log: {model} step test of scenario {sc['name']!r}, dt {dt:g} s, noise {noise:g}, seed {seed}",
+             ",".join((time_column,) + columns)]
+    for ti, ui, yi in zip(times, u[rows], measured[rows]):
+        lines.append(f"{ti},{ui:.6g},{int(yi)}" if columns[1] == "counts" else f"{ti},{ui:.6g},{yi:.9g}")
+    return write_text(path, "\n".join(lines) + "\n")
+
+
+def _disk_error(angle: np.ndarray, edges: int, rms: float, rng: np.random.Generator) -> np.ndarray:
+    """A fixed, seeded irregularity of the edge positions, `rms` [rad]: a smooth periodic function
+    of the wheel angle (harmonics up to the edge count, amplitudes 1/h), refused where it would fold the angle back
+    (the warped angle must stay monotone, as a real disk's edges stay in order)."""
+    if rms == 0:
+        return np.zeros_like(angle)
+    harmonics = np.arange(1, edges + 1)
+    # Falling as 1/h: eccentricity and slow runout dominate, slot-to-slot errors remain.
+    a, b = rng.standard_normal(edges) / harmonics, rng.standard_normal(edges) / harmonics
+    norm = math.sqrt(float(np.sum(a * a + b * b)) / 2)
+    steepest = rms * float(np.sum(harmonics * np.hypot(a, b))) / norm
+    if steepest >= 1.0:
+        raise ValueError(f"noise = {rms!r} rad: edge errors this large would reorder the edges of a "
+                         f"{edges}-edge disk (at most {rms / steepest:.3g} rad for this seed)")
+    out = np.empty_like(angle)
+    for lo in range(0, angle.size, 65536):  # bounded memory: (chunk, edges) at a time
+        phase = np.outer(angle[lo:lo + 65536], harmonics)
+        out[lo:lo + 65536] = (np.cos(phase) @ a + np.sin(phase) @ b) * (rms / norm)
+    return out
