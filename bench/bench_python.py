@@ -173,6 +173,7 @@ def main() -> None:
         (statistics.median(t_robot_fast) - statistics.median(cpp_robot_step)) / bare, "bare calls above the C++ step")
 
     vector_envs()
+    identification()
 
     # W with the peers, checked against mobarm's outputs first.
     ref = w_scipy(STEPS)
@@ -208,6 +209,34 @@ def main() -> None:
     log("batch of 4 runs, serial (s)", serial, "s")
     log(f"batch of 4 runs, run_batch on {os.cpu_count()} cores (s)", parallel, "s",
         statistics.median(serial) / statistics.median(parallel), "speed-up over serial")
+
+
+def identification() -> None:
+    """mobarm identify on the 10 s, 1000-row, 20-slot log of `mobarm log` (the acceptance asks for
+    under 2 s), against an independent fit of the same log: scipy.signal.dlsim of the ZOH
+    discretisation inside scipy.optimize.curve_fit."""
+    import tempfile
+
+    import scipy.optimize
+    import scipy.signal
+
+    from mobarm.sysid import identify, read_log, simulate_log
+
+    with tempfile.TemporaryDirectory() as tmp:
+        path = simulate_log(os.path.join(tmp, "wheel.csv"), "wheel", noise=0.01, seed=3)
+        ours = timed(lambda: identify(path, "wheel"), 5)
+        log_ = read_log(path, edges_per_revolution=40)
+    dt = log_.sample_period_s
+
+    def model(_, b0, a1, a0):
+        ad, bd, cd, dd, _ = scipy.signal.cont2discrete(scipy.signal.tf2ss([b0], [1.0, a1, a0, 0.0]), dt, method="zoh")
+        return scipy.signal.dlsim((ad, bd, cd, dd, dt), log_.input)[1].ravel()
+
+    theirs = timed(lambda: scipy.optimize.curve_fit(model, log_.time_s, log_.output, p0=[54.4, 11.3, 16.8],
+                                                    maxfev=4000), 3)
+    log("identify wheel, 10 s log at 10 ms (s)", ours, "s")
+    log("  same fit by scipy dlsim + curve_fit (s)", theirs, "s", statistics.median(theirs) / statistics.median(ours),
+        "mobarm.identify")
 
 
 def vector_envs() -> None:

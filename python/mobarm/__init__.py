@@ -39,7 +39,7 @@ from ._core import (
     verify,
 )
 from .batch import run_batch, run_one
-from .identify import Identification, LogError, identify, read_log, simulate_log
+from .sysid import Identification, LogError, identify, read_log, simulate_log
 from .result import Result, run
 from .scenario import load_scenario
 

@@ -106,6 +106,8 @@ class Signals:
     wheel_reference: list[float]  # wheel-speed references right, left (after the limiter) [rad/s]
     wheel_speed: list[float]  # measured wheel speeds right, left [rad/s]
     wheel_angle: list[float]  # wheel angles right, left since the start (what an encoder counts) [rad]
+    encoder_count: list[float]  # encoder edges counted right, left since the start [1]
+    wheel_speed_estimate: list[float]  # the encoders' speed estimates right, left (what encoder feedback reads) [rad/s]
     wheel_voltage: list[float]  # wheel voltages right, left [V]
     joint_reference: list[float]  # joint setpoints theta1, theta2, theta3 (servo), gripper [rad]
     joint_angle: list[float]  # measured servo angles theta1, theta2, theta3, gripper [rad]
@@ -129,6 +131,8 @@ class RunResult:
     wheel_reference: Matrix
     wheel_speed: Matrix
     wheel_angle: Matrix
+    encoder_count: Matrix
+    wheel_speed_estimate: Matrix
     wheel_voltage: Matrix
     joint_reference: Matrix
     joint_angle: Matrix

@@ -132,7 +132,7 @@ def cmd_verify(args: argparse.Namespace) -> int:
 
 
 def cmd_identify(args: argparse.Namespace) -> int:
-    from .identify import identify
+    from .sysid import identify
 
     ident = identify(args.log, args.model, dead_time=args.dead_time or None,
                      edges_per_revolution=args.edges_per_revolution, pwm_full_scale_v=args.pwm_full_scale_v,
@@ -154,7 +154,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
 
 
 def cmd_log(args: argparse.Namespace) -> int:
-    from .identify import simulate_log
+    from .sysid import simulate_log
 
     steps = None
     if args.steps:

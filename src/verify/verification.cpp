@@ -28,6 +28,11 @@ std::optional<Error> check_horizon(const robot::Scenario& scenario) noexcept {
   if (scenario.robot.sensors.wheel_feedback != robot::WheelFeedback::kExact)
     return Error{ErrorCode::kOutOfRange, "sensors.wheel_feedback (the verification needs 'exact', 0)",
                  static_cast<double>(scenario.robot.sensors.wheel_feedback), 0.0, 0.0};
+  // The continuous closed loop evaluates the controller at every instant; a wheel dead time would
+  // make it a delay differential equation, which it does not integrate.
+  if (scenario.robot.plant.wheel.delay_s != 0.0)
+    return Error{ErrorCode::kOutOfRange, "wheel.delay_s (the verification needs 0)", scenario.robot.plant.wheel.delay_s,
+                 0.0, 0.0};
   if (scenario.duration_s <= kMaxHorizonS) return std::nullopt;
   return Error{ErrorCode::kOutOfRange, "duration_s (verification horizon)", scenario.duration_s, 0.0, kMaxHorizonS};
 }

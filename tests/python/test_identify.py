@@ -13,7 +13,7 @@ import scipy.optimize
 import scipy.signal
 
 import mobarm
-from mobarm.identify import LogError, identify, read_log, simulate_log
+from mobarm.sysid import LogError, identify, read_log, simulate_log
 
 PAPER_WHEEL = {"b0": 41.83, "a1": 8.699, "a0": 12.91}
 PAPER_SERVO = {"gain": 0.001, "time_constant_s": 0.0271, "delay_s": 0.0128}
@@ -194,3 +194,23 @@ def test_simulated_logs_refuse_bad_arguments(tmp_path):
     with pytest.raises(ValueError, match="reorder the edges"):
         simulate_log(tmp_path / "x.csv", "wheel", noise=0.5)
     assert not (tmp_path / "x.csv").exists()
+
+
+def test_wheel_with_a_dead_time_round_trips_through_wheel_delay_s(tmp_path):
+    """A motor with a 5 ms dead time, an 80-edge quadrature encoder logged at 1 ms, identified with
+    dead_time=True: the block carries wheel.delay_s and runs.  From counts a dead time trades with
+    where the wheel rested in its edge interval (both shift the angle), hence 1.5 ms."""
+    scenario = mobarm.load_scenario("paper", **{"wheel.delay_s": 0.005, "sensors.encoder.channels": "quadrature",
+                                                "sensors.encoder.edges_per_slot": 4})
+    log = simulate_log(tmp_path / "slow.csv", "wheel", scenario, sample_period_s=0.001, noise=0.005, seed=5)
+    ident = identify(log, "wheel", dead_time=True, edges_per_revolution=80)
+    assert abs(ident.parameters["delay_s"] - 0.005) <= 0.0015
+    for k, v in PAPER_WHEEL.items():
+        assert ident.parameters[k] == pytest.approx(v, rel=0.03), k
+    block = tmp_path / "block.toml"
+    block.write_text(ident.to_toml(scenario["dt"]))
+    loaded = mobarm.load_scenario(str(block))
+    assert loaded["wheel.delay_s"] == pytest.approx(round(ident.parameters["delay_s"] / 1e-4) * 1e-4, abs=1e-15)
+    mobarm.MobileManipulator(loaded)
+    with pytest.raises(ValueError, match="wheel.delay_s"):
+        mobarm.verify(loaded)

@@ -3,6 +3,7 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <vector>
 
 #include "support/tolerances.hpp"
 
@@ -56,4 +57,39 @@ TEST_CASE("wheel plant parameters are validated, naming the field", "[robot][whe
   p.b0 = std::nan("");
   CHECK_THAT(message_of(WheelPlant<double>::create(p, 1e-4).error()), Contains("wheel.b0 = nan"));
   CHECK_THAT(message_of(WheelPlant<double>::create({}, 0.0).error()), Contains("dt = 0"));
+}
+
+TEST_CASE("a wheel dead time shifts the step response by whole ticks, angle increments included",
+          "[robot][wheel]") {
+  WheelPlantParameters p;
+  p.delay_s = 0.0035;  // 35 ticks
+  auto delayed = WheelPlant<double>::create(p, 1e-4).value();
+  auto plain = WheelPlant<double>::create({}, 1e-4).value();
+  CHECK(delayed.delay().samples() == 35);
+  std::vector<double> speed_plain, increment_plain;
+  for (int k = 0; k < 3000; ++k) {
+    const auto s = plain.step(1.0);
+    speed_plain.push_back(s.speed);
+    increment_plain.push_back(s.angle_increment);
+  }
+  for (int k = 0; k < 3000; ++k) {
+    const auto s = delayed.step(1.0);
+    const double want_speed = k < 35 ? 0.0 : speed_plain[k - 35];
+    const double want_increment = k < 35 ? 0.0 : increment_plain[k - 35];
+    REQUIRE(s.speed == want_speed);
+    REQUIRE(s.angle_increment == want_increment);
+  }
+  delayed.reset();
+  CHECK(delayed.step(1.0).angle_increment == 0.0);
+}
+
+TEST_CASE("bad wheel dead times name wheel.delay_s", "[robot][wheel][errors]") {
+  for (double bad : {-1e-4, 1.5e-4, 0.06, std::nan(""), 1e300}) {
+    WheelPlantParameters p;
+    p.delay_s = bad;
+    auto r = WheelPlant<double>::create(p, 1e-4);
+    INFO(bad);
+    REQUIRE_FALSE(r);
+    CHECK_THAT(message_of(r.error()), Contains("wheel.delay_s"));
+  }
 }

@@ -276,6 +276,8 @@ inline constexpr auto kScenarioFields = [] {
     positive("wheel.b0", "rad/(V s^3)", "wheel plant numerator", "eq. 6", [](auto& s) -> auto& { return s.robot.plant.wheel.b0; }),
     positive("wheel.a1", "1/s", "wheel plant s^1 coefficient", "eq. 6", [](auto& s) -> auto& { return s.robot.plant.wheel.a1; }),
     positive("wheel.a0", "1/s^2", "wheel plant s^0 coefficient", "eq. 6", [](auto& s) -> auto& { return s.robot.plant.wheel.a0; }),
+    non_negative("wheel.delay_s", "s", "wheel input dead time (whole ticks; an identified motor's)", "model s14 (paper: 0)",
+                 [](auto& s) -> auto& { return s.robot.plant.wheel.delay_s; }),
     any("servo.gain", "rad/unit", "servo K (nonzero)", "eq. 16", [](auto& s) -> auto& { return s.robot.plant.servo.gain; }),
     positive("servo.time_constant_s", "s", "servo tau", "eq. 16", [](auto& s) -> auto& { return s.robot.plant.servo.time_constant_s; }),
     non_negative("servo.delay_s", "s", "servo dead time lambda (an integer number of steps)", "eq. 16, sign corrected (model T15)",

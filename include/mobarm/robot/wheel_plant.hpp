@@ -8,25 +8,34 @@
 // K_s = b0/a0 = 3.2401 (rad/s)/V, w_n = sqrt(a0) = 3.5930 rad/s, xi = a1/(2 w_n) = 1.2105 > 1:
 // overdamped, two real poles -1.8983 and -6.8007 1/s.  The state-space form is controllable
 // canonical, x = [y, y'] / b0 (see lti::tf2ss).
+// An optional input dead time (`wheel.delay_s`, 0 in the paper: an identified motor may have one)
+// is a DelayLine in front of the plant, exact for whole ticks like the servo's.
 // Errors: "wheel.b0", "wheel.a1", "wheel.a0" not finite or <= 0 (a1, a0 > 0 is Hurwitz for a
-// second-order polynomial, so every accepted plant is stable).
+// second-order polynomial, so every accepted plant is stable); "wheel.delay_s" < 0, not a whole
+// number of ticks, or beyond kWheelDelayCapacity.
 
 #include <cmath>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/lti/delay_line.hpp"
 #include "mobarm/lti/discrete_plant.hpp"
 #include "mobarm/lti/state_space.hpp"
 
 namespace mobarm::robot {
 
+/// Room for wheel dead times up to 51.2 ms at 0.1 ms; 2 KiB per wheel in float.
+inline constexpr std::size_t kWheelDelayCapacity = 512;
+
 struct WheelPlantParameters {
   double b0 = 41.83;   ///< numerator [rad/s / (V s^2)]
   double a1 = 8.699;   ///< denominator s^1 coefficient [1/s]
   double a0 = 12.91;   ///< denominator s^0 coefficient [1/s^2]
+  double delay_s = 0.0;  ///< input dead time [s], a whole number of ticks
 
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
-    checks.positive("wheel.b0", b0).positive("wheel.a1", a1).positive("wheel.a0", a0);
+    checks.positive("wheel.b0", b0).positive("wheel.a1", a1).positive("wheel.a0", a0)
+        .non_negative("wheel.delay_s", delay_s).finite("wheel.delay_s", delay_s);
     return checks.result();
   }
   [[nodiscard]] double static_gain() const noexcept { return b0 / a0; }          ///< [(rad/s)/V]
@@ -63,6 +72,7 @@ class WheelPlant {
   using Scalar = ScalarT;
   using Plant = lti::DiscretePlant<Scalar, 2, 1, 1>;
   using State = typename Plant::State;
+  using Delay = lti::DelayLine<Scalar, kWheelDelayCapacity>;
 
   struct Step {
     Scalar speed;            ///< speed[k] [rad/s] (the measurement at the start of the step)
@@ -84,18 +94,26 @@ class WheelPlant {
     with_angle.c(0, 2) = 1.0;
     auto augmented = lti::c2d(with_angle, dt, method);
     if (!augmented) return augmented.error();
+    auto samples = lti::delay_samples(p.delay_s, dt);
+    auto delay = samples ? Delay::create(samples.value()) : Expected<Delay>(samples.error());
+    if (!delay) {
+      Error e = delay.error();
+      e.parameter = "wheel.delay_s";
+      return e;
+    }
     return WheelPlant(Plant(discrete.value()), augmented->a.template block<1, 2>(2, 0).template cast<Scalar>(),
-                      static_cast<Scalar>(augmented->b(2, 0)));
+                      static_cast<Scalar>(augmented->b(2, 0)), delay.value());
   }
 #if MOBARM_HAS_EXCEPTIONS
   explicit WheelPlant(const WheelPlantParameters& p = {}, double dt = 1e-4)
       : WheelPlant(value_or_throw(create(p, dt))) {}
 #endif
 
-  /// Applies `voltage` [V] for one step.
+  /// Applies `voltage` [V] for one step (the plant sees it after the dead time).
   Step step(Scalar voltage) noexcept {
-    const Scalar increment = (increment_state_ * plant_.state())(0) + increment_input_ * voltage;
-    return {plant_.step(voltage), increment};
+    const Scalar u = delay_.step(voltage);
+    const Scalar increment = (increment_state_ * plant_.state())(0) + increment_input_ * u;
+    return {plant_.step(u), increment};
   }
   /// speed[k] [rad/s] without advancing.
   [[nodiscard]] Scalar speed() const noexcept { return (plant_.c() * plant_.state())(0); }
@@ -103,15 +121,21 @@ class WheelPlant {
   [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
   [[nodiscard]] const State& state() const noexcept { return plant_.state(); }
   void set_state(const State& x) noexcept { plant_.set_state(x); }
-  void reset() noexcept { plant_.reset(); }
+  /// At rest: the state and the voltages in the dead time zero.
+  void reset() noexcept {
+    plant_.reset();
+    delay_.reset();
+  }
+  [[nodiscard]] const Delay& delay() const noexcept { return delay_; }
 
  private:
-  WheelPlant(const Plant& plant, const Eigen::Matrix<Scalar, 1, 2>& g, Scalar h) noexcept
-      : plant_(plant), increment_state_(g), increment_input_(h) {}
+  WheelPlant(const Plant& plant, const Eigen::Matrix<Scalar, 1, 2>& g, Scalar h, const Delay& delay) noexcept
+      : plant_(plant), increment_state_(g), increment_input_(h), delay_(delay) {}
 
   Plant plant_;
   Eigen::Matrix<Scalar, 1, 2> increment_state_;
   Scalar increment_input_;
+  Delay delay_;
 };
 
 /// ZOH-discretized wheel plant at `dt` [s].

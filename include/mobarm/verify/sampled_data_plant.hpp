@@ -66,7 +66,15 @@ class SampledDataPlant {
     if (!samples) return samples.error();
     auto delay = lti::DelayLine<double, robot::kServoDelayCapacity>::create(samples.value());
     if (!delay) return delay.error();
-    return SampledDataPlant(p.dt, o, wheel.value(), lag.value(), drive.value(), delay.value());
+    auto wheel_samples = lti::delay_samples(p.wheel.delay_s, p.dt);
+    if (!wheel_samples) {
+      Error e = wheel_samples.error();
+      e.parameter = "wheel.delay_s";
+      return e;
+    }
+    auto wheel_delay = WheelDelay::create(wheel_samples.value());
+    if (!wheel_delay) return wheel_delay.error();
+    return SampledDataPlant(p.dt, o, wheel.value(), lag.value(), drive.value(), delay.value(), wheel_delay.value());
   }
 
   SampledDataPlant(SampledDataPlant&&) noexcept = default;
@@ -79,6 +87,9 @@ class SampledDataPlant {
   std::uint32_t step(const Inputs& in) noexcept {
     if (failed_) return robot::kFaultIntegratorFailed;
     model_->held = in;
+    // A wheel dead time of whole samples delays the held voltage exactly, as WheelPlant does.
+    model_->held.voltage_right = wheel_delays_[0].step(in.voltage_right);
+    model_->held.voltage_left = wheel_delays_[1].step(in.voltage_left);
     // The lag output at the sample enters the delay line, as ServoPlant::step does.
     for (int j = 0; j < robot::kServos; ++j) delays_[j].step(model_->lag.c(0, 0) * y_[kLag + j]);
     const double phi_r = y_[kPhiR], phi_l = y_[kPhiL];
@@ -107,6 +118,7 @@ class SampledDataPlant {
       y_[kLag + j] = joint_angles[j] / model_->lag.c(0, 0);
       delays_[j].reset(joint_angles[j]);
     }
+    for (auto& d : wheel_delays_) d.reset();
     t_ = 0.0;
     outputs_.twist = {};
     publish();
@@ -128,6 +140,7 @@ class SampledDataPlant {
   [[nodiscard]] double dt() const noexcept { return dt_; }
 
  private:
+  using WheelDelay = lti::DelayLine<double, robot::kWheelDelayCapacity>;
   enum class Stage { kAll, kPlantsOnly, kPoseOnly };
 
   /// The continuous models and the held inputs, at a stable address for the integrator's callback
@@ -147,8 +160,11 @@ class SampledDataPlant {
 
   SampledDataPlant(double dt, const Options& o, const lti::StateSpace<2, 1, 1>& wheel, const lti::StateSpace<1, 1, 1>& lag,
                    const kinematics::DiffDrive<double>& drive,
-                   const lti::DelayLine<double, robot::kServoDelayCapacity>& delay)
-      : dt_(dt), model_(std::make_unique<Model>(Model{wheel, lag, drive, o.pose})), delays_{delay, delay, delay, delay} {
+                   const lti::DelayLine<double, robot::kServoDelayCapacity>& delay, const WheelDelay& wheel_delay)
+      : dt_(dt),
+        model_(std::make_unique<Model>(Model{wheel, lag, drive, o.pose})),
+        delays_{delay, delay, delay, delay},
+        wheel_delays_{wheel_delay, wheel_delay} {
     Model* model = model_.get();
     integrator_ = std::make_unique<Integrator>(
         o.method, kStates, [model](double, const double* y, double* dy) { model->rhs(y, dy); }, o.tolerances);
@@ -172,6 +188,7 @@ class SampledDataPlant {
   double dt_;
   std::unique_ptr<Model> model_;
   std::array<lti::DelayLine<double, robot::kServoDelayCapacity>, robot::kServos> delays_;
+  std::array<WheelDelay, 2> wheel_delays_;
   std::unique_ptr<Integrator> integrator_;
   std::array<double, kStates> y_{};
   double t_ = 0.0;

@@ -103,7 +103,8 @@ struct SwitchEvent {
 /// Every stage integrates each 0.1 ms sample with SUNDIALS (about a second of CPU per simulated
 /// second), so a horizon of days would run for days: full_report refuses more than this [s].
 inline constexpr double kMaxHorizonS = 3600.0;
-/// What full_report refuses before any work: a horizon over kMaxHorizonS, encoder feedback.
+/// What full_report refuses before any work: a horizon over kMaxHorizonS, encoder feedback, a
+/// wheel dead time.
 [[nodiscard]] std::optional<Error> check_horizon(const robot::Scenario& scenario) noexcept;
 
 /// Called before each stage of full_report with what it is about to do (progress, and the place

@@ -24,6 +24,7 @@ to 15.7 rad/s, the angle only to 0.16 rad.
 """
 from __future__ import annotations
 
+import functools
 import math
 import time as _time
 from dataclasses import dataclass, field
@@ -61,6 +62,7 @@ class StepLog:
     output_column: str
     output_kind: str  # "angle" (counts, angle_*) or "speed"
     edges_per_revolution: int | None = None
+    moved: np.ndarray | None = None  # counts: the rows past the first edge
 
     @property
     def sample_period_s(self) -> float:
@@ -174,8 +176,9 @@ def read_log(path: str | Path, *, edges_per_revolution: int | None = None, pwm_f
     if n - first_change < MIN_ROWS // 2:
         raise LogError(f"{path}: the step at line {line_of[first_change]} leaves {n - first_change} rows; "
                        f"log at least {MIN_ROWS // 2} rows after it")
+    moved = (data[:, 2] != data[0, 2]) if output_column == "counts" else None
     return StepLog(str(path), t - t[0], u, y, input_column, output_column, kind,
-                   None if edges_per_revolution is None else int(edges_per_revolution))
+                   None if edges_per_revolution is None else int(edges_per_revolution), moved)
 
 
 # ---------------------------------------------------------------------------------------------
@@ -229,7 +232,7 @@ class Identification:
 
     def summary(self) -> str:
         unit = {"b0": "rad/(V s^3)", "a1": "1/s", "a0": "1/s^2", "gain": "rad/unit", "time_constant_s": "s",
-                "delay_s": "s", "offset": "rad"}
+                "delay_s": "s", "offset": "rad", "count_phase_rad": "rad (where the wheel rested in its edge interval)"}
         lines = [f"{self.model} model from {self.log.path}: {len(self.log.time_s)} rows at "
                  f"{self.log.sample_period_s * 1e3:.3g} ms, fit {self.fit_percent:.2f} % ({self.wall_s:.2f} s)"]
         for k, v in self.parameters.items():
@@ -240,22 +243,24 @@ class Identification:
 
     def to_toml(self, dt: float = 1e-4) -> str:
         """The result as a scenario TOML block (`mobarm run block.toml` takes it as it is; append
-        it to a scenario file of your own).  A servo dead time is rounded to whole ticks of `dt`,
-        as the core's delay line needs."""
+        it to a scenario file of your own).  A dead time is rounded to whole ticks of `dt`, as the
+        core's delay lines need."""
         p, se = self.parameters, self.standard_errors
         head = [f"# identified by mobarm identify from {Path(self.log.path).name}: {self.model} model, "
                 f"fit {self.fit_percent:.2f} %"]
+        def rounded_delay() -> str:
+            ticks = round(p["delay_s"] / dt)
+            return (f"delay_s = {ticks * dt!r}  # {ticks} ticks of {dt:g} s; identified {p['delay_s']!r} "
+                    f"+- {se['delay_s']:.3g}")
+
         if self.model == "wheel":
             body = ["[wheel]"] + [f"{k} = {p[k]!r}  # +- {se[k]:.3g}" for k in ("b0", "a1", "a0")]
             if "delay_s" in p:
-                head.append(f"# dead time {p['delay_s'] * 1e3:.3f} ms +- {se['delay_s'] * 1e3:.2g} ms: the core's "
-                            "wheel plant has none, so this block leaves it out")
+                body.append(rounded_delay())
         else:
-            ticks = round(p["delay_s"] / dt)
             body = ["[servo]", f"gain = {p['gain']!r}  # +- {se['gain']:.3g}",
                     f"time_constant_s = {p['time_constant_s']!r}  # +- {se['time_constant_s']:.3g}",
-                    f"delay_s = {ticks * dt!r}  # {ticks} ticks of {dt:g} s; identified {p['delay_s']!r} "
-                    f"+- {se['delay_s']:.3g}"]
+                    rounded_delay()]
         return "\n".join(head + body) + "\n"
 
     def plot(self, path: str | Path) -> Path:
@@ -265,12 +270,17 @@ class Identification:
         return plots.identification(self, Path(path))
 
 
-def _wheel_response(log: StepLog, x: np.ndarray, times: np.ndarray, sizes: np.ndarray) -> np.ndarray:
+def _wheel_response(log: StepLog, x: np.ndarray, times: np.ndarray, sizes: np.ndarray, dead_time: bool = False,
+                    phase: bool = False) -> np.ndarray:
+    """x: log b0, log a1, log a0[, dead time][, count phase]."""
     b0, a1, a0 = np.exp(x[:3])
-    delay = x[3] if x.size > 3 else 0.0
+    delay = x[3] if dead_time else 0.0
     lag = log.time_s[:, None] - times[None, :] - delay
     s = _wheel_step(lag.ravel(), a1, a0, log.output_kind == "angle").reshape(lag.shape)
-    return b0 * (s @ sizes)
+    out = b0 * (s @ sizes)
+    if phase:  # the rest angle within its edge interval, unknown: an offset once the first edge passed
+        out = out + np.where(log.moved, x[-1], 0.0)
+    return out
 
 
 def _servo_response(log: StepLog, x: np.ndarray, times: np.ndarray, sizes: np.ndarray) -> np.ndarray:
@@ -315,13 +325,17 @@ def identify(log: StepLog | str | Path, model: str = "wheel", *, dead_time: bool
     dt = log.sample_period_s
 
     if model == "wheel":
-        response = _wheel_response
+        phase = log.moved is not None
+        response = functools.partial(_wheel_response, dead_time=dead_time, phase=phase)
         x0 = _wheel_start(log, times, sizes)
+        lower, upper, names = [-np.inf] * 3, [np.inf] * 3, ["b0", "a1", "a0"]
         if dead_time:
-            x0 = np.append(x0, dt)
-        lower = [-np.inf] * 3 + ([0.0] if dead_time else [])
-        upper = [np.inf] * 3 + ([span / 4] if dead_time else [])
-        names = ["b0", "a1", "a0"] + (["delay_s"] if dead_time else [])
+            x0, names = np.append(x0, dt), names + ["delay_s"]
+            lower, upper = lower + [0.0], upper + [span / 4]
+        if phase:
+            edge = 2 * math.pi / log.edges_per_revolution
+            x0, names = np.append(x0, 0.0), names + ["count_phase_rad"]
+            lower, upper = lower + [-edge], upper + [edge]
     else:
         response = _servo_response
         x0 = _servo_start(log, times, sizes)
@@ -447,7 +461,7 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
 
     if model not in MODELS:
         raise ValueError(f"model = {model!r}: expected one of {', '.join(map(repr, MODELS))}")
-    sc = load_scenario(scenario) if not isinstance(scenario, dict) else load_scenario(scenario)
+    sc = _core.validate_scenario(scenario) if isinstance(scenario, dict) else load_scenario(scenario)
     dt = sc["dt"]
     steps = list(default_steps(model) if steps is None else steps)
     duration_s = (10.0 if model == "wheel" else 1.0) if duration_s is None else duration_s
@@ -492,6 +506,7 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
         if output == "counts":
             encoder = _core.Encoder(sc)
             warped = angle + _disk_error(angle, encoder.edges_per_revolution, noise, rng)
+            encoder.reset(warped[0])  # the disk's error at the start is where it rests, not a movement
             measured = np.concatenate([[0], encoder.run(warped[1:], u[:-1])["count"]])
         else:
             measured = speed + noise * rng.standard_normal(ticks)
