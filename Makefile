@@ -8,7 +8,7 @@ SHELL := /bin/bash
 # Relative paths in the compiler cache: a second clone (CI) reuses what the first compiled.
 export CCACHE_BASEDIR := $(CURDIR)
 DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
-TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib
+TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv
@@ -71,7 +71,8 @@ python: $(VENV)/.test-ready
 demo: python-demo
 	$(PY) -m mobarm run paper --out results --animate robot.gif --verify
 
-test: build python
+# The Cortex-M4F build comes first: the Python suite runs it under QEMU against the host build.
+test: build firmware python
 	ctest --preset $(PRESET)
 	MOBARM_DEMO=$(CURDIR)/build/$(PRESET)/src/mobarm_demo $(PY) -m pytest -q tests/python
 	@echo "== the C++ suite again under AddressSanitizer + UndefinedBehaviorSanitizer"
@@ -82,9 +83,7 @@ test: build python
 	cmake --preset fuzz
 	cmake --build --preset fuzz
 	ctest --preset fuzz
-	@echo "== Cortex-M4F cross-compile of the firmware loop"
-	cmake --preset cortex-m4f
-	cmake --build --preset cortex-m4f
+	@echo "== Cortex-M4F sizes (the emulated run was checked by tests/python/test_firmware.py)"
 	cat build/cortex-m4f/size.txt
 
 bench: build python
@@ -93,6 +92,7 @@ bench: build python
 	$(PY) bench/update_readme.py build/$(PRESET)/bench_results.jsonl
 
 firmware: test-deps
+	@echo "== Cortex-M4F cross-compile: the firmware loop and the emulated paper scenario"
 	cmake --preset cortex-m4f
 	cmake --build --preset cortex-m4f
 

@@ -21,3 +21,13 @@ target_compile_definitions(firmware_loop PRIVATE EIGEN_NO_MALLOC)
 add_test(NAME example_firmware_loop COMMAND firmware_loop)
 set_tests_properties(example_firmware_loop PROPERTIES LABELS "unit;example;firmware"
   PASS_REGULAR_EXPRESSION "configuration rejected: arm_targets\\[0\\].*targets reached: 3, faults 0x0")
+
+# The emulated firmware's program on the host, in float and in double: the references the
+# Cortex-M4F run under QEMU is compared with (tests/python/test_firmware.py).
+add_executable(firmware_trace firmware_emulated.cpp)
+add_executable(firmware_trace_double firmware_emulated.cpp)
+target_compile_definitions(firmware_trace_double PRIVATE MOBARM_TRACE_SCALAR=double)
+foreach(t firmware_trace firmware_trace_double)
+  target_link_libraries(${t} PRIVATE mobarm::mobarm mobarm_warnings)
+  target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC)
+endforeach()
