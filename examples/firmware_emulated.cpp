@@ -10,7 +10,7 @@
 //   checksum H               FNV-1a 64 over the trace's bits
 // and on the target, measured with SysTick under QEMU's -icount shift=0 (one instruction per
 // virtual nanosecond; calibrated against a loop of known length):
-//   insn_per_tick C, insn closed_loop|closed_loop_worst|plant|double_closed_loop N (per step),
+//   insn_per_tick C, insn closed_loop|closed_loop_worst|plant|encoders|double_closed_loop N (per step),
 //   worst_window_end_tick K (where the worst 1000-step window ends),
 //   stack_bytes_startup S (construction included), stack_bytes_loop L (the loop's, measured from
 //   its first step), ram_bytes R (.data + .bss), robot_bytes B, heap_calls_in_loop 0
@@ -113,6 +113,25 @@ namespace {
   return double(total) * insn_per_tick / 100000.0;
 }
 
+/// The two wheel encoders' updates of one step (part of the closed loop's cost), wheels at 20 rad/s.
+[[gnu::noinline]] double encoder_cost(const mobarm::robot::Scenario& scenario, double insn_per_tick) {
+  static std::optional<mobarm::robot::Encoder<float>> encoders[2];
+  for (auto& e : encoders)
+    e.emplace(mobarm::robot::Encoder<float>::create(scenario.robot.sensors.encoder, scenario.robot.plant.dt).value());
+  std::uint64_t total = 0;
+  float angle = 0.0f;
+  for (int w = 0; w < 100; ++w) {
+    const std::uint32_t before = systick();
+    for (int k = 0; k < 1000; ++k) {
+      angle += 2e-3f;
+      encoders[0]->update(angle, 6.0f);
+      encoders[1]->update(angle, 6.0f);
+    }
+    total += ticks_since(before);
+  }
+  return double(total) * insn_per_tick / 100000.0;
+}
+
 /// Software double: the same closed loop over its first 2 s (the driving phase).
 [[gnu::noinline]] double double_cost(const mobarm::robot::Scenario& scenario, double insn_per_tick) {
   static std::optional<mobarm::robot::MobileManipulator<double>> robot;
@@ -127,7 +146,7 @@ namespace {
 }
 
 struct Cost {
-  double closed_loop = 0, closed_loop_worst = 0, plant = 0, double_closed_loop = 0, float_first_2s = 0;
+  double closed_loop = 0, closed_loop_worst = 0, plant = 0, double_closed_loop = 0, float_first_2s = 0, encoders = 0;
 };
 #endif
 
@@ -210,6 +229,7 @@ int main() {
   cost.float_first_2s = double(first_2s_ticks) * insn_per_tick / 20000.0;
   cost.plant = plant_cost(scenario, insn_per_tick);
   cost.double_closed_loop = double_cost(scenario, insn_per_tick);
+  cost.encoders = encoder_cost(scenario, insn_per_tick);
 #endif
 
   std::uint64_t checksum = 0xcbf29ce484222325ull;
@@ -235,6 +255,7 @@ int main() {
                                                   {"closed_loop_worst", cost.closed_loop_worst},
                                                   {"closed_loop_first_2s", cost.float_first_2s},
                                                   {"plant", cost.plant},
+                                                  {"encoders", cost.encoders},
                                                   {"double_closed_loop_first_2s", cost.double_closed_loop}};
   for (const auto& [name, value] : costs) {
     std::printf("insn %s", name);

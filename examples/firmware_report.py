@@ -120,6 +120,18 @@ def max_difference(a: Run, b: Run) -> np.ndarray:
     return np.max(np.abs(a.trace - b.trace), axis=0)
 
 
+def size_table() -> list[str]:
+    """The sizes `arm-none-eabi-size` wrote when the cortex-m4f preset was built."""
+    labels = {"firmware_loop.elf": "`firmware_loop.elf` (newlib-nano, printf, the paper scenario, expm at start-up)",
+              "firmware_step.cpp.obj": "`MobileManipulator<float>::step()` alone (`examples/firmware_step.cpp`)"}
+    lines = ["| object | text | data | bss |", "|---|---|---|---|"]
+    for row in (TARGET / "size.txt").read_text().splitlines()[1:]:
+        text, data, bss, _, _, name = row.split()
+        label = next(v for k, v in labels.items() if name.endswith(k))
+        lines.append(f"| {label} | {int(text):,} B | {int(data):,} B | {int(bss):,} B |")
+    return lines
+
+
 def tables(r: dict[str, Run]) -> list[str]:
     t = r["target"].values
     budget = CLOCK_HZ * STEP_S
@@ -130,6 +142,7 @@ def tables(r: dict[str, Run]) -> list[str]:
                         "closed_loop_worst"),
                        ("closed loop, first 2 s (driving)", "closed_loop_first_2s"),
                        ("plant only (`RobotPlant<float>`)", "plant"),
+                       ("the two wheel encoders' updates (inside the closed loop's figure)", "encoders"),
                        ("closed loop in double (software), first 2 s", "double_closed_loop_first_2s")):
         insn = t[key]
         lo, hi = (insn * c / budget * 100 for c in CPI_RANGE)
@@ -157,7 +170,7 @@ def tables(r: dict[str, Run]) -> list[str]:
 
 
 def main() -> int:
-    for line in tables(runs()):
+    for line in size_table() + [""] + tables(runs()):
         print(line)
     return 0
 

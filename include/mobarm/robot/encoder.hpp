@@ -104,8 +104,9 @@ class Encoder {
   /// At rest at wheel angle `angle` [rad], count zero, estimate zero, tick 0.
   void reset(Scalar angle = 0) noexcept {
     tick_ = 0;
+    until_sample_ = sample_ticks_;
     index_ = 0;
-    index_ = index_of(angle);
+    set_index(index_of(angle));
     origin_ = index_;
     count_ = 0;
     sampled_count_ = 0;
@@ -124,16 +125,24 @@ class Encoder {
     ++tick_;
     if (voltage > 0) direction_ = 1;
     if (voltage < 0) direction_ = -1;
-    const std::int64_t index = index_of(angle);
-    const std::int64_t moved = index - index_;
-    if (moved != 0) {
-      const std::int64_t edges = moved > 0 ? moved : -moved;
-      count_ = quadrature_ ? index - origin_ : count_ + direction_ * edges;
-      stamp(angle, moved, edges);
-      index_ = index;
+    // Most ticks cross no edge: one multiply and two compares against the current interval's
+    // ends (floor and a float-to-int64 conversion are library calls on a Cortex-M4F).
+    const Scalar edges = angle * edges_per_radian_;
+    if (!(edges >= lower_ && edges < upper_)) {
+      const std::int64_t index = index_of(angle);
+      const std::int64_t moved = index - index_;
+      if (moved != 0) {
+        const std::int64_t crossed = moved > 0 ? moved : -moved;
+        count_ = quadrature_ ? index - origin_ : count_ + direction_ * crossed;
+        stamp(angle, moved, crossed);
+        set_index(index);
+      }
     }
     last_angle_ = angle;
-    if (tick_ % sample_ticks_ == 0) refresh();
+    if (--until_sample_ == 0) {
+      until_sample_ = sample_ticks_;
+      refresh();
+    }
     return count_;
   }
 
@@ -169,6 +178,12 @@ class Encoder {
     if (std::isnan(edges)) return index_;
     constexpr Scalar kLimit = Scalar(4.0e18);
     return static_cast<std::int64_t>(std::clamp(edges, -kLimit, kLimit));
+  }
+
+  void set_index(std::int64_t index) noexcept {
+    index_ = index;
+    lower_ = static_cast<Scalar>(index);
+    upper_ = lower_ + Scalar(1);
   }
 
   /// Stamps the last edge of this tick: its instant interpolated within the tick, floored to the timer.
@@ -220,7 +235,9 @@ class Encoder {
   Scalar counts_to_speed_;
 
   std::int64_t tick_ = 0;
+  std::int64_t until_sample_ = 1;  // ticks to the next refresh
   std::int64_t index_ = 0;
+  Scalar lower_ = 0, upper_ = 1;  // the edge interval [index, index + 1) as Scalars
   std::int64_t origin_ = 0;
   std::int64_t count_ = 0;
   std::int64_t sampled_count_ = 0;
