@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import functools
 import math
+import numbers
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -48,6 +49,22 @@ _MAX_CHANGE_SAMPLES = 5e7
 
 class LogError(ValueError):
     """A log that cannot be identified from: the message names the file, the row and the problem."""
+
+
+def _real(name: str, value: Any, *, positive: bool = False, allow_zero: bool = False) -> float:
+    """A real number argument (int, float, numpy scalars; not bool or str), finite, and > 0 or
+    >= 0 as asked; a ValueError naming `name` otherwise."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} = {value!r}: expected a number")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise ValueError(f"{name} = {value!r}: must fit a double") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{name} = {value!r}: must be finite")
+    if positive and not (x > 0 or (allow_zero and x == 0)):
+        raise ValueError(f"{name} = {value!r}: must be {'>= 0' if allow_zero else '> 0'}")
+    return x
 
 
 @dataclass(frozen=True)
@@ -129,7 +146,7 @@ def read_log(path: str | Path, *, edges_per_revolution: int | None = None, pwm_f
     line_of = [line_no for line_no, _ in rows[1:]]
     t = data[:, 0] * _TIME[time_column]
     steps = np.diff(t)
-    bad = np.flatnonzero(~(steps > 0))
+    bad = np.flatnonzero(~(steps > 0) | ~np.isfinite(steps))
     if bad.size:
         k = int(bad[0]) + 1
         raise LogError(f"{path} line {line_of[k]}: {time_column} = {data[k, 0]:g} does not increase "
@@ -140,12 +157,12 @@ def read_log(path: str | Path, *, edges_per_revolution: int | None = None, pwm_f
         if over.size:
             k = int(over[0])
             raise LogError(f"{path} line {line_of[k]}: pwm = {u[k]:g} outside -{_PWM_LIMIT}..{_PWM_LIMIT}")
-        if pwm_full_scale_v is None or not (math.isfinite(pwm_full_scale_v) and pwm_full_scale_v > 0):
+        if pwm_full_scale_v is None:
             raise LogError(f"{path}: a pwm column needs pwm_full_scale_v (--pwm-full-scale-v), the voltage at "
-                           f"pwm {_PWM_LIMIT}, a positive number (got {pwm_full_scale_v!r})")
+                           f"pwm {_PWM_LIMIT}")
+        pwm_full_scale_v = _real("pwm_full_scale_v", pwm_full_scale_v, positive=True)
     if input_limit is not None:
-        if not (math.isfinite(input_limit) and input_limit > 0):
-            raise LogError(f"input_limit = {input_limit!r}: must be a positive number")
+        input_limit = _real("input_limit", input_limit, positive=True)
         over = np.flatnonzero(np.abs(u) > input_limit)
         if over.size:
             k = int(over[0])
@@ -306,6 +323,8 @@ def identify(log: StepLog | str | Path, model: str = "wheel", *, dead_time: bool
         raise ValueError(f"model = {model!r}: expected one of {', '.join(map(repr, MODELS))}")
     if dead_time is None:
         dead_time = model == "servo"
+    if not isinstance(dead_time, (bool, np.bool_)):
+        raise ValueError(f"dead_time = {dead_time!r}: expected True, False or None")
     if model == "servo" and not dead_time:
         raise ValueError("dead_time = False: the servo model always has a dead time (set it free, it may come out 0)")
     start = _time.perf_counter()
@@ -349,8 +368,11 @@ def identify(log: StepLog | str | Path, model: str = "wheel", *, dead_time: bool
 
     scale = float(np.std(y)) or 1.0
     with np.errstate(over="ignore", invalid="ignore"):
-        sol = least_squares(lambda x: residual(x) / scale, x0, bounds=(lower, upper), method="trf",
-                            x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
+        try:
+            sol = least_squares(lambda x: residual(x) / scale, x0, bounds=(lower, upper), method="trf",
+                                x_scale="jac", xtol=1e-12, ftol=1e-12, gtol=1e-12, max_nfev=400)
+        except ValueError as e:  # residuals not finite: times or values the model cannot follow
+            raise LogError(f"{log.path}: the fit cannot start ({e}); check the log's time and value ranges") from None
     if not np.all(np.isfinite(sol.x)):
         raise LogError(f"{log.path}: the fit diverged (is the plant at rest at the start, and is it stable?)")
     fitted = response(log, sol.x, times, sizes)
@@ -470,25 +492,32 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
     allowed = ("counts", "speed_rad_s") if model == "wheel" else ("angle_rad",)
     if output not in allowed:
         raise ValueError(f"output = {output!r}: the {model} log offers {', '.join(allowed)}")
-    for name, v in (("duration_s", duration_s), ("sample_period_s", sample_period_s)):
-        if not (isinstance(v, (int, float)) and math.isfinite(v) and v > 0):
-            raise ValueError(f"{name} = {v!r}: must be a positive finite number")
-    if not (isinstance(noise, (int, float)) and math.isfinite(noise) and noise >= 0):
-        raise ValueError(f"noise = {noise!r}: must be a finite number >= 0")
+    duration_s = _real("duration_s", duration_s, positive=True)
+    sample_period_s = _real("sample_period_s", sample_period_s, positive=True)
+    noise = _real("noise", noise, positive=True, allow_zero=True)
+    if isinstance(seed, (bool, np.bool_)) or not isinstance(seed, numbers.Integral) or seed < 0:
+        raise ValueError(f"seed = {seed!r}: expected a whole number >= 0")
+    max_ticks = 10**8
     ratio = sample_period_s / dt
+    if not ratio <= max_ticks:
+        raise ValueError(f"sample_period_s = {sample_period_s!r}: at most {max_ticks * dt:g} s")
     every = round(ratio)
     if every < 1 or abs(ratio - every) > 1e-9 * ratio:
         raise ValueError(f"sample_period_s = {sample_period_s!r}: must be a whole number of ticks of dt = {dt}")
+    if not duration_s / dt <= max_ticks:
+        raise ValueError(f"duration_s = {duration_s!r}: at most {max_ticks * dt:g} s of log")
     ticks = round(duration_s / dt)
-    if ticks > 10**8:
-        raise ValueError(f"duration_s = {duration_s!r}: at most {10**8 * dt:g} s of log")
-    if not steps or any(len(s) != 2 for s in steps):
-        raise ValueError("steps: expected a list of (time_s, value) pairs")
+    if ticks < MIN_ROWS * every:
+        raise ValueError(f"duration_s = {duration_s!r}: at least {MIN_ROWS} samples of {sample_period_s:g} s")
+    try:
+        steps = sorted((_real("steps[].time_s", when), _real("steps[].value", value)) for when, value in steps)
+    except (TypeError, ValueError) as e:
+        raise ValueError(f"steps: expected (time_s, value) pairs of numbers ({e})") from None
+    if not steps:
+        raise ValueError("steps: expected at least one (time_s, value) pair")
     t = np.arange(ticks) * dt
     u = np.zeros(ticks)
-    for when, value in sorted(steps):
-        if not (math.isfinite(when) and math.isfinite(value)):
-            raise ValueError(f"steps: ({when!r}, {value!r}) is not finite")
+    for when, value in steps:
         u[t >= when - 0.5 * dt] = value
     rng = np.random.default_rng(seed)
     plant = _core.RobotPlant(sc)

@@ -232,3 +232,40 @@ def test_readme_encoder_table_is_what_the_example_prints(tmp_path):
     quadrature = float(rows["20 slots, quadrature x4, edge timing 4 us"][2])
     assert abs(quadrature - exact) < 0.1
     assert (tmp_path / "encoder_feedback.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"duration_s": 1e308}, "duration_s"),
+    ({"duration_s": 5e-324}, "duration_s"),
+    ({"duration_s": True}, "duration_s = True: expected a number"),
+    ({"sample_period_s": 1e308}, "sample_period_s"),
+    ({"sample_period_s": float("inf")}, "must be finite"),
+    ({"noise": -1.0}, "noise"),
+    ({"noise": "0.1"}, "noise = '0.1': expected a number"),
+    ({"seed": -1}, "seed"),
+    ({"seed": 1.5}, "seed"),
+    ({"steps": [(0.0, "a")]}, "steps"),
+    ({"steps": [(float("nan"), 1.0)]}, "steps"),
+    ({"steps": []}, "steps"),
+])
+def test_simulated_log_arguments_are_checked_by_name(tmp_path, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        simulate_log(tmp_path / "x.csv", "wheel", **kwargs)
+    assert not (tmp_path / "x.csv").exists()
+
+
+def test_identify_arguments_are_checked_by_name(wheel_log):
+    with pytest.raises(ValueError, match="model"):
+        identify(wheel_log, "Wheel")
+    with pytest.raises(ValueError, match="dead_time = 'yes'"):
+        identify(wheel_log, "wheel", dead_time="yes")
+    with pytest.raises(ValueError, match="input_limit = True"):
+        identify(wheel_log, "wheel", input_limit=True)
+    with pytest.raises(ValueError, match="input_limit"):
+        identify(wheel_log, "wheel", input_limit=float("nan"))
+    assert identify(wheel_log, "wheel", input_limit=np.float32(12.0)).fit_percent > 95
+    with pytest.raises(ValueError, match="edges_per_revolution"):
+        identify(wheel_log, "wheel", edges_per_revolution=2**70)
+    speed_log = simulate_log(wheel_log.parent / "speed.csv", "wheel", output="speed_rad_s")
+    with pytest.raises(LogError, match="servo model needs an angle"):
+        identify(speed_log, "servo")
