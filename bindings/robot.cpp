@@ -573,9 +573,12 @@ void bind_robot(py::module_& m) {
             const py::ssize_t n = a.shape(0);
             if (u.shape(0) != n) throw ParameterError(Error{ErrorCode::kWrongSize, "voltage rows", double(u.shape(0)), double(n)});
             const double *pa = a.data(), *pu = u.data();
+            // 1e12 rad is 1.6e11 turns: beyond it a double no longer resolves an edge of any disk.
+            constexpr double kMaxAngle = 1e12;
             for (py::ssize_t k = 0; k < n; ++k) {
-              if (!std::isfinite(pa[k]))
-                reject_argument(("wheel_angle[" + std::to_string(k) + "]").c_str(), py::float_(pa[k]), "a finite number");
+              if (!(std::abs(pa[k]) <= kMaxAngle))
+                reject_argument(("wheel_angle[" + std::to_string(k) + "]").c_str(), py::float_(pa[k]),
+                                "a finite angle within +-1e12 rad");
               if (!std::isfinite(pu[k]))
                 reject_argument(("voltage[" + std::to_string(k) + "]").c_str(), py::float_(pu[k]), "a finite number");
             }
@@ -598,11 +601,11 @@ void bind_robot(py::module_& m) {
           py::arg("wheel_angle"), py::arg("voltage"),
           "Ticks k = 1..N: the wheel at wheel_angle[k] [rad] after voltage[k] [V] was applied over the\n"
           "tick (its sign is a single channel's direction); returns count (N,) and speed (N,) [rad/s].\n"
-          "A non-finite angle is refused.")
+          "A non-finite angle, or one beyond +-1e12 rad, is refused.")
       .def("reset",
            [](PyEncoder& self, const py::object& angle_arg) {
              const double angle = real_arg("angle", angle_arg);
-             if (!std::isfinite(angle)) reject_argument("angle", angle_arg, "a finite number");
+             if (!(std::abs(angle) <= 1e12)) reject_argument("angle", angle_arg, "a finite angle within +-1e12 rad");
              self.reset(angle);
            },
            py::arg("angle") = 0.0, "At rest at `angle` [rad]: count and estimate zero.")

@@ -53,6 +53,8 @@ def test_encoder_refuses_non_finite_angles_naming_the_row():
         encoder.run([0.0, 0.1], [1.0])
     with pytest.raises(mobarm.ParameterError, match="angle"):
         encoder.reset(float("inf"))
+    with pytest.raises(mobarm.ParameterError, match=r"wheel_angle\[1\].*within \+-1e12 rad"):
+        encoder.run([0.0, 1e13], [1.0, 1.0])
 
 
 @pytest.mark.parametrize("key, value, message", [

@@ -3,6 +3,7 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <limits>
 #include <numbers>
 
 #include "mobarm/robot/mobile_manipulator.hpp"
@@ -157,6 +158,7 @@ TEST_CASE("bad encoder parameters name the key", "[robot][encoder][errors]") {
              Contains("sensors.encoder.timer_resolution_s"));
   CHECK_THAT(error_for([](auto& p) { p.timeout_s = -1; }), Contains("sensors.encoder.timeout_s"));
   CHECK_THAT(error_for([](auto& p) { p.timeout_s = 1e300; }), Contains("sensors.encoder.timeout_s"));
+  CHECK_THAT(error_for([](auto& p) { p.timeout_s = 1e-9; }), Contains("at least the timer resolution"));
   EncoderParameters four;
   four.channels = EncoderChannels::kQuadrature;
   four.edges_per_slot = 4;
@@ -192,5 +194,21 @@ TEST_CASE("the closed loop records the encoders and runs on their feedback", "[r
     CHECK(switch_s > 90.0);
     CHECK(switch_s < s.duration_s);
     CHECK(worst_speed_error > 0.1);  // the loop really ran on the quantised estimate
+  }
+}
+
+TEST_CASE("absurd angles neither overflow the count nor hang", "[robot][encoder][errors]") {
+  for (auto channels : {EncoderChannels::kSingle, EncoderChannels::kQuadrature}) {
+    EncoderParameters p;
+    p.channels = channels;
+    auto encoder = Encoder<double>::create(p, kDt).value();
+    for (auto estimator : {SpeedEstimator::kCountsPerSample, SpeedEstimator::kEdgeTiming}) {
+      p.estimator = estimator;
+      encoder = Encoder<double>::create(p, kDt).value();
+      for (int k = 0; k < 2000; ++k) encoder.update(k % 2 ? 1e300 : -1e300, k % 3 ? 1.0 : -1.0);
+      CHECK(std::isfinite(encoder.speed()));
+    }
+    encoder.update(std::nan(""), 1.0);
+    CHECK(std::abs(encoder.count()) <= std::numeric_limits<std::int64_t>::max() / 2);
   }
 }

@@ -95,6 +95,10 @@ class Encoder {
       return Error{ErrorCode::kNotIntegerSamples, "sensors.encoder.sample_period_s", p.sample_period_s, dt, ratio};
     auto timeout = ticks_for("sensors.encoder.timeout_s", p.timeout_s, p.timer_resolution_s);
     if (!timeout) return timeout.error();
+    // A timeout shorter than one timer tick would read every wheel as standing still.
+    if (timeout.value() == 0)
+      return Error{ErrorCode::kOutOfRange, "sensors.encoder.timeout_s (at least the timer resolution)", p.timeout_s,
+                   p.timer_resolution_s, std::numeric_limits<double>::infinity()};
     return Encoder(p, dt, sample.value(), timeout.value());
   }
 #if MOBARM_HAS_EXCEPTIONS
@@ -133,7 +137,7 @@ class Encoder {
       const std::int64_t moved = index - index_;
       if (moved != 0) {
         const std::int64_t crossed = moved > 0 ? moved : -moved;
-        count_ = quadrature_ ? index - origin_ : count_ + direction_ * crossed;
+        count_ = quadrature_ ? index - origin_ : accumulate(count_, direction_ * crossed);
         stamp(angle, moved, crossed);
         set_index(index);
       }
@@ -176,8 +180,17 @@ class Encoder {
     // The plant freezes on a non-finite state, so `angle` is finite; a NaN or an absurd angle from
     // another caller reads as no movement or the end of the range, never an undefined conversion.
     if (std::isnan(edges)) return index_;
-    constexpr Scalar kLimit = Scalar(4.0e18);
-    return static_cast<std::int64_t>(std::clamp(edges, -kLimit, kLimit));
+    return static_cast<std::int64_t>(std::clamp(edges, -kIndexLimit, kIndexLimit));
+  }
+
+  // Indices stay within +-2^53 (a wheel would need 10^14 turns to get there), so differences of
+  // two never overflow; a single channel's sum saturates instead of wrapping (unreachable from a
+  // plant, reachable only by feeding absurd angles).
+  static constexpr Scalar kIndexLimit = Scalar(9007199254740992.0);
+  static std::int64_t accumulate(std::int64_t count, std::int64_t step) noexcept {
+    constexpr std::int64_t kMax = std::numeric_limits<std::int64_t>::max() / 2;
+    const std::int64_t sum = count + step;  // |count| <= kMax and |step| <= 2^54: no overflow
+    return sum > kMax ? kMax : (sum < -kMax ? -kMax : sum);
   }
 
   void set_index(std::int64_t index) noexcept {
@@ -188,8 +201,8 @@ class Encoder {
 
   /// Stamps the last edge of this tick: its instant interpolated within the tick, floored to the timer.
   void stamp(Scalar angle, std::int64_t moved, std::int64_t edges) noexcept {
-    edges_since_stamp_ += edges;
     if (!timing_) return;
+    edges_since_stamp_ += edges;
     const std::int64_t boundary = moved > 0 ? index_ + moved : index_ + moved + 1;  // the last edge crossed
     const double edge_angle = double(boundary) * double(edge_angle_);
     const double span = double(angle) - double(last_angle_);
