@@ -156,7 +156,8 @@ def read_log(path: str | Path, *, edges_per_revolution: int | None = None, pwm_f
         over = np.flatnonzero(np.abs(u) > _PWM_LIMIT)
         if over.size:
             k = int(over[0])
-            raise LogError(f"{path} line {line_of[k]}: pwm = {u[k]:g} outside -{_PWM_LIMIT}..{_PWM_LIMIT}")
+            raise LogError(f"{path} line {line_of[k]}: pwm = {u[k]:g} outside -{_PWM_LIMIT}..{_PWM_LIMIT}: a saturated "
+                           f"input (the driver clips it, so the plant did not receive what was logged)")
         if pwm_full_scale_v is None:
             raise LogError(f"{path}: a pwm column needs pwm_full_scale_v (--pwm-full-scale-v), the voltage at "
                            f"pwm {_PWM_LIMIT}")
