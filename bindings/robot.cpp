@@ -348,13 +348,15 @@ void bind_robot(py::module_& m) {
       "Every scenario key as (key, unit, description, source).");
   m.def(
       "load_scenario_file",
-      [](const std::string& source, const std::vector<std::string>& sets) {
-        auto named = host::load_scenario(source, sets);
+      [](const std::string& source, const std::vector<std::string>& sets, const std::vector<std::string>& foreign) {
+        auto named = host::load_scenario(source, sets, foreign);
         py::dict d = to_dict(named.scenario);
         return py::make_tuple(named.name, d);
       },
       py::arg("source"), py::arg("sets") = std::vector<std::string>{},
-      "The C++ loader: a preset name or a TOML file, then `key=value` assignments; (name, dict).");
+      py::arg("foreign") = std::vector<std::string>{},
+      "The C++ loader: a preset name or a TOML file, then `key=value` assignments; (name, dict).\n"
+      "Top-level tables named in `foreign` belong to another reader of the file and are skipped.");
   m.def(
       "describe_parameters", [](const py::object& scenario) { return host::describe_parameters(scenario_arg(scenario)); },
       py::arg("scenario"), "The parameter table `mobarm params` prints.");

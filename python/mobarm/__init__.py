@@ -42,6 +42,7 @@ from .batch import run_batch, run_one
 from .sysid import Identification, LogError, identify, read_log, simulate_log
 from .result import Result, run
 from .scenario import load_scenario
+from .sweeps import SweepError, load_sweep, open_sweep, sweep
 
 __all__ = [
     "ARM_PARAMETER_SETS",
@@ -67,13 +68,16 @@ __all__ = [
     "RunResult",
     "ScenarioError",
     "Signals",
+    "SweepError",
     "UnreachableError",
     "__version__",
     "c2d",
     "delay_samples",
     "identify",
     "load_scenario",
+    "load_sweep",
     "modulus_optimum",
+    "open_sweep",
     "pade",
     "propagate",
     "read_log",
@@ -84,6 +88,7 @@ __all__ = [
     "scenario_names",
     "signal_fields",
     "simulate_log",
+    "sweep",
     "simc_first_order_dead_time",
     "tf2ss",
     "verify",

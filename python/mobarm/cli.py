@@ -1,10 +1,11 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""python -m mobarm / mobarm: run, verify, params, identify, log, bench."""
+"""python -m mobarm / mobarm: run, verify, params, sweep, identify, log, bench."""
 from __future__ import annotations
 
 import argparse
 import json
 import math
+import os
 import shutil
 import subprocess
 import sys
@@ -175,6 +176,45 @@ def cmd_log(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_sweep(args: argparse.Namespace) -> int:
+    from . import sweeps
+
+    definition = sweeps.load_sweep(args.sweep)
+    out = Path(args.out)
+    store = out / f"{definition.name}.zarr"
+    where = f"cluster {args.scheduler}" if args.scheduler else \
+        f"a local cluster of {args.workers or (os.cpu_count() or 1)} workers"
+    print(f"sweep {definition.name!r}: {definition.runs} runs ({' x '.join(f'{n} {d}' for d, n in definition.dims)}), "
+          f"chunks of {definition.chunk_runs}, on {where} -> {store}")
+    plot = args.plot or "switch_time_s"
+    # A misspelt summary fails before the sweep, not after it.
+    sweeps.select_summary({k: n for k, (n, _) in sweeps.layout(definition).summaries.items()}, plot)
+    try:
+        report = sweeps.sweep(definition, store, scheduler=args.scheduler, workers=args.workers, progress=True,
+                              force=args.force)
+    except KeyboardInterrupt:
+        print(f"mobarm: interrupted; every completed chunk is in {store}: run the same command again to "
+              f"compute the rest", file=sys.stderr)
+        return 130
+    rate = report.computed / report.wall_s if report.wall_s > 0 else math.inf
+    print(f"  {report.computed} runs computed now ({rate:.1f} runs/s on {report.workers} workers, "
+          f"{report.wall_s:.1f} s), {report.reused} already in the store, {report.failed} refused by the core")
+    from . import plots
+
+    written = [store, sweeps.summary_table(store, out / f"{definition.name}_summary.csv")]
+    ds = sweeps.open_sweep(store)
+    written.append(plots.sweep(ds, plot, out / f"{definition.name}_{plot.replace('[', '_').rstrip(']')}.png"))
+    print(sweeps.failure_table(ds), end="")
+    print("wrote:")
+    for p in written:
+        print(f"  {p}")
+    if report.lost:
+        print(f"mobarm: {report.lost} runs were not computed ({report.lost_error}); run the same command again "
+              f"to compute them", file=sys.stderr)
+        return 3
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     root = Path(__file__).resolve().parents[2]
     if not (root / "CMakePresets.json").exists() or shutil.which("ctest") is None:
@@ -230,6 +270,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help="counts: RMS edge-position error of the disk [rad]; otherwise white noise on each sample")
     log.add_argument("--seed", type=int, default=0)
     log.set_defaults(func=cmd_log)
+    sw = sub.add_parser("sweep", help="run a sweep or Monte Carlo study on Dask, results into a Zarr store")
+    sw.add_argument("sweep", help="sweep file: a scenario file with a [sweep] table")
+    sw.add_argument("--out", default="results", help="folder for NAME.zarr, NAME_summary.csv and the figure")
+    sw.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (default: a local cluster)")
+    sw.add_argument("--workers", type=int, help="local cluster: worker processes (default: one per core)")
+    sw.add_argument("--plot", metavar="SUMMARY", help="summary to draw against the axes (default switch_time_s; "
+                    "key[i] for one entry of a vector)")
+    sw.add_argument("--force", action="store_true", help="replace a store that holds a different sweep")
+    sw.set_defaults(func=cmd_sweep)
     bench = sub.add_parser("bench", help="run the benchmarks")
     bench.set_defaults(func=cmd_bench)
     return parser

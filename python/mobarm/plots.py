@@ -245,3 +245,53 @@ def identification(ident, path: Path) -> Path:
     text = ", ".join(f"{k} = {v:.4g}" for k, v in p.items())
     fig.suptitle(f"{ident.model} identified from {Path(log.path).name}: {text}", fontsize=10)
     return _save(fig, path)
+
+
+def sweep(dataset, summary: str, path: Path) -> Path:
+    """`summary` (a summary key, or key[i] for one entry of a vector) against the swept axes: a
+    map over two grid axes when the sweep has exactly those, otherwise one scatter panel per swept
+    field; runs the core refused are counted in the title."""
+    from .sweeps import select_summary, swept_fields
+
+    lengths = {n.split(".", 1)[1]: (dataset[n].shape[1] if dataset[n].ndim == 2 else 0)
+               for n in dataset.data_vars if n.startswith("summary.")}
+    key, index = select_summary(lengths, summary)
+    values = dataset[f"summary.{key}"]
+    if index is not None:
+        values = values[:, index]
+    if values.dtype.kind not in "fiub":
+        raise ValueError(f"summary {summary!r}: not a number ({values.dtype})")
+    status = dataset["status"].values
+    y = np.where(status == 1, values.values.astype(float), np.nan)
+    swept = swept_fields(dataset)
+    dims = list(dict.fromkeys(dataset[n].attrs["sweep_dim"] for n in swept))
+    refused, pending = int(np.count_nonzero(status == 2)), int(np.count_nonzero(status == 0))
+    note = f"{int(np.count_nonzero(status == 1))} runs" + (f", {refused} refused by the core" if refused else "") + (
+        f", {pending} not computed" if pending else "")
+    grid = [n for n in swept if dataset[n].attrs["sweep_kind"] in ("grid", "values")
+            and dataset[n].dtype.kind in "fiu"]
+    if len(dims) == 2 and len(swept) == 2 and len(grid) == 2:
+        xs, ys = (np.unique(dataset[n].values) for n in grid)
+        image = np.full((len(ys), len(xs)), np.nan)
+        ix = np.searchsorted(xs, dataset[grid[0]].values)
+        iy = np.searchsorted(ys, dataset[grid[1]].values)
+        image[iy, ix] = y
+        fig, ax = plt.subplots(figsize=(7, 5.5))
+        mesh = ax.pcolormesh(xs, ys, image, shading="nearest")
+        fig.colorbar(mesh, ax=ax, label=summary)
+        ax.set(xlabel=grid[0], ylabel=grid[1])
+    else:
+        fig, axes = plt.subplots(1, len(swept), figsize=(4.5 * len(swept), 4), sharey=True, squeeze=False)
+        for ax, n in zip(axes[0], swept):
+            x = dataset[n].values
+            if x.dtype.kind not in "fiub":
+                labels, x = np.unique(x, return_inverse=True)
+                ax.set_xticks(range(len(labels)), labels, rotation=30, fontsize=7)
+            ax.scatter(x, y, s=10, alpha=0.6)
+            ax.set_xlabel(n)
+            ax.grid(True, alpha=0.3)
+        axes[0][0].set_ylabel(summary)
+    if not np.isfinite(y).any():
+        note += f"; no run has a finite {summary}"
+    fig.suptitle(f"{summary} over the sweep ({note})")
+    return _save(fig, Path(path))

@@ -34,6 +34,7 @@ from typing import Any, Sequence
 
 import numpy as np
 
+from ._checks import real as _real
 from ._files import write_text
 
 _TIME = {"time_s": 1.0, "time_ms": 1e-3, "time_us": 1e-6}
@@ -49,22 +50,6 @@ _MAX_CHANGE_SAMPLES = 5e7
 
 class LogError(ValueError):
     """A log that cannot be identified from: the message names the file, the row and the problem."""
-
-
-def _real(name: str, value: Any, *, positive: bool = False, allow_zero: bool = False) -> float:
-    """A real number argument (int, float, numpy scalars; not bool or str), finite, and > 0 or
-    >= 0 as asked; a ValueError naming `name` otherwise."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise ValueError(f"{name} = {value!r}: expected a number")
-    try:
-        x = float(value)
-    except OverflowError:
-        raise ValueError(f"{name} = {value!r}: must fit a double") from None
-    if not math.isfinite(x):
-        raise ValueError(f"{name} = {value!r}: must be finite")
-    if positive and not (x > 0 or (allow_zero and x == 0)):
-        raise ValueError(f"{name} = {value!r}: must be {'>= 0' if allow_zero else '> 0'}")
-    return x
 
 
 @dataclass(frozen=True)

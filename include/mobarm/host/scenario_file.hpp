@@ -13,6 +13,7 @@
 // An unknown key, a value of the wrong type or outside its range raises ScenarioError or
 // ParameterError naming the key and the value; nothing is applied half-way.
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
@@ -157,10 +158,11 @@ namespace detail {
 
 /// Applies every key of `table` (nested tables are dotted keys) to `s`.
 inline void apply_table(robot::Scenario& s, const toml::table& table, const std::string& prefix,
-                        std::string_view preset) {
+                        std::string_view preset, std::span<const std::string> foreign = {}) {
   for (const auto& [k, node] : table) {
     const std::string key = prefix + std::string(k.str());
     if (prefix.empty() && key == "preset") continue;
+    if (prefix.empty() && std::find(foreign.begin(), foreign.end(), key) != foreign.end()) continue;
     if (!robot::find_list(key) && !robot::find_field(key) && node.is_table()) {
       apply_table(s, *node.as_table(), key + ".", preset);
     } else {
@@ -200,8 +202,11 @@ inline void apply_assignment(NamedScenario& s, std::string_view assignment) {
   detail::apply_table(s.scenario, parsed, "", s.name);
 }
 
-/// A scenario from TOML text (the contents of a file named `name`).
-inline NamedScenario scenario_from_toml(std::string_view text, std::string name) {
+/// A scenario from TOML text (the contents of a file named `name`).  Top-level keys listed in
+/// `foreign` belong to another reader of the same file (a sweep file's `[sweep]` table) and are
+/// left alone; every other key must be a scenario key.
+inline NamedScenario scenario_from_toml(std::string_view text, std::string name,
+                                        std::span<const std::string> foreign = {}) {
   toml::table table;
   try {
     table = toml::parse(text);
@@ -216,12 +221,14 @@ inline NamedScenario scenario_from_toml(std::string_view text, std::string name)
   }
   NamedScenario out{std::move(name), detail::preset_or_throw(preset)};
   out.scenario.name = "custom";
-  detail::apply_table(out.scenario, table, "", preset);
+  detail::apply_table(out.scenario, table, "", preset, foreign);
   return out;
 }
 
-/// The scenario `source`: a preset name ("paper", "battery") or a TOML file, then each of `sets`.
-inline NamedScenario load_scenario(std::string_view source, std::span<const std::string> sets = {}) {
+/// The scenario `source`: a preset name ("paper", "battery") or a TOML file, then each of `sets`;
+/// `foreign` as for scenario_from_toml.
+inline NamedScenario load_scenario(std::string_view source, std::span<const std::string> sets = {},
+                                   std::span<const std::string> foreign = {}) {
   NamedScenario out;
   const std::filesystem::path path(source);
   if (path.extension() == ".toml") {
@@ -231,7 +238,7 @@ inline NamedScenario load_scenario(std::string_view source, std::span<const std:
     std::stringstream text;
     text << in.rdbuf();
     if (!in && !in.eof()) throw ScenarioError("cannot read scenario file '" + path.string() + "'");
-    out = scenario_from_toml(text.str(), path.stem().string());
+    out = scenario_from_toml(text.str(), path.stem().string(), foreign);
   } else {
     out.scenario = detail::preset_or_throw(source);
     out.name = std::string(source);

@@ -1,0 +1,36 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Arguments a user types, checked by name: numbers (int, float, numpy scalars; never bool or
+str) that must be finite, positive or whole, each refused with the name and the value."""
+from __future__ import annotations
+
+import math
+import numbers
+from typing import Any
+
+import numpy as np
+
+
+def real(name: str, value: Any, *, positive: bool = False, allow_zero: bool = False,
+         error: type[ValueError] = ValueError) -> float:
+    """A finite real number, and > 0 (or >= 0 with `allow_zero`) when `positive`."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise error(f"{name} = {value!r}: expected a number")
+    try:
+        x = float(value)
+    except OverflowError:
+        raise error(f"{name} = {value!r}: must fit a double") from None
+    if not math.isfinite(x):
+        raise error(f"{name} = {value!r}: must be finite")
+    if positive and not (x > 0 or (allow_zero and x == 0)):
+        raise error(f"{name} = {value!r}: must be {'>= 0' if allow_zero else '> 0'}")
+    return x
+
+
+def whole(name: str, value: Any, low: int, high: int, *, error: type[ValueError] = ValueError) -> int:
+    """An integer (int or numpy integer; a float is refused even when whole) in [low, high]."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Integral):
+        raise error(f"{name} = {value!r}: expected a whole number")
+    n = int(value)
+    if not low <= n <= high:
+        raise error(f"{name} = {value!r}: must lie in [{low}, {high}]")
+    return n

@@ -1,0 +1,879 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Sweeps and Monte Carlo over scenario fields on Dask distributed, streamed to a Zarr store.
+
+A sweep is a base scenario and axes over its fields.  A sweep file is a scenario file (preset and
+overrides, as ``mobarm run`` reads it) with a ``[sweep]`` table::
+
+    preset = "paper"
+    duration_s = 110.0
+
+    [sweep]
+    decimation = 1000                 # record every 1000th tick (0.1 s); default 1000
+    signals = ["pose", "mode"]        # recorded signals; default all, [] for summaries only
+    samples = 100                     # random draws (needed with random axes)
+    seed = 7
+
+    [[sweep.axes]]
+    field = "base.v_max"              # any scenario field ...
+    values = [0.3, 0.4]
+    [[sweep.axes]]
+    field = "pushes[1][1]"            # ... or an element of a list field (row 1, column 1)
+    grid = {start = 0.0, stop = 2.0, num = 5}   # inclusive; scale = "log" for a geometric grid
+    [[sweep.axes]]
+    field = "wheel.b0"
+    normal = {mean = 41.83, std = 2.0}          # or uniform = {low, high}, lognormal = {mu, sigma}
+
+Runs are the Cartesian product of the axes, first axis slowest; axes that share a ``zip`` name
+advance together (equal lengths); every random axis draws ``samples`` values, together forming
+the ``sample`` dimension, from its own stream (seed, axis position), so adding an axis does not
+change the others' draws.
+
+Each Dask task runs a chunk of runs in C++ (the GIL released) and returns fixed-shape arrays; the
+client writes each chunk into its region of the store as it arrives, then marks the chunk's runs
+done, so the client holds one chunk, not the sweep, and a store always tells which runs are
+complete.  Running the same sweep on the same store again computes only the runs not marked.
+"""
+from __future__ import annotations
+
+import math
+import re
+import shutil
+import sys
+import time
+import tomllib
+import uuid
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Callable, Iterator, Sequence
+
+import numpy as np
+
+from . import _core
+from ._checks import real, whole
+from ._files import atomic_path, jsonable, to_json
+from .scenario import ScenarioError
+
+MAX_RUNS = 10**8
+MAX_CHUNK_RUNS = 10**5
+DEFAULT_DECIMATION = 1000
+DEFAULT_MAX_CHUNK_BYTES = 256 * 2**20
+ERROR_CHARS = 240
+# status: 0 = not computed (yet), 1 = ran, 2 = refused by the core (its error in `error`)
+PENDING, OK, FAILED = 0, 1, 2
+DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "lognormal": ("mu", "sigma")}
+KINDS = ("values", "grid", *DISTRIBUTIONS)
+_AXIS_KEYS = {"field", "zip", *KINDS}
+_SWEEP_KEYS = {"axes", "samples", "seed", "decimation", "signals", "chunk_runs", "scenario"}
+_FIELD = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*)((?:\[[0-9]+\])*)$")
+_STORE_ATTR = "mobarm_sweep"
+
+
+class SweepError(ScenarioError):
+    """A sweep definition, store or cluster that cannot be used; names the key and the value."""
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One swept field: `values` (the values a run gets, in order) and its dimension `dim`."""
+
+    field: str
+    key: str
+    indices: tuple[int, ...]
+    kind: str
+    params: dict[str, Any]
+    values: list[Any]
+    dim: str
+
+
+@dataclass(frozen=True)
+class Layout:
+    """The fixed shape of one run's results: what the store holds and a task returns."""
+
+    rows: int
+    signals: dict[str, tuple[tuple[str, ...], str]]  # name -> (column labels, dtype)
+    summaries: dict[str, tuple[int, str]]  # key -> (length, 0 for a scalar; dtype)
+
+    def empty(self, n: int) -> dict[str, np.ndarray]:
+        out: dict[str, np.ndarray] = {
+            "status": np.zeros(n, np.int8),
+            "error": np.full(n, "", f"<U{ERROR_CHARS}"),
+            "records": np.zeros(n, np.int64),
+        }
+        for name, (labels, dtype) in self.signals.items():
+            shape = (n, self.rows) if len(labels) == 1 else (n, self.rows, len(labels))
+            out[f"signal.{name}"] = np.zeros(shape, dtype) if np.dtype(dtype).kind in "iu" else np.full(shape, np.nan)
+        for key, (length, dtype) in self.summaries.items():
+            shape = (n,) if length == 0 else (n, length)
+            if np.dtype(dtype).kind == "U":
+                out[f"summary.{key}"] = np.full(shape, "", dtype)
+            elif np.dtype(dtype).kind in "iu":
+                out[f"summary.{key}"] = np.zeros(shape, dtype)
+            else:
+                out[f"summary.{key}"] = np.full(shape, np.nan)
+        return out
+
+    def chunk_bytes(self, n: int) -> int:
+        per_run = sum(self.rows * len(labels) * np.dtype(d).itemsize for labels, d in self.signals.values())
+        return n * (per_run + ERROR_CHARS * 4 + 64 * (len(self.summaries) + 1))
+
+
+def _field_path(where: str, text: Any, base: dict[str, Any]) -> tuple[str, tuple[int, ...]]:
+    if not isinstance(text, str):
+        raise SweepError(f"{where} = {text!r}: expected a scenario key such as 'base.v_max' or 'pushes[1][0]'")
+    m = _FIELD.match(text)
+    if m is None:
+        raise SweepError(f"{where} = {text!r}: expected a scenario key, optionally indexed ('pushes[1][0]')")
+    key, indices = m.group(1), tuple(int(i) for i in re.findall(r"\[([0-9]+)\]", m.group(2)))
+    if key not in base or key == "name":
+        raise SweepError(f"{where} = {text!r}: unknown scenario key {key!r} (mobarm params lists the keys)")
+    value = base[key]
+    for depth, i in enumerate(indices):
+        if not isinstance(value, (list, tuple)):
+            raise SweepError(f"{where} = {text!r}: {key}{''.join(f'[{j}]' for j in indices[:depth])} is not a list")
+        if i >= len(value):
+            raise SweepError(f"{where} = {text!r}: index {i} out of range (the base scenario's "
+                             f"{key}{''.join(f'[{j}]' for j in indices[:depth])} has {len(value)} entries)")
+        value = value[i]
+    return key, indices
+
+
+def _assigned(scenario: dict[str, Any], key: str, indices: tuple[int, ...], value: Any) -> None:
+    if not indices:
+        scenario[key] = value
+        return
+
+    def listed(v: Any) -> Any:
+        return [listed(x) for x in v] if isinstance(v, (list, tuple)) else v
+
+    root = listed(scenario[key])
+    node = root
+    for i in indices[:-1]:
+        node = node[i]
+    node[indices[-1]] = value
+    scenario[key] = root
+
+
+def _axis(i: int, spec: Any, base: dict[str, Any], samples: int | None, seed: int) -> Axis:
+    where = f"sweep.axes[{i}]"
+    if not isinstance(spec, dict):
+        raise SweepError(f"{where} = {spec!r}: expected a table with 'field' and one of {', '.join(KINDS)}")
+    unknown = sorted(set(spec) - _AXIS_KEYS)
+    if unknown:
+        raise SweepError(f"{where}.{unknown[0]} = {spec[unknown[0]]!r}: unknown axis key "
+                         f"(expected field, zip and one of {', '.join(KINDS)})")
+    if "field" not in spec:
+        raise SweepError(f"{where}: no 'field' (the scenario key to sweep)")
+    key, indices = _field_path(f"{where}.field", spec["field"], base)
+    kinds = [k for k in KINDS if k in spec]
+    if len(kinds) != 1:
+        raise SweepError(f"{where} ({spec['field']}): give exactly one of {', '.join(KINDS)} (got "
+                         f"{', '.join(kinds) or 'none'})")
+    kind = kinds[0]
+    raw = spec[kind]
+    name = f"{where}.{kind}"
+    zip_name = spec.get("zip")
+    if zip_name is not None:
+        if not isinstance(zip_name, str) or not zip_name.isidentifier():
+            raise SweepError(f"{where}.zip = {zip_name!r}: expected a name (letters, digits, _)")
+        if zip_name in ("run", "time", "sample") or zip_name in base:
+            raise SweepError(f"{where}.zip = {zip_name!r}: taken (by the store's dimensions or a scenario key)")
+        if kind in DISTRIBUTIONS:
+            raise SweepError(f"{where}.zip = {zip_name!r}: random axes already advance together (the samples)")
+    params: dict[str, Any] = {}
+    if kind == "values":
+        if not isinstance(raw, (list, tuple)) or not raw:
+            raise SweepError(f"{name} = {raw!r}: expected a non-empty list of values")
+        if len(raw) > MAX_RUNS:
+            raise SweepError(f"{name}: {len(raw)} values, at most {MAX_RUNS}")
+        values = [v.item() if isinstance(v, np.generic) else v for v in raw]
+    elif kind == "grid":
+        if not isinstance(raw, dict):
+            raise SweepError(f"{name} = {raw!r}: expected {{start = ..., stop = ..., num = ...}}")
+        extra = sorted(set(raw) - {"start", "stop", "num", "scale"})
+        if extra:
+            raise SweepError(f"{name}.{extra[0]} = {raw[extra[0]]!r}: unknown (expected start, stop, num, scale)")
+        for k in ("start", "stop", "num"):
+            if k not in raw:
+                raise SweepError(f"{name}: no {k!r}")
+        start, stop = real(f"{name}.start", raw["start"], error=SweepError), real(f"{name}.stop", raw["stop"],
+                                                                                    error=SweepError)
+        num = whole(f"{name}.num", raw["num"], 1, MAX_RUNS, error=SweepError)
+        scale = raw.get("scale", "linear")
+        if scale not in ("linear", "log"):
+            raise SweepError(f"{name}.scale = {scale!r}: expected 'linear' or 'log'")
+        if scale == "log" and not (start > 0 and stop > 0):
+            raise SweepError(f"{name}: a log grid needs start > 0 and stop > 0 (got {start!r}, {stop!r})")
+        with np.errstate(over="ignore", invalid="ignore"):
+            grid = np.geomspace(start, stop, num) if scale == "log" else np.linspace(start, stop, num)
+        if not np.all(np.isfinite(grid)):
+            raise SweepError(f"{name}: the grid from {start!r} to {stop!r} overflows a double")
+        values = grid.tolist()
+        params = {"start": start, "stop": stop, "num": num, "scale": scale}
+    else:
+        if not isinstance(raw, dict):
+            raise SweepError(f"{name} = {raw!r}: expected {{{' = ..., '.join(DISTRIBUTIONS[kind])} = ...}}")
+        names = DISTRIBUTIONS[kind]
+        extra = sorted(set(raw) - set(names))
+        if extra:
+            raise SweepError(f"{name}.{extra[0]} = {raw[extra[0]]!r}: unknown (expected {', '.join(names)})")
+        for k in names:
+            if k not in raw:
+                raise SweepError(f"{name}: no {k!r}")
+        a = real(f"{name}.{names[0]}", raw[names[0]], error=SweepError)
+        b = real(f"{name}.{names[1]}", raw[names[1]], error=SweepError,
+                 positive=kind != "uniform", allow_zero=True)
+        if kind == "uniform" and not a <= b:
+            raise SweepError(f"{name}: low = {a!r} > high = {b!r}")
+        if samples is None:
+            raise SweepError(f"{where} ({spec['field']}): a random axis needs sweep.samples (how many draws)")
+        rng = np.random.default_rng([seed, i])
+        with np.errstate(over="ignore", invalid="ignore"):
+            if kind == "uniform":
+                drawn = rng.uniform(a, b, samples)
+            elif kind == "normal":
+                drawn = rng.normal(a, b, samples)
+            else:
+                drawn = rng.lognormal(a, b, samples)
+        if not np.all(np.isfinite(drawn)):
+            raise SweepError(f"{name}: the draws overflow a double ({names[0]} = {a!r}, {names[1]} = {b!r})")
+        values = drawn.tolist()
+        params = {names[0]: a, names[1]: b}
+    dim = "sample" if kind in DISTRIBUTIONS else (zip_name or spec["field"])
+    return Axis(spec["field"], key, indices, kind, params, values, dim)
+
+
+@dataclass(frozen=True)
+class Sweep:
+    """A parsed, validated sweep: the base scenario, the axes, how runs are recorded."""
+
+    name: str
+    base: dict[str, Any]
+    axes: tuple[Axis, ...]
+    dims: tuple[tuple[str, int], ...]
+    decimation: int
+    signals: tuple[str, ...]
+    chunk_runs: int
+    samples: int | None
+    seed: int
+    runs: int = field(init=False)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "runs", math.prod(n for _, n in self.dims))
+
+    def coordinates(self, index: int) -> dict[str, Any]:
+        """The swept fields' values of run `index`."""
+        index = whole("run index", index, 0, self.runs - 1, error=SweepError)
+        position = dict(zip((d for d, _ in self.dims), np.unravel_index(int(index), [n for _, n in self.dims])))
+        return {a.field: a.values[int(position[a.dim])] for a in self.axes}
+
+    def scenario(self, index: int) -> dict[str, Any]:
+        """The scenario of run `index` (0 <= index < runs), as mobarm.run takes it."""
+        s = dict(self.base)
+        values = self.coordinates(index)
+        for a in self.axes:
+            _assigned(s, a.key, a.indices, values[a.field])
+        s["name"] = f"{self.name}[{index}]"
+        return s
+
+    def definition(self) -> dict[str, Any]:
+        """Everything the results depend on, as JSON-able data: a store holds this, and a rerun on
+        the store resumes only when it is the same."""
+        return jsonable({
+            "mobarm": _core.__version__,
+            "scenario": {k: v for k, v in self.base.items() if k != "name"},
+            "axes": [{"field": a.field, "kind": a.kind, "dim": a.dim,
+                      **({"values": a.values} if a.kind == "values" else {"params": a.params})} for a in self.axes],
+            "samples": self.samples, "seed": self.seed,
+            "decimation": self.decimation, "signals": list(self.signals), "chunk_runs": self.chunk_runs,
+        })
+
+
+def _signal_names() -> tuple[str, ...]:
+    return tuple(name for name, *_ in _core.signal_fields() if name != "time")
+
+
+def load_sweep(source: str | Path | dict[str, Any]) -> Sweep:
+    """A sweep from a sweep file (a scenario file with a ``[sweep]`` table) or a dict: the
+    ``[sweep]`` table's keys plus ``scenario`` (a preset name, a scenario file or a dict from
+    load_scenario).  Every key and value is checked here (SweepError naming it); the scenario of
+    each run is checked when it runs, and a refused one is recorded, not raised."""
+    if isinstance(source, dict):
+        table = dict(source)
+        scenario = table.pop("scenario", "paper")
+        if isinstance(scenario, dict):
+            base = dict(scenario)
+            name = str(base.get("name", "sweep"))
+        elif isinstance(scenario, (str, Path)):
+            name, base = _core.load_scenario_file(str(scenario))
+        else:
+            raise SweepError(f"scenario = {scenario!r}: expected a preset name, a scenario file or a dict")
+        where = "sweep"
+    elif isinstance(source, (str, Path)):
+        path = Path(source)
+        if path.suffix != ".toml":
+            raise SweepError(f"sweep file {str(path)!r}: expected a .toml file")
+        try:
+            text = path.read_text()
+        except (OSError, UnicodeDecodeError) as e:
+            raise SweepError(f"cannot read sweep file {str(path)!r}: {e}") from None
+        try:
+            parsed = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as e:
+            raise SweepError(f"sweep file {str(path)!r} is not valid TOML: {e}") from None
+        table = parsed.get("sweep")
+        if not isinstance(table, dict):
+            raise SweepError(f"sweep file {str(path)!r}: no [sweep] table (a sweep file is a scenario file "
+                             f"with a [sweep] table and its [[sweep.axes]])")
+        if "scenario" in table:
+            raise SweepError(f"sweep file {str(path)!r}: sweep.scenario: the file itself is the base scenario")
+        name, base = _core.load_scenario_file(str(path), [], ["sweep"])
+        where = "sweep"
+    else:
+        raise SweepError(f"sweep = {source!r}: expected a sweep file (.toml) or a dict")
+    unknown = sorted(set(table) - _SWEEP_KEYS)
+    if unknown:
+        raise SweepError(f"{where}.{unknown[0]} = {table[unknown[0]]!r}: unknown sweep key "
+                         f"(expected {', '.join(sorted(_SWEEP_KEYS - {'scenario'}))})")
+    base = _core.validate_scenario(base)
+    seed = whole("sweep.seed", table.get("seed", 0), 0, 2**63 - 1, error=SweepError)
+    samples = table.get("samples")
+    if samples is not None:
+        samples = whole("sweep.samples", samples, 1, MAX_RUNS, error=SweepError)
+    decimation = whole("sweep.decimation", table.get("decimation", DEFAULT_DECIMATION), 1, 2**63 - 1,
+                       error=SweepError)
+    chunk_runs = whole("sweep.chunk_runs", table.get("chunk_runs", 8), 1, MAX_CHUNK_RUNS, error=SweepError)
+    known = _signal_names()
+    signals = table.get("signals", list(known))
+    if not isinstance(signals, (list, tuple)) or not all(isinstance(s, str) for s in signals):
+        raise SweepError(f"sweep.signals = {signals!r}: expected a list of signal names ([] for summaries only)")
+    for s in signals:
+        if s not in known:
+            hint = " (time is the store's time coordinate)" if s == "time" else ""
+            raise SweepError(f"sweep.signals: unknown signal {s!r}{hint}; expected some of {', '.join(known)}")
+    if len(set(signals)) != len(signals):
+        raise SweepError(f"sweep.signals = {signals!r}: a signal is listed twice")
+    specs = table.get("axes")
+    if not isinstance(specs, (list, tuple)) or not specs:
+        raise SweepError(f"sweep.axes = {specs!r}: expected a non-empty list of axes ([[sweep.axes]] tables)")
+    axes = tuple(_axis(i, spec, base, samples, seed) for i, spec in enumerate(specs))
+    fields = [a.field for a in axes]
+    for f in fields:
+        if fields.count(f) > 1:
+            raise SweepError(f"sweep.axes: field {f!r} is swept twice")
+    for a in axes:
+        for b in axes:
+            if a is not b and a.key == b.key and (not a.indices or not b.indices):
+                raise SweepError(f"sweep.axes: {a.field!r} and {b.field!r} set the same field")
+    if samples is not None and not any(a.dim == "sample" for a in axes):
+        raise SweepError(f"sweep.samples = {samples}: no random axis to draw (every draw would be the same run)")
+    if signals and any(a.key == "dt" for a in axes):
+        raise SweepError("sweep.axes: dt is swept, so runs record on different time grids; sweep dt with "
+                         "signals = [] (summaries only)")
+    dims: dict[str, int] = {}
+    for a in axes:
+        if a.dim in dims and dims[a.dim] != len(a.values):
+            group = "the samples" if a.dim == "sample" else f"zip {a.dim!r}"
+            raise SweepError(f"sweep.axes: {a.field!r} has {len(a.values)} values, the other axes of {group} "
+                             f"{dims[a.dim]}")
+        dims[a.dim] = len(a.values)
+    runs = 1
+    for d, n in dims.items():
+        runs *= n
+        if runs > MAX_RUNS:
+            raise SweepError(f"sweep: {' x '.join(str(n) for n in dims.values())} runs, at most {MAX_RUNS}")
+    return Sweep(name, base, axes, tuple(dims.items()), decimation, tuple(signals), min(chunk_runs, runs),
+                 samples, seed)
+
+
+def _ticks(duration_s: float, dt: float) -> int:
+    """round(duration_s / dt), halves away from zero, as the core rounds."""
+    q = duration_s / dt
+    return int(math.floor(q)) + (q - math.floor(q) >= 0.5)
+
+
+def _probe(scenario: dict[str, Any]) -> dict[str, tuple[int, str]] | None:
+    """Summary keys, lengths and types from a one-tick run; None when the core refuses it."""
+    try:
+        summary = _core.MobileManipulator(scenario).run(duration_s=scenario["dt"], decimation=1).summary
+    except (ValueError, TypeError, OverflowError):
+        return None
+    out: dict[str, tuple[int, str]] = {}
+    for key, value in summary.items():
+        if isinstance(value, str):
+            out[key] = (0, "<U16")
+        elif isinstance(value, (list, tuple)):
+            out[key] = (len(value), "i8" if all(isinstance(v, int) for v in value) and value else "f8")
+        else:
+            out[key] = (0, "i8" if isinstance(value, int) else "f8")
+    return out
+
+
+def layout(sweep: Sweep) -> Layout:
+    """The shape every run's results are stored in: rows for the longest run, summary vectors as
+    long as the longest (a different number of waypoints or targets per run pads with NaN)."""
+    dt = sweep.base["dt"]
+    durations = {sweep.base["duration_s"]}
+    for a in sweep.axes:
+        if a.key == "duration_s":
+            durations = {v for v in a.values if isinstance(v, (int, float)) and not isinstance(v, bool)
+                         and math.isfinite(v) and v > 0}
+    ticks = max((_ticks(d, dt) for d in durations if d / dt < 2**53), default=1)
+    rows = max(1, -(-ticks // sweep.decimation))
+    summaries = _probe(sweep.base) or {}
+    # Whole-list axes (new waypoints, targets, pushes) change summary lengths: one probe per value.
+    for a in sweep.axes:
+        if a.kind == "values" and not a.indices and isinstance(sweep.base[a.key], (list, tuple)):
+            for v in a.values:
+                s = dict(sweep.base)
+                s[a.key] = v
+                for key, (n, dtype) in (_probe(s) or {}).items():
+                    summaries[key] = (max(n, summaries.get(key, (0, dtype))[0]), dtype)
+    probe = _core.MobileManipulator(sweep.base).run(duration_s=dt, decimation=1)
+    columns = {name: tuple(labels) for name, _, _, labels in _core.signal_fields()}
+    signals = {name: (columns[name], np.asarray(getattr(probe, name)).dtype.str) for name in sweep.signals}
+    return Layout(rows if signals else 1, signals, summaries)
+
+
+def run_chunk(scenarios: Sequence[dict[str, Any]], decimation: int, shape: Layout) -> dict[str, Any]:
+    """Runs `scenarios` one after the other (each in C++ with the GIL released) into arrays of
+    `shape`; a scenario the core refuses is recorded as FAILED with its error.  What a Dask task
+    runs; plain numpy in and out."""
+    out: dict[str, Any] = shape.empty(len(scenarios))
+    for j, s in enumerate(scenarios):
+        try:
+            robot = _core.MobileManipulator(s)
+            # With no signal recorded the run keeps only its first row (the summary sees every tick).
+            every = decimation if shape.signals else 2**63 - 1
+            result = robot.run(decimation=every)
+        except (ValueError, TypeError, OverflowError) as e:
+            out["status"][j] = FAILED
+            out["error"][j] = f"{type(e).__name__}: {e}"[:ERROR_CHARS]
+            continue
+        rows = result.rows
+        if shape.signals and rows > shape.rows:
+            out["status"][j] = FAILED
+            out["error"][j] = f"recorded {rows} rows, the store holds {shape.rows}"
+            continue
+        for name in shape.signals:
+            out[f"signal.{name}"][j, :rows] = getattr(result, name)
+        for key, value in result.summary.items():
+            if key not in shape.summaries:
+                continue
+            if isinstance(value, (list, tuple)):
+                out[f"summary.{key}"][j, :len(value)] = value
+            else:
+                out[f"summary.{key}"][j] = value
+        out["records"][j] = rows if shape.signals else 0
+        out["status"][j] = OK
+    out["mobarm"] = _core.__version__
+    return out
+
+
+@dataclass
+class SweepReport:
+    """What a sweep call did: runs in the sweep, computed now, found in the store, refused by the
+    core (recorded with their errors), lost (a worker or the cluster failed; a rerun computes
+    them), and the wall time."""
+
+    store: Path
+    runs: int
+    computed: int = 0
+    reused: int = 0
+    failed: int = 0
+    lost: int = 0
+    lost_error: str = ""
+    wall_s: float = 0.0
+    workers: int = 0
+
+    @property
+    def complete(self) -> bool:
+        return self.lost == 0 and self.computed + self.reused == self.runs
+
+    def open(self):
+        """The results as an xarray Dataset (lazy, backed by the store)."""
+        return open_sweep(self.store)
+
+
+def open_sweep(store: str | Path):
+    """xarray.open_zarr of a sweep store (its arrays lazy); `status == 1` marks completed runs."""
+    import xarray as xr
+
+    return xr.open_zarr(str(store), consolidated=True)
+
+
+def _create_store(sweep: Sweep, shape: Layout, store: Path) -> None:
+    """Coordinates and empty arrays, written into a temporary folder renamed onto `store`: a store
+    exists whole or not at all."""
+    import dask.array as da
+    import xarray as xr
+
+    n, c = sweep.runs, sweep.chunk_runs
+    coords: dict[str, Any] = {"run": np.arange(n, dtype=np.int64)}
+    ticks = np.arange(shape.rows, dtype=np.int64) * sweep.decimation
+    coords["time"] = ("time", ticks.astype(np.float64) * sweep.base["dt"], {"units": "s"})
+    position = np.unravel_index(np.arange(n), [m for _, m in sweep.dims]) if n else ()
+    dim_index = {d: i for i, (d, _) in enumerate(sweep.dims)}
+    units = {k: u for k, u, *_ in _core.scenario_fields()}
+    for a in sweep.axes:
+        values = a.values
+        if all(isinstance(v, bool) for v in values):
+            column = np.array(values, dtype=bool)
+        elif all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+            column = np.array(values, dtype=np.int64) if all(abs(v) < 2**63 for v in values) else None
+        elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+            column = np.array(values, dtype=np.float64)
+        elif all(isinstance(v, str) for v in values):
+            column = np.array(values, dtype=str)
+        else:
+            column = None
+        if column is None:
+            column = np.array([to_json(v).replace("\n", "").replace(" ", "") for v in values], dtype=str)
+        coords[a.field] = ("run", column[position[dim_index[a.dim]]],
+                           {"units": units.get(a.key, ""), "sweep_dim": a.dim, "sweep_kind": a.kind})
+    variables: dict[str, Any] = {}
+    encoding: dict[str, Any] = {}
+    for name, array in shape.empty(1).items():
+        dims: tuple[str, ...] = ("run",)
+        if name.startswith("signal."):
+            signal = name.split(".", 1)[1]
+            labels = shape.signals[signal][0]
+            dims = ("run", "time") if len(labels) == 1 else ("run", "time", f"{signal}_component")
+            if len(labels) > 1:
+                coords[f"{signal}_component"] = list(labels)
+        elif name.startswith("summary.") and array.ndim == 2:
+            dims = ("run", f"{name.split('.', 1)[1]}_index")
+        full = (n, *array.shape[1:])
+        chunks = (c, *array.shape[1:])
+        variables[name] = (dims, da.full(full, array.flat[0], dtype=array.dtype, chunks=chunks))
+        encoding[name] = {"chunks": chunks}
+    attrs = {_STORE_ATTR: to_json(sweep.definition()), "runs": n, "chunk_runs": c,
+             "swept_fields": [a.field for a in sweep.axes],
+             "status": "0 not computed, 1 ran, 2 refused by the core (see error)"}
+    ds = xr.Dataset(variables, coords=coords, attrs=attrs)
+    for signal_name, unit, description, _ in _core.signal_fields():
+        if f"signal.{signal_name}" in ds:
+            ds[f"signal.{signal_name}"].attrs.update(units=unit, description=description)
+    tmp = store.with_name(f".{store.name}.{uuid.uuid4().hex}.partial")
+    try:
+        # Zarr format 2: fixed-width strings (errors, modes) and consolidated metadata are part of
+        # its specification, readable by every Zarr implementation; in format 3 both are still
+        # unstable extensions.
+        ds.to_zarr(str(tmp), mode="w-", compute=False, encoding=encoding, zarr_format=2, consolidated=True)
+        tmp.rename(store)
+    except BaseException:
+        shutil.rmtree(tmp, ignore_errors=True)
+        raise
+
+
+def _stored_definition(store: Path) -> dict[str, Any] | None:
+    import json
+
+    import zarr
+
+    try:
+        group = zarr.open_group(str(store), mode="r")
+        return json.loads(group.attrs[_STORE_ATTR])
+    except Exception:  # any reason the folder is not a readable sweep store
+        return None
+
+
+def _differences(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> list[str]:
+    out: list[str] = []
+    for k in sorted(set(old) | set(new)):
+        a, b = old.get(k), new.get(k)
+        if isinstance(a, list) and isinstance(b, list) and len(a) == len(b) and all(
+                isinstance(x, dict) for x in a + b):
+            for i, (x, y) in enumerate(zip(a, b)):
+                out += _differences(x, y, f"{prefix}{k}[{i}].")
+        elif isinstance(a, dict) and isinstance(b, dict):
+            out += _differences(a, b, f"{prefix}{k}.")
+        elif a != b:
+            out.append(f"{prefix}{k}: {str(a)[:60]} -> {str(b)[:60]}")
+    return out
+
+
+def _open_store(sweep: Sweep, shape: Layout, store: Path, force: bool) -> np.ndarray:
+    """The store's status array, creating the store when absent; refuses a store of another sweep."""
+    import zarr
+
+    if store.exists():
+        previous = _stored_definition(store)
+        if previous is None:
+            raise SweepError(f"store {str(store)!r} exists and is not a mobarm sweep store; give another path")
+        current = jsonable(sweep.definition())
+        if previous != current:
+            if not force:
+                changed = _differences(previous, current)
+                more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
+                raise SweepError(f"store {str(store)!r} holds another sweep ({'; '.join(changed[:3])}{more}); "
+                                 f"give another store, or force=True (--force) to replace it")
+            shutil.rmtree(store)
+    if not store.exists():
+        store.parent.mkdir(parents=True, exist_ok=True)
+        _create_store(sweep, shape, store)
+    group = zarr.open_group(str(store), mode="r")
+    step = max(1, sweep.runs // 64)
+    for a in sweep.axes:  # the same definition must give the same draws (another numpy might not)
+        if a.kind not in DISTRIBUTIONS:
+            continue
+        fresh = np.array([sweep.coordinates(i)[a.field] for i in range(0, sweep.runs, step)])
+        if not np.array_equal(group[a.field][::step], fresh):
+            raise SweepError(f"store {str(store)!r}: the values of {a.field!r} differ from this sweep's draws "
+                             f"(another numpy?); give another store, or force=True to recompute")
+    return np.asarray(group["status"][:])
+
+
+def _chunks_to_run(status: np.ndarray, c: int) -> list[int]:
+    """Chunks with a run not yet computed (a chunk is written and marked as a whole)."""
+    pending = status == PENDING
+    return [k for k in range(-(-len(status) // c)) if pending[k * c:(k + 1) * c].any()]
+
+
+def _write_chunk(group: Any, start: int, result: dict[str, Any]) -> None:
+    n = len(result["status"])
+    for name, array in result.items():
+        if name not in ("status", "mobarm"):
+            group[name][start:start + n] = array
+    group["status"][start:start + n] = result["status"]  # last: marks the chunk's runs complete
+
+
+def _progress_bar(progress: Any, total: int, initial: int) -> Callable[[int], None]:
+    if callable(progress):
+        done = [initial]
+
+        def call(n: int) -> None:
+            done[0] += n
+            progress(done[0], total)
+        return call
+    if progress is None:
+        progress = sys.stderr.isatty()
+    if not progress:
+        return lambda n: None
+    from tqdm import tqdm
+
+    bar = tqdm(total=total, initial=initial, unit="run", desc="sweep", file=sys.stderr, smoothing=0.05)
+
+    def update(n: int) -> None:
+        bar.update(n)
+        if bar.n >= total:
+            bar.close()
+    update.bar = bar  # type: ignore[attr-defined]
+    return update
+
+
+def _cluster_arguments(client: Any, scheduler: Any, workers: Any) -> int | None:
+    """Checks how the sweep reaches its cluster; the local cluster's worker count."""
+    from distributed import Client
+
+    if client is not None:
+        if scheduler is not None or workers is not None:
+            raise SweepError("give client, or scheduler / workers, not both")
+        if not isinstance(client, Client):
+            raise SweepError(f"client = {client!r}: expected a distributed.Client")
+        return None
+    if scheduler is not None:
+        if workers is not None:
+            raise SweepError("workers: an existing cluster (scheduler) has its own workers")
+        if not isinstance(scheduler, str) or not scheduler:
+            raise SweepError(f"scheduler = {scheduler!r}: expected an address such as 'tcp://10.0.0.5:8786'")
+        return None
+    import os
+
+    return (os.cpu_count() or 1) if workers is None else whole("workers", workers, 1, 4096, error=SweepError)
+
+
+def _client(client: Any, scheduler: str | None, workers: int | None) -> tuple[Any, Any]:
+    """(client, cluster we own or None), from arguments _cluster_arguments accepted."""
+    import logging
+
+    from distributed import Client, LocalCluster
+
+    if client is not None:
+        return client, None
+    if scheduler is not None:
+        try:
+            return Client(scheduler, timeout="20s"), None
+        except (OSError, TimeoutError, ValueError) as e:
+            raise SweepError(f"scheduler = {scheduler!r}: cannot connect ({e})") from None
+    cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
+                           silence_logs=logging.ERROR)
+    return Client(cluster), cluster
+
+
+def sweep(definition: str | Path | dict[str, Any] | Sweep, store: str | Path, *, client: Any = None,
+          scheduler: str | None = None, workers: int | None = None, progress: Any = None, force: bool = False,
+          max_chunk_bytes: float = DEFAULT_MAX_CHUNK_BYTES) -> SweepReport:
+    """Runs every run of `definition` (a sweep file, a dict, or load_sweep's Sweep) not yet in
+    `store` (a Zarr folder) on Dask distributed: `client` (a distributed.Client), `scheduler` (the
+    address of a running cluster) or, by default, a LocalCluster of `workers` processes (one per
+    core).  Each chunk of runs is written to the store as it completes; Ctrl-C, a killed worker or a
+    killed client loses at most the chunks in flight, and calling again with the same arguments
+    computes only what is missing.  `progress`: True (a tqdm bar on stderr), False, a callable
+    progress(done, total), or None (a bar when stderr is a terminal)."""
+    sw = definition if isinstance(definition, Sweep) else load_sweep(definition)
+    if not isinstance(store, (str, Path)) or not str(store):
+        raise SweepError(f"store = {store!r}: expected a folder path for the Zarr store")
+    if not isinstance(force, (bool, np.bool_)):
+        raise SweepError(f"force = {force!r}: expected True or False")
+    limit = real("max_chunk_bytes", max_chunk_bytes, positive=True, error=SweepError)
+    workers = _cluster_arguments(client, scheduler, workers)
+    store = Path(store)
+    shape = layout(sw)
+    need = shape.chunk_bytes(sw.chunk_runs)
+    if need > limit:
+        raise SweepError(f"a chunk of {sw.chunk_runs} runs holds {need / 2**20:.1f} MiB of results ({shape.rows} "
+                         f"rows of {len(shape.signals)} signals each), above max_chunk_bytes = {limit / 2**20:.1f} "
+                         f"MiB; raise sweep.decimation, record fewer signals, lower sweep.chunk_runs, or raise "
+                         f"max_chunk_bytes")
+    status = _open_store(sw, shape, store, bool(force))
+    report = SweepReport(store, sw.runs, reused=int(np.count_nonzero(status != PENDING)),
+                         failed=int(np.count_nonzero(status == FAILED)))
+    todo = _chunks_to_run(status, sw.chunk_runs)
+    start = time.perf_counter()
+    if not todo:
+        return report
+    import zarr
+
+    group = zarr.open_group(str(store), mode="r+", zarr_format=2)
+    dask_client, cluster = _client(client, scheduler, workers)
+    advance = _progress_bar(progress, sw.runs, report.reused)
+    c = sw.chunk_runs
+    try:
+        report.workers = len(dask_client.scheduler_info(n_workers=-1)["workers"]) if hasattr(dask_client, "scheduler_info") else 0
+        window = max(2, 2 * max(1, report.workers))
+        queue = iter(todo)
+        inflight: dict[Any, int] = {}
+
+        def submit() -> None:
+            for k in queue:
+                runs = range(k * c, min(sw.runs, (k + 1) * c))
+                scenarios = [sw.scenario(i) for i in runs]
+                f = dask_client.submit(run_chunk, scenarios, sw.decimation, shape, pure=False,
+                                       key=f"mobarm-sweep-{k}-{uuid.uuid4().hex[:8]}")
+                inflight[f] = k
+                if len(inflight) >= window:
+                    return
+
+        submit()
+        while inflight:
+            finished = [f for f in inflight if f.done()]
+            if not finished:
+                time.sleep(0.02)  # a bounded wait: Ctrl-C reaches the client within it
+                continue
+            for f in finished:
+                k = inflight.pop(f)
+                n = min(sw.runs, (k + 1) * c) - k * c
+                try:
+                    result = f.result()
+                except Exception as e:  # a lost worker or cluster: the chunk stays to be computed
+                    report.lost += n
+                    report.lost_error = report.lost_error or f"{type(e).__name__}: {e}"
+                    advance(0)
+                    continue
+                finally:
+                    f.release()
+                if result.get("mobarm") != _core.__version__:
+                    raise SweepError(f"a worker runs mobarm {result.get('mobarm')}, this client "
+                                     f"{_core.__version__}: install the same version on the cluster")
+                _write_chunk(group, k * c, result)
+                report.computed += n
+                report.failed += int(np.count_nonzero(result["status"] == FAILED))
+                del result
+                advance(n)
+            submit()
+    except BaseException:
+        for f in list(locals().get("inflight", {})):
+            f.cancel()
+        raise
+    finally:
+        bar = getattr(advance, "bar", None)
+        if bar is not None:
+            bar.close()
+        if cluster is not None:
+            dask_client.close()
+            cluster.close()
+        report.wall_s = time.perf_counter() - start
+    return report
+
+
+def summary_table(store: str | Path, path: str | Path) -> Path:
+    """One CSV row per run: run, status, error, the swept values, every summary (vectors as
+    key[i] columns).  Read chunk by chunk from the store; written whole or not at all."""
+    import csv
+
+    ds = open_sweep(store)
+    swept = swept_fields(ds)
+    summaries = [name for name in ds.data_vars if name.startswith("summary.")]
+    header = ["run", "status", "error", *swept]
+    for name in summaries:
+        key = name.split(".", 1)[1]
+        header += [key] if ds[name].ndim == 1 else [f"{key}[{i}]" for i in range(ds[name].shape[1])]
+    path = Path(path)
+    c = int(ds.attrs.get("chunk_runs", 1024))
+    with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(header)
+        for start in range(0, ds.sizes["run"], max(c, 1024)):
+            part = ds.isel(run=slice(start, start + max(c, 1024))).compute()
+            columns: list[np.ndarray] = [part["run"].values, part["status"].values, part["error"].values]
+            columns += [part[name].values for name in swept]
+            for name in summaries:
+                values = part[name].values
+                columns += [values] if values.ndim == 1 else [values[:, i] for i in range(values.shape[1])]
+            for row in zip(*columns):
+                writer.writerow([_cell(v) for v in row])
+    return path
+
+
+def swept_fields(dataset: Any) -> list[str]:
+    """The swept fields of a sweep's Dataset, in the order of the sweep's axes."""
+    return list(dataset.attrs["swept_fields"])
+
+
+def select_summary(lengths: dict[str, int], text: Any) -> tuple[str, int | None]:
+    """`text` ("switch_time_s", or "peak_voltage_v[1]" for one entry of a vector) checked against
+    the summary `lengths` (0 for a scalar): (key, index or None)."""
+    if not isinstance(text, str):
+        raise SweepError(f"summary = {text!r}: expected a summary key")
+    m = re.fullmatch(r"([a-z_0-9]+)(?:\[([0-9]+)\])?", text)
+    if m is None or m.group(1) not in lengths:
+        raise SweepError(f"summary {text!r}: not a run summary (expected one of {', '.join(sorted(lengths))})")
+    key, index = m.group(1), m.group(2)
+    n = lengths[key]
+    if n and index is None:
+        raise SweepError(f"summary {text!r}: {key} has {n} entries; name one, {key}[0] .. {key}[{n - 1}]")
+    if not n and index is not None:
+        raise SweepError(f"summary {text!r}: {key} is a single value")
+    if index is not None and int(index) >= n:
+        raise SweepError(f"summary {text!r}: index {index} out of range ({key} has {n} entries)")
+    return key, None if index is None else int(index)
+
+
+def failure_table(dataset: Any, limit: int = 5) -> str:
+    """The distinct errors of runs the core refused, most frequent first, with a run to look at."""
+    status, errors = dataset["status"].values, dataset["error"].values
+    failed = np.flatnonzero(status == FAILED)
+    if not len(failed):
+        return ""
+    messages, first, counts = np.unique(errors[failed], return_index=True, return_counts=True)
+    order = np.argsort(-counts, kind="stable")
+    lines = [f"  {len(failed)} runs refused by the core:"]
+    for k in order[:limit]:
+        lines.append(f"    {counts[k]:6d} x {messages[k]} (e.g. run {failed[first[k]]})")
+    if len(order) > limit:
+        lines.append(f"    ... and {len(order) - limit} other errors (the summary CSV lists every run)")
+    return "\n".join(lines) + "\n"
+
+
+def _cell(v: Any) -> str:
+    if isinstance(v, (float, np.floating)):
+        return "" if math.isnan(v) else repr(float(v))
+    if isinstance(v, np.generic):
+        return str(v.item())
+    return str(v)
+
+
+def iter_runs(sweep: Sweep, indices: Sequence[int] | None = None) -> Iterator[tuple[int, dict[str, Any]]]:
+    """(index, scenario) of each run (all by default): to run some of them by hand."""
+    for i in range(sweep.runs) if indices is None else indices:
+        yield i, sweep.scenario(i)

@@ -1,0 +1,414 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Sweeps on a Dask LocalCluster: results bit-identical to the same runs one by one, resumable
+after a killed worker, a killed client and Ctrl-C, and every sweep key checked by name."""
+import copy
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import mobarm
+from mobarm import sweeps
+from mobarm.sweeps import SweepError
+
+distributed = pytest.importorskip("distributed")
+xr = pytest.importorskip("xarray")
+zarr = pytest.importorskip("zarr")
+
+DECIMATION = 100
+
+
+def definition(**changes):
+    """200 runs of 12 s (the first push at 10 s included): a grid of 5 speeds x 40 draws of b0."""
+    d = {
+        "scenario": mobarm.load_scenario("paper", duration_s=12.0),
+        "decimation": DECIMATION,
+        "samples": 40,
+        "seed": 11,
+        "chunk_runs": 8,
+        "axes": [
+            {"field": "base.v_max", "grid": {"start": 0.2, "stop": 0.5, "num": 5}},
+            {"field": "wheel.b0", "normal": {"mean": 41.83, "std": 3.0}},
+        ],
+    }
+    d.update(changes)
+    return d
+
+
+@pytest.fixture(scope="module")
+def client():
+    import logging
+
+    cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=":0",
+                                       silence_logs=logging.ERROR)
+    with distributed.Client(cluster) as c:
+        yield c
+    cluster.close()
+
+
+@pytest.fixture(scope="module")
+def reference():
+    """Every run of definition() one by one, in this process."""
+    sw = sweeps.load_sweep(definition())
+    return [mobarm.run_one(sw.scenario(i), decimation=DECIMATION) for i in range(sw.runs)]
+
+
+def assert_same_as_reference(ds, reference, runs=None):
+    ds = ds.compute()
+    for i in range(len(reference)) if runs is None else runs:
+        ref = reference[i]
+        assert ds["status"].values[i] == sweeps.OK, ds["error"].values[i]
+        for name in mobarm.Result.SIGNALS:
+            if name == "time":
+                np.testing.assert_array_equal(ds["time"].values, ref["time"])
+                continue
+            stored = ds[f"signal.{name}"].values[i]
+            assert stored.dtype == ref[name].dtype, name
+            assert np.array_equal(stored, ref[name], equal_nan=stored.dtype.kind == "f"), (i, name)
+        for key, value in ref["summary"].items():
+            stored = ds[f"summary.{key}"].values[i]
+            value = np.asarray(value)
+            assert np.array_equal(stored, value, equal_nan=value.dtype.kind == "f"), (i, key, stored, value)
+
+
+def test_a_200_run_sweep_on_two_workers_is_bit_identical_to_the_runs_one_by_one(tmp_path, client, reference):
+    report = mobarm.sweep(definition(), tmp_path / "s.zarr", client=client, progress=False)
+    assert (report.runs, report.computed, report.reused, report.failed, report.lost) == (200, 200, 0, 0, 0)
+    assert report.workers == 2
+    ds = xr.open_zarr(tmp_path / "s.zarr")
+    assert ds.sizes["run"] == 200 and ds.sizes["time"] == len(reference[0]["time"])
+    # Coordinates: the grid is the slow axis, the draws the fast one.
+    np.testing.assert_array_equal(ds["base.v_max"].values, np.repeat(np.linspace(0.2, 0.5, 5), 40))
+    draws = np.random.default_rng([11, 1]).normal(41.83, 3.0, 40)
+    np.testing.assert_array_equal(ds["wheel.b0"].values, np.tile(draws, 5))
+    assert ds["wheel.b0"].attrs["units"] == "rad/(V s^3)" and ds["wheel.b0"].attrs["sweep_dim"] == "sample"
+    assert list(ds["pose_component"].values) == ["x_m", "y_m", "theta_rad", "heading_rad"]
+    assert ds["signal.pose"].dims == ("run", "time", "pose_component")
+    assert ds["signal.wheel_voltage"].attrs["units"] == "V"
+    assert_same_as_reference(ds, reference)
+    # The same call again finds everything in the store.
+    again = mobarm.sweep(definition(), tmp_path / "s.zarr", client=client, progress=False)
+    assert (again.computed, again.reused) == (0, 200)
+
+
+def test_a_killed_worker_loses_no_completed_run_and_the_rerun_computes_only_the_missing(tmp_path, client,
+                                                                                     reference):
+    import dask
+    import logging
+
+    store = tmp_path / "k.zarr"
+    killed = []
+    # No retries: the chunks on the killed worker fail (KilledWorker) instead of being rerun
+    # elsewhere, which leaves runs missing for the rerun to find.
+    with dask.config.set({"distributed.scheduler.allowed-failures": 0}):
+        cluster = distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                           dashboard_address=":0", silence_logs=logging.CRITICAL)
+        with distributed.Client(cluster) as fragile:
+            pids = fragile.run(os.getpid)
+
+            def kill_after_the_first_chunks(done, total):
+                if done >= 32 and not killed:
+                    victim = sorted(pids.values())[0]
+                    os.kill(victim, signal.SIGKILL)
+                    killed.append(victim)
+
+            report = mobarm.sweep(definition(), store, client=fragile, progress=kill_after_the_first_chunks)
+        cluster.close()
+    assert killed, "the sweep ended before the worker was killed"
+    assert report.lost > 0 and report.computed + report.lost == 200, report
+    assert "KilledWorker" in report.lost_error or "killed" in report.lost_error.lower(), report.lost_error
+    status = zarr.open_group(str(store), mode="r")["status"][:]
+    done = np.flatnonzero(status == sweeps.OK)
+    assert len(done) == report.computed and np.count_nonzero(status == sweeps.PENDING) == report.lost
+    assert_same_as_reference(xr.open_zarr(store), reference, runs=done)
+    rerun = mobarm.sweep(definition(), store, client=client, progress=False)
+    assert (rerun.computed, rerun.reused, rerun.lost) == (report.lost, report.computed, 0)
+    assert_same_as_reference(xr.open_zarr(store), reference)
+
+
+def write_sweep_file(folder: Path, runs: int = 120, duration: float = 12.0, extra: str = "") -> Path:
+    path = folder / "study.toml"
+    path.write_text(f"""preset = "paper"
+duration_s = {duration}
+[base]
+k_rho = 0.6
+
+[sweep]
+decimation = {DECIMATION}
+signals = ["pose", "mode"]
+chunk_runs = 4
+{extra}
+[[sweep.axes]]
+field = "base.v_max"
+grid = {{start = 0.2, stop = 0.5, num = {runs}}}
+""")
+    return path
+
+
+def status_of(store: Path) -> np.ndarray:
+    try:
+        return zarr.open_group(str(store), mode="r")["status"][:]
+    except Exception:  # not created yet
+        return np.zeros(0, np.int8)
+
+
+@pytest.mark.parametrize("how", ["SIGKILL", "SIGINT"])
+def test_a_killed_or_interrupted_client_keeps_every_stored_run(tmp_path, client, how):
+    path = write_sweep_file(tmp_path)
+    store = tmp_path / "out" / "study.zarr"
+    child = subprocess.Popen([sys.executable, "-m", "mobarm", "sweep", str(path), "--out", str(tmp_path / "out"),
+                              "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                             start_new_session=True)
+    deadline = time.monotonic() + 120
+    while np.count_nonzero(status_of(store)) < 12:
+        assert child.poll() is None, child.communicate()
+        assert time.monotonic() < deadline, "no chunk stored within 120 s"
+        time.sleep(0.05)
+    if how == "SIGKILL":  # the client machine dies: its local cluster with it
+        os.killpg(child.pid, signal.SIGKILL)
+        child.communicate(timeout=30)
+    else:
+        sent = time.monotonic()
+        child.send_signal(signal.SIGINT)
+        out, err = child.communicate(timeout=60)
+        assert child.returncode == 130, err
+        assert "run the same command again" in err
+        assert time.monotonic() - sent < 10, "Ctrl-C took more than 10 s to stop the sweep"
+        os.killpg(child.pid, signal.SIGKILL) if _group_alive(child.pid) else None
+    stored = status_of(store)
+    kept = int(np.count_nonzero(stored))
+    assert 12 <= kept < 120, kept
+    sw = sweeps.load_sweep(path)
+    ds = xr.open_zarr(store).compute()
+    for i in np.flatnonzero(stored)[:: max(1, kept // 6)]:  # stored runs are whole and right
+        ref = mobarm.run_one(sw.scenario(int(i)), decimation=DECIMATION)
+        np.testing.assert_array_equal(ds["signal.pose"].values[i], ref["pose"])
+        assert ds["summary.peak_voltage_v"].values[i].tolist() == ref["summary"]["peak_voltage_v"]
+    rerun = mobarm.sweep(path, store, client=client, progress=False)
+    assert (rerun.computed, rerun.reused) == (120 - kept, kept)
+    assert np.all(status_of(store) == sweeps.OK)
+
+
+def _group_alive(pgid: int) -> bool:
+    try:
+        os.killpg(pgid, 0)
+        return True
+    except ProcessLookupError:
+        return False
+
+
+def test_a_refused_run_is_recorded_with_its_error_and_the_others_run(tmp_path, client):
+    d = definition(samples=None, axes=[{"field": "wheel.b0", "values": [41.83, -1.0, float("nan"), 30.0]},
+                                       {"field": "sensors.encoder.slots", "values": [20, 0]}],
+                   scenario=mobarm.load_scenario("paper", duration_s=0.5), chunk_runs=3)
+    report = mobarm.sweep(d, tmp_path / "f.zarr", client=client, progress=False)
+    assert (report.computed, report.failed) == (8, 6)
+    ds = xr.open_zarr(tmp_path / "f.zarr").compute()
+    assert ds["status"].values.tolist() == [1, 2, 2, 2, 2, 2, 1, 2]
+    errors = ds["error"].values
+    assert errors[0] == "" and "wheel.b0" in errors[2] and "-1" in errors[2]
+    assert "wheel.b0" in errors[4] and "nan" in errors[4].lower()
+    assert "sensors.encoder.slots" in errors[1]
+    assert np.isnan(ds["signal.pose"].values[2]).all()
+    table = sweeps.failure_table(ds)
+    assert "6 runs refused by the core" in table and "sensors.encoder.slots" in table
+    csv = sweeps.summary_table(tmp_path / "f.zarr", tmp_path / "f.csv").read_text().splitlines()
+    assert len(csv) == 9 and csv[0].startswith("run,status,error,wheel.b0,sensors.encoder.slots,")
+    assert csv[3].split(",")[1] == "2" and "wheel.b0" in csv[3]
+
+
+def test_a_store_of_another_sweep_is_refused_and_force_replaces_it(tmp_path, client):
+    small = definition(samples=None, scenario=mobarm.load_scenario("paper", duration_s=0.2),
+                       axes=[{"field": "base.v_max", "values": [0.3, 0.4]}])
+    store = tmp_path / "a.zarr"
+    mobarm.sweep(small, store, client=client, progress=False)
+    other = copy.deepcopy(small)
+    other["axes"][0]["values"] = [0.3, 0.45]
+    with pytest.raises(SweepError, match=r"holds another sweep \(axes\[0\]\.values: \[0\.3, 0\.4\] -> \[0\.3, 0\.45\]\)"):
+        mobarm.sweep(other, store, client=client, progress=False)
+    replaced = mobarm.sweep(other, store, client=client, progress=False, force=True)
+    assert replaced.computed == 2 and xr.open_zarr(store)["base.v_max"].values.tolist() == [0.3, 0.45]
+    plain = tmp_path / "plain"
+    plain.mkdir()
+    (plain / "notes.txt").write_text("mine")
+    with pytest.raises(SweepError, match="not a mobarm sweep store"):
+        mobarm.sweep(small, plain, client=client, progress=False, force=True)
+    assert (plain / "notes.txt").read_text() == "mine"
+
+
+def test_axes_zip_lists_indices_and_log_grids(tmp_path):
+    d = definition(samples=3, axes=[
+        {"field": "pushes[0][0]", "values": [5.0, 6.0], "zip": "push"},
+        {"field": "pushes[0][1]", "values": [0.5, 1.5], "zip": "push"},
+        {"field": "base.k_rho", "grid": {"start": 0.1, "stop": 10.0, "num": 3, "scale": "log"}},
+        {"field": "wheel.a0", "uniform": {"low": 12.0, "high": 14.0}},
+        {"field": "wheel.a1", "lognormal": {"mu": np.log(8.699), "sigma": 0.05}},
+        {"field": "waypoints", "values": [[[0, 0], [1, 1]], [[0, 0], [1, 0], [2, 1]]]},
+    ])
+    sw = sweeps.load_sweep(d)
+    assert sw.dims == (("push", 2), ("base.k_rho", 3), ("sample", 3), ("waypoints", 2))
+    assert sw.runs == 36
+    s = sw.scenario(35)
+    assert s["pushes"][0][:2] == [6.0, 1.5] and s["pushes"][1] == [100.0, 1.0, 0.0]
+    assert s["base.k_rho"] == pytest.approx(10.0) and s["waypoints"] == [[0, 0], [1, 0], [2, 1]]
+    assert 12.0 <= s["wheel.a0"] <= 14.0
+    assert sweeps.load_sweep(d).scenario(7) == sw.scenario(7)  # the draws depend on the seed only
+    # A longer waypoint list gives a longer summary vector; the base's is padded with NaN.
+    shape = sweeps.layout(sw)
+    assert shape.summaries["waypoint_time_s"][0] == 7
+    values = np.geomspace(0.1, 10.0, 3)
+    assert [sw.coordinates(i)["base.k_rho"] for i in (0, 6, 12)] == values.tolist()
+
+
+def test_numpy_scalars_are_taken_as_numbers():
+    d = definition(samples=np.int64(4), seed=np.uint32(3), decimation=np.int32(50),
+                   axes=[{"field": "base.v_max", "grid": {"start": np.float32(0.25), "stop": np.float64(0.5),
+                                                          "num": np.int16(2)}},
+                         {"field": "wheel.b0", "normal": {"mean": np.float64(41.8), "std": np.int8(1)}}])
+    sw = sweeps.load_sweep(d)
+    assert sw.runs == 8 and sw.decimation == 50
+
+
+HOSTILE = [
+    ({"colour": 1}, "sweep.colour = 1: unknown sweep key"),
+    ({"axes": []}, r"sweep.axes = \[\]: expected a non-empty list"),
+    ({"axes": "base.v_max"}, "sweep.axes = 'base.v_max'"),
+    ({"axes": [{"field": 3, "values": [1]}]}, r"sweep.axes\[0\].field = 3"),
+    ({"axes": [{"field": "base.vmax", "values": [1]}]}, "unknown scenario key 'base.vmax'"),
+    ({"axes": [{"field": "name", "values": ["x"]}]}, "unknown scenario key 'name'"),
+    ({"axes": [{"field": "pushes[2][0]", "values": [1.0]}]}, "index 2 out of range"),
+    ({"axes": [{"field": "base.v_max[0]", "values": [1.0]}]}, "base.v_max is not a list"),
+    ({"axes": [{"field": "pushes[-1]", "values": [1.0]}]}, "optionally indexed"),
+    ({"axes": [{"field": "base.v_max"}]}, "give exactly one of values, grid"),
+    ({"axes": [{"field": "base.v_max", "values": [1], "grid": {}}]}, "got values, grid"),
+    ({"axes": [{"field": "base.v_max", "values": []}]}, r"values = \[\]: expected a non-empty list"),
+    ({"axes": [{"field": "base.v_max", "values": [1], "step": 2}]}, r"axes\[0\].step = 2: unknown axis key"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": 0, "stop": 1}}]}, "no 'num'"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": 0, "stop": 1, "num": 0}}]}, r"num = 0: must lie in \[1,"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": 0, "stop": 1, "num": 3.0}}]}, "num = 3.0: expected a whole"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": 0, "stop": 1, "num": True}}]}, "num = True"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": 0, "stop": 1, "num": 10**30}}]}, "must lie in"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": float("nan"), "stop": 1, "num": 2}}]},
+     "start = nan: must be finite"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": 0, "stop": float("inf"), "num": 2}}]}, "stop = inf"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": -1e308, "stop": 1e308, "num": 3}}]}, "overflows"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": "0", "stop": 1, "num": 2}}]}, "start = '0': expected a number"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": -1, "stop": 1, "num": 2, "scale": "log"}}]},
+     "a log grid needs start > 0"),
+    ({"axes": [{"field": "base.v_max", "grid": {"start": 1, "stop": 2, "num": 2, "scale": "db"}}]}, "scale = 'db'"),
+    ({"samples": 3, "axes": [{"field": "wheel.b0", "normal": {"mean": 41.0, "std": -1.0}}]}, "std = -1.0: must be >= 0"),
+    ({"samples": 3, "axes": [{"field": "wheel.b0", "normal": {"mean": 41.0, "std": float("nan")}}]}, "std = nan"),
+    ({"samples": 3, "axes": [{"field": "wheel.b0", "normal": {"mean": 41.0}}]}, "no 'std'"),
+    ({"samples": 3, "axes": [{"field": "wheel.b0", "normal": {"mean": 1.0, "std": 1.0, "sd": 2}}]}, "sd = 2: unknown"),
+    ({"samples": 3, "axes": [{"field": "wheel.b0", "uniform": {"low": 2.0, "high": 1.0}}]}, "low = 2.0 > high = 1.0"),
+    ({"samples": 3, "axes": [{"field": "wheel.b0", "lognormal": {"mu": 800.0, "sigma": 1.0}}]}, "overflow"),
+    ({"samples": 3, "axes": [{"field": "wheel.b0", "normal": [41.0, 1.0]}]}, "expected {mean = ..., std = ...}"),
+    ({"samples": None, "axes": [{"field": "wheel.b0", "normal": {"mean": 41.0, "std": 1.0}}]},
+     "a random axis needs sweep.samples"),
+    ({"samples": 4, "axes": [{"field": "wheel.b0", "values": [1.0]}]}, "no random axis to draw"),
+    ({"samples": 0, "axes": [{"field": "wheel.b0", "values": [1.0]}]}, r"samples = 0: must lie in \[1,"),
+    ({"samples": 2.5}, "samples = 2.5: expected a whole number"),
+    ({"seed": -1}, r"seed = -1: must lie in \[0,"),
+    ({"seed": 2**64}, "seed = 18446744073709551616: must lie in"),
+    ({"seed": "7"}, "seed = '7': expected a whole number"),
+    ({"decimation": 0}, r"decimation = 0: must lie in \[1,"),
+    ({"decimation": 2**63}, "decimation = 9223372036854775808: must lie in"),
+    ({"chunk_runs": 0}, r"chunk_runs = 0: must lie in \[1,"),
+    ({"signals": ["pose", "velocity"]}, "unknown signal 'velocity'"),
+    ({"signals": ["time"]}, "time is the store's time coordinate"),
+    ({"signals": ["pose", "pose"]}, "a signal is listed twice"),
+    ({"signals": "pose"}, "expected a list of signal names"),
+    ({"samples": None, "axes": [{"field": "base.v_max", "values": [1.0, 2.0], "zip": "z"},
+                                {"field": "base.k_rho", "values": [1.0], "zip": "z"}]},
+     "'base.k_rho' has 1 values, the other axes of zip 'z' 2"),
+    ({"samples": 2, "axes": [{"field": "wheel.b0", "normal": {"mean": 1.0, "std": 1.0}, "zip": "z"}]},
+     "random axes already advance together"),
+    ({"samples": None, "axes": [{"field": "base.v_max", "values": [1.0], "zip": "run"}]}, "zip = 'run': taken"),
+    ({"samples": None, "axes": [{"field": "base.v_max", "values": [1.0], "zip": "a-b"}]}, "zip = 'a-b'"),
+    ({"samples": None, "axes": [{"field": "base.v_max", "values": [1.0]}, {"field": "base.v_max", "values": [2.0]}]},
+     "field 'base.v_max' is swept twice"),
+    ({"samples": None, "axes": [{"field": "pushes", "values": [[]]}, {"field": "pushes[0][0]", "values": [2.0]}]},
+     "set the same field"),
+    ({"samples": None, "axes": [{"field": "dt", "values": [1e-4, 2e-4]}]}, "dt is swept"),
+    ({"samples": None, "axes": [{"field": "base.v_max", "grid": {"start": 0.1, "stop": 1, "num": 10**5}},
+                                {"field": "base.k_rho", "grid": {"start": 0.1, "stop": 1, "num": 10**5}}]},
+     "100000 x 100000 runs, at most 100000000"),
+    ({"scenario": 3}, "scenario = 3: expected a preset name"),
+    ({"scenario": "mars"}, "preset = 'mars'"),
+]
+
+
+@pytest.mark.parametrize("changes,message", HOSTILE, ids=[m[:40] for _, m in HOSTILE])
+def test_every_sweep_key_and_value_is_checked_by_name(changes, message):
+    with pytest.raises(SweepError if "preset" not in message else ValueError, match=message):
+        sweeps.load_sweep(definition(**changes))
+
+
+def test_arguments_of_sweep_are_checked_before_anything_is_written(tmp_path):
+    with pytest.raises(SweepError, match="store = 3"):
+        mobarm.sweep(definition(), 3)
+    with pytest.raises(SweepError, match="force = 'yes'"):
+        mobarm.sweep(definition(), tmp_path / "x.zarr", force="yes")
+    with pytest.raises(SweepError, match="max_chunk_bytes = nan"):
+        mobarm.sweep(definition(), tmp_path / "x.zarr", max_chunk_bytes=float("nan"))
+    with pytest.raises(SweepError, match="workers = 0"):
+        mobarm.sweep(definition(), tmp_path / "x.zarr", workers=0)
+    with pytest.raises(SweepError, match="client = 'local'"):
+        mobarm.sweep(definition(), tmp_path / "y.zarr", client="local")
+    # The memory plan: every tick of a 120 s run in a chunk is refused before any run.
+    with pytest.raises(SweepError, match=r"a chunk of 8 runs holds .* MiB .*raise sweep.decimation"):
+        mobarm.sweep(definition(decimation=1, scenario="paper"), tmp_path / "z.zarr")
+    with pytest.raises(SweepError, match="expected a sweep file"):
+        mobarm.sweep(12.5, tmp_path / "w.zarr")
+    assert not (tmp_path / "z.zarr").exists() and not (tmp_path / "y.zarr").exists()
+    assert not (tmp_path / "w.zarr").exists()
+
+
+def test_a_sweep_file_is_a_scenario_file_with_a_sweep_table(tmp_path):
+    path = write_sweep_file(tmp_path, runs=3)
+    sw = sweeps.load_sweep(path)
+    assert sw.name == "study" and sw.base["base.k_rho"] == 0.6 and sw.base["duration_s"] == 12.0
+    assert sw.signals == ("pose", "mode") and sw.chunk_runs == 3
+    (tmp_path / "bad.toml").write_text("preset = 'paper'\n[sweep]\nsamples = 'x'\n")
+    with pytest.raises(SweepError, match="samples = 'x'"):
+        sweeps.load_sweep(tmp_path / "bad.toml")
+    (tmp_path / "none.toml").write_text("preset = 'paper'\n")
+    with pytest.raises(SweepError, match=r"no \[sweep\] table"):
+        sweeps.load_sweep(tmp_path / "none.toml")
+    (tmp_path / "broken.toml").write_text("[sweep\n")
+    with pytest.raises(SweepError, match="not valid TOML"):
+        sweeps.load_sweep(tmp_path / "broken.toml")
+    (tmp_path / "typo.toml").write_text("[base]\nvmax = 1\n[sweep]\naxes = [{field = 'dt', values = [1e-4]}]\n")
+    with pytest.raises(ValueError, match="unknown scenario key 'base.vmax'"):
+        sweeps.load_sweep(tmp_path / "typo.toml")
+
+
+def test_summary_selection_names_the_choices():
+    lengths = {"switch_time_s": 0, "peak_voltage_v": 2}
+    assert sweeps.select_summary(lengths, "peak_voltage_v[1]") == ("peak_voltage_v", 1)
+    for text, message in [("peak_voltage_v", r"name one, peak_voltage_v\[0\]"), ("peak_voltage_v[2]", "out of range"),
+                          ("switch_time_s[0]", "a single value"), ("speed", "not a run summary"), (3, "expected")]:
+        with pytest.raises(SweepError, match=message):
+            sweeps.select_summary(lengths, text)
+
+
+def test_the_command_line_writes_store_table_and_figure(tmp_path):
+    path = write_sweep_file(tmp_path, runs=6, duration=2.0)
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "mobarm", "sweep", str(path), "--out", str(out), "--workers", "1",
+                           "--plot", "peak_voltage_v[0]"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "6 runs computed now" in done.stdout
+    assert (out / "study_peak_voltage_v_0.png").stat().st_size > 10_000
+    rows = (out / "study_summary.csv").read_text().splitlines()
+    assert len(rows) == 7 and rows[0].split(",")[:4] == ["run", "status", "error", "base.v_max"]
+    bad = subprocess.run([sys.executable, "-m", "mobarm", "sweep", str(path), "--out", str(tmp_path / "o2"),
+                          "--plot", "speed"], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 2 and "summary 'speed': not a run summary" in bad.stderr
+    assert not (tmp_path / "o2").exists()
