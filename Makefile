@@ -14,7 +14,8 @@ PRESET := release
 VENV := .venv
 PY := $(VENV)/bin/python
 DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow
-TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build
+SWEEP_PY := dask distributed xarray zarr tqdm
+TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build $(SWEEP_PY)
 
 .PHONY: demo test bench demo-deps test-deps build-demo build python-demo python firmware clean
 

@@ -174,6 +174,7 @@ def main() -> None:
 
     vector_envs()
     identification()
+    sweeps()
 
     # W with the peers, checked against mobarm's outputs first.
     ref = w_scipy(STEPS)
@@ -295,6 +296,76 @@ def vector_envs() -> None:
     log("vector env N=64, 20 ms: native, 2 threads (env steps/s)", t2, "1/s", m(t2) / m(t1), "one thread")
     log("vector env N=64, 20 ms: C++ batch stepped directly (env steps/s)", td, "1/s", m(td) / m(t2),
         "the native vector env (wrapper overhead)")
+
+
+_SWEEP_CLIENT = """
+import json, logging, resource, sys, tempfile
+import distributed, mobarm
+definition, workers = json.loads(sys.argv[1]), int(sys.argv[2])
+definition["scenario"] = mobarm.load_scenario("paper", duration_s=definition.pop("duration_s"))
+with tempfile.TemporaryDirectory() as folder:
+    cluster = distributed.LocalCluster(n_workers=workers, threads_per_worker=1, dashboard_address=":0",
+                                       silence_logs=logging.ERROR)
+    with distributed.Client(cluster) as client:
+        report = mobarm.sweep(definition, folder + "/s.zarr", client=client, progress=False)
+        held = mobarm.sweeps.layout(mobarm.load_sweep(definition)).chunk_bytes(report.runs)
+        stored = sum(f.stat().st_size for f in __import__("pathlib").Path(folder).rglob("*") if f.is_file())
+    cluster.close()
+peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+print(json.dumps({"runs": report.computed, "wall_s": report.wall_s, "peak_bytes": peak, "stored_bytes": stored,
+                  "result_bytes": held}))
+"""
+
+_PLAIN_RUNS = """
+import sys, time, mobarm
+s = mobarm.load_scenario("paper", duration_s=float(sys.argv[1]))
+t = time.perf_counter()
+for _ in range(int(sys.argv[2])):
+    mobarm._core.MobileManipulator(s).run(decimation=int(sys.argv[3]))
+print(time.perf_counter() - t)
+"""
+
+
+def sweeps() -> None:
+    """mobarm.sweep on a LocalCluster, each client in a child process (its peak memory is the
+    client's alone: workers are its children, the scheduler is in it).  Monte Carlo over the wheel
+    plant's b0 on 30 s of the paper scenario, every signal at 10 ms (decimation 100) and the
+    summaries; the work per run is fixed, so runs/s compare.  Beside it the same runs in one and
+    in two plain processes: the parallel ceiling of this machine."""
+    import subprocess
+    import sys
+
+    def run(runs: int, workers: int) -> dict:
+        d = {"duration_s": 30.0, "decimation": 100, "samples": runs, "seed": 1,
+             "axes": [{"field": "wheel.b0", "normal": {"mean": 41.83, "std": 2.0}}]}
+        out = subprocess.run([sys.executable, "-c", _SWEEP_CLIENT, json.dumps(d), str(workers)], check=True,
+                             capture_output=True, text=True).stdout
+        return json.loads(out.strip().splitlines()[-1])
+
+    def plain(processes: int, runs: int) -> float:
+        children = [subprocess.Popen([sys.executable, "-c", _PLAIN_RUNS, "30.0", str(runs), "100"],
+                                     stdout=subprocess.PIPE, text=True) for _ in range(processes)]
+        return processes * runs / max(float(c.communicate()[0]) for c in children)
+
+    # Interleaved, three times each, medians: the shared machine's speed drifts between minutes.
+    r1, r2, p1, p2 = [], [], [], []
+    for _ in range(3):
+        one, two = run(320, 1), run(320, 2)
+        r1.append(one["runs"] / one["wall_s"])
+        r2.append(two["runs"] / two["wall_s"])
+        p1.append(plain(1, 160))
+        p2.append(plain(2, 160))
+    m = statistics.median
+    log("sweep, 320 runs of 30 s, 1 worker (runs/s)", r1, "1/s")
+    log("sweep, 320 runs of 30 s, 2 workers (runs/s)", r2, "1/s", m(r2) / m(r1), "one worker")
+    log("  the same runs in 1 plain process (runs/s)", p1, "1/s")
+    log("  the same runs in 2 plain processes (runs/s)", p2, "1/s", m(p2) / m(p1), "one process (the machine's ceiling)")
+    big = run(2000, 2)
+    log("sweep, 2000 runs of 30 s on 2 workers: client peak memory (MB)", [big["peak_bytes"] / 1e6], "MB",
+        big["result_bytes"] / big["peak_bytes"], "the results' size in memory / client peak")
+    log("  the results' size in memory, as numpy arrays (MB)", [big["result_bytes"] / 1e6], "MB")
+    log("  the Zarr store on disk (MB)", [big["stored_bytes"] / 1e6], "MB")
+    log("sweep, 2000 runs of 30 s on 2 workers (runs/s)", [big["runs"] / big["wall_s"]], "1/s")
 
 
 if __name__ == "__main__":

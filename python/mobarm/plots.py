@@ -291,7 +291,8 @@ def sweep(dataset, summary: str, path: Path) -> Path:
             ax.set_xlabel(n)
             ax.grid(True, alpha=0.3)
         axes[0][0].set_ylabel(summary)
-    if not np.isfinite(y).any():
-        note += f"; no run has a finite {summary}"
+    blank = int(np.count_nonzero((status == 1) & ~np.isfinite(y)))
+    if blank:
+        note += f", {blank} without a finite value" + (" (blank)" if len(dims) == 2 else "")
     fig.suptitle(f"{summary} over the sweep ({note})")
     return _save(fig, Path(path))

@@ -28,10 +28,12 @@ advance together (equal lengths); every random axis draws ``samples`` values, to
 the ``sample`` dimension, from its own stream (seed, axis position), so adding an axis does not
 change the others' draws.
 
-Each Dask task runs a chunk of runs in C++ (the GIL released) and returns fixed-shape arrays; the
-client writes each chunk into its region of the store as it arrives, then marks the chunk's runs
-done, so the client holds one chunk, not the sweep, and a store always tells which runs are
-complete.  Running the same sweep on the same store again computes only the runs not marked.
+Each Dask task runs a chunk of runs in C++ (the GIL released) and writes their fixed-shape arrays
+into the chunk's region of the store (chunks of the store and of the work coincide, so no two
+tasks write the same file); the client marks the chunk's runs done once the task has returned, so
+results never pass through the client and a store always tells which runs are complete (the
+store must be a path every worker sees).  Running the same sweep on the same store again computes
+only the runs not marked.
 """
 from __future__ import annotations
 
@@ -53,8 +55,15 @@ from ._checks import real, whole
 from ._files import atomic_path, jsonable, to_json
 from .scenario import ScenarioError
 
-MAX_RUNS = 10**8
+# The client holds the swept values (8 bytes per run and axis) and the status (1 byte per run).
+MAX_RUNS = 10**7
 MAX_CHUNK_RUNS = 10**5
+# Runs per task and per stored chunk, by default: each chunk costs about 2 ms per stored array to
+# write (35 arrays with every signal), small against 32 runs, and little to lose to Ctrl-C; a small
+# sweep is cut into at least 16 chunks so that its workers finish together.  The chunking is fixed
+# by the sweep alone (not by the cluster), so any cluster can resume a store.
+DEFAULT_CHUNK_RUNS = 32
+MIN_CHUNKS = 16
 DEFAULT_DECIMATION = 1000
 DEFAULT_MAX_CHUNK_BYTES = 256 * 2**20
 ERROR_CHARS = 240
@@ -288,6 +297,13 @@ class Sweep:
         })
 
 
+def sweep_id(sweep: Sweep) -> str:
+    """A digest of the sweep's definition: what a worker checks before writing into a store."""
+    import hashlib
+
+    return hashlib.sha256(to_json(sweep.definition()).encode()).hexdigest()[:32]
+
+
 def _signal_names() -> tuple[str, ...]:
     return tuple(name for name, *_ in _core.signal_fields() if name != "time")
 
@@ -341,7 +357,9 @@ def load_sweep(source: str | Path | dict[str, Any]) -> Sweep:
         samples = whole("sweep.samples", samples, 1, MAX_RUNS, error=SweepError)
     decimation = whole("sweep.decimation", table.get("decimation", DEFAULT_DECIMATION), 1, 2**63 - 1,
                        error=SweepError)
-    chunk_runs = whole("sweep.chunk_runs", table.get("chunk_runs", 8), 1, MAX_CHUNK_RUNS, error=SweepError)
+    chunk_runs = table.get("chunk_runs")
+    if chunk_runs is not None:
+        chunk_runs = whole("sweep.chunk_runs", chunk_runs, 1, MAX_CHUNK_RUNS, error=SweepError)
     known = _signal_names()
     signals = table.get("signals", list(known))
     if not isinstance(signals, (list, tuple)) or not all(isinstance(s, str) for s in signals):
@@ -381,6 +399,8 @@ def load_sweep(source: str | Path | dict[str, Any]) -> Sweep:
         runs *= n
         if runs > MAX_RUNS:
             raise SweepError(f"sweep: {' x '.join(str(n) for n in dims.values())} runs, at most {MAX_RUNS}")
+    if chunk_runs is None:
+        chunk_runs = max(1, min(DEFAULT_CHUNK_RUNS, -(-runs // MIN_CHUNKS)))
     return Sweep(name, base, axes, tuple(dims.items()), decimation, tuple(signals), min(chunk_runs, runs),
                  samples, seed)
 
@@ -420,10 +440,11 @@ def layout(sweep: Sweep) -> Layout:
     ticks = max((_ticks(d, dt) for d in durations if d / dt < 2**53), default=1)
     rows = max(1, -(-ticks // sweep.decimation))
     summaries = _probe(sweep.base) or {}
-    # Whole-list axes (new waypoints, targets, pushes) change summary lengths: one probe per value.
+    # Whole-list axes (new waypoints, targets, pushes) change summary lengths: one probe per length.
     for a in sweep.axes:
         if a.kind == "values" and not a.indices and isinstance(sweep.base[a.key], (list, tuple)):
-            for v in a.values:
+            lengths = {len(v) if isinstance(v, (list, tuple)) else -1: v for v in a.values}
+            for v in lengths.values():
                 s = dict(sweep.base)
                 s[a.key] = v
                 for key, (n, dtype) in (_probe(s) or {}).items():
@@ -547,7 +568,7 @@ def _create_store(sweep: Sweep, shape: Layout, store: Path) -> None:
         variables[name] = (dims, da.full(full, array.flat[0], dtype=array.dtype, chunks=chunks))
         encoding[name] = {"chunks": chunks}
     attrs = {_STORE_ATTR: to_json(sweep.definition()), "runs": n, "chunk_runs": c,
-             "swept_fields": [a.field for a in sweep.axes],
+             "swept_fields": [a.field for a in sweep.axes], "sweep_id": sweep_id(sweep),
              "status": "0 not computed, 1 ran, 2 refused by the core (see error)"}
     ds = xr.Dataset(variables, coords=coords, attrs=attrs)
     for signal_name, unit, description, _ in _core.signal_fields():
@@ -629,12 +650,43 @@ def _chunks_to_run(status: np.ndarray, c: int) -> list[int]:
     return [k for k in range(-(-len(status) // c)) if pending[k * c:(k + 1) * c].any()]
 
 
-def _write_chunk(group: Any, start: int, result: dict[str, Any]) -> None:
-    n = len(result["status"])
+_GROUPS: dict[tuple[str, str], Any] = {}
+
+
+def _store_group(store: str, sweep_id: str) -> Any:
+    """The store opened for writing on this worker, once per worker process, checked to be the
+    sweep's own: a worker on another machine that sees no such folder (or another store under the
+    same path) must not write its results into it."""
+    import zarr
+
+    group = _GROUPS.get((store, sweep_id))
+    if group is None:
+        try:
+            group = zarr.open_group(store, mode="r+", zarr_format=2)
+            found = group.attrs.get("sweep_id")
+        except Exception as e:  # any reason the store cannot be opened here
+            found = f"unreadable ({type(e).__name__})"
+        if found != sweep_id:
+            import socket
+
+            raise SweepError(f"worker on {socket.gethostname()}: the store {store!r} is not this sweep's there "
+                             f"(found {found!r}); the store must be a path every worker sees (a shared filesystem)")
+        _GROUPS[(store, sweep_id)] = group
+    return group
+
+
+def store_chunk(store: str, sweep_id: str, start: int, scenarios: Sequence[dict[str, Any]], decimation: int,
+                shape: Layout) -> dict[str, Any]:
+    """What a Dask task runs: run_chunk, then every result array into its region of `store`, in the
+    worker, so results never pass through the client.  The status is left to the client, written
+    once the task has returned: a run is marked complete only when all its data is stored."""
+    group = _store_group(store, sweep_id)
+    result = run_chunk(scenarios, decimation, shape)
+    n = len(scenarios)
     for name, array in result.items():
         if name not in ("status", "mobarm"):
             group[name][start:start + n] = array
-    group["status"][start:start + n] = result["status"]  # last: marks the chunk's runs complete
+    return {"status": result["status"], "mobarm": result["mobarm"]}
 
 
 def _progress_bar(progress: Any, total: int, initial: int) -> Callable[[int], None]:
@@ -735,21 +787,22 @@ def sweep(definition: str | Path | dict[str, Any] | Sweep, store: str | Path, *,
     import zarr
 
     group = zarr.open_group(str(store), mode="r+", zarr_format=2)
+    path, ident = str(store.resolve()), group.attrs["sweep_id"]
     dask_client, cluster = _client(client, scheduler, workers)
     advance = _progress_bar(progress, sw.runs, report.reused)
     c = sw.chunk_runs
+    inflight: dict[Any, int] = {}
     try:
-        report.workers = len(dask_client.scheduler_info(n_workers=-1)["workers"]) if hasattr(dask_client, "scheduler_info") else 0
+        report.workers = len(dask_client.scheduler_info(n_workers=-1)["workers"])
         window = max(2, 2 * max(1, report.workers))
         queue = iter(todo)
-        inflight: dict[Any, int] = {}
 
         def submit() -> None:
             for k in queue:
                 runs = range(k * c, min(sw.runs, (k + 1) * c))
                 scenarios = [sw.scenario(i) for i in runs]
-                f = dask_client.submit(run_chunk, scenarios, sw.decimation, shape, pure=False,
-                                       key=f"mobarm-sweep-{k}-{uuid.uuid4().hex[:8]}")
+                f = dask_client.submit(store_chunk, path, ident, k * c, scenarios, sw.decimation, shape,
+                                       pure=False, key=f"mobarm-sweep-{k}-{uuid.uuid4().hex[:8]}")
                 inflight[f] = k
                 if len(inflight) >= window:
                     return
@@ -765,6 +818,8 @@ def sweep(definition: str | Path | dict[str, Any] | Sweep, store: str | Path, *,
                 n = min(sw.runs, (k + 1) * c) - k * c
                 try:
                     result = f.result()
+                except SweepError:  # a worker that cannot reach the store: no other will either
+                    raise
                 except Exception as e:  # a lost worker or cluster: the chunk stays to be computed
                     report.lost += n
                     report.lost_error = report.lost_error or f"{type(e).__name__}: {e}"
@@ -775,14 +830,14 @@ def sweep(definition: str | Path | dict[str, Any] | Sweep, store: str | Path, *,
                 if result.get("mobarm") != _core.__version__:
                     raise SweepError(f"a worker runs mobarm {result.get('mobarm')}, this client "
                                      f"{_core.__version__}: install the same version on the cluster")
-                _write_chunk(group, k * c, result)
+                group["status"][k * c:k * c + n] = result["status"]
                 report.computed += n
                 report.failed += int(np.count_nonzero(result["status"] == FAILED))
                 del result
                 advance(n)
             submit()
     except BaseException:
-        for f in list(locals().get("inflight", {})):
+        for f in inflight:
             f.cancel()
         raise
     finally:

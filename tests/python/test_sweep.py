@@ -41,6 +41,11 @@ def definition(**changes):
     return d
 
 
+def two_short_runs():
+    return definition(samples=None, scenario=mobarm.load_scenario("paper", duration_s=0.2),
+                      axes=[{"field": "base.v_max", "values": [0.3, 0.4]}])
+
+
 @pytest.fixture(scope="module")
 def client():
     import logging
@@ -224,8 +229,7 @@ def test_a_refused_run_is_recorded_with_its_error_and_the_others_run(tmp_path, c
 
 
 def test_a_store_of_another_sweep_is_refused_and_force_replaces_it(tmp_path, client):
-    small = definition(samples=None, scenario=mobarm.load_scenario("paper", duration_s=0.2),
-                       axes=[{"field": "base.v_max", "values": [0.3, 0.4]}])
+    small = two_short_runs()
     store = tmp_path / "a.zarr"
     mobarm.sweep(small, store, client=client, progress=False)
     other = copy.deepcopy(small)
@@ -338,7 +342,7 @@ HOSTILE = [
     ({"samples": None, "axes": [{"field": "dt", "values": [1e-4, 2e-4]}]}, "dt is swept"),
     ({"samples": None, "axes": [{"field": "base.v_max", "grid": {"start": 0.1, "stop": 1, "num": 10**5}},
                                 {"field": "base.k_rho", "grid": {"start": 0.1, "stop": 1, "num": 10**5}}]},
-     "100000 x 100000 runs, at most 100000000"),
+     "100000 x 100000 runs, at most 10000000"),
     ({"scenario": 3}, "scenario = 3: expected a preset name"),
     ({"scenario": "mars"}, "preset = 'mars'"),
 ]
@@ -412,3 +416,18 @@ def test_the_command_line_writes_store_table_and_figure(tmp_path):
                           "--plot", "speed"], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "summary 'speed': not a run summary" in bad.stderr
     assert not (tmp_path / "o2").exists()
+
+
+def test_a_worker_writes_only_into_the_store_of_its_own_sweep(tmp_path, client):
+    small = two_short_runs()
+    store = tmp_path / "own.zarr"
+    mobarm.sweep(small, store, client=client, progress=False)
+    sw = sweeps.load_sweep(small)
+    shape = sweeps.layout(sw)
+    with pytest.raises(SweepError, match=r"is not this sweep's there \(found '[0-9a-f]{32}'\); the store must be a path "
+                                         r"every worker sees"):
+        sweeps.store_chunk(str(store), "0" * 32, 0, [sw.scenario(0)], sw.decimation, shape)
+    with pytest.raises(SweepError, match="found 'unreadable"):
+        sweeps.store_chunk(str(tmp_path / "elsewhere.zarr"), sweeps.sweep_id(sw), 0, [sw.scenario(0)], sw.decimation,
+                           shape)
+    assert not (tmp_path / "elsewhere.zarr").exists()
