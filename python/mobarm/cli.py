@@ -204,7 +204,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     written = [store, sweeps.summary_table(store, out / f"{definition.name}_summary.csv")]
     ds = sweeps.open_sweep(store)
     written.append(plots.sweep(ds, plot, out / f"{definition.name}_{plot.replace('[', '_').rstrip(']')}.png"))
-    print(sweeps.failure_table(ds), end="")
+    print(sweeps.statistics_table(ds) + sweeps.failure_table(ds), end="")
     print("wrote:")
     for p in written:
         print(f"  {p}")

@@ -494,7 +494,8 @@ def run_chunk(scenarios: Sequence[dict[str, Any]], decimation: int, shape: Layou
 class SweepReport:
     """What a sweep call did: runs in the sweep, computed now, found in the store, refused by the
     core (recorded with their errors), lost (a worker or the cluster failed; a rerun computes
-    them), and the wall time."""
+    them), and the wall time of the runs (first task submitted to last stored; not the cluster's
+    start-up or the store's creation)."""
 
     store: Path
     runs: int
@@ -613,25 +614,25 @@ def _differences(old: dict[str, Any], new: dict[str, Any], prefix: str = "") -> 
     return out
 
 
-def _open_store(sweep: Sweep, shape: Layout, store: Path, force: bool) -> np.ndarray:
-    """The store's status array, creating the store when absent; refuses a store of another sweep."""
+def _stored_status(sweep: Sweep, store: Path, force: bool) -> np.ndarray | None:
+    """The status of the sweep's own store at `store`, to resume; None when there is none (no
+    store, or with `force` a store of another sweep, replaced later).  A folder that is not a
+    sweep store, or another sweep's store without `force`, is refused."""
     import zarr
 
-    if store.exists():
-        previous = _stored_definition(store)
-        if previous is None:
-            raise SweepError(f"store {str(store)!r} exists and is not a mobarm sweep store; give another path")
-        current = jsonable(sweep.definition())
-        if previous != current:
-            if not force:
-                changed = _differences(previous, current)
-                more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
-                raise SweepError(f"store {str(store)!r} holds another sweep ({'; '.join(changed[:3])}{more}); "
-                                 f"give another store, or force=True (--force) to replace it")
-            shutil.rmtree(store)
     if not store.exists():
-        store.parent.mkdir(parents=True, exist_ok=True)
-        _create_store(sweep, shape, store)
+        return None
+    previous = _stored_definition(store)
+    if previous is None:
+        raise SweepError(f"store {str(store)!r} exists and is not a mobarm sweep store; give another path")
+    current = jsonable(sweep.definition())
+    if previous != current:
+        if force:
+            return None
+        changed = _differences(previous, current)
+        more = f" and {len(changed) - 3} more" if len(changed) > 3 else ""
+        raise SweepError(f"store {str(store)!r} holds another sweep ({'; '.join(changed[:3])}{more}); "
+                         f"give another store, or force=True (--force) to replace it")
     group = zarr.open_group(str(store), mode="r")
     step = max(1, sweep.runs // 64)
     for a in sweep.axes:  # the same definition must give the same draws (another numpy might not)
@@ -639,6 +640,8 @@ def _open_store(sweep: Sweep, shape: Layout, store: Path, force: bool) -> np.nda
             continue
         fresh = np.array([sweep.coordinates(i)[a.field] for i in range(0, sweep.runs, step)])
         if not np.array_equal(group[a.field][::step], fresh):
+            if force:
+                return None
             raise SweepError(f"store {str(store)!r}: the values of {a.field!r} differ from this sweep's draws "
                              f"(another numpy?); give another store, or force=True to recompute")
     return np.asarray(group["status"][:])
@@ -744,7 +747,8 @@ def _client(client: Any, scheduler: str | None, workers: int | None) -> tuple[An
         return client, None
     if scheduler is not None:
         try:
-            return Client(scheduler, timeout="20s"), None
+            # Dask's own connect timeout (distributed.comm.timeouts.connect, 30 s by default).
+            return Client(scheduler), None
         except (OSError, TimeoutError, ValueError) as e:
             raise SweepError(f"scheduler = {scheduler!r}: cannot connect ({e})") from None
     cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, dashboard_address=":0",
@@ -777,25 +781,36 @@ def sweep(definition: str | Path | dict[str, Any] | Sweep, store: str | Path, *,
                          f"rows of {len(shape.signals)} signals each), above max_chunk_bytes = {limit / 2**20:.1f} "
                          f"MiB; raise sweep.decimation, record fewer signals, lower sweep.chunk_runs, or raise "
                          f"max_chunk_bytes")
-    status = _open_store(sw, shape, store, bool(force))
-    report = SweepReport(store, sw.runs, reused=int(np.count_nonzero(status != PENDING)),
-                         failed=int(np.count_nonzero(status == FAILED)))
-    todo = _chunks_to_run(status, sw.chunk_runs)
-    start = time.perf_counter()
-    if not todo:
-        return report
+    status = _stored_status(sw, store, bool(force))
+    report = SweepReport(store, sw.runs)
+    if status is not None:
+        report.reused = int(np.count_nonzero(status != PENDING))
+        report.failed = int(np.count_nonzero(status == FAILED))
+        if report.reused == sw.runs:
+            return report
     import zarr
 
-    group = zarr.open_group(str(store), mode="r+", zarr_format=2)
-    path, ident = str(store.resolve()), group.attrs["sweep_id"]
+    start = time.perf_counter()  # reset when the runs start: wall_s is the time they took
+    # The cluster before the store: a sweep that cannot reach its cluster writes nothing.
     dask_client, cluster = _client(client, scheduler, workers)
-    advance = _progress_bar(progress, sw.runs, report.reused)
+    advance: Callable[[int], None] = lambda n: None  # noqa: E731 (replaced once the store is open)
     c = sw.chunk_runs
     inflight: dict[Any, int] = {}
     try:
+        if status is None:
+            if store.exists():  # another sweep's, and force
+                shutil.rmtree(store)
+            store.parent.mkdir(parents=True, exist_ok=True)
+            _create_store(sw, shape, store)
+            status = np.zeros(sw.runs, np.int8)
+        todo = _chunks_to_run(status, c)
+        group = zarr.open_group(str(store), mode="r+", zarr_format=2)
+        path, ident = str(store.resolve()), group.attrs["sweep_id"]
+        advance = _progress_bar(progress, sw.runs, report.reused)
         report.workers = len(dask_client.scheduler_info(n_workers=-1)["workers"])
         window = max(2, 2 * max(1, report.workers))
         queue = iter(todo)
+        start = time.perf_counter()
 
         def submit() -> None:
             for k in queue:
@@ -902,6 +917,21 @@ def select_summary(lengths: dict[str, int], text: Any) -> tuple[str, int | None]
     if index is not None and int(index) >= n:
         raise SweepError(f"summary {text!r}: index {index} out of range ({key} has {n} entries)")
     return key, None if index is None else int(index)
+
+
+def statistics_table(dataset: Any) -> str:
+    """Each numeric scalar summary over the runs that ran: how many have a finite value, min,
+    median, max."""
+    ran = dataset["status"].values == OK
+    lines = [f"  {'summary':28} {'finite':>8} {'min':>12} {'median':>12} {'max':>12}"]
+    for name in dataset.data_vars:
+        if not name.startswith("summary.") or dataset[name].ndim != 1 or dataset[name].dtype.kind not in "fiu":
+            continue
+        values = dataset[name].values[ran].astype(float)
+        finite = values[np.isfinite(values)]
+        shown = [f"{f(finite):12.6g}" if len(finite) else f"{'-':>12}" for f in (np.min, np.median, np.max)]
+        lines.append(f"  {name.split('.', 1)[1]:28} {len(finite):8d} {' '.join(shown)}")
+    return "\n".join(lines) + "\n"
 
 
 def failure_table(dataset: Any, limit: int = 5) -> str:

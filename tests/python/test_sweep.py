@@ -409,6 +409,7 @@ def test_the_command_line_writes_store_table_and_figure(tmp_path):
                            "--plot", "peak_voltage_v[0]"], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stderr
     assert "6 runs computed now" in done.stdout
+    assert "peak_voltage_v" not in done.stdout.split("summary")[0] and "final_distance_to_goal_m" in done.stdout
     assert (out / "study_peak_voltage_v_0.png").stat().st_size > 10_000
     rows = (out / "study_summary.csv").read_text().splitlines()
     assert len(rows) == 7 and rows[0].split(",")[:4] == ["run", "status", "error", "base.v_max"]
@@ -416,6 +417,23 @@ def test_the_command_line_writes_store_table_and_figure(tmp_path):
                           "--plot", "speed"], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "summary 'speed': not a run summary" in bad.stderr
     assert not (tmp_path / "o2").exists()
+    for args, message in ((["--workers", "0"], "workers = 0: must lie in [1, 4096]"),
+                          (["--workers", "2", "--scheduler", "tcp://127.0.0.1:1"], "workers: an existing cluster"),
+                          (["--scheduler", "tcp://127.0.0.1:1"], "scheduler = 'tcp://127.0.0.1:1': cannot connect")):
+        refused = subprocess.run([sys.executable, "-m", "mobarm", "sweep", str(path), "--out", str(tmp_path / "o3"),
+                                  *args], capture_output=True, text=True, timeout=300,
+                                 env={**os.environ, "DASK_DISTRIBUTED__COMM__TIMEOUTS__CONNECT": "2s"})
+        assert refused.returncode == 2 and message in refused.stderr, (args, refused.stderr)
+    assert not (tmp_path / "o3" / "study.zarr").exists()
+
+
+def test_the_command_line_runs_on_an_existing_cluster(tmp_path, client):
+    path = write_sweep_file(tmp_path, runs=4, duration=1.0)
+    done = subprocess.run([sys.executable, "-m", "mobarm", "sweep", str(path), "--out", str(tmp_path / "out"),
+                           "--scheduler", client.scheduler.address], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    assert "4 runs computed now" in done.stdout and "on 2 workers" in done.stdout
+    assert np.all(status_of(tmp_path / "out" / "study.zarr") == sweeps.OK)
 
 
 def test_a_worker_writes_only_into_the_store_of_its_own_sweep(tmp_path, client):
