@@ -15,7 +15,8 @@ VENV := .venv
 PY := $(VENV)/bin/python
 DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow
 SWEEP_PY := dask distributed xarray zarr tqdm
-TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build $(SWEEP_PY)
+FMU_PY := fmpy
+TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build $(SWEEP_PY) $(FMU_PY)
 
 .PHONY: demo test bench demo-deps test-deps build-demo build python-demo python firmware clean
 
@@ -56,7 +57,7 @@ build-demo: demo-deps
 	cmake --preset $(PRESET) -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF
 	cmake --build --preset $(PRESET) --target mobarm_demo
 
-build: test-deps
+build: test-deps $(VENV)/.test-ready
 	cmake --preset $(PRESET) -DMOBARM_BUILD_TESTS=ON -DMOBARM_BUILD_BENCHMARKS=ON
 	cmake --build --preset $(PRESET)
 

@@ -174,6 +174,7 @@ def main() -> None:
 
     vector_envs()
     identification()
+    fmus()
     sweeps()
 
     # W with the peers, checked against mobarm's outputs first.
@@ -296,6 +297,25 @@ def vector_envs() -> None:
     log("vector env N=64, 20 ms: native, 2 threads (env steps/s)", t2, "1/s", m(t2) / m(t1), "one thread")
     log("vector env N=64, 20 ms: C++ batch stepped directly (env steps/s)", td, "1/s", m(td) / m(t2),
         "the native vector env (wrapper overhead)")
+
+
+def fmus() -> None:
+    """The closed-loop FMU (FMI 3.0) through FMPy's co-simulation master, per communication step,
+    against the native Python run of the same simulated time (mobarm.run, recording at the same
+    points), at 10 ms over the paper scenario and at 0.1 ms over its first 12 s."""
+    import fmpy
+
+    path = os.path.join(os.path.dirname(__file__), "..", "build", "release", "fmu", "mobarm_closed_loop-fmi3.fmu")
+    if not os.path.exists(path):
+        print("FMU: skipped, build the target mobarm_fmus first")
+        return
+    for step, stop, label in ((1e-2, 120.0, "10 ms"), (1e-4, 12.0, "0.1 ms")):
+        steps = round(stop / step)
+        ours = timed(lambda: mobarm.run("paper", duration_s=stop, decimation=round(step / DT)), 3)
+        theirs = timed(lambda: fmpy.simulate_fmu(path, stop_time=stop, step_size=step, output_interval=step), 3)
+        log(f"closed loop, {label} steps: native mobarm.run (us/step)", [t / steps * 1e6 for t in ours], "us")
+        log(f"closed loop, {label} steps: the FMU through FMPy (us/step)", [t / steps * 1e6 for t in theirs], "us",
+            statistics.median(theirs) / statistics.median(ours), "the native run")
 
 
 _SWEEP_CLIENT = """

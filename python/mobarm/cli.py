@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""python -m mobarm / mobarm: run, verify, params, sweep, identify, log, bench."""
+"""python -m mobarm / mobarm: run, verify, params, sweep, identify, log, fmu, bench."""
 from __future__ import annotations
 
 import argparse
@@ -215,6 +215,17 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_fmu(args: argparse.Namespace) -> int:
+    from . import fmu
+
+    models = fmu.MODELS if args.model == "all" else (args.model,)
+    versions = fmu.VERSIONS if args.fmi == "all" else (int(args.fmi),)
+    print("wrote:")
+    for p in fmu.write_fmus(args.out, models, versions):
+        print(f"  {p}")
+    return 0
+
+
 def cmd_bench(args: argparse.Namespace) -> int:
     root = Path(__file__).resolve().parents[2]
     if not (root / "CMakePresets.json").exists() or shutil.which("ctest") is None:
@@ -279,6 +290,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "key[i] for one entry of a vector)")
     sw.add_argument("--force", action="store_true", help="replace a store that holds a different sweep")
     sw.set_defaults(func=cmd_sweep)
+    fm = sub.add_parser("fmu", help="write the co-simulation FMUs (FMI 2.0 and 3.0: the plant, the closed loop)")
+    fm.add_argument("--out", default="results", help="folder for the .fmu files (default: results)")
+    fm.add_argument("--model", choices=("plant", "closed_loop", "all"), default="all")
+    fm.add_argument("--fmi", choices=("2", "3", "all"), default="all")
+    fm.set_defaults(func=cmd_fmu)
     bench = sub.add_parser("bench", help="run the benchmarks")
     bench.set_defaults(func=cmd_bench)
     return parser

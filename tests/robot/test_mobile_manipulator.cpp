@@ -2,6 +2,7 @@
 #include "mobarm/robot/mobile_manipulator.hpp"
 
 #include <catch2/catch.hpp>
+#include <limits>
 #include <vector>
 
 #include "mobarm/robot/recorder.hpp"
@@ -254,4 +255,24 @@ TEST_CASE("Recorder keeps every n-th tick in caller storage and counts what does
   m.run(0.01, rec);
   CHECK(rec.overflowed());
   CHECK(rec.dropped() == 1);
+}
+
+TEST_CASE("a push given at run time acts at the next tick exactly as the scenario's push at that tick",
+          "[robot][closed_loop]") {
+  Scenario scheduled = paper_scenario();
+  scheduled.pushes = {{0.5, 0.25, -0.1}};
+  Scenario live = paper_scenario();
+  live.pushes.clear();
+  MobileManipulator<double> a(scheduled), b(live);
+  for (int k = 0; k < 20'000; ++k) {
+    if (k == 5000) {
+      CHECK(b.push(0.2, -0.1));
+      CHECK(b.push(0.05, 0.0));  // pushes before the same tick add up
+      CHECK_FALSE(b.push(std::numeric_limits<double>::quiet_NaN(), 0.0));
+    }
+    const auto& ra = a.step();
+    const auto& rb = b.step();
+    REQUIRE(ra.pose == rb.pose);
+    REQUIRE(ra.wheel_voltage == rb.wheel_voltage);
+  }
 }

@@ -56,6 +56,7 @@ struct CommandField {
   std::string_view unit;
   CommandLevel level;
   std::array<Scalar, N> Command<Scalar>::*member;
+  std::array<std::string_view, N> labels;  ///< each component's name with its unit (as the signals' CSV labels)
   static constexpr std::size_t width = N;
 };
 
@@ -63,13 +64,18 @@ struct CommandField {
 template <typename Scalar, class F>
 constexpr void for_each_command_field(F&& f) {
   using C = Command<Scalar>;
-  f(CommandField<Scalar, 2>{"wheel_voltage", "V", CommandLevel::kPlantInputs, &C::wheel_voltage});
-  f(CommandField<Scalar, kServos>{"servo_command", "servo input", CommandLevel::kPlantInputs, &C::servo_command});
-  f(CommandField<Scalar, 2>{"wheel_reference", "rad/s", CommandLevel::kSetpoints, &C::wheel_reference});
-  f(CommandField<Scalar, kServos>{"joint_reference", "rad", CommandLevel::kSetpoints, &C::joint_reference});
-  f(CommandField<Scalar, 2>{"twist", "m/s, rad/s", CommandLevel::kTask, &C::twist});
-  f(CommandField<Scalar, 3>{"tool_point", "m", CommandLevel::kTask, &C::tool_point});
-  f(CommandField<Scalar, 1>{"gripper", "rad", CommandLevel::kTask, &C::gripper});
+  f(CommandField<Scalar, 2>{"wheel_voltage", "V", CommandLevel::kPlantInputs, &C::wheel_voltage,
+                            {"voltage_right_v", "voltage_left_v"}});
+  f(CommandField<Scalar, kServos>{"servo_command", "servo input", CommandLevel::kPlantInputs, &C::servo_command,
+                                  {"cmd_theta1", "cmd_theta2", "cmd_theta3", "cmd_gripper"}});
+  f(CommandField<Scalar, 2>{"wheel_reference", "rad/s", CommandLevel::kSetpoints, &C::wheel_reference,
+                            {"wheel_ref_right_rad_s", "wheel_ref_left_rad_s"}});
+  f(CommandField<Scalar, kServos>{"joint_reference", "rad", CommandLevel::kSetpoints, &C::joint_reference,
+                                  {"ref_theta1_rad", "ref_theta2_rad", "ref_theta3_rad", "ref_gripper_rad"}});
+  f(CommandField<Scalar, 2>{"twist", "m/s, rad/s", CommandLevel::kTask, &C::twist, {"v_m_s", "omega_rad_s"}});
+  f(CommandField<Scalar, 3>{"tool_point", "m", CommandLevel::kTask, &C::tool_point,
+                            {"tool_point_x_m", "tool_point_y_m", "tool_point_z_m"}});
+  f(CommandField<Scalar, 1>{"gripper", "rad", CommandLevel::kTask, &C::gripper, {"gripper_rad"}});
 }
 
 }  // namespace mobarm::robot

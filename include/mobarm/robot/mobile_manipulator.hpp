@@ -108,6 +108,7 @@ class MobileManipulator {
   void reset() noexcept {
     tick_ = 0;
     pushes_.reset();
+    pending_push_ = {};
     const auto home = controller_.home_joints();
     plant_.reset(Pose::at(start_x_, start_y_, initial_heading_), home);
     std::array<Scalar, kServos> hold{};
@@ -125,6 +126,10 @@ class MobileManipulator {
   /// One tick.  Returns the record of this tick (valid until the next call).
   const Record& step() noexcept {
     pushes_.apply_due(tick_, [this](Scalar dx, Scalar dy) { plant_.push(dx, dy); });
+    if (pending_push_[0] != Scalar(0) || pending_push_[1] != Scalar(0)) {
+      plant_.push(pending_push_[0], pending_push_[1]);
+      pending_push_ = {};
+    }
     const auto& meas = plant_.outputs();
     const auto& in = controller_.step(encoder_feedback_ ? sensed(meas) : meas, command_);
 
@@ -189,6 +194,16 @@ class MobileManipulator {
     return ticks.value();
   }
 
+  /// A push of the base by (dx, dy) [m] in the world frame, beside the scenario's own: applied at the
+  /// start of the next tick (what a co-simulation master's disturbance input does).  Pushes given
+  /// before that tick add up; a non-finite push is refused (returns false) and nothing is applied.
+  bool push(Scalar dx, Scalar dy) noexcept {
+    const Scalar x = pending_push_[0] + dx, y = pending_push_[1] + dy;
+    if (!std::isfinite(x) || !std::isfinite(y)) return false;
+    pending_push_ = {x, y};
+    return true;
+  }
+
   /// What drives the robot (command.hpp): set its level and the values of that level, then step.
   /// Kept by reset().
   [[nodiscard]] Command<Scalar>& command() noexcept { return command_; }
@@ -242,6 +257,7 @@ class MobileManipulator {
   Eigen::Matrix<Scalar, 3, 1> mount_;
   Scalar start_x_, start_y_;
   Scalar initial_heading_;
+  std::array<Scalar, 2> pending_push_{};
   std::int64_t tick_ = 0;
   std::uint32_t faults_ = kFaultNone;
   Eigen::Matrix<Scalar, 3, 1> last_tool_ = Eigen::Matrix<Scalar, 3, 1>::Zero();
