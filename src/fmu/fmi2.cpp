@@ -10,7 +10,6 @@
 #include "fmi2Functions.h"
 #include "fmu_model.hpp"
 
-using mobarm::fmu::Dynamic;
 using mobarm::fmu::Instance;
 using mobarm::fmu::Status;
 
@@ -160,55 +159,27 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 }
 
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* state) {
-  return guarded(c, "fmi2GetFMUstate", [&](Fmi2Instance& i) {
-    if (state == nullptr) return i.model.fail("fmi2GetFMUstate: FMUstate is NULL");
-    auto* copy = i.model.copy_state();
-    if (*state != nullptr) {
-      *static_cast<Dynamic*>(*state) = *copy;
-      delete copy;
-    } else {
-      *state = copy;
-    }
-    return Status::kOk;
-  });
+  return guarded(c, "fmi2GetFMUstate", [&](Fmi2Instance& i) { return i.model.get_state(state); });
 }
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate state) {
-  return guarded(c, "fmi2SetFMUstate", [&](Fmi2Instance& i) {
-    if (state == nullptr) return i.model.fail("fmi2SetFMUstate: FMUstate is NULL");
-    return i.model.restore_state(*static_cast<const Dynamic*>(state));
-  });
+  return guarded(c, "fmi2SetFMUstate", [&](Fmi2Instance& i) { return i.model.set_state(state); });
 }
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* state) {
   if (c == nullptr) return fmi2Error;
-  if (state != nullptr) {
-    delete static_cast<Dynamic*>(*state);
-    *state = nullptr;
-  }
+  Instance::free_state(state);
   return fmi2OK;
 }
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate, size_t* size) {
-  return guarded(c, "fmi2SerializedFMUstateSize", [&](Fmi2Instance& i) {
-    if (size == nullptr) return i.model.fail("fmi2SerializedFMUstateSize: size is NULL");
-    *size = Instance::serialized_size();
-    return Status::kOk;
-  });
+  return guarded(c, "fmi2SerializedFMUstateSize", [&](Fmi2Instance& i) { return i.model.serialized_size(size); });
 }
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate state, fmi2Byte serialized[], size_t size) {
   return guarded(c, "fmi2SerializeFMUstate", [&](Fmi2Instance& i) {
-    if (state == nullptr || serialized == nullptr) return i.model.fail("fmi2SerializeFMUstate: a NULL argument");
-    return i.model.serialize(*static_cast<const Dynamic*>(state), reinterpret_cast<unsigned char*>(serialized), size);
+    return i.model.serialize(state, reinterpret_cast<unsigned char*>(serialized), size);
   });
 }
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serialized[], size_t size, fmi2FMUstate* state) {
   return guarded(c, "fmi2DeSerializeFMUstate", [&](Fmi2Instance& i) {
-    if (state == nullptr || serialized == nullptr) return i.model.fail("fmi2DeSerializeFMUstate: a NULL argument");
-    Dynamic* out = nullptr;
-    const Status s = i.model.deserialize(reinterpret_cast<const unsigned char*>(serialized), size, &out);
-    if (s == Status::kOk) {
-      delete static_cast<Dynamic*>(*state);
-      *state = out;
-    }
-    return s;
+    return i.model.deserialize(reinterpret_cast<const unsigned char*>(serialized), size, state);
   });
 }
 fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference[], size_t, const fmi2ValueReference[],

@@ -9,7 +9,6 @@
 #include "fmi3Functions.h"
 #include "fmu_model.hpp"
 
-using mobarm::fmu::Dynamic;
 using mobarm::fmu::Instance;
 using mobarm::fmu::Status;
 
@@ -43,6 +42,15 @@ fmi3Status guarded(fmi3Instance instance, const char* function, F&& f) {
   } catch (...) {
     return to_fmi3(model_of(instance)->fail(std::string(function) + ": unknown error"));
   }
+}
+
+// Every variable is a scalar: one value per value reference.
+template <class F>
+fmi3Status scalars(fmi3Instance instance, const char* function, size_t n, size_t nValues, F&& f) {
+  return guarded(instance, function, [&](Instance& m) {
+    if (nValues != n) return m.fail(std::string(function) + ": nValues != nValueReferences (the FMU has no arrays)");
+    return f(m);
+  });
 }
 
 fmi3Status no_variables(fmi3Instance instance, const char* function, size_t n) {
@@ -130,45 +138,27 @@ fmi3Status fmi3Reset(fmi3Instance instance) {
 
 fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Float64 values[],
                           size_t nValues) {
-  return guarded(instance, "fmi3GetFloat64", [&](Instance& m) {
-    if (nValues != n) return m.fail("fmi3GetFloat64: nValues != nValueReferences (the FMU has no arrays)");
-    return m.get_float64(vr, n, values);
-  });
+  return scalars(instance, "fmi3GetFloat64", n, nValues, [&](Instance& m) { return m.get_float64(vr, n, values); });
 }
 fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Float64 values[],
                           size_t nValues) {
-  return guarded(instance, "fmi3SetFloat64", [&](Instance& m) {
-    if (nValues != n) return m.fail("fmi3SetFloat64: nValues != nValueReferences (the FMU has no arrays)");
-    return m.set_float64(vr, n, values);
-  });
+  return scalars(instance, "fmi3SetFloat64", n, nValues, [&](Instance& m) { return m.set_float64(vr, n, values); });
 }
 fmi3Status fmi3GetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3Boolean values[],
                           size_t nValues) {
-  return guarded(instance, "fmi3GetBoolean", [&](Instance& m) {
-    if (nValues != n) return m.fail("fmi3GetBoolean: nValues != nValueReferences");
-    return m.get_boolean(vr, n, values);
-  });
+  return scalars(instance, "fmi3GetBoolean", n, nValues, [&](Instance& m) { return m.get_boolean(vr, n, values); });
 }
 fmi3Status fmi3SetBoolean(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3Boolean values[],
                           size_t nValues) {
-  return guarded(instance, "fmi3SetBoolean", [&](Instance& m) {
-    if (nValues != n) return m.fail("fmi3SetBoolean: nValues != nValueReferences");
-    return m.set_boolean(vr, n, values);
-  });
+  return scalars(instance, "fmi3SetBoolean", n, nValues, [&](Instance& m) { return m.set_boolean(vr, n, values); });
 }
 fmi3Status fmi3GetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, fmi3String values[],
                          size_t nValues) {
-  return guarded(instance, "fmi3GetString", [&](Instance& m) {
-    if (nValues != n) return m.fail("fmi3GetString: nValues != nValueReferences");
-    return m.get_string(vr, n, values);
-  });
+  return scalars(instance, "fmi3GetString", n, nValues, [&](Instance& m) { return m.get_string(vr, n, values); });
 }
 fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], size_t n, const fmi3String values[],
                          size_t nValues) {
-  return guarded(instance, "fmi3SetString", [&](Instance& m) {
-    if (nValues != n) return m.fail("fmi3SetString: nValues != nValueReferences");
-    return m.set_string(vr, n, values);
-  });
+  return scalars(instance, "fmi3SetString", n, nValues, [&](Instance& m) { return m.set_string(vr, n, values); });
 }
 
 #define MOBARM_NO_TYPE(Name, T)                                                                              \
@@ -212,56 +202,24 @@ fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference
 }
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* state) {
-  return guarded(instance, "fmi3GetFMUState", [&](Instance& m) {
-    if (state == nullptr) return m.fail("fmi3GetFMUState: FMUState is NULL");
-    auto* copy = m.copy_state();
-    if (*state != nullptr) {  // the master reuses a state it got before: overwrite it
-      *static_cast<Dynamic*>(*state) = *copy;
-      delete copy;
-    } else {
-      *state = copy;
-    }
-    return Status::kOk;
-  });
+  return guarded(instance, "fmi3GetFMUState", [&](Instance& m) { return m.get_state(state); });
 }
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState state) {
-  return guarded(instance, "fmi3SetFMUState", [&](Instance& m) {
-    if (state == nullptr) return m.fail("fmi3SetFMUState: FMUState is NULL");
-    return m.restore_state(*static_cast<const Dynamic*>(state));
-  });
+  return guarded(instance, "fmi3SetFMUState", [&](Instance& m) { return m.set_state(state); });
 }
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* state) {
   if (instance == nullptr) return fmi3Error;
-  if (state != nullptr) {
-    delete static_cast<Dynamic*>(*state);
-    *state = nullptr;
-  }
+  Instance::free_state(state);
   return fmi3OK;
 }
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState, size_t* size) {
-  return guarded(instance, "fmi3SerializedFMUStateSize", [&](Instance& m) {
-    if (size == nullptr) return m.fail("fmi3SerializedFMUStateSize: size is NULL");
-    *size = Instance::serialized_size();
-    return Status::kOk;
-  });
+  return guarded(instance, "fmi3SerializedFMUStateSize", [&](Instance& m) { return m.serialized_size(size); });
 }
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState state, fmi3Byte serialized[], size_t size) {
-  return guarded(instance, "fmi3SerializeFMUState", [&](Instance& m) {
-    if (state == nullptr || serialized == nullptr) return m.fail("fmi3SerializeFMUState: a NULL argument");
-    return m.serialize(*static_cast<const Dynamic*>(state), serialized, size);
-  });
+  return guarded(instance, "fmi3SerializeFMUState", [&](Instance& m) { return m.serialize(state, serialized, size); });
 }
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serialized[], size_t size, fmi3FMUState* state) {
-  return guarded(instance, "fmi3DeserializeFMUState", [&](Instance& m) {
-    if (state == nullptr || serialized == nullptr) return m.fail("fmi3DeserializeFMUState: a NULL argument");
-    Dynamic* out = nullptr;
-    const Status s = m.deserialize(serialized, size, &out);
-    if (s == Status::kOk) {
-      delete static_cast<Dynamic*>(*state);
-      *state = out;
-    }
-    return s;
-  });
+  return guarded(instance, "fmi3DeserializeFMUState", [&](Instance& m) { return m.deserialize(serialized, size, state); });
 }
 
 fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference[], size_t, const fmi3ValueReference[],

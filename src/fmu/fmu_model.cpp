@@ -561,7 +561,7 @@ Status Instance::do_step(double current_time, double step) {
   if (!std::isfinite(step) || !(step > 0)) return fail("communicationStepSize = " + number_text(step) + ": must be > 0");
   const double ratio = step / dt_;
   const double ticks = std::round(ratio);
-  if (!(std::abs(ratio - ticks) <= 1e-6 * std::max(1.0, ticks)) || !(ticks < 9007199254740992.0))
+  if (!(std::abs(ratio - ticks) <= 1e-6 * std::max(1.0, ticks)) || !(ticks >= 1.0) || !(ticks < 9007199254740992.0))
     return fail("communicationStepSize = " + number_text(step) + ": must be a whole number of the internal step dt = " +
                 number_text(dt_) + " s");
   if (!(std::abs(current_time - time()) <= 1e-3 * dt_ + 1e-12 * std::abs(current_time)))
@@ -618,17 +618,31 @@ Status Instance::reset() {
   return Status::kOk;
 }
 
-Dynamic* Instance::copy_state() const {
-  return new Dynamic(state_);
+Status Instance::get_state(void** handle) {
+  if (handle == nullptr) return fail("GetFMUState: FMUState is NULL");
+  if (*handle != nullptr) {
+    *static_cast<Dynamic*>(*handle) = state_;
+  } else {
+    *handle = new Dynamic(state_);
+  }
+  return Status::kOk;
 }
 
-Status Instance::restore_state(const Dynamic& state) {
+Status Instance::set_state(const void* handle) {
+  if (handle == nullptr) return fail("SetFMUState: FMUState is NULL");
   if (phase_ != Phase::kStep && phase_ != Phase::kInitialization)
     return fail("SetFMUState: the instance must be initialised (the state holds the model, not its parameters)");
+  const auto& state = *static_cast<const Dynamic*>(handle);
   if (state.loop.has_value() != state_.loop.has_value() || state.plant.has_value() != state_.plant.has_value())
     return fail("SetFMUState: the state is of another model or was taken before initialisation");
   state_ = state;
   return Status::kOk;
+}
+
+void Instance::free_state(void** handle) noexcept {
+  if (handle == nullptr) return;
+  delete static_cast<Dynamic*>(*handle);
+  *handle = nullptr;
 }
 
 namespace {
@@ -637,35 +651,43 @@ struct StateHeader {
   std::uint64_t size;
   std::uint64_t token_hash;
 };
+constexpr std::size_t kSerializedSize = sizeof(StateHeader) + sizeof(Dynamic);
 }  // namespace
 
-std::size_t Instance::serialized_size() noexcept { return sizeof(StateHeader) + sizeof(Dynamic); }
-
-Status Instance::serialize(const Dynamic& state, unsigned char* out, std::size_t size) {
-  if (size < serialized_size())
-    return fail("SerializeFMUState: size = " + std::to_string(size) + ", the state takes " +
-                std::to_string(serialized_size()) + " bytes");
-  StateHeader h{{'m', 'o', 'b', 'a', 'r', 'm', 'S', '1'}, sizeof(Dynamic), fnv1a(token(kind_))};
-  std::memcpy(out, &h, sizeof h);
-  std::memcpy(out + sizeof h, static_cast<const void*>(&state), sizeof(Dynamic));
+Status Instance::serialized_size(std::size_t* size) {
+  if (size == nullptr) return fail("SerializedFMUStateSize: size is NULL");
+  *size = kSerializedSize;
   return Status::kOk;
 }
 
-Status Instance::deserialize(const unsigned char* in, std::size_t size, Dynamic** out) {
+Status Instance::serialize(const void* handle, unsigned char* out, std::size_t size) {
+  if (handle == nullptr || out == nullptr) return fail("SerializeFMUState: a NULL argument");
+  if (size < kSerializedSize)
+    return fail("SerializeFMUState: size = " + std::to_string(size) + ", the state takes " +
+                std::to_string(kSerializedSize) + " bytes");
+  StateHeader h{{'m', 'o', 'b', 'a', 'r', 'm', 'S', '1'}, sizeof(Dynamic), fnv1a(token(kind_))};
+  std::memcpy(out, &h, sizeof h);
+  std::memcpy(out + sizeof h, handle, sizeof(Dynamic));
+  return Status::kOk;
+}
+
+Status Instance::deserialize(const unsigned char* in, std::size_t size, void** handle) {
+  if (in == nullptr || handle == nullptr) return fail("DeserializeFMUState: a NULL argument");
   if (phase_ != Phase::kStep && phase_ != Phase::kInitialization)
     return fail("DeserializeFMUState: initialise the instance first (a state holds the model, not its parameters)");
+  if (size != kSerializedSize)
+    return fail("DeserializeFMUState: " + std::to_string(size) + " bytes, expected " + std::to_string(kSerializedSize));
   StateHeader h{};
-  if (size != serialized_size()) return fail("DeserializeFMUState: " + std::to_string(size) + " bytes, expected " +
-                                             std::to_string(serialized_size()));
   std::memcpy(&h, in, sizeof h);
   if (std::memcmp(h.magic, "mobarmS1", 8) != 0 || h.size != sizeof(Dynamic) || h.token_hash != fnv1a(token(kind_)))
     return fail("DeserializeFMUState: not a state of this FMU (" + std::string(model_identifier(kind_)) + ", " +
                 token(kind_) + ")");
   // The bytes overwrite a live copy of this instance's state, so every member is already an object
-  // of the right type (and of this model: the token says so).
+  // of the right type (and of this model: the token says so).  No member owns heap memory.
   auto* state = new Dynamic(state_);
   std::memcpy(static_cast<void*>(state), in + sizeof h, sizeof(Dynamic));
-  *out = state;
+  free_state(handle);
+  *handle = state;
   return Status::kOk;
 }
 

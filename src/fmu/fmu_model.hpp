@@ -102,11 +102,15 @@ class Instance {
   Status fail(const std::string& message, std::string_view category = "logStatusError");
   Status unsupported(std::string_view function);
 
-  [[nodiscard]] Dynamic* copy_state() const;
-  Status restore_state(const Dynamic& state);
-  [[nodiscard]] static std::size_t serialized_size() noexcept;
-  Status serialize(const Dynamic& state, unsigned char* out, std::size_t size);
-  Status deserialize(const unsigned char* in, std::size_t size, Dynamic** out);
+  // FMU states: opaque handles (Dynamic objects) the master keeps, frees and may pass back.
+  /// A copy of the state into *handle (reusing a state the master already holds).
+  Status get_state(void** handle);
+  Status set_state(const void* handle);
+  static void free_state(void** handle) noexcept;
+  Status serialized_size(std::size_t* size);
+  Status serialize(const void* handle, unsigned char* out, std::size_t size);
+  /// A new state from bytes serialize() wrote, into *handle (replacing the state it held).
+  Status deserialize(const unsigned char* in, std::size_t size, void** handle);
 
  private:
   enum class Phase : std::uint8_t { kInstantiated, kInitialization, kStep, kTerminated, kError };
