@@ -210,7 +210,7 @@ std::string model_description(Kind kind, int version) {
   if (v3) {
     x += "  <CoSimulation modelIdentifier=\"" + id +
          "\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUState=\"true\" "
-         "canSerializeFMUState=\"true\" fixedInternalStepSize=\"0.0001\" hasEventMode=\"false\"/>\n";
+         "canSerializeFMUState=\"true\" hasEventMode=\"false\"/>\n";
   } else {
     x += "  <CoSimulation modelIdentifier=\"" + id +
          "\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUstate=\"true\" "
