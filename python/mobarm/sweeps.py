@@ -772,6 +772,8 @@ def sweep(definition: str | Path | dict[str, Any] | Sweep, store: str | Path, *,
     if not isinstance(force, (bool, np.bool_)):
         raise SweepError(f"force = {force!r}: expected True or False")
     limit = real("max_chunk_bytes", max_chunk_bytes, positive=True, error=SweepError)
+    if not (progress is None or isinstance(progress, (bool, np.bool_)) or callable(progress)):
+        raise SweepError(f"progress = {progress!r}: expected True, False, None or a callable progress(done, total)")
     workers = _cluster_arguments(client, scheduler, workers)
     store = Path(store)
     shape = layout(sw)

@@ -361,6 +361,8 @@ def test_arguments_of_sweep_are_checked_before_anything_is_written(tmp_path):
         mobarm.sweep(definition(), tmp_path / "x.zarr", force="yes")
     with pytest.raises(SweepError, match="max_chunk_bytes = nan"):
         mobarm.sweep(definition(), tmp_path / "x.zarr", max_chunk_bytes=float("nan"))
+    with pytest.raises(SweepError, match="progress = 'bar'"):
+        mobarm.sweep(definition(), tmp_path / "x.zarr", progress="bar")
     with pytest.raises(SweepError, match="workers = 0"):
         mobarm.sweep(definition(), tmp_path / "x.zarr", workers=0)
     with pytest.raises(SweepError, match="client = 'local'"):
