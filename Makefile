@@ -8,7 +8,7 @@ SHELL := /bin/bash
 # Relative paths in the compiler cache: a second clone (CI) reuses what the first compiled.
 export CCACHE_BASEDIR := $(CURDIR)
 DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
-TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm
+TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv
@@ -16,7 +16,8 @@ PY := $(VENV)/bin/python
 DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow
 SWEEP_PY := dask distributed xarray zarr tqdm
 FMU_PY := fmpy
-TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build $(SWEEP_PY) $(FMU_PY)
+VIEW_PY := yourdfpy
+TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build $(SWEEP_PY) $(FMU_PY) $(VIEW_PY)
 
 .PHONY: demo test bench demo-deps test-deps build-demo build python-demo python firmware clean
 

@@ -215,6 +215,13 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_urdf(args: argparse.Namespace) -> int:
+    from . import urdf
+
+    print(f"wrote {urdf.write_urdf(args.out, load_scenario(args.scenario, *args.set))}")
+    return 0
+
+
 def cmd_fmu(args: argparse.Namespace) -> int:
     from . import fmu
 
@@ -290,6 +297,11 @@ def build_parser() -> argparse.ArgumentParser:
                     "key[i] for one entry of a vector)")
     sw.add_argument("--force", action="store_true", help="replace a store that holds a different sweep")
     sw.set_defaults(func=cmd_sweep)
+    ur = sub.add_parser("urdf", help="write the robot as a URDF (chassis, wheels, the arm with its four-bar)")
+    ur.add_argument("scenario", nargs="?", default="paper", help="preset or scenario file (default paper)")
+    ur.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
+    ur.add_argument("--out", default="mobarm.urdf", help="URDF file to write (default mobarm.urdf)")
+    ur.set_defaults(func=cmd_urdf)
     fm = sub.add_parser("fmu", help="write the co-simulation FMUs (FMI 2.0 and 3.0: the plant, the closed loop)")
     fm.add_argument("--out", default="results", help="folder for the .fmu files (default: results)")
     fm.add_argument("--model", choices=("plant", "closed_loop", "all"), default="all")
