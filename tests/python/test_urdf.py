@@ -33,7 +33,8 @@ def test_the_urdf_forward_kinematics_is_the_closed_form(tmp_path, arm_set):
     robot = yourdfpy.URDF.load(str(path), load_meshes=False, build_scene_graph=True)
     arm = mobarm.ArmKinematics(arm_set)
     rng = np.random.default_rng(7)
-    worst = closure = 0.0
+    model = urdf.robot_model(s)
+    worst = closure = drawn = 0.0
     done = 0
     while done < 1000:
         q = rng.uniform(s["arm.servo_min"], s["arm.servo_max"])
@@ -51,9 +52,14 @@ def test_the_urdf_forward_kinematics_is_the_closed_form(tmp_path, arm_set):
         worst = max(worst, np.abs(in_arm - tool).max(), np.abs(in_world - world).max())
         rod_end = robot.get_transform("rod", "link3") @ np.array([0.0, s["arm.l4"], 0.0, 1.0])
         closure = max(closure, np.abs(rod_end[:3] - [0.0, -s["arm.l3_outer"], 0.0]).max())
+        # The link poses mobarm draws (the replay, the animation) are yourdfpy's.
+        ours = model.link_transforms(positions)
+        drawn = max(drawn, max(np.abs(ours[link.name][0] - robot.get_transform(link.name, "world")).max()
+                               for link in model.links))
         done += 1
     assert worst < 1e-9, worst
     assert closure < 1e-9, closure
+    assert drawn < 1e-12, drawn
 
 
 def test_a_different_arm_set_gives_a_different_urdf():
@@ -68,3 +74,28 @@ def test_check_urdf_accepts_it(tmp_path):
     done = subprocess.run(["check_urdf", str(path)], capture_output=True, text=True)
     assert done.returncode == 0, done.stdout + done.stderr
     assert "robot name is: mobarm" in done.stdout
+
+
+def test_joint_positions_take_arrays_and_name_bad_values():
+    rng = np.random.default_rng(3)
+    s = mobarm.load_scenario("paper")
+    q = rng.uniform(s["arm.servo_min"], s["arm.servo_max"], size=(400, 3))
+    q = q[~np.isnan(mobarm.ArmKinematics("default").forward(q)).any(axis=1)][:50]
+    pose = rng.uniform(-1, 1, size=(50, 3))
+    many = urdf.joint_positions(s, pose, np.zeros((50, 2)), q)
+    for k in (0, 17, 49):
+        one = urdf.joint_positions(s, pose[k], (0.0, 0.0), q[k])
+        for name, value in one.items():
+            assert many[name][k] == pytest.approx(value, abs=1e-15, nan_ok=True), name
+    bad = q.copy()
+    bad[7, 2] = np.nan
+    with pytest.raises(ValueError, match=r"servo_angles\[7, 2\] = nan"):
+        urdf.joint_positions(s, pose, np.zeros((50, 2)), bad)
+    with pytest.raises(ValueError, match=r"pose\[1\]"):
+        urdf.joint_positions(s, (0.0, float("inf"), 0.0))
+    unreachable = q.copy()
+    unreachable[9] = (1.5, 0.3, 0.1)
+    with pytest.raises(mobarm.UnreachableError, match=r"servo_angles\[9\] = \(1.5, 0.3, 0.1\)"):
+        urdf.joint_positions(s, pose, np.zeros((50, 2)), unreachable)
+    with pytest.raises(ValueError, match="servo_angles: expected 3 values"):
+        urdf.joint_positions(s, servo_angles=(1.0, 2.0))
