@@ -26,7 +26,7 @@ from ._checks import real
 from ._files import write_text
 
 _WHEEL_WIDTH = 0.008
-_CHASSIS = (0.30, 0.20, 0.05)  # length, width, height of the drawn chassis box [m]
+_PLATE = 0.006  # thickness of the drawn chassis plate, whose top carries the arm [m]
 MATERIALS = {"grey": (0.6, 0.6, 0.65, 1.0), "black": (0.1, 0.1, 0.1, 1.0), "orange": (0.95, 0.55, 0.1, 1.0),
              "blue": (0.2, 0.4, 0.9, 1.0)}
 
@@ -164,7 +164,7 @@ def _arm(scenario: dict[str, Any]) -> dict[str, float]:
     return {k.split(".", 1)[1]: v for k, v in scenario.items() if k.startswith("arm.")}
 
 
-def _bar(length: float, along: str = "y", material: str = "orange", thickness: float = 0.004) -> Visual:
+def _bar(length: float, along: str = "y", material: str = "orange", thickness: float = 0.008) -> Visual:
     """A bar from the link origin to `length` along its +y (or +x) axis."""
     if along == "y":
         return Visual("box", (thickness, abs(length), thickness), (0, length / 2, 0), material=material)
@@ -178,9 +178,14 @@ def robot_model(scenario: str | dict[str, Any] = "paper") -> RobotModel:
     a = _arm(s)
     half, r_right, r_left = s["drive.half_track_m"], s["drive.wheel_radius_right_m"], s["drive.wheel_radius_left_m"]
     lo, hi = a["servo_min"], a["servo_max"]
-    wheel_z = max(r_right, r_left)
+    # base_link is the model's chassis frame: origin at A, the middle of the wheel axle, so the
+    # world's z = 0 is at axle height and the ground a wheel radius below (docs/model.md, frames).
+    # The drawn chassis is a plate between the wheels with its top at A, where the arm frame sits
+    # by default.
+    track = 2 * half
+    plate = (0.6 * track, max(track - 3 * _WHEEL_WIDTH, 0.5 * track), _PLATE)
     links = [Link("world", mass=1e-3), Link("base_x_link", mass=1e-3), Link("base_y_link", mass=1e-3),
-             Link("base_link", (Visual("box", _CHASSIS, (0, 0, wheel_z + _CHASSIS[2] / 2)),), mass=1.0)]
+             Link("base_link", (Visual("box", plate, (0, 0, -_PLATE / 2)),), mass=1.0)]
     # The planar base: world -> x -> y -> yaw (the pose signal's x_m, y_m, heading).
     joints = [Joint("base_x", "prismatic", "world", "base_x_link", axis=(1, 0, 0)),
               Joint("base_y", "prismatic", "base_x_link", "base_y_link", axis=(0, 1, 0)),
@@ -191,7 +196,7 @@ def robot_model(scenario: str | dict[str, Any] = "paper") -> RobotModel:
                                                    material="black"),
                                             Visual("box", (1.6 * radius, 1.2 * _WHEEL_WIDTH, 0.15 * radius),
                                                    material="grey")), 0.02))
-        joints.append(Joint(f"wheel_{side}", "continuous", "base_link", f"wheel_{side}", (0, y, radius), axis=(0, 1, 0)))
+        joints.append(Joint(f"wheel_{side}", "continuous", "base_link", f"wheel_{side}", (0, y, 0), axis=(0, 1, 0)))
     # The arm frame on the chassis (mount_m), joint 1 at l0 along X_a.
     links.append(Link("arm_frame"))
     joints.append(Joint("arm_mount", "fixed", "base_link", "arm_frame", tuple(s["mount_m"])))
@@ -203,7 +208,7 @@ def robot_model(scenario: str | dict[str, Any] = "paper") -> RobotModel:
     joints.append(Joint("theta2", "revolute", "link1", "link2", (0, -a["l1"], a["h1"]), axis=(1, 0, 0),
                         limits=(lo[1], hi[1])))
     # Link 3 with the rear lever l3O behind the elbow (the four-bar's driven side).
-    links.append(Link("link3", (_bar(a["l3"]), _bar(-a["l3_outer"], "y", "orange", 0.003))))
+    links.append(Link("link3", (_bar(a["l3"]), _bar(-a["l3_outer"], "y", "orange", 0.005))))
     joints.append(Joint("theta3_0", "revolute", "link2", "link3", (0, a["l2"], 0), axis=(1, 0, 0),
                         limits=(0.0, math.pi)))
     # The hand keeps link 1's orientation: two mimic joints undo theta2 and theta3_0.
@@ -217,14 +222,20 @@ def robot_model(scenario: str | dict[str, Any] = "paper") -> RobotModel:
     joints.append(Joint("tool", "fixed", "hand", "tool", (-a["d5"], -a["l5"], 0)))
     # The elbow servo's crank (theta3, at the shoulder) and the rod to the rear lever: passive links
     # whose angles joint_positions() solves from the four-bar.
-    links.append(Link("crank", (_bar(a["l3_inner"], "y", "orange", 0.003),)))
+    links.append(Link("crank", (_bar(a["l3_inner"], "y", "orange", 0.005),)))
     # The crank points along (sin theta3, cos theta3) of link 1's (y, z): pi/2 - theta3 about x.
     joints.append(Joint("theta3", "revolute", "link1", "crank", (0, -a["l1"], a["h1"]), rpy=(math.pi / 2, 0, 0),
                         axis=(-1, 0, 0), limits=(lo[2], hi[2])))
-    links.append(Link("rod", (_bar(a["l4"], "y", "grey", 0.002),)))
+    links.append(Link("rod", (_bar(a["l4"], "y", "grey", 0.004),)))
     joints.append(Joint("rod", "revolute", "crank", "rod", (0, a["l3_inner"], 0), axis=(1, 0, 0),
                         limits=(-2 * math.pi, 2 * math.pi)))
     return RobotModel(tuple(links), tuple(joints))
+
+
+def ground_height(scenario: str | dict[str, Any] = "paper") -> float:
+    """The ground's z in the world frame [m]: a wheel radius below the axle."""
+    s = _core.validate_scenario(scenario)
+    return -max(s["drive.wheel_radius_right_m"], s["drive.wheel_radius_left_m"])
 
 
 def urdf(scenario: str | dict[str, Any] = "paper") -> str:

@@ -1,24 +1,285 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""A 3D replay of a run as one self-contained HTML file (work in progress): meshcat's viewer (the
-three.js bundle its PyPI wheel ships) inlined, the scene and an animation given to it as msgpack
-commands, so the file opens offline with a time slider, play/pause and speed."""
+"""A 3D replay of a run as one self-contained HTML file.
+
+The page inlines meshcat's viewer (the three.js bundle Drake's visualiser uses, shipped in the
+`meshcat` wheel) and gives it the robot of ``urdf.robot_model`` (the same links and visuals as the
+URDF), the link poses at keyframes as one animation, and the run's base path, waypoints, pushes,
+arm targets and tool path.  Its own controls drive the animation: a time slider, play/pause, speed,
+slow motion in the arm phase, a camera that follows the robot, and jumps to the arm phase and the
+pushes.  It loads nothing from the network."""
 from __future__ import annotations
 
-import base64
-import importlib.resources
-from typing import Any, Iterable
+import importlib.metadata
+import importlib.util
+import json
+import math
+import re
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from . import urdf
+from ._files import write_text
+from .result import MODES, Result
+
+_ARM = MODES.index("arm")
+# Keyframe spacing: the drive and parked phases, the arm phase [s]; the wheels (which turn up to
+# ~60 rad/s) have keyframes of their own at least every _WHEEL_STEP of turn, so that interpolation
+# never takes a wheel the short way round [rad].
+DRIVE_STEP_S = 0.04
+ARM_STEP_S = 0.002
+_WHEEL_STEP = 1.0
+ARM_SLOW_MOTION = 0.1
+_DIGITS = 5  # 10 um and 1e-5 of a quaternion: below a pixel at any sensible zoom
 
 
-def html(commands: Iterable[Any], title: str = "mobarm") -> str:
-    """The page for meshcat commands (meshcat.commands.SetObject, SetTransform, SetAnimation)."""
-    import umsgpack
+def viewer_bundle() -> tuple[str, str]:
+    """meshcat's viewer script and the licence text of what it bundles."""
+    spec = importlib.util.find_spec("meshcat")  # the files only: importing meshcat would start nothing but costs ZMQ
+    if spec is None or not spec.submodule_search_locations:
+        raise ImportError("the 3D replay needs meshcat's viewer: pip install 'mobarm[view]' (or pip install meshcat)")
+    dist = Path(next(iter(spec.submodule_search_locations))) / "viewer" / "dist"
+    script = (dist / "main.min.js").read_text(encoding="utf-8")
+    licences = importlib.metadata.distribution("meshcat").read_text("LICENSE.txt") or ""
+    licences += "\n" + (dist / "main.min.js.LICENSE.txt").read_text(encoding="utf-8")
+    return script, licences
 
-    viewer = (importlib.resources.files("meshcat") / "viewer" / "dist" / "main.min.js").read_text()
-    calls = "\n".join(
-        'viewer.handle_command_bytearray(Uint8Array.from(atob("'
-        + base64.b64encode(umsgpack.packb(c.lower())).decode() + '"), ch => ch.charCodeAt(0)));' for c in commands)
-    return (f'<!DOCTYPE html><html><head><meta charset="utf-8"><title>{title}</title>'
-            '<style>body {margin: 0} #meshcat-pane {width: 100vw; height: 100vh; overflow: hidden}</style>'
-            f'</head><body><div id="meshcat-pane"></div><script>{viewer}</script>'
-            '<script>var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));\n'
-            f'{calls}\n</script></body></html>')
+
+def arm_intervals(result: Result) -> list[tuple[float, float]]:
+    """The [start, end] times [s] of each stretch of records in the arm mode."""
+    arm = np.concatenate([[False], result.mode == _ARM, [False]])
+    edges = np.flatnonzero(np.diff(arm.astype(np.int8)))
+    t = result.time
+    return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
+
+
+def keyframes(result: Result, drive_step_s: float = DRIVE_STEP_S, arm_step_s: float = ARM_STEP_S) -> np.ndarray:
+    """Record indices the replay keeps: every drive_step_s, every arm_step_s in the arm mode and
+    around each push (the pose jumps there)."""
+    t, n = result.time, len(result)
+    if n == 0:
+        raise ValueError("the result has no records to replay")
+    keep = [np.searchsorted(t, np.arange(t[0], t[-1], drive_step_s)), [n - 1]]
+    for start, end in arm_intervals(result):
+        keep.append(np.searchsorted(t, np.arange(start, end + arm_step_s, arm_step_s)).clip(max=n - 1))
+    for push in result.scenario["pushes"]:
+        k = int(np.searchsorted(t, push[0]))
+        keep.append(np.arange(k - 2, k + 3).clip(0, n - 1))
+    return np.unique(np.concatenate(keep).astype(np.int64))
+
+
+def wheel_keyframes(result: Result, side: int, body: np.ndarray) -> np.ndarray:
+    """The body keyframes and a record wherever wheel `side` (0 right, 1 left) has turned another
+    _WHEEL_STEP."""
+    turns = np.flatnonzero(np.diff(np.floor(result.wheel_angle[:, side] / _WHEEL_STEP))) + 1
+    return np.unique(np.concatenate([body, turns]))
+
+
+def link_poses(result: Result, indices: np.ndarray) -> dict[str, np.ndarray]:
+    """World poses (len(indices), 4, 4) of every link of the robot model at the given records."""
+    # The continuous heading (pose column 3), so that interpolation never turns the long way round.
+    positions = urdf.joint_positions(result.scenario, result.pose[indices][:, [0, 1, 3]], result.wheel_angle[indices],
+                                     result.joint_angle[indices, :3])
+    return urdf.robot_model(result.scenario).link_transforms(positions)
+
+
+def _quaternions(rotations: np.ndarray) -> np.ndarray:
+    """(N, 3, 3) rotation matrices -> (N, 4) quaternions (x, y, z, w), each the sign nearest the one
+    before it."""
+    m = rotations
+    w = np.sqrt(np.maximum(0.0, 1 + m[:, 0, 0] + m[:, 1, 1] + m[:, 2, 2])) / 2
+    x = np.sqrt(np.maximum(0.0, 1 + m[:, 0, 0] - m[:, 1, 1] - m[:, 2, 2])) / 2
+    y = np.sqrt(np.maximum(0.0, 1 - m[:, 0, 0] + m[:, 1, 1] - m[:, 2, 2])) / 2
+    z = np.sqrt(np.maximum(0.0, 1 - m[:, 0, 0] - m[:, 1, 1] + m[:, 2, 2])) / 2
+    q = np.stack([np.copysign(x, m[:, 2, 1] - m[:, 1, 2]), np.copysign(y, m[:, 0, 2] - m[:, 2, 0]),
+                  np.copysign(z, m[:, 1, 0] - m[:, 0, 1]), w], axis=1)
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    flips = np.concatenate([[1.0], np.sign(np.einsum("ij,ij->i", q[1:], q[:-1]) + 1e-300)])
+    return q * np.cumprod(flips)[:, None]
+
+
+class _Scene:
+    """three.js JSON objects for meshcat's set_object, with deterministic ids."""
+
+    def __init__(self) -> None:
+        self.commands: list[dict[str, Any]] = []
+        self._ids = 0
+
+    def _id(self) -> str:
+        self._ids += 1
+        return f"mobarm-{self._ids}"
+
+    def add(self, path: str, geometry: dict[str, Any], material: dict[str, Any], kind: str = "Mesh",
+            matrix: np.ndarray | None = None) -> None:
+        g, m, o = self._id(), self._id(), self._id()
+        obj = {"uuid": o, "type": kind, "geometry": g, "material": m,
+               "matrix": _column_major(np.eye(4) if matrix is None else matrix)}
+        self.commands.append({"type": "set_object", "path": path, "object": {
+            "metadata": {"version": 4.5, "type": "Object"}, "geometries": [dict(geometry, uuid=g)],
+            "materials": [dict(material, uuid=m)], "object": obj}})
+
+    def line(self, path: str, points: np.ndarray, color: int, segments: bool = False) -> None:
+        geometry = {"type": "BufferGeometry", "data": {"attributes": {"position": {
+            "itemSize": 3, "type": "Float32Array", "normalized": False,
+            "array": _rounded(np.asarray(points, dtype=float).reshape(-1))}}}}
+        self.add(path, geometry, {"type": "LineBasicMaterial", "color": color}, "LineSegments" if segments else "Line")
+
+
+def _column_major(matrix: np.ndarray) -> list[float]:
+    return _rounded(np.asarray(matrix).T.reshape(-1), 9)
+
+
+def _rounded(values: np.ndarray, digits: int = _DIGITS) -> list[float]:
+    return [float(v) for v in np.round(values, digits)]
+
+
+def _color(rgba: tuple[float, ...]) -> int:
+    r, g, b = (int(round(255 * c)) for c in rgba[:3])
+    return (r << 16) | (g << 8) | b
+
+
+def _lambert(color: int) -> dict[str, Any]:
+    return {"type": "MeshLambertMaterial", "color": color}
+
+
+# three.js cylinders and cones run along their y axis, URDF cylinders along z.
+_Y_TO_Z = np.array([[1.0, 0, 0, 0], [0, 0, -1, 0], [0, 1, 0, 0], [0, 0, 0, 1]])
+
+
+def _robot(scene: _Scene, model: urdf.RobotModel) -> list[str]:
+    """The model's visuals under /meshcat/robot/<link> (a wheel under its chassis node); returns the
+    links that have any."""
+    drawn = []
+    parents = {j.child: j.parent for j in model.joints if j.name.startswith("wheel_")}
+    for link in model.links:
+        node = f"{parents[link.name]}/{link.name}" if link.name in parents else link.name
+        for i, v in enumerate(link.visuals):
+            material = _lambert(_color(urdf.MATERIALS[v.material]))
+            if v.shape == "box":
+                geometry = {"type": "BoxGeometry", "width": v.size[0], "height": v.size[1], "depth": v.size[2]}
+                matrix = urdf.visual_transform(v)
+            else:
+                geometry = {"type": "CylinderGeometry", "radiusTop": v.size[0], "radiusBottom": v.size[0],
+                            "height": v.size[1], "radialSegments": 32}
+                matrix = urdf.visual_transform(v) @ _Y_TO_Z
+            scene.add(f"/meshcat/robot/{node}/visual{i}", geometry, material, matrix=matrix)
+        if link.visuals:
+            drawn.append(link.name)
+    return drawn
+
+
+def _track(times: list[float], poses: np.ndarray, position: bool = True) -> dict[str, Any]:
+    tracks = [{"name": ".quaternion", "type": "quaternion", "times": times,
+               "values": _rounded(_quaternions(poses[:, :3, :3]).reshape(-1))}]
+    if position:
+        tracks.append({"name": ".position", "type": "vector3", "times": times,
+                       "values": _rounded(poses[:, :3, 3].reshape(-1))})
+    return {"name": "default", "fps": 1, "tracks": tracks}
+
+
+def scene_commands(result: Result) -> tuple[list[dict[str, Any]], dict[str, Any]]:
+    """meshcat commands for the replay of `result` and the data the page's controls need."""
+    s = result.scenario
+    idx = keyframes(result)
+    times = _rounded(result.time[idx], 6)
+    poses = link_poses(result, idx)
+    scene = _Scene()
+    model = urdf.robot_model(s)
+    drawn = _robot(scene, model)
+    # The run: the base path, waypoints, pushes, the tool path in the arm phase, the arm targets
+    # (in the arm frame, so they ride on the robot like the reach they describe).
+    ground = urdf.ground_height(s)
+    # meshcat's grid is a three.js GridHelper (in its x-z plane) turned onto the ground.
+    scene.commands.append({"type": "set_transform", "path": "/Grid", "matrix": _column_major(_translation(0, 0, ground) @ _Y_TO_Z)})
+    lift = ground + 0.001
+    path = np.column_stack([result.pose[idx, :2], np.full(len(idx), lift)])
+    scene.line("/meshcat/run/base_path", path, 0x1f4fd0)
+    for i, (x, y) in enumerate(np.asarray(s["waypoints"], dtype=float).reshape(-1, 2)):
+        scene.add(f"/meshcat/run/waypoints/{i}", {"type": "CylinderGeometry", "radiusTop": 0.04,
+                                                   "radiusBottom": 0.04, "height": 0.004, "radialSegments": 24},
+                  _lambert(0x2ca02c), matrix=_translation(x, y, lift) @ _Y_TO_Z)
+    pushes = []
+    for i, (t_push, dx, dy) in enumerate(s["pushes"]):
+        k = int(np.searchsorted(result.time, t_push))
+        if k >= len(result):
+            continue
+        start = result.pose[max(k - 1, 0), :2]
+        end = start + (dx, dy)
+        height = 0.05
+        scene.line(f"/meshcat/run/pushes/{i}/shaft", [[*start, height], [*end, height]], 0xd62728)
+        heading = math.atan2(dy, dx)
+        cone = _translation(*end, height) @ _rotation_z(heading - math.pi / 2)
+        scene.add(f"/meshcat/run/pushes/{i}/head", {"type": "ConeGeometry", "radius": 0.02, "height": 0.06,
+                                                     "radialSegments": 16}, _lambert(0xd62728),
+                  matrix=cone @ _translation(0, -0.03, 0))
+        pushes.append(float(t_push))
+    arm_records = result.mode == _ARM
+    if arm_records.any():
+        scene.line("/meshcat/run/tool_path", result.tool_world[arm_records][::5], 0xff7f0e)
+    for i, target in enumerate(s["arm_targets"]):
+        scene.add(f"/meshcat/robot/arm_frame/targets/{i}", {"type": "SphereGeometry", "radius": 0.006,
+                                                            "widthSegments": 16, "heightSegments": 12},
+                  _lambert(0xd62728), matrix=_translation(*target[:3]))
+    wheels = {j.child: j for j in model.joints if j.name.startswith("wheel_")}
+    animated = [name for name in drawn if name not in wheels] + (["arm_frame"] if s["arm_targets"] else [])
+    animations = [{"path": f"/meshcat/robot/{name}", "clip": _track(times, poses[name])} for name in animated]
+    # A wheel rides on the chassis (a child node) and only turns: its own, denser keyframes.
+    for side, (name, joint) in enumerate(wheels.items()):
+        w = wheel_keyframes(result, side, idx)
+        local = np.linalg.inv(link_poses(result, w)[joint.parent]) @ link_poses(result, w)[name]
+        path = f"/meshcat/robot/{joint.parent}/{name}"
+        scene.commands.append({"type": "set_transform", "path": path, "matrix": _column_major(local[0])})
+        animations.append({"path": path, "clip": _track(_rounded(result.time[w], 6), local, position=False)})
+    scene.commands.append({"type": "set_animation", "animations": animations,
+                           "options": {"play": False, "loopMode": 2200, "repetitions": 1, "clampWhenFinished": True}})
+    controls = {"times": times, "modes": [int(m) for m in result.mode[idx]], "mode_names": list(MODES),
+                "duration": times[-1], "arm": arm_intervals(result), "pushes": pushes,
+                "slow_motion": ARM_SLOW_MOTION, "keyframes": len(idx)}
+    return scene.commands, controls
+
+
+def _translation(x: float, y: float, z: float) -> np.ndarray:
+    t = np.eye(4)
+    t[:3, 3] = (x, y, z)
+    return t
+
+
+def _rotation_z(angle: float) -> np.ndarray:
+    t = np.eye(4)
+    c, s = math.cos(angle), math.sin(angle)
+    t[:2, :2] = ((c, -s), (s, c))
+    return t
+
+
+def _json(value: Any) -> str:
+    # Inside a <script> element nothing may read as a closing tag.
+    return json.dumps(value, separators=(",", ":"), allow_nan=False).replace("</", "<\\/")
+
+
+_PAGE = Path(__file__).with_name("replay.html")
+
+
+def replay_html(result: Result, title: str = "mobarm replay") -> str:
+    """The replay page of `result` (one string, every script inlined)."""
+    if not isinstance(title, str):
+        raise TypeError(f"title: expected a string, got {type(title).__name__}")
+    if not isinstance(result, Result):
+        raise TypeError(f"result: expected a mobarm.Result, got {type(result).__name__}")
+    script, licences = viewer_bundle()
+    commands, controls = scene_commands(result)
+    controls["title"] = title
+    parts = {"TITLE": _html_escape(title), "LICENCES": licences.replace("--", "- -"), "VIEWER": script,
+             "COMMANDS": _json(commands), "CONTROLS": _json(controls)}
+    # One pass, so that nothing substituted is read as a placeholder.
+    return re.sub(r"@(TITLE|LICENCES|VIEWER|COMMANDS|CONTROLS)@", lambda m: parts[m.group(1)],
+                  _PAGE.read_text(encoding="utf-8"))
+
+
+def _html_escape(text: str) -> str:
+    return text.replace("&", "&amp;").replace("<", "&lt;").replace(">", "&gt;").replace('"', "&quot;")
+
+
+def write_html(result: Result, path: str | Path, title: str = "mobarm replay") -> Path:
+    """Writes the replay page of `result` to `path` (whole or not at all)."""
+    return write_text(path, replay_html(result, title))
