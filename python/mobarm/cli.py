@@ -46,10 +46,11 @@ def _progress(text: str) -> None:
     print(f"  ... {text}", file=sys.stderr, flush=True)
 
 
-def _check_output(out: Path, name: str, scenario: dict[str, Any], animate: str | None, force: bool) -> None:
+def _check_output(out: Path, name: str, scenario: dict[str, Any], files: dict[str, tuple[str | None, str]],
+                  force: bool) -> None:
     """Everything about the output folder that can fail, before the simulation runs: it can be
-    created and written, the animation name is a file in it, and it holds no results of a
-    different scenario under the same name (unless --force)."""
+    created and written, the extra files (flag -> (name, suffix)) are file names in it, and it
+    holds no results of a different scenario under the same name (unless --force)."""
     if out.exists() and not out.is_dir():
         raise ScenarioError(f"--out {str(out)!r}: exists and is not a directory")
     # The folder is created after the run (a refused run leaves nothing behind); here its nearest
@@ -61,10 +62,9 @@ def _check_output(out: Path, name: str, scenario: dict[str, Any], animate: str |
         raise ScenarioError(f"--out {str(out)!r}: {str(existing)!r} is not a directory")
     with tempfile.TemporaryFile(dir=existing):  # raises OSError naming the folder if it is not writable
         pass
-    if animate is not None:
-        target = Path(animate)
-        if target.suffix.lower() != ".gif" or target.name != animate:
-            raise ScenarioError(f"--animate {animate!r}: expected a file name ending in .gif (written into --out)")
+    for flag, (file, suffix) in files.items():
+        if file is not None and (Path(file).suffix.lower() != suffix or Path(file).name != file):
+            raise ScenarioError(f"{flag} {file!r}: expected a file name ending in {suffix} (written into --out)")
     summary = out / f"{name}_summary.json"
     if force:
         return
@@ -92,7 +92,15 @@ def cmd_run(args: argparse.Namespace) -> int:
                             f"{_core.VERIFY_MAX_HORIZON_S} s (run without --verify)")
     out = Path(args.out)
     name = scenario["name"]
-    _check_output(out, name, scenario, args.animate, args.force)
+    _check_output(out, name, scenario, {"--animate": (args.animate, ".gif"), "--view": (args.view, ".html")},
+                  args.force)
+    if args.view:
+        from . import view
+
+        try:
+            view.viewer_bundle()
+        except ImportError as e:
+            raise ScenarioError(f"--view: {e}") from None
     _progress("loading matplotlib")
     from . import plots  # matplotlib only when figures are made
 
@@ -111,6 +119,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     written += plots.all_figures(result, out, progress=_progress)
     if args.animate:
         written.append(plots.animate(result, out / args.animate, progress=_progress))
+    if args.view:
+        _progress("writing the 3D replay")
+        written.append(result.to_html(out / args.view, title=f"mobarm replay: {name}"))
     if args.verify:
         report = _core.verify(scenario, progress=_progress)
         written.append(write_text(out / f"{name}_verification.txt", report))
@@ -250,6 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--out", default="results", help="output folder (default: results)")
     run.add_argument("--decimation", type=int, default=10, help="record every N-th tick (default 10)")
     run.add_argument("--animate", metavar="FILE.gif", help="also write an animation into the output folder")
+    run.add_argument("--view", metavar="FILE.html",
+                     help="also write a 3D replay (one self-contained page, opens offline) into the output folder")
     run.add_argument("--verify", action="store_true", help="also run the SUNDIALS verification and print its report")
     run.add_argument("--force", action="store_true",
                      help="overwrite results of a different scenario with the same name in --out")

@@ -58,6 +58,12 @@ class Result:
         self._core.to_csv(str(path))
         return path
 
+    def to_html(self, path: str | Path, title: str = "mobarm replay") -> Path:
+        """A 3D replay of the run in one self-contained HTML file (mobarm.view; needs meshcat)."""
+        from .view import write_html
+
+        return write_html(self, path, title)
+
     def to_npz(self, path: str | Path) -> Path:
         """Every signal as an array, plus the scenario as standard JSON (``scenario``). As numpy
         does, ``.npz`` is appended to a path without it; the path written is returned. Written

@@ -234,7 +234,7 @@ def scene_commands(result: Result) -> tuple[list[dict[str, Any]], dict[str, Any]
     scene.commands.append({"type": "set_animation", "animations": animations,
                            "options": {"play": False, "loopMode": 2200, "repetitions": 1, "clampWhenFinished": True}})
     controls = {"times": times, "modes": [int(m) for m in result.mode[idx]], "mode_names": list(MODES),
-                "duration": times[-1], "arm": arm_intervals(result), "pushes": pushes,
+                "duration": times[-1], "arm": [list(a) for a in arm_intervals(result)], "pushes": pushes,
                 "slow_motion": ARM_SLOW_MOTION, "keyframes": len(idx)}
     return scene.commands, controls
 
