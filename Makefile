@@ -1,6 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Thin driver: installs what is missing, then configures, builds and acts through CMake presets.
-#   make demo    the main job: the paper scenario on the embedded defaults -> results/ (signals, figures)
+#   make demo    the main job: the paper scenario on the embedded defaults -> results/ (signals, figures,
+#                the animation, the 3D replay)
 #   make test    every test (C++ through ctest, Python through pytest, sanitizers, fuzzers, firmware)
 #   make bench   the benchmarks (ctest label bench)
 # Each target installs only what it needs: the demo needs no test framework, clang or cross compiler.
@@ -8,15 +9,16 @@ SHELL := /bin/bash
 # Relative paths in the compiler cache: a second clone (CI) reuses what the first compiled.
 export CCACHE_BASEDIR := $(CURDIR)
 DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
-TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools
+TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools chromium
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv
 PY := $(VENV)/bin/python
-DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow
+DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow meshcat
 SWEEP_PY := dask distributed xarray zarr tqdm
 FMU_PY := fmpy
-VIEW_PY := yourdfpy
+# yourdfpy is the independent URDF reader; Playwright drives Debian's chromium (it downloads no browser).
+VIEW_PY := yourdfpy playwright
 TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build $(SWEEP_PY) $(FMU_PY) $(VIEW_PY)
 
 .PHONY: demo test bench demo-deps test-deps build-demo build python-demo python firmware clean
@@ -72,7 +74,7 @@ python: $(VENV)/.test-ready
 # The Python package carries the same C++ core (one build, not two); the C++ demo executable is
 # built by `make test` or `make build-demo`.
 demo: python-demo
-	$(PY) -m mobarm run paper --out results --animate robot.gif --verify
+	$(PY) -m mobarm run paper --out results --animate robot.gif --view replay.html --verify
 
 # The Cortex-M4F build comes first: the Python suite runs it under QEMU against the host build.
 test: build firmware python

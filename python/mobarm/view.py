@@ -41,9 +41,13 @@ def viewer_bundle() -> tuple[str, str]:
         raise ImportError("the 3D replay needs meshcat's viewer: pip install 'mobarm[view]' (or pip install meshcat)")
     dist = Path(next(iter(spec.submodule_search_locations))) / "viewer" / "dist"
     script = (dist / "main.min.js").read_text(encoding="utf-8")
-    licences = importlib.metadata.distribution("meshcat").read_text("LICENSE.txt") or ""
-    licences += "\n" + (dist / "main.min.js.LICENSE.txt").read_text(encoding="utf-8")
-    return script, licences
+    # meshcat's own licence and the full text of each licence in its bundle (MIT asks for the
+    # permission notice in every copy).
+    parts = ["meshcat: " + (importlib.metadata.distribution("meshcat").read_text("LICENSE.txt") or "MIT")]
+    for package in json.loads((dist / "main.min.js.THIRD_PARTY_LICENSES.json").read_text(encoding="utf-8")):
+        parts.append(f"{package.get('name')} {package.get('version')} ({package.get('license')}):\n"
+                     f"{package.get('licenseText') or ''}")
+    return script, "\n\n".join(parts)
 
 
 def arm_intervals(result: Result) -> list[tuple[float, float]]:
@@ -190,8 +194,8 @@ def scene_commands(result: Result) -> tuple[list[dict[str, Any]], dict[str, Any]
     # The run: the base path, waypoints, pushes, the tool path in the arm phase, the arm targets
     # (in the arm frame, so they ride on the robot like the reach they describe).
     ground = urdf.ground_height(s)
-    # meshcat's grid is a three.js GridHelper (in its x-z plane) turned onto the ground.
-    scene.commands.append({"type": "set_transform", "path": "/Grid", "matrix": _column_major(_translation(0, 0, ground) @ _Y_TO_Z)})
+    # meshcat's grid node holds a GridHelper already turned into the x-y plane: lower it to the ground.
+    scene.commands.append({"type": "set_transform", "path": "/Grid", "matrix": _column_major(_translation(0, 0, ground))})
     lift = ground + 0.001
     path = np.column_stack([result.pose[idx, :2], np.full(len(idx), lift)])
     scene.line("/meshcat/run/base_path", path, 0x1f4fd0)

@@ -218,6 +218,10 @@ def test_cli_checks_the_output_before_simulating(tmp_path):
     assert done.returncode == 2 and "--animate '../escape.gif'" in done.stderr and "simulating" not in done.stderr
     done = _cli("run", "paper", "--out", str(tmp_path / "o"), "--animate", "robot.mp4")
     assert done.returncode == 2 and "ending in .gif" in done.stderr
+    done = _cli("run", "paper", "--out", str(tmp_path / "o"), "--view", "../escape.html")
+    assert done.returncode == 2 and "--view '../escape.html'" in done.stderr and "simulating" not in done.stderr
+    done = _cli("run", "paper", "--out", str(tmp_path / "o"), "--view", "replay.htm")
+    assert done.returncode == 2 and "ending in .html" in done.stderr
     # A recording beyond the memory limit is refused before the run, and no folder is left behind.
     done = _cli("run", "paper", "--set", "duration_s=1e6", "--decimation", "1", "--out", str(tmp_path / "big"))
     assert done.returncode == 2 and "recording" in done.stderr and not (tmp_path / "big").exists(), done.stderr

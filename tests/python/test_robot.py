@@ -1,4 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
+import json
 import subprocess
 import sys
 
@@ -131,9 +132,20 @@ def test_cli_run_writes_every_file(tmp_path):
     assert done.returncode == 0, done.stderr
     for name in ["paper_signals.csv", "paper_signals.npz", "paper_summary.json", "fig13_14_wheel_speeds.png",
                  "fig15_17_joint_angles.png", "fig18_disturbance.png", "base_path.png", "tool_path_3d.png",
-                 "robot.gif"]:
+                 "arm_phase_3d.png", "robot.gif"]:
         assert (out / name).stat().st_size > 0, name
     data = np.load(out / "paper_signals.npz")
+    # The animation is time-warped: at least a third of its frames show the arm phase (the records
+    # in the arm mode), read back from the frame times the GIF carries.
+    from PIL import Image
+
+    with Image.open(out / "robot.gif") as gif:
+        frames = json.loads(gif.info["comment"])["frame_times_s"]
+        assert gif.n_frames == len(frames) == 240
+    arm = data["time"][data["mode"] == int(mobarm.Mode.arm)]
+    in_arm = [arm.min() <= t <= arm.max() for t in frames]
+    assert sum(in_arm) >= len(frames) / 3, sum(in_arm)
+    assert frames == sorted(frames) and frames[0] == 0.0 and frames[-1] == pytest.approx(data["time"][-1], abs=1e-6)
     assert data["pose"].shape[1] == 4
     header = (out / "paper_signals.csv").read_text().splitlines()[0]
     assert header.startswith("time_s,x_m,y_m")

@@ -34,7 +34,7 @@ def test_the_page_is_one_file_under_20_mb_that_loads_nothing(page_file):
     assert page_file.stat().st_size < 20e6
     # No element fetches anything: every script is inline, no stylesheet, image or frame links out.
     assert not re.search(r"<(script|link|img|iframe)\b[^>]*\b(src|href)=", text)
-    assert "MeshCat.Viewer" in text and "Three.js Authors" in text  # the bundle and its licences
+    assert "MeshCat.Viewer" in text and re.search(r"\nthree [0-9.]+ \(MIT\):", text)  # the bundle, its licences
 
 
 def test_keyframes_cover_the_arm_phase_densely(paper):
@@ -152,3 +152,28 @@ def test_the_page_controls_carry_the_run(paper):
     assert controls["duration"] == pytest.approx(paper.time[-1], abs=1e-6)
     assert controls["pushes"] == [p[0] for p in paper.scenario["pushes"]]
     assert json.loads(json.dumps(controls)) == controls
+
+
+def test_frame_records_warp_time_and_refuse_bad_counts(paper):
+    from mobarm import plots
+
+    (start, end), = view.arm_intervals(paper)
+    for frames in (3, 60, 241):
+        idx = plots.frame_records(paper, frames)
+        t = paper.time[idx]
+        assert len(idx) == frames and np.all(np.diff(idx) >= 0)
+        assert ((t >= start) & (t <= end)).sum() >= frames * plots.ARM_SHARE - 1
+    # A run without an arm phase is shown evenly.
+    short = mobarm.run("paper", duration_s=10.0, decimation=100)
+    idx = plots.frame_records(short, 50)
+    assert len(idx) == 50 and not view.arm_intervals(short)
+    np.testing.assert_allclose(np.diff(short.time[idx]), 10.0 / 49, atol=0.011)
+    for frames in (0, 1, 1.5, True, 10**9, "240"):
+        with pytest.raises(ValueError, match=r"frames = .*expected a whole number in \[2, 100000\]"):
+            plots.frame_records(paper, frames)
+    for share in (float("nan"), 1.0, -0.1):
+        with pytest.raises(ValueError, match="arm_share"):
+            plots.frame_records(paper, 10, share)
+    for fps in (0, 2.5, 1000):
+        with pytest.raises(ValueError, match="fps = "):
+            plots.animate(paper, "/nonexistent/x.gif", frames=4, fps=fps)

@@ -4,6 +4,7 @@ installed into a fresh virtual environment outside the source tree, a scenario r
 import subprocess
 import sys
 import venv
+import zipfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -16,6 +17,8 @@ def test_wheel_from_the_sdist_installs_and_runs_outside_the_tree(tmp_path):
                    check=True, capture_output=True, text=True, timeout=1500)
     wheels = list(dist.glob("mobarm-*.whl"))
     assert len(wheels) == 1 and list(dist.glob("mobarm-*.tar.gz"))
+    with zipfile.ZipFile(wheels[0]) as wheel:  # package data, not only modules
+        assert "mobarm/replay.html" in wheel.namelist()
     env = tmp_path / "venv"
     venv.create(env, with_pip=True)
     python = env / "bin" / "python"
