@@ -31,17 +31,23 @@
 
 namespace mobarm::control {
 
+/// The most waypoints a scenario holds.
 inline constexpr std::size_t kMaxWaypoints = 32;
 
+/// The base's steering law: move-to-point (Corke) or polar pose (Astolfi); see the file's header.
 enum class BaseControlLaw : std::uint8_t { kMoveToPoint, kPolarPose };
 
+/// A point the base steers to.
 struct Waypoint {
   double x = 0.0;  ///< [m], world frame
   double y = 0.0;  ///< [m]
 };
+/// The waypoints of a scenario (at most kMaxWaypoints).
 using WaypointList = StaticVector<Waypoint, kMaxWaypoints>;
 
+/// The base controller's law, gains, limits and acceptance radii (scenario keys `base.*`).
 struct BaseControllerParameters {
+  /// which law steers the base (move-to-point or polar pose)
   BaseControlLaw law = BaseControlLaw::kMoveToPoint;
   double k_rho = 0.5;       ///< move-to-point distance gain [1/s]
   double k_alpha = 2.0;     ///< move-to-point heading gain [1/s]
@@ -51,9 +57,10 @@ struct BaseControllerParameters {
   double final_heading_rad = std::numeric_limits<double>::quiet_NaN();  ///< polar only; NaN: last segment's
   double v_max = 0.2;       ///< [m/s]
   double omega_max = 1.0;   ///< [rad/s]
-  double accept_radius_m = 0.05;
-  double final_accept_radius_m = 0.01;
+  double accept_radius_m = 0.05;  ///< an intermediate waypoint is accepted inside this distance [m]
+  double final_accept_radius_m = 0.01;  ///< the last waypoint is accepted inside this distance [m]
 
+  /// The first invalid field, named as its scenario key (`base.k_rho`, ...), or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.positive("base.k_rho", k_rho).positive("base.k_alpha", k_alpha)
@@ -87,12 +94,19 @@ struct BaseControllerParameters {
 }
 
 template <typename ScalarT>
+/// Steers the base through a list of waypoints (move-to-point or polar pose law, see the file's header): the
+/// body twist for the current pose.
 class BaseController {
  public:
+  /// Arithmetic type of the state and outputs (double on a host, float on a Cortex-M4F).
   using Scalar = ScalarT;
+  /// The base pose (x, y, heading) in the world frame.
   using Pose = kinematics::Pose<Scalar>;
+  /// The body twist (v [m/s], omega [rad/s]) the law commands.
   using Twist = kinematics::BodyTwist<Scalar>;
 
+  /// Validates `p` and the waypoints (at least two, all finite) and builds the controller; the first error
+  /// otherwise.
   [[nodiscard]] static Expected<BaseController> create(const BaseControllerParameters& p,
                                                        const WaypointList& waypoints) noexcept {
     Checks checks;
@@ -130,6 +144,7 @@ class BaseController {
             std::clamp(polar_k_alpha_ * alpha + polar_k_beta_ * beta, -omega_max_, omega_max_)};
   }
 
+  /// Distance [m] from `q` to waypoint `i`.
   [[nodiscard]] Scalar distance_to(std::size_t i, const Pose& q) const noexcept {
     const Scalar dx = goals_x_[i] - q.x, dy = goals_y_[i] - q.y;
     return std::sqrt(dx * dx + dy * dy);
@@ -137,9 +152,11 @@ class BaseController {
 
   /// Distance [m] from `q` to the last waypoint.
   [[nodiscard]] Scalar distance_to_final(const Pose& q) const noexcept { return distance_to(count_ - 1, q); }
+  /// True once the last waypoint has been accepted.
   [[nodiscard]] bool arrived() const noexcept { return arrived_; }
   /// Index of the waypoint being steered to (1 .. count - 1).
   [[nodiscard]] std::size_t waypoint_index() const noexcept { return index_; }
+  /// The last waypoint's acceptance radius [m].
   [[nodiscard]] Scalar final_accept_radius() const noexcept { return accept_final_; }
   /// Waypoint `i` (x, y) [m].
   [[nodiscard]] std::array<Scalar, 2> waypoint(std::size_t i) const noexcept { return {goals_x_[i], goals_y_[i]}; }

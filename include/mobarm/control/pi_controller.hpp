@@ -22,17 +22,20 @@
 
 namespace mobarm::control {
 
+/// The PI gains.
 struct PiGains {
   double kc = 0.0;    ///< proportional gain [u/e]
   double ti_s = 0.0;  ///< integral time [s]
 };
 
+/// A PI controller's gains, sample time and output limits.
 struct PiParameters {
-  PiGains gains;
+  PiGains gains;  ///< proportional gain and integral time
   double dt = 1e-4;                                          ///< [s]
   double output_min = -std::numeric_limits<double>::infinity();  ///< [u]
   double output_max = std::numeric_limits<double>::infinity();   ///< [u]
 
+  /// The first invalid field (named `kc_name`, `ti_name`, `dt`, `output_limits`), or nothing.
   [[nodiscard]] std::optional<Error> validate(const char* kc_name = "kc",
                                               const char* ti_name = "ti_s") const noexcept {
     Checks checks;
@@ -77,10 +80,14 @@ struct PiParameters {
 }
 
 template <typename ScalarT>
+/// Discrete PI controller with output limits and conditional-integration anti-windup (see the file's header
+/// for the law).
 class PiController {
  public:
+  /// Arithmetic type of the state and output.
   using Scalar = ScalarT;
 
+  /// Validates `p` and builds the controller with a zero integrator; the first error otherwise.
   [[nodiscard]] static Expected<PiController> create(const PiParameters& p) noexcept {
     if (auto e = p.validate()) return *e;
     return PiController(p, Unchecked{});
@@ -113,10 +120,15 @@ class PiController {
     integral_ = u;
     saturated_ = false;
   }
+  /// Zeroes the integrator.
   void reset() noexcept { hold(Scalar(0)); }
+  /// The integrator state I [u].
   [[nodiscard]] Scalar integral() const noexcept { return integral_; }
+  /// True when the last step's output was clamped to a limit.
   [[nodiscard]] bool saturated() const noexcept { return saturated_; }
+  /// The proportional gain Kc [u/e].
   [[nodiscard]] Scalar kc() const noexcept { return kc_; }
+  /// The integral time Ti [s].
   [[nodiscard]] Scalar ti_s() const noexcept { return kc_ * dt_ / integral_gain_; }
 
  private:

@@ -25,8 +25,10 @@
 
 namespace mobarm::control {
 
+/// The supervisor's modes (see the file's header); the numbers are the `mode` signal's values.
 enum class Mode : std::uint8_t { kDriving = 0, kBraking = 1, kArm = 2, kRecovering = 3, kDone = 4 };
 
+/// The mode's name as the signals and Python spell it ("driving", ...).
 [[nodiscard]] constexpr const char* mode_name(Mode m) noexcept {
   switch (m) {
     case Mode::kDriving: return "driving";
@@ -38,16 +40,21 @@ enum class Mode : std::uint8_t { kDriving = 0, kBraking = 1, kArm = 2, kRecoveri
   return "?";
 }
 
+/// When an arm target counts as reached: settled within the joint tolerance for settle_time_s, or after a
+/// fixed dwell.
 enum class AdvanceRule : std::uint8_t { kSettled, kFixedDwell };
 
+/// The supervisor's thresholds and rules (scenario keys `supervisor.*`).
 struct SupervisorParameters {
   double wheel_still_rad_s = 1e-3;                     ///< epsilon_w [rad/s]
   double joint_tolerance_rad = 0.5 * std::numbers::pi / 180.0;  ///< [rad]
   double settle_time_s = 0.1;                          ///< [s]
+  /// when an arm target counts as reached: settled within tolerance, or after a fixed dwell
   AdvanceRule advance = AdvanceRule::kSettled;
   double dwell_s = 1.0;                                ///< fixed-dwell rule [s]
   bool robust = false;                                 ///< re-engage the base after a push at rest
 
+  /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.positive("supervisor.wheel_still_rad_s", wheel_still_rad_s)
@@ -69,10 +76,15 @@ struct SupervisorInputs {
 };
 
 template <typename ScalarT>
+/// The base-then-arm supervisor: decides each tick whether the base drives, brakes, or the arm works through
+/// its targets (modes in the file's header).
 class Supervisor {
  public:
+  /// Arithmetic type of the inputs.
   using Scalar = ScalarT;
 
+  /// Validates `p` and `dt` [s] and builds the supervisor for `target_count` arm targets, starting in
+  /// driving; the first error otherwise.
   [[nodiscard]] static Expected<Supervisor> create(const SupervisorParameters& p, double dt,
                                                    std::size_t target_count) noexcept {
     Checks checks;
@@ -120,11 +132,13 @@ class Supervisor {
     return mode_;
   }
 
+  /// The current mode.
   [[nodiscard]] Mode mode() const noexcept { return mode_; }
   /// True once the base -> arm switch has happened (it stays true: the latch).
   [[nodiscard]] bool latched() const noexcept { return latched_; }
   /// Target being worked on (== target count when done).
   [[nodiscard]] std::size_t target_index() const noexcept { return target_; }
+  /// True in the modes in which the base controller steers (driving, recovering).
   [[nodiscard]] bool base_should_drive() const noexcept {
     return mode_ == Mode::kDriving || mode_ == Mode::kRecovering;
   }

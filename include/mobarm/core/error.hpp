@@ -70,12 +70,15 @@ enum class ErrorCode : std::uint8_t {
   kServoRange,           ///< value: the servo angle [rad]; bound, bound2: the servo's range
 };
 
+/// A validation error as a value: what went wrong, with which parameter and value; `format_error` writes the
+/// message.
 struct Error {
-  ErrorCode code{};
+  ErrorCode code{};  ///< what went wrong
+  /// the parameter's name, as the user spells it (a scenario key where there is one)
   const char* parameter = "";
-  double value = 0.0;
-  double bound = 0.0;
-  double bound2 = 0.0;
+  double value = 0.0;  ///< the offending value
+  double bound = 0.0;  ///< the bound it violates (meaning depends on `code`)
+  double bound2 = 0.0;  ///< the second bound of a range (meaning depends on `code`)
 
   /// True for the workspace limits that arm IK reports (an unreachable target, not a bad parameter).
   [[nodiscard]] constexpr bool is_unreachable() const noexcept {
@@ -178,25 +181,33 @@ inline int describe(const Error& e, char* out, std::size_t size) noexcept {
 template <class T>
 class Expected {
  public:
+  /// A value.
   Expected(T value) : value_(std::move(value)) {}  // NOLINT(google-explicit-constructor)
+  /// An error.
   Expected(const Error& error) : error_(error) {}  // NOLINT(google-explicit-constructor)
 
+  /// True when this holds a value.
   [[nodiscard]] bool has_value() const noexcept { return value_.has_value(); }
+  /// True when this holds a value.
   explicit operator bool() const noexcept { return has_value(); }
   /// Precondition: has_value() (asserted in debug builds).
   T& value() & noexcept {
     MOBARM_ASSERT(value_.has_value(), "Expected::value() of an error");
     return *value_;
   }
+  /// The value. Precondition: has_value() (asserted in debug builds).
   const T& value() const& noexcept {
     MOBARM_ASSERT(value_.has_value(), "Expected::value() of an error");
     return *value_;
   }
+  /// The value, moved out. Precondition: has_value().
   T&& value() && noexcept {
     MOBARM_ASSERT(value_.has_value(), "Expected::value() of an error");
     return std::move(*value_);
   }
+  /// The value's members. Precondition: has_value().
   T* operator->() noexcept { return &value(); }
+  /// The value's members. Precondition: has_value().
   const T* operator->() const noexcept { return &value(); }
   /// Precondition: !has_value().
   [[nodiscard]] const Error& error() const noexcept { return error_; }
@@ -209,45 +220,55 @@ class Expected {
 /// Chains the checks of one validation routine and keeps the first failure.
 class Checks {
  public:
+  /// Fails with kNotFinite unless `v` is finite.
   constexpr Checks& finite(const char* name, double v) noexcept {
     if (!failed() && !std::isfinite(v)) first_ = Error{ErrorCode::kNonFinite, name, v};
     return *this;
   }
+  /// Fails unless `v` is finite and > 0.
   constexpr Checks& positive(const char* name, double v) noexcept {
     finite(name, v);
     if (!failed() && !(v > 0.0)) first_ = Error{ErrorCode::kNotPositive, name, v};
     return *this;
   }
+  /// Fails unless `v` is finite and >= 0.
   constexpr Checks& non_negative(const char* name, double v) noexcept {
     finite(name, v);
     if (!failed() && v < 0.0) first_ = Error{ErrorCode::kNegative, name, v};
     return *this;
   }
+  /// Fails unless `v` is finite and in [lo, hi].
   constexpr Checks& in_range(const char* name, double v, double lo, double hi) noexcept {
     finite(name, v);
     if (!failed() && !(v >= lo && v <= hi)) first_ = Error{ErrorCode::kOutOfRange, name, v, lo, hi};
     return *this;
   }
+  /// Fails unless lo < hi (both finite).
   constexpr Checks& ordered(const char* name, double lo, double hi) noexcept {
     finite(name, lo).finite(name, hi);
     if (!failed() && !(lo < hi)) first_ = Error{ErrorCode::kUnordered, name, lo, hi};
     return *this;
   }
   template <class Derived>
+  /// Fails with kNotFinite unless every coefficient of `m` is finite.
   constexpr Checks& all_finite(const char* name, const Derived& m) noexcept {
     for (decltype(m.size()) i = 0; i < m.size() && !failed(); ++i)
       finite(name, static_cast<double>(m.data()[i]));
     return *this;
   }
+  /// Records `e` unless an earlier check failed.
   constexpr Checks& fail(const Error& e) noexcept {
     if (!failed()) first_ = e;
     return *this;
   }
+  /// Records `e` (another routine's result) unless an earlier check failed.
   constexpr Checks& merge(const std::optional<Error>& e) noexcept {
     if (e) fail(*e);
     return *this;
   }
+  /// True once a check has failed.
   [[nodiscard]] constexpr bool failed() const noexcept { return first_.has_value(); }
+  /// The first failure, or nothing.
   [[nodiscard]] constexpr const std::optional<Error>& result() const noexcept { return first_; }
 
  private:

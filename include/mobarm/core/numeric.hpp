@@ -25,6 +25,8 @@ inline constexpr Scalar kFlushBelow = std::is_same_v<Scalar, float> ? Scalar(1.0
 static_assert(kFlushBelow<double> * kFlushBelow<double> >= std::numeric_limits<double>::min());
 static_assert(kFlushBelow<float> * kFlushBelow<float> >= std::numeric_limits<float>::min());
 
+/// `v`, or 0 when |v| < kFlushBelow: keeps integrator states out of the subnormal range, where some FPUs trap
+/// or slow down.
 template <typename Scalar>
 [[nodiscard]] inline Scalar flush_tiny(Scalar v) noexcept {
   return std::abs(v) < kFlushBelow<Scalar> ? Scalar(0) : v;

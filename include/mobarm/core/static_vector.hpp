@@ -11,9 +11,11 @@
 namespace mobarm {
 
 template <class T, std::size_t Capacity>
+/// A vector with compile-time capacity and no heap allocation (waypoints, arm targets, pushes): a scenario
+/// stays a plain value.
 class StaticVector {
  public:
-  static constexpr std::size_t kCapacity = Capacity;
+  static constexpr std::size_t kCapacity = Capacity;  ///< the most elements it holds
 
   constexpr StaticVector() noexcept = default;
   /// Keeps the first `Capacity` elements; `overflowed()` tells whether any were dropped.
@@ -30,21 +32,33 @@ class StaticVector {
     items_[size_++] = item;
     return true;
   }
+  /// Removes every element and the overflow flag.
   constexpr void clear() noexcept {
     size_ = 0;
     overflowed_ = false;
   }
 
+  /// The number of elements.
   [[nodiscard]] constexpr std::size_t size() const noexcept { return size_; }
+  /// True when it holds no element.
   [[nodiscard]] constexpr bool empty() const noexcept { return size_ == 0; }
+  /// True when a push_back (or the initialiser list) dropped an element because it was full.
   [[nodiscard]] constexpr bool overflowed() const noexcept { return overflowed_; }
+  /// Element `i`. Precondition: i < size().
   [[nodiscard]] constexpr T& operator[](std::size_t i) noexcept { return items_[i]; }
+  /// Element `i`. Precondition: i < size().
   [[nodiscard]] constexpr const T& operator[](std::size_t i) const noexcept { return items_[i]; }
+  /// The last element. Precondition: !empty().
   [[nodiscard]] constexpr const T& back() const noexcept { return items_[size_ - 1]; }
+  /// Iterator to the first element.
   [[nodiscard]] constexpr T* begin() noexcept { return items_.data(); }
+  /// Iterator past the last element.
   [[nodiscard]] constexpr T* end() noexcept { return items_.data() + size_; }
+  /// Iterator to the first element.
   [[nodiscard]] constexpr const T* begin() const noexcept { return items_.data(); }
+  /// Iterator past the last element.
   [[nodiscard]] constexpr const T* end() const noexcept { return items_.data() + size_; }
+  /// The elements as a span.
   [[nodiscard]] constexpr std::span<const T> span() const noexcept { return {items_.data(), size_}; }
 
  private:

@@ -24,11 +24,12 @@ using robot::Signals;
 
 
 template <typename Scalar = double>
+/// One scenario's outcome in run_batch: its records and summary, or the error that refused it.
 struct BatchRun {
   std::vector<Signals<Scalar>> records;  ///< every `decimation`-th tick
-  RunSummary summary;
+  RunSummary summary;  ///< the run's summary (RunSummary)
   Error error{};                         ///< when the scenario was rejected (records empty)
-  bool ok = false;
+  bool ok = false;  ///< true when the scenario was accepted and ran
 };
 
 /// Runs every scenario for its own duration on `threads` threads (0: one per core).

@@ -22,25 +22,31 @@ using robot::Scenario;
 using robot::Signals;
 
 
+/// The figures the paper reports, folded from a run's records (see the file's header); use it as the sink of
+/// MobileManipulator::run.
 struct RunSummary {
+  /// the value of a time that never happened (NaN)
   static constexpr double kNever = std::numeric_limits<double>::quiet_NaN();
 
-  double duration_s = 0.0;
+  double duration_s = 0.0;  ///< simulated time of the last record [s]
   double braking_time_s = kNever;  ///< last waypoint first accepted
   double switch_time_s = kNever;   ///< base -> arm latch (the base "comes to rest")
   double done_time_s = kNever;     ///< every target reached
   std::array<double, control::kMaxWaypoints> waypoint_time_s{};  ///< first time steered past / reached
-  std::size_t waypoint_count = 0;
+  std::size_t waypoint_count = 0;  ///< waypoints in the scenario (entries of waypoint_time_s in use)
   std::array<double, kMaxArmTargets> target_error_m{};     ///< closest tool approach while active
   std::array<double, kMaxArmTargets> target_reached_s{};   ///< time of the closest approach
+  /// arm targets in the scenario (entries of target_error_m and target_reached_s in use)
   std::size_t target_count = 0;
   std::array<double, 2> peak_voltage_v{};   ///< |u| right, left
+  /// The base position at the last record [m].
   double final_x = 0.0, final_y = 0.0;      ///< [m]
-  double final_distance_to_goal_m = 0.0;
-  control::Mode final_mode = control::Mode::kDriving;
-  std::uint32_t faults = 0;
+  double final_distance_to_goal_m = 0.0;  ///< distance from the last waypoint at the last record [m]
+  control::Mode final_mode = control::Mode::kDriving;  ///< the supervisor's mode at the last record
+  std::uint32_t faults = 0;  ///< the union of every record's fault bits (FAULT_*)
   std::size_t recovering_ticks = 0;         ///< ticks spent re-engaging the base (robust mode)
 
+  /// Prepares the summary of a run of `s`, which must outlive it.
   explicit RunSummary(const Scenario& s) noexcept
       : waypoint_count(s.waypoints.size()), target_count(s.arm_targets.size()), scenario_(&s) {
     waypoint_time_s.fill(kNever);
@@ -50,6 +56,7 @@ struct RunSummary {
   }
 
   template <typename Scalar>
+  /// Folds one record in.
   void operator()(const Signals<Scalar>& r) noexcept {
     duration_s = r.time;
     const double x = static_cast<double>(r.pose[0]), y = static_cast<double>(r.pose[1]);

@@ -42,8 +42,8 @@ class ScenarioError : public std::invalid_argument {
 
 /// A scenario with the name its results are filed under (the preset's, or the file's stem).
 struct NamedScenario {
-  std::string name;
-  robot::Scenario scenario;
+  std::string name;  ///< the name results are filed under
+  robot::Scenario scenario;  ///< the validated scenario
 };
 
 namespace detail {

@@ -33,6 +33,7 @@ struct Stored<T, true> {
   using type = std::underlying_type_t<T>;
 };
 }  // namespace detail
+/// The type a column stores for `Field`: the signal's element type, an enum as its underlying integer.
 template <class Field>
 using signal_storage_t = typename detail::Stored<robot::signal_element_t<Field>>::type;
 
@@ -40,6 +41,7 @@ using signal_storage_t = typename detail::Stored<robot::signal_element_t<Field>>
 inline constexpr double kDefaultMaxRecordBytes = 4.0 * 1024 * 1024 * 1024;
 
 template <typename Scalar>
+/// A run's signals as one growing column per signal, for the CSV, the NPZ and Python (see the file's header).
 class SignalTable {
  public:
   /// Bytes one recorded row takes.
@@ -65,14 +67,18 @@ class SignalTable {
     return static_cast<std::size_t>(rows);
   }
 
+  /// The per-tick record a row is taken from.
   using Record = robot::Signals<Scalar>;
+  /// The signal schema (robot::signal_fields) the columns follow.
   using Fields = decltype(robot::signal_fields<Scalar>());
-  static constexpr std::size_t kSignals = std::tuple_size_v<Fields>;
+  static constexpr std::size_t kSignals = std::tuple_size_v<Fields>;  ///< the number of signals (columns)
 
+  /// Reserves room for `rows` rows in every column.
   void reserve(std::size_t rows) {
     each([&](const auto& field, auto& column) { column.reserve(rows * width(field)); });
   }
 
+  /// Appends one record as a row.
   void append(const Record& r) {
     each([&](const auto& field, auto& column) {
       for (std::size_t i = 0; i < width(field); ++i)
@@ -82,6 +88,7 @@ class SignalTable {
     ++rows_;
   }
 
+  /// The number of rows.
   [[nodiscard]] std::size_t rows() const noexcept { return rows_; }
 
   /// Calls f(field, column) for every signal; column is a std::vector of signal_storage_t.

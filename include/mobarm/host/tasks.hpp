@@ -38,17 +38,22 @@
 
 namespace mobarm::host {
 
+/// The learning tasks (see the file's header).
 enum class Task : std::uint8_t { kReach, kGoTo, kPaper };
+/// The tasks' names, in Task's order.
 inline constexpr std::array<std::string_view, 3> kTaskNames{"reach", "goto", "paper"};
 
+/// The task named `name` ("reach", "goto", "paper"), or nothing.
 [[nodiscard]] constexpr std::optional<Task> task_by_name(std::string_view name) noexcept {
   for (std::size_t i = 0; i < kTaskNames.size(); ++i)
     if (kTaskNames[i] == name) return static_cast<Task>(i);
   return std::nullopt;
 }
 
+/// What a learning task asks and how an action is read (see the file's header).
 struct TaskOptions {
-  Task task = Task::kReach;
+  Task task = Task::kReach;  ///< the task: reach, goto or paper
+  /// the command level actions are read at (not kScenario)
   robot::CommandLevel level = robot::CommandLevel::kSetpoints;
   std::int64_t control_ticks = 200;     ///< ticks per action (20 ms at 0.1 ms)
   std::int64_t max_steps = 0;           ///< actions per episode; 0: the task's default
@@ -60,6 +65,7 @@ struct TaskOptions {
   double goal_radius_m = 2.0;           ///< goto: goals within this distance of the start
   double tool_range_m = 0.1;            ///< task: |tool point - home point| per axis at action 1
 
+  /// The first invalid field, named, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.positive("max_voltage_v", max_voltage_v)
@@ -83,7 +89,9 @@ struct TaskOptions {
 /// xoshiro256** (Blackman & Vigna), seeded through splitmix64: a fixed, portable sequence.
 class Random {
  public:
+  /// A generator seeded with `seed`.
   explicit Random(std::uint64_t seed = 0) noexcept { this->seed(seed); }
+  /// Restarts the sequence from `seed` (splitmix64 fills the state).
   void seed(std::uint64_t seed) noexcept {
     for (auto& word : s_) {
       seed += 0x9e3779b97f4a7c15ULL;
@@ -93,6 +101,7 @@ class Random {
       word = z ^ (z >> 31);
     }
   }
+  /// The next 64 random bits.
   std::uint64_t next() noexcept {
     const std::uint64_t result = rotl(s_[1] * 5, 7) * 9, t = s_[1] << 17;
     s_[2] ^= s_[0];
@@ -111,12 +120,17 @@ class Random {
   std::array<std::uint64_t, 4> s_{};
 };
 
+/// One learning-task environment on the closed loop (the file's header): reset() starts an episode, step()
+/// applies one action for control_ticks ticks.
 class TaskEnv {
  public:
+  /// The closed loop it steps.
   using Robot = robot::MobileManipulator<double>;
-  static constexpr std::size_t kActionSize = 6;
-  static constexpr std::size_t kMaxObservation = 19;
+  static constexpr std::size_t kActionSize = 6;  ///< numbers in an action
+  static constexpr std::size_t kMaxObservation = 19;  ///< the largest observation (the paper task's)
 
+  /// Validates the options and the scenario and builds the environment; the first error otherwise. Call
+  /// seed() and reset() before step().
   [[nodiscard]] static Expected<TaskEnv> create(const robot::Scenario& s, const TaskOptions& o) noexcept {
     if (auto e = o.validate()) return *e;
     auto r = Robot::create(s);
@@ -127,6 +141,7 @@ class TaskEnv {
     return Expected<TaskEnv>(std::move(env));
   }
 
+  /// The number of observation values for the task (13 reach, 12 goto, 19 paper).
   [[nodiscard]] std::size_t observation_size() const noexcept {
     switch (options_.task) {
       case Task::kReach: return 13;
@@ -162,8 +177,11 @@ class TaskEnv {
         break;
     }
   }
+  /// Actions per episode before truncation.
   [[nodiscard]] std::int64_t max_steps() const noexcept { return max_steps_; }
+  /// Simulated time one action is held [s].
   [[nodiscard]] double control_period_s() const noexcept { return double(options_.control_ticks) * robot_.dt(); }
+  /// Reseeds the episode generator (the same seed gives the same episodes).
   void seed(std::uint64_t seed) noexcept { random_.seed(seed); }
 
   /// A new episode (the robot back at the start, a new goal from the generator); writes the
@@ -197,10 +215,11 @@ class TaskEnv {
     observe(observation);
   }
 
+  /// What one step() returns.
   struct Outcome {
-    double reward = 0.0;
-    bool terminated = false;
-    bool truncated = false;
+    double reward = 0.0;  ///< the step's reward (a time integral over the control period)
+    bool terminated = false;  ///< the episode ended by the task (arrived, every target reached)
+    bool truncated = false;  ///< the episode hit max_steps
   };
 
   /// One action (kActionSize values in [-1, 1], checked by the caller) held for control_ticks.
@@ -219,10 +238,13 @@ class TaskEnv {
     return out;
   }
 
+  /// The closed loop being stepped.
   [[nodiscard]] const Robot& robot() const noexcept { return robot_; }
   /// The goal: reach/paper a tool point in the arm frame, goto (x, y, heading).
   [[nodiscard]] const std::array<double, 3>& goal() const noexcept { return goal_; }
+  /// Actions taken in this episode.
   [[nodiscard]] std::int64_t steps() const noexcept { return steps_; }
+  /// The options it was built with.
   [[nodiscard]] const TaskOptions& options() const noexcept { return options_; }
   /// The arm's home tool point in the arm frame [m] (the task level's zero action).
   [[nodiscard]] const std::array<double, 3>& home_tool() const noexcept { return home_tool_; }
@@ -391,6 +413,8 @@ class TaskEnv {
 /// returns the first observation with reward 0 and both flags false, ignoring its action.
 class TaskBatch {
  public:
+  /// `count` environments (1 .. 2^20) of the same scenario and options; `autoreset` selects next-step
+  /// autoreset. The first error otherwise.
   [[nodiscard]] static Expected<TaskBatch> create(const robot::Scenario& s, const TaskOptions& o, std::size_t count,
                                                   bool autoreset) {
     if (count == 0 || count > (std::size_t{1} << 20))
@@ -409,9 +433,13 @@ class TaskBatch {
     return Expected<TaskBatch>(std::move(b));
   }
 
+  /// The number of environments.
   [[nodiscard]] std::size_t size() const noexcept { return envs_.size(); }
+  /// Observation values per environment.
   [[nodiscard]] std::size_t observation_size() const noexcept { return observation_size_; }
+  /// Reseeds environment `i`.
   void seed(std::size_t i, std::uint64_t seed) noexcept { envs_[i].seed(seed); }
+  /// Starts a new episode in environment `i` and writes its first observation.
   void reset(std::size_t i) noexcept {
     envs_[i].reset(observations_.data() + i * observation_size_);
     rewards_[i] = 0.0;
@@ -450,10 +478,15 @@ class TaskBatch {
     for (auto& t : pool) t.join();
   }
 
+  /// Environment `i`.
   [[nodiscard]] const TaskEnv& env(std::size_t i) const noexcept { return envs_[i]; }
+  /// The observations, size() x observation_size(), row-major, written by step() and reset().
   std::vector<float>& observations() noexcept { return observations_; }
+  /// The rewards of the last step(), one per environment.
   std::vector<double>& rewards() noexcept { return rewards_; }
+  /// The terminated flags of the last step() (1 or 0).
   std::vector<std::uint8_t>& terminated() noexcept { return terminated_; }
+  /// The truncated flags of the last step() (1 or 0).
   std::vector<std::uint8_t>& truncated() noexcept { return truncated_; }
 
  private:

@@ -31,9 +31,11 @@ template <typename Scalar>
   return std::sin(x) / x;
 }
 
+/// `radians` in degrees.
 [[nodiscard]] constexpr double degrees(double radians) noexcept {
   return radians * (180.0 / std::numbers::pi);
 }
+/// `degrees` in radians.
 [[nodiscard]] constexpr double radians(double degrees) noexcept {
   return degrees * (std::numbers::pi / 180.0);
 }

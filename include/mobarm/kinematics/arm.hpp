@@ -45,8 +45,11 @@
 
 namespace mobarm::kinematics {
 
+/// The servos the arm kinematics involve (theta1, theta2, theta3; the gripper is not kinematic).
 inline constexpr int kArmServos = 3;
 
+/// The arm's lengths, servo limits and home pose (scenario keys `arm.*`; the named sets of docs/model.md
+/// section 8).
 struct ArmParameters {
   double l0 = 0.005;         ///< arm-frame origin to the joint-1 axis, along X_a [m]
   double l1 = 0.0151;        ///< joint-1 axis to the shoulder axis [m]
@@ -63,12 +66,15 @@ struct ArmParameters {
   /// Home pose as joint angles (theta1, theta2, theta3_0) [rad] (docs/model.md Q6: 90 deg each).
   std::array<double, 3> home{std::numbers::pi / 2, std::numbers::pi / 2, std::numbers::pi / 2};
 
+  /// The first invalid field, named as its scenario key (`arm.l2`, ...), or nothing: lengths finite and
+  /// positive (h1, l5 finite), limits ordered, a four-bar that can close.
   [[nodiscard]] std::optional<Error> validate() const noexcept;
 };
 
 /// The named parameter sets of docs/model.md section 8 (they differ in h1 and l5 only).
 enum class ArmParameterSet : std::uint8_t { kDefault, kH60, kFig30, kArme, kMearmLib };
 
+/// The named parameter set `set` (docs/model.md section 8).
 [[nodiscard]] inline ArmParameters arm_parameters(ArmParameterSet set) noexcept {
   ArmParameters p;
   switch (set) {
@@ -91,10 +97,12 @@ enum class ArmParameterSet : std::uint8_t { kDefault, kH60, kFig30, kArme, kMear
   return std::nullopt;
 }
 
+/// The parameter sets' names, in ArmParameterSet's order.
 inline constexpr std::array<std::string_view, 5> kArmParameterSetNames{"default", "h60", "fig30", "arme",
                                                                       "mearm_lib"};
 
 template <typename Scalar>
+/// The arm's angles: the three servos and the elbow joint the four-bar gives.
 struct ArmAngles {
   Scalar theta1 = 0;    ///< base servo [rad]
   Scalar theta2 = 0;    ///< shoulder servo [rad]
@@ -115,12 +123,18 @@ template <typename Scalar>
 }  // namespace detail
 
 template <typename ScalarT>
+/// Closed-form forward and inverse kinematics of the MeArm-type arm with its four-bar elbow (eq. 7-12, 12F;
+/// frames and angles in the file's header).
 class ArmKinematics {
  public:
+  /// Arithmetic type.
   using Scalar = ScalarT;
+  /// A point or direction in the arm frame [m].
   using Vector3 = Eigen::Matrix<Scalar, 3, 1>;
+  /// The arm's angles.
   using Angles = ArmAngles<Scalar>;
 
+  /// Validates `p` and builds the kinematics; the first error otherwise.
   [[nodiscard]] static Expected<ArmKinematics> create(const ArmParameters& p) noexcept {
     if (auto e = p.validate()) return *e;
     return ArmKinematics(p, Unchecked{});
@@ -133,6 +147,7 @@ class ArmKinematics {
   [[nodiscard]] static Vector3 arm_direction(Scalar theta1) noexcept {
     return {std::sin(theta1), -std::cos(theta1), 0};
   }
+  /// (9)'s n(theta1): the horizontal direction of the tool offset d5.
   [[nodiscard]] static Vector3 offset_direction(Scalar theta1) noexcept {
     return {-std::cos(theta1), -std::sin(theta1), 0};
   }
@@ -258,7 +273,9 @@ class ArmKinematics {
 
   /// Range of s = |shoulder -> wrist| over which the four-bar closes [m].
   [[nodiscard]] Scalar four_bar_s_min() const noexcept { return s_min_; }
+  /// Upper end of the range of s over which the four-bar closes [m].
   [[nodiscard]] Scalar four_bar_s_max() const noexcept { return s_max_; }
+  /// The parameters it was built from.
   [[nodiscard]] const ArmParameters& parameters() const noexcept { return parameters_; }
 
  private:

@@ -27,11 +27,13 @@
 
 namespace mobarm::kinematics {
 
+/// The drive's geometry (scenario keys `drive.*`).
 struct DiffDriveParameters {
-  double half_track_m = 0.24;
-  double wheel_radius_right_m = 0.0095;
-  double wheel_radius_left_m = 0.0095;
+  double half_track_m = 0.24;  ///< L: half the distance between the wheels [m]
+  double wheel_radius_right_m = 0.0095;  ///< R_R [m]
+  double wheel_radius_left_m = 0.0095;  ///< R_L [m]
 
+  /// The first invalid field, named as its scenario key, or nothing (all finite and > 0).
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.positive("half_track_m", half_track_m)
@@ -42,12 +44,14 @@ struct DiffDriveParameters {
 };
 
 template <typename Scalar>
+/// The two wheels' angular speeds.
 struct WheelSpeeds {
   Scalar right = 0;  ///< phi_R [rad/s]
   Scalar left = 0;   ///< phi_L [rad/s]
 };
 
 template <typename Scalar>
+/// The chassis twist: forward speed and yaw rate.
 struct BodyTwist {
   Scalar v = 0;      ///< forward speed [m/s]
   Scalar omega = 0;  ///< yaw rate [rad/s]
@@ -63,6 +67,7 @@ struct Pose {
   Scalar theta = 0;    ///< heading wrapped to (-pi, pi] [rad]
   Scalar heading = 0;  ///< heading, continuous [rad]
 
+  /// The pose at (x, y) with the continuous `heading`, `theta` its wrapped value.
   [[nodiscard]] static Pose at(Scalar x, Scalar y, Scalar heading) noexcept {
     return Pose{x, y, wrap_angle(heading), heading};
   }
@@ -100,12 +105,15 @@ template <typename Scalar>
 class CompensatedSum {
  public:
   constexpr CompensatedSum() noexcept = default;
+  /// A sum starting at `value`.
   explicit constexpr CompensatedSum(Scalar value) noexcept : sum_(value) {}
+  /// Adds `v`, keeping its rounding error.
   constexpr void add(Scalar v) noexcept {
     const Scalar t = sum_ + v;
     compensation_ += std::abs(sum_) >= std::abs(v) ? (sum_ - t) + v : (v - t) + sum_;
     sum_ = t;
   }
+  /// The compensated total.
   [[nodiscard]] constexpr Scalar value() const noexcept { return sum_ + compensation_; }
 
  private:
@@ -123,8 +131,10 @@ template <typename Scalar>
 class PoseIntegrator {
  public:
   PoseIntegrator() noexcept = default;
+  /// An integrator starting at `q`.
   explicit PoseIntegrator(const Pose<Scalar>& q) noexcept { reset(q); }
 
+  /// Restarts at `q`.
   void reset(const Pose<Scalar>& q) noexcept {
     x_ = CompensatedSum<Scalar>(q.x);
     y_ = CompensatedSum<Scalar>(q.y);
@@ -132,6 +142,7 @@ class PoseIntegrator {
     heading_ = CompensatedSum<Scalar>(q.heading);
     refresh();
   }
+  /// Advances the pose by the exact arc of `twist` held for `h` [s].
   void advance(const BodyTwist<Scalar>& twist, Scalar h) noexcept { apply(arc_increment(pose_.theta, twist, h)); }
 
   /// Adds increments (dx, dy, dtheta) computed by arc_increment() from pose().theta.
@@ -156,6 +167,7 @@ class PoseIntegrator {
     y_.add(dy);
     refresh();
   }
+  /// The current pose.
   [[nodiscard]] const Pose<Scalar>& pose() const noexcept { return pose_; }
 
  private:
@@ -185,6 +197,7 @@ template <typename Scalar>
   return Eigen::Matrix<Scalar, 2, 1>(q.x, q.y) + rotate_to_world(q.theta, p);
 }
 
+/// The world point `p` in the chassis frame of pose `q` [m].
 template <typename Scalar>
 [[nodiscard]] Eigen::Matrix<Scalar, 2, 1> world_to_chassis(const Pose<Scalar>& q,
                                                            const Eigen::Matrix<Scalar, 2, 1>& p) noexcept {
@@ -200,8 +213,8 @@ template <typename Scalar>
 /// Result of limit_wheel_speeds: the scaled speeds and the common factor in (0, 1].
 template <typename Scalar>
 struct LimitedWheelSpeeds {
-  WheelSpeeds<Scalar> speeds;
-  Scalar factor = 1;
+  WheelSpeeds<Scalar> speeds;  ///< the scaled wheel speeds
+  Scalar factor = 1;  ///< the common factor applied, in (0, 1]
 };
 
 /// Scales both wheel references by one factor so that neither exceeds `max_speed` [rad/s] in
@@ -217,10 +230,13 @@ template <typename Scalar>
 }
 
 template <typename ScalarT>
+/// Differential-drive kinematics (eq. 4, 5) for a validated geometry.
 class DiffDrive {
  public:
+  /// Arithmetic type.
   using Scalar = ScalarT;
 
+  /// Validates `p` and builds the kinematics; the first error otherwise.
   [[nodiscard]] static Expected<DiffDrive> create(const DiffDriveParameters& p) noexcept {
     if (auto e = p.validate()) return *e;
     return DiffDrive(p, Unchecked{});
@@ -239,8 +255,11 @@ class DiffDrive {
     return {(t.v + half_track_ * t.omega) / radius_right_, (t.v - half_track_ * t.omega) / radius_left_};
   }
 
+  /// L [m].
   [[nodiscard]] Scalar half_track() const noexcept { return half_track_; }
+  /// R_R [m].
   [[nodiscard]] Scalar wheel_radius_right() const noexcept { return radius_right_; }
+  /// R_L [m].
   [[nodiscard]] Scalar wheel_radius_left() const noexcept { return radius_left_; }
 
  private:

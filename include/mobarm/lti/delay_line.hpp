@@ -42,17 +42,22 @@ namespace mobarm::lti {
 }
 
 template <typename ScalarT, std::size_t Capacity>
+/// Exact delay of a whole number of samples (at most `Capacity`) on a ring buffer (see the file's header).
 class DelayLine {
  public:
+  /// Arithmetic type of the samples.
   using Scalar = ScalarT;
-  static constexpr std::size_t kCapacity = Capacity;
+  static constexpr std::size_t kCapacity = Capacity;  ///< the most samples it can delay
 
+  /// A delay of `samples` samples (at most Capacity), initially holding zeros; an error otherwise.
   [[nodiscard]] static Expected<DelayLine> create(std::size_t samples) noexcept {
     if (samples > Capacity)
       return Error{ErrorCode::kExceedsCapacity, "delay samples", static_cast<double>(samples),
                    static_cast<double>(Capacity)};
     return DelayLine(samples, Unchecked{});
   }
+  /// A delay of `delay_s` [s] at the sample period `dt_s` [s]: refused unless the ratio is a whole number (to
+  /// 1e-9) within Capacity.
   [[nodiscard]] static Expected<DelayLine> create(double delay_s, double dt_s) noexcept {
     auto n = delay_samples(delay_s, dt_s);
     if (!n) return n.error();
@@ -67,6 +72,7 @@ class DelayLine {
   DelayLine(double delay_s, double dt_s) : DelayLine(value_or_throw(create(delay_s, dt_s))) {}
 #endif
 
+  /// One sample: returns u[k - N] and stores `u`.
   Scalar step(Scalar u) noexcept {
     if (samples_ == 0) return u;
     const Scalar y = buffer_[head_];
@@ -77,7 +83,9 @@ class DelayLine {
 
   /// u[k - N]: the value the next step() returns, without advancing.
   [[nodiscard]] Scalar front() const noexcept { return samples_ == 0 ? Scalar(0) : buffer_[head_]; }
+  /// N, the delay in samples.
   [[nodiscard]] std::size_t samples() const noexcept { return samples_; }
+  /// Fills the buffer with `value` (the output of the next N steps).
   void reset(Scalar value = Scalar(0)) noexcept {
     buffer_.fill(value);
     head_ = 0;

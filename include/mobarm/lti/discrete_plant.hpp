@@ -36,20 +36,31 @@
 namespace mobarm::lti {
 
 template <typename ScalarT, int NumStates, int NumInputs, int NumOutputs>
+/// A fixed-size discrete LTI block (see the file's header): the unit every plant of the robot is made of.
 class DiscretePlant {
  public:
+  /// Arithmetic type of the state, inputs and outputs.
   using Scalar = ScalarT;
-  static constexpr int kStates = NumStates;
-  static constexpr int kInputs = NumInputs;
-  static constexpr int kOutputs = NumOutputs;
+  static constexpr int kStates = NumStates;  ///< Nx
+  static constexpr int kInputs = NumInputs;  ///< Nu
+  static constexpr int kOutputs = NumOutputs;  ///< Ny
+  /// The state x.
   using State = Eigen::Matrix<Scalar, NumStates, 1>;
+  /// The input u.
   using Input = Eigen::Matrix<Scalar, NumInputs, 1>;
+  /// The output y.
   using Output = Eigen::Matrix<Scalar, NumOutputs, 1>;
+  /// Ad's type.
   using StateMatrix = Eigen::Matrix<Scalar, NumStates, NumStates>;
+  /// Bd's type.
   using InputMatrix = Eigen::Matrix<Scalar, NumStates, NumInputs>;
+  /// Cd's type.
   using OutputMatrix = Eigen::Matrix<Scalar, NumOutputs, NumStates>;
+  /// Dd's type.
   using FeedthroughMatrix = Eigen::Matrix<Scalar, NumOutputs, NumInputs>;
+  /// The continuous model it can be discretised from.
   using Continuous = StateSpace<NumStates, NumInputs, NumOutputs>;
+  /// The discrete model it is built from.
   using Discrete = DiscreteStateSpace<NumStates, NumInputs, NumOutputs>;
 
   /// From an already discretized system (its validation is c2d's).
@@ -79,6 +90,7 @@ class DiscretePlant {
       : DiscretePlant(value_or_throw(c2d(sys, dt, method, prewarp_frequency))) {}
 #endif
 
+  /// One sample: returns y[k] (which sees u[k] through Dd) and advances x to x[k+1].
   Output step(const Input& u) noexcept {
     const Output y = c_ * x_ + d_ * u;
     x_ += a_minus_identity_ * x_ + b_ * u;
@@ -101,16 +113,24 @@ class DiscretePlant {
     return c_ * x_ + d_ * u;
   }
 
+  /// The state x[k].
   [[nodiscard]] const State& state() const noexcept { return x_; }
+  /// Sets the state (a restart from a recorded state).
   void set_state(const State& x) noexcept { x_ = x; }
+  /// Zeroes the state.
   void reset() noexcept { x_.setZero(); }
 
   /// Ad (reconstructed from the stored Ad - I).
   [[nodiscard]] StateMatrix a() const noexcept { return a_minus_identity_ + StateMatrix::Identity(); }
+  /// Ad - I as stored (the step adds (Ad - I) x, which keeps small increments exact).
   [[nodiscard]] const StateMatrix& a_minus_identity() const noexcept { return a_minus_identity_; }
+  /// Bd.
   [[nodiscard]] const InputMatrix& b() const noexcept { return b_; }
+  /// Cd.
   [[nodiscard]] const OutputMatrix& c() const noexcept { return c_; }
+  /// Dd.
   [[nodiscard]] const FeedthroughMatrix& d() const noexcept { return d_; }
+  /// The sample period [s].
   [[nodiscard]] double dt() const noexcept { return dt_; }
 
  private:

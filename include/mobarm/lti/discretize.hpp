@@ -30,9 +30,11 @@
 
 namespace mobarm::lti {
 
+/// How a continuous model is discretised: zero-order hold (exact for held inputs) or Tustin.
 enum class Discretization : std::uint8_t { kZeroOrderHold, kTustin };
 
 template <int NumStates, int NumInputs, int NumOutputs>
+/// A discrete-time state space (Ad, Bd, Cd, Dd) with its sample period.
 struct DiscreteStateSpace : StateSpace<NumStates, NumInputs, NumOutputs> {
   double dt = 0.0;  ///< sample period [s]
 };
@@ -91,6 +93,8 @@ template <class A, class B, class C, class D>
 
 }  // namespace detail
 
+/// The discretisation of `sys` at the sample period `dt` [s] by `method` (Tustin optionally prewarped at
+/// `prewarp_frequency` [rad/s]); an error for a bad dt or a singular matrix.
 template <int Nx, int Nu, int Ny>
 [[nodiscard]] Expected<DiscreteStateSpace<Nx, Nu, Ny>> c2d(const StateSpace<Nx, Nu, Ny>& sys,
                                                            double dt,

@@ -24,16 +24,21 @@
 
 namespace mobarm::lti {
 
+/// The highest Padé order offered.
 inline constexpr int kMaxPadeOrder = 10;
 
+/// The (n, n) Padé approximant's polynomials, highest power first, monic denominator.
 struct PadeCoefficients {
-  int order = 0;
+  int order = 0;  ///< n, the approximant's order (1 .. 10)
   /// Highest power first; entries [0, order] are used.
   std::array<double, kMaxPadeOrder + 1> num{};
+  /// denominator coefficients, highest power first; entries [0, order] are used
   std::array<double, kMaxPadeOrder + 1> den{};
+  /// The numerator's order + 1 coefficients.
   [[nodiscard]] std::span<const double> numerator() const noexcept {
     return {num.data(), static_cast<std::size_t>(order) + 1};
   }
+  /// The denominator's order + 1 coefficients.
   [[nodiscard]] std::span<const double> denominator() const noexcept {
     return {den.data(), static_cast<std::size_t>(order) + 1};
   }
@@ -57,6 +62,8 @@ inline std::optional<Error> validate_pade(double delay_s, int order) noexcept {
 }
 }  // namespace detail
 
+/// The (order, order) Padé approximant of e^{-delay_s s}; an error for a negative or non-finite delay or an
+/// order outside 1 .. 10.
 [[nodiscard]] inline Expected<PadeCoefficients> pade(double delay_s, int order) noexcept {
   if (auto e = detail::validate_pade(delay_s, order)) return *e;
   const auto c = detail::pade_series(order);
@@ -79,6 +86,8 @@ inline std::optional<Error> validate_pade(double delay_s, int order) noexcept {
   return p;
 }
 
+/// The order-N Padé approximant of e^{-delay_s s} as a state space, realised in normalised time (see the
+/// file's header).
 template <int N>
 [[nodiscard]] Expected<StateSpace<N, 1, 1>> pade_state_space(double delay_s) noexcept {
   static_assert(N >= 1 && N <= kMaxPadeOrder, "Padé order must lie in [1, 10]");

@@ -12,24 +12,33 @@
 namespace mobarm::lti {
 
 template <class First, class Second>
+/// Series composition of two discrete blocks: y = second.step(first.step(u)) (see the file's header).
 class Series {
  public:
+  /// Arithmetic type (the first block's).
   using Scalar = typename First::Scalar;
 
+  /// The composition of `first` then `second`.
   Series(First first, Second second) noexcept
       : first_(std::move(first)), second_(std::move(second)) {}
 
   template <class Input>
+  /// One sample through both blocks.
   auto step(const Input& u) noexcept {
     return second_.step(first_.step(u));
   }
+  /// Resets both blocks.
   void reset() noexcept {
     first_.reset();
     second_.reset();
   }
+  /// The first block.
   [[nodiscard]] First& first() noexcept { return first_; }
+  /// The first block.
   [[nodiscard]] const First& first() const noexcept { return first_; }
+  /// The second block.
   [[nodiscard]] Second& second() noexcept { return second_; }
+  /// The second block.
   [[nodiscard]] const Second& second() const noexcept { return second_; }
 
  private:

@@ -30,29 +30,39 @@
 namespace mobarm::lti {
 
 template <int NumStates, int NumInputs, int NumOutputs>
+/// A continuous-time LTI state space dx/dt = A x + B u, y = C x + D u with compile-time sizes (see the file's
+/// header).
 struct StateSpace {
   static_assert(NumStates >= 1 && NumInputs >= 1 && NumOutputs >= 1, "sizes must be positive");
-  static constexpr int kStates = NumStates;
-  static constexpr int kInputs = NumInputs;
-  static constexpr int kOutputs = NumOutputs;
+  static constexpr int kStates = NumStates;  ///< Nx
+  static constexpr int kInputs = NumInputs;  ///< Nu
+  static constexpr int kOutputs = NumOutputs;  ///< Ny
 
+  /// A's type.
   using StateMatrix = Eigen::Matrix<double, NumStates, NumStates>;
+  /// B's type.
   using InputMatrix = Eigen::Matrix<double, NumStates, NumInputs>;
+  /// C's type.
   using OutputMatrix = Eigen::Matrix<double, NumOutputs, NumStates>;
+  /// D's type.
   using FeedthroughMatrix = Eigen::Matrix<double, NumOutputs, NumInputs>;
+  /// The state x.
   using State = Eigen::Matrix<double, NumStates, 1>;
+  /// The input u.
   using Input = Eigen::Matrix<double, NumInputs, 1>;
+  /// The output y.
   using Output = Eigen::Matrix<double, NumOutputs, 1>;
 
-  StateMatrix a = StateMatrix::Zero();
-  InputMatrix b = InputMatrix::Zero();
-  OutputMatrix c = OutputMatrix::Zero();
-  FeedthroughMatrix d = FeedthroughMatrix::Zero();
+  StateMatrix a = StateMatrix::Zero();  ///< A
+  InputMatrix b = InputMatrix::Zero();  ///< B
+  OutputMatrix c = OutputMatrix::Zero();  ///< C
+  FeedthroughMatrix d = FeedthroughMatrix::Zero();  ///< D
 
   /// The plant's right-hand side dx/dt, used by discretization and by the variable-step reference.
   [[nodiscard]] State derivative(const State& x, const Input& u) const noexcept {
     return a * x + b * u;
   }
+  /// The output y = C x + D u.
   [[nodiscard]] Output output(const State& x, const Input& u) const noexcept {
     return c * x + d * u;
   }
@@ -62,7 +72,9 @@ struct StateSpace {
   }
 };
 
+/// A first-order SISO state space.
 using SisoStateSpace1 = StateSpace<1, 1, 1>;
+/// A second-order SISO state space.
 using SisoStateSpace2 = StateSpace<2, 1, 1>;
 
 /// Validates that every matrix entry is finite.  Errors name "A", "B", "C" or "D".
@@ -132,6 +144,9 @@ template <int N>
   return sys;
 }
 
+/// The controllable canonical realisation of num(s)/den(s) (coefficients highest power first, N = the
+/// denominator's order); an error for a leading zero, non-finite coefficients or an improper transfer
+/// function.
 template <int N, std::size_t M>
 [[nodiscard]] Expected<StateSpace<N, 1, 1>> tf2ss(const std::array<double, M>& num,
                                                   const std::array<double, N + 1>& den) noexcept {

@@ -24,13 +24,18 @@
 
 namespace mobarm::robot {
 
+/// Which values of a Command drive the robot (see the file's header): the scenario's own controllers, plant
+/// inputs, setpoints, or task-space commands.
 enum class CommandLevel : std::uint8_t { kScenario, kPlantInputs, kSetpoints, kTask };
 
+/// The levels' names, in CommandLevel's order.
 inline constexpr std::array<std::string_view, 4> kCommandLevelNames{"scenario", "plant_inputs", "setpoints", "task"};
 
+/// The level's name ("scenario", "plant_inputs", "setpoints", "task").
 [[nodiscard]] constexpr std::string_view command_level_name(CommandLevel level) noexcept {
   return kCommandLevelNames[static_cast<std::size_t>(level)];
 }
+/// The level named `name`, or nothing.
 [[nodiscard]] constexpr std::optional<CommandLevel> command_level_by_name(std::string_view name) noexcept {
   for (std::size_t i = 0; i < kCommandLevelNames.size(); ++i)
     if (kCommandLevelNames[i] == name) return static_cast<CommandLevel>(i);
@@ -40,6 +45,7 @@ inline constexpr std::array<std::string_view, 4> kCommandLevelNames{"scenario", 
 /// The values of every level; only those of `level` are read.
 template <typename Scalar>
 struct Command {
+  /// the level whose values are read (kScenario: the scenario's own controllers drive)
   CommandLevel level = CommandLevel::kScenario;
   std::array<Scalar, 2> wheel_voltage{};           ///< plant_inputs: right, left [V]
   std::array<Scalar, kServos> servo_command{};     ///< plant_inputs: theta1, theta2, theta3, gripper
@@ -51,13 +57,15 @@ struct Command {
 };
 
 template <typename Scalar, std::size_t N>
+/// One command field: a member of Command with its name, unit and level, declared once for the bindings, the
+/// FMU and the tasks.
 struct CommandField {
-  std::string_view name;
-  std::string_view unit;
-  CommandLevel level;
-  std::array<Scalar, N> Command<Scalar>::*member;
+  std::string_view name;  ///< the member's name (as in Python and the FMU's `command.<label>` inputs)
+  std::string_view unit;  ///< its unit
+  CommandLevel level;  ///< the level at which it is read
+  std::array<Scalar, N> Command<Scalar>::*member;  ///< the member of Command it names
   std::array<std::string_view, N> labels;  ///< each component's name with its unit (as the signals' CSV labels)
-  static constexpr std::size_t width = N;
+  static constexpr std::size_t width = N;  ///< components
 };
 
 /// Calls f(field) for each command field, in declaration order.

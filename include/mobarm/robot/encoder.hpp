@@ -36,21 +36,27 @@
 
 namespace mobarm::robot {
 
+/// One channel, or two in quadrature (which also counts direction).
 enum class EncoderChannels : std::uint8_t { kSingle, kQuadrature };
+/// How speed is estimated from the edges: counts per sample period, or the time between edges.
 enum class SpeedEstimator : std::uint8_t { kCountsPerSample, kEdgeTiming };
 
+/// A wheel encoder's disk, channels and speed estimator (scenario keys `sensors.encoder.*`).
 struct EncoderParameters {
   int slots = 20;  ///< slots per revolution of the disk
-  EncoderChannels channels = EncoderChannels::kSingle;
+  EncoderChannels channels = EncoderChannels::kSingle;  ///< one channel or two in quadrature
   /// Edges counted per slot: 1 (one edge of each slot) or 2 (both) on one channel; 1, 2 or 4 in quadrature.
   int edges_per_slot = 2;
+  /// counts per sample period, or the time between edges
   SpeedEstimator estimator = SpeedEstimator::kCountsPerSample;
   double sample_period_s = 0.01;     ///< Ts of the speed estimate [s], a whole number of ticks
   double timer_resolution_s = 4e-6;  ///< edge-timing clock (an Arduino Uno's micros() ticks by 4 us) [s]
   double timeout_s = 0.1;            ///< edge timing: no edge for this long reads as standstill [s]
 
+  /// The most slots accepted (keeps slots x 4 and the counts of any run far inside int64).
   static constexpr int kMaxSlots = 1 << 20;  // keeps slots * 4 and the counts of any run far inside int64
 
+  /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     if (!(slots >= 1 && slots <= kMaxSlots))
@@ -66,6 +72,7 @@ struct EncoderParameters {
         .positive("sensors.encoder.timeout_s", timeout_s);
     return checks.result();
   }
+  /// Edges per revolution E = slots x edges_per_slot.
   [[nodiscard]] int edges_per_revolution() const noexcept { return slots * edges_per_slot; }
 };
 
@@ -75,14 +82,19 @@ enum class WheelFeedback : std::uint8_t { kExact, kEncoder };
 /// The robot's sensors.  The encoders always run (their counts and estimates are signals); the
 /// feedback choice only decides what the loop reads.
 struct SensorParameters {
+  /// what the wheel PI and the supervisor read: the exact speeds or the encoders' estimates
   WheelFeedback wheel_feedback = WheelFeedback::kExact;
-  EncoderParameters encoder;
+  EncoderParameters encoder;  ///< both wheels' encoders
+  /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept { return encoder.validate(); }
 };
 
 template <typename ScalarT>
+/// A wheel encoder: counts the edges a wheel's angle passes and estimates its speed (counts per sample or
+/// edge timing), stepped at the tick.
 class Encoder {
  public:
+  /// Arithmetic type of the angles and estimates.
   using Scalar = ScalarT;
 
   /// `dt` is the tick at which update() is called [s].
@@ -150,12 +162,15 @@ class Encoder {
     return count_;
   }
 
+  /// Edges counted since reset (signed: a reversed wheel counts down in quadrature).
   [[nodiscard]] std::int64_t count() const noexcept { return count_; }
   /// The speed estimate in force [rad/s] (refreshed every sample period).
   [[nodiscard]] Scalar speed() const noexcept { return estimate_; }
   /// The counts-per-sample estimate's step 2 pi / (E Ts) [rad/s].
   [[nodiscard]] Scalar resolution() const noexcept { return counts_to_speed_; }
+  /// Edges per revolution E.
   [[nodiscard]] int edges_per_revolution() const noexcept { return edges_; }
+  /// The speed estimate's sample period in ticks.
   [[nodiscard]] std::int64_t sample_ticks() const noexcept { return sample_ticks_; }
   /// The count as an angle [rad] (count 2 pi / E).
   [[nodiscard]] Scalar angle_of_count() const noexcept { return Scalar(count_) * edge_angle_; }

@@ -53,15 +53,23 @@ concept RobotPlantModel = requires(P plant, const P& cplant, const typename P::I
   requires std::same_as<typename P::Inputs, PlantInputs<typename P::Scalar>>;
 };
 
+/// The closed loop of the paper's Fig. 12 stepped at a fixed dt (see the file's header): create() from a
+/// scenario, then step() per tick or run() for a whole run.
 template <typename ScalarT, class ServoT = ServoPlant<ScalarT>, class PlantT = RobotPlant<ScalarT, ServoT>>
   requires RobotPlantModel<PlantT> && std::same_as<typename PlantT::Scalar, ScalarT>
 class MobileManipulator {
  public:
+  /// Arithmetic type (double on a host, float on a Cortex-M4F).
   using Scalar = ScalarT;
+  /// The plant type (RobotPlant with the exact or a Padé servo, or any RobotPlantModel).
   using Plant = PlantT;
+  /// The controller type.
   using Controller = RobotController<Scalar>;
+  /// The base pose.
   using Pose = kinematics::Pose<Scalar>;
+  /// The arm's angles.
   using Angles = kinematics::ArmAngles<Scalar>;
+  /// The per-tick record step() returns.
   using Record = Signals<Scalar>;
 
   /// The plant parameters in force: reading (a) runs the servo at unit gain.
@@ -71,6 +79,8 @@ class MobileManipulator {
     return p;
   }
 
+  /// Validates the whole scenario (every parameter, every arm target by IK, the pushes, the tick counts) and
+  /// builds the loop at rest in its initial pose; the first error otherwise.
   [[nodiscard]] static Expected<MobileManipulator> create(const Scenario& s) noexcept
     requires requires(const RobotPlantParameters& p) {
       { Plant::create(p) } noexcept;
@@ -207,6 +217,7 @@ class MobileManipulator {
   /// What drives the robot (command.hpp): set its level and the values of that level, then step.
   /// Kept by reset().
   [[nodiscard]] Command<Scalar>& command() noexcept { return command_; }
+  /// The command, read-only.
   [[nodiscard]] const Command<Scalar>& command() const noexcept { return command_; }
 
   /// `n` ticks; the record of the last one.
@@ -215,12 +226,19 @@ class MobileManipulator {
     return record_;
   }
 
+  /// The record of the last tick.
   [[nodiscard]] const Record& last() const noexcept { return record_; }
+  /// Ticks taken since reset.
   [[nodiscard]] std::int64_t tick() const noexcept { return tick_; }
+  /// Simulated time [s] (tick x dt).
   [[nodiscard]] double time_s() const noexcept { return static_cast<double>(tick_) * dt_; }
+  /// The tick [s].
   [[nodiscard]] double dt() const noexcept { return dt_; }
+  /// The plant.
   [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
+  /// The controller.
   [[nodiscard]] const Controller& controller() const noexcept { return controller_; }
+  /// The fault bits raised since reset (FAULT_*).
   [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
   /// The wheel encoder of `side` (0 right, 1 left).
   [[nodiscard]] const Encoder<Scalar>& encoder(int side) const noexcept { return encoders_[side]; }

@@ -23,12 +23,15 @@ namespace mobarm::robot {
 /// servo's own closed loop, unit gain, commanded with the reference directly.
 enum class ServoReading : std::uint8_t { kOuterLoop, kUnitGain };
 
+/// Every parameter of the robot: plant, controllers, arm, mount, supervisor, sensors (the scenario's `robot`
+/// part).
 struct RobotParameters {
   RobotPlantParameters plant;  ///< dt, diff drive, wheel plant, servo plant
   /// |u| limit of the wheel voltages [V]; infinity: none (the paper preset).
   double voltage_limit_v = std::numeric_limits<double>::infinity();
   /// Wheel-speed PI; unset: modulus optimum from the wheel plant's two time constants (Q4).
   std::optional<control::PiGains> wheel_gains;
+  /// how the servo output is read: through the outer joint loop (b) or at unit gain (a) (docs/model.md)
   ServoReading servo_reading = ServoReading::kOuterLoop;
   /// Joint-position PI; unset: SIMC for FOPDT with tau_c = servo_closed_loop_time_constant_s.
   std::optional<control::PiGains> servo_gains;
@@ -36,13 +39,14 @@ struct RobotParameters {
   double servo_closed_loop_time_constant_s = std::numeric_limits<double>::quiet_NaN();
   /// Wheel references are scaled (curvature kept) to at most this fraction of K_s u_max (Q1).
   double wheel_reference_margin = 0.9;
-  kinematics::ArmParameters arm;
+  kinematics::ArmParameters arm;  ///< the arm's lengths, limits and home pose
   std::array<double, 3> mount_m{0.0, 0.0, 0.0};  ///< arm-frame origin in the chassis frame [m] (Q9)
   double gripper_home_rad = std::numbers::pi / 2;  ///< gripper servo setpoint when a target sets none
-  control::BaseControllerParameters base;
-  control::SupervisorParameters supervisor;
-  SensorParameters sensors;
+  control::BaseControllerParameters base;  ///< the base controller
+  control::SupervisorParameters supervisor;  ///< the supervisor
+  SensorParameters sensors;  ///< the sensors
 
+  /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.merge(plant.validate()).merge(arm.validate()).merge(base.validate()).merge(supervisor.validate());

@@ -16,8 +16,10 @@
 namespace mobarm::robot {
 
 template <typename ScalarT>
+/// The pushes of a scenario as tick counts, sorted, applied once each as their ticks come.
 class PushSchedule {
  public:
+  /// Arithmetic type of the displacements.
   using Scalar = ScalarT;
 
   /// Errors: a push time that is negative, non-finite or beyond 2^53 ticks ("pushes[].time_s").
@@ -47,7 +49,9 @@ class PushSchedule {
     for (; next_ < count_ && ticks_[next_] <= tick; ++next_, any = true) apply(dx_[next_], dy_[next_]);
     return any;
   }
+  /// Rewinds to the first push (none applied).
   void reset() noexcept { next_ = 0; }
+  /// The number of pushes.
   [[nodiscard]] std::size_t size() const noexcept { return count_; }
 
  private:

@@ -10,12 +10,15 @@
 namespace mobarm::robot {
 
 template <class Record>
+/// A sink for MobileManipulator::run that keeps every n-th record in storage the caller owns (no allocation):
+/// what a firmware loop logs with.
 class Recorder {
  public:
   /// Keeps ticks 0, n, 2n, ... (n = decimation, 0 is taken as 1).
   Recorder(std::span<Record> storage, std::size_t decimation) noexcept
       : storage_(storage), decimation_(decimation == 0 ? 1 : decimation) {}
 
+  /// Offers one record (kept at ticks 0, n, 2n, ... while there is room).
   void operator()(const Record& r) noexcept {
     if (offered_++ % decimation_ != 0) return;
     if (size_ < storage_.size()) {
@@ -31,10 +34,15 @@ class Recorder {
     return (ticks + n - 1) / n;
   }
 
+  /// The records kept.
   [[nodiscard]] std::span<const Record> records() const noexcept { return storage_.first(size_); }
+  /// The number of records kept.
   [[nodiscard]] std::size_t size() const noexcept { return size_; }
+  /// Records that were due but found the storage full.
   [[nodiscard]] std::size_t dropped() const noexcept { return dropped_; }
+  /// True when any record was dropped.
   [[nodiscard]] bool overflowed() const noexcept { return dropped_ != 0; }
+  /// Forgets every record (the storage is reused).
   void clear() noexcept { size_ = offered_ = dropped_ = 0; }
 
  private:

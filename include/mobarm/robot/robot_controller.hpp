@@ -37,18 +37,27 @@
 namespace mobarm::robot {
 
 template <typename ScalarT>
+/// The robot's controller apart from the plant: measurements in, plant inputs out (see the file's header).
 class RobotController {
  public:
+  /// Arithmetic type.
   using Scalar = ScalarT;
+  /// What it reads: the plant's outputs.
   using Measurements = PlantOutputs<Scalar>;
+  /// What it writes: the plant's inputs.
   using Inputs = PlantInputs<Scalar>;
+  /// The base pose.
   using Pose = kinematics::Pose<Scalar>;
+  /// The arm's angles.
   using Angles = kinematics::ArmAngles<Scalar>;
+  /// One value per servo (theta1, theta2, theta3, gripper).
   using Joints = std::array<Scalar, kServos>;
   /// Integrator states: wheel right, wheel left, then the four joints.
   static constexpr int kIntegrals = 2 + kServos;
+  /// The integrator states, kIntegrals of them.
   using Integrals = std::array<Scalar, kIntegrals>;
 
+  /// Validates the scenario, computes every target's IK and tunes the PI laws; the first error otherwise.
   [[nodiscard]] static Expected<RobotController> create(const Scenario& s) noexcept {
     if (auto e = s.validate()) return *e;
     auto arm = kinematics::ArmKinematics<Scalar>::create(s.robot.arm);
@@ -220,6 +229,7 @@ class RobotController {
   [[nodiscard]] Joints home_joints() const noexcept {
     return {home_.theta1, home_.theta2, home_.theta3, gripper_home_};
   }
+  /// The joint references of the last step() [rad].
   [[nodiscard]] const Joints& joint_reference() const noexcept { return joint_reference_; }
   /// theta3_0 of the setpoint in force (of the scenario's or the task level's; NaN at the
   /// plant-input and setpoint levels, where the elbow joint angle is not set).
@@ -232,20 +242,31 @@ class RobotController {
   [[nodiscard]] const kinematics::WheelSpeeds<Scalar>& last_wheel_reference() const noexcept {
     return wheel_reference_;
   }
+  /// The supervisor's mode.
   [[nodiscard]] control::Mode mode() const noexcept { return supervisor_.mode(); }
+  /// The supervisor.
   [[nodiscard]] const control::Supervisor<Scalar>& supervisor() const noexcept { return supervisor_; }
+  /// The base controller.
   [[nodiscard]] const control::BaseController<Scalar>& base() const noexcept { return base_; }
+  /// The arm kinematics.
   [[nodiscard]] const kinematics::ArmKinematics<Scalar>& arm() const noexcept { return arm_; }
+  /// The drive kinematics.
   [[nodiscard]] const kinematics::DiffDrive<Scalar>& drive() const noexcept { return drive_; }
+  /// The servo angles of arm target `i` (from IK at construction).
   [[nodiscard]] const Angles& target_setpoint(std::size_t i) const noexcept { return targets_[i]; }
+  /// The home pose's angles.
   [[nodiscard]] const Angles& home() const noexcept { return home_; }
+  /// The number of arm targets.
   [[nodiscard]] std::size_t target_count() const noexcept { return target_count_; }
+  /// The wheel-speed PI of `side` (0 right, 1 left).
   [[nodiscard]] const control::PiController<Scalar>& wheel_controller(int side) const noexcept {
     return wheel_pi_[side];
   }
+  /// The joint-position PI of `joint` (0 .. 3).
   [[nodiscard]] const control::PiController<Scalar>& joint_controller(int joint) const noexcept {
     return servo_pi_[joint];
   }
+  /// The wheel-speed limit the references are scaled to [rad/s].
   [[nodiscard]] double wheel_speed_limit() const noexcept { return static_cast<double>(wheel_speed_limit_); }
 
  private:

@@ -50,6 +50,7 @@ concept ServoPlantModel = requires(S servo, const S& cservo, typename S::Scalar 
 };
 
 template <typename Scalar>
+/// What the plant is driven with: the wheel voltages and the servo commands.
 struct PlantInputs {
   Scalar voltage_right = 0;                 ///< [V]
   Scalar voltage_left = 0;                  ///< [V]
@@ -57,23 +58,27 @@ struct PlantInputs {
 };
 
 template <typename Scalar>
+/// What the plant's sensors read.
 struct PlantOutputs {
   Scalar wheel_speed_right = 0;             ///< [rad/s]
   Scalar wheel_speed_left = 0;              ///< [rad/s]
   std::array<Scalar, 2> wheel_angle{};      ///< right, left, from the exact per-step increments [rad]
   std::array<Scalar, kServos> joint_angle{};  ///< servo angles [rad]
-  kinematics::Pose<Scalar> pose;
+  kinematics::Pose<Scalar> pose;  ///< the base pose
   kinematics::BodyTwist<Scalar> twist;      ///< mean over the last step
 };
 
+/// The plant's sample time, discretisation, drive geometry, wheel and servo models (scenario keys `dt`,
+/// `drive.*`, `wheel.*`, `servo.*`).
 struct RobotPlantParameters {
   double dt = 1e-4;  ///< [s]
   /// ZOH is exact for held inputs (default); Tustin is offered for comparison with other tools.
   lti::Discretization discretization = lti::Discretization::kZeroOrderHold;
-  kinematics::DiffDriveParameters drive;
-  WheelPlantParameters wheel;
-  ServoPlantParameters servo;
+  kinematics::DiffDriveParameters drive;  ///< the drive's geometry
+  WheelPlantParameters wheel;  ///< the identified wheel plant
+  ServoPlantParameters servo;  ///< the servo model
 
+  /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.positive("dt", dt).merge(drive.validate()).merge(wheel.validate()).merge(servo.validate());
@@ -81,16 +86,25 @@ struct RobotPlantParameters {
   }
 };
 
+/// The robot without its controllers (see the file's header): step() advances both wheels, the four servos
+/// and the pose by one tick.
 template <typename ScalarT, class ServoT = ServoPlant<ScalarT>>
   requires ServoPlantModel<ServoT>
 class RobotPlant {
  public:
+  /// Arithmetic type.
   using Scalar = ScalarT;
+  /// The servo model (ServoPlant: exact delay line; ServoPlantPade: Padé).
   using Servo = ServoT;
+  /// The inputs.
   using Inputs = PlantInputs<Scalar>;
+  /// The outputs.
   using Outputs = PlantOutputs<Scalar>;
+  /// The base pose.
   using Pose = kinematics::Pose<Scalar>;
 
+  /// Validates `p`, discretises the plants and builds the robot at rest at the origin; the first error
+  /// otherwise.
   [[nodiscard]] static Expected<RobotPlant> create(const RobotPlantParameters& p) noexcept {
     if (auto e = p.validate()) return *e;
     auto wheel = WheelPlant<Scalar>::create(p.wheel, p.dt, p.discretization);
@@ -180,12 +194,19 @@ class RobotPlant {
   [[nodiscard]] Scalar servo_command_for(int joint, Scalar angle) const noexcept {
     return servos_[joint].command_for(angle);
   }
+  /// Fault bits raised since the last clear (FAULT_*).
   [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
+  /// Clears the fault bits.
   void clear_faults() noexcept { faults_ = kFaultNone; }
+  /// The inputs the last step applied (after the non-finite hold).
   [[nodiscard]] const Inputs& applied_inputs() const noexcept { return last_inputs_; }
+  /// The drive kinematics.
   [[nodiscard]] const kinematics::DiffDrive<Scalar>& drive() const noexcept { return drive_; }
+  /// The wheel plant of `side` (0 right, 1 left).
   [[nodiscard]] const WheelPlant<Scalar>& wheel(int side) const noexcept { return wheels_[side]; }
+  /// The servo of `joint` (0 .. 3).
   [[nodiscard]] const Servo& servo(int joint) const noexcept { return servos_[joint]; }
+  /// The tick [s].
   [[nodiscard]] Scalar dt() const noexcept { return dt_; }
 
  private:

@@ -16,9 +16,12 @@
 
 namespace mobarm::robot {
 
+/// The most arm targets a scenario holds.
 inline constexpr std::size_t kMaxArmTargets = 16;
+/// The most pushes a scenario holds.
 inline constexpr std::size_t kMaxPushes = 16;
 
+/// A point for the tool, in the arm frame, with an optional gripper angle.
 struct ArmTarget {
   double x = 0.0;  ///< tool point in the arm frame [m]
   double y = 0.0;  ///< [m]
@@ -28,19 +31,22 @@ struct ArmTarget {
 
 /// A disturbance (docs/model.md Q7): at time_s the base is displaced by (dx, dy) in the world frame.
 struct Push {
-  double time_s = 0.0;
-  double dx_m = 0.0;
-  double dy_m = 0.0;
+  double time_s = 0.0;  ///< when [s]
+  double dx_m = 0.0;  ///< displacement along X_I [m]
+  double dy_m = 0.0;  ///< displacement along Y_I [m]
 };
 
+/// A whole scenario: the robot's parameters, the waypoints, the arm targets, the pushes and the duration; a
+/// plain value (no heap), as the TOML files and presets give it.
 struct Scenario {
-  const char* name = "custom";
-  RobotParameters robot;
-  control::WaypointList waypoints;
-  double initial_heading_rad = 0.0;
+  const char* name = "custom";  ///< the name its results are filed under
+  RobotParameters robot;  ///< every parameter of the robot
+  control::WaypointList waypoints;  ///< the base path, waypoint 0 the start
+  double initial_heading_rad = 0.0;  ///< the heading at the start [rad]
+  /// tool points to reach in order once the base stands still
   StaticVector<ArmTarget, kMaxArmTargets> arm_targets;
-  StaticVector<Push, kMaxPushes> pushes;
-  double duration_s = 0.0;
+  StaticVector<Push, kMaxPushes> pushes;  ///< disturbances
+  double duration_s = 0.0;  ///< simulated time of a run [s]
 
   /// Everything but the targets' reachability (MobileManipulator::create checks that with IK).
   [[nodiscard]] std::optional<Error> validate() const noexcept {
@@ -86,8 +92,10 @@ struct Scenario {
   return s;
 }
 
+/// The presets' names.
 inline constexpr std::array<std::string_view, 2> kScenarioNames{"paper", "battery"};
 
+/// The preset named `name` ("paper", "battery"), or nothing.
 [[nodiscard]] inline std::optional<Scenario> scenario_by_name(std::string_view name) noexcept {
   if (name == "paper") return paper_scenario();
   if (name == "battery") return battery_scenario();

@@ -25,6 +25,7 @@
 
 namespace mobarm::robot {
 
+/// How a scenario field's value is stored and checked.
 enum class FieldType : std::uint8_t {
   kReal,          ///< a number
   kOptionalReal,  ///< a number, or none: derived (stored as NaN)
@@ -43,18 +44,21 @@ struct FieldValue {
   bool none = false;                ///< kOptionalReal, kGain: derived
 };
 
+/// One scalar scenario field: key, unit, description, valid range and accessors, declared once for the TOML
+/// loader, the CLI, Python and the FMU.
 struct ScenarioField {
-  std::string_view key;
-  std::string_view unit;
-  std::string_view description;
+  std::string_view key;  ///< the dotted key (`base.v_max`)
+  std::string_view unit;  ///< its unit
+  std::string_view description;  ///< what it means
   std::string_view source;  ///< where the default comes from (docs/model.md sections)
-  FieldType type;
+  FieldType type;  ///< how its value is stored and checked
   double min = -std::numeric_limits<double>::infinity();  ///< valid range of each number
-  double max = std::numeric_limits<double>::infinity();
+  double max = std::numeric_limits<double>::infinity();  ///< upper end of the valid range
   bool min_exclusive = false;  ///< (min, max] instead of [min, max]
   bool infinity_allowed = false;  ///< +inf is a value ("none"), not an error
-  std::span<const std::string_view> choices{};
-  FieldValue (*get)(const Scenario&) noexcept = nullptr;
+  std::span<const std::string_view> choices{};  ///< the names of a kChoice field's values
+  FieldValue (*get)(const Scenario&) noexcept = nullptr;  ///< reads the field from a scenario
+  /// writes the field into a scenario (after check())
   void (*set)(Scenario&, const FieldValue&) noexcept = nullptr;
 
   /// The value's range check, or the error naming the key.
@@ -87,17 +91,20 @@ struct ScenarioField {
 
 /// A list field: rows of `width` numbers (the last optional when `last_optional`).
 struct ScenarioList {
-  std::string_view key;
-  std::string_view unit;
-  std::string_view description;
-  std::string_view source;
-  std::size_t width;
-  bool last_optional;
-  std::size_t capacity;
+  std::string_view key;  ///< the key (`waypoints`)
+  std::string_view unit;  ///< the unit of the numbers
+  std::string_view description;  ///< what a row means
+  std::string_view source;  ///< where the default comes from
+  std::size_t width;  ///< numbers per row
+  bool last_optional;  ///< whether the last number of a row may be left out
+  std::size_t capacity;  ///< the most rows
+  /// Rows in `s`.
   std::size_t (*size)(const Scenario&) noexcept;
   /// Row `i` into `out` (width numbers; an absent optional last one as NaN).
   void (*row)(const Scenario&, std::size_t i, double* out) noexcept;
+  /// Removes every row.
   void (*clear)(Scenario&) noexcept;
+  /// Appends a row of `width` numbers.
   void (*append)(Scenario&, const double* row) noexcept;
 };
 
@@ -240,6 +247,8 @@ inline constexpr std::string_view kSpeedEstimators[] = {"counts_per_sample", "ed
 
 }  // namespace schema_detail
 
+/// Every scalar scenario field, declared once: what the TOML loader, the CLI, Python and the FMU read and
+/// write.
 inline constexpr auto kScenarioFields = [] {
   using namespace schema_detail;
   // clang-format off
@@ -343,6 +352,7 @@ inline constexpr auto kScenarioFields = [] {
   // clang-format on
 }();
 
+/// The list fields: waypoints, arm targets, pushes.
 inline constexpr std::array<ScenarioList, 3> kScenarioLists{{
     {"waypoints", "m", "rows (x, y) in the world; the first is the start", "Table 3", 2, false,
      control::kMaxWaypoints, [](const Scenario& s) noexcept { return s.waypoints.size(); },
@@ -375,6 +385,7 @@ inline constexpr std::array<ScenarioList, 3> kScenarioLists{{
     if (f.key == key) return &f;
   return nullptr;
 }
+/// The list field `key` ("waypoints", "arm_targets", "pushes"), or nullptr.
 [[nodiscard]] constexpr const ScenarioList* find_list(std::string_view key) noexcept {
   for (const auto& l : kScenarioLists)
     if (l.key == key) return &l;

@@ -31,11 +31,13 @@ namespace mobarm::robot {
 /// Room for delays up to 25.6 ms at 0.1 ms; 1 KiB per servo in float.
 inline constexpr std::size_t kServoDelayCapacity = 256;
 
+/// The servo model K/(1 + tau s) e^{-lambda s} (scenario keys `servo.*`).
 struct ServoPlantParameters {
   double gain = 0.001;            ///< K [rad per command unit]
   double time_constant_s = 0.0271;  ///< tau [s]
   double delay_s = 0.0128;        ///< lambda [s]
 
+  /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.finite("servo.gain", gain).positive("servo.time_constant_s", time_constant_s)
@@ -75,19 +77,27 @@ template <int N>
 template <typename ScalarT, std::size_t Capacity = kServoDelayCapacity>
 class ServoPlant {
  public:
+  /// Arithmetic type.
   using Scalar = ScalarT;
+  /// The lag K/(1 + tau s), discretised.
   using Lag = lti::DiscretePlant<Scalar, 1, 1, 1>;
+  /// The exact delay line.
   using Delay = lti::DelayLine<Scalar, Capacity>;
 
+  /// A servo from its discretised lag and its delay line.
   ServoPlant(Lag lag, Delay delay) noexcept : chain_(std::move(lag), std::move(delay)) {}
 
+  /// Discretises the lag and builds the delay line for `p` at `dt` [s] (the delay a whole number of ticks);
+  /// the first error otherwise.
   [[nodiscard]] static Expected<ServoPlant> create(
       const ServoPlantParameters& p, double dt,
       lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept;
 
   /// One step with the command `u`; returns the delayed lag output.
   Scalar step(Scalar u) noexcept { return chain_.step(u); }
+  /// Zeroes the lag and the delay line.
   void reset() noexcept { chain_.reset(); }
+  /// The measured angle y[k] [rad] (it does not depend on the next command).
   [[nodiscard]] Scalar angle() const noexcept {
     return delay().samples() == 0 ? (lag().c() * lag().state())(0) : delay().front();
   }
@@ -102,7 +112,9 @@ class ServoPlant {
     const Scalar one_minus_a = -lag().a_minus_identity()(0, 0), b = lag().b()(0, 0), c = lag().c()(0, 0);
     return angle_value * one_minus_a / (b * c);
   }
+  /// The lag block.
   [[nodiscard]] const Lag& lag() const noexcept { return chain_.first(); }
+  /// The delay line.
   [[nodiscard]] const Delay& delay() const noexcept { return chain_.second(); }
 
  private:
@@ -113,10 +125,15 @@ class ServoPlant {
 template <typename ScalarT, int PadeOrder>
 class ServoPlantPade {
  public:
+  /// Arithmetic type.
   using Scalar = ScalarT;
+  /// The lag and the Padé delay as one discrete plant.
   using Plant = lti::DiscretePlant<Scalar, 1 + PadeOrder, 1, 1>;
+  /// A servo from its discretised plant.
   explicit ServoPlantPade(const Plant& plant) noexcept : plant_(plant) {}
 
+  /// Discretises lag and Padé delay of order PadeOrder together for `p` at `dt` [s]; the first error
+  /// otherwise.
   [[nodiscard]] static Expected<ServoPlantPade> create(
       const ServoPlantParameters& p, double dt,
       lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
@@ -127,12 +144,17 @@ class ServoPlantPade {
     return ServoPlantPade(plant.value());
   }
 
+  /// One step with the command `u`; returns the angle.
   Scalar step(Scalar u) noexcept { return plant_.step(u); }
+  /// Zeroes the state.
   void reset() noexcept { plant_.reset(); }
   /// Strictly proper (the lag has no feedthrough), so y[k] = C x[k].
   [[nodiscard]] Scalar angle() const noexcept { return (plant_.c() * plant_.state())(0); }
+  /// Puts the servo at rest at `angle_value` [rad].
   void hold(Scalar angle_value) noexcept { plant_.set_state(unit_steady_state() * (angle_value / dc_gain())); }
+  /// The command that holds `angle_value` in steady state.
   [[nodiscard]] Scalar command_for(Scalar angle_value) const noexcept { return angle_value / dc_gain(); }
+  /// The discrete plant.
   [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
 
  private:

@@ -20,6 +20,8 @@
 namespace mobarm::robot {
 
 template <typename Scalar>
+/// One tick's record: every signal the closed loop reports (the schema in signal_fields names, units and
+/// labels them).
 struct Signals {
   double time = 0.0;                              ///< [s]
   std::array<Scalar, 4> pose{};                   ///< x [m], y [m], theta wrapped to (-pi, pi], heading continuous [rad]
@@ -36,7 +38,7 @@ struct Signals {
   std::array<Scalar, 2> elbow{};                  ///< theta3_0 of the setpoint, theta3_0 measured (12F) [rad]
   std::array<Scalar, 3> tool_arm{};               ///< tool point, arm frame [m]
   std::array<Scalar, 3> tool_world{};             ///< tool point, world frame [m]
-  control::Mode mode = control::Mode::kDriving;
+  control::Mode mode = control::Mode::kDriving;  ///< the supervisor's mode
   std::uint8_t waypoint = 0;                      ///< waypoint being steered to
   std::uint8_t target = 0;                        ///< arm target in progress (== count when done)
   std::uint32_t faults = kFaultNone;              ///< Fault bits raised so far
@@ -47,9 +49,9 @@ template <class Member>
 struct SignalField {
   std::string_view name;         ///< the member's name, the Python column's name
   std::string_view unit;         ///< per component where they differ
-  std::string_view description;
+  std::string_view description;  ///< what it means
   std::array<std::string_view, 4> labels;  ///< CSV column of each component (unit suffixed)
-  Member member;
+  Member member;  ///< the member of Signals it reads
 };
 
 namespace detail {
@@ -77,6 +79,7 @@ using signal_member_t = typename detail::MemberType<decltype(Field::member)>::ty
 /// The element type stored per component, and the number of components.
 template <class Field>
 using signal_element_t = typename detail::SignalShape<signal_member_t<Field>>::Element;
+/// The number of components of `Field`'s signal.
 template <class Field>
 inline constexpr std::size_t signal_width_v = detail::SignalShape<signal_member_t<Field>>::kWidth;
 
@@ -97,6 +100,7 @@ template <class Field, class Record>
   }
 }
 
+/// Every signal, declared once: name, unit, description, CSV labels and the Signals member it reads.
 template <typename Scalar>
 [[nodiscard]] constexpr auto signal_fields() noexcept {
   using R = Signals<Scalar>;

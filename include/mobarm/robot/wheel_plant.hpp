@@ -26,12 +26,15 @@ namespace mobarm::robot {
 /// Room for wheel dead times up to 51.2 ms at 0.1 ms; 2 KiB per wheel in float.
 inline constexpr std::size_t kWheelDelayCapacity = 512;
 
+/// The identified wheel plant b0/(s^2 + a1 s + a0) from voltage [V] to wheel speed [rad/s], with an optional
+/// dead time (scenario keys `wheel.*`).
 struct WheelPlantParameters {
   double b0 = 41.83;   ///< numerator [rad/s / (V s^2)]
   double a1 = 8.699;   ///< denominator s^1 coefficient [1/s]
   double a0 = 12.91;   ///< denominator s^0 coefficient [1/s^2]
   double delay_s = 0.0;  ///< input dead time [s], a whole number of ticks
 
+  /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.positive("wheel.b0", b0).positive("wheel.a1", a1).positive("wheel.a0", a0)
@@ -40,16 +43,19 @@ struct WheelPlantParameters {
   }
   [[nodiscard]] double static_gain() const noexcept { return b0 / a0; }          ///< [(rad/s)/V]
   [[nodiscard]] double natural_frequency() const noexcept { return std::sqrt(a0); }  ///< [rad/s]
+  /// zeta = a1 / (2 sqrt(a0)).
   [[nodiscard]] double damping_ratio() const noexcept { return a1 / (2.0 * std::sqrt(a0)); }
   /// Time constants of the two real poles [s], slow first.  Precondition: damping_ratio() >= 1.
   [[nodiscard]] double slow_time_constant() const noexcept {
     return 2.0 / (a1 - std::sqrt(a1 * a1 - 4.0 * a0));
   }
+  /// The fast pole's time constant [s].
   [[nodiscard]] double fast_time_constant() const noexcept {
     return 2.0 / (a1 + std::sqrt(a1 * a1 - 4.0 * a0));
   }
 };
 
+/// The continuous wheel plant b0/(s^2 + a1 s + a0) as a state space; the first invalid field otherwise.
 [[nodiscard]] inline Expected<lti::StateSpace<2, 1, 1>> wheel_plant_model(
     const WheelPlantParameters& p) noexcept {
   if (auto e = p.validate()) return *e;
@@ -69,11 +75,16 @@ struct WheelPlantParameters {
 template <typename ScalarT>
 class WheelPlant {
  public:
+  /// Arithmetic type.
   using Scalar = ScalarT;
+  /// The discrete plant (ZOH or Tustin).
   using Plant = lti::DiscretePlant<Scalar, 2, 1, 1>;
+  /// Its state.
   using State = typename Plant::State;
+  /// The input dead time's delay line.
   using Delay = lti::DelayLine<Scalar, kWheelDelayCapacity>;
 
+  /// What one step() returns.
   struct Step {
     Scalar speed;            ///< speed[k] [rad/s] (the measurement at the start of the step)
     Scalar angle_increment;  ///< dphi[k] [rad] over the step
@@ -118,14 +129,18 @@ class WheelPlant {
   /// speed[k] [rad/s] without advancing.
   [[nodiscard]] Scalar speed() const noexcept { return (plant_.c() * plant_.state())(0); }
 
+  /// The discrete plant.
   [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
+  /// Its state.
   [[nodiscard]] const State& state() const noexcept { return plant_.state(); }
+  /// Sets its state.
   void set_state(const State& x) noexcept { plant_.set_state(x); }
   /// At rest: the state and the voltages in the dead time zero.
   void reset() noexcept {
     plant_.reset();
     delay_.reset();
   }
+  /// The input dead time's delay line.
   [[nodiscard]] const Delay& delay() const noexcept { return delay_; }
 
  private:

@@ -35,21 +35,28 @@
 
 namespace mobarm::verify {
 
+/// The robot's plants as one continuous ODE integrated by SUNDIALS between samples with the inputs held (see
+/// the file's header): a drop-in RobotPlant for MobileManipulator.
 class SampledDataPlant {
  public:
+  /// Arithmetic type (double only).
   using Scalar = double;
+  /// The inputs, as RobotPlant's.
   using Inputs = robot::PlantInputs<double>;
+  /// The outputs, as RobotPlant's.
   using Outputs = robot::PlantOutputs<double>;
+  /// The base pose.
   using Pose = kinematics::Pose<double>;
-  static constexpr std::size_t kStates = 13;
+  static constexpr std::size_t kStates = 13;  ///< the ODE's states (see the file's header)
   enum : std::size_t { kWheelR = 0, kWheelL = 2, kPhiR = 4, kPhiL = 5, kX = 6, kY = 7, kHeading = 8, kLag = 9 };
 
+  /// How the pose is integrated: from the held step-mean twist (as the core) or from the continuous wheels.
   enum class PoseModel { kHeldMeanTwist, kInstantaneousTwist };
   /// The integrator's method and tolerances, and the pose model.
   struct Options {
-    Method method = Method::kArkodeDormandPrince;
-    Tolerances tolerances{1e-13, 1e-15};
-    PoseModel pose = PoseModel::kHeldMeanTwist;
+    Method method = Method::kArkodeDormandPrince;  ///< the integrator
+    Tolerances tolerances{1e-13, 1e-15};  ///< its tolerances
+    PoseModel pose = PoseModel::kHeldMeanTwist;  ///< the pose model
   };
 
   /// Host only: allocates the integrator (throws std::runtime_error if SUNDIALS cannot be set up).
@@ -77,9 +84,12 @@ class SampledDataPlant {
     return SampledDataPlant(p.dt, o, wheel.value(), lag.value(), drive.value(), delay.value(), wheel_delay.value());
   }
 
+  /// Moves the plant.
   SampledDataPlant(SampledDataPlant&&) noexcept = default;
+  /// Moves the plant.
   SampledDataPlant& operator=(SampledDataPlant&&) noexcept = default;
 
+  /// The outputs at the current sample.
   [[nodiscard]] const Outputs& outputs() const noexcept { return outputs_; }
 
   /// One sample.  A SUNDIALS failure freezes the outputs and returns kFaultIntegratorFailed
@@ -108,6 +118,7 @@ class SampledDataPlant {
     return robot::kFaultNone;
   }
 
+  /// Puts the plant at rest at `pose` with the servos at `joint_angles` [rad].
   void reset(const Pose& pose, const std::array<double, robot::kServos>& joint_angles) noexcept {
     failed_ = false;
     y_.fill(0.0);
@@ -124,19 +135,26 @@ class SampledDataPlant {
     publish();
   }
 
+  /// Displaces the base by (dx, dy) [m] in the world frame (a push) and restarts the integrator.
   void push(double dx, double dy) noexcept {
     y_[kX] += dx;
     y_[kY] += dy;
     publish();
   }
 
+  /// The steady command for `angle` [rad] (any joint: the servos share one model).
   [[nodiscard]] double servo_command_for(int /*joint*/, double angle) const noexcept {
     return angle / model_->lag.dc_gain()(0, 0);
   }
+  /// The drive kinematics.
   [[nodiscard]] const kinematics::DiffDrive<double>& drive() const noexcept { return model_->drive; }
+  /// kFaultIntegratorFailed once SUNDIALS has failed, else 0.
   [[nodiscard]] std::uint32_t faults() const noexcept { return failed_ ? robot::kFaultIntegratorFailed : 0u; }
+  /// The integrator's last failure message ("" if none).
   [[nodiscard]] const char* failure() const noexcept { return integrator_->failure(); }
+  /// The integrator's statistics.
   [[nodiscard]] IntegratorStats stats() const { return integrator_->stats(); }
+  /// The sample period [s].
   [[nodiscard]] double dt() const noexcept { return dt_; }
 
  private:

@@ -33,27 +33,32 @@ struct Cancelled : std::runtime_error {
   Cancelled() : std::runtime_error("verification cancelled") {}
 };
 
+/// One signal's error, core against the reference.
 struct SignalError {
-  std::string name;
+  std::string name;  ///< the signal compared
   double max_abs = 0.0;   ///< max_k |core - reference|
   double rms = 0.0;       ///< sqrt(mean_k (core - reference)^2)
   double at_s = 0.0;      ///< time of the maximum
   double scale = 0.0;     ///< max_k |reference|
+  /// max_abs / scale (max_abs when the reference is 0 throughout).
   [[nodiscard]] double relative() const noexcept { return scale > 0 ? max_abs / scale : max_abs; }
 };
 
+/// One integrator's part in a verification: method, tolerances and what it did.
 struct IntegratorReport {
-  Method method{};
-  Tolerances tolerances{};
-  IntegratorStats stats{};
+  Method method{};  ///< the method
+  Tolerances tolerances{};  ///< its tolerances
+  IntegratorStats stats{};  ///< its statistics
 };
 
+/// A verification's result: the setup, the integrators used and each signal's error.
 struct Report {
-  std::string title;
+  std::string title;  ///< which verification
   std::string setup;  ///< horizon, dt, model choices
-  std::vector<IntegratorReport> integrators;
-  std::vector<SignalError> signals;
-  double core_wall_s = 0.0;
+  std::vector<IntegratorReport> integrators;  ///< the integrators used
+  std::vector<SignalError> signals;  ///< each compared signal's error
+  double core_wall_s = 0.0;  ///< wall time of the fixed-step core's run [s]
+  /// The largest relative error over the signals.
   [[nodiscard]] double worst_relative() const noexcept;
 };
 
@@ -64,11 +69,12 @@ struct Report {
                                   double horizon_s = 0.0, bool instantaneous_twist = false,
                                   std::stop_token stop = {});
 
+/// Options of verifications 2 and 3 (the continuous closed loop).
 struct ContinuousOptions {
-  int pade_order = 3;
+  int pade_order = 3;  ///< order of the Padé servo delay in the continuous model
   double horizon_s = 0.0;   ///< <= 0: the scenario's duration
-  double compare_every_s = 1e-3;
-  Tolerances tolerances{1e-10, 1e-12};
+  double compare_every_s = 1e-3;  ///< time between compared samples [s]
+  Tolerances tolerances{1e-10, 1e-12};  ///< the integrator's tolerances
   std::stop_token stop;  ///< stop_requested(): the study throws Cancelled
 };
 
@@ -76,8 +82,9 @@ struct ContinuousOptions {
 [[nodiscard]] Report continuous(const robot::Scenario& scenario, Method method, const ContinuousOptions& options,
                                 double dt);
 
+/// One row of the convergence study.
 struct ConvergenceRow {
-  double dt = 0.0;
+  double dt = 0.0;  ///< the core's step [s]
   double max_error = 0.0;   ///< worst relative error over the compared signals
   double observed_order = 0.0;  ///< log(e_prev / e) / log(dt_prev / dt); 0 on the first row
 };
@@ -86,18 +93,22 @@ struct ConvergenceRow {
 [[nodiscard]] std::vector<ConvergenceRow> convergence(const robot::Scenario& scenario, const ContinuousOptions& options,
                                                       const std::vector<double>& dts);
 
+/// Verification 3's result: the base -> arm switch in the fixed-step core and as the continuous model's root.
 struct SwitchEvent {
   double fixed_step_s = 0.0;   ///< first tick in arm mode
   double continuous_s = 0.0;   ///< CVODE root of the switch condition
-  double difference_samples = 0.0;
-  IntegratorReport integrator;
+  double difference_samples = 0.0;  ///< their difference in ticks
+  IntegratorReport integrator;  ///< the integrator that found the root
 };
 
 /// Verification 3.
 [[nodiscard]] SwitchEvent switch_event(const robot::Scenario& scenario, const ContinuousOptions& options);
 
+/// A verification report as text.
 [[nodiscard]] std::string format(const Report& r);
+/// The convergence study as a table.
 [[nodiscard]] std::string format(const std::vector<ConvergenceRow>& rows);
+/// Verification 3's result as text.
 [[nodiscard]] std::string format(const SwitchEvent& e);
 
 /// Every stage integrates each 0.1 ms sample with SUNDIALS (about a second of CPU per simulated
