@@ -4,12 +4,13 @@
 #                the animation, the 3D replay)
 #   make test    every test (C++ through ctest, Python through pytest, sanitizers, fuzzers, firmware)
 #   make bench   the benchmarks (ctest label bench)
+#   make docs    the documentation site (build/docs/html), warnings as errors
 # Each target installs only what it needs: the demo needs no test framework, clang or cross compiler.
 SHELL := /bin/bash
 # Relative paths in the compiler cache: a second clone (CI) reuses what the first compiled.
 export CCACHE_BASEDIR := $(CURDIR)
 DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
-TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools chromium
+TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools chromium doxygen
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv
@@ -19,9 +20,10 @@ SWEEP_PY := dask distributed xarray zarr tqdm
 FMU_PY := fmpy
 # yourdfpy is the independent URDF reader; Playwright drives Debian's chromium (it downloads no browser).
 VIEW_PY := yourdfpy playwright
-TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build $(SWEEP_PY) $(FMU_PY) $(VIEW_PY)
+DOCS_PY := sphinx breathe myst-parser
+TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(VIEW_PY) $(DOCS_PY)
 
-.PHONY: demo test bench demo-deps test-deps build-demo build python-demo python firmware clean
+.PHONY: demo test bench docs demo-deps test-deps build-demo build python-demo python firmware clean
 
 # apt-get only for the packages that are missing.
 define apt_install
@@ -76,8 +78,17 @@ python: $(VENV)/.test-ready
 demo: python-demo
 	$(PY) -m mobarm run paper --out results --animate robot.gif --view replay.html --verify
 
-# The Cortex-M4F build comes first: the Python suite runs it under QEMU against the host build.
-test: build firmware python
+# The documentation site: Doxygen's XML of the headers, then Sphinx (MyST pages, breathe, autodoc of
+# the installed package), warnings as errors in both (an undocumented public symbol is one).
+docs: python
+	@echo "== documentation: Doxygen, then Sphinx -> build/docs/html/index.html"
+	mkdir -p build/docs/doxygen
+	doxygen docs/Doxyfile
+	$(PY) -m sphinx -E -W --keep-going -q -b html docs build/docs/html
+
+# The Cortex-M4F build comes first: the Python suite runs it under QEMU against the host build; the
+# docs come before it too (tests/python/test_docs.py reads the built site).
+test: build firmware python docs
 	ctest --preset $(PRESET)
 	MOBARM_DEMO=$(CURDIR)/build/$(PRESET)/src/mobarm_demo $(PY) -m pytest -q tests/python
 	@echo "== the C++ suite again under AddressSanitizer + UndefinedBehaviorSanitizer"
@@ -94,7 +105,7 @@ test: build firmware python
 bench: build python
 	rm -f build/$(PRESET)/bench_results.jsonl
 	ctest --preset bench
-	$(PY) bench/update_readme.py build/$(PRESET)/bench_results.jsonl
+	$(PY) bench/update_performance.py build/$(PRESET)/bench_results.jsonl
 
 firmware: test-deps
 	@echo "== Cortex-M4F cross-compile: the firmware loop and the emulated paper scenario"

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 # Benchmarks: separate executables, ctest label `bench` (excluded from the default test run).
-# Each prints a table and appends JSON lines to $MOBARM_BENCH_JSON for bench/update_readme.py.
+# Each prints a table and appends JSON lines to $MOBARM_BENCH_JSON for bench/update_performance.py.
 function(mobarm_add_bench name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE mobarm::mobarm mobarm_warnings ${ARGN})

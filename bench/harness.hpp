@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // A small benchmark harness: repeated timed runs, median / p99 / max, and JSON lines that the
-// README's performance table is generated from (bench/update_readme.py).
+// performance table (docs/performance.md) is generated from (bench/update_performance.py).
 #include <algorithm>
 #include <chrono>
 #include <cstdio>

@@ -21,9 +21,9 @@ void bind_control(py::module_& m) {
            py::arg("kc"), py::arg("ti_s"), py::arg("dt"), py::arg("output_min") = -kInf, py::arg("output_max") = kInf)
       .def("step", &Pi::step, py::arg("error"), "One sample: the command for the error.")
       .def("hold", &Pi::hold, py::arg("u"), "Sets the integrator so that zero error gives u.")
-      .def("reset", &Pi::reset)
-      .def_property_readonly("integral", &Pi::integral)
-      .def_property_readonly("saturated", &Pi::saturated);
+      .def("reset", &Pi::reset, "Zeroes the integrator.")
+      .def_property_readonly("integral", &Pi::integral, "The integrator state I [u].")
+      .def_property_readonly("saturated", &Pi::saturated, "True when the last step's output was clamped to a limit.");
   m.def(
       "modulus_optimum",
       [](const py::object& gain, const py::object& dominant_time_constant_s, const py::object& small_time_constant_s) {

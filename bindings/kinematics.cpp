@@ -72,7 +72,7 @@ void bind_kinematics(py::module_& m) {
             });
           },
           py::arg("twist"), "Eq. 5: rows (v [m/s], omega [rad/s]) -> rows (phi_R, phi_L) [rad/s].")
-      .def_property_readonly("half_track_m", &Drive::half_track);
+      .def_property_readonly("half_track_m", &Drive::half_track, "L, half the distance between the wheels [m].");
 
   m.def(
       "propagate",
@@ -175,7 +175,7 @@ void bind_kinematics(py::module_& m) {
                              [](const ArmKinematics<double>& arm) {
                                return py::make_tuple(arm.four_bar_s_min(), arm.four_bar_s_max());
                              },
-                             "Range of |shoulder -> wrist| over which the four-bar closes [m].");
+                             "Range of the shoulder-to-wrist distance s over which the four-bar closes [m].");
 
   m.attr("ARM_PARAMETER_SETS") =
       py::make_tuple("default", "h60", "fig30", "arme", "mearm_lib");

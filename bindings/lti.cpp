@@ -101,7 +101,8 @@ void bind_lti(py::module_& m) {
            py::arg("delay_s"), py::arg("dt"))
       .def("step", &PyDelayLine::step, py::arg("u"), "Pushes u[k], returns u[k-N].")
       .def_property_readonly("samples", &PyDelayLine::samples, "N [samples]")
-      .def("reset", &PyDelayLine::reset, py::arg("value") = 0.0);
+      .def("reset", &PyDelayLine::reset, py::arg("value") = 0.0,
+           "Fills the buffer with `value` (the output of the next N steps).");
 }
 
 }  // namespace mobarm::bindings

@@ -9,6 +9,11 @@ PYBIND11_MODULE(_core, m) {
   static py::exception<mobarm::ParameterError> parameter_error(m, "ParameterError", PyExc_ValueError);
   static py::exception<mobarm::UnreachableError> unreachable_error(m, "UnreachableError", parameter_error.ptr());
   static py::exception<mobarm::bindings::Cancelled> cancelled(m, "Cancelled", PyExc_RuntimeError);
+  parameter_error.attr("__doc__") =
+      "A parameter or input failed validation; the message names it and its value (a ValueError).";
+  unreachable_error.attr("__doc__") =
+      "An arm target lies outside the workspace; the message names the limit, the quantity and its bound.";
+  cancelled.attr("__doc__") = "A long run or verification was stopped through its `cancel` event.";
   // Translators run newest first, so the derived type is tried before its base.
   py::register_exception_translator([](std::exception_ptr p) {
     try {

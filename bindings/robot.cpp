@@ -310,6 +310,7 @@ robot::Scenario scenario_arg(const py::object& scenario) {
 
 void bind_robot(py::module_& m) {
   static py::exception<host::ScenarioError> scenario_error(m, "ScenarioError", PyExc_ValueError);
+  scenario_error.attr("__doc__") = "A scenario (a preset name, a dict or a file) could not be read or is malformed.";
   py::register_exception_translator([](std::exception_ptr p) {
     try {
       if (p) std::rethrow_exception(p);
@@ -332,7 +333,8 @@ void bind_robot(py::module_& m) {
 
   m.def("scenario_dict", [](const std::string& name) { return to_dict(scenario_arg(py::str(name))); },
         py::arg("name"), "The preset `name` ('paper', 'battery') as a flat dict of dotted keys (SI units).");
-  m.def("scenario_names", [] { return std::vector<std::string>(robot::kScenarioNames.begin(), robot::kScenarioNames.end()); });
+  m.def("scenario_names", [] { return std::vector<std::string>(robot::kScenarioNames.begin(), robot::kScenarioNames.end()); },
+        "The presets' names (\"paper\", \"battery\").");
   m.def(
       "scenario_fields",
       [] {
@@ -394,9 +396,11 @@ void bind_robot(py::module_& m) {
   auto result = py::class_<RunResult>(m, "RunResult",
                                       "Signals of a run as read-only numpy views on C++-owned columns (no copy), one\n"
                                       "row per recorded tick; plus the run summary.");
-  result.def_property_readonly("rows", [](const RunResult& r) { return r.table.rows(); })
-      .def_property_readonly("summary", [](const RunResult& r) { return summary_dict(*r.summary); })
-      .def_property_readonly("scenario", [](const RunResult& r) { return to_dict(r.scenario); })
+  result.def_property_readonly("rows", [](const RunResult& r) { return r.table.rows(); }, "Recorded ticks.")
+      .def_property_readonly("summary", [](const RunResult& r) { return summary_dict(*r.summary); },
+                             "The run summary (dict: switch, braking and done times, target errors, ...).")
+      .def_property_readonly("scenario", [](const RunResult& r) { return to_dict(r.scenario); },
+                             "The scenario that ran, as a dict (mobarm.load_scenario's form).")
       .def(
           "to_csv",
           [](const RunResult& r, const std::string& path) {
@@ -545,18 +549,19 @@ void bind_robot(py::module_& m) {
       .def_property_readonly("time_s", [](PyRobot& r) {
         const auto hold = r.hold();
         return r.robot.time_s();
-      })
+      }, "Simulated time [s] (tick x dt).")
       .def_property_readonly("tick", [](PyRobot& r) {
         const auto hold = r.hold();
         return r.robot.tick();
-      })
-      .def_property_readonly("dt", [](const PyRobot& r) { return r.robot.dt(); })
-      .def_property_readonly("scenario", [](const PyRobot& r) { return to_dict(r.scenario); })
+      }, "Ticks taken since reset.")
+      .def_property_readonly("dt", [](const PyRobot& r) { return r.robot.dt(); }, "The tick [s].")
+      .def_property_readonly("scenario", [](const PyRobot& r) { return to_dict(r.scenario); },
+                             "The scenario it was built from, as a dict.")
       .def_property_readonly("last", [](PyRobot& r) -> const Record& {
         const auto hold = r.hold();
         return r.robot.last();
       },
-                             py::return_value_policy::reference_internal);
+                             py::return_value_policy::reference_internal, "The record of the last tick.");
 
   using PyEncoder = robot::Encoder<double>;
   py::class_<PyEncoder>(m, "Encoder",
@@ -611,12 +616,13 @@ void bind_robot(py::module_& m) {
              self.reset(angle);
            },
            py::arg("angle") = 0.0, "At rest at `angle` [rad]: count and estimate zero.")
-      .def_property_readonly("count", &PyEncoder::count)
+      .def_property_readonly("count", &PyEncoder::count, "Edges counted since reset.")
       .def_property_readonly("speed", &PyEncoder::speed, "The speed estimate in force [rad/s].")
       .def_property_readonly("resolution", &PyEncoder::resolution,
                              "The counts-per-sample step 2 pi / (E Ts) [rad/s].")
-      .def_property_readonly("edges_per_revolution", &PyEncoder::edges_per_revolution)
-      .def_property_readonly("sample_ticks", &PyEncoder::sample_ticks);
+      .def_property_readonly("edges_per_revolution", &PyEncoder::edges_per_revolution,
+                             "Edges per revolution E = slots x edges_per_slot.")
+      .def_property_readonly("sample_ticks", &PyEncoder::sample_ticks, "The speed estimate's sample period in ticks.");
 
   py::class_<PyPlant>(m, "RobotPlant",
                     "The robot without controllers: wheel voltages [V] and servo commands in; wheel speeds\n"
@@ -745,21 +751,21 @@ void bind_robot(py::module_& m) {
                                const auto hold = self.hold();
                                const auto& p = self.plant;
                                return Eigen::Vector2d(p.outputs().wheel_speed_right, p.outputs().wheel_speed_left);
-                             })
+                             }, "Wheel speeds (right, left) [rad/s].")
       .def_property_readonly("joint_angles",
                              [](PyPlant& self) {
                                const auto hold = self.hold();
                                const auto& p = self.plant;
                                const auto& a = p.outputs().joint_angle;
                                return Eigen::Vector4d(a[0], a[1], a[2], a[3]);
-                             })
+                             }, "Servo angles (theta1, theta2, theta3, gripper) [rad].")
       .def_property_readonly("pose",
                              [](PyPlant& self) {
                                const auto hold = self.hold();
                                const auto& p = self.plant;
                                const auto& q = p.outputs().pose;
                                return Eigen::Vector4d(q.x, q.y, q.theta, q.heading);
-                             })
+                             }, "Pose (x [m], y [m], theta wrapped [rad], heading continuous [rad]).")
       .def(
           "servo_command_for",
           [](PyPlant& self, const py::object& joint, const py::object& angle) {
@@ -772,7 +778,7 @@ void bind_robot(py::module_& m) {
       .def_property_readonly("faults", [](PyPlant& self) {
         const auto hold = self.hold();
         return self.plant.faults();
-      });
+      }, "Fault bits raised so far (FAULT_*).");
 
   m.attr("DEFAULT_MAX_RECORD_BYTES") = host::kDefaultMaxRecordBytes;
   m.attr("FAULT_NON_FINITE_INPUT") = static_cast<unsigned>(robot::kFaultNonFiniteInput);

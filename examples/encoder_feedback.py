@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """What the paper's 20-slot encoders do to its scenario: the closed loop on exact wheel speeds
-against the same loop on encoder feedback, as a Markdown table (the README's) and a figure.
+against the same loop on encoder feedback, as a Markdown table (docs/guide/identification.md's) and a figure.
 
     .venv/bin/python examples/encoder_feedback.py [--out results/encoder]
 """

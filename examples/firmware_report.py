@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """The float core on an emulated Cortex-M4F: runs examples/firmware_emulated.cpp under QEMU
 (mps2-an386, semihosting, -icount shift=0 so that virtual nanoseconds count instructions) and on
-the host (float and double), and prints the README's tables.
+the host (float and double), and prints the tables of docs/guide/firmware.md.
 
-    make test        (builds build/cortex-m4f and build/release, and checks the README with this)
+    make test        (builds build/cortex-m4f and build/release, and checks docs/guide/firmware.md with this)
     .venv/bin/python examples/firmware_report.py
 """
 from __future__ import annotations

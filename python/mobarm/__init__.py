@@ -3,14 +3,8 @@
 
 The C++ core (header-only, fixed 0.1 ms step) with numpy in and out. SI units throughout.
 """
+from . import _core
 from ._core import (
-    ARM_PARAMETER_SETS,
-    DEFAULT_MAX_RECORD_BYTES,
-    FAULT_COMMAND_UNREACHABLE,
-    FAULT_INTEGRATOR_FAILED,
-    FAULT_NON_FINITE_INPUT,
-    FAULT_NON_FINITE_STATE,
-    FAULT_TOOL_POINT_UNAVAILABLE,
     ArmKinematics,
     Cancelled,
     DelayLine,
@@ -43,6 +37,22 @@ from .sysid import Identification, LogError, identify, read_log, simulate_log
 from .result import Result, run
 from .scenario import load_scenario
 from .sweeps import SweepError, load_sweep, open_sweep, sweep
+
+# The core's constants, with the documentation the reference shows (values from C++).
+#: The named arm parameter sets (docs/model.md section 8); ``ArmKinematics(name)`` takes one.
+ARM_PARAMETER_SETS = _core.ARM_PARAMETER_SETS
+#: Default ceiling of a recording's memory [bytes] (``run(..., max_record_bytes=)`` raises it).
+DEFAULT_MAX_RECORD_BYTES = _core.DEFAULT_MAX_RECORD_BYTES
+#: Fault bit: a step input was NaN or inf; the last valid one was held.
+FAULT_NON_FINITE_INPUT = _core.FAULT_NON_FINITE_INPUT
+#: Fault bit: the four-bar could not be assembled at the measured angles (no tool point).
+FAULT_TOOL_POINT_UNAVAILABLE = _core.FAULT_TOOL_POINT_UNAVAILABLE
+#: Fault bit: a state left the finite range; the outputs are frozen.
+FAULT_NON_FINITE_STATE = _core.FAULT_NON_FINITE_STATE
+#: Fault bit: the reference integrator failed (verification plants); the outputs are frozen.
+FAULT_INTEGRATOR_FAILED = _core.FAULT_INTEGRATOR_FAILED
+#: Fault bit: a task-level tool point was outside the workspace; the last reachable one is held.
+FAULT_COMMAND_UNREACHABLE = _core.FAULT_COMMAND_UNREACHABLE
 
 __all__ = [
     "ARM_PARAMETER_SETS",

@@ -10,6 +10,10 @@ from pathlib import Path
 
 from ._files import atomic_path
 
+__all__ = [
+    "library", "model_description", "write_fmus"
+]
+
 MODELS = ("plant", "closed_loop")
 VERSIONS = (2, 3)
 # The binaries folder FMI names for this platform (the library is built for the machine it runs on).

@@ -28,6 +28,7 @@ from gymnasium.vector.utils import batch_space
 from . import _core
 from .scenario import load_scenario
 
+#: The registered Gymnasium ids, by task (``gymnasium.make(ENV_IDS["reach"])``).
 ENV_IDS = {"reach": "mobarm/Reach-v0", "goto": "mobarm/GoTo-v0", "paper": "mobarm/Paper-v0"}
 _SEED_LIMIT = 2**63
 
@@ -121,6 +122,8 @@ class MobarmEnv(gymnasium.Env):
         self._renderer = _Renderer()
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None):
+        """A new episode; `seed` (an integer in [0, 2**63)) reseeds the episode generator:
+        ``(observation, info)``."""
         if seed is not None:
             seed = _seed_value(seed)
         super().reset(seed=seed)
@@ -139,12 +142,15 @@ class MobarmEnv(gymnasium.Env):
         return self._core.observations[0].copy(), {}
 
     def step(self, action):
+        """One action (6 numbers in [-1, 1], read at the command level) held for control_ticks ticks:
+        ``(observation, reward, terminated, truncated, info)``."""
         self._action[0] = _checked_action(action, self.action_space.shape)
         self._core.step(self._action, 1)
         return (self._core.observations[0].copy(), float(self._core.rewards[0]), bool(self._core.terminated[0]),
                 bool(self._core.truncated[0]), {})
 
     def render(self):
+        """With ``render_mode="rgb_array"``: the current state drawn as an RGB array; else None."""
         if self.render_mode == "rgb_array":
             return self._renderer(self._core.state(0), self.task)
         return None
@@ -186,6 +192,8 @@ class MobarmVectorEnv(VectorEnv):
         self._seeded = False
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
+        """New episodes in every environment; `seed` is one integer (environment i gets seed + i) or
+        one per environment: ``(observations, info)``."""
         super().reset(seed=seed if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None)
         n = self.num_envs
         seeds: list[int | None]
@@ -207,11 +215,14 @@ class MobarmVectorEnv(VectorEnv):
         return self._core.observations.copy(), {}
 
     def step(self, actions):
+        """One action per environment, shape ``(num_envs, 6)``, stepped on ``threads`` threads with
+        next-step autoreset: ``(observations, rewards, terminated, truncated, info)``."""
         self._core.step(_checked_action(actions, self.action_space.shape), self.threads)
         return (self._core.observations.copy(), self._core.rewards.copy(), self._core.terminated.copy(),
                 self._core.truncated.copy(), {})
 
     def render(self):
+        """With ``render_mode="rgb_array"``: each environment's state as an RGB array; else None."""
         if self.render_mode == "rgb_array":
             return tuple(self._renderer(self._core.state(i), self.task) for i in range(self.num_envs))
         return None

@@ -17,6 +17,11 @@ from ._checks import real  # noqa: E402
 from ._files import atomic_path  # noqa: E402
 from .result import MODES, Result  # noqa: E402
 
+__all__ = [
+    "ARM_SHARE", "wheel_speeds", "joint_angles", "disturbance", "base_path", "tool_path", "arm_phase_3d",
+    "all_figures", "frame_records", "robot_polygons", "animate", "identification", "sweep"
+]
+
 _JOINTS = ("base servo θ1", "shoulder (left) servo θ2", "elbow (right) servo θ3")
 
 
@@ -164,7 +169,8 @@ def all_figures(result: Result, out_dir: Path, progress=None) -> list[Path]:
 
 
 _REACH = 0.25  # half the width of the 3D view around the robot [m]
-ARM_SHARE = 0.4  # of the animation's frames spent in the arm phase, which lasts about a second
+#: The share of the animation's frames spent in the arm phase (which lasts about a second).
+ARM_SHARE = 0.4
 
 
 def frame_records(result: Result, frames: int = 240, arm_share: float = ARM_SHARE) -> np.ndarray:

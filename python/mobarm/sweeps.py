@@ -55,6 +55,12 @@ from ._checks import real, whole
 from ._files import atomic_path, jsonable, to_json
 from .scenario import ScenarioError
 
+__all__ = [
+    "SweepError", "Axis", "Layout", "Sweep", "sweep_id", "load_sweep", "layout", "run_chunk", "SweepReport",
+    "open_sweep", "store_chunk", "sweep", "summary_table", "swept_fields", "select_summary",
+    "statistics_table", "failure_table", "iter_runs"
+]
+
 # The client holds the swept values (8 bytes per run and axis) and the status (1 byte per run).
 MAX_RUNS = 10**7
 MAX_CHUNK_RUNS = 10**5
@@ -103,6 +109,7 @@ class Layout:
     summaries: dict[str, tuple[int, str]]  # key -> (length, 0 for a scalar; dtype)
 
     def empty(self, n: int) -> dict[str, np.ndarray]:
+        """The arrays of `n` runs' results, filled with "no value" (NaN, 0, "")."""
         out: dict[str, np.ndarray] = {
             "status": np.zeros(n, np.int8),
             "error": np.full(n, "", f"<U{ERROR_CHARS}"),
@@ -122,6 +129,7 @@ class Layout:
         return out
 
     def chunk_bytes(self, n: int) -> int:
+        """Bytes the results of `n` runs take in memory."""
         per_run = sum(self.rows * len(labels) * np.dtype(d).itemsize for labels, d in self.signals.values())
         return n * (per_run + ERROR_CHARS * 4 + 64 * (len(self.summaries) + 1))
 
@@ -509,6 +517,7 @@ class SweepReport:
 
     @property
     def complete(self) -> bool:
+        """True when every run of the sweep has its results in the store."""
         return self.lost == 0 and self.computed + self.reused == self.runs
 
     def open(self):

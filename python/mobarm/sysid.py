@@ -37,6 +37,10 @@ import numpy as np
 from ._checks import real as _real
 from ._files import write_text
 
+__all__ = [
+    "LogError", "StepLog", "read_log", "Identification", "identify", "default_steps", "simulate_log"
+]
+
 _TIME = {"time_s": 1.0, "time_ms": 1e-3, "time_us": 1e-6}
 _INPUT = ("voltage_v", "pwm", "command")
 _OUTPUT = ("counts", "speed_rad_s", "angle_rad", "angle_deg")
@@ -68,6 +72,7 @@ class StepLog:
 
     @property
     def sample_period_s(self) -> float:
+        """The log's sample period [s] (the median step of its time column)."""
         return float(np.median(np.diff(self.time_s)))
 
 
@@ -230,10 +235,12 @@ class Identification:
 
     @property
     def static_gain(self) -> float:
+        """The identified DC gain: b0/a0 [(rad/s)/V] for a wheel, K [rad per command unit] for a servo."""
         p = self.parameters
         return p["b0"] / p["a0"] if self.model == "wheel" else p["gain"]
 
     def summary(self) -> str:
+        """The identified parameters with units and standard errors, the fit and notes, as text."""
         unit = {"b0": "rad/(V s^3)", "a1": "1/s", "a0": "1/s^2", "gain": "rad/unit", "time_constant_s": "s",
                 "delay_s": "s", "offset": "rad", "count_phase_rad": "rad (where the wheel rested in its edge interval)"}
         lines = [f"{self.model} model from {self.log.path}: {len(self.log.time_s)} rows at "
@@ -302,7 +309,7 @@ def identify(log: StepLog | str | Path, model: str = "wheel", *, dead_time: bool
     servo: gain e^{-delay s} / (1 + time_constant s) from command to angle, plus the angle's offset
     at the start (the servo rests at its first angle); the dead time is always fitted.
     Standard errors come from the Jacobian at the optimum (s^2 (J^T J)^-1); the fit is MATLAB's
-    compare(): 100 (1 - |y - y_fit| / |y - mean(y)|)."""
+    compare(): ``100 (1 - |y - y_fit| / |y - mean(y)|)``."""
     from scipy.optimize import least_squares
 
     if model not in MODELS:

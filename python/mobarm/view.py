@@ -23,13 +23,20 @@ from . import urdf
 from ._files import write_text
 from .result import MODES, Result
 
+__all__ = [
+    "DRIVE_STEP_S", "ARM_STEP_S", "ARM_SLOW_MOTION", "viewer_bundle", "arm_intervals", "keyframes",
+    "wheel_keyframes", "link_poses", "scene_commands", "replay_html", "write_html"
+]
+
 _ARM = MODES.index("arm")
-# Keyframe spacing: the drive and parked phases, the arm phase [s]; the wheels (which turn up to
-# ~60 rad/s) have keyframes of their own at least every _WHEEL_STEP of turn, so that interpolation
-# never takes a wheel the short way round [rad].
+#: Keyframe spacing of the replay in the drive and parked phases [s].
 DRIVE_STEP_S = 0.04
+#: Keyframe spacing of the replay in the arm phase [s].
 ARM_STEP_S = 0.002
+# The wheels (which turn up to ~60 rad/s) have keyframes of their own at least every _WHEEL_STEP
+# of turn, so that interpolation never takes a wheel the short way round [rad].
 _WHEEL_STEP = 1.0
+#: The page's playback rate in the arm phase, relative to the chosen speed ("arm in slow motion").
 ARM_SLOW_MOTION = 0.1
 _DIGITS = 5  # 10 um and 1e-5 of a quaternion: below a pixel at any sensible zoom
 

@@ -60,6 +60,6 @@ def test_target_differs_from_host_float_far_less_than_float_from_double(runs):
 
 
 def test_readme_firmware_tables_are_this_run(runs):
-    readme = (ROOT / "README.md").read_text()
+    readme = (ROOT / "docs" / "guide" / "firmware.md").read_text()
     for line in report.size_table() + report.tables(runs):
-        assert line in readme, f"README out of date (run examples/firmware_report.py): {line}"
+        assert line in readme, f"docs/guide/firmware.md out of date (run examples/firmware_report.py): {line}"

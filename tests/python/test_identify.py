@@ -219,16 +219,16 @@ def test_wheel_with_a_dead_time_round_trips_through_wheel_delay_s(tmp_path):
 
 
 def test_readme_encoder_table_is_what_the_example_prints(tmp_path):
-    """The README's table of what 20 slots do is the output of examples/encoder_feedback.py."""
+    """The identification page's table of what 20 slots do is the output of examples/encoder_feedback.py."""
     root = Path(__file__).resolve().parents[2]
     done = subprocess.run([sys.executable, str(root / "examples" / "encoder_feedback.py"), "--out", str(tmp_path)],
                           capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
     table = [line for line in done.stdout.splitlines() if line.startswith("|")]
     assert len(table) == 7
-    readme = (root / "README.md").read_text()
+    readme = (root / "docs" / "guide" / "identification.md").read_text()
     for line in table:
-        assert line in readme, f"README out of date (run examples/encoder_feedback.py): {line}"
+        assert line in readme, f"docs/guide/identification.md out of date (run examples/encoder_feedback.py): {line}"
     rows = {cells[1].strip(): cells for cells in (line.split("|") for line in table[2:])}
     exact = float(rows["exact speed (the paper's model)"][2])
     quadrature = float(rows["20 slots, quadrature x4, edge timing 4 us"][2])

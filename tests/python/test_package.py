@@ -56,8 +56,8 @@ def test_every_source_file_carries_the_licence_identifier():
 
     files = subprocess.run(["git", "ls-files"], cwd=ROOT, capture_output=True, text=True, check=True).stdout.split()
     sources = [f for f in files if not f.startswith("tests/fuzz/corpus/")  # fuzzer inputs are data
-               and f.endswith((".cpp", ".hpp", ".py", ".pyi", ".cmake", ".in", ".toml"))
-               or Path(f).name in ("CMakeLists.txt", "Makefile")]
+               and f.endswith((".cpp", ".hpp", ".py", ".pyi", ".cmake", ".in", ".toml", ".html", ".dox"))
+               or Path(f).name in ("CMakeLists.txt", "Makefile", "Doxyfile")]
     assert len(sources) > 100
     missing = [f for f in sources if "SPDX-License-Identifier: BSD-3-Clause" not in (ROOT / f).read_text()[:300]]
     assert missing == [], missing

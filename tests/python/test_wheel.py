@@ -19,6 +19,21 @@ def test_wheel_from_the_sdist_installs_and_runs_outside_the_tree(tmp_path):
     assert len(wheels) == 1 and list(dist.glob("mobarm-*.tar.gz"))
     with zipfile.ZipFile(wheels[0]) as wheel:  # package data, not only modules
         assert "mobarm/replay.html" in wheel.namelist()
+        wheel.extractall(tmp_path / "unpacked")
+    # What the wheel needs beyond the C and C++ runtimes is exactly what the README says: the
+    # system's toml++ and SUNDIALS; auditwheel therefore calls it a plain linux_x86_64 wheel.
+    core = next((tmp_path / "unpacked" / "mobarm").glob("_core*.so"))
+    dynamic = subprocess.run(["readelf", "-d", str(core)], capture_output=True, text=True, check=True).stdout
+    needed = {line.split("[")[1].rstrip("]") for line in dynamic.splitlines() if "(NEEDED)" in line}
+    runtime = {"libstdc++.so.6", "libm.so.6", "libgcc_s.so.1", "libc.so.6", "ld-linux-x86-64.so.2"}
+    assert needed - runtime == {"libtomlplusplus.so.3", "libsundials_cvode.so.6", "libsundials_arkode.so.5"}, needed
+    readme = (ROOT / "README.md").read_text()
+    for package in ("libtomlplusplus3", "libsundials-cvode6", "libsundials-arkode5"):
+        assert package in readme, package
+    shown = subprocess.run([sys.executable, "-m", "auditwheel", "show", str(wheels[0])], capture_output=True, text=True,
+                           timeout=300)
+    assert shown.returncode == 0, shown.stderr
+    assert 'platform tag: "linux_x86_64"' in " ".join(shown.stdout.split()), shown.stdout
     env = tmp_path / "venv"
     venv.create(env, with_pip=True)
     python = env / "bin" / "python"

@@ -45,7 +45,7 @@ struct Waypoint {
 /// The waypoints of a scenario (at most kMaxWaypoints).
 using WaypointList = StaticVector<Waypoint, kMaxWaypoints>;
 
-/// The base controller's law, gains, limits and acceptance radii (scenario keys `base.*`).
+/// The base controller's law, gains, limits and acceptance radii (the scenario's `base` table).
 struct BaseControllerParameters {
   /// which law steers the base (move-to-point or polar pose)
   BaseControlLaw law = BaseControlLaw::kMoveToPoint;

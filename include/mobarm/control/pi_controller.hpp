@@ -93,6 +93,8 @@ class PiController {
     return PiController(p, Unchecked{});
   }
 #if MOBARM_HAS_EXCEPTIONS
+  /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
+  /// returning the error.
   explicit PiController(const PiParameters& p) : PiController(value_or_throw(create(p))) {}
 #endif
 

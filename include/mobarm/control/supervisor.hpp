@@ -44,7 +44,7 @@ enum class Mode : std::uint8_t { kDriving = 0, kBraking = 1, kArm = 2, kRecoveri
 /// fixed dwell.
 enum class AdvanceRule : std::uint8_t { kSettled, kFixedDwell };
 
-/// The supervisor's thresholds and rules (scenario keys `supervisor.*`).
+/// The supervisor's thresholds and rules (the scenario's `supervisor` table).
 struct SupervisorParameters {
   double wheel_still_rad_s = 1e-3;                     ///< epsilon_w [rad/s]
   double joint_tolerance_rad = 0.5 * std::numbers::pi / 180.0;  ///< [rad]

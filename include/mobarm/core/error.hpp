@@ -276,6 +276,7 @@ class Checks {
 };
 
 #if MOBARM_HAS_EXCEPTIONS
+/// The error's message as a string (format_error).
 inline std::string describe(const Error& e) {
   char buffer[512];
   describe(e, buffer, sizeof buffer);
@@ -285,7 +286,9 @@ inline std::string describe(const Error& e) {
 /// A parameter or input failed validation.  Derives from std::invalid_argument (Python: ValueError).
 class ParameterError : public std::invalid_argument {
  public:
+  /// Wraps `e`, with its message as what().
   explicit ParameterError(const Error& e) : std::invalid_argument(describe(e)), error_(e) {}
+  /// The error as a value.
   [[nodiscard]] const Error& error() const noexcept { return error_; }
 
  private:
@@ -298,11 +301,13 @@ class UnreachableError : public ParameterError {
   using ParameterError::ParameterError;
 };
 
+/// Throws `e` as UnreachableError (a workspace limit) or ParameterError.
 [[noreturn]] inline void throw_error(const Error& e) {
   if (e.is_unreachable()) throw UnreachableError(e);
   throw ParameterError(e);
 }
 
+/// Throws `*e` when it holds an error.
 inline void throw_if(const std::optional<Error>& e) {
   if (e) throw_error(*e);
 }

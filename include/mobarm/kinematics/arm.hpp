@@ -48,7 +48,7 @@ namespace mobarm::kinematics {
 /// The servos the arm kinematics involve (theta1, theta2, theta3; the gripper is not kinematic).
 inline constexpr int kArmServos = 3;
 
-/// The arm's lengths, servo limits and home pose (scenario keys `arm.*`; the named sets of docs/model.md
+/// The arm's lengths, servo limits and home pose (the scenario's `arm` table; the named sets of docs/model.md
 /// section 8).
 struct ArmParameters {
   double l0 = 0.005;         ///< arm-frame origin to the joint-1 axis, along X_a [m]
@@ -140,6 +140,8 @@ class ArmKinematics {
     return ArmKinematics(p, Unchecked{});
   }
 #if MOBARM_HAS_EXCEPTIONS
+  /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
+  /// returning the error.
   explicit ArmKinematics(const ArmParameters& p = {}) : ArmKinematics(value_or_throw(create(p))) {}
 #endif
 

@@ -27,7 +27,7 @@
 
 namespace mobarm::kinematics {
 
-/// The drive's geometry (scenario keys `drive.*`).
+/// The drive's geometry (the scenario's `drive` table).
 struct DiffDriveParameters {
   double half_track_m = 0.24;  ///< L: half the distance between the wheels [m]
   double wheel_radius_right_m = 0.0095;  ///< R_R [m]
@@ -242,6 +242,8 @@ class DiffDrive {
     return DiffDrive(p, Unchecked{});
   }
 #if MOBARM_HAS_EXCEPTIONS
+  /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
+  /// returning the error.
   explicit DiffDrive(const DiffDriveParameters& p = {}) : DiffDrive(value_or_throw(create(p))) {}
 #endif
 

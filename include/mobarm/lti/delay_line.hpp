@@ -68,7 +68,10 @@ class DelayLine {
   }
 
 #if MOBARM_HAS_EXCEPTIONS
+  /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
+  /// returning the error.
   explicit DelayLine(std::size_t samples) : DelayLine(value_or_throw(create(samples))) {}
+  /// Host builds: as create(), throwing ParameterError instead of returning the error.
   DelayLine(double delay_s, double dt_s) : DelayLine(value_or_throw(create(delay_s, dt_s))) {}
 #endif
 

@@ -63,7 +63,9 @@ struct CommandField {
   std::string_view name;  ///< the member's name (as in Python and the FMU's `command.<label>` inputs)
   std::string_view unit;  ///< its unit
   CommandLevel level;  ///< the level at which it is read
-  std::array<Scalar, N> Command<Scalar>::*member;  ///< the member of Command it names
+  /// A pointer to a member of Command holding N values.
+  using Member = std::array<Scalar, N> Command<Scalar>::*;
+  Member member;  ///< the member of Command it names
   std::array<std::string_view, N> labels;  ///< each component's name with its unit (as the signals' CSV labels)
   static constexpr std::size_t width = N;  ///< components
 };

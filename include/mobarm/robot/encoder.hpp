@@ -41,7 +41,7 @@ enum class EncoderChannels : std::uint8_t { kSingle, kQuadrature };
 /// How speed is estimated from the edges: counts per sample period, or the time between edges.
 enum class SpeedEstimator : std::uint8_t { kCountsPerSample, kEdgeTiming };
 
-/// A wheel encoder's disk, channels and speed estimator (scenario keys `sensors.encoder.*`).
+/// A wheel encoder's disk, channels and speed estimator (the scenario's `sensors.encoder` table).
 struct EncoderParameters {
   int slots = 20;  ///< slots per revolution of the disk
   EncoderChannels channels = EncoderChannels::kSingle;  ///< one channel or two in quadrature
@@ -114,6 +114,8 @@ class Encoder {
     return Encoder(p, dt, sample.value(), timeout.value());
   }
 #if MOBARM_HAS_EXCEPTIONS
+  /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
+  /// returning the error.
   explicit Encoder(const EncoderParameters& p = {}, double dt = 1e-4) : Encoder(value_or_throw(create(p, dt))) {}
 #endif
 

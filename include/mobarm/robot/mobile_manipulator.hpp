@@ -111,6 +111,8 @@ class MobileManipulator {
     return Expected<MobileManipulator>(std::move(m));
   }
 #if MOBARM_HAS_EXCEPTIONS
+  /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
+  /// returning the error.
   explicit MobileManipulator(const Scenario& s) : MobileManipulator(value_or_throw(create(s))) {}
 #endif
 

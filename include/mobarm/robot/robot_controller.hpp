@@ -107,6 +107,8 @@ class RobotController {
     return c;
   }
 #if MOBARM_HAS_EXCEPTIONS
+  /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
+  /// returning the error.
   explicit RobotController(const Scenario& s) : RobotController(value_or_throw(create(s))) {}
 #endif
 

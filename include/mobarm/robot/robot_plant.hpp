@@ -68,8 +68,8 @@ struct PlantOutputs {
   kinematics::BodyTwist<Scalar> twist;      ///< mean over the last step
 };
 
-/// The plant's sample time, discretisation, drive geometry, wheel and servo models (scenario keys `dt`,
-/// `drive.*`, `wheel.*`, `servo.*`).
+/// The plant's sample time, discretisation, drive geometry, wheel and servo models (the scenario's `dt`,
+/// `drive`, `wheel` and `servo` tables).
 struct RobotPlantParameters {
   double dt = 1e-4;  ///< [s]
   /// ZOH is exact for held inputs (default); Tustin is offered for comparison with other tools.
@@ -116,6 +116,8 @@ class RobotPlant {
     return RobotPlant(p.dt, wheel.value(), servo.value(), drive.value());
   }
 #if MOBARM_HAS_EXCEPTIONS
+  /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
+  /// returning the error.
   explicit RobotPlant(const RobotPlantParameters& p = {}) : RobotPlant(value_or_throw(create(p))) {}
 #endif
 

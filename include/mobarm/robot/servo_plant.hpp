@@ -31,7 +31,7 @@ namespace mobarm::robot {
 /// Room for delays up to 25.6 ms at 0.1 ms; 1 KiB per servo in float.
 inline constexpr std::size_t kServoDelayCapacity = 256;
 
-/// The servo model K/(1 + tau s) e^{-lambda s} (scenario keys `servo.*`).
+/// The servo model K/(1 + tau s) e^{-lambda s} (the scenario's `servo` table).
 struct ServoPlantParameters {
   double gain = 0.001;            ///< K [rad per command unit]
   double time_constant_s = 0.0271;  ///< tau [s]

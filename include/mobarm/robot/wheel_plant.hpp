@@ -27,7 +27,7 @@ namespace mobarm::robot {
 inline constexpr std::size_t kWheelDelayCapacity = 512;
 
 /// The identified wheel plant b0/(s^2 + a1 s + a0) from voltage [V] to wheel speed [rad/s], with an optional
-/// dead time (scenario keys `wheel.*`).
+/// dead time (the scenario's `wheel` table).
 struct WheelPlantParameters {
   double b0 = 41.83;   ///< numerator [rad/s / (V s^2)]
   double a1 = 8.699;   ///< denominator s^1 coefficient [1/s]
@@ -116,6 +116,7 @@ class WheelPlant {
                       static_cast<Scalar>(augmented->b(2, 0)), delay.value());
   }
 #if MOBARM_HAS_EXCEPTIONS
+  /// Host builds: as create(), throwing ParameterError instead of returning the error.
   explicit WheelPlant(const WheelPlantParameters& p = {}, double dt = 1e-4)
       : WheelPlant(value_or_throw(create(p, dt))) {}
 #endif

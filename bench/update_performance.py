@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Writes the README's performance section from the JSON lines the benchmarks appended
+"""Writes the performance table of docs/performance.md from the JSON lines the benchmarks appended
 (build/release/bench_results.jsonl), between the two marker comments.  Run by `make bench`."""
 from __future__ import annotations
 
@@ -43,7 +43,7 @@ def main(path: str) -> None:
         unit = r["unit"]
         lines.append(f"| {bench} | {name} | {r['median']:.4g} {unit} | {r['p99']:.4g} | {r['max']:.4g} | {ratio} |")
     lines.append(END)
-    readme = ROOT / "README.md"
+    readme = ROOT / "docs" / "performance.md"
     text = readme.read_text()
     block = "\n".join(lines)
     if BEGIN in text:
@@ -51,7 +51,7 @@ def main(path: str) -> None:
     else:
         text += "\n" + block + "\n"
     readme.write_text(text)
-    print(f"README performance table: {len(latest)} figures from {path}")
+    print(f"docs/performance.md table: {len(latest)} figures from {path}")
 
 
 if __name__ == "__main__":
