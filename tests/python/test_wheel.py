@@ -19,6 +19,10 @@ def test_wheel_from_the_sdist_installs_and_runs_outside_the_tree(tmp_path):
     assert len(wheels) == 1 and list(dist.glob("mobarm-*.tar.gz"))
     with zipfile.ZipFile(wheels[0]) as wheel:  # package data, not only modules
         assert "mobarm/replay.html" in wheel.namelist()
+        licences = wheel.read("mobarm/THIRD_PARTY_LICENSES.txt").decode()
+        for piece in ("Eigen 3.4 (MPL-2.0)", "pybind11 (BSD-3-Clause)", "toml++ 3.3 (MIT)", "Modelica Association",
+                      "GCC Runtime Library Exception"):
+            assert piece in licences, piece
         wheel.extractall(tmp_path / "unpacked")
     # What the wheel needs beyond the C and C++ runtimes is exactly what the README says: the
     # system's toml++ and SUNDIALS; auditwheel therefore calls it a plain linux_x86_64 wheel.
