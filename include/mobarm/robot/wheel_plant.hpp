@@ -143,6 +143,10 @@ class WheelPlant {
   }
   /// The input dead time's delay line.
   [[nodiscard]] const Delay& delay() const noexcept { return delay_; }
+  /// The angle increment's row: dphi[k] = g x[k] + h u[k] (g [rad per state unit]).
+  [[nodiscard]] const Eigen::Matrix<Scalar, 1, 2>& increment_state() const noexcept { return increment_state_; }
+  /// The angle increment's input coefficient h [rad/V].
+  [[nodiscard]] Scalar increment_input() const noexcept { return increment_input_; }
 
  private:
   WheelPlant(const Plant& plant, const Eigen::Matrix<Scalar, 1, 2>& g, Scalar h, const Delay& delay) noexcept

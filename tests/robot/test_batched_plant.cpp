@@ -1,0 +1,184 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The batched plant against N scalar RobotPlants (the reference): every output of every robot at
+// every step over the paper's kind of inputs, each robot with its own parameters; faults per robot;
+// the configuration errors; the lanes' sin and cos against libm.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "mobarm/core/lanes.hpp"
+#include "mobarm/robot/batched_plant.hpp"
+
+namespace {
+
+using mobarm::robot::BatchedRobotPlant;
+using mobarm::robot::RobotPlant;
+using mobarm::robot::RobotPlantParameters;
+
+/// The paper's robot with each coefficient spread by up to +-`spread` (relative), robot by robot.
+std::vector<RobotPlantParameters> spread_parameters(int n, double spread, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> f(1 - spread, 1 + spread);
+  std::vector<RobotPlantParameters> out(n);
+  for (auto& p : out) {
+    p.wheel.b0 *= f(rng), p.wheel.a1 *= f(rng), p.wheel.a0 *= f(rng);
+    p.servo.gain *= f(rng), p.servo.time_constant_s *= f(rng);
+    p.drive.half_track_m *= f(rng), p.drive.wheel_radius_right_m *= f(rng), p.drive.wheel_radius_left_m *= f(rng);
+  }
+  return out;
+}
+
+/// Inputs of the paper's kind for robot i at step k: wheel voltages that drive, turn, reverse and
+/// stop, servo commands stepping through the range.
+struct Drive {
+  double t(long k) const { return double(k) * 1e-4; }
+  double voltage(int i, int side, long k) const {
+    const double phase = 0.3 * i + (side ? 0.7 : 0.0);
+    return 20.0 * std::sin(0.4 * t(k) + phase) + (t(k) > 7.0 && t(k) < 8.0 ? -30.0 : 0.0);
+  }
+  double servo(int i, int j, long k) const {
+    return 1000.0 * (1.5 + std::sin(0.9 * t(k) + 0.5 * j + 0.1 * i)) + (long(t(k)) % 3 == 0 ? 300.0 : 0.0);
+  }
+};
+
+template <typename Scalar, int N>
+double worst_difference(long steps, double spread, bool poison_robot_2 = false) {
+  const auto params = spread_parameters(N, spread, 11);
+  auto batch = std::make_unique<BatchedRobotPlant<Scalar, N>>();
+  REQUIRE_FALSE(batch->configure(std::span<const RobotPlantParameters, N>(params.data(), N)));
+  std::vector<RobotPlant<Scalar>> scalar;
+  for (const auto& p : params) scalar.push_back(RobotPlant<Scalar>::create(p).value());
+  for (int i = 0; i < N; ++i) {
+    const mobarm::kinematics::Pose<Scalar> start{Scalar(0.1 * i), Scalar(-0.2 * i), Scalar(0.5), Scalar(0.5)};
+    const std::array<Scalar, 4> joints{Scalar(1.5), Scalar(1.4), Scalar(1.6), Scalar(1.57)};
+    batch->reset(i, start, joints);
+    scalar[i].reset(start, joints);
+  }
+  Drive drive;
+  typename BatchedRobotPlant<Scalar, N>::Inputs in;
+  double worst = 0;
+  const auto compare = [&](double a, double b) {
+    worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(b)));
+  };
+  for (long k = 0; k < steps; ++k) {
+    for (int i = 0; i < N; ++i) {
+      mobarm::robot::PlantInputs<Scalar> u;
+      u.voltage_right = Scalar(drive.voltage(i, 0, k));
+      u.voltage_left = Scalar(drive.voltage(i, 1, k));
+      for (int j = 0; j < 4; ++j) u.servo_command[j] = Scalar(drive.servo(i, j, k));
+      if (poison_robot_2 && i == 2 && k % 1000 == 500) u.voltage_left = Scalar(NAN);
+      in.voltage_right[i] = u.voltage_right;
+      in.voltage_left[i] = u.voltage_left;
+      for (int j = 0; j < 4; ++j) in.servo_command[j][i] = u.servo_command[j];
+      scalar[i].step(u);
+    }
+    batch->step(in);
+    const auto& o = batch->outputs();
+    for (int i = 0; i < N; ++i) {
+      const auto& s = scalar[i].outputs();
+      compare(o.wheel_speed_right[i], s.wheel_speed_right);
+      compare(o.wheel_speed_left[i], s.wheel_speed_left);
+      for (int j = 0; j < 4; ++j) compare(o.joint_angle[j][i], s.joint_angle[j]);
+      compare(o.wheel_angle[0][i], s.wheel_angle[0]);
+      compare(o.wheel_angle[1][i], s.wheel_angle[1]);
+      compare(o.x[i], s.pose.x);
+      compare(o.y[i], s.pose.y);
+      compare(o.theta[i], s.pose.theta);
+      compare(o.heading[i], s.pose.heading);
+      compare(o.v[i], s.twist.v);
+      compare(o.omega[i], s.twist.omega);
+    }
+  }
+  for (int i = 0; i < N; ++i) CHECK(batch->faults(i) == scalar[i].faults());
+  return worst;
+}
+
+}  // namespace
+
+TEST_CASE("lanes: sincos is within 2 ulp of libm for |x| < 1e4 (1e-30 absolute at the zeros)") {
+  std::mt19937_64 rng(3);
+  std::uniform_real_distribution<double> wide(-1e4, 1e4), narrow(-4.0, 4.0);
+  double worst = 0;
+  for (int rep = 0; rep < 4000; ++rep) {
+    std::array<double, 32> x, s, c;
+    for (int i = 0; i < 32; ++i) x[i] = rep % 2 ? wide(rng) : narrow(rng);
+    if (rep == 0) x[0] = 0.0, x[1] = -0.0, x[2] = std::numbers::pi, x[3] = -std::numbers::pi / 2;
+    for (int i = 0; i < 32; ++i) mobarm::sincos(x[i], s[i], c[i]);
+    for (int i = 0; i < 32; ++i) {
+      // At a zero of sin or cos the value is the reduction's residue (1e-16 at x = pi): measured
+      // absolutely there, against 1e-30.
+      const auto ulps = [](double a, double b) {
+        if (std::abs(a - b) < 1e-30) return 0.0;
+        return std::abs(a - b) / std::ldexp(1.0, std::ilogb(std::max(std::abs(b), 1e-300)) - 52);
+      };
+      worst = std::max({worst, ulps(s[i], std::sin(x[i])), ulps(c[i], std::cos(x[i]))});
+    }
+  }
+  CHECK(worst <= 2.0);
+}
+
+TEST_CASE("batched plant: 16 robots with their own parameters equal 16 RobotPlants within 1e-12 (double)") {
+  CHECK(worst_difference<double, 16>(100'000, 0.2) < 1e-12);
+}
+
+TEST_CASE("batched plant: 64 robots equal 64 RobotPlants within 1e-12 (double, 2 s)") {
+  CHECK(worst_difference<double, 64>(20'000, 0.1) < 1e-12);
+}
+
+TEST_CASE("batched plant: float lanes follow RobotPlant<float> (pose within 1e-5 relative)") {
+  // float's sin and cos here and in libm differ by an ulp, and the pose integrates them.
+  CHECK(worst_difference<float, 16>(50'000, 0.2) < 1e-5);
+}
+
+TEST_CASE("batched plant: a non-finite input holds that robot's last input and flags that robot only") {
+  CHECK(worst_difference<double, 8>(20'000, 0.1, true) < 1e-12);
+}
+
+TEST_CASE("batched plant: configure refuses an invalid robot and a batch whose delays differ, naming the robot") {
+  auto batch = std::make_unique<BatchedRobotPlant<double, 4>>();
+  std::array<RobotPlantParameters, 4> p{};
+  p[2].wheel.b0 = -1.0;
+  auto e = batch->configure(p);
+  REQUIRE(e);
+  CHECK(std::string(e->parameter) == "wheel.b0");
+  CHECK(batch->failed_robot() == 2);
+  CHECK_FALSE(batch->configured());
+  p[2] = {};
+  p[3].servo.delay_s = 0.0064;  // 64 samples against 128
+  e = batch->configure(p);
+  REQUIRE(e);
+  CHECK(std::string(e->parameter).find("servo.delay_s") == 0);
+  CHECK(e->value == 64.0);
+  CHECK(batch->failed_robot() == 3);
+  p[3] = {};
+  p[1].dt = 2e-4;
+  e = batch->configure(p);
+  REQUIRE(e);
+  CHECK(std::string(e->parameter).find("dt") == 0);
+  p[1] = {};
+  CHECK_FALSE(batch->configure(p));
+  CHECK(batch->configured());
+  CHECK(batch->failed_robot() == -1);
+}
+
+TEST_CASE("batched plant: a robot reset to a non-finite pose is frozen alone, and a push moves one robot") {
+  auto batch = std::make_unique<BatchedRobotPlant<double, 4>>();
+  std::array<RobotPlantParameters, 4> p{};
+  REQUIRE_FALSE(batch->configure(p));
+  batch->reset(1, {NAN, 0.0, 0.0, 0.0}, {1.5, 1.5, 1.5, 1.5});
+  BatchedRobotPlant<double, 4>::Inputs in;
+  in.voltage_right.setConstant(5.0);
+  in.voltage_left.setConstant(5.0);
+  for (int k = 0; k < 1000; ++k) batch->step(in);
+  CHECK(batch->faults(1) == mobarm::robot::kFaultNonFiniteState);
+  CHECK(batch->faults(0) == 0);
+  CHECK(batch->outputs().wheel_speed_right[1] == 0.0);
+  CHECK(batch->outputs().wheel_speed_right[0] > 0.0);
+  const double x3 = batch->outputs().x[3];
+  batch->push(3, 1.0, 0.0);
+  CHECK(batch->outputs().x[3] == Approx(x3 + 1.0));
+  CHECK(batch->outputs().x[0] == Approx(x3));
+}
