@@ -40,6 +40,10 @@ target_include_directories(mobarm INTERFACE
   $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
 target_compile_features(mobarm INTERFACE cxx_std_20)
 target_link_libraries(mobarm INTERFACE Eigen3::Eigen)
+# The batched kernels' AVX versions pass wide vectors only between always_inline functions, so the
+# calling-convention change GCC warns about (at the end of the translation unit, out of reach of a
+# pragma) never crosses a call.
+target_compile_options(mobarm INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-psabi>)
 
 # Warning set for mobarm's own translation units (never imposed on consumers).
 add_library(mobarm_warnings INTERFACE)

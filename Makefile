@@ -21,6 +21,8 @@ FMU_PY := fmpy
 # yourdfpy is the independent URDF reader; Playwright drives Debian's chromium (it downloads no browser).
 VIEW_PY := yourdfpy playwright
 DOCS_PY := sphinx breathe myst-parser
+# Drake is a peer in the benchmark only (a large wheel no test needs).
+BENCH_PY := drake
 TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(VIEW_PY) $(DOCS_PY)
 
 .PHONY: demo test bench docs demo-deps test-deps build-demo build python-demo python firmware clean
@@ -54,6 +56,8 @@ $(VENV)/.demo-ready: Makefile | demo-deps
 	$(call venv_install,$(DEMO_PY))
 $(VENV)/.test-ready: Makefile | test-deps
 	$(call venv_install,$(TEST_PY))
+$(VENV)/.bench-ready: Makefile | $(VENV)/.test-ready
+	$(call venv_install,$(BENCH_PY))
 
 # The demo builds its own executable only; the test configuration adds tests and benchmarks to the
 # same build directory, so nothing is compiled twice.
@@ -102,10 +106,15 @@ test: build firmware python docs
 	@echo "== Cortex-M4F sizes (the emulated run was checked by tests/python/test_firmware.py)"
 	cat build/cortex-m4f/size.txt
 
-bench: build python
-	rm -f build/$(PRESET)/bench_results.jsonl
+# The portable build (x86-64 baseline, the batched kernels' AVX2 and AVX-512 versions chosen at run
+# time) and the same C++ benchmarks built with -march=native, side by side in one table.
+bench: build python $(VENV)/.bench-ready
+	rm -f build/$(PRESET)/bench_results.jsonl build/native/bench_results.jsonl
+	cmake --preset native
+	cmake --build --preset native
 	ctest --preset bench
-	$(PY) bench/update_performance.py build/$(PRESET)/bench_results.jsonl
+	ctest --preset bench-native
+	$(PY) bench/update_performance.py build/$(PRESET)/bench_results.jsonl build/native/bench_results.jsonl
 
 firmware: test-deps
 	@echo "== Cortex-M4F cross-compile: the firmware loop and the emulated paper scenario"

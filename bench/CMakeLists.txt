@@ -4,6 +4,8 @@
 function(mobarm_add_bench name)
   add_executable(${name} ${name}.cpp)
   target_link_libraries(${name} PRIVATE mobarm::mobarm mobarm_warnings ${ARGN})
+  # A build with flags of its own (the native preset's -march=native) names them in its rows.
+  target_compile_definitions(${name} PRIVATE MOBARM_BENCH_FLAGS="${CMAKE_CXX_FLAGS}")
   add_test(NAME ${name} COMMAND ${name})
   set_tests_properties(${name} PROPERTIES LABELS bench RUN_SERIAL TRUE TIMEOUT 1800
     ENVIRONMENT "MOBARM_BENCH_JSON=${PROJECT_BINARY_DIR}/bench_results.jsonl")
@@ -18,7 +20,12 @@ if(TARGET mobarm_verify)
   mobarm_add_bench(bench_verify mobarm::verify)
 endif()
 
-# The Python benchmarks run in the repository's virtual environment (make bench builds it).
+# The Python benchmarks run in the repository's virtual environment (make bench builds it), against
+# the package built from the release preset; other presets run only the C++ benchmarks.
+option(MOBARM_BENCH_PYTHON "Run the Python benchmarks in this build's ctest" ON)
+if(NOT MOBARM_BENCH_PYTHON)
+  return()
+endif()
 set(MOBARM_VENV_PYTHON ${PROJECT_SOURCE_DIR}/.venv/bin/python)
 add_test(NAME bench_python COMMAND ${MOBARM_VENV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/bench_python.py)
 set_tests_properties(bench_python PROPERTIES LABELS bench RUN_SERIAL TRUE TIMEOUT 1800

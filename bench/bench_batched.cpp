@@ -8,6 +8,7 @@
 #include <cstdlib>
 #include <memory>
 #include <random>
+#include <string>
 #include <thread>
 #include <vector>
 
@@ -84,10 +85,25 @@ int main(int argc, char** argv) {
       return 1;
     }
 
+  // Every instruction level this CPU runs, the widest (what configure() picks) last.
+  using mobarm::lanes::InstructionLevel;
+  std::vector<InstructionLevel> levels;
+  for (auto level : {InstructionLevel::kBuild, InstructionLevel::kX86_64_V3, InstructionLevel::kX86_64_V4})
+    if (mobarm::lanes::supported(level)) levels.push_back(level);
+  const auto widest = batched[0].batch->instruction_level();
+  std::vector<std::vector<double>> t_level(levels.size());
+  double worst_level_difference = 0;
+
   std::vector<double> t_scalar, t_batch, t_one_thread, t_two_threads;
   const double robot_steps = double(kSteps) * kRobots;
   for (int r = 0; r < kRepeats; ++r) {
     t_scalar.push_back(mobarm::bench::seconds([&] { scalars.run(); }) / robot_steps * 1e9);
+    for (std::size_t l = 0; l < levels.size(); ++l) {
+      (void)batched[1].batch->select_instruction_level(levels[l]);
+      t_level[l].push_back(mobarm::bench::seconds([&] { batched[1].run(); }) / robot_steps * 1e9);
+      worst_level_difference = std::max(worst_level_difference, std::abs(batched[1].checksum - scalars.checksum));
+    }
+    (void)batched[1].batch->select_instruction_level(widest);
     t_batch.push_back(mobarm::bench::seconds([&] { batched[0].run(); }) / robot_steps * 1e9);
     t_one_thread.push_back(mobarm::bench::seconds([&] { batched[0].run(), batched[1].run(); }) / (2 * robot_steps) * 1e9);
     t_two_threads.push_back(mobarm::bench::seconds([&] {
@@ -99,7 +115,8 @@ int main(int argc, char** argv) {
   const double difference = std::abs(scalars.checksum - batched[0].checksum) / std::max(1.0, std::abs(scalars.checksum));
   std::printf("batched plant: robot 64's x %.15g (batch) vs %.15g (RobotPlant), relative %.2e\n", batched[0].checksum,
               scalars.checksum, difference);
-  if (!(difference < 1e-12)) {
+  std::printf("every instruction level: robot 64's x within %.2e of RobotPlant's\n", worst_level_difference);
+  if (!(difference < 1e-12) || !(worst_level_difference < 1e-12 * std::max(1.0, std::abs(scalars.checksum)))) {
     std::printf("FAILED: the batch and the scalar plants do not compute the same thing\n");
     return 1;
   }
@@ -107,8 +124,14 @@ int main(int argc, char** argv) {
   const auto scalar = mobarm::bench::distribution(t_scalar), batch = mobarm::bench::distribution(t_batch);
   const auto one = mobarm::bench::distribution(t_one_thread), two = mobarm::bench::distribution(t_two_threads);
   log.add("64 RobotPlants, one thread (ns per robot-step)", scalar, "ns");
-  log.add("BatchedRobotPlant<double, 64>, one thread (ns per robot-step)", batch, "ns", scalar.median / batch.median,
-          "speed-up over RobotPlant");
+  for (std::size_t l = 0; l < levels.size(); ++l) {
+    const auto level = mobarm::bench::distribution(t_level[l]);
+    log.add(std::string("BatchedRobotPlant<double, 64>, ") + mobarm::lanes::name(levels[l]) + " code (ns per robot-step)",
+            level, "ns", scalar.median / level.median, "speed-up over RobotPlant");
+  }
+  log.add(std::string("BatchedRobotPlant<double, 64>, as configured (") + mobarm::lanes::name(widest) +
+              "), one thread (ns per robot-step)",
+          batch, "ns", scalar.median / batch.median, "speed-up over RobotPlant");
   log.add("two batches of 64, one thread (ns per robot-step)", one, "ns");
   log.add("two batches of 64, two threads (ns per robot-step)", two, "ns", one.median / two.median,
           "speed-up over one thread");

@@ -89,6 +89,37 @@ def w_control(steps: int) -> np.ndarray:
     return np.column_stack(outs)
 
 
+def w_drake(steps: int) -> tuple[np.ndarray, np.ndarray]:
+    """W's plants in Drake: one discrete LinearSystem (the six ZOH plants, block-diagonal, at DT),
+    its servo outputs through a DiscreteTimeDelay of 128 steps, both logged every step by Drake's
+    Simulator.  Returns (wheel speeds, delayed servo angles) at t_0 .. t_steps."""
+    import scipy.linalg
+    import scipy.signal as sig
+    from pydrake.systems.analysis import Simulator
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import (ConstantVectorSource, Demultiplexer, DiscreteTimeDelay, LinearSystem,
+                                            LogVectorOutput)
+
+    wheel = sig.cont2discrete(sig.tf2ss([41.83], [1, 8.699, 12.91]), DT, method="zoh")
+    servo = sig.cont2discrete(sig.tf2ss([0.001], [0.0271, 1]), DT, method="zoh")
+    blocks = [wheel, wheel] + [servo] * 4
+    a, b, c, d = (scipy.linalg.block_diag(*[m[k] for m in blocks]) for k in range(4))
+    builder = DiagramBuilder()
+    source = builder.AddSystem(ConstantVectorSource([1.0, 0.8, 1000.0, 1000.0, 1000.0, 1000.0]))
+    plants = builder.AddSystem(LinearSystem(a, b, c, d, time_period=DT))
+    split = builder.AddSystem(Demultiplexer([2, 4]))
+    delay = builder.AddSystem(DiscreteTimeDelay(update_sec=DT, delay_time_steps=128, vector_size=4))
+    builder.Connect(source.get_output_port(), plants.get_input_port())
+    builder.Connect(plants.get_output_port(), split.get_input_port())
+    builder.Connect(split.get_output_port(1), delay.get_input_port())
+    wheels = LogVectorOutput(split.get_output_port(0), builder, publish_period=DT)
+    servos = LogVectorOutput(delay.get_output_port(), builder, publish_period=DT)
+    simulator = Simulator(builder.Build())
+    simulator.AdvanceTo(steps * DT)
+    context = simulator.get_context()
+    return wheels.FindLog(context).data().T, servos.FindLog(context).data().T
+
+
 def main() -> None:
     # run(): the paper scenario through Python against the same run timed inside C++.
     core = [_core._time_core_run("paper") for _ in range(5)]
@@ -198,18 +229,34 @@ def main() -> None:
     t_control = timed(lambda: w_control(STEPS), 3)
     log("W: python-control c2d + forced_response (ns/step)", [t / STEPS * 1e9 for t in t_control], "ns",
         statistics.median(t_control) / statistics.median(py_w), "mobarm (Python simulate)")
+    # Drake is installed by make bench (not a test dependency); run by hand without it, say so.
     try:
         import pydrake  # noqa: F401
     except ImportError:
-        print("W with Drake: skipped, pydrake is not installed (pip install drake)")
+        print("W with Drake: not run, pydrake is not installed (make bench installs it: pip install drake)")
+    else:
+        wheels, servos = w_drake(STEPS)
+        # Logged at t_k like forced_response: mobarm's wheel speed after step k is Drake's at
+        # t_k+1; Drake's delay output is read before its update, one step later again (t_k+2).
+        err_d = max(np.max(np.abs(wheels[1:, 0] - ours["wheel_speeds"][:, 0])) / np.max(np.abs(wheels[:, 0])),
+                    np.max(np.abs(wheels[1:, 1] - ours["wheel_speeds"][:, 1])) / np.max(np.abs(wheels[:, 1])),
+                    np.max(np.abs(servos[2:, 0] - ours["joint_angles"][:-1, 0])) / np.max(np.abs(servos[:, 0])))
+        print(f"W: Drake and mobarm plant outputs agree to {err_d:.2e} (relative)")
+        assert err_d < 1e-9, "Drake's W is not the same work"
+        t_drake = timed(lambda: w_drake(STEPS), 3)
+        log("W: Drake LinearSystem + DiscreteTimeDelay in Simulator (ns/step)", [t / STEPS * 1e9 for t in t_drake],
+            "ns", statistics.median(t_drake) / statistics.median(py_w), "mobarm (Python simulate)")
 
-    # Batch: four 30 s runs, serial against run_batch on every core.
-    scenarios = [mobarm.load_scenario("paper", duration_s=30.0, base__v_max=v) for v in (0.3, 0.35, 0.4, 0.45)]
-    serial = timed(lambda: [mobarm.run_one(s, decimation=100) for s in scenarios], 3)
+    # Batch: eight 60 s runs (about 70 ms of work each, so that handing out a task costs nothing
+    # next to it), serial against run_batch on every core, interleaved so both see the same load.
+    scenarios = [mobarm.load_scenario("paper", duration_s=60.0, base__v_max=0.3 + 0.02 * i) for i in range(8)]
+    serial, parallel = [], []
     with ThreadPoolExecutor(max_workers=os.cpu_count() or 1) as pool:
-        parallel = timed(lambda: mobarm.run_batch(scenarios, decimation=100, executor=pool), 3)
-    log("batch of 4 runs, serial (s)", serial, "s")
-    log(f"batch of 4 runs, run_batch on {os.cpu_count()} cores (s)", parallel, "s",
+        for _ in range(5):
+            serial += timed(lambda: [mobarm.run_one(s, decimation=100) for s in scenarios], 1)
+            parallel += timed(lambda: mobarm.run_batch(scenarios, decimation=100, executor=pool), 1)
+    log("batch of 8 runs, serial (s)", serial, "s")
+    log(f"batch of 8 runs, run_batch on {os.cpu_count()} cores (s)", parallel, "s",
         statistics.median(serial) / statistics.median(parallel), "speed-up over serial")
 
 

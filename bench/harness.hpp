@@ -45,7 +45,11 @@ inline void keep(const T& value) {
 /// Appends one JSON object per line to $MOBARM_BENCH_JSON (or bench_results.jsonl).
 class JsonLog {
  public:
-  explicit JsonLog(std::string bench) : bench_(std::move(bench)) {}
+  explicit JsonLog(std::string bench) : bench_(std::move(bench)) {
+#ifdef MOBARM_BENCH_FLAGS
+    if (const std::string flags = MOBARM_BENCH_FLAGS; !flags.empty()) bench_ += " [" + flags + "]";
+#endif
+  }
   void add(const std::string& name, const Distribution& d, const std::string& unit, double ratio = -1,
            const std::string& ratio_to = "") {
     const char* env = std::getenv("MOBARM_BENCH_JSON");

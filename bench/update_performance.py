@@ -24,8 +24,9 @@ def cpu() -> str:
     return platform.processor() or "unknown"
 
 
-def main(path: str) -> None:
-    rows = [json.loads(line) for line in Path(path).read_text().splitlines() if line.strip()]
+def main(paths: list[str]) -> None:
+    rows = [json.loads(line) for path in paths if Path(path).exists()
+            for line in Path(path).read_text().splitlines() if line.strip()]
     latest: dict[tuple[str, str], dict] = {}
     for r in rows:  # the last run of each figure wins
         latest[(r["bench"], r["name"])] = r
@@ -51,8 +52,8 @@ def main(path: str) -> None:
     else:
         text += "\n" + block + "\n"
     readme.write_text(text)
-    print(f"docs/performance.md table: {len(latest)} figures from {path}")
+    print(f"docs/performance.md table: {len(latest)} figures from {', '.join(paths)}")
 
 
 if __name__ == "__main__":
-    main(sys.argv[1] if len(sys.argv) > 1 else str(ROOT / "build" / "release" / "bench_results.jsonl"))
+    main(sys.argv[1:] or [str(ROOT / "build" / "release" / "bench_results.jsonl")])

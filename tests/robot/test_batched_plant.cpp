@@ -44,11 +44,25 @@ struct Drive {
   }
 };
 
+using mobarm::lanes::InstructionLevel;
+
+/// Every instruction level this CPU runs (the batch's kernels are compiled for each).
+std::vector<InstructionLevel> levels_here() {
+  std::vector<InstructionLevel> out;
+  for (auto level : {InstructionLevel::kBuild, InstructionLevel::kX86_64_V3, InstructionLevel::kX86_64_V4})
+    if (mobarm::lanes::supported(level)) out.push_back(level);
+  return out;
+}
+
 template <typename Scalar, int N>
-double worst_difference(long steps, double spread, bool poison_robot_2 = false) {
+double worst_difference(long steps, double spread, bool poison_robot_2 = false,
+                        InstructionLevel level = mobarm::lanes::widest_supported()) {
   const auto params = spread_parameters(N, spread, 11);
   auto batch = std::make_unique<BatchedRobotPlant<Scalar, N>>();
   REQUIRE_FALSE(batch->configure(std::span<const RobotPlantParameters, N>(params.data(), N)));
+  CHECK(batch->instruction_level() == mobarm::lanes::widest_supported());
+  REQUIRE_FALSE(batch->select_instruction_level(level));
+  CHECK(batch->instruction_level() == level);
   std::vector<RobotPlant<Scalar>> scalar;
   for (const auto& p : params) scalar.push_back(RobotPlant<Scalar>::create(p).value());
   for (int i = 0; i < N; ++i) {
@@ -106,7 +120,7 @@ TEST_CASE("lanes: sincos is within 2 ulp of libm for |x| < 1e4 (1e-30 absolute a
     std::array<double, 32> x, s, c;
     for (int i = 0; i < 32; ++i) x[i] = rep % 2 ? wide(rng) : narrow(rng);
     if (rep == 0) x[0] = 0.0, x[1] = -0.0, x[2] = std::numbers::pi, x[3] = -std::numbers::pi / 2;
-    for (int i = 0; i < 32; ++i) mobarm::sincos(x[i], s[i], c[i]);
+    for (int i = 0; i < 32; ++i) mobarm::lanes::sincos(x[i], s[i], c[i]);
     for (int i = 0; i < 32; ++i) {
       // At a zero of sin or cos the value is the reduction's residue (1e-16 at x = pi): measured
       // absolutely there, against 1e-30.
@@ -120,21 +134,58 @@ TEST_CASE("lanes: sincos is within 2 ulp of libm for |x| < 1e4 (1e-30 absolute a
   CHECK(worst <= 2.0);
 }
 
-TEST_CASE("batched plant: 16 robots with their own parameters equal 16 RobotPlants within 1e-12 (double)") {
-  CHECK(worst_difference<double, 16>(100'000, 0.2) < 1e-12);
+TEST_CASE("batched plant: 16 robots with their own parameters equal 16 RobotPlants within 1e-12 (double, every level)") {
+  for (auto level : levels_here()) {
+    INFO("instruction level " << mobarm::lanes::name(level));
+    CHECK(worst_difference<double, 16>(100'000, 0.2, false, level) < 1e-12);
+  }
 }
 
-TEST_CASE("batched plant: 64 robots equal 64 RobotPlants within 1e-12 (double, 2 s)") {
-  CHECK(worst_difference<double, 64>(20'000, 0.1) < 1e-12);
+TEST_CASE("batched plant: 64 robots equal 64 RobotPlants within 1e-12 (double, 2 s, every level)") {
+  for (auto level : levels_here()) {
+    INFO("instruction level " << mobarm::lanes::name(level));
+    CHECK(worst_difference<double, 64>(20'000, 0.1, false, level) < 1e-12);
+  }
 }
 
-TEST_CASE("batched plant: float lanes follow RobotPlant<float> (pose within 1e-5 relative)") {
+TEST_CASE("batched plant: a batch that is no multiple of the vector width (13 robots: 8 + 4 + 1) at every level") {
+  for (auto level : levels_here()) {
+    INFO("instruction level " << mobarm::lanes::name(level));
+    CHECK(worst_difference<double, 13>(20'000, 0.2, false, level) < 1e-12);
+  }
+}
+
+TEST_CASE("batched plant: float lanes follow RobotPlant<float> (pose within 1e-5 relative, every level)") {
   // float's sin and cos here and in libm differ by an ulp, and the pose integrates them.
-  CHECK(worst_difference<float, 16>(50'000, 0.2) < 1e-5);
+  for (auto level : levels_here()) {
+    INFO("instruction level " << mobarm::lanes::name(level));
+    CHECK(worst_difference<float, 16>(50'000, 0.2, false, level) < 1e-5);
+    CHECK(worst_difference<float, 7>(20'000, 0.2, false, level) < 1e-5);
+  }
+}
+
+TEST_CASE("batched plant: an instruction level outside the enumeration is refused, naming it") {
+  auto batch = std::make_unique<BatchedRobotPlant<double, 4>>();
+  std::array<RobotPlantParameters, 4> p{};
+  REQUIRE_FALSE(batch->configure(p));
+  const auto before = batch->instruction_level();
+  for (int bad : {1, 2, 5, -1, 1 << 30}) {
+    auto e = batch->select_instruction_level(static_cast<InstructionLevel>(bad));
+    REQUIRE(e);
+    CHECK(e->code == mobarm::ErrorCode::kUnsupported);
+    CHECK(std::string(e->parameter) == "instruction_level");
+    CHECK(e->value == double(bad));
+    CHECK(batch->instruction_level() == before);
+  }
+  CHECK(mobarm::describe(*batch->select_instruction_level(static_cast<InstructionLevel>(9))) ==
+        "instruction_level = 9: not supported by this CPU or build");
 }
 
 TEST_CASE("batched plant: a non-finite input holds that robot's last input and flags that robot only") {
-  CHECK(worst_difference<double, 8>(20'000, 0.1, true) < 1e-12);
+  for (auto level : levels_here()) {
+    INFO("instruction level " << mobarm::lanes::name(level));
+    CHECK(worst_difference<double, 8>(20'000, 0.1, true, level) < 1e-12);
+  }
 }
 
 TEST_CASE("batched plant: configure refuses an invalid robot and a batch whose delays differ, naming the robot") {

@@ -68,6 +68,8 @@ enum class ErrorCode : std::uint8_t {
   kFourBarClosure,       ///< value: s [m]; bound, bound2: the s range over which the four-bar closes
   kFourBarAssembly,      ///< (servo angles) value: f [m]; bound, bound2: |l4 - l3O|, l4 + l3O
   kServoRange,           ///< value: the servo angle [rad]; bound, bound2: the servo's range
+  // Added after the arm's codes, whose numbers the batched IK returns.
+  kUnsupported,          ///< value: the choice this CPU or build cannot run (an instruction level)
 };
 
 /// A validation error as a value: what went wrong, with which parameter and value; `format_error` writes the
@@ -143,6 +145,8 @@ inline int describe(const Error& e, char* out, std::size_t size) noexcept {
       return std::snprintf(out, size, "%s is singular at dt = %s s", p, v);
     case ErrorCode::kNotWhole:
       return std::snprintf(out, size, "%s = %s: must be a whole number", p, v);
+    case ErrorCode::kUnsupported:
+      return std::snprintf(out, size, "%s = %s: not supported by this CPU or build", p, v);
     case ErrorCode::kOverflow:
       return std::snprintf(out, size, "%s = %s: the result is not representable (overflows a double)", p, v);
     case ErrorCode::kFourBarNeverCloses:

@@ -1,47 +1,200 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// Math for loops over lanes (one element per robot of a batch) that the compiler vectorises: no
-// branches (selects only), no calls.  libm's sin and cos are calls, so a loop that uses them is
-// not vectorised; sincos() here is Cephes' (Moshier) reduction and polynomials in plain
-// arithmetic, within 2 ulp of std::sin / std::cos for |x| < 1e4 and 1e-30 absolute at their zeros
-// (tests/robot/test_batched_plant.cpp); the batched plant's pose update uses it at |x| < 4.
+// Arithmetic on lanes: one value per robot of a batch, a vector of W of them at a time, in GCC's
+// vector extensions.  Written against vectors explicitly rather than left to the auto-vectoriser:
+// GCC 12 does not if-convert a compensated sum under -ftrapping-math nor a conditional store, so a
+// plain loop over robots stays scalar (measured 0.7x the scalar plants).  Every branch is a select.
+//
+// Why vector extensions and not std::experimental::simd: the same source compiles for any width on
+// any instruction level, including inside a function that carries its own target attribute (the
+// x86-64-v3 and -v4 versions of a kernel chosen at run time, see InstructionLevel); simd's types
+// are fixed by the build's flags, so a v4 function would still get the baseline's 2-double vectors.
+//
+// sincos() is Cephes' (Moshier) reduction and polynomials in lane arithmetic, within 2 ulp of
+// std::sin / std::cos for |x| < 1e4 and 1e-30 absolute at their zeros
+// (tests/robot/test_batched_plant.cpp); libm's are calls, one lane at a time.
 #pragma once
 
-#include <cmath>
 #include <cstdint>
+#include <cstring>
 #include <numbers>
+#include <type_traits>
 
-namespace mobarm {
+/// 1 where the x86-64-v3 and -v4 versions of the batched kernels are compiled (GCC on x86-64:
+/// target attributes with x86-64-vN levels), 0 elsewhere (one version, the build's).
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+#define MOBARM_LANES_X86_LEVELS 1
+#else
+#define MOBARM_LANES_X86_LEVELS 0
+#endif
 
-/// sin(x) and cos(x): Cephes' reduction by pi/4 in three parts and its minimax polynomials,
-/// branch-free.  Accurate for |x| < 1e4; beyond, the reduction loses digits (and past 2^31 pi/4 the
-/// octant overflows its int).
-template <typename Scalar>
-inline void sincos(Scalar x, Scalar& s, Scalar& c) noexcept {
-  // pi/4 split so that j * dp1 and j * dp2 are exact for the j this range needs.
-  constexpr Scalar dp1 = Scalar(7.85398125648498535156e-1), dp2 = Scalar(3.77489470793079817668e-8),
-                   dp3 = Scalar(2.69515142907905952645e-15);
-  const Scalar ax = std::abs(x);
-  std::int32_t j = static_cast<std::int32_t>(ax * Scalar(4 / std::numbers::pi));
-  j += j & 1;  // the octant rounded up to even
-  const Scalar y = static_cast<Scalar>(j);
-  const Scalar z = ((ax - y * dp1) - y * dp2) - y * dp3;
-  const Scalar zz = z * z;
-  const Scalar sin_z = z + z * zz *
-                               (((((Scalar(1.58962301576546568060e-10) * zz + Scalar(-2.50507477628578072866e-8)) * zz +
-                                   Scalar(2.75573136213857245213e-6)) * zz + Scalar(-1.98412698295895385996e-4)) * zz +
-                                 Scalar(8.33333333332211858878e-3)) * zz + Scalar(-1.66666666666666307295e-1));
-  const Scalar cos_z = Scalar(1) - Scalar(0.5) * zz + zz * zz *
-                               (((((Scalar(-1.13585365213876817300e-11) * zz + Scalar(2.08757008419747316778e-9)) * zz +
-                                   Scalar(-2.75573141792967388112e-7)) * zz + Scalar(2.48015872888517045348e-5)) * zz +
-                                 Scalar(-1.38888888888730564116e-3)) * zz + Scalar(4.16666666666665929218e-2));
-  // Which quarter turn (j mod 8 is 0, 2, 4 or 6), in integer arithmetic rather than branches.
-  const std::int32_t q = j & 7;
-  const Scalar swap = static_cast<Scalar>((q >> 1) & 1);
-  const Scalar sin_sign = static_cast<Scalar>(1 - 2 * (q >> 2));
-  const Scalar cos_sign = static_cast<Scalar>(1 - 2 * (((q + 2) >> 2) & 1));
-  const Scalar s0 = swap * cos_z + (1 - swap) * sin_z, c0 = swap * sin_z + (1 - swap) * cos_z;
-  s = std::copysign(Scalar(1), x) * sin_sign * s0;
-  c = cos_sign * c0;
+namespace mobarm::lanes {
+
+/// The instruction levels a batched kernel is compiled for.  kBuild is whatever the build's flags
+/// give (x86-64 baseline by default: SSE2, 2 doubles per vector); the x86-64-v3 (AVX2, FMA: 4
+/// doubles) and x86-64-v4 (AVX-512: 8 doubles) versions are compiled beside it and chosen at run
+/// time when the CPU has them, so one binary (the Python wheel) runs everywhere and uses what it finds.
+enum class InstructionLevel : int {
+  kBuild = 0,  ///< The build's own flags.
+  kX86_64_V3 = 3,  ///< AVX2 + FMA (Haswell, Zen and later).
+  kX86_64_V4 = 4,  ///< AVX-512 F/BW/CD/DQ/VL (Skylake-SP, Zen 4 and later).
+};
+
+/// The name of a level as printed by the benchmark and the Python binding.
+[[nodiscard]] constexpr const char* name(InstructionLevel level) noexcept {
+  switch (level) {
+    case InstructionLevel::kX86_64_V3: return "x86-64-v3";
+    case InstructionLevel::kX86_64_V4: return "x86-64-v4";
+    default: return "build";
+  }
 }
 
-}  // namespace mobarm
+/// Whether this CPU can run `level` (kBuild always).
+[[nodiscard]] inline bool supported(InstructionLevel level) noexcept {
+#if MOBARM_LANES_X86_LEVELS
+  switch (level) {
+    case InstructionLevel::kX86_64_V3: return __builtin_cpu_supports("x86-64-v3");
+    case InstructionLevel::kX86_64_V4: return __builtin_cpu_supports("x86-64-v4");
+    default: return true;
+  }
+#else
+  return level == InstructionLevel::kBuild;
+#endif
+}
+
+/// The widest level this CPU runs.
+[[nodiscard]] inline InstructionLevel widest_supported() noexcept {
+  if (supported(InstructionLevel::kX86_64_V4)) return InstructionLevel::kX86_64_V4;
+  if (supported(InstructionLevel::kX86_64_V3)) return InstructionLevel::kX86_64_V3;
+  return InstructionLevel::kBuild;
+}
+
+/// The vector width in bytes the build's own flags give.
+inline constexpr int kBuildVectorBytes =
+#if defined(__AVX512F__)
+    64;
+#elif defined(__AVX__)
+    32;
+#else
+    16;
+#endif
+
+/// W lanes of `Scalar` (float or double): the vector, its mask (all bits set where true) and the
+/// operations a batched kernel needs, every one inlined so that it takes its caller's target.
+template <typename Scalar, int W>
+struct Lanes {
+  static_assert(std::is_same_v<Scalar, float> || std::is_same_v<Scalar, double>);
+  static_assert(W >= 1 && (W & (W - 1)) == 0, "a vector holds a power of two of lanes");
+  /// The lane's unsigned bits.
+  using Bits = std::conditional_t<sizeof(Scalar) == 8, std::uint64_t, std::uint32_t>;
+  /// W values.
+  using Vector [[gnu::vector_size(W * sizeof(Scalar))]] = Scalar;
+  /// W truth values (all bits set: true), as comparisons give them.
+  using Mask [[gnu::vector_size(W * sizeof(Scalar))]] = std::make_signed_t<Bits>;
+  /// W 32-bit integers (the octant in sincos).
+  using Int [[gnu::vector_size(W * sizeof(std::int32_t))]] = std::int32_t;
+  /// W lanes' bits, for the bit operations.
+  using Unsigned [[gnu::vector_size(W * sizeof(Scalar))]] = Bits;
+  /// The number of lanes.
+  static constexpr int kWidth = W;
+
+  /// `v` in every lane.
+  [[gnu::always_inline]] static Vector splat(Scalar v) noexcept { return Vector{} + v; }
+  /// The W values from `p` on (any alignment).
+  [[gnu::always_inline]] static Vector load(const Scalar* p) noexcept {
+    Vector v;
+    std::memcpy(&v, p, sizeof v);
+    return v;
+  }
+  /// Writes the W values to `p` on (any alignment).
+  [[gnu::always_inline]] static void store(Scalar* p, const Vector& v) noexcept { std::memcpy(p, &v, sizeof v); }
+  /// `a` where `m` holds, else `b`.  In bit operations: GCC 12 lowers `m ? a : b` lane by lane,
+  /// with a branch per lane, when the mask is not the comparison itself (AVX-512 in particular).
+  [[gnu::always_inline]] static Vector select(const Mask& m, const Vector& a, const Vector& b) noexcept {
+    const Unsigned bits = (Unsigned)m;
+    return (Vector)(((Unsigned)a & bits) | ((Unsigned)b & ~bits));
+  }
+  /// True where `x` is finite: x - x is 0 exactly then (NaN for inf and NaN).
+  [[gnu::always_inline]] static Mask finite(const Vector& x) noexcept { return x - x == 0; }
+  // Masks are joined on their bits: GCC 12 lowers & | ~ of two comparisons' masks lane by lane (a
+  // compare and a branch each) at AVX-512; through an integer vector it keeps one instruction.
+  /// True where both are.
+  [[gnu::always_inline]] static Mask both(const Mask& a, const Mask& b) noexcept {
+    return (Mask)((Unsigned)a & (Unsigned)b);
+  }
+  /// True where either is.
+  [[gnu::always_inline]] static Mask either(const Mask& a, const Mask& b) noexcept {
+    return (Mask)((Unsigned)a | (Unsigned)b);
+  }
+  /// True where `m` is not.
+  [[gnu::always_inline]] static Mask negate(const Mask& m) noexcept { return (Mask)(~(Unsigned)m); }
+  /// True when any lane of `m` is.
+  [[gnu::always_inline]] static bool any(const Mask& m) noexcept {
+    Bits found = 0;
+    for (int k = 0; k < W; ++k) found |= static_cast<Bits>(m[k]);
+    return found != 0;
+  }
+  /// |x| (the sign bit cleared).
+  [[gnu::always_inline]] static Vector abs(const Vector& x) noexcept {
+    return (Vector)((Unsigned)x & ~kSignBit);  // vector casts reinterpret the bits
+  }
+  /// |magnitude| with the sign of `sign`.
+  [[gnu::always_inline]] static Vector copysign(const Vector& magnitude, const Vector& sign) noexcept {
+    return (Vector)(((Unsigned)magnitude & ~kSignBit) | ((Unsigned)sign & kSignBit));
+  }
+  /// Neumaier's compensated sum (kinematics::CompensatedSum), lane by lane: adds `v` to the value
+  /// `sum + compensation`.
+  [[gnu::always_inline]] static void compensated_add(Vector& sum, Vector& compensation, const Vector& v) noexcept {
+    const Vector t = sum + v;
+    compensation += select(abs(sum) >= abs(v), (sum - t) + v, (v - t) + sum);
+    sum = t;
+  }
+
+  /// sin(x) and cos(x) of every lane: Cephes' reduction by pi/4 in three parts and its minimax
+  /// polynomials.  Accurate for |x| < 1e4; beyond, the reduction loses digits (and past 2^31 pi/4
+  /// the octant overflows its int).
+  [[gnu::always_inline]] static void sincos(const Vector& x, Vector& s, Vector& c) noexcept {
+    // pi/4 split so that j * dp1 and j * dp2 are exact for the j this range needs.
+    constexpr Scalar dp1 = Scalar(7.85398125648498535156e-1), dp2 = Scalar(3.77489470793079817668e-8),
+                     dp3 = Scalar(2.69515142907905952645e-15);
+    const Vector ax = abs(x);
+    Int j = __builtin_convertvector(ax * Scalar(4 / std::numbers::pi), Int);
+    j += j & 1;  // the octant rounded up to even
+    const Vector y = __builtin_convertvector(j, Vector);
+    const Vector z = ((ax - y * dp1) - y * dp2) - y * dp3;
+    const Vector zz = z * z;
+    const Vector sin_z =
+        z + z * zz *
+                (((((Scalar(1.58962301576546568060e-10) * zz + Scalar(-2.50507477628578072866e-8)) * zz +
+                    Scalar(2.75573136213857245213e-6)) * zz + Scalar(-1.98412698295895385996e-4)) * zz +
+                  Scalar(8.33333333332211858878e-3)) * zz + Scalar(-1.66666666666666307295e-1));
+    const Vector cos_z =
+        Scalar(1) - Scalar(0.5) * zz +
+        zz * zz *
+            (((((Scalar(-1.13585365213876817300e-11) * zz + Scalar(2.08757008419747316778e-9)) * zz +
+                Scalar(-2.75573141792967388112e-7)) * zz + Scalar(2.48015872888517045348e-5)) * zz +
+              Scalar(-1.38888888888730564116e-3)) * zz + Scalar(4.16666666666665929218e-2));
+    // Which quarter turn (j mod 8 is 0, 2, 4 or 6), in integer arithmetic rather than branches.
+    const Int q = j & 7;
+    const Vector swap = __builtin_convertvector((q >> 1) & 1, Vector);
+    const Vector sin_sign = __builtin_convertvector(1 - 2 * (q >> 2), Vector);
+    const Vector cos_sign = __builtin_convertvector(1 - 2 * (((q + 2) >> 2) & 1), Vector);
+    const Vector s0 = swap * cos_z + (Scalar(1) - swap) * sin_z, c0 = swap * sin_z + (Scalar(1) - swap) * cos_z;
+    s = copysign(splat(Scalar(1)), x) * sin_sign * s0;
+    c = cos_sign * c0;
+  }
+
+ private:
+  static constexpr Bits kSignBit = Bits(1) << (8 * sizeof(Scalar) - 1);
+};
+
+/// sincos() of one value.
+template <typename Scalar>
+  requires std::is_floating_point_v<Scalar>
+inline void sincos(Scalar x, Scalar& s, Scalar& c) noexcept {
+  using One = Lanes<Scalar, 1>;
+  typename One::Vector vs, vc;
+  One::sincos(One::splat(x), vs, vc);
+  s = vs[0], c = vc[0];
+}
+
+}  // namespace mobarm::lanes

@@ -19,7 +19,9 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <array>
+#include <bit>
 #include <cstdint>
 #include <numbers>
 #include <optional>
@@ -120,6 +122,7 @@ class BatchedRobotPlant {
     }
     failed_robot_ = -1;
     configured_ = true;
+    level_ = lanes::widest_supported();
     reset_all();
     return std::nullopt;
   }
@@ -161,7 +164,7 @@ class BatchedRobotPlant {
     const bool finite = std::isfinite(pose.x) && std::isfinite(pose.y) && std::isfinite(pose.heading) &&
                         std::isfinite(joint_angles[0]) && std::isfinite(joint_angles[1]) &&
                         std::isfinite(joint_angles[2]) && std::isfinite(joint_angles[3]);
-    frozen_[i] = !finite;
+    frozen_[i] = finite ? Scalar(0) : Scalar(1);
     if (!finite) faults_[i] = kFaultNonFiniteState;
   }
 
@@ -170,13 +173,13 @@ class BatchedRobotPlant {
   /// finite outputs (kFaultNonFiniteState).  Returns true when any robot raised a fault this step.
   /// Precondition: configured().
   bool step(const Inputs& in) noexcept {
-    // The delays decide the loop's shape, so each combination is its own loop (a branch inside
-    // would keep the compiler from vectorising it).
     std::uint32_t any;
-    if (wheel_delay_ != 0) {
-      any = servo_delay_ != 0 ? step_lanes<true, true>(in) : step_lanes<true, false>(in);
-    } else {
-      any = servo_delay_ != 0 ? step_lanes<false, true>(in) : step_lanes<false, false>(in);
+    switch (level_) {
+#if MOBARM_LANES_X86_LEVELS
+      case lanes::InstructionLevel::kX86_64_V4: any = step_x86_64_v4(in); break;
+      case lanes::InstructionLevel::kX86_64_V3: any = step_x86_64_v3(in); break;
+#endif
+      default: any = step_lanes<lanes::kBuildVectorBytes>(in); break;
     }
     // The rings advance for every robot (a frozen robot's outputs no longer read them).
     if (wheel_delay_ != 0) wheel_head_ = wheel_head_ + 1 == wheel_delay_ ? 0 : wheel_head_ + 1;
@@ -184,9 +187,23 @@ class BatchedRobotPlant {
     return any != 0;
   }
 
+  /// Runs step() with the vector code of `level` from now on (configure() picks the widest the CPU
+  /// has); kUnsupported when this CPU or build lacks it.  The results agree to rounding (the
+  /// x86-64-v3 and v4 versions fuse multiply-adds).
+  [[nodiscard]] std::optional<Error> select_instruction_level(lanes::InstructionLevel level) noexcept {
+    const bool known = level == lanes::InstructionLevel::kBuild || level == lanes::InstructionLevel::kX86_64_V3 ||
+                       level == lanes::InstructionLevel::kX86_64_V4;
+    if (!known || !lanes::supported(level))
+      return Error{ErrorCode::kUnsupported, "instruction_level", double(static_cast<int>(level))};
+    level_ = level;
+    return std::nullopt;
+  }
+  /// The vector code step() runs.
+  [[nodiscard]] lanes::InstructionLevel instruction_level() const noexcept { return level_; }
+
   /// Displaces robot `i` by (dx, dy) [m] in the world frame (a push), as RobotPlant::push.
   void push(int i, Scalar dx, Scalar dy) noexcept {
-    if (frozen_[i]) return;
+    if (frozen_[i] != Scalar(0)) return;
     add(x_, cx_, i, dx);
     add(y_, cy_, i, dy);
     out_.x[i] = x_[i] + cx_[i];
@@ -207,148 +224,212 @@ class BatchedRobotPlant {
   [[nodiscard]] Scalar dt() const noexcept { return dt_; }
 
  private:
-  /// One step of every lane (step()), for one combination of delays: one loop over the robots,
-  /// every branch a select, so that the compiler vectorises it across lanes (Eigen 3.4's array
-  /// expressions vectorise neither select nor floor at the baseline instruction level).  The
-  /// arithmetic is RobotPlant's, in the same order.  Returns the union of the raised faults.
-  template <bool kWheelDelay, bool kServoDelay>
-  std::uint32_t step_lanes(const Inputs& in) noexcept {
-    Scalar* const wheel_in[2] = {wheel_delay_ ? wheel_ring_[0][wheel_head_].data() : nullptr,
-                                 wheel_delay_ ? wheel_ring_[1][wheel_head_].data() : nullptr};
-    Scalar* servo_write[kServos];
-    const Scalar* servo_read[kServos];
-    const std::size_t servo_next = servo_head_ + 1 == servo_delay_ ? 0 : servo_head_ + 1;
-    #pragma GCC unroll 4
-    for (int j = 0; j < kServos; ++j) {
-      servo_write[j] = servo_delay_ ? servo_ring_[j][servo_head_].data() : nullptr;
-      servo_read[j] = servo_delay_ ? servo_ring_[j][servo_next].data() : nullptr;
+  /// The delay rings' current slots (one lane per robot).
+  struct Rings {
+    Scalar* wheel[2] = {nullptr, nullptr};
+    Scalar* servo_write[kServos] = {};
+    const Scalar* servo_read[kServos] = {};
+  };
+
+#if MOBARM_LANES_X86_LEVELS
+  // The same kernel compiled for wider vectors; everything it calls is inlined into these, so no
+  // AVX instruction leaks into code the baseline runs (and nothing here has another definition).
+  [[gnu::target("arch=x86-64-v4")]] std::uint32_t step_x86_64_v4(const Inputs& in) noexcept { return step_lanes<64>(in); }
+  [[gnu::target("arch=x86-64-v3")]] std::uint32_t step_x86_64_v3(const Inputs& in) noexcept { return step_lanes<32>(in); }
+#endif
+
+  /// One step of every robot with vectors of `kBytes`, for the batch's combination of delays.
+  /// Returns the union of the raised faults.
+  template <int kBytes>
+  [[gnu::always_inline]] std::uint32_t step_lanes(const Inputs& in) noexcept {
+    Rings rings;
+    if (wheel_delay_ != 0) {
+      rings.wheel[0] = wheel_ring_[0][wheel_head_].data();
+      rings.wheel[1] = wheel_ring_[1][wheel_head_].data();
     }
+    if (servo_delay_ != 0) {
+      const std::size_t servo_next = servo_head_ + 1 == servo_delay_ ? 0 : servo_head_ + 1;
+      for (int j = 0; j < kServos; ++j) {
+        rings.servo_write[j] = servo_ring_[j][servo_head_].data();
+        rings.servo_read[j] = servo_ring_[j][servo_next].data();
+      }
+    }
+    constexpr int kWidth = std::min(static_cast<int>(kBytes / sizeof(Scalar)), static_cast<int>(std::bit_floor(static_cast<unsigned>(N))));
+    // The delays decide the kernel's shape, so each combination is its own loop.
+    if (wheel_delay_ != 0) {
+      return servo_delay_ != 0 ? step_from<kWidth, true, true>(0, in, rings) : step_from<kWidth, true, false>(0, in, rings);
+    }
+    return servo_delay_ != 0 ? step_from<kWidth, false, true>(0, in, rings) : step_from<kWidth, false, false>(0, in, rings);
+  }
+
+  /// Robots `first` .. N - 1: W at a time, then the remainder with narrower vectors.
+  template <int W, bool kWheelDelay, bool kServoDelay>
+  [[gnu::always_inline]] std::uint32_t step_from(int first, const Inputs& in, const Rings& rings) noexcept {
     std::uint32_t any = 0;
+    int i = first;
+    for (; i + W <= N; i += W) any |= step_chunk<W, kWheelDelay, kServoDelay>(i, in, rings);
+    if constexpr (W > 1) {
+      if (i < N) any |= step_from<W / 2, kWheelDelay, kServoDelay>(i, in, rings);
+    }
+    return any;
+  }
+
+  /// Robots i .. i + W - 1, one vector of them: RobotPlant's arithmetic in the same order, every
+  /// branch a select.
+  template <int W, bool kWheelDelay, bool kServoDelay>
+  [[gnu::always_inline]] std::uint32_t step_chunk(int i, const Inputs& in, const Rings& rings) noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    using V = typename L::Vector;
+    using Mask = typename L::Mask;
+    const V zero = L::splat(0), one = L::splat(1);
+    const Scalar dt = dt_;
     constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
     constexpr Scalar kTwoPiHigh = static_cast<Scalar>(2 * std::numbers::pi_v<long double>);
     constexpr Scalar kTwoPiLow = static_cast<Scalar>(2 * std::numbers::pi_v<long double> -
                                                      static_cast<long double>(kTwoPiHigh));
     constexpr Scalar kSeriesBelow = std::is_same_v<Scalar, float> ? Scalar(3e-2) : Scalar(1e-3);
-    const Scalar dt = dt_;
-#pragma GCC ivdep
-    for (int i = 0; i < N; ++i) {
-      // Inputs: the new ones if all six are finite, else the last.
-      const bool finite_in = finite(in.voltage_right[i]) & finite(in.voltage_left[i]) &
-                             finite(in.servo_command[0][i]) & finite(in.servo_command[1][i]) &
-                             finite(in.servo_command[2][i]) & finite(in.servo_command[3][i]);
-      const Scalar voltage[2] = {finite_in ? in.voltage_right[i] : last_.voltage_right[i],
-                                 finite_in ? in.voltage_left[i] : last_.voltage_left[i]};
-      last_.voltage_right[i] = voltage[0];
-      last_.voltage_left[i] = voltage[1];
-      Scalar command[kServos];
-      #pragma GCC unroll 4
-      for (int j = 0; j < kServos; ++j) {
-        command[j] = finite_in ? in.servo_command[j][i] : last_.servo_command[j][i];
-        last_.servo_command[j][i] = command[j];
-      }
-      // Wheels: the voltage after the dead time, the exact angle increment, the ZOH step.
-      Scalar increment[2], x0[2], x1[2], speed[2];
-      #pragma GCC unroll 4
-      for (int w = 0; w < 2; ++w) {
-        Scalar u = voltage[w];
-        if constexpr (kWheelDelay) {
-          u = wheel_in[w][i];
-          wheel_in[w][i] = voltage[w];
-        }
-        const Scalar a = wx0_[w][i], b = wx1_[w][i];
-        increment[w] = wg0_[i] * a + wg1_[i] * b + wh_[i] * u;
-        x0[w] = flush(a + (wa00_[i] * a + wa01_[i] * b + wb0_[i] * u));
-        x1[w] = flush(b + (wa10_[i] * a + wa11_[i] * b + wb1_[i] * u));
-        speed[w] = wc0_[i] * x0[w] + wc1_[i] * x1[w];
-      }
-      // Servos: the lag, then the delay line (its front is the measured angle).
-      Scalar lag[kServos], angle[kServos];
-      #pragma GCC unroll 4
-      for (int j = 0; j < kServos; ++j) {
-        const Scalar x = lx_[j][i];
-        const Scalar lag_out = lc_[i] * x;
-        lag[j] = flush(x + (la_[i] * x + lb_[i] * command[j]));
-        if constexpr (kServoDelay) {
-          servo_write[j][i] = lag_out;
-          angle[j] = servo_read[j][i];
-        } else {
-          angle[j] = lc_[i] * lag[j];
-        }
-      }
-      // Pose: eq. 4 on the mean wheel speeds, the exact arc.
-      const Scalar rim_right = radius_right_[i] * (increment[0] / dt), rim_left = radius_left_[i] * (increment[1] / dt);
-      const Scalar v = (rim_right + rim_left) / Scalar(2), omega = (rim_right - rim_left) / (Scalar(2) * half_track_[i]);
-      const Scalar half_turn = omega * dt / Scalar(2);
-      const Scalar h2 = half_turn * half_turn;
-      Scalar sin_half, cos_half, sin_mid, cos_mid;
-      mobarm::sincos(half_turn, sin_half, cos_half);
-      const bool series = (half_turn < kSeriesBelow) & (half_turn > -kSeriesBelow);
-      // Both arms computed, then selected: a division inside one arm would be a branch.
-      const Scalar ratio = sin_half / (series ? Scalar(1) : half_turn);
-      const Scalar series_value = Scalar(1) - h2 / Scalar(6) * (Scalar(1) - h2 / Scalar(20));
-      const Scalar sinc = series ? series_value : ratio;
-      mobarm::sincos(out_.theta[i] + half_turn, sin_mid, cos_mid);
-      const Scalar chord = v * dt * sinc;
-      const Scalar dx = chord * cos_mid, dy = chord * sin_mid, dtheta = omega * dt;
-      const bool healthy_now = finite(speed[0]) & finite(speed[1]) & finite(dx) & finite(dy) & finite(dtheta) &
-                               finite(angle[0]) & finite(angle[1]) & finite(angle[2]) & finite(angle[3]);
-      const bool was_frozen = frozen_[i];
-      const bool frozen = was_frozen | !healthy_now;
-      frozen_[i] = frozen;
-      const std::uint32_t raised = (finite_in ? 0u : kFaultNonFiniteInput) | (frozen ? kFaultNonFiniteState : 0u);
-      faults_[i] |= raised;
-      any |= raised;
-      // A frozen robot keeps every state and output.
-      #pragma GCC unroll 4
-      for (int w = 0; w < 2; ++w) {
-        wx0_[w][i] = frozen ? wx0_[w][i] : x0[w];
-        wx1_[w][i] = frozen ? wx1_[w][i] : x1[w];
-      }
-      #pragma GCC unroll 4
-      for (int j = 0; j < kServos; ++j) {
-        lx_[j][i] = frozen ? lx_[j][i] : lag[j];
-        out_.joint_angle[j][i] = frozen ? out_.joint_angle[j][i] : angle[j];
-      }
-      const Scalar go = frozen ? Scalar(0) : Scalar(1);
-      add(x_, cx_, i, go * dx);
-      add(y_, cy_, i, go * dy);
-      add(heading_, ch_, i, go * dtheta);
-      add(theta_, ct_, i, go * dtheta);
-      const Scalar wrapped = theta_[i] + ct_[i];
-      const Scalar turn = wrapped > kPi ? Scalar(-1) : (wrapped <= -kPi ? Scalar(1) : Scalar(0));
-      add(theta_, ct_, i, turn * kTwoPiHigh);
-      add(theta_, ct_, i, turn * kTwoPiLow);
-      add(angle_[0], cangle_[0], i, go * increment[0]);
-      add(angle_[1], cangle_[1], i, go * increment[1]);
-      out_.wheel_speed_right[i] = frozen ? out_.wheel_speed_right[i] : speed[0];
-      out_.wheel_speed_left[i] = frozen ? out_.wheel_speed_left[i] : speed[1];
-      out_.v[i] = frozen ? out_.v[i] : v;
-      out_.omega[i] = frozen ? out_.omega[i] : omega;
-      out_.wheel_angle[0][i] = angle_[0][i] + cangle_[0][i];
-      out_.wheel_angle[1][i] = angle_[1][i] + cangle_[1][i];
-      out_.x[i] = x_[i] + cx_[i];
-      out_.y[i] = y_[i] + cy_[i];
-      out_.theta[i] = theta_[i] + ct_[i];
-      out_.heading[i] = heading_[i] + ch_[i];
+
+    // Inputs: the new ones if all six are finite, else the last.
+    const V new_right = L::load(in.voltage_right.data() + i), new_left = L::load(in.voltage_left.data() + i);
+    V new_command[kServos];
+    Mask finite_in = L::both(L::finite(new_right), L::finite(new_left));
+    for (int j = 0; j < kServos; ++j) {
+      new_command[j] = L::load(in.servo_command[j].data() + i);
+      finite_in = L::both(finite_in, L::finite(new_command[j]));
     }
+    const V voltage[2] = {L::select(finite_in, new_right, L::load(last_.voltage_right.data() + i)),
+                          L::select(finite_in, new_left, L::load(last_.voltage_left.data() + i))};
+    L::store(last_.voltage_right.data() + i, voltage[0]);
+    L::store(last_.voltage_left.data() + i, voltage[1]);
+    V command[kServos];
+    for (int j = 0; j < kServos; ++j) {
+      command[j] = L::select(finite_in, new_command[j], L::load(last_.servo_command[j].data() + i));
+      L::store(last_.servo_command[j].data() + i, command[j]);
+    }
+    // Wheels: the voltage after the dead time, the exact angle increment, the ZOH step.
+    const V wa00 = L::load(wa00_.data() + i), wa01 = L::load(wa01_.data() + i), wa10 = L::load(wa10_.data() + i),
+            wa11 = L::load(wa11_.data() + i), wb0 = L::load(wb0_.data() + i), wb1 = L::load(wb1_.data() + i), wc0 = L::load(wc0_.data() + i),
+            wc1 = L::load(wc1_.data() + i), wg0 = L::load(wg0_.data() + i), wg1 = L::load(wg1_.data() + i), wh = L::load(wh_.data() + i);
+    V increment[2], state0[2], state1[2], next0[2], next1[2], speed[2];
+    for (int w = 0; w < 2; ++w) {
+      V u = voltage[w];
+      if constexpr (kWheelDelay) {
+        u = L::load(rings.wheel[w] + i);
+        L::store(rings.wheel[w] + i, voltage[w]);
+      }
+      const V a = state0[w] = L::load(wx0_[w].data() + i), b = state1[w] = L::load(wx1_[w].data() + i);
+      increment[w] = wg0 * a + wg1 * b + wh * u;
+      next0[w] = flush<L>(a + (wa00 * a + wa01 * b + wb0 * u));
+      next1[w] = flush<L>(b + (wa10 * a + wa11 * b + wb1 * u));
+      speed[w] = wc0 * next0[w] + wc1 * next1[w];
+    }
+    // Servos: the lag, then the delay line (its front is the measured angle).
+    const V la = L::load(la_.data() + i), lb = L::load(lb_.data() + i), lc = L::load(lc_.data() + i);
+    V lag_state[kServos], lag[kServos], angle[kServos];
+    for (int j = 0; j < kServos; ++j) {
+      const V x = lag_state[j] = L::load(lx_[j].data() + i);
+      const V lag_out = lc * x;
+      lag[j] = flush<L>(x + (la * x + lb * command[j]));
+      if constexpr (kServoDelay) {
+        L::store(rings.servo_write[j] + i, lag_out);
+        angle[j] = L::load(rings.servo_read[j] + i);
+      } else {
+        angle[j] = lc * lag[j];
+      }
+    }
+    // Pose: eq. 4 on the mean wheel speeds, the exact arc.
+    const V rim_right = L::load(radius_right_.data() + i) * (increment[0] / dt),
+            rim_left = L::load(radius_left_.data() + i) * (increment[1] / dt);
+    const V v = (rim_right + rim_left) / Scalar(2),
+            omega = (rim_right - rim_left) / (Scalar(2) * L::load(half_track_.data() + i));
+    const V half_turn = omega * dt / Scalar(2);
+    const V h2 = half_turn * half_turn;
+    V sin_half, cos_half, sin_mid, cos_mid;
+    L::sincos(half_turn, sin_half, cos_half);
+    const Mask series = L::both(half_turn < kSeriesBelow, half_turn > -kSeriesBelow);
+    // Both arms computed, then selected: the division is by 1 in the series lanes.
+    const V ratio = sin_half / L::select(series, one, half_turn);
+    const V series_value = Scalar(1) - h2 / Scalar(6) * (Scalar(1) - h2 / Scalar(20));
+    const V sinc = L::select(series, series_value, ratio);
+    L::sincos(L::load(out_.theta.data() + i) + half_turn, sin_mid, cos_mid);
+    const V chord = v * dt * sinc;
+    const V dx = chord * cos_mid, dy = chord * sin_mid, dtheta = omega * dt;
+    Mask healthy_now = L::both(L::both(L::finite(speed[0]), L::finite(speed[1])),
+                              L::both(L::both(L::finite(dx), L::finite(dy)), L::finite(dtheta)));
+    for (int j = 0; j < kServos; ++j) healthy_now = L::both(healthy_now, L::finite(angle[j]));
+    const Mask frozen = L::either(L::load(frozen_.data() + i) != Scalar(0), L::negate(healthy_now));
+    L::store(frozen_.data() + i, L::select(frozen, one, zero));
+    std::uint32_t any = 0;
+    if (L::any(L::either(frozen, L::negate(finite_in)))) [[unlikely]] {
+      for (int k = 0; k < W; ++k) {
+        const std::uint32_t raised =
+            (finite_in[k] ? 0u : kFaultNonFiniteInput) | (frozen[k] ? kFaultNonFiniteState : 0u);
+        faults_[static_cast<std::size_t>(i + k)] |= raised;
+        any |= raised;
+      }
+    }
+    // A frozen robot keeps every state and output.
+    for (int w = 0; w < 2; ++w) {
+      L::store(wx0_[w].data() + i, L::select(frozen, state0[w], next0[w]));
+      L::store(wx1_[w].data() + i, L::select(frozen, state1[w], next1[w]));
+    }
+    for (int j = 0; j < kServos; ++j) {
+      L::store(lx_[j].data() + i, L::select(frozen, lag_state[j], lag[j]));
+      L::store(out_.joint_angle[j].data() + i, L::select(frozen, L::load(out_.joint_angle[j].data() + i), angle[j]));
+    }
+    const V go = L::select(frozen, zero, one);
+    L::store(out_.x.data() + i, accumulate<L>(i, x_, cx_, go * dx));
+    L::store(out_.y.data() + i, accumulate<L>(i, y_, cy_, go * dy));
+    L::store(out_.heading.data() + i, accumulate<L>(i, heading_, ch_, go * dtheta));
+    {
+      V theta = L::load(theta_.data() + i), compensation = L::load(ct_.data() + i);
+      L::compensated_add(theta, compensation, go * dtheta);
+      const V wrapped = theta + compensation;
+      const V turn = L::select(wrapped > kPi, -one, L::select(wrapped <= -kPi, one, zero));
+      L::compensated_add(theta, compensation, turn * kTwoPiHigh);
+      L::compensated_add(theta, compensation, turn * kTwoPiLow);
+      L::store(theta_.data() + i, theta);
+      L::store(ct_.data() + i, compensation);
+      L::store(out_.theta.data() + i, theta + compensation);
+    }
+    for (int w = 0; w < 2; ++w)
+      L::store(out_.wheel_angle[w].data() + i, accumulate<L>(i, angle_[w], cangle_[w], go * increment[w]));
+    L::store(out_.wheel_speed_right.data() + i, L::select(frozen, L::load(out_.wheel_speed_right.data() + i), speed[0]));
+    L::store(out_.wheel_speed_left.data() + i, L::select(frozen, L::load(out_.wheel_speed_left.data() + i), speed[1]));
+    L::store(out_.v.data() + i, L::select(frozen, L::load(out_.v.data() + i), v));
+    L::store(out_.omega.data() + i, L::select(frozen, L::load(out_.omega.data() + i), omega));
     return any;
   }
 
-
-  /// Neumaier's compensated sum (kinematics::CompensatedSum) of lane i: sum and compensation.
-  static void add(Lane& sum, Lane& compensation, int i, Scalar v) noexcept {
-    const Scalar s = sum[i], t = s + v;
-    compensation[i] += (s < 0 ? -s : s) >= (v < 0 ? -v : v) ? (s - t) + v : (v - t) + s;
-    sum[i] = t;
+  /// 0 where |v| is below kFlushBelow (RobotPlant's flush of denormal-bound states).
+  template <typename L>
+  [[gnu::always_inline]] static typename L::Vector flush(const typename L::Vector& v) noexcept {
+    return L::select(L::abs(v) < kFlushBelow<Scalar>, L::splat(0), v);
   }
-  /// x - x is 0 exactly when x is finite (NaN otherwise); branch-free, so it vectorises.
-  static bool finite(Scalar x) noexcept { return x - x == Scalar(0); }
-  static Scalar flush(Scalar v) noexcept { return (v < 0 ? -v : v) < kFlushBelow<Scalar> ? Scalar(0) : v; }
+  /// Adds `value` to the compensated sums of robots i .. i + W - 1; returns their values.
+  template <typename L>
+  [[gnu::always_inline]] static typename L::Vector accumulate(int i, Lane& sum_lane, Lane& compensation_lane,
+                                                              const typename L::Vector& value) noexcept {
+    typename L::Vector sum = L::load(sum_lane.data() + i), compensation = L::load(compensation_lane.data() + i);
+    L::compensated_add(sum, compensation, value);
+    L::store(sum_lane.data() + i, sum);
+    L::store(compensation_lane.data() + i, compensation);
+    return sum + compensation;
+  }
+
+  /// Neumaier's compensated sum of lane i (push(), outside the vector loop).
+  static void add(Lane& sum, Lane& compensation, int i, Scalar v) noexcept {
+    using One = lanes::Lanes<Scalar, 1>;
+    typename One::Vector s = One::splat(sum[i]), c = One::splat(compensation[i]);
+    One::compensated_add(s, c, One::splat(v));
+    sum[i] = s[0], compensation[i] = c[0];
+  }
 
   bool configured_ = false;
   int failed_robot_ = -1;
   Scalar dt_ = 0;
   lti::Discretization method_ = lti::Discretization::kZeroOrderHold;
+  lanes::InstructionLevel level_ = lanes::InstructionLevel::kBuild;
   std::size_t wheel_delay_ = 0, servo_delay_ = 0, wheel_head_ = 0, servo_head_ = 0;
   // Per-robot coefficients: wheel (Ad - I, Bd, Cd, Dd, increment row), servo lag, drive.
   Lane wa00_ = Lane::Zero(), wa01_ = Lane::Zero(), wa10_ = Lane::Zero(), wa11_ = Lane::Zero();
@@ -365,7 +446,7 @@ class BatchedRobotPlant {
   Lane x_ = Lane::Zero(), cx_ = Lane::Zero(), y_ = Lane::Zero(), cy_ = Lane::Zero();
   Lane theta_ = Lane::Zero(), ct_ = Lane::Zero(), heading_ = Lane::Zero(), ch_ = Lane::Zero();
   std::array<Lane, 2> angle_{Lane::Zero(), Lane::Zero()}, cangle_{Lane::Zero(), Lane::Zero()};
-  std::array<bool, N> frozen_{};
+  Lane frozen_ = Lane::Zero();  // 1 where the robot froze (a lane, so that the step loads it as a vector)
   std::array<std::uint32_t, N> faults_{};
   Inputs last_{};
   Outputs out_{};
