@@ -116,9 +116,11 @@ class BatchedRobotPlant {
       wg0_[i] = wheel.increment_state()(0), wg1_[i] = wheel.increment_state()(1), wh_[i] = wheel.increment_input();
       const auto& lag = servo.lag();
       la_[i] = lag.a_minus_identity()(0, 0), lb_[i] = lag.b()(0, 0), lc_[i] = lag.c()(0, 0);
-      radius_right_[i] = plant->drive().wheel_radius_right();
-      radius_left_[i] = plant->drive().wheel_radius_left();
-      half_track_[i] = plant->drive().half_track();
+      // Divisions folded into per-robot factors once: a vector division costs as much as a dozen
+      // multiplications, and the results move by an ulp at most (tested within 1e-12).
+      rim_per_increment_right_[i] = plant->drive().wheel_radius_right() / static_cast<Scalar>(p[i].dt);
+      rim_per_increment_left_[i] = plant->drive().wheel_radius_left() / static_cast<Scalar>(p[i].dt);
+      yaw_per_rim_[i] = Scalar(1) / (Scalar(2) * plant->drive().half_track());
     }
     failed_robot_ = -1;
     configured_ = true;
@@ -255,28 +257,24 @@ class BatchedRobotPlant {
       }
     }
     constexpr int kWidth = std::min(static_cast<int>(kBytes / sizeof(Scalar)), static_cast<int>(std::bit_floor(static_cast<unsigned>(N))));
-    // The delays decide the kernel's shape, so each combination is its own loop.
-    if (wheel_delay_ != 0) {
-      return servo_delay_ != 0 ? step_from<kWidth, true, true>(0, in, rings) : step_from<kWidth, true, false>(0, in, rings);
-    }
-    return servo_delay_ != 0 ? step_from<kWidth, false, true>(0, in, rings) : step_from<kWidth, false, false>(0, in, rings);
+    return step_from<kWidth, 0>(in, rings);
   }
 
-  /// Robots `first` .. N - 1: W at a time, then the remainder with narrower vectors.
-  template <int W, bool kWheelDelay, bool kServoDelay>
-  [[gnu::always_inline]] std::uint32_t step_from(int first, const Inputs& in, const Rings& rings) noexcept {
+  /// Robots `kFirst` .. N - 1: W at a time, then the remainder with narrower vectors (only the
+  /// widths the batch's size needs are compiled).  The delays are tested per vector, not compiled
+  /// into variants: a predictable branch costs less than four copies of every kernel.
+  template <int W, int kFirst>
+  [[gnu::always_inline]] std::uint32_t step_from(const Inputs& in, const Rings& rings) noexcept {
+    constexpr int kCount = (N - kFirst) / W, kNext = kFirst + kCount * W;
     std::uint32_t any = 0;
-    int i = first;
-    for (; i + W <= N; i += W) any |= step_chunk<W, kWheelDelay, kServoDelay>(i, in, rings);
-    if constexpr (W > 1) {
-      if (i < N) any |= step_from<W / 2, kWheelDelay, kServoDelay>(i, in, rings);
-    }
+    for (int i = kFirst; i < kNext; i += W) any |= step_chunk<W>(i, in, rings);
+    if constexpr (kNext < N) any |= step_from<W / 2, kNext>(in, rings);
     return any;
   }
 
   /// Robots i .. i + W - 1, one vector of them: RobotPlant's arithmetic in the same order, every
   /// branch a select.
-  template <int W, bool kWheelDelay, bool kServoDelay>
+  template <int W>
   [[gnu::always_inline]] std::uint32_t step_chunk(int i, const Inputs& in, const Rings& rings) noexcept {
     using L = lanes::Lanes<Scalar, W>;
     using V = typename L::Vector;
@@ -313,7 +311,7 @@ class BatchedRobotPlant {
     V increment[2], state0[2], state1[2], next0[2], next1[2], speed[2];
     for (int w = 0; w < 2; ++w) {
       V u = voltage[w];
-      if constexpr (kWheelDelay) {
+      if (rings.wheel[w] != nullptr) {
         u = L::load(rings.wheel[w] + i);
         L::store(rings.wheel[w] + i, voltage[w]);
       }
@@ -330,7 +328,7 @@ class BatchedRobotPlant {
       const V x = lag_state[j] = L::load(lx_[j].data() + i);
       const V lag_out = lc * x;
       lag[j] = flush<L>(x + (la * x + lb * command[j]));
-      if constexpr (kServoDelay) {
+      if (rings.servo_read[j] != nullptr) {
         L::store(rings.servo_write[j] + i, lag_out);
         angle[j] = L::load(rings.servo_read[j] + i);
       } else {
@@ -338,10 +336,9 @@ class BatchedRobotPlant {
       }
     }
     // Pose: eq. 4 on the mean wheel speeds, the exact arc.
-    const V rim_right = L::load(radius_right_.data() + i) * (increment[0] / dt),
-            rim_left = L::load(radius_left_.data() + i) * (increment[1] / dt);
-    const V v = (rim_right + rim_left) / Scalar(2),
-            omega = (rim_right - rim_left) / (Scalar(2) * L::load(half_track_.data() + i));
+    const V rim_right = L::load(rim_per_increment_right_.data() + i) * increment[0],
+            rim_left = L::load(rim_per_increment_left_.data() + i) * increment[1];
+    const V v = (rim_right + rim_left) * Scalar(0.5), omega = (rim_right - rim_left) * L::load(yaw_per_rim_.data() + i);
     const V half_turn = omega * dt / Scalar(2);
     const V h2 = half_turn * half_turn;
     V sin_half, cos_half, sin_mid, cos_mid;
@@ -349,7 +346,7 @@ class BatchedRobotPlant {
     const Mask series = L::both(half_turn < kSeriesBelow, half_turn > -kSeriesBelow);
     // Both arms computed, then selected: the division is by 1 in the series lanes.
     const V ratio = sin_half / L::select(series, one, half_turn);
-    const V series_value = Scalar(1) - h2 / Scalar(6) * (Scalar(1) - h2 / Scalar(20));
+    const V series_value = Scalar(1) - h2 * Scalar(1.0 / 6) * (Scalar(1) - h2 * Scalar(1.0 / 20));
     const V sinc = L::select(series, series_value, ratio);
     L::sincos(L::load(out_.theta.data() + i) + half_turn, sin_mid, cos_mid);
     const V chord = v * dt * sinc;
@@ -436,7 +433,7 @@ class BatchedRobotPlant {
   Lane wb0_ = Lane::Zero(), wb1_ = Lane::Zero(), wc0_ = Lane::Zero(), wc1_ = Lane::Zero(), wd_ = Lane::Zero();
   Lane wg0_ = Lane::Zero(), wg1_ = Lane::Zero(), wh_ = Lane::Zero();
   Lane la_ = Lane::Zero(), lb_ = Lane::Zero(), lc_ = Lane::Ones();
-  Lane radius_right_ = Lane::Ones(), radius_left_ = Lane::Ones(), half_track_ = Lane::Ones();
+  Lane rim_per_increment_right_ = Lane::Ones(), rim_per_increment_left_ = Lane::Ones(), yaw_per_rim_ = Lane::Ones();
   // States.
   std::array<Lane, 2> wx0_{Lane::Zero(), Lane::Zero()}, wx1_{Lane::Zero(), Lane::Zero()};
   std::array<Lane, kServos> lx_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};

@@ -135,13 +135,13 @@ class RobotPlant {
     if (frozen_) return record(raised | kFaultNonFiniteState);
     const auto right = wheels_[0].step(last_inputs_.voltage_right);
     const auto left = wheels_[1].step(last_inputs_.voltage_left);
-    for (int j = 0; j < kServos; ++j) servos_[j].step(last_inputs_.servo_command[j]);
+    servos_.step(last_inputs_.servo_command);
     const kinematics::WheelSpeeds<Scalar> mean{right.angle_increment / dt_, left.angle_increment / dt_};
     const auto twist = drive_.twist(mean);
     const auto increment = kinematics::arc_increment(outputs_.pose.theta, twist, dt_);
     const Scalar speed_right = wheels_[0].speed(), speed_left = wheels_[1].speed();
     std::array<Scalar, kServos> angles;
-    for (int j = 0; j < kServos; ++j) angles[j] = servos_[j].angle();
+    for (int j = 0; j < kServos; ++j) angles[j] = servos_.angle(j);
     // Checked before anything is published: a non-finite value freezes the last finite outputs.
     bool finite = std::isfinite(speed_right) && std::isfinite(speed_left) && increment.allFinite();
     for (Scalar a : angles) finite = finite && std::isfinite(a);
@@ -166,8 +166,8 @@ class RobotPlant {
   void reset(const Pose& pose, const std::array<Scalar, kServos>& joint_angles) noexcept {
     for (auto& w : wheels_) w.reset();
     for (int j = 0; j < kServos; ++j) {
-      servos_[j].hold(joint_angles[j]);
-      last_inputs_.servo_command[j] = servos_[j].command_for(joint_angles[j]);
+      servos_.hold(j, joint_angles[j]);
+      last_inputs_.servo_command[j] = servos_.servo(j).command_for(joint_angles[j]);
       outputs_.joint_angle[j] = joint_angles[j];
     }
     last_inputs_.voltage_right = last_inputs_.voltage_left = 0;
@@ -194,7 +194,7 @@ class RobotPlant {
 
   /// Steady servo command for an angle (the inverse of the servo's DC gain).
   [[nodiscard]] Scalar servo_command_for(int joint, Scalar angle) const noexcept {
-    return servos_[joint].command_for(angle);
+    return servos_.servo(joint).command_for(angle);
   }
   /// Fault bits raised since the last clear (FAULT_*).
   [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
@@ -207,7 +207,7 @@ class RobotPlant {
   /// The wheel plant of `side` (0 right, 1 left).
   [[nodiscard]] const WheelPlant<Scalar>& wheel(int side) const noexcept { return wheels_[side]; }
   /// The servo of `joint` (0 .. 3).
-  [[nodiscard]] const Servo& servo(int joint) const noexcept { return servos_[joint]; }
+  [[nodiscard]] const Servo& servo(int joint) const noexcept { return servos_.servo(joint); }
   /// The tick [s].
   [[nodiscard]] Scalar dt() const noexcept { return dt_; }
 
@@ -216,7 +216,7 @@ class RobotPlant {
              const kinematics::DiffDrive<Scalar>& drive) noexcept
       : dt_(static_cast<Scalar>(dt)),
         wheels_{wheel, wheel},
-        servos_{servo, servo, servo, servo},
+        servos_(servo),
         drive_(drive) {}
 
   static bool all_finite(const Inputs& in) noexcept {
@@ -231,7 +231,7 @@ class RobotPlant {
 
   Scalar dt_;
   std::array<WheelPlant<Scalar>, 2> wheels_;  // right, left
-  std::array<Servo, kServos> servos_;
+  ServoBank<Servo> servos_;
   kinematics::DiffDrive<Scalar> drive_;
   Inputs last_inputs_{};
   kinematics::PoseIntegrator<Scalar> pose_{};

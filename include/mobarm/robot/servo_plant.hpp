@@ -17,9 +17,11 @@
 // a whole number of samples of dt; the delay exceeding the buffer capacity.
 
 #include <Eigen/LU>
+#include <array>
 #include <cstddef>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/numeric.hpp"
 #include "mobarm/lti/delay_line.hpp"
 #include "mobarm/lti/discrete_plant.hpp"
 #include "mobarm/lti/pade.hpp"
@@ -165,6 +167,76 @@ class ServoPlantPade {
   [[nodiscard]] Scalar dc_gain() const noexcept { return (plant_.c() * unit_steady_state())(0); }
 
   Plant plant_;
+};
+
+/// A robot's four servos, stepped together: one ServoT each (the Padé servo, any ServoPlantModel).
+template <class ServoT>
+class ServoBank {
+ public:
+  /// Arithmetic type.
+  using Scalar = typename ServoT::Scalar;
+  /// Four copies of `servo`.
+  explicit ServoBank(const ServoT& servo) noexcept : servos_{servo, servo, servo, servo} {}
+  /// One step of every servo with its command.
+  void step(const std::array<Scalar, 4>& command) noexcept {
+    for (int j = 0; j < 4; ++j) servos_[j].step(command[j]);
+  }
+  /// The angle of servo `j` [rad].
+  [[nodiscard]] Scalar angle(int j) const noexcept { return servos_[j].angle(); }
+  /// Puts servo `j` at rest at `angle` [rad].
+  void hold(int j, Scalar angle) noexcept { servos_[j].hold(angle); }
+  /// The servo of joint `j` (its model and state).
+  [[nodiscard]] const ServoT& servo(int j) const noexcept { return servos_[j]; }
+
+ private:
+  std::array<ServoT, 4> servos_;
+};
+
+/// The four exact servos share one delay ring: their delays are equal (one robot, one servo model),
+/// so one index moves for all four where four delay lines would each test and move their own (a
+/// fifth of the plant step's instructions, measured by callgrind on workload W).  The arithmetic is
+/// ServoPlant's, operation for operation.
+template <typename ScalarT, std::size_t Capacity>
+class ServoBank<ServoPlant<ScalarT, Capacity>> {
+ public:
+  /// Arithmetic type.
+  using Scalar = ScalarT;
+  /// Four servos of `model` (its coefficients and delay length; its own state is not used).
+  explicit ServoBank(const ServoPlant<Scalar, Capacity>& model) noexcept
+      : model_(model),
+        a_(model.lag().a_minus_identity()(0, 0)),
+        b_(model.lag().b()(0, 0)),
+        c_(model.lag().c()(0, 0)),
+        d_(model.lag().d()(0, 0)),
+        samples_(model.delay().samples()) {}
+  /// One step of every servo: the lag's output enters the delay, the lag advances.
+  void step(const std::array<Scalar, 4>& command) noexcept {
+    std::array<Scalar, 4> lag_output;
+    for (int j = 0; j < 4; ++j) {
+      lag_output[j] = c_ * state_[j] + d_ * command[j];
+      state_[j] = flush_tiny(state_[j] + (a_ * state_[j] + b_ * command[j]));
+    }
+    if (samples_ == 0) return;
+    ring_[head_] = lag_output;
+    head_ = head_ + 1 == samples_ ? 0 : head_ + 1;
+  }
+  /// The angle of servo `j` [rad]: the delay's front (the lag's output without a delay).
+  [[nodiscard]] Scalar angle(int j) const noexcept { return samples_ == 0 ? c_ * state_[j] : ring_[head_][j]; }
+  /// Puts servo `j` at rest at `angle` [rad]: the lag's steady state, the delay full of it.
+  void hold(int j, Scalar angle) noexcept {
+    state_[j] = angle / c_;
+    for (auto& slot : ring_) slot[j] = angle;  // every slot: the other servos' sequences stay as they are
+  }
+  /// The servo model of every joint (coefficients and delay; the angles are angle()'s).
+  [[nodiscard]] const ServoPlant<Scalar, Capacity>& servo(int) const noexcept { return model_; }
+
+ private:
+  ServoPlant<Scalar, Capacity> model_;
+  Scalar a_, b_, c_, d_;
+  std::size_t samples_;
+  std::size_t head_ = 0;
+  std::array<Scalar, 4> state_{};
+  std::array<std::array<Scalar, 4>, Capacity> ring_{};
 };
 
 template <typename ScalarT, std::size_t Capacity>
