@@ -203,6 +203,7 @@ def main() -> None:
     log("MobileManipulator.stepper()() from a Python loop (ns)", t_robot_fast, "ns",
         (statistics.median(t_robot_fast) - statistics.median(cpp_robot_step)) / bare, "bare calls above the C++ step")
 
+    batched_plants()
     vector_envs()
     identification()
     fmus()
@@ -286,6 +287,44 @@ def identification() -> None:
     log("identify wheel, 10 s log at 10 ms (s)", ours, "s")
     log("  same fit by scipy dlsim + curve_fit (s)", theirs, "s", statistics.median(theirs) / statistics.median(ours),
         "mobarm.identify")
+
+
+def batched_plants() -> None:
+    """256 robots with their own wheel gains for 2 s: BatchedRobotPlant.simulate against 256
+    RobotPlant.simulate calls (the same outputs, checked), then on two threads against one."""
+    n, steps = 256, 20_000
+    scenarios = [mobarm.load_scenario("paper", wheel__b0=b0) for b0 in np.linspace(38.0, 46.0, n)]
+    volts = np.broadcast_to([6.0, 5.0], (steps, n, 2))
+    commands = np.broadcast_to(np.full(4, 1500.0), (steps, n, 4))
+    batch = mobarm.BatchedRobotPlant(scenarios)
+    plants = [mobarm.RobotPlant(s) for s in scenarios]
+
+    def one_by_one():
+        out = []
+        for p in plants:
+            p.reset([0, 0, 0], [1.5] * 4)
+            out.append(p.simulate(volts[:, 0], commands[:, 0]))
+        return out
+
+    def batched(threads: int):
+        batch.reset([0, 0, 0], [1.5] * 4)
+        return batch.simulate(volts, commands, threads=threads)
+
+    ref, out = one_by_one(), batched(1)
+    err = max(float(np.max(np.abs(out["pose"][:, i] - ref[i]["pose"]))) for i in range(n))
+    print(f"batched plant: {n} robots agree with RobotPlant.simulate to {err:.2e}")
+    assert err < 1e-12, "the batch is not the same work"
+    t_plants, t_one, t_two = [], [], []
+    for _ in range(5):  # interleaved
+        t_plants += timed(one_by_one, 1)
+        t_one += timed(lambda: batched(1), 1)
+        t_two += timed(lambda: batched(2), 1)
+    per = n * steps / 1e9
+    log(f"{n} RobotPlant.simulate calls (ns per robot-step)", [t / per for t in t_plants], "ns")
+    log(f"BatchedRobotPlant.simulate, {batch.instruction_level}, 1 thread (ns per robot-step)",
+        [t / per for t in t_one], "ns", statistics.median(t_plants) / statistics.median(t_one), "RobotPlant.simulate")
+    log("BatchedRobotPlant.simulate, 2 threads (ns per robot-step)", [t / per for t in t_two], "ns",
+        statistics.median(t_one) / statistics.median(t_two), "one thread")
 
 
 def vector_envs() -> None:

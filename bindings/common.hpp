@@ -26,6 +26,7 @@ void bind_robot(py::module_& m);
 void bind_verify(py::module_& m);
 void bind_tasks(py::module_& m);
 void bind_probes(py::module_& m);
+void bind_batched(py::module_& m);
 /// The scenario argument every robot-level binding takes: a preset name or a scenario dict.
 robot::Scenario scenario_arg(const py::object& scenario);
 

@@ -1,0 +1,211 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""mobarm.BatchedRobotPlant against one RobotPlant per robot (the reference), at every instruction
+level the CPU has, on one and two threads; and every bad argument it can be given."""
+from __future__ import annotations
+
+import threading
+
+import numpy as np
+import pytest
+
+import mobarm
+
+LEVELS = ("build", "x86-64-v3", "x86-64-v4")
+
+
+def scenarios(n: int, seed: int = 3) -> list[dict]:
+    """The paper's robot with its wheel, servo and drive parameters spread by up to 10 %."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        f = rng.uniform(0.9, 1.1, size=6)
+        out.append(mobarm.load_scenario("paper", wheel__b0=41.83 * f[0], wheel__a1=8.699 * f[1],
+                                        wheel__a0=12.91 * f[2], servo__gain=0.001 * f[3],
+                                        servo__time_constant_s=0.0271 * f[4], drive__half_track_m=0.24 * f[5]))
+    return out
+
+
+def inputs(steps: int, n: int, seed: int = 5) -> tuple[np.ndarray, np.ndarray]:
+    """Voltages that drive, turn and reverse, servo commands stepping through the range."""
+    rng = np.random.default_rng(seed)
+    t = np.arange(steps)[:, None] * 1e-4
+    phase = rng.uniform(0, 6, size=(1, n))
+    u = np.stack([20 * np.sin(3 * t + phase), 20 * np.cos(2 * t + phase)], axis=-1)
+    c = np.stack([1000 * (1.5 + np.sin(5 * t + phase + j)) for j in range(4)], axis=-1)
+    return u, c
+
+
+def reference(scens: list[dict], u: np.ndarray, c: np.ndarray, pose, joints) -> dict[str, np.ndarray]:
+    outs = []
+    for i, s in enumerate(scens):
+        plant = mobarm.RobotPlant(s)
+        plant.reset(pose[i], joints[i])
+        outs.append(plant.simulate(u[:, i], c[:, i]))
+    return {k: np.stack([o[k] for o in outs], axis=1) for k in ("wheel_speeds", "wheel_angles", "joint_angles", "pose")}
+
+
+def worst(a: dict, b: dict) -> float:
+    return max(float(np.max(np.abs(a[k] - b[k]) / np.maximum(1.0, np.abs(b[k]))))
+               for k in ("wheel_speeds", "wheel_angles", "joint_angles", "pose"))
+
+
+@pytest.fixture(scope="module")
+def case():
+    n, steps = 70, 6000  # two batches of 64, the second with 6 robots and 58 padding lanes
+    scens = scenarios(n)
+    u, c = inputs(steps, n)
+    rng = np.random.default_rng(7)
+    pose = np.column_stack([rng.uniform(-1, 1, n), rng.uniform(-1, 1, n), rng.uniform(-3, 3, n)])
+    joints = rng.uniform(1.2, 1.8, size=(n, 4))
+    return scens, u, c, pose, joints, reference(scens, u, c, pose, joints)
+
+
+def test_every_robot_equals_its_own_robot_plant_at_every_level_and_thread_count(case):
+    scens, u, c, pose, joints, ref = case
+    batch = mobarm.BatchedRobotPlant(scens)
+    assert len(batch) == 70
+    widest = batch.instruction_level
+    assert widest in LEVELS
+    tried = []
+    for level in LEVELS:
+        try:
+            batch.select_instruction_level(level)
+        except mobarm.ParameterError as e:
+            assert "not supported by this CPU" in str(e)
+            continue
+        tried.append(level)
+        assert batch.instruction_level == level
+        for threads in (1, 2):
+            batch.reset(pose, joints)
+            out = batch.simulate(u, c, threads=threads)
+            assert out["pose"].shape == (6000, 70, 4)
+            assert worst(out, ref) < 1e-12, (level, threads)
+            assert np.all(out["faults"] == 0)
+    assert "build" in tried and widest in tried
+
+
+def test_threads_split_the_robots_without_changing_a_bit(case):
+    scens, u, c, pose, joints, _ = case
+    batch = mobarm.BatchedRobotPlant(scens)
+    batch.reset(pose, joints)
+    one = batch.simulate(u, c, threads=1)
+    batch.reset(pose, joints)
+    two = batch.simulate(u, c, threads=np.int64(2))
+    for k in ("wheel_speeds", "wheel_angles", "joint_angles", "pose"):
+        assert np.array_equal(one[k], two[k])
+
+
+def test_a_non_finite_input_flags_that_robot_only_and_holds_its_last_input(case):
+    scens, u, c, pose, joints, ref = case
+    u = u.copy()
+    u[100, 5, 1] = np.nan
+    batch = mobarm.BatchedRobotPlant(scens)
+    batch.reset(pose, joints)
+    out = batch.simulate(u, c)
+    flagged = np.flatnonzero(out["faults"])
+    assert list(flagged) == [5]
+    assert out["faults"][5] == mobarm.FAULT_NON_FINITE_INPUT
+    others = [i for i in range(70) if i != 5]
+    assert worst({k: v[:, others] for k, v in out.items() if k != "faults"},
+                 {k: v[:, others] for k, v in ref.items()}) < 1e-12
+    plant = mobarm.RobotPlant(scens[5])
+    plant.reset(pose[5], joints[5])
+    alone = plant.simulate(u[:, 5], c[:, 5])
+    assert np.max(np.abs(out["pose"][:, 5] - alone["pose"])) < 1e-12
+    batch.reset(pose, joints)
+    assert np.all(batch.faults == 0)
+
+
+def test_a_non_finite_reset_freezes_that_robot_only():
+    batch = mobarm.BatchedRobotPlant(["paper"] * 3)
+    pose = np.zeros((3, 3))
+    pose[1, 0] = np.inf
+    batch.reset(pose, [1.5, 1.5, 1.5, 1.5])
+    u, c = inputs(500, 3)
+    out = batch.simulate(u, c)
+    assert list(out["faults"]) == [0, mobarm.FAULT_NON_FINITE_STATE, 0]
+    assert np.all(out["wheel_speeds"][:, 1] == 0) and np.any(out["wheel_speeds"][:, 0] != 0)
+
+
+def test_cancel_stops_a_long_simulation():
+    batch = mobarm.BatchedRobotPlant(["paper"] * 8)
+    event = threading.Event()
+    event.set()
+    u, c = inputs(20_000, 8)
+    with pytest.raises(mobarm.Cancelled):
+        batch.simulate(u, c, cancel=event)
+
+
+@pytest.mark.parametrize("bad, message", [
+    ([], r"len\(scenarios\) = 0"),
+    ("paper", "expected a list of scenarios"),
+    ({"duration_s": 1.0}, "expected a list of scenarios"),
+    (5, "expected a list of scenarios"),
+    (["paper", "no-such-preset"], r"scenarios\[1\]"),
+    (["paper", mobarm.load_scenario("paper", servo__delay_s=0.0064)], r"scenarios\[1\].*servo.delay_s"),
+    (["paper", mobarm.load_scenario("paper", dt=2e-4)], r"scenarios\[1\].*dt"),
+    (["paper", mobarm.load_scenario("paper", wheel__b0=1e308) | {"wheel.b0": float("nan")}], r"scenarios\[1\]"),
+])
+def test_bad_scenarios_are_refused_naming_the_robot(bad, message):
+    with pytest.raises(mobarm.ParameterError, match=message):
+        mobarm.BatchedRobotPlant(bad)
+
+
+def test_too_many_robots_are_refused_before_anything_is_built():
+    with pytest.raises(mobarm.ParameterError, match=r"len\(scenarios\) = 16385: must lie in \[1, 16384\]"):
+        mobarm.BatchedRobotPlant(["paper"] * 16385)
+
+
+def test_a_delay_that_differs_in_the_second_batch_is_refused():
+    scens = ["paper"] * 64 + [mobarm.load_scenario("paper", servo__delay_s=0.0064)]
+    with pytest.raises(mobarm.ParameterError, match=r"scenarios\[64\].*servo.delay_s"):
+        mobarm.BatchedRobotPlant(scens)
+
+
+@pytest.mark.parametrize("voltages, commands, message", [
+    (np.zeros((10, 3, 3)), np.zeros((10, 3, 4)), "voltages"),
+    (np.zeros((10, 4, 2)), np.zeros((10, 3, 4)), "voltages"),
+    (np.zeros((10, 2)), np.zeros((10, 3, 4)), "voltages"),
+    (np.zeros((10, 3, 2)), np.zeros((11, 3, 4)), "servo_commands steps"),
+    (np.zeros((10, 3, 2), dtype=bool), np.zeros((10, 3, 4)), "dtype bool"),
+    (np.zeros((10, 3, 2), dtype=complex), np.zeros((10, 3, 4)), "dtype complex"),
+    (np.full((10, 3, 2), "1.0"), np.zeros((10, 3, 4)), "real numbers"),
+    ("volts", np.zeros((10, 3, 4)), "voltages"),
+])
+def test_bad_simulate_arrays_are_refused_by_name(voltages, commands, message):
+    batch = mobarm.BatchedRobotPlant(["paper"] * 3)
+    with pytest.raises(mobarm.ParameterError, match=message):
+        batch.simulate(voltages, commands)
+
+
+@pytest.mark.parametrize("threads", [0, -1, 257, 1.5, True, "2", None, 2**70])
+def test_bad_thread_counts_are_refused(threads):
+    batch = mobarm.BatchedRobotPlant(["paper"] * 3)
+    with pytest.raises(mobarm.ParameterError, match="threads"):
+        batch.simulate(np.zeros((5, 3, 2)), np.zeros((5, 3, 4)), threads=threads)
+
+
+def test_a_record_beyond_the_limit_is_refused_before_it_is_allocated():
+    batch = mobarm.BatchedRobotPlant(["paper"] * 64)
+    huge = np.broadcast_to(np.zeros(2), (10_000_000, 64, 2))  # a view: nothing of this size exists
+    with pytest.raises(mobarm.ParameterError, match="record bytes"):
+        batch.simulate(huge, np.broadcast_to(np.zeros(4), (10_000_000, 64, 4)))
+
+
+@pytest.mark.parametrize("level", ["avx9", "", 3, None, b"build"])
+def test_unknown_instruction_levels_are_refused(level):
+    batch = mobarm.BatchedRobotPlant(["paper"])
+    with pytest.raises(mobarm.ParameterError, match="instruction_level"):
+        batch.select_instruction_level(level)
+
+
+@pytest.mark.parametrize("pose, joints, message", [
+    (np.zeros((2, 3)), np.zeros(4), "pose"),
+    (np.zeros(2), np.zeros(4), "pose"),
+    (np.zeros(3), np.zeros((3, 4)), "joint_angles"),
+    (np.zeros(3), "home", "joint_angles"),
+])
+def test_bad_reset_rows_are_refused(pose, joints, message):
+    batch = mobarm.BatchedRobotPlant(["paper"] * 4)
+    with pytest.raises(mobarm.ParameterError, match=message):
+        batch.reset(pose, joints)
