@@ -40,10 +40,7 @@ py::array_t<double, py::array::c_style | py::array::forcecast> block_of(const py
     PyErr_Clear();
     reject_argument(name, values, "an array of numbers");
   }
-  const char kind = raw.dtype().kind();
-  if (kind != 'f' && kind != 'i' && kind != 'u')
-    reject_argument(name, values, ("an array of real numbers (got dtype " +
-                                   py::str(raw.dtype()).cast<std::string>() + ")").c_str());
+  require_real_numbers(raw, values, name);
   if (raw.ndim() != 3) throw ParameterError(Error{ErrorCode::kWrongSize, name, static_cast<double>(raw.ndim()), 3.0});
   if (raw.shape(1) != n)
     throw ParameterError(Error{ErrorCode::kWrongSize, name, static_cast<double>(raw.shape(1)), double(n)});

@@ -147,16 +147,21 @@ T unwrap(Expected<T>&& r) {
   return value_or_throw(std::move(r));
 }
 
+/// Refuses an array that is not of real numbers, naming `name` and the dtype.
+inline void require_real_numbers(const py::array& raw, const py::handle& values, const char* name) {
+  const char kind = raw.dtype().kind();
+  if (kind != 'f' && kind != 'i' && kind != 'u')
+    reject_argument(name, values, ("an array of real numbers (got dtype " +
+                                   py::str(raw.dtype()).cast<std::string>() + ")").c_str());
+}
+
 /// A (N, k) C-contiguous float64 array from any array-like, or a ParameterError naming `name`.
 inline py::array_t<double, py::array::c_style | py::array::forcecast> rows_of(const py::handle& values,
                                                                            const char* name, py::ssize_t k) {
   // Casting is for numbers only: a complex array would lose its imaginary part, strings and
   // objects ("1.5", None) would be parsed or fail half-way, booleans are masks given by mistake.
   if (const auto raw = py::array::ensure(values)) {
-    const char kind = raw.dtype().kind();
-    if (kind != 'f' && kind != 'i' && kind != 'u')
-      reject_argument(name, values, ("an array of real numbers (got dtype " +
-                                     py::str(raw.dtype()).cast<std::string>() + ")").c_str());
+    require_real_numbers(raw, values, name);
   } else {
     PyErr_Clear();
   }
