@@ -1,0 +1,89 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The batched inner loops and plants against N MobileManipulators driven at the setpoints level
+// (the reference), each robot with its own scenario.
+#include <catch2/catch.hpp>
+
+#include <memory>
+#include <random>
+#include <vector>
+
+#include "mobarm/robot/batched_loops.hpp"
+
+namespace {
+
+using mobarm::robot::BatchedRobot;
+using mobarm::robot::CommandLevel;
+using mobarm::robot::MobileManipulator;
+using mobarm::robot::Scenario;
+
+std::vector<Scenario> scenarios(int n, unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> f(0.9, 1.1);
+  std::vector<Scenario> out(n, mobarm::robot::paper_scenario());
+  for (auto& s : out) {
+    s.robot.plant.wheel.b0 *= f(rng);
+    s.robot.plant.servo.time_constant_s *= f(rng);
+    s.robot.plant.drive.half_track_m *= f(rng);
+  }
+  out[1].robot.voltage_limit_v = 6.0;  // the wheel PI saturates: the anti-windup path
+  out[2].robot.servo_reading = mobarm::robot::ServoReading::kUnitGain;  // references straight to the servos
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE("batched loops: N robots at the setpoints level equal N MobileManipulators within 1e-12") {
+  constexpr int N = 5;
+  const auto s = scenarios(N, 3);
+  auto batch = std::make_unique<BatchedRobot<double, N>>();
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N)));
+  std::vector<MobileManipulator<double>> robots;
+  for (int i = 0; i < N; ++i) {
+    robots.emplace_back(s[i]);
+    const auto& q = robots[i].plant().outputs();
+    std::array<double, 4> joints = q.joint_angle;
+    batch->reset(i, q.pose, joints);
+    robots[i].command().level = CommandLevel::kSetpoints;
+  }
+  typename BatchedRobot<double, N>::Setpoints r;
+  double worst = 0;
+  for (long k = 0; k < 30'000; ++k) {
+    const double t = double(k) * 1e-4;
+    for (int i = 0; i < N; ++i) {
+      auto& c = robots[i].command();
+      c.wheel_reference = {40.0 * std::sin(t + i), 30.0 * std::cos(0.7 * t + i)};
+      for (int j = 0; j < 4; ++j) c.joint_reference[j] = 1.5 + 0.3 * std::sin(2.0 * t + j + i);
+      r.wheel_reference_right[i] = c.wheel_reference[0];
+      r.wheel_reference_left[i] = c.wheel_reference[1];
+      for (int j = 0; j < 4; ++j) r.joint_reference[j][i] = c.joint_reference[j];
+      robots[i].step();
+    }
+    batch->step(r);
+    const auto& o = batch->plant().outputs();
+    for (int i = 0; i < N; ++i) {
+      const auto& m = robots[i].plant().outputs();
+      const auto cmp = [&](double a, double b) { worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(b))); };
+      cmp(o.wheel_speed_right[i], m.wheel_speed_right);
+      cmp(o.wheel_speed_left[i], m.wheel_speed_left);
+      for (int j = 0; j < 4; ++j) cmp(o.joint_angle[j][i], m.joint_angle[j]);
+      cmp(o.x[i], m.pose.x);
+      cmp(o.y[i], m.pose.y);
+      cmp(o.heading[i], m.pose.heading);
+      cmp(batch->inputs().voltage_right[i], robots[i].last().wheel_voltage[0]);
+      for (int j = 0; j < 4; ++j) cmp(batch->inputs().servo_command[j][i], robots[i].last().servo_command[j]);
+    }
+  }
+  CHECK(worst < 1e-12);
+  CHECK(std::abs(batch->inputs().voltage_right[1]) <= 6.0);
+}
+
+TEST_CASE("batched loops: configure names the robot whose scenario is invalid") {
+  constexpr int N = 3;
+  auto s = scenarios(N, 5);
+  s[2].robot.supervisor.settle_time_s = -1.0;
+  auto batch = std::make_unique<BatchedRobot<double, N>>();
+  auto e = batch->configure(std::span<const Scenario, N>(s.data(), N));
+  REQUIRE(e);
+  CHECK(batch->failed_robot() == 2);
+  CHECK(std::string(e->parameter) == "supervisor.settle_time_s");
+}
