@@ -50,6 +50,14 @@ add_library(mobarm_warnings INTERFACE)
 target_compile_options(mobarm_warnings INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
   $<$<BOOL:${MOBARM_WARNINGS_AS_ERRORS}>:-Werror>)
+# GCC 12's own AVX-512 headers initialise a variable from itself (`__m512d __Y = __Y;`), which
+# -Wmaybe-uninitialized reports wherever Eigen's products inline them: GCC bug 105593, fixed in
+# GCC 13.  Only builds that enable AVX-512 for the whole translation unit (the native preset)
+# reach it.
+if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13 AND
+   CMAKE_CXX_FLAGS MATCHES "-march=")
+  target_compile_options(mobarm_warnings INTERFACE -Wno-maybe-uninitialized)
+endif()
 
 # ---------------------------------------------------------------------------------------------
 # The host layer: scenario files (toml++), run summaries, batch runs.  Header-only, apart from the

@@ -2,8 +2,10 @@
 // The batched plant against the scalar one: 64 robots with their own parameters (the paper's
 // spread by up to 10 %), each driven with W's inputs, stepped once as 64 RobotPlants and once as one
 // BatchedRobotPlant<double, 64>; then two such batches on two threads against one thread stepping
-// both.  Throughput ratios in one run, interleaved so that both see the same machine load; the
-// outputs must agree to 1e-12 so that the ratio compares the same work.
+// both; and the inner loops at the setpoints level, 64 RobotControllers each in front of its
+// RobotPlant against one BatchedRobot<double, 64>.  Throughput ratios in one run, interleaved so
+// that both see the same machine load; the outputs must agree to 1e-12 so that the ratio compares
+// the same work.
 #include <cstdio>
 #include <cstdlib>
 #include <memory>
@@ -13,7 +15,9 @@
 #include <vector>
 
 #include "harness.hpp"
+#include "mobarm/robot/batched_loops.hpp"
 #include "mobarm/robot/batched_plant.hpp"
+#include "mobarm/robot/robot_controller.hpp"
 
 namespace {
 
@@ -70,6 +74,51 @@ struct Batched {
   }
 };
 
+/// The setpoints every robot tracks: its own wheel speeds, the arm held a little off home.
+double right_reference(int i) { return 10.0 + 0.1 * double(i); }
+constexpr double kLeftReference = 8.0, kJointReference = 1.6, kHome = 1.5;
+
+struct ScalarLoops {
+  std::vector<mobarm::robot::RobotController<double>> controllers;
+  std::vector<RobotPlant<double>> plants;
+  double checksum = 0;
+  void run() {
+    mobarm::robot::Command<double> c;
+    c.level = mobarm::robot::CommandLevel::kSetpoints;
+    c.joint_reference = {kJointReference, kJointReference, kJointReference, kJointReference};
+    for (std::size_t i = 0; i < plants.size(); ++i) {
+      plants[i].reset({}, {kHome, kHome, kHome, kHome});
+      const double hold = plants[i].servo_command_for(0, kHome);
+      controllers[i].reset({hold, hold, hold, hold});
+    }
+    for (long k = 0; k < kSteps; ++k) {
+      for (std::size_t i = 0; i < plants.size(); ++i) {
+        c.wheel_reference = {right_reference(int(i)), kLeftReference};
+        plants[i].step(controllers[i].step(plants[i].outputs(), c));
+      }
+    }
+    checksum = plants.back().outputs().pose.x + plants.back().outputs().joint_angle[2];
+    mobarm::bench::keep(checksum);
+  }
+};
+
+struct BatchedLoops {
+  using Loops = mobarm::robot::BatchedRobot<double, kRobots>;
+  std::unique_ptr<Loops> batch = std::make_unique<Loops>();
+  double checksum = 0;
+  void run() {
+    Loops::Setpoints r;
+    for (int i = 0; i < kRobots; ++i) r.wheel_reference_right[i] = right_reference(i);
+    r.wheel_reference_left.setConstant(kLeftReference);
+    for (auto& q : r.joint_reference) q.setConstant(kJointReference);
+    for (int i = 0; i < kRobots; ++i) batch->reset(i, {}, {kHome, kHome, kHome, kHome});
+    for (long k = 0; k < kSteps; ++k) batch->step(r);
+    const auto& o = batch->plant().outputs();
+    checksum = o.x[kRobots - 1] + o.joint_angle[2][kRobots - 1];
+    mobarm::bench::keep(checksum);
+  }
+};
+
 }  // namespace
 
 // Usage: bench_batched [steps repeats]
@@ -85,6 +134,21 @@ int main(int argc, char** argv) {
       return 1;
     }
 
+  // The same robots as whole scenarios, for the inner loops (no pushes: only the loops are timed).
+  std::vector<mobarm::robot::Scenario> scenarios(kRobots, mobarm::robot::paper_scenario());
+  ScalarLoops scalar_loops;
+  BatchedLoops batched_loops;
+  for (int i = 0; i < kRobots; ++i) {
+    scenarios[i].robot.plant = p[i];
+    scenarios[i].pushes = {};
+    scalar_loops.controllers.push_back(mobarm::robot::RobotController<double>::create(scenarios[i]).value());
+    scalar_loops.plants.push_back(RobotPlant<double>::create(p[i]).value());
+  }
+  if (auto e = batched_loops.batch->configure(std::span<const mobarm::robot::Scenario, kRobots>(scenarios.data(), kRobots))) {
+    std::printf("FAILED: %s\n", mobarm::describe(*e).c_str());
+    return 1;
+  }
+
   // Every instruction level this CPU runs, the widest (what configure() picks) last.
   using mobarm::lanes::InstructionLevel;
   std::vector<InstructionLevel> levels;
@@ -94,7 +158,7 @@ int main(int argc, char** argv) {
   std::vector<std::vector<double>> t_level(levels.size());
   double worst_level_difference = 0;
 
-  std::vector<double> t_scalar, t_batch, t_one_thread, t_two_threads;
+  std::vector<double> t_scalar, t_batch, t_one_thread, t_two_threads, t_scalar_loops, t_batched_loops;
   const double robot_steps = double(kSteps) * kRobots;
   for (int r = 0; r < kRepeats; ++r) {
     t_scalar.push_back(mobarm::bench::seconds([&] { scalars.run(); }) / robot_steps * 1e9);
@@ -104,6 +168,8 @@ int main(int argc, char** argv) {
       worst_level_difference = std::max(worst_level_difference, std::abs(batched[1].checksum - scalars.checksum));
     }
     (void)batched[1].batch->select_instruction_level(widest);
+    t_scalar_loops.push_back(mobarm::bench::seconds([&] { scalar_loops.run(); }) / robot_steps * 1e9);
+    t_batched_loops.push_back(mobarm::bench::seconds([&] { batched_loops.run(); }) / robot_steps * 1e9);
     t_batch.push_back(mobarm::bench::seconds([&] { batched[0].run(); }) / robot_steps * 1e9);
     t_one_thread.push_back(mobarm::bench::seconds([&] { batched[0].run(), batched[1].run(); }) / (2 * robot_steps) * 1e9);
     t_two_threads.push_back(mobarm::bench::seconds([&] {
@@ -116,7 +182,13 @@ int main(int argc, char** argv) {
   std::printf("batched plant: robot 64's x %.15g (batch) vs %.15g (RobotPlant), relative %.2e\n", batched[0].checksum,
               scalars.checksum, difference);
   std::printf("every instruction level: robot 64's x within %.2e of RobotPlant's\n", worst_level_difference);
-  if (!(difference < 1e-12) || !(worst_level_difference < 1e-12 * std::max(1.0, std::abs(scalars.checksum)))) {
+  const double loops_difference =
+      std::abs(scalar_loops.checksum - batched_loops.checksum) / std::max(1.0, std::abs(scalar_loops.checksum));
+  std::printf("batched loops: robot 64's x + joint 2 %.15g (batch) vs %.15g (RobotController + RobotPlant), "
+              "relative %.2e\n",
+              batched_loops.checksum, scalar_loops.checksum, loops_difference);
+  if (!(difference < 1e-12) || !(worst_level_difference < 1e-12 * std::max(1.0, std::abs(scalars.checksum))) ||
+      !(loops_difference < 1e-12)) {
     std::printf("FAILED: the batch and the scalar plants do not compute the same thing\n");
     return 1;
   }
@@ -132,6 +204,12 @@ int main(int argc, char** argv) {
   log.add(std::string("BatchedRobotPlant<double, 64>, as configured (") + mobarm::lanes::name(widest) +
               "), one thread (ns per robot-step)",
           batch, "ns", scalar.median / batch.median, "speed-up over RobotPlant");
+  const auto loops_scalar = mobarm::bench::distribution(t_scalar_loops);
+  const auto loops_batch = mobarm::bench::distribution(t_batched_loops);
+  log.add("64 RobotControllers + RobotPlants at the setpoints level (ns per robot-step)", loops_scalar, "ns");
+  log.add(std::string("BatchedRobot<double, 64> at the setpoints level, ") + mobarm::lanes::name(widest) +
+              " (ns per robot-step)",
+          loops_batch, "ns", loops_scalar.median / loops_batch.median, "speed-up over the scalar loops");
   log.add("two batches of 64, one thread (ns per robot-step)", one, "ns");
   log.add("two batches of 64, two threads (ns per robot-step)", two, "ns", one.median / two.median,
           "speed-up over one thread");

@@ -6,6 +6,7 @@ The C++ core (header-only, fixed 0.1 ms step) with numpy in and out. SI units th
 from . import _core
 from ._core import (
     ArmKinematics,
+    BatchedRobot,
     BatchedRobotPlant,
     Cancelled,
     DelayLine,
@@ -76,6 +77,7 @@ __all__ = [
     "PiController",
     "Result",
     "RobotPlant",
+    "BatchedRobot",
     "BatchedRobotPlant",
     "RunResult",
     "ScenarioError",

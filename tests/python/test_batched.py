@@ -209,3 +209,137 @@ def test_bad_reset_rows_are_refused(pose, joints, message):
     batch = mobarm.BatchedRobotPlant(["paper"] * 4)
     with pytest.raises(mobarm.ParameterError, match=message):
         batch.reset(pose, joints)
+
+
+# --- mobarm.BatchedRobot: the inner PI loops batched in front of the plants (setpoints level) ---
+
+def loop_scenarios(n: int) -> list[dict]:
+    """Spread robots; robot 1 saturates at 6 V, robot 2 reads its servos at unit gain, robots 3
+    and 4 are pushed on their own ticks (two pushes in one tick for robot 3)."""
+    out = [{**s, "pushes": []} for s in scenarios(n, seed=11)]
+    out[1]["voltage_limit_v"] = 6.0
+    out[2]["servo_reading"] = "unit_gain"
+    out[3]["pushes"] = [[0.1, 0.2, -0.1], [0.1, 0.0, 0.3], [0.25, -0.4, 0.0]]
+    out[4]["pushes"] = [[0.0, 0.05, 0.05], [0.17, 0.1, 0.0]]
+    return out
+
+
+def references(steps: int, n: int) -> tuple[np.ndarray, np.ndarray]:
+    t = np.arange(steps)[:, None] * 1e-4
+    i = np.arange(n)[None, :]
+    w = np.stack([40 * np.sin(3 * t + i), 30 * np.cos(2 * t + i)], axis=-1)
+    q = np.stack([1.5 + 0.3 * np.sin(5 * t + i + j) for j in range(4)], axis=-1)
+    return w, q
+
+
+def loops_reference(scens: list[dict], w: np.ndarray, q: np.ndarray):
+    """Each robot as a MobileManipulator at the setpoints level, stepped from Python; the record of
+    tick k+1 holds the outputs after step k, with the pushes of tick k+1 (applied before its
+    measurement) taken back out. Returns the outputs, the plant inputs, the starting poses
+    (x, y, heading) and joint angles."""
+    steps = w.shape[0]
+    keys = ("wheel_speeds", "joint_angles", "pose", "voltages", "servo_commands")
+    out = {k: np.zeros((steps, len(scens), width)) for k, width in zip(keys, (2, 4, 4, 2, 4))}
+    starts, homes = [], []
+    for i, s in enumerate(scens):
+        pushed = {}
+        for t, dx, dy in s["pushes"]:
+            tick = round(t / s["dt"])
+            pushed[tick] = np.add(pushed.get(tick, 0.0), [dx, dy])
+        robot = mobarm.MobileManipulator(s)
+        robot.command_level = "setpoints"
+        cmd = robot.command
+        for k in range(steps + 1):
+            if k < steps:
+                cmd.wheel_reference[:] = w[k, i]
+                cmd.joint_reference[:] = q[k, i]
+            robot.step()
+            r = robot.last
+            if k == 0:
+                x, y = np.subtract(r.pose[:2], pushed.get(0, 0.0))
+                starts.append([x, y, r.pose[3]])
+                homes.append(list(r.joint_angle))
+            else:
+                out["wheel_speeds"][k - 1, i] = r.wheel_speed
+                out["joint_angles"][k - 1, i] = r.joint_angle
+                out["pose"][k - 1, i] = r.pose
+                out["pose"][k - 1, i, :2] -= pushed.get(k, 0.0)
+            if k < steps:
+                out["voltages"][k, i] = r.wheel_voltage
+                out["servo_commands"][k, i] = r.servo_command
+    return out, np.array(starts), np.array(homes)
+
+
+@pytest.fixture(scope="module")
+def loops_case():
+    scens = loop_scenarios(6)
+    w, q = references(3000, 6)
+    ref, starts, homes = loops_reference(scens, w, q)
+    return scens, w, q, ref, starts, homes
+
+
+def test_batched_loops_equal_mobile_manipulators_at_the_setpoints_level(loops_case):
+    scens, w, q, ref, starts, homes = loops_case
+    batch = mobarm.BatchedRobot(scens)
+    assert len(batch) == 6
+    for level in LEVELS:
+        try:
+            batch.select_instruction_level(level)
+        except mobarm.ParameterError:
+            continue
+        for threads in (1, 2):
+            batch.reset(starts, homes)
+            out = batch.simulate(w, q, threads=threads)
+            for k, v in ref.items():
+                assert out[k].shape == v.shape
+                assert np.max(np.abs(out[k] - v) / np.maximum(1.0, np.abs(v))) < 1e-12, (k, level)
+            assert np.all(out["faults"] == 0)
+    assert np.max(np.abs(out["voltages"][:, 1])) <= 6.0  # the limit held (and reached: below)
+    assert np.isclose(np.max(np.abs(out["voltages"][:, 1])), 6.0)
+    assert np.array_equal(out["servo_commands"][:, 2], q[:, 2])  # unit gain: the references themselves
+    assert out["pose"][-1, 3, 1] != 0.0
+
+
+def test_a_non_finite_reference_flags_that_robot_only(loops_case):
+    scens, w, q, ref, starts, homes = loops_case
+    w = w.copy()
+    w[10, 4, 0] = np.nan
+    batch = mobarm.BatchedRobot(scens)
+    batch.reset(starts, homes)
+    out = batch.simulate(w, q)
+    assert list(np.flatnonzero(out["faults"])) == [4]
+    assert out["faults"][4] == mobarm.FAULT_NON_FINITE_INPUT
+    others = [0, 1, 2, 3, 5]
+    for k in ("pose", "voltages", "wheel_speeds"):
+        assert np.max(np.abs(out[k][:, others] - ref[k][:, others]) / np.maximum(1.0, np.abs(ref[k][:, others]))) < 1e-12
+    # Robot 4's right wheel integrator took the NaN: its plant holds the last valid voltage.
+    assert np.all(np.isnan(out["voltages"][10:, 4, 0]))
+    assert np.all(np.isfinite(out["wheel_speeds"][:, 4]))
+
+
+@pytest.mark.parametrize("change, message", [
+    ({"sensors.wheel_feedback": "encoder"}, r"scenarios\[1\]: sensors.wheel_feedback: choice 1 .* not modelled"),
+    ({"supervisor.settle_time_s": -1.0}, r"scenarios\[1\].*supervisor.settle_time_s"),
+    ({"servo.delay_s": 0.0064}, r"scenarios\[1\].*servo.delay_s"),
+])
+def test_batched_loops_refuse_what_they_do_not_model_naming_the_robot(change, message):
+    with pytest.raises(mobarm.ParameterError, match=message):
+        mobarm.BatchedRobot(["paper", {**mobarm.load_scenario("paper"), **change}])
+
+
+@pytest.mark.parametrize("wheel, joint, message", [
+    (np.zeros((10, 2, 3)), np.zeros((10, 2, 4)), "wheel_reference"),
+    (np.zeros((10, 2, 2)), np.zeros((9, 2, 4)), "joint_reference steps"),
+    (np.zeros((10, 2, 2)), np.zeros((10, 2, 4), dtype=complex), "joint_reference"),
+])
+def test_bad_reference_arrays_are_refused_by_name(wheel, joint, message):
+    with pytest.raises(mobarm.ParameterError, match=message):
+        mobarm.BatchedRobot(["paper"] * 2).simulate(wheel, joint)
+
+
+def test_batched_loops_cancel():
+    batch = mobarm.BatchedRobot(["paper"] * 3)
+    event = threading.Event()
+    event.set()
+    with pytest.raises(mobarm.Cancelled):
+        batch.simulate(np.zeros((20_000, 3, 2)), np.full((20_000, 3, 4), 1.5), cancel=event)

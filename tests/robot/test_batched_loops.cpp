@@ -16,7 +16,9 @@ using mobarm::robot::CommandLevel;
 using mobarm::robot::MobileManipulator;
 using mobarm::robot::Scenario;
 
+/// n >= 5 robots of the paper's scenario with spread parameters; robots 1 to 4 each exercise one path.
 std::vector<Scenario> scenarios(int n, unsigned seed) {
+  REQUIRE(n >= 5);
   std::mt19937_64 rng(seed);
   std::uniform_real_distribution<double> f(0.9, 1.1);
   std::vector<Scenario> out(n, mobarm::robot::paper_scenario());
@@ -27,6 +29,10 @@ std::vector<Scenario> scenarios(int n, unsigned seed) {
   }
   out[1].robot.voltage_limit_v = 6.0;  // the wheel PI saturates: the anti-windup path
   out[2].robot.servo_reading = mobarm::robot::ServoReading::kUnitGain;  // references straight to the servos
+  // Pushes on their own ticks (robot 3 twice in one tick, robot 4 at tick 0), the others none.
+  for (auto& x : out) x.pushes = {};
+  out[3].pushes = {{1.0, 0.2, -0.1}, {1.0, 0.0, 0.3}, {2.5, -0.4, 0.0}};
+  out[4].pushes = {{0.0, 0.05, 0.05}, {1.7, 0.1, 0.0}};
   return out;
 }
 
@@ -75,10 +81,41 @@ TEST_CASE("batched loops: N robots at the setpoints level equal N MobileManipula
   }
   CHECK(worst < 1e-12);
   CHECK(std::abs(batch->inputs().voltage_right[1]) <= 6.0);
+  CHECK(std::abs(batch->plant().outputs().y[3] - robots[3].plant().outputs().pose.y) < 1e-12);
+}
+
+TEST_CASE("batched loops: a robot reset later starts its own pushes over at its tick 0") {
+  constexpr int N = 5;
+  auto s = scenarios(N, 9);
+  s[0].pushes = {{0.01, 0.5, 0.0}};
+  s[1].pushes = {{0.01, 0.5, 0.0}};
+  auto batch = std::make_unique<BatchedRobot<double, N>>();
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N)));
+  typename BatchedRobot<double, N>::Setpoints still;
+  for (int k = 0; k < 50; ++k) batch->step(still);  // 5 ms: no push yet
+  batch->reset(1, {}, {1.5, 1.5, 1.5, 1.5});
+  for (int k = 0; k < 51; ++k) batch->step(still);  // robot 0 pushed at its tick 100, robot 1 not yet
+  CHECK(batch->plant().outputs().x[0] == 0.5);
+  CHECK(batch->plant().outputs().x[1] == 0.0);
+  for (int k = 0; k < 50; ++k) batch->step(still);
+  CHECK(batch->plant().outputs().x[1] == 0.5);
+}
+
+TEST_CASE("batched loops: encoder feedback is refused, naming the choice and the robot") {
+  constexpr int N = 5;
+  auto s = scenarios(N, 5);
+  s[1].robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
+  auto batch = std::make_unique<BatchedRobot<double, N>>();
+  auto e = batch->configure(std::span<const Scenario, N>(s.data(), N));
+  REQUIRE(e);
+  CHECK(batch->failed_robot() == 1);
+  CHECK(e->code == mobarm::ErrorCode::kNotBatched);
+  CHECK(std::string(e->parameter) == "sensors.wheel_feedback");
+  CHECK_FALSE(e->is_unreachable());
 }
 
 TEST_CASE("batched loops: configure names the robot whose scenario is invalid") {
-  constexpr int N = 3;
+  constexpr int N = 5;
   auto s = scenarios(N, 5);
   s[2].robot.supervisor.settle_time_s = -1.0;
   auto batch = std::make_unique<BatchedRobot<double, N>>();

@@ -70,6 +70,7 @@ enum class ErrorCode : std::uint8_t {
   kServoRange,           ///< value: the servo angle [rad]; bound, bound2: the servo's range
   // Added after the arm's codes, whose numbers the batched IK returns.
   kUnsupported,          ///< value: the choice this CPU or build cannot run (an instruction level)
+  kNotBatched,           ///< value: the index of the scenario choice the batched robots do not model
 };
 
 /// A validation error as a value: what went wrong, with which parameter and value; `format_error` writes the
@@ -84,7 +85,7 @@ struct Error {
 
   /// True for the workspace limits that arm IK reports (an unreachable target, not a bad parameter).
   [[nodiscard]] constexpr bool is_unreachable() const noexcept {
-    return code >= ErrorCode::kAsinDomain;
+    return code >= ErrorCode::kAsinDomain && code <= ErrorCode::kServoRange;
   }
 };
 
@@ -147,6 +148,11 @@ inline int describe(const Error& e, char* out, std::size_t size) noexcept {
       return std::snprintf(out, size, "%s = %s: must be a whole number", p, v);
     case ErrorCode::kUnsupported:
       return std::snprintf(out, size, "%s = %s: not supported by this CPU or build", p, v);
+    case ErrorCode::kNotBatched:
+      return std::snprintf(out, size,
+                           "%s: choice %s (counting from 0) is not modelled by the batched robots (step a "
+                           "MobileManipulator)",
+                           p, v);
     case ErrorCode::kOverflow:
       return std::snprintf(out, size, "%s = %s: the result is not representable (overflows a double)", p, v);
     case ErrorCode::kFourBarNeverCloses:

@@ -20,8 +20,11 @@
 #include <type_traits>
 
 /// 1 where the x86-64-v3 and -v4 versions of the batched kernels are compiled (GCC on x86-64:
-/// target attributes with x86-64-vN levels), 0 elsewhere (one version, the build's).
-#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__)
+/// target attributes with x86-64-vN levels), 0 elsewhere (one version, the build's).  A build whose
+/// own flags already reach AVX (-march=native, the `native` preset) is its own widest level: its
+/// inline functions carry that CPU's features, which a target("arch=x86-64-vN") function may not
+/// inline, and the build's vectors are at least as wide as v3's.
+#if defined(__x86_64__) && defined(__GNUC__) && !defined(__clang__) && !defined(__AVX__)
 #define MOBARM_LANES_X86_LEVELS 1
 #else
 #define MOBARM_LANES_X86_LEVELS 0

@@ -2,8 +2,11 @@
 // N robots' inner loops and plants stepped together: the wheel-speed and joint-position PI laws of
 // RobotController, one lane per robot, in front of a BatchedRobotPlant.  What a batch needs at the
 // setpoints command level (wheel-speed and joint references in, plant inputs out) and at the
-// plant-inputs level (passed through); the supervisor, the base law and the task level's IK stay
-// per robot (MobileManipulator), they branch per robot and are not what costs time.
+// plant-inputs level (passed through), with each scenario's pushes applied on their ticks as
+// MobileManipulator applies them at every level.  The supervisor, the base law and the task
+// level's IK stay per robot (MobileManipulator): they branch per robot and are not what costs
+// time.  A scenario whose wheel laws read the encoder estimate is refused (kNotBatched): the
+// batch has no encoder model.
 //
 // The PI arithmetic is control::PiController's (clamp to the output limits, conditional
 // integration, the subnormal flush), so the batch agrees with N MobileManipulators driven at the
@@ -21,6 +24,7 @@
 #include "mobarm/core/numeric.hpp"
 #include "mobarm/robot/batched_plant.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
+#include "mobarm/robot/push_schedule.hpp"
 
 namespace mobarm::robot {
 
@@ -51,6 +55,12 @@ class BatchedRobot {
       failed_robot_ = i;
       const Scenario& s = scenarios[i];
       if (auto e = s.validate()) return *e;
+      if (s.robot.sensors.wheel_feedback != WheelFeedback::kExact)
+        return Error{ErrorCode::kNotBatched, "sensors.wheel_feedback",
+                     double(static_cast<int>(s.robot.sensors.wheel_feedback))};
+      auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
+      if (!pushes) return pushes.error();
+      pushes_[i] = pushes.value();
       auto wheel = s.robot.wheel_pi_gains();
       if (!wheel) return wheel.error();
       auto servo = s.robot.servo_pi_gains();
@@ -79,8 +89,12 @@ class BatchedRobot {
   /// Robot `i` at rest at `pose` with its servos holding `joint_angles`, the joint integrators
   /// holding the steady commands (a bumpless start, as RobotController::reset), the wheel
   /// integrators at 0.
+  /// Its pushes start over: robot i's tick 0 is the next step.
   void reset(int i, const kinematics::Pose<Scalar>& pose, const std::array<Scalar, kServos>& joint_angles) noexcept {
     plant_.reset(i, pose, joint_angles);
+    pushes_[i].reset();
+    start_[i] = steps_;
+    schedule(i);
     wheel_integral_[0][i] = wheel_integral_[1][i] = 0;
     for (int j = 0; j < kServos; ++j) servo_integral_[j][i] = plant_.servo_command_for(i, joint_angles[j]);
   }
@@ -88,6 +102,7 @@ class BatchedRobot {
   /// One tick at the setpoints level: the PI laws on the references against the current
   /// measurements, then the plants.  Returns true when any robot raised a fault.
   bool step(const Setpoints& r) noexcept {
+    apply_due_pushes();
     const auto& m = plant_.outputs();
     constexpr Scalar kNone = std::numeric_limits<Scalar>::infinity();
     for (int i = 0; i < N; ++i) {
@@ -101,13 +116,14 @@ class BatchedRobot {
         inputs_.servo_command[j][i] = outer_loop_[i] != 0 ? law : r.joint_reference[j][i];
       }
     }
-    return plant_.step(inputs_);
+    return advance();
   }
 
   /// One tick at the plant-inputs level.
   bool step(const typename Plant::Inputs& in) noexcept {
+    apply_due_pushes();
     inputs_ = in;
-    return plant_.step(inputs_);
+    return advance();
   }
 
   /// The plants (outputs, faults, pushes, the instruction level).
@@ -126,7 +142,34 @@ class BatchedRobot {
     return u;
   }
 
+  bool advance() noexcept {
+    ++steps_;
+    return plant_.step(inputs_);
+  }
+
+  /// Robot i's next push as a step count of the batch (pushes are rare: one compare per step
+  /// decides that none is due).
+  void schedule(int i) noexcept {
+    const std::int64_t next = pushes_[i].next_tick();
+    due_[i] = next == std::numeric_limits<std::int64_t>::max() ? next : start_[i] + next;
+    next_due_ = *std::min_element(due_.begin(), due_.end());
+  }
+
+  void apply_due_pushes() noexcept {
+    if (steps_ < next_due_) return;
+    for (int i = 0; i < N; ++i) {
+      if (due_[i] > steps_) continue;
+      pushes_[i].apply_due(steps_ - start_[i], [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
+      schedule(i);
+    }
+  }
+
   Plant plant_;
+  std::array<PushSchedule<Scalar>, N> pushes_{};
+  std::int64_t steps_ = 0;  // steps of the batch since configure()
+  std::array<std::int64_t, N> start_{};  // steps_ at each robot's reset: its tick 0
+  std::array<std::int64_t, N> due_{};
+  std::int64_t next_due_ = std::numeric_limits<std::int64_t>::max();
   int failed_robot_ = -1;
   Lane wheel_kc_ = Lane::Zero(), wheel_gain_ = Lane::Zero(), wheel_max_ = Lane::Zero();
   Lane servo_kc_ = Lane::Zero(), servo_gain_ = Lane::Zero(), outer_loop_ = Lane::Zero();

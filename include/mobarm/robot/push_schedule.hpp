@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <array>
+#include <limits>
 #include <cstddef>
 #include <cstdint>
 #include <span>
@@ -53,6 +54,10 @@ class PushSchedule {
   void reset() noexcept { next_ = 0; }
   /// The number of pushes.
   [[nodiscard]] std::size_t size() const noexcept { return count_; }
+  /// The tick of the next push not applied yet (the largest int64 when none is left).
+  [[nodiscard]] std::int64_t next_tick() const noexcept {
+    return next_ < count_ ? ticks_[next_] : std::numeric_limits<std::int64_t>::max();
+  }
 
  private:
   std::array<std::int64_t, kMaxPushes> ticks_{};
