@@ -15,12 +15,14 @@
 
 #include <algorithm>
 #include <array>
+#include <bit>
 #include <cmath>
 #include <limits>
 #include <optional>
 #include <span>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/core/numeric.hpp"
 #include "mobarm/robot/batched_plant.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
@@ -103,18 +105,12 @@ class BatchedRobot {
   /// measurements, then the plants.  Returns true when any robot raised a fault.
   bool step(const Setpoints& r) noexcept {
     apply_due_pushes();
-    const auto& m = plant_.outputs();
-    constexpr Scalar kNone = std::numeric_limits<Scalar>::infinity();
-    for (int i = 0; i < N; ++i) {
-      inputs_.voltage_right[i] = pi(wheel_kc_[i], wheel_gain_[i], -wheel_max_[i], wheel_max_[i], wheel_integral_[0][i],
-                                    r.wheel_reference_right[i] - m.wheel_speed_right[i]);
-      inputs_.voltage_left[i] = pi(wheel_kc_[i], wheel_gain_[i], -wheel_max_[i], wheel_max_[i], wheel_integral_[1][i],
-                                   r.wheel_reference_left[i] - m.wheel_speed_left[i]);
-      for (int j = 0; j < kServos; ++j) {
-        const Scalar law = pi(servo_kc_[i], servo_gain_[i], -kNone, kNone, servo_integral_[j][i],
-                              r.joint_reference[j][i] - m.joint_angle[j][i]);
-        inputs_.servo_command[j][i] = outer_loop_[i] != 0 ? law : r.joint_reference[j][i];
-      }
+    switch (plant_.instruction_level()) {
+#if MOBARM_LANES_X86_LEVELS
+      case lanes::InstructionLevel::kX86_64_V4: laws_x86_64_v4(r); break;
+      case lanes::InstructionLevel::kX86_64_V3: laws_x86_64_v3(r); break;
+#endif
+      default: laws_lanes<lanes::kBuildVectorBytes>(r); break;
     }
     return advance();
   }
@@ -134,12 +130,63 @@ class BatchedRobot {
   [[nodiscard]] const typename Plant::Inputs& inputs() const noexcept { return inputs_; }
 
  private:
-  /// control::PiController::step on one lane.
-  static Scalar pi(Scalar kc, Scalar gain, Scalar lo, Scalar hi, Scalar& integral, Scalar e) noexcept {
-    const Scalar raw = kc * e + integral;
-    const Scalar u = std::clamp(raw, lo, hi);
-    if (!((raw > hi && e > 0) || (raw < lo && e < 0))) integral = flush_tiny(integral + gain * e);
-    return u;
+#if MOBARM_LANES_X86_LEVELS
+  // The laws compiled at the plant's instruction level (see BatchedRobotPlant::step_x86_64_v4).
+  [[gnu::target("arch=x86-64-v4")]] void laws_x86_64_v4(const Setpoints& r) noexcept { laws_lanes<64>(r); }
+  [[gnu::target("arch=x86-64-v3")]] void laws_x86_64_v3(const Setpoints& r) noexcept { laws_lanes<32>(r); }
+#endif
+
+  template <int kBytes>
+  [[gnu::always_inline]] void laws_lanes(const Setpoints& r) noexcept {
+    constexpr int kWidth = std::min(static_cast<int>(kBytes / sizeof(Scalar)),
+                                    static_cast<int>(std::bit_floor(static_cast<unsigned>(N))));
+    laws_from<kWidth, 0>(r);
+  }
+
+  /// Robots kFirst .. N - 1, W at a time, the remainder with narrower vectors.
+  template <int W, int kFirst>
+  [[gnu::always_inline]] void laws_from(const Setpoints& r) noexcept {
+    constexpr int kCount = (N - kFirst) / W, kNext = kFirst + kCount * W;
+    for (int i = kFirst; i < kNext; i += W) laws_chunk<W>(i, r);
+    if constexpr (kNext < N) laws_from<W / 2, kNext>(r);
+  }
+
+  /// control::PiController::step for robots i .. i + W - 1: the output clamped to its limits, the
+  /// integrator held while the output is clamped and the error drives it deeper, flushed below
+  /// kFlushBelow.  Branches are selects; a NaN error gives a NaN output and integral, as there.
+  template <int W>
+  [[gnu::always_inline]] void laws_chunk(int i, const Setpoints& r) noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    using V = typename L::Vector;
+    const V zero = L::splat(0), flush_below = L::splat(kFlushBelow<Scalar>);
+    const auto pi = [&](const V& kc, const V& gain, const V& lo, const V& hi, Scalar* integral, const V& e)
+        [[gnu::always_inline]] {
+      const V held = L::load(integral);
+      const V raw = kc * e + held;
+      const V u = L::select(raw < lo, lo, L::select(hi < raw, hi, raw));  // std::clamp's order
+      const auto deeper = L::either(L::both(raw > hi, e > zero), L::both(raw < lo, e < zero));
+      const V next = held + gain * e;
+      L::store(integral, L::select(deeper, held, L::select(L::abs(next) < flush_below, zero, next)));
+      return u;
+    };
+    const auto& m = plant_.outputs();
+    const V wheel_kc = L::load(wheel_kc_.data() + i), wheel_gain = L::load(wheel_gain_.data() + i);
+    const V wheel_max = L::load(wheel_max_.data() + i), wheel_min = -wheel_max;
+    const V e_right = L::load(r.wheel_reference_right.data() + i) - L::load(m.wheel_speed_right.data() + i);
+    const V e_left = L::load(r.wheel_reference_left.data() + i) - L::load(m.wheel_speed_left.data() + i);
+    L::store(inputs_.voltage_right.data() + i,
+             pi(wheel_kc, wheel_gain, wheel_min, wheel_max, wheel_integral_[0].data() + i, e_right));
+    L::store(inputs_.voltage_left.data() + i,
+             pi(wheel_kc, wheel_gain, wheel_min, wheel_max, wheel_integral_[1].data() + i, e_left));
+    const V servo_kc = L::load(servo_kc_.data() + i), servo_gain = L::load(servo_gain_.data() + i);
+    const V none = L::splat(std::numeric_limits<Scalar>::infinity());
+    const auto outer = L::load(outer_loop_.data() + i) != zero;
+    for (int j = 0; j < kServos; ++j) {
+      const V reference = L::load(r.joint_reference[j].data() + i);
+      const V law = pi(servo_kc, servo_gain, -none, none, servo_integral_[j].data() + i,
+                       reference - L::load(m.joint_angle[j].data() + i));
+      L::store(inputs_.servo_command[j].data() + i, L::select(outer, law, reference));
+    }
   }
 
   bool advance() noexcept {
