@@ -291,19 +291,22 @@ def identification() -> None:
 
 def batched_plants() -> None:
     """256 robots with their own wheel gains for 2 s: BatchedRobotPlant.simulate against 256
-    RobotPlant.simulate calls (the same outputs, checked), then on two threads against one."""
+    RobotPlant.simulate calls (the same outputs, checked), then on two threads against one. The
+    inputs are contiguous arrays (a broadcast view would be copied by every call) and every variant
+    runs once before the timed rounds: the first 490 MB record of a process is mostly page faults."""
     n, steps = 256, 20_000
     scenarios = [mobarm.load_scenario("paper", wheel__b0=b0) for b0 in np.linspace(38.0, 46.0, n)]
-    volts = np.broadcast_to([6.0, 5.0], (steps, n, 2))
-    commands = np.broadcast_to(np.full(4, 1500.0), (steps, n, 4))
+    volts = np.ascontiguousarray(np.broadcast_to([6.0, 5.0], (steps, n, 2)))
+    commands = np.ascontiguousarray(np.broadcast_to(np.full(4, 1500.0), (steps, n, 4)))
     batch = mobarm.BatchedRobotPlant(scenarios)
     plants = [mobarm.RobotPlant(s) for s in scenarios]
+    volts_one, commands_one = np.ascontiguousarray(volts[:, 0]), np.ascontiguousarray(commands[:, 0])
 
     def one_by_one():
         out = []
         for p in plants:
             p.reset([0, 0, 0], [1.5] * 4)
-            out.append(p.simulate(volts[:, 0], commands[:, 0]))
+            out.append(p.simulate(volts_one, commands_one))
         return out
 
     def batched(threads: int):
@@ -314,6 +317,8 @@ def batched_plants() -> None:
     err = max(float(np.max(np.abs(out["pose"][:, i] - ref[i]["pose"]))) for i in range(n))
     print(f"batched plant: {n} robots agree with RobotPlant.simulate to {err:.2e}")
     assert err < 1e-12, "the batch is not the same work"
+    del ref, out
+    batched(2)
     t_plants, t_one, t_two = [], [], []
     for _ in range(5):  # interleaved
         t_plants += timed(one_by_one, 1)
