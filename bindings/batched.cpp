@@ -4,6 +4,9 @@
 // filled with copies of the last robot, whose lanes are stepped and never shown.  One template
 // serves both classes: they differ only in what a step reads (plant inputs, or the setpoints the
 // inner PI laws track) and in the plant inputs the loops report back.
+#include <cmath>
+#include <cstring>
+#include <limits>
 #include <memory>
 #include <thread>
 #include <type_traits>
@@ -48,13 +51,25 @@ struct PyBatched {
   std::uint32_t faults(std::int64_t i) { return plants_of(batch_of(i)).faults(lane_of(i)); }
 };
 
-/// A (T, n, k) C-contiguous float64 array, or a ParameterError naming `name`.  The shape and the
-/// size of the records it implies are checked before anything is converted (a broadcast view of
-/// 10^7 steps would otherwise be copied whole first).
-py::array_t<double, py::array::c_style | py::array::forcecast> block_of(const py::handle& values, const char* name,
-                                                                        std::int64_t n, py::ssize_t k,
-                                                                        double record_doubles) {
-  const auto raw = py::array::ensure(values);
+/// A (T, n, k) block of inputs read in place: float64 arrays with any strides (a broadcast view of
+/// one row for every step and robot costs no copy), other real dtypes converted once.
+struct Block {
+  py::array owner;  // keeps the memory alive while the GIL is released
+  const char* base = nullptr;
+  py::ssize_t stride[3] = {0, 0, 0};
+  py::ssize_t steps = 0;
+  [[nodiscard]] double at(std::int64_t k, std::int64_t i, int c) const noexcept {
+    double v;
+    std::memcpy(&v, base + k * stride[0] + i * stride[1] + c * stride[2], sizeof v);
+    return v;
+  }
+};
+
+/// The (T, n, k) block `values`, or a ParameterError naming `name`.  The shape and the size of the
+/// record it implies are checked before anything is converted.
+Block block_of(const py::handle& values, const char* name, std::int64_t n, py::ssize_t k, std::int64_t decimation,
+               double record_doubles) {
+  auto raw = py::array::ensure(values);
   if (!raw) {
     PyErr_Clear();
     reject_argument(name, values, "an array of numbers");
@@ -65,12 +80,20 @@ py::array_t<double, py::array::c_style | py::array::forcecast> block_of(const py
     throw ParameterError(Error{ErrorCode::kWrongSize, name, static_cast<double>(raw.shape(1)), double(n)});
   if (raw.shape(2) != k)
     throw ParameterError(Error{ErrorCode::kWrongSize, name, static_cast<double>(raw.shape(2)), double(k)});
-  const double bytes = double(raw.shape(0)) * double(n) * record_doubles * 8.0;
+  const double rows = std::ceil(double(raw.shape(0)) / double(decimation));
+  const double bytes = rows * double(n) * record_doubles * 8.0;
   if (bytes > kMaxSimulateBytes)
     throw ParameterError(Error{ErrorCode::kExceedsCapacity, "simulate record bytes", bytes, kMaxSimulateBytes});
-  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(raw);
-  if (!a) throw py::error_already_set();
-  return a;
+  if (!py::array_t<double>::check_(raw)) {  // another dtype or byte order: one converted copy
+    raw = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(raw);
+    if (!raw) throw py::error_already_set();
+  }
+  Block b;
+  b.base = static_cast<const char*>(raw.data());
+  for (int d = 0; d < 3; ++d) b.stride[d] = raw.strides(d);
+  b.steps = raw.shape(0);
+  b.owner = std::move(raw);
+  return b;
 }
 
 /// Rows of k per robot: (n, k), or one row (k,) for every robot.
@@ -95,8 +118,9 @@ lanes::InstructionLevel level_arg(const py::handle& value) {
 
 /// Where simulate() reads (T, n, 2) and (T, n, 4) commands and writes its records.
 struct Records {
-  const double* wheel = nullptr;  // voltages or wheel-speed references
-  const double* joint = nullptr;  // servo commands or joint references
+  const Block* wheel = nullptr;  // voltages or wheel-speed references
+  const Block* joint = nullptr;  // servo commands or joint references
+  std::int64_t decimation = 1;   // outputs after steps 0, d, 2d, ...
   double* speeds = nullptr;
   double* angles = nullptr;
   double* joints = nullptr;
@@ -123,21 +147,22 @@ std::int64_t run_batches(PyBatched<Core>& self, std::size_t first, std::size_t l
       const std::int64_t base = std::int64_t(b) * kLanes;
       const int used = static_cast<int>(std::min<std::int64_t>(kLanes, n - base));
       for (int l = 0; l < used; ++l) {
-        const std::int64_t row = k * n + base + l;
+        const std::int64_t i = base + l;
         if constexpr (kWithLoops<Core>) {
-          in.wheel_reference_right[l] = io.wheel[2 * row];
-          in.wheel_reference_left[l] = io.wheel[2 * row + 1];
-          for (int j = 0; j < robot::kServos; ++j) in.joint_reference[j][l] = io.joint[4 * row + j];
+          in.wheel_reference_right[l] = io.wheel->at(k, i, 0);
+          in.wheel_reference_left[l] = io.wheel->at(k, i, 1);
+          for (int j = 0; j < robot::kServos; ++j) in.joint_reference[j][l] = io.joint->at(k, i, j);
         } else {
-          in.voltage_right[l] = io.wheel[2 * row];
-          in.voltage_left[l] = io.wheel[2 * row + 1];
-          for (int j = 0; j < robot::kServos; ++j) in.servo_command[j][l] = io.joint[4 * row + j];
+          in.voltage_right[l] = io.wheel->at(k, i, 0);
+          in.voltage_left[l] = io.wheel->at(k, i, 1);
+          for (int j = 0; j < robot::kServos; ++j) in.servo_command[j][l] = io.joint->at(k, i, j);
         }
       }
       batch.step(in);
+      if (k % io.decimation != 0) continue;
       const auto& o = plants_of(batch).outputs();
       for (int l = 0; l < used; ++l) {
-        const std::int64_t row = k * n + base + l;
+        const std::int64_t row = (k / io.decimation) * n + base + l;
         io.speeds[2 * row] = o.wheel_speed_right[l];
         io.speeds[2 * row + 1] = o.wheel_speed_left[l];
         io.angles[2 * row] = o.wheel_angle[0][l];
@@ -225,20 +250,22 @@ std::unique_ptr<PyBatched<Core>> make_batched(const py::object& scenarios) {
 template <class Core>
 py::dict simulate(PyBatched<Core>& self, const py::object& wheel_arg, const char* wheel_name,
                   const py::object& joint_arg, const char* joint_name, const char* joint_steps_name,
-                  const py::object& threads_arg, const py::object& cancel) {
+                  const py::object& threads_arg, const py::object& decimation_arg, const py::object& cancel) {
   const std::int64_t n = self.robots;
-  const auto wheel = block_of(wheel_arg, wheel_name, n, 2, kRecordDoubles<Core>);
-  const auto joint = block_of(joint_arg, joint_name, n, 4, kRecordDoubles<Core>);
-  const py::ssize_t steps = wheel.shape(0);
-  if (joint.shape(0) != steps)
-    throw ParameterError(Error{ErrorCode::kWrongSize, joint_steps_name, double(joint.shape(0)), double(steps)});
   const auto threads = static_cast<int>(count_arg("threads", threads_arg, 1, 256));
+  const std::int64_t decimation = count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
+  const auto wheel = block_of(wheel_arg, wheel_name, n, 2, decimation, kRecordDoubles<Core>);
+  const auto joint = block_of(joint_arg, joint_name, n, 4, decimation, kRecordDoubles<Core>);
+  const py::ssize_t steps = wheel.steps;
+  if (joint.steps != steps)
+    throw ParameterError(Error{ErrorCode::kWrongSize, joint_steps_name, double(joint.steps), double(steps)});
+  const py::ssize_t rows = steps == 0 ? 0 : (steps - 1) / decimation + 1;
   Interruption interruption(cancel);
   const auto hold = self.hold();
-  const auto block = [&](py::ssize_t k) { return py::array_t<double>({steps, py::ssize_t(n), k}); };
+  const auto block = [&](py::ssize_t k) { return py::array_t<double>({rows, py::ssize_t(n), k}); };
   auto speeds = block(2), angles = block(2), joints = block(4), pose = block(4);
   py::array_t<double> voltages, servo_commands;
-  Records io{wheel.data(), joint.data(), speeds.mutable_data(), angles.mutable_data(), joints.mutable_data(),
+  Records io{&wheel, &joint, decimation, speeds.mutable_data(), angles.mutable_data(), joints.mutable_data(),
              pose.mutable_data()};
   if constexpr (kWithLoops<Core>) {
     voltages = block(2);
@@ -340,18 +367,20 @@ void bind_batched(py::module_& m) {
   plants.def(
       "simulate",
       [](PyBatched<Plants>& self, const py::object& voltages, const py::object& servo_commands,
-         const py::object& threads, const py::object& cancel) {
+         const py::object& threads, const py::object& decimation, const py::object& cancel) {
         return simulate(self, voltages, "voltages (T, n, 2)", servo_commands, "servo_commands (T, n, 4)",
-                        "servo_commands steps", threads,
-                        cancel);
+                        "servo_commands steps", threads, decimation, cancel);
       },
-      py::arg("voltages"), py::arg("servo_commands"), py::arg("threads") = 1, py::arg("cancel") = py::none(),
+      py::arg("voltages"), py::arg("servo_commands"), py::arg("threads") = 1, py::arg("decimation") = 1,
+      py::arg("cancel") = py::none(),
       "Open-loop run of every robot (RobotPlant.simulate for n robots): voltages[k, i] (T, n, 2) [V]\n"
       "and servo_commands[k, i] (T, n, 4) are robot i's inputs at step k; returns the outputs after\n"
       "each step as wheel_speeds (T, n, 2), wheel_angles (T, n, 2), joint_angles (T, n, 4), pose\n"
       "(T, n, 4: x, y, theta, heading) and every robot's fault bits since its reset, faults (n,).\n"
-      "`threads` (1 .. 256) step disjoint groups of 64 robots in parallel. Runs in C++ with the GIL\n"
-      "released; Ctrl-C or setting `cancel` stops it.");
+      "`threads` (1 .. 256) step disjoint groups of 64 robots in parallel; `decimation` d keeps the\n"
+      "outputs after steps 0, d, 2d, ... (ceil(T / d) rows). The inputs are read in place (a\n"
+      "broadcast view of one row costs no copy). Runs in C++ with the GIL released; Ctrl-C or\n"
+      "setting `cancel` stops it.");
 
   py::class_<PyBatched<Loops>> loops(
       m, "BatchedRobot",
@@ -367,18 +396,19 @@ void bind_batched(py::module_& m) {
   loops.def(
       "simulate",
       [](PyBatched<Loops>& self, const py::object& wheel_reference, const py::object& joint_reference,
-         const py::object& threads, const py::object& cancel) {
+         const py::object& threads, const py::object& decimation, const py::object& cancel) {
         return simulate(self, wheel_reference, "wheel_reference (T, n, 2)", joint_reference,
-                        "joint_reference (T, n, 4)", "joint_reference steps", threads, cancel);
+                        "joint_reference (T, n, 4)", "joint_reference steps", threads, decimation, cancel);
       },
-      py::arg("wheel_reference"), py::arg("joint_reference"), py::arg("threads") = 1, py::arg("cancel") = py::none(),
+      py::arg("wheel_reference"), py::arg("joint_reference"), py::arg("threads") = 1, py::arg("decimation") = 1,
+      py::arg("cancel") = py::none(),
       "Every robot tracking its references: wheel_reference[k, i] (T, n, 2: right, left) [rad/s] and\n"
       "joint_reference[k, i] (T, n, 4) [rad] are robot i's setpoints at step k; returns the outputs\n"
       "after each step as BatchedRobotPlant.simulate does, plus the plant inputs the laws applied,\n"
       "voltages (T, n, 2) and servo_commands (T, n, 4). A non-finite reference reaches the laws as\n"
       "in MobileManipulator: the plant holds its last valid input and raises FAULT_NON_FINITE_INPUT\n"
-      "(a PI integrator that took the NaN keeps it until reset). `threads`, Ctrl-C and `cancel` as in\n"
-      "BatchedRobotPlant.simulate.");
+      "(a PI integrator that took the NaN keeps it until reset). `threads`, `decimation`, Ctrl-C and\n"
+      "`cancel` as in BatchedRobotPlant.simulate.");
 }
 
 }  // namespace mobarm::bindings

@@ -343,3 +343,45 @@ def test_batched_loops_cancel():
     event.set()
     with pytest.raises(mobarm.Cancelled):
         batch.simulate(np.zeros((20_000, 3, 2)), np.full((20_000, 3, 4), 1.5), cancel=event)
+
+
+def test_decimation_keeps_every_dth_step_and_strided_inputs_are_read_in_place(case):
+    scens, u, c, pose, joints, ref = case
+    batch = mobarm.BatchedRobotPlant(scens)
+    batch.reset(pose, joints)
+    out = batch.simulate(u, c, decimation=7)
+    assert out["pose"].shape == (858, 70, 4)  # steps 0, 7, ..., 5999
+    for k in ("wheel_speeds", "wheel_angles", "joint_angles", "pose"):
+        assert np.max(np.abs(out[k] - ref[k][::7]) / np.maximum(1.0, np.abs(ref[k][::7]))) < 1e-12
+    # The same inputs as a Fortran-ordered copy, a reversed view of a reversed copy and big-endian
+    # float32-exact values: equal results.
+    batch.reset(pose, joints)
+    contiguous = batch.simulate(u, c)
+    for uu, cc in ((np.asfortranarray(u), np.asfortranarray(c)),
+                   (np.ascontiguousarray(u[::-1])[::-1], np.ascontiguousarray(c[:, ::-1])[:, ::-1]),
+                   (u.astype(">f8"), c.astype(">f8"))):
+        batch.reset(pose, joints)
+        again = batch.simulate(uu, cc)
+        assert all(np.array_equal(again[k], contiguous[k]) for k in ("wheel_speeds", "pose"))
+    one = mobarm.BatchedRobotPlant(["paper"] * 3)
+    one.reset([0, 0, 0], [1.5] * 4)
+    broadcast = one.simulate(np.broadcast_to([6.0, 5.0], (500, 3, 2)), np.broadcast_to(np.full(4, 1500.0), (500, 3, 4)))
+    one.reset([0, 0, 0], [1.5] * 4)
+    full = one.simulate(np.tile([6.0, 5.0], (500, 3, 1)), np.full((500, 3, 4), 1500.0))
+    assert np.array_equal(broadcast["pose"], full["pose"])
+
+
+@pytest.mark.parametrize("decimation", [0, -1, 1.5, True, "2", None, 2**70])
+def test_bad_decimations_are_refused(decimation):
+    for batch in (mobarm.BatchedRobotPlant(["paper"] * 2), mobarm.BatchedRobot(["paper"] * 2)):
+        with pytest.raises(mobarm.ParameterError, match="decimation"):
+            batch.simulate(np.zeros((5, 2, 2)), np.zeros((5, 2, 4)), decimation=decimation)
+
+
+def test_a_huge_decimation_keeps_the_first_step_only():
+    batch = mobarm.BatchedRobot(["paper"] * 2)
+    batch.reset([0, 0, 0], [1.5] * 4)
+    out = batch.simulate(np.ones((100, 2, 2)), np.full((100, 2, 4), 1.5), decimation=2**62)
+    assert out["pose"].shape == (1, 2, 4) and out["voltages"].shape == (1, 2, 2)
+    empty = batch.simulate(np.ones((0, 2, 2)), np.ones((0, 2, 4)))
+    assert empty["pose"].shape == (0, 2, 4)

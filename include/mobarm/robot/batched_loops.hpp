@@ -155,35 +155,43 @@ class BatchedRobot {
   /// integrator held while the output is clamped and the error drives it deeper, flushed below
   /// kFlushBelow.  Branches are selects; a NaN error gives a NaN output and integral, as there.
   template <int W>
+  [[gnu::always_inline]] static typename lanes::Lanes<Scalar, W>::Vector pi(
+      const typename lanes::Lanes<Scalar, W>::Vector& kc, const typename lanes::Lanes<Scalar, W>::Vector& gain,
+      const typename lanes::Lanes<Scalar, W>::Vector& lo, const typename lanes::Lanes<Scalar, W>::Vector& hi,
+      Scalar* integral, const typename lanes::Lanes<Scalar, W>::Vector& e) noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    using V = typename L::Vector;
+    const V zero = L::splat(0);
+    const V held = L::load(integral);
+    const V raw = kc * e + held;
+    const V u = L::select(raw < lo, lo, L::select(hi < raw, hi, raw));  // std::clamp's order
+    const auto deeper = L::either(L::both(raw > hi, e > zero), L::both(raw < lo, e < zero));
+    const V next = held + gain * e;
+    L::store(integral, L::select(deeper, held, L::select(L::abs(next) < L::splat(kFlushBelow<Scalar>), zero, next)));
+    return u;
+  }
+
+  /// The six laws of robots i .. i + W - 1 (the joints' bypassed where the servos are read at unit gain).
+  template <int W>
   [[gnu::always_inline]] void laws_chunk(int i, const Setpoints& r) noexcept {
     using L = lanes::Lanes<Scalar, W>;
     using V = typename L::Vector;
-    const V zero = L::splat(0), flush_below = L::splat(kFlushBelow<Scalar>);
-    const auto pi = [&](const V& kc, const V& gain, const V& lo, const V& hi, Scalar* integral, const V& e)
-        [[gnu::always_inline]] {
-      const V held = L::load(integral);
-      const V raw = kc * e + held;
-      const V u = L::select(raw < lo, lo, L::select(hi < raw, hi, raw));  // std::clamp's order
-      const auto deeper = L::either(L::both(raw > hi, e > zero), L::both(raw < lo, e < zero));
-      const V next = held + gain * e;
-      L::store(integral, L::select(deeper, held, L::select(L::abs(next) < flush_below, zero, next)));
-      return u;
-    };
+    const V zero = L::splat(0);
     const auto& m = plant_.outputs();
     const V wheel_kc = L::load(wheel_kc_.data() + i), wheel_gain = L::load(wheel_gain_.data() + i);
     const V wheel_max = L::load(wheel_max_.data() + i), wheel_min = -wheel_max;
     const V e_right = L::load(r.wheel_reference_right.data() + i) - L::load(m.wheel_speed_right.data() + i);
     const V e_left = L::load(r.wheel_reference_left.data() + i) - L::load(m.wheel_speed_left.data() + i);
     L::store(inputs_.voltage_right.data() + i,
-             pi(wheel_kc, wheel_gain, wheel_min, wheel_max, wheel_integral_[0].data() + i, e_right));
+             pi<W>(wheel_kc, wheel_gain, wheel_min, wheel_max, wheel_integral_[0].data() + i, e_right));
     L::store(inputs_.voltage_left.data() + i,
-             pi(wheel_kc, wheel_gain, wheel_min, wheel_max, wheel_integral_[1].data() + i, e_left));
+             pi<W>(wheel_kc, wheel_gain, wheel_min, wheel_max, wheel_integral_[1].data() + i, e_left));
     const V servo_kc = L::load(servo_kc_.data() + i), servo_gain = L::load(servo_gain_.data() + i);
     const V none = L::splat(std::numeric_limits<Scalar>::infinity());
     const auto outer = L::load(outer_loop_.data() + i) != zero;
     for (int j = 0; j < kServos; ++j) {
       const V reference = L::load(r.joint_reference[j].data() + i);
-      const V law = pi(servo_kc, servo_gain, -none, none, servo_integral_[j].data() + i,
+      const V law = pi<W>(servo_kc, servo_gain, -none, none, servo_integral_[j].data() + i,
                        reference - L::load(m.joint_angle[j].data() + i));
       L::store(inputs_.servo_command[j].data() + i, L::select(outer, law, reference));
     }
