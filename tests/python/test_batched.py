@@ -385,3 +385,31 @@ def test_a_huge_decimation_keeps_the_first_step_only():
     assert out["pose"].shape == (1, 2, 4) and out["voltages"].shape == (1, 2, 2)
     empty = batch.simulate(np.ones((0, 2, 2)), np.ones((0, 2, 4)))
     assert empty["pose"].shape == (0, 2, 4)
+
+
+def test_the_monte_carlo_example_brackets_the_nominal_loop_of_a_mobile_manipulator(tmp_path):
+    """examples/monte_carlo_batched.py on 96 robots (two batches): its nominal row is the paper's
+    loop (gains derived by the scenario, not by the example) stepped by a MobileManipulator."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    script = Path(__file__).resolve().parents[2] / "examples" / "monte_carlo_batched.py"
+    done = subprocess.run([sys.executable, str(script), "--robots", "96", "--out", str(tmp_path)],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert (tmp_path / "monte_carlo.png").stat().st_size > 10_000
+    rows = {cells[1].strip(): [float(x) for x in cells[2:6]]
+            for cells in (line.split("|") for line in done.stdout.splitlines())
+            if len(cells) == 7 and cells[2].strip()[:1].isdigit()}
+    assert len(rows) == 4
+    for nominal, p5, median, p95 in rows.values():
+        assert p5 <= median <= p95 and p5 < p95  # the draw spreads the responses
+    robot = mobarm.MobileManipulator("paper")
+    robot.command_level = "setpoints"
+    robot.command.wheel_reference[:] = 20.0, 20.0
+    peak = 0.0
+    for _ in range(30_000):
+        robot.step()
+        peak = max(peak, robot.last.wheel_speed[0])
+    assert rows["wheel overshoot [%]"][0] == pytest.approx(100 * (peak - 20.0) / 20.0, abs=0.006)
