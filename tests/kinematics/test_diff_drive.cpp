@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "mobarm/kinematics/diff_drive.hpp"
 
+#include <array>
 #include <catch2/catch.hpp>
 #include <cmath>
 #include <numbers>
@@ -137,4 +138,49 @@ TEST_CASE("diff-drive parameters are validated", "[kinematics][diff_drive][error
   CHECK_THAT(message_of(DiffDrive<double>::create({0.24, 0.0095, std::nan("")}).error()),
              Contains("wheel_radius_left_m = nan"));
   CHECK_THROWS_AS(DiffDrive<double>({-0.24, 0.0095, 0.0095}), mobarm::ParameterError);
+}
+
+TEST_CASE("compensated sums keep the exact rounding error: Neumaier's sum bit for bit, and a float pose to its ulps",
+          "[kinematics][diff_drive]") {
+  // Neumaier's form, written out as the reference: TwoSum must shed exactly the same error, also
+  // where the increment outweighs the running sum (the branch Neumaier's form takes the other way).
+  const auto neumaier = [](double& sum, double& compensation, double v) {
+    const double t = sum + v;
+    compensation += std::abs(sum) >= std::abs(v) ? (sum - t) + v : (v - t) + sum;
+    sum = t;
+  };
+  std::mt19937_64 rng(19u);
+  std::uniform_real_distribution<double> mantissa(-1.0, 1.0);
+  std::uniform_int_distribution<int> exponent(-60, 60);
+  CompensatedSums<double, 4> sums;
+  std::array<double, 4> sum{}, compensation{};
+  for (int k = 0; k < 100000; ++k) {
+    std::array<double, 4> v;
+    for (auto& x : v) x = std::ldexp(mantissa(rng), exponent(rng));
+    sums.add(v);
+    for (std::size_t i = 0; i < 4; ++i) neumaier(sum[i], compensation[i], v[i]);
+    if (k % 7 == 0) {  // one sum alone, the others untouched
+      const double w = std::ldexp(mantissa(rng), exponent(rng));
+      sums.add(1, w);
+      neumaier(sum[1], compensation[1], w);
+    }
+  }
+  for (std::size_t i = 0; i < 4; ++i) {
+    CHECK(sums.value(i) == sum[i] + compensation[i]);
+    CHECK(sums.values()[i] == sums.value(i));
+  }
+  // A float build's pose: 0.1 ms steps of 4e-5 m from 10 m, a million of them (40 m in 100 s).
+  // Plain float accumulation loses 2 % of each step there (0.8 m in all).  The compensated
+  // sum keeps millimetres: what remains is the float rounding of the compensation itself, which
+  // grows with the steps (1.8 mm here; n ulp(c) / 2 = 3 cm bounds it).
+  CompensatedSums<float, 2> position(std::array<float, 2>{10.0f, -10.0f});
+  float plain = 10.0f;
+  for (int k = 0; k < 1000000; ++k) {
+    position.add({4e-5f, -4e-5f});
+    plain += 4e-5f;
+  }
+  const double exact = 10.0 + 1e6 * double(4e-5f);
+  CHECK(std::abs(position.value(0) - exact) < 5e-3);
+  CHECK(position.value(1) == -position.value(0));
+  CHECK(std::abs(plain - exact) > 0.1);  // what the compensation is there for
 }

@@ -19,6 +19,8 @@
 #include <numbers>
 #include <type_traits>
 
+#include "mobarm/core/numeric.hpp"
+
 /// 1 where the x86-64-v3 and -v4 versions of the batched kernels are compiled (GCC on x86-64:
 /// target attributes with x86-64-vN levels), 0 elsewhere (one version, the build's).  A build whose
 /// own flags already reach AVX (-march=native, the `native` preset) is its own widest level: its
@@ -80,6 +82,15 @@ inline constexpr int kBuildVectorBytes =
 #else
     16;
 #endif
+
+/// How many `Scalar`s one of the build's vectors holds, at most `most`: the width a kernel over a
+/// few values (a robot's four servos) uses, since GCC does compare a vector wider than the
+/// hardware's lane by lane, with a branch-free but scalar sequence per lane.
+template <typename Scalar>
+[[nodiscard]] constexpr int build_lanes(int most) noexcept {
+  const int fit = kBuildVectorBytes / int(sizeof(Scalar));
+  return fit < most ? fit : most;
+}
 
 /// W lanes of `Scalar` (float or double): the vector, its mask (all bits set where true) and the
 /// operations a batched kernel needs, every one inlined so that it takes its caller's target.
@@ -144,11 +155,17 @@ struct Lanes {
   [[gnu::always_inline]] static Vector copysign(const Vector& magnitude, const Vector& sign) noexcept {
     return (Vector)(((Unsigned)magnitude & ~kSignBit) | ((Unsigned)sign & kSignBit));
   }
-  /// Neumaier's compensated sum (kinematics::CompensatedSum), lane by lane: adds `v` to the value
-  /// `sum + compensation`.
+  /// 0 where |v| is below kFlushBelow, else v (flush_tiny, lane by lane).
+  [[gnu::always_inline]] static Vector flush_tiny(const Vector& v) noexcept {
+    // v with its bits cleared where tiny: one compare and one and-not (NaN compares false: kept).
+    return (Vector)((Unsigned)v & ~(Unsigned)(abs(v) < kFlushBelow<Scalar>));
+  }
+  /// A compensated sum, lane by lane: adds `v` to the value `sum + compensation`, the rounding
+  /// error of `sum + v` recovered exactly by Knuth's TwoSum (six additions, no comparison: the
+  /// same error Neumaier's form gets by choosing its formula on the larger magnitude).
   [[gnu::always_inline]] static void compensated_add(Vector& sum, Vector& compensation, const Vector& v) noexcept {
-    const Vector t = sum + v;
-    compensation += select(abs(sum) >= abs(v), (sum - t) + v, (v - t) + sum);
+    const Vector t = sum + v, v_part = t - sum;
+    compensation += (sum - (t - v_part)) + (v - v_part);
     sum = t;
   }
 
@@ -198,6 +215,17 @@ inline void sincos(Scalar x, Scalar& s, Scalar& c) noexcept {
   typename One::Vector vs, vc;
   One::sincos(One::splat(x), vs, vc);
   s = vs[0], c = vc[0];
+}
+
+/// True when all N values from `p` on are finite: in the build's vectors, x - x == 0 joined on
+/// the lanes' bits (one subtraction, one compare and one and per vector; no branch per value).
+template <typename Scalar, int N>
+[[nodiscard]] inline bool all_finite(const Scalar* p) noexcept {
+  using L = Lanes<Scalar, build_lanes<Scalar>(N)>;
+  static_assert(N % L::kWidth == 0, "whole vectors");
+  typename L::Mask ok = L::finite(L::load(p));
+  for (int k = L::kWidth; k < N; k += L::kWidth) ok = L::both(ok, L::finite(L::load(p + k)));
+  return !L::any(L::negate(ok));
 }
 
 }  // namespace mobarm::lanes

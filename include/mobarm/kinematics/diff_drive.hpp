@@ -19,10 +19,13 @@
 
 #include <Eigen/Core>
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <cstddef>
 #include <numbers>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/kinematics/angles.hpp"
 
 namespace mobarm::kinematics {
@@ -100,32 +103,52 @@ template <typename Scalar>
   return Pose<Scalar>{q.x + d.x(), q.y + d.y(), wrap_angle(q.theta + d.z()), q.heading + d.z()};
 }
 
-/// Neumaier's compensated sum: the running total plus the rounding error it has shed.
-template <typename Scalar>
-class CompensatedSum {
+/// N compensated sums side by side: each running total with the rounding error it has shed.
+///
+/// The error of each addition is recovered exactly by Knuth's TwoSum, six additions and no branch
+/// (Neumaier's form, which gives the same error, needs a comparison of magnitudes to choose its
+/// formula), so that the N sums of one add() are the same operations lane by lane and the
+/// compiler may do them in one vector instruction each.
+template <typename Scalar, std::size_t N>
+class CompensatedSums {
  public:
-  constexpr CompensatedSum() noexcept = default;
-  /// A sum starting at `value`.
-  explicit constexpr CompensatedSum(Scalar value) noexcept : sum_(value) {}
-  /// Adds `v`, keeping its rounding error.
-  constexpr void add(Scalar v) noexcept {
-    const Scalar t = sum_ + v;
-    compensation_ += std::abs(sum_) >= std::abs(v) ? (sum_ - t) + v : (v - t) + sum_;
-    sum_ = t;
+  /// The N values.
+  using Values = std::array<Scalar, N>;
+  constexpr CompensatedSums() noexcept = default;
+  /// Sums starting at `values`.
+  explicit CompensatedSums(const Values& values) noexcept : sum_(L::load(values.data())) {}
+  /// Adds `v[i]` to sum i, keeping its rounding error.
+  void add(const Values& v) noexcept { add(L::load(v.data())); }
+  /// Adds `v` to sum `i` alone.
+  void add(std::size_t i, Scalar v) noexcept {
+    using One = lanes::Lanes<Scalar, 1>;
+    typename One::Vector sum = One::splat(sum_[i]), compensation = One::splat(compensation_[i]);
+    One::compensated_add(sum, compensation, One::splat(v));
+    sum_[i] = sum[0], compensation_[i] = compensation[0];
   }
-  /// The compensated total.
-  [[nodiscard]] constexpr Scalar value() const noexcept { return sum_ + compensation_; }
+  /// The compensated total of sum `i`.
+  [[nodiscard]] Scalar value(std::size_t i) const noexcept { return sum_[i] + compensation_[i]; }
+  /// Every compensated total.
+  [[nodiscard]] Values values() const noexcept {
+    Values out;
+    L::store(out.data(), sum_ + compensation_);
+    return out;
+  }
 
  private:
-  Scalar sum_ = 0;
-  Scalar compensation_ = 0;
+  using L = lanes::Lanes<Scalar, int(N)>;
+  void add(const typename L::Vector& v) noexcept { L::compensated_add(sum_, compensation_, v); }
+  typename L::Vector sum_{};
+  typename L::Vector compensation_{};
 };
 
 /// Integrates the pose step by step with the exact arc, in compensated sums.
 ///
 /// A 0.1 ms step moves the base ~4e-5 m; at x = 10 m one float ulp is 1e-6 m, so plain float
-/// accumulation would lose 2 % of every step.  Compensated sums keep the float pose within a few
-/// ulps of the exact sum, and cost four additions per coordinate.  Heading wraps subtract 2 pi as
+/// accumulation would lose 2 % of every step.  Compensated sums keep the float pose to millimetres
+/// over tens of metres (the float rounding of the compensation itself is what remains: 1.8 mm after
+/// 40 m in a million steps, tests/kinematics/test_diff_drive.cpp), and cost six additions per
+/// coordinate; in double the remainder is below 1e-12 m.  Heading wraps subtract 2 pi as
 /// a two-term constant, so no error builds up with the number of turns.
 template <typename Scalar>
 class PoseIntegrator {
@@ -136,10 +159,7 @@ class PoseIntegrator {
 
   /// Restarts at `q`.
   void reset(const Pose<Scalar>& q) noexcept {
-    x_ = CompensatedSum<Scalar>(q.x);
-    y_ = CompensatedSum<Scalar>(q.y);
-    theta_ = CompensatedSum<Scalar>(wrap_angle(q.theta));
-    heading_ = CompensatedSum<Scalar>(q.heading);
+    sums_ = Sums({q.x, q.y, wrap_angle(q.theta), q.heading});
     refresh();
   }
   /// Advances the pose by the exact arc of `twist` held for `h` [s].
@@ -147,37 +167,39 @@ class PoseIntegrator {
 
   /// Adds increments (dx, dy, dtheta) computed by arc_increment() from pose().theta.
   void apply(const Eigen::Matrix<Scalar, 3, 1>& d) noexcept {
-    x_.add(d.x());
-    y_.add(d.y());
-    heading_.add(d.z());
-    theta_.add(d.z());
+    sums_.add({d.x(), d.y(), d.z(), d.z()});
     constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
-    if (theta_.value() > kPi) {
-      theta_.add(-kTwoPiHigh);
-      theta_.add(-kTwoPiLow);
-    } else if (theta_.value() <= -kPi) {
-      theta_.add(kTwoPiHigh);
-      theta_.add(kTwoPiLow);
+    if (const Scalar theta = sums_.value(kTheta); theta > kPi) {
+      sums_.add(kTheta, -kTwoPiHigh);
+      sums_.add(kTheta, -kTwoPiLow);
+    } else if (theta <= -kPi) {
+      sums_.add(kTheta, kTwoPiHigh);
+      sums_.add(kTheta, kTwoPiLow);
     }
     refresh();
   }
   /// A displacement of the base in world axes [m] (a push).
   void translate(Scalar dx, Scalar dy) noexcept {
-    x_.add(dx);
-    y_.add(dy);
+    sums_.add(0, dx);
+    sums_.add(1, dy);
     refresh();
   }
   /// The current pose.
   [[nodiscard]] const Pose<Scalar>& pose() const noexcept { return pose_; }
 
  private:
+  using Sums = CompensatedSums<Scalar, 4>;  // x, y, theta, heading
+  static constexpr std::size_t kTheta = 2;
   static constexpr Scalar kTwoPiHigh = static_cast<Scalar>(2 * std::numbers::pi_v<long double>);
   static constexpr Scalar kTwoPiLow =
       static_cast<Scalar>(2 * std::numbers::pi_v<long double> - static_cast<long double>(kTwoPiHigh));
 
-  void refresh() noexcept { pose_ = Pose<Scalar>{x_.value(), y_.value(), theta_.value(), heading_.value()}; }
+  void refresh() noexcept {
+    const auto v = sums_.values();
+    pose_ = Pose<Scalar>{v[0], v[1], v[2], v[3]};
+  }
 
-  CompensatedSum<Scalar> x_, y_, theta_, heading_;
+  Sums sums_{};
   Pose<Scalar> pose_{};
 };
 

@@ -167,7 +167,7 @@ class BatchedRobot {
     const V u = L::select(raw < lo, lo, L::select(hi < raw, hi, raw));  // std::clamp's order
     const auto deeper = L::either(L::both(raw > hi, e > zero), L::both(raw < lo, e < zero));
     const V next = held + gain * e;
-    L::store(integral, L::select(deeper, held, L::select(L::abs(next) < L::splat(kFlushBelow<Scalar>), zero, next)));
+    L::store(integral, L::select(deeper, held, L::flush_tiny(next)));
     return u;
   }
 

@@ -317,8 +317,8 @@ class BatchedRobotPlant {
       }
       const V a = state0[w] = L::load(wx0_[w].data() + i), b = state1[w] = L::load(wx1_[w].data() + i);
       increment[w] = wg0 * a + wg1 * b + wh * u;
-      next0[w] = flush<L>(a + (wa00 * a + wa01 * b + wb0 * u));
-      next1[w] = flush<L>(b + (wa10 * a + wa11 * b + wb1 * u));
+      next0[w] = L::flush_tiny(a + (wa00 * a + wa01 * b + wb0 * u));
+      next1[w] = L::flush_tiny(b + (wa10 * a + wa11 * b + wb1 * u));
       speed[w] = wc0 * next0[w] + wc1 * next1[w];
     }
     // Servos: the lag, then the delay line (its front is the measured angle).
@@ -327,7 +327,7 @@ class BatchedRobotPlant {
     for (int j = 0; j < kServos; ++j) {
       const V x = lag_state[j] = L::load(lx_[j].data() + i);
       const V lag_out = lc * x;
-      lag[j] = flush<L>(x + (la * x + lb * command[j]));
+      lag[j] = L::flush_tiny(x + (la * x + lb * command[j]));
       if (rings.servo_read[j] != nullptr) {
         L::store(rings.servo_write[j] + i, lag_out);
         angle[j] = L::load(rings.servo_read[j] + i);
@@ -398,11 +398,6 @@ class BatchedRobotPlant {
     return any;
   }
 
-  /// 0 where |v| is below kFlushBelow (RobotPlant's flush of denormal-bound states).
-  template <typename L>
-  [[gnu::always_inline]] static typename L::Vector flush(const typename L::Vector& v) noexcept {
-    return L::select(L::abs(v) < kFlushBelow<Scalar>, L::splat(0), v);
-  }
   /// Adds `value` to the compensated sums of robots i .. i + W - 1; returns their values.
   template <typename L>
   [[gnu::always_inline]] static typename L::Vector accumulate(int i, Lane& sum_lane, Lane& compensation_lane,
@@ -414,7 +409,7 @@ class BatchedRobotPlant {
     return sum + compensation;
   }
 
-  /// Neumaier's compensated sum of lane i (push(), outside the vector loop).
+  /// The compensated sum of lane i alone (push(), outside the vector loop).
   static void add(Lane& sum, Lane& compensation, int i, Scalar v) noexcept {
     using One = lanes::Lanes<Scalar, 1>;
     typename One::Vector s = One::splat(sum[i]), c = One::splat(compensation[i]);

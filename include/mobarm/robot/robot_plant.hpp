@@ -21,6 +21,7 @@
 #include <cstdint>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/kinematics/diff_drive.hpp"
 #include "mobarm/robot/servo_plant.hpp"
 #include "mobarm/robot/wheel_plant.hpp"
@@ -143,16 +144,15 @@ class RobotPlant {
     std::array<Scalar, kServos> angles;
     for (int j = 0; j < kServos; ++j) angles[j] = servos_.angle(j);
     // Checked before anything is published: a non-finite value freezes the last finite outputs.
-    bool finite = std::isfinite(speed_right) && std::isfinite(speed_left) && increment.allFinite();
-    for (Scalar a : angles) finite = finite && std::isfinite(a);
+    const bool finite = std::isfinite(speed_right) && std::isfinite(speed_left) && increment.allFinite() &&
+                        lanes::all_finite<Scalar, kServos>(angles.data());
     if (!finite) {
       frozen_ = true;
       return record(raised | kFaultNonFiniteState);
     }
     pose_.apply(increment);
-    wheel_angle_[0].add(right.angle_increment);
-    wheel_angle_[1].add(left.angle_increment);
-    outputs_.wheel_angle = {wheel_angle_[0].value(), wheel_angle_[1].value()};
+    wheel_angle_.add({right.angle_increment, left.angle_increment});
+    outputs_.wheel_angle = wheel_angle_.values();
     outputs_.wheel_speed_right = speed_right;
     outputs_.wheel_speed_left = speed_left;
     outputs_.joint_angle = angles;
@@ -220,9 +220,8 @@ class RobotPlant {
         drive_(drive) {}
 
   static bool all_finite(const Inputs& in) noexcept {
-    bool ok = std::isfinite(in.voltage_right) && std::isfinite(in.voltage_left);
-    for (Scalar c : in.servo_command) ok = ok && std::isfinite(c);
-    return ok;
+    return std::isfinite(in.voltage_right) && std::isfinite(in.voltage_left) &&
+           lanes::all_finite<Scalar, kServos>(in.servo_command.data());
   }
   std::uint32_t record(std::uint32_t raised) noexcept {
     faults_ |= raised;
@@ -236,7 +235,7 @@ class RobotPlant {
   Inputs last_inputs_{};
   kinematics::PoseIntegrator<Scalar> pose_{};
   // Compensated, so that a float build keeps the angle to its increments over thousands of turns.
-  std::array<kinematics::CompensatedSum<Scalar>, 2> wheel_angle_{};
+  kinematics::CompensatedSums<Scalar, 2> wheel_angle_{};
   Outputs outputs_{};
   std::uint32_t faults_ = kFaultNone;
   bool frozen_ = false;

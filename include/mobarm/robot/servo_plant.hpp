@@ -21,6 +21,7 @@
 #include <cstddef>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/core/numeric.hpp"
 #include "mobarm/lti/delay_line.hpp"
 #include "mobarm/lti/discrete_plant.hpp"
@@ -211,13 +212,13 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
         samples_(model.delay().samples()) {}
   /// One step of every servo: the lag's output enters the delay, the lag advances.
   void step(const std::array<Scalar, 4>& command) noexcept {
-    std::array<Scalar, 4> lag_output;
-    for (int j = 0; j < 4; ++j) {
-      lag_output[j] = c_ * state_[j] + d_ * command[j];
-      state_[j] = flush_tiny(state_[j] + (a_ * state_[j] + b_ * command[j]));
+    auto& slot = ring_[head_];  // written only when there is a delay (slot 0 is then scratch)
+    for (int k = 0; k < 4; k += L::kWidth) {
+      const Vector u = L::load(command.data() + k), x = L::load(state_.data() + k);
+      L::store(slot.data() + k, c_ * x + d_ * u);
+      L::store(state_.data() + k, L::flush_tiny(x + (a_ * x + b_ * u)));
     }
     if (samples_ == 0) return;
-    ring_[head_] = lag_output;
     head_ = head_ + 1 == samples_ ? 0 : head_ + 1;
   }
   /// The angle of servo `j` [rad]: the delay's front (the lag's output without a delay).
@@ -231,6 +232,10 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
   [[nodiscard]] const ServoPlant<Scalar, Capacity>& servo(int) const noexcept { return model_; }
 
  private:
+  // The four servos' lags in the build's vectors: the same operations lane by lane, one
+  // instruction for two (SSE2 doubles) or four of them.
+  using L = lanes::Lanes<Scalar, lanes::build_lanes<Scalar>(4)>;
+  using Vector = typename L::Vector;
   ServoPlant<Scalar, Capacity> model_;
   Scalar a_, b_, c_, d_;
   std::size_t samples_;
