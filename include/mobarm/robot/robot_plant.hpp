@@ -134,15 +134,13 @@ class RobotPlant {
       raised |= kFaultNonFiniteInput;
     }
     if (frozen_) return record(raised | kFaultNonFiniteState);
-    const auto right = wheels_[0].step(last_inputs_.voltage_right);
-    const auto left = wheels_[1].step(last_inputs_.voltage_left);
+    const auto turned = wheels_.step(last_inputs_.voltage_right, last_inputs_.voltage_left);
     servos_.step(last_inputs_.servo_command);
-    const kinematics::WheelSpeeds<Scalar> mean{right.angle_increment / dt_, left.angle_increment / dt_};
+    const kinematics::WheelSpeeds<Scalar> mean{turned[0] / dt_, turned[1] / dt_};
     const auto twist = drive_.twist(mean);
     const auto increment = kinematics::arc_increment(outputs_.pose.theta, twist, dt_);
-    const Scalar speed_right = wheels_[0].speed(), speed_left = wheels_[1].speed();
-    std::array<Scalar, kServos> angles;
-    for (int j = 0; j < kServos; ++j) angles[j] = servos_.angle(j);
+    const auto [speed_right, speed_left] = wheels_.speeds();
+    const std::array<Scalar, kServos> angles = servos_.angles();
     // Checked before anything is published: a non-finite value freezes the last finite outputs.
     const bool finite = std::isfinite(speed_right) && std::isfinite(speed_left) && increment.allFinite() &&
                         lanes::all_finite<Scalar, kServos>(angles.data());
@@ -151,7 +149,7 @@ class RobotPlant {
       return record(raised | kFaultNonFiniteState);
     }
     pose_.apply(increment);
-    wheel_angle_.add({right.angle_increment, left.angle_increment});
+    wheel_angle_.add(turned);
     outputs_.wheel_angle = wheel_angle_.values();
     outputs_.wheel_speed_right = speed_right;
     outputs_.wheel_speed_left = speed_left;
@@ -164,7 +162,7 @@ class RobotPlant {
   /// Puts the plant at rest: pose, wheels stopped, each servo holding `joint_angles` with the
   /// steady command that keeps it there.
   void reset(const Pose& pose, const std::array<Scalar, kServos>& joint_angles) noexcept {
-    for (auto& w : wheels_) w.reset();
+    wheels_.reset();
     for (int j = 0; j < kServos; ++j) {
       servos_.hold(j, joint_angles[j]);
       last_inputs_.servo_command[j] = servos_.servo(j).command_for(joint_angles[j]);
@@ -204,8 +202,9 @@ class RobotPlant {
   [[nodiscard]] const Inputs& applied_inputs() const noexcept { return last_inputs_; }
   /// The drive kinematics.
   [[nodiscard]] const kinematics::DiffDrive<Scalar>& drive() const noexcept { return drive_; }
-  /// The wheel plant of `side` (0 right, 1 left).
-  [[nodiscard]] const WheelPlant<Scalar>& wheel(int side) const noexcept { return wheels_[side]; }
+  /// The wheel plant of `side` (0 right, 1 left): its model (both wheels share it; the states are
+  /// in outputs()).
+  [[nodiscard]] const WheelPlant<Scalar>& wheel(int) const noexcept { return wheels_.model(); }
   /// The servo of `joint` (0 .. 3).
   [[nodiscard]] const Servo& servo(int joint) const noexcept { return servos_.servo(joint); }
   /// The tick [s].
@@ -215,7 +214,7 @@ class RobotPlant {
   RobotPlant(double dt, const WheelPlant<Scalar>& wheel, const Servo& servo,
              const kinematics::DiffDrive<Scalar>& drive) noexcept
       : dt_(static_cast<Scalar>(dt)),
-        wheels_{wheel, wheel},
+        wheels_(wheel),
         servos_(servo),
         drive_(drive) {}
 
@@ -229,7 +228,7 @@ class RobotPlant {
   }
 
   Scalar dt_;
-  std::array<WheelPlant<Scalar>, 2> wheels_;  // right, left
+  WheelPair<Scalar> wheels_;
   ServoBank<Servo> servos_;
   kinematics::DiffDrive<Scalar> drive_;
   Inputs last_inputs_{};

@@ -184,6 +184,10 @@ class ServoBank {
   }
   /// The angle of servo `j` [rad].
   [[nodiscard]] Scalar angle(int j) const noexcept { return servos_[j].angle(); }
+  /// The four angles [rad].
+  [[nodiscard]] std::array<Scalar, 4> angles() const noexcept {
+    return {servos_[0].angle(), servos_[1].angle(), servos_[2].angle(), servos_[3].angle()};
+  }
   /// Puts servo `j` at rest at `angle` [rad].
   void hold(int j, Scalar angle) noexcept { servos_[j].hold(angle); }
   /// The servo of joint `j` (its model and state).
@@ -223,6 +227,13 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
   }
   /// The angle of servo `j` [rad]: the delay's front (the lag's output without a delay).
   [[nodiscard]] Scalar angle(int j) const noexcept { return samples_ == 0 ? c_ * state_[j] : ring_[head_][j]; }
+  /// The four angles [rad] (angle() of each, one test of the delay for all).
+  [[nodiscard]] std::array<Scalar, 4> angles() const noexcept {
+    if (samples_ != 0) return ring_[head_];
+    std::array<Scalar, 4> out;
+    for (int k = 0; k < 4; k += L::kWidth) L::store(out.data() + k, c_ * L::load(state_.data() + k));
+    return out;
+  }
   /// Puts servo `j` at rest at `angle` [rad]: the lag's steady state, the delay full of it.
   void hold(int j, Scalar angle) noexcept {
     state_[j] = angle / c_;

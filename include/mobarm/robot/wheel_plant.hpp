@@ -14,9 +14,12 @@
 // second-order polynomial, so every accepted plant is stable); "wheel.delay_s" < 0, not a whole
 // number of ticks, or beyond kWheelDelayCapacity.
 
+#include <array>
 #include <cmath>
+#include <cstddef>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/lti/delay_line.hpp"
 #include "mobarm/lti/discrete_plant.hpp"
 #include "mobarm/lti/state_space.hpp"
@@ -158,5 +161,68 @@ class WheelPlant {
   Delay delay_;
 };
 
-/// ZOH-discretized wheel plant at `dt` [s].
+/// A robot's two wheels (right, left) of one model, stepped side by side: each coefficient of
+/// WheelPlant's step applied to both wheels in one vector operation (the increment form, the
+/// angle-increment row, the flush, the dead time on one shared ring), operation for operation
+/// WheelPlant's arithmetic, so each wheel's sequence is WheelPlant's bit for bit.
+template <typename ScalarT>
+class WheelPair {
+ public:
+  /// Arithmetic type.
+  using Scalar = ScalarT;
+  /// Right, left.
+  using Pair = std::array<Scalar, 2>;
+
+  /// Two wheels of `model` (its coefficients and dead time; its own state is not used).
+  explicit WheelPair(const WheelPlant<Scalar>& model) noexcept
+      : model_(model), samples_(model.delay().samples()) {
+    const auto& p = model.plant();
+    a00_ = p.a_minus_identity()(0, 0), a01_ = p.a_minus_identity()(0, 1);
+    a10_ = p.a_minus_identity()(1, 0), a11_ = p.a_minus_identity()(1, 1);
+    b0_ = p.b()(0), b1_ = p.b()(1), c0_ = p.c()(0), c1_ = p.c()(1);
+    g0_ = model.increment_state()(0), g1_ = model.increment_state()(1), h_ = model.increment_input();
+  }
+
+  /// Applies `voltage` [V] to each wheel for one step (seen after the dead time); returns each
+  /// wheel's exact angle increment over the step [rad].
+  Pair step(Scalar voltage_right, Scalar voltage_left) noexcept {
+    Vector u{voltage_right, voltage_left};
+    if (samples_ != 0) {
+      auto& slot = ring_[head_];
+      const Vector delayed = L::load(slot.data());
+      L::store(slot.data(), u);
+      head_ = head_ + 1 == samples_ ? 0 : head_ + 1;
+      u = delayed;
+    }
+    const Vector increment = (g0_ * x0_ + g1_ * x1_) + h_ * u;
+    const Vector next0 = L::flush_tiny(x0_ + ((a00_ * x0_ + a01_ * x1_) + b0_ * u));
+    x1_ = L::flush_tiny(x1_ + ((a10_ * x0_ + a11_ * x1_) + b1_ * u));
+    x0_ = next0;
+    return {increment[0], increment[1]};
+  }
+  /// Each wheel's speed [rad/s] at the current tick.
+  [[nodiscard]] Pair speeds() const noexcept {
+    const Vector y = c0_ * x0_ + c1_ * x1_;
+    return {y[0], y[1]};
+  }
+  /// Both at rest: the states and the voltages in the dead time zero.
+  void reset() noexcept {
+    x0_ = x1_ = Vector{};
+    for (auto& slot : ring_) slot = {};
+    head_ = 0;
+  }
+  /// The wheel model (coefficients and dead time; the states are speeds()'s).
+  [[nodiscard]] const WheelPlant<Scalar>& model() const noexcept { return model_; }
+
+ private:
+  using L = lanes::Lanes<Scalar, 2>;
+  using Vector = typename L::Vector;
+  WheelPlant<Scalar> model_;
+  Scalar a00_, a01_, a10_, a11_, b0_, b1_, c0_, c1_, g0_, g1_, h_;
+  std::size_t samples_;
+  std::size_t head_ = 0;
+  Vector x0_{}, x1_{};  // the state's two components, right and left in each
+  std::array<Pair, kWheelDelayCapacity> ring_{};
+};
+
 }  // namespace mobarm::robot
