@@ -3,11 +3,13 @@
 
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <random>
 #include <vector>
 
 #include "support/tolerances.hpp"
 
 
+using mobarm::robot::WheelPair;
 using mobarm::robot::WheelPlant;
 using mobarm::robot::WheelPlantParameters;
 using mobarm::test::close_relative;
@@ -91,5 +93,35 @@ TEST_CASE("bad wheel dead times name wheel.delay_s", "[robot][wheel][errors]") {
     INFO(bad);
     REQUIRE_FALSE(r);
     CHECK_THAT(message_of(r.error()), Contains("wheel.delay_s"));
+  }
+}
+
+TEST_CASE("WheelPair is two WheelPlants bit for bit: ZOH and Tustin, with and without a dead time, across a reset",
+          "[robot][wheel]") {
+  std::mt19937 rng(7u);
+  std::uniform_real_distribution<double> volts(-12.0, 12.0);
+  for (const auto method : {mobarm::lti::Discretization::kZeroOrderHold, mobarm::lti::Discretization::kTustin}) {
+    for (const double delay_s : {0.0, 0.0035}) {
+      WheelPlantParameters p;
+      p.delay_s = delay_s;
+      const auto model = WheelPlant<double>::create(p, 1e-4, method).value();
+      WheelPlant<double> right = model, left = model;
+      WheelPair<double> pair(model);
+      for (int k = 0; k < 4000; ++k) {
+        if (k == 2500) {  // mid-run reset: states and the dead time's contents back to zero
+          right.reset(), left.reset(), pair.reset();
+        }
+        // Held stretches and single-tick jumps, tiny values near the flush threshold included.
+        const double u_right = k % 97 == 0 ? 1e-160 : volts(rng), u_left = k % 50 < 25 ? 3.0 : volts(rng);
+        const auto r = right.step(u_right), l = left.step(u_left);
+        const auto turned = pair.step(u_right, u_left);
+        REQUIRE(turned[0] == r.angle_increment);
+        REQUIRE(turned[1] == l.angle_increment);
+        const auto speeds = pair.speeds();
+        REQUIRE(speeds[0] == right.speed());
+        REQUIRE(speeds[1] == left.speed());
+      }
+      CHECK(pair.model().delay().samples() == model.delay().samples());
+    }
   }
 }
