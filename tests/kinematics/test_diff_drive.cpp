@@ -106,6 +106,32 @@ TEST_CASE("wrapped theta stays within pi of zero while heading is continuous", "
   CHECK(pose.theta <= std::numbers::pi);
 }
 
+TEST_CASE("the integrated theta stays in (-pi, pi] when one step turns by more than a turn", "[kinematics][diff_drive]") {
+  // |omega| h beyond 2 pi (a spin past 6e4 rad/s at 0.1 ms, or a hostile twist of 1e290 rad/s):
+  // one subtraction of 2 pi is not enough, the rest is wrapped at once.
+  for (const double omega : {7e4, -7e4, 1e6, -3e8, 1e290, -1e300}) {
+    INFO("omega = " << omega);
+    PoseIntegrator<double> integrator(Pose<double>::at(0.0, 0.0, 3.0));
+    double heading = 3.0;
+    for (int k = 0; k < 5; ++k) {
+      const auto d = arc_increment(integrator.pose().theta, BodyTwist<double>{0.1, omega}, 1e-4);
+      integrator.apply(d);
+      heading += d.z();
+      const auto& q = integrator.pose();
+      CHECK(q.theta > -std::numbers::pi);
+      CHECK(q.theta <= std::numbers::pi);
+      CHECK(q.heading == Approx(heading).epsilon(1e-12));
+      // The wrapped value is the continuous heading's, to its rounding (an ulp of 1e290 is far
+      // more than a turn: there only the range is asked of it).
+      if (std::abs(heading) < 1e6) CHECK(std::abs(std::remainder(q.theta - heading, 2 * std::numbers::pi)) < 1e-9);
+    }
+  }
+  PoseIntegrator<float> f(Pose<float>::at(0.0f, 0.0f, -3.0f));
+  f.apply(arc_increment(f.pose().theta, BodyTwist<float>{0.1f, -3e5f}, 1e-4f));
+  CHECK(f.pose().theta > -std::numbers::pi_v<float>);
+  CHECK(f.pose().theta <= std::numbers::pi_v<float>);
+}
+
 TEST_CASE("chassis <-> world transforms invert each other and rotate velocities", "[kinematics][diff_drive]") {
   const auto pose = Pose<double>::at(2.0, 3.0, 0.7);
   const Eigen::Vector2d p(0.3, -0.1);

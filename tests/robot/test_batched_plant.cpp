@@ -5,7 +5,10 @@
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <limits>
 #include <memory>
+#include <numbers>
+#include <optional>
 #include <random>
 #include <vector>
 
@@ -54,8 +57,17 @@ std::vector<InstructionLevel> levels_here() {
   return out;
 }
 
+/// What the inputs do to one robot of the batch besides the paper's driving.
+enum class Hostile {
+  kNone,
+  kNanInput,  ///< robot 2's left voltage is NaN every 1000th step: it holds its last input
+  kOverflow,  ///< robot 3 gets 1e-8 of the largest finite voltage, then the largest on and on:
+              ///< its state overflows mid-run and freezes
+  kSpin,      ///< robot 1 turns on the spot at +-10 kV: turns past the sinc's series branch
+};
+
 template <typename Scalar, int N>
-double worst_difference(long steps, double spread, bool poison_robot_2 = false,
+double worst_difference(long steps, double spread, Hostile hostile = Hostile::kNone,
                         InstructionLevel level = mobarm::lanes::widest_supported()) {
   const auto params = spread_parameters(N, spread, 11);
   auto batch = std::make_unique<BatchedRobotPlant<Scalar, N>>();
@@ -77,13 +89,18 @@ double worst_difference(long steps, double spread, bool poison_robot_2 = false,
   const auto compare = [&](double a, double b) {
     worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(b)));
   };
+  long fast_turns = 0;  // steps of robot 1 past the sinc's series branch
+  std::optional<Scalar> frozen_x, frozen_speed;  // robot 3's outputs when it froze
   for (long k = 0; k < steps; ++k) {
     for (int i = 0; i < N; ++i) {
       mobarm::robot::PlantInputs<Scalar> u;
       u.voltage_right = Scalar(drive.voltage(i, 0, k));
       u.voltage_left = Scalar(drive.voltage(i, 1, k));
       for (int j = 0; j < 4; ++j) u.servo_command[j] = Scalar(drive.servo(i, j, k));
-      if (poison_robot_2 && i == 2 && k % 1000 == 500) u.voltage_left = Scalar(NAN);
+      if (hostile == Hostile::kNanInput && i == 2 && k % 1000 == 500) u.voltage_left = Scalar(NAN);
+      if (hostile == Hostile::kOverflow && i == 3 && (k == 700 || k >= 900))
+        u.voltage_right = std::numeric_limits<Scalar>::max() / Scalar(k == 700 ? 1e8 : 1);
+      if (hostile == Hostile::kSpin && i == 1) u.voltage_right = Scalar(1e4), u.voltage_left = Scalar(-1e4);
       in.voltage_right[i] = u.voltage_right;
       in.voltage_left[i] = u.voltage_left;
       for (int j = 0; j < 4; ++j) in.servo_command[j][i] = u.servo_command[j];
@@ -92,6 +109,19 @@ double worst_difference(long steps, double spread, bool poison_robot_2 = false,
     batch->step(in);
     const auto& o = batch->outputs();
     for (int i = 0; i < N; ++i) {
+      CHECK(batch->faults(i) == scalar[i].faults());
+      // A heading of 1e288 rad has ulps of many turns: robot 3's pose there is the rounding's, in
+      // either, so it is held to the same freeze and the same range instead.
+      if (hostile == Hostile::kOverflow && i == 3) {
+        CHECK(o.theta[i] > -std::numbers::pi_v<Scalar>);
+        CHECK(o.theta[i] <= std::numbers::pi_v<Scalar>);
+        if (batch->faults(i) != 0) {
+          if (!frozen_x) frozen_x = o.x[i], frozen_speed = o.wheel_speed_right[i];
+          CHECK(o.x[i] == *frozen_x);
+          CHECK(o.wheel_speed_right[i] == *frozen_speed);
+        }
+        continue;
+      }
       const auto& s = scalar[i].outputs();
       compare(o.wheel_speed_right[i], s.wheel_speed_right);
       compare(o.wheel_speed_left[i], s.wheel_speed_left);
@@ -105,8 +135,13 @@ double worst_difference(long steps, double spread, bool poison_robot_2 = false,
       compare(o.v[i], s.twist.v);
       compare(o.omega[i], s.twist.omega);
     }
+    const double series_below = std::is_same_v<Scalar, float> ? 3e-2 : 1e-3;
+    if (N > 1 && std::abs(double(scalar[1].outputs().twist.omega) * 1e-4 / 2) >= series_below) ++fast_turns;
   }
-  for (int i = 0; i < N; ++i) CHECK(batch->faults(i) == scalar[i].faults());
+  // Each hostile case reaches what it is there for.
+  if (hostile == Hostile::kOverflow) CHECK(scalar[3].faults() == mobarm::robot::kFaultNonFiniteState);
+  if (hostile == Hostile::kSpin) CHECK(fast_turns > steps / 2);
+  if (hostile == Hostile::kNanInput) CHECK(scalar[2].faults() == mobarm::robot::kFaultNonFiniteInput);
   return worst;
 }
 
@@ -134,24 +169,52 @@ TEST_CASE("lanes: sincos is within 2 ulp of libm for |x| < 1e4 (1e-30 absolute a
   CHECK(worst <= 2.0);
 }
 
+TEST_CASE("lanes: sincos beyond 1e4 rad, at inf and NaN is libm's, lane by lane beside reduced lanes") {
+  using L = mobarm::lanes::Lanes<double, 4>;
+  std::mt19937_64 rng(4);
+  std::uniform_real_distribution<double> exponent(4.0, 308.0), near(-3.0, 3.0);
+  for (int rep = 0; rep < 2000; ++rep) {
+    // Two lanes far out (either sign), two reduced; the far ones at 1e4 exactly, inf and NaN too.
+    L::Vector x{std::pow(10.0, exponent(rng)) * (rep % 2 ? -1 : 1), near(rng), near(rng), -std::pow(10.0, exponent(rng))};
+    if (rep == 0) x[0] = 1e4, x[3] = -1e4;
+    if (rep == 1) x[0] = INFINITY, x[3] = NAN;
+    L::Vector s, c;
+    L::sincos(x, s, c);
+    for (int k : {0, 3}) {
+      INFO("x = " << x[k]);
+      if (std::isnan(std::sin(x[k]))) {
+        CHECK(std::isnan(s[k]));
+        CHECK(std::isnan(c[k]));
+      } else {
+        CHECK(s[k] == std::sin(x[k]));
+        CHECK(c[k] == std::cos(x[k]));
+      }
+    }
+    for (int k : {1, 2}) {
+      CHECK(std::abs(s[k] - std::sin(x[k])) <= 4e-16);
+      CHECK(std::abs(c[k] - std::cos(x[k])) <= 4e-16);
+    }
+  }
+}
+
 TEST_CASE("batched plant: 16 robots with their own parameters equal 16 RobotPlants within 1e-12 (double, every level)") {
   for (auto level : levels_here()) {
     INFO("instruction level " << mobarm::lanes::name(level));
-    CHECK(worst_difference<double, 16>(100'000, 0.2, false, level) < 1e-12);
+    CHECK(worst_difference<double, 16>(100'000, 0.2, Hostile::kNone, level) < 1e-12);
   }
 }
 
 TEST_CASE("batched plant: 64 robots equal 64 RobotPlants within 1e-12 (double, 2 s, every level)") {
   for (auto level : levels_here()) {
     INFO("instruction level " << mobarm::lanes::name(level));
-    CHECK(worst_difference<double, 64>(20'000, 0.1, false, level) < 1e-12);
+    CHECK(worst_difference<double, 64>(20'000, 0.1, Hostile::kNone, level) < 1e-12);
   }
 }
 
 TEST_CASE("batched plant: a batch that is no multiple of the vector width (13 robots: 8 + 4 + 1) at every level") {
   for (auto level : levels_here()) {
     INFO("instruction level " << mobarm::lanes::name(level));
-    CHECK(worst_difference<double, 13>(20'000, 0.2, false, level) < 1e-12);
+    CHECK(worst_difference<double, 13>(20'000, 0.2, Hostile::kNone, level) < 1e-12);
   }
 }
 
@@ -159,8 +222,8 @@ TEST_CASE("batched plant: float lanes follow RobotPlant<float> (pose within 1e-5
   // float's sin and cos here and in libm differ by an ulp, and the pose integrates them.
   for (auto level : levels_here()) {
     INFO("instruction level " << mobarm::lanes::name(level));
-    CHECK(worst_difference<float, 16>(50'000, 0.2, false, level) < 1e-5);
-    CHECK(worst_difference<float, 7>(20'000, 0.2, false, level) < 1e-5);
+    CHECK(worst_difference<float, 16>(50'000, 0.2, Hostile::kNone, level) < 1e-5);
+    CHECK(worst_difference<float, 7>(20'000, 0.2, Hostile::kNone, level) < 1e-5);
   }
 }
 
@@ -184,7 +247,28 @@ TEST_CASE("batched plant: an instruction level outside the enumeration is refuse
 TEST_CASE("batched plant: a non-finite input holds that robot's last input and flags that robot only") {
   for (auto level : levels_here()) {
     INFO("instruction level " << mobarm::lanes::name(level));
-    CHECK(worst_difference<double, 8>(20'000, 0.1, true, level) < 1e-12);
+    CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kNanInput, level) < 1e-12);
+  }
+}
+
+TEST_CASE("batched plant: a robot whose state overflows mid-run freezes alone, its outputs those of RobotPlant") {
+  // 1.8e300 V is a finite input: the wheel's state takes it and its pose turns by about 1e292 rad
+  // in a step (past the lanes' sine reduction: libm's there; theta wrapped whole); 1.8e308 V held
+  // then overflows the state.  The other seven robots stay RobotPlant's to 1e-12.
+  for (auto level : levels_here()) {
+    INFO("instruction level " << mobarm::lanes::name(level));
+    CHECK(worst_difference<double, 8>(10'000, 0.1, Hostile::kOverflow, level) < 1e-12);
+    CHECK(worst_difference<float, 8>(10'000, 0.1, Hostile::kOverflow, level) < 1e-5);
+  }
+}
+
+TEST_CASE("batched plant: a robot turning on the spot (past the sinc's series) beside robots driving") {
+  for (auto level : levels_here()) {
+    INFO("instruction level " << mobarm::lanes::name(level));
+    CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kSpin, level) < 1e-12);
+    // float: robot 1 turns up to 0.12 rad a step (1,240 rad/s); an ulp of that (7e-9 rad), which
+    // the two round apart (fused multiply-adds), 20,000 times over is 1e-4 rad of theta.
+    CHECK(worst_difference<float, 8>(20'000, 0.1, Hostile::kSpin, level) < 1e-3);
   }
 }
 

@@ -11,9 +11,11 @@
 //
 // sincos() is Cephes' (Moshier) reduction and polynomials in lane arithmetic, within 2 ulp of
 // std::sin / std::cos for |x| < 1e4 and 1e-30 absolute at their zeros
-// (tests/robot/test_batched_plant.cpp); libm's are calls, one lane at a time.
+// (tests/robot/test_batched_plant.cpp); libm's are calls, one lane at a time, and take the lanes
+// beyond 1e4 rad.
 #pragma once
 
+#include <cmath>
 #include <cstdint>
 #include <cstring>
 #include <numbers>
@@ -147,6 +149,8 @@ struct Lanes {
     for (int k = 0; k < W; ++k) found |= static_cast<Bits>(m[k]);
     return found != 0;
   }
+  /// True when every lane of `m` is.
+  [[gnu::always_inline]] static bool all(const Mask& m) noexcept { return !any(negate(m)); }
   /// |x| (the sign bit cleared).
   [[gnu::always_inline]] static Vector abs(const Vector& x) noexcept {
     return (Vector)((Unsigned)x & ~kSignBit);  // vector casts reinterpret the bits
@@ -170,8 +174,8 @@ struct Lanes {
   }
 
   /// sin(x) and cos(x) of every lane: Cephes' reduction by pi/4 in three parts and its minimax
-  /// polynomials.  Accurate for |x| < 1e4; beyond, the reduction loses digits (and past 2^31 pi/4
-  /// the octant overflows its int).
+  /// polynomials for |x| < kReduceBelow (beyond, the reduction loses digits, and past 2^31 pi/4
+  /// the octant overflows its int): there, libm's.
   [[gnu::always_inline]] static void sincos(const Vector& x, Vector& s, Vector& c) noexcept {
     // pi/4 split so that j * dp1 and j * dp2 are exact for the j this range needs.
     constexpr Scalar dp1 = Scalar(7.85398125648498535156e-1), dp2 = Scalar(3.77489470793079817668e-8),
@@ -193,15 +197,26 @@ struct Lanes {
             (((((Scalar(-1.13585365213876817300e-11) * zz + Scalar(2.08757008419747316778e-9)) * zz +
                 Scalar(-2.75573141792967388112e-7)) * zz + Scalar(2.48015872888517045348e-5)) * zz +
               Scalar(-1.38888888888730564116e-3)) * zz + Scalar(4.16666666666665929218e-2));
-    // Which quarter turn (j mod 8 is 0, 2, 4 or 6), in integer arithmetic rather than branches.
+    // Which quarter turn (j mod 8 is 0, 2, 4 or 6) as lane masks: sine and cosine swapped in the
+    // odd ones, signs flipped as bits (exactly what multiplying by -1 does, in two operations).
     const Int q = j & 7;
-    const Vector swap = __builtin_convertvector((q >> 1) & 1, Vector);
-    const Vector sin_sign = __builtin_convertvector(1 - 2 * (q >> 2), Vector);
-    const Vector cos_sign = __builtin_convertvector(1 - 2 * (((q + 2) >> 2) & 1), Vector);
-    const Vector s0 = swap * cos_z + (Scalar(1) - swap) * sin_z, c0 = swap * sin_z + (Scalar(1) - swap) * cos_z;
-    s = copysign(splat(Scalar(1)), x) * sin_sign * s0;
-    c = cos_sign * c0;
+    const Mask swap = __builtin_convertvector(-((q >> 1) & 1), Mask);
+    constexpr int kSignShift = 8 * sizeof(Scalar) - 1;
+    const Unsigned sin_flip = ((Unsigned)__builtin_convertvector((q >> 2) & 1, Mask) << kSignShift) ^ ((Unsigned)x & kSignBit);
+    const Unsigned cos_flip = (Unsigned)__builtin_convertvector(((q + 2) >> 2) & 1, Mask) << kSignShift;
+    s = (Vector)((Unsigned)select(swap, cos_z, sin_z) ^ sin_flip);
+    c = (Vector)((Unsigned)select(swap, sin_z, cos_z) ^ cos_flip);
+    // Past the reduction's range, and for NaN and inf, libm's, lane by lane (rare: a heading
+    // beyond 1e4 rad in one step means a robot spinning at 1e8 rad/s).
+    if (!all(ax < kReduceBelow)) [[unlikely]] {
+      for (int k = 0; k < W; ++k) {
+        if (!(ax[k] < kReduceBelow)) s[k] = std::sin(x[k]), c[k] = std::cos(x[k]);
+      }
+    }
   }
+
+  /// Where sincos() stops reducing by its three-part pi/4 and asks libm.
+  static constexpr Scalar kReduceBelow = Scalar(1e4);
 
  private:
   static constexpr Bits kSignBit = Bits(1) << (8 * sizeof(Scalar) - 1);
@@ -225,7 +240,7 @@ template <typename Scalar, int N>
   static_assert(N % L::kWidth == 0, "whole vectors");
   typename L::Mask ok = L::finite(L::load(p));
   for (int k = L::kWidth; k < N; k += L::kWidth) ok = L::both(ok, L::finite(L::load(p + k)));
-  return !L::any(L::negate(ok));
+  return L::all(ok);
 }
 
 }  // namespace mobarm::lanes

@@ -126,6 +126,8 @@ class CompensatedSums {
     One::compensated_add(sum, compensation, One::splat(v));
     sum_[i] = sum[0], compensation_[i] = compensation[0];
   }
+  /// Restarts sum `i` at `v` (no rounding error carried).
+  void set(std::size_t i, Scalar v) noexcept { sum_[i] = v, compensation_[i] = 0; }
   /// The compensated total of sum `i`.
   [[nodiscard]] Scalar value(std::size_t i) const noexcept { return sum_[i] + compensation_[i]; }
   /// Every compensated total.
@@ -169,12 +171,17 @@ class PoseIntegrator {
   void apply(const Eigen::Matrix<Scalar, 3, 1>& d) noexcept {
     sums_.add({d.x(), d.y(), d.z(), d.z()});
     constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
-    if (const Scalar theta = sums_.value(kTheta); theta > kPi) {
-      sums_.add(kTheta, -kTwoPiHigh);
-      sums_.add(kTheta, -kTwoPiLow);
-    } else if (theta <= -kPi) {
-      sums_.add(kTheta, kTwoPiHigh);
-      sums_.add(kTheta, kTwoPiLow);
+    if (const Scalar theta = sums_.value(kTheta); !(theta > -kPi && theta <= kPi)) [[unlikely]] {
+      if (theta > kPi) {
+        sums_.add(kTheta, -kTwoPiHigh);
+        sums_.add(kTheta, -kTwoPiLow);
+      } else if (theta <= -kPi) {
+        sums_.add(kTheta, kTwoPiHigh);
+        sums_.add(kTheta, kTwoPiLow);
+      }
+      // More than a turn in one step (|omega| beyond 6e4 rad/s at a 0.1 ms tick): the rest
+      // wrapped at once, so that theta stays in (-pi, pi] whatever the twist.
+      if (const Scalar rest = sums_.value(kTheta); !(rest > -kPi && rest <= kPi)) sums_.set(kTheta, wrap_angle(rest));
     }
     refresh();
   }

@@ -43,10 +43,10 @@ class BatchedRobot {
 
   /// The setpoints level's references, one lane per robot.
   struct Setpoints {
-    Lane wheel_reference_right = Lane::Zero();  ///< [rad/s]
-    Lane wheel_reference_left = Lane::Zero();   ///< [rad/s]
+    alignas(Plant::kLaneBytes) Lane wheel_reference_right = Lane::Zero();  ///< [rad/s]
+    alignas(Plant::kLaneBytes) Lane wheel_reference_left = Lane::Zero();   ///< [rad/s]
     /// Servo angle references [rad].
-    std::array<Lane, kServos> joint_reference{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+    alignas(Plant::kLaneBytes) std::array<Lane, kServos> joint_reference{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
   };
 
   /// Takes each robot's scenario (validated whole, as MobileManipulator::create does); the first
@@ -226,11 +226,11 @@ class BatchedRobot {
   std::array<std::int64_t, N> due_{};
   std::int64_t next_due_ = std::numeric_limits<std::int64_t>::max();
   int failed_robot_ = -1;
-  Lane wheel_kc_ = Lane::Zero(), wheel_gain_ = Lane::Zero(), wheel_max_ = Lane::Zero();
-  Lane servo_kc_ = Lane::Zero(), servo_gain_ = Lane::Zero(), outer_loop_ = Lane::Zero();
-  std::array<Lane, 2> wheel_integral_{Lane::Zero(), Lane::Zero()};
-  std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  typename Plant::Inputs inputs_{};
+  alignas(Plant::kLaneBytes) Lane wheel_kc_ = Lane::Zero(), wheel_gain_ = Lane::Zero(), wheel_max_ = Lane::Zero();
+  alignas(Plant::kLaneBytes) Lane servo_kc_ = Lane::Zero(), servo_gain_ = Lane::Zero(), outer_loop_ = Lane::Zero();
+  alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_integral_{Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) typename Plant::Inputs inputs_{};
 };
 
 }  // namespace mobarm::robot

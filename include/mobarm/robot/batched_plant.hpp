@@ -48,29 +48,32 @@ class BatchedRobotPlant {
   using Lane = Eigen::Array<Scalar, N, 1>;
   /// The number of robots.
   static constexpr int kRobots = N;
+  /// Every lane starts on a cache line: a vector load that straddles two lines costs two, and the
+  /// widest vector (AVX-512) is one line.
+  static constexpr std::size_t kLaneBytes = 64;
 
   /// Every robot's plant inputs, as RobotPlant's (PlantInputs), one lane per robot.
   struct Inputs {
-    Lane voltage_right = Lane::Zero();  ///< [V]
-    Lane voltage_left = Lane::Zero();   ///< [V]
+    alignas(kLaneBytes) Lane voltage_right = Lane::Zero();  ///< [V]
+    alignas(kLaneBytes) Lane voltage_left = Lane::Zero();   ///< [V]
     /// Servo plant inputs, per servo.
-    std::array<Lane, kServos> servo_command{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+    alignas(kLaneBytes) std::array<Lane, kServos> servo_command{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
   };
 
   /// Every robot's outputs, as RobotPlant's (PlantOutputs), one lane per robot.
   struct Outputs {
-    Lane wheel_speed_right = Lane::Zero();  ///< [rad/s]
-    Lane wheel_speed_left = Lane::Zero();   ///< [rad/s]
+    alignas(kLaneBytes) Lane wheel_speed_right = Lane::Zero();  ///< [rad/s]
+    alignas(kLaneBytes) Lane wheel_speed_left = Lane::Zero();   ///< [rad/s]
     /// Wheel angles right, left [rad].
-    std::array<Lane, 2> wheel_angle{Lane::Zero(), Lane::Zero()};
+    alignas(kLaneBytes) std::array<Lane, 2> wheel_angle{Lane::Zero(), Lane::Zero()};
     /// Servo angles [rad].
-    std::array<Lane, kServos> joint_angle{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
-    Lane x = Lane::Zero();        ///< [m]
-    Lane y = Lane::Zero();        ///< [m]
-    Lane theta = Lane::Zero();    ///< heading wrapped to (-pi, pi] [rad]
-    Lane heading = Lane::Zero();  ///< heading, continuous [rad]
-    Lane v = Lane::Zero();        ///< forward speed, mean over the last step [m/s]
-    Lane omega = Lane::Zero();    ///< yaw rate, mean over the last step [rad/s]
+    alignas(kLaneBytes) std::array<Lane, kServos> joint_angle{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+    alignas(kLaneBytes) Lane x = Lane::Zero();        ///< [m]
+    alignas(kLaneBytes) Lane y = Lane::Zero();        ///< [m]
+    alignas(kLaneBytes) Lane theta = Lane::Zero();    ///< heading wrapped to (-pi, pi] [rad]
+    alignas(kLaneBytes) Lane heading = Lane::Zero();  ///< heading, continuous [rad]
+    alignas(kLaneBytes) Lane v = Lane::Zero();        ///< forward speed, mean over the last step [m/s]
+    alignas(kLaneBytes) Lane omega = Lane::Zero();    ///< yaw rate, mean over the last step [rad/s]
   };
 
   /// Takes each robot's parameters (its scalar RobotPlant's); the first error, with the robot in
@@ -272,13 +275,34 @@ class BatchedRobotPlant {
     return any;
   }
 
-  /// Robots i .. i + W - 1, one vector of them: RobotPlant's arithmetic in the same order, every
-  /// branch a select.
+  /// Robots i .. i + W - 1, one vector of them.  Nearly every step of nearly every batch has all
+  /// inputs finite and no robot frozen: that step runs without a select or a load of the values a
+  /// fault would hold (the plain kernel).  A vector with a fault in it, or one the plain kernel
+  /// finds turning non-finite, runs the holding kernel instead; the plain one stores nothing before
+  /// it knows, so the holding one starts from the same state.
   template <int W>
   [[gnu::always_inline]] std::uint32_t step_chunk(int i, const Inputs& in, const Rings& rings) noexcept {
     using L = lanes::Lanes<Scalar, W>;
+    Mask<L> finite_in = L::both(L::finite(L::load(in.voltage_right.data() + i)), L::finite(L::load(in.voltage_left.data() + i)));
+    for (int j = 0; j < kServos; ++j) finite_in = L::both(finite_in, L::finite(L::load(in.servo_command[j].data() + i)));
+    if (!L::any(L::either(L::negate(finite_in), L::load(frozen_.data() + i) != Scalar(0)))) [[likely]] {
+      if (const auto done = step_kernel<W, false>(i, in, rings)) return *done;
+    }
+    return *step_kernel<W, true>(i, in, rings);
+  }
+
+  template <typename L>
+  using Mask = typename L::Mask;
+
+  /// RobotPlant's arithmetic in the same order for robots i .. i + W - 1, every branch a select.
+  /// `kHolding`: a robot with non-finite inputs holds its last ones, a frozen robot keeps every
+  /// state and output, faults are recorded.  Without it (the plain kernel): every input is taken
+  /// and every state advanced, and when any result is not finite nothing is stored and the result
+  /// is empty, for the holding kernel to run.
+  template <int W, bool kHolding>
+  [[gnu::always_inline]] std::optional<std::uint32_t> step_kernel(int i, const Inputs& in, const Rings& rings) noexcept {
+    using L = lanes::Lanes<Scalar, W>;
     using V = typename L::Vector;
-    using Mask = typename L::Mask;
     const V zero = L::splat(0), one = L::splat(1);
     const Scalar dt = dt_;
     constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
@@ -287,22 +311,18 @@ class BatchedRobotPlant {
                                                      static_cast<long double>(kTwoPiHigh));
     constexpr Scalar kSeriesBelow = std::is_same_v<Scalar, float> ? Scalar(3e-2) : Scalar(1e-3);
 
-    // Inputs: the new ones if all six are finite, else the last.
-    const V new_right = L::load(in.voltage_right.data() + i), new_left = L::load(in.voltage_left.data() + i);
-    V new_command[kServos];
-    Mask finite_in = L::both(L::finite(new_right), L::finite(new_left));
-    for (int j = 0; j < kServos; ++j) {
-      new_command[j] = L::load(in.servo_command[j].data() + i);
-      finite_in = L::both(finite_in, L::finite(new_command[j]));
-    }
-    const V voltage[2] = {L::select(finite_in, new_right, L::load(last_.voltage_right.data() + i)),
-                          L::select(finite_in, new_left, L::load(last_.voltage_left.data() + i))};
-    L::store(last_.voltage_right.data() + i, voltage[0]);
-    L::store(last_.voltage_left.data() + i, voltage[1]);
+    // Inputs: the new ones if all six are finite, else the last (the holding kernel only).
+    V voltage[2] = {L::load(in.voltage_right.data() + i), L::load(in.voltage_left.data() + i)};
     V command[kServos];
-    for (int j = 0; j < kServos; ++j) {
-      command[j] = L::select(finite_in, new_command[j], L::load(last_.servo_command[j].data() + i));
-      L::store(last_.servo_command[j].data() + i, command[j]);
+    for (int j = 0; j < kServos; ++j) command[j] = L::load(in.servo_command[j].data() + i);
+    Mask<L> finite_in{};
+    if constexpr (kHolding) {
+      finite_in = L::both(L::finite(voltage[0]), L::finite(voltage[1]));
+      for (int j = 0; j < kServos; ++j) finite_in = L::both(finite_in, L::finite(command[j]));
+      voltage[0] = L::select(finite_in, voltage[0], L::load(last_.voltage_right.data() + i));
+      voltage[1] = L::select(finite_in, voltage[1], L::load(last_.voltage_left.data() + i));
+      for (int j = 0; j < kServos; ++j)
+        command[j] = L::select(finite_in, command[j], L::load(last_.servo_command[j].data() + i));
     }
     // Wheels: the voltage after the dead time, the exact angle increment, the ZOH step.
     const V wa00 = L::load(wa00_.data() + i), wa01 = L::load(wa01_.data() + i), wa10 = L::load(wa10_.data() + i),
@@ -310,18 +330,17 @@ class BatchedRobotPlant {
             wc1 = L::load(wc1_.data() + i), wg0 = L::load(wg0_.data() + i), wg1 = L::load(wg1_.data() + i), wh = L::load(wh_.data() + i);
     V increment[2], state0[2], state1[2], next0[2], next1[2], speed[2];
     for (int w = 0; w < 2; ++w) {
-      V u = voltage[w];
-      if (rings.wheel[w] != nullptr) {
-        u = L::load(rings.wheel[w] + i);
-        L::store(rings.wheel[w] + i, voltage[w]);
-      }
+      // The ring's slot is read here and written at the end: a write would not survive a rerun.
+      const V u = rings.wheel[w] != nullptr ? L::load(rings.wheel[w] + i) : voltage[w];
       const V a = state0[w] = L::load(wx0_[w].data() + i), b = state1[w] = L::load(wx1_[w].data() + i);
       increment[w] = wg0 * a + wg1 * b + wh * u;
       next0[w] = L::flush_tiny(a + (wa00 * a + wa01 * b + wb0 * u));
       next1[w] = L::flush_tiny(b + (wa10 * a + wa11 * b + wb1 * u));
       speed[w] = wc0 * next0[w] + wc1 * next1[w];
     }
-    // Servos: the lag, then the delay line (its front is the measured angle).
+    // Servos: the lag, then the delay line (its front is the measured angle).  The line's write
+    // comes before its read (with a delay of one sample they are the same slot) and is the same
+    // on a rerun: the lag's output from the state before the step.
     const V la = L::load(la_.data() + i), lb = L::load(lb_.data() + i), lc = L::load(lc_.data() + i);
     V lag_state[kServos], lag[kServos], angle[kServos];
     for (int j = 0; j < kServos; ++j) {
@@ -341,60 +360,87 @@ class BatchedRobotPlant {
     const V v = (rim_right + rim_left) * Scalar(0.5), omega = (rim_right - rim_left) * L::load(yaw_per_rim_.data() + i);
     const V half_turn = omega * dt / Scalar(2);
     const V h2 = half_turn * half_turn;
-    V sin_half, cos_half, sin_mid, cos_mid;
-    L::sincos(half_turn, sin_half, cos_half);
-    const Mask series = L::both(half_turn < kSeriesBelow, half_turn > -kSeriesBelow);
-    // Both arms computed, then selected: the division is by 1 in the series lanes.
-    const V ratio = sin_half / L::select(series, one, half_turn);
+    const Mask<L> series = L::both(half_turn < kSeriesBelow, half_turn > -kSeriesBelow);
     const V series_value = Scalar(1) - h2 * Scalar(1.0 / 6) * (Scalar(1) - h2 * Scalar(1.0 / 20));
-    const V sinc = L::select(series, series_value, ratio);
+    V sinc = series_value;
+    // A turn fast enough for sin(x)/x is rare at a 0.1 ms tick: its sine only when a lane has one.
+    if (!L::all(series)) [[unlikely]] {
+      V sin_half, cos_half;
+      L::sincos(half_turn, sin_half, cos_half);
+      // The division is by 1 in the series lanes.
+      sinc = L::select(series, series_value, sin_half / L::select(series, one, half_turn));
+    }
+    V sin_mid, cos_mid;
     L::sincos(L::load(out_.theta.data() + i) + half_turn, sin_mid, cos_mid);
     const V chord = v * dt * sinc;
     const V dx = chord * cos_mid, dy = chord * sin_mid, dtheta = omega * dt;
-    Mask healthy_now = L::both(L::both(L::finite(speed[0]), L::finite(speed[1])),
-                              L::both(L::both(L::finite(dx), L::finite(dy)), L::finite(dtheta)));
+    Mask<L> healthy_now = L::both(L::both(L::finite(speed[0]), L::finite(speed[1])),
+                                  L::both(L::both(L::finite(dx), L::finite(dy)), L::finite(dtheta)));
     for (int j = 0; j < kServos; ++j) healthy_now = L::both(healthy_now, L::finite(angle[j]));
-    const Mask frozen = L::either(L::load(frozen_.data() + i) != Scalar(0), L::negate(healthy_now));
-    L::store(frozen_.data() + i, L::select(frozen, one, zero));
+
+    // From here on the step is committed.
     std::uint32_t any = 0;
-    if (L::any(L::either(frozen, L::negate(finite_in)))) [[unlikely]] {
+    Mask<L> frozen{};
+    if constexpr (kHolding) {
+      frozen = L::either(L::load(frozen_.data() + i) != Scalar(0), L::negate(healthy_now));
+      L::store(frozen_.data() + i, L::select(frozen, one, zero));
       for (int k = 0; k < W; ++k) {
         const std::uint32_t raised =
             (finite_in[k] ? 0u : kFaultNonFiniteInput) | (frozen[k] ? kFaultNonFiniteState : 0u);
         faults_[static_cast<std::size_t>(i + k)] |= raised;
         any |= raised;
       }
+    } else if (!L::all(healthy_now)) [[unlikely]] {
+      return std::nullopt;
     }
-    // A frozen robot keeps every state and output.
+    // The value a frozen robot keeps (the holding kernel), else the step's.
+    const auto next = [&](const Scalar* held, const V& value) {
+      if constexpr (kHolding) return L::select(frozen, L::load(held), value);
+      else return value;
+    };
+    const auto moved = [&](const V& value) {
+      if constexpr (kHolding) return L::select(frozen, zero, value);
+      else return value;
+    };
+    L::store(last_.voltage_right.data() + i, voltage[0]);
+    L::store(last_.voltage_left.data() + i, voltage[1]);
+    for (int j = 0; j < kServos; ++j) L::store(last_.servo_command[j].data() + i, command[j]);
     for (int w = 0; w < 2; ++w) {
-      L::store(wx0_[w].data() + i, L::select(frozen, state0[w], next0[w]));
-      L::store(wx1_[w].data() + i, L::select(frozen, state1[w], next1[w]));
+      if (rings.wheel[w] != nullptr) L::store(rings.wheel[w] + i, voltage[w]);
+      L::store(wx0_[w].data() + i, next(wx0_[w].data() + i, next0[w]));
+      L::store(wx1_[w].data() + i, next(wx1_[w].data() + i, next1[w]));
     }
     for (int j = 0; j < kServos; ++j) {
-      L::store(lx_[j].data() + i, L::select(frozen, lag_state[j], lag[j]));
-      L::store(out_.joint_angle[j].data() + i, L::select(frozen, L::load(out_.joint_angle[j].data() + i), angle[j]));
+      L::store(lx_[j].data() + i, next(lx_[j].data() + i, lag[j]));
+      L::store(out_.joint_angle[j].data() + i, next(out_.joint_angle[j].data() + i, angle[j]));
     }
-    const V go = L::select(frozen, zero, one);
-    L::store(out_.x.data() + i, accumulate<L>(i, x_, cx_, go * dx));
-    L::store(out_.y.data() + i, accumulate<L>(i, y_, cy_, go * dy));
-    L::store(out_.heading.data() + i, accumulate<L>(i, heading_, ch_, go * dtheta));
+    L::store(out_.x.data() + i, accumulate<L>(i, x_, cx_, moved(dx)));
+    L::store(out_.y.data() + i, accumulate<L>(i, y_, cy_, moved(dy)));
+    L::store(out_.heading.data() + i, accumulate<L>(i, heading_, ch_, moved(dtheta)));
     {
       V theta = L::load(theta_.data() + i), compensation = L::load(ct_.data() + i);
-      L::compensated_add(theta, compensation, go * dtheta);
-      const V wrapped = theta + compensation;
-      const V turn = L::select(wrapped > kPi, -one, L::select(wrapped <= -kPi, one, zero));
-      L::compensated_add(theta, compensation, turn * kTwoPiHigh);
-      L::compensated_add(theta, compensation, turn * kTwoPiLow);
+      L::compensated_add(theta, compensation, moved(dtheta));
+      // A wrap is rare (once a turn, thousands of steps): as PoseIntegrator, 2 pi in two parts
+      // where theta left (-pi, pi], and the rest at once where one step turned more than a turn.
+      if (const V wrapped = theta + compensation; !L::all(L::both(wrapped > -kPi, wrapped <= kPi))) [[unlikely]] {
+        const V turn = L::select(wrapped > kPi, -one, L::select(wrapped <= -kPi, one, zero));
+        L::compensated_add(theta, compensation, turn * kTwoPiHigh);
+        L::compensated_add(theta, compensation, turn * kTwoPiLow);
+        const V rest = theta + compensation;
+        for (int k = 0; k < W; ++k) {
+          if (!(rest[k] > -kPi && rest[k] <= kPi)) theta[k] = kinematics::wrap_angle(rest[k]), compensation[k] = 0;
+        }
+      }
       L::store(theta_.data() + i, theta);
       L::store(ct_.data() + i, compensation);
       L::store(out_.theta.data() + i, theta + compensation);
     }
     for (int w = 0; w < 2; ++w)
-      L::store(out_.wheel_angle[w].data() + i, accumulate<L>(i, angle_[w], cangle_[w], go * increment[w]));
-    L::store(out_.wheel_speed_right.data() + i, L::select(frozen, L::load(out_.wheel_speed_right.data() + i), speed[0]));
-    L::store(out_.wheel_speed_left.data() + i, L::select(frozen, L::load(out_.wheel_speed_left.data() + i), speed[1]));
-    L::store(out_.v.data() + i, L::select(frozen, L::load(out_.v.data() + i), v));
-    L::store(out_.omega.data() + i, L::select(frozen, L::load(out_.omega.data() + i), omega));
+      L::store(out_.wheel_angle[w].data() + i, accumulate<L>(i, angle_[w], cangle_[w], moved(increment[w])));
+    L::store(out_.wheel_speed_right.data() + i, next(out_.wheel_speed_right.data() + i, speed[0]));
+    L::store(out_.wheel_speed_left.data() + i, next(out_.wheel_speed_left.data() + i, speed[1]));
+    L::store(out_.v.data() + i, next(out_.v.data() + i, v));
+    L::store(out_.omega.data() + i, next(out_.omega.data() + i, omega));
     return any;
   }
 
@@ -424,24 +470,24 @@ class BatchedRobotPlant {
   lanes::InstructionLevel level_ = lanes::InstructionLevel::kBuild;
   std::size_t wheel_delay_ = 0, servo_delay_ = 0, wheel_head_ = 0, servo_head_ = 0;
   // Per-robot coefficients: wheel (Ad - I, Bd, Cd, Dd, increment row), servo lag, drive.
-  Lane wa00_ = Lane::Zero(), wa01_ = Lane::Zero(), wa10_ = Lane::Zero(), wa11_ = Lane::Zero();
-  Lane wb0_ = Lane::Zero(), wb1_ = Lane::Zero(), wc0_ = Lane::Zero(), wc1_ = Lane::Zero(), wd_ = Lane::Zero();
-  Lane wg0_ = Lane::Zero(), wg1_ = Lane::Zero(), wh_ = Lane::Zero();
-  Lane la_ = Lane::Zero(), lb_ = Lane::Zero(), lc_ = Lane::Ones();
-  Lane rim_per_increment_right_ = Lane::Ones(), rim_per_increment_left_ = Lane::Ones(), yaw_per_rim_ = Lane::Ones();
+  alignas(kLaneBytes) Lane wa00_ = Lane::Zero(), wa01_ = Lane::Zero(), wa10_ = Lane::Zero(), wa11_ = Lane::Zero();
+  alignas(kLaneBytes) Lane wb0_ = Lane::Zero(), wb1_ = Lane::Zero(), wc0_ = Lane::Zero(), wc1_ = Lane::Zero(), wd_ = Lane::Zero();
+  alignas(kLaneBytes) Lane wg0_ = Lane::Zero(), wg1_ = Lane::Zero(), wh_ = Lane::Zero();
+  alignas(kLaneBytes) Lane la_ = Lane::Zero(), lb_ = Lane::Zero(), lc_ = Lane::Ones();
+  alignas(kLaneBytes) Lane rim_per_increment_right_ = Lane::Ones(), rim_per_increment_left_ = Lane::Ones(), yaw_per_rim_ = Lane::Ones();
   // States.
-  std::array<Lane, 2> wx0_{Lane::Zero(), Lane::Zero()}, wx1_{Lane::Zero(), Lane::Zero()};
-  std::array<Lane, kServos> lx_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  std::array<std::array<Lane, WheelDelayCapacity>, 2> wheel_ring_{};
-  std::array<std::array<Lane, ServoDelayCapacity>, kServos> servo_ring_{};
+  alignas(kLaneBytes) std::array<Lane, 2> wx0_{Lane::Zero(), Lane::Zero()}, wx1_{Lane::Zero(), Lane::Zero()};
+  alignas(kLaneBytes) std::array<Lane, kServos> lx_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  alignas(kLaneBytes) std::array<std::array<Lane, WheelDelayCapacity>, 2> wheel_ring_{};
+  alignas(kLaneBytes) std::array<std::array<Lane, ServoDelayCapacity>, kServos> servo_ring_{};
   // Compensated sums: value = sum + compensation (x, y, wrapped and continuous heading, wheel angles).
-  Lane x_ = Lane::Zero(), cx_ = Lane::Zero(), y_ = Lane::Zero(), cy_ = Lane::Zero();
-  Lane theta_ = Lane::Zero(), ct_ = Lane::Zero(), heading_ = Lane::Zero(), ch_ = Lane::Zero();
-  std::array<Lane, 2> angle_{Lane::Zero(), Lane::Zero()}, cangle_{Lane::Zero(), Lane::Zero()};
-  Lane frozen_ = Lane::Zero();  // 1 where the robot froze (a lane, so that the step loads it as a vector)
+  alignas(kLaneBytes) Lane x_ = Lane::Zero(), cx_ = Lane::Zero(), y_ = Lane::Zero(), cy_ = Lane::Zero();
+  alignas(kLaneBytes) Lane theta_ = Lane::Zero(), ct_ = Lane::Zero(), heading_ = Lane::Zero(), ch_ = Lane::Zero();
+  alignas(kLaneBytes) std::array<Lane, 2> angle_{Lane::Zero(), Lane::Zero()}, cangle_{Lane::Zero(), Lane::Zero()};
+  alignas(kLaneBytes) Lane frozen_ = Lane::Zero();  // 1 where the robot froze (a lane, so that the step loads it as a vector)
   std::array<std::uint32_t, N> faults_{};
-  Inputs last_{};
-  Outputs out_{};
+  alignas(kLaneBytes) Inputs last_{};
+  alignas(kLaneBytes) Outputs out_{};
 };
 
 }  // namespace mobarm::robot
