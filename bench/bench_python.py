@@ -389,6 +389,17 @@ def vector_envs() -> None:
     log("vector env N=64, 20 ms: C++ batch stepped directly (env steps/s)", td, "1/s", m(td) / m(t2),
         "the native vector env (wrapper overhead)")
 
+    # The batched engine against the exact one, one thread each, the same actions: goto reads no
+    # tool point, so its ticks are the batch's; reach adds each robot's forward kinematics per tick.
+    for task in ("goto", "reach"):
+        exact = mobarm.gym.MobarmVectorEnv(num_envs=envs, task=task, threads=1)
+        batched = mobarm.gym.MobarmVectorEnv(num_envs=envs, task=task, threads=1, engine="batched")
+        te = [per_step / t for t in timed(lambda: rollout(exact), 5)]
+        tb = [per_step / t for t in timed(lambda: rollout(batched), 5)]
+        log(f"vector env N=64, 20 ms, {task}: exact engine, 1 thread (env steps/s)", te, "1/s")
+        log(f"vector env N=64, 20 ms, {task}: batched engine, 1 thread (env steps/s)", tb, "1/s", m(tb) / m(te),
+            "the exact engine")
+
 
 def fmus() -> None:
     """The closed-loop FMU (FMI 3.0) through FMPy's co-simulation master, per communication step,

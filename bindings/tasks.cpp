@@ -45,7 +45,7 @@ void bind_tasks(py::module_& m) {
                        const py::object& max_voltage_v, const py::object& max_wheel_speed_rad_s,
                        const py::object& max_speed_m_s, const py::object& max_turn_rad_s,
                        const py::object& gripper_max_rad, const py::object& goal_radius_m,
-                       const py::object& tool_range_m, bool autoreset) {
+                       const py::object& tool_range_m, bool autoreset, const std::string& engine) {
              host::TaskOptions o;
              const auto t = host::task_by_name(task);
              if (!t) throw BadArgument("task = '" + task + "': expected 'reach', 'goto' or 'paper'");
@@ -65,25 +65,32 @@ void bind_tasks(py::module_& m) {
              o.goal_radius_m = real_arg("goal_radius_m", goal_radius_m);
              o.tool_range_m = real_arg("tool_range_m", tool_range_m);
              const auto n = static_cast<std::size_t>(count_arg("num_envs", num_envs, 1, std::int64_t{1} << 20));
-             return std::make_unique<PyBatch>(unwrap(TaskBatch::create(scenario_arg(scenario), o, n, autoreset)));
+             if (engine != "exact" && engine != "batched")
+               throw BadArgument("engine = '" + engine + "': expected 'exact' or 'batched'");
+             const auto e = engine == "batched" ? host::TaskEngine::kBatched : host::TaskEngine::kExact;
+             return std::make_unique<PyBatch>(unwrap(TaskBatch::create(scenario_arg(scenario), o, n, autoreset, e)));
            }),
            py::arg("scenario") = "paper", py::kw_only(), py::arg("task") = "reach",
            py::arg("command_level") = "setpoints", py::arg("num_envs") = 1, py::arg("control_ticks") = 200,
            py::arg("max_steps") = 0, py::arg("max_voltage_v") = 12.0, py::arg("max_wheel_speed_rad_s") = 30.0,
            py::arg("max_speed_m_s") = 0.4, py::arg("max_turn_rad_s") = 1.5,
            py::arg("gripper_max_rad") = 1.5707963267948966, py::arg("goal_radius_m") = 2.0,
-           py::arg("tool_range_m") = 0.1, py::arg("autoreset") = true)
+           py::arg("tool_range_m") = 0.1, py::arg("autoreset") = true, py::arg("engine") = "exact")
       .def_property_readonly("num_envs", [](const PyBatch& b) { return b.batch.size(); })
+      .def_property_readonly(
+          "engine",
+          [](const PyBatch& b) { return b.batch.engine() == host::TaskEngine::kBatched ? "batched" : "exact"; },
+          "'exact' (one MobileManipulator per environment) or 'batched' (16 at a time in vector lanes).")
       .def_property_readonly("observation_size", [](const PyBatch& b) { return b.batch.observation_size(); })
       .def_property_readonly("observation_bounds",
                              [](const PyBatch& b) {
                                const auto n = b.batch.observation_size();
                                py::array_t<float> low{static_cast<py::ssize_t>(n)}, high{static_cast<py::ssize_t>(n)};
-                               b.batch.env(0).observation_bounds(low.mutable_data(), high.mutable_data());
+                               b.batch.prototype().observation_bounds(low.mutable_data(), high.mutable_data());
                                return py::make_tuple(low, high);
                              })
-      .def_property_readonly("max_steps", [](const PyBatch& b) { return b.batch.env(0).max_steps(); })
-      .def_property_readonly("control_period_s", [](const PyBatch& b) { return b.batch.env(0).control_period_s(); })
+      .def_property_readonly("max_steps", [](const PyBatch& b) { return b.batch.prototype().max_steps(); })
+      .def_property_readonly("control_period_s", [](const PyBatch& b) { return b.batch.prototype().control_period_s(); })
       .def(
           "seed",
           [](PyBatch& b, const py::object& i, const py::object& seed) {
@@ -148,17 +155,18 @@ void bind_tasks(py::module_& m) {
       .def(
           "state",
           [](PyBatch& b, const py::object& i) {
-            const auto& env = b.batch.env(env_index(b, i));
-            const auto& r = env.robot().last();
+            const auto env = env_index(b, i);
+            const auto hold = b.hold();
+            const auto r = b.batch.state(env);
             py::dict d;
             d["pose"] = r.pose;
             d["joint_angle"] = r.joint_angle;
             d["tool_arm"] = r.tool_arm;
             d["tool_world"] = r.tool_world;
-            d["elbow"] = r.elbow[1];
-            d["goal"] = env.goal();
-            d["steps"] = env.steps();
-            d["time_s"] = r.time;
+            d["elbow"] = r.elbow;
+            d["goal"] = r.goal;
+            d["steps"] = r.steps;
+            d["time_s"] = r.time_s;
             d["faults"] = r.faults;
             return d;
           },

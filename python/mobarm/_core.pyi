@@ -230,8 +230,10 @@ class TaskBatch:
                  command_level: str = "setpoints", num_envs: int = 1, control_ticks: int = 200,
                  max_steps: int = 0, max_voltage_v: float = 12.0, max_wheel_speed_rad_s: float = 30.0,
                  max_speed_m_s: float = 0.4, max_turn_rad_s: float = 1.5, gripper_max_rad: float = ...,
-                 goal_radius_m: float = 2.0, tool_range_m: float = 0.1, autoreset: bool = True) -> None: ...
+                 goal_radius_m: float = 2.0, tool_range_m: float = 0.1, autoreset: bool = True,
+                 engine: str = "exact") -> None: ...
     num_envs: int
+    engine: str
     observation_size: int
     observation_bounds: tuple[npt.NDArray[np.float32], npt.NDArray[np.float32]]
     max_steps: int

@@ -34,7 +34,7 @@ _SEED_LIMIT = 2**63
 
 
 def _batch(task: str, scenario: Any, command_level: str, control_period_s: float, num_envs: int,
-           autoreset: bool, options: dict[str, Any]) -> _core.TaskBatch:
+           autoreset: bool, options: dict[str, Any], engine: str = "exact") -> _core.TaskBatch:
     base = load_scenario(scenario) if isinstance(scenario, str) else dict(scenario)
     dt = base["dt"]
     try:
@@ -46,7 +46,7 @@ def _batch(task: str, scenario: Any, command_level: str, control_period_s: float
         raise mobarm_error(f"control_period_s = {control_period_s!r}: must be a positive whole number of "
                            f"ticks of dt = {dt} s")
     return _core.TaskBatch(base, task=task, command_level=command_level, num_envs=num_envs,
-                           control_ticks=ticks, autoreset=autoreset, **options)
+                           control_ticks=ticks, autoreset=autoreset, engine=engine, **options)
 
 
 def mobarm_error(message: str) -> Exception:
@@ -173,16 +173,26 @@ def _checked_action(action: Any, shape: tuple[int, ...]) -> np.ndarray:
 
 class MobarmVectorEnv(VectorEnv):
     """N robots stepped in one C++ call (the GIL released, split over `threads`, 0: one per core),
-    next-step autoreset; the same trajectories as gymnasium.make_vec(..., 'sync') for the same seeds."""
+    next-step autoreset.
+
+    ``engine="exact"`` (the default) steps one closed loop per robot: the same trajectories, bit
+    for bit, as ``gymnasium.make_vec(..., vectorization_mode="sync")`` for the same seeds.
+    ``engine="batched"`` steps the inner loops and plants of 16 robots at a time in vector lanes
+    (the ``plant_inputs`` and ``setpoints`` levels; the tasks' rewards, goals and observations per
+    robot as in the exact engine): the same trajectories within rounding (1e-9 relative), several
+    times faster where the task does not read the tool point every tick (``goto``)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
 
     def __init__(self, num_envs: int = 1, task: str = "reach", scenario: Any = "paper",
                  command_level: str = "setpoints", control_period_s: float = 0.02, threads: int = 0,
-                 render_mode: str | None = None, **options: Any) -> None:
+                 render_mode: str | None = None, engine: str = "exact", **options: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise mobarm_error(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
-        self._core = _batch(task, scenario, command_level, control_period_s, num_envs, True, options)
+        if not isinstance(engine, str):
+            raise mobarm_error(f"engine = {engine!r}: expected 'exact' or 'batched'")
+        self._core = _batch(task, scenario, command_level, control_period_s, num_envs, True, options, engine)
+        self.engine = self._core.engine
         self.num_envs, self.task, self.render_mode, self.threads = self._core.num_envs, task, render_mode, threads
         self.single_action_space = spaces.Box(-1.0, 1.0, (_core.ACTION_SIZE,), np.float32)
         self.single_observation_space = spaces.Box(*self._core.observation_bounds, dtype=np.float32)

@@ -107,3 +107,145 @@ TEST_CASE("task options are validated", "[tasks][errors]") {
   CHECK_FALSE(TaskEnv::create(paper_scenario(), o));
   CHECK_FALSE(TaskBatch::create(paper_scenario(), TaskOptions{}, 0, true));
 }
+
+namespace {
+
+/// Steps an exact and a batched batch of `n` environments side by side with the same actions
+/// (`action(k, i, a)` fills environment i's at step k) and returns the worst difference of the
+/// observations and rewards (relative to max(1, |exact|)); every flag must agree.
+template <class Action>
+double exact_against_batched(const mobarm::robot::Scenario& s, const TaskOptions& o, std::size_t n, int steps,
+                             Action&& action, int* episode_ends = nullptr, unsigned threads = 1) {
+  TaskBatch exact = mobarm::value_or_throw(TaskBatch::create(s, o, n, true, TaskEngine::kExact));
+  TaskBatch batched = mobarm::value_or_throw(TaskBatch::create(s, o, n, true, TaskEngine::kBatched));
+  REQUIRE(batched.engine() == TaskEngine::kBatched);
+  double worst = 0;
+  const auto compare = [&](double a, double b) { worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(a))); };
+  for (std::size_t i = 0; i < n; ++i) {
+    exact.seed(i, 100 + i), batched.seed(i, 100 + i);
+    exact.reset(i), batched.reset(i);
+  }
+  std::vector<double> actions(n * TaskEnv::kActionSize);
+  for (int k = 0; k < steps; ++k) {
+    for (std::size_t i = 0; i < n; ++i) action(k, i, actions.data() + i * TaskEnv::kActionSize);
+    exact.step(actions.data(), 1);
+    batched.step(actions.data(), threads);
+    for (std::size_t q = 0; q < exact.observations().size(); ++q)
+      compare(exact.observations()[q], batched.observations()[q]);
+    for (std::size_t i = 0; i < n; ++i) {
+      INFO("step " << k << ", environment " << i);
+      compare(exact.rewards()[i], batched.rewards()[i]);
+      REQUIRE(exact.terminated()[i] == batched.terminated()[i]);
+      REQUIRE(exact.truncated()[i] == batched.truncated()[i]);
+      REQUIRE(exact.episode(i).steps() == batched.episode(i).steps());
+      if (episode_ends) *episode_ends += exact.terminated()[i] + exact.truncated()[i];
+    }
+  }
+  for (std::size_t i = 0; i < n; ++i) {
+    const auto a = exact.state(i), b = batched.state(i);
+    for (int c = 0; c < 4; ++c) compare(a.pose[c], b.pose[c]);
+    CHECK(a.time_s == Approx(b.time_s).epsilon(1e-12));
+    CHECK(a.goal == b.goal);
+    // goto never reads the tool point: the batched engine computes it when state() asks, so where
+    // the four-bar does not close there it has no earlier point to keep, and no fault to show.
+    if (exact.episode(i).uses_tool()) {
+      for (int c = 0; c < 3; ++c) compare(a.tool_world[c], b.tool_world[c]);
+      compare(a.elbow, b.elbow);
+      CHECK(a.faults == b.faults);
+    } else {
+      constexpr auto kTool = mobarm::robot::kFaultToolPointUnavailable;
+      CHECK((a.faults & ~kTool) == (b.faults & ~kTool));
+    }
+  }
+  return worst;
+}
+
+/// Actions that sweep their range, each environment its own phase.
+void sweeping(int k, std::size_t i, double* a) {
+  for (std::size_t j = 0; j < TaskEnv::kActionSize; ++j) a[j] = std::sin(0.05 * k * double(j + 1) + 0.3 * double(i));
+}
+
+}  // namespace
+
+TEST_CASE("the batched engine follows the exact one within rounding: every task, both levels, autoresets", "[tasks]") {
+  for (Task task : {Task::kReach, Task::kGoTo, Task::kPaper}) {
+    for (CommandLevel level : {CommandLevel::kSetpoints, CommandLevel::kPlantInputs}) {
+      INFO("task " << kTaskNames[std::size_t(task)] << ", level " << int(level));
+      TaskOptions o;
+      o.task = task;
+      o.level = level;
+      o.control_ticks = 50;
+      o.max_steps = 15;  // episodes end and autoreset every 16 steps
+      int ends = 0;
+      // 21 environments: a block of 16 and one of 5 (with 11 lanes of padding).
+      CHECK(exact_against_batched(paper_scenario(), o, 21, 40, sweeping, &ends) < 1e-9);
+      CHECK(ends == 2 * 21);
+    }
+  }
+}
+
+TEST_CASE("the batched engine ends an episode inside the control period as the exact one does", "[tasks]") {
+  // goto with goals within 1 cm and the robot turning on the spot: it arrives when its heading
+  // passes the goal's, at some tick inside a period, robot by robot.
+  TaskOptions o;
+  o.task = Task::kGoTo;
+  o.goal_radius_m = 0.01;
+  o.control_ticks = 400;
+  int ends = 0;
+  const auto spin = [](int, std::size_t i, double* a) {
+    a[0] = 0.9 + 0.01 * double(i % 7), a[1] = -a[0];
+    for (std::size_t j = 2; j < TaskEnv::kActionSize; ++j) a[j] = 0.0;
+  };
+  CHECK(exact_against_batched(paper_scenario(), o, 20, 200, spin, &ends) < 1e-9);
+  CHECK(ends >= 20);  // 8 s at about 1.1 rad/s: every robot's heading passes its goal's
+}
+
+TEST_CASE("the batched engine applies the scenario's pushes on the exact engine's ticks, one at tick 0 too", "[tasks]") {
+  auto s = paper_scenario();
+  s.pushes.clear();
+  s.pushes.push_back({0.0, 0.05, -0.02});
+  s.pushes.push_back({0.25, -0.1, 0.03});
+  s.pushes.push_back({0.5003, 0.02, 0.02});
+  TaskOptions o;
+  o.task = Task::kGoTo;
+  o.control_ticks = 100;
+  o.max_steps = 9;
+  CHECK(exact_against_batched(s, o, 16, 30, sweeping) < 1e-9);
+}
+
+TEST_CASE("the batched engine gives the same results on 1 and 2 threads, bit for bit", "[tasks]") {
+  TaskOptions o;
+  o.task = Task::kReach;
+  o.control_ticks = 20;
+  o.max_steps = 7;
+  const auto run = [&](unsigned threads) {
+    TaskBatch b = mobarm::value_or_throw(TaskBatch::create(paper_scenario(), o, 40, true, TaskEngine::kBatched));
+    for (std::size_t i = 0; i < b.size(); ++i) b.seed(i, i), b.reset(i);
+    std::vector<double> actions(40 * TaskEnv::kActionSize);
+    std::vector<float> seen;
+    for (int k = 0; k < 20; ++k) {
+      for (std::size_t i = 0; i < 40; ++i) sweeping(k, i, actions.data() + i * TaskEnv::kActionSize);
+      b.step(actions.data(), threads);
+      seen.insert(seen.end(), b.observations().begin(), b.observations().end());
+      for (double r : b.rewards()) seen.push_back(float(r));
+    }
+    return seen;
+  };
+  CHECK(run(1) == run(2));
+}
+
+TEST_CASE("the batched engine refuses what it does not model, naming it", "[tasks][errors]") {
+  TaskOptions o;
+  o.level = CommandLevel::kTask;
+  auto e = TaskBatch::create(paper_scenario(), o, 4, true, TaskEngine::kBatched);
+  REQUIRE_FALSE(e);
+  CHECK(e.error().code == mobarm::ErrorCode::kNotBatched);
+  CHECK(std::string(e.error().parameter).find("command_level") == 0);
+  CHECK(TaskBatch::create(paper_scenario(), o, 4, true, TaskEngine::kExact));  // the exact engine runs it
+  auto s = paper_scenario();
+  s.robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
+  e = TaskBatch::create(s, TaskOptions{}, 4, true, TaskEngine::kBatched);
+  REQUIRE_FALSE(e);
+  CHECK(std::string(e.error().parameter) == "sensors.wheel_feedback");
+  CHECK_FALSE(TaskBatch::create(paper_scenario(), TaskOptions{}, 0, true, TaskEngine::kBatched));
+}

@@ -158,6 +158,36 @@ TEST_CASE("IK(FK(q)) = q over 10,000 random admissible configurations", "[kinema
   CHECK(worst <= 1e-10);
 }
 
+TEST_CASE("forward_lanes equals forward() to rounding, and fails where it fails", "[kinematics][arm][lanes]") {
+  // Servo angles over two turns: the four-bar closes on part of that, on either branch or none.
+  const ArmKinematics<double> arm;
+  std::mt19937 rng(7u);
+  std::uniform_real_distribution<double> angle(-2 * kPi, 2 * kPi);
+  using L = mobarm::lanes::Lanes<double, 4>;
+  int closed = 0, open = 0;
+  double worst = 0.0;
+  for (int rep = 0; rep < 20'000; ++rep) {
+    L::Vector q1, q2, q3, x, y, z;
+    L::Mask ok;
+    for (int k = 0; k < 4; ++k) q1[k] = angle(rng), q2[k] = angle(rng), q3[k] = angle(rng);
+    arm.forward_lanes<4>(q1, q2, q3, x, y, z, ok);
+    for (int k = 0; k < 4; ++k) {
+      const auto p = arm.forward(q1[k], q2[k], q3[k]);
+      INFO("theta = " << q1[k] << ", " << q2[k] << ", " << q3[k]);
+      REQUIRE(bool(p) == (ok[k] != 0));
+      if (!p) {
+        ++open;
+        continue;
+      }
+      ++closed;
+      worst = std::max({worst, std::abs(x[k] - p->x()), std::abs(y[k] - p->y()), std::abs(z[k] - p->z())});
+    }
+  }
+  CHECK(closed > 10'000);
+  CHECK(open > 10'000);
+  CHECK(worst < 1e-15);  // metres: a few ulps of the 0.2 m the tool reaches
+}
+
 TEST_CASE("(12F) inverts (12)", "[kinematics][arm][four_bar]") {
   const ArmKinematics<double> arm;
   double worst = 0.0;

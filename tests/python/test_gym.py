@@ -69,6 +69,52 @@ def test_native_vector_env_equals_sync_vector_env(task):
         assert resets >= n * 2
 
 
+@pytest.mark.parametrize("task", ["reach", "goto", "paper"])
+@pytest.mark.parametrize("level", ["plant_inputs", "setpoints"])
+def test_batched_vector_env_follows_sync_vector_env_within_rounding(task, level):
+    # 20 robots: a block of 16 lanes and one of 4; reach autoresets on the way (100 actions).
+    n, seed = 20, 5
+    env_id = mobarm.gym.ENV_IDS[task]
+    batched = gym.make_vec(env_id, num_envs=n, vectorization_mode="vector_entry_point", engine="batched", threads=2,
+                           command_level=level)
+    sync = gym.make_vec(env_id, num_envs=n, vectorization_mode="sync", command_level=level)
+    assert batched.unwrapped.engine == "batched"
+    obs_a, _ = batched.reset(seed=seed)
+    obs_b, _ = sync.reset(seed=seed)
+    np.testing.assert_allclose(obs_a, obs_b, rtol=1e-6, atol=1e-7)
+    rng = np.random.default_rng(0)
+    resets = 0
+    for _ in range(210):
+        actions = rng.uniform(-1, 1, (n, 6)).astype(np.float32)
+        a = batched.step(actions)
+        b = sync.step(actions)
+        # float32 observations: a rounding apart is one float ulp.
+        np.testing.assert_allclose(a[0], b[0], rtol=1e-6, atol=1e-7)
+        np.testing.assert_allclose(a[1], b[1], rtol=1e-9, atol=1e-12)
+        assert np.array_equal(a[2], b[2]) and np.array_equal(a[3], b[3])
+        resets += int(np.sum(a[2] | a[3]))
+    if task == "reach":
+        assert resets >= 2 * n
+
+
+def test_batched_engine_refuses_what_it_does_not_model():
+    with pytest.raises(mobarm.ParameterError, match="command_level .the batched engine runs plant_inputs and setpoints"):
+        mobarm.gym.MobarmVectorEnv(num_envs=4, command_level="task", engine="batched")
+    with pytest.raises(mobarm.ParameterError, match="sensors.wheel_feedback"):
+        mobarm.gym.MobarmVectorEnv(num_envs=4, engine="batched", scenario={**mobarm.load_scenario("paper"),
+                                                                          "sensors.wheel_feedback": "encoder"})
+    for bad in ["fast", "", 1, None, True]:
+        with pytest.raises(mobarm.ParameterError, match="engine = "):
+            mobarm.gym.MobarmVectorEnv(num_envs=4, engine=bad)
+    env = mobarm.gym.MobarmVectorEnv(num_envs=4, engine="batched")
+    env.reset(seed=0)
+    with pytest.raises(mobarm.ParameterError, match=r"actions\[2, 3\] = nan"):
+        actions = np.zeros((4, 6))
+        actions[2, 3] = np.nan
+        env.step(actions)
+    env.step(np.zeros((4, 6)))  # still usable
+
+
 def test_vector_env_threads_do_not_change_results():
     def run(threads):
         env = mobarm.gym.MobarmVectorEnv(num_envs=16, task="reach", threads=threads)

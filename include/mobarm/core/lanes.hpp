@@ -155,6 +155,15 @@ struct Lanes {
   [[gnu::always_inline]] static Vector abs(const Vector& x) noexcept {
     return (Vector)((Unsigned)x & ~kSignBit);  // vector casts reinterpret the bits
   }
+  /// sqrt of every lane (libm's, lane by lane: GCC's vector extensions have no square root; the
+  /// compiler keeps each a single instruction for the non-negative finite values it is given).
+  [[gnu::always_inline]] static Vector sqrt(const Vector& x) noexcept {
+    Vector out;
+    for (int k = 0; k < W; ++k) out[k] = std::sqrt(x[k]);
+    return out;
+  }
+  /// std::max(a, b) lane by lane: a unless a < b (so a where either is NaN).
+  [[gnu::always_inline]] static Vector max(const Vector& a, const Vector& b) noexcept { return select(a < b, b, a); }
   /// |magnitude| with the sign of `sign`.
   [[gnu::always_inline]] static Vector copysign(const Vector& magnitude, const Vector& sign) noexcept {
     return (Vector)(((Unsigned)magnitude & ~kSignBit) | ((Unsigned)sign & kSignBit));

@@ -26,13 +26,16 @@
 #include <array>
 #include <cmath>
 #include <cstdint>
+#include <memory>
 #include <numbers>
 #include <optional>
+#include <span>
 #include <string_view>
 #include <thread>
 #include <vector>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/robot/batched_loops.hpp"
 #include "mobarm/robot/command.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 
@@ -120,25 +123,52 @@ class Random {
   std::array<std::uint64_t, 4> s_{};
 };
 
-/// One learning-task environment on the closed loop (the file's header): reset() starts an episode, step()
-/// applies one action for control_ticks ticks.
-class TaskEnv {
+/// What one step() of an environment returns.
+struct TaskOutcome {
+  double reward = 0.0;      ///< the step's reward (a time integral over the control period)
+  bool terminated = false;  ///< the episode ended by the task (arrived, every target reached)
+  bool truncated = false;   ///< the episode hit max_steps
+};
+
+/// What a task reads of the robot at a tick: the fields of MobileManipulator's record (Signals)
+/// that goals, rewards and observations use, with the record's names.  The record itself is one;
+/// the batched engine fills this from its lanes.
+struct TaskMeasurement {
+  std::array<double, 4> pose{};                       ///< x, y [m], theta, heading [rad]
+  std::array<double, 2> twist{};                      ///< v [m/s], omega [rad/s]
+  std::array<double, 2> wheel_speed{};                ///< right, left [rad/s]
+  std::array<double, robot::kServos> joint_angle{};   ///< measured servo angles [rad]
+  std::array<double, 3> tool_arm{};                   ///< the tool point in the arm frame [m]
+};
+
+/// One environment's task, without its robot: the goal, the episode's counters and generator, how
+/// an action becomes a command, the reward's integrand, the goal logic and the observation.
+/// TaskEnv runs it on a MobileManipulator, TaskBatch's batched engine on lanes of a BatchedRobot;
+/// both hand it the tick's measurement (anything with TaskMeasurement's fields).
+class TaskEpisode {
  public:
-  /// The closed loop it steps.
-  using Robot = robot::MobileManipulator<double>;
-  static constexpr std::size_t kActionSize = 6;  ///< numbers in an action
+  static constexpr std::size_t kActionSize = 6;       ///< numbers in an action
   static constexpr std::size_t kMaxObservation = 19;  ///< the largest observation (the paper task's)
 
-  /// Validates the options and the scenario and builds the environment; the first error otherwise. Call
-  /// seed() and reset() before step().
-  [[nodiscard]] static Expected<TaskEnv> create(const robot::Scenario& s, const TaskOptions& o) noexcept {
-    if (auto e = o.validate()) return *e;
-    auto r = Robot::create(s);
-    if (!r) return r.error();
-    auto base = control::BaseController<double>::create(s.robot.base, s.waypoints);
-    if (!base) return base.error();
-    TaskEnv env(s, o, std::move(r).value(), base.value());
-    return Expected<TaskEnv>(std::move(env));
+  /// The task of options `o` on scenario `s` driven by `controller` (its arm and home pose).
+  /// Preconditions: both validated (TaskEnv::create).
+  TaskEpisode(const robot::Scenario& s, const TaskOptions& o, const robot::RobotController<double>& controller,
+              const control::BaseController<double>& base) noexcept
+      : options_(o), arm_(controller.arm()), waypoints_(base), waypoints_initial_(base),
+        scenario_targets_(s.arm_targets), home_joints_(controller.home_joints()), dt_(s.robot.plant.dt) {
+    const auto& a = s.robot.arm;
+    for (int j = 0; j < 3; ++j) {
+      servo_lo_[j] = a.servo_min[std::size_t(j)];
+      servo_hi_[j] = a.servo_max[std::size_t(j)];
+    }
+    servo_lo_[3] = 0.0;
+    servo_hi_[3] = o.gripper_max_rad;
+    const auto& h = controller.home();
+    const auto tool = arm_.forward_joint(h.theta1, h.theta2, h.theta3_0);
+    home_tool_ = {tool.x(), tool.y(), tool.z()};
+    const double period = double(o.control_ticks) * dt_;
+    const double seconds = o.task == Task::kReach ? 2.0 : o.task == Task::kGoTo ? 10.0 : s.duration_s;
+    max_steps_ = o.max_steps > 0 ? o.max_steps : std::max<std::int64_t>(1, std::llround(seconds / period));
   }
 
   /// The number of observation values for the task (13 reach, 12 goto, 19 paper).
@@ -180,25 +210,24 @@ class TaskEnv {
   /// Actions per episode before truncation.
   [[nodiscard]] std::int64_t max_steps() const noexcept { return max_steps_; }
   /// Simulated time one action is held [s].
-  [[nodiscard]] double control_period_s() const noexcept { return double(options_.control_ticks) * robot_.dt(); }
+  [[nodiscard]] double control_period_s() const noexcept { return double(options_.control_ticks) * dt_; }
   /// Reseeds the episode generator (the same seed gives the same episodes).
   void seed(std::uint64_t seed) noexcept { random_.seed(seed); }
+  /// Whether the task reads the tool point (reach, paper): the goto task never does.
+  [[nodiscard]] bool uses_tool() const noexcept { return options_.task != Task::kGoTo; }
 
-  /// A new episode (the robot back at the start, a new goal from the generator); writes the
-  /// first observation.
-  void reset(float* observation) noexcept {
-    robot_.reset();
+  /// A new episode: counters cleared, the neutral command in `c` (zero wheel action, the arm held
+  /// at home; `hold(j, angle)` is the steady servo command of that angle), a new goal.
+  template <class Hold>
+  void begin(robot::Command<double>& c, Hold&& hold) noexcept {
     waypoints_ = waypoints_initial_;
     steps_ = 0;
     target_index_ = 0;
     phase_arm_ = false;
-    auto& c = robot_.command();
     c = robot::Command<double>{};
     c.level = options_.level;
-    // The neutral action holds the robot: zero wheel action, the arm at home.
-    const auto home = robot_.controller().home_joints();
-    c.servo_command = {robot_.plant().servo_command_for(0, home[0]), robot_.plant().servo_command_for(1, home[1]),
-                       robot_.plant().servo_command_for(2, home[2]), robot_.plant().servo_command_for(3, home[3])};
+    const auto& home = home_joints_;
+    c.servo_command = {hold(0, home[0]), hold(1, home[1]), hold(2, home[2]), hold(3, home[3])};
     c.joint_reference = home;
     c.tool_point = home_tool_;
     c.gripper = {home[3]};
@@ -211,71 +240,16 @@ class TaskEnv {
                random_.uniform(-std::numbers::pi, std::numbers::pi)};
     }
     if (options_.task == Task::kPaper) goal_ = arm_target(0);
-    robot_.step();  // one tick holding still, so that the first observation is a measurement
-    observe(observation);
   }
 
-  /// What one step() returns.
-  struct Outcome {
-    double reward = 0.0;  ///< the step's reward (a time integral over the control period)
-    bool terminated = false;  ///< the episode ended by the task (arrived, every target reached)
-    bool truncated = false;  ///< the episode hit max_steps
-  };
-
-  /// One action (kActionSize values in [-1, 1], checked by the caller) held for control_ticks.
-  Outcome step(const double* action, float* observation) noexcept {
-    apply(action);
-    const double dt = robot_.dt();
-    Outcome out;
-    for (std::int64_t k = 0; k < options_.control_ticks; ++k) {
-      const auto& r = robot_.step();
-      out.reward -= cost(r) * dt;
-      if (progress(r, out)) break;
-    }
-    ++steps_;
-    out.truncated = !out.terminated && steps_ >= max_steps_;
-    observe(observation);
-    return out;
-  }
-
-  /// The closed loop being stepped.
-  [[nodiscard]] const Robot& robot() const noexcept { return robot_; }
-  /// The goal: reach/paper a tool point in the arm frame, goto (x, y, heading).
-  [[nodiscard]] const std::array<double, 3>& goal() const noexcept { return goal_; }
-  /// Actions taken in this episode.
-  [[nodiscard]] std::int64_t steps() const noexcept { return steps_; }
-  /// The options it was built with.
-  [[nodiscard]] const TaskOptions& options() const noexcept { return options_; }
-  /// The arm's home tool point in the arm frame [m] (the task level's zero action).
-  [[nodiscard]] const std::array<double, 3>& home_tool() const noexcept { return home_tool_; }
-
- private:
-  TaskEnv(const robot::Scenario& s, const TaskOptions& o, Robot&& r, const control::BaseController<double>& base)
-      : options_(o), robot_(std::move(r)), waypoints_(base), waypoints_initial_(base), scenario_targets_(s.arm_targets) {
-    const auto& a = s.robot.arm;
-    for (int j = 0; j < 3; ++j) {
-      servo_lo_[j] = a.servo_min[std::size_t(j)];
-      servo_hi_[j] = a.servo_max[std::size_t(j)];
-    }
-    servo_lo_[3] = 0.0;
-    servo_hi_[3] = o.gripper_max_rad;
-    const auto& h = robot_.controller().home();
-    const auto tool = robot_.controller().arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
-    home_tool_ = {tool.x(), tool.y(), tool.z()};
-    const double period = double(o.control_ticks) * s.robot.plant.dt;
-    const double seconds = o.task == Task::kReach ? 2.0 : o.task == Task::kGoTo ? 10.0 : s.duration_s;
-    max_steps_ = o.max_steps > 0 ? o.max_steps : std::max<std::int64_t>(1, std::llround(seconds / period));
-  }
-
-  static double scaled(double a, double lo, double hi) noexcept { return lo + 0.5 * (a + 1.0) * (hi - lo); }
-
-  void apply(const double* a) noexcept {
-    auto& c = robot_.command();
+  /// Action `a` (kActionSize values in [-1, 1], checked by the caller) as the command level's
+  /// values in `c`; `hold(j, angle)` as in begin().
+  template <class Hold>
+  void command(const double* a, robot::Command<double>& c, Hold&& hold) const noexcept {
     switch (options_.level) {
       case robot::CommandLevel::kPlantInputs:
         c.wheel_voltage = {a[0] * options_.max_voltage_v, a[1] * options_.max_voltage_v};
-        for (int j = 0; j < robot::kServos; ++j)
-          c.servo_command[j] = robot_.plant().servo_command_for(j, scaled(a[2 + j], servo_lo_[j], servo_hi_[j]));
+        for (int j = 0; j < robot::kServos; ++j) c.servo_command[j] = hold(j, scaled(a[2 + j], servo_lo_[j], servo_hi_[j]));
         break;
       case robot::CommandLevel::kSetpoints:
         c.wheel_reference = {a[0] * options_.max_wheel_speed_rad_s, a[1] * options_.max_wheel_speed_rad_s};
@@ -290,44 +264,13 @@ class TaskEnv {
     }
   }
 
-  [[nodiscard]] std::array<double, 3> arm_target(std::size_t i) const noexcept {
-    if (scenario_targets_.size() == 0) return {0.0, 0.0, 0.0};
-    const auto& t = scenario_targets_[std::min(i, scenario_targets_.size() - 1)];
-    return {t.x, t.y, t.z};
-  }
-
-  /// A tool point the IK reaches: servo angles drawn over the middle half of their ranges, kept
-  /// when the four-bar closes and the IK returns them.
-  std::array<double, 3> sample_reachable() noexcept {
-    const auto& arm = robot_.controller().arm();
-    for (int attempt = 0; attempt < 1000; ++attempt) {
-      double q[3];
-      for (int j = 0; j < 3; ++j) {
-        const double mid = 0.5 * (servo_lo_[j] + servo_hi_[j]), half = 0.25 * (servo_hi_[j] - servo_lo_[j]);
-        q[j] = random_.uniform(mid - half, mid + half);
-      }
-      const auto p = arm.forward(q[0], q[1], q[2]);
-      if (p && arm.inverse(p.value())) return {p.value().x(), p.value().y(), p.value().z()};
-    }
-    const auto& t = robot_.last().tool_arm;  // home, always reachable
-    return {t[0], t[1], t[2]};
-  }
-
-  static double distance3(const std::array<double, 3>& a, const std::array<double, 3>& b) noexcept {
-    return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
-  }
-  double tool_distance(const Robot::Record& r) const noexcept { return distance3(r.tool_arm, goal_); }
-  double base_distance(const Robot::Record& r, double x, double y) const noexcept {
-    return std::hypot(x - r.pose[0], y - r.pose[1]);
-  }
-
-  /// The integrand of the reward for the tick's record.
-  double cost(const Robot::Record& r) const noexcept {
+  /// The integrand of the reward for the tick's measurement.
+  template <class M>
+  [[nodiscard]] double cost(const M& r) const noexcept {
     switch (options_.task) {
       case Task::kReach: return 100.0 * tool_distance(r);
       case Task::kGoTo:
-        return base_distance(r, goal_[0], goal_[1]) +
-               0.1 * std::abs(kinematics::wrap_angle(goal_[2] - r.pose[2]));
+        return base_distance(r, goal_[0], goal_[1]) + 0.1 * std::abs(kinematics::wrap_angle(goal_[2] - r.pose[2]));
       case Task::kPaper: {
         if (phase_arm_) return 100.0 * tool_distance(r);
         const auto w = waypoints_.waypoint(waypoints_.waypoint_index());
@@ -337,8 +280,11 @@ class TaskEnv {
     return 0.0;
   }
 
-  /// Goal logic after each tick; true when the episode terminated.
-  bool progress(const Robot::Record& r, Outcome& out) noexcept {
+  /// One tick of the control period: the reward's integral and the goal logic; true when the
+  /// episode terminated.
+  template <class M>
+  bool tick(const M& r, TaskOutcome& out) noexcept {
+    out.reward -= cost(r) * dt_;
     if (options_.task == Task::kGoTo && base_distance(r, goal_[0], goal_[1]) < 0.05 &&
         std::abs(kinematics::wrap_angle(goal_[2] - r.pose[2])) < 0.1) {
       out.reward += 10.0;
@@ -357,8 +303,15 @@ class TaskEnv {
     return out.terminated;
   }
 
-  void observe(float* o) const noexcept {
-    const auto& r = robot_.last();
+  /// The end of a step: one more action counted, truncation decided.
+  void finish(TaskOutcome& out) noexcept {
+    ++steps_;
+    out.truncated = !out.terminated && steps_ >= max_steps_;
+  }
+
+  /// The observation of measurement `r` and the goal (observation_size() floats into `o`).
+  template <class M>
+  void observe(const M& r, float* o) const noexcept {
     const auto put = [&o](double v) { *o++ = static_cast<float>(v); };
     const auto arm = [&] {
       for (int j = 0; j < robot::kServos; ++j) put(r.joint_angle[j]);
@@ -393,11 +346,58 @@ class TaskEnv {
     }
   }
 
+  /// The goal: reach/paper a tool point in the arm frame, goto (x, y, heading).
+  [[nodiscard]] const std::array<double, 3>& goal() const noexcept { return goal_; }
+  /// Actions taken in this episode.
+  [[nodiscard]] std::int64_t steps() const noexcept { return steps_; }
+  /// The options it was built with.
+  [[nodiscard]] const TaskOptions& options() const noexcept { return options_; }
+  /// The arm's home tool point in the arm frame [m] (the task level's zero action).
+  [[nodiscard]] const std::array<double, 3>& home_tool() const noexcept { return home_tool_; }
+
+ private:
+  static double scaled(double a, double lo, double hi) noexcept { return lo + 0.5 * (a + 1.0) * (hi - lo); }
+
+  [[nodiscard]] std::array<double, 3> arm_target(std::size_t i) const noexcept {
+    if (scenario_targets_.size() == 0) return {0.0, 0.0, 0.0};
+    const auto& t = scenario_targets_[std::min(i, scenario_targets_.size() - 1)];
+    return {t.x, t.y, t.z};
+  }
+
+  /// A tool point the IK reaches: servo angles drawn over the middle half of their ranges, kept
+  /// when the four-bar closes and the IK returns them; home (always reachable) after 1000 misses.
+  std::array<double, 3> sample_reachable() noexcept {
+    for (int attempt = 0; attempt < 1000; ++attempt) {
+      double q[3];
+      for (int j = 0; j < 3; ++j) {
+        const double mid = 0.5 * (servo_lo_[j] + servo_hi_[j]), half = 0.25 * (servo_hi_[j] - servo_lo_[j]);
+        q[j] = random_.uniform(mid - half, mid + half);
+      }
+      const auto p = arm_.forward(q[0], q[1], q[2]);
+      if (p && arm_.inverse(p.value())) return {p.value().x(), p.value().y(), p.value().z()};
+    }
+    return home_tool_;
+  }
+
+  static double distance3(const std::array<double, 3>& a, const std::array<double, 3>& b) noexcept {
+    return std::sqrt((a[0] - b[0]) * (a[0] - b[0]) + (a[1] - b[1]) * (a[1] - b[1]) + (a[2] - b[2]) * (a[2] - b[2]));
+  }
+  template <class M>
+  double tool_distance(const M& r) const noexcept {
+    return distance3(r.tool_arm, goal_);
+  }
+  template <class M>
+  static double base_distance(const M& r, double x, double y) noexcept {
+    return std::hypot(x - r.pose[0], y - r.pose[1]);
+  }
+
   TaskOptions options_;
-  Robot robot_;
+  kinematics::ArmKinematics<double> arm_;
   control::BaseController<double> waypoints_;
   control::BaseController<double> waypoints_initial_;
   StaticVector<robot::ArmTarget, robot::kMaxArmTargets> scenario_targets_;
+  std::array<double, robot::kServos> home_joints_{};
+  double dt_ = 0;
   Random random_;
   std::array<double, robot::kServos> servo_lo_{}, servo_hi_{};
   std::array<double, 3> home_tool_{};
@@ -408,22 +408,155 @@ class TaskEnv {
   std::array<double, 3> goal_{};
 };
 
+/// One learning-task environment on the closed loop (the file's header): reset() starts an episode, step()
+/// applies one action for control_ticks ticks.
+class TaskEnv {
+ public:
+  /// The closed loop it steps.
+  using Robot = robot::MobileManipulator<double>;
+  /// What step() returns.
+  using Outcome = TaskOutcome;
+  static constexpr std::size_t kActionSize = TaskEpisode::kActionSize;        ///< numbers in an action
+  static constexpr std::size_t kMaxObservation = TaskEpisode::kMaxObservation;  ///< the largest observation
+
+  /// Validates the options and the scenario and builds the environment; the first error otherwise. Call
+  /// seed() and reset() before step().
+  [[nodiscard]] static Expected<TaskEnv> create(const robot::Scenario& s, const TaskOptions& o) noexcept {
+    if (auto e = o.validate()) return *e;
+    auto r = Robot::create(s);
+    if (!r) return r.error();
+    auto base = control::BaseController<double>::create(s.robot.base, s.waypoints);
+    if (!base) return base.error();
+    TaskEpisode episode(s, o, r.value().controller(), base.value());
+    return Expected<TaskEnv>(TaskEnv(std::move(episode), std::move(r).value()));
+  }
+
+  /// The task (goal, counters, observation layout).
+  [[nodiscard]] const TaskEpisode& episode() const noexcept { return episode_; }
+  /// The number of observation values for the task (13 reach, 12 goto, 19 paper).
+  [[nodiscard]] std::size_t observation_size() const noexcept { return episode_.observation_size(); }
+  /// Bounds of each observation entry (TaskEpisode::observation_bounds).
+  void observation_bounds(float* low, float* high) const noexcept { episode_.observation_bounds(low, high); }
+  /// Actions per episode before truncation.
+  [[nodiscard]] std::int64_t max_steps() const noexcept { return episode_.max_steps(); }
+  /// Simulated time one action is held [s].
+  [[nodiscard]] double control_period_s() const noexcept { return episode_.control_period_s(); }
+  /// Reseeds the episode generator (the same seed gives the same episodes).
+  void seed(std::uint64_t seed) noexcept { episode_.seed(seed); }
+
+  /// The robot's steady servo command for an angle (TaskEpisode's `hold`).
+  [[nodiscard]] auto hold() const noexcept {
+    return [this](int j, double angle) { return robot_.plant().servo_command_for(j, angle); };
+  }
+
+  /// A new episode (the robot back at the start, a new goal from the generator); writes the
+  /// first observation.
+  void reset(float* observation) noexcept {
+    robot_.reset();
+    episode_.begin(robot_.command(), hold());
+    robot_.step();  // one tick holding still, so that the first observation is a measurement
+    episode_.observe(robot_.last(), observation);
+  }
+
+  /// One action (kActionSize values in [-1, 1], checked by the caller) held for control_ticks.
+  Outcome step(const double* action, float* observation) noexcept {
+    episode_.command(action, robot_.command(), hold());
+    Outcome out;
+    for (std::int64_t k = 0; k < episode_.options().control_ticks; ++k)
+      if (episode_.tick(robot_.step(), out)) break;
+    episode_.finish(out);
+    episode_.observe(robot_.last(), observation);
+    return out;
+  }
+
+  /// The closed loop being stepped.
+  [[nodiscard]] const Robot& robot() const noexcept { return robot_; }
+  /// The goal: reach/paper a tool point in the arm frame, goto (x, y, heading).
+  [[nodiscard]] const std::array<double, 3>& goal() const noexcept { return episode_.goal(); }
+  /// Actions taken in this episode.
+  [[nodiscard]] std::int64_t steps() const noexcept { return episode_.steps(); }
+  /// The options it was built with.
+  [[nodiscard]] const TaskOptions& options() const noexcept { return episode_.options(); }
+  /// The arm's home tool point in the arm frame [m] (the task level's zero action).
+  [[nodiscard]] const std::array<double, 3>& home_tool() const noexcept { return episode_.home_tool(); }
+
+ private:
+  TaskEnv(TaskEpisode&& episode, Robot&& r) : episode_(std::move(episode)), robot_(std::move(r)) {}
+
+  TaskEpisode episode_;
+  Robot robot_;
+};
+
+/// Which engine a TaskBatch steps its environments with.
+enum class TaskEngine : std::uint8_t {
+  /// One MobileManipulator per environment: the same trajectories, bit for bit, as N TaskEnvs
+  /// (as Gymnasium's SyncVectorEnv over the single environment).
+  kExact,
+  /// The inner loops and plants of 16 environments at a time in one BatchedRobot (vector
+  /// instructions across robots), the tasks' logic per environment as TaskEnv's: the same
+  /// trajectories within rounding (the batch's fused multiply-adds and lane sine; 1e-9 relative
+  /// over episodes in tests/host/test_tasks.cpp).  The plant_inputs and setpoints levels.
+  kBatched,
+};
+
+/// What render and inspection read of one environment.
+struct TaskState {
+  std::array<double, 4> pose{};                      ///< x, y, theta, heading of the last tick
+  std::array<double, robot::kServos> joint_angle{};  ///< measured servo angles [rad]
+  std::array<double, 3> tool_arm{};                  ///< the tool point in the arm frame [m]
+  std::array<double, 3> tool_world{};                ///< the tool point in the world [m]
+  double elbow = 0;                                  ///< theta3_0 measured [rad]
+  std::array<double, 3> goal{};                      ///< the task's goal
+  std::int64_t steps = 0;                            ///< actions in this episode
+  double time_s = 0;                                 ///< the last tick's time since the reset [s]
+  std::uint32_t faults = 0;                          ///< FAULT_* bits since the reset
+};
+
 /// N environments in one call, split over worker threads, with next-step autoreset (Gymnasium
 /// 1.x's default): after an episode ends, the next step() of that environment resets it and
 /// returns the first observation with reward 0 and both flags false, ignoring its action.
 class TaskBatch {
  public:
+  /// Robots per BatchedRobot of the batched engine: four AVX2 vectors, little padding for small N.
+  static constexpr int kBlock = 16;
+
   /// `count` environments (1 .. 2^20) of the same scenario and options; `autoreset` selects next-step
-  /// autoreset. The first error otherwise.
+  /// autoreset, `engine` how they are stepped (kBatched: the plant_inputs and setpoints levels,
+  /// exact wheel feedback; kNotBatched otherwise). The first error otherwise.
   [[nodiscard]] static Expected<TaskBatch> create(const robot::Scenario& s, const TaskOptions& o, std::size_t count,
-                                                  bool autoreset) {
+                                                  bool autoreset, TaskEngine engine = TaskEngine::kExact) {
     if (count == 0 || count > (std::size_t{1} << 20))
       return Error{ErrorCode::kOutOfRange, "num_envs", double(count), 1.0, double(std::size_t{1} << 20)};
     auto first = TaskEnv::create(s, o);
     if (!first) return first.error();
     TaskBatch b;
-    b.envs_.assign(count, first.value());
-    b.observation_size_ = b.envs_[0].observation_size();
+    b.engine_ = engine;
+    if (engine == TaskEngine::kExact) {
+      b.envs_.assign(count, first.value());
+    } else {
+      if (o.level != robot::CommandLevel::kPlantInputs && o.level != robot::CommandLevel::kSetpoints)
+        return Error{ErrorCode::kNotBatched, "command_level (the batched engine runs plant_inputs and setpoints)",
+                     double(static_cast<int>(o.level))};
+      b.envs_.assign(1, first.value());  // the prototype: layout, bounds, the episode to copy
+      b.episodes_.assign(count, first.value().episode());
+      const std::vector<robot::Scenario> scenarios(kBlock, s);
+      for (std::size_t k = 0; k < (count + kBlock - 1) / kBlock; ++k) {
+        auto block = std::make_unique<Block>();
+        if (auto e = block->robot.configure(std::span<const robot::Scenario, kBlock>(scenarios.data(), kBlock)))
+          return *e;
+        b.blocks_.push_back(std::move(block));
+      }
+      const auto& robot = first.value().robot();
+      b.home_ = robot.controller().home();
+      b.arm_ = robot.controller().arm();
+      b.start_ = kinematics::Pose<double>::at(s.waypoints[0].x, s.waypoints[0].y, s.initial_heading_rad);
+      b.mount_ = {s.robot.mount_m[0], s.robot.mount_m[1], s.robot.mount_m[2]};
+      b.dt_ = s.robot.plant.dt;
+      b.last_.assign(count, TaskMeasurement{});
+      b.ticks_.assign(count, 0);
+    }
+    b.count_ = count;
+    b.observation_size_ = first.value().observation_size();
     b.observations_.assign(count * b.observation_size_, 0.0f);
     b.rewards_.assign(count, 0.0);
     b.terminated_.assign(count, 0);
@@ -434,14 +567,26 @@ class TaskBatch {
   }
 
   /// The number of environments.
-  [[nodiscard]] std::size_t size() const noexcept { return envs_.size(); }
+  [[nodiscard]] std::size_t size() const noexcept { return count_; }
+  /// The engine stepping them.
+  [[nodiscard]] TaskEngine engine() const noexcept { return engine_; }
   /// Observation values per environment.
   [[nodiscard]] std::size_t observation_size() const noexcept { return observation_size_; }
+  /// The task every environment runs (layout, bounds, max_steps, control period).
+  [[nodiscard]] const TaskEpisode& prototype() const noexcept { return envs_[0].episode(); }
+  /// Environment `i`'s task: its goal and counters.
+  [[nodiscard]] const TaskEpisode& episode(std::size_t i) const noexcept {
+    return engine_ == TaskEngine::kExact ? envs_[i].episode() : episodes_[i];
+  }
   /// Reseeds environment `i`.
-  void seed(std::size_t i, std::uint64_t seed) noexcept { envs_[i].seed(seed); }
+  void seed(std::size_t i, std::uint64_t seed) noexcept {
+    if (engine_ == TaskEngine::kExact) envs_[i].seed(seed);
+    else episodes_[i].seed(seed);
+  }
   /// Starts a new episode in environment `i` and writes its first observation.
   void reset(std::size_t i) noexcept {
-    envs_[i].reset(observations_.data() + i * observation_size_);
+    if (engine_ == TaskEngine::kExact) envs_[i].reset(observations_.data() + i * observation_size_);
+    else restart(i);
     rewards_[i] = 0.0;
     terminated_[i] = truncated_[i] = 0;
     pending_reset_[i] = 0;
@@ -449,21 +594,79 @@ class TaskBatch {
   /// Steps every environment with its row of `actions` (size() x kActionSize), on `threads`
   /// threads (0: one per core, at most one per 8 environments).
   void step(const double* actions, unsigned threads) {
-    const std::size_t n = envs_.size();
-    const auto one = [&](std::size_t i) {
-      if (autoreset_ && pending_reset_[i]) {
-        reset(i);
-        return;
-      }
-      const auto out = envs_[i].step(actions + i * TaskEnv::kActionSize, observations_.data() + i * observation_size_);
-      rewards_[i] = out.reward;
-      terminated_[i] = out.terminated;
-      truncated_[i] = out.truncated;
-      pending_reset_[i] = out.terminated || out.truncated;
-    };
+    if (engine_ == TaskEngine::kExact) {
+      parallel(count_, 8, threads, [&](std::size_t i) { step_exact(i, actions); });
+    } else {
+      parallel(blocks_.size(), 1, threads, [&](std::size_t k) { step_block(k, actions); });
+    }
+  }
+
+  /// What render and inspection read of environment `i`.
+  [[nodiscard]] TaskState state(std::size_t i) const noexcept {
+    TaskState out;
+    out.goal = episode(i).goal();
+    out.steps = episode(i).steps();
+    if (engine_ == TaskEngine::kExact) {
+      const auto& r = envs_[i].robot().last();
+      out.pose = r.pose, out.joint_angle = r.joint_angle, out.tool_arm = r.tool_arm, out.tool_world = r.tool_world;
+      out.elbow = r.elbow[1], out.time_s = r.time, out.faults = r.faults;
+      return out;
+    }
+    Block& b = *blocks_[i / kBlock];
+    const int lane = int(i % kBlock);
+    TaskMeasurement m = last_[i];
+    if (!episodes_[i].uses_tool()) {  // goto: not kept up tick by tick, computed now
+      measure_tools(b);
+      m.tool_arm = {b.tool[0][lane], b.tool[1][lane], b.tool[2][lane]};
+    }
+    const auto world = kinematics::tool_in_world(kinematics::Pose<double>::at(m.pose[0], m.pose[1], m.pose[2]),
+                                                 mount_, Eigen::Vector3d(m.tool_arm[0], m.tool_arm[1], m.tool_arm[2]));
+    out.pose = m.pose, out.joint_angle = m.joint_angle, out.tool_arm = m.tool_arm;
+    out.tool_world = {world.x(), world.y(), world.z()};
+    // theta3_0 of the angles the tool point is from: the tick's, or the last that closed the four-bar.
+    auto elbow = arm_.elbow_from_servo(m.joint_angle[1], m.joint_angle[2]);
+    if (!elbow) elbow = arm_.elbow_from_servo(b.fk_angles[1][lane], b.fk_angles[2][lane]);
+    out.elbow = elbow ? elbow.value() : home_.theta3_0;
+    out.time_s = double(ticks_[i] - 1) * dt_;
+    out.faults = b.robot.plant().faults(lane) | b.tool_faults[lane];
+    return out;
+  }
+
+  /// Environment `i` of the exact engine (precondition: engine() == kExact).
+  [[nodiscard]] const TaskEnv& env(std::size_t i) const noexcept { return envs_[i]; }
+  /// The observations, size() x observation_size(), row-major, written by step() and reset().
+  std::vector<float>& observations() noexcept { return observations_; }
+  /// The rewards of the last step(), one per environment.
+  std::vector<double>& rewards() noexcept { return rewards_; }
+  /// The terminated flags of the last step() (1 or 0).
+  std::vector<std::uint8_t>& terminated() noexcept { return terminated_; }
+  /// The truncated flags of the last step() (1 or 0).
+  std::vector<std::uint8_t>& truncated() noexcept { return truncated_; }
+
+ private:
+  /// kBlock robots of the batched engine and what each lane's environment keeps between ticks:
+  /// the tool point from the last servo angles it was computed for (as MobileManipulator).
+  struct Block {
+    using Robots = robot::BatchedRobot<double, kBlock>;
+    using Lane = typename Robots::Lane;
+    Robots robot;
+    typename Robots::Setpoints setpoints;
+    typename Robots::Plant::Inputs inputs;
+    /// The tool point (x, y, z) and the servo angles it was last computed from, one lane per robot.
+    alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> tool{Lane::Zero(), Lane::Zero(), Lane::Zero()};
+    alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> fk_angles{Lane::Zero(), Lane::Zero(), Lane::Zero()};
+    std::array<std::uint32_t, kBlock> tool_faults{};
+  };
+
+  TaskBatch() = default;
+
+  /// Runs `one(k)` for k in [0, n) on `threads` threads (0: one per core), at most one thread per
+  /// `grain` items.
+  template <class One>
+  static void parallel(std::size_t n, std::size_t grain, unsigned threads, One&& one) {
     const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
-    const std::size_t count = std::max<std::size_t>(
-        1, std::min<std::size_t>({threads ? threads : hardware, (n + 7) / 8, n}));
+    const std::size_t count =
+        std::max<std::size_t>(1, std::min<std::size_t>({threads ? threads : hardware, (n + grain - 1) / grain, n}));
     if (count == 1) {
       for (std::size_t i = 0; i < n; ++i) one(i);
       return;
@@ -478,20 +681,171 @@ class TaskBatch {
     for (auto& t : pool) t.join();
   }
 
-  /// Environment `i`.
-  [[nodiscard]] const TaskEnv& env(std::size_t i) const noexcept { return envs_[i]; }
-  /// The observations, size() x observation_size(), row-major, written by step() and reset().
-  std::vector<float>& observations() noexcept { return observations_; }
-  /// The rewards of the last step(), one per environment.
-  std::vector<double>& rewards() noexcept { return rewards_; }
-  /// The terminated flags of the last step() (1 or 0).
-  std::vector<std::uint8_t>& terminated() noexcept { return terminated_; }
-  /// The truncated flags of the last step() (1 or 0).
-  std::vector<std::uint8_t>& truncated() noexcept { return truncated_; }
+  /// What the outcome of a step does to environment `i`'s flags.
+  void publish(std::size_t i, const TaskOutcome& out) noexcept {
+    rewards_[i] = out.reward;
+    terminated_[i] = out.terminated;
+    truncated_[i] = out.truncated;
+    pending_reset_[i] = out.terminated || out.truncated;
+  }
 
- private:
-  TaskBatch() = default;
-  std::vector<TaskEnv> envs_;
+  void step_exact(std::size_t i, const double* actions) noexcept {
+    if (autoreset_ && pending_reset_[i]) return reset(i);
+    publish(i, envs_[i].step(actions + i * TaskEnv::kActionSize, observations_.data() + i * observation_size_));
+  }
+
+  /// The steady servo command of robot `lane` of block `b` for an angle.
+  static auto hold(const Block& b, int lane) noexcept {
+    return [&b, lane](int, double angle) { return b.robot.plant().servo_command_for(lane, angle); };
+  }
+
+  /// Every lane's tool point from its measured servo angles, in vectors (forward_lanes); where the
+  /// four-bar cannot be assembled a lane keeps its last point and raises
+  /// kFaultToolPointUnavailable, as MobileManipulator::step (which recomputes only when the angles
+  /// moved: the same points).
+  void measure_tools(Block& b) const noexcept {
+    switch (b.robot.plant().instruction_level()) {
+#if MOBARM_LANES_X86_LEVELS
+      case lanes::InstructionLevel::kX86_64_V4: return measure_tools_x86_64_v4(b);
+      case lanes::InstructionLevel::kX86_64_V3: return measure_tools_x86_64_v3(b);
+#endif
+      default: return measure_tools_lanes<lanes::kBuildVectorBytes>(b);
+    }
+  }
+#if MOBARM_LANES_X86_LEVELS
+  // At the plants' instruction level (see BatchedRobotPlant::step_x86_64_v4).
+  [[gnu::target("arch=x86-64-v4")]] void measure_tools_x86_64_v4(Block& b) const noexcept { measure_tools_lanes<64>(b); }
+  [[gnu::target("arch=x86-64-v3")]] void measure_tools_x86_64_v3(Block& b) const noexcept { measure_tools_lanes<32>(b); }
+#endif
+  template <int kBytes>
+  [[gnu::always_inline]] void measure_tools_lanes(Block& b) const noexcept {
+    using L = lanes::Lanes<double, std::min(kBlock, kBytes / int(sizeof(double)))>;
+    const auto& o = b.robot.plant().outputs();
+    for (int i = 0; i < kBlock; i += L::kWidth) {
+      const typename L::Vector q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
+                                       L::load(o.joint_angle[2].data() + i)};
+      typename L::Vector p[3];
+      typename L::Mask ok;
+      arm_.forward_lanes<L::kWidth>(q[0], q[1], q[2], p[0], p[1], p[2], ok);
+      for (int c = 0; c < 3; ++c) {
+        L::store(b.tool[c].data() + i, L::select(ok, p[c], L::load(b.tool[c].data() + i)));
+        L::store(b.fk_angles[c].data() + i, L::select(ok, q[c], L::load(b.fk_angles[c].data() + i)));
+      }
+      if (!L::all(ok)) [[unlikely]] {
+        for (int k = 0; k < L::kWidth; ++k)
+          if (!ok[k]) b.tool_faults[std::size_t(i + k)] |= robot::kFaultToolPointUnavailable;
+      }
+    }
+  }
+
+  /// Lane `lane`'s measurement now (before its tick's step, as the record is); the tool point as
+  /// measure_tools() left it.
+  static void measure(const Block& b, int lane, TaskMeasurement& m) noexcept {
+    const auto& o = b.robot.plant().outputs();
+    m.pose = {o.x[lane], o.y[lane], o.theta[lane], o.heading[lane]};
+    m.twist = {o.v[lane], o.omega[lane]};
+    m.wheel_speed = {o.wheel_speed_right[lane], o.wheel_speed_left[lane]};
+    for (int j = 0; j < robot::kServos; ++j) m.joint_angle[j] = o.joint_angle[j][lane];
+    m.tool_arm = {b.tool[0][lane], b.tool[1][lane], b.tool[2][lane]};
+  }
+
+  /// Command `c`'s values at the task's level into lane `lane`.
+  void put(Block& b, int lane, const robot::Command<double>& c) const noexcept {
+    if (prototype().options().level == robot::CommandLevel::kPlantInputs) {
+      b.inputs.voltage_right[lane] = c.wheel_voltage[0];
+      b.inputs.voltage_left[lane] = c.wheel_voltage[1];
+      for (int j = 0; j < robot::kServos; ++j) b.inputs.servo_command[j][lane] = c.servo_command[j];
+    } else {
+      b.setpoints.wheel_reference_right[lane] = c.wheel_reference[0];
+      b.setpoints.wheel_reference_left[lane] = c.wheel_reference[1];
+      for (int j = 0; j < robot::kServos; ++j) b.setpoints.joint_reference[j][lane] = c.joint_reference[j];
+    }
+  }
+
+  /// The batched engine's reset of environment `i`: its lane at rest at the start with the arm
+  /// at home, the tick TaskEnv holds still taken as done (at rest it changes nothing but the
+  /// rounding of the servos' steady state), its first observation.
+  void restart(std::size_t i) noexcept {
+    Block& b = *blocks_[i / kBlock];
+    const int lane = int(i % kBlock);
+    const auto& joints = prototype_joints();
+    b.robot.reset(lane, start_, joints, 1);
+    const auto tool = arm_.forward_joint(home_.theta1, home_.theta2, home_.theta3_0);
+    const double angles[3] = {home_.theta1, home_.theta2, home_.theta3};
+    for (int c = 0; c < 3; ++c) b.tool[c][lane] = tool[c], b.fk_angles[c][lane] = angles[c];
+    b.tool_faults[std::size_t(lane)] = 0;
+    robot::Command<double> c;
+    episodes_[i].begin(c, hold(b, lane));
+    put(b, lane, c);
+    measure(b, lane, last_[i]);
+    ticks_[i] = 1;
+    episodes_[i].observe(last_[i], observations_.data() + i * observation_size_);
+  }
+
+  [[nodiscard]] std::array<double, robot::kServos> prototype_joints() const noexcept {
+    return envs_[0].robot().controller().home_joints();
+  }
+
+  /// One control period of block `k`: every lane's action, then tick by tick the block's step and
+  /// each running lane's reward and goal logic; a lane that terminates stops counting there (its
+  /// robot steps on with the block, and is reset before it is read again).  Environments due for
+  /// their autoreset are reset after the period, so that the period does not move them.
+  void step_block(std::size_t k, const double* actions) noexcept {
+    Block& b = *blocks_[k];
+    const std::size_t first = k * kBlock, last = std::min(count_, first + kBlock);
+    const int lanes = int(last - first);
+    std::array<bool, kBlock> running{}, stepped{};
+    std::array<TaskOutcome, kBlock> out{};
+    for (int lane = 0; lane < lanes; ++lane) {
+      const std::size_t i = first + std::size_t(lane);
+      if (autoreset_ && pending_reset_[i]) continue;
+      robot::Command<double> c;
+      episodes_[i].command(actions + i * TaskEnv::kActionSize, c, hold(b, lane));
+      put(b, lane, c);
+      running[lane] = stepped[lane] = true;
+    }
+    const bool setpoints = prototype().options().level == robot::CommandLevel::kSetpoints;
+    const bool tool = prototype().uses_tool();
+    std::array<TaskMeasurement, kBlock> m;
+    for (std::int64_t t = 0; t < prototype().options().control_ticks; ++t) {
+      if (std::none_of(running.begin(), running.end(), [](bool r) { return r; })) break;
+      if (tool) measure_tools(b);
+      for (int lane = 0; lane < lanes; ++lane)
+        if (running[lane]) measure(b, lane, m[lane]);
+      if (setpoints) b.robot.step(b.setpoints);
+      else b.robot.step(b.inputs);
+      for (int lane = 0; lane < lanes; ++lane) {
+        if (!running[lane]) continue;
+        const std::size_t i = first + std::size_t(lane);
+        ++ticks_[i];
+        last_[i] = m[lane];
+        if (episodes_[i].tick(m[lane], out[lane])) running[lane] = false;
+      }
+    }
+    for (int lane = 0; lane < lanes; ++lane) {
+      const std::size_t i = first + std::size_t(lane);
+      if (!stepped[lane]) {
+        reset(i);
+        continue;
+      }
+      episodes_[i].finish(out[lane]);
+      episodes_[i].observe(last_[i], observations_.data() + i * observation_size_);
+      publish(i, out[lane]);
+    }
+  }
+
+  TaskEngine engine_ = TaskEngine::kExact;
+  std::size_t count_ = 0;
+  std::vector<TaskEnv> envs_;  // kExact: one per environment; kBatched: the prototype
+  std::vector<TaskEpisode> episodes_;  // kBatched: one per environment
+  std::vector<std::unique_ptr<Block>> blocks_;
+  std::vector<TaskMeasurement> last_;  // kBatched: each environment's last tick
+  std::vector<std::int64_t> ticks_;    // kBatched: ticks since each environment's reset
+  kinematics::ArmAngles<double> home_{};
+  kinematics::ArmKinematics<double> arm_;
+  kinematics::Pose<double> start_{};
+  Eigen::Vector3d mount_ = Eigen::Vector3d::Zero();
+  double dt_ = 0;
   std::size_t observation_size_ = 0;
   std::vector<float> observations_;
   std::vector<double> rewards_;

@@ -40,6 +40,7 @@
 #include <string_view>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/kinematics/angles.hpp"
 #include "mobarm/kinematics/diff_drive.hpp"
 
@@ -200,6 +201,60 @@ class ArmKinematics {
       }
     }
     return cannot;
+  }
+
+  /// forward() for W arms at once, in lanes (core/lanes.hpp: the batched engines' vectors): (12F)'s
+  /// construction of the elbow point B, then (7)-(9) with cos and sin of theta2 + theta3_0 taken
+  /// from the link vectors (the cosine and sine atan2 would have been given) instead of atan2,
+  /// then cos and sin.  Equal to forward() to rounding (tests/kinematics/test_arm.cpp).  `ok` is
+  /// false where forward() fails (the four-bar cannot be assembled in its branch); x, y, z are
+  /// meaningless there.
+  template <int W>
+  [[gnu::always_inline]] void forward_lanes(const typename lanes::Lanes<Scalar, W>::Vector& theta1,
+                     const typename lanes::Lanes<Scalar, W>::Vector& theta2,
+                     const typename lanes::Lanes<Scalar, W>::Vector& theta3, typename lanes::Lanes<Scalar, W>::Vector& x,
+                     typename lanes::Lanes<Scalar, W>::Vector& y, typename lanes::Lanes<Scalar, W>::Vector& z,
+                     typename lanes::Lanes<Scalar, W>::Mask& ok) const noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    using V = typename L::Vector;
+    V s1, c1, s2, c2, s3, c3;
+    L::sincos(theta1, s1, c1);
+    L::sincos(theta2, s2, c2);
+    L::sincos(theta3, s3, c3);
+    // (r, z) plane, the shoulder S at the origin: link 2 (-cos, sin), the elbow E, the crank C.
+    const V link2_r = -c2, link2_z = s2;
+    const V elbow_r = l2_ * link2_r, elbow_z = l2_ * link2_z;
+    const V crank_r = l3_inner_ * -s3, crank_z = l3_inner_ * c3;
+    const V ec_r = crank_r - elbow_r, ec_z = crank_z - elbow_z;
+    const V f = L::sqrt(ec_r * ec_r + ec_z * ec_z);
+    const Scalar f_lo = std::abs(l4_ - l3_outer_), f_hi = l4_ + l3_outer_;
+    const auto closes = L::both(L::both(f >= f_lo, f <= f_hi), f > Scalar(0));
+    // One division (a vector division costs a dozen multiplications); 1 where it would be by 0.
+    const V inverse_f = Scalar(1) / L::select(closes, f, L::splat(1));
+    const V along_r = ec_r * inverse_f, along_z = ec_z * inverse_f;
+    const V across_r = -along_z, across_z = along_r;
+    const V a = (l3_outer_ * l3_outer_ - l4_ * l4_ + f * f) * (Scalar(0.5) * inverse_f);
+    const V h = L::sqrt(L::max(L::splat(0), l3_outer_ * l3_outer_ - a * a));
+    // B on the +phi branch (the first side forward() accepts), else the mirror side.
+    const auto lever = [&](Scalar side, V& r, V& zz) {
+      r = elbow_r + a * along_r + side * h * across_r;
+      zz = elbow_z + a * along_z + side * h * across_z;
+      return L::both(elbow_r * zz - elbow_z * r > Scalar(0), r * crank_z - zz * crank_r >= Scalar(0));
+    };
+    V plus_r, plus_z, minus_r, minus_z;
+    const auto plus = lever(Scalar(1), plus_r, plus_z), minus = lever(Scalar(-1), minus_r, minus_z);
+    const V b_r = L::select(plus, plus_r, minus_r), b_z = L::select(plus, plus_z, minus_z);
+    ok = L::both(closes, L::either(plus, minus));
+    // cos and sin of theta3_0, the angle from link 2 to link 3 (E - B), then of theta2 + theta3_0.
+    const Scalar inverse_l3 = Scalar(1) / l3_outer_;
+    const V link3_r = (elbow_r - b_r) * inverse_l3, link3_z = (elbow_z - b_z) * inverse_l3;
+    const V cos3 = link2_r * link3_r + link2_z * link3_z, sin3 = link3_r * link2_z - link3_z * link2_r;
+    const V cos_sum = c2 * cos3 - s2 * sin3, sin_sum = s2 * cos3 + c2 * sin3;
+    const V r = -l2_ * c2 - l3_ * cos_sum;
+    z = h1_ + l2_ * s2 + l3_ * sin_sum;
+    const V reach = r + l1_ + l5_;
+    x = l0_ + reach * s1 - d5_ * c1;
+    y = -reach * c1 - d5_ * s1;
   }
 
   /// (12): elbow servo angle theta3 from (theta2, theta3_0).  Fails (kFourBarClosure on

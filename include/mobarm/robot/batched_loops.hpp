@@ -91,11 +91,15 @@ class BatchedRobot {
   /// Robot `i` at rest at `pose` with its servos holding `joint_angles`, the joint integrators
   /// holding the steady commands (a bumpless start, as RobotController::reset), the wheel
   /// integrators at 0.
-  /// Its pushes start over: robot i's tick 0 is the next step.
-  void reset(int i, const kinematics::Pose<Scalar>& pose, const std::array<Scalar, kServos>& joint_angles) noexcept {
+  /// Its pushes start over: robot i's tick `tick` is the next step (0: a fresh start; 1: as a
+  /// MobileManipulator after reset() and one tick at rest, its pushes due at tick 0 applied now).
+  /// Precondition: tick >= 0.
+  void reset(int i, const kinematics::Pose<Scalar>& pose, const std::array<Scalar, kServos>& joint_angles,
+             std::int64_t tick = 0) noexcept {
     plant_.reset(i, pose, joint_angles);
     pushes_[i].reset();
-    start_[i] = steps_;
+    start_[i] = steps_ - tick;
+    if (tick > 0) pushes_[i].apply_due(tick - 1, [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
     schedule(i);
     wheel_integral_[0][i] = wheel_integral_[1][i] = 0;
     for (int j = 0; j < kServos; ++j) servo_integral_[j][i] = plant_.servo_command_for(i, joint_angles[j]);
