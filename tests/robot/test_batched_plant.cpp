@@ -208,27 +208,27 @@ TEST_CASE("lanes: sincos beyond 1e4 rad, at inf and NaN is libm's, lane by lane 
 
 TEST_CASE("batched plant: 16 robots with their own parameters equal 16 RobotPlants within 1e-12 (double, every level)") {
   at_every_level([](InstructionLevel level) {
-      CHECK(worst_difference<double, 16>(100'000, 0.2, Hostile::kNone, level) < 1e-12);
+    CHECK(worst_difference<double, 16>(100'000, 0.2, Hostile::kNone, level) < 1e-12);
   });
 }
 
 TEST_CASE("batched plant: 64 robots equal 64 RobotPlants within 1e-12 (double, 2 s, every level)") {
   at_every_level([](InstructionLevel level) {
-      CHECK(worst_difference<double, 64>(20'000, 0.1, Hostile::kNone, level) < 1e-12);
+    CHECK(worst_difference<double, 64>(20'000, 0.1, Hostile::kNone, level) < 1e-12);
   });
 }
 
 TEST_CASE("batched plant: a batch that is no multiple of the vector width (13 robots: 8 + 4 + 1) at every level") {
   at_every_level([](InstructionLevel level) {
-      CHECK(worst_difference<double, 13>(20'000, 0.2, Hostile::kNone, level) < 1e-12);
+    CHECK(worst_difference<double, 13>(20'000, 0.2, Hostile::kNone, level) < 1e-12);
   });
 }
 
 TEST_CASE("batched plant: float lanes follow RobotPlant<float> (pose within 1e-5 relative, every level)") {
   // float's sin and cos here and in libm differ by an ulp, and the pose integrates them.
   at_every_level([](InstructionLevel level) {
-      CHECK(worst_difference<float, 16>(50'000, 0.2, Hostile::kNone, level) < 1e-5);
-      CHECK(worst_difference<float, 7>(20'000, 0.2, Hostile::kNone, level) < 1e-5);
+    CHECK(worst_difference<float, 16>(50'000, 0.2, Hostile::kNone, level) < 1e-5);
+    CHECK(worst_difference<float, 7>(20'000, 0.2, Hostile::kNone, level) < 1e-5);
   });
 }
 
@@ -251,7 +251,7 @@ TEST_CASE("batched plant: an instruction level outside the enumeration is refuse
 
 TEST_CASE("batched plant: a non-finite input holds that robot's last input and flags that robot only") {
   at_every_level([](InstructionLevel level) {
-      CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kNanInput, level) < 1e-12);
+    CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kNanInput, level) < 1e-12);
   });
 }
 
@@ -260,17 +260,17 @@ TEST_CASE("batched plant: a robot whose state overflows mid-run freezes alone, i
   // in a step (past the lanes' sine reduction: libm's there; theta wrapped whole); 1.8e308 V held
   // then overflows the state.  The other seven robots stay RobotPlant's to 1e-12.
   at_every_level([](InstructionLevel level) {
-      CHECK(worst_difference<double, 8>(10'000, 0.1, Hostile::kOverflow, level) < 1e-12);
-      CHECK(worst_difference<float, 8>(10'000, 0.1, Hostile::kOverflow, level) < 1e-5);
+    CHECK(worst_difference<double, 8>(10'000, 0.1, Hostile::kOverflow, level) < 1e-12);
+    CHECK(worst_difference<float, 8>(10'000, 0.1, Hostile::kOverflow, level) < 1e-5);
   });
 }
 
 TEST_CASE("batched plant: a robot turning on the spot (past the sinc's series) beside robots driving") {
   at_every_level([](InstructionLevel level) {
-      CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kSpin, level) < 1e-12);
-      // float: robot 1 turns up to 0.12 rad a step (1,240 rad/s); an ulp of that (7e-9 rad), which
-      // the two round apart (fused multiply-adds), 20,000 times over is 1e-4 rad of theta.
-      CHECK(worst_difference<float, 8>(20'000, 0.1, Hostile::kSpin, level) < 1e-3);
+    CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kSpin, level) < 1e-12);
+    // float: robot 1 turns up to 0.12 rad a step (1,240 rad/s); an ulp of that (7e-9 rad), which
+    // the two round apart (fused multiply-adds), 20,000 times over is 1e-4 rad of theta.
+    CHECK(worst_difference<float, 8>(20'000, 0.1, Hostile::kSpin, level) < 1e-3);
   });
 }
 
