@@ -10,6 +10,7 @@
 #include <cstdint>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "mobarm/core/error.hpp"
@@ -45,6 +46,24 @@ inline std::string shown(const py::handle& value) {
 
 [[noreturn]] inline void reject_argument(const char* name, const py::handle& value, const char* expected) {
   throw BadArgument(std::string(name) + " = " + shown(value) + ": expected " + expected);
+}
+
+/// `value` as one of the names in `choices` (a str); otherwise BadArgument naming `name`, the value
+/// as typed and every choice.
+template <class Names>
+std::string choice_arg(const char* name, const py::handle& value, const Names& choices) {
+  if (py::isinstance<py::str>(value)) {
+    const auto text = value.cast<std::string>();
+    for (std::string_view c : choices)
+      if (text == c) return text;
+  }
+  std::string expected;
+  std::size_t k = 0;
+  for (std::string_view c : choices) {
+    expected += (k == 0 ? "'" : k + 1 == std::size(choices) ? " or '" : ", '") + std::string(c) + "'";
+    ++k;
+  }
+  reject_argument(name, value, expected.c_str());
 }
 
 /// A number as the README promises them: int (any size that fits a double), float, numpy

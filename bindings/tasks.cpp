@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Learning tasks (host/tasks.hpp): the batch that mobarm.gym's single and vector environments step.
+#include <array>
 #include <cmath>
 #include <string>
+#include <string_view>
 
 #include "common.hpp"
 #include "mobarm/host/tasks.hpp"
@@ -40,21 +42,16 @@ void bind_tasks(py::module_& m) {
                       "N task environments stepped in one call in C++ (the GIL released, split over threads),\n"
                       "next-step autoreset; what mobarm.gym wraps. See host/tasks.hpp for tasks, actions and\n"
                       "rewards.")
-      .def(py::init([](const py::object& scenario, const std::string& task, const std::string& command_level,
+      .def(py::init([](const py::object& scenario, const py::object& task, const py::object& command_level,
                        const py::object& num_envs, const py::object& control_ticks, const py::object& max_steps,
                        const py::object& max_voltage_v, const py::object& max_wheel_speed_rad_s,
                        const py::object& max_speed_m_s, const py::object& max_turn_rad_s,
                        const py::object& gripper_max_rad, const py::object& goal_radius_m,
-                       const py::object& tool_range_m, bool autoreset, const std::string& engine) {
+                       const py::object& tool_range_m, bool autoreset, const py::object& engine_name) {
              host::TaskOptions o;
-             const auto t = host::task_by_name(task);
-             if (!t) throw BadArgument("task = '" + task + "': expected 'reach', 'goto' or 'paper'");
-             o.task = *t;
-             const auto level = robot::command_level_by_name(command_level);
-             if (!level || *level == robot::CommandLevel::kScenario)
-               throw BadArgument("command_level = '" + command_level +
-                                 "': expected 'plant_inputs', 'setpoints' or 'task'");
-             o.level = *level;
+             o.task = *host::task_by_name(choice_arg("task", task, host::kTaskNames));
+             constexpr std::array<std::string_view, 3> kLevels{"plant_inputs", "setpoints", "task"};
+             o.level = *robot::command_level_by_name(choice_arg("command_level", command_level, kLevels));
              o.control_ticks = count_arg("control_ticks", control_ticks, 1, std::int64_t{1} << 40);
              o.max_steps = count_arg("max_steps", max_steps, 0, std::int64_t{1} << 40);
              o.max_voltage_v = real_arg("max_voltage_v", max_voltage_v);
@@ -65,9 +62,10 @@ void bind_tasks(py::module_& m) {
              o.goal_radius_m = real_arg("goal_radius_m", goal_radius_m);
              o.tool_range_m = real_arg("tool_range_m", tool_range_m);
              const auto n = static_cast<std::size_t>(count_arg("num_envs", num_envs, 1, std::int64_t{1} << 20));
-             if (engine != "exact" && engine != "batched")
-               throw BadArgument("engine = '" + engine + "': expected 'exact' or 'batched'");
-             const auto e = engine == "batched" ? host::TaskEngine::kBatched : host::TaskEngine::kExact;
+             constexpr std::array<std::string_view, 2> kEngines{"exact", "batched"};
+             const auto e = choice_arg("engine", engine_name, kEngines) == "batched"
+                                ? host::TaskEngine::kBatched
+                                : host::TaskEngine::kExact;
              return std::make_unique<PyBatch>(unwrap(TaskBatch::create(scenario_arg(scenario), o, n, autoreset, e)));
            }),
            py::arg("scenario") = "paper", py::kw_only(), py::arg("task") = "reach",

@@ -189,8 +189,6 @@ class MobarmVectorEnv(VectorEnv):
                  render_mode: str | None = None, engine: str = "exact", **options: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise mobarm_error(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
-        if not isinstance(engine, str):
-            raise mobarm_error(f"engine = {engine!r}: expected 'exact' or 'batched'")
         self._core = _batch(task, scenario, command_level, control_period_s, num_envs, True, options, engine)
         self.engine = self._core.engine
         self.num_envs, self.task, self.render_mode, self.threads = self._core.num_envs, task, render_mode, threads

@@ -146,6 +146,10 @@ def test_bad_actions_get_clear_errors(action, message):
 def test_bad_construction_and_seed_arguments():
     with pytest.raises(mobarm.ParameterError, match="task = 'fly'"):
         mobarm.gym.MobarmEnv("fly")
+    with pytest.raises(mobarm.ParameterError, match="task = 5: expected 'reach', 'goto' or 'paper'"):
+        mobarm.gym.MobarmEnv(5)
+    with pytest.raises(mobarm.ParameterError, match="command_level = None"):
+        mobarm.gym.MobarmEnv("reach", command_level=None)
     with pytest.raises(mobarm.ParameterError, match="command_level = 'scenario'"):
         mobarm.gym.MobarmEnv("reach", command_level="scenario")
     with pytest.raises(mobarm.ParameterError, match="control_period_s = 0.00015"):
