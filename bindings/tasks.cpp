@@ -62,10 +62,7 @@ void bind_tasks(py::module_& m) {
              o.goal_radius_m = real_arg("goal_radius_m", goal_radius_m);
              o.tool_range_m = real_arg("tool_range_m", tool_range_m);
              const auto n = static_cast<std::size_t>(count_arg("num_envs", num_envs, 1, std::int64_t{1} << 20));
-             constexpr std::array<std::string_view, 2> kEngines{"exact", "batched"};
-             const auto e = choice_arg("engine", engine_name, kEngines) == "batched"
-                                ? host::TaskEngine::kBatched
-                                : host::TaskEngine::kExact;
+             const auto e = *host::engine_by_name(choice_arg("engine", engine_name, host::kEngineNames));
              return std::make_unique<PyBatch>(unwrap(TaskBatch::create(scenario_arg(scenario), o, n, autoreset, e)));
            }),
            py::arg("scenario") = "paper", py::kw_only(), py::arg("task") = "reach",
@@ -77,7 +74,7 @@ void bind_tasks(py::module_& m) {
       .def_property_readonly("num_envs", [](const PyBatch& b) { return b.batch.size(); })
       .def_property_readonly(
           "engine",
-          [](const PyBatch& b) { return b.batch.engine() == host::TaskEngine::kBatched ? "batched" : "exact"; },
+          [](const PyBatch& b) { return std::string(host::engine_name(b.batch.engine())); },
           "'exact' (one MobileManipulator per environment) or 'batched' (16 at a time in vector lanes).")
       .def_property_readonly("observation_size", [](const PyBatch& b) { return b.batch.observation_size(); })
       .def_property_readonly("observation_bounds",

@@ -44,7 +44,8 @@ mobarm_add_test(NAME test_robot SOURCES
   robot/test_reliability.cpp
   robot/test_encoder.cpp
   robot/test_batched_plant.cpp
-  robot/test_batched_loops.cpp)
+  robot/test_batched_loops.cpp
+  robot/test_batched_manipulator.cpp)
 
 if(TARGET mobarm_host)
   mobarm_add_test(NAME test_host SOURCES host/test_scenario_file.cpp host/test_tasks.cpp LIBRARIES mobarm::host)

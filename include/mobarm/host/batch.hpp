@@ -1,19 +1,36 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // Many independent runs on threads (host only): parameter or disturbance sweeps, Monte Carlo.
-// Each run builds its own MobileManipulator (instances share nothing), so results do not depend
-// on the number of threads; they are returned in the order of the scenarios.
+//
+//   run_each   every scenario for its own duration, each tick's record handed to a sink, with
+//              one of two engines (host/engine.hpp):
+//                kExact    one MobileManipulator per run (instances share nothing, so results do
+//                          not depend on the number of threads);
+//                kBatched  16 runs at a time in one robot::BatchedManipulator.  Runs are grouped
+//                          by what a batch must share (dt, discretisation, delays), then by arm
+//                          geometry and length, so that few lanes idle; a run the batch cannot
+//                          take (encoder wheel feedback) runs exactly.
+//   run_batch  run_each into records and summaries.
+//
+// Results are returned in the order of the scenarios.
 
 #include <algorithm>
+#include <array>
 #include <atomic>
 #include <cmath>
 #include <cstddef>
+#include <memory>
+#include <optional>
+#include <span>
 #include <thread>
+#include <tuple>
 #include <vector>
 
+#include "mobarm/host/engine.hpp"
+#include "mobarm/host/run_summary.hpp"
+#include "mobarm/robot/batched_manipulator.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/recorder.hpp"
-#include "mobarm/host/run_summary.hpp"
 
 namespace mobarm::host {
 
@@ -22,6 +39,136 @@ using robot::Recorder;
 using robot::Scenario;
 using robot::Signals;
 
+/// Runs per robot::BatchedManipulator of the batched engine: four AVX2 vectors of doubles.
+inline constexpr int kRunBlock = 16;
+/// Ticks between two polls of run_each's `stop`.
+inline constexpr std::int64_t kTicksPerStopCheck = 1024;
+
+namespace detail {
+
+/// What runs share in one batch, and then what keeps a batch's lanes alike: the arm geometry
+/// (lanes with one arm compute the tool point in vectors) and the length (lanes idle after theirs).
+[[nodiscard]] inline auto batch_key(const Scenario& s) noexcept {
+  const auto& p = s.robot.plant;
+  return std::tuple{p.dt, static_cast<int>(p.discretization), p.wheel.delay_s, p.servo.delay_s};
+}
+[[nodiscard]] inline auto lane_key(const Scenario& s) noexcept {
+  const auto& a = s.robot.arm;
+  return std::tuple{batch_key(s), a.l0, a.l1, a.l2, a.l3, a.l3_inner, a.l3_outer, a.l4, a.d5, a.h1, a.l5,
+                    s.duration_s};
+}
+
+/// One work item: a run stepped exactly, or up to kRunBlock runs stepped as one batch.
+struct WorkItem {
+  std::array<std::size_t, kRunBlock> runs{};
+  int count = 0;
+  bool batched = false;
+};
+
+}  // namespace detail
+
+/// Runs every scenario for its own duration with `engine` on `threads` threads (0: one per core),
+/// handing each tick's record to `sink(run, record)`: a run's records come in tick order from one
+/// thread, different runs' from different threads.  `stop(worker)` is called every
+/// kTicksPerStopCheck ticks on each worker (worker 0 is the calling thread); once it returns true
+/// the workers return and unfinished runs stay unfinished.  Returns each run's error (nothing: it
+/// was accepted and ran), the error being what MobileManipulator::create says of the scenario.
+template <typename Scalar = double, class Sink, class Stop>
+[[nodiscard]] std::vector<std::optional<Error>> run_each(std::span<const Scenario> scenarios, Engine engine,
+                                                         unsigned threads, Sink&& sink, Stop&& stop) {
+  std::vector<std::optional<Error>> errors(scenarios.size());
+  std::vector<detail::WorkItem> items;
+  const auto exact = [&](std::size_t i) {
+    detail::WorkItem item;
+    item.runs[0] = i;
+    item.count = 1;
+    items.push_back(item);
+  };
+  if (engine == Engine::kExact) {
+    for (std::size_t i = 0; i < scenarios.size(); ++i) exact(i);
+  } else {
+    std::vector<std::size_t> lanes;
+    for (std::size_t i = 0; i < scenarios.size(); ++i) {
+      const Scenario& s = scenarios[i];
+      if (s.robot.sensors.wheel_feedback != robot::WheelFeedback::kExact) {
+        exact(i);
+        continue;
+      }
+      // Refused runs are known before any batch is formed: a batch then never fails for one lane.
+      if (auto robot = MobileManipulator<Scalar>::create(s); !robot) {
+        errors[i] = robot.error();
+        continue;
+      }
+      lanes.push_back(i);
+    }
+    std::stable_sort(lanes.begin(), lanes.end(), [&](std::size_t a, std::size_t b) {
+      return detail::lane_key(scenarios[a]) < detail::lane_key(scenarios[b]);
+    });
+    for (std::size_t k = 0; k < lanes.size();) {
+      detail::WorkItem item;
+      item.batched = true;
+      const auto key = detail::batch_key(scenarios[lanes[k]]);
+      while (k < lanes.size() && item.count < kRunBlock && detail::batch_key(scenarios[lanes[k]]) == key)
+        item.runs[std::size_t(item.count++)] = lanes[k++];
+      items.push_back(item);
+    }
+  }
+
+  std::atomic<std::size_t> next{0};
+  std::atomic<bool> stopped{false};
+  const auto run_exact = [&](std::size_t i, unsigned worker) {
+    auto robot = MobileManipulator<Scalar>::create(scenarios[i]);
+    if (!robot) {
+      errors[i] = robot.error();
+      return;
+    }
+    const std::int64_t ticks = MobileManipulator<Scalar>::run_ticks(scenarios[i]).value();
+    for (std::int64_t k = 0; k < ticks; ++k) {
+      if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && (stopped || stop(worker))) {
+        stopped = true;
+        return;
+      }
+      sink(i, robot->step());
+    }
+  };
+  const auto run_block = [&](const detail::WorkItem& item, unsigned worker) {
+    using Batch = robot::BatchedManipulator<Scalar, kRunBlock>;
+    auto batch = std::make_unique<Batch>();
+    // Heap-held: 16 scenarios with their waypoint and target tables are too large for a stack.
+    auto lanes = std::make_unique<std::array<Scenario, kRunBlock>>();
+    for (int l = 0; l < kRunBlock; ++l) (*lanes)[std::size_t(l)] = scenarios[item.runs[std::size_t(std::min(l, item.count - 1))]];
+    if (batch->configure(*lanes)) {  // not reached after the checks above; kept exact if it were
+      for (int l = 0; l < item.count; ++l) run_exact(item.runs[std::size_t(l)], worker);
+      return;
+    }
+    std::int64_t ticks = 0;
+    for (int l = 0; l < item.count; ++l) ticks = std::max(ticks, batch->run_ticks(l));
+    for (std::int64_t k = 0; k < ticks; ++k) {
+      if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && (stopped || stop(worker))) {
+        stopped = true;
+        return;
+      }
+      batch->step();
+      for (int l = 0; l < item.count; ++l)
+        if (k < batch->run_ticks(l)) sink(item.runs[std::size_t(l)], batch->record(l));
+    }
+  };
+  const auto worker = [&](unsigned w) {
+    for (std::size_t k = next++; k < items.size() && !stopped; k = next++) {
+      const auto& item = items[k];
+      if (item.batched) run_block(item, w);
+      else run_exact(item.runs[0], w);
+    }
+  };
+  const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
+  const unsigned count =
+      static_cast<unsigned>(std::max<std::size_t>(1, std::min<std::size_t>(threads != 0 ? threads : hardware, items.size())));
+  std::vector<std::thread> pool;
+  for (unsigned t = 1; t < count; ++t) pool.emplace_back(worker, t);
+  worker(0);
+  for (auto& t : pool) t.join();
+  return errors;
+}
 
 template <typename Scalar = double>
 /// One scenario's outcome in run_batch: its records and summary, or the error that refused it.
@@ -32,38 +179,33 @@ struct BatchRun {
   bool ok = false;  ///< true when the scenario was accepted and ran
 };
 
-/// Runs every scenario for its own duration on `threads` threads (0: one per core).
+/// Runs every scenario for its own duration on `threads` threads (0: one per core) with `engine`,
+/// keeping every `decimation`-th record (0 is taken as 1) and each run's summary.
 template <typename Scalar = double>
 [[nodiscard]] std::vector<BatchRun<Scalar>> run_batch(const std::vector<Scenario>& scenarios, std::size_t decimation,
-                                                      unsigned threads = 0) {
+                                                      unsigned threads = 0, Engine engine = Engine::kExact) {
   std::vector<BatchRun<Scalar>> runs;
+  std::vector<Recorder<Signals<Scalar>>> recorders;
   runs.reserve(scenarios.size());
-  for (const auto& s : scenarios) runs.push_back({{}, RunSummary(s), {}, false});
-  std::atomic<std::size_t> next{0};
-  const auto worker = [&] {
-    for (std::size_t i = next++; i < scenarios.size(); i = next++) {
-      auto robot = MobileManipulator<Scalar>::create(scenarios[i]);
-      if (!robot) {
-        runs[i].error = robot.error();
-        continue;
-      }
-      const auto ticks = static_cast<std::size_t>(std::llround(scenarios[i].duration_s / scenarios[i].robot.plant.dt));
-      runs[i].records.resize(Recorder<Signals<Scalar>>::capacity_for(ticks, decimation));
-      Recorder<Signals<Scalar>> recorder(runs[i].records, decimation);
-      auto& summary = runs[i].summary;
-      robot->run(scenarios[i].duration_s, [&](const Signals<Scalar>& r) noexcept {
-        recorder(r);
-        summary(r);
-      });
-      runs[i].records.resize(recorder.size());
-      runs[i].ok = true;
-    }
-  };
-  const unsigned count = std::max(1u, threads != 0 ? threads : std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < count; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
+  recorders.reserve(scenarios.size());
+  for (const auto& s : scenarios) {
+    runs.push_back({{}, RunSummary(s), {}, false});
+    const auto ticks = MobileManipulator<Scalar>::run_ticks(s);
+    if (ticks) runs.back().records.resize(Recorder<Signals<Scalar>>::capacity_for(std::size_t(ticks.value()), decimation));
+    recorders.emplace_back(runs.back().records, decimation);
+  }
+  const auto errors = run_each<Scalar>(
+      scenarios, engine, threads,
+      [&](std::size_t i, const Signals<Scalar>& r) noexcept {
+        recorders[i](r);
+        runs[i].summary(r);
+      },
+      [](unsigned) noexcept { return false; });
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    runs[i].records.resize(recorders[i].size());
+    runs[i].ok = !errors[i];
+    if (errors[i]) runs[i].error = *errors[i];
+  }
   return runs;
 }
 

@@ -35,6 +35,7 @@
 #include <vector>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/host/engine.hpp"
 #include "mobarm/robot/batched_loops.hpp"
 #include "mobarm/robot/command.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
@@ -487,17 +488,12 @@ class TaskEnv {
   Robot robot_;
 };
 
-/// Which engine a TaskBatch steps its environments with.
-enum class TaskEngine : std::uint8_t {
-  /// One MobileManipulator per environment: the same trajectories, bit for bit, as N TaskEnvs
-  /// (as Gymnasium's SyncVectorEnv over the single environment).
-  kExact,
-  /// The inner loops and plants of 16 environments at a time in one BatchedRobot (vector
-  /// instructions across robots), the tasks' logic per environment as TaskEnv's: the same
-  /// trajectories within rounding (the batch's fused multiply-adds and lane sine; 1e-9 relative
-  /// over episodes in tests/host/test_tasks.cpp).  The plant_inputs and setpoints levels.
-  kBatched,
-};
+/// Which engine a TaskBatch steps its environments with (host/engine.hpp).  kExact: the same
+/// trajectories, bit for bit, as N TaskEnvs (as Gymnasium's SyncVectorEnv over the single
+/// environment).  kBatched: the inner loops and plants of 16 environments in one BatchedRobot,
+/// the tasks' logic per environment as TaskEnv's; within 1e-9 relative over episodes
+/// (tests/host/test_tasks.cpp); the plant_inputs and setpoints levels.
+using TaskEngine = Engine;
 
 /// What render and inspection read of one environment.
 struct TaskState {

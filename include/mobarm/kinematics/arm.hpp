@@ -215,6 +215,19 @@ class ArmKinematics {
                      const typename lanes::Lanes<Scalar, W>::Vector& theta3, typename lanes::Lanes<Scalar, W>::Vector& x,
                      typename lanes::Lanes<Scalar, W>::Vector& y, typename lanes::Lanes<Scalar, W>::Vector& z,
                      typename lanes::Lanes<Scalar, W>::Mask& ok) const noexcept {
+    typename lanes::Lanes<Scalar, W>::Vector cos_elbow, sin_elbow;
+    forward_lanes<W>(theta1, theta2, theta3, x, y, z, ok, cos_elbow, sin_elbow);
+  }
+
+  /// forward_lanes() with the cosine and sine of theta3_0 too: elbow_from_servo() is their
+  /// atan2(sin_elbow, cos_elbow).
+  template <int W>
+  [[gnu::always_inline]] void forward_lanes(const typename lanes::Lanes<Scalar, W>::Vector& theta1,
+                     const typename lanes::Lanes<Scalar, W>::Vector& theta2,
+                     const typename lanes::Lanes<Scalar, W>::Vector& theta3, typename lanes::Lanes<Scalar, W>::Vector& x,
+                     typename lanes::Lanes<Scalar, W>::Vector& y, typename lanes::Lanes<Scalar, W>::Vector& z,
+                     typename lanes::Lanes<Scalar, W>::Mask& ok, typename lanes::Lanes<Scalar, W>::Vector& cos_elbow,
+                     typename lanes::Lanes<Scalar, W>::Vector& sin_elbow) const noexcept {
     using L = lanes::Lanes<Scalar, W>;
     using V = typename L::Vector;
     V s1, c1, s2, c2, s3, c3;
@@ -249,6 +262,7 @@ class ArmKinematics {
     const Scalar inverse_l3 = Scalar(1) / l3_outer_;
     const V link3_r = (elbow_r - b_r) * inverse_l3, link3_z = (elbow_z - b_z) * inverse_l3;
     const V cos3 = link2_r * link3_r + link2_z * link3_z, sin3 = link3_r * link2_z - link3_z * link2_r;
+    cos_elbow = cos3, sin_elbow = sin3;
     const V cos_sum = c2 * cos3 - s2 * sin3, sin_sum = s2 * cos3 + c2 * sin3;
     const V r = -l2_ * c2 - l3_ * cos_sum;
     z = h1_ + l2_ * s2 + l3_ * sin_sum;

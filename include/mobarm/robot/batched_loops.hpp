@@ -126,6 +126,18 @@ class BatchedRobot {
     return advance();
   }
 
+  /// Applies the pushes due at the coming tick; step() calls it first, so a caller calls it only
+  /// to read the pushed poses before the step (a scenario-level loop measures after the pushes, as
+  /// MobileManipulator does).  Calling it again before the step applies nothing twice.
+  void apply_due_pushes() noexcept {
+    if (steps_ < next_due_) return;
+    for (int i = 0; i < N; ++i) {
+      if (due_[i] > steps_) continue;
+      pushes_[i].apply_due(steps_ - start_[i], [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
+      schedule(i);
+    }
+  }
+
   /// The plants (outputs, faults, pushes, the instruction level).
   [[nodiscard]] Plant& plant() noexcept { return plant_; }
   /// The plants, read-only.
@@ -212,15 +224,6 @@ class BatchedRobot {
     const std::int64_t next = pushes_[i].next_tick();
     due_[i] = next == std::numeric_limits<std::int64_t>::max() ? next : start_[i] + next;
     next_due_ = *std::min_element(due_.begin(), due_.end());
-  }
-
-  void apply_due_pushes() noexcept {
-    if (steps_ < next_due_) return;
-    for (int i = 0; i < N; ++i) {
-      if (due_[i] > steps_) continue;
-      pushes_[i].apply_due(steps_ - start_[i], [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
-      schedule(i);
-    }
   }
 
   Plant plant_;

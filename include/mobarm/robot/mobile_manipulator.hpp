@@ -79,6 +79,17 @@ class MobileManipulator {
     return p;
   }
 
+  /// The ticks of a run of `s` (its duration_s at its dt), at least one.
+  [[nodiscard]] static Expected<std::int64_t> run_ticks(const Scenario& s) noexcept {
+    auto ticks = ticks_for("duration_s", s.duration_s, s.robot.plant.dt);
+    if (!ticks) return ticks.error();
+    // A duration that rounds to no tick would give an empty run that looks like a finished one.
+    if (ticks.value() == 0)
+      return Error{ErrorCode::kOutOfRange, "duration_s", s.duration_s, 0.5 * s.robot.plant.dt,
+                   std::numeric_limits<double>::infinity()};
+    return ticks.value();
+  }
+
   /// Validates the whole scenario (every parameter, every arm target by IK, the pushes, the tick counts) and
   /// builds the loop at rest in its initial pose; the first error otherwise.
   [[nodiscard]] static Expected<MobileManipulator> create(const Scenario& s) noexcept
@@ -100,12 +111,8 @@ class MobileManipulator {
     if (!pushes) return pushes.error();
     auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
     if (!encoder) return encoder.error();
-    auto ticks = ticks_for("duration_s", s.duration_s, s.robot.plant.dt);
+    auto ticks = run_ticks(s);
     if (!ticks) return ticks.error();
-    // A duration that rounds to no tick would give an empty run that looks like a finished one.
-    if (ticks.value() == 0)
-      return Error{ErrorCode::kOutOfRange, "duration_s", s.duration_s, 0.5 * s.robot.plant.dt,
-                   std::numeric_limits<double>::infinity()};
     MobileManipulator m(s, std::move(plant), std::move(controller).value(), pushes.value(), encoder.value());
     m.reset();
     return Expected<MobileManipulator>(std::move(m));

@@ -1,0 +1,214 @@
+// SPDX-License-Identifier: BSD-3-Clause
+// The scenario-level batch against N MobileManipulators (the reference), each robot with its own
+// scenario: every signal of every tick, and what the batch refuses.
+#include <catch2/catch.hpp>
+
+#include <cmath>
+#include <memory>
+#include <random>
+#include <string>
+#include <vector>
+
+#include "mobarm/robot/batched_manipulator.hpp"
+
+namespace {
+
+using mobarm::ErrorCode;
+using mobarm::robot::BatchedManipulator;
+using mobarm::robot::MobileManipulator;
+using mobarm::robot::Scenario;
+using mobarm::robot::Signals;
+
+constexpr int kN = 16;
+
+/// kN short runs of the paper's robot (the base arrives within seconds, the arm then works through
+/// its targets), spread parameters, and robots 1 to 10 each on one path of the loop.
+std::vector<Scenario> scenarios(unsigned seed) {
+  std::mt19937_64 rng(seed);
+  std::uniform_real_distribution<double> f(0.9, 1.1);
+  std::vector<Scenario> out(kN, mobarm::robot::paper_scenario());
+  for (auto& s : out) {
+    s.waypoints = {{0, 0}, {0.4 * f(rng), 0.2 * f(rng)}, {0.6 * f(rng), 0.5 * f(rng)}};
+    s.initial_heading_rad = 0.3 * f(rng);
+    s.robot.plant.wheel.b0 *= f(rng);
+    s.robot.plant.servo.time_constant_s *= f(rng);
+    s.robot.plant.drive.half_track_m *= f(rng);
+    s.robot.base.k_rho = 2.0 * f(rng);
+    s.robot.base.k_alpha = 4.0 * f(rng);
+    s.pushes = {};
+    s.duration_s = 14.0;
+  }
+  out[1].robot.voltage_limit_v = 6.0;                                   // the wheel PI saturates
+  out[2].robot.servo_reading = mobarm::robot::ServoReading::kUnitGain;  // references straight to the servos
+  out[3].pushes = {{0.0, 0.05, 0.02}, {1.0, 0.1, -0.05}, {1.0, 0.0, 0.03}};  // at tick 0, two in one tick
+  out[4].robot.supervisor.robust = true;  // pushed away at rest: recovers, then the arm resumes
+  out[4].pushes = {{10.0, 0.08, 0.0}};
+  out[5].robot.base.law = mobarm::control::BaseControlLaw::kPolarPose;
+  out[6].robot.supervisor.advance = mobarm::control::AdvanceRule::kFixedDwell;
+  out[6].robot.supervisor.dwell_s = 0.3;
+  out[7].arm_targets = {};                                  // straight to done
+  out[8].waypoints = {{0, 0}, {0.3, 0}, {0.3, 0.3}, {0, 0.3}, {0, 0.05}};  // more waypoints
+  out[9].duration_s = 4.0;                                  // a shorter run
+  out[10].robot.mount_m = {0.02, -0.01, 0.07};
+  return out;
+}
+
+/// Runs the batch beside kN MobileManipulators for the longest run and compares every signal:
+/// reals within `tolerance` relative (to at least 1), integers and modes equal.
+void compare(const std::vector<Scenario>& s, double tolerance) {
+  auto batch = std::make_unique<BatchedManipulator<double, kN>>();
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
+  std::vector<MobileManipulator<double>> robots;
+  std::int64_t ticks = 0;
+  for (int i = 0; i < kN; ++i) {
+    robots.emplace_back(s[i]);
+    ticks = std::max(ticks, batch->run_ticks(i));
+  }
+  double worst = 0;
+  std::string worst_at;
+  std::int64_t discrete_mismatches = 0;
+  std::array<bool, kN> reached_arm{};
+  bool recovered = false;  // robot 4, robust, pushed at rest
+  for (std::int64_t k = 0; k < ticks; ++k) {
+    batch->step();
+    for (int i = 0; i < kN; ++i) {
+      const Signals<double>& want = robots[i].step();
+      const Signals<double>& got = batch->record(i);
+      if (i == 4 && want.mode == mobarm::control::Mode::kRecovering) recovered = true;
+      reached_arm[i] = reached_arm[i] || want.mode == mobarm::control::Mode::kArm || want.mode == mobarm::control::Mode::kDone;
+      mobarm::robot::for_each_signal<double>([&](const auto& field) {
+        using Field = std::remove_cvref_t<decltype(field)>;
+        for (std::size_t c = 0; c < mobarm::robot::signal_width_v<Field>; ++c) {
+          const auto a = mobarm::robot::signal_component(field, got, c);
+          const auto b = mobarm::robot::signal_component(field, want, c);
+          if constexpr (std::is_floating_point_v<decltype(a)>) {
+            const double d = std::abs(double(a) - double(b)) / std::max(1.0, std::abs(double(b)));
+            if (!(d <= worst)) {  // NaN against a number is the worst of all
+              worst = std::isnan(d) ? INFINITY : d;
+              worst_at = std::string(field.name) + "[" + std::to_string(c) + "] robot " + std::to_string(i) +
+                         " tick " + std::to_string(k);
+            }
+          } else if (a != b) {
+            if (discrete_mismatches++ == 0)
+              worst_at += "; first discrete mismatch " + std::string(field.name) + " robot " + std::to_string(i) +
+                          " tick " + std::to_string(k);
+          }
+        }
+      });
+    }
+  }
+  INFO("worst relative difference " << worst << " at " << worst_at);
+  CHECK(worst <= tolerance);
+  CHECK(discrete_mismatches == 0);
+  CHECK(recovered);
+  // The runs moved their arms: what was compared includes the arm phase.
+  for (int i = 0; i < kN; ++i)
+    if (i != 5 && i != 9) {
+      CAPTURE(i);
+      CHECK(reached_arm[i]);
+    }  // 5: the polar law arrives later; 9: a short run
+}
+
+}  // namespace
+
+TEST_CASE("batched manipulator: 16 scenarios equal 16 MobileManipulators within 1e-9, every signal, every tick",
+          "[robot][batched]") {
+  const auto s = scenarios(5);
+  auto batch = std::make_unique<BatchedManipulator<double, kN>>();
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
+  CHECK(batch->tool_points_in_lanes());
+  compare(s, 1e-9);
+}
+
+TEST_CASE("batched manipulator: robots with different arms compute their tool points one by one, as the reference",
+          "[robot][batched]") {
+  auto s = scenarios(6);
+  s[11].robot.arm.l5 = 0.004;
+  s[12].robot.arm.h1 = 0.01;
+  auto batch = std::make_unique<BatchedManipulator<double, kN>>();
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
+  CHECK_FALSE(batch->tool_points_in_lanes());
+  compare(s, 1e-9);
+}
+
+TEST_CASE("batched manipulator: every instruction level agrees with the reference", "[robot][batched]") {
+  const auto s = scenarios(7);
+  for (auto level : {mobarm::lanes::InstructionLevel::kBuild, mobarm::lanes::InstructionLevel::kX86_64_V3,
+                     mobarm::lanes::InstructionLevel::kX86_64_V4}) {
+    if (!mobarm::lanes::supported(level)) continue;
+    INFO("level " << mobarm::lanes::name(level));
+    auto batch = std::make_unique<BatchedManipulator<double, kN>>();
+    REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
+    REQUIRE_FALSE(batch->robots().plant().select_instruction_level(level));
+    std::vector<MobileManipulator<double>> robots(s.begin(), s.end());
+    double worst = 0;
+    for (int k = 0; k < 140'000; ++k) {
+      batch->step();
+      for (int i = 0; i < kN; ++i) {
+        const auto& want = robots[i].step();
+        const auto& got = batch->record(i);
+        for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(got.tool_world[c] - want.tool_world[c]));
+        for (int c = 0; c < 4; ++c) worst = std::max(worst, std::abs(got.pose[c] - want.pose[c]));
+        REQUIRE(got.mode == want.mode);
+      }
+    }
+    CHECK(worst < 1e-9);
+  }
+}
+
+TEST_CASE("batched manipulator: reset starts every run over, the same records again", "[robot][batched]") {
+  const auto s = scenarios(8);
+  auto batch = std::make_unique<BatchedManipulator<double, kN>>();
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
+  std::vector<Signals<double>> first;
+  for (int k = 0; k < 70'000; ++k) batch->step();
+  for (int i = 0; i < kN; ++i) first.push_back(batch->record(i));
+  batch->reset();
+  CHECK(batch->tick() == 0);
+  for (int k = 0; k < 70'000; ++k) batch->step();
+  for (int i = 0; i < kN; ++i) {
+    CHECK(batch->record(i).pose == first[i].pose);
+    CHECK(batch->record(i).tool_world == first[i].tool_world);
+    CHECK(batch->record(i).encoder_count == first[i].encoder_count);
+    CHECK(batch->record(i).mode == first[i].mode);
+  }
+}
+
+TEST_CASE("batched manipulator: refuses what MobileManipulator refuses, naming the robot, and encoder feedback",
+          "[robot][batched][hostile]") {
+  const auto check = [](std::vector<Scenario> s, int robot, const char* parameter, ErrorCode code) {
+    auto batch = std::make_unique<BatchedManipulator<double, kN>>();
+    const auto e = batch->configure(std::span<const Scenario, kN>(s.data(), kN));
+    REQUIRE(e);
+    CHECK(batch->failed_robot() == robot);
+    CHECK(std::string(e->parameter) == parameter);
+    CHECK(e->code == code);
+  };
+  // As MobileManipulator::create refuses the robot's scenario alone.
+  const auto like_reference = [&](const std::vector<Scenario>& s, int robot) {
+    const auto reference = MobileManipulator<double>::create(s[robot]);
+    REQUIRE_FALSE(reference);
+    check(s, robot, reference.error().parameter, reference.error().code);
+  };
+  auto s = scenarios(9);
+  s[4].arm_targets = {{0.3, 0.3, 0.3}};  // out of reach
+  like_reference(s, 4);
+  s = scenarios(9);
+  s[13].duration_s = 1e-6;  // no tick
+  like_reference(s, 13);
+  s = scenarios(9);
+  s[2].duration_s = 1e300;  // a tick count beyond int64
+  like_reference(s, 2);
+  s = scenarios(9);
+  s[6].robot.plant.dt = std::nan("");
+  like_reference(s, 6);
+  s = scenarios(9);
+  s[0].pushes = {{std::numeric_limits<double>::infinity(), 0.1, 0.0}};
+  like_reference(s, 0);
+  s = scenarios(9);
+  s[7].robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
+  check(s, 7, "sensors.wheel_feedback", ErrorCode::kNotBatched);
+  s = scenarios(9);
+  s[15].robot.plant.dt = 2e-4;  // one dt per batch
+  check(s, 15, "dt (one for the whole batch)", ErrorCode::kOutOfRange);
+}
