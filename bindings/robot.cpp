@@ -12,6 +12,7 @@
 #include "common.hpp"
 
 #include <structmember.h>  // after Python.h (through pybind11)
+#include "mobarm/host/batch.hpp"
 #include "mobarm/host/run_summary.hpp"
 #include "mobarm/host/scenario_file.hpp"
 #include "mobarm/host/signal_table.hpp"
@@ -562,6 +563,77 @@ void bind_robot(py::module_& m) {
         return r.robot.last();
       },
                              py::return_value_policy::reference_internal, "The record of the last tick.");
+
+  m.attr("RUN_BLOCK") = host::kRunBlock;
+  m.attr("ENGINES") = py::make_tuple(std::string(host::kEngineNames[0]), std::string(host::kEngineNames[1]));
+  m.def(
+      "run_scenarios",
+      [](const py::object& scenarios, const py::object& duration_s, const py::object& decimation_arg,
+         const py::object& engine_arg, const py::object& threads_arg, const py::object& max_record_bytes_arg,
+         const py::object& cancel) {
+        if (py::isinstance<py::str>(scenarios) || py::isinstance<py::dict>(scenarios) ||
+            !py::isinstance<py::sequence>(scenarios))
+          reject_argument("scenarios", scenarios, "a list of scenarios (preset names or dicts)");
+        const auto engine = *host::engine_by_name(choice_arg("engine", engine_arg, host::kEngineNames));
+        const auto threads = static_cast<unsigned>(count_arg("threads", threads_arg, 1, 256));
+        const std::int64_t decimation =
+            count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
+        const double max_record_bytes = real_arg("max_record_bytes", max_record_bytes_arg);
+        const auto list = py::reinterpret_borrow<py::sequence>(scenarios);
+        std::vector<Scenario> parsed;
+        parsed.reserve(py::len(list));
+        for (const auto& item : list) parsed.push_back(scenario_arg(py::reinterpret_borrow<py::object>(item)));
+        if (!duration_s.is_none()) {
+          const double duration = real_arg("duration_s", duration_s);
+          if (!(duration > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, "duration_s", duration});
+          for (auto& s : parsed) s.duration_s = duration;
+        }
+        // Everything checked before any run starts: the first refused scenario raises its error.
+        std::vector<std::unique_ptr<RunResult>> results;
+        std::vector<RunResult*> out(parsed.size());
+        for (std::size_t i = 0; i < parsed.size(); ++i) {
+          (void)unwrap(Manipulator::create(parsed[i]));
+          const auto ticks = unwrap(Manipulator::run_ticks(parsed[i]));
+          auto r = std::make_unique<RunResult>();
+          r->scenario = parsed[i];
+          r->summary = std::make_unique<host::RunSummary>(r->scenario);
+          r->table.reserve(unwrap(host::SignalTable<double>::plan_rows(ticks, decimation, max_record_bytes)));
+          out[i] = r.get();
+          results.push_back(std::move(r));
+        }
+        Interruption interruption(cancel);
+        std::atomic<bool> interrupted{false};
+        std::vector<std::int64_t> ticks(parsed.size(), 0);
+        {
+          py::gil_scoped_release release;
+          const auto errors = host::run_each<double>(
+              parsed, engine, threads,
+              [&](std::size_t i, const Record& r) {
+                out[i]->summary->operator()(r);
+                if (ticks[i]++ % decimation == 0) out[i]->table.append(r);  // reserved: never reallocates
+              },
+              [&, calls = std::int64_t{0}](unsigned worker) mutable {
+                // Python is asked about every kTicksPerSignalCheck ticks, by the calling thread only.
+                if (worker == 0 && ++calls % (kTicksPerSignalCheck / host::kTicksPerStopCheck) == 0 &&
+                    interruption.poll())
+                  interrupted = true;
+                return interrupted.load();
+              });
+          (void)errors;  // every scenario was accepted above
+        }
+        if (interrupted) interruption.raise("run_scenarios");
+        py::list runs;
+        for (auto& r : results) runs.append(py::cast(std::move(r)));
+        return runs;
+      },
+      py::arg("scenarios"), py::kw_only(), py::arg("duration_s") = py::none(), py::arg("decimation") = 1,
+      py::arg("engine") = "exact", py::arg("threads") = 1, py::arg("max_record_bytes") = host::kDefaultMaxRecordBytes,
+      py::arg("cancel") = py::none(),
+      "Runs every scenario (each for its own duration, or duration_s) in C++ with the GIL released, on\n"
+      "`threads` threads, and returns a RunResult per scenario, in order. engine='exact' steps one\n"
+      "MobileManipulator per run; 'batched' steps RUN_BLOCK runs at a time in vector lanes (the same\n"
+      "results within rounding; encoder wheel feedback runs exactly). Every scenario is checked before\n"
+      "any runs: the first refused raises its error. Ctrl-C or `cancel` stops it within about 10 ms.");
 
   using PyEncoder = robot::Encoder<double>;
   py::class_<PyEncoder>(m, "Encoder",

@@ -34,7 +34,7 @@ from ._core import (
     tf2ss,
     verify,
 )
-from .batch import run_batch, run_one
+from .batch import run_batch, run_group, run_one
 from .sysid import Identification, LogError, identify, read_log, simulate_log
 from .result import Result, run
 from .scenario import load_scenario
@@ -53,17 +53,25 @@ FAULT_TOOL_POINT_UNAVAILABLE = _core.FAULT_TOOL_POINT_UNAVAILABLE
 FAULT_NON_FINITE_STATE = _core.FAULT_NON_FINITE_STATE
 #: Fault bit: the reference integrator failed (verification plants); the outputs are frozen.
 FAULT_INTEGRATOR_FAILED = _core.FAULT_INTEGRATOR_FAILED
+#: Runs stepped together by the batched engine (``run_batch(..., engine="batched")``, a sweep's
+#: ``engine = "batched"``).
+RUN_BLOCK = _core.RUN_BLOCK
+#: The engines of run_batch, sweeps and vector environments: "exact" (one loop per robot, the
+#: single robot's results bit for bit) and "batched" (16 at a time in vector lanes).
+ENGINES = _core.ENGINES
 #: Fault bit: a task-level tool point was outside the workspace; the last reachable one is held.
 FAULT_COMMAND_UNREACHABLE = _core.FAULT_COMMAND_UNREACHABLE
 
 __all__ = [
     "ARM_PARAMETER_SETS",
     "DEFAULT_MAX_RECORD_BYTES",
+    "ENGINES",
     "FAULT_COMMAND_UNREACHABLE",
     "FAULT_INTEGRATOR_FAILED",
     "FAULT_NON_FINITE_INPUT",
     "FAULT_NON_FINITE_STATE",
     "FAULT_TOOL_POINT_UNAVAILABLE",
+    "RUN_BLOCK",
     "ArmKinematics",
     "Cancelled",
     "DelayLine",
@@ -97,6 +105,7 @@ __all__ = [
     "read_log",
     "run",
     "run_batch",
+    "run_group",
     "run_one",
     "scenario_fields",
     "scenario_names",

@@ -13,25 +13,57 @@ from . import _core
 from .result import Result
 
 
-def run_one(scenario: str | dict[str, Any], duration_s: float | None = None, decimation: int = 100,
-            cancel: Any = None) -> dict[str, Any]:
-    """One run as plain numpy arrays and the summary: picklable, so any Executor can carry it."""
-    robot = _core.MobileManipulator(scenario)
-    result = robot.run(duration_s=duration_s, decimation=decimation, cancel=cancel)
+ENGINES: tuple[str, ...] = _core.ENGINES
+
+
+def _plain(result: _core.RunResult) -> dict[str, Any]:
+    """A run as plain numpy arrays and the summary: picklable, so any Executor can carry it."""
     out: dict[str, Any] = {name: np.array(getattr(result, name)) for name in Result.SIGNALS}
     out["summary"] = result.summary
     return out
 
 
-def _validated(scenarios: list[Any]) -> None:
-    """Every scenario built once before any run starts, so that entry 57 fails before 56 ran."""
+def run_one(scenario: str | dict[str, Any], duration_s: float | None = None, decimation: int = 100,
+            cancel: Any = None) -> dict[str, Any]:
+    """One run as plain numpy arrays and the summary: picklable, so any Executor can carry it."""
+    robot = _core.MobileManipulator(scenario)
+    return _plain(robot.run(duration_s=duration_s, decimation=decimation, cancel=cancel))
+
+
+def run_group(scenarios: list[str | dict[str, Any]], duration_s: float | None = None, decimation: int = 100,
+              engine: str = "batched", cancel: Any = None) -> list[dict[str, Any]]:
+    """Several runs in one call into the core, each as run_one returns it: with engine 'batched'
+    RUN_BLOCK of them at a time in vector lanes (one thread)."""
+    runs = _core.run_scenarios(list(scenarios), duration_s=duration_s, decimation=decimation, engine=engine,
+                               cancel=cancel)
+    return [_plain(r) for r in runs]
+
+
+def engine_arg(engine: Any) -> str:
+    """`engine` checked: one of ENGINES."""
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise _core.ParameterError(f"engine = {engine!r}: expected {' or '.join(repr(e) for e in ENGINES)}")
+    return engine
+
+
+def batch_key(scenario: dict[str, Any]) -> tuple[Any, ...]:
+    """What the runs of one batch of the batched engine must share (host/batch.hpp's batch_key):
+    runs sorted by it fill whole batches."""
+    return tuple(scenario[k] for k in ("dt", "discretization", "wheel.delay_s", "servo.delay_s"))
+
+
+def _validated(scenarios: list[Any]) -> list[dict[str, Any]]:
+    """Every scenario built once before any run starts, so that entry 57 fails before 56 ran; the
+    scenarios as dicts."""
     if not scenarios:
         raise ValueError("run_batch: scenarios is empty (give at least one preset name or scenario dict)")
+    out = []
     for i, s in enumerate(scenarios):
         try:
-            _core.validate_scenario(s)
+            out.append(_core.validate_scenario(s))
         except (ValueError, TypeError) as e:
             raise type(e)(f"scenarios[{i}]: {e}") from e
+    return out
 
 
 def run_batch(
@@ -40,6 +72,7 @@ def run_batch(
     decimation: int = 100,
     executor: Executor | None = None,
     progress: Callable[[int, int], None] | None = None,
+    engine: str = "exact",
 ) -> dict[str, Any]:
     """Runs every scenario and stacks the signals: each becomes an array (len(scenarios), N, ...).
 
@@ -49,38 +82,60 @@ def run_batch(
     cluster's, e.g. dask.distributed.Client.get_executor()); there, runs not yet started are
     cancelled and running ones finish on their workers.  Runs must record the same number of
     ticks to stack (same duration and decimation).  `progress(done, total)` is called as runs end.
+    `engine`: 'exact' (a task per run, each the single robot's run bit for bit) or 'batched' (a
+    task per RUN_BLOCK runs stepped together in vector lanes: the same results within rounding,
+    about twice the throughput).
     """
+    engine = engine_arg(engine)
     scenarios = list(scenarios)
-    _validated(scenarios)
+    checked = _validated(scenarios)
+    if engine == "exact":
+        groups = [[i] for i in range(len(scenarios))]
+    else:
+        # Runs that can share a batch next to each other; each task one batch.
+        order = sorted(range(len(scenarios)), key=lambda i: (batch_key(checked[i]), i))
+        groups = [order[k:k + _core.RUN_BLOCK] for k in range(0, len(order), _core.RUN_BLOCK)]
     if executor is None:
         cancel = threading.Event()
-        with ThreadPoolExecutor(max_workers=min(len(scenarios), os.cpu_count() or 1)) as pool:
+        with ThreadPoolExecutor(max_workers=min(len(groups), os.cpu_count() or 1)) as pool:
             try:
-                return _gather(pool, scenarios, duration_s, decimation, cancel, progress)
+                return _gather(pool, scenarios, groups, duration_s, decimation, engine, cancel, progress)
             finally:
                 cancel.set()  # a no-op once every run has ended; stops the rest otherwise
-    return _gather(executor, scenarios, duration_s, decimation, None, progress)
+    return _gather(executor, scenarios, groups, duration_s, decimation, engine, None, progress)
 
 
-def _gather(executor: Executor, scenarios: list[Any], duration_s: float | None, decimation: int,
-            cancel: threading.Event | None, progress: Callable[[int, int], None] | None) -> dict[str, Any]:
-    futures: list[Future] = [executor.submit(run_one, s, duration_s, decimation, cancel) if cancel is not None
-                             else executor.submit(run_one, s, duration_s, decimation) for s in scenarios]
+def _gather(executor: Executor, scenarios: list[Any], groups: list[list[int]], duration_s: float | None,
+            decimation: int, engine: str, cancel: threading.Event | None,
+            progress: Callable[[int, int], None] | None) -> dict[str, Any]:
+    def submit(group: list[int]) -> Future:
+        if engine == "exact":
+            args: tuple[Any, ...] = (run_one, scenarios[group[0]], duration_s, decimation)
+        else:
+            args = (run_group, [scenarios[i] for i in group], duration_s, decimation, engine)
+        return executor.submit(*args, cancel) if cancel is not None else executor.submit(*args)
+
+    futures: dict[Future, list[int]] = {submit(g): g for g in groups}
+    runs: list[Any] = [None] * len(scenarios)
     try:
         pending = set(futures)
+        finished = 0
         while pending:
             # A bounded wait keeps the main thread where Ctrl-C can reach it.
             done, pending = wait(pending, timeout=0.1, return_when=FIRST_EXCEPTION)
             for f in done:
                 if f.exception() is not None:
                     raise f.exception()
+                group, result = futures[f], f.result()
+                for i, r in zip(group, result if engine != "exact" else [result]):
+                    runs[i] = r
+                finished += len(group)
             if progress is not None and done:
-                progress(len(futures) - len(pending), len(futures))
+                progress(finished, len(scenarios))
     except BaseException:
         for f in futures:
             f.cancel()
         raise
-    runs = [f.result() for f in futures]
     stacked: dict[str, Any] = {}
     for name in runs[0]:
         if name == "summary":

@@ -53,6 +53,7 @@ import numpy as np
 from . import _core
 from ._checks import real, whole
 from ._files import atomic_path, jsonable, to_json
+from .batch import ENGINES
 from .scenario import ScenarioError
 
 __all__ = [
@@ -78,7 +79,7 @@ PENDING, OK, FAILED = 0, 1, 2
 DISTRIBUTIONS = {"uniform": ("low", "high"), "normal": ("mean", "std"), "lognormal": ("mu", "sigma")}
 KINDS = ("values", "grid", *DISTRIBUTIONS)
 _AXIS_KEYS = {"field", "zip", *KINDS}
-_SWEEP_KEYS = {"axes", "samples", "seed", "decimation", "signals", "chunk_runs", "scenario"}
+_SWEEP_KEYS = {"axes", "samples", "seed", "decimation", "signals", "chunk_runs", "engine", "scenario"}
 _FIELD = re.compile(r"^([A-Za-z_][A-Za-z0-9_.]*)((?:\[[0-9]+\])*)$")
 _STORE_ATTR = "mobarm_sweep"
 
@@ -272,6 +273,7 @@ class Sweep:
     chunk_runs: int
     samples: int | None
     seed: int
+    engine: str = "exact"
     runs: int = field(init=False)
 
     def __post_init__(self) -> None:
@@ -302,6 +304,7 @@ class Sweep:
                       **({"values": a.values} if a.kind == "values" else {"params": a.params})} for a in self.axes],
             "samples": self.samples, "seed": self.seed,
             "decimation": self.decimation, "signals": list(self.signals), "chunk_runs": self.chunk_runs,
+            "engine": self.engine,
         })
 
 
@@ -368,6 +371,9 @@ def load_sweep(source: str | Path | dict[str, Any]) -> Sweep:
     chunk_runs = table.get("chunk_runs")
     if chunk_runs is not None:
         chunk_runs = whole("sweep.chunk_runs", chunk_runs, 1, MAX_CHUNK_RUNS, error=SweepError)
+    engine = table.get("engine", "exact")
+    if not isinstance(engine, str) or engine not in ENGINES:
+        raise SweepError(f"sweep.engine = {engine!r}: expected {' or '.join(repr(e) for e in ENGINES)}")
     known = _signal_names()
     signals = table.get("signals", list(known))
     if not isinstance(signals, (list, tuple)) or not all(isinstance(s, str) for s in signals):
@@ -409,8 +415,10 @@ def load_sweep(source: str | Path | dict[str, Any]) -> Sweep:
             raise SweepError(f"sweep: {' x '.join(str(n) for n in dims.values())} runs, at most {MAX_RUNS}")
     if chunk_runs is None:
         chunk_runs = max(1, min(DEFAULT_CHUNK_RUNS, -(-runs // MIN_CHUNKS)))
+        if engine == "batched":  # whole batches: a chunk of 5 runs would leave 11 of 16 lanes idle
+            chunk_runs = -(-chunk_runs // _core.RUN_BLOCK) * _core.RUN_BLOCK
     return Sweep(name, base, axes, tuple(dims.items()), decimation, tuple(signals), min(chunk_runs, runs),
-                 samples, seed)
+                 samples, seed, engine)
 
 
 def _ticks(duration_s: float, dt: float) -> int:
@@ -463,39 +471,56 @@ def layout(sweep: Sweep) -> Layout:
     return Layout(rows if signals else 1, signals, summaries)
 
 
-def run_chunk(scenarios: Sequence[dict[str, Any]], decimation: int, shape: Layout) -> dict[str, Any]:
-    """Runs `scenarios` one after the other (each in C++ with the GIL released) into arrays of
-    `shape`; a scenario the core refuses is recorded as FAILED with its error.  What a Dask task
-    runs; plain numpy in and out."""
+def run_chunk(scenarios: Sequence[dict[str, Any]], decimation: int, shape: Layout,
+              engine: str = "exact") -> dict[str, Any]:
+    """Runs `scenarios` into arrays of `shape` in C++ with the GIL released: one after the other
+    (engine 'exact'), or RUN_BLOCK at a time in vector lanes ('batched'); a scenario the core
+    refuses is recorded as FAILED with its error.  What a Dask task runs; plain numpy in and out."""
     out: dict[str, Any] = shape.empty(len(scenarios))
+    # With no signal recorded the run keeps only its first row (the summary sees every tick).
+    every = decimation if shape.signals else 2**63 - 1
+    accepted: list[int] = []
     for j, s in enumerate(scenarios):
         try:
-            robot = _core.MobileManipulator(s)
-            # With no signal recorded the run keeps only its first row (the summary sees every tick).
-            every = decimation if shape.signals else 2**63 - 1
-            result = robot.run(decimation=every)
+            if engine == "exact":
+                _store_run(out, j, _core.MobileManipulator(s).run(decimation=every), shape)
+            else:
+                _core.validate_scenario(s)
+                accepted.append(j)
         except (ValueError, TypeError, OverflowError) as e:
             out["status"][j] = FAILED
             out["error"][j] = f"{type(e).__name__}: {e}"[:ERROR_CHARS]
-            continue
-        rows = result.rows
-        if shape.signals and rows > shape.rows:
-            out["status"][j] = FAILED
-            out["error"][j] = f"recorded {rows} rows, the store holds {shape.rows}"
-            continue
-        for name in shape.signals:
-            out[f"signal.{name}"][j, :rows] = getattr(result, name)
-        for key, value in result.summary.items():
-            if key not in shape.summaries:
-                continue
-            if isinstance(value, (list, tuple)):
-                out[f"summary.{key}"][j, :len(value)] = value
-            else:
-                out[f"summary.{key}"][j] = value
-        out["records"][j] = rows if shape.signals else 0
-        out["status"][j] = OK
+    if accepted:
+        try:
+            runs = _core.run_scenarios([scenarios[j] for j in accepted], decimation=every, engine=engine)
+        except (ValueError, TypeError, OverflowError):
+            # One run the batch refuses as a whole (its recording too large): each on its own, so
+            # that only that one is recorded as FAILED.
+            return run_chunk(scenarios, decimation, shape, "exact")
+        for j, result in zip(accepted, runs):
+            _store_run(out, j, result, shape)
     out["mobarm"] = _core.__version__
     return out
+
+
+def _store_run(out: dict[str, Any], j: int, result: Any, shape: Layout) -> None:
+    """Run `j`'s result into the chunk's arrays (FAILED when it recorded more rows than the store holds)."""
+    rows = result.rows
+    if shape.signals and rows > shape.rows:
+        out["status"][j] = FAILED
+        out["error"][j] = f"recorded {rows} rows, the store holds {shape.rows}"
+        return
+    for name in shape.signals:
+        out[f"signal.{name}"][j, :rows] = getattr(result, name)
+    for key, value in result.summary.items():
+        if key not in shape.summaries:
+            continue
+        if isinstance(value, (list, tuple)):
+            out[f"summary.{key}"][j, :len(value)] = value
+        else:
+            out[f"summary.{key}"][j] = value
+    out["records"][j] = rows if shape.signals else 0
+    out["status"][j] = OK
 
 
 @dataclass
@@ -688,12 +713,12 @@ def _store_group(store: str, sweep_id: str) -> Any:
 
 
 def store_chunk(store: str, sweep_id: str, start: int, scenarios: Sequence[dict[str, Any]], decimation: int,
-                shape: Layout) -> dict[str, Any]:
+                shape: Layout, engine: str = "exact") -> dict[str, Any]:
     """What a Dask task runs: run_chunk, then every result array into its region of `store`, in the
     worker, so results never pass through the client.  The status is left to the client, written
     once the task has returned: a run is marked complete only when all its data is stored."""
     group = _store_group(store, sweep_id)
-    result = run_chunk(scenarios, decimation, shape)
+    result = run_chunk(scenarios, decimation, shape, engine)
     n = len(scenarios)
     for name, array in result.items():
         if name not in ("status", "mobarm"):
@@ -827,7 +852,7 @@ def sweep(definition: str | Path | dict[str, Any] | Sweep, store: str | Path, *,
             for k in queue:
                 runs = range(k * c, min(sw.runs, (k + 1) * c))
                 scenarios = [sw.scenario(i) for i in runs]
-                f = dask_client.submit(store_chunk, path, ident, k * c, scenarios, sw.decimation, shape,
+                f = dask_client.submit(store_chunk, path, ident, k * c, scenarios, sw.decimation, shape, sw.engine,
                                        pure=False, key=f"mobarm-sweep-{k}-{uuid.uuid4().hex[:8]}")
                 inflight[f] = k
                 if len(inflight) >= window:

@@ -102,6 +102,63 @@ def test_a_200_run_sweep_on_two_workers_is_bit_identical_to_the_runs_one_by_one(
     assert (again.computed, again.reused) == (0, 200)
 
 
+def assert_close_to_reference(ds, reference, tolerance):
+    """As assert_same_as_reference, real values within `tolerance` relative (to at least 1)."""
+    ds = ds.compute()
+    worst = 0.0
+    for i, ref in enumerate(reference):
+        assert ds["status"].values[i] == sweeps.OK, ds["error"].values[i]
+        for name in mobarm.Result.SIGNALS:
+            if name == "time":
+                continue
+            stored = ds[f"signal.{name}"].values[i]
+            if stored.dtype.kind == "f":
+                worst = max(worst, float(np.max(np.abs(stored - ref[name]) / np.maximum(1.0, np.abs(ref[name])))))
+            else:
+                assert np.array_equal(stored, ref[name]), (i, name)
+        for key, value in ref["summary"].items():
+            stored, value = ds[f"summary.{key}"].values[i], np.asarray(value)
+            if value.dtype.kind == "f":
+                np.testing.assert_allclose(stored, value, rtol=tolerance, atol=tolerance, err_msg=key)
+            else:
+                assert np.array_equal(stored, value), (i, key)
+    assert worst <= tolerance, worst
+
+
+def test_a_batched_sweep_agrees_with_the_runs_one_by_one_and_is_another_store(tmp_path, client, reference):
+    batched = definition(engine="batched", chunk_runs=None)
+    sw = sweeps.load_sweep(batched)
+    assert sw.engine == "batched" and sw.chunk_runs % mobarm.RUN_BLOCK == 0
+    report = mobarm.sweep(batched, tmp_path / "b.zarr", client=client, progress=False)
+    assert (report.runs, report.computed, report.failed) == (200, 200, 0)
+    assert_close_to_reference(xr.open_zarr(tmp_path / "b.zarr"), reference, 1e-9)
+    # The engine is part of the definition: an exact sweep does not take the batched store's runs.
+    with pytest.raises(SweepError, match="engine"):
+        mobarm.sweep(definition(chunk_runs=sw.chunk_runs), tmp_path / "b.zarr", client=client, progress=False)
+
+
+def test_a_batched_sweep_records_the_refused_runs_as_the_exact_one_does(tmp_path, client):
+    axes = [{"field": "wheel.b0", "values": [41.83, -1.0, float("nan"), 30.0]},
+            {"field": "sensors.wheel_feedback", "values": ["exact", "encoder"]},
+            {"field": "sensors.encoder.slots", "values": [20, 0]}]
+    stores = {}
+    for engine in ("exact", "batched"):
+        d = definition(samples=None, axes=axes, scenario=mobarm.load_scenario("paper", duration_s=0.5),
+                       chunk_runs=16, engine=engine)
+        report = mobarm.sweep(d, tmp_path / f"{engine}.zarr", client=client, progress=False)
+        assert (report.computed, report.failed) == (16, 12)
+        stores[engine] = xr.open_zarr(tmp_path / f"{engine}.zarr").compute()
+    exact, batched = stores["exact"], stores["batched"]
+    assert batched["status"].values.tolist() == exact["status"].values.tolist()
+    assert batched["error"].values.tolist() == exact["error"].values.tolist()
+    ok = exact["status"].values == sweeps.OK
+    np.testing.assert_allclose(batched["signal.pose"].values[ok], exact["signal.pose"].values[ok], rtol=1e-9, atol=1e-9)
+    # Encoder feedback runs exactly in the batched engine: bit for bit.
+    encoder = ok & (exact["sensors.wheel_feedback"].values == "encoder")
+    assert encoder.any()
+    assert np.array_equal(batched["signal.wheel_voltage"].values[encoder], exact["signal.wheel_voltage"].values[encoder])
+
+
 def test_a_killed_worker_loses_no_completed_run_and_the_rerun_computes_only_the_missing(tmp_path, client,
                                                                                      reference):
     import dask
@@ -324,6 +381,9 @@ HOSTILE = [
     ({"decimation": 0}, r"decimation = 0: must lie in \[1,"),
     ({"decimation": 2**63}, "decimation = 9223372036854775808: must lie in"),
     ({"chunk_runs": 0}, r"chunk_runs = 0: must lie in \[1,"),
+    ({"engine": "fast"}, "sweep.engine = 'fast': expected 'exact' or 'batched'"),
+    ({"engine": 1}, "sweep.engine = 1: expected 'exact' or 'batched'"),
+    ({"engine": None}, "sweep.engine = None: expected"),
     ({"signals": ["pose", "velocity"]}, "unknown signal 'velocity'"),
     ({"signals": ["time"]}, "time is the store's time coordinate"),
     ({"signals": ["pose", "pose"]}, "a signal is listed twice"),

@@ -32,4 +32,15 @@ template <typename Scalar>
   return std::abs(v) < kFlushBelow<Scalar> ? Scalar(0) : v;
 }
 
+/// The Euclidean norm of (a, b, ...) as std::hypot gives it, to an ulp: the plain square root of
+/// the sum of squares where that sum is a normal number, hypot's scaling only where it would
+/// overflow or underflow.  glibc's hypot costs some 20 ns a call, paid every tick by a summary.
+template <typename Scalar, typename... Rest>
+[[nodiscard]] inline Scalar norm_of(Scalar a, Rest... rest) noexcept {
+  const Scalar sum = ((a * a) + ... + (Scalar(rest) * Scalar(rest)));
+  if (sum < std::numeric_limits<Scalar>::max() && sum >= std::numeric_limits<Scalar>::min()) [[likely]]
+    return std::sqrt(sum);
+  return std::hypot(a, Scalar(rest)...);
+}
+
 }  // namespace mobarm

@@ -11,6 +11,7 @@
 #include <limits>
 
 #include "mobarm/control/base_controller.hpp"
+#include "mobarm/core/numeric.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/scenario.hpp"
 
@@ -73,7 +74,7 @@ struct RunSummary {
     if (r.mode == control::Mode::kRecovering) ++recovering_ticks;
     if (r.mode == control::Mode::kArm && r.target < target_count) {
       const ArmTarget& t = scenario_->arm_targets[r.target];
-      const double d = std::hypot(static_cast<double>(r.tool_arm[0]) - t.x, static_cast<double>(r.tool_arm[1]) - t.y,
+      const double d = norm_of(static_cast<double>(r.tool_arm[0]) - t.x, static_cast<double>(r.tool_arm[1]) - t.y,
                                   static_cast<double>(r.tool_arm[2]) - t.z);
       if (d < target_error_m[r.target]) {
         target_error_m[r.target] = d;
@@ -83,7 +84,7 @@ struct RunSummary {
     final_x = x;
     final_y = y;
     const auto& goal = scenario_->waypoints.back();
-    final_distance_to_goal_m = std::hypot(x - goal.x, y - goal.y);
+    final_distance_to_goal_m = norm_of(x - goal.x, y - goal.y);
     final_mode = r.mode;
     faults = r.faults;
   }

@@ -1,0 +1,127 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Many runs in one call (mobarm.run_batch, _core.run_scenarios): the batched engine against the
+runs one by one, and every argument checked by name."""
+import threading
+
+import numpy as np
+import pytest
+
+import mobarm
+from mobarm import _core
+
+
+def short_runs(n, seed=3, **changes):
+    """n runs of the paper's robot on short paths (each reaches its arm targets within 8 s)."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        s = mobarm.load_scenario("paper", duration_s=8.0)
+        s["waypoints"] = [[0.0, 0.0], [0.4 * rng.uniform(0.9, 1.1), 0.2], [0.6, 0.5 * rng.uniform(0.9, 1.1)]]
+        s["base.k_rho"], s["base.k_alpha"] = 2.0 * rng.uniform(0.9, 1.1), 4.0
+        s["wheel.b0"] *= rng.uniform(0.9, 1.1)
+        s["pushes"] = []
+        s.update(changes)
+        out.append(s)
+    return out
+
+
+def worst_difference(a, b):
+    """The largest relative difference (to at least 1) of two runs' real signals; their integer
+    signals must be equal."""
+    worst = 0.0
+    for name in mobarm.Result.SIGNALS:
+        x, y = np.asarray(getattr(a, name)), np.asarray(getattr(b, name))
+        assert x.shape == y.shape, name
+        if x.dtype.kind == "f":
+            worst = max(worst, float(np.max(np.abs(x - y) / np.maximum(1.0, np.abs(y)))))
+        else:
+            assert np.array_equal(x, y), name
+    return worst
+
+
+def test_the_batched_engine_agrees_with_each_run_alone_and_the_exact_engine_is_it():
+    scenarios = short_runs(20)
+    scenarios[3]["pushes"] = [[1.0, 0.1, 0.0]]
+    scenarios[5]["sensors.wheel_feedback"] = "encoder"  # not batched: runs exactly
+    scenarios[7]["dt"] = 2e-4  # a batch of its own
+    scenarios[9]["duration_s"] = 3.0
+    alone = [_core.MobileManipulator(s).run(decimation=7) for s in scenarios]
+    exact = _core.run_scenarios(scenarios, decimation=7, engine="exact", threads=2)
+    batched = _core.run_scenarios(scenarios, decimation=7, engine="batched", threads=2)
+    assert len(exact) == len(batched) == 20
+    for i, (a, e, b) in enumerate(zip(alone, exact, batched)):
+        assert worst_difference(e, a) == 0.0, i
+        assert worst_difference(b, a) <= 1e-9, i
+        assert b.summary["final_mode"] == a.summary["final_mode"]
+        assert b.scenario["duration_s"] == scenarios[i]["duration_s"]
+    assert worst_difference(batched[5], alone[5]) == 0.0  # encoder feedback: the exact loop
+    assert batched[9].rows == alone[9].rows < batched[0].rows
+
+
+def test_run_batch_with_the_batched_engine_stacks_the_same_runs_in_order():
+    scenarios = short_runs(18)
+    seen = []
+    exact = mobarm.run_batch(scenarios, decimation=100)
+    batched = mobarm.run_batch(scenarios, decimation=100, engine="batched",
+                               progress=lambda done, total: seen.append((done, total)))
+    assert seen[-1] == (18, 18)
+    for name in mobarm.Result.SIGNALS:
+        np.testing.assert_allclose(batched[name], exact[name], rtol=1e-9, atol=1e-9, err_msg=name)
+    assert [s["final_mode"] for s in batched["summary"]] == [s["final_mode"] for s in exact["summary"]]
+
+
+def test_duration_and_decimation_apply_to_every_run():
+    runs = _core.run_scenarios(["paper", "battery"], duration_s=0.05, decimation=100, engine="batched")
+    assert [r.rows for r in runs] == [5, 5]
+    assert runs[1].scenario["voltage_limit_v"] == 8.4
+
+
+BAD = [
+    ({"scenarios": "paper"}, "scenarios = 'paper': expected a list"),
+    ({"scenarios": {"dt": 1e-4}}, "scenarios = .*: expected a list"),
+    ({"scenarios": 3}, "scenarios = 3: expected a list"),
+    ({"engine": "fast"}, "engine = 'fast': expected 'exact' or 'batched'"),
+    ({"engine": 1}, "engine = 1: expected 'exact' or 'batched'"),
+    ({"engine": None}, "engine = None"),
+    ({"threads": 0}, r"threads = 0: must lie in \[1, 256\]"),
+    ({"threads": 10**30}, "threads = 1000000000000000000000000000000: must lie in"),
+    ({"threads": 2.5}, "threads = 2.5: expected an integer"),
+    ({"threads": True}, "threads = True: expected an integer"),
+    ({"decimation": 0}, r"decimation = 0: must lie in \[1,"),
+    ({"decimation": np.float64(3.0)}, r"decimation = np.float64\(3.0\): expected an integer"),
+    ({"duration_s": float("nan")}, "duration_s"),
+    ({"duration_s": -1.0}, "duration_s"),
+    ({"duration_s": float("inf")}, "duration_s"),
+    ({"duration_s": 1e308}, "duration_s"),
+    ({"duration_s": 5e-324}, "duration_s"),
+    ({"duration_s": "1"}, "duration_s = '1': expected a number"),
+    ({"max_record_bytes": 10.0}, "max_record_bytes"),
+]
+
+
+@pytest.mark.parametrize("changes,message", BAD, ids=[m[:40] for _, m in BAD])
+def test_every_argument_is_checked_by_name(changes, message):
+    args = {"scenarios": ["paper"], "duration_s": 0.01, "engine": "batched"}
+    args.update(changes)
+    scenarios = args.pop("scenarios")
+    with pytest.raises(ValueError, match=message):
+        _core.run_scenarios(scenarios, **args)
+
+
+def test_a_refused_scenario_raises_its_error_before_any_run():
+    good, bad = short_runs(1)[0], short_runs(1)[0]
+    bad["arm_targets"] = [[0.5, 0.5, 0.5, None]]
+    with pytest.raises(mobarm.UnreachableError, match="arm_targets"):
+        _core.run_scenarios([good, bad], engine="batched")
+    with pytest.raises(ValueError, match=r"scenarios\[1\]: .*arm_targets"):
+        mobarm.run_batch([good, bad], engine="batched")
+    with pytest.raises(ValueError, match="engine = 'vector'"):
+        mobarm.run_batch([good], engine="vector")
+    assert _core.run_scenarios([], engine="batched") == []
+
+
+def test_cancel_stops_the_runs():
+    cancel = threading.Event()
+    cancel.set()
+    with pytest.raises(mobarm.Cancelled):
+        _core.run_scenarios(["paper"] * 20, engine="batched", threads=2, cancel=cancel)
