@@ -3,6 +3,9 @@
 
 #include <catch2/catch.hpp>
 
+#include <random>
+#include <vector>
+
 #include "mobarm/control/supervisor.hpp"
 #include "support/tolerances.hpp"
 
@@ -142,4 +145,44 @@ TEST_CASE("supervisor parameters are validated", "[control][supervisor][errors]"
   SupervisorParameters p;
   p.wheel_still_rad_s = -1;
   CHECK_THAT(message_of(Supervisor<double>::create(p, 1e-4, 1).error()), Contains("supervisor.wheel_still_rad_s = -1"));
+}
+
+TEST_CASE("the base laws in lanes give twist_toward's twist to a few ulp, each robot its own law, gains and goal",
+          "[control][base][lanes]") {
+  constexpr int kN = 8;
+  using L = mobarm::lanes::Lanes<double, kN>;
+  std::mt19937_64 rng(21);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), gain(0.5, 4.0);
+  double worst = 0;
+  for (int rep = 0; rep < 20'000; ++rep) {
+    BaseLawLanes<double, kN> lanes;
+    std::vector<BaseController<double>> scalar;
+    L::Vector dx, dy, theta, heading;
+    for (int i = 0; i < kN; ++i) {
+      BaseControllerParameters p;
+      p.law = (rep + i) % 2 ? BaseControlLaw::kPolarPose : BaseControlLaw::kMoveToPoint;
+      p.k_rho = gain(rng), p.k_alpha = gain(rng), p.polar_k_rho = gain(rng), p.polar_k_alpha = p.polar_k_rho + gain(rng);
+      p.polar_k_beta = -gain(rng), p.v_max = 0.1 * gain(rng), p.omega_max = 0.5 * gain(rng);
+      // Goals near and far, one straight behind (alpha at +-pi), the robot on its goal (rho = 0).
+      const double scale = rep % 3 == 0 ? 1e-3 : rep % 3 == 1 ? 1.0 : 50.0;
+      WaypointList w{{0, 0}, {scale * u(rng), scale * u(rng)}};
+      if (i == 6) w = {{0, 0}, {-1.0, 0.0}};
+      if (i == 7 && rep % 5 == 0) w = {{0, 0}, {0.0, 0.0}};
+      scalar.push_back(BaseController<double>::create(p, w).value());
+      lanes.set(i, p);
+      const Pose<double> q = Pose<double>::at(0.0, 0.0, i == 6 ? 0.0 : 4.0 * u(rng));
+      dx[i] = w[1].x - q.x, dy[i] = w[1].y - q.y, theta[i] = q.theta, heading[i] = scalar.back().goal_heading(1);
+    }
+    L::Vector v, omega;
+    twist_toward_lanes<kN>(lanes, 0, dx, dy, theta, heading, v, omega);
+    for (int i = 0; i < kN; ++i) {
+      const auto want = scalar[i].twist_toward(Pose<double>::at(0.0, 0.0, theta[i]));
+      INFO("robot " << i << " rep " << rep);
+      worst = std::max({worst, std::abs(v[i] - want.v), std::abs(omega[i] - want.omega)});
+      REQUIRE(std::abs(v[i] - want.v) <= 1e-14);
+      REQUIRE(std::abs(omega[i] - want.omega) <= 1e-14);
+    }
+  }
+  INFO("worst " << worst);
+  CHECK(worst <= 1e-14);
 }

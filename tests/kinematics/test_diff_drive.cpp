@@ -6,6 +6,7 @@
 #include <cmath>
 #include <numbers>
 #include <random>
+#include <vector>
 
 #include "mobarm/kinematics/angles.hpp"
 #include "support/tolerances.hpp"
@@ -209,4 +210,34 @@ TEST_CASE("compensated sums keep the exact rounding error: Neumaier's sum bit fo
   CHECK(std::abs(position.value(0) - exact) < 5e-3);
   CHECK(position.value(1) == -position.value(0));
   CHECK(std::abs(plain - exact) > 0.1);  // what the compensation is there for
+}
+
+TEST_CASE("the wheel speeds and their limit in lanes equal wheel_speeds and limit_wheel_speeds", "[kinematics][diff_drive][lanes]") {
+  using L = mobarm::lanes::Lanes<double, 4>;
+  std::mt19937_64 rng(8);
+  std::uniform_real_distribution<double> u(-1.0, 1.0), size(0.5, 1.5);
+  for (int rep = 0; rep < 50'000; ++rep) {
+    L::Vector v, omega, half_track, right_radius, left_radius, limit, right, left;
+    std::vector<mobarm::kinematics::DiffDrive<double>> drives;
+    for (int i = 0; i < 4; ++i) {
+      mobarm::kinematics::DiffDriveParameters p;
+      p.half_track_m *= size(rng), p.wheel_radius_right_m *= size(rng), p.wheel_radius_left_m *= size(rng);
+      drives.push_back(mobarm::kinematics::DiffDrive<double>::create(p).value());
+      v[i] = 0.5 * u(rng), omega[i] = 3.0 * u(rng), limit[i] = 20.0 * size(rng);
+      if (rep % 7 == 0) v[i] = std::nan("");
+      half_track[i] = p.half_track_m, right_radius[i] = p.wheel_radius_right_m, left_radius[i] = p.wheel_radius_left_m;
+    }
+    mobarm::kinematics::limited_wheel_speeds_lanes<4, double>(v, omega, half_track, right_radius, left_radius, limit,
+                                                               right, left);
+    for (int i = 0; i < 4; ++i) {
+      const auto want = mobarm::kinematics::limit_wheel_speeds(drives[i].wheel_speeds({v[i], omega[i]}), limit[i]).speeds;
+      if (std::isnan(want.right)) {
+        REQUIRE(std::isnan(right[i]));
+        continue;
+      }
+      // Equal but for a fused multiply-add where the build contracts one.
+      REQUIRE(std::abs(right[i] - want.right) <= 1e-15 * std::abs(want.right) + 1e-300);
+      REQUIRE(std::abs(left[i] - want.left) <= 1e-15 * std::abs(want.left) + 1e-300);
+    }
+  }
 }

@@ -206,6 +206,53 @@ TEST_CASE("lanes: sincos beyond 1e4 rad, at inf and NaN is libm's, lane by lane 
   }
 }
 
+TEST_CASE("lanes: atan2 is within 2 ulp of libm over every quadrant and 600 decades, with its zeros and infinities") {
+  using L = mobarm::lanes::Lanes<double, 4>;
+  std::mt19937_64 rng(5);
+  std::uniform_real_distribution<double> unit(-1.0, 1.0), exponent(-300.0, 300.0);
+  const auto ulps = [](double a, double b) -> double {
+    if (std::signbit(a) != std::signbit(b)) return INFINITY;
+    if (a == b) return 0.0;
+    return std::abs(a - b) / (std::nextafter(std::abs(b), INFINITY) - std::abs(b));
+  };
+  double worst = 0;
+  for (int rep = 0; rep < 200'000; ++rep) {
+    L::Vector y, x;
+    for (int k = 0; k < 4; ++k) {
+      y[k] = unit(rng), x[k] = unit(rng);
+      if (rep % 3 == 0) y[k] *= std::pow(10.0, exponent(rng)), x[k] *= std::pow(10.0, exponent(rng));
+    }
+    const L::Vector r = L::atan2(y, x);
+    for (int k = 0; k < 4; ++k) worst = std::max(worst, ulps(r[k], std::atan2(y[k], x[k])));
+  }
+  CHECK(worst <= 2.0);
+  // Signed zeros, the axes, subnormals, infinities and NaN: libm's values exactly.
+  const double inf = INFINITY, tiny = 5e-324;
+  const double cases[][2] = {{0.0, 0.0},   {-0.0, 0.0}, {0.0, -0.0},  {-0.0, -0.0},  {1.0, 0.0},   {-1.0, -0.0},
+                             {0.0, -1.0},  {-0.0, -1.0}, {tiny, 1.0},  {1.0, tiny},    {tiny, -tiny}, {1e308, -1e308},
+                             {inf, 1.0},   {1.0, -inf},  {-inf, inf},  {inf, -inf},   {NAN, 1.0},    {1.0, NAN}};
+  for (const auto& c : cases) {
+    INFO("atan2(" << c[0] << ", " << c[1] << ")");
+    const L::Vector r = L::atan2(L::splat(c[0]), L::splat(c[1]));
+    const double want = std::atan2(c[0], c[1]);
+    if (std::isnan(want)) CHECK(std::isnan(r[0]));
+    else CHECK(ulps(r[0], want) <= 1.0);
+  }
+  // Float lanes: within 2 float ulp.
+  using F = mobarm::lanes::Lanes<float, 8>;
+  float worst_float = 0;
+  for (int rep = 0; rep < 20'000; ++rep) {
+    F::Vector y, x;
+    for (int k = 0; k < 8; ++k) y[k] = float(unit(rng)), x[k] = float(unit(rng));
+    const F::Vector r = F::atan2(y, x);
+    for (int k = 0; k < 8; ++k) {
+      const float want = std::atan2(y[k], x[k]);
+      worst_float = std::max(worst_float, std::abs(r[k] - want) / (std::nextafter(std::abs(want), INFINITY) - std::abs(want)));
+    }
+  }
+  CHECK(worst_float <= 2.0f);
+}
+
 TEST_CASE("batched plant: 16 robots with their own parameters equal 16 RobotPlants within 1e-12 (double, every level)") {
   at_every_level([](InstructionLevel level) {
     CHECK(worst_difference<double, 16>(100'000, 0.2, Hostile::kNone, level) < 1e-12);

@@ -25,6 +25,7 @@
 #include <numbers>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/core/static_vector.hpp"
 #include "mobarm/kinematics/angles.hpp"
 #include "mobarm/kinematics/diff_drive.hpp"
@@ -160,6 +161,8 @@ class BaseController {
   [[nodiscard]] Scalar final_accept_radius() const noexcept { return accept_final_; }
   /// Waypoint `i` (x, y) [m].
   [[nodiscard]] std::array<Scalar, 2> waypoint(std::size_t i) const noexcept { return {goals_x_[i], goals_y_[i]}; }
+  /// The polar law's goal heading at waypoint `i` [rad].
+  [[nodiscard]] Scalar goal_heading(std::size_t i) const noexcept { return goal_heading_[i]; }
 
  private:
   BaseController(const BaseControllerParameters& p, const WaypointList& w) noexcept
@@ -189,5 +192,65 @@ class BaseController {
   std::array<Scalar, kMaxWaypoints> goals_y_{};
   std::array<Scalar, kMaxWaypoints> goal_heading_{};
 };
+
+/// The gains of N robots' base laws, one lane each, as BaseController holds them: what
+/// twist_toward_lanes() reads.
+template <typename Scalar, int N>
+struct BaseLawLanes {
+  alignas(64) std::array<Scalar, N> polar{};  ///< 1 where the robot runs the polar law, else 0
+  alignas(64) std::array<Scalar, N> k_rho{}, k_alpha{};  ///< move-to-point [1/s]
+  alignas(64) std::array<Scalar, N> polar_k_rho{}, polar_k_alpha{}, polar_k_beta{};  ///< polar law [1/s]
+  alignas(64) std::array<Scalar, N> v_max{}, omega_max{};  ///< [m/s], [rad/s]
+
+  /// Robot i's gains from its (validated) parameters.
+  void set(int i, const BaseControllerParameters& p) noexcept {
+    polar[i] = p.law == BaseControlLaw::kPolarPose ? Scalar(1) : Scalar(0);
+    k_rho[i] = Scalar(p.k_rho), k_alpha[i] = Scalar(p.k_alpha);
+    polar_k_rho[i] = Scalar(p.polar_k_rho), polar_k_alpha[i] = Scalar(p.polar_k_alpha);
+    polar_k_beta[i] = Scalar(p.polar_k_beta);
+    v_max[i] = Scalar(p.v_max), omega_max[i] = Scalar(p.omega_max);
+  }
+};
+
+/// BaseController::twist_toward for robots i .. i + W - 1 in lanes (core/lanes.hpp), each with its
+/// own law and gains: (dx, dy) from the robot to its goal, its heading theta in (-pi, pi], the
+/// goal heading of the polar law.  The branches are selects with std::min, max and clamp's
+/// orders; the bearing is the lanes' atan2 and cos(alpha) their cosine, so the twist equals
+/// twist_toward's to a few ulp (tests/control/test_base_controller.cpp).
+template <int W, typename Scalar, int N>
+[[gnu::always_inline]] inline void twist_toward_lanes(const BaseLawLanes<Scalar, N>& g, int i,
+                                                      const typename lanes::Lanes<Scalar, W>::Vector& dx,
+                                                      const typename lanes::Lanes<Scalar, W>::Vector& dy,
+                                                      const typename lanes::Lanes<Scalar, W>::Vector& theta,
+                                                      const typename lanes::Lanes<Scalar, W>::Vector& goal_heading,
+                                                      typename lanes::Lanes<Scalar, W>::Vector& v,
+                                                      typename lanes::Lanes<Scalar, W>::Vector& omega) noexcept {
+  using L = lanes::Lanes<Scalar, W>;
+  using V = typename L::Vector;
+  constexpr Scalar kPi = std::numbers::pi_v<Scalar>, kTwoPi = 2 * std::numbers::pi_v<Scalar>;
+  // wrap_angle for a difference of two angles in [-pi, pi]: one turn added or taken, exactly.
+  const auto wrap = [&](const V& a) {
+    return L::select(a > kPi, a - kTwoPi, L::select(a <= -kPi, a + kTwoPi, a));
+  };
+  const auto min = [](const V& a, const V& b) { return L::select(b < a, b, a); };
+  const auto clamp = [](const V& x, const V& lo, const V& hi) {
+    return L::select(x < lo, lo, L::select(hi < x, hi, x));
+  };
+  const V rho = L::sqrt(dx * dx + dy * dy);
+  const V bearing = L::atan2(dy, dx);
+  const V alpha = wrap(bearing - theta);
+  const V v_max = L::load(g.v_max.data() + i), omega_max = L::load(g.omega_max.data() + i);
+  V sin_alpha, cos_alpha;
+  L::sincos(alpha, sin_alpha, cos_alpha);
+  const V v_point = min(L::load(g.k_rho.data() + i) * rho, v_max) * L::max(cos_alpha, L::splat(0));
+  const V omega_point = clamp(L::load(g.k_alpha.data() + i) * alpha, -omega_max, omega_max);
+  const V beta = wrap(goal_heading - bearing);
+  const V v_polar = min(L::load(g.polar_k_rho.data() + i) * rho, v_max);
+  const V omega_polar = clamp(L::load(g.polar_k_alpha.data() + i) * alpha + L::load(g.polar_k_beta.data() + i) * beta,
+                              -omega_max, omega_max);
+  const auto polar = L::load(g.polar.data() + i) != Scalar(0);
+  v = L::select(polar, v_polar, v_point);
+  omega = L::select(polar, omega_polar, omega_point);
+}
 
 }  // namespace mobarm::control

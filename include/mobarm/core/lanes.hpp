@@ -114,7 +114,7 @@ struct Lanes {
   static constexpr int kWidth = W;
 
   /// `v` in every lane.
-  [[gnu::always_inline]] static Vector splat(Scalar v) noexcept { return Vector{} + v; }
+  [[gnu::always_inline]] static Vector splat(Scalar v) noexcept { return v - Vector{}; }  // -0 stays -0
   /// The W values from `p` on (any alignment).
   [[gnu::always_inline]] static Vector load(const Scalar* p) noexcept {
     Vector v;
@@ -222,6 +222,44 @@ struct Lanes {
         if (!(ax[k] < kReduceBelow)) s[k] = std::sin(x[k]), c[k] = std::cos(x[k]);
       }
     }
+  }
+
+  /// atan2(y, x) of every lane, in [-pi, pi] with the signs of zero and the quadrants of
+  /// std::atan2: Cephes' atan on min(|x|, |y|) / max(|x|, |y|), reduced past 0.66 by
+  /// (t - 1) / (t + 1) (one division for both ranges), then the octant and quadrant put back
+  /// with pi/2 and pi in two parts.  Within a few ulp of libm's; lanes with an infinite or NaN
+  /// argument are libm's.
+  [[gnu::always_inline]] static Vector atan2(const Vector& y, const Vector& x) noexcept {
+    constexpr Scalar kPiOver4 = Scalar(7.85398163397448309616e-1), kPiOver2 = Scalar(1.57079632679489661923),
+                     kPi = Scalar(3.14159265358979323846);
+    // What the rounded pi/2 misses: added after each subtraction from it.
+    constexpr Scalar kMoreBits = Scalar(6.123233995736765886130e-17);
+    const Vector ax = abs(x), ay = abs(y);
+    const Mask steep = ay > ax;
+    // Subnormal pairs scaled by a power of two (exactly) so that the range test below is exact.
+    const Vector lift = select(select(steep, ay, ax) < Scalar(0x1p-100), splat(Scalar(0x1p100)), splat(1));
+    const Vector small = select(steep, ax, ay) * lift, large = select(steep, ay, ax) * lift;
+    const Mask reduce = small > Scalar(0.66) * large;
+    const Vector num = select(reduce, small - large, small);
+    const Vector den = select(reduce, small + large, select(large == Scalar(0), splat(1), large));
+    const Vector t = num / den, z = t * t;
+    const Vector p = (((Scalar(-8.750608600031904122785e-1) * z + Scalar(-1.615753718733365076637e1)) * z +
+                       Scalar(-7.500855792314704667340e1)) * z + Scalar(-1.228866684490136173410e2)) * z +
+                     Scalar(-6.485021904942025371773e1);
+    const Vector q = ((((z + Scalar(2.485846490142306297962e1)) * z + Scalar(1.650270098316988542046e2)) * z +
+                       Scalar(4.328810604912902668951e2)) * z + Scalar(4.853903996359136964868e2)) * z +
+                     Scalar(1.945506571482613964425e2);
+    const Vector atan_t = t + t * (z * p / q);
+    Vector r = select(reduce, kPiOver4 + (atan_t + Scalar(0.5) * kMoreBits), atan_t);
+    r = select(steep, (kPiOver2 - r) + kMoreBits, r);
+    const Mask negative_x = ((Unsigned)x & kSignBit) != 0;
+    r = select(negative_x, (kPi - r) + Scalar(2) * kMoreBits, r);
+    r = copysign(r, y);
+    if (!all(both(finite(x), finite(y)))) [[unlikely]] {
+      for (int k = 0; k < W; ++k)
+        if (!std::isfinite(x[k]) || !std::isfinite(y[k])) r[k] = std::atan2(y[k], x[k]);
+    }
+    return r;
   }
 
   /// Where sincos() stops reducing by its three-part pi/4 and asks libm.

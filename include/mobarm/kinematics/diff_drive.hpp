@@ -258,6 +258,25 @@ template <typename Scalar>
   return {{w.right * factor, w.left * factor}, factor};
 }
 
+/// DiffDrive::wheel_speeds (eq. 5) then limit_wheel_speeds for W robots in lanes (core/lanes.hpp),
+/// each with its own geometry and limit: the same operations in the same order, so the same
+/// values.
+template <int W, typename Scalar>
+[[gnu::always_inline]] inline void limited_wheel_speeds_lanes(
+    const typename lanes::Lanes<Scalar, W>::Vector& v, const typename lanes::Lanes<Scalar, W>::Vector& omega,
+    const typename lanes::Lanes<Scalar, W>::Vector& half_track, const typename lanes::Lanes<Scalar, W>::Vector& radius_right,
+    const typename lanes::Lanes<Scalar, W>::Vector& radius_left, const typename lanes::Lanes<Scalar, W>::Vector& max_speed,
+    typename lanes::Lanes<Scalar, W>::Vector& right, typename lanes::Lanes<Scalar, W>::Vector& left) noexcept {
+  using L = lanes::Lanes<Scalar, W>;
+  using V = typename L::Vector;
+  const V raw_right = (v + half_track * omega) / radius_right, raw_left = (v - half_track * omega) / radius_left;
+  const V peak = L::max(L::abs(raw_right), L::abs(raw_left));
+  const auto over = peak > max_speed;
+  const V factor = max_speed / L::select(over, peak, L::splat(1));
+  right = L::select(over, raw_right * factor, raw_right);
+  left = L::select(over, raw_left * factor, raw_left);
+}
+
 template <typename ScalarT>
 /// Differential-drive kinematics (eq. 4, 5) for a validated geometry.
 class DiffDrive {

@@ -2,14 +2,15 @@
 // N closed loops at the scenario level stepped together: what MobileManipulator::step does for one
 // robot, for N robots with their own scenarios.  Per robot, in scalar code, the discrete logic
 // that branches: the waypoint law, the supervisor, the setpoint in force (RobotController::update
-// and wheel_reference, the same objects MobileManipulator runs), and the wheel encoders.  In
-// vector lanes: the PI loops and plants (BatchedRobot), the tool point's forward kinematics and
-// its world position.  Each tick writes every robot's full Signals record, as
+// and the setpoint in force: RobotController::update, the same object MobileManipulator runs), and
+// the wheel encoders.  In vector lanes: the base laws' twists and wheel references
+// (control::twist_toward_lanes, kinematics::limited_wheel_speeds_lanes), the PI loops and plants
+// (BatchedRobot), the tool point's forward kinematics and its world position.  Each tick writes every robot's full Signals record, as
 // MobileManipulator::step returns it.
 //
-//   pushes due -> measure -> tool points of the arms whose servos moved (lanes) -> per robot:
-//   update, wheel and joint references -> PI laws and plants (lanes) -> per robot: encoders, the
-//   record's inputs and faults
+//   pushes due -> measure -> per robot: update, joint references -> lanes: base laws, wheel
+//   references, tool points of the arms whose servos moved -> PI laws and plants (lanes) -> per
+//   robot: encoders, the record's inputs and faults
 //
 // What the batch shares is what BatchedRobotPlant shares (dt, the discretisation, the delays in
 // samples); everything else is each robot's own, arm geometry included.  The forward kinematics
@@ -74,6 +75,12 @@ class BatchedManipulator {
       if (!ticks) return ticks.error();
       ticks_[i] = ticks.value();
       for (int c = 0; c < 3; ++c) mount_[c][i] = Scalar(s.robot.mount_m[c]);
+      base_law_.set(i, s.robot.base);
+      const auto& drive = controllers_[i]->drive();
+      half_track_[i] = drive.half_track();
+      radius_right_[i] = drive.wheel_radius_right();
+      radius_left_[i] = drive.wheel_radius_left();
+      wheel_limit_[i] = Scalar(controllers_[i]->wheel_speed_limit());
       start_[i] = kinematics::Pose<Scalar>::at(Scalar(s.waypoints[0].x), Scalar(s.waypoints[0].y),
                                                Scalar(s.initial_heading_rad));
     }
@@ -123,41 +130,45 @@ class BatchedManipulator {
   bool step() noexcept {
     robots_.apply_due_pushes();
     const auto& o = robots_.plant().outputs();
-    measure_tools();
     const double time = static_cast<double>(tick_) * dt_;
+    // Per robot: the discrete logic (waypoints, supervisor, setpoint) and what the record measures.
     for (int i = 0; i < N; ++i) {
       const PlantOutputs<Scalar> m = measurement(o, i);
       Controller& c = *controllers_[i];
       c.update(m);
-      const auto wheel = c.wheel_reference(m.pose);
-      setpoints_.wheel_reference_right[i] = wheel.right;
-      setpoints_.wheel_reference_left[i] = wheel.left;
+      const auto& base = c.base();
+      const std::size_t goal = base.waypoint_index();
+      const auto point = base.waypoint(goal);
+      goal_x_[i] = point[0], goal_y_[i] = point[1], goal_heading_[i] = base.goal_heading(goal);
+      drives_[i] = c.supervisor().base_should_drive() ? Scalar(1) : Scalar(0);
       const auto& joints = c.joint_reference();
       for (int j = 0; j < kServos; ++j) setpoints_.joint_reference[j][i] = joints[j];
       Record& r = records_[i];
       r.time = time;
       r.pose = {m.pose.x, m.pose.y, m.pose.theta, m.pose.heading};
       r.twist = {m.twist.v, m.twist.omega};
-      r.wheel_reference = {wheel.right, wheel.left};
       r.wheel_speed = {m.wheel_speed_right, m.wheel_speed_left};
       r.wheel_angle = m.wheel_angle;
       r.encoder_count = {encoders_[i][0]->count(), encoders_[i][1]->count()};
       r.wheel_speed_estimate = {encoders_[i][0]->speed(), encoders_[i][1]->speed()};
       r.joint_reference = joints;
       r.joint_angle = m.joint_angle;
-      r.elbow = {c.elbow_reference(), elbow_[i]};
-      r.tool_arm = {tool_[0][i], tool_[1][i], tool_[2][i]};
-      r.tool_world = {world_[0][i], world_[1][i], world_[2][i]};
       r.mode = c.mode();
-      r.waypoint = static_cast<std::uint8_t>(c.base().waypoint_index());
+      r.waypoint = static_cast<std::uint8_t>(goal);
       r.target = static_cast<std::uint8_t>(c.supervisor().target_index());
     }
+    // In lanes: the base laws' wheel references, the tool points.
+    vector_pass();
     robots_.step(setpoints_);
     const auto& in = robots_.inputs();
     const auto& after = robots_.plant().outputs();
     bool any = false;
     for (int i = 0; i < N; ++i) {
       Record& r = records_[i];
+      r.wheel_reference = {setpoints_.wheel_reference_right[i], setpoints_.wheel_reference_left[i]};
+      r.elbow = {controllers_[i]->elbow_reference(), elbow_[i]};
+      r.tool_arm = {tool_[0][i], tool_[1][i], tool_[2][i]};
+      r.tool_world = {world_[0][i], world_[1][i], world_[2][i]};
       r.wheel_voltage = {in.voltage_right[i], in.voltage_left[i]};
       for (int j = 0; j < kServos; ++j) r.servo_command[j] = in.servo_command[j][i];
       encoders_[i][0]->update(after.wheel_angle[0][i], in.voltage_right[i]);
@@ -200,33 +211,51 @@ class BatchedManipulator {
     return m;
   }
 
-  /// Every robot's tool point from its measured servo angles, recomputed only where they moved
-  /// (as MobileManipulator: the arm is still for most of a run); where the four-bar cannot be
-  /// assembled a robot keeps its last point and raises kFaultToolPointUnavailable.  Then every
-  /// tool point in the world.
-  void measure_tools() noexcept {
+  /// In vectors of robots: the wheel references of the base laws (zero where the supervisor holds
+  /// the base), and every robot's tool point from its measured servo angles, recomputed only where
+  /// they moved (as MobileManipulator: the arm is still for most of a run); where the four-bar
+  /// cannot be assembled a robot keeps its last point and raises kFaultToolPointUnavailable.
+  /// Then every tool point in the world.
+  void vector_pass() noexcept {
     switch (robots_.plant().instruction_level()) {
 #if MOBARM_LANES_X86_LEVELS
-      case lanes::InstructionLevel::kX86_64_V4: return measure_tools_x86_64_v4();
-      case lanes::InstructionLevel::kX86_64_V3: return measure_tools_x86_64_v3();
+      case lanes::InstructionLevel::kX86_64_V4: return vector_pass_x86_64_v4();
+      case lanes::InstructionLevel::kX86_64_V3: return vector_pass_x86_64_v3();
 #endif
-      default: return measure_tools_lanes<lanes::kBuildVectorBytes>();
+      default: return vector_pass_lanes<lanes::kBuildVectorBytes>();
     }
   }
 #if MOBARM_LANES_X86_LEVELS
   // At the plants' instruction level (see BatchedRobotPlant::step_x86_64_v4).
-  [[gnu::target("arch=x86-64-v4")]] void measure_tools_x86_64_v4() noexcept { measure_tools_lanes<64>(); }
-  [[gnu::target("arch=x86-64-v3")]] void measure_tools_x86_64_v3() noexcept { measure_tools_lanes<32>(); }
+  [[gnu::target("arch=x86-64-v4")]] void vector_pass_x86_64_v4() noexcept { vector_pass_lanes<64>(); }
+  [[gnu::target("arch=x86-64-v3")]] void vector_pass_x86_64_v3() noexcept { vector_pass_lanes<32>(); }
 #endif
 
   template <int kBytes>
-  [[gnu::always_inline]] void measure_tools_lanes() noexcept {
+  [[gnu::always_inline]] void vector_pass_lanes() noexcept {
     using L = lanes::Lanes<Scalar, std::min(static_cast<int>(kBytes / sizeof(Scalar)),
                                             static_cast<int>(std::bit_floor(static_cast<unsigned>(N))))>;
     static_assert(N % L::kWidth == 0, "whole vectors");
     using V = typename L::Vector;
     const auto& o = robots_.plant().outputs();
     for (int i = 0; i < N; i += L::kWidth) {
+      const V x = L::load(o.x.data() + i), y = L::load(o.y.data() + i), theta = L::load(o.theta.data() + i);
+      const auto drives = L::load(drives_.data() + i) != Scalar(0);
+      V right = L::splat(0), left = L::splat(0);
+      if (L::any(drives)) {
+        V v, omega;
+        control::twist_toward_lanes<L::kWidth>(base_law_, i, L::load(goal_x_.data() + i) - x,
+                                               L::load(goal_y_.data() + i) - y, theta,
+                                               L::load(goal_heading_.data() + i), v, omega);
+        kinematics::limited_wheel_speeds_lanes<L::kWidth, Scalar>(
+            v, omega, L::load(half_track_.data() + i), L::load(radius_right_.data() + i),
+            L::load(radius_left_.data() + i), L::load(wheel_limit_.data() + i), right, left);
+        right = L::select(drives, right, L::splat(0));
+        left = L::select(drives, left, L::splat(0));
+      }
+      L::store(setpoints_.wheel_reference_right.data() + i, right);
+      L::store(setpoints_.wheel_reference_left.data() + i, left);
+
       const V q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
                       L::load(o.joint_angle[2].data() + i)};
       const V fk[3] = {L::load(fk_angles_[0].data() + i), L::load(fk_angles_[1].data() + i),
@@ -243,9 +272,10 @@ class BatchedManipulator {
             L::store(tool_[c].data() + i, L::select(renewed, p[c], L::load(tool_[c].data() + i)));
             L::store(fk_angles_[c].data() + i, L::select(renewed, q[c], fk[c]));
           }
-          for (int k = 0; k < L::kWidth; ++k) {
-            if (renewed[k]) elbow_[i + k] = std::atan2(sin_elbow[k], cos_elbow[k]);
-            else if (moved[k]) tool_faults_[i + k] |= kFaultToolPointUnavailable;
+          L::store(elbow_.data() + i, L::select(renewed, L::atan2(sin_elbow, cos_elbow), L::load(elbow_.data() + i)));
+          if (!L::all(L::either(renewed, L::negate(moved)))) [[unlikely]] {
+            for (int k = 0; k < L::kWidth; ++k)
+              if (moved[k] && !renewed[k]) tool_faults_[i + k] |= kFaultToolPointUnavailable;
           }
         } else {
           for (int k = 0; k < L::kWidth; ++k)
@@ -254,11 +284,11 @@ class BatchedManipulator {
       }
       // The world point: the pose plus the chassis point (mount + tool) turned by theta.
       V s, c;
-      L::sincos(L::load(o.theta.data() + i), s, c);
+      L::sincos(theta, s, c);
       const V px = L::load(mount_[0].data() + i) + L::load(tool_[0].data() + i);
       const V py = L::load(mount_[1].data() + i) + L::load(tool_[1].data() + i);
-      L::store(world_[0].data() + i, L::load(o.x.data() + i) + (c * px - s * py));
-      L::store(world_[1].data() + i, L::load(o.y.data() + i) + (s * px + c * py));
+      L::store(world_[0].data() + i, x + (c * px - s * py));
+      L::store(world_[1].data() + i, y + (s * px + c * py));
       L::store(world_[2].data() + i, L::load(mount_[2].data() + i) + L::load(tool_[2].data() + i));
     }
   }
@@ -291,6 +321,17 @@ class BatchedManipulator {
   alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> mount_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
   alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> fk_angles_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
   alignas(Robots::Plant::kLaneBytes) Lane elbow_ = Lane::Zero();
+  /// The base laws: each robot's goal (its waypoint in progress), whether it drives, its gains
+  /// and drive geometry.
+  alignas(Robots::Plant::kLaneBytes) Lane goal_x_ = Lane::Zero();
+  alignas(Robots::Plant::kLaneBytes) Lane goal_y_ = Lane::Zero();
+  alignas(Robots::Plant::kLaneBytes) Lane goal_heading_ = Lane::Zero();
+  alignas(Robots::Plant::kLaneBytes) Lane drives_ = Lane::Zero();
+  control::BaseLawLanes<Scalar, N> base_law_;
+  alignas(Robots::Plant::kLaneBytes) Lane half_track_ = Lane::Zero();
+  alignas(Robots::Plant::kLaneBytes) Lane radius_right_ = Lane::Zero();
+  alignas(Robots::Plant::kLaneBytes) Lane radius_left_ = Lane::Zero();
+  alignas(Robots::Plant::kLaneBytes) Lane wheel_limit_ = Lane::Zero();
   std::array<Record, N> records_{};
   std::int64_t tick_ = 0;
   double dt_ = 0;
