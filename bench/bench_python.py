@@ -457,8 +457,8 @@ def sweeps() -> None:
     import subprocess
     import sys
 
-    def run(runs: int, workers: int) -> dict:
-        d = {"duration_s": 30.0, "decimation": 100, "samples": runs, "seed": 1,
+    def run(runs: int, workers: int, engine: str = "exact") -> dict:
+        d = {"duration_s": 30.0, "decimation": 100, "samples": runs, "seed": 1, "engine": engine,
              "axes": [{"field": "wheel.b0", "normal": {"mean": 41.83, "std": 2.0}}]}
         out = subprocess.run([sys.executable, "-c", _SWEEP_CLIENT, json.dumps(d), str(workers)], check=True,
                              capture_output=True, text=True).stdout
@@ -470,16 +470,19 @@ def sweeps() -> None:
         return processes * runs / max(float(c.communicate()[0]) for c in children)
 
     # Interleaved, three times each, medians: the shared machine's speed drifts between minutes.
-    r1, r2, p1, p2 = [], [], [], []
+    r1, r2, b2, p1, p2 = [], [], [], [], []
     for _ in range(3):
-        one, two = run(320, 1), run(320, 2)
+        one, two, batched = run(320, 1), run(320, 2), run(320, 2, "batched")
         r1.append(one["runs"] / one["wall_s"])
         r2.append(two["runs"] / two["wall_s"])
+        b2.append(batched["runs"] / batched["wall_s"])
         p1.append(plain(1, 160))
         p2.append(plain(2, 160))
     m = statistics.median
     log("sweep, 320 runs of 30 s, 1 worker (runs/s)", r1, "1/s")
     log("sweep, 320 runs of 30 s, 2 workers (runs/s)", r2, "1/s", m(r2) / m(r1), "one worker")
+    log("sweep, 320 runs of 30 s, 2 workers, engine batched (runs/s)", b2, "1/s", m(b2) / m(r2),
+        "the exact engine on 2 workers")
     log("  the same runs in 1 plain process (runs/s)", p1, "1/s")
     log("  the same runs in 2 plain processes (runs/s)", p2, "1/s", m(p2) / m(p1), "one process (the machine's ceiling)")
     big = run(2000, 2)
