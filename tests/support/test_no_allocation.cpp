@@ -10,6 +10,10 @@
 #include <cstdlib>
 #include <new>
 
+#include <array>
+#include <memory>
+
+#include "mobarm/robot/batched_manipulator.hpp"
 #include "mobarm/robot/servo_plant.hpp"
 #include "mobarm/robot/wheel_plant.hpp"
 
@@ -121,6 +125,26 @@ TEST_CASE("the closed loop on encoder feedback allocates nothing", "[realtime][a
   double sink = 0.0;
   const long count = allocations_during([&] {
     for (long long k = 0; k < ticks; ++k) sink += static_cast<double>(robot.step().wheel_speed_estimate[0]);
+  });
+  CHECK(count == 0);
+  CHECK(std::isfinite(sink));
+}
+
+TEST_CASE("16 closed loops in one BatchedManipulator allocate nothing per step", "[realtime][allocation]") {
+  std::array<mobarm::robot::Scenario, 16> scenarios;
+  scenarios.fill(mobarm::robot::paper_scenario());
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    scenarios[i].robot.base.v_max = 0.3 + 0.01 * double(i);
+    scenarios[i].duration_s = 20.0;
+  }
+  auto batch = std::make_unique<mobarm::robot::BatchedManipulator<double, 16>>();
+  REQUIRE_FALSE(batch->configure(scenarios));
+  double sink = 0.0;
+  const long count = allocations_during([&] {
+    for (long k = 0; k < 200'000; ++k) {
+      batch->step();
+      sink += batch->record(15).pose[0];
+    }
   });
   CHECK(count == 0);
   CHECK(std::isfinite(sink));

@@ -198,9 +198,13 @@ class BaseController {
 template <typename Scalar, int N>
 struct BaseLawLanes {
   alignas(64) std::array<Scalar, N> polar{};  ///< 1 where the robot runs the polar law, else 0
-  alignas(64) std::array<Scalar, N> k_rho{}, k_alpha{};  ///< move-to-point [1/s]
-  alignas(64) std::array<Scalar, N> polar_k_rho{}, polar_k_alpha{}, polar_k_beta{};  ///< polar law [1/s]
-  alignas(64) std::array<Scalar, N> v_max{}, omega_max{};  ///< [m/s], [rad/s]
+  alignas(64) std::array<Scalar, N> k_rho{};          ///< move-to-point distance gain [1/s]
+  alignas(64) std::array<Scalar, N> k_alpha{};        ///< move-to-point heading gain [1/s]
+  alignas(64) std::array<Scalar, N> polar_k_rho{};    ///< polar law [1/s]
+  alignas(64) std::array<Scalar, N> polar_k_alpha{};  ///< polar law [1/s]
+  alignas(64) std::array<Scalar, N> polar_k_beta{};   ///< polar law [1/s]
+  alignas(64) std::array<Scalar, N> v_max{};          ///< [m/s]
+  alignas(64) std::array<Scalar, N> omega_max{};      ///< [rad/s]
 
   /// Robot i's gains from its (validated) parameters.
   void set(int i, const BaseControllerParameters& p) noexcept {
