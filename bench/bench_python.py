@@ -433,7 +433,10 @@ with tempfile.TemporaryDirectory() as folder:
         held = mobarm.sweeps.layout(mobarm.load_sweep(definition)).chunk_bytes(report.runs)
         stored = sum(f.stat().st_size for f in __import__("pathlib").Path(folder).rglob("*") if f.is_file())
     cluster.close()
-peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+# VmHWM is this process's own peak; ru_maxrss also counts the forking parent's resident set, which
+# Linux carries across execve (the benchmark process holding a gigabyte made it read 1.5 GB).
+hwm = [line.split()[1] for line in open("/proc/self/status") if line.startswith("VmHWM:")]
+peak = int(hwm[0]) * 1024 if hwm else resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
 print(json.dumps({"runs": report.computed, "wall_s": report.wall_s, "peak_bytes": peak, "stored_bytes": stored,
                   "result_bytes": held}))
 """
