@@ -9,6 +9,9 @@
 SHELL := /bin/bash
 # Relative paths in the compiler cache: a second clone (CI) reuses what the first compiled.
 export CCACHE_BASEDIR := $(CURDIR)
+# Builds with debug information (sanitize, fuzz) would otherwise hash the build directory and miss
+# in every new clone; the price is a debug-info working directory that may name the first clone.
+export CCACHE_NOHASHDIR := 1
 DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
 TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools chromium doxygen
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
