@@ -66,12 +66,27 @@ std::string choice_arg(const char* name, const py::handle& value, const Names& c
   reject_argument(name, value, expected.c_str());
 }
 
+/// True for an array with at least one dimension (numpy's, or anything with a non-zero `ndim`):
+/// one number is wanted, and an array of one element would silently stand for it.
+inline bool is_array_of_values(const py::handle& value) {
+  if (!py::hasattr(value, "ndim") || !py::hasattr(value, "shape")) return false;
+  try {
+    return value.attr("ndim").cast<long long>() != 0;
+  } catch (const py::cast_error&) {
+    return false;
+  }
+}
+
 /// A number as the README promises them: int (any size that fits a double), float, numpy
-/// scalars, anything with __float__; not bool, str or None.  Range checks are the callee's.
+/// scalars, anything with __float__; not bool, str, None or an array of any shape.  Range checks
+/// are the callee's.
 inline double real_arg(const char* name, const py::handle& value) {
   if (py::isinstance<py::bool_>(value) || py::isinstance<py::str>(value) || py::isinstance<py::bytes>(value) ||
       value.is_none() || !py::hasattr(value, "__float__"))
     reject_argument(name, value, "a number");
+  if (is_array_of_values(value))
+    reject_argument(name, value, ("one number (got an array of shape " + py::str(value.attr("shape")).cast<std::string>() +
+                                  ")").c_str());
   if (py::hasattr(py::type::of(value), "dtype") && py::str(value.attr("dtype").attr("kind")).cast<std::string>() == "b")
     reject_argument(name, value, "a number");
   try {
@@ -81,9 +96,19 @@ inline double real_arg(const char* name, const py::handle& value) {
   }
 }
 
+/// True or False (a Python bool or numpy bool; not an int, a string or None).
+inline bool bool_arg(const char* name, const py::handle& value) {
+  if (py::isinstance<py::bool_>(value)) return value.cast<bool>();
+  if (py::hasattr(py::type::of(value), "dtype") && py::hasattr(value, "ndim") && value.attr("ndim").cast<int>() == 0 &&
+      py::str(value.attr("dtype").attr("kind")).cast<std::string>() == "b")
+    return py::bool_(py::reinterpret_borrow<py::object>(value)).cast<bool>();
+  reject_argument(name, value, "True or False");
+}
+
 /// A whole number in [lo, hi] (int, numpy integer, anything with __index__; not bool or float).
 inline std::int64_t count_arg(const char* name, const py::handle& value, std::int64_t lo, std::int64_t hi) {
-  if (py::isinstance<py::bool_>(value) || !py::hasattr(value, "__index__")) reject_argument(name, value, "an integer");
+  if (py::isinstance<py::bool_>(value) || !py::hasattr(value, "__index__") || is_array_of_values(value))
+    reject_argument(name, value, "an integer");
   if (py::hasattr(py::type::of(value), "dtype") && py::str(value.attr("dtype").attr("kind")).cast<std::string>() == "b")
     reject_argument(name, value, "an integer");
   const py::int_ i = py::reinterpret_steal<py::int_>(PyNumber_Index(value.ptr()));

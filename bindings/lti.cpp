@@ -2,6 +2,7 @@
 // LTI helpers with python-control / scipy.signal conventions: dynamic sizes at this edge only.
 #include <array>
 #include <string>
+#include <string_view>
 
 #include "common.hpp"
 #include "mobarm/lti/delay_line.hpp"
@@ -30,11 +31,14 @@ Matrices tf2ss_dispatch(std::span<const double> num, std::span<const double> den
   return out;
 }
 
-lti::Discretization method_from(const std::string& name) {
-  if (name == "zoh") return lti::Discretization::kZeroOrderHold;
-  if (name == "tustin" || name == "bilinear") return lti::Discretization::kTustin;
-  throw py::value_error("method = '" + name + "': expected 'zoh', 'tustin' or 'bilinear'");
+lti::Discretization method_from(const py::handle& value) {
+  constexpr std::array<std::string_view, 3> kMethods{"zoh", "tustin", "bilinear"};
+  const std::string name = choice_arg("method", value, kMethods);
+  return name == "zoh" ? lti::Discretization::kZeroOrderHold : lti::Discretization::kTustin;
 }
+
+/// The largest |entry| of `m` (0 for an empty matrix).
+double largest(const Matrix& m) { return m.size() ? m.cwiseAbs().maxCoeff() : 0.0; }
 
 void require_shape(const Matrix& m, Eigen::Index rows, Eigen::Index cols, const char* name) {
   if (m.rows() != rows) throw ParameterError(Error{ErrorCode::kWrongSize, name, double(m.rows()), double(rows)});
@@ -58,7 +62,7 @@ void bind_lti(py::module_& m) {
   m.def(
       "c2d",
       [](const Matrix& a, const Matrix& b, const Matrix& c, const Matrix& d, const py::object& dt_arg,
-         const std::string& method, const py::object& prewarp) {
+         const py::object& method, const py::object& prewarp) {
         const double dt = real_arg("dt", dt_arg);
         const double prewarp_frequency = prewarp.is_none() ? 0.0 : real_arg("prewarp_frequency", prewarp);
         require_shape(a, a.rows(), a.rows(), "A (square)");
@@ -66,8 +70,16 @@ void bind_lti(py::module_& m) {
         require_shape(c, c.rows(), a.rows(), "C cols");
         require_shape(d, c.rows(), b.cols(), "D");
         Matrix ad(a.rows(), a.cols()), bd(b.rows(), b.cols()), cd(c.rows(), c.cols()), dd(d.rows(), d.cols());
-        throw_if(lti::detail::discretize(a, b, c, d, dt, method_from(method), prewarp_frequency, ad, bd,
-                                         cd, dd));
+        if (auto e = lti::detail::discretize(a, b, c, d, dt, method_from(method), prewarp_frequency, ad, bd, cd, dd)) {
+          // The discretised matrices are derived: an overflow there is named by the input that
+          // drives it (the larger of |A| dt and |B| dt), never as "Ad".
+          const std::string_view name = e->parameter;
+          if (name != "Ad" && name != "Bd" && name != "Cd" && name != "Dd" && name != "I - A*dt/2")
+            throw ParameterError(*e);
+          const bool from_a = largest(a) >= largest(b);
+          throw ParameterError(blamed_on(*e, from_a ? "A (its largest |entry|)" : "B (its largest |entry|)",
+                                         from_a ? largest(a) : largest(b)));
+        }
         return Matrices{ad, bd, cd, dd};
       },
       py::arg("A"), py::arg("B"), py::arg("C"), py::arg("D"), py::arg("dt"), py::arg("method") = "zoh",

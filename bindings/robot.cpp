@@ -144,6 +144,16 @@ py::array view(const py::object& owner, const std::vector<T>& v, std::size_t row
   return a;
 }
 
+/// The summary's vectors with one entry per element of a scenario list (the others have a fixed
+/// length): what a sweep store's layout is worked out from, without running anything.
+py::dict summary_entries() {
+  py::dict d;
+  d["waypoint_time_s"] = "waypoints";
+  d["target_error_m"] = "arm_targets";
+  d["target_reached_s"] = "arm_targets";
+  return d;
+}
+
 py::dict summary_dict(const host::RunSummary& r) {
   py::dict d;
   d["duration_s"] = r.duration_s;
@@ -853,11 +863,13 @@ void bind_robot(py::module_& m) {
       }, "Fault bits raised so far (FAULT_*).");
 
   m.attr("DEFAULT_MAX_RECORD_BYTES") = host::kDefaultMaxRecordBytes;
+  m.attr("SUMMARY_ENTRIES") = summary_entries();
   m.attr("FAULT_NON_FINITE_INPUT") = static_cast<unsigned>(robot::kFaultNonFiniteInput);
   m.attr("FAULT_TOOL_POINT_UNAVAILABLE") = static_cast<unsigned>(robot::kFaultToolPointUnavailable);
   m.attr("FAULT_NON_FINITE_STATE") = static_cast<unsigned>(robot::kFaultNonFiniteState);
   m.attr("FAULT_INTEGRATOR_FAILED") = static_cast<unsigned>(robot::kFaultIntegratorFailed);
   m.attr("FAULT_COMMAND_UNREACHABLE") = static_cast<unsigned>(robot::kFaultCommandUnreachable);
+  m.attr("FAULT_NON_FINITE_COMMAND") = static_cast<unsigned>(robot::kFaultNonFiniteCommand);
 }
 
 }  // namespace mobarm::bindings

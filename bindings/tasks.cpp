@@ -1,6 +1,8 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // Learning tasks (host/tasks.hpp): the batch that mobarm.gym's single and vector environments step.
+#include <algorithm>
 #include <array>
+#include <chrono>
 #include <cmath>
 #include <string>
 #include <string_view>
@@ -17,7 +19,11 @@ using host::TaskEnv;
 struct PyBatch {
   TaskBatch batch;
   BusyFlag busy;
-  explicit PyBatch(TaskBatch&& b) : batch(std::move(b)) {}
+  // After an interrupted step the environments are part-way through a period: each must be
+  // reset before the batch steps again.
+  std::vector<char> interrupted;
+  std::size_t interrupted_count = 0;
+  explicit PyBatch(TaskBatch&& b) : batch(std::move(b)), interrupted(batch.size(), 0) {}
   BusyFlag::Hold hold() { return {busy, "TaskBatch"}; }
 };
 
@@ -38,6 +44,11 @@ void bind_tasks(py::module_& m) {
   m.attr("TASK_NAMES") = py::make_tuple("reach", "goto", "paper");
   m.attr("COMMAND_LEVELS") = py::make_tuple("scenario", "plant_inputs", "setpoints", "task");
   m.attr("ACTION_SIZE") = TaskEnv::kActionSize;
+  // The task options TaskBatch takes beyond the scenario, task, level, size and engine (the
+  // keyword arguments below): what mobarm.gym's **options may name.
+  m.attr("TASK_OPTIONS") = py::make_tuple("max_steps", "max_voltage_v", "max_wheel_speed_rad_s", "max_speed_m_s",
+                                          "max_turn_rad_s", "gripper_max_rad", "goal_radius_m", "tool_range_m",
+                                          "pushes");
   py::class_<PyBatch>(m, "TaskBatch",
                       "N task environments stepped in one call in C++ (the GIL released, split over threads),\n"
                       "next-step autoreset; what mobarm.gym wraps. See host/tasks.hpp for tasks, actions and\n"
@@ -47,7 +58,8 @@ void bind_tasks(py::module_& m) {
                        const py::object& max_voltage_v, const py::object& max_wheel_speed_rad_s,
                        const py::object& max_speed_m_s, const py::object& max_turn_rad_s,
                        const py::object& gripper_max_rad, const py::object& goal_radius_m,
-                       const py::object& tool_range_m, bool autoreset, const py::object& engine_name) {
+                       const py::object& tool_range_m, const py::object& pushes, const py::object& autoreset,
+                       const py::object& engine_name) {
              host::TaskOptions o;
              o.task = *host::task_by_name(choice_arg("task", task, host::kTaskNames));
              constexpr std::array<std::string_view, 3> kLevels{"plant_inputs", "setpoints", "task"};
@@ -61,16 +73,19 @@ void bind_tasks(py::module_& m) {
              o.gripper_max_rad = real_arg("gripper_max_rad", gripper_max_rad);
              o.goal_radius_m = real_arg("goal_radius_m", goal_radius_m);
              o.tool_range_m = real_arg("tool_range_m", tool_range_m);
+             o.pushes = bool_arg("pushes", pushes);
              const auto n = static_cast<std::size_t>(count_arg("num_envs", num_envs, 1, std::int64_t{1} << 20));
              const auto e = *host::engine_by_name(choice_arg("engine", engine_name, host::kEngineNames));
-             return std::make_unique<PyBatch>(unwrap(TaskBatch::create(scenario_arg(scenario), o, n, autoreset, e)));
+             const bool reset_next = bool_arg("autoreset", autoreset);
+             return std::make_unique<PyBatch>(unwrap(TaskBatch::create(scenario_arg(scenario), o, n, reset_next, e)));
            }),
            py::arg("scenario") = "paper", py::kw_only(), py::arg("task") = "reach",
            py::arg("command_level") = "setpoints", py::arg("num_envs") = 1, py::arg("control_ticks") = 200,
            py::arg("max_steps") = 0, py::arg("max_voltage_v") = 12.0, py::arg("max_wheel_speed_rad_s") = 30.0,
            py::arg("max_speed_m_s") = 0.4, py::arg("max_turn_rad_s") = 1.5,
            py::arg("gripper_max_rad") = 1.5707963267948966, py::arg("goal_radius_m") = 2.0,
-           py::arg("tool_range_m") = 0.1, py::arg("autoreset") = true, py::arg("engine") = "exact")
+           py::arg("tool_range_m") = 0.1, py::arg("pushes") = false, py::arg("autoreset") = true,
+           py::arg("engine") = "exact")
       .def_property_readonly("num_envs", [](const PyBatch& b) { return b.batch.size(); })
       .def_property_readonly(
           "engine",
@@ -101,6 +116,10 @@ void bind_tasks(py::module_& m) {
             const auto env = env_index(b, i);
             const auto hold = b.hold();
             b.batch.reset(env);
+            if (b.interrupted[env]) {
+              b.interrupted[env] = 0;
+              --b.interrupted_count;
+            }
           },
           py::arg("env"), "A new episode in environment `env`; its observation row is updated.")
       .def(
@@ -118,13 +137,34 @@ void bind_tasks(py::module_& m) {
                                   ": must lie in [-1, 1]");
             const auto count = static_cast<unsigned>(count_arg("threads", threads, 0, 4096));
             const auto hold = b.hold();
-            py::gil_scoped_release release;
-            b.batch.step(p, count);
+            if (b.interrupted_count != 0)
+              throw BadArgument("TaskBatch.step: the last step was interrupted part-way; reset every environment "
+                                "first (" + std::to_string(b.interrupted_count) + " not reset yet)");
+            Interruption interruption;
+            auto last_poll = std::chrono::steady_clock::now();
+            bool finished = false;
+            {
+              py::gil_scoped_release release;
+              // Signals reach the main thread only (worker 0); the GIL is taken at most every 20 ms.
+              finished = b.batch.step(p, count, [&](unsigned worker) {
+                if (worker != 0) return false;
+                const auto now = std::chrono::steady_clock::now();
+                if (now - last_poll < std::chrono::milliseconds(20)) return false;
+                last_poll = now;
+                return interruption.poll();
+              });
+            }
+            if (!finished) {
+              std::fill(b.interrupted.begin(), b.interrupted.end(), 1);
+              b.interrupted_count = b.interrupted.size();
+              interruption.raise("TaskBatch.step");
+            }
           },
           py::arg("actions"), py::arg("threads") = 0,
           "Steps every environment with its row of actions in [-1, 1] (checked: NaN, a wrong shape or a\n"
           "value outside the range raise ParameterError naming the entry), on `threads` threads\n"
-          "(0: one per core). Observations, rewards and flags are updated in place.")
+          "(0: one per core). Observations, rewards and flags are updated in place. Ctrl-C stops it within\n"
+          "about 20 ms (KeyboardInterrupt); the environments must then be reset before the next step.")
       .def_property_readonly("observations",
                              [](py::object self) {
                                auto& b = self.cast<PyBatch&>().batch;

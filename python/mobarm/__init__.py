@@ -61,6 +61,8 @@ RUN_BLOCK = _core.RUN_BLOCK
 ENGINES = _core.ENGINES
 #: Fault bit: a task-level tool point was outside the workspace; the last reachable one is held.
 FAULT_COMMAND_UNREACHABLE = _core.FAULT_COMMAND_UNREACHABLE
+#: Fault bit: a command of the level in force was NaN or inf; the field's last finite value is held.
+FAULT_NON_FINITE_COMMAND = _core.FAULT_NON_FINITE_COMMAND
 
 __all__ = [
     "ARM_PARAMETER_SETS",
@@ -68,6 +70,7 @@ __all__ = [
     "ENGINES",
     "FAULT_COMMAND_UNREACHABLE",
     "FAULT_INTEGRATOR_FAILED",
+    "FAULT_NON_FINITE_COMMAND",
     "FAULT_NON_FINITE_INPUT",
     "FAULT_NON_FINITE_STATE",
     "FAULT_TOOL_POINT_UNAVAILABLE",

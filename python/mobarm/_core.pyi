@@ -14,10 +14,13 @@ FAULT_NON_FINITE_STATE: int
 FAULT_INTEGRATOR_FAILED: int
 VERIFY_MAX_HORIZON_S: float
 DEFAULT_MAX_RECORD_BYTES: float
+SUMMARY_ENTRIES: dict[str, str]
 FAULT_COMMAND_UNREACHABLE: int
+FAULT_NON_FINITE_COMMAND: int
 TASK_NAMES: tuple[str, ...]
 COMMAND_LEVELS: tuple[str, ...]
 ACTION_SIZE: int
+TASK_OPTIONS: tuple[str, ...]
 RUN_BLOCK: int
 ENGINES: tuple[str, ...]
 
@@ -235,7 +238,8 @@ class TaskBatch:
                  command_level: str = "setpoints", num_envs: int = 1, control_ticks: int = 200,
                  max_steps: int = 0, max_voltage_v: float = 12.0, max_wheel_speed_rad_s: float = 30.0,
                  max_speed_m_s: float = 0.4, max_turn_rad_s: float = 1.5, gripper_max_rad: float = ...,
-                 goal_radius_m: float = 2.0, tool_range_m: float = 0.1, autoreset: bool = True,
+                 goal_radius_m: float = 2.0, tool_range_m: float = 0.1, pushes: bool = False,
+                 autoreset: bool = True,
                  engine: str = "exact") -> None: ...
     num_envs: int
     engine: str

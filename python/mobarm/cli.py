@@ -15,7 +15,7 @@ from pathlib import Path
 from typing import Any, Sequence
 
 from . import _core
-from ._files import jsonable, to_json, write_text
+from ._files import jsonable, output_file, output_folder, to_json, write_text
 from .result import Result
 from .scenario import ScenarioError, load_scenario
 
@@ -44,6 +44,17 @@ def _summary_text(result: Result) -> str:
 
 def _progress(text: str) -> None:
     print(f"  ... {text}", file=sys.stderr, flush=True)
+
+
+def _path_type(flag: str, check):
+    """An argparse type: the path checked as `check` does, before any work, the error naming `flag`."""
+    def convert(text: str) -> Path:
+        try:
+            return check(flag, text)
+        except ValueError as e:
+            raise argparse.ArgumentTypeError(str(e)) from None
+    convert.__name__ = "path"
+    return convert
 
 
 def _check_output(out: Path, name: str, scenario: dict[str, Any], files: dict[str, tuple[str | None, str]],
@@ -258,7 +269,8 @@ def build_parser() -> argparse.ArgumentParser:
     run = sub.add_parser("run", help="run a scenario (preset or TOML file), write signals, summary and figures")
     run.add_argument("scenario", help="paper, battery, or a .toml file")
     run.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field (repeatable)")
-    run.add_argument("--out", default="results", help="output folder (default: results)")
+    run.add_argument("--out", default="results", type=_path_type("--out", output_folder),
+                     help="output folder (default: results)")
     run.add_argument("--decimation", type=int, default=10, help="record every N-th tick (default 10)")
     run.add_argument("--animate", metavar="FILE.gif", help="also write an animation into the output folder")
     run.add_argument("--view", metavar="FILE.html",
@@ -286,11 +298,11 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--input-limit", type=float, help="actuator range in the input's unit: a logged value beyond "
                        "it is a saturated input")
     ident.add_argument("--scenario", default="paper", help="scenario whose dt the servo dead time is rounded to")
-    ident.add_argument("--out", help="folder for the TOML block and the figure (default: the log's folder)")
+    ident.add_argument("--out", type=_path_type("--out", output_folder), help="folder for the TOML block and the figure (default: the log's folder)")
     ident.set_defaults(func=cmd_identify)
     log = sub.add_parser("log", help="write a simulated step-test log in the format identify reads")
     log.add_argument("--model", choices=("wheel", "servo"), required=True)
-    log.add_argument("--out", required=True, metavar="LOG.csv")
+    log.add_argument("--out", required=True, metavar="LOG.csv", type=_path_type("--out", output_file))
     log.add_argument("--scenario", default="paper")
     log.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
     log.add_argument("--steps", help="input steps TIME:VALUE,... (wheel: volts; servo: commands)")
@@ -303,7 +315,7 @@ def build_parser() -> argparse.ArgumentParser:
     log.set_defaults(func=cmd_log)
     sw = sub.add_parser("sweep", help="run a sweep or Monte Carlo study on Dask, results into a Zarr store")
     sw.add_argument("sweep", help="sweep file: a scenario file with a [sweep] table")
-    sw.add_argument("--out", default="results", help="folder for NAME.zarr, NAME_summary.csv and the figure")
+    sw.add_argument("--out", default="results", type=_path_type("--out", output_folder), help="folder for NAME.zarr, NAME_summary.csv and the figure")
     sw.add_argument("--scheduler", metavar="ADDRESS", help="a running Dask scheduler (default: a local cluster)")
     sw.add_argument("--workers", type=int, help="local cluster: worker processes (default: one per core)")
     sw.add_argument("--plot", metavar="SUMMARY", help="summary to draw against the axes (default switch_time_s; "
@@ -313,10 +325,10 @@ def build_parser() -> argparse.ArgumentParser:
     ur = sub.add_parser("urdf", help="write the robot as a URDF (chassis, wheels, the arm with its four-bar)")
     ur.add_argument("scenario", nargs="?", default="paper", help="preset or scenario file (default paper)")
     ur.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
-    ur.add_argument("--out", default="mobarm.urdf", help="URDF file to write (default mobarm.urdf)")
+    ur.add_argument("--out", default="mobarm.urdf", type=_path_type("--out", output_file), help="URDF file to write (default mobarm.urdf)")
     ur.set_defaults(func=cmd_urdf)
     fm = sub.add_parser("fmu", help="write the co-simulation FMUs (FMI 2.0 and 3.0: the plant, the closed loop)")
-    fm.add_argument("--out", default="results", help="folder for the .fmu files (default: results)")
+    fm.add_argument("--out", default="results", type=_path_type("--out", output_folder), help="folder for the .fmu files (default: results)")
     fm.add_argument("--model", choices=("plant", "closed_loop", "all"), default="all")
     fm.add_argument("--fmi", choices=("2", "3", "all"), default="all")
     fm.set_defaults(func=cmd_fmu)

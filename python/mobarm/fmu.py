@@ -8,7 +8,7 @@ import platform
 import zipfile
 from pathlib import Path
 
-from ._files import atomic_path
+from ._files import atomic_path, output_folder
 
 __all__ = [
     "library", "model_description", "write_fmus"
@@ -49,7 +49,7 @@ def write_fmus(out: str | Path, models: tuple[str, ...] = MODELS, versions: tupl
     """Writes mobarm_<model>-fmi<version>.fmu into `out` for each pair; each file whole or not at all."""
     if platform.system() != "Linux" or platform.machine() != "x86_64":
         raise RuntimeError(f"the FMU library is built for x86_64 Linux, this is {platform.system()} {platform.machine()}")
-    out = Path(out)
+    out = output_folder("out", out)
     out.mkdir(parents=True, exist_ok=True)
     binary = library().read_bytes()
     written = []

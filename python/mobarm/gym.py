@@ -17,6 +17,8 @@ hold what the robot measures: servo angles behind their 12.8 ms dead time, wheel
 from __future__ import annotations
 
 import math
+import os
+from collections.abc import Mapping
 from typing import Any
 
 import gymnasium
@@ -26,16 +28,59 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
+from ._checks import whole
 from .scenario import load_scenario
 
 #: The registered Gymnasium ids, by task (``gymnasium.make(ENV_IDS["reach"])``).
 ENV_IDS = {"reach": "mobarm/Reach-v0", "goto": "mobarm/GoTo-v0", "paper": "mobarm/Paper-v0"}
 _SEED_LIMIT = 2**63
+#: The keys ``reset(options=...)`` takes: ``scenario`` (a preset name, a TOML file or a dict of fields
+#: over the constructor's scenario), applied from this episode on, as Gymnasium's vector envs pass it.
+RESET_OPTIONS = ("scenario",)
+
+
+def _scenario_of(value: Any, name: str = "scenario") -> dict[str, Any]:
+    """A scenario as the environments take it: a preset name or TOML file (str or path), or a dict."""
+    if isinstance(value, (str, os.PathLike)):
+        return load_scenario(os.fspath(value))
+    if isinstance(value, Mapping):
+        return dict(value)
+    raise mobarm_error(f"{name} = {value!r}: expected a preset name ({', '.join(map(repr, _core.scenario_names()))}), "
+                       f"a TOML file or a scenario dict")
+
+
+def _reset_scenario(options: Any, constructed: Any) -> dict[str, Any] | None:
+    """The scenario `reset(options=...)` asks for (None: keep the current one), checked by name.
+
+    ``options["scenario"]`` is a preset name or file (the whole scenario), or a dict of fields
+    overriding the scenario the environment was constructed with."""
+    if options is None:
+        return None
+    if not isinstance(options, Mapping):
+        raise mobarm_error(f"options = {options!r}: expected a dict (or None)")
+    unknown = sorted(set(options) - set(RESET_OPTIONS), key=str)
+    if unknown:
+        raise mobarm_error(f"options: unknown key {unknown[0]!r} (reset takes {', '.join(map(repr, RESET_OPTIONS))})")
+    if "scenario" not in options:
+        return None
+    given = options["scenario"]
+    if isinstance(given, (str, os.PathLike)):
+        return _scenario_of(given, "options['scenario']")
+    if not isinstance(given, Mapping):
+        raise mobarm_error(f"options['scenario'] = {given!r}: expected a preset name, a TOML file or a dict of "
+                           f"scenario fields")
+    base = _scenario_of(constructed)
+    base.update(given)
+    return base
 
 
 def _batch(task: str, scenario: Any, command_level: str, control_period_s: float, num_envs: int,
            autoreset: bool, options: dict[str, Any], engine: str = "exact") -> _core.TaskBatch:
-    base = load_scenario(scenario) if isinstance(scenario, str) else dict(scenario)
+    unknown = sorted(set(options) - set(_core.TASK_OPTIONS))
+    if unknown:
+        raise mobarm_error(f"{unknown[0]} = {options[unknown[0]]!r}: not an option of the task environments "
+                           f"(they take {', '.join(_core.TASK_OPTIONS)})")
+    base = _scenario_of(scenario)
     dt = base["dt"]
     try:
         period = float(control_period_s)
@@ -126,12 +171,11 @@ class MobarmEnv(gymnasium.Env):
         ``(observation, info)``."""
         if seed is not None:
             seed = _seed_value(seed)
+        scenario = _reset_scenario(options, self._args[1])
         super().reset(seed=seed)
-        if options and "scenario" in options:  # new scenario fields: the batch is rebuilt
-            task, scenario, level, period, extra = self._args
-            base = load_scenario(scenario) if isinstance(scenario, str) else dict(scenario)
-            base.update({k: v for k, v in options["scenario"].items()})
-            self._core = _batch(task, base, level, period, 1, False, extra)
+        if scenario is not None:  # new scenario fields: the batch is rebuilt
+            task, _, level, period, extra = self._args
+            self._core = _batch(task, scenario, level, period, 1, False, extra)
             self._seeded = False
         if seed is not None:
             self._core.seed(0, seed)
@@ -189,6 +233,8 @@ class MobarmVectorEnv(VectorEnv):
                  render_mode: str | None = None, engine: str = "exact", **options: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise mobarm_error(f"render_mode = {render_mode!r}: expected None or 'rgb_array'")
+        threads = whole("threads", threads, 0, 4096, error=_core.ParameterError)
+        self._args = (task, scenario, command_level, control_period_s, num_envs, options, engine)
         self._core = _batch(task, scenario, command_level, control_period_s, num_envs, True, options, engine)
         self.engine = self._core.engine
         self.num_envs, self.task, self.render_mode, self.threads = self._core.num_envs, task, render_mode, threads
@@ -201,21 +247,31 @@ class MobarmVectorEnv(VectorEnv):
 
     def reset(self, *, seed: int | list[int | None] | None = None, options: dict[str, Any] | None = None):
         """New episodes in every environment; `seed` is one integer (environment i gets seed + i) or
-        one per environment: ``(observations, info)``."""
-        super().reset(seed=seed if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool) else None)
+        one per environment: ``(observations, info)``. `options` as the single environment takes
+        them, applied to every environment (as ``gymnasium.vector.SyncVectorEnv`` passes them on)."""
         n = self.num_envs
         seeds: list[int | None]
         if seed is None:
             seeds = [None] * n
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(n)]  # what SyncVectorEnv gives its environments
-        else:
-            seeds = list(seed)
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, (bool, np.bool_)):
+            first = _seed_value(seed)
+            seeds = [first + i for i in range(n)]  # what SyncVectorEnv gives its environments
+            _seed_value(seeds[-1])
+        elif isinstance(seed, (list, tuple, np.ndarray)):
+            seeds = [None if s is None else _seed_value(s) for s in seed]
             if len(seeds) != n:
                 raise mobarm_error(f"seed has {len(seeds)} entries, expected num_envs = {n}")
+        else:
+            raise mobarm_error(f"seed = {seed!r}: expected None, an integer or a list of num_envs = {n} integers")
+        scenario = _reset_scenario(options, self._args[1])  # everything checked before anything changes
+        super().reset(seed=seeds[0] if isinstance(seed, (int, np.integer)) else None)
+        if scenario is not None:  # the batch is rebuilt on the new scenario, as each single env is
+            task, _, level, period, num_envs, extra, engine = self._args
+            self._core = _batch(task, scenario, level, period, num_envs, True, extra, engine)
+            self._seeded = False
         for i, s in enumerate(seeds):
             if s is not None:
-                self._core.seed(i, _seed_value(s))
+                self._core.seed(i, s)
             elif not self._seeded:
                 self._core.seed(i, int(self.np_random.integers(_SEED_LIMIT)))
             self._core.reset(i)

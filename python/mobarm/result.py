@@ -8,7 +8,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
-from ._files import atomic_path, to_json
+from ._files import atomic_path, output_file, to_json
 
 MODES = tuple(m.name for m in sorted(_core.Mode.__members__.values(), key=int))
 
@@ -54,7 +54,7 @@ class Result:
         """One row per record, one column per signal component, named with its unit; numbers in
         the shortest form that reads back exactly. Written by the C++ writer the demo uses (whole
         or not at all)."""
-        path = Path(path)
+        path = output_file("path", path)
         self._core.to_csv(str(path))
         return path
 
@@ -68,7 +68,7 @@ class Result:
         """Every signal as an array, plus the scenario as standard JSON (``scenario``). As numpy
         does, ``.npz`` is appended to a path without it; the path written is returned. Written
         whole or not at all."""
-        path = Path(path)
+        path = output_file("path", path)
         if path.suffix != ".npz":
             path = path.with_name(path.name + ".npz")
         with atomic_path(path) as tmp, open(tmp, "wb") as f:

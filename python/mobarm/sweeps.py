@@ -62,7 +62,8 @@ __all__ = [
     "statistics_table", "failure_table", "iter_runs"
 ]
 
-# The client holds the swept values (8 bytes per run and axis) and the status (1 byte per run).
+# The client holds each axis's values and the status (1 byte per run); a run's coordinates and its
+# scenario are worked out from its index when needed, so nothing else grows with the runs.
 MAX_RUNS = 10**7
 MAX_CHUNK_RUNS = 10**5
 # Runs per task and per stored chunk, by default: each chunk costs about 2 ms per stored array to
@@ -388,14 +389,16 @@ def load_sweep(source: str | Path | dict[str, Any]) -> Sweep:
     if not isinstance(specs, (list, tuple)) or not specs:
         raise SweepError(f"sweep.axes = {specs!r}: expected a non-empty list of axes ([[sweep.axes]] tables)")
     axes = tuple(_axis(i, spec, base, samples, seed) for i, spec in enumerate(specs))
-    fields = [a.field for a in axes]
-    for f in fields:
-        if fields.count(f) > 1:
-            raise SweepError(f"sweep.axes: field {f!r} is swept twice")
-    for a in axes:
-        for b in axes:
-            if a is not b and a.key == b.key and (not a.indices or not b.indices):
-                raise SweepError(f"sweep.axes: {a.field!r} and {b.field!r} set the same field")
+    # Two axes address the same value when one's path is a prefix of the other's (a whole list and
+    # one of its rows, a row and one of its elements, or one value spelt twice: 'pushes[0]' and
+    # 'pushes[00]'); the later would overwrite the earlier and the stored coordinate would lie.
+    for i, a in enumerate(axes):
+        for b in axes[i + 1:]:
+            n = min(len(a.indices), len(b.indices))
+            if a.key == b.key and a.indices[:n] == b.indices[:n]:
+                same = "the same value" if a.indices == b.indices else "overlapping values"
+                raise SweepError(f"sweep.axes: {a.field!r} and {b.field!r} set {same} "
+                                 f"({a.key}{''.join(f'[{j}]' for j in a.indices[:n])}); sweep one of them")
     if samples is not None and not any(a.dim == "sample" for a in axes):
         raise SweepError(f"sweep.samples = {samples}: no random axis to draw (every draw would be the same run)")
     if signals and any(a.key == "dt" for a in axes):
@@ -455,16 +458,20 @@ def layout(sweep: Sweep) -> Layout:
                          and math.isfinite(v) and v > 0}
     ticks = max((_ticks(d, dt) for d in durations if d / dt < 2**53), default=1)
     rows = max(1, -(-ticks // sweep.decimation))
-    summaries = _probe(sweep.base) or {}
-    # Whole-list axes (new waypoints, targets, pushes) change summary lengths: one probe per length.
-    for a in sweep.axes:
-        if a.kind == "values" and not a.indices and isinstance(sweep.base[a.key], (list, tuple)):
-            lengths = {len(v) if isinstance(v, (list, tuple)) else -1: v for v in a.values}
-            for v in lengths.values():
-                s = dict(sweep.base)
-                s[a.key] = v
-                for key, (n, dtype) in (_probe(s) or {}).items():
-                    summaries[key] = (max(n, summaries.get(key, (0, dtype))[0]), dtype)
+    summaries = _probe(sweep.base)
+    if summaries is None:  # load_sweep validated the base: not reached
+        raise SweepError("sweep: the base scenario is refused by the core")
+    # Whole-list axes (new waypoints, targets) change the lengths of the summary vectors with one
+    # entry per list element: the longest list any run gets, worked out from the values alone (a
+    # trial run of a value the core refuses would say nothing of the others).
+    for key, listed in _core.SUMMARY_ENTRIES.items():
+        if key not in summaries:
+            continue
+        longest = len(sweep.base[listed])
+        for a in sweep.axes:
+            if a.key == listed and a.kind == "values" and not a.indices:
+                longest = max([longest] + [len(v) for v in a.values if isinstance(v, (list, tuple))])
+        summaries[key] = (longest, summaries[key][1])
     probe = _core.MobileManipulator(sweep.base).run(duration_s=dt, decimation=1)
     columns = {name: tuple(labels) for name, _, _, labels in _core.signal_fields()}
     signals = {name: (columns[name], np.asarray(getattr(probe, name)).dtype.str) for name in sweep.signals}
@@ -487,20 +494,31 @@ def run_chunk(scenarios: Sequence[dict[str, Any]], decimation: int, shape: Layou
             else:
                 _core.validate_scenario(s)
                 accepted.append(j)
-        except (ValueError, TypeError, OverflowError) as e:
-            out["status"][j] = FAILED
-            out["error"][j] = f"{type(e).__name__}: {e}"[:ERROR_CHARS]
+        except _DETERMINISTIC as e:
+            _refused(out, j, e)
     if accepted:
         try:
             runs = _core.run_scenarios([scenarios[j] for j in accepted], decimation=every, engine=engine)
-        except (ValueError, TypeError, OverflowError):
+        except _DETERMINISTIC:
             # One run the batch refuses as a whole (its recording too large): each on its own, so
             # that only that one is recorded as FAILED.
             return run_chunk(scenarios, decimation, shape, "exact")
         for j, result in zip(accepted, runs):
-            _store_run(out, j, result, shape)
+            try:
+                _store_run(out, j, result, shape)
+            except _DETERMINISTIC as e:  # the same on every rerun: recorded, never raised to the client
+                _refused(out, j, e)
     out["mobarm"] = _core.__version__
     return out
+
+
+#: What a run's failure is when it would fail again on any rerun (the scenario, not the cluster).
+_DETERMINISTIC = (ValueError, TypeError, OverflowError, IndexError)
+
+
+def _refused(out: dict[str, Any], j: int, e: BaseException) -> None:
+    out["status"][j] = FAILED
+    out["error"][j] = f"{type(e).__name__}: {e}"[:ERROR_CHARS]
 
 
 def _store_run(out: dict[str, Any], j: int, result: Any, shape: Layout) -> None:
@@ -510,9 +528,15 @@ def _store_run(out: dict[str, Any], j: int, result: Any, shape: Layout) -> None:
         out["status"][j] = FAILED
         out["error"][j] = f"recorded {rows} rows, the store holds {shape.rows}"
         return
+    summary = result.summary
+    for key, value in summary.items():
+        if isinstance(value, (list, tuple)) and key in shape.summaries and len(value) > shape.summaries[key][0]:
+            out["status"][j] = FAILED
+            out["error"][j] = f"summary {key} has {len(value)} entries, the store holds {shape.summaries[key][0]}"
+            return
     for name in shape.signals:
         out[f"signal.{name}"][j, :rows] = getattr(result, name)
-    for key, value in result.summary.items():
+    for key, value in summary.items():
         if key not in shape.summaries:
             continue
         if isinstance(value, (list, tuple)):
@@ -557,37 +581,54 @@ def open_sweep(store: str | Path):
     return xr.open_zarr(str(store), consolidated=True)
 
 
+#: Runs per block when a store's per-run coordinates are written (and per dask chunk of its
+#: arrays): the store is created in time and memory bounded by this, not by the number of runs.
+_COORDINATE_BLOCK = 1 << 16
+
+
+def _value_column(values: list[Any]) -> np.ndarray:
+    """An axis's values as one array (a JSON string per value where they are not all numbers,
+    booleans or strings)."""
+    column = None
+    if all(isinstance(v, bool) for v in values):
+        column = np.array(values, dtype=bool)
+    elif all(isinstance(v, int) and not isinstance(v, bool) for v in values):
+        column = np.array(values, dtype=np.int64) if all(abs(v) < 2**63 for v in values) else None
+    elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
+        column = np.array(values, dtype=np.float64)
+    elif all(isinstance(v, str) for v in values):
+        column = np.array(values, dtype=str)
+    if column is None:
+        column = np.array([to_json(v).replace("\n", "").replace(" ", "") for v in values], dtype=str)
+    return column
+
+
 def _create_store(sweep: Sweep, shape: Layout, store: Path) -> None:
-    """Coordinates and empty arrays, written into a temporary folder renamed onto `store`: a store
-    exists whole or not at all."""
+    """Metadata, empty arrays and the per-run coordinates, written into a temporary folder renamed
+    onto `store`: a store exists whole or not at all.  Nothing here holds an array of all the
+    runs: the arrays are empty (their fill value), and each swept field's coordinate is written
+    in blocks of _COORDINATE_BLOCK runs, from the axis's values and the run's grid position."""
     import dask.array as da
     import xarray as xr
+    import zarr
 
     n, c = sweep.runs, sweep.chunk_runs
-    coords: dict[str, Any] = {"run": np.arange(n, dtype=np.int64)}
+    block = c * max(1, _COORDINATE_BLOCK // c)  # whole store chunks per dask chunk
+    sizes = [m for _, m in sweep.dims]
+    dim_index = {d: i for i, (d, _) in enumerate(sweep.dims)}
+    coords: dict[str, Any] = {}
     ticks = np.arange(shape.rows, dtype=np.int64) * sweep.decimation
     coords["time"] = ("time", ticks.astype(np.float64) * sweep.base["dt"], {"units": "s"})
-    position = np.unravel_index(np.arange(n), [m for _, m in sweep.dims]) if n else ()
-    dim_index = {d: i for i, (d, _) in enumerate(sweep.dims)}
     units = {k: u for k, u, *_ in _core.scenario_fields()}
-    for a in sweep.axes:
-        values = a.values
-        if all(isinstance(v, bool) for v in values):
-            column = np.array(values, dtype=bool)
-        elif all(isinstance(v, int) and not isinstance(v, bool) for v in values):
-            column = np.array(values, dtype=np.int64) if all(abs(v) < 2**63 for v in values) else None
-        elif all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values):
-            column = np.array(values, dtype=np.float64)
-        elif all(isinstance(v, str) for v in values):
-            column = np.array(values, dtype=str)
-        else:
-            column = None
-        if column is None:
-            column = np.array([to_json(v).replace("\n", "").replace(" ", "") for v in values], dtype=str)
-        coords[a.field] = ("run", column[position[dim_index[a.dim]]],
-                           {"units": units.get(a.key, ""), "sweep_dim": a.dim, "sweep_kind": a.kind})
-    variables: dict[str, Any] = {}
+    columns = {a.field: _value_column(a.values) for a in sweep.axes}
     encoding: dict[str, Any] = {}
+    for a in sweep.axes:
+        column = columns[a.field]
+        # Lazy placeholders: the values are written below, block by block.
+        coords[a.field] = ("run", da.zeros(n, dtype=column.dtype, chunks=block),
+                           {"units": units.get(a.key, ""), "sweep_dim": a.dim, "sweep_kind": a.kind})
+        encoding[a.field] = {"chunks": (block,)}
+    variables: dict[str, Any] = {}
     for name, array in shape.empty(1).items():
         dims: tuple[str, ...] = ("run",)
         if name.startswith("signal."):
@@ -599,12 +640,12 @@ def _create_store(sweep: Sweep, shape: Layout, store: Path) -> None:
         elif name.startswith("summary.") and array.ndim == 2:
             dims = ("run", f"{name.split('.', 1)[1]}_index")
         full = (n, *array.shape[1:])
-        chunks = (c, *array.shape[1:])
-        variables[name] = (dims, da.full(full, array.flat[0], dtype=array.dtype, chunks=chunks))
-        encoding[name] = {"chunks": chunks}
+        variables[name] = (dims, da.full(full, array.flat[0], dtype=array.dtype, chunks=(block, *array.shape[1:])))
+        encoding[name] = {"chunks": (c, *array.shape[1:])}
     attrs = {_STORE_ATTR: to_json(sweep.definition()), "runs": n, "chunk_runs": c,
              "swept_fields": [a.field for a in sweep.axes], "sweep_id": sweep_id(sweep),
-             "status": "0 not computed, 1 ran, 2 refused by the core (see error)"}
+             "status": "0 not computed, 1 ran, 2 refused by the core (see error)",
+             "run": "the run index is the position along the run dimension (Sweep.scenario(i) is run i)"}
     ds = xr.Dataset(variables, coords=coords, attrs=attrs)
     for signal_name, unit, description, _ in _core.signal_fields():
         if f"signal.{signal_name}" in ds:
@@ -613,8 +654,13 @@ def _create_store(sweep: Sweep, shape: Layout, store: Path) -> None:
     try:
         # Zarr format 2: fixed-width strings (errors, modes) and consolidated metadata are part of
         # its specification, readable by every Zarr implementation; in format 3 both are still
-        # unstable extensions.
+        # unstable extensions.  compute=False: metadata only; the arrays read as their fill value.
         ds.to_zarr(str(tmp), mode="w-", compute=False, encoding=encoding, zarr_format=2, consolidated=True)
+        group = zarr.open_group(str(tmp), mode="r+", zarr_format=2)
+        for lo in range(0, n, block):
+            position = np.unravel_index(np.arange(lo, min(n, lo + block)), sizes)
+            for a in sweep.axes:
+                group[a.field][lo:lo + position[0].size] = columns[a.field][position[dim_index[a.dim]]]
         tmp.rename(store)
     except BaseException:
         shutil.rmtree(tmp, ignore_errors=True)
@@ -921,7 +967,8 @@ def summary_table(store: str | Path, path: str | Path) -> Path:
         writer.writerow(header)
         for start in range(0, ds.sizes["run"], max(c, 1024)):
             part = ds.isel(run=slice(start, start + max(c, 1024))).compute()
-            columns: list[np.ndarray] = [part["run"].values, part["status"].values, part["error"].values]
+            columns: list[np.ndarray] = [np.arange(start, start + part.sizes["run"]), part["status"].values,
+                                         part["error"].values]
             columns += [part[name].values for name in swept]
             for name in summaries:
                 values = part[name].values

@@ -35,7 +35,7 @@ from typing import Any, Sequence
 import numpy as np
 
 from ._checks import real as _real
-from ._files import write_text
+from ._files import atomic_path, output_file
 
 __all__ = [
     "LogError", "StepLog", "read_log", "Identification", "identify", "default_steps", "simulate_log"
@@ -255,6 +255,7 @@ class Identification:
         """The result as a scenario TOML block (`mobarm run block.toml` takes it as it is; append
         it to a scenario file of your own).  A dead time is rounded to whole ticks of `dt`, as the
         core's delay lines need."""
+        dt = _real("dt", dt, positive=True)
         p, se = self.parameters, self.standard_errors
         head = [f"# identified by mobarm identify from {Path(self.log.path).name}: {self.model} model, "
                 f"fit {self.fit_percent:.2f} %"]
@@ -263,15 +264,38 @@ class Identification:
             return (f"delay_s = {ticks * dt!r}  # {ticks} ticks of {dt:g} s; identified {p['delay_s']!r} "
                     f"+- {se['delay_s']:.3g}")
 
+        # Root keys go before the first table: what the core's tuning rules cannot derive from the
+        # identified model is given here, so that the block runs as written.
+        root: list[str] = []
         if self.model == "wheel":
+            b0, a1, a0 = p["b0"], p["a1"], p["a0"]
             body = ["[wheel]"] + [f"{k} = {p[k]!r}  # +- {se[k]:.3g}" for k in ("b0", "a1", "a0")]
             if "delay_s" in p:
                 body.append(rounded_delay())
+            zeta = a1 / (2.0 * math.sqrt(a0))
+            if not zeta >= 1.0:
+                # The modulus optimum needs real poles.  With complex ones, the same rule on the
+                # equivalent lag: T1 = a1/a0 (the time constants' sum), T_sigma = 1/a1.
+                ti = a1 / a0
+                kc = ti * a1 / (2.0 * (b0 / a0))
+                root += [f"# damping ratio {zeta:.3g} < 1: the modulus optimum needs real poles; gains from the "
+                         f"equivalent lag T1 = a1/a0, T_sigma = 1/a1",
+                         "[wheel_gains]", f"kc = {kc!r}", f"ti_s = {ti!r}"]
         else:
+            if not p["gain"] > 0:
+                raise LogError(f"{self.log.path}: servo gain = {p['gain']!r} <= 0: the servo turns against its command "
+                               f"(no scenario runs its joint loops so); negate the command or the angle column and "
+                               f"identify again")
+            ticks = round(p["delay_s"] / dt)
             body = ["[servo]", f"gain = {p['gain']!r}  # +- {se['gain']:.3g}",
                     f"time_constant_s = {p['time_constant_s']!r}  # +- {se['time_constant_s']:.3g}",
                     rounded_delay()]
-        return "\n".join(head + body) + "\n"
+            if ticks == 0:
+                # SIMC's tau_c defaults to the dead time; without one the closed loop is given the
+                # open loop's speed (tau_c = tau: Kc = 1/K, Ti = tau).
+                root += ["# no dead time at this step: the joint loops' SIMC tau_c is set to the servo's time "
+                         "constant", f"servo_closed_loop_time_constant_s = {p['time_constant_s']!r}"]
+        return "\n".join(head + root + body) + "\n"
 
     def plot(self, path: str | Path) -> Path:
         """Data against fit, and the residual."""
@@ -474,6 +498,7 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
     from . import _core
     from .scenario import load_scenario
 
+    path = output_file("path", path)
     if model not in MODELS:
         raise ValueError(f"model = {model!r}: expected one of {', '.join(map(repr, MODELS))}")
     sc = _core.validate_scenario(scenario) if isinstance(scenario, dict) else load_scenario(scenario)
@@ -508,67 +533,108 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
         raise ValueError(f"steps: expected (time_s, value) pairs of numbers ({e})") from None
     if not steps:
         raise ValueError("steps: expected at least one (time_s, value) pair")
-    t = np.arange(ticks) * dt
-    u = np.zeros(ticks)
-    for when, value in steps:
-        u[t >= when - 0.5 * dt] = value
     rng = np.random.default_rng(seed)
     plant = _core.RobotPlant(sc)
     # Only the driven joint matters; the others rest at a right angle.
     rest_angles = [math.pi / 2] * 4
     if model == "servo":
-        rest_angles[0] = u[0] / plant.servo_command_for(0, 1.0)  # the angle the first command holds
+        rest_angles[0] = _input(steps, np.zeros(1), dt)[0] / plant.servo_command_for(0, 1.0)  # held by the first command
     plant.reset((0.0, 0.0, 0.0), rest_angles)
-    commands = np.tile([plant.servo_command_for(j, a) for j, a in enumerate(rest_angles)], (ticks, 1))
+    hold = [plant.servo_command_for(j, a) for j, a in enumerate(rest_angles)]
     if model == "wheel":
-        out = plant.simulate(np.column_stack([u, np.zeros(ticks)]), commands)
-        # Row k of the outputs is after step k: shifted so that row k is at t[k].
-        angle = np.concatenate([[0.0], out["wheel_angles"][:-1, 0]])
-        speed = np.concatenate([[0.0], out["wheel_speeds"][:-1, 0]])
-        if output == "counts":
-            encoder = _core.Encoder(sc)
-            warped = angle + _disk_error(angle, encoder.edges_per_revolution, noise, rng)
-            encoder.reset(warped[0])  # the disk's error at the start is where it rests, not a movement
-            measured = np.concatenate([[0], encoder.run(warped[1:], u[:-1])["count"]])
-        else:
-            measured = speed + noise * rng.standard_normal(ticks)
         columns = ("voltage_v", output)
+        encoder = _core.Encoder(sc) if output == "counts" else None
+        disk = _DiskError(encoder.edges_per_revolution, noise, rng) if encoder is not None else None
     else:
-        commands[:, 0] = u
-        out = plant.simulate(np.zeros((ticks, 2)), commands)
-        angle = np.concatenate([[rest_angles[0]], out["joint_angles"][:-1, 0]])
-        measured = angle + noise * rng.standard_normal(ticks)
         columns = ("command", output)
-    rows = slice(0, ticks, every)
-    ts = t[rows]
-    millis = ts * 1e3
-    if np.all(np.abs(millis - np.round(millis)) < 1e-6):
-        time_column, times = "time_ms", [f"{int(round(v))}" for v in millis]
-    else:
-        time_column, times = "time_us", [f"{int(round(v))}" for v in ts * 1e6]
-    lines = [f"# mobarm log: {model} step test of scenario {sc['name']!r}, dt {dt:g} s, noise {noise:g}, seed {seed}",
-             ",".join((time_column,) + columns)]
-    for ti, ui, yi in zip(times, u[rows], measured[rows]):
-        lines.append(f"{ti},{ui:.6g},{int(yi)}" if columns[1] == "counts" else f"{ti},{ui:.6g},{yi:.9g}")
-    return write_text(path, "\n".join(lines) + "\n")
+    # The time column: time_ms when every sample falls on a whole millisecond (checked first, in
+    # chunks as the rows are written).
+    whole_ms = True
+    for lo in range(0, ticks, _LOG_CHUNK_TICKS):
+        k = np.arange(lo, min(ticks, lo + _LOG_CHUNK_TICKS))
+        millis = k[k % every == 0] * dt * 1e3
+        whole_ms = whole_ms and bool(np.all(np.abs(millis - np.round(millis)) < 1e-6))
+    time_column = "time_ms" if whole_ms else "time_us"
+    header = (f"# mobarm log: {model} step test of scenario {sc['name']!r}, dt {dt:g} s, noise {noise:g}, "
+              f"seed {seed}\n" + ",".join((time_column,) + columns) + "\n")
+    # Streamed in chunks of ticks: memory independent of the duration (up to max_ticks), each
+    # chunk's output row k being the plant's output after step k - 1 (row 0: at rest).
+    previous_out = 0.0 if model == "wheel" else rest_angles[0]
+    previous_u = 0.0
+    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
+        f.write(header)
+        for lo in range(0, ticks, _LOG_CHUNK_TICKS):
+            k = np.arange(lo, min(ticks, lo + _LOG_CHUNK_TICKS))
+            t = k * dt
+            u = _input(steps, t, dt)
+            commands = np.tile(hold, (k.size, 1))
+            if model == "wheel":
+                out = plant.simulate(np.column_stack([u, np.zeros(k.size)]), commands)
+                after = out["wheel_angles" if output == "counts" else "wheel_speeds"][:, 0]
+            else:
+                commands[:, 0] = u
+                after = plant.simulate(np.zeros((k.size, 2)), commands)["joint_angles"][:, 0]
+            shifted = np.concatenate([[previous_out], after[:-1]])
+            previous_out = float(after[-1])
+            if model == "wheel" and output == "counts":
+                warped = shifted + disk(shifted)
+                if lo == 0:
+                    encoder.reset(warped[0])  # the disk's error at the start is where it rests, not a movement
+                    measured = np.concatenate([[0], encoder.run(warped[1:], u[:-1])["count"]])
+                else:
+                    measured = encoder.run(warped, np.concatenate([[previous_u], u[:-1]]))["count"]
+            else:
+                measured = shifted + noise * rng.standard_normal(k.size)
+            previous_u = float(u[-1])
+            rows = (k % every) == 0
+            if time_column == "time_ms":
+                times = np.round(t[rows] * 1e3).astype(np.int64)
+            else:
+                times = np.round(t[rows] * 1e6).astype(np.int64)
+            if columns[1] == "counts":
+                f.writelines(f"{ti},{ui:.6g},{int(yi)}\n" for ti, ui, yi in zip(times, u[rows], measured[rows]))
+            else:
+                f.writelines(f"{ti},{ui:.6g},{yi:.9g}\n" for ti, ui, yi in zip(times, u[rows], measured[rows]))
+    return Path(path)
 
 
-def _disk_error(angle: np.ndarray, edges: int, rms: float, rng: np.random.Generator) -> np.ndarray:
+#: Ticks simulated and written at a time by simulate_log (about 50 MB of arrays at the most).
+_LOG_CHUNK_TICKS = 1 << 20
+
+
+def _input(steps: Sequence[tuple[float, float]], t: np.ndarray, dt: float) -> np.ndarray:
+    """The step input at times `t`: each (time, value) from its time on (half a tick early, so
+    that a step on a tick's time takes that tick), the later steps over the earlier."""
+    u = np.zeros(t.size)
+    for when, value in steps:
+        u[t >= when - 0.5 * dt] = value
+    return u
+
+
+class _DiskError:
     """A fixed, seeded irregularity of the edge positions, `rms` [rad]: a smooth periodic function
-    of the wheel angle (harmonics up to the edge count, amplitudes 1/h), refused where it would fold the angle back
-    (the warped angle must stay monotone, as a real disk's edges stay in order)."""
-    if rms == 0:
-        return np.zeros_like(angle)
-    harmonics = np.arange(1, edges + 1)
-    # Falling as 1/h: eccentricity and slow runout dominate, slot-to-slot errors remain.
-    a, b = rng.standard_normal(edges) / harmonics, rng.standard_normal(edges) / harmonics
-    norm = math.sqrt(float(np.sum(a * a + b * b)) / 2)
-    steepest = rms * float(np.sum(harmonics * np.hypot(a, b))) / norm
-    if steepest >= 1.0:
-        raise ValueError(f"noise = {rms!r} rad: edge errors this large would reorder the edges of a "
-                         f"{edges}-edge disk (at most {rms / steepest:.3g} rad for this seed)")
-    out = np.empty_like(angle)
-    for lo in range(0, angle.size, 65536):  # bounded memory: (chunk, edges) at a time
-        phase = np.outer(angle[lo:lo + 65536], harmonics)
-        out[lo:lo + 65536] = (np.cos(phase) @ a + np.sin(phase) @ b) * (rms / norm)
-    return out
+    of the wheel angle (harmonics up to the edge count, amplitudes 1/h), refused where it would fold
+    the angle back (the warped angle must stay monotone, as a real disk's edges stay in order)."""
+
+    def __init__(self, edges: int, rms: float, rng: np.random.Generator) -> None:
+        self.rms = rms
+        if rms == 0:
+            return
+        self.harmonics = np.arange(1, edges + 1)
+        # Falling as 1/h: eccentricity and slow runout dominate, slot-to-slot errors remain.
+        self.a = rng.standard_normal(edges) / self.harmonics
+        self.b = rng.standard_normal(edges) / self.harmonics
+        self.norm = math.sqrt(float(np.sum(self.a * self.a + self.b * self.b)) / 2)
+        steepest = rms * float(np.sum(self.harmonics * np.hypot(self.a, self.b))) / self.norm
+        if steepest >= 1.0:
+            raise ValueError(f"noise = {rms!r} rad: edge errors this large would reorder the edges of a "
+                             f"{edges}-edge disk (at most {rms / steepest:.3g} rad for this seed)")
+
+    def __call__(self, angle: np.ndarray) -> np.ndarray:
+        if self.rms == 0:
+            return np.zeros_like(angle)
+        out = np.empty_like(angle)
+        for lo in range(0, angle.size, 65536):  # bounded memory: (chunk, edges) at a time
+            phase = np.outer(angle[lo:lo + 65536], self.harmonics)
+            out[lo:lo + 65536] = (np.cos(phase) @ self.a + np.sin(phase) @ self.b) * (self.rms / self.norm)
+        return out

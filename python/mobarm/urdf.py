@@ -23,7 +23,7 @@ import numpy as np
 
 from . import _core
 from ._checks import real
-from ._files import write_text
+from ._files import output_file, write_text
 
 __all__ = [
     "MATERIALS", "Visual", "Link", "Joint", "RobotModel", "visual_transform", "robot_model", "ground_height",
@@ -314,4 +314,5 @@ def arm_of(scenario: str | dict[str, Any]) -> Any:
 
 def write_urdf(path: str, scenario: str | dict[str, Any] = "paper") -> str:
     """Writes urdf(scenario) to `path` (whole or not at all)."""
+    path = output_file("path", path)
     return str(write_text(path, urdf(scenario)))

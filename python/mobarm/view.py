@@ -20,11 +20,12 @@ from typing import Any
 import numpy as np
 
 from . import urdf
-from ._files import write_text
+from ._files import output_file, write_text
 from .result import MODES, Result
 
 __all__ = [
-    "DRIVE_STEP_S", "ARM_STEP_S", "ARM_SLOW_MOTION", "viewer_bundle", "arm_intervals", "keyframes",
+    "DRIVE_STEP_S", "ARM_STEP_S", "ARM_SLOW_MOTION", "MAX_DRIVE_KEYFRAMES", "MAX_ARM_KEYFRAMES",
+    "MAX_WHEEL_KEYFRAMES", "viewer_bundle", "arm_intervals", "keyframes",
     "wheel_keyframes", "link_poses", "scene_commands", "replay_html", "write_html"
 ]
 
@@ -65,25 +66,65 @@ def arm_intervals(result: Result) -> list[tuple[float, float]]:
     return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
 
 
+#: The most keyframes the replay keeps outside the arm phase, in the arm phase, and per wheel: a
+#: page of bounded size for any run length.  Within them the drive phase keeps one every
+#: DRIVE_STEP_S and the arm phase one every ARM_STEP_S (the slow motion at full rate); a longer run
+#: spaces them evenly wider, and stretches where nothing moves keep only their ends.
+MAX_DRIVE_KEYFRAMES = 6000
+MAX_ARM_KEYFRAMES = 30000
+MAX_WHEEL_KEYFRAMES = 12000
+# Below this change of every pose coordinate [m, rad] a keyframe adds nothing to the page.
+_STILL = 10.0 ** -_DIGITS
+
+
 def keyframes(result: Result, drive_step_s: float = DRIVE_STEP_S, arm_step_s: float = ARM_STEP_S) -> np.ndarray:
     """Record indices the replay keeps: every drive_step_s, every arm_step_s in the arm mode and
-    around each push (the pose jumps there)."""
+    around each push (the pose jumps there), within MAX_DRIVE_KEYFRAMES and MAX_ARM_KEYFRAMES;
+    of a stretch where the base and the arm stand still only its two ends."""
     t, n = result.time, len(result)
     if n == 0:
         raise ValueError("the result has no records to replay")
-    keep = [np.searchsorted(t, np.arange(t[0], t[-1], drive_step_s)), [n - 1]]
-    for start, end in arm_intervals(result):
-        keep.append(np.searchsorted(t, np.arange(start, end + arm_step_s, arm_step_s)).clip(max=n - 1))
+    intervals = arm_intervals(result)
+    arm_time = sum(end - start for start, end in intervals)
+    arm_step = max(arm_step_s, arm_time / MAX_ARM_KEYFRAMES)
+    drive_step = max(drive_step_s, (float(t[-1] - t[0]) - arm_time) / MAX_DRIVE_KEYFRAMES)
+    drive = np.searchsorted(t, np.arange(t[0], t[-1], drive_step))
+    if intervals:  # the drive keyframes outside the arm phase (the arm keeps its own rate)
+        inside = np.zeros(drive.size, bool)
+        for start, end in intervals:
+            inside |= (t[drive] > start) & (t[drive] < end)
+        drive = drive[~inside]
+    keep = [drive, [0, n - 1]]
+    for start, end in intervals:
+        keep.append(np.searchsorted(t, np.arange(start, end + arm_step, arm_step)).clip(max=n - 1))
+    pushes = []
     for push in result.scenario["pushes"]:
         k = int(np.searchsorted(t, push[0]))
-        keep.append(np.arange(k - 2, k + 3).clip(0, n - 1))
-    return np.unique(np.concatenate(keep).astype(np.int64))
+        pushes.append(np.arange(k - 2, k + 3).clip(0, n - 1))
+    idx = np.unique(np.concatenate(keep + pushes).astype(np.int64))
+    # Thinned where nothing moves: a keyframe whose pose and joints equal both neighbours' adds
+    # nothing the interpolation would not draw (a parked base, a resting arm).
+    state = np.column_stack([result.pose[idx][:, [0, 1, 3]], result.joint_angle[idx, :3]])
+    modes = result.mode[idx]
+    same_as_previous = np.all(np.abs(np.diff(state, axis=0)) < _STILL, axis=1) & (modes[1:] == modes[:-1])
+    interior = np.concatenate([[False], same_as_previous[:-1] & same_as_previous[1:], [False]]) if idx.size > 2 \
+        else np.zeros(idx.size, bool)
+    if pushes:
+        interior &= ~np.isin(idx, np.concatenate(pushes))
+    return idx[~interior]
 
 
 def wheel_keyframes(result: Result, side: int, body: np.ndarray) -> np.ndarray:
     """The body keyframes and a record wherever wheel `side` (0 right, 1 left) has turned another
-    _WHEEL_STEP."""
-    turns = np.flatnonzero(np.diff(np.floor(result.wheel_angle[:, side] / _WHEEL_STEP))) + 1
+    _WHEEL_STEP (wider, up to 3 rad, when that would exceed MAX_WHEEL_KEYFRAMES: a keyframe per
+    less than half a turn keeps the interpolation turning the right way; beyond that the wheel's
+    keyframes are spaced evenly within the cap and a fast wheel may seem to turn back)."""
+    angle = result.wheel_angle[:, side]
+    total = float(np.sum(np.abs(np.diff(angle)))) if angle.size > 1 else 0.0
+    step = min(3.0, max(_WHEEL_STEP, total / MAX_WHEEL_KEYFRAMES))
+    turns = np.flatnonzero(np.diff(np.floor(angle / step))) + 1
+    if turns.size > MAX_WHEEL_KEYFRAMES:
+        turns = turns[np.linspace(0, turns.size - 1, MAX_WHEEL_KEYFRAMES).astype(np.int64)]
     return np.unique(np.concatenate([body, turns]))
 
 
@@ -227,7 +268,8 @@ def scene_commands(result: Result) -> tuple[list[dict[str, Any]], dict[str, Any]
         pushes.append(float(t_push))
     arm_records = result.mode == _ARM
     if arm_records.any():
-        scene.line("/meshcat/run/tool_path", result.tool_world[arm_records][::5], 0xff7f0e)
+        tool = result.tool_world[arm_records]
+        scene.line("/meshcat/run/tool_path", tool[::max(5, -(-len(tool) // MAX_ARM_KEYFRAMES))], 0xff7f0e)
     for i, target in enumerate(s["arm_targets"]):
         scene.add(f"/meshcat/robot/arm_frame/targets/{i}", {"type": "SphereGeometry", "radius": 0.006,
                                                             "widthSegments": 16, "heightSegments": 12},
@@ -293,4 +335,5 @@ def _html_escape(text: str) -> str:
 
 def write_html(result: Result, path: str | Path, title: str = "mobarm replay") -> Path:
     """Writes the replay page of `result` to `path` (whole or not at all)."""
+    path = output_file("path", path)
     return write_text(path, replay_html(result, title))

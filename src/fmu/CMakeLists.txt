@@ -14,11 +14,9 @@ target_compile_options(mobarm_fmu PRIVATE -Wno-restrict)
 target_link_options(mobarm_fmu PRIVATE -static-libstdc++ -static-libgcc -Wl,--no-undefined -Wl,--exclude-libs,ALL)
 set_target_properties(mobarm_fmu PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBILITY_INLINES_HIDDEN ON PREFIX "")
 
-add_executable(mobarm_fmu_describe describe.cpp fmu_model.cpp)
-target_include_directories(mobarm_fmu_describe PRIVATE ${_toml_includes})
-target_compile_definitions(mobarm_fmu_describe PRIVATE TOML_HEADER_ONLY=1 MOBARM_VERSION="${PROJECT_VERSION}")
-target_link_libraries(mobarm_fmu_describe PRIVATE mobarm mobarm_warnings)
-target_compile_options(mobarm_fmu_describe PRIVATE -Wno-restrict)
+# The describer asks the library for its own model descriptions: the model compiles once.
+add_executable(mobarm_fmu_describe describe.cpp)
+target_link_libraries(mobarm_fmu_describe PRIVATE mobarm_fmu mobarm_warnings)
 
 set(_fmus)
 foreach(_model plant closed_loop)

@@ -1,12 +1,14 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // mobarm_fmu_describe KIND VERSION OUT: writes modelDescription.xml of model KIND (plant |
 // closed_loop) for FMI VERSION (2 | 3); the build packs it with the shared library into an .fmu.
+// The text comes from the library itself (the function `mobarm fmu` calls too), so the model is
+// compiled once and the description is the binary's own.
 #include <cstdio>
 #include <cstring>
 #include <fstream>
 #include <string>
 
-#include "fmu_model.hpp"
+extern "C" const char* mobarm_fmu_model_description(int kind, int version);
 
 int main(int argc, char** argv) {
   if (argc != 4) {
@@ -18,8 +20,12 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "%s: expected plant|closed_loop and 2|3, got %s %s\n", argv[0], argv[1], argv[2]);
     return 2;
   }
-  const auto k = kind == "plant" ? mobarm::fmu::Kind::kPlant : mobarm::fmu::Kind::kClosedLoop;
+  const char* text = mobarm_fmu_model_description(kind == "plant" ? 0 : 1, version == "3" ? 3 : 2);
+  if (text == nullptr) {
+    std::fprintf(stderr, "%s: the library gave no model description for %s %s\n", argv[0], argv[1], argv[2]);
+    return 1;
+  }
   std::ofstream out(argv[3], std::ios::binary);
-  out << mobarm::fmu::model_description(k, version == "3" ? 3 : 2);
+  out << text;
   return out.good() ? 0 : 1;
 }

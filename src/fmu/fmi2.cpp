@@ -100,10 +100,12 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
 
 void fmi2FreeInstance(fmi2Component c) { delete of(c); }
 
-fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean, fmi2Real, fmi2Real startTime, fmi2Boolean, fmi2Real) {
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean, fmi2Real, fmi2Real startTime, fmi2Boolean stopTimeDefined,
+                               fmi2Real stopTime) {
   return guarded(c, "fmi2SetupExperiment", [&](Fmi2Instance& i) {
-    i.start_time = startTime;
-    return Status::kOk;
+    const Status s = i.model.setup_experiment(startTime, stopTimeDefined != fmi2False, stopTime);
+    if (s == Status::kOk) i.start_time = startTime;
+    return s;
   });
 }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {

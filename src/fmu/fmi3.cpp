@@ -122,8 +122,10 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
 void fmi3FreeInstance(fmi3Instance instance) { delete static_cast<Fmi3Instance*>(instance); }
 
 fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Boolean, fmi3Float64, fmi3Float64 startTime,
-                                       fmi3Boolean, fmi3Float64) {
-  return guarded(instance, "fmi3EnterInitializationMode", [&](Instance& m) { return m.enter_initialization(startTime); });
+                                       fmi3Boolean stopTimeDefined, fmi3Float64 stopTime) {
+  return guarded(instance, "fmi3EnterInitializationMode", [&](Instance& m) {
+    return m.enter_initialization(startTime, stopTimeDefined != fmi3False, stopTime);
+  });
 }
 fmi3Status fmi3ExitInitializationMode(fmi3Instance instance) {
   return guarded(instance, "fmi3ExitInitializationMode", [&](Instance& m) { return m.exit_initialization(); });

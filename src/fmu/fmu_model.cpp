@@ -136,13 +136,19 @@ std::vector<Variable> make_variables(Kind kind) {
     out.push_back(variable_of("push_dy_m", "m", "base pushed along world y by this much in total so far",
                               Causality::kInput, Type::kFloat64, slot++));
   }
+  // Start values that hold the paper preset's robot at rest in its home pose at every level.
+  const robot::Command<double> rest = Loop::create(paper).value().rest_command();
   robot::for_each_command_field<double>([&](const auto& f) {
     if (kind == Kind::kPlant && f.level != robot::CommandLevel::kPlantInputs) return;
-    for (std::size_t i = 0; i < f.width; ++i)
-      out.push_back(variable_of("command." + std::string(f.labels[i]), component_unit(f.unit, i, f.width),
-                                std::string(f.name) + " (command level " +
-                                    std::string(robot::command_level_name(f.level)) + ")",
-                                Causality::kInput, Type::kFloat64, slot++));
+    for (std::size_t i = 0; i < f.width; ++i) {
+      Variable v = variable_of("command." + std::string(f.labels[i]), component_unit(f.unit, i, f.width),
+                               std::string(f.name) + " (command level " +
+                                   std::string(robot::command_level_name(f.level)) +
+                                   "; unset: the scenario's value at rest in the home pose)",
+                               Causality::kInput, Type::kFloat64, slot++);
+      v.start = (rest.*(f.member))[i];
+      out.push_back(v);
+    }
   });
   slot = 0;
   robot::for_each_signal<double>([&](const auto& f) {
@@ -303,6 +309,50 @@ Instance::Instance(Kind kind, std::string name, Logger logger, bool logging_on)
   }
 }
 
+namespace {
+// The states in which each call is allowed, from the state machines of FMI 2.0 (co-simulation,
+// section 4.2.4) and FMI 3.0 (section 4.2), as the Modelica Reference-FMUs keep them: one bit per
+// Phase.  A call outside its states is an illegal call sequence: error status, nothing changed.
+constexpr unsigned bit(unsigned phase) noexcept { return 1u << phase; }
+constexpr unsigned kInstantiatedBit = bit(0), kInitializationBit = bit(1), kStepBit = bit(2), kTerminatedBit = bit(3),
+                   kErrorBit = bit(4);
+constexpr unsigned kAnyLive = kInstantiatedBit | kInitializationBit | kStepBit | kTerminatedBit | kErrorBit;
+constexpr std::array<unsigned, 10> kAllowed{
+    kInstantiatedBit,                                                 // SetupExperiment
+    kInstantiatedBit,                                                 // EnterInitializationMode
+    kInitializationBit,                                               // ExitInitializationMode
+    kStepBit,                                                         // DoStep
+    kStepBit,                                                         // Terminate
+    kAnyLive,                                                         // Reset
+    kInitializationBit | kStepBit | kTerminatedBit | kErrorBit,       // Get<Type>
+    kInstantiatedBit | kInitializationBit,                            // Set<Type> of a fixed parameter
+    kInstantiatedBit | kInitializationBit | kStepBit,                 // Set<Type> of an input
+    kAnyLive,                                                         // Get/Set/Free/(De)Serialize FMU state
+};
+}  // namespace
+
+std::string_view Instance::phase_name(Phase p) noexcept {
+  switch (p) {
+    case Phase::kInstantiated: return "Instantiated";
+    case Phase::kInitialization: return "Initialization Mode";
+    case Phase::kStep: return "Step Mode (stepComplete)";
+    case Phase::kTerminated: return "Terminated";
+    case Phase::kError: return "Error";
+  }
+  return "?";
+}
+
+Status Instance::admit(Call call, std::string_view function) {
+  static_assert(kAllowed.size() == static_cast<std::size_t>(Call::kCount));
+  if (kAllowed[static_cast<std::size_t>(call)] & bit(static_cast<unsigned>(phase_))) return Status::kOk;
+  std::string allowed;
+  for (unsigned p = 0; p <= static_cast<unsigned>(Phase::kError); ++p)
+    if (kAllowed[static_cast<std::size_t>(call)] & bit(p))
+      allowed += (allowed.empty() ? "" : ", ") + std::string(phase_name(static_cast<Phase>(p)));
+  return fail(std::string(function) + ": illegal call sequence: not allowed in " + std::string(phase_name(phase_)) +
+              " (only in " + allowed + ")");
+}
+
 Status Instance::fail(const std::string& message, std::string_view category) {
   // Errors are logged whatever the debug-logging setting: the master needs to know why.
   if (logger_) logger_(Status::kError, category, message);
@@ -334,18 +384,16 @@ bool Instance::settable(const Variable& v) {
     fail(v.name + " is an output: it cannot be set");
     return false;
   }
-  if (v.causality == Causality::kParameter && phase_ != Phase::kInstantiated && phase_ != Phase::kInitialization) {
+  if (v.causality == Causality::kParameter && (phase_ == Phase::kStep)) {
     fail(v.name + " is a fixed parameter: set it before fmiExitInitializationMode");
     return false;
   }
-  if (phase_ == Phase::kTerminated || phase_ == Phase::kError) {
-    fail("cannot set " + v.name + " after the instance terminated or failed (reset it)");
-    return false;
-  }
-  return true;
+  return admit(v.causality == Causality::kParameter ? Call::kSetParameter : Call::kSetInput, "set " + v.name) ==
+         Status::kOk;
 }
 
 Status Instance::get_float64(const std::uint32_t* vr, std::size_t n, double* values) {
+  if (admit(Call::kGetValue, "GetFloat64") != Status::kOk) return Status::kError;
   for (std::size_t k = 0; k < n; ++k) {
     if (vr[k] == 0) {
       values[k] = time();
@@ -363,6 +411,7 @@ Status Instance::get_float64(const std::uint32_t* vr, std::size_t n, double* val
 }
 
 Status Instance::get_boolean(const std::uint32_t* vr, std::size_t n, bool* values) {
+  if (admit(Call::kGetValue, "GetBoolean") != Status::kOk) return Status::kError;
   for (std::size_t k = 0; k < n; ++k) {
     const Variable* v = variable(vr[k], "GetBoolean");
     if (!v) return Status::kError;
@@ -373,6 +422,7 @@ Status Instance::get_boolean(const std::uint32_t* vr, std::size_t n, bool* value
 }
 
 Status Instance::get_string(const std::uint32_t* vr, std::size_t n, const char** values) {
+  if (admit(Call::kGetValue, "GetString") != Status::kOk) return Status::kError;
   for (std::size_t k = 0; k < n; ++k) {
     const Variable* v = variable(vr[k], "GetString");
     if (!v) return Status::kError;
@@ -392,6 +442,7 @@ Status Instance::set_float64(const std::uint32_t* vr, std::size_t n, const doubl
     if (v->causality == Causality::kInput) {
       if (!std::isfinite(x)) return fail(v->name + " = " + number_text(x) + ": an input must be finite");
       state_.inputs[v->slot] = x;
+      input_set_[v->slot] = 1;
       continue;
     }
     // A parameter is checked against its field's range now, with the library's message.
@@ -446,10 +497,27 @@ Status Instance::set_string(const std::uint32_t* vr, std::size_t n, const char* 
   return Status::kOk;
 }
 
-Status Instance::enter_initialization(double start_time) {
-  if (phase_ != Phase::kInstantiated) return fail("EnterInitializationMode: only right after instantiation or reset");
+Status Instance::setup_experiment(double start_time, bool stop_time_defined, double stop_time) {
+  if (admit(Call::kSetupExperiment, "SetupExperiment") != Status::kOk) return Status::kError;
   if (!std::isfinite(start_time)) return fail("startTime = " + number_text(start_time) + ": must be finite");
+  if (stop_time_defined && !(stop_time >= start_time))
+    return fail("stopTime = " + number_text(stop_time) + ": must be finite and >= startTime = " + number_text(start_time));
   start_time_ = start_time;
+  stop_time_defined_ = stop_time_defined;
+  stop_time_ = stop_time;
+  return Status::kOk;
+}
+
+Status Instance::enter_initialization(double start_time, bool stop_time_defined, double stop_time) {
+  if (admit(Call::kEnterInitialization, "EnterInitializationMode") != Status::kOk) return Status::kError;
+  if (!std::isfinite(start_time)) return fail("startTime = " + number_text(start_time) + ": must be finite");
+  if (stop_time_defined && !(stop_time >= start_time && std::isfinite(stop_time)))
+    return fail("stopTime = " + number_text(stop_time) + ": must be finite and >= startTime = " + number_text(start_time));
+  start_time_ = start_time;
+  if (stop_time_defined) {  // FMI 3.0 gives the stop time here; FMI 2.0 gave it to SetupExperiment
+    stop_time_defined_ = true;
+    stop_time_ = stop_time;
+  }
   phase_ = Phase::kInitialization;
   return Status::kOk;
 }
@@ -480,6 +548,7 @@ Status Instance::build() {
     f.set(s, value);
   }
   dt_ = s.robot.plant.dt;
+  robot::Command<double> rest;
   const auto inputs = state_.inputs;
   state_ = Dynamic{};
   state_.inputs = inputs;
@@ -487,6 +556,7 @@ Status Instance::build() {
     auto loop = Loop::create(s);
     if (!loop) return fail(describe(loop.error()));
     state_.loop.emplace(std::move(loop).value());
+    rest = state_.loop->rest_command();
     const std::string& level = texts_[1];
     level_ = robot::command_level_by_name(level).value_or(robot::CommandLevel::kScenario);
   } else {
@@ -498,11 +568,25 @@ Status Instance::build() {
     arm_.emplace(std::move(arm).value());
     mount_ = {s.robot.mount_m[0], s.robot.mount_m[1], s.robot.mount_m[2]};
     state_.plant.emplace(std::move(plant).value());
-    // At rest where the closed loop starts: the first waypoint, the initial heading, the arm home.
+    // At rest where the closed loop starts: the first waypoint, the initial heading, the servos at
+    // the home pose's angles (arm.home holds joint angles: the elbow servo's comes from the four-bar).
     const auto& home = s.robot.arm.home;
+    auto elbow_servo = arm_->servo_from_elbow(home[1], home[2]);
+    if (!elbow_servo) return fail(describe(elbow_servo.error()));
+    const std::array<double, robot::kServos> servos{home[0], home[1], elbow_servo.value(), s.robot.gripper_home_rad};
     state_.plant->reset(kinematics::Pose<double>::at(s.waypoints[0].x, s.waypoints[0].y, s.initial_heading_rad),
-                        {home[0], home[1], home[2], s.robot.gripper_home_rad});
+                        servos);
+    rest.wheel_voltage = {0.0, 0.0};
+    for (int j = 0; j < robot::kServos; ++j) rest.servo_command[j] = state_.plant->servo_command_for(j, servos[j]);
   }
+  // Inputs the master never set hold the robot at rest in its home pose (this scenario's rest
+  // command; the start values in modelDescription.xml are the paper preset's).
+  std::size_t slot = kind_ == Kind::kClosedLoop ? 2 : 0;
+  robot::for_each_command_field<double>([&](const auto& f) {
+    if (kind_ == Kind::kPlant && f.level != robot::CommandLevel::kPlantInputs) return;
+    for (std::size_t i = 0; i < f.width; ++i, ++slot)
+      if (!input_set_[slot]) state_.inputs[slot] = (rest.*(f.member))[i];
+  });
   return Status::kOk;
 }
 
@@ -536,7 +620,7 @@ void Instance::update_outputs(const Record* record) {
 }
 
 Status Instance::exit_initialization() {
-  if (phase_ != Phase::kInitialization) return fail("ExitInitializationMode: not in initialization mode");
+  if (admit(Call::kExitInitialization, "ExitInitializationMode") != Status::kOk) return Status::kError;
   if (build() != Status::kOk) {
     phase_ = Phase::kError;
     return Status::kError;
@@ -557,8 +641,12 @@ Status Instance::exit_initialization() {
 }
 
 Status Instance::do_step(double current_time, double step) {
-  if (phase_ != Phase::kStep) return fail("DoStep: the instance is not initialised (or has terminated or failed)");
+  if (admit(Call::kDoStep, "DoStep") != Status::kOk) return Status::kError;
   if (!std::isfinite(step) || !(step > 0)) return fail("communicationStepSize = " + number_text(step) + ": must be > 0");
+  if (stop_time_defined_ && current_time + step > stop_time_ + 1e-3 * dt_ + 1e-12 * std::abs(stop_time_))
+    return fail("communicationStepSize = " + number_text(step) + ": the step would end at " +
+                number_text(current_time + step) + " s, past the stopTime " + number_text(stop_time_) +
+                " s the master set (an FMU is not simulated beyond its stop time)");
   const double ratio = step / dt_;
   const double ticks = std::round(ratio);
   if (!(std::abs(ratio - ticks) <= 1e-6 * std::max(1.0, ticks)) || !(ticks >= 1.0) || !(ticks < 9007199254740992.0))
@@ -598,13 +686,16 @@ Status Instance::do_step(double current_time, double step) {
 }
 
 Status Instance::terminate() {
-  if (phase_ != Phase::kStep && phase_ != Phase::kInitialization) return fail("Terminate: the instance is not running");
+  if (admit(Call::kTerminate, "Terminate") != Status::kOk) return Status::kError;
   phase_ = Phase::kTerminated;
   return Status::kOk;
 }
 
 Status Instance::reset() {
+  if (admit(Call::kReset, "Reset") != Status::kOk) return Status::kError;
   phase_ = Phase::kInstantiated;
+  stop_time_defined_ = false;
+  stop_time_ = 0.0;
   for (std::size_t i = 0; i < variables_.size(); ++i) {
     numbers_[i] = variables_[i].start;
     flags_[i] = variables_[i].start_flag;
@@ -612,6 +703,7 @@ Status Instance::reset() {
     is_set_[i] = 0;
   }
   state_ = Dynamic{};
+  input_set_.fill(0);
   for (const auto& v : variables_)
     if (v.causality == Causality::kInput) state_.inputs[v.slot] = v.start;
   start_time_ = 0.0;
@@ -619,6 +711,7 @@ Status Instance::reset() {
 }
 
 Status Instance::get_state(void** handle) {
+  if (admit(Call::kFmuState, "GetFMUState") != Status::kOk) return Status::kError;
   if (handle == nullptr) return fail("GetFMUState: FMUState is NULL");
   if (*handle != nullptr) {
     *static_cast<Dynamic*>(*handle) = state_;

@@ -91,7 +91,9 @@ class Instance {
   Status set_boolean(const std::uint32_t* vr, std::size_t n, const bool* values);
   Status set_string(const std::uint32_t* vr, std::size_t n, const char* const* values);
 
-  Status enter_initialization(double start_time);
+  /// fmi2SetupExperiment's times (FMI 3.0 passes them to enter_initialization).
+  Status setup_experiment(double start_time, bool stop_time_defined, double stop_time);
+  Status enter_initialization(double start_time, bool stop_time_defined = false, double stop_time = 0.0);
   Status exit_initialization();
   Status do_step(double current_time, double step);
   Status terminate();
@@ -114,6 +116,15 @@ class Instance {
 
  private:
   enum class Phase : std::uint8_t { kInstantiated, kInitialization, kStep, kTerminated, kError };
+  /// The calls whose states the standards restrict (fmu_model.cpp's kAllowed says which).
+  enum class Call : std::uint8_t {
+    kSetupExperiment, kEnterInitialization, kExitInitialization, kDoStep, kTerminate, kReset,
+    kGetValue, kSetParameter, kSetInput, kFmuState, kCount
+  };
+  /// kOk when `call` is allowed in the current state; otherwise logged ("illegal call sequence")
+  /// and kError, the state unchanged.
+  Status admit(Call call, std::string_view function);
+  static std::string_view phase_name(Phase p) noexcept;
 
   const Variable* variable(std::uint32_t vr, std::string_view function);
   bool settable(const Variable& v);
@@ -122,6 +133,7 @@ class Instance {
 
   Kind kind_;
   std::string name_;
+  std::array<char, kMaxInputs> input_set_{};  // inputs the master set (the others take the rest command)
   Logger logger_;
   bool logging_on_;
   Phase phase_ = Phase::kInstantiated;
@@ -135,6 +147,8 @@ class Instance {
   robot::CommandLevel level_ = robot::CommandLevel::kScenario;
   double dt_ = 1e-4;
   double start_time_ = 0.0;
+  bool stop_time_defined_ = false;
+  double stop_time_ = 0.0;
   std::optional<kinematics::ArmKinematics<double>> arm_;
   Eigen::Vector3d mount_ = Eigen::Vector3d::Zero();
   Dynamic state_;

@@ -13,6 +13,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from conftest import interruptible
 from mobarm import _core
 
 # --------------------------------------------------------------------------------------------
@@ -45,7 +46,7 @@ sys.exit(3)
                  "p.simulate(np.zeros((20_000_000, 2)), np.zeros((20_000_000, 4)))", 0.5),
 ])
 def test_ctrl_c_raises_keyboard_interrupt_within_a_second(label, call, delay):
-    code = _SIGINT_CHILD.format(call=call, delay=delay)
+    code = interruptible(_SIGINT_CHILD.format(call=call, delay=delay))
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, f"{label}: {done.stdout}{done.stderr}"
     elapsed = float(done.stdout.split()[-1])

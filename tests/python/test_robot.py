@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from conftest import interruptible
 
 
 @pytest.fixture(scope="module")
@@ -285,7 +286,7 @@ def test_one_object_from_two_threads_is_refused_not_corrupted():
 def test_ctrl_c_stops_a_long_run_promptly():
     import time
 
-    code = ("import os, signal, threading, mobarm\n"
+    code = interruptible("import os, signal, threading, mobarm\n"
             "threading.Timer(0.5, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
             "mobarm.run('paper', duration_s=1e5, decimation=100000)\n")
     start = time.monotonic()

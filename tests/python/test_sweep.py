@@ -14,6 +14,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from conftest import interruptible_module
 from mobarm import sweeps
 from mobarm.sweeps import SweepError
 
@@ -224,7 +225,7 @@ def status_of(store: Path) -> np.ndarray:
 def test_a_killed_or_interrupted_client_keeps_every_stored_run(tmp_path, client, how):
     path = write_sweep_file(tmp_path)
     store = tmp_path / "out" / "study.zarr"
-    child = subprocess.Popen([sys.executable, "-m", "mobarm", "sweep", str(path), "--out", str(tmp_path / "out"),
+    child = subprocess.Popen([*interruptible_module("mobarm"), "sweep", str(path), "--out", str(tmp_path / "out"),
                               "--workers", "2"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                              start_new_session=True)
     deadline = time.monotonic() + 120

@@ -3,6 +3,7 @@
 // (the reference), each robot with its own scenario.
 #include <catch2/catch.hpp>
 
+#include <limits>
 #include <memory>
 #include <random>
 #include <vector>
@@ -59,6 +60,10 @@ TEST_CASE("batched loops: N robots at the setpoints level equal N MobileManipula
       auto& c = robots[i].command();
       c.wheel_reference = {40.0 * std::sin(t + i), 30.0 * std::cos(0.7 * t + i)};
       for (int j = 0; j < 4; ++j) c.joint_reference[j] = 1.5 + 0.3 * std::sin(2.0 * t + j + i);
+      // One tick of non-finite references for two robots: held at their last finite ones, as the
+      // single robot holds them.
+      if (k == 10'000 && i == 2) c.wheel_reference[0] = std::numeric_limits<double>::quiet_NaN();
+      if (k == 10'000 && i == 4) c.joint_reference[1] = std::numeric_limits<double>::infinity();
       r.wheel_reference_right[i] = c.wheel_reference[0];
       r.wheel_reference_left[i] = c.wheel_reference[1];
       for (int j = 0; j < 4; ++j) r.joint_reference[j][i] = c.joint_reference[j];
@@ -80,6 +85,11 @@ TEST_CASE("batched loops: N robots at the setpoints level equal N MobileManipula
     }
   }
   CHECK(worst < 1e-12);
+  for (int i = 0; i < N; ++i) {
+    const bool bad = i == 2 || i == 4;
+    CHECK(((batch->plant().faults(i) & mobarm::robot::kFaultNonFiniteCommand) != 0) == bad);
+    CHECK(((robots[i].faults() & mobarm::robot::kFaultNonFiniteCommand) != 0) == bad);
+  }
   CHECK(std::abs(batch->inputs().voltage_right[1]) <= 6.0);
   CHECK(std::abs(batch->plant().outputs().y[3] - robots[3].plant().outputs().pose.y) < 1e-12);
 }

@@ -3,6 +3,7 @@
 // loops' setpoints or at task level, and the rest of the loop is the core's.
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <limits>
 
 #include "mobarm/robot/command.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
@@ -113,4 +114,100 @@ TEMPLATE_TEST_CASE("command levels step in float too, noexcept", "[command]", fl
   robot.command().tool_point = {TestType(0.1), TestType(0.05), TestType(0.1)};
   const auto& r = robot.step(std::int64_t{20000});
   CHECK(r.tool_arm[0] == Approx(0.1).margin(1e-3));
+}
+
+namespace {
+// One tick of `bad` at `level` between finite commands: the NaN must reach no integrator, latch or
+// plant input, and every recorded input must be what the plant received.
+template <class SetBad, class SetGood>
+void check_non_finite_command_is_held(CommandLevel level, SetGood set_good, SetBad set_bad) {
+  MobileManipulator<double> robot(parked());
+  MobileManipulator<double> reference(parked());  // the same commands without the bad tick
+  for (auto* r : {&robot, &reference}) {
+    r->command().level = level;
+    set_good(r->command());
+    r->step(std::int64_t{5000});
+  }
+  const auto integrals_before = robot.controller().integrals();
+  set_bad(robot.command());
+  const auto& bad = robot.step();
+  CHECK((bad.faults & kFaultNonFiniteCommand) != 0);
+  CHECK((robot.plant().faults() & kFaultNonFiniteInput) == 0);  // the plant never saw it
+  for (double v : bad.wheel_voltage) CHECK(std::isfinite(v));
+  for (double v : bad.servo_command) CHECK(std::isfinite(v));
+  for (double v : robot.controller().integrals()) CHECK(std::isfinite(v));
+  (void)integrals_before;
+  CHECK(bad.wheel_voltage[0] == robot.plant().applied_inputs().voltage_right);
+  CHECK(bad.servo_command[2] == robot.plant().applied_inputs().servo_command[2]);
+  reference.step();  // the tick held at the last finite command: identical
+  CHECK(robot.last().pose[0] == reference.last().pose[0]);
+  CHECK(robot.last().wheel_voltage[1] == reference.last().wheel_voltage[1]);
+  // Finite again: the loops carry on exactly as if the bad tick had repeated the last command.
+  set_good(robot.command());
+  for (int k = 0; k < 20000; ++k) {
+    robot.step();
+    reference.step();
+  }
+  CHECK(robot.last().pose[0] == reference.last().pose[0]);
+  CHECK(robot.last().joint_angle[1] == reference.last().joint_angle[1]);
+  CHECK(robot.last().wheel_speed[0] == reference.last().wheel_speed[0]);
+}
+}  // namespace
+
+TEST_CASE("a non-finite command at any level is held for its tick, flagged, and never latches", "[command]") {
+  const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
+  SECTION("task: a NaN twist (the base must stop when the twist is 0 again)") {
+    check_non_finite_command_is_held(
+        CommandLevel::kTask, [](Command<double>& c) { c.twist = {0.2, 0.0}; },
+        [&](Command<double>& c) { c.twist = {nan, 0.0}; });
+    MobileManipulator<double> robot(parked());
+    auto& c = robot.command();
+    c.level = CommandLevel::kTask;
+    c.twist = {nan, 0.0};
+    robot.step();
+    c.twist = {0.0, 0.0};
+    const auto& r = robot.step(std::int64_t{30000});
+    CHECK(std::abs(r.twist[0]) < 1e-6);
+    CHECK(std::isfinite(r.wheel_voltage[0]));
+  }
+  SECTION("task: an infinite tool point or gripper") {
+    check_non_finite_command_is_held(
+        CommandLevel::kTask, [](Command<double>& c) { c.tool_point = {0.10, 0.05, 0.10}; },
+        [&](Command<double>& c) { c.tool_point = {0.10, inf, 0.10}; });
+    check_non_finite_command_is_held(
+        CommandLevel::kTask, [](Command<double>& c) { c.gripper = {0.3}; },
+        [&](Command<double>& c) { c.gripper = {-inf}; });
+  }
+  SECTION("setpoints: a NaN wheel or joint reference") {
+    check_non_finite_command_is_held(
+        CommandLevel::kSetpoints,
+        [](Command<double>& c) {
+          c.wheel_reference = {5.0, 4.0};
+          c.joint_reference = {1.4, 1.6, 1.5, 0.2};
+        },
+        [&](Command<double>& c) { c.wheel_reference = {nan, 4.0}; });
+    check_non_finite_command_is_held(
+        CommandLevel::kSetpoints, [](Command<double>& c) { c.joint_reference = {1.4, 1.6, 1.5, 0.2}; },
+        [&](Command<double>& c) { c.joint_reference = {1.4, 1.6, nan, 0.2}; });
+  }
+  SECTION("plant inputs: a NaN voltage or servo command") {
+    check_non_finite_command_is_held(
+        CommandLevel::kPlantInputs, [](Command<double>& c) { c.wheel_voltage = {2.0, 1.0}; },
+        [&](Command<double>& c) { c.wheel_voltage = {2.0, nan}; });
+  }
+}
+
+TEST_CASE("the command starts as the rest command: every level holds the robot at rest at home", "[command]") {
+  for (auto level : {CommandLevel::kPlantInputs, CommandLevel::kSetpoints, CommandLevel::kTask}) {
+    MobileManipulator<double> robot(parked());
+    const auto start = robot.step();  // tick 0 at the scenario's own level records the rest state
+    MobileManipulator<double> held(parked());
+    held.command().level = level;
+    const auto& r = held.step(std::int64_t{20000});
+    INFO(command_level_name(level));
+    CHECK(r.pose[0] == Approx(start.pose[0]).margin(1e-9));
+    CHECK(r.pose[1] == Approx(start.pose[1]).margin(1e-9));
+    for (int j = 0; j < kServos; ++j) CHECK(r.joint_angle[j] == Approx(start.joint_angle[j]).margin(1e-9));
+    CHECK(r.faults == 0);
+  }
 }

@@ -14,6 +14,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <optional>
+#include <string_view>
 #include <utility>
 
 #if defined(__cpp_exceptions)
@@ -154,7 +155,8 @@ inline int describe(const Error& e, char* out, std::size_t size) noexcept {
                            "MobileManipulator)",
                            p, v);
     case ErrorCode::kOverflow:
-      return std::snprintf(out, size, "%s = %s: the result is not representable (overflows a double)", p, v);
+      return std::snprintf(out, size, "%s = %s: the model derived from it is not representable (overflows a double)",
+                           p, v);
     case ErrorCode::kFourBarNeverCloses:
       return std::snprintf(out, size, "%s: the four-bar can never close (l4 = %g m, gap %g m)", p,
                            e.value, e.bound);
@@ -284,6 +286,20 @@ class Checks {
  private:
   std::optional<Error> first_;
 };
+
+/// An error of a model derived from what the user typed (its matrices, their discretisation:
+/// "A", "Ad", "I - A*dt/2", ...) under the name of the parameter that caused it, `culprit` with
+/// its `value`: an overflow as kOverflow, a singular matrix as kSingular at the same dt.  Errors
+/// of dt itself pass unchanged, since dt is what the user typed.
+[[nodiscard]] constexpr Error blamed_on(Error e, const char* culprit, double value) noexcept {
+  const std::string_view p = e.parameter;
+  if (p == "dt" || p == "prewarp_frequency") return e;
+  if (e.code == ErrorCode::kSingular) {
+    e.parameter = culprit;
+    return e;
+  }
+  return Error{ErrorCode::kOverflow, culprit, value};
+}
 
 #if MOBARM_HAS_EXCEPTIONS
 /// The error's message as a string (format_error).

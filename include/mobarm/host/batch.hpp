@@ -41,8 +41,6 @@ using robot::Signals;
 
 /// Runs per robot::BatchedManipulator of the batched engine: four AVX2 vectors of doubles.
 inline constexpr int kRunBlock = 16;
-/// Ticks between two polls of run_each's `stop`.
-inline constexpr std::int64_t kTicksPerStopCheck = 1024;
 
 namespace detail {
 

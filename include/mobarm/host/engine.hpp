@@ -11,6 +11,10 @@
 
 namespace mobarm::host {
 
+/// Ticks between two polls of a long batch's stop request (run_each, TaskBatch::step): about
+/// 0.3 ms of one robot, so that Ctrl-C is seen well within a second at any batch size.
+inline constexpr std::int64_t kTicksPerStopCheck = 1024;
+
 /// Which engine steps a batch of robots.
 enum class Engine : std::uint8_t {
   /// One MobileManipulator per robot: every run is the single robot's, bit for bit.

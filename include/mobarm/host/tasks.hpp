@@ -24,6 +24,8 @@
 // environments on worker threads with Gymnasium's next-step autoreset.
 #include <algorithm>
 #include <array>
+#include <atomic>
+#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -68,6 +70,17 @@ struct TaskOptions {
   double gripper_max_rad = std::numbers::pi / 2;  ///< the gripper's range is [0, gripper_max_rad]
   double goal_radius_m = 2.0;           ///< goto: goals within this distance of the start
   double tool_range_m = 0.1;            ///< task: |tool point - home point| per axis at action 1
+  /// The scenario's pushes (pushes[]) during episodes.  Off by default for every task: a push is
+  /// a disturbance a study asks for, not something a task inherits from the scenario it runs on
+  /// (the paper preset's 1 m push at 10 s would otherwise end every 10 s goto episode teleported).
+  bool pushes = false;
+
+  /// `s` as the task runs it: without its pushes unless `pushes` asks for them.
+  [[nodiscard]] robot::Scenario scenario(const robot::Scenario& s) const {
+    robot::Scenario out = s;
+    if (!pushes) out.pushes.clear();
+    return out;
+  }
 
   /// The first invalid field, named, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
@@ -422,8 +435,9 @@ class TaskEnv {
 
   /// Validates the options and the scenario and builds the environment; the first error otherwise. Call
   /// seed() and reset() before step().
-  [[nodiscard]] static Expected<TaskEnv> create(const robot::Scenario& s, const TaskOptions& o) noexcept {
+  [[nodiscard]] static Expected<TaskEnv> create(const robot::Scenario& scenario, const TaskOptions& o) noexcept {
     if (auto e = o.validate()) return *e;
+    const robot::Scenario s = o.scenario(scenario);
     auto r = Robot::create(s);
     if (!r) return r.error();
     auto base = control::BaseController<double>::create(s.robot.base, s.waypoints);
@@ -461,10 +475,18 @@ class TaskEnv {
 
   /// One action (kActionSize values in [-1, 1], checked by the caller) held for control_ticks.
   Outcome step(const double* action, float* observation) noexcept {
+    return *step(action, observation, [] { return false; });
+  }
+  /// As step(action, observation), asking `stop()` every kTicksPerStopCheck ticks: once it returns
+  /// true the period ends there and nothing is returned (the episode is mid-period: reset it).
+  template <class Stop>
+  std::optional<Outcome> step(const double* action, float* observation, Stop&& stop) noexcept {
     episode_.command(action, robot_.command(), hold());
     Outcome out;
-    for (std::int64_t k = 0; k < episode_.options().control_ticks; ++k)
+    for (std::int64_t k = 0; k < episode_.options().control_ticks; ++k) {
+      if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && stop()) return std::nullopt;
       if (episode_.tick(robot_.step(), out)) break;
+    }
     episode_.finish(out);
     episode_.observe(robot_.last(), observation);
     return out;
@@ -535,7 +557,7 @@ class TaskBatch {
                      double(static_cast<int>(o.level))};
       b.envs_.assign(1, first.value());  // the prototype: layout, bounds, the episode to copy
       b.episodes_.assign(count, first.value().episode());
-      const std::vector<robot::Scenario> scenarios(kBlock, s);
+      const std::vector<robot::Scenario> scenarios(kBlock, o.scenario(s));
       for (std::size_t k = 0; k < (count + kBlock - 1) / kBlock; ++k) {
         auto block = std::make_unique<Block>();
         if (auto e = block->robot.configure(std::span<const robot::Scenario, kBlock>(scenarios.data(), kBlock)))
@@ -590,11 +612,27 @@ class TaskBatch {
   /// Steps every environment with its row of `actions` (size() x kActionSize), on `threads`
   /// threads (0: one per core, at most one per 8 environments).
   void step(const double* actions, unsigned threads) {
+    step(actions, threads, [](unsigned) { return false; });
+  }
+  /// As step(actions, threads), calling `stop(worker)` between environments and every
+  /// kTicksPerStopCheck ticks (worker 0 is the calling thread, which keeps asking every 10 ms
+  /// while it waits for the others).  Once it returns true the workers stop where they are and
+  /// false is returned: environments are then part-way through the period and must be reset.
+  template <class Stop>
+  bool step(const double* actions, unsigned threads, Stop&& stop) {
+    std::atomic<bool> stopped{false};
+    const auto halt = [&](unsigned worker) {
+      if (stopped.load(std::memory_order_relaxed)) return true;
+      if (!stop(worker)) return false;
+      stopped = true;
+      return true;
+    };
     if (engine_ == TaskEngine::kExact) {
-      parallel(count_, 8, threads, [&](std::size_t i) { step_exact(i, actions); });
+      parallel(count_, 8, threads, halt, [&](std::size_t i, unsigned w) { step_exact(i, actions, halt, w); });
     } else {
-      parallel(blocks_.size(), 1, threads, [&](std::size_t k) { step_block(k, actions); });
+      parallel(blocks_.size(), 1, threads, halt, [&](std::size_t k, unsigned w) { step_block(k, actions, halt, w); });
     }
+    return !stopped;
   }
 
   /// What render and inspection read of environment `i`.
@@ -656,24 +694,26 @@ class TaskBatch {
 
   TaskBatch() = default;
 
-  /// Runs `one(k)` for k in [0, n) on `threads` threads (0: one per core), at most one thread per
-  /// `grain` items.
-  template <class One>
-  static void parallel(std::size_t n, std::size_t grain, unsigned threads, One&& one) {
+  /// Runs `one(k, worker)` for k in [0, n) on `threads` threads (0: one per core), at most one
+  /// thread per `grain` items, until `halt(worker)` says stop.  Items are taken one at a time, so
+  /// the calling thread (worker 0) is busy to the end and then asks halt(0) every 10 ms until the
+  /// others are done: an interruption seen only there is never left waiting for a long item.
+  template <class Halt, class One>
+  static void parallel(std::size_t n, std::size_t grain, unsigned threads, Halt&& halt, One&& one) {
     const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
     const std::size_t count =
         std::max<std::size_t>(1, std::min<std::size_t>({threads ? threads : hardware, (n + grain - 1) / grain, n}));
-    if (count == 1) {
-      for (std::size_t i = 0; i < n; ++i) one(i);
-      return;
-    }
+    std::atomic<std::size_t> next{0};
+    std::atomic<std::size_t> busy{count};
+    const auto work = [&](unsigned w) {
+      for (std::size_t i = next++; i < n && !halt(w); i = next++) one(i, w);
+      --busy;
+    };
     std::vector<std::thread> pool;
     pool.reserve(count - 1);
-    const auto chunk = [&](std::size_t t) {
-      for (std::size_t i = t * n / count; i < (t + 1) * n / count; ++i) one(i);
-    };
-    for (std::size_t t = 1; t < count; ++t) pool.emplace_back(chunk, t);
-    chunk(0);
+    for (std::size_t t = 1; t < count; ++t) pool.emplace_back(work, static_cast<unsigned>(t));
+    work(0);
+    while (busy.load() != 0 && !halt(0)) std::this_thread::sleep_for(std::chrono::milliseconds(10));
     for (auto& t : pool) t.join();
   }
 
@@ -685,9 +725,12 @@ class TaskBatch {
     pending_reset_[i] = out.terminated || out.truncated;
   }
 
-  void step_exact(std::size_t i, const double* actions) noexcept {
+  template <class Halt>
+  void step_exact(std::size_t i, const double* actions, Halt& halt, unsigned worker) noexcept {
     if (autoreset_ && pending_reset_[i]) return reset(i);
-    publish(i, envs_[i].step(actions + i * TaskEnv::kActionSize, observations_.data() + i * observation_size_));
+    const auto out = envs_[i].step(actions + i * TaskEnv::kActionSize, observations_.data() + i * observation_size_,
+                                   [&] { return halt(worker); });
+    if (out) publish(i, *out);
   }
 
   /// The steady servo command of robot `lane` of block `b` for an angle.
@@ -786,7 +829,8 @@ class TaskBatch {
   /// each running lane's reward and goal logic; a lane that terminates stops counting there (its
   /// robot steps on with the block, and is reset before it is read again).  Environments due for
   /// their autoreset are reset after the period, so that the period does not move them.
-  void step_block(std::size_t k, const double* actions) noexcept {
+  template <class Halt>
+  void step_block(std::size_t k, const double* actions, Halt& halt, unsigned worker) noexcept {
     Block& b = *blocks_[k];
     const std::size_t first = k * kBlock, last = std::min(count_, first + kBlock);
     const int lanes = int(last - first);
@@ -805,6 +849,7 @@ class TaskBatch {
     std::array<TaskMeasurement, kBlock> m;
     for (std::int64_t t = 0; t < prototype().options().control_ticks; ++t) {
       if (std::none_of(running.begin(), running.end(), [](bool r) { return r; })) break;
+      if (t % kTicksPerStopCheck == kTicksPerStopCheck - 1 && halt(worker)) return;
       if (tool) measure_tools(b);
       for (int lane = 0; lane < lanes; ++lane)
         if (running[lane]) measure(b, lane, m[lane]);

@@ -103,21 +103,30 @@ class BatchedRobot {
     schedule(i);
     wheel_integral_[0][i] = wheel_integral_[1][i] = 0;
     for (int j = 0; j < kServos; ++j) servo_integral_[j][i] = plant_.servo_command_for(i, joint_angles[j]);
+    // Until a finite setpoint arrives: at rest, holding the servos where they are.
+    accepted_.wheel_reference_right[i] = accepted_.wheel_reference_left[i] = 0;
+    for (int j = 0; j < kServos; ++j) accepted_.joint_reference[j][i] = joint_angles[j];
   }
 
   /// One tick at the setpoints level: the PI laws on the references against the current
   /// measurements, then the plants.  Returns true when any robot raised a fault.
+  /// A robot's wheel or joint references that are not all finite are not taken: its last finite
+  /// ones hold and kFaultNonFiniteCommand is raised for it, as RobotController::step(m, c) does.
   bool step(const Setpoints& r) noexcept {
     apply_due_pushes();
+    const Setpoints& taken = accept(r);
     switch (plant_.instruction_level()) {
 #if MOBARM_LANES_X86_LEVELS
-      case lanes::InstructionLevel::kX86_64_V4: laws_x86_64_v4(r); break;
-      case lanes::InstructionLevel::kX86_64_V3: laws_x86_64_v3(r); break;
+      case lanes::InstructionLevel::kX86_64_V4: laws_x86_64_v4(taken); break;
+      case lanes::InstructionLevel::kX86_64_V3: laws_x86_64_v3(taken); break;
 #endif
-      default: laws_lanes<lanes::kBuildVectorBytes>(r); break;
+      default: laws_lanes<lanes::kBuildVectorBytes>(taken); break;
     }
     return advance();
   }
+
+  /// The references the last setpoints step used (after the non-finite hold).
+  [[nodiscard]] const Setpoints& accepted_setpoints() const noexcept { return accepted_; }
 
   /// One tick at the plant-inputs level.
   bool step(const typename Plant::Inputs& in) noexcept {
@@ -142,8 +151,8 @@ class BatchedRobot {
   [[nodiscard]] Plant& plant() noexcept { return plant_; }
   /// The plants, read-only.
   [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
-  /// The plant inputs of the last step.
-  [[nodiscard]] const typename Plant::Inputs& inputs() const noexcept { return inputs_; }
+  /// The plant inputs of the last step, as the plants applied them (a non-finite one held).
+  [[nodiscard]] const typename Plant::Inputs& inputs() const noexcept { return plant_.applied_inputs(); }
 
  private:
 #if MOBARM_LANES_X86_LEVELS
@@ -213,6 +222,31 @@ class BatchedRobot {
     }
   }
 
+  /// r's fields that are finite for a robot, the last accepted ones elsewhere (see step()).
+  const Setpoints& accept(const Setpoints& r) noexcept {
+    // The common case is one pass of (x - x) == 0 over each field: finite x only.
+    using Mask = Eigen::Array<bool, N, 1>;
+    const Mask wheels_finite = ((r.wheel_reference_right - r.wheel_reference_right) == Scalar(0)) &&
+                               ((r.wheel_reference_left - r.wheel_reference_left) == Scalar(0));
+    Mask joints_finite = (r.joint_reference[0] - r.joint_reference[0]) == Scalar(0);
+    for (int j = 1; j < kServos; ++j)
+      joints_finite = joints_finite && ((r.joint_reference[j] - r.joint_reference[j]) == Scalar(0));
+    if (wheels_finite.all() && joints_finite.all()) {
+      accepted_ = r;
+      return accepted_;
+    }
+    for (int i = 0; i < N; ++i) {
+      if (wheels_finite[i]) {
+        accepted_.wheel_reference_right[i] = r.wheel_reference_right[i];
+        accepted_.wheel_reference_left[i] = r.wheel_reference_left[i];
+      }
+      if (joints_finite[i])
+        for (int j = 0; j < kServos; ++j) accepted_.joint_reference[j][i] = r.joint_reference[j][i];
+      if (!wheels_finite[i] || !joints_finite[i]) plant_.raise(i, kFaultNonFiniteCommand);
+    }
+    return accepted_;
+  }
+
   bool advance() noexcept {
     ++steps_;
     return plant_.step(inputs_);
@@ -238,6 +272,7 @@ class BatchedRobot {
   alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_integral_{Lane::Zero(), Lane::Zero()};
   alignas(Plant::kLaneBytes) std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
   alignas(Plant::kLaneBytes) typename Plant::Inputs inputs_{};
+  alignas(Plant::kLaneBytes) Setpoints accepted_{};
 };
 
 }  // namespace mobarm::robot

@@ -221,6 +221,8 @@ class BatchedRobotPlant {
   [[nodiscard]] const Inputs& applied_inputs() const noexcept { return last_; }
   /// Robot `i`'s fault bits since its reset (FAULT_*).
   [[nodiscard]] std::uint32_t faults(int i) const noexcept { return faults_[i]; }
+  /// Adds `bits` to robot `i`'s faults (a fault its controller found, e.g. a non-finite command).
+  void raise(int i, std::uint32_t bits) noexcept { faults_[i] |= bits; }
   /// The steady command that holds robot `i`'s servos at `angle` [rad].
   [[nodiscard]] Scalar servo_command_for(int i, Scalar angle) const noexcept {
     return angle * -la_[i] / (lb_[i] * lc_[i]);

@@ -47,6 +47,7 @@ concept RobotPlantModel = requires(P plant, const P& cplant, const typename P::I
                                    const std::array<typename P::Scalar, kServos>& angles, typename P::Scalar a) {
   { cplant.outputs() } noexcept -> std::same_as<const PlantOutputs<typename P::Scalar>&>;
   { plant.step(in) } noexcept -> std::same_as<std::uint32_t>;
+  { cplant.applied_inputs() } noexcept -> std::same_as<const typename P::Inputs&>;
   { plant.reset(pose, angles) } noexcept;
   { plant.push(a, a) } noexcept;
   { cplant.servo_command_for(0, a) } noexcept -> std::convertible_to<typename P::Scalar>;
@@ -115,6 +116,7 @@ class MobileManipulator {
     if (!ticks) return ticks.error();
     MobileManipulator m(s, std::move(plant), std::move(controller).value(), pushes.value(), encoder.value());
     m.reset();
+    m.command_ = m.rest_command();
     return Expected<MobileManipulator>(std::move(m));
   }
 #if MOBARM_HAS_EXCEPTIONS
@@ -176,10 +178,8 @@ class MobileManipulator {
     r.wheel_angle = meas.wheel_angle;
     r.encoder_count = {encoders_[0].count(), encoders_[1].count()};
     r.wheel_speed_estimate = {encoders_[0].speed(), encoders_[1].speed()};
-    r.wheel_voltage = {in.voltage_right, in.voltage_left};
     r.joint_reference = controller_.joint_reference();
     r.joint_angle = meas.joint_angle;
-    r.servo_command = in.servo_command;
     r.elbow = {controller_.elbow_reference(command_.level), last_elbow_};
     r.tool_arm = {last_tool_.x(), last_tool_.y(), last_tool_.z()};
     r.tool_world = {world.x(), world.y(), world.z()};
@@ -188,9 +188,13 @@ class MobileManipulator {
     r.target = static_cast<std::uint8_t>(controller_.supervisor().target_index());
 
     faults_ |= plant_.step(in) | controller_.faults();
+    // What the plant received (a non-finite input is held there), not what the laws asked for.
+    const auto& applied = plant_.applied_inputs();
+    r.wheel_voltage = {applied.voltage_right, applied.voltage_left};
+    r.servo_command = applied.servo_command;
     const auto& after = plant_.outputs();
-    encoders_[0].update(after.wheel_angle[0], in.voltage_right);
-    encoders_[1].update(after.wheel_angle[1], in.voltage_left);
+    encoders_[0].update(after.wheel_angle[0], applied.voltage_right);
+    encoders_[1].update(after.wheel_angle[1], applied.voltage_left);
     r.faults = faults_;
     ++tick_;
     return r;
@@ -228,6 +232,14 @@ class MobileManipulator {
   [[nodiscard]] Command<Scalar>& command() noexcept { return command_; }
   /// The command, read-only.
   [[nodiscard]] const Command<Scalar>& command() const noexcept { return command_; }
+  /// The command holding the robot at rest in its home pose at every level (RobotController::
+  /// rest_command); command() starts as this with the scenario level in force.
+  [[nodiscard]] Command<Scalar> rest_command() const noexcept {
+    std::array<Scalar, kServos> hold{};
+    const auto home = controller_.home_joints();
+    for (int j = 0; j < kServos; ++j) hold[j] = plant_.servo_command_for(j, home[j]);
+    return controller_.rest_command(hold);
+  }
 
   /// `n` ticks; the record of the last one.
   const Record& step(std::int64_t n) noexcept {

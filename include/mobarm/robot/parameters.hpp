@@ -5,6 +5,7 @@
 
 #include <array>
 #include <cmath>
+#include <string_view>
 #include <limits>
 #include <numbers>
 #include <optional>
@@ -71,8 +72,16 @@ struct RobotParameters {
     if (!(plant.wheel.damping_ratio() >= 1.0))
       return Error{ErrorCode::kOutOfRange, "wheel (damping ratio, modulus optimum needs real poles)",
                    plant.wheel.damping_ratio(), 1.0, std::numeric_limits<double>::infinity()};
-    return control::modulus_optimum(plant.wheel.static_gain(), plant.wheel.slow_time_constant(),
-                                    plant.wheel.fast_time_constant());
+    auto gains = control::modulus_optimum(plant.wheel.static_gain(), plant.wheel.slow_time_constant(),
+                                          plant.wheel.fast_time_constant());
+    if (gains) return gains;
+    // Every input of the rule is derived from the wheel's coefficients: name the one whose
+    // magnitude is furthest from 1 (what drove the gain out of range).
+    const auto& w = plant.wheel;
+    const double b0 = std::abs(std::log(std::abs(w.b0))), a1 = std::abs(std::log(std::abs(w.a1))),
+                 a0 = std::abs(std::log(std::abs(w.a0)));
+    if (b0 >= a1 && b0 >= a0) return blamed_on(gains.error(), "wheel.b0", w.b0);
+    return a1 >= a0 ? blamed_on(gains.error(), "wheel.a1", w.a1) : blamed_on(gains.error(), "wheel.a0", w.a0);
   }
   /// The joint PI gains in force (Q2: SIMC, tau_c = lambda: Kc = tau / (K 2 lambda), Ti = tau).
   [[nodiscard]] Expected<control::PiGains> servo_pi_gains() const noexcept {
@@ -83,8 +92,25 @@ struct RobotParameters {
       return Error{ErrorCode::kNotPositive, "servo.delay_s (servo_closed_loop_time_constant_s follows it; set that "
                    "for a servo without delay)", plant.servo.delay_s};
     const double tau_c = derived ? plant.servo.delay_s : servo_closed_loop_time_constant_s;
-    return control::simc_first_order_dead_time(plant.servo.gain, plant.servo.time_constant_s, plant.servo.delay_s,
-                                               tau_c);
+    auto gains = control::simc_first_order_dead_time(plant.servo.gain, plant.servo.time_constant_s,
+                                                     plant.servo.delay_s, tau_c);
+    if (gains) return gains;
+    // The rule's inputs by their scenario keys; an overflow of Kc = tau / (K (tau_c + lambda)) is
+    // named by the input furthest from 1 in magnitude.
+    Error e = gains.error();
+    const std::string_view name = e.parameter;
+    const char* tau_c_key = derived ? "servo.delay_s" : "servo_closed_loop_time_constant_s";
+    if (name == "gain") e.parameter = "servo.gain";
+    else if (name == "time_constant_s") e.parameter = "servo.time_constant_s";
+    else if (name == "dead_time_s") e.parameter = "servo.delay_s";
+    else if (name == "closed_loop_time_constant_s") e.parameter = tau_c_key;
+    if (e.code != ErrorCode::kOverflow) return e;
+    const double k = std::abs(std::log(std::abs(plant.servo.gain))),
+                 tau = std::abs(std::log(plant.servo.time_constant_s)),
+                 horizon = std::abs(std::log(tau_c + plant.servo.delay_s));
+    if (k >= tau && k >= horizon) return blamed_on(e, "servo.gain", plant.servo.gain);
+    if (tau >= horizon) return blamed_on(e, "servo.time_constant_s", plant.servo.time_constant_s);
+    return blamed_on(e, tau_c_key, tau_c);
   }
   /// Largest wheel-speed reference [rad/s]: margin K_s u_max, or infinity without a voltage limit.
   [[nodiscard]] double wheel_speed_limit() const noexcept {

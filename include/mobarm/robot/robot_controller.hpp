@@ -126,6 +126,20 @@ class RobotController {
     task_point_.fill(std::numeric_limits<Scalar>::quiet_NaN());  // never equal: the first task point is solved
     task_reachable_ = true;
     faults_ = 0;
+    accepted_ = rest_command(servo_hold);
+  }
+
+  /// The command that holds the robot at rest in its home pose at every level: no voltage and the
+  /// servos' steady commands `servo_hold` (plant inputs), wheel speeds 0 and the home angles
+  /// (setpoints), no twist and the home tool point with the home gripper angle (task).
+  [[nodiscard]] Command<Scalar> rest_command(const Joints& servo_hold) const noexcept {
+    Command<Scalar> c;
+    c.servo_command = servo_hold;
+    c.joint_reference = home_joints();
+    const auto tool = arm_.forward_joint(home_.theta1, home_.theta2, home_.theta3_0);
+    c.tool_point = {tool.x(), tool.y(), tool.z()};
+    c.gripper = {gripper_home_};
+    return c;
   }
 
   /// The discrete logic of one tick from the measurements; returns the mode in force.
@@ -182,7 +196,14 @@ class RobotController {
 
   /// One fixed-step tick driven by `c` at its level (command.hpp); kScenario is step(m).  The
   /// supervisor and the base controller do not run at the other levels.
-  const Inputs& step(const Measurements& m, const Command<Scalar>& c) noexcept {
+  /// A field of `c` at its level that is not finite in every component is not taken: the last
+  /// finite value of that field holds (the rest command after reset()) and kFaultNonFiniteCommand
+  /// is raised, so no integrator, IK latch or plant input ever sees the NaN and the loops recover
+  /// on the first finite command.
+  const Inputs& step(const Measurements& m, const Command<Scalar>& command) noexcept {
+    if (command.level == CommandLevel::kScenario) return step(m);
+    accept(command);
+    const Command<Scalar>& c = accepted_;
     switch (c.level) {
       case CommandLevel::kScenario: return step(m);
       case CommandLevel::kPlantInputs:
@@ -289,6 +310,22 @@ class RobotController {
         gripper_home_(Scalar(s.robot.gripper_home_rad)),
         target_count_(s.arm_targets.size()) {}
 
+  /// Takes each field of `c`'s level that is finite throughout into accepted_.
+  void accept(const Command<Scalar>& c) noexcept {
+    accepted_.level = c.level;
+    for_each_command_field<Scalar>([&](const auto& f) {
+      if (f.level != c.level) return;
+      const auto& values = c.*(f.member);
+      bool finite = true;
+      for (Scalar v : values) finite = finite && std::isfinite(v);
+      if (finite) {
+        accepted_.*(f.member) = values;
+      } else {
+        faults_ |= kFaultNonFiniteCommand;
+      }
+    });
+  }
+
   /// The wheel and joint PI laws on the references in force, integrators advanced by one sample.
   const Inputs& track(const Measurements& m) noexcept {
     inputs_.voltage_right = wheel_pi_[0].step(wheel_reference_.right - m.wheel_speed_right);
@@ -335,6 +372,7 @@ class RobotController {
   Angles task_angles_{};
   bool task_reachable_ = true;
   std::uint32_t faults_ = 0;
+  Command<Scalar> accepted_{};  // the last finite command of each field (step(m, c))
 };
 
 }  // namespace mobarm::robot

@@ -38,6 +38,7 @@ enum Fault : std::uint32_t {
   kFaultNonFiniteState = 1u << 2,   ///< a state left the finite range (or was reset to one); outputs are frozen
   kFaultIntegratorFailed = 1u << 3,  ///< the reference integrator failed (verification plants); outputs are frozen
   kFaultCommandUnreachable = 1u << 4,  ///< a task-level tool point was outside the workspace; the last reachable one is held
+  kFaultNonFiniteCommand = 1u << 5,  ///< a command of the level in force was NaN or inf; its last finite value was held
 };
 
 /// What a servo realisation offers the plant: a noexcept step of the command, the measured angle,

@@ -18,7 +18,9 @@
 
 #include <Eigen/LU>
 #include <array>
+#include <cmath>
 #include <cstddef>
+#include <string_view>
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/lanes.hpp"
@@ -50,13 +52,26 @@ struct ServoPlantParameters {
   }
 };
 
+/// An error of the servo's derived model or its discretisation, named by the parameter that
+/// drives it: tau where 1/tau overflows or dominates, else K (a validation error as it is).
+[[nodiscard]] inline Error servo_blamed(const Error& e, const ServoPlantParameters& p) noexcept {
+  const std::string_view name = e.parameter;
+  if (name.starts_with("servo.")) return e;
+  const double inverse_tau = 1.0 / p.time_constant_s;
+  if (!std::isfinite(inverse_tau) || std::abs(p.gain) <= inverse_tau)
+    return blamed_on(e, "servo.time_constant_s", p.time_constant_s);
+  return blamed_on(e, "servo.gain", p.gain);
+}
+
 /// The delay-free part K / (1 + tau s).
 [[nodiscard]] inline Expected<lti::StateSpace<1, 1, 1>> servo_lag_model(
     const ServoPlantParameters& p) noexcept {
   if (auto e = p.validate()) return *e;
   const std::array<double, 1> num{p.gain};
   const std::array<double, 2> den{p.time_constant_s, 1.0};
-  return lti::tf2ss<1>(num, den);
+  auto model = lti::tf2ss<1>(num, den);
+  if (!model) return servo_blamed(model.error(), p);
+  return model;
 }
 
 /// Lag in series with the order-N Padé delay (continuous; the lag's state comes first).
@@ -143,7 +158,7 @@ class ServoPlantPade {
     auto model = servo_pade_model<PadeOrder>(p);
     if (!model) return model.error();
     auto plant = Plant::create(model.value(), dt, method);
-    if (!plant) return plant.error();
+    if (!plant) return servo_blamed(plant.error(), p);
     return ServoPlantPade(plant.value());
   }
 
@@ -262,7 +277,7 @@ Expected<ServoPlant<ScalarT, Capacity>> ServoPlant<ScalarT, Capacity>::create(co
   auto lag_model = servo_lag_model(p);
   if (!lag_model) return lag_model.error();
   auto lag = Lag::create(lag_model.value(), dt, method);
-  if (!lag) return lag.error();
+  if (!lag) return servo_blamed(lag.error(), p);
   auto samples = lti::delay_samples(p.delay_s, dt);
   auto delay = samples ? Delay::create(samples.value()) : Expected<Delay>(samples.error());
   if (!delay) {

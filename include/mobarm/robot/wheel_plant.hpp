@@ -16,6 +16,7 @@
 
 #include <array>
 #include <cmath>
+#include <string_view>
 #include <cstddef>
 
 #include "mobarm/core/error.hpp"
@@ -97,9 +98,9 @@ class WheelPlant {
   [[nodiscard]] static Expected<WheelPlant> create(const WheelPlantParameters& p, double dt,
                                                    lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
     auto model = wheel_plant_model(p);
-    if (!model) return model.error();
+    if (!model) return blamed(model.error(), p, dt);
     auto discrete = lti::c2d(model.value(), dt, method);
-    if (!discrete) return discrete.error();
+    if (!discrete) return blamed(discrete.error(), p, dt);
     lti::StateSpace<3, 1, 1> with_angle;
     with_angle.a.template topLeftCorner<2, 2>() = model->a;
     with_angle.a.template block<1, 2>(2, 0) = model->c;
@@ -107,7 +108,7 @@ class WheelPlant {
     with_angle.b(2, 0) = model->d(0, 0);
     with_angle.c(0, 2) = 1.0;
     auto augmented = lti::c2d(with_angle, dt, method);
-    if (!augmented) return augmented.error();
+    if (!augmented) return blamed(augmented.error(), p, dt);
     auto samples = lti::delay_samples(p.delay_s, dt);
     auto delay = samples ? Delay::create(samples.value()) : Expected<Delay>(samples.error());
     if (!delay) {
@@ -118,6 +119,17 @@ class WheelPlant {
     return WheelPlant(Plant(discrete.value()), augmented->a.template block<1, 2>(2, 0).template cast<Scalar>(),
                       static_cast<Scalar>(augmented->b(2, 0)), delay.value());
   }
+  /// An error of the derived model or its discretisation, named by the coefficient that drives
+  /// it: the largest of |a1| dt, |a0| dt^2 and |b0| dt^2 (the entries of A dt and of the angle's
+  /// augmented matrix), a validation error of the coefficients as it is.
+  [[nodiscard]] static Error blamed(const Error& e, const WheelPlantParameters& p, double dt) noexcept {
+    const std::string_view name = e.parameter;
+    if (name.starts_with("wheel.")) return e;
+    const double a1 = std::abs(p.a1) * dt, a0 = std::abs(p.a0) * dt * dt, b0 = std::abs(p.b0) * dt * dt;
+    if (a1 >= a0 && a1 >= b0) return blamed_on(e, "wheel.a1", p.a1);
+    return a0 >= b0 ? blamed_on(e, "wheel.a0", p.a0) : blamed_on(e, "wheel.b0", p.b0);
+  }
+
 #if MOBARM_HAS_EXCEPTIONS
   /// Host builds: as create(), throwing ParameterError instead of returning the error.
   explicit WheelPlant(const WheelPlantParameters& p = {}, double dt = 1e-4)

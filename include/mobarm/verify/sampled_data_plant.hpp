@@ -91,11 +91,14 @@ class SampledDataPlant {
 
   /// The outputs at the current sample.
   [[nodiscard]] const Outputs& outputs() const noexcept { return outputs_; }
+  /// The inputs of the last step (taken as given: the reference integrates what it is handed).
+  [[nodiscard]] const Inputs& applied_inputs() const noexcept { return applied_; }
 
   /// One sample.  A SUNDIALS failure freezes the outputs and returns kFaultIntegratorFailed
   /// (failure() says what failed); the caller decides to stop.
   std::uint32_t step(const Inputs& in) noexcept {
     if (failed_) return robot::kFaultIntegratorFailed;
+    applied_ = in;
     model_->held = in;
     // A wheel dead time of whole samples delays the held voltage exactly, as WheelPlant does.
     model_->held.voltage_right = wheel_delays_[0].step(in.voltage_right);
@@ -211,6 +214,7 @@ class SampledDataPlant {
   std::array<double, kStates> y_{};
   double t_ = 0.0;
   Outputs outputs_{};
+  Inputs applied_{};
   bool failed_ = false;
 };
 

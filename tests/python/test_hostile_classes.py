@@ -1,0 +1,417 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""Hostile input by class, on every surface: an error names the parameter the user typed (never a
+derived quantity), an argument of the wrong shape is refused, a path is checked before work starts,
+a non-finite command never latches, the task environments, identification blocks, logs, FMUs,
+sweeps and the replay page hold to the same rules."""
+import math
+import os
+import signal
+import subprocess
+import sys
+import tracemalloc
+
+import numpy as np
+import pytest
+
+import mobarm
+from conftest import interruptible
+from mobarm import _core
+
+# --------------------------------------------------------------------------------------------
+# Errors name what the user typed.
+
+DERIVED = [
+    ({"wheel.a1": 1e300}, "wheel.a1"),
+    ({"wheel.a0": 1e300}, "wheel.a0"),
+    ({"wheel.b0": 1e308, "wheel.a1": 1e5}, "wheel."),
+    ({"servo.time_constant_s": 5e-324}, "servo.time_constant_s"),
+    ({"servo.time_constant_s": 1e-310}, "servo.time_constant_s"),
+    ({"servo.gain": 1e-300}, "servo.gain"),
+    ({"servo.gain": 1e300}, "servo."),
+    ({"servo_closed_loop_time_constant_s": 1e-320, "servo.delay_s": 0.0}, "servo"),
+]
+
+
+@pytest.mark.parametrize("fields,name", DERIVED, ids=[str(f) for f, _ in DERIVED])
+def test_an_overflowing_coefficient_is_named_as_the_user_typed_it(fields, name):
+    overrides = {k.replace(".", "__"): v for k, v in fields.items()}
+    with pytest.raises(ValueError) as info:
+        mobarm.load_scenario("paper", **overrides)
+    message = str(info.value)
+    assert name in message, message
+    for derived in ("Ad =", "Bd =", "Cd =", "Dd =", "A =", "kc (", "I - A*dt/2"):
+        assert not message.startswith(derived) and f" {derived}" not in message, message
+
+
+def test_c2d_names_its_inputs_not_the_discretised_matrices():
+    with pytest.raises(mobarm.ParameterError, match=r"^A \(its largest \|entry\|\) = 1e\+300"):
+        mobarm.c2d([[-1e300]], [[1.0]], [[1.0]], [[0.0]], dt=1.0)
+    with pytest.raises(mobarm.ParameterError, match="method = 3: expected 'zoh', 'tustin' or 'bilinear'"):
+        mobarm.c2d([[-1.0]], [[1.0]], [[1.0]], [[0.0]], dt=0.1, method=3)
+
+
+@pytest.mark.parametrize("value", [np.array([1e-4]), np.array([[1e-4]]), [1e-4], np.zeros((0,))])
+def test_one_number_is_never_taken_from_an_array(value):
+    with pytest.raises(mobarm.ParameterError, match="dt = "):
+        mobarm.c2d([[-1.0]], [[1.0]], [[1.0]], [[0.0]], dt=value)
+    with pytest.raises(mobarm.ParameterError, match="delay_s = "):
+        mobarm.pade(value, 2)
+    assert mobarm.pade(np.float64(0.01), np.int64(2))  # numpy scalars are numbers
+
+
+# --------------------------------------------------------------------------------------------
+# Paths are checked before any work.
+
+@pytest.fixture(scope="module")
+def short_run():
+    return mobarm.run("paper", duration_s=0.05, decimation=10)
+
+
+def bad_paths(tmp_path):
+    fifo = tmp_path / "fifo.csv"
+    os.mkfifo(fifo)
+    folder = tmp_path / "folder.csv"
+    folder.mkdir()
+    return [("", "empty"), (str(folder), "is a folder"), (str(fifo), "not a regular file"),
+            (str(tmp_path / "missing" / "x.csv"), "does not exist"), (3, "expected a file path")]
+
+
+def test_every_file_writer_checks_its_path_first(tmp_path, short_run):
+    writers = [
+        lambda p: short_run.to_csv(p), lambda p: short_run.to_npz(p),
+        lambda p: mobarm.sysid.simulate_log(p, "servo", duration_s=1e4),  # refused before 10^8 ticks run
+    ]
+    for path, message in bad_paths(tmp_path):
+        for write in writers:
+            with pytest.raises(ValueError, match=message):
+                write(path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["fifo.csv", "folder.csv"]  # nothing left behind
+
+
+@pytest.mark.parametrize("argv", [["run", "paper", "--out", ""], ["log", "--model", "wheel", "--out", ""],
+                                  ["urdf", "--out", ""], ["fmu", "--out", ""], ["identify", "x.csv", "--out", ""]])
+def test_every_cli_output_option_refuses_an_empty_path_naming_it(argv, capsys):
+    from mobarm.cli import main
+
+    with pytest.raises(SystemExit) as done:
+        main(argv)
+    assert done.value.code == 2
+    assert "--out" in capsys.readouterr().err
+
+
+def test_an_output_folder_that_is_a_file_is_refused(tmp_path, capsys):
+    from mobarm.cli import main
+
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(SystemExit):
+        main(["fmu", "--out", str(tmp_path / "file")])
+    assert "exists and is not a folder" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="out = .*: exists and is not a folder"):
+        mobarm.fmu.write_fmus(tmp_path / "file")
+
+
+def test_importing_mobarm_leaves_the_umask_alone():
+    code = "import os; os.umask(0o027); import mobarm, mobarm.sweeps, mobarm.fmu; print(oct(os.umask(0o027)))"
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.stdout.strip() == "0o27", done.stderr
+
+
+# --------------------------------------------------------------------------------------------
+# Commands: a non-finite value never latches (the C++ suite covers every level and the batch).
+
+def test_a_nan_twist_at_the_task_level_does_not_latch_the_wheel_loops():
+    robot = mobarm.MobileManipulator("paper")
+    robot.command_level = "task"
+    cmd = robot.command
+    cmd.twist[:] = (float("nan"), 0.0)
+    robot.step(10)
+    cmd.twist[:] = (0.0, 0.0)
+    robot.step(20000)
+    result = robot.run(duration_s=1.0, decimation=100)
+    assert np.all(np.abs(result.twist[:, 0]) < 1e-6)
+    assert np.all(np.isfinite(result.wheel_voltage))
+    assert robot.faults & mobarm.FAULT_NON_FINITE_COMMAND
+
+
+# --------------------------------------------------------------------------------------------
+# Gymnasium.
+
+def test_every_environment_option_is_checked_when_given():
+    import mobarm.gym as mg
+
+    for kwargs, message in [({"threads": -1}, "threads = -1"), ({"threads": 1.5}, "threads = 1.5"),
+                            ({"scenario": 5}, "scenario = 5"), ({"max_stepz": 3}, "max_stepz = 3"),
+                            ({"pushes": 1}, "pushes = 1"), ({"num_envs": 0}, "num_envs = 0")]:
+        with pytest.raises(ValueError, match=message):
+            mg.MobarmVectorEnv(**{"num_envs": 2, **kwargs})
+    env = mg.MobarmEnv()
+    for options, message in [("scenario", "options = 'scenario'"), ({"scenari": {}}, "unknown key 'scenari'"),
+                             ({"scenario": 3}, r"options\['scenario'\] = 3"),
+                             ({"scenario": "nowhere"}, "nowhere")]:
+        with pytest.raises(ValueError, match=message):
+            env.reset(options=options)
+
+
+def test_a_preset_name_is_a_scenario_wherever_a_scenario_is_taken():
+    import mobarm.gym as mg
+
+    env = mg.MobarmEnv(task="goto")
+    env.reset(seed=3, options={"scenario": "battery"})
+    battery = mg.MobarmEnv(task="goto", scenario="battery")
+    battery.reset(seed=3)
+    action = np.full(6, 0.3, np.float32)
+    assert np.array_equal(env.step(action)[0], battery.step(action)[0])
+
+
+def test_native_vector_env_applies_reset_options_as_the_sync_vector_env():
+    import gymnasium as gym
+
+    import mobarm.gym as mg
+
+    n = 3
+    native = gym.make_vec(mg.ENV_IDS["reach"], num_envs=n, vectorization_mode="vector_entry_point")
+    sync = gym.make_vec(mg.ENV_IDS["reach"], num_envs=n, vectorization_mode="sync")
+    options = {"scenario": {"servo.time_constant_s": 0.05}}
+    a, _ = native.reset(seed=5, options=options)
+    b, _ = sync.reset(seed=5, options=dict(options))
+    assert np.array_equal(a, b)
+    rng = np.random.default_rng(1)
+    for _ in range(30):
+        action = rng.uniform(-1, 1, (n, 6)).astype(np.float32)
+        ra, rb = native.step(action), sync.step(action)
+        assert np.array_equal(ra[0], rb[0]) and np.array_equal(ra[1], rb[1])
+    unchanged = gym.make_vec(mg.ENV_IDS["reach"], num_envs=n, vectorization_mode="vector_entry_point")
+    unchanged.reset(seed=5)
+    assert not np.array_equal(unchanged.step(action)[0], native.step(action)[0])
+
+
+def test_task_episodes_inherit_no_push_unless_asked():
+    import mobarm.gym as mg
+
+    for pushes in (False, True):
+        env = mg.MobarmEnv(task="goto", control_period_s=0.5, pushes=pushes)
+        env.reset(seed=1)
+        xs = [env.step(np.zeros(6, np.float32))[0][-3:-1] for _ in range(24)]  # 12 s, the paper's push at 10 s
+        jumps = np.max(np.abs(np.diff(np.array(xs), axis=0)))
+        assert (jumps > 0.5) == pushes, jumps
+
+
+def test_ctrl_c_stops_a_long_vector_step_within_a_second():
+    code = interruptible(
+        "import os, signal, sys, threading, time\n"
+        "import numpy as np, mobarm.gym as mg\n"
+        "env = mg.MobarmVectorEnv(num_envs=64, task='goto', control_period_s=100.0, threads=2)\n"
+        "env.reset(seed=0)\n"
+        "sent = []\n"
+        "threading.Timer(0.5, lambda: (sent.append(time.monotonic()), os.kill(os.getpid(), signal.SIGINT))).start()\n"
+        "try:\n"
+        "    env.step(np.zeros((64, 6), np.float32))\n"
+        "except KeyboardInterrupt:\n"
+        "    print('stopped_after', time.monotonic() - sent[0])\n"
+        "    try:\n"
+        "        env.step(np.zeros((64, 6), np.float32))\n"
+        "    except ValueError as e:\n"
+        "        print('refused', 'reset' in str(e))\n"
+        "    env.reset()\n"
+        "    sys.exit(0)\n"
+        "sys.exit(3)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    lines = dict(line.split(" ", 1) for line in done.stdout.splitlines())
+    assert float(lines["stopped_after"]) < 1.0
+    assert lines["refused"] == "True"
+
+
+def test_a_child_started_with_sigint_ignored_still_stops_on_ctrl_c():
+    code = interruptible("import os, signal, mobarm\n"
+                         "import threading; threading.Timer(0.3, lambda: os.kill(os.getpid(), signal.SIGINT)).start()\n"
+                         "mobarm.run('paper', duration_s=1e5, decimation=100000)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120,
+                          preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_IGN))
+    assert done.returncode != 0 and "KeyboardInterrupt" in done.stderr
+
+
+# --------------------------------------------------------------------------------------------
+# Identification: every block identify writes runs as written; logs stream.
+
+def _ident(model, parameters, log_path):
+    from mobarm.sysid import Identification, read_log
+
+    log = read_log(log_path)
+    errors = {k: 0.0 for k in parameters}
+    return Identification(model, parameters, errors, 99.0, log, np.zeros(1), 0.0)
+
+
+@pytest.mark.parametrize("model,parameters", [
+    ("servo", {"gain": 0.001, "time_constant_s": 0.03, "delay_s": 0.0, "offset": 0.0}),
+    ("servo", {"gain": 0.001, "time_constant_s": 0.03, "delay_s": 0.00004, "offset": 0.0}),  # rounds to 0
+    ("servo", {"gain": 0.001, "time_constant_s": 0.03, "delay_s": 0.0128, "offset": 0.0}),
+    ("wheel", {"b0": 41.83, "a1": 8.699, "a0": 12.91}),
+    ("wheel", {"b0": 41.83, "a1": 8.699, "a0": 12.91, "delay_s": 0.0}),
+    ("wheel", {"b0": 41.83, "a1": 8.699, "a0": 12.91, "delay_s": 0.003}),
+    ("wheel", {"b0": 400.0, "a1": 4.0, "a0": 100.0}),  # complex poles: no modulus optimum
+])
+def test_every_identified_block_runs_with_mobarm_run_as_written(tmp_path, model, parameters):
+    log = mobarm.sysid.simulate_log(tmp_path / "log.csv", model)
+    block = _ident(model, parameters, log).to_toml(1e-4)
+    path = tmp_path / "block.toml"
+    path.write_text(block)
+    scenario = mobarm.load_scenario(str(path))
+    result = mobarm.run(scenario, duration_s=0.5, decimation=1000)
+    assert len(result) > 0
+    prefix = "servo" if model == "servo" else "wheel"
+    for key, value in parameters.items():
+        if key in ("offset",):
+            continue
+        expected = round(value / 1e-4) * 1e-4 if key == "delay_s" else value
+        assert scenario[f"{prefix}.{key}"] == pytest.approx(expected, rel=1e-12, abs=1e-15), key
+
+
+def test_a_servo_turning_against_its_command_is_refused_not_written(tmp_path):
+    log = mobarm.sysid.simulate_log(tmp_path / "log.csv", "servo")
+    ident = _ident("servo", {"gain": -0.001, "time_constant_s": 0.03, "delay_s": 0.01, "offset": 0.0}, log)
+    with pytest.raises(mobarm.sysid.LogError, match="gain = -0.001 <= 0"):
+        ident.to_toml()
+
+
+def test_a_long_log_streams_with_memory_independent_of_its_duration(tmp_path):
+    def peak(duration):
+        tracemalloc.start()
+        mobarm.sysid.simulate_log(tmp_path / f"{duration}.csv", "wheel", duration_s=duration, sample_period_s=0.1)
+        _, top = tracemalloc.get_traced_memory()
+        tracemalloc.stop()
+        return top
+
+    short, long = peak(150.0), peak(600.0)  # 1.5 and 6 million ticks
+    assert long < 1.3 * short, (short, long)
+    rows = (tmp_path / "600.0.csv").read_text().splitlines()
+    assert len(rows) == 2 + 6000 and rows[-1].startswith("599900,")
+
+
+# --------------------------------------------------------------------------------------------
+# The replay page: bounded for any run length.
+
+def test_the_replay_keeps_bounded_keyframes_for_a_long_run():
+    from mobarm import view
+
+    long = mobarm.run(mobarm.load_scenario("paper", duration_s=1200.0), decimation=10)
+    body = view.keyframes(long)
+    assert len(body) <= view.MAX_DRIVE_KEYFRAMES + view.MAX_ARM_KEYFRAMES + 16
+    for side in (0, 1):
+        assert len(view.wheel_keyframes(long, side, body)) <= len(body) + view.MAX_WHEEL_KEYFRAMES
+    paper = mobarm.run("paper", decimation=10)
+    arm = view.arm_intervals(paper)
+    keys = paper.time[view.keyframes(paper)]
+    inside = keys[(keys >= arm[0][0]) & (keys <= arm[0][1])]
+    assert np.max(np.diff(inside)) <= view.ARM_STEP_S + 1e-3  # the slow motion at full rate
+
+
+# --------------------------------------------------------------------------------------------
+# Sweeps.
+
+@pytest.mark.parametrize("first,second", [("pushes[0]", "pushes[0][1]"), ("pushes[0][1]", "pushes[00][1]"),
+                                          ("pushes", "pushes[1][2]"), ("arm.home", "arm.home[2]")])
+def test_axes_addressing_the_same_value_are_refused_naming_both(first, second):
+    from mobarm import sweeps
+
+    base = mobarm.load_scenario("paper")
+    values = {"pushes[0]": [[10.0, 1.0, 0.0]], "pushes[0][1]": [0.5], "pushes[00][1]": [0.7],
+              "pushes": [base["pushes"]], "pushes[1][2]": [0.1], "arm.home": [base["arm.home"]], "arm.home[2]": [1.5]}
+    d = {"scenario": base, "axes": [{"field": first, "values": values[first]},
+                                    {"field": second, "values": values[second]}]}
+    with pytest.raises(sweeps.SweepError) as info:
+        sweeps.load_sweep(d)
+    assert first in str(info.value) and second in str(info.value)
+
+
+def test_a_valid_run_of_a_whole_list_axis_is_never_recorded_as_refused():
+    from mobarm import sweeps
+
+    base = mobarm.load_scenario("paper", duration_s=0.2)
+    reachable = [[0.10, 0.05, 0.10], [0.12, 0.0, 0.08], [0.10, -0.05, 0.10], [0.11, 0.02, 0.09]]
+    unreachable = reachable[:3] + [[5.0, 0.0, 0.0]]
+    d = {"scenario": base, "signals": [], "axes": [{"field": "arm_targets",
+                                                     "values": [reachable, unreachable]}]}
+    sw = sweeps.load_sweep(d)
+    shape = sweeps.layout(sw)
+    assert shape.summaries["target_error_m"][0] == 4
+    for engine in ("exact", "batched"):
+        out = sweeps.run_chunk([sw.scenario(0), sw.scenario(1)], sw.decimation, shape, engine)
+        assert out["status"].tolist() == [sweeps.OK, sweeps.FAILED], (engine, out["error"])
+        assert "arm_targets[3]" in out["error"][1]
+
+
+def test_a_store_of_ten_million_runs_is_created_in_bounded_memory(tmp_path):
+    from mobarm import sweeps
+
+    d = {"scenario": mobarm.load_scenario("paper", duration_s=1.0), "signals": [],
+         "axes": [{"field": "base.v_max", "grid": {"start": 0.2, "stop": 0.5, "num": 1000}},
+                  {"field": "wheel.b0", "grid": {"start": 30.0, "stop": 50.0, "num": 10000}}]}
+    tracemalloc.start()
+    sw = sweeps.load_sweep(d)
+    assert sw.runs == 10**7
+    sweeps._create_store(sw, sweeps.layout(sw), tmp_path / "big.zarr")
+    _, top = tracemalloc.get_traced_memory()
+    tracemalloc.stop()
+    assert top < 64 * 2**20, top / 2**20  # a few blocks of runs, never one array of all of them
+    import xarray as xr
+
+    ds = xr.open_zarr(tmp_path / "big.zarr")
+    assert ds.sizes["run"] == 10**7
+    for i in (0, 12345, 10**7 - 1):
+        assert ds["wheel.b0"][i].values == sw.coordinates(i)["wheel.b0"]
+        assert ds["base.v_max"][i].values == sw.coordinates(i)["base.v_max"]
+    assert int(ds["status"][9_999_999].values) == sweeps.PENDING
+
+
+# --------------------------------------------------------------------------------------------
+# The plant FMU starts where the closed loop starts and rests at its default inputs.
+
+def test_the_plant_fmu_starts_at_the_closed_loops_t0_and_rests_with_default_inputs(tmp_path):
+    fmpy = pytest.importorskip("fmpy")
+    from test_fmu import Slave, fmu_path
+
+    first = mobarm.MobileManipulator("paper").step()
+    for version in (2, 3):
+        slave = Slave(fmu_path("plant", version), tmp_path).initialize()
+        start = dict(zip(slave.outputs, slave.get()))
+        assert start["theta3_rad"] == first["joint_angle"][2]
+        for i, axis in enumerate("xyz"):
+            assert start[f"tool_{axis}_m"] == pytest.approx(first["tool_arm"][i], abs=1e-15)
+        rows = slave.step(0.01, 100)  # 1 s at the default inputs
+        end = dict(zip(slave.outputs, rows[-1]))
+        for name in ("x_m", "theta1_rad", "theta2_rad", "theta3_rad", "gripper_rad", "tool_z_m"):
+            assert end[name] == pytest.approx(start[name], abs=1e-9), name
+        assert math.isfinite(end["tool_x_m"])
+        assert fmpy  # used
+
+
+def test_the_fmu_refuses_calls_out_of_sequence_and_steps_past_the_stop_time(tmp_path):
+    pytest.importorskip("fmpy")
+    import fmpy.fmi1
+    from test_fmu import Slave, fmu_path
+
+    for version in (2, 3):
+        slave = Slave(fmu_path("closed_loop", version), tmp_path)
+        with pytest.raises(fmpy.fmi1.FMICallException):
+            slave.fmu.doStep(currentCommunicationPoint=0.0, communicationStepSize=0.01)
+        assert "illegal call sequence" in slave.log[-1]
+        with pytest.raises(fmpy.fmi1.FMICallException):
+            slave.fmu.terminate()
+        if version == 2:
+            slave.fmu.setupExperiment(startTime=0.0, stopTime=0.05)
+            slave.fmu.enterInitializationMode()
+        else:
+            slave.fmu.enterInitializationMode(startTime=0.0, stopTime=0.05)
+        slave.fmu.exitInitializationMode()
+        slave.step(0.01, 5)
+        with pytest.raises(fmpy.fmi1.FMICallException):
+            slave.step(0.01, 1)
+        assert "past the stopTime" in slave.log[-1]
+        with pytest.raises(fmpy.fmi1.FMICallException):
+            slave.fmu.exitInitializationMode()
+        assert "illegal call sequence" in slave.log[-1]
+        slave.fmu.terminate()
+        with pytest.raises(fmpy.fmi1.FMICallException):
+            slave.step(0.01, 1)
+        slave.fmu.reset()
