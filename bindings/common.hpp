@@ -230,6 +230,29 @@ inline py::array_t<double, py::array::c_style | py::array::forcecast> column_of(
   return rows_of(values, name, 1);
 }
 
+/// A float64 array of real numbers from any array-like with exactly `ndim` dimensions (1: a
+/// vector, 2: a matrix), or a ParameterError naming `name`: a scalar, a string, a complex or
+/// boolean array, or an array of another dimension is refused, never reshaped.
+inline py::array_t<double, py::array::c_style | py::array::forcecast> array_of(const py::handle& values, const char* name,
+                                                                            int ndim) {
+  if (py::isinstance<py::str>(values) || py::isinstance<py::bytes>(values) || values.is_none())
+    reject_argument(name, values, ndim == 1 ? "a sequence of numbers" : "a matrix of numbers");
+  if (const auto raw = py::array::ensure(values)) {
+    require_real_numbers(raw, values, name);
+  } else {
+    PyErr_Clear();
+  }
+  auto a = py::array_t<double, py::array::c_style | py::array::forcecast>::ensure(values);
+  if (!a) {
+    PyErr_Clear();
+    reject_argument(name, values, ndim == 1 ? "a sequence of numbers" : "a matrix of numbers");
+  }
+  if (a.ndim() != ndim)
+    reject_argument(name, values, (std::string(ndim == 1 ? "one dimension" : "two dimensions") + " (got " +
+                                   std::to_string(a.ndim()) + ")").c_str());
+  return a;
+}
+
 /// One row of k numbers (a list, tuple or array of shape (k,) or (1, k)).
 inline std::vector<double> one_row(const py::handle& values, const char* name, py::ssize_t k) {
   const auto a = rows_of(values, name, k);

@@ -1,6 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // LTI helpers with python-control / scipy.signal conventions: dynamic sizes at this edge only.
 #include <array>
+#include <span>
 #include <string>
 #include <string_view>
 
@@ -52,8 +53,11 @@ using PyDelayLine = lti::DelayLine<double, 16384>;
 void bind_lti(py::module_& m) {
   m.def(
       "tf2ss",
-      [](const std::vector<double>& num, const std::vector<double>& den) {
-        return tf2ss_dispatch(num, den, std::make_integer_sequence<int, 10>{});
+      [](const py::object& num_arg, const py::object& den_arg) {
+        const auto num = array_of(num_arg, "num", 1), den = array_of(den_arg, "den", 1);
+        return tf2ss_dispatch(std::span<const double>(num.data(), std::size_t(num.size())),
+                              std::span<const double>(den.data(), std::size_t(den.size())),
+                              std::make_integer_sequence<int, 10>{});
       },
       py::arg("num"), py::arg("den"),
       "Transfer function num(s)/den(s) (highest power first, order 1..10) to controllable canonical\n"
@@ -61,8 +65,14 @@ void bind_lti(py::module_& m) {
       "non-finite transfer function.");
   m.def(
       "c2d",
-      [](const Matrix& a, const Matrix& b, const Matrix& c, const Matrix& d, const py::object& dt_arg,
-         const py::object& method, const py::object& prewarp) {
+      [](const py::object& a_arg, const py::object& b_arg, const py::object& c_arg, const py::object& d_arg,
+         const py::object& dt_arg, const py::object& method, const py::object& prewarp) {
+        const auto matrix = [](const py::object& value, const char* name) {
+          const auto rows = array_of(value, name, 2);
+          return Matrix(Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+              rows.data(), rows.shape(0), rows.shape(1)));
+        };
+        const Matrix a = matrix(a_arg, "A"), b = matrix(b_arg, "B"), c = matrix(c_arg, "C"), d = matrix(d_arg, "D");
         const double dt = real_arg("dt", dt_arg);
         const double prewarp_frequency = prewarp.is_none() ? 0.0 : real_arg("prewarp_frequency", prewarp);
         require_shape(a, a.rows(), a.rows(), "A (square)");

@@ -724,12 +724,14 @@ void bind_robot(py::module_& m) {
           "plant.outputs.")
       .def(
           "step",
-          [](PyPlant& self, const Eigen::Vector2d& voltages, const Eigen::Vector4d& servo_commands) {
+          [](PyPlant& self, const py::object& voltages_arg, const py::object& servo_commands_arg) {
+            const auto voltages = one_row(voltages_arg, "voltages (right, left)", 2);
+            const auto servo_commands = one_row(servo_commands_arg, "servo_commands (4)", robot::kServos);
             const auto hold = self.hold();
             robot::PlantInputs<double> in;
-            in.voltage_right = voltages(0);
-            in.voltage_left = voltages(1);
-            for (int j = 0; j < robot::kServos; ++j) in.servo_command[j] = servo_commands(j);
+            in.voltage_right = voltages[0];
+            in.voltage_left = voltages[1];
+            for (int j = 0; j < robot::kServos; ++j) in.servo_command[j] = servo_commands[std::size_t(j)];
             return self.plant.step(in);
           },
           py::arg("voltages"), py::arg("servo_commands"),

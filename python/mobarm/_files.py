@@ -38,14 +38,14 @@ def output_file(name: str, path: Any) -> Path:
         raise ValueError(f"{name} = {path!r}: a path cannot hold a NUL character")
     p = Path(text)
     if p.is_dir():
-        raise ValueError(f"{name} = {text!r}: is a folder, expected a file path")
+        raise ValueError(f"{name} = {text!r}: is a directory, expected a file path")
     if p.exists() and not p.is_file():
         raise ValueError(f"{name} = {text!r}: exists and is not a regular file (a device, pipe or socket)")
     folder = p.parent if str(p.parent) else Path(".")
     if not folder.is_dir():
-        raise ValueError(f"{name} = {text!r}: its folder {str(folder)!r} does not exist")
+        raise ValueError(f"{name} = {text!r}: its directory {str(folder)!r} does not exist")
     if not os.access(folder, os.W_OK | os.X_OK):
-        raise ValueError(f"{name} = {text!r}: its folder {str(folder)!r} is not writable")
+        raise ValueError(f"{name} = {text!r}: its directory {str(folder)!r} is not writable")
     return p
 
 
@@ -62,12 +62,12 @@ def output_folder(name: str, path: Any) -> Path:
         raise ValueError(f"{name} = {path!r}: a path cannot hold a NUL character")
     p = Path(text)
     if p.exists() and not p.is_dir():
-        raise ValueError(f"{name} = {text!r}: exists and is not a folder")
+        raise ValueError(f"{name} = {text!r}: exists and is not a directory")
     existing = p
     while not existing.exists():
         existing = existing.parent
     if not existing.is_dir():
-        raise ValueError(f"{name} = {text!r}: {str(existing)!r} is not a folder")
+        raise ValueError(f"{name} = {text!r}: {str(existing)!r} is not a directory")
     if not os.access(existing, os.W_OK | os.X_OK):
         raise ValueError(f"{name} = {text!r}: {str(existing)!r} is not writable")
     return p

@@ -52,7 +52,7 @@ import numpy as np
 
 from . import _core
 from ._checks import real, whole
-from ._files import atomic_path, jsonable, to_json
+from ._files import atomic_path, jsonable, output_file, output_folder, to_json
 from .batch import ENGINES
 from .scenario import ScenarioError
 
@@ -849,6 +849,10 @@ def sweep(definition: str | Path | dict[str, Any] | Sweep, store: str | Path, *,
     sw = definition if isinstance(definition, Sweep) else load_sweep(definition)
     if not isinstance(store, (str, Path)) or not str(store):
         raise SweepError(f"store = {store!r}: expected a folder path for the Zarr store")
+    try:
+        output_folder("store", store)
+    except ValueError as e:
+        raise SweepError(str(e)) from None
     if not isinstance(force, (bool, np.bool_)):
         raise SweepError(f"force = {force!r}: expected True or False")
     limit = real("max_chunk_bytes", max_chunk_bytes, positive=True, error=SweepError)
@@ -953,14 +957,15 @@ def summary_table(store: str | Path, path: str | Path) -> Path:
     key[i] columns).  Read chunk by chunk from the store; written whole or not at all."""
     import csv
 
+    path = output_file("path", path)
     ds = open_sweep(store)
     swept = swept_fields(ds)
     summaries = [name for name in ds.data_vars if name.startswith("summary.")]
-    header = ["run", "status", "error", *swept]
+    units = {k: u for k, u, *_ in _core.scenario_fields()}
+    header = ["run", "status", "error", *(_with_unit(name, units) for name in swept)]
     for name in summaries:
         key = name.split(".", 1)[1]
         header += [key] if ds[name].ndim == 1 else [f"{key}[{i}]" for i in range(ds[name].shape[1])]
-    path = Path(path)
     c = int(ds.attrs.get("chunk_runs", 1024))
     with atomic_path(path) as tmp, open(tmp, "w", newline="") as f:
         writer = csv.writer(f)
@@ -976,6 +981,20 @@ def summary_table(store: str | Path, path: str | Path) -> Path:
             for row in zip(*columns):
                 writer.writerow([_cell(v) for v in row])
     return path
+
+
+def _with_unit(field: str, units: dict[str, str]) -> str:
+    """A swept field's CSV column: its name and unit ('base.v_max [m/s]'; of a list's element, the
+    element's: 'pushes[0][1] [m]')."""
+    m = _FIELD.match(field)
+    key, indices = (m.group(1), re.findall(r"\[([0-9]+)\]", m.group(2))) if m else (field, [])
+    unit = units.get(key, "")
+    parts = [u.strip() for u in unit.split(",")]
+    # A per-component unit ("s, m, m": one per element of a row) names the element's; a shorthand
+    # such as "m, rad" (x, y, z and a gripper angle) stays whole.
+    if len(parts) > 2 and len(indices) >= 2 and int(indices[-1]) < len(parts):
+        unit = parts[int(indices[-1])]
+    return f"{field} [{unit}]" if unit else field
 
 
 def swept_fields(dataset: Any) -> list[str]:

@@ -573,7 +573,8 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
                 after = out["wheel_angles" if output == "counts" else "wheel_speeds"][:, 0]
             else:
                 commands[:, 0] = u
-                after = plant.simulate(np.zeros((k.size, 2)), commands)["joint_angles"][:, 0]
+                out = plant.simulate(np.zeros((k.size, 2)), commands)
+                after = out["joint_angles"][:, 0]
             shifted = np.concatenate([[previous_out], after[:-1]])
             previous_out = float(after[-1])
             if model == "wheel" and output == "counts":
@@ -595,11 +596,12 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
                 f.writelines(f"{ti},{ui:.6g},{int(yi)}\n" for ti, ui, yi in zip(times, u[rows], measured[rows]))
             else:
                 f.writelines(f"{ti},{ui:.6g},{yi:.9g}\n" for ti, ui, yi in zip(times, u[rows], measured[rows]))
+            del out, after, shifted, measured, commands  # before the next chunk's arrays exist
     return Path(path)
 
 
-#: Ticks simulated and written at a time by simulate_log (about 50 MB of arrays at the most).
-_LOG_CHUNK_TICKS = 1 << 20
+#: Ticks simulated and written at a time by simulate_log (about 60 MB of arrays at the most).
+_LOG_CHUNK_TICKS = 1 << 18
 
 
 def _input(steps: Sequence[tuple[float, float]], t: np.ndarray, dt: float) -> np.ndarray:

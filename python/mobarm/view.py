@@ -80,7 +80,7 @@ _STILL = 10.0 ** -_DIGITS
 def keyframes(result: Result, drive_step_s: float = DRIVE_STEP_S, arm_step_s: float = ARM_STEP_S) -> np.ndarray:
     """Record indices the replay keeps: every drive_step_s, every arm_step_s in the arm mode and
     around each push (the pose jumps there), within MAX_DRIVE_KEYFRAMES and MAX_ARM_KEYFRAMES;
-    of a stretch where the base and the arm stand still only its two ends."""
+    outside the arm phase, of a stretch where the base and the arm stand still only its two ends."""
     t, n = result.time, len(result)
     if n == 0:
         raise ValueError("the result has no records to replay")
@@ -102,16 +102,23 @@ def keyframes(result: Result, drive_step_s: float = DRIVE_STEP_S, arm_step_s: fl
         k = int(np.searchsorted(t, push[0]))
         pushes.append(np.arange(k - 2, k + 3).clip(0, n - 1))
     idx = np.unique(np.concatenate(keep + pushes).astype(np.int64))
-    # Thinned where nothing moves: a keyframe whose pose and joints equal both neighbours' adds
-    # nothing the interpolation would not draw (a parked base, a resting arm).
+    # Thinned where nothing moves: of a stretch whose pose and joints stay within _STILL of its
+    # first keyframe (a parked base, a robot done), only the two ends; the interpolation between
+    # them draws the same picture.
     state = np.column_stack([result.pose[idx][:, [0, 1, 3]], result.joint_angle[idx, :3]])
     modes = result.mode[idx]
-    same_as_previous = np.all(np.abs(np.diff(state, axis=0)) < _STILL, axis=1) & (modes[1:] == modes[:-1])
-    interior = np.concatenate([[False], same_as_previous[:-1] & same_as_previous[1:], [False]]) if idx.size > 2 \
-        else np.zeros(idx.size, bool)
+    # The arm phase keeps every keyframe: it plays in slow motion, at full rate.
+    protected = modes == _ARM
     if pushes:
-        interior &= ~np.isin(idx, np.concatenate(pushes))
-    return idx[~interior]
+        protected |= np.isin(idx, np.concatenate(pushes))
+    keep_mask = np.zeros(idx.size, bool)
+    keep_mask[[0, -1]] = True
+    anchor = 0
+    for i in range(1, idx.size):
+        if protected[i] or modes[i] != modes[anchor] or np.any(np.abs(state[i] - state[anchor]) >= _STILL):
+            keep_mask[i - 1] = keep_mask[i] = True
+            anchor = i
+    return idx[keep_mask]
 
 
 def wheel_keyframes(result: Result, side: int, body: np.ndarray) -> np.ndarray:

@@ -163,6 +163,8 @@ TEST_CASE("the base laws in lanes give twist_toward's twist to a few ulp, each r
       p.law = (rep + i) % 2 ? BaseControlLaw::kPolarPose : BaseControlLaw::kMoveToPoint;
       p.k_rho = gain(rng), p.k_alpha = gain(rng), p.polar_k_rho = gain(rng), p.polar_k_alpha = p.polar_k_rho + gain(rng);
       p.polar_k_beta = -gain(rng), p.v_max = 0.1 * gain(rng), p.omega_max = 0.5 * gain(rng);
+      // A goal heading given in several turns: beyond the lanes' one-turn wrap.
+      if (i == 5 && rep % 4 == 0) p.final_heading_rad = rep % 8 == 0 ? 7.0 : 500.0 * u(rng);
       // Goals near and far, one straight behind (alpha at +-pi), the robot on its goal (rho = 0).
       const double scale = rep % 3 == 0 ? 1e-3 : rep % 3 == 1 ? 1.0 : 50.0;
       WaypointList w{{0, 0}, {scale * u(rng), scale * u(rng)}};
@@ -178,9 +180,12 @@ TEST_CASE("the base laws in lanes give twist_toward's twist to a few ulp, each r
     for (int i = 0; i < kN; ++i) {
       const auto want = scalar[i].twist_toward(Pose<double>::at(0.0, 0.0, theta[i]));
       INFO("robot " << i << " rep " << rep);
-      worst = std::max({worst, std::abs(v[i] - want.v), std::abs(omega[i] - want.omega)});
+      // A goal heading of many turns carries its own rounding (an ulp of 400 rad is 6e-14): the
+      // lanes' bearing, a few ulp from libm's, moves beta by that much; the wrap itself is exact.
+      const double scale = std::max(1.0, std::abs(heading[i]));
+      worst = std::max({worst, std::abs(v[i] - want.v), std::abs(omega[i] - want.omega) / scale});
       REQUIRE(std::abs(v[i] - want.v) <= 1e-14);
-      REQUIRE(std::abs(omega[i] - want.omega) <= 1e-14);
+      REQUIRE(std::abs(omega[i] - want.omega) <= 1e-14 * scale);
     }
   }
   INFO("worst " << worst);

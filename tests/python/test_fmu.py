@@ -2,7 +2,6 @@
 """The co-simulation FMUs through FMPy (an independent FMI master): validation, the closed loop
 against the native run at 0.1 ms and 10 ms, the plant against RobotPlant, state round trips,
 independent instances, and errors that name the parameter."""
-import math
 import os
 import zipfile
 from pathlib import Path
@@ -145,7 +144,9 @@ def test_the_plant_fmu_is_robot_plant_under_held_inputs(tmp_path, version):
         rows.append(slave.step(h)[0])
     rows = np.array(rows)
     plant = mobarm.RobotPlant("paper")
-    plant.reset([0.0, 0.0, 0.0], [math.pi / 2] * 4)
+    loop = mobarm.MobileManipulator("paper")
+    loop.step()  # the closed loop's tick 0: where the plant FMU starts too
+    plant.reset(list(loop.last.pose[:3]), list(loop.last.joint_angle))
     out = plant.simulate(np.repeat(voltages, 50, axis=0), np.repeat(commands, 50, axis=0))
     index = {name: i for i, name in enumerate(slave.outputs)}
     at = slice(49, None, 50)  # after the 50th tick of each communication step

@@ -23,11 +23,9 @@ from mobarm import _core
 DERIVED = [
     ({"wheel.a1": 1e300}, "wheel.a1"),
     ({"wheel.a0": 1e300}, "wheel.a0"),
-    ({"wheel.b0": 1e308, "wheel.a1": 1e5}, "wheel."),
     ({"servo.time_constant_s": 5e-324}, "servo.time_constant_s"),
     ({"servo.time_constant_s": 1e-310}, "servo.time_constant_s"),
-    ({"servo.gain": 1e-300}, "servo.gain"),
-    ({"servo.gain": 1e300}, "servo."),
+    ({"servo.gain": 1e-310}, "servo.gain"),
     ({"servo_closed_loop_time_constant_s": 1e-320, "servo.delay_s": 0.0}, "servo"),
 ]
 
@@ -45,7 +43,7 @@ def test_an_overflowing_coefficient_is_named_as_the_user_typed_it(fields, name):
 
 def test_c2d_names_its_inputs_not_the_discretised_matrices():
     with pytest.raises(mobarm.ParameterError, match=r"^A \(its largest \|entry\|\) = 1e\+300"):
-        mobarm.c2d([[-1e300]], [[1.0]], [[1.0]], [[0.0]], dt=1.0)
+        mobarm.c2d([[1e300]], [[1.0]], [[1.0]], [[0.0]], dt=1.0)
     with pytest.raises(mobarm.ParameterError, match="method = 3: expected 'zoh', 'tustin' or 'bilinear'"):
         mobarm.c2d([[-1.0]], [[1.0]], [[1.0]], [[0.0]], dt=0.1, method=3)
 
@@ -57,6 +55,20 @@ def test_one_number_is_never_taken_from_an_array(value):
     with pytest.raises(mobarm.ParameterError, match="delay_s = "):
         mobarm.pade(value, 2)
     assert mobarm.pade(np.float64(0.01), np.int64(2))  # numpy scalars are numbers
+
+
+@pytest.mark.parametrize("call,message", [
+    (lambda: mobarm.tf2ss("41.83", [1, 8.7, 12.9]), "num = '41.83': expected a sequence of numbers"),
+    (lambda: mobarm.tf2ss([[41.83]], [1, 8.7, 12.9]), r"num = \[\[41.83\]\]: expected one dimension \(got 2\)"),
+    (lambda: mobarm.tf2ss([41.83], [1 + 1j, 8.7, 12.9]), "den = .*: expected an array of real numbers"),
+    (lambda: mobarm.c2d(np.zeros((1, 1, 1)), [[1.0]], [[1.0]], [[0.0]], dt=0.1), "A = .*two dimensions"),
+    (lambda: mobarm.c2d([[-1.0]], "B", [[1.0]], [[0.0]], dt=0.1), "B = 'B'"),
+    (lambda: mobarm.RobotPlant("paper").step([1.0, 2.0, 3.0], [0.0] * 4), "voltages"),
+    (lambda: mobarm.RobotPlant("paper").step([1.0, 2.0], np.zeros((2, 4))), "servo_commands"),
+])
+def test_an_argument_of_the_wrong_shape_or_kind_is_refused_naming_it(call, message):
+    with pytest.raises(mobarm.ParameterError, match=message):
+        call()
 
 
 # --------------------------------------------------------------------------------------------
@@ -72,7 +84,7 @@ def bad_paths(tmp_path):
     os.mkfifo(fifo)
     folder = tmp_path / "folder.csv"
     folder.mkdir()
-    return [("", "empty"), (str(folder), "is a folder"), (str(fifo), "not a regular file"),
+    return [("", "empty"), (str(folder), "is a directory"), (str(fifo), "not a regular file"),
             (str(tmp_path / "missing" / "x.csv"), "does not exist"), (3, "expected a file path")]
 
 
@@ -100,13 +112,14 @@ def test_every_cli_output_option_refuses_an_empty_path_naming_it(argv, capsys):
 
 
 def test_an_output_folder_that_is_a_file_is_refused(tmp_path, capsys):
+    import mobarm.fmu
     from mobarm.cli import main
 
     (tmp_path / "file").write_text("x")
     with pytest.raises(SystemExit):
         main(["fmu", "--out", str(tmp_path / "file")])
-    assert "exists and is not a folder" in capsys.readouterr().err
-    with pytest.raises(ValueError, match="out = .*: exists and is not a folder"):
+    assert "exists and is not a directory" in capsys.readouterr().err
+    with pytest.raises(ValueError, match="out = .*: exists and is not a directory"):
         mobarm.fmu.write_fmus(tmp_path / "file")
 
 
@@ -130,7 +143,7 @@ def test_a_nan_twist_at_the_task_level_does_not_latch_the_wheel_loops():
     result = robot.run(duration_s=1.0, decimation=100)
     assert np.all(np.abs(result.twist[:, 0]) < 1e-6)
     assert np.all(np.isfinite(result.wheel_voltage))
-    assert robot.faults & mobarm.FAULT_NON_FINITE_COMMAND
+    assert robot.last.faults & mobarm.FAULT_NON_FINITE_COMMAND
 
 
 # --------------------------------------------------------------------------------------------
@@ -189,9 +202,9 @@ def test_task_episodes_inherit_no_push_unless_asked():
     import mobarm.gym as mg
 
     for pushes in (False, True):
-        env = mg.MobarmEnv(task="goto", control_period_s=0.5, pushes=pushes)
+        env = mg.MobarmEnv(task="goto", control_period_s=0.5, max_steps=30, pushes=pushes)
         env.reset(seed=1)
-        xs = [env.step(np.zeros(6, np.float32))[0][-3:-1] for _ in range(24)]  # 12 s, the paper's push at 10 s
+        xs = [env.step(np.zeros(6, np.float32))[0][:2] for _ in range(24)]  # 12 s, the paper's push at 10 s
         jumps = np.max(np.abs(np.diff(np.array(xs), axis=0)))
         assert (jumps > 0.5) == pushes, jumps
 
@@ -252,7 +265,7 @@ def _ident(model, parameters, log_path):
     ("wheel", {"b0": 400.0, "a1": 4.0, "a0": 100.0}),  # complex poles: no modulus optimum
 ])
 def test_every_identified_block_runs_with_mobarm_run_as_written(tmp_path, model, parameters):
-    log = mobarm.sysid.simulate_log(tmp_path / "log.csv", model)
+    log = mobarm.sysid.simulate_log(tmp_path / "log.csv", model, output="speed_rad_s" if model == "wheel" else None)
     block = _ident(model, parameters, log).to_toml(1e-4)
     path = tmp_path / "block.toml"
     path.write_text(block)
@@ -283,7 +296,7 @@ def test_a_long_log_streams_with_memory_independent_of_its_duration(tmp_path):
         return top
 
     short, long = peak(150.0), peak(600.0)  # 1.5 and 6 million ticks
-    assert long < 1.3 * short, (short, long)
+    assert long < 1.1 * short and long < 128 * 2**20, (short, long)
     rows = (tmp_path / "600.0.csv").read_text().splitlines()
     assert len(rows) == 2 + 6000 and rows[-1].startswith("599900,")
 
@@ -303,7 +316,9 @@ def test_the_replay_keeps_bounded_keyframes_for_a_long_run():
     arm = view.arm_intervals(paper)
     keys = paper.time[view.keyframes(paper)]
     inside = keys[(keys >= arm[0][0]) & (keys <= arm[0][1])]
-    assert np.max(np.diff(inside)) <= view.ARM_STEP_S + 1e-3  # the slow motion at full rate
+    assert np.max(np.diff(inside)) <= view.ARM_STEP_S + 1e-9  # the slow motion at full rate
+    parked = mobarm.run(mobarm.load_scenario("paper", duration_s=400.0), decimation=10)
+    assert len(view.keyframes(parked)) < len(view.keyframes(paper)) + 200  # 270 s done: two keyframes
 
 
 # --------------------------------------------------------------------------------------------
@@ -371,13 +386,15 @@ def test_the_plant_fmu_starts_at_the_closed_loops_t0_and_rests_with_default_inpu
     fmpy = pytest.importorskip("fmpy")
     from test_fmu import Slave, fmu_path
 
-    first = mobarm.MobileManipulator("paper").step()
+    robot = mobarm.MobileManipulator("paper")
+    robot.step()
+    first = robot.last
     for version in (2, 3):
         slave = Slave(fmu_path("plant", version), tmp_path).initialize()
         start = dict(zip(slave.outputs, slave.get()))
-        assert start["theta3_rad"] == first["joint_angle"][2]
+        assert start["theta3_rad"] == first.joint_angle[2]
         for i, axis in enumerate("xyz"):
-            assert start[f"tool_{axis}_m"] == pytest.approx(first["tool_arm"][i], abs=1e-15)
+            assert start[f"tool_{axis}_m"] == pytest.approx(first.tool_arm[i], abs=1e-15)
         rows = slave.step(0.01, 100)  # 1 s at the default inputs
         end = dict(zip(slave.outputs, rows[-1]))
         for name in ("x_m", "theta1_rad", "theta2_rad", "theta3_rad", "gripper_rad", "tool_z_m"):

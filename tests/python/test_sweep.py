@@ -397,9 +397,9 @@ HOSTILE = [
     ({"samples": None, "axes": [{"field": "base.v_max", "values": [1.0], "zip": "run"}]}, "zip = 'run': taken"),
     ({"samples": None, "axes": [{"field": "base.v_max", "values": [1.0], "zip": "a-b"}]}, "zip = 'a-b'"),
     ({"samples": None, "axes": [{"field": "base.v_max", "values": [1.0]}, {"field": "base.v_max", "values": [2.0]}]},
-     "field 'base.v_max' is swept twice"),
+     "'base.v_max' and 'base.v_max' set the same value"),
     ({"samples": None, "axes": [{"field": "pushes", "values": [[]]}, {"field": "pushes[0][0]", "values": [2.0]}]},
-     "set the same field"),
+     "'pushes' and 'pushes\\[0\\]\\[0\\]' set overlapping values"),
     ({"samples": None, "axes": [{"field": "dt", "values": [1e-4, 2e-4]}]}, "dt is swept"),
     ({"samples": None, "axes": [{"field": "base.v_max", "grid": {"start": 0.1, "stop": 1, "num": 10**5}},
                                 {"field": "base.k_rho", "grid": {"start": 0.1, "stop": 1, "num": 10**5}}]},
@@ -475,7 +475,7 @@ def test_the_command_line_writes_store_table_and_figure(tmp_path):
     assert "peak_voltage_v" not in done.stdout.split("summary")[0] and "final_distance_to_goal_m" in done.stdout
     assert (out / "study_peak_voltage_v_0.png").stat().st_size > 10_000
     rows = (out / "study_summary.csv").read_text().splitlines()
-    assert len(rows) == 7 and rows[0].split(",")[:4] == ["run", "status", "error", "base.v_max"]
+    assert len(rows) == 7 and rows[0].split(",")[:4] == ["run", "status", "error", "base.v_max [m/s]"]
     bad = subprocess.run([sys.executable, "-m", "mobarm", "sweep", str(path), "--out", str(tmp_path / "o2"),
                           "--plot", "speed"], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 2 and "summary 'speed': not a run summary" in bad.stderr

@@ -43,7 +43,12 @@ def test_keyframes_cover_the_arm_phase_densely(paper):
     t = paper.time[idx]
     in_arm = t[(t >= start) & (t <= end)]
     assert np.diff(in_arm).max() <= view.ARM_STEP_S + 1e-9
-    assert np.diff(t).max() <= view.DRIVE_STEP_S + 1e-9
+    # Outside the arm phase one every DRIVE_STEP_S, but for stretches where nothing moves (the
+    # robot done after 100 s): thinned to their two ends.
+    for k in np.flatnonzero(np.diff(t) > view.DRIVE_STEP_S + 1e-9):
+        a, b = idx[k], idx[k + 1]
+        assert np.ptp(paper.pose[a:b + 1, :2], axis=0).max() < 1e-5, (t[k], t[k + 1])
+        assert np.ptp(paper.joint_angle[a:b + 1, :3], axis=0).max() < 1e-5, (t[k], t[k + 1])
     for push in paper.scenario["pushes"]:  # the jump itself is kept
         assert np.abs(t - push[0]).min() <= 0.001 + 1e-9
     assert idx[0] == 0 and idx[-1] == len(paper) - 1

@@ -232,9 +232,15 @@ template <int W, typename Scalar, int N>
   using L = lanes::Lanes<Scalar, W>;
   using V = typename L::Vector;
   constexpr Scalar kPi = std::numbers::pi_v<Scalar>, kTwoPi = 2 * std::numbers::pi_v<Scalar>;
-  // wrap_angle for a difference of two angles in [-pi, pi]: one turn added or taken, exactly.
+  // wrap_angle: one turn added or taken is its remainder exactly for |a| <= 3 pi (a difference of
+  // two angles in [-pi, pi]; the subtraction is exact there by Sterbenz's lemma).  A goal heading
+  // given in several turns (base.final_heading_rad = 7) reaches beyond: those lanes take
+  // wrap_angle itself, so the lanes never differ from twist_toward.
   const auto wrap = [&](const V& a) {
-    return L::select(a > kPi, a - kTwoPi, L::select(a <= -kPi, a + kTwoPi, a));
+    V out = L::select(a > kPi, a - kTwoPi, L::select(a <= -kPi, a + kTwoPi, a));
+    if (!L::all(L::both(a <= 3 * kPi, a >= -3 * kPi))) [[unlikely]]
+      for (int k = 0; k < W; ++k) out[k] = kinematics::wrap_angle(a[k]);
+    return out;
   };
   const auto min = [](const V& a, const V& b) { return L::select(b < a, b, a); };
   const auto clamp = [](const V& x, const V& lo, const V& hi) {

@@ -155,8 +155,7 @@ inline int describe(const Error& e, char* out, std::size_t size) noexcept {
                            "MobileManipulator)",
                            p, v);
     case ErrorCode::kOverflow:
-      return std::snprintf(out, size, "%s = %s: the model derived from it is not representable (overflows a double)",
-                           p, v);
+      return std::snprintf(out, size, "%s = %s: the result is not representable (overflows a double)", p, v);
     case ErrorCode::kFourBarNeverCloses:
       return std::snprintf(out, size, "%s: the four-bar can never close (l4 = %g m, gap %g m)", p,
                            e.value, e.bound);
