@@ -13,6 +13,12 @@ N, stepped in one call with the GIL released and split over threads. Actions are
 [-1, 1] read at the command level chosen (``plant_inputs``, ``setpoints`` or ``task``), held for
 the control period (the action repeat, default 20 ms = 200 ticks). Observations are float32 and
 hold what the robot measures: servo angles behind their 12.8 ms dead time, wheel speeds, the pose.
+
+The scenario (a preset name, a TOML file or a dict) runs without its pushes unless ``pushes=True``
+is given: a task inherits no disturbance by accident.  Every option is checked when the environment
+is built; ``reset(options={"scenario": ...})`` takes a preset name, a file or a dict of fields over
+the constructor's scenario (``RESET_OPTIONS``), in the single and the vector environment alike.
+Ctrl-C stops a step within about 20 ms; the environments must then be reset.
 """
 from __future__ import annotations
 
@@ -301,4 +307,4 @@ def _register() -> None:
 
 _register()
 
-__all__ = ["ENV_IDS", "MobarmEnv", "MobarmVectorEnv"]
+__all__ = ["ENV_IDS", "RESET_OPTIONS", "MobarmEnv", "MobarmVectorEnv"]

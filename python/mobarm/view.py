@@ -66,12 +66,15 @@ def arm_intervals(result: Result) -> list[tuple[float, float]]:
     return [(float(t[a]), float(t[b - 1])) for a, b in zip(edges[::2], edges[1::2])]
 
 
-#: The most keyframes the replay keeps outside the arm phase, in the arm phase, and per wheel: a
-#: page of bounded size for any run length.  Within them the drive phase keeps one every
-#: DRIVE_STEP_S and the arm phase one every ARM_STEP_S (the slow motion at full rate); a longer run
-#: spaces them evenly wider, and stretches where nothing moves keep only their ends.
+# The replay's page is bounded for any run length by the three caps below.  Within them the drive
+# phase keeps one keyframe every DRIVE_STEP_S and the arm phase one every ARM_STEP_S (the slow
+# motion at full rate); a longer run spaces them evenly wider, and stretches outside the arm phase
+# where nothing moves keep only their ends.
+#: The most keyframes the replay keeps outside the arm phase (240 s at DRIVE_STEP_S).
 MAX_DRIVE_KEYFRAMES = 6000
+#: The most keyframes the replay keeps in the arm phase (60 s at ARM_STEP_S).
 MAX_ARM_KEYFRAMES = 30000
+#: The most keyframes of each wheel's own turn (a keyframe per radian, up to 3 rad beyond).
 MAX_WHEEL_KEYFRAMES = 12000
 # Below this change of every pose coordinate [m, rad] a keyframe adds nothing to the page.
 _STILL = 10.0 ** -_DIGITS
@@ -127,9 +130,18 @@ def wheel_keyframes(result: Result, side: int, body: np.ndarray) -> np.ndarray:
     less than half a turn keeps the interpolation turning the right way; beyond that the wheel's
     keyframes are spaced evenly within the cap and a fast wheel may seem to turn back)."""
     angle = result.wheel_angle[:, side]
-    total = float(np.sum(np.abs(np.diff(angle)))) if angle.size > 1 else 0.0
+    # In blocks of records, so that a long run's temporaries stay small (a view, not a copy, of
+    # the C++ column; one block's differences at a time).
+    block = 1 << 20
+    total = 0.0
+    for lo in range(0, max(angle.size - 1, 0), block):
+        total += float(np.sum(np.abs(np.diff(angle[lo:lo + block + 1]))))
     step = min(3.0, max(_WHEEL_STEP, total / MAX_WHEEL_KEYFRAMES))
-    turns = np.flatnonzero(np.diff(np.floor(angle / step))) + 1
+    parts = []
+    for lo in range(0, max(angle.size - 1, 0), block):
+        turn = np.floor(angle[lo:lo + block + 1] / step)
+        parts.append(np.flatnonzero(np.diff(turn)) + lo + 1)
+    turns = np.concatenate(parts) if parts else np.zeros(0, np.int64)
     if turns.size > MAX_WHEEL_KEYFRAMES:
         turns = turns[np.linspace(0, turns.size - 1, MAX_WHEEL_KEYFRAMES).astype(np.int64)]
     return np.unique(np.concatenate([body, turns]))

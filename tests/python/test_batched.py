@@ -308,13 +308,20 @@ def test_a_non_finite_reference_flags_that_robot_only(loops_case):
     batch.reset(starts, homes)
     out = batch.simulate(w, q)
     assert list(np.flatnonzero(out["faults"])) == [4]
-    assert out["faults"][4] == mobarm.FAULT_NON_FINITE_INPUT
+    assert out["faults"][4] == mobarm.FAULT_NON_FINITE_COMMAND
     others = [0, 1, 2, 3, 5]
     for k in ("pose", "voltages", "wheel_speeds"):
         assert np.max(np.abs(out[k][:, others] - ref[k][:, others]) / np.maximum(1.0, np.abs(ref[k][:, others]))) < 1e-12
-    # Robot 4's right wheel integrator took the NaN: its plant holds the last valid voltage.
-    assert np.all(np.isnan(out["voltages"][10:, 4, 0]))
-    assert np.all(np.isfinite(out["wheel_speeds"][:, 4]))
+    # Robot 4's NaN reference was not taken: its last finite references held for that tick (no
+    # integrator took the NaN), exactly as if that tick had repeated the one before.
+    assert np.all(np.isfinite(out["voltages"][:, 4])) and np.all(np.isfinite(out["wheel_speeds"][:, 4]))
+    held = w.copy()
+    held[10, 4] = held[9, 4]
+    again = mobarm.BatchedRobot(scens)
+    again.reset(starts, homes)
+    expected = again.simulate(held, q)
+    for k in ("pose", "voltages", "wheel_speeds"):
+        assert np.array_equal(out[k][:, 4], expected[k][:, 4]), k
 
 
 @pytest.mark.parametrize("change, message", [

@@ -362,6 +362,10 @@ def test_a_store_of_ten_million_runs_is_created_in_bounded_memory(tmp_path):
     d = {"scenario": mobarm.load_scenario("paper", duration_s=1.0), "signals": [],
          "axes": [{"field": "base.v_max", "grid": {"start": 0.2, "stop": 0.5, "num": 1000}},
                   {"field": "wheel.b0", "grid": {"start": 30.0, "stop": 50.0, "num": 10000}}]}
+    import dask.array  # noqa: F401  (imported before the measurement: their modules are not the store's)
+    import xarray  # noqa: F401
+    import zarr  # noqa: F401
+
     tracemalloc.start()
     sw = sweeps.load_sweep(d)
     assert sw.runs == 10**7

@@ -282,7 +282,7 @@ def test_a_refused_run_is_recorded_with_its_error_and_the_others_run(tmp_path, c
     table = sweeps.failure_table(ds)
     assert "6 runs refused by the core" in table and "sensors.encoder.slots" in table
     csv = sweeps.summary_table(tmp_path / "f.zarr", tmp_path / "f.csv").read_text().splitlines()
-    assert len(csv) == 9 and csv[0].startswith("run,status,error,wheel.b0,sensors.encoder.slots,")
+    assert len(csv) == 9 and csv[0].startswith("run,status,error,wheel.b0 [rad/(V s^3)],sensors.encoder.slots [1],")
     assert csv[3].split(",")[1] == "2" and "wheel.b0" in csv[3]
 
 
