@@ -24,10 +24,14 @@ set_tests_properties(example_firmware_loop PROPERTIES LABELS "unit;example;firmw
 
 # The emulated firmware's program on the host, in float and in double: the references the
 # Cortex-M4F run under QEMU is compared with (tests/python/test_firmware.py).
-add_executable(firmware_trace firmware_emulated.cpp)
-add_executable(firmware_trace_double firmware_emulated.cpp)
-target_compile_definitions(firmware_trace_double PRIVATE MOBARM_TRACE_SCALAR=double)
-foreach(t firmware_trace firmware_trace_double)
-  target_link_libraries(${t} PRIVATE mobarm::mobarm mobarm_warnings)
-  target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC)
-endforeach()
+# Only the release build's are read (no ctest test runs them), so the sanitizer build skips them.
+option(MOBARM_BUILD_FIRMWARE_TRACES "Build the host references of the emulated firmware (firmware_trace*)" ON)
+if(MOBARM_BUILD_FIRMWARE_TRACES)
+  add_executable(firmware_trace firmware_emulated.cpp)
+  add_executable(firmware_trace_double firmware_emulated.cpp)
+  target_compile_definitions(firmware_trace_double PRIVATE MOBARM_TRACE_SCALAR=double)
+  foreach(t firmware_trace firmware_trace_double)
+    target_link_libraries(${t} PRIVATE mobarm::mobarm mobarm_warnings)
+    target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC)
+  endforeach()
+endif()

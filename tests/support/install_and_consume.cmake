@@ -17,7 +17,10 @@ endfunction()
 
 run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${build} -G ${GENERATOR}
     -DCMAKE_BUILD_TYPE=Release -DCMAKE_INSTALL_PREFIX=${prefix}
-    -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF -DMOBARM_BUILD_APPS=OFF)
+    -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF -DMOBARM_BUILD_APPS=OFF
+    # The FMUs are packed by the Python package, not installed here: building them would only
+    # repeat the release build's longest compile.
+    -DMOBARM_BUILD_FMU=OFF)
 run(${CMAKE_COMMAND} --build ${build})
 run(${CMAKE_COMMAND} --install ${build})
 foreach(f include/mobarm/lti/discrete_plant.hpp include/mobarm/host/scenario_file.hpp
