@@ -21,6 +21,20 @@ if(TARGET mobarm_verify)
   mobarm_add_bench(bench_verify mobarm::verify)
 endif()
 
+# The vector maths libraries against the lanes' own (x86-64 with GCC, where the lanes dispatch):
+# xsimd (header only), SLEEF (a shared library) and Highway (header only for its maths), each only
+# where Debian's package is installed (make bench installs them).
+find_path(MOBARM_XSIMD_INCLUDE xsimd/xsimd.hpp)
+find_path(MOBARM_HWY_INCLUDE hwy/contrib/math/math-inl.h)
+find_library(MOBARM_SLEEF_LIBRARY sleef)
+if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND MOBARM_XSIMD_INCLUDE
+   AND MOBARM_HWY_INCLUDE AND MOBARM_SLEEF_LIBRARY)
+  mobarm_add_bench(bench_vector_maths ${MOBARM_SLEEF_LIBRARY})
+  target_sources(bench_vector_maths PRIVATE bench_vector_maths_avx2.cpp)
+  set_source_files_properties(bench_vector_maths_avx2.cpp PROPERTIES COMPILE_OPTIONS "-march=x86-64-v3")
+  target_include_directories(bench_vector_maths SYSTEM PRIVATE ${MOBARM_XSIMD_INCLUDE} ${MOBARM_HWY_INCLUDE})
+endif()
+
 # The Python benchmarks run in the repository's virtual environment (make bench builds it), against
 # the package built from the release preset; other presets run only the C++ benchmarks.
 option(MOBARM_BENCH_PYTHON "Run the Python benchmarks in this build's ctest" ON)

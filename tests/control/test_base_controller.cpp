@@ -147,7 +147,7 @@ TEST_CASE("supervisor parameters are validated", "[control][supervisor][errors]"
   CHECK_THAT(message_of(Supervisor<double>::create(p, 1e-4, 1).error()), Contains("supervisor.wheel_still_rad_s = -1"));
 }
 
-TEST_CASE("the base laws in lanes give twist_toward's twist to a few ulp, each robot its own law, gains and goal",
+TEST_CASE("the base law on lanes gives twist_toward's twist to a few ulp, each robot its own law, gains and goal",
           "[control][base][lanes]") {
   constexpr int kN = 8;
   using L = mobarm::lanes::Lanes<double, kN>;
@@ -155,7 +155,7 @@ TEST_CASE("the base laws in lanes give twist_toward's twist to a few ulp, each r
   std::uniform_real_distribution<double> u(-1.0, 1.0), gain(0.5, 4.0);
   double worst = 0;
   for (int rep = 0; rep < 20'000; ++rep) {
-    BaseLawLanes<double, kN> lanes;
+    mobarm::lanes::Columns<BaseLaw, double, kN> lanes;
     std::vector<BaseController<double>> scalar;
     L::Vector dx, dy, theta, heading;
     for (int i = 0; i < kN; ++i) {
@@ -171,12 +171,12 @@ TEST_CASE("the base laws in lanes give twist_toward's twist to a few ulp, each r
       if (i == 6) w = {{0, 0}, {-1.0, 0.0}};
       if (i == 7 && rep % 5 == 0) w = {{0, 0}, {0.0, 0.0}};
       scalar.push_back(BaseController<double>::create(p, w).value());
-      lanes.set(i, p);
+      lanes.set(i, scalar.back().law());
       const Pose<double> q = Pose<double>::at(0.0, 0.0, i == 6 ? 0.0 : 4.0 * u(rng));
       dx[i] = w[1].x - q.x, dy[i] = w[1].y - q.y, theta[i] = q.theta, heading[i] = scalar.back().goal_heading(1);
     }
-    L::Vector v, omega;
-    twist_toward_lanes<kN>(lanes, 0, dx, dy, theta, heading, v, omega);
+    const auto twist = base_twist<L::Vector>(lanes.load<L::Vector>(0), dx, dy, theta, heading);
+    const L::Vector v = twist.v, omega = twist.omega;
     for (int i = 0; i < kN; ++i) {
       const auto want = scalar[i].twist_toward(Pose<double>::at(0.0, 0.0, theta[i]));
       INFO("robot " << i << " rep " << rep);

@@ -158,7 +158,8 @@ TEST_CASE("IK(FK(q)) = q over 10,000 random admissible configurations", "[kinema
   CHECK(worst <= 1e-10);
 }
 
-TEST_CASE("forward_lanes equals forward() to rounding, and fails where it fails", "[kinematics][arm][lanes]") {
+TEST_CASE("the four-bar and the tool point on lanes equal forward() to rounding, and fail where it fails",
+          "[kinematics][arm][lanes]") {
   // Servo angles over two turns: the four-bar closes on part of that, on either branch or none.
   const ArmKinematics<double> arm;
   std::mt19937 rng(7u);
@@ -167,10 +168,12 @@ TEST_CASE("forward_lanes equals forward() to rounding, and fails where it fails"
   int closed = 0, open = 0;
   double worst = 0.0;
   for (int rep = 0; rep < 20'000; ++rep) {
-    L::Vector q1, q2, q3, x, y, z;
-    L::Mask ok;
+    L::Vector q1, q2, q3;
     for (int k = 0; k < 4; ++k) q1[k] = angle(rng), q2[k] = angle(rng), q3[k] = angle(rng);
-    arm.forward_lanes<4>(q1, q2, q3, x, y, z, ok);
+    const auto elbow = arm.elbow_angle<L::Vector>(q2, q3);
+    const auto ok = elbow.ok;
+    const auto point = arm.tool_point<L::Vector>(q1, q2, elbow.theta3_0);
+    const L::Vector x = point.x, y = point.y, z = point.z;
     for (int k = 0; k < 4; ++k) {
       const auto p = arm.forward(q1[k], q2[k], q3[k]);
       INFO("theta = " << q1[k] << ", " << q2[k] << ", " << q3[k]);
@@ -186,6 +189,31 @@ TEST_CASE("forward_lanes equals forward() to rounding, and fails where it fails"
   CHECK(closed > 10'000);
   CHECK(open > 10'000);
   CHECK(worst < 1e-15);  // metres: a few ulps of the 0.2 m the tool reaches
+}
+
+TEST_CASE("one robot's four-bar and tool point are the laws the lanes run, bit for bit", "[kinematics][arm][lanes]") {
+  // The scalar instantiation of the same law: forward() is elbow_angle<double> then
+  // tool_point<double>, so the one-lane vector (the lanes' sincos and atan2) differs only by their
+  // polynomials, within a few ulp.
+  const ArmKinematics<double> arm;
+  std::mt19937 rng(11u);
+  std::uniform_real_distribution<double> angle(0.2, 2.9);
+  using One = mobarm::lanes::Lanes<double, 1>;
+  double worst = 0.0;
+  for (int rep = 0; rep < 5'000; ++rep) {
+    const double q1 = angle(rng), q2 = angle(rng), q3 = angle(rng);
+    const auto elbow = arm.elbow_angle<double>(q2, q3);
+    const auto want = arm.forward(q1, q2, q3);
+    REQUIRE(bool(want) == elbow.ok);
+    if (!want) continue;
+    const auto p = arm.tool_point<double>(q1, q2, elbow.theta3_0);
+    REQUIRE(p.x == want->x());
+    REQUIRE(p.y == want->y());
+    REQUIRE(p.z == want->z());
+    const auto lane = arm.elbow_angle<One::Vector>(One::splat(q2), One::splat(q3));
+    worst = std::max(worst, std::abs(lane.theta3_0[0] - elbow.theta3_0));
+  }
+  CHECK(worst < 1e-14);
 }
 
 TEST_CASE("(12F) inverts (12)", "[kinematics][arm][four_bar]") {

@@ -227,8 +227,9 @@ TEST_CASE("the wheel speeds and their limit in lanes equal wheel_speeds and limi
       if (rep % 7 == 0) v[i] = std::nan("");
       half_track[i] = p.half_track_m, right_radius[i] = p.wheel_radius_right_m, left_radius[i] = p.wheel_radius_left_m;
     }
-    mobarm::kinematics::limited_wheel_speeds_lanes<4, double>(v, omega, half_track, right_radius, left_radius, limit,
-                                                               right, left);
+    auto speeds = mobarm::kinematics::wheel_speeds<L::Vector>({v, omega}, right_radius, left_radius, half_track);
+    mobarm::kinematics::limit_wheel_speeds_in_place(speeds, limit);
+    right = speeds.right, left = speeds.left;
     for (int i = 0; i < 4; ++i) {
       const auto want = mobarm::kinematics::limit_wheel_speeds(drives[i].wheel_speeds({v[i], omega[i]}), limit[i]).speeds;
       if (std::isnan(want.right)) {

@@ -164,7 +164,12 @@ TEST_CASE("lanes: sincos is within 2 ulp of libm for |x| < 1e4 (1e-30 absolute a
     std::array<double, 32> x, s, c;
     for (int i = 0; i < 32; ++i) x[i] = rep % 2 ? wide(rng) : narrow(rng);
     if (rep == 0) x[0] = 0.0, x[1] = -0.0, x[2] = std::numbers::pi, x[3] = -std::numbers::pi / 2;
-    for (int i = 0; i < 32; ++i) mobarm::lanes::sincos(x[i], s[i], c[i]);
+    using One = mobarm::lanes::Lanes<double, 1>;
+    for (int i = 0; i < 32; ++i) {
+      One::Vector vs, vc;
+      One::sincos(One::splat(x[i]), vs, vc);
+      s[i] = vs[0], c[i] = vc[0];
+    }
     for (int i = 0; i < 32; ++i) {
       // At a zero of sin or cos the value is the reduction's residue (1e-16 at x = pi): measured
       // absolutely there, against 1e-30.

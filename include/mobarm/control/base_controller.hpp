@@ -23,6 +23,7 @@
 #include <limits>
 #include <cstdint>
 #include <numbers>
+#include <type_traits>
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/lanes.hpp"
@@ -94,6 +95,62 @@ struct BaseControllerParameters {
   return checks.result();
 }
 
+/// The base law's gains and limits as one robot's Scalar or a vector of robots' lanes
+/// (core/lanes.hpp): what base_twist() reads.
+template <typename V>
+struct BaseLaw {
+  V polar{};          ///< 1 where the robot runs the polar law, else 0 (a value, so a batch holds it in lanes)
+  V k_rho{};          ///< move-to-point distance gain [1/s]
+  V k_alpha{};        ///< move-to-point heading gain [1/s]
+  V polar_k_rho{};    ///< polar law [1/s]
+  V polar_k_alpha{};  ///< polar law [1/s]
+  V polar_k_beta{};   ///< polar law [1/s]
+  V v_max{};          ///< [m/s]
+  V omega_max{};      ///< [rad/s]
+
+  /// Every field, in order (lanes::Columns stores a batch's laws by them).
+  static constexpr auto fields() noexcept {
+    return std::array{&BaseLaw::polar, &BaseLaw::k_rho, &BaseLaw::k_alpha, &BaseLaw::polar_k_rho,
+                      &BaseLaw::polar_k_alpha, &BaseLaw::polar_k_beta, &BaseLaw::v_max, &BaseLaw::omega_max};
+  }
+  /// The law of (validated) parameters `p`.
+  static BaseLaw of(const BaseControllerParameters& p) noexcept
+    requires std::is_floating_point_v<V>
+  {
+    return {p.law == BaseControlLaw::kPolarPose ? V(1) : V(0), V(p.k_rho), V(p.k_alpha), V(p.polar_k_rho),
+            V(p.polar_k_alpha), V(p.polar_k_beta), V(p.v_max), V(p.omega_max)};
+  }
+};
+
+/// The base law (see the file's header) toward a goal at (dx, dy) from the robot, its heading
+/// theta in (-pi, pi], and the polar law's goal heading: the body twist.  One robot's Scalar or a
+/// vector of robots, each with its own law and gains (a vector that mixes the two laws evaluates
+/// both).  min, max and clamp are std::'s orders, so one robot's twist is exactly what the
+/// hand-written law gave.
+template <typename V>
+[[nodiscard, gnu::always_inline]] inline kinematics::BodyTwist<V> base_twist(const BaseLaw<V>& g, const V& dx,
+                                                                             const V& dy, const V& theta,
+                                                                             const V& goal_heading) noexcept {
+  using Twist = kinematics::BodyTwist<V>;
+  const V rho = lanes::sqrt(dx * dx + dy * dy);  // metres: no overflow for hypot to guard against
+  const V bearing = lanes::atan2(dy, dx);
+  const V alpha = kinematics::wrap_angle<V>(bearing - theta);
+  const auto move_to_point = [&]() MOBARM_INLINE_LAMBDA -> Twist {
+    return {lanes::min<V>(g.k_rho * rho, g.v_max) * lanes::max<V>(lanes::cos(alpha), lanes::splat<V>(0)),
+            lanes::clamp<V>(g.k_alpha * alpha, -g.omega_max, g.omega_max)};
+  };
+  const auto polar_pose = [&]() MOBARM_INLINE_LAMBDA -> Twist {
+    const V beta = kinematics::wrap_angle<V>(goal_heading - bearing);
+    return {lanes::min<V>(g.polar_k_rho * rho, g.v_max),
+            lanes::clamp<V>(g.polar_k_alpha * alpha + g.polar_k_beta * beta, -g.omega_max, g.omega_max)};
+  };
+  const auto polar = g.polar != lanes::ScalarOf<V>(0);
+  if (!lanes::any(polar)) return move_to_point();
+  if (lanes::all(polar)) return polar_pose();
+  const Twist point = move_to_point(), pose = polar_pose();
+  return {lanes::select<V>(polar, pose.v, point.v), lanes::select<V>(polar, pose.omega, point.omega)};
+}
+
 template <typename ScalarT>
 /// Steers the base through a list of waypoints (move-to-point or polar pose law, see the file's header): the
 /// body twist for the current pose.
@@ -132,17 +189,7 @@ class BaseController {
   /// The control law toward the current waypoint, without touching the sequencing: a pure function
   /// of the pose, also usable inside a continuous-time right-hand side.
   [[nodiscard]] Twist twist_toward(const Pose& q) const noexcept {
-    const Scalar dx = goals_x_[index_] - q.x, dy = goals_y_[index_] - q.y;
-    const Scalar rho = std::sqrt(dx * dx + dy * dy);  // metres: no overflow for hypot to guard against
-    const Scalar bearing = std::atan2(dy, dx);
-    const Scalar alpha = kinematics::wrap_angle(bearing - q.theta);
-    if (law_ == BaseControlLaw::kMoveToPoint) {
-      const Scalar v = std::min(k_rho_ * rho, v_max_) * std::max(std::cos(alpha), Scalar(0));
-      return {v, std::clamp(k_alpha_ * alpha, -omega_max_, omega_max_)};
-    }
-    const Scalar beta = kinematics::wrap_angle(goal_heading_[index_] - bearing);
-    return {std::min(polar_k_rho_ * rho, v_max_),
-            std::clamp(polar_k_alpha_ * alpha + polar_k_beta_ * beta, -omega_max_, omega_max_)};
+    return base_twist<Scalar>(law_, goals_x_[index_] - q.x, goals_y_[index_] - q.y, q.theta, goal_heading_[index_]);
   }
 
   /// Distance [m] from `q` to waypoint `i`.
@@ -163,13 +210,12 @@ class BaseController {
   [[nodiscard]] std::array<Scalar, 2> waypoint(std::size_t i) const noexcept { return {goals_x_[i], goals_y_[i]}; }
   /// The polar law's goal heading at waypoint `i` [rad].
   [[nodiscard]] Scalar goal_heading(std::size_t i) const noexcept { return goal_heading_[i]; }
+  /// The law's gains and limits.
+  [[nodiscard]] const BaseLaw<Scalar>& law() const noexcept { return law_; }
 
  private:
   BaseController(const BaseControllerParameters& p, const WaypointList& w) noexcept
-      : law_(p.law), k_rho_(Scalar(p.k_rho)), k_alpha_(Scalar(p.k_alpha)),
-        polar_k_rho_(Scalar(p.polar_k_rho)), polar_k_alpha_(Scalar(p.polar_k_alpha)),
-        polar_k_beta_(Scalar(p.polar_k_beta)), v_max_(Scalar(p.v_max)), omega_max_(Scalar(p.omega_max)),
-        accept_(Scalar(p.accept_radius_m)), accept_final_(Scalar(p.final_accept_radius_m)), count_(w.size()) {
+      : law_(BaseLaw<Scalar>::of(p)), accept_(Scalar(p.accept_radius_m)), accept_final_(Scalar(p.final_accept_radius_m)), count_(w.size()) {
     for (std::size_t i = 0; i < count_; ++i) {
       goals_x_[i] = Scalar(w[i].x);
       goals_y_[i] = Scalar(w[i].y);
@@ -182,8 +228,7 @@ class BaseController {
     if (!std::isnan(p.final_heading_rad)) goal_heading_[count_ - 1] = Scalar(p.final_heading_rad);
   }
 
-  BaseControlLaw law_;
-  Scalar k_rho_, k_alpha_, polar_k_rho_, polar_k_alpha_, polar_k_beta_, v_max_, omega_max_;
+  BaseLaw<Scalar> law_;
   Scalar accept_, accept_final_;
   std::size_t count_;
   std::size_t index_ = 1;
@@ -192,75 +237,5 @@ class BaseController {
   std::array<Scalar, kMaxWaypoints> goals_y_{};
   std::array<Scalar, kMaxWaypoints> goal_heading_{};
 };
-
-/// The gains of N robots' base laws, one lane each, as BaseController holds them: what
-/// twist_toward_lanes() reads.
-template <typename Scalar, int N>
-struct BaseLawLanes {
-  alignas(64) std::array<Scalar, N> polar{};  ///< 1 where the robot runs the polar law, else 0
-  alignas(64) std::array<Scalar, N> k_rho{};          ///< move-to-point distance gain [1/s]
-  alignas(64) std::array<Scalar, N> k_alpha{};        ///< move-to-point heading gain [1/s]
-  alignas(64) std::array<Scalar, N> polar_k_rho{};    ///< polar law [1/s]
-  alignas(64) std::array<Scalar, N> polar_k_alpha{};  ///< polar law [1/s]
-  alignas(64) std::array<Scalar, N> polar_k_beta{};   ///< polar law [1/s]
-  alignas(64) std::array<Scalar, N> v_max{};          ///< [m/s]
-  alignas(64) std::array<Scalar, N> omega_max{};      ///< [rad/s]
-
-  /// Robot i's gains from its (validated) parameters.
-  void set(int i, const BaseControllerParameters& p) noexcept {
-    polar[i] = p.law == BaseControlLaw::kPolarPose ? Scalar(1) : Scalar(0);
-    k_rho[i] = Scalar(p.k_rho), k_alpha[i] = Scalar(p.k_alpha);
-    polar_k_rho[i] = Scalar(p.polar_k_rho), polar_k_alpha[i] = Scalar(p.polar_k_alpha);
-    polar_k_beta[i] = Scalar(p.polar_k_beta);
-    v_max[i] = Scalar(p.v_max), omega_max[i] = Scalar(p.omega_max);
-  }
-};
-
-/// BaseController::twist_toward for robots i .. i + W - 1 in lanes (core/lanes.hpp), each with its
-/// own law and gains: (dx, dy) from the robot to its goal, its heading theta in (-pi, pi], the
-/// goal heading of the polar law.  The branches are selects with std::min, max and clamp's
-/// orders; the bearing is the lanes' atan2 and cos(alpha) their cosine, so the twist equals
-/// twist_toward's to a few ulp (tests/control/test_base_controller.cpp).
-template <int W, typename Scalar, int N>
-[[gnu::always_inline]] inline void twist_toward_lanes(const BaseLawLanes<Scalar, N>& g, int i,
-                                                      const typename lanes::Lanes<Scalar, W>::Vector& dx,
-                                                      const typename lanes::Lanes<Scalar, W>::Vector& dy,
-                                                      const typename lanes::Lanes<Scalar, W>::Vector& theta,
-                                                      const typename lanes::Lanes<Scalar, W>::Vector& goal_heading,
-                                                      typename lanes::Lanes<Scalar, W>::Vector& v,
-                                                      typename lanes::Lanes<Scalar, W>::Vector& omega) noexcept {
-  using L = lanes::Lanes<Scalar, W>;
-  using V = typename L::Vector;
-  constexpr Scalar kPi = std::numbers::pi_v<Scalar>, kTwoPi = 2 * std::numbers::pi_v<Scalar>;
-  // wrap_angle: one turn added or taken is its remainder exactly for |a| <= 3 pi (a difference of
-  // two angles in [-pi, pi]; the subtraction is exact there by Sterbenz's lemma).  A goal heading
-  // given in several turns (base.final_heading_rad = 7) reaches beyond: those lanes take
-  // wrap_angle itself, so the lanes never differ from twist_toward.
-  const auto wrap = [&](const V& a) {
-    V out = L::select(a > kPi, a - kTwoPi, L::select(a <= -kPi, a + kTwoPi, a));
-    if (!L::all(L::both(a <= 3 * kPi, a >= -3 * kPi))) [[unlikely]]
-      for (int k = 0; k < W; ++k) out[k] = kinematics::wrap_angle(a[k]);
-    return out;
-  };
-  const auto min = [](const V& a, const V& b) { return L::select(b < a, b, a); };
-  const auto clamp = [](const V& x, const V& lo, const V& hi) {
-    return L::select(x < lo, lo, L::select(hi < x, hi, x));
-  };
-  const V rho = L::sqrt(dx * dx + dy * dy);
-  const V bearing = L::atan2(dy, dx);
-  const V alpha = wrap(bearing - theta);
-  const V v_max = L::load(g.v_max.data() + i), omega_max = L::load(g.omega_max.data() + i);
-  V sin_alpha, cos_alpha;
-  L::sincos(alpha, sin_alpha, cos_alpha);
-  const V v_point = min(L::load(g.k_rho.data() + i) * rho, v_max) * L::max(cos_alpha, L::splat(0));
-  const V omega_point = clamp(L::load(g.k_alpha.data() + i) * alpha, -omega_max, omega_max);
-  const V beta = wrap(goal_heading - bearing);
-  const V v_polar = min(L::load(g.polar_k_rho.data() + i) * rho, v_max);
-  const V omega_polar = clamp(L::load(g.polar_k_alpha.data() + i) * alpha + L::load(g.polar_k_beta.data() + i) * beta,
-                              -omega_max, omega_max);
-  const auto polar = L::load(g.polar.data() + i) != Scalar(0);
-  v = L::select(polar, v_polar, v_point);
-  omega = L::select(polar, omega_polar, omega_point);
-}
 
 }  // namespace mobarm::control

@@ -14,10 +14,12 @@
 // ordered (infinite limits mean "none").
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/core/numeric.hpp"
 
 namespace mobarm::control {
@@ -79,6 +81,42 @@ struct PiParameters {
   return PiGains{kc, std::min(time_constant_s, 4.0 * horizon)};
 }
 
+/// A PI law's gains and limits as one controller's Scalar or a vector of controllers' lanes
+/// (core/lanes.hpp): what pi_step() reads.
+template <typename V>
+struct PiLaw {
+  V kc{};             ///< Kc [u/e]
+  V integral_gain{};  ///< Kc dt / Ti: the integral's rate gain times dt, folded once [u/e]
+  V output_min{};     ///< [u] (-inf: none)
+  V output_max{};     ///< [u] (+inf: none)
+
+  /// Every field, in order (lanes::Columns stores a batch's laws by them).
+  static constexpr auto fields() noexcept {
+    return std::array{&PiLaw::kc, &PiLaw::integral_gain, &PiLaw::output_min, &PiLaw::output_max};
+  }
+};
+
+/// True where the output `raw` = Kc e + I is beyond a limit and the error `e` drives it deeper:
+/// conditional integration holds the integrator there.
+template <typename V>
+[[nodiscard, gnu::always_inline]] inline auto winding_up(const PiLaw<V>& g, const V& raw, const V& e) noexcept {
+  const V zero = lanes::splat<V>(0);
+  return lanes::either(lanes::both(raw > g.output_max, e > zero), lanes::both(raw < g.output_min, e < zero));
+}
+
+/// One sample of the PI law (see the file's header) for the error `e`: returns the output and
+/// advances `integral`, flushed below kFlushBelow.  One controller's Scalar or a vector of them; a
+/// NaN error gives a NaN output and integral.
+template <typename V>
+[[gnu::always_inline]] inline V pi_step(const PiLaw<V>& g, V& integral, const V& e) noexcept {
+  const V raw = g.kc * e + integral;
+  const V u = lanes::clamp<V>(raw, g.output_min, g.output_max);
+  const auto hold = winding_up(g, raw, e);
+  if (!lanes::all(hold)) [[likely]]
+    integral = lanes::select<V>(hold, integral, lanes::flush_tiny(integral + g.integral_gain * e));
+  return u;
+}
+
 template <typename ScalarT>
 /// Discrete PI controller with output limits and conditional-integration anti-windup (see the file's header
 /// for the law).
@@ -101,20 +139,18 @@ class PiController {
   /// The law itself, with the integrator state given: the command for the error `e`.  Pure, so
   /// that a continuous-time right-hand side evaluates the same law as step().
   [[nodiscard]] Scalar output(Scalar e, Scalar integral) const noexcept {
-    return std::clamp(kc_ * e + integral, output_min_, output_max_);
+    return lanes::clamp(law_.kc * e + integral, law_.output_min, law_.output_max);
   }
   /// dI/dt [u/s] for the error `e`: Kc/Ti e, or 0 while the output is clamped and `e` would drive it
   /// deeper (conditional integration).  step() is the forward-Euler sample of this rate.
   [[nodiscard]] Scalar integral_rate(Scalar e, Scalar integral) const noexcept {
-    return winding_up(e, integral) ? Scalar(0) : rate_gain_ * e;
+    return winding_up(law_, law_.kc * e + integral, e) ? Scalar(0) : rate_gain_ * e;
   }
 
   /// One sample: the actuator command for the error `e`.
   Scalar step(Scalar e) noexcept {
-    const Scalar u = output(e, integral_);
-    saturated_ = kc_ * e + integral_ != u;
-    if (!winding_up(e, integral_)) integral_ = flush_tiny(integral_ + integral_gain_ * e);  // core/numeric.hpp
-    return u;
+    saturated_ = law_.kc * e + integral_ != output(e, integral_);
+    return pi_step(law_, integral_, e);
   }
 
   /// Sets the integrator so that a zero error gives `u` (bumpless start at a steady state).
@@ -129,31 +165,24 @@ class PiController {
   /// True when the last step's output was clamped to a limit.
   [[nodiscard]] bool saturated() const noexcept { return saturated_; }
   /// The proportional gain Kc [u/e].
-  [[nodiscard]] Scalar kc() const noexcept { return kc_; }
+  [[nodiscard]] Scalar kc() const noexcept { return law_.kc; }
   /// The integral time Ti [s].
-  [[nodiscard]] Scalar ti_s() const noexcept { return kc_ * dt_ / integral_gain_; }
+  [[nodiscard]] Scalar ti_s() const noexcept { return law_.kc * dt_ / law_.integral_gain; }
+  /// The law's gains and limits.
+  [[nodiscard]] const PiLaw<Scalar>& law() const noexcept { return law_; }
 
  private:
   struct Unchecked {};
-  [[nodiscard]] bool winding_up(Scalar e, Scalar integral) const noexcept {
-    const Scalar raw = kc_ * e + integral;
-    return (raw > output_max_ && e > 0) || (raw < output_min_ && e < 0);
-  }
   PiController(const PiParameters& p, Unchecked) noexcept
-      : kc_(static_cast<Scalar>(p.gains.kc)),
-        integral_gain_(static_cast<Scalar>(p.gains.kc * p.dt / p.gains.ti_s)),
+      // +-inf survives the cast to float; finite limits round to the nearest float.
+      : law_{static_cast<Scalar>(p.gains.kc), static_cast<Scalar>(p.gains.kc * p.dt / p.gains.ti_s),
+             static_cast<Scalar>(p.output_min), static_cast<Scalar>(p.output_max)},
         rate_gain_(static_cast<Scalar>(p.gains.kc / p.gains.ti_s)),
-        dt_(static_cast<Scalar>(p.dt)),
-        // +-inf survives the cast to float; finite limits round to the nearest float.
-        output_min_(static_cast<Scalar>(p.output_min)),
-        output_max_(static_cast<Scalar>(p.output_max)) {}
+        dt_(static_cast<Scalar>(p.dt)) {}
 
-  Scalar kc_;
-  Scalar integral_gain_;  // Kc dt / Ti: the rate's gain times dt, folded once
-  Scalar rate_gain_;      // Kc / Ti
+  PiLaw<Scalar> law_;
+  Scalar rate_gain_;  // Kc / Ti
   Scalar dt_;
-  Scalar output_min_;
-  Scalar output_max_;
   Scalar integral_ = 0;
   bool saturated_ = false;
 };

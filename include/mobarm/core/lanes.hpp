@@ -16,6 +16,8 @@
 #pragma once
 
 #include <cmath>
+#include <array>
+#include <cstddef>
 #include <cstdint>
 #include <cstring>
 #include <numbers>
@@ -32,6 +34,15 @@
 #define MOBARM_LANES_X86_LEVELS 1
 #else
 #define MOBARM_LANES_X86_LEVELS 0
+#endif
+
+/// Marks a lambda always_inline where the compiler takes the attribute there (GCC: a kernel's
+/// lambdas must be inlined into the instruction level's entry point to get its vectors; clang has
+/// no such entry points here and warns about the attribute's position).
+#if defined(__clang__)
+#define MOBARM_INLINE_LAMBDA
+#else
+#define MOBARM_INLINE_LAMBDA [[gnu::always_inline]]
 #endif
 
 namespace mobarm::lanes {
@@ -89,7 +100,7 @@ inline constexpr int kBuildVectorBytes =
 /// few values (a robot's four servos) uses, since GCC does compare a vector wider than the
 /// hardware's lane by lane, with a branch-free but scalar sequence per lane.
 template <typename Scalar>
-[[nodiscard]] constexpr int build_lanes(int most) noexcept {
+[[nodiscard]] constexpr int build_width(int most) noexcept {
   const int fit = kBuildVectorBytes / int(sizeof(Scalar));
   return fit < most ? fit : most;
 }
@@ -269,25 +280,317 @@ struct Lanes {
   static constexpr Bits kSignBit = Bits(1) << (8 * sizeof(Scalar) - 1);
 };
 
-/// sincos() of one value.
-template <typename Scalar>
-  requires std::is_floating_point_v<Scalar>
-inline void sincos(Scalar x, Scalar& s, Scalar& c) noexcept {
-  using One = Lanes<Scalar, 1>;
-  typename One::Vector vs, vc;
-  One::sincos(One::splat(x), vs, vc);
-  s = vs[0], c = vc[0];
-}
-
 /// True when all N values from `p` on are finite: in the build's vectors, x - x == 0 joined on
 /// the lanes' bits (one subtraction, one compare and one and per vector; no branch per value).
 template <typename Scalar, int N>
 [[nodiscard]] inline bool all_finite(const Scalar* p) noexcept {
-  using L = Lanes<Scalar, build_lanes<Scalar>(N)>;
+  using L = Lanes<Scalar, build_width<Scalar>(N)>;
   static_assert(N % L::kWidth == 0, "whole vectors");
   typename L::Mask ok = L::finite(L::load(p));
   for (int k = L::kWidth; k < N; k += L::kWidth) ok = L::both(ok, L::finite(L::load(p + k)));
   return L::all(ok);
 }
+
+/// How many lanes of `Scalar` a kernel over a batch of `robots` runs with vectors of `bytes`: as
+/// many as a vector holds, but no more than the largest power of two the batch fills (the rest is
+/// run with narrower vectors).  The one lane-width rule of every batched engine.
+template <typename Scalar>
+[[nodiscard]] constexpr int batch_width(int bytes, int robots) noexcept {
+  const int fit = bytes / int(sizeof(Scalar));
+  int floor = 1;
+  while (floor * 2 <= robots) floor *= 2;
+  return fit < floor ? fit : floor;
+}
+
+namespace detail {
+// The instruction levels' entry points: each a function compiled with its level's target, into
+// which the kernel (always_inline, as every lane operation) is inlined, so that no wider
+// instruction leaks into code the baseline runs.
+template <typename Kernel>
+[[gnu::noinline]] void run_at_build(Kernel& kernel) noexcept {
+  kernel.template operator()<kBuildVectorBytes>();
+}
+#if MOBARM_LANES_X86_LEVELS
+template <typename Kernel>
+[[gnu::noinline, gnu::target("arch=x86-64-v3")]] void run_at_v3(Kernel& kernel) noexcept {
+  kernel.template operator()<32>();
+}
+template <typename Kernel>
+[[gnu::noinline, gnu::target("arch=x86-64-v4")]] void run_at_v4(Kernel& kernel) noexcept {
+  kernel.template operator()<64>();
+}
+#endif
+}  // namespace detail
+
+/// Runs `kernel.template operator()<kBytes>()` with the vectors of `level` (kBytes its vector
+/// width in bytes): the one place where a batched engine picks its instruction level.  The kernel
+/// is a generic lambda marked always_inline, e.g.
+///     lanes::dispatch(level, [&]<int kBytes>() MOBARM_INLINE_LAMBDA { ... });
+template <typename Kernel>
+[[gnu::always_inline]] inline void dispatch(InstructionLevel level, Kernel&& kernel) noexcept {
+  switch (level) {
+#if MOBARM_LANES_X86_LEVELS
+    case InstructionLevel::kX86_64_V4: return detail::run_at_v4(kernel);
+    case InstructionLevel::kX86_64_V3: return detail::run_at_v3(kernel);
+#endif
+    default: return detail::run_at_build(kernel);
+  }
+}
+
+/// Whether `level` is one this build knows and this CPU runs.
+[[nodiscard]] inline bool runnable(InstructionLevel level) noexcept {
+  const bool known = level == InstructionLevel::kBuild || level == InstructionLevel::kX86_64_V3 ||
+                     level == InstructionLevel::kX86_64_V4;
+  return known && supported(level);
+}
+
+// ---------------------------------------------------------------------------------------------
+// The value types every per-tick law is written over, and their operations.
+//
+// A law is one function template over V: one robot's Scalar (float or double: V is the scalar,
+// its truth values bool), or a vector of W robots' lanes (V is Lanes<Scalar, W>::Vector, its truth
+// values the lanes' masks).  The operations below take either, with the same meaning lane by
+// lane, so the law's text is the same for one robot and for N:
+//   - select, min, max, clamp: std::min's, std::max's and std::clamp's orders, so that a scalar
+//     law computes exactly what the std:: forms compute (the exact engine stays bit for bit);
+//   - abs, sqrt, flush_tiny, finite, compensated_add;
+//   - sincos, cos, atan2: libm's for scalars (bit for bit what the exact engine always computed),
+//     the lanes' own polynomials (above) for vectors;
+//   - both, either, negate, any, all on truth values;
+//   - where(mask, value, f): f on the lanes where mask holds (a rare path, e.g. an angle beyond the
+//     fast reduction), f(value) for a scalar where the mask holds.
+// Rare paths are written `if (any(m))`, which is an ordinary branch for a scalar: a scalar law
+// costs what its hand-written form cost.
+// ---------------------------------------------------------------------------------------------
+
+/// A vector of lanes (a GCC vector of float or double): indexable, neither a class, an array nor a
+/// pointer.
+template <typename V>
+concept LaneVector = requires(const V& v) { v[0]; } && !std::is_class_v<V> && !std::is_array_v<V> &&
+                     !std::is_pointer_v<V> && !std::is_arithmetic_v<V>;
+
+/// What a value type is: its scalar, its width, its truth values.
+template <typename V>
+struct ValueTraits {
+  static_assert(std::is_floating_point_v<V>, "a scalar value type is a floating-point type");
+  using Scalar = V;  ///< the arithmetic type
+  using Mask = bool;  ///< its truth value
+  static constexpr int kWidth = 1;  ///< robots per value
+};
+/// A vector of lanes.
+template <LaneVector V>
+struct ValueTraits<V> {
+  using Scalar = std::remove_cvref_t<decltype(std::declval<V>()[0])>;  ///< the arithmetic type
+  static constexpr int kWidth = int(sizeof(V) / sizeof(Scalar));  ///< robots per value
+  using Ops = Lanes<Scalar, kWidth>;  ///< its operations
+  using Mask = typename Ops::Mask;  ///< its truth values
+};
+/// The scalar of a value type.
+template <typename V>
+using ScalarOf = typename ValueTraits<V>::Scalar;
+/// The truth value of a value type.
+template <typename V>
+using MaskOf = typename ValueTraits<V>::Mask;
+
+/// `s` in every lane.
+template <typename V>
+[[gnu::always_inline]] inline V splat(ScalarOf<V> s) noexcept {
+  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::splat(s);
+  else return s;
+}
+/// `a` where `m` holds, else `b` (both evaluated).
+template <typename V>
+[[gnu::always_inline]] inline V select(const MaskOf<V>& m, const V& a, const V& b) noexcept {
+  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::select(m, a, b);
+  else return m ? a : b;
+}
+/// std::min(a, b): b where b < a, else a.
+template <typename V>
+[[gnu::always_inline]] inline V min(const V& a, const V& b) noexcept { return select<V>(b < a, b, a); }
+/// std::max(a, b): b where a < b, else a.
+template <typename V>
+[[gnu::always_inline]] inline V max(const V& a, const V& b) noexcept { return select<V>(a < b, b, a); }
+/// std::clamp(x, lo, hi).
+template <typename V>
+[[gnu::always_inline]] inline V clamp(const V& x, const V& lo, const V& hi) noexcept {
+  return select<V>(x < lo, lo, select<V>(hi < x, hi, x));
+}
+/// |x|.
+template <typename V>
+[[gnu::always_inline]] inline V abs(const V& x) noexcept {
+  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::abs(x);
+  else return std::abs(x);
+}
+/// sqrt(x).
+template <typename V>
+[[gnu::always_inline]] inline V sqrt(const V& x) noexcept {
+  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::sqrt(x);
+  else return std::sqrt(x);
+}
+/// sin(x) and cos(x).
+template <typename V>
+[[gnu::always_inline]] inline void sincos(const V& x, V& s, V& c) noexcept {
+  if constexpr (LaneVector<V>) {
+    ValueTraits<V>::Ops::sincos(x, s, c);
+  } else {
+    s = std::sin(x);
+    c = std::cos(x);
+  }
+}
+/// sin(x).
+template <typename V>
+[[gnu::always_inline]] inline V sin(const V& x) noexcept {
+  if constexpr (LaneVector<V>) {
+    V s, c;
+    ValueTraits<V>::Ops::sincos(x, s, c);
+    return s;
+  } else {
+    return std::sin(x);
+  }
+}
+/// cos(x).
+template <typename V>
+[[gnu::always_inline]] inline V cos(const V& x) noexcept {
+  if constexpr (LaneVector<V>) {
+    V s, c;
+    ValueTraits<V>::Ops::sincos(x, s, c);
+    return c;
+  } else {
+    return std::cos(x);
+  }
+}
+/// atan2(y, x).
+template <typename V>
+[[gnu::always_inline]] inline V atan2(const V& y, const V& x) noexcept {
+  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::atan2(y, x);
+  else return std::atan2(y, x);
+}
+/// 0 where |v| < kFlushBelow, else v.
+template <typename V>
+[[gnu::always_inline]] inline V flush_tiny(const V& v) noexcept {
+  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::flush_tiny(v);
+  else return mobarm::flush_tiny(v);
+}
+/// True where x is finite.
+template <typename V>
+[[gnu::always_inline]] inline MaskOf<V> finite(const V& x) noexcept {
+  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::finite(x);
+  else return std::isfinite(x);
+}
+/// Adds `v` to `sum + compensation`, its rounding error kept (Lanes::compensated_add).
+template <typename V>
+[[gnu::always_inline]] inline void compensated_add(V& sum, V& compensation, const V& v) noexcept {
+  const V t = sum + v, v_part = t - sum;
+  compensation += (sum - (t - v_part)) + (v - v_part);
+  sum = t;
+}
+/// True where both are.
+[[gnu::always_inline]] inline bool both(bool a, bool b) noexcept { return a && b; }
+/// True where either is.
+[[gnu::always_inline]] inline bool either(bool a, bool b) noexcept { return a || b; }
+/// True where `m` is not.
+[[gnu::always_inline]] inline bool negate(bool m) noexcept { return !m; }
+/// True when `m` is.
+[[gnu::always_inline]] inline bool any(bool m) noexcept { return m; }
+/// True when `m` is.
+[[gnu::always_inline]] inline bool all(bool m) noexcept { return m; }
+/// True where both are.
+template <typename M>
+  requires(!std::is_same_v<M, bool>)
+[[gnu::always_inline]] inline M both(const M& a, const M& b) noexcept {
+  using U [[gnu::vector_size(sizeof(M))]] = std::make_unsigned_t<std::remove_cvref_t<decltype(a[0])>>;
+  return (M)((U)a & (U)b);
+}
+/// True where either is.
+template <typename M>
+  requires(!std::is_same_v<M, bool>)
+[[gnu::always_inline]] inline M either(const M& a, const M& b) noexcept {
+  using U [[gnu::vector_size(sizeof(M))]] = std::make_unsigned_t<std::remove_cvref_t<decltype(a[0])>>;
+  return (M)((U)a | (U)b);
+}
+/// True where `m` is not.
+template <typename M>
+  requires(!std::is_same_v<M, bool>)
+[[gnu::always_inline]] inline M negate(const M& m) noexcept {
+  using U [[gnu::vector_size(sizeof(M))]] = std::make_unsigned_t<std::remove_cvref_t<decltype(m[0])>>;
+  return (M)(~(U)m);
+}
+/// True when any lane of `m` is.
+template <typename M>
+  requires(!std::is_same_v<M, bool>)
+[[gnu::always_inline]] inline bool any(const M& m) noexcept {
+  using Bits = std::make_unsigned_t<std::remove_cvref_t<decltype(m[0])>>;
+  Bits found = 0;
+  for (int k = 0; k < int(sizeof(M) / sizeof(Bits)); ++k) found |= static_cast<Bits>(m[k]);
+  return found != 0;
+}
+/// True when every lane of `m` is.
+template <typename M>
+  requires(!std::is_same_v<M, bool>)
+[[gnu::always_inline]] inline bool all(const M& m) noexcept { return !any(negate(m)); }
+/// `value` with f(value[k]) in the lanes where `m` holds (f(value) for a scalar where `m` does):
+/// a law's rare path, one lane at a time.
+template <typename V, typename F>
+[[gnu::always_inline]] inline V where(const MaskOf<V>& m, const V& value, F&& f) noexcept {
+  if constexpr (LaneVector<V>) {
+    V out = value;
+    for (int k = 0; k < ValueTraits<V>::kWidth; ++k)
+      if (m[k]) out[k] = f(value[k]);
+    return out;
+  } else {
+    return m ? f(value) : value;
+  }
+}
+/// Lane `k` of `v` (`v` itself for a scalar).
+template <typename V>
+[[gnu::always_inline]] inline ScalarOf<V> lane(const V& v, int k) noexcept {
+  if constexpr (LaneVector<V>) return v[k];
+  else return (void)k, v;
+}
+/// Lane `k` of `m` (`m` itself for a scalar).
+template <typename M>
+[[gnu::always_inline]] inline bool lane_true(const M& m, int k) noexcept {
+  if constexpr (std::is_same_v<M, bool>) return (void)k, m;
+  else return m[k] != 0;
+}
+/// `V` loaded from `p` (W values, any alignment; *p for a scalar).
+template <typename V>
+[[gnu::always_inline]] inline V load(const ScalarOf<V>* p) noexcept {
+  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::load(p);
+  else return *p;
+}
+/// `v` stored at `p`.
+template <typename V>
+[[gnu::always_inline]] inline void store(ScalarOf<V>* p, const V& v) noexcept {
+  if constexpr (LaneVector<V>) ValueTraits<V>::Ops::store(p, v);
+  else *p = v;
+}
+
+/// N robots' copies of a record of values (a law's gains, a plant's coefficients), structure of
+/// arrays: one column per field, one lane per robot, so that a kernel loads W robots' record as
+/// Record<V>.  Record<V> lists its fields once, in `static constexpr auto fields()`; the columns,
+/// set() and load() follow from it.
+template <template <typename> class Record, typename Scalar, int N>
+struct Columns {
+  /// How many fields a record has.
+  static constexpr std::size_t kFields = Record<Scalar>::fields().size();
+  /// One column per field (a cache line apart: a vector load never straddles two).
+  alignas(64) std::array<std::array<Scalar, N>, kFields> column{};
+  /// Robot i's record.
+  void set(int i, const Record<Scalar>& r) noexcept {
+    constexpr auto fields = Record<Scalar>::fields();
+    for (std::size_t f = 0; f < kFields; ++f) column[f][static_cast<std::size_t>(i)] = r.*fields[f];
+  }
+  /// Robot i's record alone.
+  [[nodiscard]] Record<Scalar> get(int i) const noexcept { return load<Scalar>(i); }
+  /// The records of robots i .. i + width(V) - 1.
+  template <typename V>
+  [[nodiscard, gnu::always_inline]] Record<V> load(int i) const noexcept {
+    constexpr auto fields = Record<V>::fields();
+    Record<V> r;
+    for (std::size_t f = 0; f < kFields; ++f) r.*fields[f] = lanes::load<V>(column[f].data() + i);
+    return r;
+  }
+};
 
 }  // namespace mobarm::lanes

@@ -738,43 +738,30 @@ class TaskBatch {
     return [&b, lane](int, double angle) { return b.robot.plant().servo_command_for(lane, angle); };
   }
 
-  /// Every lane's tool point from its measured servo angles, in vectors (forward_lanes); where the
+  /// Every lane's tool point from its measured servo angles, in vectors (elbow_angle, tool_point); where the
   /// four-bar cannot be assembled a lane keeps its last point and raises
   /// kFaultToolPointUnavailable, as MobileManipulator::step (which recomputes only when the angles
   /// moved: the same points).
   void measure_tools(Block& b) const noexcept {
-    switch (b.robot.plant().instruction_level()) {
-#if MOBARM_LANES_X86_LEVELS
-      case lanes::InstructionLevel::kX86_64_V4: return measure_tools_x86_64_v4(b);
-      case lanes::InstructionLevel::kX86_64_V3: return measure_tools_x86_64_v3(b);
-#endif
-      default: return measure_tools_lanes<lanes::kBuildVectorBytes>(b);
-    }
-  }
-#if MOBARM_LANES_X86_LEVELS
-  // At the plants' instruction level (see BatchedRobotPlant::step_x86_64_v4).
-  [[gnu::target("arch=x86-64-v4")]] void measure_tools_x86_64_v4(Block& b) const noexcept { measure_tools_lanes<64>(b); }
-  [[gnu::target("arch=x86-64-v3")]] void measure_tools_x86_64_v3(Block& b) const noexcept { measure_tools_lanes<32>(b); }
-#endif
-  template <int kBytes>
-  [[gnu::always_inline]] void measure_tools_lanes(Block& b) const noexcept {
-    using L = lanes::Lanes<double, std::min(kBlock, kBytes / int(sizeof(double)))>;
-    const auto& o = b.robot.plant().outputs();
-    for (int i = 0; i < kBlock; i += L::kWidth) {
-      const typename L::Vector q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
-                                       L::load(o.joint_angle[2].data() + i)};
-      typename L::Vector p[3];
-      typename L::Mask ok;
-      arm_.forward_lanes<L::kWidth>(q[0], q[1], q[2], p[0], p[1], p[2], ok);
-      for (int c = 0; c < 3; ++c) {
-        L::store(b.tool[c].data() + i, L::select(ok, p[c], L::load(b.tool[c].data() + i)));
-        L::store(b.fk_angles[c].data() + i, L::select(ok, q[c], L::load(b.fk_angles[c].data() + i)));
+    lanes::dispatch(b.robot.plant().instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+      using L = lanes::Lanes<double, lanes::batch_width<double>(kBytes, kBlock)>;
+      const auto& o = b.robot.plant().outputs();
+      for (int i = 0; i < kBlock; i += L::kWidth) {
+        const typename L::Vector q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
+                                         L::load(o.joint_angle[2].data() + i)};
+        const auto elbow = arm_.elbow_angle<typename L::Vector>(q[1], q[2]);
+        const auto p = arm_.tool_point<typename L::Vector>(q[0], q[1], elbow.theta3_0);
+        const typename L::Vector point[3] = {p.x, p.y, p.z};
+        for (int c = 0; c < 3; ++c) {
+          L::store(b.tool[c].data() + i, L::select(elbow.ok, point[c], L::load(b.tool[c].data() + i)));
+          L::store(b.fk_angles[c].data() + i, L::select(elbow.ok, q[c], L::load(b.fk_angles[c].data() + i)));
+        }
+        if (!L::all(elbow.ok)) [[unlikely]] {
+          for (int k = 0; k < L::kWidth; ++k)
+            if (!elbow.ok[k]) b.tool_faults[std::size_t(i + k)] |= robot::kFaultToolPointUnavailable;
+        }
       }
-      if (!L::all(ok)) [[unlikely]] {
-        for (int k = 0; k < L::kWidth; ++k)
-          if (!ok[k]) b.tool_faults[std::size_t(i + k)] |= robot::kFaultToolPointUnavailable;
-      }
-    }
+    });
   }
 
   /// Lane `lane`'s measurement now (before its tick's step, as the record is); the tool point as

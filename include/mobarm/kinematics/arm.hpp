@@ -157,12 +157,8 @@ class ArmKinematics {
 
   /// (7)-(9): tool point p_T [m] in the arm frame from the joint angles.
   [[nodiscard]] Vector3 forward_joint(Scalar theta1, Scalar theta2, Scalar theta3_0) const noexcept {
-    const Scalar elbow_sum = theta2 + theta3_0;
-    const Scalar r = -l2_ * std::cos(theta2) - l3_ * std::cos(elbow_sum);
-    const Scalar z = h1_ + l2_ * std::sin(theta2) + l3_ * std::sin(elbow_sum);
-    const Scalar reach = r + l1_ + l5_;
-    return {l0_ + reach * std::sin(theta1) - d5_ * std::cos(theta1),
-            -reach * std::cos(theta1) - d5_ * std::sin(theta1), z};
+    const auto p = tool_point<Scalar>(theta1, theta2, theta3_0);
+    return {p.x, p.y, p.z};
   }
 
   /// (12F): elbow joint angle theta3_0 from the servo angles.
@@ -175,100 +171,88 @@ class ArmKinematics {
   /// Fails (kFourBarAssembly on "theta3": value f = |E - C|, bounds |l4 - l3O|, l4 + l3O) where the
   /// four-bar cannot be assembled in that branch.
   [[nodiscard]] Expected<Scalar> elbow_from_servo(Scalar theta2, Scalar theta3) const noexcept {
-    using Vector2 = Eigen::Matrix<Scalar, 2, 1>;
-    const auto cross = [](const Vector2& a, const Vector2& b) { return a.x() * b.y() - a.y() * b.x(); };
-    // (r, z) plane with the shoulder S at the origin.
-    const Vector2 link2(-std::cos(theta2), std::sin(theta2));
-    const Vector2 elbow = l2_ * link2;
-    const Vector2 crank = l3_inner_ * Vector2(-std::sin(theta3), std::cos(theta3));
-    const Vector2 e_to_c = crank - elbow;
-    const Scalar f = e_to_c.norm();
-    const Scalar f_lo = std::abs(l4_ - l3_outer_), f_hi = l4_ + l3_outer_;
-    const Error cannot{ErrorCode::kFourBarAssembly, "theta3", static_cast<double>(f),
-                       static_cast<double>(f_lo), static_cast<double>(f_hi)};
-    if (!(f >= f_lo && f <= f_hi && f > 0)) return cannot;
-    const Vector2 along = e_to_c / f;
-    const Vector2 across(-along.y(), along.x());
-    const Scalar a = (l3_outer_ * l3_outer_ - l4_ * l4_ + f * f) / (2 * f);
-    const Scalar h = std::sqrt(std::max(Scalar(0), l3_outer_ * l3_outer_ - a * a));
-    for (const Scalar side : {Scalar(1), Scalar(-1)}) {
-      const Vector2 lever = elbow + a * along + side * h * across;  // B
-      // theta3_0 in (0, pi) turns S->E to S->B counter-clockwise (rho > 0); +phi turns S->B to
-      // S->C the same way.  The mirror assembly turns both clockwise.
-      if (cross(elbow, lever) > 0 && cross(lever, crank) >= 0) {
-        const Vector2 link3 = (elbow - lever) / l3_outer_;
-        return std::atan2(cross(link3, link2), link2.dot(link3));
-      }
-    }
-    return cannot;
+    const auto elbow = elbow_angle<Scalar>(theta2, theta3);
+    if (!elbow.ok)
+      return Error{ErrorCode::kFourBarAssembly, "theta3", static_cast<double>(elbow.f),
+                   static_cast<double>(std::abs(l4_ - l3_outer_)), static_cast<double>(l4_ + l3_outer_)};
+    return elbow.theta3_0;
   }
 
-  /// forward() for W arms at once, in lanes (core/lanes.hpp: the batched engines' vectors): (12F)'s
-  /// construction of the elbow point B, then (7)-(9) with cos and sin of theta2 + theta3_0 taken
-  /// from the link vectors (the cosine and sine atan2 would have been given) instead of atan2,
-  /// then cos and sin.  Equal to forward() to rounding (tests/kinematics/test_arm.cpp).  `ok` is
-  /// false where forward() fails (the four-bar cannot be assembled in its branch); x, y, z are
-  /// meaningless there.
-  template <int W>
-  [[gnu::always_inline]] void forward_lanes(const typename lanes::Lanes<Scalar, W>::Vector& theta1,
-                     const typename lanes::Lanes<Scalar, W>::Vector& theta2,
-                     const typename lanes::Lanes<Scalar, W>::Vector& theta3, typename lanes::Lanes<Scalar, W>::Vector& x,
-                     typename lanes::Lanes<Scalar, W>::Vector& y, typename lanes::Lanes<Scalar, W>::Vector& z,
-                     typename lanes::Lanes<Scalar, W>::Mask& ok) const noexcept {
-    typename lanes::Lanes<Scalar, W>::Vector cos_elbow, sin_elbow;
-    forward_lanes<W>(theta1, theta2, theta3, x, y, z, ok, cos_elbow, sin_elbow);
-  }
+  /// elbow_angle()'s result: theta3_0 where `ok`, and f = |E - C| (the value an error reports).
+  template <typename V>
+  struct Elbow {
+    V theta3_0{};              ///< [rad], meaningless where !ok
+    lanes::MaskOf<V> ok{};     ///< the four-bar assembles in the +phi branch
+    V f{};                     ///< |E - C| [m]
+  };
 
-  /// forward_lanes() with the cosine and sine of theta3_0 too: elbow_from_servo() is their
-  /// atan2(sin_elbow, cos_elbow).
-  template <int W>
-  [[gnu::always_inline]] void forward_lanes(const typename lanes::Lanes<Scalar, W>::Vector& theta1,
-                     const typename lanes::Lanes<Scalar, W>::Vector& theta2,
-                     const typename lanes::Lanes<Scalar, W>::Vector& theta3, typename lanes::Lanes<Scalar, W>::Vector& x,
-                     typename lanes::Lanes<Scalar, W>::Vector& y, typename lanes::Lanes<Scalar, W>::Vector& z,
-                     typename lanes::Lanes<Scalar, W>::Mask& ok, typename lanes::Lanes<Scalar, W>::Vector& cos_elbow,
-                     typename lanes::Lanes<Scalar, W>::Vector& sin_elbow) const noexcept {
-    using L = lanes::Lanes<Scalar, W>;
-    using V = typename L::Vector;
-    V s1, c1, s2, c2, s3, c3;
-    L::sincos(theta1, s1, c1);
-    L::sincos(theta2, s2, c2);
-    L::sincos(theta3, s3, c3);
-    // (r, z) plane, the shoulder S at the origin: link 2 (-cos, sin), the elbow E, the crank C.
+  /// (12F) for one arm's Scalar or a vector of arms' lanes (core/lanes.hpp), each lane its own
+  /// servo angles, this arm's geometry (see elbow_from_servo()).
+  template <typename V>
+  [[nodiscard, gnu::always_inline]] Elbow<V> elbow_angle(const V& theta2, const V& theta3) const noexcept {
+    V s2, c2, s3, c3;
+    lanes::sincos<V>(theta2, s2, c2);
+    lanes::sincos<V>(theta3, s3, c3);
+    // (r, z) plane with the shoulder S at the origin: link 2, the elbow E, the crank C.
     const V link2_r = -c2, link2_z = s2;
     const V elbow_r = l2_ * link2_r, elbow_z = l2_ * link2_z;
     const V crank_r = l3_inner_ * -s3, crank_z = l3_inner_ * c3;
     const V ec_r = crank_r - elbow_r, ec_z = crank_z - elbow_z;
-    const V f = L::sqrt(ec_r * ec_r + ec_z * ec_z);
+    Elbow<V> out;
+    out.f = lanes::sqrt<V>(ec_r * ec_r + ec_z * ec_z);
+    const V f = out.f;
     const Scalar f_lo = std::abs(l4_ - l3_outer_), f_hi = l4_ + l3_outer_;
-    const auto closes = L::both(L::both(f >= f_lo, f <= f_hi), f > Scalar(0));
-    // One division (a vector division costs a dozen multiplications); 1 where it would be by 0.
-    const V inverse_f = Scalar(1) / L::select(closes, f, L::splat(1));
-    const V along_r = ec_r * inverse_f, along_z = ec_z * inverse_f;
+    const auto closes = lanes::both(lanes::both(f >= f_lo, f <= f_hi), f > Scalar(0));
+    out.ok = closes;
+    if (!lanes::any(closes)) return out;
+    const V along_r = ec_r / f, along_z = ec_z / f;
     const V across_r = -along_z, across_z = along_r;
-    const V a = (l3_outer_ * l3_outer_ - l4_ * l4_ + f * f) * (Scalar(0.5) * inverse_f);
-    const V h = L::sqrt(L::max(L::splat(0), l3_outer_ * l3_outer_ - a * a));
-    // B on the +phi branch (the first side forward() accepts), else the mirror side.
-    const auto lever = [&](Scalar side, V& r, V& zz) {
-      r = elbow_r + a * along_r + side * h * across_r;
-      zz = elbow_z + a * along_z + side * h * across_z;
-      return L::both(elbow_r * zz - elbow_z * r > Scalar(0), r * crank_z - zz * crank_r >= Scalar(0));
+    const V a = (l3_outer_ * l3_outer_ - l4_ * l4_ + f * f) / (Scalar(2) * f);
+    const V h = lanes::sqrt<V>(lanes::max<V>(lanes::splat<V>(0), l3_outer_ * l3_outer_ - a * a));
+    // B, the intersection of |B - E| = l3O and |B - C| = l4, on the side where theta3_0 in
+    // (0, pi) turns S->E to S->B counter-clockwise (rho > 0) and +phi turns S->B to S->C the same
+    // way; else the mirror side.
+    const auto lever = [&](Scalar side, V& r, V& z) MOBARM_INLINE_LAMBDA {
+      const V offset = side * h;
+      r = elbow_r + a * along_r + offset * across_r;
+      z = elbow_z + a * along_z + offset * across_z;
+      return lanes::both(elbow_r * z - elbow_z * r > Scalar(0), r * crank_z - z * crank_r >= Scalar(0));
     };
-    V plus_r, plus_z, minus_r, minus_z;
-    const auto plus = lever(Scalar(1), plus_r, plus_z), minus = lever(Scalar(-1), minus_r, minus_z);
-    const V b_r = L::select(plus, plus_r, minus_r), b_z = L::select(plus, plus_z, minus_z);
-    ok = L::both(closes, L::either(plus, minus));
-    // cos and sin of theta3_0, the angle from link 2 to link 3 (E - B), then of theta2 + theta3_0.
-    const Scalar inverse_l3 = Scalar(1) / l3_outer_;
-    const V link3_r = (elbow_r - b_r) * inverse_l3, link3_z = (elbow_z - b_z) * inverse_l3;
-    const V cos3 = link2_r * link3_r + link2_z * link3_z, sin3 = link3_r * link2_z - link3_z * link2_r;
-    cos_elbow = cos3, sin_elbow = sin3;
-    const V cos_sum = c2 * cos3 - s2 * sin3, sin_sum = s2 * cos3 + c2 * sin3;
-    const V r = -l2_ * c2 - l3_ * cos_sum;
-    z = h1_ + l2_ * s2 + l3_ * sin_sum;
+    V b_r, b_z;
+    const auto plus = lever(Scalar(1), b_r, b_z);
+    auto assembles = plus;
+    if (!lanes::all(plus)) {
+      V minus_r, minus_z;
+      const auto minus = lever(Scalar(-1), minus_r, minus_z);
+      b_r = lanes::select<V>(plus, b_r, minus_r);
+      b_z = lanes::select<V>(plus, b_z, minus_z);
+      assembles = lanes::either(plus, minus);
+    }
+    out.ok = lanes::both(closes, assembles);
+    // theta3_0: the angle from link 2 to link 3 (E - B).
+    const V link3_r = (elbow_r - b_r) / l3_outer_, link3_z = (elbow_z - b_z) / l3_outer_;
+    out.theta3_0 = lanes::atan2<V>(link3_r * link2_z - link3_z * link2_r, link2_r * link3_r + link2_z * link3_z);
+    return out;
+  }
+
+  /// A tool point in the arm frame [m], one robot's Scalar or a vector of robots' lanes.
+  template <typename V>
+  struct Point {
+    V x{}, y{}, z{};  ///< [m]
+  };
+
+  /// (7)-(9) for one arm's Scalar or a vector of arms' lanes: the tool point from the joint angles.
+  template <typename V>
+  [[nodiscard, gnu::always_inline]] Point<V> tool_point(const V& theta1, const V& theta2,
+                                                        const V& theta3_0) const noexcept {
+    V s1, c1, s2, c2, s_sum, c_sum;
+    lanes::sincos<V>(theta1, s1, c1);
+    lanes::sincos<V>(theta2, s2, c2);
+    lanes::sincos<V>(theta2 + theta3_0, s_sum, c_sum);
+    const V r = -l2_ * c2 - l3_ * c_sum;
+    const V z = h1_ + l2_ * s2 + l3_ * s_sum;
     const V reach = r + l1_ + l5_;
-    x = l0_ + reach * s1 - d5_ * c1;
-    y = -reach * c1 - d5_ * s1;
+    return {l0_ + reach * s1 - d5_ * c1, -reach * c1 - d5_ * s1, z};
   }
 
   /// (12): elbow servo angle theta3 from (theta2, theta3_0).  Fails (kFourBarClosure on
@@ -414,14 +398,30 @@ inline std::optional<Error> ArmParameters::validate() const noexcept {
   return checks.result();
 }
 
-/// Tool point in the world: p_world = [x, y, 0] + Rz(theta) (p_mount + p_T)  (docs/model.md section 2).
+/// A point in three axes [m], one robot's Scalar or a vector of robots' lanes.
+template <typename V>
+using Point3 = std::array<V, 3>;
+
+/// Tool point in the world: p_world = [x, y, 0] + Rz(theta) (p_mount + p_T)  (docs/model.md
+/// section 2), for the base at (x, y, theta); one robot's Scalar or a vector of robots' lanes.
+template <typename V>
+[[nodiscard, gnu::always_inline]] inline Point3<V> tool_point_in_world(const V& x, const V& y, const V& theta,
+                                                                       const Point3<V>& mount,
+                                                                       const Point3<V>& tool) noexcept {
+  const V px = mount[0] + tool[0], py = mount[1] + tool[1];
+  V s, c;
+  lanes::sincos<V>(theta, s, c);
+  return {x + (c * px - s * py), y + (s * px + c * py), mount[2] + tool[2]};
+}
+
+/// tool_point_in_world() of one robot in Eigen's vectors.
 template <typename Scalar>
 [[nodiscard]] Eigen::Matrix<Scalar, 3, 1> tool_in_world(const Pose<Scalar>& base,
                                                         const Eigen::Matrix<Scalar, 3, 1>& mount,
                                                         const Eigen::Matrix<Scalar, 3, 1>& tool) noexcept {
-  const Eigen::Matrix<Scalar, 3, 1> in_chassis = mount + tool;
-  const Eigen::Matrix<Scalar, 2, 1> xy = chassis_to_world(base, Eigen::Matrix<Scalar, 2, 1>(in_chassis.x(), in_chassis.y()));
-  return {xy.x(), xy.y(), in_chassis.z()};
+  const auto p = tool_point_in_world<Scalar>(base.x, base.y, base.theta, {mount.x(), mount.y(), mount.z()},
+                                             {tool.x(), tool.y(), tool.z()});
+  return {p[0], p[1], p[2]};
 }
 
 }  // namespace mobarm::kinematics

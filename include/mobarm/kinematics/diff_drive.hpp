@@ -49,16 +49,109 @@ struct DiffDriveParameters {
 template <typename Scalar>
 /// The two wheels' angular speeds.
 struct WheelSpeeds {
-  Scalar right = 0;  ///< phi_R [rad/s]
-  Scalar left = 0;   ///< phi_L [rad/s]
+  Scalar right{};  ///< phi_R [rad/s]
+  Scalar left{};   ///< phi_L [rad/s]
 };
 
 template <typename Scalar>
 /// The chassis twist: forward speed and yaw rate.
 struct BodyTwist {
-  Scalar v = 0;      ///< forward speed [m/s]
-  Scalar omega = 0;  ///< yaw rate [rad/s]
+  Scalar v{};      ///< forward speed [m/s]
+  Scalar omega{};  ///< yaw rate [rad/s]
 };
+
+// The drive's laws, each once for one robot's Scalar or a vector of robots' lanes (core/lanes.hpp).
+
+/// The drive's geometry as one robot's Scalar or a vector of robots' lanes.
+template <typename V>
+struct DriveGeometry {
+  V radius_right{};  ///< R_R [m]
+  V radius_left{};   ///< R_L [m]
+  V half_track{};    ///< L [m]
+
+  /// Every field, in order (lanes::Columns stores a batch's geometries by them).
+  static constexpr auto fields() noexcept {
+    return std::array{&DriveGeometry::radius_right, &DriveGeometry::radius_left, &DriveGeometry::half_track};
+  }
+};
+
+/// Eq. 4 (direct kinematics): the body twist of wheel speeds `w` on radii R_R, R_L and half-track L.
+template <typename V>
+[[nodiscard, gnu::always_inline]] inline BodyTwist<V> body_twist(const WheelSpeeds<V>& w, const V& radius_right,
+                                                                 const V& radius_left, const V& half_track) noexcept {
+  using Scalar = lanes::ScalarOf<V>;
+  const V rim_right = radius_right * w.right, rim_left = radius_left * w.left;
+  return {(rim_right + rim_left) / Scalar(2), (rim_right - rim_left) / (Scalar(2) * half_track)};
+}
+
+/// Eq. 5 (inverse kinematics), the exact inverse of body_twist().
+template <typename V>
+[[nodiscard, gnu::always_inline]] inline WheelSpeeds<V> wheel_speeds(const BodyTwist<V>& t, const V& radius_right,
+                                                                     const V& radius_left, const V& half_track) noexcept {
+  return {(t.v + half_track * t.omega) / radius_right, (t.v - half_track * t.omega) / radius_left};
+}
+
+/// Scales both wheel references by one factor so that neither exceeds `max_speed` [rad/s] in
+/// magnitude.  The ratio phi_R / phi_L, hence the path curvature w / v, is kept: a single
+/// saturated wheel would turn the robot.  Returns the factor in (0, 1] (1 where nothing was
+/// over).  Precondition: max_speed > 0 (validated by the owner).
+template <typename V>
+[[gnu::always_inline]] inline V limit_wheel_speeds_in_place(WheelSpeeds<V>& w, const V& max_speed) noexcept {
+  const V peak = lanes::max(lanes::abs(w.right), lanes::abs(w.left));
+  const auto over = peak > max_speed;
+  if (!lanes::any(over)) [[likely]] return lanes::splat<V>(1);
+  const V one = lanes::splat<V>(1);
+  const V factor = lanes::select<V>(over, max_speed / lanes::select<V>(over, peak, one), one);
+  w.right = lanes::select<V>(over, w.right * factor, w.right);
+  w.left = lanes::select<V>(over, w.left * factor, w.left);
+  return factor;
+}
+
+/// The exact arc's increments for (v, w) held over h from heading theta (see the file's header).
+template <typename V>
+struct ArcIncrement {
+  V dx{};      ///< [m]
+  V dy{};      ///< [m]
+  V dtheta{};  ///< [rad]
+};
+
+/// The exact arc for (v, w) held over `h` [s] from heading `theta`; finite and exact for w -> 0
+/// (series sinc).
+template <typename V>
+[[nodiscard, gnu::always_inline]] inline ArcIncrement<V> arc(const V& theta, const BodyTwist<V>& twist,
+                                                             lanes::ScalarOf<V> h) noexcept {
+  const V half_turn = twist.omega * h / lanes::ScalarOf<V>(2);
+  const V chord = twist.v * h * sinc(half_turn);
+  V sin_mid, cos_mid;
+  lanes::sincos<V>(theta + half_turn, sin_mid, cos_mid);
+  return {chord * cos_mid, chord * sin_mid, twist.omega * h};
+}
+
+/// Keeps the compensated heading sum + compensation in (-pi, pi] after an increment: 2 pi, as a
+/// two-term constant, added or taken where it left (so no error builds up with the number of
+/// turns), and the rest wrapped at once where one step turned more than a turn (|omega| beyond
+/// 6e4 rad/s at a 0.1 ms tick), so the heading stays in range whatever the twist.
+template <typename V>
+[[gnu::always_inline]] inline void wrap_compensated_heading(V& sum, V& compensation) noexcept {
+  using Scalar = lanes::ScalarOf<V>;
+  constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
+  constexpr Scalar kTwoPiHigh = static_cast<Scalar>(2 * std::numbers::pi_v<long double>);
+  constexpr Scalar kTwoPiLow =
+      static_cast<Scalar>(2 * std::numbers::pi_v<long double> - static_cast<long double>(kTwoPiHigh));
+  const V theta = sum + compensation;
+  // A wrap is rare (once a turn, thousands of steps).
+  if (lanes::all(lanes::both(theta > -kPi, theta <= kPi))) [[likely]] return;
+  const V zero = lanes::splat<V>(0);
+  const V turn = lanes::select<V>(theta > kPi, lanes::splat<V>(-1), lanes::select<V>(theta <= -kPi, lanes::splat<V>(1), zero));
+  lanes::compensated_add(sum, compensation, turn * kTwoPiHigh);
+  lanes::compensated_add(sum, compensation, turn * kTwoPiLow);
+  const V rest = sum + compensation;
+  const auto beyond = lanes::negate(lanes::both(rest > -kPi, rest <= kPi));
+  if (lanes::any(beyond)) [[unlikely]] {
+    sum = lanes::select<V>(beyond, wrap_angle(rest), sum);
+    compensation = lanes::select<V>(beyond, zero, compensation);
+  }
+}
 
 /// Pose of the chassis.  `theta` is wrapped to (-pi, pi] (use it for geometry and display);
 /// `heading` is the integrated heading, continuous across +-pi (use it for unwinding, winding
@@ -89,10 +182,8 @@ template <typename Scalar>
 template <typename Scalar>
 [[nodiscard]] Eigen::Matrix<Scalar, 3, 1> arc_increment(Scalar theta, const BodyTwist<Scalar>& twist,
                                                         Scalar h) noexcept {
-  const Scalar half_turn = twist.omega * h / 2;
-  const Scalar chord = twist.v * h * sinc(half_turn);
-  const Scalar mid = theta + half_turn;
-  return {chord * std::cos(mid), chord * std::sin(mid), twist.omega * h};
+  const auto d = arc<Scalar>(theta, twist, h);
+  return {d.dx, d.dy, d.dtheta};
 }
 
 /// Exact pose update for (v, w) held over `h` [s].
@@ -123,11 +214,15 @@ class CompensatedSums {
   void add(std::size_t i, Scalar v) noexcept {
     using One = lanes::Lanes<Scalar, 1>;
     typename One::Vector sum = One::splat(sum_[i]), compensation = One::splat(compensation_[i]);
-    One::compensated_add(sum, compensation, One::splat(v));
+    lanes::compensated_add(sum, compensation, One::splat(v));
     sum_[i] = sum[0], compensation_[i] = compensation[0];
   }
   /// Restarts sum `i` at `v` (no rounding error carried).
   void set(std::size_t i, Scalar v) noexcept { sum_[i] = v, compensation_[i] = 0; }
+  /// Sum `i` as its running total and the rounding error it has shed.
+  [[nodiscard]] std::array<Scalar, 2> parts(std::size_t i) const noexcept { return {sum_[i], compensation_[i]}; }
+  /// Sets sum `i` to `sum` + `compensation`.
+  void set_parts(std::size_t i, Scalar sum, Scalar compensation) noexcept { sum_[i] = sum, compensation_[i] = compensation; }
   /// The compensated total of sum `i`.
   [[nodiscard]] Scalar value(std::size_t i) const noexcept { return sum_[i] + compensation_[i]; }
   /// Every compensated total.
@@ -139,7 +234,7 @@ class CompensatedSums {
 
  private:
   using L = lanes::Lanes<Scalar, int(N)>;
-  void add(const typename L::Vector& v) noexcept { L::compensated_add(sum_, compensation_, v); }
+  void add(const typename L::Vector& v) noexcept { lanes::compensated_add(sum_, compensation_, v); }
   typename L::Vector sum_{};
   typename L::Vector compensation_{};
 };
@@ -170,19 +265,9 @@ class PoseIntegrator {
   /// Adds increments (dx, dy, dtheta) computed by arc_increment() from pose().theta.
   void apply(const Eigen::Matrix<Scalar, 3, 1>& d) noexcept {
     sums_.add({d.x(), d.y(), d.z(), d.z()});
-    constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
-    if (const Scalar theta = sums_.value(kTheta); !(theta > -kPi && theta <= kPi)) [[unlikely]] {
-      if (theta > kPi) {
-        sums_.add(kTheta, -kTwoPiHigh);
-        sums_.add(kTheta, -kTwoPiLow);
-      } else if (theta <= -kPi) {
-        sums_.add(kTheta, kTwoPiHigh);
-        sums_.add(kTheta, kTwoPiLow);
-      }
-      // More than a turn in one step (|omega| beyond 6e4 rad/s at a 0.1 ms tick): the rest
-      // wrapped at once, so that theta stays in (-pi, pi] whatever the twist.
-      if (const Scalar rest = sums_.value(kTheta); !(rest > -kPi && rest <= kPi)) sums_.set(kTheta, wrap_angle(rest));
-    }
+    auto [sum, compensation] = sums_.parts(kTheta);
+    wrap_compensated_heading(sum, compensation);
+    sums_.set_parts(kTheta, sum, compensation);
     refresh();
   }
   /// A displacement of the base in world axes [m] (a push).
@@ -197,9 +282,6 @@ class PoseIntegrator {
  private:
   using Sums = CompensatedSums<Scalar, 4>;  // x, y, theta, heading
   static constexpr std::size_t kTheta = 2;
-  static constexpr Scalar kTwoPiHigh = static_cast<Scalar>(2 * std::numbers::pi_v<long double>);
-  static constexpr Scalar kTwoPiLow =
-      static_cast<Scalar>(2 * std::numbers::pi_v<long double> - static_cast<long double>(kTwoPiHigh));
 
   void refresh() noexcept {
     const auto v = sums_.values();
@@ -246,35 +328,11 @@ struct LimitedWheelSpeeds {
   Scalar factor = 1;  ///< the common factor applied, in (0, 1]
 };
 
-/// Scales both wheel references by one factor so that neither exceeds `max_speed` [rad/s] in
-/// magnitude.  The ratio phi_R / phi_L, hence the path curvature w / v, is kept: a single
-/// saturated wheel would turn the robot.  Precondition: max_speed > 0 (validated by the owner).
+/// limit_wheel_speeds_in_place() on a copy: the scaled speeds and the factor.
 template <typename Scalar>
-[[nodiscard]] LimitedWheelSpeeds<Scalar> limit_wheel_speeds(const WheelSpeeds<Scalar>& w,
-                                                            Scalar max_speed) noexcept {
-  const Scalar peak = std::max(std::abs(w.right), std::abs(w.left));
-  if (!(peak > max_speed)) return {w, Scalar(1)};
-  const Scalar factor = max_speed / peak;
-  return {{w.right * factor, w.left * factor}, factor};
-}
-
-/// DiffDrive::wheel_speeds (eq. 5) then limit_wheel_speeds for W robots in lanes (core/lanes.hpp),
-/// each with its own geometry and limit: the same operations in the same order, so the same
-/// values.
-template <int W, typename Scalar>
-[[gnu::always_inline]] inline void limited_wheel_speeds_lanes(
-    const typename lanes::Lanes<Scalar, W>::Vector& v, const typename lanes::Lanes<Scalar, W>::Vector& omega,
-    const typename lanes::Lanes<Scalar, W>::Vector& half_track, const typename lanes::Lanes<Scalar, W>::Vector& radius_right,
-    const typename lanes::Lanes<Scalar, W>::Vector& radius_left, const typename lanes::Lanes<Scalar, W>::Vector& max_speed,
-    typename lanes::Lanes<Scalar, W>::Vector& right, typename lanes::Lanes<Scalar, W>::Vector& left) noexcept {
-  using L = lanes::Lanes<Scalar, W>;
-  using V = typename L::Vector;
-  const V raw_right = (v + half_track * omega) / radius_right, raw_left = (v - half_track * omega) / radius_left;
-  const V peak = L::max(L::abs(raw_right), L::abs(raw_left));
-  const auto over = peak > max_speed;
-  const V factor = max_speed / L::select(over, peak, L::splat(1));
-  right = L::select(over, raw_right * factor, raw_right);
-  left = L::select(over, raw_left * factor, raw_left);
+[[nodiscard]] LimitedWheelSpeeds<Scalar> limit_wheel_speeds(WheelSpeeds<Scalar> w, Scalar max_speed) noexcept {
+  const Scalar factor = limit_wheel_speeds_in_place(w, max_speed);
+  return {w, factor};
 }
 
 template <typename ScalarT>
@@ -297,12 +355,11 @@ class DiffDrive {
 
   /// Eq. 4 (direct kinematics).
   [[nodiscard]] BodyTwist<Scalar> twist(const WheelSpeeds<Scalar>& w) const noexcept {
-    const Scalar rim_right = radius_right_ * w.right, rim_left = radius_left_ * w.left;
-    return {(rim_right + rim_left) / 2, (rim_right - rim_left) / (2 * half_track_)};
+    return body_twist(w, radius_right_, radius_left_, half_track_);
   }
   /// Eq. 5 (inverse kinematics), the exact inverse of twist().
   [[nodiscard]] WheelSpeeds<Scalar> wheel_speeds(const BodyTwist<Scalar>& t) const noexcept {
-    return {(t.v + half_track_ * t.omega) / radius_right_, (t.v - half_track_ * t.omega) / radius_left_};
+    return kinematics::wheel_speeds(t, radius_right_, radius_left_, half_track_);
   }
 
   /// L [m].
@@ -311,6 +368,8 @@ class DiffDrive {
   [[nodiscard]] Scalar wheel_radius_right() const noexcept { return radius_right_; }
   /// R_L [m].
   [[nodiscard]] Scalar wheel_radius_left() const noexcept { return radius_left_; }
+  /// The geometry as the laws take it.
+  [[nodiscard]] DriveGeometry<Scalar> geometry() const noexcept { return {radius_right_, radius_left_, half_track_}; }
 
  private:
   struct Unchecked {};

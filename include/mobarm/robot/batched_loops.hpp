@@ -8,9 +8,9 @@
 // time.  A scenario whose wheel laws read the encoder estimate is refused (kNotBatched): the
 // batch has no encoder model.
 //
-// The PI arithmetic is control::PiController's (clamp to the output limits, conditional
-// integration, the subnormal flush), so the batch agrees with N MobileManipulators driven at the
-// setpoints level (tests/robot/test_batched_loops.cpp).
+// The PI law is control::pi_step, the one RobotController runs (clamp to the output limits,
+// conditional integration, the subnormal flush), on vectors of robots, so the batch agrees with N
+// MobileManipulators driven at the setpoints level (tests/robot/test_batched_loops.cpp).
 #pragma once
 
 #include <algorithm>
@@ -63,16 +63,11 @@ class BatchedRobot {
       auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
       if (!pushes) return pushes.error();
       pushes_[i] = pushes.value();
-      auto wheel = s.robot.wheel_pi_gains();
-      if (!wheel) return wheel.error();
-      auto servo = s.robot.servo_pi_gains();
-      if (!servo) return servo.error();
-      const double dt = s.robot.plant.dt;
-      wheel_kc_[i] = Scalar(wheel.value().kc);
-      wheel_gain_[i] = Scalar(wheel.value().kc * dt / wheel.value().ti_s);
-      wheel_max_[i] = Scalar(s.robot.voltage_limit_v);
-      servo_kc_[i] = Scalar(servo.value().kc);
-      servo_gain_[i] = Scalar(servo.value().kc * dt / servo.value().ti_s);
+      // The laws RobotController runs, from the controller itself (one place that tunes them).
+      auto controller = RobotController<Scalar>::create(s);
+      if (!controller) return controller.error();
+      wheel_law_.set(i, controller->wheel_controller(0).law());
+      servo_law_.set(i, controller->joint_controller(0).law());
       outer_loop_[i] = s.robot.servo_reading == ServoReading::kOuterLoop ? Scalar(1) : Scalar(0);
       plants[i] = MobileManipulator<Scalar>::plant_parameters(s);
     }
@@ -115,13 +110,9 @@ class BatchedRobot {
   bool step(const Setpoints& r) noexcept {
     apply_due_pushes();
     const Setpoints& taken = accept(r);
-    switch (plant_.instruction_level()) {
-#if MOBARM_LANES_X86_LEVELS
-      case lanes::InstructionLevel::kX86_64_V4: laws_x86_64_v4(taken); break;
-      case lanes::InstructionLevel::kX86_64_V3: laws_x86_64_v3(taken); break;
-#endif
-      default: laws_lanes<lanes::kBuildVectorBytes>(taken); break;
-    }
+    lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+      laws_from<lanes::batch_width<Scalar>(kBytes, N), 0>(taken);
+    });
     return advance();
   }
 
@@ -155,19 +146,6 @@ class BatchedRobot {
   [[nodiscard]] const typename Plant::Inputs& inputs() const noexcept { return plant_.applied_inputs(); }
 
  private:
-#if MOBARM_LANES_X86_LEVELS
-  // The laws compiled at the plant's instruction level (see BatchedRobotPlant::step_x86_64_v4).
-  [[gnu::target("arch=x86-64-v4")]] void laws_x86_64_v4(const Setpoints& r) noexcept { laws_lanes<64>(r); }
-  [[gnu::target("arch=x86-64-v3")]] void laws_x86_64_v3(const Setpoints& r) noexcept { laws_lanes<32>(r); }
-#endif
-
-  template <int kBytes>
-  [[gnu::always_inline]] void laws_lanes(const Setpoints& r) noexcept {
-    constexpr int kWidth = std::min(static_cast<int>(kBytes / sizeof(Scalar)),
-                                    static_cast<int>(std::bit_floor(static_cast<unsigned>(N))));
-    laws_from<kWidth, 0>(r);
-  }
-
   /// Robots kFirst .. N - 1, W at a time, the remainder with narrower vectors.
   template <int W, int kFirst>
   [[gnu::always_inline]] void laws_from(const Setpoints& r) noexcept {
@@ -176,48 +154,31 @@ class BatchedRobot {
     if constexpr (kNext < N) laws_from<W / 2, kNext>(r);
   }
 
-  /// control::PiController::step for robots i .. i + W - 1: the output clamped to its limits, the
-  /// integrator held while the output is clamped and the error drives it deeper, flushed below
-  /// kFlushBelow.  Branches are selects; a NaN error gives a NaN output and integral, as there.
-  template <int W>
-  [[gnu::always_inline]] static typename lanes::Lanes<Scalar, W>::Vector pi(
-      const typename lanes::Lanes<Scalar, W>::Vector& kc, const typename lanes::Lanes<Scalar, W>::Vector& gain,
-      const typename lanes::Lanes<Scalar, W>::Vector& lo, const typename lanes::Lanes<Scalar, W>::Vector& hi,
-      Scalar* integral, const typename lanes::Lanes<Scalar, W>::Vector& e) noexcept {
-    using L = lanes::Lanes<Scalar, W>;
-    using V = typename L::Vector;
-    const V zero = L::splat(0);
-    const V held = L::load(integral);
-    const V raw = kc * e + held;
-    const V u = L::select(raw < lo, lo, L::select(hi < raw, hi, raw));  // std::clamp's order
-    const auto deeper = L::either(L::both(raw > hi, e > zero), L::both(raw < lo, e < zero));
-    const V next = held + gain * e;
-    L::store(integral, L::select(deeper, held, L::flush_tiny(next)));
-    return u;
-  }
-
-  /// The six laws of robots i .. i + W - 1 (the joints' bypassed where the servos are read at unit gain).
+  /// The six laws of robots i .. i + W - 1: control::pi_step, as RobotController runs it (the
+  /// joints' bypassed where the servos are read at unit gain).
   template <int W>
   [[gnu::always_inline]] void laws_chunk(int i, const Setpoints& r) noexcept {
     using L = lanes::Lanes<Scalar, W>;
     using V = typename L::Vector;
-    const V zero = L::splat(0);
     const auto& m = plant_.outputs();
-    const V wheel_kc = L::load(wheel_kc_.data() + i), wheel_gain = L::load(wheel_gain_.data() + i);
-    const V wheel_max = L::load(wheel_max_.data() + i), wheel_min = -wheel_max;
-    const V e_right = L::load(r.wheel_reference_right.data() + i) - L::load(m.wheel_speed_right.data() + i);
-    const V e_left = L::load(r.wheel_reference_left.data() + i) - L::load(m.wheel_speed_left.data() + i);
+    const auto wheel = wheel_law_.template load<V>(i);
+    const auto pi = [&](const control::PiLaw<V>& law, Scalar* integral, const V& e) MOBARM_INLINE_LAMBDA {
+      V state = L::load(integral);
+      const V u = control::pi_step(law, state, e);
+      L::store(integral, state);
+      return u;
+    };
     L::store(inputs_.voltage_right.data() + i,
-             pi<W>(wheel_kc, wheel_gain, wheel_min, wheel_max, wheel_integral_[0].data() + i, e_right));
+             pi(wheel, wheel_integral_[0].data() + i,
+                L::load(r.wheel_reference_right.data() + i) - L::load(m.wheel_speed_right.data() + i)));
     L::store(inputs_.voltage_left.data() + i,
-             pi<W>(wheel_kc, wheel_gain, wheel_min, wheel_max, wheel_integral_[1].data() + i, e_left));
-    const V servo_kc = L::load(servo_kc_.data() + i), servo_gain = L::load(servo_gain_.data() + i);
-    const V none = L::splat(std::numeric_limits<Scalar>::infinity());
-    const auto outer = L::load(outer_loop_.data() + i) != zero;
+             pi(wheel, wheel_integral_[1].data() + i,
+                L::load(r.wheel_reference_left.data() + i) - L::load(m.wheel_speed_left.data() + i)));
+    const auto servo = servo_law_.template load<V>(i);
+    const auto outer = L::load(outer_loop_.data() + i) != Scalar(0);
     for (int j = 0; j < kServos; ++j) {
       const V reference = L::load(r.joint_reference[j].data() + i);
-      const V law = pi<W>(servo_kc, servo_gain, -none, none, servo_integral_[j].data() + i,
-                       reference - L::load(m.joint_angle[j].data() + i));
+      const V law = pi(servo, servo_integral_[j].data() + i, reference - L::load(m.joint_angle[j].data() + i));
       L::store(inputs_.servo_command[j].data() + i, L::select(outer, law, reference));
     }
   }
@@ -267,8 +228,8 @@ class BatchedRobot {
   std::array<std::int64_t, N> due_{};
   std::int64_t next_due_ = std::numeric_limits<std::int64_t>::max();
   int failed_robot_ = -1;
-  alignas(Plant::kLaneBytes) Lane wheel_kc_ = Lane::Zero(), wheel_gain_ = Lane::Zero(), wheel_max_ = Lane::Zero();
-  alignas(Plant::kLaneBytes) Lane servo_kc_ = Lane::Zero(), servo_gain_ = Lane::Zero(), outer_loop_ = Lane::Zero();
+  lanes::Columns<control::PiLaw, Scalar, N> wheel_law_, servo_law_;
+  alignas(Plant::kLaneBytes) Lane outer_loop_ = Lane::Zero();
   alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_integral_{Lane::Zero(), Lane::Zero()};
   alignas(Plant::kLaneBytes) std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
   alignas(Plant::kLaneBytes) typename Plant::Inputs inputs_{};

@@ -3,9 +3,10 @@
 // robot, for N robots with their own scenarios.  Per robot, in scalar code, the discrete logic
 // that branches: the waypoint law, the supervisor, the setpoint in force (RobotController::update
 // and the setpoint in force: RobotController::update, the same object MobileManipulator runs), and
-// the wheel encoders.  In vector lanes: the base laws' twists and wheel references
-// (control::twist_toward_lanes, kinematics::limited_wheel_speeds_lanes), the PI loops and plants
-// (BatchedRobot), the tool point's forward kinematics and its world position.  Each tick writes every robot's full Signals record, as
+// the wheel encoders.  In vector lanes, the same laws MobileManipulator runs: the base law's twist
+// (control::base_twist), eq. 5 and the curvature-keeping limiter (kinematics::wheel_speeds,
+// limit_wheel_speeds_in_place), the PI loops and plants (BatchedRobot), the four-bar's elbow and
+// the tool point (ArmKinematics::elbow_angle, tool_point) and its world position.  Each tick writes every robot's full Signals record, as
 // MobileManipulator::step returns it.
 //
 //   pushes due -> measure -> per robot: update, joint references -> lanes: base laws, wheel
@@ -75,11 +76,8 @@ class BatchedManipulator {
       if (!ticks) return ticks.error();
       ticks_[i] = ticks.value();
       for (int c = 0; c < 3; ++c) mount_[c][i] = Scalar(s.robot.mount_m[c]);
-      base_law_.set(i, s.robot.base);
-      const auto& drive = controllers_[i]->drive();
-      half_track_[i] = drive.half_track();
-      radius_right_[i] = drive.wheel_radius_right();
-      radius_left_[i] = drive.wheel_radius_left();
+      base_law_.set(i, controllers_[i]->base().law());
+      drive_.set(i, controllers_[i]->drive().geometry());
       wheel_limit_[i] = Scalar(controllers_[i]->wheel_speed_limit());
       start_[i] = kinematics::Pose<Scalar>::at(Scalar(s.waypoints[0].x), Scalar(s.waypoints[0].y),
                                                Scalar(s.initial_heading_rad));
@@ -197,7 +195,7 @@ class BatchedManipulator {
   /// The inner loops and plants, read-only.
   [[nodiscard]] const Robots& robots() const noexcept { return robots_; }
   /// True when the tool points are computed in lanes (every robot has the same arm geometry).
-  [[nodiscard]] bool tool_points_in_lanes() const noexcept { return same_arm_; }
+  [[nodiscard]] bool tool_points_vectorised() const noexcept { return same_arm_; }
 
  private:
   [[nodiscard]] static PlantOutputs<Scalar> measurement(const typename Robots::Plant::Outputs& o, int i) noexcept {
@@ -217,44 +215,33 @@ class BatchedManipulator {
   /// cannot be assembled a robot keeps its last point and raises kFaultToolPointUnavailable.
   /// Then every tool point in the world.
   void vector_pass() noexcept {
-    switch (robots_.plant().instruction_level()) {
-#if MOBARM_LANES_X86_LEVELS
-      case lanes::InstructionLevel::kX86_64_V4: return vector_pass_x86_64_v4();
-      case lanes::InstructionLevel::kX86_64_V3: return vector_pass_x86_64_v3();
-#endif
-      default: return vector_pass_lanes<lanes::kBuildVectorBytes>();
-    }
+    lanes::dispatch(robots_.plant().instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+      vector_pass_at<lanes::batch_width<Scalar>(kBytes, N)>();
+    });
   }
-#if MOBARM_LANES_X86_LEVELS
-  // At the plants' instruction level (see BatchedRobotPlant::step_x86_64_v4).
-  [[gnu::target("arch=x86-64-v4")]] void vector_pass_x86_64_v4() noexcept { vector_pass_lanes<64>(); }
-  [[gnu::target("arch=x86-64-v3")]] void vector_pass_x86_64_v3() noexcept { vector_pass_lanes<32>(); }
-#endif
 
-  template <int kBytes>
-  [[gnu::always_inline]] void vector_pass_lanes() noexcept {
-    using L = lanes::Lanes<Scalar, std::min(static_cast<int>(kBytes / sizeof(Scalar)),
-                                            static_cast<int>(std::bit_floor(static_cast<unsigned>(N))))>;
+  template <int W>
+  [[gnu::always_inline]] void vector_pass_at() noexcept {
+    using L = lanes::Lanes<Scalar, W>;
     static_assert(N % L::kWidth == 0, "whole vectors");
     using V = typename L::Vector;
     const auto& o = robots_.plant().outputs();
     for (int i = 0; i < N; i += L::kWidth) {
       const V x = L::load(o.x.data() + i), y = L::load(o.y.data() + i), theta = L::load(o.theta.data() + i);
       const auto drives = L::load(drives_.data() + i) != Scalar(0);
-      V right = L::splat(0), left = L::splat(0);
+      kinematics::WheelSpeeds<V> wheels{};
       if (L::any(drives)) {
-        V v, omega;
-        control::twist_toward_lanes<L::kWidth>(base_law_, i, L::load(goal_x_.data() + i) - x,
+        const auto twist = control::base_twist(base_law_.template load<V>(i), L::load(goal_x_.data() + i) - x,
                                                L::load(goal_y_.data() + i) - y, theta,
-                                               L::load(goal_heading_.data() + i), v, omega);
-        kinematics::limited_wheel_speeds_lanes<L::kWidth, Scalar>(
-            v, omega, L::load(half_track_.data() + i), L::load(radius_right_.data() + i),
-            L::load(radius_left_.data() + i), L::load(wheel_limit_.data() + i), right, left);
-        right = L::select(drives, right, L::splat(0));
-        left = L::select(drives, left, L::splat(0));
+                                               L::load(goal_heading_.data() + i));
+        const auto g = drive_.template load<V>(i);
+        wheels = kinematics::wheel_speeds(twist, g.radius_right, g.radius_left, g.half_track);
+        kinematics::limit_wheel_speeds_in_place(wheels, L::load(wheel_limit_.data() + i));
+        wheels.right = L::select(drives, wheels.right, L::splat(0));
+        wheels.left = L::select(drives, wheels.left, L::splat(0));
       }
-      L::store(setpoints_.wheel_reference_right.data() + i, right);
-      L::store(setpoints_.wheel_reference_left.data() + i, left);
+      L::store(setpoints_.wheel_reference_right.data() + i, wheels.right);
+      L::store(setpoints_.wheel_reference_left.data() + i, wheels.left);
 
       const V q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
                       L::load(o.joint_angle[2].data() + i)};
@@ -263,16 +250,16 @@ class BatchedManipulator {
       const auto moved = L::either(L::either(q[0] != fk[0], q[1] != fk[1]), q[2] != fk[2]);
       if (L::any(moved)) [[unlikely]] {
         if (same_arm_) {
-          V p[3], cos_elbow, sin_elbow;
-          typename L::Mask ok;
-          controllers_[0]->arm().template forward_lanes<L::kWidth>(q[0], q[1], q[2], p[0], p[1], p[2], ok, cos_elbow,
-                                                                    sin_elbow);
-          const auto renewed = L::both(moved, ok);
+          const auto& arm = controllers_[0]->arm();
+          const auto elbow = arm.template elbow_angle<V>(q[1], q[2]);
+          const auto p = arm.template tool_point<V>(q[0], q[1], elbow.theta3_0);
+          const V point[3] = {p.x, p.y, p.z};
+          const auto renewed = L::both(moved, elbow.ok);
           for (int c = 0; c < 3; ++c) {
-            L::store(tool_[c].data() + i, L::select(renewed, p[c], L::load(tool_[c].data() + i)));
+            L::store(tool_[c].data() + i, L::select(renewed, point[c], L::load(tool_[c].data() + i)));
             L::store(fk_angles_[c].data() + i, L::select(renewed, q[c], fk[c]));
           }
-          L::store(elbow_.data() + i, L::select(renewed, L::atan2(sin_elbow, cos_elbow), L::load(elbow_.data() + i)));
+          L::store(elbow_.data() + i, L::select(renewed, elbow.theta3_0, L::load(elbow_.data() + i)));
           if (!L::all(L::either(renewed, L::negate(moved)))) [[unlikely]] {
             for (int k = 0; k < L::kWidth; ++k)
               if (moved[k] && !renewed[k]) tool_faults_[i + k] |= kFaultToolPointUnavailable;
@@ -283,13 +270,12 @@ class BatchedManipulator {
         }
       }
       // The world point: the pose plus the chassis point (mount + tool) turned by theta.
-      V s, c;
-      L::sincos(theta, s, c);
-      const V px = L::load(mount_[0].data() + i) + L::load(tool_[0].data() + i);
-      const V py = L::load(mount_[1].data() + i) + L::load(tool_[1].data() + i);
-      L::store(world_[0].data() + i, x + (c * px - s * py));
-      L::store(world_[1].data() + i, y + (s * px + c * py));
-      L::store(world_[2].data() + i, L::load(mount_[2].data() + i) + L::load(tool_[2].data() + i));
+      const kinematics::Point3<V> mount{L::load(mount_[0].data() + i), L::load(mount_[1].data() + i),
+                                        L::load(mount_[2].data() + i)};
+      const kinematics::Point3<V> tool{L::load(tool_[0].data() + i), L::load(tool_[1].data() + i),
+                                       L::load(tool_[2].data() + i)};
+      const auto world = kinematics::tool_point_in_world(x, y, theta, mount, tool);
+      for (int c = 0; c < 3; ++c) L::store(world_[c].data() + i, world[c]);
     }
   }
 
@@ -327,10 +313,8 @@ class BatchedManipulator {
   alignas(Robots::Plant::kLaneBytes) Lane goal_y_ = Lane::Zero();
   alignas(Robots::Plant::kLaneBytes) Lane goal_heading_ = Lane::Zero();
   alignas(Robots::Plant::kLaneBytes) Lane drives_ = Lane::Zero();
-  control::BaseLawLanes<Scalar, N> base_law_;
-  alignas(Robots::Plant::kLaneBytes) Lane half_track_ = Lane::Zero();
-  alignas(Robots::Plant::kLaneBytes) Lane radius_right_ = Lane::Zero();
-  alignas(Robots::Plant::kLaneBytes) Lane radius_left_ = Lane::Zero();
+  lanes::Columns<control::BaseLaw, Scalar, N> base_law_;
+  lanes::Columns<kinematics::DriveGeometry, Scalar, N> drive_;
   alignas(Robots::Plant::kLaneBytes) Lane wheel_limit_ = Lane::Zero();
   std::array<Record, N> records_{};
   std::int64_t tick_ = 0;

@@ -112,18 +112,9 @@ class BatchedRobotPlant {
           return Error{ErrorCode::kOutOfRange, "wheel.delay_s [samples] (one for the whole batch)", double(wheel_delay),
                        double(wheel_delay_), double(wheel_delay_)};
       }
-      const auto& w = wheel.plant();
-      wa00_[i] = w.a_minus_identity()(0, 0), wa01_[i] = w.a_minus_identity()(0, 1);
-      wa10_[i] = w.a_minus_identity()(1, 0), wa11_[i] = w.a_minus_identity()(1, 1);
-      wb0_[i] = w.b()(0), wb1_[i] = w.b()(1), wc0_[i] = w.c()(0), wc1_[i] = w.c()(1), wd_[i] = w.d()(0, 0);
-      wg0_[i] = wheel.increment_state()(0), wg1_[i] = wheel.increment_state()(1), wh_[i] = wheel.increment_input();
-      const auto& lag = servo.lag();
-      la_[i] = lag.a_minus_identity()(0, 0), lb_[i] = lag.b()(0, 0), lc_[i] = lag.c()(0, 0);
-      // Divisions folded into per-robot factors once: a vector division costs as much as a dozen
-      // multiplications, and the results move by an ulp at most (tested within 1e-12).
-      rim_per_increment_right_[i] = plant->drive().wheel_radius_right() / static_cast<Scalar>(p[i].dt);
-      rim_per_increment_left_[i] = plant->drive().wheel_radius_left() / static_cast<Scalar>(p[i].dt);
-      yaw_per_rim_[i] = Scalar(1) / (Scalar(2) * plant->drive().half_track());
+      wheel_law_.set(i, wheel.law());
+      lag_law_.set(i, servo.lag_law());
+      drive_.set(i, plant->drive().geometry());
     }
     failed_robot_ = -1;
     configured_ = true;
@@ -150,11 +141,12 @@ class BatchedRobotPlant {
       for (auto& slot : wheel_ring_[s]) slot[i] = 0;
       last_.voltage_right[i] = last_.voltage_left[i] = 0;
     }
+    const auto lag = lag_law_.get(i);
     for (int j = 0; j < kServos; ++j) {
       const Scalar angle = joint_angles[j];
-      lx_[j][i] = angle / lc_[i];  // steady state of the lag
+      lx_[j][i] = angle / lag.c;  // steady state of the lag
       for (auto& slot : servo_ring_[j]) slot[i] = angle;
-      last_.servo_command[j][i] = angle * -la_[i] / (lb_[i] * lc_[i]);
+      last_.servo_command[j][i] = servo_command_for(i, angle);
       out_.joint_angle[j][i] = angle;
     }
     out_.wheel_speed_right[i] = out_.wheel_speed_left[i] = 0;
@@ -178,14 +170,8 @@ class BatchedRobotPlant {
   /// finite outputs (kFaultNonFiniteState).  Returns true when any robot raised a fault this step.
   /// Precondition: configured().
   bool step(const Inputs& in) noexcept {
-    std::uint32_t any;
-    switch (level_) {
-#if MOBARM_LANES_X86_LEVELS
-      case lanes::InstructionLevel::kX86_64_V4: any = step_x86_64_v4(in); break;
-      case lanes::InstructionLevel::kX86_64_V3: any = step_x86_64_v3(in); break;
-#endif
-      default: any = step_lanes<lanes::kBuildVectorBytes>(in); break;
-    }
+    std::uint32_t any = 0;
+    lanes::dispatch(level_, [&]<int kBytes>() MOBARM_INLINE_LAMBDA { any = step_at<kBytes>(in); });
     // The rings advance for every robot (a frozen robot's outputs no longer read them).
     if (wheel_delay_ != 0) wheel_head_ = wheel_head_ + 1 == wheel_delay_ ? 0 : wheel_head_ + 1;
     if (servo_delay_ != 0) servo_head_ = servo_head_ + 1 == servo_delay_ ? 0 : servo_head_ + 1;
@@ -196,9 +182,7 @@ class BatchedRobotPlant {
   /// has); kUnsupported when this CPU or build lacks it.  The results agree to rounding (the
   /// x86-64-v3 and v4 versions fuse multiply-adds).
   [[nodiscard]] std::optional<Error> select_instruction_level(lanes::InstructionLevel level) noexcept {
-    const bool known = level == lanes::InstructionLevel::kBuild || level == lanes::InstructionLevel::kX86_64_V3 ||
-                       level == lanes::InstructionLevel::kX86_64_V4;
-    if (!known || !lanes::supported(level))
+    if (!lanes::runnable(level))
       return Error{ErrorCode::kUnsupported, "instruction_level", double(static_cast<int>(level))};
     level_ = level;
     return std::nullopt;
@@ -225,7 +209,8 @@ class BatchedRobotPlant {
   void raise(int i, std::uint32_t bits) noexcept { faults_[i] |= bits; }
   /// The steady command that holds robot `i`'s servos at `angle` [rad].
   [[nodiscard]] Scalar servo_command_for(int i, Scalar angle) const noexcept {
-    return angle * -la_[i] / (lb_[i] * lc_[i]);
+    const auto lag = lag_law_.get(i);
+    return angle * -lag.a / (lag.b * lag.c);
   }
   /// The tick [s].
   [[nodiscard]] Scalar dt() const noexcept { return dt_; }
@@ -238,17 +223,10 @@ class BatchedRobotPlant {
     const Scalar* servo_read[kServos] = {};
   };
 
-#if MOBARM_LANES_X86_LEVELS
-  // The same kernel compiled for wider vectors; everything it calls is inlined into these, so no
-  // AVX instruction leaks into code the baseline runs (and nothing here has another definition).
-  [[gnu::target("arch=x86-64-v4")]] std::uint32_t step_x86_64_v4(const Inputs& in) noexcept { return step_lanes<64>(in); }
-  [[gnu::target("arch=x86-64-v3")]] std::uint32_t step_x86_64_v3(const Inputs& in) noexcept { return step_lanes<32>(in); }
-#endif
-
   /// One step of every robot with vectors of `kBytes`, for the batch's combination of delays.
   /// Returns the union of the raised faults.
   template <int kBytes>
-  [[gnu::always_inline]] std::uint32_t step_lanes(const Inputs& in) noexcept {
+  [[gnu::always_inline]] std::uint32_t step_at(const Inputs& in) noexcept {
     Rings rings;
     if (wheel_delay_ != 0) {
       rings.wheel[0] = wheel_ring_[0][wheel_head_].data();
@@ -261,8 +239,7 @@ class BatchedRobotPlant {
         rings.servo_read[j] = servo_ring_[j][servo_next].data();
       }
     }
-    constexpr int kWidth = std::min(static_cast<int>(kBytes / sizeof(Scalar)), static_cast<int>(std::bit_floor(static_cast<unsigned>(N))));
-    return step_from<kWidth, 0>(in, rings);
+    return step_from<lanes::batch_width<Scalar>(kBytes, N), 0>(in, rings);
   }
 
   /// Robots `kFirst` .. N - 1: W at a time, then the remainder with narrower vectors (only the
@@ -296,7 +273,8 @@ class BatchedRobotPlant {
   template <typename L>
   using Mask = typename L::Mask;
 
-  /// RobotPlant's arithmetic in the same order for robots i .. i + W - 1, every branch a select.
+  /// RobotPlant's step for robots i .. i + W - 1: the same laws (wheel_step, lag_step, body_twist,
+  /// arc, the compensated sums and heading wrap) on vectors of robots, every branch a select.
   /// `kHolding`: a robot with non-finite inputs holds its last ones, a frozen robot keeps every
   /// state and output, faults are recorded.  Without it (the plain kernel): every input is taken
   /// and every state advanced, and when any result is not finite nothing is stored and the result
@@ -306,12 +284,6 @@ class BatchedRobotPlant {
     using L = lanes::Lanes<Scalar, W>;
     using V = typename L::Vector;
     const V zero = L::splat(0), one = L::splat(1);
-    const Scalar dt = dt_;
-    constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
-    constexpr Scalar kTwoPiHigh = static_cast<Scalar>(2 * std::numbers::pi_v<long double>);
-    constexpr Scalar kTwoPiLow = static_cast<Scalar>(2 * std::numbers::pi_v<long double> -
-                                                     static_cast<long double>(kTwoPiHigh));
-    constexpr Scalar kSeriesBelow = std::is_same_v<Scalar, float> ? Scalar(3e-2) : Scalar(1e-3);
 
     // Inputs: the new ones if all six are finite, else the last (the holding kernel only).
     V voltage[2] = {L::load(in.voltage_right.data() + i), L::load(in.voltage_left.data() + i)};
@@ -327,57 +299,37 @@ class BatchedRobotPlant {
         command[j] = L::select(finite_in, command[j], L::load(last_.servo_command[j].data() + i));
     }
     // Wheels: the voltage after the dead time, the exact angle increment, the ZOH step.
-    const V wa00 = L::load(wa00_.data() + i), wa01 = L::load(wa01_.data() + i), wa10 = L::load(wa10_.data() + i),
-            wa11 = L::load(wa11_.data() + i), wb0 = L::load(wb0_.data() + i), wb1 = L::load(wb1_.data() + i), wc0 = L::load(wc0_.data() + i),
-            wc1 = L::load(wc1_.data() + i), wg0 = L::load(wg0_.data() + i), wg1 = L::load(wg1_.data() + i), wh = L::load(wh_.data() + i);
-    V increment[2], state0[2], state1[2], next0[2], next1[2], speed[2];
+    const auto wheel = wheel_law_.template load<V>(i);
+    V increment[2], next0[2], next1[2], speed[2];
     for (int w = 0; w < 2; ++w) {
       // The ring's slot is read here and written at the end: a write would not survive a rerun.
       const V u = rings.wheel[w] != nullptr ? L::load(rings.wheel[w] + i) : voltage[w];
-      const V a = state0[w] = L::load(wx0_[w].data() + i), b = state1[w] = L::load(wx1_[w].data() + i);
-      increment[w] = wg0 * a + wg1 * b + wh * u;
-      next0[w] = L::flush_tiny(a + (wa00 * a + wa01 * b + wb0 * u));
-      next1[w] = L::flush_tiny(b + (wa10 * a + wa11 * b + wb1 * u));
-      speed[w] = wc0 * next0[w] + wc1 * next1[w];
+      next0[w] = L::load(wx0_[w].data() + i), next1[w] = L::load(wx1_[w].data() + i);
+      increment[w] = wheel_step(wheel, next0[w], next1[w], u);
+      speed[w] = wheel_speed(wheel, next0[w], next1[w]);
     }
     // Servos: the lag, then the delay line (its front is the measured angle).  The line's write
     // comes before its read (with a delay of one sample they are the same slot) and is the same
     // on a rerun: the lag's output from the state before the step.
-    const V la = L::load(la_.data() + i), lb = L::load(lb_.data() + i), lc = L::load(lc_.data() + i);
-    V lag_state[kServos], lag[kServos], angle[kServos];
+    const auto lag_law = lag_law_.template load<V>(i);
+    V lag[kServos], angle[kServos];
     for (int j = 0; j < kServos; ++j) {
-      const V x = lag_state[j] = L::load(lx_[j].data() + i);
-      const V lag_out = lc * x;
-      lag[j] = L::flush_tiny(x + (la * x + lb * command[j]));
+      lag[j] = L::load(lx_[j].data() + i);
+      const V lag_out = lag_step(lag_law, lag[j], command[j]);
       if (rings.servo_read[j] != nullptr) {
         L::store(rings.servo_write[j] + i, lag_out);
         angle[j] = L::load(rings.servo_read[j] + i);
       } else {
-        angle[j] = lc * lag[j];
+        angle[j] = lag_law.c * lag[j];
       }
     }
     // Pose: eq. 4 on the mean wheel speeds, the exact arc.
-    const V rim_right = L::load(rim_per_increment_right_.data() + i) * increment[0],
-            rim_left = L::load(rim_per_increment_left_.data() + i) * increment[1];
-    const V v = (rim_right + rim_left) * Scalar(0.5), omega = (rim_right - rim_left) * L::load(yaw_per_rim_.data() + i);
-    const V half_turn = omega * dt / Scalar(2);
-    const V h2 = half_turn * half_turn;
-    const Mask<L> series = L::both(half_turn < kSeriesBelow, half_turn > -kSeriesBelow);
-    const V series_value = Scalar(1) - h2 * Scalar(1.0 / 6) * (Scalar(1) - h2 * Scalar(1.0 / 20));
-    V sinc = series_value;
-    // A turn fast enough for sin(x)/x is rare at a 0.1 ms tick: its sine only when a lane has one.
-    if (!L::all(series)) [[unlikely]] {
-      V sin_half, cos_half;
-      L::sincos(half_turn, sin_half, cos_half);
-      // The division is by 1 in the series lanes.
-      sinc = L::select(series, series_value, sin_half / L::select(series, one, half_turn));
-    }
-    V sin_mid, cos_mid;
-    L::sincos(L::load(out_.theta.data() + i) + half_turn, sin_mid, cos_mid);
-    const V chord = v * dt * sinc;
-    const V dx = chord * cos_mid, dy = chord * sin_mid, dtheta = omega * dt;
+    const auto drive = drive_.template load<V>(i);
+    const kinematics::WheelSpeeds<V> mean{increment[0] / dt_, increment[1] / dt_};
+    const auto twist = kinematics::body_twist(mean, drive.radius_right, drive.radius_left, drive.half_track);
+    const auto d = kinematics::arc<V>(L::load(out_.theta.data() + i), twist, dt_);
     Mask<L> healthy_now = L::both(L::both(L::finite(speed[0]), L::finite(speed[1])),
-                                  L::both(L::both(L::finite(dx), L::finite(dy)), L::finite(dtheta)));
+                                  L::both(L::both(L::finite(d.dx), L::finite(d.dy)), L::finite(d.dtheta)));
     for (int j = 0; j < kServos; ++j) healthy_now = L::both(healthy_now, L::finite(angle[j]));
 
     // From here on the step is committed.
@@ -396,11 +348,11 @@ class BatchedRobotPlant {
       return std::nullopt;
     }
     // The value a frozen robot keeps (the holding kernel), else the step's.
-    const auto next = [&](const Scalar* held, const V& value) {
+    const auto next = [&](const Scalar* held, const V& value) MOBARM_INLINE_LAMBDA {
       if constexpr (kHolding) return L::select(frozen, L::load(held), value);
       else return value;
     };
-    const auto moved = [&](const V& value) {
+    const auto moved = [&](const V& value) MOBARM_INLINE_LAMBDA {
       if constexpr (kHolding) return L::select(frozen, zero, value);
       else return value;
     };
@@ -416,23 +368,13 @@ class BatchedRobotPlant {
       L::store(lx_[j].data() + i, next(lx_[j].data() + i, lag[j]));
       L::store(out_.joint_angle[j].data() + i, next(out_.joint_angle[j].data() + i, angle[j]));
     }
-    L::store(out_.x.data() + i, accumulate<L>(i, x_, cx_, moved(dx)));
-    L::store(out_.y.data() + i, accumulate<L>(i, y_, cy_, moved(dy)));
-    L::store(out_.heading.data() + i, accumulate<L>(i, heading_, ch_, moved(dtheta)));
+    L::store(out_.x.data() + i, accumulate<L>(i, x_, cx_, moved(d.dx)));
+    L::store(out_.y.data() + i, accumulate<L>(i, y_, cy_, moved(d.dy)));
+    L::store(out_.heading.data() + i, accumulate<L>(i, heading_, ch_, moved(d.dtheta)));
     {
       V theta = L::load(theta_.data() + i), compensation = L::load(ct_.data() + i);
-      L::compensated_add(theta, compensation, moved(dtheta));
-      // A wrap is rare (once a turn, thousands of steps): as PoseIntegrator, 2 pi in two parts
-      // where theta left (-pi, pi], and the rest at once where one step turned more than a turn.
-      if (const V wrapped = theta + compensation; !L::all(L::both(wrapped > -kPi, wrapped <= kPi))) [[unlikely]] {
-        const V turn = L::select(wrapped > kPi, -one, L::select(wrapped <= -kPi, one, zero));
-        L::compensated_add(theta, compensation, turn * kTwoPiHigh);
-        L::compensated_add(theta, compensation, turn * kTwoPiLow);
-        const V rest = theta + compensation;
-        for (int k = 0; k < W; ++k) {
-          if (!(rest[k] > -kPi && rest[k] <= kPi)) theta[k] = kinematics::wrap_angle(rest[k]), compensation[k] = 0;
-        }
-      }
+      lanes::compensated_add(theta, compensation, moved(d.dtheta));
+      kinematics::wrap_compensated_heading(theta, compensation);
       L::store(theta_.data() + i, theta);
       L::store(ct_.data() + i, compensation);
       L::store(out_.theta.data() + i, theta + compensation);
@@ -441,8 +383,8 @@ class BatchedRobotPlant {
       L::store(out_.wheel_angle[w].data() + i, accumulate<L>(i, angle_[w], cangle_[w], moved(increment[w])));
     L::store(out_.wheel_speed_right.data() + i, next(out_.wheel_speed_right.data() + i, speed[0]));
     L::store(out_.wheel_speed_left.data() + i, next(out_.wheel_speed_left.data() + i, speed[1]));
-    L::store(out_.v.data() + i, next(out_.v.data() + i, v));
-    L::store(out_.omega.data() + i, next(out_.omega.data() + i, omega));
+    L::store(out_.v.data() + i, next(out_.v.data() + i, twist.v));
+    L::store(out_.omega.data() + i, next(out_.omega.data() + i, twist.omega));
     return any;
   }
 
@@ -451,7 +393,7 @@ class BatchedRobotPlant {
   [[gnu::always_inline]] static typename L::Vector accumulate(int i, Lane& sum_lane, Lane& compensation_lane,
                                                               const typename L::Vector& value) noexcept {
     typename L::Vector sum = L::load(sum_lane.data() + i), compensation = L::load(compensation_lane.data() + i);
-    L::compensated_add(sum, compensation, value);
+    lanes::compensated_add(sum, compensation, value);
     L::store(sum_lane.data() + i, sum);
     L::store(compensation_lane.data() + i, compensation);
     return sum + compensation;
@@ -459,10 +401,7 @@ class BatchedRobotPlant {
 
   /// The compensated sum of lane i alone (push(), outside the vector loop).
   static void add(Lane& sum, Lane& compensation, int i, Scalar v) noexcept {
-    using One = lanes::Lanes<Scalar, 1>;
-    typename One::Vector s = One::splat(sum[i]), c = One::splat(compensation[i]);
-    One::compensated_add(s, c, One::splat(v));
-    sum[i] = s[0], compensation[i] = c[0];
+    lanes::compensated_add(sum[i], compensation[i], v);
   }
 
   bool configured_ = false;
@@ -471,12 +410,10 @@ class BatchedRobotPlant {
   lti::Discretization method_ = lti::Discretization::kZeroOrderHold;
   lanes::InstructionLevel level_ = lanes::InstructionLevel::kBuild;
   std::size_t wheel_delay_ = 0, servo_delay_ = 0, wheel_head_ = 0, servo_head_ = 0;
-  // Per-robot coefficients: wheel (Ad - I, Bd, Cd, Dd, increment row), servo lag, drive.
-  alignas(kLaneBytes) Lane wa00_ = Lane::Zero(), wa01_ = Lane::Zero(), wa10_ = Lane::Zero(), wa11_ = Lane::Zero();
-  alignas(kLaneBytes) Lane wb0_ = Lane::Zero(), wb1_ = Lane::Zero(), wc0_ = Lane::Zero(), wc1_ = Lane::Zero(), wd_ = Lane::Zero();
-  alignas(kLaneBytes) Lane wg0_ = Lane::Zero(), wg1_ = Lane::Zero(), wh_ = Lane::Zero();
-  alignas(kLaneBytes) Lane la_ = Lane::Zero(), lb_ = Lane::Zero(), lc_ = Lane::Ones();
-  alignas(kLaneBytes) Lane rim_per_increment_right_ = Lane::Ones(), rim_per_increment_left_ = Lane::Ones(), yaw_per_rim_ = Lane::Ones();
+  // Per-robot coefficients: the wheel, the servo lag, the drive.
+  lanes::Columns<WheelLaw, Scalar, N> wheel_law_;
+  lanes::Columns<LagLaw, Scalar, N> lag_law_;
+  lanes::Columns<kinematics::DriveGeometry, Scalar, N> drive_;
   // States.
   alignas(kLaneBytes) std::array<Lane, 2> wx0_{Lane::Zero(), Lane::Zero()}, wx1_{Lane::Zero(), Lane::Zero()};
   alignas(kLaneBytes) std::array<Lane, kServos> lx_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};

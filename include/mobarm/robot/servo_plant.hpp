@@ -89,6 +89,25 @@ template <int N>
   return lti::series(lag.value(), delay.value());
 }
 
+/// A servo lag's discrete coefficients (x += a x + b u, y = c x + d u: `a` is Ad - 1) as one
+/// servo's Scalar or a vector of servos' lanes (core/lanes.hpp): what lag_step() reads.
+template <typename V>
+struct LagLaw {
+  V a{}, b{}, c{}, d{};  ///< Ad - 1, Bd, Cd, Dd
+
+  /// Every field, in order (lanes::Columns stores a batch's laws by them).
+  static constexpr auto fields() noexcept { return std::array{&LagLaw::a, &LagLaw::b, &LagLaw::c, &LagLaw::d}; }
+};
+
+/// One step of the lag with the command `u`: returns its output y[k] and advances the state,
+/// flushed below kFlushBelow.
+template <typename V>
+[[gnu::always_inline]] inline V lag_step(const LagLaw<V>& g, V& x, const V& u) noexcept {
+  const V y = g.c * x + g.d * u;
+  x = lanes::flush_tiny<V>(x + (g.a * x + g.b * u));
+  return y;
+}
+
 /// Exact servo: the lag then the delay line, one block.  `angle()` is the measurement y[k], which
 /// does not depend on u[k] (the lag has no feedthrough), so a controller reads it before stepping.
 /// Composed of the two blocks (lti::Series), not derived from them: its interface is the servo's.
@@ -132,6 +151,10 @@ class ServoPlant {
   }
   /// The lag block.
   [[nodiscard]] const Lag& lag() const noexcept { return chain_.first(); }
+  /// The lag's coefficients.
+  [[nodiscard]] LagLaw<Scalar> lag_law() const noexcept {
+    return {lag().a_minus_identity()(0, 0), lag().b()(0, 0), lag().c()(0, 0), lag().d()(0, 0)};
+  }
   /// The delay line.
   [[nodiscard]] const Delay& delay() const noexcept { return chain_.second(); }
 
@@ -215,7 +238,7 @@ class ServoBank {
 /// The four exact servos share one delay ring: their delays are equal (one robot, one servo model),
 /// so one index moves for all four where four delay lines would each test and move their own (a
 /// fifth of the plant step's instructions, measured by callgrind on workload W).  The arithmetic is
-/// ServoPlant's, operation for operation.
+/// lag_step(), ServoPlant's operation for operation.
 template <typename ScalarT, std::size_t Capacity>
 class ServoBank<ServoPlant<ScalarT, Capacity>> {
  public:
@@ -223,35 +246,33 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
   using Scalar = ScalarT;
   /// Four servos of `model` (its coefficients and delay length; its own state is not used).
   explicit ServoBank(const ServoPlant<Scalar, Capacity>& model) noexcept
-      : model_(model),
-        a_(model.lag().a_minus_identity()(0, 0)),
-        b_(model.lag().b()(0, 0)),
-        c_(model.lag().c()(0, 0)),
-        d_(model.lag().d()(0, 0)),
-        samples_(model.delay().samples()) {}
+      : model_(model), samples_(model.delay().samples()) {
+    const auto law = model.lag_law();
+    law_ = {L::splat(law.a), L::splat(law.b), L::splat(law.c), L::splat(law.d)};
+  }
   /// One step of every servo: the lag's output enters the delay, the lag advances.
   void step(const std::array<Scalar, 4>& command) noexcept {
     auto& slot = ring_[head_];  // written only when there is a delay (slot 0 is then scratch)
     for (int k = 0; k < 4; k += L::kWidth) {
-      const Vector u = L::load(command.data() + k), x = L::load(state_.data() + k);
-      L::store(slot.data() + k, c_ * x + d_ * u);
-      L::store(state_.data() + k, L::flush_tiny(x + (a_ * x + b_ * u)));
+      Vector x = L::load(state_.data() + k);
+      L::store(slot.data() + k, lag_step(law_, x, L::load(command.data() + k)));
+      L::store(state_.data() + k, x);
     }
     if (samples_ == 0) return;
     head_ = head_ + 1 == samples_ ? 0 : head_ + 1;
   }
   /// The angle of servo `j` [rad]: the delay's front (the lag's output without a delay).
-  [[nodiscard]] Scalar angle(int j) const noexcept { return samples_ == 0 ? c_ * state_[j] : ring_[head_][j]; }
+  [[nodiscard]] Scalar angle(int j) const noexcept { return samples_ == 0 ? law_.c[0] * state_[j] : ring_[head_][j]; }
   /// The four angles [rad] (angle() of each, one test of the delay for all).
   [[nodiscard]] std::array<Scalar, 4> angles() const noexcept {
     if (samples_ != 0) return ring_[head_];
     std::array<Scalar, 4> out;
-    for (int k = 0; k < 4; k += L::kWidth) L::store(out.data() + k, c_ * L::load(state_.data() + k));
+    for (int k = 0; k < 4; k += L::kWidth) L::store(out.data() + k, law_.c * L::load(state_.data() + k));
     return out;
   }
   /// Puts servo `j` at rest at `angle` [rad]: the lag's steady state, the delay full of it.
   void hold(int j, Scalar angle) noexcept {
-    state_[j] = angle / c_;
+    state_[j] = angle / law_.c[0];
     for (auto& slot : ring_) slot[j] = angle;  // every slot: the other servos' sequences stay as they are
   }
   /// The servo model of every joint (coefficients and delay; the angles are angle()'s).
@@ -260,10 +281,10 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
  private:
   // The four servos' lags in the build's vectors: the same operations lane by lane, one
   // instruction for two (SSE2 doubles) or four of them.
-  using L = lanes::Lanes<Scalar, lanes::build_lanes<Scalar>(4)>;
+  using L = lanes::Lanes<Scalar, lanes::build_width<Scalar>(4)>;
   using Vector = typename L::Vector;
   ServoPlant<Scalar, Capacity> model_;
-  Scalar a_, b_, c_, d_;
+  LagLaw<Vector> law_;  // the model's coefficients in every lane
   std::size_t samples_;
   std::size_t head_ = 0;
   std::array<Scalar, 4> state_{};

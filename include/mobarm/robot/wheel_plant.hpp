@@ -68,6 +68,40 @@ struct WheelPlantParameters {
   return lti::tf2ss<2>(num, den);
 }
 
+/// The discrete wheel's coefficients (see WheelPlant) as one wheel's Scalar or a vector of
+/// wheels' lanes (core/lanes.hpp): what wheel_step() reads.
+template <typename V>
+struct WheelLaw {
+  V a00{}, a01{}, a10{}, a11{};  ///< Ad - I
+  V b0{}, b1{};                  ///< Bd
+  V c0{}, c1{};                  ///< Cd
+  V g0{}, g1{}, h{};             ///< the angle increment's row: dphi = g x + h u
+
+  /// Every field, in order (lanes::Columns stores a batch's laws by them).
+  static constexpr auto fields() noexcept {
+    return std::array{&WheelLaw::a00, &WheelLaw::a01, &WheelLaw::a10, &WheelLaw::a11, &WheelLaw::b0, &WheelLaw::b1,
+                      &WheelLaw::c0,  &WheelLaw::c1,  &WheelLaw::g0,  &WheelLaw::g1,  &WheelLaw::h};
+  }
+};
+
+/// One step of the discrete wheel with the voltage `u` it sees (after its dead time): returns the
+/// exact angle increment over the step and advances the state (x0, x1), flushed below kFlushBelow.
+/// The increment form x += (Ad - I) x + Bd u keeps a small step's change exact.
+template <typename V>
+[[gnu::always_inline]] inline V wheel_step(const WheelLaw<V>& w, V& x0, V& x1, const V& u) noexcept {
+  const V increment = (w.g0 * x0 + w.g1 * x1) + w.h * u;
+  const V next0 = lanes::flush_tiny<V>(x0 + ((w.a00 * x0 + w.a01 * x1) + w.b0 * u));
+  x1 = lanes::flush_tiny<V>(x1 + ((w.a10 * x0 + w.a11 * x1) + w.b1 * u));
+  x0 = next0;
+  return increment;
+}
+
+/// The wheel speed Cd x [rad/s] of the state (x0, x1).
+template <typename V>
+[[nodiscard, gnu::always_inline]] inline V wheel_speed(const WheelLaw<V>& w, const V& x0, const V& x1) noexcept {
+  return w.c0 * x0 + w.c1 * x1;
+}
+
 /// The discrete wheel: ZOH of G(s) plus the exact wheel-angle increment over each step.
 ///
 ///     speed[k] = C x[k],   x[k+1] = Ad x[k] + Bd u[k],   dphi[k] = g x[k] + h u[k] = int_k^{k+1} speed dt
@@ -139,8 +173,11 @@ class WheelPlant {
   /// Applies `voltage` [V] for one step (the plant sees it after the dead time).
   Step step(Scalar voltage) noexcept {
     const Scalar u = delay_.step(voltage);
-    const Scalar increment = (increment_state_ * plant_.state())(0) + increment_input_ * u;
-    return {plant_.step(u), increment};
+    State x = plant_.state();
+    const Scalar speed = wheel_speed(law_, x(0), x(1)) + plant_.d()(0, 0) * u;
+    const Scalar increment = wheel_step(law_, x(0), x(1), u);
+    plant_.set_state(x);
+    return {speed, increment};
   }
   /// speed[k] [rad/s] without advancing.
   [[nodiscard]] Scalar speed() const noexcept { return (plant_.c() * plant_.state())(0); }
@@ -162,21 +199,26 @@ class WheelPlant {
   [[nodiscard]] const Eigen::Matrix<Scalar, 1, 2>& increment_state() const noexcept { return increment_state_; }
   /// The angle increment's input coefficient h [rad/V].
   [[nodiscard]] Scalar increment_input() const noexcept { return increment_input_; }
+  /// The step's coefficients (the discrete plant's and the increment row).
+  [[nodiscard]] const WheelLaw<Scalar>& law() const noexcept { return law_; }
 
  private:
   WheelPlant(const Plant& plant, const Eigen::Matrix<Scalar, 1, 2>& g, Scalar h, const Delay& delay) noexcept
-      : plant_(plant), increment_state_(g), increment_input_(h), delay_(delay) {}
+      : plant_(plant), increment_state_(g), increment_input_(h), delay_(delay) {
+    const auto& a = plant.a_minus_identity();
+    law_ = {a(0, 0), a(0, 1), a(1, 0), a(1, 1), plant.b()(0), plant.b()(1), plant.c()(0), plant.c()(1), g(0), g(1), h};
+  }
 
+  WheelLaw<Scalar> law_;
   Plant plant_;
   Eigen::Matrix<Scalar, 1, 2> increment_state_;
   Scalar increment_input_;
   Delay delay_;
 };
 
-/// A robot's two wheels (right, left) of one model, stepped side by side: each coefficient of
-/// WheelPlant's step applied to both wheels in one vector operation (the increment form, the
-/// angle-increment row, the flush, the dead time on one shared ring), operation for operation
-/// WheelPlant's arithmetic, so each wheel's sequence is WheelPlant's bit for bit.
+/// A robot's two wheels (right, left) of one model, stepped side by side: wheel_step() on a vector
+/// of the two (the dead time on one shared ring), so each wheel's sequence is WheelPlant's bit for
+/// bit.
 template <typename ScalarT>
 class WheelPair {
  public:
@@ -186,13 +228,10 @@ class WheelPair {
   using Pair = std::array<Scalar, 2>;
 
   /// Two wheels of `model` (its coefficients and dead time; its own state is not used).
-  explicit WheelPair(const WheelPlant<Scalar>& model) noexcept
-      : model_(model), samples_(model.delay().samples()) {
-    const auto& p = model.plant();
-    a00_ = p.a_minus_identity()(0, 0), a01_ = p.a_minus_identity()(0, 1);
-    a10_ = p.a_minus_identity()(1, 0), a11_ = p.a_minus_identity()(1, 1);
-    b0_ = p.b()(0), b1_ = p.b()(1), c0_ = p.c()(0), c1_ = p.c()(1);
-    g0_ = model.increment_state()(0), g1_ = model.increment_state()(1), h_ = model.increment_input();
+  explicit WheelPair(const WheelPlant<Scalar>& model) noexcept : model_(model), samples_(model.delay().samples()) {
+    constexpr auto fields = WheelLaw<Scalar>::fields();
+    constexpr auto pair_fields = WheelLaw<Vector>::fields();
+    for (std::size_t f = 0; f < fields.size(); ++f) law_.*pair_fields[f] = L::splat(model.law().*fields[f]);
   }
 
   /// Applies `voltage` [V] to each wheel for one step (seen after the dead time); returns each
@@ -206,15 +245,12 @@ class WheelPair {
       head_ = head_ + 1 == samples_ ? 0 : head_ + 1;
       u = delayed;
     }
-    const Vector increment = (g0_ * x0_ + g1_ * x1_) + h_ * u;
-    const Vector next0 = L::flush_tiny(x0_ + ((a00_ * x0_ + a01_ * x1_) + b0_ * u));
-    x1_ = L::flush_tiny(x1_ + ((a10_ * x0_ + a11_ * x1_) + b1_ * u));
-    x0_ = next0;
+    const Vector increment = wheel_step(law_, x0_, x1_, u);
     return {increment[0], increment[1]};
   }
   /// Each wheel's speed [rad/s] at the current tick.
   [[nodiscard]] Pair speeds() const noexcept {
-    const Vector y = c0_ * x0_ + c1_ * x1_;
+    const Vector y = wheel_speed(law_, x0_, x1_);
     return {y[0], y[1]};
   }
   /// Both at rest: the states and the voltages in the dead time zero.
@@ -230,7 +266,7 @@ class WheelPair {
   using L = lanes::Lanes<Scalar, 2>;
   using Vector = typename L::Vector;
   WheelPlant<Scalar> model_;
-  Scalar a00_, a01_, a10_, a11_, b0_, b1_, c0_, c1_, g0_, g1_, h_;
+  WheelLaw<Vector> law_;  // the model's coefficients in both lanes
   std::size_t samples_;
   std::size_t head_ = 0;
   Vector x0_{}, x1_{};  // the state's two components, right and left in each
