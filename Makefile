@@ -13,6 +13,8 @@ export CCACHE_BASEDIR := $(CURDIR)
 # in every new clone; the price is a debug-info working directory that may name the first clone.
 export CCACHE_NOHASHDIR := 1
 DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
+# The vector maths libraries the lanes are measured against (bench/bench_vector_maths.cpp).
+BENCH_APT := libxsimd-dev libsleef-dev libhwy-dev
 TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools chromium doxygen
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
@@ -60,6 +62,7 @@ $(VENV)/.demo-ready: Makefile | demo-deps
 $(VENV)/.test-ready: Makefile | test-deps
 	$(call venv_install,$(TEST_PY))
 $(VENV)/.bench-ready: Makefile | $(VENV)/.test-ready
+	$(call apt_install,$(BENCH_APT))
 	$(call venv_install,$(BENCH_PY))
 
 # The demo builds its own executable only; the test configuration adds tests and benchmarks to the
@@ -111,7 +114,7 @@ test: build firmware python docs
 
 # The portable build (x86-64 baseline, the batched kernels' AVX2 and AVX-512 versions chosen at run
 # time) and the same C++ benchmarks built with -march=native, side by side in one table.
-bench: build python $(VENV)/.bench-ready
+bench: $(VENV)/.bench-ready build python
 	rm -f build/$(PRESET)/bench_results.jsonl build/native/bench_results.jsonl
 	cmake --preset native
 	cmake --build --preset native
