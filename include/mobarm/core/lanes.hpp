@@ -324,8 +324,8 @@ template <typename Kernel>
 
 /// Runs `kernel.template operator()<kBytes>()` with the vectors of `level` (kBytes its vector
 /// width in bytes): the one place where a batched engine picks its instruction level.  The kernel
-/// is a generic lambda marked always_inline, e.g.
-///     lanes::dispatch(level, [&]<int kBytes>() MOBARM_INLINE_LAMBDA { ... });
+/// is a generic lambda over `int kBytes` marked MOBARM_INLINE_LAMBDA, e.g.
+/// `lanes::dispatch(level, [&]<int kBytes>() MOBARM_INLINE_LAMBDA { ... })`.
 template <typename Kernel>
 [[gnu::always_inline]] inline void dispatch(InstructionLevel level, Kernel&& kernel) noexcept {
   switch (level) {

@@ -238,7 +238,9 @@ class ArmKinematics {
   /// A tool point in the arm frame [m], one robot's Scalar or a vector of robots' lanes.
   template <typename V>
   struct Point {
-    V x{}, y{}, z{};  ///< [m]
+    V x{};  ///< [m]
+    V y{};  ///< [m]
+    V z{};  ///< [m]
   };
 
   /// (7)-(9) for one arm's Scalar or a vector of arms' lanes: the tool point from the joint angles.

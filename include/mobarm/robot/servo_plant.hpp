@@ -93,7 +93,10 @@ template <int N>
 /// servo's Scalar or a vector of servos' lanes (core/lanes.hpp): what lag_step() reads.
 template <typename V>
 struct LagLaw {
-  V a{}, b{}, c{}, d{};  ///< Ad - 1, Bd, Cd, Dd
+  V a{};  ///< Ad - 1
+  V b{};  ///< Bd
+  V c{};  ///< Cd
+  V d{};  ///< Dd
 
   /// Every field, in order (lanes::Columns stores a batch's laws by them).
   static constexpr auto fields() noexcept { return std::array{&LagLaw::a, &LagLaw::b, &LagLaw::c, &LagLaw::d}; }

@@ -72,10 +72,17 @@ struct WheelPlantParameters {
 /// wheels' lanes (core/lanes.hpp): what wheel_step() reads.
 template <typename V>
 struct WheelLaw {
-  V a00{}, a01{}, a10{}, a11{};  ///< Ad - I
-  V b0{}, b1{};                  ///< Bd
-  V c0{}, c1{};                  ///< Cd
-  V g0{}, g1{}, h{};             ///< the angle increment's row: dphi = g x + h u
+  V a00{};  ///< (Ad - I)(0, 0)
+  V a01{};  ///< (Ad - I)(0, 1)
+  V a10{};  ///< (Ad - I)(1, 0)
+  V a11{};  ///< (Ad - I)(1, 1)
+  V b0{};   ///< Bd(0)
+  V b1{};   ///< Bd(1)
+  V c0{};   ///< Cd(0) [rad/s per state unit]
+  V c1{};   ///< Cd(1)
+  V g0{};   ///< the angle increment's row dphi = g x + h u: g(0) [rad per state unit]
+  V g1{};   ///< g(1)
+  V h{};    ///< h [rad/V]
 
   /// Every field, in order (lanes::Columns stores a batch's laws by them).
   static constexpr auto fields() noexcept {
