@@ -36,13 +36,16 @@
 #define MOBARM_LANES_X86_LEVELS 0
 #endif
 
-/// Marks a lambda always_inline where the compiler takes the attribute there (GCC: a kernel's
-/// lambdas must be inlined into the instruction level's entry point to get its vectors; clang has
-/// no such entry points here and warns about the attribute's position).
+/// Marks a lambda always_inline where the compiler takes the attribute there.  GCC: a kernel's
+/// lambdas must be inlined into the instruction level's entry point to get its vectors, and only
+/// the GNU spelling reaches the call operator there (`[[gnu::always_inline]]` in that position
+/// appertains to its type and is dropped without a word: the x86-64-v3 kernel then ran baseline
+/// code, 1.3x instead of 3.8x the scalar plants).  Clang has no such entry points here and warns
+/// about the attribute's position.
 #if defined(__clang__)
 #define MOBARM_INLINE_LAMBDA
 #else
-#define MOBARM_INLINE_LAMBDA [[gnu::always_inline]]
+#define MOBARM_INLINE_LAMBDA __attribute__((always_inline))
 #endif
 
 namespace mobarm::lanes {
