@@ -228,9 +228,10 @@ class MobarmVectorEnv(VectorEnv):
     ``engine="exact"`` (the default) steps one closed loop per robot: the same trajectories, bit
     for bit, as ``gymnasium.make_vec(..., vectorization_mode="sync")`` for the same seeds.
     ``engine="batched"`` steps the inner loops and plants of 16 robots at a time in vector lanes
-    (the ``plant_inputs`` and ``setpoints`` levels; the tasks' rewards, goals and observations per
-    robot as in the exact engine): the same trajectories within rounding (1e-9 relative), several
-    times faster where the task does not read the tool point every tick (``goto``)."""
+    (every command level: each robot's command taken as its exact closed loop takes it, the task
+    level's limiter and IK latch included; the tasks' rewards, goals and observations per robot as
+    in the exact engine): the same trajectories within rounding (1e-9 relative), several times
+    faster where the task does not read the tool point every tick (``goto``)."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50, "autoreset_mode": AutoresetMode.NEXT_STEP}
 

@@ -167,9 +167,9 @@ void sweeping(int k, std::size_t i, double* a) {
 
 }  // namespace
 
-TEST_CASE("the batched engine follows the exact one within rounding: every task, both levels, autoresets", "[tasks]") {
+TEST_CASE("the batched engine follows the exact one within rounding: every task, every level, autoresets", "[tasks]") {
   for (Task task : {Task::kReach, Task::kGoTo, Task::kPaper}) {
-    for (CommandLevel level : {CommandLevel::kSetpoints, CommandLevel::kPlantInputs}) {
+    for (CommandLevel level : {CommandLevel::kSetpoints, CommandLevel::kPlantInputs, CommandLevel::kTask}) {
       INFO("task " << kTaskNames[std::size_t(task)] << ", level " << int(level));
       TaskOptions o;
       o.task = task;
@@ -234,18 +234,37 @@ TEST_CASE("the batched engine gives the same results on 1 and 2 threads, bit for
   CHECK(run(1) == run(2));
 }
 
-TEST_CASE("the batched engine refuses what it does not model, naming it", "[tasks][errors]") {
+TEST_CASE("the batched engine at the task level: unreachable and non-finite commands as the exact engine takes them",
+          "[tasks]") {
+  // Tool points beyond the arm's reach every third step, NaN in a twist or a point every fifth:
+  // the IK latch holds the last reachable angles and raises kFaultCommandUnreachable, a
+  // non-finite field holds its last finite value and raises kFaultNonFiniteCommand, lane by lane.
   TaskOptions o;
+  o.task = Task::kReach;
   o.level = CommandLevel::kTask;
-  auto e = TaskBatch::create(paper_scenario(), o, 4, true, TaskEngine::kBatched);
-  REQUIRE_FALSE(e);
-  CHECK(e.error().code == mobarm::ErrorCode::kNotBatched);
-  CHECK(std::string(e.error().parameter).find("command_level") == 0);
-  CHECK(TaskBatch::create(paper_scenario(), o, 4, true, TaskEngine::kExact));  // the exact engine runs it
+  o.control_ticks = 40;
+  const auto hostile = [](int k, std::size_t i, double* a) {
+    sweeping(k, i, a);
+    if ((k + int(i)) % 3 == 0) a[2] = a[3] = a[4] = 40.0;  // far beyond the arm's reach
+    if ((k + int(i)) % 5 == 0) a[i % TaskEnv::kActionSize] = std::nan("");
+  };
+  CHECK(exact_against_batched(paper_scenario(), o, 18, 30, hostile) < 1e-9);
+}
+
+TEST_CASE("the batched engine with encoder feedback follows the exact one within rounding", "[tasks]") {
+  // The wheel laws read each robot's encoders (edge timing on a 64-slot disk), at every level
+  // that runs them; the counts are discrete, so "within rounding" means the same edges.
   auto s = paper_scenario();
   s.robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
-  e = TaskBatch::create(s, TaskOptions{}, 4, true, TaskEngine::kBatched);
-  REQUIRE_FALSE(e);
-  CHECK(std::string(e.error().parameter) == "sensors.wheel_feedback");
+  s.robot.sensors.encoder.estimator = mobarm::robot::SpeedEstimator::kEdgeTiming;
+  s.robot.sensors.encoder.slots = 64;
+  for (CommandLevel level : {CommandLevel::kSetpoints, CommandLevel::kTask}) {
+    INFO("level " << int(level));
+    TaskOptions o;
+    o.task = Task::kGoTo;
+    o.level = level;
+    o.control_ticks = 100;
+    CHECK(exact_against_batched(s, o, 18, 40, sweeping) < 1e-9);
+  }
   CHECK_FALSE(TaskBatch::create(paper_scenario(), TaskOptions{}, 0, true, TaskEngine::kBatched));
 }

@@ -215,12 +215,14 @@ def test_bad_reset_rows_are_refused(pose, joints, message):
 
 def loop_scenarios(n: int) -> list[dict]:
     """Spread robots; robot 1 saturates at 6 V, robot 2 reads its servos at unit gain, robots 3
-    and 4 are pushed on their own ticks (two pushes in one tick for robot 3)."""
+    and 4 are pushed on their own ticks (two pushes in one tick for robot 3), robot 5's wheel laws
+    read its encoders."""
     out = [{**s, "pushes": []} for s in scenarios(n, seed=11)]
     out[1]["voltage_limit_v"] = 6.0
     out[2]["servo_reading"] = "unit_gain"
     out[3]["pushes"] = [[0.1, 0.2, -0.1], [0.1, 0.0, 0.3], [0.25, -0.4, 0.0]]
     out[4]["pushes"] = [[0.0, 0.05, 0.05], [0.17, 0.1, 0.0]]
+    out[5]["sensors.wheel_feedback"] = "encoder"
     return out
 
 
@@ -325,7 +327,6 @@ def test_a_non_finite_reference_flags_that_robot_only(loops_case):
 
 
 @pytest.mark.parametrize("change, message", [
-    ({"sensors.wheel_feedback": "encoder"}, r"scenarios\[1\]: sensors.wheel_feedback: choice 1 .* not modelled"),
     ({"supervisor.settle_time_s": -1.0}, r"scenarios\[1\].*supervisor.settle_time_s"),
     ({"servo.delay_s": 0.0064}, r"scenarios\[1\].*servo.delay_s"),
 ])

@@ -70,7 +70,7 @@ def test_native_vector_env_equals_sync_vector_env(task):
 
 
 @pytest.mark.parametrize("task", ["reach", "goto", "paper"])
-@pytest.mark.parametrize("level", ["plant_inputs", "setpoints"])
+@pytest.mark.parametrize("level", ["plant_inputs", "setpoints", "task"])
 def test_batched_vector_env_follows_sync_vector_env_within_rounding(task, level):
     # 20 robots: a block of 16 lanes and one of 4; reach autoresets on the way (100 actions).
     n, seed = 20, 5
@@ -97,12 +97,10 @@ def test_batched_vector_env_follows_sync_vector_env_within_rounding(task, level)
         assert resets >= 2 * n
 
 
-def test_batched_engine_refuses_what_it_does_not_model():
-    with pytest.raises(mobarm.ParameterError, match="command_level .the batched engine runs plant_inputs and setpoints"):
-        mobarm.gym.MobarmVectorEnv(num_envs=4, command_level="task", engine="batched")
-    with pytest.raises(mobarm.ParameterError, match="sensors.wheel_feedback"):
-        mobarm.gym.MobarmVectorEnv(num_envs=4, engine="batched", scenario={**mobarm.load_scenario("paper"),
-                                                                          "sensors.wheel_feedback": "encoder"})
+def test_batched_engine_refuses_bad_engines_and_actions():
+    encoder = mobarm.gym.MobarmVectorEnv(num_envs=4, engine="batched", scenario={**mobarm.load_scenario("paper"),
+                                                                                "sensors.wheel_feedback": "encoder"})
+    assert encoder.engine == "batched"  # the encoder model runs in the batch too
     for bad in ["fast", "", 1, None, True]:
         with pytest.raises(mobarm.ParameterError, match="engine = "):
             mobarm.gym.MobarmVectorEnv(num_envs=4, engine=bad)

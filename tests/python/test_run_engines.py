@@ -42,7 +42,7 @@ def worst_difference(a, b):
 def test_the_batched_engine_agrees_with_each_run_alone_and_the_exact_engine_is_it():
     scenarios = short_runs(20)
     scenarios[3]["pushes"] = [[1.0, 0.1, 0.0]]
-    scenarios[5]["sensors.wheel_feedback"] = "encoder"  # not batched: runs exactly
+    scenarios[5]["sensors.wheel_feedback"] = "encoder"  # batched too: its laws read its encoders
     scenarios[7]["dt"] = 2e-4  # a batch of its own
     scenarios[9]["duration_s"] = 3.0
     alone = [_core.MobileManipulator(s).run(decimation=7) for s in scenarios]
@@ -54,7 +54,6 @@ def test_the_batched_engine_agrees_with_each_run_alone_and_the_exact_engine_is_i
         assert worst_difference(b, a) <= 1e-9, i
         assert b.summary["final_mode"] == a.summary["final_mode"]
         assert b.scenario["duration_s"] == scenarios[i]["duration_s"]
-    assert worst_difference(batched[5], alone[5]) == 0.0  # encoder feedback: the exact loop
     assert batched[9].rows == alone[9].rows < batched[0].rows
 
 

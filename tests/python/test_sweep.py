@@ -154,10 +154,11 @@ def test_a_batched_sweep_records_the_refused_runs_as_the_exact_one_does(tmp_path
     assert batched["error"].values.tolist() == exact["error"].values.tolist()
     ok = exact["status"].values == sweeps.OK
     np.testing.assert_allclose(batched["signal.pose"].values[ok], exact["signal.pose"].values[ok], rtol=1e-9, atol=1e-9)
-    # Encoder feedback runs exactly in the batched engine: bit for bit.
+    # Encoder feedback runs in the batch too (the laws read each robot's encoders): to rounding.
     encoder = ok & (exact["sensors.wheel_feedback"].values == "encoder")
     assert encoder.any()
-    assert np.array_equal(batched["signal.wheel_voltage"].values[encoder], exact["signal.wheel_voltage"].values[encoder])
+    np.testing.assert_allclose(batched["signal.wheel_voltage"].values[encoder],
+                               exact["signal.wheel_voltage"].values[encoder], rtol=1e-9, atol=1e-9)
 
 
 def test_a_killed_worker_loses_no_completed_run_and_the_rerun_computes_only_the_missing(tmp_path, client,

@@ -111,17 +111,64 @@ TEST_CASE("batched loops: a robot reset later starts its own pushes over at its 
   CHECK(batch->plant().outputs().x[1] == 0.5);
 }
 
-TEST_CASE("batched loops: encoder feedback is refused, naming the choice and the robot") {
+TEST_CASE("batched loops: encoder feedback at the setpoints level equals N MobileManipulators within 1e-12") {
+  // Robots 1 and 3 read their encoders (counts per sample; edge timing with a finer disk), the
+  // others the exact speeds: the laws, the encoders and their counts as the single robot's.
   constexpr int N = 5;
-  auto s = scenarios(N, 5);
+  auto s = scenarios(N, 7);
   s[1].robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
+  s[3].robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
+  s[3].robot.sensors.encoder.estimator = mobarm::robot::SpeedEstimator::kEdgeTiming;
+  s[3].robot.sensors.encoder.slots = 64;
   auto batch = std::make_unique<BatchedRobot<double, N>>();
-  auto e = batch->configure(std::span<const Scenario, N>(s.data(), N));
-  REQUIRE(e);
-  CHECK(batch->failed_robot() == 1);
-  CHECK(e->code == mobarm::ErrorCode::kNotBatched);
-  CHECK(std::string(e->parameter) == "sensors.wheel_feedback");
-  CHECK_FALSE(e->is_unreachable());
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N)));
+  CHECK(batch->encoder_feedback(1));
+  CHECK_FALSE(batch->encoder_feedback(0));
+  CHECK(batch->encoded(1));
+  CHECK_FALSE(batch->encoded(0));  // nothing reads robot 0's encoders: not updated
+  // Every robot's encoders updated, to compare them all (what a caller that records them asks).
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N), /*every_encoder=*/true));
+  CHECK(batch->encoded(0));
+  std::vector<MobileManipulator<double>> robots;
+  for (int i = 0; i < N; ++i) {
+    robots.emplace_back(s[i]);
+    const auto& q = robots[i].plant().outputs();
+    batch->reset(i, q.pose, q.joint_angle);
+    robots[i].command().level = CommandLevel::kSetpoints;
+  }
+  typename BatchedRobot<double, N>::Setpoints r;
+  double worst = 0;
+  std::int64_t edges = 0;
+  for (long k = 0; k < 20'000; ++k) {
+    const double t = double(k) * 1e-4;
+    for (int i = 0; i < N; ++i) {
+      auto& c = robots[i].command();
+      c.wheel_reference = {20.0 + 10.0 * std::sin(t + i), 15.0 * std::cos(0.7 * t + i)};
+      for (int j = 0; j < 4; ++j) c.joint_reference[j] = 1.5;
+      r.wheel_reference_right[i] = c.wheel_reference[0];
+      r.wheel_reference_left[i] = c.wheel_reference[1];
+      for (int j = 0; j < 4; ++j) r.joint_reference[j][i] = c.joint_reference[j];
+      robots[i].step();
+    }
+    batch->step(r);
+    const auto& o = batch->plant().outputs();
+    for (int i = 0; i < N; ++i) {
+      const auto& m = robots[i].plant().outputs();
+      const auto cmp = [&](double a, double b) { worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(b))); };
+      cmp(o.wheel_speed_right[i], m.wheel_speed_right);
+      cmp(o.wheel_speed_left[i], m.wheel_speed_left);
+      cmp(batch->inputs().voltage_right[i], robots[i].plant().applied_inputs().voltage_right);
+      cmp(o.x[i], m.pose.x);
+      for (int side = 0; side < 2; ++side) {
+        REQUIRE(batch->encoder(i, side).count() == robots[i].encoder(side).count());
+        cmp(batch->encoder(i, side).speed(), robots[i].encoder(side).speed());
+      }
+    }
+    edges += batch->encoder(1, 0).count() != 0;
+  }
+  INFO("worst " << worst);
+  CHECK(worst <= 1e-12);
+  CHECK(edges > 1000);  // the encoders counted
 }
 
 TEST_CASE("batched loops: configure names the robot whose scenario is invalid") {

@@ -50,6 +50,11 @@ std::vector<Scenario> scenarios(unsigned seed) {
   out[8].waypoints = {{0, 0}, {0.3, 0}, {0.3, 0.3}, {0, 0.3}, {0, 0.05}};  // more waypoints
   out[9].duration_s = 4.0;                                  // a shorter run
   out[10].robot.mount_m = {0.02, -0.01, 0.07};
+  // Encoder feedback: the wheel laws and the supervisor read the encoders' estimates.
+  out[11].robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
+  out[12].robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
+  out[12].robot.sensors.encoder.estimator = mobarm::robot::SpeedEstimator::kEdgeTiming;
+  out[12].robot.sensors.encoder.slots = 64;
   return out;
 }
 
@@ -103,10 +108,10 @@ void compare(const std::vector<Scenario>& s, double tolerance) {
   CHECK(recovered);
   // The runs moved their arms: what was compared includes the arm phase.
   for (int i = 0; i < kN; ++i)
-    if (i != 5 && i != 9) {
+    if (i != 5 && i != 9 && i != 11 && i != 12) {
       CAPTURE(i);
       CHECK(reached_arm[i]);
-    }  // 5: the polar law arrives later; 9: a short run
+    }  // 5: the polar law arrives later; 9: a short run; 11, 12: the encoders' estimates settle later
 }
 
 }  // namespace
@@ -174,7 +179,7 @@ TEST_CASE("batched manipulator: reset starts every run over, the same records ag
   }
 }
 
-TEST_CASE("batched manipulator: refuses what MobileManipulator refuses, naming the robot, and encoder feedback",
+TEST_CASE("batched manipulator: refuses what MobileManipulator refuses, naming the robot",
           "[robot][batched][hostile]") {
   const auto check = [](std::vector<Scenario> s, int robot, const char* parameter, ErrorCode code) {
     auto batch = std::make_unique<BatchedManipulator<double, kN>>();
@@ -205,9 +210,6 @@ TEST_CASE("batched manipulator: refuses what MobileManipulator refuses, naming t
   s = scenarios(9);
   s[0].pushes = {{std::numeric_limits<double>::infinity(), 0.1, 0.0}};
   like_reference(s, 0);
-  s = scenarios(9);
-  s[7].robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
-  check(s, 7, "sensors.wheel_feedback", ErrorCode::kNotBatched);
   s = scenarios(9);
   s[15].robot.plant.dt = 2e-4;  // one dt per batch
   check(s, 15, "dt (one for the whole batch)", ErrorCode::kOutOfRange);

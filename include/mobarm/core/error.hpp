@@ -71,7 +71,7 @@ enum class ErrorCode : std::uint8_t {
   kServoRange,           ///< value: the servo angle [rad]; bound, bound2: the servo's range
   // Added after the arm's codes, whose numbers the batched IK returns.
   kUnsupported,          ///< value: the choice this CPU or build cannot run (an instruction level)
-  kNotBatched,           ///< value: the index of the scenario choice the batched robots do not model
+  kNotBatched,           ///< value: the index of a scenario choice the batched robots do not model (none today: every command level and the encoders run batched; the code keeps its number)
 };
 
 /// A validation error as a value: what went wrong, with which parameter and value; `format_error` writes the

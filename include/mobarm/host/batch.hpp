@@ -8,8 +8,8 @@
 //                          not depend on the number of threads);
 //                kBatched  16 runs at a time in one robot::BatchedManipulator.  Runs are grouped
 //                          by what a batch must share (dt, discretisation, delays), then by arm
-//                          geometry and length, so that few lanes idle; a run the batch cannot
-//                          take (encoder wheel feedback) runs exactly.
+//                          geometry and length, so that few lanes idle (encoder feedback
+//                          included: the batch runs each robot's encoders).
 //   run_batch  run_each into records and summaries.
 //
 // Results are returned in the order of the scenarios.
@@ -88,10 +88,6 @@ template <typename Scalar = double, class Sink, class Stop>
     std::vector<std::size_t> lanes;
     for (std::size_t i = 0; i < scenarios.size(); ++i) {
       const Scenario& s = scenarios[i];
-      if (s.robot.sensors.wheel_feedback != robot::WheelFeedback::kExact) {
-        exact(i);
-        continue;
-      }
       // Refused runs are known before any batch is formed: a batch then never fails for one lane.
       if (auto robot = MobileManipulator<Scalar>::create(s); !robot) {
         errors[i] = robot.error();

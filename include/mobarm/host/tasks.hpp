@@ -260,6 +260,7 @@ class TaskEpisode {
   /// values in `c`; `hold(j, angle)` as in begin().
   template <class Hold>
   void command(const double* a, robot::Command<double>& c, Hold&& hold) const noexcept {
+    c.level = options_.level;
     switch (options_.level) {
       case robot::CommandLevel::kPlantInputs:
         c.wheel_voltage = {a[0] * options_.max_voltage_v, a[1] * options_.max_voltage_v};
@@ -539,8 +540,9 @@ class TaskBatch {
   static constexpr int kBlock = 16;
 
   /// `count` environments (1 .. 2^20) of the same scenario and options; `autoreset` selects next-step
-  /// autoreset, `engine` how they are stepped (kBatched: the plant_inputs and setpoints levels,
-  /// exact wheel feedback; kNotBatched otherwise). The first error otherwise.
+  /// autoreset, `engine` how they are stepped (kBatched: every command level, each lane's command
+  /// taken by RobotController::apply_command, the plants and inner loops in vectors). The first
+  /// error otherwise.
   [[nodiscard]] static Expected<TaskBatch> create(const robot::Scenario& s, const TaskOptions& o, std::size_t count,
                                                   bool autoreset, TaskEngine engine = TaskEngine::kExact) {
     if (count == 0 || count > (std::size_t{1} << 20))
@@ -552,9 +554,6 @@ class TaskBatch {
     if (engine == TaskEngine::kExact) {
       b.envs_.assign(count, first.value());
     } else {
-      if (o.level != robot::CommandLevel::kPlantInputs && o.level != robot::CommandLevel::kSetpoints)
-        return Error{ErrorCode::kNotBatched, "command_level (the batched engine runs plant_inputs and setpoints)",
-                     double(static_cast<int>(o.level))};
       b.envs_.assign(1, first.value());  // the prototype: layout, bounds, the episode to copy
       b.episodes_.assign(count, first.value().episode());
       const std::vector<robot::Scenario> scenarios(kBlock, o.scenario(s));
@@ -572,6 +571,7 @@ class TaskBatch {
       b.dt_ = s.robot.plant.dt;
       b.last_.assign(count, TaskMeasurement{});
       b.ticks_.assign(count, 0);
+      b.commands_.assign(count, robot.controller().command_state(robot.controller().home_joints()));
     }
     b.count_ = count;
     b.observation_size_ = first.value().observation_size();
@@ -775,17 +775,25 @@ class TaskBatch {
     m.tool_arm = {b.tool[0][lane], b.tool[1][lane], b.tool[2][lane]};
   }
 
-  /// Command `c`'s values at the task's level into lane `lane`.
-  void put(Block& b, int lane, const robot::Command<double>& c) const noexcept {
-    if (prototype().options().level == robot::CommandLevel::kPlantInputs) {
-      b.inputs.voltage_right[lane] = c.wheel_voltage[0];
-      b.inputs.voltage_left[lane] = c.wheel_voltage[1];
-      for (int j = 0; j < robot::kServos; ++j) b.inputs.servo_command[j][lane] = c.servo_command[j];
+  /// Environment `i`'s command `c` into its lane `lane`, taken as RobotController::step(m, c) takes
+  /// it (apply_command: the non-finite hold, the task level's limiter and IK latch) with the
+  /// environment's own command state; what it raises joins the lane's faults.  The command holds
+  /// for the whole control period, so once per period is every tick's.
+  void put(Block& b, int lane, std::size_t i, const robot::Command<double>& c) noexcept {
+    const auto& controller = envs_[0].robot().controller();
+    kinematics::WheelSpeeds<double> wheel{};
+    robot::RobotController<double>::Joints joint{};
+    robot::PlantInputs<double> inputs{};
+    if (controller.apply_command(c, commands_[i], wheel, joint, inputs) == robot::CommandLevel::kPlantInputs) {
+      b.inputs.voltage_right[lane] = inputs.voltage_right;
+      b.inputs.voltage_left[lane] = inputs.voltage_left;
+      for (int j = 0; j < robot::kServos; ++j) b.inputs.servo_command[j][lane] = inputs.servo_command[j];
     } else {
-      b.setpoints.wheel_reference_right[lane] = c.wheel_reference[0];
-      b.setpoints.wheel_reference_left[lane] = c.wheel_reference[1];
-      for (int j = 0; j < robot::kServos; ++j) b.setpoints.joint_reference[j][lane] = c.joint_reference[j];
+      b.setpoints.wheel_reference_right[lane] = wheel.right;
+      b.setpoints.wheel_reference_left[lane] = wheel.left;
+      for (int j = 0; j < robot::kServos; ++j) b.setpoints.joint_reference[j][lane] = joint[j];
     }
+    if (commands_[i].faults != 0) b.robot.plant().raise(lane, commands_[i].faults);
   }
 
   /// The batched engine's reset of environment `i`: its lane at rest at the start with the arm
@@ -802,7 +810,10 @@ class TaskBatch {
     b.tool_faults[std::size_t(lane)] = 0;
     robot::Command<double> c;
     episodes_[i].begin(c, hold(b, lane));
-    put(b, lane, c);
+    robot::RobotController<double>::Joints servo_hold{};
+    for (int j = 0; j < robot::kServos; ++j) servo_hold[j] = b.robot.plant().servo_command_for(lane, joints[j]);
+    commands_[i] = envs_[0].robot().controller().command_state(servo_hold);
+    put(b, lane, i, c);
     measure(b, lane, last_[i]);
     ticks_[i] = 1;
     episodes_[i].observe(last_[i], observations_.data() + i * observation_size_);
@@ -828,10 +839,10 @@ class TaskBatch {
       if (autoreset_ && pending_reset_[i]) continue;
       robot::Command<double> c;
       episodes_[i].command(actions + i * TaskEnv::kActionSize, c, hold(b, lane));
-      put(b, lane, c);
+      put(b, lane, i, c);
       running[lane] = stepped[lane] = true;
     }
-    const bool setpoints = prototype().options().level == robot::CommandLevel::kSetpoints;
+    const bool setpoints = prototype().options().level != robot::CommandLevel::kPlantInputs;
     const bool tool = prototype().uses_tool();
     std::array<TaskMeasurement, kBlock> m;
     for (std::int64_t t = 0; t < prototype().options().control_ticks; ++t) {
@@ -869,6 +880,7 @@ class TaskBatch {
   std::vector<std::unique_ptr<Block>> blocks_;
   std::vector<TaskMeasurement> last_;  // kBatched: each environment's last tick
   std::vector<std::int64_t> ticks_;    // kBatched: ticks since each environment's reset
+  std::vector<robot::RobotController<double>::CommandState> commands_;  // kBatched: each environment's command state
   kinematics::ArmAngles<double> home_{};
   kinematics::ArmKinematics<double> arm_;
   kinematics::Pose<double> start_{};

@@ -5,8 +5,10 @@
 // plant-inputs level (passed through), with each scenario's pushes applied on their ticks as
 // MobileManipulator applies them at every level.  The supervisor, the base law and the task
 // level's IK stay per robot (MobileManipulator): they branch per robot and are not what costs
-// time.  A scenario whose wheel laws read the encoder estimate is refused (kNotBatched): the
-// batch has no encoder model.
+// time.  Each robot's wheel encoders (robot::Encoder, per robot: they count edges and branch)
+// are updated after each step as MobileManipulator updates its own, for the robots whose wheel
+// laws read their estimate (sensors.wheel_feedback = "encoder") or for every robot when the
+// caller records them (configure()'s `every_encoder`).
 //
 // The PI law is control::pi_step, the one RobotController runs (clamp to the output limits,
 // conditional integration, the subnormal flush), on vectors of robots, so the batch agrees with N
@@ -25,6 +27,7 @@
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/core/numeric.hpp"
 #include "mobarm/robot/batched_plant.hpp"
+#include "mobarm/robot/encoder.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/push_schedule.hpp"
 
@@ -50,16 +53,21 @@ class BatchedRobot {
   };
 
   /// Takes each robot's scenario (validated whole, as MobileManipulator::create does); the first
-  /// error, with the robot in failed_robot().
-  [[nodiscard]] std::optional<Error> configure(std::span<const Scenario, N> scenarios) noexcept {
+  /// error, with the robot in failed_robot().  `every_encoder`: every robot's encoders are
+  /// updated each step (a caller that records them), not only those whose wheel laws read them.
+  [[nodiscard]] std::optional<Error> configure(std::span<const Scenario, N> scenarios,
+                                               bool every_encoder = false) noexcept {
     std::array<RobotPlantParameters, N> plants;
     for (int i = 0; i < N; ++i) {
       failed_robot_ = i;
       const Scenario& s = scenarios[i];
       if (auto e = s.validate()) return *e;
-      if (s.robot.sensors.wheel_feedback != WheelFeedback::kExact)
-        return Error{ErrorCode::kNotBatched, "sensors.wheel_feedback",
-                     double(static_cast<int>(s.robot.sensors.wheel_feedback))};
+      auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
+      if (!encoder) return encoder.error();
+      encoders_[i] = {encoder.value(), encoder.value()};
+      const bool feedback = s.robot.sensors.wheel_feedback == WheelFeedback::kEncoder;
+      encoder_feedback_[i] = feedback ? Scalar(1) : Scalar(0);
+      encoded_[i] = feedback || every_encoder;
       auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
       if (!pushes) return pushes.error();
       pushes_[i] = pushes.value();
@@ -76,6 +84,7 @@ class BatchedRobot {
       return e;
     }
     failed_robot_ = -1;
+    any_encoded_ = std::any_of(encoded_.begin(), encoded_.end(), [](bool e) { return e; });
     for (int i = 0; i < N; ++i) reset(i, kinematics::Pose<Scalar>{}, {});
     return std::nullopt;
   }
@@ -92,6 +101,14 @@ class BatchedRobot {
   void reset(int i, const kinematics::Pose<Scalar>& pose, const std::array<Scalar, kServos>& joint_angles,
              std::int64_t tick = 0) noexcept {
     plant_.reset(i, pose, joint_angles);
+    for (auto& e : encoders_[i]) {
+      e->reset();
+      // The ticks taken as done were at rest: the encoders saw them (their edge timers ran).
+      if (encoded_[i])
+        for (std::int64_t t = 0; t < tick; ++t) e->update(Scalar(0), Scalar(0));
+    }
+    wheel_speed_estimate_[0][i] = encoders_[i][0]->speed();
+    wheel_speed_estimate_[1][i] = encoders_[i][1]->speed();
     pushes_[i].reset();
     start_[i] = steps_ - tick;
     if (tick > 0) pushes_[i].apply_due(tick - 1, [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
@@ -144,6 +161,13 @@ class BatchedRobot {
   [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
   /// The plant inputs of the last step, as the plants applied them (a non-finite one held).
   [[nodiscard]] const typename Plant::Inputs& inputs() const noexcept { return plant_.applied_inputs(); }
+  /// Robot `i`'s wheel encoder of `side` (0 right, 1 left): updated each step where it is
+  /// encoded(i).
+  [[nodiscard]] const Encoder<Scalar>& encoder(int i, int side) const noexcept { return *encoders_[i][side]; }
+  /// Whether robot `i`'s encoders are updated each step.
+  [[nodiscard]] bool encoded(int i) const noexcept { return encoded_[i]; }
+  /// Whether robot `i`'s wheel laws read its encoders' estimates (sensors.wheel_feedback = "encoder").
+  [[nodiscard]] bool encoder_feedback(int i) const noexcept { return encoder_feedback_[i] != Scalar(0); }
 
  private:
   /// Robots kFirst .. N - 1, W at a time, the remainder with narrower vectors.
@@ -168,12 +192,14 @@ class BatchedRobot {
       L::store(integral, state);
       return u;
     };
+    // The wheel speed a robot's laws read: its encoders' estimate under encoder feedback, else the plant's.
+    const auto encoded = L::load(encoder_feedback_.data() + i) != Scalar(0);
+    const V speed_right = L::select(encoded, L::load(wheel_speed_estimate_[0].data() + i), L::load(m.wheel_speed_right.data() + i));
+    const V speed_left = L::select(encoded, L::load(wheel_speed_estimate_[1].data() + i), L::load(m.wheel_speed_left.data() + i));
     L::store(inputs_.voltage_right.data() + i,
-             pi(wheel, wheel_integral_[0].data() + i,
-                L::load(r.wheel_reference_right.data() + i) - L::load(m.wheel_speed_right.data() + i)));
+             pi(wheel, wheel_integral_[0].data() + i, L::load(r.wheel_reference_right.data() + i) - speed_right));
     L::store(inputs_.voltage_left.data() + i,
-             pi(wheel, wheel_integral_[1].data() + i,
-                L::load(r.wheel_reference_left.data() + i) - L::load(m.wheel_speed_left.data() + i)));
+             pi(wheel, wheel_integral_[1].data() + i, L::load(r.wheel_reference_left.data() + i) - speed_left));
     const auto servo = servo_law_.template load<V>(i);
     const auto outer = L::load(outer_loop_.data() + i) != Scalar(0);
     for (int j = 0; j < kServos; ++j) {
@@ -208,9 +234,23 @@ class BatchedRobot {
     return accepted_;
   }
 
+  /// The plants' step, then the encoders from the new wheel angles and the voltages just applied
+  /// (as MobileManipulator::step).
   bool advance() noexcept {
     ++steps_;
-    return plant_.step(inputs_);
+    const bool any = plant_.step(inputs_);
+    if (any_encoded_) {
+      const auto& after = plant_.outputs();
+      const auto& applied = plant_.applied_inputs();
+      for (int i = 0; i < N; ++i) {
+        if (!encoded_[i]) continue;
+        encoders_[i][0]->update(after.wheel_angle[0][i], applied.voltage_right[i]);
+        encoders_[i][1]->update(after.wheel_angle[1][i], applied.voltage_left[i]);
+        wheel_speed_estimate_[0][i] = encoders_[i][0]->speed();
+        wheel_speed_estimate_[1][i] = encoders_[i][1]->speed();
+      }
+    }
+    return any;
   }
 
   /// Robot i's next push as a step count of the batch (pushes are rare: one compare per step
@@ -230,6 +270,11 @@ class BatchedRobot {
   int failed_robot_ = -1;
   lanes::Columns<control::PiLaw, Scalar, N> wheel_law_, servo_law_;
   alignas(Plant::kLaneBytes) Lane outer_loop_ = Lane::Zero();
+  alignas(Plant::kLaneBytes) Lane encoder_feedback_ = Lane::Zero();  // 1 where the wheel laws read the encoders
+  alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_speed_estimate_{Lane::Zero(), Lane::Zero()};
+  std::array<std::array<std::optional<Encoder<Scalar>>, 2>, N> encoders_{};
+  std::array<bool, N> encoded_{};
+  bool any_encoded_ = false;
   alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_integral_{Lane::Zero(), Lane::Zero()};
   alignas(Plant::kLaneBytes) std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
   alignas(Plant::kLaneBytes) typename Plant::Inputs inputs_{};

@@ -16,7 +16,8 @@
 // What the batch shares is what BatchedRobotPlant shares (dt, the discretisation, the delays in
 // samples); everything else is each robot's own, arm geometry included.  The forward kinematics
 // runs in lanes when every robot has the same arm, else per robot as MobileManipulator runs it.
-// Refused (kNotBatched): encoder wheel feedback, as in BatchedRobot.
+// Encoder wheel feedback as MobileManipulator's: the robot's laws and its supervisor read its
+// encoders' estimates (BatchedRobot keeps and updates every robot's encoders).
 //
 // Agrees with N MobileManipulators within rounding, not bit for bit (the lanes' fused
 // multiply-adds and sine): tests/robot/test_batched_manipulator.cpp bounds the difference.
@@ -69,9 +70,6 @@ class BatchedManipulator {
       auto controller = Controller::create(s);
       if (!controller) return controller.error();
       controllers_[i] = std::move(controller).value();
-      auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
-      if (!encoder) return encoder.error();
-      encoders_[i][0] = encoder.value(), encoders_[i][1] = encoder.value();
       auto ticks = MobileManipulator<Scalar>::run_ticks(s);
       if (!ticks) return ticks.error();
       ticks_[i] = ticks.value();
@@ -82,7 +80,7 @@ class BatchedManipulator {
       start_[i] = kinematics::Pose<Scalar>::at(Scalar(s.waypoints[0].x), Scalar(s.waypoints[0].y),
                                                Scalar(s.initial_heading_rad));
     }
-    if (auto e = robots_.configure(scenarios)) {
+    if (auto e = robots_.configure(scenarios, /*every_encoder=*/true)) {
       failed_robot_ = robots_.failed_robot();
       return e;
     }
@@ -112,7 +110,6 @@ class BatchedManipulator {
       typename Controller::Joints hold{};
       for (int j = 0; j < kServos; ++j) hold[j] = robots_.plant().servo_command_for(i, home[j]);
       c.reset(hold);
-      for (auto& e : encoders_[i]) e->reset();
       const auto& h = c.home();
       const auto tool = c.arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
       const Scalar angles[3] = {h.theta1, h.theta2, h.theta3};
@@ -132,8 +129,18 @@ class BatchedManipulator {
     // Per robot: the discrete logic (waypoints, supervisor, setpoint) and what the record measures.
     for (int i = 0; i < N; ++i) {
       const PlantOutputs<Scalar> m = measurement(o, i);
+      const auto& right = robots_.encoder(i, 0);
+      const auto& left = robots_.encoder(i, 1);
       Controller& c = *controllers_[i];
-      c.update(m);
+      // Under encoder feedback the supervisor reads the encoders' estimates, as the wheel laws do.
+      if (robots_.encoder_feedback(i)) {
+        PlantOutputs<Scalar> sensed = m;
+        sensed.wheel_speed_right = right.speed();
+        sensed.wheel_speed_left = left.speed();
+        c.update(sensed);
+      } else {
+        c.update(m);
+      }
       const auto& base = c.base();
       const std::size_t goal = base.waypoint_index();
       const auto point = base.waypoint(goal);
@@ -147,8 +154,8 @@ class BatchedManipulator {
       r.twist = {m.twist.v, m.twist.omega};
       r.wheel_speed = {m.wheel_speed_right, m.wheel_speed_left};
       r.wheel_angle = m.wheel_angle;
-      r.encoder_count = {encoders_[i][0]->count(), encoders_[i][1]->count()};
-      r.wheel_speed_estimate = {encoders_[i][0]->speed(), encoders_[i][1]->speed()};
+      r.encoder_count = {right.count(), left.count()};
+      r.wheel_speed_estimate = {right.speed(), left.speed()};
       r.joint_reference = joints;
       r.joint_angle = m.joint_angle;
       r.mode = c.mode();
@@ -159,7 +166,6 @@ class BatchedManipulator {
     vector_pass();
     robots_.step(setpoints_);
     const auto& in = robots_.inputs();
-    const auto& after = robots_.plant().outputs();
     bool any = false;
     for (int i = 0; i < N; ++i) {
       Record& r = records_[i];
@@ -169,8 +175,6 @@ class BatchedManipulator {
       r.tool_world = {world_[0][i], world_[1][i], world_[2][i]};
       r.wheel_voltage = {in.voltage_right[i], in.voltage_left[i]};
       for (int j = 0; j < kServos; ++j) r.servo_command[j] = in.servo_command[j][i];
-      encoders_[i][0]->update(after.wheel_angle[0][i], in.voltage_right[i]);
-      encoders_[i][1]->update(after.wheel_angle[1][i], in.voltage_left[i]);
       r.faults = robots_.plant().faults(i) | tool_faults_[i] | controllers_[i]->faults();
       any |= r.faults != kFaultNone;
     }
@@ -189,7 +193,7 @@ class BatchedManipulator {
   /// Robot `i`'s controller.
   [[nodiscard]] const Controller& controller(int i) const noexcept { return *controllers_[i]; }
   /// Robot `i`'s wheel encoder of `side` (0 right, 1 left).
-  [[nodiscard]] const Encoder<Scalar>& encoder(int i, int side) const noexcept { return *encoders_[i][side]; }
+  [[nodiscard]] const Encoder<Scalar>& encoder(int i, int side) const noexcept { return robots_.encoder(i, side); }
   /// The inner loops and plants (the instruction level is the plants').
   [[nodiscard]] Robots& robots() noexcept { return robots_; }
   /// The inner loops and plants, read-only.
@@ -296,7 +300,6 @@ class BatchedManipulator {
   Robots robots_;
   typename Robots::Setpoints setpoints_;
   std::array<std::optional<Controller>, N> controllers_{};
-  std::array<std::array<std::optional<Encoder<Scalar>>, 2>, N> encoders_{};
   std::array<kinematics::Pose<Scalar>, N> start_{};
   std::array<std::int64_t, N> ticks_{};
   std::array<std::uint32_t, N> tool_faults_{};

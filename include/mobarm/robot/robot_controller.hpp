@@ -122,11 +122,7 @@ class RobotController {
     select_setpoint();
     wheel_reference_ = {};
     inputs_ = Inputs{};
-    task_angles_ = home_;
-    task_point_.fill(std::numeric_limits<Scalar>::quiet_NaN());  // never equal: the first task point is solved
-    task_reachable_ = true;
-    faults_ = 0;
-    accepted_ = rest_command(servo_hold);
+    command_ = command_state(servo_hold);
   }
 
   /// The command that holds the robot at rest in its home pose at every level: no voltage and the
@@ -202,44 +198,78 @@ class RobotController {
   /// on the first finite command.
   const Inputs& step(const Measurements& m, const Command<Scalar>& command) noexcept {
     if (command.level == CommandLevel::kScenario) return step(m);
-    accept(command);
-    const Command<Scalar>& c = accepted_;
+    if (apply_command(command, command_, wheel_reference_, joint_reference_, inputs_) == CommandLevel::kPlantInputs)
+      return inputs_;
+    return track(m);
+  }
+
+  /// What a command level keeps between ticks: the last finite value of each command field, the
+  /// task level's IK latch (the point it last solved and its angles), and the faults commands
+  /// raised.  One per robot: a batch of robots driven at a command level keeps one per lane.
+  struct CommandState {
+    Command<Scalar> accepted{};  ///< the last finite value of each field (the rest command after a reset)
+    std::array<Scalar, 3> task_point{};  ///< the tool point the task level's IK last solved [m]
+    Angles task_angles{};  ///< its angles (the home pose until one is solved)
+    bool task_reachable = true;  ///< whether task_point was reachable
+    std::uint32_t faults = 0;  ///< kFaultNonFiniteCommand, kFaultCommandUnreachable since the reset
+  };
+
+  /// A command state at rest: the rest command with the servos' steady commands `servo_hold`, the
+  /// IK latch at home (its point never equal to a command's, so the first task point is solved).
+  [[nodiscard]] CommandState command_state(const Joints& servo_hold) const noexcept {
+    CommandState s;
+    s.accepted = rest_command(servo_hold);
+    s.task_angles = home_;
+    s.task_point.fill(std::numeric_limits<Scalar>::quiet_NaN());
+    return s;
+  }
+
+  /// The references (setpoints, task) or the plant inputs (plant_inputs) of command `command` at
+  /// its level, as step(m, command) takes them, with `state` the robot's command state: a field
+  /// that is not finite in every component is not taken (the last finite value of that field
+  /// holds and kFaultNonFiniteCommand is raised), the task level's twist goes through eq. 5 and the
+  /// limiter and its tool point through the IK when it moves (kFaultCommandUnreachable while it
+  /// cannot be reached, the last reachable angles held).  Returns the level applied.
+  /// Precondition: command.level is not kScenario.
+  CommandLevel apply_command(const Command<Scalar>& command, CommandState& state, kinematics::WheelSpeeds<Scalar>& wheel,
+                             Joints& joint, Inputs& inputs) const noexcept {
+    accept(command, state);
+    const Command<Scalar>& c = state.accepted;
     switch (c.level) {
-      case CommandLevel::kScenario: return step(m);
+      case CommandLevel::kScenario: break;
       case CommandLevel::kPlantInputs:
-        inputs_.voltage_right = c.wheel_voltage[0];
-        inputs_.voltage_left = c.wheel_voltage[1];
-        inputs_.servo_command = c.servo_command;
-        return inputs_;
+        inputs.voltage_right = c.wheel_voltage[0];
+        inputs.voltage_left = c.wheel_voltage[1];
+        inputs.servo_command = c.servo_command;
+        break;
       case CommandLevel::kSetpoints:
-        wheel_reference_ = {c.wheel_reference[0], c.wheel_reference[1]};
-        joint_reference_ = c.joint_reference;
-        return track(m);
+        wheel = {c.wheel_reference[0], c.wheel_reference[1]};
+        joint = c.joint_reference;
+        break;
       case CommandLevel::kTask:
-        wheel_reference_ = kinematics::limit_wheel_speeds(
-                               drive_.wheel_speeds(kinematics::BodyTwist<Scalar>{c.twist[0], c.twist[1]}),
-                               wheel_speed_limit_)
-                               .speeds;
+        wheel = kinematics::limit_wheel_speeds(drive_.wheel_speeds(kinematics::BodyTwist<Scalar>{c.twist[0], c.twist[1]}),
+                                               wheel_speed_limit_)
+                    .speeds;
         // IK only when the point moves (half a dozen transcendental calls).
-        if (c.tool_point != task_point_) {
-          task_point_ = c.tool_point;
+        if (c.tool_point != state.task_point) {
+          state.task_point = c.tool_point;
           auto q = arm_.inverse(Eigen::Matrix<Scalar, 3, 1>(c.tool_point[0], c.tool_point[1], c.tool_point[2]));
           if (q) {
-            task_angles_ = q.value();
-            task_reachable_ = true;
+            state.task_angles = q.value();
+            state.task_reachable = true;
           } else {
-            task_reachable_ = false;
+            state.task_reachable = false;
           }
         }
-        if (!task_reachable_) faults_ |= kFaultCommandUnreachable;
-        joint_reference_ = {task_angles_.theta1, task_angles_.theta2, task_angles_.theta3, c.gripper[0]};
-        return track(m);
+        if (!state.task_reachable) state.faults |= kFaultCommandUnreachable;
+        joint = {state.task_angles.theta1, state.task_angles.theta2, state.task_angles.theta3, c.gripper[0]};
+        break;
     }
-    return inputs_;
+    return c.level;
   }
 
   /// Faults raised by commands (kFaultCommandUnreachable); cleared by reset().
-  [[nodiscard]] std::uint32_t faults() const noexcept { return faults_; }
+  [[nodiscard]] std::uint32_t faults() const noexcept { return command_.faults; }
 
   /// The integrator states (the order of Integrals).
   [[nodiscard]] Integrals integrals() const noexcept {
@@ -257,7 +287,7 @@ class RobotController {
   /// theta3_0 of the setpoint in force (of the scenario's or the task level's; NaN at the
   /// plant-input and setpoint levels, where the elbow joint angle is not set).
   [[nodiscard]] Scalar elbow_reference(CommandLevel level = CommandLevel::kScenario) const noexcept {
-    if (level == CommandLevel::kTask) return task_angles_.theta3_0;
+    if (level == CommandLevel::kTask) return command_.task_angles.theta3_0;
     if (level != CommandLevel::kScenario) return std::numeric_limits<Scalar>::quiet_NaN();
     return setpoint().theta3_0;
   }
@@ -310,18 +340,18 @@ class RobotController {
         gripper_home_(Scalar(s.robot.gripper_home_rad)),
         target_count_(s.arm_targets.size()) {}
 
-  /// Takes each field of `c`'s level that is finite throughout into accepted_.
-  void accept(const Command<Scalar>& c) noexcept {
-    accepted_.level = c.level;
+  /// Takes each field of `c`'s level that is finite throughout into state.accepted.
+  static void accept(const Command<Scalar>& c, CommandState& state) noexcept {
+    state.accepted.level = c.level;
     for_each_command_field<Scalar>([&](const auto& f) {
       if (f.level != c.level) return;
       const auto& values = c.*(f.member);
       bool finite = true;
       for (Scalar v : values) finite = finite && std::isfinite(v);
       if (finite) {
-        accepted_.*(f.member) = values;
+        state.accepted.*(f.member) = values;
       } else {
-        faults_ |= kFaultNonFiniteCommand;
+        state.faults |= kFaultNonFiniteCommand;
       }
     });
   }
@@ -367,12 +397,7 @@ class RobotController {
   Joints joint_reference_{};
   kinematics::WheelSpeeds<Scalar> wheel_reference_{};
   Inputs inputs_{};
-  // The task level's IK, solved when its point moves.
-  std::array<Scalar, 3> task_point_{};
-  Angles task_angles_{};
-  bool task_reachable_ = true;
-  std::uint32_t faults_ = 0;
-  Command<Scalar> accepted_{};  // the last finite command of each field (step(m, c))
+  CommandState command_{};  // step(m, c)'s: the last finite command fields, the IK latch, the faults
 };
 
 }  // namespace mobarm::robot
