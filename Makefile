@@ -23,12 +23,15 @@ PY := $(VENV)/bin/python
 DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow meshcat
 SWEEP_PY := dask distributed xarray zarr tqdm
 FMU_PY := fmpy
+# Runs as ROS 2 logs (mobarm.ros): the MCAP container and rosbags' CDR serialiser; mcap-ros2-support
+# is the tests' independent decoder.
+ROS_PY := mcap rosbags mcap-ros2-support
 # yourdfpy is the independent URDF reader; Playwright drives Debian's chromium (it downloads no browser).
 VIEW_PY := yourdfpy playwright
 DOCS_PY := sphinx breathe myst-parser
 # Drake is a peer in the benchmark only (a large wheel no test needs).
 BENCH_PY := drake
-TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(VIEW_PY) $(DOCS_PY)
+TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(ROS_PY) $(VIEW_PY) $(DOCS_PY)
 
 .PHONY: demo test bench docs demo-deps test-deps build-demo build python-demo python firmware clean
 

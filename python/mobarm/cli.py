@@ -103,8 +103,15 @@ def cmd_run(args: argparse.Namespace) -> int:
                             f"{_core.VERIFY_MAX_HORIZON_S} s (run without --verify)")
     out = Path(args.out)
     name = scenario["name"]
-    _check_output(out, name, scenario, {"--animate": (args.animate, ".gif"), "--view": (args.view, ".html")},
-                  args.force)
+    _check_output(out, name, scenario, {"--animate": (args.animate, ".gif"), "--view": (args.view, ".html"),
+                                        "--mcap": (args.mcap, ".mcap")}, args.force)
+    if args.mcap:
+        from . import ros
+
+        try:
+            ros._dependencies()
+        except ImportError as e:
+            raise ScenarioError(f"--mcap: {e}") from None
     if args.view:
         from . import view
 
@@ -133,6 +140,9 @@ def cmd_run(args: argparse.Namespace) -> int:
     if args.view:
         _progress("writing the 3D replay")
         written.append(result.to_html(out / args.view, title=f"mobarm replay: {name}"))
+    if args.mcap:
+        _progress("writing the MCAP log")
+        written.append(result.to_mcap(out / args.mcap))
     if args.verify:
         report = _core.verify(scenario, progress=_progress)
         written.append(write_text(out / f"{name}_verification.txt", report))
@@ -275,6 +285,8 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--animate", metavar="FILE.gif", help="also write an animation into the output folder")
     run.add_argument("--view", metavar="FILE.html",
                      help="also write a 3D replay (one self-contained page, opens offline) into the output folder")
+    run.add_argument("--mcap", metavar="FILE.mcap",
+                     help="also write the run as an MCAP file of ROS 2 messages into the output folder")
     run.add_argument("--verify", action="store_true", help="also run the SUNDIALS verification and print its report")
     run.add_argument("--force", action="store_true",
                      help="overwrite results of a different scenario with the same name in --out")

@@ -64,6 +64,14 @@ class Result:
 
         return write_html(self, path, title)
 
+    def to_mcap(self, path: str | Path) -> Path:
+        """The run as an MCAP file of ROS 2 messages (mobarm.ros: joint states, odometry, tf, the
+        commanded twist, modes, pushes, the URDF), which Foxglove and ``ros2 bag`` open; needs the
+        ``mcap`` and ``rosbags`` packages. Written whole or not at all."""
+        from .ros import write_mcap
+
+        return write_mcap(self, path)
+
     def to_npz(self, path: str | Path) -> Path:
         """Every signal as an array, plus the scenario as standard JSON (``scenario``). As numpy
         does, ``.npz`` is appended to a path without it; the path written is returned. Written

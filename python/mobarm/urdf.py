@@ -86,27 +86,37 @@ class RobotModel:
         parts += [_joint_xml(joint) for joint in self.joints]
         return "".join(parts) + "</robot>\n"
 
-    def link_transforms(self, positions: Mapping[str, Any]) -> dict[str, np.ndarray]:
-        """Each link's pose in `world` as (N, 4, 4) arrays, for joint positions given as arrays of N
-        values (or scalars) by joint name; mimic joints follow their masters."""
+    def joint_transforms(self, positions: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        """Each joint's transform from its parent link to its child link as (N, 4, 4) arrays, for
+        joint positions given as arrays of N values (or scalars) by joint name; mimic joints follow
+        their masters."""
         values = {k: np.atleast_1d(np.asarray(v, dtype=float)) for k, v in positions.items()}
         n = max((len(v) for v in values.values()), default=1)
-        out = {self.joints[0].parent: np.broadcast_to(np.eye(4), (n, 4, 4))}
+        out = {}
         for j in self.joints:
             fixed = _transform(np.array(j.xyz), _rotation_rpy(j.rpy))
             if j.kind == "fixed":
-                local = np.broadcast_to(fixed, (n, 4, 4))
+                out[j.name] = np.broadcast_to(fixed, (n, 4, 4))
+                continue
+            q = values[j.mimic[0]] * j.mimic[1] if j.mimic else values[j.name]
+            q = np.broadcast_to(q, (n,))
+            axis = np.array(j.axis)
+            motion = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
+            if j.kind == "prismatic":
+                motion[:, :3, 3] = q[:, None] * axis
             else:
-                q = values[j.mimic[0]] * j.mimic[1] if j.mimic else values[j.name]
-                q = np.broadcast_to(q, (n,))
-                axis = np.array(j.axis)
-                motion = np.broadcast_to(np.eye(4), (n, 4, 4)).copy()
-                if j.kind == "prismatic":
-                    motion[:, :3, 3] = q[:, None] * axis
-                else:
-                    motion[:, :3, :3] = _rotation_axis(axis, q)
-                local = fixed @ motion
-            out[j.child] = out[j.parent] @ local
+                motion[:, :3, :3] = _rotation_axis(axis, q)
+            out[j.name] = fixed @ motion
+        return out
+
+    def link_transforms(self, positions: Mapping[str, Any]) -> dict[str, np.ndarray]:
+        """Each link's pose in `world` as (N, 4, 4) arrays, for joint positions given as arrays of N
+        values (or scalars) by joint name; mimic joints follow their masters."""
+        local = self.joint_transforms(positions)
+        n = max((len(v) for v in local.values()), default=1)
+        out = {self.joints[0].parent: np.broadcast_to(np.eye(4), (n, 4, 4))}
+        for j in self.joints:
+            out[j.child] = out[j.parent] @ local[j.name]
         return out
 
 
@@ -270,11 +280,13 @@ def _components(name: str, value: Any, n: int) -> list[np.ndarray]:
 
 
 def joint_positions(scenario: str | dict[str, Any], pose: Any = (0.0, 0.0, 0.0), wheel_angles: Any = (0.0, 0.0),
-                    servo_angles: Any = (math.pi / 2,) * 3) -> dict[str, Any]:
+                    servo_angles: Any = (math.pi / 2,) * 3, elbow: Any = None) -> dict[str, Any]:
     """Every URDF joint's position for a base pose (x, y, heading), wheel angles and servo angles
     (theta1, theta2, theta3), each one set or an (N, k) array of N: theta3_0 and the rod from the
     four-bar (ArmKinematics.elbow_from_servo; UnreachableError naming the set where the four-bar
-    cannot be assembled), the mimic joints from their masters."""
+    cannot be assembled), the mimic joints from their masters.  `elbow`: theta3_0 given (a run's
+    measured elbow signal, which holds its last assembled value where the four-bar is not), not
+    solved."""
     s = _core.validate_scenario(scenario)
     x, y, heading = _components("pose", pose, 3)
     right, left = _components("wheel_angles", wheel_angles, 2)
@@ -282,7 +294,9 @@ def joint_positions(scenario: str | dict[str, Any], pose: Any = (0.0, 0.0, 0.0),
     a = _arm(s)
     arm = arm_of(s)
     theta3_0 = np.empty(np.shape(theta2))
-    for k in np.ndindex(theta3_0.shape):
+    if elbow is not None:
+        (theta3_0,) = _components("elbow", np.asarray(elbow, dtype=float)[..., None], 1)
+    for k in np.ndindex(theta3_0.shape) if elbow is None else ():
         try:
             theta3_0[k] = arm.elbow_from_servo(theta2[k], theta3[k])
         except _core.UnreachableError as e:

@@ -1,0 +1,138 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""The run as an MCAP file of ROS 2 messages, read back with an independent decoder: messages
+serialised by rosbags' CDR writer, decoded by mcap-ros2-support's own CDR reader."""
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+
+import mobarm
+from mobarm import ros, urdf
+
+pytest.importorskip("mcap_ros2")
+from mcap.reader import make_reader  # noqa: E402
+from mcap_ros2.decoder import DecoderFactory  # noqa: E402
+
+
+@pytest.fixture(scope="module")
+def paper_log(tmp_path_factory):
+    # The paper's scenario to the arm's first targets, with one push of its own.
+    scenario = {**mobarm.load_scenario("paper"), "duration_s": 110.0, "pushes": [[2.0, 0.05, -0.02]]}
+    result = mobarm.run(scenario, decimation=1000)
+    path = result.to_mcap(tmp_path_factory.mktemp("mcap") / "paper.mcap")
+    messages: dict[str, list] = {}
+    with open(path, "rb") as f:
+        reader = make_reader(f, decoder_factories=[DecoderFactory()])
+        schemas = {}
+        for schema, channel, message, decoded in reader.iter_decoded_messages():
+            schemas[channel.topic] = (schema.name, channel.message_encoding)
+            messages.setdefault(channel.topic, []).append((message.log_time, decoded))
+    return result, messages, schemas
+
+
+def test_every_topic_has_its_ros_type_and_cdr(paper_log):
+    _, messages, schemas = paper_log
+    assert set(messages) == set(ros.TOPICS)
+    for topic, kind in ros.TOPICS.items():
+        assert schemas[topic] == (kind, "cdr"), topic
+
+
+def test_every_signal_comes_back_bit_for_bit_at_its_simulated_time(paper_log):
+    result, messages, _ = paper_log
+    n = len(result)
+    stamps = np.rint(result.time * 1e9).astype(np.int64)
+    joints = messages["/joint_states"]
+    assert len(joints) == n
+    for k, (t, m) in enumerate(joints):
+        assert t == stamps[k] and m.header.stamp.sec * 10**9 + m.header.stamp.nanosec == stamps[k]
+        assert list(m.name) == list(ros.JOINT_NAMES)
+        assert np.array_equal(m.position, np.r_[result.joint_angle[k], result.wheel_angle[k]])
+        assert np.array_equal(m.velocity[4:], result.wheel_speed[k]) and np.all(np.isnan(m.velocity[:4]))
+    odom = messages["/odom"]
+    for k, (t, m) in enumerate(odom):
+        assert (m.header.frame_id, m.child_frame_id) == ("odom", "base_link")
+        p, q = m.pose.pose.position, m.pose.pose.orientation
+        assert (p.x, p.y, p.z) == (result.pose[k, 0], result.pose[k, 1], 0.0)
+        assert (q.z, q.w) == (math.sin(result.pose[k, 3] / 2), math.cos(result.pose[k, 3] / 2))
+        assert (m.twist.twist.linear.x, m.twist.twist.angular.z) == tuple(result.twist[k])
+    modes = [m.data for _, m in messages["/mode"]]
+    assert modes[0] == "driving" and "arm" in modes
+    changes = 1 + int(np.count_nonzero(np.diff(result.mode.astype(int))))
+    assert len(modes) == changes
+    (t, push), = messages["/pushes"]
+    assert t == 2 * 10**9 and (push.vector.x, push.vector.y) == (0.05, -0.02) and push.header.frame_id == "odom"
+    (_, description), = messages["/robot_description"]
+    assert description.data == urdf.urdf(result.scenario)
+    # The commanded twist is eq. 4 of the wheel references.
+    s = result.scenario
+    for k, (_, m) in enumerate(messages["/cmd_vel"]):
+        right = s["drive.wheel_radius_right_m"] * result.wheel_reference[k, 0]
+        left = s["drive.wheel_radius_left_m"] * result.wheel_reference[k, 1]
+        assert m.linear.x == (right + left) / 2
+        assert m.angular.z == (right - left) / (2 * s["drive.half_track_m"])
+
+
+def test_the_tf_tree_is_complete_at_every_timestamp_and_puts_the_tool_where_the_run_measured_it(paper_log):
+    result, messages, _ = paper_log
+    model = urdf.robot_model(result.scenario)
+    (_, static), = messages["/tf_static"]
+    fixed = {(t.header.frame_id, t.child_frame_id) for t in static.transforms}
+    assert fixed == {(j.parent, j.child) for j in model.joints if j.kind == "fixed"}
+    links_below_base = {j.child for j in model.joints if j.name not in ("base_x", "base_y", "base_yaw")}
+    for k, (t, m) in enumerate(messages["/tf"]):
+        parents = {tf.child_frame_id: tf for tf in m.transforms}
+        parents.update({tf.child_frame_id: tf for tf in static.transforms})
+        assert set(parents) == links_below_base | {"base_link"}
+        assert all(tf.header.stamp.sec * 10**9 + tf.header.stamp.nanosec == t for tf in m.transforms)
+
+        def to_odom(frame):
+            matrix = np.eye(4)
+            while frame != "odom":
+                tf = parents[frame]
+                r, q = tf.transform.translation, tf.transform.rotation
+                x, y, z, w = q.x, q.y, q.z, q.w
+                local = np.eye(4)
+                local[:3, :3] = [[1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)],
+                                 [2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)],
+                                 [2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)]]
+                local[:3, 3] = (r.x, r.y, r.z)
+                matrix = local @ matrix
+                frame = tf.header.frame_id
+            return matrix
+
+        # The tool frame through the whole chain is the run's tool point in the world (the
+        # chassis' z = 0 at the axle), to rounding.
+        if k % 10 == 0:
+            tool = to_odom("tool")[:3, 3]
+            np.testing.assert_allclose(tool, result.tool_world[k], atol=1e-9)
+
+
+def test_the_quaternions_are_those_of_the_rotations():
+    rng = np.random.default_rng(1)
+    angles = rng.uniform(-math.pi, math.pi, (500, 3))
+    # Rotations about every axis, including the half turns where w is 0.
+    angles[:4] = [[math.pi, 0, 0], [0, math.pi, 0], [0, 0, math.pi], [math.pi / 2, math.pi, 0]]
+    rotation = np.stack([urdf._rotation_rpy(a) for a in angles])
+    q = ros._quaternions(rotation)
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-15)
+    x, y, z, w = q.T
+    back = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
+                     np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
+                     np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], 1)
+    np.testing.assert_allclose(back, rotation, atol=1e-14)
+
+
+def test_mobarm_run_writes_the_mcap_into_the_output_folder(tmp_path):
+    out = tmp_path / "run"
+    done = subprocess.run([sys.executable, "-m", "mobarm", "run", "paper", "--set", "duration_s=2", "--decimation",
+                           "500", "--out", str(out), "--mcap", "paper.mcap"], capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    assert (out / "paper.mcap").stat().st_size > 0
+    bad = subprocess.run([sys.executable, "-m", "mobarm", "run", "paper", "--set", "duration_s=2", "--out",
+                          str(tmp_path / "other"), "--mcap", "paper.bag"], capture_output=True, text=True)
+    assert bad.returncode != 0 and "--mcap 'paper.bag'" in bad.stderr
+    assert not (tmp_path / "other").exists()  # refused before anything ran
