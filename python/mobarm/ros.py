@@ -30,7 +30,7 @@ import numpy as np
 
 from ._files import atomic_path, output_file
 
-__all__ = ["TOPICS", "JOINT_NAMES", "write_mcap"]
+__all__ = ["TOPICS", "JOINT_NAMES", "write_mcap", "write_rosbag2"]
 
 #: Topic -> ROS 2 message type, in the order the file lists them.
 TOPICS = {
@@ -47,6 +47,8 @@ TOPICS = {
 JOINT_NAMES = ("theta1", "theta2", "theta3", "gripper", "wheel_right", "wheel_left")
 # The planar base of the URDF (world -> base_x_link -> base_y_link -> base_link) is odom -> base_link here.
 _BASE_JOINTS = ("base_x", "base_y", "base_yaw")
+# The topics published once, latched.
+_LATCHED = ("/robot_description", "/tf_static")
 # A latched topic in rosbag2's terms: its subscribers get the last message (transient local).
 _LATCHED_QOS = ("- history: 3\n  depth: 0\n  reliability: 1\n  durability: 1\n  deadline:\n    sec: 2147483647\n"
                 "    nsec: 4294967295\n  lifespan:\n    sec: 2147483647\n    nsec: 4294967295\n  liveliness: 1\n"
@@ -95,6 +97,62 @@ def _quaternions(rotation: np.ndarray) -> np.ndarray:
 def write_mcap(result: Any, path: str | Path) -> Path:
     """Writes `result` (a mobarm.Result) as an MCAP file of ROS 2 messages (see the module's
     header), whole or not at all; returns the path."""
+    _write(result, path)
+    return output_file("path", path)
+
+
+def write_rosbag2(result: Any, folder: str | Path) -> Path:
+    """Writes `result` as a rosbag2 folder: the MCAP file (`<folder name>_0.mcap`) and the
+    `metadata.yaml` that ``ros2 bag info`` and rosbags read (format version 5: topics with their
+    types, QoS and message counts, the file's time span).  The folder must not exist yet; it
+    appears whole or not at all.  Returns the folder."""
+    import os
+    import shutil
+    import tempfile
+
+    from ._files import output_folder
+
+    folder = Path(folder)
+    if folder.exists():
+        raise ValueError(f"folder = {str(folder)!r}: exists (a rosbag2 folder is written new)")
+    folder = output_folder("folder", folder)  # checked writable before any work
+    if folder.exists():
+        folder.rmdir()  # an empty one output_folder made: the staged bag takes its place
+    folder.parent.mkdir(parents=True, exist_ok=True)
+    staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
+    try:
+        name = f"{folder.name}_0.mcap"
+        counts, span = _write(result, staging / name)
+        start, end = span
+        topics = "".join(
+            f"    - topic_metadata:\n        name: {topic}\n        type: {kind}\n"
+            f"        serialization_format: cdr\n        offered_qos_profiles: \"{_qos(topic)}\"\n"
+            f"      message_count: {counts[topic]}\n" for topic, kind in TOPICS.items())
+        total = sum(counts.values())
+        (staging / "metadata.yaml").write_text(
+            "rosbag2_bagfile_information:\n  version: 5\n  storage_identifier: mcap\n"
+            f"  duration:\n    nanoseconds: {end - start}\n  starting_time:\n    nanoseconds_since_epoch: {start}\n"
+            f"  message_count: {total}\n  topics_with_message_count:\n{topics}"
+            "  compression_format: \"\"\n  compression_mode: \"\"\n"
+            f"  relative_file_paths:\n    - {name}\n  files:\n    - path: {name}\n      starting_time:\n"
+            f"        nanoseconds_since_epoch: {start}\n      duration:\n        nanoseconds: {end - start}\n"
+            f"      message_count: {total}\n", encoding="utf-8")
+        os.replace(staging, folder)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return folder
+
+
+def _qos(topic: str) -> str:
+    """rosbag2's QoS text of a topic, escaped for a double-quoted YAML scalar ("" when default)."""
+    if topic not in _LATCHED:
+        return ""
+    return _LATCHED_QOS.replace("\n", "\\n")
+
+
+def _write(result: Any, path: str | Path) -> tuple[dict[str, int], tuple[int, int]]:
+    """write_mcap(); returns the messages per topic and the first and last log times [ns]."""
     from . import urdf
     from .result import MODES
 
@@ -147,13 +205,19 @@ def write_mcap(result: Any, path: str | Path) -> Path:
         for topic, kind in TOPICS.items():
             text, _ = store.generate_msgdef(kind, ros_version=2)
             schema = writer.register_schema(name=kind, encoding="ros2msg", data=text.encode())
-            metadata = {"offered_qos_profiles": _LATCHED_QOS} if topic in ("/robot_description", "/tf_static") else {}
+            metadata = {"offered_qos_profiles": _LATCHED_QOS} if topic in _LATCHED else {}
             channels[topic] = writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schema,
                                                       metadata=metadata)
+
+        counts = dict.fromkeys(TOPICS, 0)
+        span = [None, None]
 
         def put(topic: str, ns: int, message: Any) -> None:
             data = store.serialize_cdr(message, TOPICS[topic])
             writer.add_message(channel_id=channels[topic], log_time=ns, publish_time=ns, data=bytes(data))
+            counts[topic] += 1
+            span[0] = ns if span[0] is None else min(span[0], ns)
+            span[1] = ns if span[1] is None else max(span[1], ns)
 
         start = int(stamps[0]) if n else 0
         put("/robot_description", start, types["std_msgs/msg/String"](data=model.to_urdf()))
@@ -200,4 +264,4 @@ def write_mcap(result: Any, path: str | Path) -> Path:
                 put("/pushes", push_ns, types["geometry_msgs/msg/Vector3Stamped"](
                     header=header(push_ns, "odom"), vector=Vector3(x=dx, y=dy, z=0.0)))
         writer.finish()
-    return path
+    return counts, (span[0] or 0, span[1] or 0)

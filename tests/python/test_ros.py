@@ -136,3 +136,23 @@ def test_mobarm_run_writes_the_mcap_into_the_output_folder(tmp_path):
                           str(tmp_path / "other"), "--mcap", "paper.bag"], capture_output=True, text=True)
     assert bad.returncode != 0 and "--mcap 'paper.bag'" in bad.stderr
     assert not (tmp_path / "other").exists()  # refused before anything ran
+
+
+def test_a_rosbag2_folder_that_rosbags_reads_with_its_own_reader(tmp_path):
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+
+    result = mobarm.run({**mobarm.load_scenario("paper"), "duration_s": 3.0}, decimation=100)
+    folder = ros.write_rosbag2(result, tmp_path / "paper_bag")
+    assert sorted(p.name for p in folder.iterdir()) == ["metadata.yaml", "paper_bag_0.mcap"]
+    with AnyReader([folder], default_typestore=get_typestore(Stores.ROS2_HUMBLE)) as reader:
+        kinds = {c.topic: c.msgtype for c in reader.connections}
+        assert kinds == ros.TOPICS
+        assert reader.message_count == sum(c.msgcount for c in reader.connections)
+        # rosbags ends a bag one nanosecond past its last message.
+        assert reader.start_time == 0 and reader.end_time == round(result.time[-1] * 1e9) + 1
+        joints = [c for c in reader.connections if c.topic == "/joint_states"]
+        positions = [reader.deserialize(raw, c.msgtype).position for c, _, raw in reader.messages(connections=joints)]
+    assert np.array_equal(np.array(positions), np.c_[result.joint_angle, result.wheel_angle])
+    with pytest.raises(ValueError, match="exists"):
+        ros.write_rosbag2(result, folder)  # never over an existing bag
