@@ -112,12 +112,9 @@ def write_rosbag2(result: Any, folder: str | Path) -> Path:
 
     from ._files import output_folder
 
-    folder = Path(folder)
+    folder = output_folder("folder", folder)  # a folder path, inside a writable folder: checked first
     if folder.exists():
         raise ValueError(f"folder = {str(folder)!r}: exists (a rosbag2 folder is written new)")
-    folder = output_folder("folder", folder)  # checked writable before any work
-    if folder.exists():
-        folder.rmdir()  # an empty one output_folder made: the staged bag takes its place
     folder.parent.mkdir(parents=True, exist_ok=True)
     staging = Path(tempfile.mkdtemp(prefix=f".{folder.name}.", dir=folder.parent))
     try:

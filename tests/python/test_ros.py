@@ -156,3 +156,8 @@ def test_a_rosbag2_folder_that_rosbags_reads_with_its_own_reader(tmp_path):
     assert np.array_equal(np.array(positions), np.c_[result.joint_angle, result.wheel_angle])
     with pytest.raises(ValueError, match="exists"):
         ros.write_rosbag2(result, folder)  # never over an existing bag
+    for bad in ("", 3, None, b"bag"):
+        with pytest.raises(ValueError, match="folder = "):
+            ros.write_rosbag2(result, bad)
+    with pytest.raises(ValueError, match="path = "):
+        result.to_mcap(tmp_path)  # a folder, not a file
