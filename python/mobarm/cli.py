@@ -167,15 +167,23 @@ def cmd_verify(args: argparse.Namespace) -> int:
 def cmd_identify(args: argparse.Namespace) -> int:
     from .sysid import identify
 
-    ident = identify(args.log, args.model, dead_time=args.dead_time or None,
-                     edges_per_revolution=args.edges_per_revolution, pwm_full_scale_v=args.pwm_full_scale_v,
-                     input_limit=args.input_limit)
-    print(ident.summary())
+    if (args.log is None) == (args.bag is None):
+        raise ScenarioError("identify: give a CSV log or --bag FILE (one of them)")
+    source = args.log if args.bag is None else args.bag
+    if args.bag is None and (args.input or args.output):
+        raise ScenarioError("--input/--output name a bag's signals: use them with --bag")
+    if args.bag is not None and not (args.input and args.output):
+        raise ScenarioError("--bag needs --input and --output: the signals as TOPIC[:FIELD][@UNIT], e.g. "
+                            "--input /wheel_right/voltage@V --output /joint_states:velocity[wheel_right]")
     dt = load_scenario(args.scenario)["dt"]
+    ident = identify(source, args.model, dead_time=args.dead_time or None,
+                     edges_per_revolution=args.edges_per_revolution, pwm_full_scale_v=args.pwm_full_scale_v,
+                     input_limit=args.input_limit, input=args.input, output=args.output, time=args.time)
+    print(ident.summary())
     block = ident.to_toml(dt)
     print("\n" + block, end="")
-    stem = Path(args.log).stem
-    out = Path(args.out) if args.out else Path(args.log).parent
+    stem = Path(source).stem
+    out = Path(args.out) if args.out else Path(source).parent
     out.mkdir(parents=True, exist_ok=True)
     written = [write_text(out / f"{stem}_{args.model}.toml", block)]
     _progress("drawing the fit")
@@ -299,9 +307,18 @@ def build_parser() -> argparse.ArgumentParser:
     params.add_argument("scenario")
     params.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
     params.set_defaults(func=cmd_params)
-    ident = sub.add_parser("identify", help="fit a wheel or servo model to a logged step test (CSV)")
-    ident.add_argument("log", help="CSV with a header: time_s|time_ms|time_us, voltage_v|pwm|command, "
+    ident = sub.add_parser("identify", help="fit a wheel or servo model to a logged step test (CSV or ROS 2 bag)")
+    ident.add_argument("log", nargs="?", help="CSV with a header: time_s|time_ms|time_us, voltage_v|pwm|command, "
                        "counts|speed_rad_s|angle_rad|angle_deg")
+    ident.add_argument("--bag", metavar="BAG", help="a ROS 2 bag instead: an .mcap or .db3 file or a rosbag2 folder "
+                       "(with --input and --output)")
+    ident.add_argument("--input", metavar="TOPIC[:FIELD][@UNIT]",
+                       help="the bag's input signal, e.g. /wheel_right/voltage@V or /arm/commands:data[0]@command")
+    ident.add_argument("--output", metavar="TOPIC[:FIELD][@UNIT]",
+                       help="the bag's output signal, e.g. /joint_states:velocity[wheel_right], "
+                       "/joint_states:position[wheel_right]@counts (on encoder edges)")
+    ident.add_argument("--time", choices=("header", "log"), default="header",
+                       help="bag: stamp messages by their header (default) or by when the bag got them")
     ident.add_argument("--model", choices=("wheel", "servo"), required=True)
     ident.add_argument("--dead-time", action="store_true", help="wheel: fit a dead time too (the servo always has one)")
     ident.add_argument("--edges-per-revolution", type=int, default=40,

@@ -30,7 +30,7 @@ import numpy as np
 
 from ._files import atomic_path, output_file
 
-__all__ = ["TOPICS", "JOINT_NAMES", "write_mcap", "write_rosbag2"]
+__all__ = ["TOPICS", "JOINT_NAMES", "McapLog", "write_mcap", "write_rosbag2"]
 
 #: Topic -> ROS 2 message type, in the order the file lists them.
 TOPICS = {
@@ -63,6 +63,47 @@ def _dependencies() -> tuple[Any, Any]:
     except ImportError as e:
         raise ImportError(f"writing MCAP needs the mcap and rosbags packages (pip install mcap rosbags): {e}") from None
     return Writer, get_typestore(Stores.ROS2_HUMBLE)
+
+
+def _header(types: Any, ns: int, frame: str) -> Any:
+    return types["std_msgs/msg/Header"](
+        stamp=types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000)),
+        frame_id=frame)
+
+
+class McapLog:
+    """An MCAP file of ROS 2 messages being written: `topics` (name -> type) registered with their
+    schemas (latched ones with their QoS), then `put(topic, ns, message)` in time order; counts
+    the messages per topic and the time span, for a rosbag2 folder's metadata."""
+
+    def __init__(self, file: Any, topics: dict[str, str]) -> None:
+        Writer, self.store = _dependencies()
+        self.topics = topics
+        self.writer = Writer(file)
+        self.writer.start(profile="ros2", library="mobarm")
+        self.channels = {}
+        for topic, kind in topics.items():
+            text, _ = self.store.generate_msgdef(kind, ros_version=2)
+            schema = self.writer.register_schema(name=kind, encoding="ros2msg", data=text.encode())
+            metadata = {"offered_qos_profiles": _LATCHED_QOS} if topic in _LATCHED else {}
+            self.channels[topic] = self.writer.register_channel(topic=topic, message_encoding="cdr",
+                                                                schema_id=schema, metadata=metadata)
+        self.counts = dict.fromkeys(topics, 0)
+        self.span: list[int | None] = [None, None]
+
+    def put(self, topic: str, ns: int, message: Any) -> None:
+        data = self.store.serialize_cdr(message, self.topics[topic])
+        self.writer.add_message(channel_id=self.channels[topic], log_time=ns, publish_time=ns, data=bytes(data))
+        self.counts[topic] += 1
+        self.span[0] = ns if self.span[0] is None else min(self.span[0], ns)
+        self.span[1] = ns if self.span[1] is None else max(self.span[1], ns)
+
+    def header(self, ns: int, frame: str = "") -> Any:
+        """A std_msgs/Header at `ns` in `frame`."""
+        return _header(self.store.types, ns, frame)
+
+    def finish(self) -> None:
+        self.writer.finish()
 
 
 def _quaternions(rotation: np.ndarray) -> np.ndarray:
@@ -154,18 +195,15 @@ def _write(result: Any, path: str | Path) -> tuple[dict[str, int], tuple[int, in
     from .result import MODES
 
     path = output_file("path", path)
-    Writer, store = _dependencies()
+    _, store = _dependencies()
     types = store.types
     scenario = result.scenario
     model = urdf.robot_model(scenario)
     stamps = np.rint(np.asarray(result.time) * 1e9).astype(np.int64)
     n = len(stamps)
 
-    def time(ns: int) -> Any:
-        return types["builtin_interfaces/msg/Time"](sec=int(ns // 1_000_000_000), nanosec=int(ns % 1_000_000_000))
-
     def header(ns: int, frame: str) -> Any:
-        return types["std_msgs/msg/Header"](stamp=time(ns), frame_id=frame)
+        return _header(types, ns, frame)
 
     Vector3, Quaternion = types["geometry_msgs/msg/Vector3"], types["geometry_msgs/msg/Quaternion"]
     Transform, TransformStamped = types["geometry_msgs/msg/Transform"], types["geometry_msgs/msg/TransformStamped"]
@@ -196,26 +234,8 @@ def _write(result: Any, path: str | Path) -> tuple[dict[str, int], tuple[int, in
     nan4 = [float("nan")] * 4
 
     with atomic_path(path) as tmp, open(tmp, "wb") as f:
-        writer = Writer(f)
-        writer.start(profile="ros2", library="mobarm")
-        channels = {}
-        for topic, kind in TOPICS.items():
-            text, _ = store.generate_msgdef(kind, ros_version=2)
-            schema = writer.register_schema(name=kind, encoding="ros2msg", data=text.encode())
-            metadata = {"offered_qos_profiles": _LATCHED_QOS} if topic in _LATCHED else {}
-            channels[topic] = writer.register_channel(topic=topic, message_encoding="cdr", schema_id=schema,
-                                                      metadata=metadata)
-
-        counts = dict.fromkeys(TOPICS, 0)
-        span = [None, None]
-
-        def put(topic: str, ns: int, message: Any) -> None:
-            data = store.serialize_cdr(message, TOPICS[topic])
-            writer.add_message(channel_id=channels[topic], log_time=ns, publish_time=ns, data=bytes(data))
-            counts[topic] += 1
-            span[0] = ns if span[0] is None else min(span[0], ns)
-            span[1] = ns if span[1] is None else max(span[1], ns)
-
+        log = McapLog(f, TOPICS)
+        put, counts, span = log.put, log.counts, log.span
         start = int(stamps[0]) if n else 0
         put("/robot_description", start, types["std_msgs/msg/String"](data=model.to_urdf()))
         statics = [stamped(start, j.parent, j.child, np.asarray(local[j.name][0]),
@@ -260,5 +280,5 @@ def _write(result: Any, path: str | Path) -> tuple[dict[str, int], tuple[int, in
                 push_ns = int(round(t * 1e9))
                 put("/pushes", push_ns, types["geometry_msgs/msg/Vector3Stamped"](
                     header=header(push_ns, "odom"), vector=Vector3(x=dx, y=dy, z=0.0)))
-        writer.finish()
+        log.finish()
     return counts, (span[0] or 0, span[1] or 0)

@@ -38,7 +38,7 @@ from ._checks import real as _real
 from ._files import atomic_path, output_file
 
 __all__ = [
-    "LogError", "StepLog", "read_log", "Identification", "identify", "default_steps", "simulate_log"
+    "LogError", "StepLog", "read_log", "read_bag", "Identification", "identify", "default_steps", "simulate_log"
 ]
 
 _TIME = {"time_s": 1.0, "time_ms": 1e-3, "time_us": 1e-6}
@@ -69,6 +69,9 @@ class StepLog:
     output_kind: str  # "angle" (counts, angle_*) or "speed"
     edges_per_revolution: int | None = None
     moved: np.ndarray | None = None  # counts: the rows past the first edge
+    # A bag's input topic: (times [s], values) of its messages, the input held from each to the
+    # next; None when the input is logged on the output's rows (a CSV).
+    input_events: tuple[np.ndarray, np.ndarray] | None = None
 
     @property
     def sample_period_s(self) -> float:
@@ -130,46 +133,66 @@ def read_log(path: str | Path, *, edges_per_revolution: int | None = None, pwm_f
             raise LogError(f"{where}: {len(cells)} values for {len(columns)} columns")
         for j, c in enumerate((time_column, input_column, output_column)):
             data[r, j] = _number(cells[index[c]], where, c)
-    n = data.shape[0]
+    line_of = [line_no for line_no, _ in rows[1:]]
+    return _step_log(str(path), data[:, 0] * _TIME[time_column], data[:, 1].copy(), data[:, 2].copy(),
+                     input_column, output_column, lambda k: f"{path} line {line_of[k]}", time_column,
+                     data[:, 0], edges_per_revolution=edges_per_revolution, pwm_full_scale_v=pwm_full_scale_v,
+                     input_limit=input_limit)
+
+
+def _step_log(path: str, t: np.ndarray, u: np.ndarray, y: np.ndarray, input_column: str, output_column: str,
+              where, time_column: str, logged_time: np.ndarray, *, edges_per_revolution: int | None,
+              pwm_full_scale_v: float | None, input_limit: float | None,
+              input_events: tuple[np.ndarray, np.ndarray] | None = None) -> StepLog:
+    """The checks and unit conversions every log goes through, whatever it came from (a CSV or a
+    bag): `t` [s], the input `u` and the output `y` in their columns' units on the output's rows;
+    `where(k)` names row k in an error, `logged_time` is the time as logged (for messages);
+    `input_events` (times [s], values), when the input is a topic of its own, holds its changes at
+    their own times rather than on the output's rows."""
+    n = t.size
     if n < MIN_ROWS:
         raise LogError(f"{path}: {n} data rows; a step test needs at least {MIN_ROWS}")
-    line_of = [line_no for line_no, _ in rows[1:]]
-    t = data[:, 0] * _TIME[time_column]
     steps = np.diff(t)
     bad = np.flatnonzero(~(steps > 0) | ~np.isfinite(steps))
     if bad.size:
         k = int(bad[0]) + 1
-        raise LogError(f"{path} line {line_of[k]}: {time_column} = {data[k, 0]:g} does not increase "
-                       f"(previous row {data[k - 1, 0]:g})")
-    u = data[:, 1].copy()
+        raise LogError(f"{where(k)}: {time_column} = {logged_time[k]:g} does not increase "
+                       f"(previous {logged_time[k - 1]:g})")
+    event_u = None if input_events is None else input_events[1].copy()
+    checked = [(u, where)] if input_events is None else [
+        (event_u, lambda k: f"{path} input message {k} (t = {input_events[0][k]:.9g} s)")]
     if input_column == "pwm":
-        over = np.flatnonzero(np.abs(u) > _PWM_LIMIT)
-        if over.size:
-            k = int(over[0])
-            raise LogError(f"{path} line {line_of[k]}: pwm = {u[k]:g} outside -{_PWM_LIMIT}..{_PWM_LIMIT}: a saturated "
-                           f"input (the driver clips it, so the plant did not receive what was logged)")
+        for values, name in checked:
+            over = np.flatnonzero(np.abs(values) > _PWM_LIMIT)
+            if over.size:
+                k = int(over[0])
+                raise LogError(f"{name(k)}: pwm = {values[k]:g} outside -{_PWM_LIMIT}..{_PWM_LIMIT}: a saturated "
+                               f"input (the driver clips it, so the plant did not receive what was logged)")
         if pwm_full_scale_v is None:
             raise LogError(f"{path}: a pwm column needs pwm_full_scale_v (--pwm-full-scale-v), the voltage at "
                            f"pwm {_PWM_LIMIT}")
         pwm_full_scale_v = _real("pwm_full_scale_v", pwm_full_scale_v, positive=True)
     if input_limit is not None:
         input_limit = _real("input_limit", input_limit, positive=True)
-        over = np.flatnonzero(np.abs(u) > input_limit)
-        if over.size:
-            k = int(over[0])
-            raise LogError(f"{path} line {line_of[k]}: saturated input: {input_column} = {u[k]:g} beyond the "
-                           f"input limit {input_limit:g}; the plant did not receive what was logged")
+        for values, name in checked:
+            over = np.flatnonzero(np.abs(values) > input_limit)
+            if over.size:
+                k = int(over[0])
+                raise LogError(f"{name(k)}: saturated input: {input_column} = {values[k]:g} beyond the "
+                               f"input limit {input_limit:g}; the plant did not receive what was logged")
     if input_column == "pwm":
         u = u * (pwm_full_scale_v / _PWM_LIMIT)
-    if np.all(u == u[0]):
-        raise LogError(f"{path}: no step in the input: {input_column} is {data[0, 1]:g} on every row")
-    y = data[:, 2].copy()
+        if event_u is not None:
+            event_u = event_u * (pwm_full_scale_v / _PWM_LIMIT)
+    if np.all(u == u[0]) and (event_u is None or np.all(event_u == event_u[0])):
+        raise LogError(f"{path}: no step in the input: {input_column} is {u[0]:g} throughout")
+    raw_y = y
     kind = "speed" if output_column == "speed_rad_s" else "angle"
     if output_column == "counts":
         whole = np.flatnonzero(y != np.round(y))
         if whole.size:
             k = int(whole[0])
-            raise LogError(f"{path} line {line_of[k]}: counts = {y[k]:g} is not a whole number")
+            raise LogError(f"{where(k)}: counts = {y[k]:g} is not a whole number")
         if edges_per_revolution is None or isinstance(edges_per_revolution, bool) or \
                 int(edges_per_revolution) != edges_per_revolution or not 1 <= edges_per_revolution <= 2**22:
             raise LogError(f"{path}: a counts column needs edges_per_revolution (--edges-per-revolution), a whole "
@@ -180,13 +203,94 @@ def read_log(path: str | Path, *, edges_per_revolution: int | None = None, pwm_f
         y = c * edge + np.sign(c) * (edge / 2)
     elif output_column == "angle_deg":
         y = np.radians(y)
-    first_change = int(np.flatnonzero(u != u[0])[0])
+    t0 = t[0]
+    if input_events is None:
+        first_change = int(np.flatnonzero(u != u[0])[0])
+    else:
+        times, values = input_events
+        changed = np.flatnonzero(values != values[0])
+        first_change = int(np.searchsorted(t, times[changed[0]])) if changed.size else 0
     if n - first_change < MIN_ROWS // 2:
-        raise LogError(f"{path}: the step at line {line_of[first_change]} leaves {n - first_change} rows; "
+        raise LogError(f"{where(min(first_change, n - 1))}: the first step leaves {n - first_change} rows; "
                        f"log at least {MIN_ROWS // 2} rows after it")
-    moved = (data[:, 2] != data[0, 2]) if output_column == "counts" else None
-    return StepLog(str(path), t - t[0], u, y, input_column, output_column, kind,
-                   None if edges_per_revolution is None else int(edges_per_revolution), moved)
+    moved = (raw_y != raw_y[0]) if output_column == "counts" else None
+    events = None if input_events is None else (input_events[0] - t0, event_u)
+    return StepLog(path, t - t0, u, y, input_column, output_column, kind,
+                   None if edges_per_revolution is None else int(edges_per_revolution), moved, events)
+
+
+# Unit of a bag signal -> the log column it stands for (its value already in that column's unit).
+_BAG_OUTPUT = {"rad": "angle_rad", "deg": "angle_rad", "counts": "counts", "rad/s": "speed_rad_s",
+               "deg/s": "speed_rad_s", "rpm": "speed_rad_s"}
+_BAG_INPUT = {"V": "voltage_v", "mV": "voltage_v", "pwm": "pwm"}
+
+
+def read_bag(path: str | Path, model: str, input: str, output: str, *, edges_per_revolution: int | None = None,
+             pwm_full_scale_v: float | None = None, input_limit: float | None = None,
+             time: str = "header") -> StepLog:
+    """A step test from a ROS 2 bag (mobarm.bags): `input` and `output` name the signals as
+    ``TOPIC[:FIELD][@UNIT]``, e.g. ``/wheel_right/voltage@V`` and
+    ``/joint_states:position[wheel_right]``.  The output's messages are the log's rows; the input
+    is held from each of its own messages to the next, at their own stamps (so a dead time is not
+    rounded to the output's rate).  A JointState position quantised to encoder edges is read as
+    counts with ``@counts`` and `edges_per_revolution`.  The checks of read_log apply, plus the
+    bag's: the output's rate steady and without gaps, plausible values in the stated units."""
+    from . import bags
+
+    if model not in MODELS:
+        raise ValueError(f"model = {model!r}: expected one of {', '.join(map(repr, MODELS))}")
+    signals = bags.read_signals(path, {"input": input, "output": output}, time=time,
+                                min_messages={"input": 1, "output": MIN_ROWS})
+    u_sig, y_sig = signals["input"], signals["output"]
+
+    def where_y(k: int) -> str:
+        return f"bag {str(path)!r}: {y_sig.where(k)}"
+    if y_sig.unit not in _BAG_OUTPUT:
+        raise bags.BagError(f"bag {str(path)!r}: output {output!r} is in {y_sig.unit}: the {model} model's output "
+                            f"is an angle (rad, deg, counts) or a speed (rad/s, deg/s, rpm)")
+    bags.check_rate(y_sig, path)
+    if model == "wheel":
+        if u_sig.unit not in _BAG_INPUT:
+            raise bags.BagError(f"bag {str(path)!r}: input {input!r} is in {u_sig.unit}: the wheel model's input is "
+                                f"a voltage (@V, @mV) or a pwm duty (@pwm)")
+        input_column = _BAG_INPUT[u_sig.unit]
+    else:
+        input_column = "command"
+    output_column = _BAG_OUTPUT[y_sig.unit]
+    t = y_sig.time_s
+    y = y_sig.value.copy()
+    if output_column == "counts":
+        if y_sig.convention == "rad":  # a position in rad on encoder edges: back to edges
+            if edges_per_revolution is None or isinstance(edges_per_revolution, bool) or \
+                    int(edges_per_revolution) != edges_per_revolution or not 1 <= edges_per_revolution <= 2**22:
+                raise LogError(f"bag {str(path)!r}: output {output!r}: positions read as counts need "
+                               f"edges_per_revolution (--edges-per-revolution), a whole number in [1, 4194304] "
+                               f"(got {edges_per_revolution!r})")
+            y = y / (2 * math.pi / int(edges_per_revolution))
+            off = np.flatnonzero(np.abs(y - np.round(y)) > 1e-6)
+            if off.size:
+                k = int(off[0])
+                raise LogError(f"{where_y(k)}: position {y_sig.raw[k]!r} rad is not on an edge of "
+                               f"a {int(edges_per_revolution)}-edge encoder (count {y[k]:.6g}): not counts, or "
+                               f"another edge count")
+            y = np.round(y)
+    # The input's messages as events from the first output sample on (the last one before it,
+    # if any, is the value held at the start); those after the last sample do not matter.
+    times, values = u_sig.time_s, u_sig.value if input_column != "pwm" else u_sig.raw
+    before = np.flatnonzero(times <= t[0])
+    first = int(before[-1]) if before.size else 0
+    keep = slice(first, int(np.searchsorted(times, t[-1], side="right")))
+    times, values = times[keep].copy(), values[keep].copy()
+    if times.size == 0:
+        raise bags.BagError(f"bag {str(path)!r}: the input topic {u_sig.topic} has no message before the output's "
+                            f"last (t = {t[-1]:.9g} s): the two topics do not overlap")
+    times[0] = max(times[0], t[0])
+    held = np.searchsorted(times, t, side="right") - 1
+    u = np.where(held >= 0, values[np.maximum(held, 0)], 0.0 if model == "wheel" else values[0])
+    log = _step_log(f"{path} ({u_sig.topic} -> {y_sig.topic})", t, u, y, input_column, output_column, where_y,
+                    "stamp [s]", t, edges_per_revolution=edges_per_revolution, pwm_full_scale_v=pwm_full_scale_v,
+                    input_limit=input_limit, input_events=(times, values))
+    return log
 
 
 # ---------------------------------------------------------------------------------------------
@@ -214,10 +318,11 @@ def _lag_step(t: np.ndarray, tau: float) -> np.ndarray:
 
 
 def _changes(log: StepLog, from_rest: bool) -> tuple[np.ndarray, np.ndarray]:
-    """Times and sizes of the input's changes (the first row's value is a change from 0 at rest)."""
-    du = np.diff(log.input, prepend=0.0 if from_rest else log.input[0])
+    """Times and sizes of the input's changes (the first value is a change from 0 at rest)."""
+    times, values = (log.time_s, log.input) if log.input_events is None else log.input_events
+    du = np.diff(values, prepend=0.0 if from_rest else values[0])
     k = np.flatnonzero(du)
-    return log.time_s[k], du[k]
+    return times[k], du[k]
 
 
 @dataclass
@@ -325,7 +430,8 @@ def _servo_response(log: StepLog, x: np.ndarray, times: np.ndarray, sizes: np.nd
 
 def identify(log: StepLog | str | Path, model: str = "wheel", *, dead_time: bool | None = None,
              edges_per_revolution: int | None = 40, pwm_full_scale_v: float | None = None,
-             input_limit: float | None = None) -> Identification:
+             input_limit: float | None = None, input: str | None = None, output: str | None = None,
+             time: str = "header") -> Identification:
     """Fits `model` ('wheel' or 'servo') to a step-test log (a path or a StepLog).
 
     wheel: b0 / (s^2 + a1 s + a0), with a dead time when `dead_time`; the output is the speed
@@ -333,7 +439,12 @@ def identify(log: StepLog | str | Path, model: str = "wheel", *, dead_time: bool
     servo: gain e^{-delay s} / (1 + time_constant s) from command to angle, plus the angle's offset
     at the start (the servo rests at its first angle); the dead time is always fitted.
     Standard errors come from the Jacobian at the optimum (s^2 (J^T J)^-1); the fit is MATLAB's
-    compare(): ``100 (1 - |y - y_fit| / |y - mean(y)|)``."""
+    compare(): ``100 (1 - |y - y_fit| / |y - mean(y)|)``.
+
+    A bag (an .mcap, .db3 or .bag file, or a rosbag2 folder) is read by read_bag with the
+    signals `input` and `output` (``TOPIC[:FIELD][@UNIT]``) and `time` ('header' or 'log').
+    A log sampled slower than the fitted model's dominant time constant is refused: its dynamics
+    fall between the samples, whatever the fit says."""
     from scipy.optimize import least_squares
 
     if model not in MODELS:
@@ -346,8 +457,18 @@ def identify(log: StepLog | str | Path, model: str = "wheel", *, dead_time: bool
         raise ValueError("dead_time = False: the servo model always has a dead time (set it free, it may come out 0)")
     start = _time.perf_counter()
     if not isinstance(log, StepLog):
-        log = read_log(log, edges_per_revolution=edges_per_revolution, pwm_full_scale_v=pwm_full_scale_v,
-                       input_limit=input_limit)
+        from .bags import is_bag
+
+        if input is not None or output is not None or is_bag(log):
+            if input is None or output is None:
+                raise ValueError(f"log = {str(log)!r} is a bag: name its input and output signals "
+                                 f"(input={input!r}, output={output!r}), e.g. input='/wheel_right/voltage@V', "
+                                 f"output='/joint_states:position[wheel_right]'")
+            log = read_bag(log, model, input, output, edges_per_revolution=edges_per_revolution,
+                           pwm_full_scale_v=pwm_full_scale_v, input_limit=input_limit, time=time)
+        else:
+            log = read_log(log, edges_per_revolution=edges_per_revolution, pwm_full_scale_v=pwm_full_scale_v,
+                           input_limit=input_limit)
     if model == "servo" and log.output_kind != "angle":
         raise LogError(f"{log.path}: the servo model needs an angle output (angle_rad or angle_deg), "
                        f"not {log.output_column}")
@@ -413,6 +534,16 @@ def identify(log: StepLog | str | Path, model: str = "wheel", *, dead_time: bool
         notes.append("the dead time reached its bound (a quarter of the log): the log may not show the step")
     if not sol.success:
         notes.append(f"least squares stopped: {sol.message}")
+    if model == "wheel":
+        # The dominant (slowest) one: a faster pole the samples cannot see is one the loop need not.
+        poles = np.roots([1.0, values["a1"], values["a0"]])
+        dominant = 1.0 / float(np.min(np.abs(poles.real)))
+    else:
+        dominant = values["time_constant_s"]
+    if dt > dominant:
+        raise LogError(f"{log.path}: sampled every {dt:.6g} s ({1 / dt:.3g} Hz), slower than the fitted model's "
+                       f"dominant time constant {dominant:.3g} s: its dynamics fall between the samples; log at "
+                       f"least {1 / dominant:.3g} Hz (better ten times that)")
     denom = float(np.linalg.norm(y - y.mean()))
     fit = 100.0 * (1.0 - float(np.linalg.norm(r)) / denom) if denom > 0 else float("nan")
     return Identification(model, values, errors, fit, log, fitted, _time.perf_counter() - start, notes)
@@ -494,7 +625,9 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
     Schmitt-triggered sensor sees without chatter).  output 'counts' (default) or 'speed_rad_s'
     (then `noise` [rad/s] is white noise on each sample).
     servo: the base servo under command steps, the angle (angle_rad) with white noise `noise` [rad].
-    Time is written as time_ms when every sample falls on a whole millisecond, else time_us."""
+    Time is written as time_ms when every sample falls on a whole millisecond, else time_us.
+    A path ending in .mcap gets the same test as a ROS 2 bag instead (see _StepTestBag), which
+    ``identify(path, model, input=..., output=...)`` reads."""
     from . import _core
     from .scenario import load_scenario
 
@@ -546,7 +679,7 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
         encoder = _core.Encoder(sc) if output == "counts" else None
         disk = _DiskError(encoder.edges_per_revolution, noise, rng) if encoder is not None else None
     else:
-        columns = ("command", output)
+        columns, encoder = ("command", output), None
     # The time column: time_ms when every sample falls on a whole millisecond (checked first, in
     # chunks as the rows are written).
     whole_ms = True
@@ -561,8 +694,12 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
     # chunk's output row k being the plant's output after step k - 1 (row 0: at rest).
     previous_out = 0.0 if model == "wheel" else rest_angles[0]
     previous_u = 0.0
-    with atomic_path(path) as tmp, open(tmp, "w", encoding="utf-8") as f:
-        f.write(header)
+    bag = Path(path).suffix == ".mcap"
+    with atomic_path(path) as tmp, open(tmp, "wb" if bag else "w", **({} if bag else {"encoding": "utf-8"})) as f:
+        if bag:
+            sink = _StepTestBag(f, model, output, None if encoder is None else encoder.edges_per_revolution)
+        else:
+            f.write(header)
         for lo in range(0, ticks, _LOG_CHUNK_TICKS):
             k = np.arange(lo, min(ticks, lo + _LOG_CHUNK_TICKS))
             t = k * dt
@@ -586,8 +723,16 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
                     measured = encoder.run(warped, np.concatenate([[previous_u], u[:-1]]))["count"]
             else:
                 measured = shifted + noise * rng.standard_normal(k.size)
-            previous_u = float(u[-1])
             rows = (k % every) == 0
+            if bag:
+                changed = u != np.concatenate([[previous_u], u[:-1]])
+                if lo == 0:
+                    changed[0] = True
+                sink.write(k, dt, u, measured, rows, changed)
+                previous_u = float(u[-1])
+                del out, after, shifted, measured, commands
+                continue
+            previous_u = float(u[-1])
             if time_column == "time_ms":
                 times = np.round(t[rows] * 1e3).astype(np.int64)
             else:
@@ -597,7 +742,48 @@ def simulate_log(path: str | Path, model: str = "wheel", scenario: Any = "paper"
             else:
                 f.writelines(f"{ti},{ui:.6g},{yi:.9g}\n" for ti, ui, yi in zip(times, u[rows], measured[rows]))
             del out, after, shifted, measured, commands  # before the next chunk's arrays exist
+        if bag:
+            sink.log.finish()
     return Path(path)
+
+
+class _StepTestBag:
+    """simulate_log's MCAP: the input on a topic of its own at each change (std_msgs/Float64:
+    ``/wheel_right/voltage`` [V] or ``/theta1/command``), the output as ``/joint_states``
+    (sensor_msgs/JointState of the one joint, every sample: a wheel's position on its encoder's
+    edges, count x 2 pi / E, or its velocity; a servo's position), stamped in simulated time."""
+
+    def __init__(self, file, model: str, output: str, edges: int | None) -> None:
+        from .ros import McapLog
+
+        self.joint = "wheel_right" if model == "wheel" else "theta1"
+        self.input_topic = "/wheel_right/voltage" if model == "wheel" else "/theta1/command"
+        self.log = McapLog(file, {self.input_topic: "std_msgs/msg/Float64",
+                                  "/joint_states": "sensor_msgs/msg/JointState"})
+        types = self.log.store.types
+        self.Float64, self.JointState = types["std_msgs/msg/Float64"], types["sensor_msgs/msg/JointState"]
+        self.output, self.edge = output, (2 * math.pi / edges if edges else None)
+
+    def write(self, k: np.ndarray, dt: float, u: np.ndarray, measured: np.ndarray, rows: np.ndarray,
+              changed: np.ndarray) -> None:
+        ns = np.rint(k * dt * 1e9).astype(np.int64)
+        # One time-ordered stream: at a tick with both, the input first (it acts from that tick).
+        events = [(int(n), 0, float(v)) for n, v in zip(ns[changed], u[changed])]
+        events += [(int(n), 1, float(y)) for n, y in zip(ns[rows], measured[rows])]
+        events.sort()
+        empty = np.zeros(0)
+        for n, kind, value in events:
+            if kind == 0:
+                self.log.put(self.input_topic, n, self.Float64(data=value))
+                continue
+            if self.output == "counts":
+                position, velocity = np.array([value * self.edge]), empty
+            elif self.output == "speed_rad_s":
+                position, velocity = empty, np.array([value])
+            else:
+                position, velocity = np.array([value]), empty
+            self.log.put("/joint_states", n, self.JointState(header=self.log.header(n), name=[self.joint],
+                                                             position=position, velocity=velocity, effort=empty))
 
 
 #: Ticks simulated and written at a time by simulate_log (about 60 MB of arrays at the most).
