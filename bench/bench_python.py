@@ -208,6 +208,7 @@ def main() -> None:
     identification()
     fmus()
     sweeps()
+    streamed_logs()
 
     # W with the peers, checked against mobarm's outputs first.
     ref = w_scipy(STEPS)
@@ -494,6 +495,41 @@ def sweeps() -> None:
     log("  the results' size in memory, as numpy arrays (MB)", [big["result_bytes"] / 1e6], "MB")
     log("  the Zarr store on disk (MB)", [big["stored_bytes"] / 1e6], "MB")
     log("sweep, 2000 runs of 30 s on 2 workers (runs/s)", [big["runs"] / big["wall_s"]], "1/s")
+
+
+_STREAM_CLIENT = """
+import json, os, sys, tempfile, time
+import mobarm
+from mobarm import ros
+ticks = int(sys.argv[1])
+with tempfile.TemporaryDirectory() as folder:
+    path = os.path.join(folder, "run.mcap")
+    t = time.perf_counter()
+    ros.stream_mcap(mobarm.load_scenario("paper", duration_s=ticks * 1e-4), path, decimation=1)
+    wall = time.perf_counter() - t
+    size = os.path.getsize(path)
+hwm = [line.split()[1] for line in open("/proc/self/status") if line.startswith("VmHWM:")]
+print(json.dumps({"wall_s": wall, "peak_bytes": int(hwm[0]) * 1024, "file_bytes": size}))
+"""
+
+
+def streamed_logs() -> None:
+    """A 10^7-tick run (1,000 s of the paper scenario at 0.1 ms) written as MCAP at every tick by
+    ros.stream_mcap, in a child process: its peak resident memory (bar: below 300 MB) against
+    what the run's records alone would take held in memory, and its rate."""
+    import subprocess
+    import sys
+
+    ticks = 10**7
+    out = subprocess.run([sys.executable, "-c", _STREAM_CLIENT, str(ticks)], check=True, capture_output=True,
+                         text=True).stdout
+    r = json.loads(out.strip().splitlines()[-1])
+    held = ticks * sum(int(np.prod(getattr(mobarm.run("paper", duration_s=1e-3), name).shape[1:]) or 1) * 8
+                       for name in mobarm.Result.SIGNALS)
+    log("MCAP of a 10^7-tick run at every tick, streamed: peak memory (MB)", [r["peak_bytes"] / 1e6], "MB",
+        r["peak_bytes"] / held, "the run's records held in memory as float64")
+    log("  the MCAP file (MB)", [r["file_bytes"] / 1e6], "MB")
+    log("  streamed (ticks/s)", [ticks / r["wall_s"]], "1/s")
 
 
 if __name__ == "__main__":

@@ -35,7 +35,7 @@ from ._core import (
     verify,
 )
 from .batch import run_batch, run_group, run_one
-from .sysid import Identification, LogError, identify, read_log, simulate_log
+from .sysid import Identification, LogError, identify, read_bag, read_log, simulate_log
 from .result import Result, run
 from .scenario import load_scenario
 from .sweeps import SweepError, load_sweep, open_sweep, sweep
@@ -105,6 +105,7 @@ __all__ = [
     "open_sweep",
     "pade",
     "propagate",
+    "read_bag",
     "read_log",
     "run",
     "run_batch",

@@ -34,3 +34,21 @@ def whole(name: str, value: Any, low: int, high: int, *, error: type[ValueError]
     if not low <= n <= high:
         raise error(f"{name} = {value!r}: must lie in [{low}, {high}]")
     return n
+
+
+def round_ticks(seconds: float, dt: float) -> int:
+    """round(seconds / dt), halves away from zero, as the core rounds (core/ticks.hpp)."""
+    q = seconds / dt
+    return int(math.floor(q)) + (q - math.floor(q) >= 0.5)
+
+
+def ticks(name: str, seconds: Any, dt: float, *, max_ticks: int = 2**53, error: type[ValueError] = ValueError) -> int:
+    """A duration as whole ticks of `dt`: a finite number > 0 of at most `max_ticks` ticks,
+    rounded as the core rounds; at least one tick."""
+    x = real(name, seconds, positive=True, error=error)
+    if not x / dt <= max_ticks:
+        raise error(f"{name} = {seconds!r}: at most {max_ticks * dt:g} s ({max_ticks} ticks of {dt:g} s)")
+    n = round_ticks(x, dt)
+    if n < 1:
+        raise error(f"{name} = {seconds!r}: shorter than one tick of {dt:g} s")
+    return n

@@ -39,7 +39,7 @@ import numpy as np
 
 from .sysid import LogError
 
-__all__ = ["BagError", "Signal", "parse_signal", "read_signals", "check_rate", "topics", "is_bag"]
+__all__ = ["BagError", "Signal", "parse_signal", "read_signals", "check_rate", "topics", "is_bag", "joint_names"]
 
 
 class BagError(LogError):
@@ -51,7 +51,7 @@ UNITS: dict[str, tuple[str, float]] = {
     "V": ("voltage", 1.0), "mV": ("voltage", 1e-3), "pwm": ("pwm", 1.0), "command": ("command", 1.0),
     "rad": ("angle", 1.0), "deg": ("angle", math.pi / 180), "counts": ("counts", 1.0),
     "rad/s": ("speed", 1.0), "deg/s": ("speed", math.pi / 180), "rpm": ("speed", 2 * math.pi / 60),
-    "m": ("length", 1.0), "m/s": ("linear speed", 1.0),
+    "m": ("length", 1.0), "m/s": ("linear speed", 1.0), "1": ("ratio", 1.0),
 }
 # Fields whose unit the message definition fixes (REP 103), by (type, field path without indices).
 _CONVENTION: dict[tuple[str, str], str] = {
@@ -59,8 +59,9 @@ _CONVENTION: dict[tuple[str, str], str] = {
     ("sensor_msgs/msg/JointState", "velocity"): "rad/s",
     ("sensor_msgs/msg/JointState", "effort"): "N m",
 }
-_LINEAR = re.compile(r"(^|\.)linear\.[xyz]$|(^|\.)position\.[xyz]$")
-_ANGULAR = re.compile(r"(^|\.)angular\.[xyz]$")
+# geometry_msgs' parts, wherever they sit in a message (Twist, Pose, Odometry, ...).
+_GEOMETRY = ((re.compile(r"(^|\.)linear\.[xyz]$"), "m/s"), (re.compile(r"(^|\.)angular\.[xyz]$"), "rad/s"),
+             (re.compile(r"(^|\.)position\.[xyz]$"), "m"), (re.compile(r"(^|\.)orientation\.[xyzw]$"), "1"))
 # Beyond these in SI, the stated unit is wrong (degrees as rad, rpm as rad/s, mV as V).
 PLAUSIBLE = {"voltage": 100.0, "speed": 2000.0, "linear speed": 50.0}
 #: Smallest number of messages a signal must have.
@@ -165,6 +166,33 @@ def topics(path: str | Path) -> dict[str, tuple[str, int]]:
         reader.close()
 
 
+def joint_names(path: str | Path, topic: str) -> list[str]:
+    """The `name` list of the first message on `topic` (a JointState's joints)."""
+    reader = _open(Path(path))
+    try:
+        connections = [c for c in reader.connections if c.topic == topic]
+        for connection, _, raw in reader.messages(connections=connections):
+            try:
+                return list(getattr(reader.deserialize(raw, connection.msgtype), "name", []) or [])
+            except Exception as e:
+                raise BagError(f"bag {str(path)!r}: topic {topic} message 0: cannot be decoded as "
+                               f"{connection.msgtype} ({e})") from None
+        return []
+    finally:
+        reader.close()
+
+
+def _checked(message: Any, parts: list[tuple[str, str | None]], msgtype: str, topic: str, where: str) -> float:
+    """_resolve, with the default field `data` for a field left out."""
+    if not parts:
+        if not hasattr(message, "data"):
+            fields = _fields(message)
+            raise BagError(f"{where}: {msgtype} has no 'data' field: name the field, e.g. "
+                           f"{topic}:{fields[0] if fields else 'x'} (fields: {', '.join(fields)})")
+        parts = [("data", None)]
+    return _resolve(message, parts, where, msgtype)
+
+
 def _fields(message: Any) -> list[str]:
     return [f for f in getattr(message, "__dataclass_fields__", {}) if not f.startswith("__")]
 
@@ -205,13 +233,34 @@ def _resolve(message: Any, parts: list[tuple[str, str | None]], where: str, msgt
 
 
 def _convention(msgtype: str, field: str) -> str | None:
-    """The unit the message's definition gives `field`, if any."""
+    """The unit the message's definition gives `field`, if any (REP 103)."""
     plain = re.sub(r"\[[^\]]*\]", "", field)
     fixed = _CONVENTION.get((msgtype, plain))
-    if fixed is None and ("twist" in plain or "pose" in plain or msgtype.startswith("geometry_msgs/")):
-        fixed = "m/s" if _LINEAR.search(plain) and "twist" in plain else \
-            "rad/s" if _ANGULAR.search(plain) else "m" if _LINEAR.search(plain) else None
+    if fixed is None:
+        for pattern, unit in _GEOMETRY:
+            if pattern.search(plain):
+                return unit
     return fixed
+
+
+def _accessor(parts: list[tuple[str, str | None]]):
+    """A fast reader of the number at `parts` for the messages after the first (which _resolve
+    checks and whose errors it names): None where it cannot follow, so that _resolve names why."""
+    steps = [(name, None if index is None else int(index) if re.fullmatch(r"\d+", index) else index)
+             for name, index in parts]
+
+    def get(message: Any) -> float | None:
+        try:
+            value = parent = message
+            for name, index in steps:
+                parent, value = value, getattr(value, name)
+                if index is not None:
+                    value = value[index if isinstance(index, int) else parent.name.index(index)]
+            return float(value)
+        except (AttributeError, IndexError, ValueError, TypeError):
+            return None
+
+    return get
 
 
 def _unit_of(msgtype: str, field: str, unit: str | None, spec: str, what: str) -> str:
@@ -232,11 +281,12 @@ def _unit_of(msgtype: str, field: str, unit: str | None, spec: str, what: str) -
 
 
 def read_signals(path: str | Path, specs: dict[str, str], *, time: str = "header",
-                 min_messages: int | dict[str, int] = MIN_MESSAGES) -> dict[str, Signal]:
+                 min_messages: int | dict[str, int] = MIN_MESSAGES, allow_nan: bool = False) -> dict[str, Signal]:
     """Reads the signals `specs` (role -> ``TOPIC[:FIELD][@UNIT]``; the role names the signal in
     errors) from the bag at `path` in one pass.  Stamps are checked to increase, values to be
     finite and plausible in their unit (see the module's header); `min_messages`, for every role
-    or by role, is how few messages a signal may have."""
+    or by role, is how few messages a signal may have; `allow_nan` lets NaN through (a value the
+    robot did not measure; infinities are refused all the same)."""
     if time not in ("header", "log"):
         raise BagError(f"time = {time!r}: expected 'header' (the messages' stamps) or 'log' (when the bag got them)")
     path = Path(path)
@@ -256,6 +306,7 @@ def read_signals(path: str | Path, specs: dict[str, str], *, time: str = "header
         for role, (topic, _, _) in parsed.items():
             by_topic.setdefault(topic, []).append(role)
         counts = dict.fromkeys(by_topic, 0)
+        fast = {role: _accessor(parts or [("data", None)]) for role, (_, parts, _) in parsed.items()}
         try:
             stream: Iterable = reader.messages(connections=wanted)
             for connection, log_ns, raw in stream:
@@ -273,18 +324,11 @@ def read_signals(path: str | Path, specs: dict[str, str], *, time: str = "header
                     if h is not None:
                         stamp = h.stamp.sec + h.stamp.nanosec * 1e-9
                 for role in by_topic[topic]:
-                    _, parts, _ = parsed[role]
-                    where = f"bag {str(path)!r}: topic {topic} message {k}"
-                    if not parts:
-                        if not hasattr(message, "data"):
-                            raise BagError(f"{where}: {connection.msgtype} has no 'data' field: name the field, "
-                                           f"e.g. {topic}:{_fields(message)[0] if _fields(message) else 'x'} "
-                                           f"(fields: {', '.join(_fields(message))})")
-                        parts_or_data = [("data", None)]
-                    else:
-                        parts_or_data = parts
-                    samples[role].append((stamp, _resolve(message, parts_or_data, where, connection.msgtype),
-                                          log_ns * 1e-9))
+                    value = fast[role](message) if k else None
+                    if value is None:  # the first message, or one the fast path cannot follow: checked
+                        value = _checked(message, parsed[role][1], connection.msgtype, topic,
+                                         f"bag {str(path)!r}: topic {topic} message {k}")
+                    samples[role].append((stamp, value))
         except BagError:
             raise
         except Exception as e:  # a chunk that ends early, a CRC that does not match
@@ -307,7 +351,7 @@ def read_signals(path: str | Path, specs: dict[str, str], *, time: str = "header
         if len(t) < least:
             raise BagError(f"bag {str(path)!r}: topic {topic} ({role}) has {len(t)} messages; at least "
                            f"{least} are needed")
-        bad = np.flatnonzero(~np.isfinite(raw))
+        bad = np.flatnonzero(np.isinf(raw) if allow_nan else ~np.isfinite(raw))
         if bad.size:
             k = int(bad[0])
             raise BagError(f"bag {str(path)!r}: topic {topic} message {k} (t = {t[k]:.9g} s): {field} = {raw[k]} "
@@ -321,7 +365,7 @@ def read_signals(path: str | Path, specs: dict[str, str], *, time: str = "header
                            f"{t[k - 1]:.9f} s (stamps must increase; time='log' takes the bag's receive times)")
         value = raw * factor
         limit = PLAUSIBLE.get(quantity)
-        worst = float(np.max(np.abs(value)))
+        worst = float(np.nanmax(np.abs(value))) if np.any(~np.isnan(value)) else 0.0
         if limit is not None and worst > limit:
             raise BagError(f"bag {str(path)!r}: topic {topic} ({role}): {field} reaches {worst:g} {_si(quantity)}, "
                            f"beyond the {limit:g} {_si(quantity)} a robot like this reaches: is the unit {unit} "

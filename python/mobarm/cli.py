@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""python -m mobarm / mobarm: run, verify, params, sweep, identify, log, fmu, bench."""
+"""python -m mobarm / mobarm: run, verify, params, sweep, identify, replay, log, fmu, bench."""
 from __future__ import annotations
 
 import argparse
@@ -103,6 +103,8 @@ def cmd_run(args: argparse.Namespace) -> int:
                             f"{_core.VERIFY_MAX_HORIZON_S} s (run without --verify)")
     out = Path(args.out)
     name = scenario["name"]
+    if args.stream:
+        return _run_streamed(args, scenario, out)
     _check_output(out, name, scenario, {"--animate": (args.animate, ".gif"), "--view": (args.view, ".html"),
                                         "--mcap": (args.mcap, ".mcap")}, args.force)
     if args.mcap:
@@ -153,6 +155,36 @@ def cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _run_streamed(args: argparse.Namespace, scenario: dict[str, Any], out: Path) -> int:
+    """run --stream: only the MCAP, written while the run goes (memory bounded whatever its length)."""
+    from . import ros
+
+    others = [flag for flag, given in (("--animate", args.animate), ("--view", args.view), ("--verify", args.verify))
+              if given]
+    if not args.mcap:
+        raise ScenarioError("--stream writes the run as it goes into --mcap FILE.mcap: give --mcap")
+    if others:
+        raise ScenarioError(f"--stream keeps no run in memory, so {', '.join(others)} cannot be made from it: "
+                            f"run without --stream for those")
+    try:
+        ros._dependencies()
+    except ImportError as e:
+        raise ScenarioError(f"--mcap: {e}") from None
+    # The folder and the file name as a full run checks them; no summary is written, none compared.
+    _check_output(out, scenario["name"], scenario, {"--mcap": (args.mcap, ".mcap")}, force=True)
+    target = out / args.mcap
+    if target.exists() and not args.force:
+        raise ScenarioError(f"{target} exists; use another --out or name, or --force to overwrite it")
+    _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s into {target}")
+    start = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    ros.stream_mcap(scenario, target, decimation=args.decimation, progress=_progress)
+    print(f"scenario {scenario['name']!r}: {scenario['duration_s']} s streamed, a record every {args.decimation} "
+          f"ticks, {time.perf_counter() - start:.2f} s wall")
+    print(f"wrote:\n  {target}")
+    return 0
+
+
 def cmd_params(args: argparse.Namespace) -> int:
     # The C++ table, the same text as `mobarm_demo --params`.
     print(_core.describe_parameters(load_scenario(args.scenario, *args.set)), end="")
@@ -188,6 +220,25 @@ def cmd_identify(args: argparse.Namespace) -> int:
     written = [write_text(out / f"{stem}_{args.model}.toml", block)]
     _progress("drawing the fit")
     written.append(ident.plot(out / f"{stem}_{args.model}_fit.png"))
+    print("wrote:")
+    for p in written:
+        print(f"  {p}")
+    return 0
+
+
+def cmd_replay(args: argparse.Namespace) -> int:
+    from .replay import replay
+
+    scenario = load_scenario(args.scenario, *args.set)
+    report = replay(args.bag, scenario, twist=None if args.twist == "none" else args.twist,
+                    arm=None if args.arm == "none" else args.arm, time=args.time, progress=_progress)
+    print(report.table())
+    out = Path(args.out) if args.out else Path(args.bag).parent
+    out.mkdir(parents=True, exist_ok=True)
+    stem = Path(args.bag).stem
+    written = [report.to_csv(out / f"{stem}_replay.csv")]
+    _progress("drawing model against log")
+    written.append(report.plot(out / f"{stem}_replay.png"))
     print("wrote:")
     for p in written:
         print(f"  {p}")
@@ -295,6 +346,8 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also write a 3D replay (one self-contained page, opens offline) into the output folder")
     run.add_argument("--mcap", metavar="FILE.mcap",
                      help="also write the run as an MCAP file of ROS 2 messages into the output folder")
+    run.add_argument("--stream", action="store_true",
+                     help="write only the --mcap file, while the run goes: memory bounded for runs of any length")
     run.add_argument("--verify", action="store_true", help="also run the SUNDIALS verification and print its report")
     run.add_argument("--force", action="store_true",
                      help="overwrite results of a different scenario with the same name in --out")
@@ -329,9 +382,24 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--scenario", default="paper", help="scenario whose dt the servo dead time is rounded to")
     ident.add_argument("--out", type=_path_type("--out", output_folder), help="folder for the TOML block and the figure (default: the log's folder)")
     ident.set_defaults(func=cmd_identify)
+    rp = sub.add_parser("replay", help="drive the simulated robot with a ROS 2 bag's commands; model-vs-log error "
+                        "per signal")
+    rp.add_argument("--bag", required=True, metavar="BAG", help="an .mcap or .db3 file or a rosbag2 folder")
+    rp.add_argument("--scenario", default="paper", help="the robot to replay on (preset or scenario file)")
+    rp.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
+    rp.add_argument("--twist", default="/cmd_vel", metavar="TOPIC",
+                    help="base commands, geometry_msgs/Twist (default /cmd_vel; none: not commanded)")
+    rp.add_argument("--arm", default="/arm_controller/commands", metavar="TOPIC",
+                    help="arm joint setpoints, std_msgs/Float64MultiArray (default /arm_controller/commands; none)")
+    rp.add_argument("--time", choices=("header", "log"), default="header",
+                    help="stamp messages by their header (default) or by when the bag got them")
+    rp.add_argument("--out", type=_path_type("--out", output_folder),
+                    help="folder for the error table and the figure (default: the bag's folder)")
+    rp.set_defaults(func=cmd_replay)
     log = sub.add_parser("log", help="write a simulated step-test log in the format identify reads")
     log.add_argument("--model", choices=("wheel", "servo"), required=True)
-    log.add_argument("--out", required=True, metavar="LOG.csv", type=_path_type("--out", output_file))
+    log.add_argument("--out", required=True, metavar="LOG.csv|LOG.mcap", type=_path_type("--out", output_file),
+                     help="the log: a CSV, or a ROS 2 bag when it ends in .mcap")
     log.add_argument("--scenario", default="paper")
     log.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
     log.add_argument("--steps", help="input steps TIME:VALUE,... (wheel: volts; servo: commands)")

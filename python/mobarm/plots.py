@@ -396,6 +396,30 @@ def identification(ident, path: Path) -> Path:
     return _save(fig, path)
 
 
+def replay(report, path: Path) -> Path:
+    """A replay: each compared signal, log against model, with its error below."""
+    names = list(report.series)
+    cols = 2 if len(names) > 3 else 1
+    rows = -(-len(names) // cols)
+    fig, axes = plt.subplots(rows, cols, figsize=(7 * cols, 2.1 * rows + 0.8), sharex=True, squeeze=False)
+    units = {e.name: (e.unit, e.rms_error) for e in report.errors}
+    for ax, name in zip(axes.flat, names):
+        t, log, sim = report.series[name]
+        unit, rms = units[name]
+        ax.plot(t, log, ".", ms=1.5, color="0.45", label="log")
+        ax.plot(t, sim, lw=1.0, color="tab:blue", label=f"model (RMS error {rms:.3g} {unit})")
+        ax.set_ylabel(f"{name} [{unit}]", fontsize=8)
+        ax.legend(loc="best", fontsize=7)
+        ax.grid(alpha=0.3)
+    for ax in axes.flat[len(names):]:
+        ax.set_visible(False)
+    for ax in axes[-1]:
+        ax.set_xlabel("time [s]")
+    fig.suptitle(f"replay of {Path(report.bag).name} on scenario {report.scenario['name']!r}: model against log",
+                 fontsize=10)
+    return _save(fig, path)
+
+
 def sweep(dataset, summary: str, path: Path) -> Path:
     """`summary` (a summary key, or key[i] for one entry of a vector) against the swept axes: a
     map over two grid axes when the sweep has exactly those, otherwise one scatter panel per swept

@@ -51,7 +51,7 @@ from typing import Any, Callable, Iterator, Sequence
 import numpy as np
 
 from . import _core
-from ._checks import real, whole
+from ._checks import real, round_ticks, whole
 from ._files import atomic_path, jsonable, output_file, output_folder, to_json
 from .batch import ENGINES
 from .scenario import ScenarioError
@@ -424,12 +424,6 @@ def load_sweep(source: str | Path | dict[str, Any]) -> Sweep:
                  samples, seed, engine)
 
 
-def _ticks(duration_s: float, dt: float) -> int:
-    """round(duration_s / dt), halves away from zero, as the core rounds."""
-    q = duration_s / dt
-    return int(math.floor(q)) + (q - math.floor(q) >= 0.5)
-
-
 def _probe(scenario: dict[str, Any]) -> dict[str, tuple[int, str]] | None:
     """Summary keys, lengths and types from a one-tick run; None when the core refuses it."""
     try:
@@ -456,7 +450,7 @@ def layout(sweep: Sweep) -> Layout:
         if a.key == "duration_s":
             durations = {v for v in a.values if isinstance(v, (int, float)) and not isinstance(v, bool)
                          and math.isfinite(v) and v > 0}
-    ticks = max((_ticks(d, dt) for d in durations if d / dt < 2**53), default=1)
+    ticks = max((round_ticks(d, dt) for d in durations if d / dt < 2**53), default=1)
     rows = max(1, -(-ticks // sweep.decimation))
     summaries = _probe(sweep.base)
     if summaries is None:  # load_sweep validated the base: not reached

@@ -161,3 +161,133 @@ def test_a_rosbag2_folder_that_rosbags_reads_with_its_own_reader(tmp_path):
             ros.write_rosbag2(result, bad)
     with pytest.raises(ValueError, match="path = "):
         result.to_mcap(tmp_path)  # a folder, not a file
+
+
+def test_the_arm_setpoints_are_ros2_control_forward_commands(paper_log):
+    result, messages, _ = paper_log
+    arm = messages["/arm_controller/commands"]
+    assert len(arm) == len(result)
+    for k, (_, m) in enumerate(arm):
+        assert [(d.label, d.size, d.stride) for d in m.layout.dim] == [("joints", 4, 4)]
+        assert np.array_equal(m.data, result.joint_reference[k])
+
+
+def _messages(path):
+    with open(path, "rb") as f:
+        return [(c.topic, m.log_time, m.data) for _, c, m in make_reader(f).iter_messages()]
+
+
+@pytest.mark.parametrize("decimation", [1, 7])
+def test_a_streamed_run_is_the_whole_run_message_for_message(tmp_path, monkeypatch, decimation):
+    """Chunks of 1,000 records (monkeypatched from 32,768): mode changes, a push and the arm's
+    targets fall in different chunks, and the stream is the same bytes as the run written whole."""
+    monkeypatch.setattr(ros, "CHUNK_RECORDS", 1000)
+    scenario = mobarm.load_scenario("paper", waypoints=[[0.0, 0.0], [0.02, 0.0]], duration_s=4.5,
+                                    pushes=[[0.3, 0.02, -0.01]])
+    whole = mobarm.run(scenario, decimation=decimation).to_mcap(tmp_path / "whole.mcap")
+    heard = []
+    streamed = ros.stream_mcap(scenario, tmp_path / "streamed.mcap", decimation=decimation, progress=heard.append)
+    a, b = _messages(whole), _messages(streamed)
+    assert a == b
+    assert {t for t, _, _ in a} >= {"/mode", "/pushes", "/arm_controller/commands"}
+    assert len(heard) == -(-45_000 // (1000 // decimation * decimation)) and "100.0 %" in heard[-1]
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"duration_s": float("nan")}, "duration_s = nan: must be finite"),
+    ({"duration_s": float("inf")}, "duration_s = inf: must be finite"),
+    ({"duration_s": -1.0}, "duration_s = -1.0: must be > 0"),
+    ({"duration_s": 0.0}, "duration_s = 0.0: must be > 0"),
+    ({"duration_s": 5e-324}, "duration_s = 5e-324: shorter than one tick"),
+    ({"duration_s": 1e308}, r"duration_s = 1e\+308: at most"),
+    ({"duration_s": True}, "duration_s = True: expected a number"),
+    ({"duration_s": "1"}, "duration_s = '1': expected a number"),
+    ({"decimation": 0}, r"decimation = 0: must lie in \[1, "),
+    ({"decimation": 1.5}, "decimation = 1.5: expected a whole number"),
+    ({"decimation": True}, "decimation = True: expected a whole number"),
+    ({"decimation": 2**70}, r"decimation = 1180591620717411303424: must lie in"),
+])
+def test_stream_arguments_are_checked_by_name_and_nothing_is_written(tmp_path, kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        ros.stream_mcap("paper", tmp_path / "x.mcap", **kwargs)
+    assert not list(tmp_path.iterdir())
+
+
+def test_a_cancelled_stream_leaves_nothing(tmp_path, monkeypatch):
+    import threading
+
+    monkeypatch.setattr(ros, "CHUNK_RECORDS", 1000)
+    stop = threading.Event()
+    with pytest.raises(mobarm.Cancelled):
+        ros.stream_mcap("paper", tmp_path / "x.mcap", progress=lambda _: stop.set(), cancel=stop)
+    assert not list(tmp_path.iterdir())
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--stream"], "--stream writes the run as it goes into --mcap FILE.mcap"),
+    (["--stream", "--mcap", "x.mcap", "--view", "v.html"], "--stream keeps no run in memory, so --view"),
+    (["--stream", "--mcap", "x.csv"], "--mcap 'x.csv': expected a file name ending in .mcap"),
+    (["--stream", "--mcap", "x.mcap", "--decimation", "0"], r"--decimation 0: must lie in"),
+])
+def test_run_stream_refuses_what_it_cannot_do(tmp_path, args, message):
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "mobarm", "run", "paper", "--out", str(out), *args],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 2 and message in done.stderr, done.stderr
+    assert not out.exists()
+
+
+def test_run_stream_writes_only_the_mcap(tmp_path):
+    out = tmp_path / "out"
+    done = subprocess.run([sys.executable, "-m", "mobarm", "run", "paper", "--set", "duration_s=0.5", "--out", str(out),
+                           "--mcap", "paper.mcap", "--stream", "--decimation", "5"],
+                          capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr
+    assert [p.name for p in out.iterdir()] == ["paper.mcap"]
+    assert _messages(out / "paper.mcap") == _messages(
+        mobarm.run(mobarm.load_scenario("paper", duration_s=0.5), decimation=5).to_mcap(tmp_path / "w.mcap"))
+
+
+def _message_path(path, messages):
+    """Foxglove's message path /topic.field[i].field on the first decoded message of the topic."""
+    import re
+
+    topic = max((t for t in messages if path == t or path.startswith(t + ".")), key=len)
+    value = messages[topic][-1][1]
+    for name, index in re.findall(r"\.([A-Za-z_]\w*)(?:\[(\d+)\])?", path[len(topic):]):
+        value = getattr(value, name)
+        if index:
+            value = value[int(index)]
+    return topic, value
+
+
+def test_the_foxglove_layout_names_only_what_the_log_has(paper_log):
+    """docs/foxglove/mobarm_layout.json: every panel the layout places is configured, every topic
+    and message path it reads resolves on the log's own messages (a number, or the mode's text),
+    and the labels name the joints the arrays hold."""
+    import json
+    from pathlib import Path
+
+    _, messages, _ = paper_log
+    layout = json.loads((Path(__file__).resolve().parents[2] / "docs" / "foxglove" / "mobarm_layout.json").read_text())
+
+    def leaves(node):
+        return [node] if isinstance(node, str) else leaves(node["first"]) + leaves(node["second"])
+
+    assert sorted(leaves(layout["layout"])) == sorted(layout["configById"])
+    paths = 0
+    for panel, config in layout["configById"].items():
+        for layer in config.get("layers", {}).values():
+            if "topic" in layer:
+                assert layer["topic"] in ros.TOPICS, (panel, layer["topic"])
+        for entry in config.get("paths", []) + ([config["xAxisPath"]] if "xAxisPath" in config else []):
+            topic, value = _message_path(entry["value"], messages)
+            assert isinstance(value, (float, str)), (panel, entry["value"], value)
+            label = entry.get("label", "")
+            if topic == "/joint_states" and label:
+                index = int(entry["value"].rsplit("[", 1)[1][:-1])
+                assert ros.JOINT_NAMES[index].startswith(label.split()[0].replace("right", "wheel_right")
+                                                         .replace("left", "wheel_left")), (label, index)
+            paths += 1
+    assert paths >= 15
+    assert layout["configById"]["3D!mobarm3d"]["followTf"] == "base_link"
