@@ -374,6 +374,20 @@ void bind_robot(py::module_& m) {
       "describe_parameters", [](const py::object& scenario) { return host::describe_parameters(scenario_arg(scenario)); },
       py::arg("scenario"), "The parameter table `mobarm params` prints.");
   m.def(
+      "controller_gains",
+      [](const py::object& scenario) {
+        const Scenario s = scenario_arg(scenario);
+        const auto wheel = unwrap(s.robot.wheel_pi_gains());
+        const auto servo = unwrap(s.robot.servo_pi_gains());
+        py::dict d;
+        d["wheel"] = py::make_tuple(wheel.kc, wheel.ti_s);
+        d["servo"] = py::make_tuple(servo.kc, servo.ti_s);
+        return d;
+      },
+      py::arg("scenario"),
+      "The PI gains in force, (kc, ti_s) by loop ('wheel', 'servo'): the scenario's, or those its tuning\n"
+      "rules derive (modulus optimum, SIMC). The servo's apply under servo_reading = 'outer_loop'.");
+  m.def(
       "validate_scenario",
       [](const py::object& scenario) {
         const Scenario s = scenario_arg(scenario);

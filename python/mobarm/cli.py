@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""python -m mobarm / mobarm: run, verify, params, sweep, identify, replay, log, fmu, bench."""
+"""python -m mobarm / mobarm: run, verify, params, sweep, identify, replay, analyse, log, fmu, bench."""
 from __future__ import annotations
 
 import argparse
@@ -226,6 +226,23 @@ def cmd_identify(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_analyse(args: argparse.Namespace) -> int:
+    from .analysis import analyse
+
+    scenario = load_scenario(args.scenario, *args.set)
+    out = Path(args.out)
+    report = analyse(scenario, pade_order=args.pade_order)
+    print(report.table())
+    out.mkdir(parents=True, exist_ok=True)
+    written = [report.to_csv(out / f"{scenario['name']}_margins.csv")]
+    _progress("drawing Bode, Nyquist and Nichols plots")
+    written.append(report.plot(out / f"{scenario['name']}_loops.png"))
+    print("wrote:")
+    for p in written:
+        print(f"  {p}")
+    return 0
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     from .replay import replay
 
@@ -382,6 +399,13 @@ def build_parser() -> argparse.ArgumentParser:
     ident.add_argument("--scenario", default="paper", help="scenario whose dt the servo dead time is rounded to")
     ident.add_argument("--out", type=_path_type("--out", output_folder), help="folder for the TOML block and the figure (default: the log's folder)")
     ident.set_defaults(func=cmd_identify)
+    an = sub.add_parser("analyse", help="loop analysis with the exact dead time: margins, Bode, Nyquist, Nichols")
+    an.add_argument("scenario", nargs="?", default="paper", help="preset or scenario file (default paper)")
+    an.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")
+    an.add_argument("--pade-order", type=int, default=1, help="order of the Pade loop shown beside (default 1)")
+    an.add_argument("--out", default="results", type=_path_type("--out", output_folder),
+                    help="folder for NAME_margins.csv and NAME_loops.png (default: results)")
+    an.set_defaults(func=cmd_analyse)
     rp = sub.add_parser("replay", help="drive the simulated robot with a ROS 2 bag's commands; model-vs-log error "
                         "per signal")
     rp.add_argument("--bag", required=True, metavar="BAG", help="an .mcap or .db3 file or a rosbag2 folder")

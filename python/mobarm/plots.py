@@ -420,6 +420,67 @@ def replay(report, path: Path) -> Path:
     return _save(fig, path)
 
 
+def loop_analysis(analysis, path: Path) -> Path:
+    """Each loop's Bode (gain, phase), Nyquist and Nichols plots, the continuous loop with the
+    exact delay, the sampled loop and the Pade loop overlaid; crossovers and -1 marked."""
+    import numpy as np
+
+    names = list(analysis.loops)
+    fig, axes = plt.subplots(len(names), 4, figsize=(17, 3.3 * len(names)), squeeze=False)
+    styles = {"continuous": ("tab:blue", "-", "exact delay"), "sampled": ("tab:orange", "--", "sampled (ZOH, z^-d)"),
+              "pade": ("tab:green", ":", f"Pade ({analysis.pade_order},{analysis.pade_order})")}
+    for row, name in enumerate(names):
+        loop = analysis.loops[name]
+        m = analysis.margins[(name, "continuous")]
+        centre = m.gain_crossover_rad_s if np.isfinite(m.gain_crossover_rad_s) else 1.0
+        w = np.logspace(np.log10(centre) - 3, min(np.log10(centre) + 3, np.log10(loop.nyquist_rad_s()) - 1e-6), 3000)
+        ax_mag, ax_phase, ax_nyq, ax_nic = axes[row]
+        for kind, (color, style, label) in styles.items():
+            L = loop.response(w, kind, analysis.pade_order)
+            mag_db = 20 * np.log10(np.abs(L))
+            phase = np.degrees(np.unwrap(np.angle(L)))
+            ax_mag.semilogx(w, mag_db, style, color=color, lw=1.2, label=label)
+            ax_phase.semilogx(w, phase, style, color=color, lw=1.2)
+            ax_nyq.plot(L.real, L.imag, style, color=color, lw=1.2)
+            ax_nic.plot(phase, mag_db, style, color=color, lw=1.2)
+        ax_mag.axhline(0, color="0.6", lw=0.8)
+        ax_phase.axhline(-180, color="0.6", lw=0.8)
+        low, high = ax_phase.get_ylim()
+        ax_phase.set_ylim(max(low, -540), high)  # a dead time's phase falls without end
+        for x in (m.gain_crossover_rad_s, m.phase_crossover_rad_s):
+            if np.isfinite(x):
+                ax_mag.axvline(x, color="0.8", lw=0.8)
+                ax_phase.axvline(x, color="0.8", lw=0.8)
+        circle = np.exp(1j * np.linspace(0, 2 * np.pi, 400))
+        ax_nyq.plot(circle.real, circle.imag, color="0.8", lw=0.8)
+        ax_nyq.plot(-1 + circle.real / m.sensitivity_peak, circle.imag / m.sensitivity_peak, color="tab:red", lw=0.8,
+                    label=f"1/Ms circle (Ms {m.sensitivity_peak:.3f})")
+        ax_nyq.plot([-1], [0], "r+", ms=10)
+        ax_nyq.set_xlim(-3, 1.5)
+        ax_nyq.set_ylim(-2.5, 2.5)
+        ax_nyq.set_aspect("equal")
+        ax_nic.plot([-180], [0], "r+", ms=10)
+        ax_nic.set_ylim(-40, 40)
+        ax_nic.set_xlim(-360, 0)
+        ax_mag.set_ylabel(f"{name}\n|L| [dB]")
+        ax_phase.set_ylabel("arg L [deg]")
+        ax_nyq.set_xlabel("Re L")
+        ax_nyq.set_ylabel("Im L")
+        ax_nic.set_xlabel("arg L [deg]")
+        ax_nic.set_ylabel("|L| [dB]")
+        for ax in (ax_mag, ax_phase):
+            ax.set_xlabel("omega [rad/s]")
+        ax_mag.set_title(f"{loop.description}: PM {m.phase_margin_deg:.1f} deg at {m.gain_crossover_rad_s:.3g} rad/s, "
+                         f"GM {m.gain_margin_db:.1f} dB, DM {1e3 * m.delay_margin_s:.4g} ms", fontsize=8, loc="left")
+        if row == 0:
+            ax_mag.legend(fontsize=7, loc="lower left")
+        ax_nyq.legend(fontsize=7, loc="lower right")
+        for ax in axes[row]:
+            ax.grid(alpha=0.3)
+    fig.suptitle(f"Loops of scenario {analysis.scenario['name']!r}: Bode, Nyquist, Nichols", fontsize=11)
+    return _save(fig, path)
+
+
 def sweep(dataset, summary: str, path: Path) -> Path:
     """`summary` (a summary key, or key[i] for one entry of a vector) against the swept axes: a
     map over two grid axes when the sweep has exactly those, otherwise one scatter panel per swept
