@@ -26,12 +26,13 @@ FMU_PY := fmpy
 # Runs as ROS 2 logs (mobarm.ros): the MCAP container and rosbags' CDR serialiser; mcap-ros2-support
 # is the tests' independent decoder.
 ROS_PY := mcap rosbags mcap-ros2-support
+TUNE_PY := optuna
 # yourdfpy is the independent URDF reader; Playwright drives Debian's chromium (it downloads no browser).
 VIEW_PY := yourdfpy playwright
 DOCS_PY := sphinx breathe myst-parser
 # Drake is a peer in the benchmark only (a large wheel no test needs).
 BENCH_PY := drake
-TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(ROS_PY) $(VIEW_PY) $(DOCS_PY)
+TEST_PY := $(DEMO_PY) pytest scipy control hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(ROS_PY) $(TUNE_PY) $(VIEW_PY) $(DOCS_PY)
 
 .PHONY: demo test bench docs demo-deps test-deps build-demo build python-demo python firmware clean
 

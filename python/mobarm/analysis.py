@@ -26,7 +26,9 @@ Margins (:func:`margins`): gain margin (the smallest 1/|L| where L crosses the n
 axis), phase margin (the smallest 180 deg + arg L where |L| = 1), the delay margin (phase margin
 over crossover frequency: the extra dead time the loop takes before it goes unstable; in samples
 for the sampled loop), the sensitivity peak Ms = max |1 / (1 + L)| and the closed-loop bandwidth
-(where |L / (1 + L)| first falls below 1/sqrt 2).  Crossovers are bracketed on a dense logarithmic
+(where |L / (1 + L)| first falls below 1/sqrt 2), and whether the closed loop is stable at all
+(the sampled loop's characteristic polynomial, inner loops included: margins of an unstable loop
+mean nothing).  Crossovers are bracketed on a dense logarithmic
 grid and refined by Brent's method on the transfer function itself; Ms is refined the same way.
 Saturations (voltage limit, v_max, omega_max, servo ranges) and the encoder's speed estimate are
 outside a linear analysis: a loop whose scenario has them says so in its notes.
@@ -34,6 +36,7 @@ outside a linear analysis: a loop whose scenario has them says so in its notes.
 from __future__ import annotations
 
 import cmath
+import functools
 import math
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -79,6 +82,14 @@ class Loop:
     notes: tuple[str, ...]
     _continuous: Callable[[np.ndarray, Callable[[np.ndarray], np.ndarray]], np.ndarray] = field(repr=False)
     _sampled: Callable[[np.ndarray], np.ndarray] = field(repr=False)
+    # The sampled closed loop's state matrix, inner loops' states included: all eigenvalues inside
+    # the unit circle is internal stability.
+    closed_loop: np.ndarray = field(repr=False, default_factory=lambda: np.zeros((0, 0)))
+
+    @functools.cached_property
+    def stable(self) -> bool:
+        """Whether the sampled closed loop (what the core runs) is stable, inner loops included."""
+        return _stable(self.closed_loop)
 
     def response(self, w: Any, kind: str = "continuous", pade_order: int = 1) -> np.ndarray:
         """L at the angular frequencies `w` [rad/s] (> 0; the sampled form up to Nyquist)."""
@@ -113,21 +124,54 @@ class Margins:
     sensitivity_peak: float       # Ms
     sensitivity_peak_rad_s: float
     bandwidth_rad_s: float
+    stable: bool                  # the sampled closed loop's poles all inside the unit circle
 
     @property
     def gain_margin_db(self) -> float:
         return 20 * math.log10(self.gain_margin) if self.gain_margin > 0 else -math.inf
 
 
-def _zoh_rational(num_s: np.ndarray, den_s: np.ndarray, dt: float) -> Callable[[np.ndarray], np.ndarray]:
-    """The zero-order-hold discretisation of a strictly proper num/den, as a function of z."""
+def _zoh(num_s: np.ndarray, den_s: np.ndarray, dt: float) -> tuple[np.ndarray, ...]:
+    """The zero-order-hold discretisation of a strictly proper num/den: (A, B, C) of a state
+    space, and (num, den) of the same in z."""
     from scipy.signal import cont2discrete, ss2tf, tf2ss
 
     a, b, c, d = tf2ss(num_s, den_s)
     ad, bd, cd, dd, _ = cont2discrete((a, b, c, d), dt, method="zoh")
     num_z, den_z = ss2tf(ad, bd, cd, dd)
-    num_z, den_z = np.atleast_1d(num_z[0]), np.atleast_1d(den_z)
-    return lambda z: np.polyval(num_z, z) / np.polyval(den_z, z)
+    return ad, bd, cd, np.trim_zeros(np.atleast_1d(num_z[0]), "f"), np.atleast_1d(den_z)
+
+
+def _closed_pi_loop(kc: float, ti: float, dt: float, a: np.ndarray, b: np.ndarray, c: np.ndarray,
+                    d: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The sampled closed loop as the core steps it, state [plant x, integral, delay line]:
+    u = Kc (r - C x) + I, I+ = I + Kc dt / Ti (r - C x), the plant fed u from d ticks ago.
+    Returns (M, b_r, c_y): state+ = M state + b_r r, y = c_y state.  Its eigenvalues are the
+    closed loop's poles, far better conditioned than the roots of its characteristic polynomial."""
+    n = a.shape[0]
+    size = n + 1 + d
+    m = np.zeros((size, size))
+    br = np.zeros(size)
+    cy = np.zeros(size)
+    cy[:n] = c.ravel()
+    u_x, u_i, u_r = -kc * c.ravel(), 1.0, kc  # u = u_x x + u_i I + u_r r
+    m[:n, :n] = a
+    if d == 0:
+        m[:n, :n] += np.outer(b.ravel(), u_x)
+        m[:n, n] += b.ravel() * u_i
+        br[:n] = b.ravel() * u_r
+    else:
+        m[:n, n + d] = b.ravel()          # the oldest entry of the line reaches the plant
+        m[n + 1, :n], m[n + 1, n], br[n + 1] = u_x, u_i, u_r  # the newest is this tick's u
+        for k in range(1, d):
+            m[n + 1 + k, n + k] = 1.0
+    m[n, :n], m[n, n], br[n] = -kc * dt / ti * c.ravel(), 1.0, kc * dt / ti
+    return m, br, cy
+
+
+def _stable(matrix: np.ndarray) -> bool:
+    """Every eigenvalue strictly inside the unit circle."""
+    return bool(np.max(np.abs(np.linalg.eigvals(matrix))) < 1.0)
 
 
 def loops(scenario: Any = "paper") -> dict[str, Loop]:
@@ -153,8 +197,9 @@ def loops(scenario: Any = "paper") -> dict[str, Loop]:
     # The wheel loop.
     b0, a1, a0, tw = sc["wheel.b0"], sc["wheel.a1"], sc["wheel.a0"], sc["wheel.delay_s"]
     kc_w, ti_w = gains["wheel"]
-    wheel_zoh = _zoh_rational(np.array([b0]), np.array([1.0, a1, a0]), dt)
     dw = ticks(tw)
+    aw, bw, cw, nw, denw = _zoh(np.array([b0]), np.array([1.0, a1, a0]), dt)
+    wheel_m, wheel_br, wheel_cy = _closed_pi_loop(kc_w, ti_w, dt, aw, bw, cw, dw)
     wheel_notes = []
     if math.isfinite(sc["voltage_limit_v"]):
         wheel_notes.append(f"the voltage limit {sc['voltage_limit_v']:g} V clamps the PI (linear analysis: unclamped)")
@@ -167,17 +212,19 @@ def loops(scenario: Any = "paper") -> dict[str, Loop]:
         return pi_s(kc_w, ti_w, s) * b0 / (s * s + a1 * s + a0) * delay(s)
 
     def wheel_d(w: np.ndarray) -> np.ndarray:
+        # Factored: a product of (z - 1) and the plant's poles near z = 1 loses digits expanded.
         z = np.exp(1j * w * dt)
-        return pi_z(kc_w, ti_w, z) * wheel_zoh(z) * z ** (-dw)
+        return pi_z(kc_w, ti_w, z) * np.polyval(nw, z) / np.polyval(denw, z) * z ** (-dw)
 
     out["wheel"] = Loop("wheel", "wheel-speed PI on the wheel plant (each wheel)", dt, tw, dw,
-                        {"kc": kc_w, "ti_s": ti_w, "b0": b0, "a1": a1, "a0": a0}, tuple(wheel_notes), wheel_c, wheel_d)
+                        {"kc": kc_w, "ti_s": ti_w, "b0": b0, "a1": a1, "a0": a0}, tuple(wheel_notes), wheel_c, wheel_d,
+                        wheel_m)
 
     if sc["servo_reading"] == "outer_loop":
         k, tau, lam = sc["servo.gain"], sc["servo.time_constant_s"], sc["servo.delay_s"]
         kc_j, ti_j = gains["servo"]
         dj = ticks(lam)
-        servo_zoh = _zoh_rational(np.array([k]), np.array([tau, 1.0]), dt)
+        aj, bj, cj, nj, denj = _zoh(np.array([k]), np.array([tau, 1.0]), dt)
 
         def joint_c(w: np.ndarray, delay: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
             s = 1j * w
@@ -185,10 +232,11 @@ def loops(scenario: Any = "paper") -> dict[str, Loop]:
 
         def joint_d(w: np.ndarray) -> np.ndarray:
             z = np.exp(1j * w * dt)
-            return pi_z(kc_j, ti_j, z) * servo_zoh(z) * z ** (-dj)
+            return pi_z(kc_j, ti_j, z) * np.polyval(nj, z) / np.polyval(denj, z) * z ** (-dj)
 
         out["joint"] = Loop("joint", "joint PI on the servo (each joint)", dt, lam, dj,
-                            {"kc": kc_j, "ti_s": ti_j, "gain": k, "time_constant_s": tau}, (), joint_c, joint_d)
+                            {"kc": kc_j, "ti_s": ti_j, "gain": k, "time_constant_s": tau}, (), joint_c, joint_d,
+                            _closed_pi_loop(kc_j, ti_j, dt, aj, bj, cj, dj)[0])
 
     polar = sc["base.law"] == "polar_pose"
     k_alpha = sc["base.polar_k_alpha"] if polar else sc["base.k_alpha"]
@@ -209,8 +257,15 @@ def loops(scenario: Any = "paper") -> dict[str, Loop]:
             lw = wheel_loop._sampled(w)
             return gain * lw / (1 + lw) * dt / (z - 1)
 
+        # The pose update's integrator around the closed wheel loop: state [wheel loop, alpha],
+        # the wheels' reference gain alpha, alpha+ = alpha - dt y.
+        size = wheel_m.shape[0]
+        base_m = np.zeros((size + 1, size + 1))
+        base_m[:size, :size], base_m[:size, size] = wheel_m, gain * wheel_br
+        base_m[size, :size], base_m[size, size] = -dt * wheel_cy, 1.0
         out[name] = Loop(name, f"base law {what} through the closed wheel loops", dt, tw, dw,
-                         {("k_alpha" if name == "heading" else "k_rho"): gain}, tuple(base_notes), base_c, base_d)
+                         {("k_alpha" if name == "heading" else "k_rho"): gain}, tuple(base_notes), base_c, base_d,
+                         base_m)
     return out
 
 
@@ -281,7 +336,7 @@ def margins(loop: Loop, kind: str = "continuous", pade_order: int = 1) -> Margin
     t = np.abs(lw / (1.0 + lw))
     below = _bracket_roots(lambda x: np.abs(L(x) / (1 + L(x))) - 1 / math.sqrt(2), w, t - 1 / math.sqrt(2), finite)
     bw = below[0] if below else math.nan
-    return Margins(loop.name, kind, gm, w180, pm, wc, dm, dm / loop.dt, ms, wms, bw)
+    return Margins(loop.name, kind, gm, w180, pm, wc, dm, dm / loop.dt, ms, wms, bw, loop.stable)
 
 
 @dataclass
@@ -296,14 +351,15 @@ class LoopAnalysis:
     def table(self) -> str:
         """The margins as an aligned text table, one row per loop and form, notes below."""
         head = (f"{'loop':9s} {'form':14s} {'GM [dB]':>8s} {'at [rad/s]':>11s} {'PM [deg]':>9s} {'at [rad/s]':>11s} "
-                f"{'DM [ms]':>9s} {'DM [samples]':>12s} {'Ms':>6s} {'BW [rad/s]':>10s}")
+                f"{'DM [ms]':>9s} {'DM [samples]':>12s} {'Ms':>6s} {'BW [rad/s]':>10s} stable")
         rows = [f"loops of scenario {self.scenario['name']!r} (dt {self.scenario['dt']:g} s; Pade order "
                 f"{self.pade_order})", head]
         for (name, kind), m in self.margins.items():
             form = kind if kind != "pade" else f"pade ({self.pade_order},{self.pade_order})"
             rows.append(f"{name:9s} {form:14s} {m.gain_margin_db:8.3f} {m.phase_crossover_rad_s:11.4g} "
                         f"{m.phase_margin_deg:9.3f} {m.gain_crossover_rad_s:11.4g} {1e3 * m.delay_margin_s:9.4g} "
-                        f"{m.delay_margin_samples:12.1f} {m.sensitivity_peak:6.3f} {m.bandwidth_rad_s:10.4g}")
+                        f"{m.delay_margin_samples:12.1f} {m.sensitivity_peak:6.3f} {m.bandwidth_rad_s:10.4g} "
+                        f"{'yes' if m.stable else 'NO'}")
         for loop in self.loops.values():
             rows += [f"  {loop.name}: {note}" for note in loop.notes]
         return "\n".join(rows)

@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""python -m mobarm / mobarm: run, verify, params, sweep, identify, replay, analyse, log, fmu, bench."""
+"""python -m mobarm / mobarm: run, verify, params, sweep, identify, replay, analyse, tune, log, fmu, bench."""
 from __future__ import annotations
 
 import argparse
@@ -243,6 +243,44 @@ def cmd_analyse(args: argparse.Namespace) -> int:
     return 0
 
 
+def cmd_tune(args: argparse.Namespace) -> int:
+    from .tune import TuneError, tune
+
+    objective: dict[str, float] = {}
+    for item in args.objective or ["switch_time_s"]:
+        term, sep, weight = item.partition(":")
+        try:
+            objective[term] = float(weight) if sep else 1.0
+        except ValueError:
+            raise TuneError(f"--objective {item!r}: expected TERM or TERM:WEIGHT (a number)") from None
+    scenarios = [load_scenario(s, *args.set) for s in (args.scenario or ["paper"])]
+    out = Path(args.out)
+    storage = Path(args.storage) if args.storage else out / f"{scenarios[0]['name']}_tuning.db"
+    parameters = args.parameters.split(",") if args.parameters else None
+    new_study, new_out = not storage.exists(), not out.exists()
+    _progress(f"{'a new study' if new_study else 'continuing the study'} in {storage}")
+    out.mkdir(parents=True, exist_ok=True)
+    try:
+        result = tune(scenarios, objective=objective, parameters=parameters, trials=args.trials,
+                      population=args.population, storage=storage, seed=args.seed,
+                      min_phase_margin_deg=args.min_phase_margin, max_sensitivity_peak=args.max_ms,
+                      max_voltage_v=args.max_voltage, plants=args.plants, tolerance=args.tolerance,
+                      robust=args.robust, threads=args.threads, progress=_progress)
+    except (ValueError, OSError):
+        # A refused request leaves nothing (a study interrupted by Ctrl-C is kept, to continue).
+        if new_study:
+            storage.unlink(missing_ok=True)
+        if new_out and not any(out.iterdir()):
+            out.rmdir()
+        raise
+    print(result.summary())
+    written = [result.to_toml(out / f"{scenarios[0]['name']}_tuned.toml"), storage]
+    print("wrote:")
+    for p in written:
+        print(f"  {p}")
+    return 0
+
+
 def cmd_replay(args: argparse.Namespace) -> int:
     from .replay import replay
 
@@ -406,6 +444,31 @@ def build_parser() -> argparse.ArgumentParser:
     an.add_argument("--out", default="results", type=_path_type("--out", output_folder),
                     help="folder for NAME_margins.csv and NAME_loops.png (default: results)")
     an.set_defaults(func=cmd_analyse)
+    tu = sub.add_parser("tune", help="choose PI and base-law gains for an objective within margin constraints "
+                        "(optuna, resumable study in SQLite)")
+    tu.add_argument("scenario", nargs="*", help="presets or scenario files (default paper); the first is written out")
+    tu.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field (all scenarios)")
+    tu.add_argument("--objective", action="append", metavar="TERM[:WEIGHT]",
+                    help="an objective term, weighted (repeatable; default switch_time_s): switch_time_s, arm_time_s, "
+                    "peak_voltage_v, wheel_iae, wheel_overshoot, wheel_settling_s, joint_iae, joint_overshoot, "
+                    "joint_settling_s")
+    tu.add_argument("--parameters", metavar="KEY,KEY", help="the keys to tune (default: every PI and base-law gain)")
+    tu.add_argument("--trials", type=int, default=96, help="trials in the study, counting stored ones (default 96)")
+    tu.add_argument("--population", type=int, default=16, help="candidates evaluated per batched call (default 16)")
+    tu.add_argument("--seed", type=int, default=0)
+    tu.add_argument("--storage", metavar="FILE.db", help="the study's SQLite file (default OUT/NAME_tuning.db); an "
+                    "existing one is continued")
+    tu.add_argument("--min-phase-margin", type=float, default=45.0, help="every loop's phase margin at least [deg]")
+    tu.add_argument("--max-ms", type=float, default=1.6, help="every loop's sensitivity peak at most")
+    tu.add_argument("--max-voltage", type=float, help="the peak wheel voltage at most [V] (default: unconstrained)")
+    tu.add_argument("--plants", type=int, default=1, help="Monte Carlo plants per scenario (robust tuning)")
+    tu.add_argument("--tolerance", type=float, default=0.1, help="the plants' spread, +- this fraction")
+    tu.add_argument("--robust", choices=("mean", "worst", "p90"), default="mean",
+                    help="the statistic over the plants that is minimised")
+    tu.add_argument("--threads", type=int, default=os.cpu_count() or 1)
+    tu.add_argument("--out", default="results", type=_path_type("--out", output_folder),
+                    help="folder for NAME_tuned.toml and the study (default: results)")
+    tu.set_defaults(func=cmd_tune)
     rp = sub.add_parser("replay", help="drive the simulated robot with a ROS 2 bag's commands; model-vs-log error "
                         "per signal")
     rp.add_argument("--bag", required=True, metavar="BAG", help="an .mcap or .db3 file or a rosbag2 folder")

@@ -192,3 +192,20 @@ def test_mobarm_analyse_writes_the_table_and_the_figure(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "mobarm", "analyse", "paper", "--pade-order", "0", "--out",
                           str(tmp_path / "x")], capture_output=True, text=True, timeout=600)
     assert bad.returncode == 2 and "pade_order = 0" in bad.stderr and not (tmp_path / "x").exists()
+
+
+def test_stability_is_that_of_the_core_closed_loop():
+    """The sampled loop's poles against a simulation of the core's closed loop: a wheel loop with
+    a 10 ms dead time is stable at Kc = 5 and not at Kc = 20 (its response grows); an unstable
+    wheel loop makes the base loops around it unstable too, whatever their crossings say."""
+    for kc, stable in ((5.0, True), (20.0, False)):
+        s = mobarm.load_scenario("paper", **{"wheel_gains.kc": kc, "wheel_gains.ti_s": 0.5, "wheel.delay_s": 0.01})
+        found = analysis.loops(s)
+        assert found["wheel"].stable is stable and found["heading"].stable is stable
+        assert found["distance"].stable is stable and found["joint"].stable
+        robot = _core.BatchedRobot([s])
+        robot.reset([0, 0, 0], [1.5] * 4)
+        speed = robot.simulate(np.ones((40_000, 1, 2)), np.full((40_000, 1, 4), 1.5))["wheel_speeds"][:, 0, 0]
+        trend = _rms_trend(speed - 1.0, 4)
+        assert (trend[-1] < trend[1]) is stable, trend
+    assert all(m.stable for m in analysis.analyse("paper").margins.values())
