@@ -209,6 +209,7 @@ def main() -> None:
     fmus()
     sweeps()
     streamed_logs()
+    tuning()
 
     # W with the peers, checked against mobarm's outputs first.
     ref = w_scipy(STEPS)
@@ -530,6 +531,29 @@ def streamed_logs() -> None:
         r["peak_bytes"] / held, "the run's records held in memory as float64")
     log("  the MCAP file (MB)", [r["file_bytes"] / 1e6], "MB")
     log("  streamed (ticks/s)", [ticks / r["wall_s"]], "1/s")
+
+
+def tuning() -> None:
+    """mobarm tune's candidates: a population of 32 gain sets on the paper scenario (switch time,
+    the full 120 s closed loop) through tune.evaluate on the batched engine, against the same
+    candidates run one by one with mobarm.run on the exact engine."""
+    from mobarm import tune
+
+    base = mobarm.load_scenario("paper")
+    rng = np.random.default_rng(0)
+    gains = {k: tune._in_force(base, k) for k in tune.PARAMETERS}
+    candidates = [tune._with(base, {k: v * float(np.exp(rng.uniform(-0.3, 0.3))) for k, v in gains.items()})
+                  for _ in range(32)]
+    threads = os.cpu_count() or 1
+    batched = timed(lambda: tune.evaluate(candidates, ["switch_time_s"], threads=threads), 3)
+    exact = timed(lambda: [mobarm.run(c, decimation=1_200_000) for c in candidates], 3)
+    check = tune.evaluate(candidates[:4], ["switch_time_s"])["switch_time_s"]
+    assert all(abs(a - mobarm.run(c, decimation=1_200_000).summary["switch_time_s"]) < 1e-9
+               for a, c in zip(check, candidates[:4]))
+    m = statistics.median
+    log(f"tune: 32 candidates on the paper scenario, batched engine, {threads} threads (candidates/s)",
+        [32 / t for t in batched], "1/s", m(exact) / m(batched), "one by one on the exact engine")
+    log("tune: the same candidates one by one, mobarm.run (candidates/s)", [32 / t for t in exact], "1/s")
 
 
 if __name__ == "__main__":

@@ -22,11 +22,11 @@ Each in three forms:
 - ``pade``: the continuous loop with e^{-sT} replaced by its (n, n) Pade approximant, to show what
   the approximation costs.
 
-Margins (:func:`margins`): gain margin (the smallest 1/|L| where L crosses the negative real
-axis), phase margin (the smallest 180 deg + arg L where |L| = 1), the delay margin (phase margin
+Margins (:func:`margins`): gain margin (the smallest 1/abs(L) where L crosses the negative real
+axis), phase margin (the smallest 180 deg + arg L where abs(L) = 1), the delay margin (phase margin
 over crossover frequency: the extra dead time the loop takes before it goes unstable; in samples
-for the sampled loop), the sensitivity peak Ms = max |1 / (1 + L)| and the closed-loop bandwidth
-(where |L / (1 + L)| first falls below 1/sqrt 2), and whether the closed loop is stable at all
+for the sampled loop), the sensitivity peak Ms = max abs(1 / (1 + L)) and the closed-loop bandwidth
+(where abs(L / (1 + L)) first falls below 1/sqrt 2), and whether the closed loop is stable at all
 (the sampled loop's characteristic polynomial, inner loops included: margins of an unstable loop
 mean nothing).  Crossovers are bracketed on a dense logarithmic
 grid and refined by Brent's method on the transfer function itself; Ms is refined the same way.
@@ -128,6 +128,7 @@ class Margins:
 
     @property
     def gain_margin_db(self) -> float:
+        """The gain margin in dB (20 log10)."""
         return 20 * math.log10(self.gain_margin) if self.gain_margin > 0 else -math.inf
 
 

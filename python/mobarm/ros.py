@@ -5,23 +5,23 @@ Foxglove, rerun, PlotJuggler and ``ros2 bag`` open without a ROS installation.
 Topics (REP 103 axes and units, REP 105 frames: ``odom`` fixed in the world, ``base_link`` at the
 middle of the wheel axle), every message stamped with the simulated time of its record:
 
-======================  ============================  ==================================================
-topic                   type                          content
-======================  ============================  ==================================================
-``/joint_states``       sensor_msgs/JointState        servo and wheel angles; wheel speeds (servos: NaN)
-``/odom``               nav_msgs/Odometry             the base pose and twist (odom -> base_link)
-``/tf``                 tf2_msgs/TFMessage            odom -> base_link, the URDF's moving joints
-``/tf_static``          tf2_msgs/TFMessage            the URDF's fixed joints, once
-``/cmd_vel``            geometry_msgs/Twist           the twist the wheel references command (eq. 4)
-``/arm_controller/      std_msgs/Float64MultiArray    the joint setpoints theta1, theta2, theta3, gripper
-commands``                                            [rad] (ros2_control's forward command controller)
-``/mode``               std_msgs/String               the supervisor's mode, at each change
-``/pushes``             geometry_msgs/Vector3Stamped  each push (dx, dy) in odom, at its time
-``/robot_description``  std_msgs/String               the URDF (mobarm.urdf), once, latched
-======================  ============================  ==================================================
+============================  ============================  =========================================================
+topic                         type                          content
+============================  ============================  =========================================================
+``/joint_states``             sensor_msgs/JointState        servo and wheel angles; wheel speeds (servos: NaN)
+``/odom``                     nav_msgs/Odometry             the base pose and twist (odom -> base_link)
+``/tf``                       tf2_msgs/TFMessage            odom -> base_link, the URDF's moving joints
+``/tf_static``                tf2_msgs/TFMessage            the URDF's fixed joints, once
+``/cmd_vel``                  geometry_msgs/Twist           the twist the wheel references command (eq. 4)
+``/arm_controller/commands``  std_msgs/Float64MultiArray    the joint setpoints theta1, theta2, theta3, gripper [rad]
+``/mode``                     std_msgs/String               the supervisor's mode, at each change
+``/pushes``                   geometry_msgs/Vector3Stamped  each push (dx, dy) in odom, at its time
+``/robot_description``        std_msgs/String               the URDF (mobarm.urdf), once, latched
+============================  ============================  =========================================================
 
-The messages are serialised by rosbags' CDR serialiser into an ``mcap`` container; the tests read
-them back with mcap-ros2-support's own CDR decoder (an independent implementation).
+The messages are serialised by rosbags' CDR serialiser (those of a fixed layout through a
+template it made, numpy filling in the numbers) into an ``mcap`` container; the tests read them
+back with mcap-ros2-support's own CDR decoder (an independent implementation).
 """
 from __future__ import annotations
 
@@ -95,6 +95,7 @@ class McapLog:
         self.span: list[int | None] = [None, None]
 
     def put(self, topic: str, ns: int, message: Any) -> None:
+        """Writes `message` (a rosbags message of the topic's type) on `topic` at `ns` [ns]."""
         data = self.store.serialize_cdr(message, self.topics[topic])
         self.writer.add_message(channel_id=self.channels[topic], log_time=ns, publish_time=ns, data=bytes(data))
         self.counts[topic] += 1
@@ -106,6 +107,7 @@ class McapLog:
         return _header(self.store.types, ns, frame)
 
     def finish(self) -> None:
+        """Writes the summary and the footer: the file is complete."""
         self.writer.finish()
 
 

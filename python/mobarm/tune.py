@@ -16,10 +16,10 @@ Objective terms (each a mean over the scenarios, or over the Monte Carlo plants,
 ``switch_time_s``      s      when the base is at rest and the arm starts (the scenario run)
 ``arm_time_s``         s      from the switch to the last arm target reached
 ``peak_voltage_v``     V      the larger wheel's peak voltage over the scenario run
-``wheel_iae``          rad    integral of |error| of a 10 rad/s wheel-speed step, 3 s
+``wheel_iae``          rad    integral of the absolute error of a 10 rad/s wheel-speed step, 3 s
 ``wheel_overshoot``    1      its overshoot, as a fraction of the step
 ``wheel_settling_s``   s      its 2 % settling time
-``joint_iae``          rad s  integral of |error| of a 0.1 rad joint step, 0.3 s
+``joint_iae``          rad s  integral of the absolute error of a 0.1 rad joint step, 0.3 s
 ``joint_overshoot``    1      its overshoot
 ``joint_settling_s``   s      its 2 % settling time
 =====================  =====  =========================================================
@@ -49,10 +49,10 @@ TERMS: dict[str, tuple[str, str]] = {
     "switch_time_s": ("s", "when the base is at rest and the arm starts"),
     "arm_time_s": ("s", "from the switch to the last arm target reached"),
     "peak_voltage_v": ("V", "the larger wheel's peak voltage over the scenario run"),
-    "wheel_iae": ("rad", "integral of |error| of a 10 rad/s wheel-speed step over 3 s"),
+    "wheel_iae": ("rad", "integral of the absolute error of a 10 rad/s wheel-speed step over 3 s"),
     "wheel_overshoot": ("1", "overshoot of that step, as a fraction of it"),
     "wheel_settling_s": ("s", "2 % settling time of that step"),
-    "joint_iae": ("rad s", "integral of |error| of a 0.1 rad joint step over 0.3 s"),
+    "joint_iae": ("rad s", "integral of the absolute error of a 0.1 rad joint step over 0.3 s"),
     "joint_overshoot": ("1", "overshoot of that step"),
     "joint_settling_s": ("s", "2 % settling time of that step"),
 }
@@ -209,6 +209,7 @@ class TuneResult:
         return _with(self.scenario, self.parameters)
 
     def summary(self) -> str:
+        """The result as text: the objective before and after, the gains, the terms, the margins."""
         lines = [f"tuned {len(self.parameters)} parameters of {self.scenario['name']!r} over {self.trials} trials "
                  f"({self.infeasible} infeasible), {self.wall_s:.1f} s",
                  f"  objective {self.objective:.6g} (baseline {self.baseline_objective:.6g}: "
@@ -311,11 +312,13 @@ def tune(scenarios: Any = "paper", *, objective: Any = "switch_time_s", paramete
          trials: int = 64, population: int = 16, storage: str | Path | None = None, study_name: str | None = None,
          seed: int = 0, min_phase_margin_deg: float = 45.0, max_sensitivity_peak: float = 1.6,
          max_voltage_v: float | None = None, plants: int = 1, tolerance: float = 0.1, robust: str = "mean",
-         threads: int = 1, client: Any = None,
+         threads: int = 1, engine: str = "batched", client: Any = None,
          progress: Callable[[str], None] | None = None) -> TuneResult:
     """Tunes `parameters` (tunable keys, or key -> (low, high) factors on the value in force;
     default every key of PARAMETERS that applies) of `scenarios` (one or more presets, files or
     dicts; the first is the one written out) to minimise `objective` (a term, or term -> weight,
+    evaluated on `engine`: 'batched', or 'exact' for results that do not depend on the CPU's
+    vector width,
     see TERMS) in `trials` trials asked `population` at a time.  `storage`, a SQLite file, keeps
     the study: called again with it, the study continues from its stored trials.  `plants` > 1
     draws that many plants within +-`tolerance` of each scenario (monte_carlo_plants, the seed's)
@@ -352,6 +355,8 @@ def tune(scenarios: Any = "paper", *, objective: Any = "switch_time_s", paramete
     tolerance = real("tolerance", tolerance, positive=True, allow_zero=True, error=TuneError)
     if not tolerance < 1:
         raise TuneError(f"tolerance = {tolerance!r}: must be below 1 (a fraction of each plant parameter)")
+    if engine not in ("batched", "exact"):
+        raise TuneError(f"engine = {engine!r}: expected 'batched' or 'exact'")
     if robust not in ("mean", "worst", "p90"):
         raise TuneError(f"robust = {robust!r}: expected 'mean', 'worst' or 'p90'")
     if study_name is not None and (not isinstance(study_name, str) or not study_name):
@@ -386,9 +391,10 @@ def tune(scenarios: Any = "paper", *, objective: Any = "switch_time_s", paramete
     def run_population(candidates: list[dict[str, float]]) -> dict[str, np.ndarray]:
         runs = [_with(p, c) for c in candidates for p in group]
         if client is None:
-            return evaluate(runs, terms, threads=threads)
+            return evaluate(runs, terms, threads=threads, engine=engine)
         chunk = max(16, -(-len(runs) // max(1, len(client.scheduler_info().get("workers", {})) or 1)))
-        futures = [client.submit(evaluate, runs[i:i + chunk], terms, pure=False) for i in range(0, len(runs), chunk)]
+        futures = [client.submit(evaluate, runs[i:i + chunk], terms, engine=engine, pure=False)
+                   for i in range(0, len(runs), chunk)]
         parts = client.gather(futures)
         return {t: np.concatenate([p[t] for p in parts]) for t in terms}
 

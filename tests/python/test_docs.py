@@ -37,9 +37,9 @@ def test_every_public_python_name_is_in_the_site():
     for name in mobarm.__all__:
         if not name.startswith("__"):
             assert f"mobarm.{name}" in py, name
-    from mobarm import bags, gym, replay, ros, sweeps, sysid, urdf, view
+    from mobarm import analysis, bags, gym, replay, ros, sweeps, sysid, tune, urdf, view
 
-    for module in (bags, gym, replay, ros, sweeps, sysid, urdf, view):
+    for module in (analysis, bags, gym, replay, ros, sweeps, sysid, tune, urdf, view):
         for name in module.__all__:
             assert f"{module.__name__}.{name}" in py, f"{module.__name__}.{name}"
 

@@ -1,7 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """A careless or hostile user: interruption, threads, arguments of every kind, files on a full disk."""
 import json
-import os
 import resource
 import signal
 import subprocess
@@ -14,7 +13,6 @@ import pytest
 
 import mobarm
 from conftest import interruptible
-from mobarm import _core
 
 # --------------------------------------------------------------------------------------------
 # Ctrl-C: the child measures the time from SIGINT to KeyboardInterrupt itself (no interpreter

@@ -15,7 +15,6 @@ import pytest
 
 import mobarm
 from conftest import interruptible
-from mobarm import _core
 
 # --------------------------------------------------------------------------------------------
 # Errors name what the user typed.

@@ -2,7 +2,6 @@
 """Sweeps on a Dask LocalCluster: results bit-identical to the same runs one by one, resumable
 after a killed worker, a killed client and Ctrl-C, and every sweep key checked by name."""
 import copy
-import json
 import os
 import signal
 import subprocess

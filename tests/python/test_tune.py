@@ -4,7 +4,6 @@ code (the written scenario file run on the exact engine, its margins recomputed,
 against python-control's continuous closed loop); reproducible; a killed study continues."""
 from __future__ import annotations
 
-import math
 import signal
 import sqlite3
 import subprocess
@@ -159,3 +158,36 @@ def test_the_cli_refuses_a_bad_weight(tmp_path):
                            str(tmp_path / "o")], capture_output=True, text=True, timeout=600)
     assert done.returncode == 2 and "--objective 'switch_time_s:x'" in done.stderr
     assert not (tmp_path / "o").exists()
+
+
+def test_the_tuning_page_is_what_the_example_prints(tmp_path):
+    """docs/guide/tuning.md's table is the output of examples/tune_paper.py (the paper scenario,
+    96 trials on the exact engine), which lowers the switch time within every loop's margins."""
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    done = subprocess.run([sys.executable, str(root / "examples" / "tune_paper.py"),
+                           "--out", str(tmp_path)], capture_output=True, text=True, timeout=900)
+    assert done.returncode == 0, done.stderr
+    table = [line for line in done.stdout.splitlines() if line.startswith("|")]
+    assert len(table) == 15
+    page = (root / "docs" / "guide" / "tuning.md").read_text()
+    for line in table:
+        assert line in page, f"docs/guide/tuning.md out of date (run examples/tune_paper.py): {line}"
+    rows = {cells[1].strip(): cells for cells in (line.split("|") for line in table[2:])}
+    assert float(rows["switch to the arm [s]"][3]) < float(rows["switch to the arm [s]"][2]) - 5
+    for loop in ("wheel", "joint", "heading", "distance"):
+        pm, ms = map(float, rows[f"{loop} loop: PM [deg] / Ms"][3].split("/"))
+        assert pm >= 45 and ms <= 1.6
+    assert mobarm.load_scenario(str(tmp_path / "paper_tuned.toml"))["base.k_rho"] != 0.5
+    assert (tmp_path / "tuned_vs_paper.png").stat().st_size > 50_000
+
+
+def test_a_dask_client_gives_the_same_study(short, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    kwargs = dict(objective={"switch_time_s": 1.0, "wheel_iae": 0.1}, parameters=["base.k_rho", "wheel_gains.kc"],
+                  trials=8, population=8, seed=4)
+    alone = tune.tune(short, storage=tmp_path / "a.db", **kwargs)
+    with distributed.Client(processes=False, n_workers=2, threads_per_worker=1, dashboard_address=":0") as client:
+        spread = tune.tune(short, storage=tmp_path / "b.db", client=client, **kwargs)
+    assert spread.history == alone.history
