@@ -456,7 +456,7 @@ def build_parser() -> argparse.ArgumentParser:
     tu.add_argument("--trials", type=int, default=96, help="trials in the study, counting stored ones (default 96)")
     tu.add_argument("--population", type=int, default=16, help="candidates evaluated per batched call (default 16)")
     tu.add_argument("--seed", type=int, default=0)
-    tu.add_argument("--storage", metavar="FILE.db", help="the study's SQLite file (default OUT/NAME_tuning.db); an "
+    tu.add_argument("--storage", metavar="FILE.db", type=_path_type("--storage", output_file), help="the study's SQLite file (default OUT/NAME_tuning.db); an "
                     "existing one is continued")
     tu.add_argument("--min-phase-margin", type=float, default=45.0, help="every loop's phase margin at least [deg]")
     tu.add_argument("--max-ms", type=float, default=1.6, help="every loop's sensitivity peak at most")

@@ -99,15 +99,37 @@ def test_every_file_writer_checks_its_path_first(tmp_path, short_run):
     assert sorted(p.name for p in tmp_path.iterdir()) == ["fifo.csv", "folder.csv"]  # nothing left behind
 
 
-@pytest.mark.parametrize("argv", [["run", "paper", "--out", ""], ["log", "--model", "wheel", "--out", ""],
-                                  ["urdf", "--out", ""], ["fmu", "--out", ""], ["identify", "x.csv", "--out", ""]])
-def test_every_cli_output_option_refuses_an_empty_path_naming_it(argv, capsys):
+# What each subcommand needs besides the path under test (every subcommand with a path option must
+# be here: a new one without an entry fails the test below).
+_CLI_REQUIRED = {"run": ["paper"], "log": ["--model", "wheel"], "urdf": [], "fmu": [], "identify": ["x.csv"],
+                 "sweep": ["x.toml"], "replay": ["--bag", "x.mcap"], "analyse": [], "tune": []}
+
+
+def _cli_path_options():
+    """(subcommand, option) for every option of the CLI whose value is a path it writes."""
+    import argparse
+
+    from mobarm.cli import build_parser
+
+    parser = build_parser()
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
+    for name, command in sub.choices.items():
+        for action in command._actions:
+            if getattr(action.type, "__name__", "") == "path":
+                yield name, action.option_strings[0]
+
+
+def test_every_cli_path_option_refuses_an_empty_path_naming_it(capsys):
     from mobarm.cli import main
 
-    with pytest.raises(SystemExit) as done:
-        main(argv)
-    assert done.value.code == 2
-    assert "--out" in capsys.readouterr().err
+    found = list(_cli_path_options())
+    assert {c for c, _ in found} == set(_CLI_REQUIRED), "a subcommand with a path option needs an entry"
+    assert ("tune", "--storage") in found and ("replay", "--out") in found and ("analyse", "--out") in found
+    for command, option in found:
+        with pytest.raises(SystemExit) as done:
+            main([command, *_CLI_REQUIRED[command], option, ""])
+        assert done.value.code == 2, (command, option)
+        assert option in capsys.readouterr().err, (command, option)
 
 
 def test_an_output_folder_that_is_a_file_is_refused(tmp_path, capsys):
