@@ -210,6 +210,7 @@ def main() -> None:
     sweeps()
     streamed_logs()
     tuning()
+    realtime()
 
     # W with the peers, checked against mobarm's outputs first.
     ref = w_scipy(STEPS)
@@ -554,6 +555,20 @@ def tuning() -> None:
     log(f"tune: 32 candidates on the paper scenario, batched engine, {threads} threads (candidates/s)",
         [32 / t for t in batched], "1/s", m(exact) / m(batched), "one by one on the exact engine")
     log("tune: the same candidates one by one, mobarm.run (candidates/s)", [32 / t for t in exact], "1/s")
+
+
+def realtime() -> None:
+    """mobarm.run_realtime: 3 s of the paper scenario paced at every tick (10 kHz), as the process
+    runs and with SCHED_FIFO, locked memory and CPU 1 where granted; lateness in microseconds."""
+    for label, kwargs in (("as the process runs", {}),
+                          ("SCHED_FIFO 50, mlockall, CPU 1", {"priority": 50, "lock_memory": True,
+                                                              "cpu": min(1, (os.cpu_count() or 1) - 1)})):
+        s = mobarm.run_realtime("paper", duration_s=3.0, decimation=1000, **kwargs).realtime
+        granted = "" if not s["refused"] else f" (refused: {s['refused']})"
+        for key, name in (("lateness_p50_s", "p50"), ("lateness_p99_s", "p99"), ("lateness_p999_s", "p99.9"),
+                          ("lateness_max_s", "max")):
+            log(f"real time, 10 kHz, {label}: lateness {name} (us){granted}", [s[key] * 1e6], "us")
+        log(f"  deadlines missed of {s['periods']}, real-time factor {s['real_time_factor']:.5f}", [s["misses"]], "1")
 
 
 if __name__ == "__main__":

@@ -13,6 +13,7 @@
 
 #include <structmember.h>  // after Python.h (through pybind11)
 #include "mobarm/host/batch.hpp"
+#include "mobarm/host/realtime.hpp"
 #include "mobarm/host/run_summary.hpp"
 #include "mobarm/host/scenario_file.hpp"
 #include "mobarm/host/signal_table.hpp"
@@ -571,6 +572,134 @@ void bind_robot(py::module_& m) {
           "scenario's); records every `decimation`-th tick. A recording above max_record_bytes is refused\n"
           "before the run. Ctrl-C stops it (KeyboardInterrupt), so does setting `cancel` (a\n"
           "threading.Event; mobarm.Cancelled), each within about 10 ms.")
+      .def(
+          "run_realtime",
+          [](PyRobot& self, const py::object& duration_s, const py::object& decimation_arg, const py::object& period_arg,
+             const py::object& overrun_arg, const py::object& priority_arg, const py::object& lock_arg,
+             const py::object& cpu_arg, const py::object& max_record_bytes_arg, const py::object& cancel,
+             const py::object& progress) {
+            const auto hold = self.hold();
+            Interruption interruption(cancel);
+            const double dt = self.robot.dt();
+            const double duration = duration_s.is_none() ? self.scenario.duration_s : real_arg("duration_s", duration_s);
+            const std::int64_t decimation =
+                count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
+            const double max_record_bytes = real_arg("max_record_bytes", max_record_bytes_arg);
+            if (!(duration > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, "duration_s", duration});
+            const auto ticks = unwrap(ticks_for("duration_s", duration, dt));
+            if (ticks == 0)
+              throw ParameterError(Error{ErrorCode::kOutOfRange, "duration_s", duration, dt,
+                                         std::numeric_limits<double>::infinity()});
+            host::RealtimeOptions options;
+            const double period = period_arg.is_none() ? dt : real_arg("period_s", period_arg);
+            // The period is whole ticks (the deadlines fall on ticks), from one tick to an hour.
+            const auto period_ticks = unwrap(ticks_for("period_s", period, dt));
+            if (!(period > 0.0) || period_ticks < 1 || period_ticks > static_cast<std::int64_t>(std::llround(3600.0 / dt)) ||
+                std::abs(static_cast<double>(period_ticks) * dt - period) > 1e-9 * period)
+              reject_argument("period_s", period_arg, ("a whole number of ticks of dt = " + std::to_string(dt) +
+                                                       " s, up to 3600 s").c_str());
+            options.period_s = static_cast<double>(period_ticks) * dt;
+            options.overrun = choice_arg("overrun", overrun_arg, host::kOverrunNames) == "skip"
+                                  ? host::OverrunPolicy::kSkip
+                                  : host::OverrunPolicy::kCatchUp;
+            options.priority = static_cast<int>(count_arg("priority", priority_arg, 0, 99));
+            options.lock_memory = bool_arg("lock_memory", lock_arg);
+            options.cpu = cpu_arg.is_none() ? -1 : static_cast<int>(count_arg("cpu", cpu_arg, 0, CPU_SETSIZE - 1));
+            if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
+              reject_argument("progress", progress, "a callable taking the statistics so far (a dict)");
+            auto out = std::make_unique<RunResult>();
+            out->scenario = self.scenario;
+            out->summary = std::make_unique<host::RunSummary>(out->scenario);
+            out->table.reserve(unwrap(host::SignalTable<double>::plan_rows(ticks, decimation, max_record_bytes)));
+            host::Pacer pacer(options);
+            host::RealtimeSetup setup;
+            host::RealtimeStats stats;
+            bool interrupted = false;
+            bool progress_failed = false;
+            auto stats_dict = [&](const host::RealtimeStats& st) {
+              py::dict d;
+              d["periods"] = st.periods;
+              d["misses"] = st.misses;
+              d["skipped"] = st.skipped;
+              d["lateness_p50_s"] = st.lateness_p50_s;
+              d["lateness_p99_s"] = st.lateness_p99_s;
+              d["lateness_p999_s"] = st.lateness_p999_s;
+              d["lateness_max_s"] = st.lateness_max_s;
+              d["longest_overrun_s"] = st.longest_overrun_s;
+              d["wall_s"] = st.wall_s;
+              d["simulated_s"] = st.simulated_s;
+              d["real_time_factor"] = st.real_time_factor;
+              d["period_s"] = options.period_s;
+              d["overrun"] = std::string(host::kOverrunNames[static_cast<std::size_t>(options.overrun)]);
+              d["fifo"] = setup.fifo;
+              d["memory_locked"] = setup.memory_locked;
+              d["pinned"] = setup.pinned;
+              d["timer_slack_set"] = setup.slack_set;
+              d["refused"] = setup.refused;
+              return d;
+            };
+            {
+              py::gil_scoped_release release;
+              setup = pacer.prepare();
+              std::int64_t k = 0;
+              auto& table = out->table;
+              auto& summary = *out->summary;
+              // Ctrl-C and `cancel` asked about every 10 ms of simulated time, progress every second.
+              const std::int64_t check_every = std::max<std::int64_t>(1, std::llround(0.01 / dt));
+              const std::int64_t progress_every = std::max<std::int64_t>(1, std::llround(1.0 / dt));
+              pacer.start();
+              self.robot.run(static_cast<double>(ticks) * dt, [&](const Record& r) {
+                summary(r);
+                if (k % decimation == 0) table.append(r);  // reserved: never reallocates
+                ++k;
+                if (k % period_ticks == 0) pacer.wait();
+                if (k % check_every == 0 && interruption.poll()) {
+                  interrupted = true;
+                  return false;
+                }
+                if (!progress.is_none() && k % progress_every == 0) {
+                  const auto now = pacer.stats();
+                  py::gil_scoped_acquire acquire;
+                  try {
+                    progress(stats_dict(now));
+                  } catch (py::error_already_set& e) {
+                    if (e.matches(PyExc_KeyboardInterrupt)) {  // Ctrl-C while progress() ran: as any other
+                      interrupted = true;
+                      return false;
+                    }
+                    e.restore();
+                    progress_failed = true;
+                    return false;
+                  }
+                }
+                return true;
+              });
+              stats = pacer.stats();
+              pacer.release(setup);
+            }
+            if (progress_failed) throw py::error_already_set();
+            // Ctrl-C ends a paced run as its caller asked for it to end: with what ran and the
+            // statistics so far, not an exception (any other error raised while polling stays one).
+            if (PyErr_Occurred()) {
+              if (!PyErr_ExceptionMatches(PyExc_KeyboardInterrupt)) throw py::error_already_set();
+              PyErr_Clear();
+            }
+            auto d = stats_dict(stats);
+            d["interrupted"] = interrupted;
+            return py::make_tuple(py::cast(std::move(out)), d);
+          },
+          py::arg("duration_s") = py::none(), py::arg("decimation") = 1, py::arg("period_s") = py::none(),
+          py::arg("overrun") = "catch_up", py::arg("priority") = 0, py::arg("lock_memory") = false,
+          py::arg("cpu") = py::none(), py::arg("max_record_bytes") = host::kDefaultMaxRecordBytes,
+          py::arg("cancel") = py::none(), py::arg("progress") = py::none(),
+          "run() paced to the wall clock (host/realtime.hpp): a deadline every period_s (default dt; whole\n"
+          "ticks), absolute on CLOCK_MONOTONIC; `overrun` 'catch_up' (keep every deadline) or 'skip' (drop\n"
+          "those past); SCHED_FIFO at `priority` (1..99; 0: not asked), mlockall (`lock_memory`) and CPU\n"
+          "pinning (`cpu`) where the process is allowed, what was refused in the statistics' `refused`.\n"
+          "Returns (RunResult, statistics: lateness percentiles, deadline misses, longest overrun,\n"
+          "real-time factor, what was granted). Ctrl-C or `cancel` stops it within 10 ms of simulated time\n"
+          "and returns what ran, with `interrupted` True; `progress(statistics)` is called every simulated\n"
+          "second.")
       .def_property_readonly("time_s", [](PyRobot& r) {
         const auto hold = r.hold();
         return r.robot.time_s();

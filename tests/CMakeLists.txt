@@ -48,7 +48,8 @@ mobarm_add_test(NAME test_robot SOURCES
   robot/test_batched_manipulator.cpp)
 
 if(TARGET mobarm_host)
-  mobarm_add_test(NAME test_host SOURCES host/test_scenario_file.cpp host/test_tasks.cpp LIBRARIES mobarm::host)
+  mobarm_add_test(NAME test_host SOURCES host/test_scenario_file.cpp host/test_tasks.cpp host/test_realtime.cpp
+                  LIBRARIES mobarm::host)
 endif()
 
 # Counts every heap allocation in the process, so it must not share a binary with other tests.

@@ -36,7 +36,7 @@ from ._core import (
 )
 from .batch import run_batch, run_group, run_one
 from .sysid import Identification, LogError, identify, read_bag, read_log, simulate_log
-from .result import Result, run
+from .result import Result, run, run_realtime
 from .scenario import load_scenario
 from .sweeps import SweepError, load_sweep, open_sweep, sweep
 
@@ -106,6 +106,7 @@ __all__ = [
     "pade",
     "propagate",
     "read_bag",
+    "run_realtime",
     "read_log",
     "run",
     "run_batch",

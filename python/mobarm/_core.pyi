@@ -180,6 +180,10 @@ class MobileManipulator:
     def reset(self) -> None: ...
     def run(self, duration_s: float | None = None, decimation: int = 1, max_record_bytes: float = ...,
             cancel: _Event | None = None) -> RunResult: ...
+    def run_realtime(self, duration_s: float | None = None, decimation: int = 1, period_s: float | None = None,
+                     overrun: str = "catch_up", priority: int = 0, lock_memory: bool = False, cpu: int | None = None,
+                     max_record_bytes: float = ..., cancel: _Event | None = None,
+                     progress: Callable[[dict[str, Any]], Any] | None = None) -> tuple[RunResult, dict[str, Any]]: ...
     time_s: float
     tick: int
     dt: float

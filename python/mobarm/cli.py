@@ -103,6 +103,13 @@ def cmd_run(args: argparse.Namespace) -> int:
                             f"{_core.VERIFY_MAX_HORIZON_S} s (run without --verify)")
     out = Path(args.out)
     name = scenario["name"]
+    pacing = [flag for flag, given in (("--period", args.period is not None), ("--overrun", args.overrun != "catch_up"),
+                                       ("--priority", args.priority != 0), ("--lock-memory", args.lock_memory),
+                                       ("--cpu", args.cpu is not None)) if given]
+    if pacing and not args.realtime:
+        raise ScenarioError(f"{', '.join(pacing)}: pacing options, for --realtime")
+    if args.realtime and args.stream:
+        raise ScenarioError("--realtime with --stream: a paced run is recorded in memory; run it without --stream")
     if args.stream:
         return _run_streamed(args, scenario, out)
     _check_output(out, name, scenario, {"--animate": (args.animate, ".gif"), "--view": (args.view, ".html"),
@@ -124,10 +131,25 @@ def cmd_run(args: argparse.Namespace) -> int:
     _progress("loading matplotlib")
     from . import plots  # matplotlib only when figures are made
 
-    _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s")
     start = time.perf_counter()
     robot = _core.MobileManipulator(scenario)
-    result = Result(robot.run(decimation=args.decimation))
+    if args.realtime:
+        from .result import realtime_text
+
+        _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s, paced to the wall clock")
+        core, stats = robot.run_realtime(
+            decimation=args.decimation, period_s=args.period, overrun=args.overrun, priority=args.priority,
+            lock_memory=args.lock_memory, cpu=args.cpu,
+            progress=lambda s: _progress(f"{s['simulated_s']:.0f} s, real-time factor {s['real_time_factor']:.4f}, "
+                                         f"lateness max {s['lateness_max_s'] * 1e6:.0f} us, {s['misses']} missed"))
+        print(realtime_text(stats))
+        if stats["interrupted"]:
+            print("mobarm: interrupted (nothing written)", file=sys.stderr)
+            return 130
+        result = Result(core, stats)
+    else:
+        _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s")
+        result = Result(robot.run(decimation=args.decimation))
     wall = time.perf_counter() - start
     print(_summary_text(result))
     print(f"  {len(result)} records (every {args.decimation} ticks), {wall:.2f} s wall")
@@ -401,6 +423,15 @@ def build_parser() -> argparse.ArgumentParser:
                      help="also write a 3D replay (one self-contained page, opens offline) into the output folder")
     run.add_argument("--mcap", metavar="FILE.mcap",
                      help="also write the run as an MCAP file of ROS 2 messages into the output folder")
+    run.add_argument("--realtime", action="store_true",
+                     help="pace the run to the wall clock and report its lateness (Ctrl-C: the statistics so far)")
+    run.add_argument("--period", type=float, metavar="S", help="--realtime: a deadline every S seconds, whole ticks "
+                     "(default: every tick)")
+    run.add_argument("--overrun", choices=("catch_up", "skip"), default="catch_up",
+                     help="--realtime: after a deadline is missed, keep every deadline or drop those past")
+    run.add_argument("--priority", type=int, default=0, help="--realtime: SCHED_FIFO priority 1..99 (0: not asked)")
+    run.add_argument("--lock-memory", action="store_true", help="--realtime: mlockall, where permitted")
+    run.add_argument("--cpu", type=int, help="--realtime: pin the run to this CPU")
     run.add_argument("--stream", action="store_true",
                      help="write only the --mcap file, while the run goes: memory bounded for runs of any length")
     run.add_argument("--verify", action="store_true", help="also run the SUNDIALS verification and print its report")

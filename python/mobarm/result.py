@@ -24,8 +24,10 @@ class Result:
 
     SIGNALS = tuple(_COLUMNS)
 
-    def __init__(self, core: _core.RunResult) -> None:
+    def __init__(self, core: _core.RunResult, realtime: dict[str, Any] | None = None) -> None:
         self._core = core
+        #: run_realtime()'s statistics (None for a run as fast as the CPU allows).
+        self.realtime = realtime
         for name in self.SIGNALS:
             setattr(self, name, getattr(core, name))
         self.summary: dict[str, Any] = core.summary
@@ -82,6 +84,41 @@ class Result:
         with atomic_path(path) as tmp, open(tmp, "wb") as f:
             np.savez_compressed(f, **self.as_dict(), scenario=to_json(self.scenario))
         return path
+
+
+def run_realtime(scenario: str | dict[str, Any] = "paper", duration_s: float | None = None, decimation: int = 1,
+                 period_s: float | None = None, overrun: str = "catch_up", priority: int = 0, lock_memory: bool = False,
+                 cpu: int | None = None, max_record_bytes: float = _core.DEFAULT_MAX_RECORD_BYTES, cancel: Any = None,
+                 progress: Any = None) -> Result:
+    """run(), paced to the wall clock: a deadline every `period_s` (default the scenario's dt;
+    whole ticks), kept after an overrun (`overrun="catch_up"`) or dropped (`"skip"`), with
+    SCHED_FIFO at `priority`, locked memory and a pinned `cpu` where the process may have them.
+    The statistics (lateness percentiles, deadline misses, the longest overrun, the real-time
+    factor, what was granted and refused) are the result's ``realtime``; Ctrl-C or `cancel`
+    returns the run so far with ``realtime["interrupted"]`` True.  `progress(statistics)` hears
+    every simulated second.  The records are those of run(): pacing changes when, not what."""
+    robot = _core.MobileManipulator(scenario)
+    core, stats = robot.run_realtime(duration_s=duration_s, decimation=decimation, period_s=period_s, overrun=overrun,
+                                     priority=priority, lock_memory=lock_memory, cpu=cpu,
+                                     max_record_bytes=max_record_bytes, cancel=cancel, progress=progress)
+    return Result(core, stats)
+
+
+def realtime_text(stats: dict[str, Any]) -> str:
+    """run_realtime()'s statistics as lines of text (the CLI's)."""
+    granted = [name for name, key in (("SCHED_FIFO", "fifo"), ("locked memory", "memory_locked"),
+                                      ("pinned CPU", "pinned"), ("timer slack 1 ns", "timer_slack_set")) if stats[key]]
+    lines = [f"  paced every {stats['period_s'] * 1e3:g} ms ({stats['overrun']} after an overrun): {stats['periods']} "
+             f"periods, {stats['simulated_s']:.3f} s simulated in {stats['wall_s']:.3f} s wall, real-time factor "
+             f"{stats['real_time_factor']:.4f}" + (" (interrupted)" if stats.get("interrupted") else ""),
+             f"  lateness p50 {stats['lateness_p50_s'] * 1e6:.1f} us, p99 {stats['lateness_p99_s'] * 1e6:.1f} us, "
+             f"p99.9 {stats['lateness_p999_s'] * 1e6:.1f} us, max {stats['lateness_max_s'] * 1e6:.1f} us; "
+             f"{stats['misses']} deadlines missed (longest overrun {stats['longest_overrun_s'] * 1e6:.1f} us), "
+             f"{stats['skipped']} skipped",
+             f"  granted: {', '.join(granted) or 'nothing asked for'}"]
+    if stats["refused"]:
+        lines.append(f"  refused: {stats['refused']}")
+    return "\n".join(lines)
 
 
 def run(scenario: str | dict[str, Any] = "paper", duration_s: float | None = None, decimation: int = 1,
