@@ -241,3 +241,16 @@ def test_index_out_of_range_and_a_non_bag(tmp_path):
         identify(_wheel_bag(tmp_path, "again"), "wheel")
     done = _cli("identify", "--bag", tmp_path / "again", "--model", "wheel")
     assert done.returncode == 2 and "--bag needs --input and --output" in done.stderr
+
+
+def test_stamps_left_at_zero_are_read_by_receive_time(tmp_path):
+    """A driver that leaves header stamps at zero: refused by header (every stamp repeats), read
+    with time='log' (the bag's receive times, here the nominal ones)."""
+    speed = 6.0 * 3.2 * (1 - np.exp(-np.maximum(_T - 0.5, 0) / 0.4))
+    folder = _wheel_bag(tmp_path, stamps=np.zeros(400), values=speed)
+    with pytest.raises(LogError, match="repeats"):
+        identify(folder, "wheel", **WHEEL_SIGNALS)
+    ident = identify(folder, "wheel", time="log", **WHEEL_SIGNALS)
+    assert ident.static_gain == pytest.approx(3.2, rel=1e-3)
+    with pytest.raises(LogError, match="time = 'wall'"):
+        identify(folder, "wheel", time="wall", **WHEEL_SIGNALS)

@@ -191,3 +191,12 @@ def test_a_dask_client_gives_the_same_study(short, tmp_path):
     with distributed.Client(processes=False, n_workers=2, threads_per_worker=1, dashboard_address=":0") as client:
         spread = tune.tune(short, storage=tmp_path / "b.db", client=client, **kwargs)
     assert spread.history == alone.history
+
+
+def test_a_voltage_bound_is_a_constraint(short, tmp_path):
+    bounded = tune.tune(short, objective="switch_time_s", trials=32, population=16, seed=3, max_voltage_v=25.0,
+                        storage=tmp_path / "v.db")
+    assert bounded.terms["peak_voltage_v"] <= 25.0
+    assert bounded.baseline_terms["peak_voltage_v"] > 25.0  # the paper's gains need 31 V here
+    with pytest.raises(tune.TuneError, match=r"and the peak voltage <= 1 V"):
+        tune.tune(short, trials=4, population=4, max_voltage_v=1.0, storage=tmp_path / "w.db")
