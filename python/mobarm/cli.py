@@ -42,6 +42,13 @@ def _summary_text(result: Result) -> str:
     return "\n".join(lines)
 
 
+def _wrote(paths: Sequence[Path]) -> None:
+    """The files a command wrote, as its last lines."""
+    print("wrote:")
+    for p in paths:
+        print(f"  {p}")
+
+
 def _progress(text: str) -> None:
     print(f"  ... {text}", file=sys.stderr, flush=True)
 
@@ -171,9 +178,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         report = _core.verify(scenario, progress=_progress)
         written.append(write_text(out / f"{name}_verification.txt", report))
         print("\n" + report)
-    print("wrote:")
-    for p in written:
-        print(f"  {p}")
+    _wrote(written)
     return 0
 
 
@@ -203,7 +208,7 @@ def _run_streamed(args: argparse.Namespace, scenario: dict[str, Any], out: Path)
     ros.stream_mcap(scenario, target, decimation=args.decimation, progress=_progress)
     print(f"scenario {scenario['name']!r}: {scenario['duration_s']} s streamed, a record every {args.decimation} "
           f"ticks, {time.perf_counter() - start:.2f} s wall")
-    print(f"wrote:\n  {target}")
+    _wrote([target])
     return 0
 
 
@@ -242,9 +247,7 @@ def cmd_identify(args: argparse.Namespace) -> int:
     written = [write_text(out / f"{stem}_{args.model}.toml", block)]
     _progress("drawing the fit")
     written.append(ident.plot(out / f"{stem}_{args.model}_fit.png"))
-    print("wrote:")
-    for p in written:
-        print(f"  {p}")
+    _wrote(written)
     return 0
 
 
@@ -259,9 +262,7 @@ def cmd_analyse(args: argparse.Namespace) -> int:
     written = [report.to_csv(out / f"{scenario['name']}_margins.csv")]
     _progress("drawing Bode, Nyquist and Nichols plots")
     written.append(report.plot(out / f"{scenario['name']}_loops.png"))
-    print("wrote:")
-    for p in written:
-        print(f"  {p}")
+    _wrote(written)
     return 0
 
 
@@ -297,9 +298,7 @@ def cmd_tune(args: argparse.Namespace) -> int:
         raise
     print(result.summary())
     written = [result.to_toml(out / f"{scenarios[0]['name']}_tuned.toml"), storage]
-    print("wrote:")
-    for p in written:
-        print(f"  {p}")
+    _wrote(written)
     return 0
 
 
@@ -316,9 +315,7 @@ def cmd_replay(args: argparse.Namespace) -> int:
     written = [report.to_csv(out / f"{stem}_replay.csv")]
     _progress("drawing model against log")
     written.append(report.plot(out / f"{stem}_replay.png"))
-    print("wrote:")
-    for p in written:
-        print(f"  {p}")
+    _wrote(written)
     return 0
 
 
@@ -373,9 +370,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     ds = sweeps.open_sweep(store)
     written.append(plots.sweep(ds, plot, out / f"{definition.name}_{plot.replace('[', '_').rstrip(']')}.png"))
     print(sweeps.statistics_table(ds) + sweeps.failure_table(ds), end="")
-    print("wrote:")
-    for p in written:
-        print(f"  {p}")
+    _wrote(written)
     if report.lost:
         print(f"mobarm: {report.lost} runs were not computed ({report.lost_error}); run the same command again "
               f"to compute them", file=sys.stderr)
@@ -395,9 +390,7 @@ def cmd_fmu(args: argparse.Namespace) -> int:
 
     models = fmu.MODELS if args.model == "all" else (args.model,)
     versions = fmu.VERSIONS if args.fmi == "all" else (int(args.fmi),)
-    print("wrote:")
-    for p in fmu.write_fmus(args.out, models, versions):
-        print(f"  {p}")
+    _wrote(fmu.write_fmus(args.out, models, versions))
     return 0
 
 

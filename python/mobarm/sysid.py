@@ -30,7 +30,7 @@ import numbers
 import time as _time
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 
@@ -161,25 +161,24 @@ def _step_log(path: str, t: np.ndarray, u: np.ndarray, y: np.ndarray, input_colu
     event_u = None if input_events is None else input_events[1].copy()
     checked = [(u, where)] if input_events is None else [
         (event_u, lambda k: f"{path} input message {k} (t = {input_events[0][k]:.9g} s)")]
-    if input_column == "pwm":
+    def refuse_beyond(limit: float, message: Callable[[float], str]) -> None:
+        """The first logged input beyond `limit` in magnitude, named by its row or message."""
         for values, name in checked:
-            over = np.flatnonzero(np.abs(values) > _PWM_LIMIT)
+            over = np.flatnonzero(np.abs(values) > limit)
             if over.size:
-                k = int(over[0])
-                raise LogError(f"{name(k)}: pwm = {values[k]:g} outside -{_PWM_LIMIT}..{_PWM_LIMIT}: a saturated "
-                               f"input (the driver clips it, so the plant did not receive what was logged)")
+                raise LogError(f"{name(int(over[0]))}: {message(values[int(over[0])])}")
+
+    if input_column == "pwm":
+        refuse_beyond(_PWM_LIMIT, lambda v: f"pwm = {v:g} outside -{_PWM_LIMIT}..{_PWM_LIMIT}: a saturated input (the "
+                                            f"driver clips it, so the plant did not receive what was logged)")
         if pwm_full_scale_v is None:
             raise LogError(f"{path}: a pwm column needs pwm_full_scale_v (--pwm-full-scale-v), the voltage at "
                            f"pwm {_PWM_LIMIT}")
         pwm_full_scale_v = _real("pwm_full_scale_v", pwm_full_scale_v, positive=True)
     if input_limit is not None:
         input_limit = _real("input_limit", input_limit, positive=True)
-        for values, name in checked:
-            over = np.flatnonzero(np.abs(values) > input_limit)
-            if over.size:
-                k = int(over[0])
-                raise LogError(f"{name(k)}: saturated input: {input_column} = {values[k]:g} beyond the "
-                               f"input limit {input_limit:g}; the plant did not receive what was logged")
+        refuse_beyond(input_limit, lambda v: f"saturated input: {input_column} = {v:g} beyond the input limit "
+                                             f"{input_limit:g}; the plant did not receive what was logged")
     if input_column == "pwm":
         u = u * (pwm_full_scale_v / _PWM_LIMIT)
         if event_u is not None:
