@@ -49,6 +49,16 @@ def _wrote(paths: Sequence[Path]) -> None:
         print(f"  {p}")
 
 
+def _report(report: Any, table: Path, figure: Path, drawing: str) -> None:
+    """A report's table printed, then written as CSV beside its figure (analyse, replay)."""
+    print(report.table())
+    table.parent.mkdir(parents=True, exist_ok=True)
+    written = [report.to_csv(table)]
+    _progress(drawing)
+    written.append(report.plot(figure))
+    _wrote(written)
+
+
 def _progress(text: str) -> None:
     print(f"  ... {text}", file=sys.stderr, flush=True)
 
@@ -255,14 +265,9 @@ def cmd_analyse(args: argparse.Namespace) -> int:
     from .analysis import analyse
 
     scenario = load_scenario(args.scenario, *args.set)
-    out = Path(args.out)
     report = analyse(scenario, pade_order=args.pade_order)
-    print(report.table())
-    out.mkdir(parents=True, exist_ok=True)
-    written = [report.to_csv(out / f"{scenario['name']}_margins.csv")]
-    _progress("drawing Bode, Nyquist and Nichols plots")
-    written.append(report.plot(out / f"{scenario['name']}_loops.png"))
-    _wrote(written)
+    _report(report, Path(args.out) / f"{scenario['name']}_margins.csv", Path(args.out) / f"{scenario['name']}_loops.png",
+            "drawing Bode, Nyquist and Nichols plots")
     return 0
 
 
@@ -308,14 +313,8 @@ def cmd_replay(args: argparse.Namespace) -> int:
     scenario = load_scenario(args.scenario, *args.set)
     report = replay(args.bag, scenario, twist=None if args.twist == "none" else args.twist,
                     arm=None if args.arm == "none" else args.arm, time=args.time, progress=_progress)
-    print(report.table())
-    out = Path(args.out) if args.out else Path(args.bag).parent
-    out.mkdir(parents=True, exist_ok=True)
-    stem = Path(args.bag).stem
-    written = [report.to_csv(out / f"{stem}_replay.csv")]
-    _progress("drawing model against log")
-    written.append(report.plot(out / f"{stem}_replay.png"))
-    _wrote(written)
+    out, stem = Path(args.out) if args.out else Path(args.bag).parent, Path(args.bag).stem
+    _report(report, out / f"{stem}_replay.csv", out / f"{stem}_replay.png", "drawing model against log")
     return 0
 
 
