@@ -17,6 +17,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from conftest import interruptible_module
 from mobarm.result import realtime_text
 
 
@@ -106,15 +107,20 @@ def test_the_cli_paces_writes_and_stops_on_ctrl_c(tmp_path):
     assert (out / "paper_signals.csv").exists()
     # Ctrl-C: the statistics so far, exit 130, nothing written.
     out2 = tmp_path / "out2"
-    child = subprocess.Popen([sys.executable, "-m", "mobarm", "run", "paper", "--realtime", "--out", str(out2)],
+    child = subprocess.Popen([*interruptible_module("mobarm"), "run", "paper", "--realtime", "--out", str(out2)],
                              stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
-    deadline = time.monotonic() + 120
-    while time.monotonic() < deadline:
-        line = child.stderr.readline()
-        if "real-time factor" in line:  # the first progress line: a simulated second has run
-            break
-    child.send_signal(signal.SIGINT)
-    stdout, stderr = child.communicate(timeout=60)
+    try:
+        deadline = time.monotonic() + 120
+        while time.monotonic() < deadline:
+            line = child.stderr.readline()
+            if "real-time factor" in line:  # the first progress line: a simulated second has run
+                break
+        child.send_signal(signal.SIGINT)
+        stdout, stderr = child.communicate(timeout=60)
+    finally:
+        if child.poll() is None:
+            child.kill()
+            child.communicate()
     assert child.returncode == 130, stderr
     assert "(interrupted)" in stdout and "lateness p50" in stdout
     assert not out2.exists()
