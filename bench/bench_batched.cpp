@@ -3,7 +3,7 @@
 // spread by up to 10 %), each driven with W's inputs, stepped once as 64 RobotPlants and once as one
 // BatchedRobotPlant<double, 64>; then two such batches on two threads against one thread stepping
 // both; and the inner loops at the setpoints level, 64 RobotControllers each in front of its
-// RobotPlant against one BatchedRobot<double, 64>.  Throughput ratios in one run, interleaved so
+// RobotPlant against one BatchedManipulator<double, 64>.  Throughput ratios in one run, interleaved so
 // that both see the same machine load; the outputs must agree to 1e-12 so that the ratio compares
 // the same work.
 #include <cstdio>
@@ -15,7 +15,7 @@
 #include <vector>
 
 #include "harness.hpp"
-#include "mobarm/robot/batched_loops.hpp"
+#include "mobarm/robot/batched_manipulator.hpp"
 #include "mobarm/robot/batched_plant.hpp"
 #include "mobarm/robot/robot_controller.hpp"
 
@@ -103,7 +103,7 @@ struct ScalarLoops {
 };
 
 struct BatchedLoops {
-  using Loops = mobarm::robot::BatchedRobot<double, kRobots>;
+  using Loops = mobarm::robot::BatchedManipulator<double, kRobots>;
   std::unique_ptr<Loops> batch = std::make_unique<Loops>();
   double checksum = 0;
   void run() {
@@ -207,7 +207,7 @@ int main(int argc, char** argv) {
   const auto loops_scalar = mobarm::bench::distribution(t_scalar_loops);
   const auto loops_batch = mobarm::bench::distribution(t_batched_loops);
   log.add("64 RobotControllers + RobotPlants at the setpoints level (ns per robot-step)", loops_scalar, "ns");
-  log.add(std::string("BatchedRobot<double, 64> at the setpoints level, ") + mobarm::lanes::name(widest) +
+  log.add(std::string("BatchedManipulator<double, 64> at the setpoints level, ") + mobarm::lanes::name(widest) +
               " (ns per robot-step)",
           loops_batch, "ns", loops_scalar.median / loops_batch.median, "speed-up over the scalar loops");
   log.add("two batches of 64, one thread (ns per robot-step)", one, "ns");

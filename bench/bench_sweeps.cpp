@@ -80,8 +80,7 @@ double difference(const std::vector<RunSummary>& a, const std::vector<RunSummary
     worst = std::max(worst, std::abs(x - y) / std::max(1.0, std::abs(y)));
   };
   for (std::size_t i = 0; i < a.size(); ++i) {
-    cmp(a[i].final_x, b[i].final_x);
-    cmp(a[i].final_y, b[i].final_y);
+    for (int c = 0; c < 2; ++c) cmp(a[i].final_position_m[c], b[i].final_position_m[c]);
     for (std::size_t t = 0; t < a[i].target_count; ++t) cmp(a[i].target_error_m[t], b[i].target_error_m[t]);
     if (a[i].final_mode != b[i].final_mode) worst = INFINITY;
   }

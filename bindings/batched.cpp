@@ -1,29 +1,30 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // mobarm.BatchedRobotPlant and mobarm.BatchedRobot: many robots stepped together
-// (robot/batched_plant.hpp, robot/batched_loops.hpp) in vectors of 64 robots; the last vector is
-// filled with copies of the last robot, whose lanes are stepped and never shown.  One template
-// serves both classes: they differ only in what a step reads (plant inputs, or the setpoints the
-// inner PI laws track) and in the plant inputs the loops report back.
+// (robot/batched_plant.hpp; robot/batched_manipulator.hpp at the setpoints level) in batches of
+// robot::kBatchRobots; the last batch is filled with copies of the last robot, whose lanes are
+// stepped and never shown.  One template serves both classes: they differ only in what a step
+// reads (plant inputs, or the setpoints the inner PI laws track) and in the plant inputs the loops
+// report back.
 #include <cmath>
 #include <cstring>
 #include <limits>
 #include <memory>
-#include <thread>
 #include <type_traits>
 #include <vector>
 
 #include "common.hpp"
-#include "mobarm/robot/batched_loops.hpp"
+#include "mobarm/host/parallel.hpp"
+#include "mobarm/robot/batched_manipulator.hpp"
 #include "mobarm/robot/batched_plant.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 
 namespace mobarm::bindings {
 namespace {
 
-constexpr int kLanes = 64;
+constexpr int kLanes = robot::kBatchRobots;
 using Plants = robot::BatchedRobotPlant<double, kLanes>;
-using Loops = robot::BatchedRobot<double, kLanes>;
-// A batch of 64 holds its delay rings (about 1 MiB); 16384 robots are 256 of them.
+using Loops = robot::BatchedManipulator<double, kLanes>;
+// A batch of 16 holds its delay rings (about 256 KiB); 16384 robots are 1024 of them.
 constexpr std::int64_t kMaxRobots = 16384;
 // Records of simulate() are refused above this many bytes.
 constexpr double kMaxSimulateBytes = 4.0 * 1024 * 1024 * 1024;
@@ -129,62 +130,53 @@ struct Records {
   double* servo_commands = nullptr;  // idem
 };
 
-/// Steps `steps` ticks of batches [first, last), reading and writing `io`; stops early when `stop`
-/// is set.  Returns the steps done.
-template <class Core>
-std::int64_t run_batches(PyBatched<Core>& self, std::size_t first, std::size_t last, std::int64_t steps,
-                         const Records& io, const std::atomic<bool>& stop, Interruption* interruption,
-                         std::atomic<bool>& interrupted) {
+/// Steps `steps` ticks of batch `b`, reading and writing `io`; stops early when `halt()` says so.
+template <class Core, class Halt>
+void run_batch(PyBatched<Core>& self, std::size_t b, std::int64_t steps, const Records& io, Halt&& halt) {
   const std::int64_t n = self.robots;
   std::conditional_t<kWithLoops<Core>, typename Loops::Setpoints, Plants::Inputs> in;
+  Core& batch = *self.batches[b];
+  const std::int64_t base = std::int64_t(b) * kLanes;
+  const int used = static_cast<int>(std::min<std::int64_t>(kLanes, n - base));
   for (std::int64_t k = 0; k < steps; ++k) {
-    if (k % kStepsPerSignalCheck == kStepsPerSignalCheck - 1) {
-      if (interruption && interruption->poll()) interrupted = true;
-      if (stop.load(std::memory_order_relaxed) || interrupted.load(std::memory_order_relaxed)) return k;
-    }
-    for (std::size_t b = first; b < last; ++b) {
-      Core& batch = *self.batches[b];
-      const std::int64_t base = std::int64_t(b) * kLanes;
-      const int used = static_cast<int>(std::min<std::int64_t>(kLanes, n - base));
-      for (int l = 0; l < used; ++l) {
-        const std::int64_t i = base + l;
-        if constexpr (kWithLoops<Core>) {
-          in.wheel_reference_right[l] = io.wheel->at(k, i, 0);
-          in.wheel_reference_left[l] = io.wheel->at(k, i, 1);
-          for (int j = 0; j < robot::kServos; ++j) in.joint_reference[j][l] = io.joint->at(k, i, j);
-        } else {
-          in.voltage_right[l] = io.wheel->at(k, i, 0);
-          in.voltage_left[l] = io.wheel->at(k, i, 1);
-          for (int j = 0; j < robot::kServos; ++j) in.servo_command[j][l] = io.joint->at(k, i, j);
-        }
+    if (k % kStepsPerSignalCheck == kStepsPerSignalCheck - 1 && halt()) return;
+    for (int l = 0; l < used; ++l) {
+      const std::int64_t i = base + l;
+      if constexpr (kWithLoops<Core>) {
+        in.wheel_reference_right[l] = io.wheel->at(k, i, 0);
+        in.wheel_reference_left[l] = io.wheel->at(k, i, 1);
+        for (int j = 0; j < robot::kServos; ++j) in.joint_reference[j][l] = io.joint->at(k, i, j);
+      } else {
+        in.voltage_right[l] = io.wheel->at(k, i, 0);
+        in.voltage_left[l] = io.wheel->at(k, i, 1);
+        for (int j = 0; j < robot::kServos; ++j) in.servo_command[j][l] = io.joint->at(k, i, j);
       }
-      batch.step(in);
-      if (k % io.decimation != 0) continue;
-      const auto& o = plants_of(batch).outputs();
-      for (int l = 0; l < used; ++l) {
-        const std::int64_t row = (k / io.decimation) * n + base + l;
-        io.speeds[2 * row] = o.wheel_speed_right[l];
-        io.speeds[2 * row + 1] = o.wheel_speed_left[l];
-        io.angles[2 * row] = o.wheel_angle[0][l];
-        io.angles[2 * row + 1] = o.wheel_angle[1][l];
-        for (int j = 0; j < robot::kServos; ++j) io.joints[4 * row + j] = o.joint_angle[j][l];
-        io.pose[4 * row] = o.x[l];
-        io.pose[4 * row + 1] = o.y[l];
-        io.pose[4 * row + 2] = o.theta[l];
-        io.pose[4 * row + 3] = o.heading[l];
-        if constexpr (kWithLoops<Core>) {
-          const auto& u = batch.inputs();
-          io.voltages[2 * row] = u.voltage_right[l];
-          io.voltages[2 * row + 1] = u.voltage_left[l];
-          for (int j = 0; j < robot::kServos; ++j) io.servo_commands[4 * row + j] = u.servo_command[j][l];
-        }
+    }
+    batch.step(in);
+    if (k % io.decimation != 0) continue;
+    const auto& o = plants_of(batch).outputs();
+    for (int l = 0; l < used; ++l) {
+      const std::int64_t row = (k / io.decimation) * n + base + l;
+      io.speeds[2 * row] = o.wheel_speed_right[l];
+      io.speeds[2 * row + 1] = o.wheel_speed_left[l];
+      io.angles[2 * row] = o.wheel_angle[0][l];
+      io.angles[2 * row + 1] = o.wheel_angle[1][l];
+      for (int j = 0; j < robot::kServos; ++j) io.joints[4 * row + j] = o.joint_angle[j][l];
+      io.pose[4 * row] = o.x[l];
+      io.pose[4 * row + 1] = o.y[l];
+      io.pose[4 * row + 2] = o.theta[l];
+      io.pose[4 * row + 3] = o.heading[l];
+      if constexpr (kWithLoops<Core>) {
+        const auto& u = batch.inputs();
+        io.voltages[2 * row] = u.voltage_right[l];
+        io.voltages[2 * row + 1] = u.voltage_left[l];
+        for (int j = 0; j < robot::kServos; ++j) io.servo_commands[4 * row + j] = u.servo_command[j][l];
       }
     }
   }
-  return steps;
 }
 
-/// One batch of 64 from robots [base, base + 64) (past n: copies of the last robot).
+/// One batch from robots [base, base + kLanes) (past n: copies of the last robot).
 template <class Core>
 std::unique_ptr<Core> configured(const std::vector<robot::Scenario>& scenarios,
                                  const std::vector<robot::RobotPlantParameters>& params, std::int64_t base) {
@@ -194,10 +186,10 @@ std::unique_ptr<Core> configured(const std::vector<robot::Scenario>& scenarios,
   std::optional<Error> e;
   int failed = -1;
   if constexpr (kWithLoops<Core>) {
-    // Heap-held: 64 scenarios with their waypoint and target tables are too large for the stack.
+    // Heap-held: a batch's scenarios with their waypoint and target tables are too large for the stack.
     auto lanes = std::make_unique<std::array<robot::Scenario, kLanes>>();
     for (int l = 0; l < kLanes; ++l) (*lanes)[l] = scenarios[index(l)];
-    e = batch->configure(*lanes);
+    e = batch->configure(*lanes, /*every_encoder=*/false);
     failed = batch->failed_robot();
   } else {
     std::array<robot::RobotPlantParameters, kLanes> lanes;
@@ -273,20 +265,19 @@ py::dict simulate(PyBatched<Core>& self, const py::object& wheel_arg, const char
     io.voltages = voltages.mutable_data();
     io.servo_commands = servo_commands.mutable_data();
   }
-  std::atomic<bool> stop{false}, interrupted{false};
+  std::atomic<bool> interrupted{false};
   {
     py::gil_scoped_release release;
-    const std::size_t batches = self.batches.size();
-    const std::size_t workers = std::min<std::size_t>(std::size_t(threads), batches);
-    std::vector<std::thread> others;
-    const auto work = [&](std::size_t w, Interruption* poll) {
-      if (run_batches(self, w * batches / workers, (w + 1) * batches / workers, steps, io, stop, poll, interrupted) <
-          steps)
-        stop = true;
+    // Only the calling thread (worker 0) may take the GIL to look at Ctrl-C and `cancel`; the
+    // others see what it found.
+    const auto halt = [&](unsigned worker) {
+      if (interrupted.load(std::memory_order_relaxed)) return true;
+      if (worker == 0 && interruption.poll()) interrupted = true;
+      return interrupted.load(std::memory_order_relaxed);
     };
-    for (std::size_t w = 1; w < workers; ++w) others.emplace_back(work, w, nullptr);
-    work(0, &interruption);  // this thread also answers Ctrl-C and `cancel`
-    for (auto& t : others) t.join();
+    host::parallel_for(self.batches.size(), 1, unsigned(threads), halt, [&](std::size_t b, unsigned w) {
+      run_batch(self, b, steps, io, [&] { return halt(w); });
+    });
   }
   if (interrupted) interruption.raise((std::string(PyBatched<Core>::kName) + ".simulate").c_str());
   py::array_t<std::uint32_t> faults(static_cast<py::ssize_t>(n));
@@ -377,7 +368,7 @@ void bind_batched(py::module_& m) {
       "and servo_commands[k, i] (T, n, 4) are robot i's inputs at step k; returns the outputs after\n"
       "each step as wheel_speeds (T, n, 2), wheel_angles (T, n, 2), joint_angles (T, n, 4), pose\n"
       "(T, n, 4: x, y, theta, heading) and every robot's fault bits since its reset, faults (n,).\n"
-      "`threads` (1 .. 256) step disjoint groups of 64 robots in parallel; `decimation` d keeps the\n"
+      "`threads` (1 .. 256) step disjoint batches of 16 robots in parallel; `decimation` d keeps the\n"
       "outputs after steps 0, d, 2d, ... (ceil(T / d) rows). The inputs are read in place (a\n"
       "broadcast view of one row costs no copy). Runs in C++ with the GIL released; Ctrl-C or\n"
       "setting `cancel` stops it.");

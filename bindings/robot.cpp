@@ -149,27 +149,58 @@ py::array view(const py::object& owner, const std::vector<T>& v, std::size_t row
 /// length): what a sweep store's layout is worked out from, without running anything.
 py::dict summary_entries() {
   py::dict d;
-  d["waypoint_time_s"] = "waypoints";
-  d["target_error_m"] = "arm_targets";
-  d["target_reached_s"] = "arm_targets";
+  host::for_each_summary_field([&](const auto& f) {
+    if (f.length != host::SummaryLength::kFixed)
+      d[std::string(f.name).c_str()] = std::string(host::kSummaryLengthLists[static_cast<std::size_t>(f.length)]);
+  });
   return d;
 }
 
+/// The numpy dtype a summary figure is stored as (a mode as its name).
+template <class Value>
+const char* summary_dtype() {
+  if constexpr (std::is_enum_v<Value>) return "<U16";
+  else if constexpr (std::is_integral_v<Value>) return "i8";
+  else return "f8";
+}
+
+/// Every figure of the summary as (name, unit, description, entries, dtype): entries is the
+/// array's size, or the scenario list it has one entry per element of ("waypoints", "arm_targets").
+py::list summary_fields() {
+  py::list out;
+  host::for_each_summary_field([&](const auto& f) {
+    using Value = std::remove_cvref_t<decltype(std::declval<host::RunSummary>().*(f.member))>;
+    py::object entries;
+    if constexpr (std::is_arithmetic_v<Value> || std::is_enum_v<Value>) {
+      entries = py::int_(0);
+      out.append(py::make_tuple(std::string(f.name), std::string(f.unit), std::string(f.description), entries,
+                                summary_dtype<Value>()));
+    } else {
+      if (f.length == host::SummaryLength::kFixed) entries = py::int_(std::tuple_size_v<Value>);
+      else entries = py::str(std::string(host::kSummaryLengthLists[static_cast<std::size_t>(f.length)]));
+      out.append(py::make_tuple(std::string(f.name), std::string(f.unit), std::string(f.description), entries,
+                                summary_dtype<typename Value::value_type>()));
+    }
+  });
+  return out;
+}
+
+/// The summary as a dict, one key per figure of host::summary_fields(): numbers as Python numbers,
+/// the mode as its name, vectors as lists of their entries in use.
 py::dict summary_dict(const host::RunSummary& r) {
   py::dict d;
-  d["duration_s"] = r.duration_s;
-  d["braking_time_s"] = r.braking_time_s;
-  d["switch_time_s"] = r.switch_time_s;
-  d["done_time_s"] = r.done_time_s;
-  d["waypoint_time_s"] = std::vector<double>(r.waypoint_time_s.begin(), r.waypoint_time_s.begin() + r.waypoint_count);
-  d["target_error_m"] = std::vector<double>(r.target_error_m.begin(), r.target_error_m.begin() + r.target_count);
-  d["target_reached_s"] = std::vector<double>(r.target_reached_s.begin(), r.target_reached_s.begin() + r.target_count);
-  d["peak_voltage_v"] = std::vector<double>(r.peak_voltage_v.begin(), r.peak_voltage_v.end());
-  d["final_position_m"] = py::make_tuple(r.final_x, r.final_y);
-  d["final_distance_to_goal_m"] = r.final_distance_to_goal_m;
-  d["final_mode"] = control::mode_name(r.final_mode);
-  d["faults"] = r.faults;
-  d["recovering_ticks"] = r.recovering_ticks;
+  host::for_each_summary_field([&](const auto& f) {
+    const auto& value = r.*(f.member);
+    using Value = std::remove_cvref_t<decltype(value)>;
+    if constexpr (std::is_enum_v<Value>) {
+      d[std::string(f.name).c_str()] = control::mode_name(value);
+    } else if constexpr (std::is_arithmetic_v<Value>) {
+      d[std::string(f.name).c_str()] = value;
+    } else {
+      const std::size_t n = host::summary_entries(f, r);
+      d[std::string(f.name).c_str()] = std::vector<typename Value::value_type>(value.begin(), value.begin() + n);
+    }
+  });
   return d;
 }
 
@@ -425,6 +456,9 @@ void bind_robot(py::module_& m) {
   result.def_property_readonly("rows", [](const RunResult& r) { return r.table.rows(); }, "Recorded ticks.")
       .def_property_readonly("summary", [](const RunResult& r) { return summary_dict(*r.summary); },
                              "The run summary (dict: switch, braking and done times, target errors, ...).")
+      .def_property_readonly(
+          "summary_text", [](const RunResult& r) { return host::format_summary(r.scenario, *r.summary); },
+          "The run summary as the text `mobarm run` and the C++ demo print (one line per figure).")
       .def_property_readonly("scenario", [](const RunResult& r) { return to_dict(r.scenario); },
                              "The scenario that ran, as a dict (mobarm.load_scenario's form).")
       .def(
@@ -717,7 +751,7 @@ void bind_robot(py::module_& m) {
       },
                              py::return_value_policy::reference_internal, "The record of the last tick.");
 
-  m.attr("RUN_BLOCK") = host::kRunBlock;
+  m.attr("BATCH_ROBOTS") = robot::kBatchRobots;
   m.attr("ENGINES") = py::make_tuple(std::string(host::kEngineNames[0]), std::string(host::kEngineNames[1]));
   m.def(
       "run_scenarios",
@@ -784,7 +818,7 @@ void bind_robot(py::module_& m) {
       py::arg("cancel") = py::none(),
       "Runs every scenario (each for its own duration, or duration_s) in C++ with the GIL released, on\n"
       "`threads` threads, and returns a RunResult per scenario, in order. engine='exact' steps one\n"
-      "MobileManipulator per run; 'batched' steps RUN_BLOCK runs at a time in vector lanes (the same\n"
+      "MobileManipulator per run; 'batched' steps BATCH_ROBOTS runs at a time in vector lanes (the same\n"
       "results within rounding; encoder wheel feedback runs exactly). Every scenario is checked before\n"
       "any runs: the first refused raises its error. Ctrl-C or `cancel` stops it within about 10 ms.");
 
@@ -1009,6 +1043,10 @@ void bind_robot(py::module_& m) {
 
   m.attr("DEFAULT_MAX_RECORD_BYTES") = host::kDefaultMaxRecordBytes;
   m.attr("SUMMARY_ENTRIES") = summary_entries();
+  m.def("summary_fields", &summary_fields,
+        "Every figure of the run summary as (name, unit, description, entries, dtype), in the\n"
+        "summary's order: entries is 0 for a number, the size of a fixed vector, or the scenario\n"
+        "list ('waypoints', 'arm_targets') it has one entry per element of.");
   m.attr("FAULT_NON_FINITE_INPUT") = static_cast<unsigned>(robot::kFaultNonFiniteInput);
   m.attr("FAULT_TOOL_POINT_UNAVAILABLE") = static_cast<unsigned>(robot::kFaultToolPointUnavailable);
   m.attr("FAULT_NON_FINITE_STATE") = static_cast<unsigned>(robot::kFaultNonFiniteState);

@@ -60,6 +60,31 @@ def _undocumented(app, what, name, obj, options, lines):
         _logger.warning(f"undocumented public {what}: {name}", type="mobarm", subtype="undocumented")
 
 
+def _schema_tables() -> dict[str, str]:
+    """The tables the pages mark with <!-- mobarm:NAME -->, from the records' own schemas."""
+    import mobarm
+
+    def cell(text: str) -> str:
+        return text.replace("|", "\\|") or "—"
+
+    signals = ["| signal | unit | columns | meaning |", "|---|---|---|---|"]
+    for name, unit, description, labels in mobarm.signal_fields():
+        signals.append(f"| `{name}` | {cell(unit)} | {', '.join(f'`{c}`' for c in labels)} | {cell(description)} |")
+    summary = ["| figure | unit | entries | meaning |", "|---|---|---|---|"]
+    for name, unit, description, entries, _ in mobarm.summary_fields():
+        count = f"one per element of `{entries}`" if isinstance(entries, str) else (str(entries) if entries else "1")
+        summary.append(f"| `{name}` | {cell(unit)} | {count} | {cell(description)} |")
+    return {"signal_fields": "\n".join(signals), "summary_fields": "\n".join(summary)}
+
+
+def _fill_tables(app, docname, source):
+    if "<!-- mobarm:" not in source[0]:
+        return
+    for name, table in _schema_tables().items():
+        source[0] = source[0].replace(f"<!-- mobarm:{name} -->", table)
+
+
 def setup(app):
+    app.connect("source-read", _fill_tables)
     app.connect("autodoc-skip-member", _skip)
     app.connect("autodoc-process-docstring", _undocumented)

@@ -48,7 +48,7 @@ mobarm_add_test(NAME test_robot SOURCES
   robot/test_batched_manipulator.cpp)
 
 if(TARGET mobarm_host)
-  mobarm_add_test(NAME test_host SOURCES host/test_scenario_file.cpp host/test_tasks.cpp host/test_realtime.cpp
+  mobarm_add_test(NAME test_host SOURCES host/test_scenario_file.cpp host/test_tasks.cpp host/test_realtime.cpp host/test_parallel.cpp host/test_run_summary.cpp
                   LIBRARIES mobarm::host)
 endif()
 

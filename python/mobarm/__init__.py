@@ -31,6 +31,7 @@ from ._core import (
     scenario_names,
     signal_fields,
     simc_first_order_dead_time,
+    summary_fields,
     tf2ss,
     verify,
 )
@@ -53,9 +54,9 @@ FAULT_TOOL_POINT_UNAVAILABLE = _core.FAULT_TOOL_POINT_UNAVAILABLE
 FAULT_NON_FINITE_STATE = _core.FAULT_NON_FINITE_STATE
 #: Fault bit: the reference integrator failed (verification plants); the outputs are frozen.
 FAULT_INTEGRATOR_FAILED = _core.FAULT_INTEGRATOR_FAILED
-#: Runs stepped together by the batched engine (``run_batch(..., engine="batched")``, a sweep's
-#: ``engine = "batched"``).
-RUN_BLOCK = _core.RUN_BLOCK
+#: Robots stepped together by the batched engine (``run_batch(..., engine="batched")``, a sweep's
+#: ``engine = "batched"``, vector environments, ``BatchedRobot``): C++ ``robot::kBatchRobots``.
+BATCH_ROBOTS = _core.BATCH_ROBOTS
 #: The engines of run_batch, sweeps and vector environments: "exact" (one loop per robot, the
 #: single robot's results bit for bit) and "batched" (16 at a time in vector lanes).
 ENGINES = _core.ENGINES
@@ -74,7 +75,7 @@ __all__ = [
     "FAULT_NON_FINITE_INPUT",
     "FAULT_NON_FINITE_STATE",
     "FAULT_TOOL_POINT_UNAVAILABLE",
-    "RUN_BLOCK",
+    "BATCH_ROBOTS",
     "ArmKinematics",
     "Cancelled",
     "DelayLine",
@@ -118,6 +119,7 @@ __all__ = [
     "simulate_log",
     "sweep",
     "simc_first_order_dead_time",
+    "summary_fields",
     "tf2ss",
     "verify",
 ]

@@ -1,7 +1,7 @@
 # SPDX-License-Identifier: BSD-3-Clause
 """Type stubs for the private C++ extension; import from `mobarm` instead."""
 import enum
-from typing import Any, Callable, Protocol, Sequence, overload
+from typing import Any, Callable, Protocol, Sequence, TypedDict, overload
 
 import numpy as np
 import numpy.typing as npt
@@ -21,7 +21,7 @@ TASK_NAMES: tuple[str, ...]
 COMMAND_LEVELS: tuple[str, ...]
 ACTION_SIZE: int
 TASK_OPTIONS: tuple[str, ...]
-RUN_BLOCK: int
+BATCH_ROBOTS: int
 ENGINES: tuple[str, ...]
 
 class ParameterError(ValueError): ...
@@ -88,6 +88,7 @@ def scenario_dict(name: str) -> dict[str, Any]: ...
 def scenario_names() -> list[str]: ...
 def scenario_fields() -> list[tuple[str, str, str, str]]: ...
 def signal_fields() -> list[tuple[str, str, str, list[str]]]: ...
+def summary_fields() -> list[tuple[str, str, str, int | str, str]]: ...
 def load_scenario_file(source: str, sets: list[str] = ..., foreign: list[str] = ...) -> tuple[str, dict[str, Any]]: ...
 def describe_parameters(scenario: str | dict[str, Any]) -> str: ...
 def verify(scenario: str | dict[str, Any] = "paper", progress: Callable[[str], None] | None = None,
@@ -129,9 +130,27 @@ class Signals:
     target: int  # arm target in progress (== count when done) []
     faults: int  # Fault bits raised so far []
 
+class _RunSummary(TypedDict):
+    """RunResult.summary: one key per figure of summary_fields()."""
+    duration_s: float  # simulated time of the last record [s]
+    braking_time_s: float  # last waypoint accepted (braking) [s]
+    switch_time_s: float  # base at rest, arm switched on [s]
+    done_time_s: float  # every arm target reached [s]
+    waypoint_time_s: list[float]  # each waypoint first steered past or reached [s]
+    target_error_m: list[float]  # closest approach of the tool to each arm target [m]
+    target_reached_s: list[float]  # time of each closest approach [s]
+    peak_voltage_v: list[float]  # peak wheel voltage right, left [V]
+    peak_wheel_speed_rad_s: list[float]  # peak wheel speed right, left [rad/s]
+    final_position_m: list[float]  # final base position x, y [m]
+    final_distance_to_goal_m: float  # final distance from the last waypoint [m]
+    final_mode: str  # final supervisor mode
+    faults: int  # fault bits raised (FAULT_*)
+    recovering_ticks: int  # ticks spent re-engaging the base (robust supervisor)
+
 class RunResult:
     rows: int
-    summary: dict[str, Any]
+    summary: _RunSummary
+    summary_text: str
     scenario: dict[str, Any]
     def to_csv(self, path: str) -> None: ...
     time: Matrix

@@ -1,8 +1,10 @@
 # SPDX-License-Identifier: BSD-3-Clause
-"""Writes the Signals and RunResult blocks of _core.pyi from the C++ signal list.
+"""Writes the Signals, RunSummary and RunResult blocks of _core.pyi from the C++ signal list and
+the run summary's schema.
 
 ``python -m mobarm._stubgen`` rewrites the stub in place; ``--check`` exits 1 if it is stale (the
-test suite runs that), so the stub cannot drift from mobarm/robot/signals.hpp.
+test suite runs that), so the stub cannot drift from mobarm/robot/signals.hpp and
+mobarm/host/run_summary.hpp.
 """
 from __future__ import annotations
 
@@ -29,8 +31,12 @@ def block() -> str:
         else:
             kind = "float" if len(labels) == 1 else "list[float]"
         lines.append(f"    {name}: {kind}  # {doc} [{unit}]")
-    lines += ["", "class RunResult:", "    rows: int", "    summary: dict[str, Any]", "    scenario: dict[str, Any]",
-              "    def to_csv(self, path: str) -> None: ..."]
+    lines += ["", "class _RunSummary(TypedDict):", '    """RunResult.summary: one key per figure of summary_fields()."""']
+    for name, unit, doc, entries, dtype in _core.summary_fields():
+        kind = {"<U16": "str", "i8": "int"}.get(dtype, "float")
+        lines.append(f"    {name}: {kind if entries == 0 else f'list[{kind}]'}  # {doc}" + (f" [{unit}]" if unit else ""))
+    lines += ["", "class RunResult:", "    rows: int", "    summary: _RunSummary", "    summary_text: str",
+              "    scenario: dict[str, Any]", "    def to_csv(self, path: str) -> None: ..."]
     for name, unit, doc, labels in fields:
         lines.append(f"    {name}: {_DTYPES.get(name, 'Matrix')}")
     lines.append("# </signals>")

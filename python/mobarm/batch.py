@@ -33,7 +33,7 @@ def run_one(scenario: str | dict[str, Any], duration_s: float | None = None, dec
 def run_group(scenarios: list[str | dict[str, Any]], duration_s: float | None = None, decimation: int = 100,
               engine: str = "batched", cancel: Any = None) -> list[dict[str, Any]]:
     """Several runs in one call into the core, each as run_one returns it: with engine 'batched'
-    RUN_BLOCK of them at a time in vector lanes (one thread)."""
+    BATCH_ROBOTS of them at a time in vector lanes (one thread)."""
     runs = _core.run_scenarios(list(scenarios), duration_s=duration_s, decimation=decimation, engine=engine,
                                cancel=cancel)
     return [_plain(r) for r in runs]
@@ -83,7 +83,7 @@ def run_batch(
     cancelled and running ones finish on their workers.  Runs must record the same number of
     ticks to stack (same duration and decimation).  `progress(done, total)` is called as runs end.
     `engine`: 'exact' (a task per run, each the single robot's run bit for bit) or 'batched' (a
-    task per RUN_BLOCK runs stepped together in vector lanes: the same results within rounding,
+    task per BATCH_ROBOTS runs stepped together in vector lanes: the same results within rounding,
     about twice the throughput).
     """
     engine = engine_arg(engine)
@@ -94,7 +94,7 @@ def run_batch(
     else:
         # Runs that can share a batch next to each other; each task one batch.
         order = sorted(range(len(scenarios)), key=lambda i: (batch_key(checked[i]), i))
-        groups = [order[k:k + _core.RUN_BLOCK] for k in range(0, len(order), _core.RUN_BLOCK)]
+        groups = [order[k:k + _core.BATCH_ROBOTS] for k in range(0, len(order), _core.BATCH_ROBOTS)]
     if executor is None:
         cancel = threading.Event()
         with ThreadPoolExecutor(max_workers=min(len(groups), os.cpu_count() or 1)) as pool:

@@ -23,25 +23,6 @@ from .scenario import ScenarioError, load_scenario
 _MAX_COUNT = 2**63 - 1
 
 
-def _summary_text(result: Result) -> str:
-    s, sc = result.summary, result.scenario
-    lines = [
-        f"scenario {sc['name']!r}: {s['duration_s']:.1f} s simulated, voltage limit "
-        f"{'none' if math.isinf(sc['voltage_limit_v']) else str(sc['voltage_limit_v']) + ' V'}, "
-        f"v_max {sc['base.v_max']} m/s, supervisor {'robust' if sc['supervisor.robust'] else 'paper'}",
-        f"  base at rest, arm switched on at {s['switch_time_s']:.3f} s "
-        f"(last waypoint accepted at {s['braking_time_s']:.3f} s)",
-    ]
-    for i, (err, at) in enumerate(zip(s["target_error_m"], s["target_reached_s"])):
-        lines.append(f"  arm target {i + 1}: closest {err * 1e3:.4f} mm at {at:.3f} s "
-                     f"({'reached' if err < 1e-3 else 'NOT reached'})")
-    lines.append(f"  peak wheel voltage: right {s['peak_voltage_v'][0]:.3f} V, left {s['peak_voltage_v'][1]:.3f} V")
-    x, y = s["final_position_m"]
-    lines.append(f"  final base position ({x:.4f}, {y:.4f}) m, {s['final_distance_to_goal_m']:.4f} m from the goal; "
-                 f"mode {s['final_mode']}; faults 0x{s['faults']:x}")
-    return "\n".join(lines)
-
-
 def _wrote(paths: Sequence[Path]) -> None:
     """The files a command wrote, as its last lines."""
     print("wrote:")
@@ -168,7 +149,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s")
         result = Result(robot.run(decimation=args.decimation))
     wall = time.perf_counter() - start
-    print(_summary_text(result))
+    print(result.summary_text, end="")
     print(f"  {len(result)} records (every {args.decimation} ticks), {wall:.2f} s wall")
     out.mkdir(parents=True, exist_ok=True)
     # The summary first: it names the scenario the folder's files belong to.

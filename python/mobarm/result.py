@@ -36,6 +36,12 @@ class Result:
     def __len__(self) -> int:
         return self._core.rows
 
+    @property
+    def summary_text(self) -> str:
+        """The summary as `mobarm run` and the C++ demo print it: a line naming the scenario, then
+        one line per figure of ``mobarm.summary_fields()``."""
+        return self._core.summary_text
+
     def as_dict(self) -> dict[str, np.ndarray]:
         """The signals by name (the same views, not copies)."""
         return {name: getattr(self, name) for name in self.SIGNALS}

@@ -419,25 +419,17 @@ def load_sweep(source: str | Path | dict[str, Any]) -> Sweep:
     if chunk_runs is None:
         chunk_runs = max(1, min(DEFAULT_CHUNK_RUNS, -(-runs // MIN_CHUNKS)))
         if engine == "batched":  # whole batches: a chunk of 5 runs would leave 11 of 16 lanes idle
-            chunk_runs = -(-chunk_runs // _core.RUN_BLOCK) * _core.RUN_BLOCK
+            chunk_runs = -(-chunk_runs // _core.BATCH_ROBOTS) * _core.BATCH_ROBOTS
     return Sweep(name, base, axes, tuple(dims.items()), decimation, tuple(signals), min(chunk_runs, runs),
                  samples, seed, engine)
 
 
-def _probe(scenario: dict[str, Any]) -> dict[str, tuple[int, str]] | None:
-    """Summary keys, lengths and types from a one-tick run; None when the core refuses it."""
-    try:
-        summary = _core.MobileManipulator(scenario).run(duration_s=scenario["dt"], decimation=1).summary
-    except (ValueError, TypeError, OverflowError):
-        return None
+def _summary_layout(scenario: dict[str, Any]) -> dict[str, tuple[int, str]]:
+    """Summary keys, lengths (0 for a number) and dtypes, from the summary's schema; a vector with
+    one entry per element of a scenario list is as long as that list is in `scenario`."""
     out: dict[str, tuple[int, str]] = {}
-    for key, value in summary.items():
-        if isinstance(value, str):
-            out[key] = (0, "<U16")
-        elif isinstance(value, (list, tuple)):
-            out[key] = (len(value), "i8" if all(isinstance(v, int) for v in value) and value else "f8")
-        else:
-            out[key] = (0, "i8" if isinstance(value, int) else "f8")
+    for key, _, _, entries, dtype in _core.summary_fields():
+        out[key] = (len(scenario[entries]) if isinstance(entries, str) else entries, dtype)
     return out
 
 
@@ -452,15 +444,11 @@ def layout(sweep: Sweep) -> Layout:
                          and math.isfinite(v) and v > 0}
     ticks = max((round_ticks(d, dt) for d in durations if d / dt < 2**53), default=1)
     rows = max(1, -(-ticks // sweep.decimation))
-    summaries = _probe(sweep.base)
-    if summaries is None:  # load_sweep validated the base: not reached
-        raise SweepError("sweep: the base scenario is refused by the core")
+    summaries = _summary_layout(sweep.base)
     # Whole-list axes (new waypoints, targets) change the lengths of the summary vectors with one
     # entry per list element: the longest list any run gets, worked out from the values alone (a
     # trial run of a value the core refuses would say nothing of the others).
     for key, listed in _core.SUMMARY_ENTRIES.items():
-        if key not in summaries:
-            continue
         longest = len(sweep.base[listed])
         for a in sweep.axes:
             if a.key == listed and a.kind == "values" and not a.indices:
@@ -475,7 +463,7 @@ def layout(sweep: Sweep) -> Layout:
 def run_chunk(scenarios: Sequence[dict[str, Any]], decimation: int, shape: Layout,
               engine: str = "exact") -> dict[str, Any]:
     """Runs `scenarios` into arrays of `shape` in C++ with the GIL released: one after the other
-    (engine 'exact'), or RUN_BLOCK at a time in vector lanes ('batched'); a scenario the core
+    (engine 'exact'), or BATCH_ROBOTS at a time in vector lanes ('batched'); a scenario the core
     refuses is recorded as FAILED with its error.  What a Dask task runs; plain numpy in and out."""
     out: dict[str, Any] = shape.empty(len(scenarios))
     # With no signal recorded the run keeps only its first row (the summary sees every tick).

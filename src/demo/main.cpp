@@ -67,29 +67,9 @@ void print_plant_tables(double dt) {
 }
 
 void print_summary(const std::string& name, const Scenario& s, const RunSummary& r, double wall_s, std::size_t ticks) {
-  std::printf("Scenario '%s': %.1f s simulated at dt = %g s (%zu ticks) in %.3f s wall (%.0f x real time)\n",
-              name.c_str(), s.duration_s, s.robot.plant.dt, ticks, wall_s, s.duration_s / wall_s);
-  std::printf("  voltage limit: %s, v_max = %.3f m/s, servo reading %s, supervisor %s\n",
-              std::isinf(s.robot.voltage_limit_v) ? "none" : (std::to_string(s.robot.voltage_limit_v) + " V").c_str(),
-              s.robot.base.v_max, s.robot.servo_reading == mobarm::robot::ServoReading::kOuterLoop ? "(b) outer PI" : "(a) unit gain",
-              s.robot.supervisor.robust ? "robust" : "paper (no recovery at rest)");
-  std::printf("  waypoints reached:");
-  for (std::size_t i = 1; i < r.waypoint_count; ++i) std::printf(" %zu@%.2fs", i, r.waypoint_time_s[i]);
-  std::printf("\n  last waypoint accepted at %.3f s; base at rest, arm switched on at %.3f s\n", r.braking_time_s,
-              r.switch_time_s);
-  for (std::size_t t = 0; t < r.target_count; ++t) {
-    const auto& target = s.arm_targets[t];
-    std::printf("  arm target %zu (%.0f, %.0f, %.0f) mm: closest %.4f mm at %.3f s %s\n", t + 1, target.x * 1e3,
-                target.y * 1e3, target.z * 1e3, r.target_error_m[t] * 1e3, r.target_reached_s[t],
-                r.target_error_m[t] < 1e-3 ? "reached" : "NOT reached");
-  }
-  std::printf("  all targets done at %.3f s\n", r.done_time_s);
-  std::printf("  peak wheel voltage: right %.3f V, left %.3f V\n", r.peak_voltage_v[0], r.peak_voltage_v[1]);
-  for (const auto& p : s.pushes) std::printf("  push (%+.2f, %+.2f) m at %.1f s\n", p.dx_m, p.dy_m, p.time_s);
-  std::printf("  final base position (%.4f, %.4f) m, %.4f m from the last waypoint (%s); mode %s; faults 0x%x\n",
-              r.final_x, r.final_y, r.final_distance_to_goal_m,
-              r.final_distance_to_goal_m < s.robot.base.final_accept_radius_m ? "recovered" : "displaced",
-              mobarm::control::mode_name(r.final_mode), r.faults);
+  std::printf("Scenario '%s': %zu ticks in %.3f s wall (%.0f x real time)\n", name.c_str(), ticks, wall_s,
+              s.duration_s / wall_s);
+  std::printf("%s", mobarm::host::format_summary(s, r).c_str());
 }
 
 int run(int argc, char** argv) {

@@ -15,6 +15,7 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include "mobarm/host/parallel.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/verify/sampled_data_plant.hpp"
 #include "mobarm/robot/signals.hpp"
@@ -368,34 +369,18 @@ std::string full_report(const robot::Scenario& scenario, const Progress& progres
       {"verification 3: switch event by CVODE root finding", [&] { return format(switch_event(s, o)); }},
   };
   // The stages are independent: workers take the next one in turn.  `progress` is called (on the
-  // worker) before each; if it throws, no further stage starts and the exception is rethrown here.
+  // worker) before each; if it or a stage throws, no further stage starts and the exception is
+  // rethrown here.
   std::vector<std::string> parts(stages.size());
-  std::atomic<std::size_t> next{0};
-  std::atomic<bool> failed{false};
   std::mutex guard;
-  std::exception_ptr failure;
-  const auto worker = [&] {
-    for (std::size_t i = next++; i < stages.size() && !failed && !stop.stop_requested(); i = next++) {
-      try {
-        if (progress) {
-          const std::lock_guard<std::mutex> lock(guard);
-          progress(stages[i].what);
-        }
-        parts[i] = stages[i].run();
-      } catch (...) {
-        const std::lock_guard<std::mutex> lock(guard);
-        if (!failure) failure = std::current_exception();
-        failed = true;
-      }
-    }
-  };
-  const unsigned count = std::max(1u, std::min<unsigned>(threads ? threads : std::thread::hardware_concurrency(),
-                                                         static_cast<unsigned>(stages.size())));
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < count; ++t) pool.emplace_back(worker);
-  worker();
-  for (auto& t : pool) t.join();
-  if (failure) std::rethrow_exception(failure);
+  host::parallel_for(stages.size(), 1, threads, [&](unsigned) { return stop.stop_requested(); },
+                     [&](std::size_t i, unsigned) {
+                       if (progress) {
+                         const std::lock_guard<std::mutex> lock(guard);
+                         progress(stages[i].what);
+                       }
+                       parts[i] = stages[i].run();
+                     });
   if (stop.stop_requested()) throw Cancelled();
   std::string out;
   for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? "\n" : "") + parts[i];

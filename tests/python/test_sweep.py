@@ -128,7 +128,7 @@ def assert_close_to_reference(ds, reference, tolerance):
 def test_a_batched_sweep_agrees_with_the_runs_one_by_one_and_is_another_store(tmp_path, client, reference):
     batched = definition(engine="batched", chunk_runs=None)
     sw = sweeps.load_sweep(batched)
-    assert sw.engine == "batched" and sw.chunk_runs % mobarm.RUN_BLOCK == 0
+    assert sw.engine == "batched" and sw.chunk_runs % mobarm.BATCH_ROBOTS == 0
     report = mobarm.sweep(batched, tmp_path / "b.zarr", client=client, progress=False)
     assert (report.runs, report.computed, report.failed) == (200, 200, 0)
     assert_close_to_reference(xr.open_zarr(tmp_path / "b.zarr"), reference, 1e-9)

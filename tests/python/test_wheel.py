@@ -50,7 +50,7 @@ def test_wheel_from_the_sdist_installs_and_runs_outside_the_tree(tmp_path):
     done = subprocess.run([str(python), "-m", "mobarm", "run", "paper", "--out", "out", "--decimation", "1000"],
                           cwd=work, capture_output=True, text=True, timeout=600)
     assert done.returncode == 0, done.stderr
-    assert "arm switched on at 96.20" in done.stdout
+    assert "arm switched on: 96.20" in done.stdout
     assert (work / "out" / "paper_signals.csv").stat().st_size > 0
     shown = subprocess.run([str(python), "-m", "pip", "show", "mobarm"], capture_output=True, text=True).stdout
     assert "License: BSD-3-Clause" in shown

@@ -8,11 +8,11 @@
 #include <random>
 #include <vector>
 
-#include "mobarm/robot/batched_loops.hpp"
+#include "mobarm/robot/batched_manipulator.hpp"
 
 namespace {
 
-using mobarm::robot::BatchedRobot;
+using mobarm::robot::BatchedManipulator;
 using mobarm::robot::CommandLevel;
 using mobarm::robot::MobileManipulator;
 using mobarm::robot::Scenario;
@@ -42,7 +42,7 @@ std::vector<Scenario> scenarios(int n, unsigned seed) {
 TEST_CASE("batched loops: N robots at the setpoints level equal N MobileManipulators within 1e-12") {
   constexpr int N = 5;
   const auto s = scenarios(N, 3);
-  auto batch = std::make_unique<BatchedRobot<double, N>>();
+  auto batch = std::make_unique<BatchedManipulator<double, N>>();
   REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N)));
   std::vector<MobileManipulator<double>> robots;
   for (int i = 0; i < N; ++i) {
@@ -52,7 +52,7 @@ TEST_CASE("batched loops: N robots at the setpoints level equal N MobileManipula
     batch->reset(i, q.pose, joints);
     robots[i].command().level = CommandLevel::kSetpoints;
   }
-  typename BatchedRobot<double, N>::Setpoints r;
+  typename BatchedManipulator<double, N>::Setpoints r;
   double worst = 0;
   for (long k = 0; k < 30'000; ++k) {
     const double t = double(k) * 1e-4;
@@ -99,9 +99,9 @@ TEST_CASE("batched loops: a robot reset later starts its own pushes over at its 
   auto s = scenarios(N, 9);
   s[0].pushes = {{0.01, 0.5, 0.0}};
   s[1].pushes = {{0.01, 0.5, 0.0}};
-  auto batch = std::make_unique<BatchedRobot<double, N>>();
+  auto batch = std::make_unique<BatchedManipulator<double, N>>();
   REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N)));
-  typename BatchedRobot<double, N>::Setpoints still;
+  typename BatchedManipulator<double, N>::Setpoints still;
   for (int k = 0; k < 50; ++k) batch->step(still);  // 5 ms: no push yet
   batch->reset(1, {}, {1.5, 1.5, 1.5, 1.5});
   for (int k = 0; k < 51; ++k) batch->step(still);  // robot 0 pushed at its tick 100, robot 1 not yet
@@ -120,14 +120,14 @@ TEST_CASE("batched loops: encoder feedback at the setpoints level equals N Mobil
   s[3].robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
   s[3].robot.sensors.encoder.estimator = mobarm::robot::SpeedEstimator::kEdgeTiming;
   s[3].robot.sensors.encoder.slots = 64;
-  auto batch = std::make_unique<BatchedRobot<double, N>>();
-  REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N)));
+  auto batch = std::make_unique<BatchedManipulator<double, N>>();
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N), /*every_encoder=*/false));
   CHECK(batch->encoder_feedback(1));
   CHECK_FALSE(batch->encoder_feedback(0));
   CHECK(batch->encoded(1));
   CHECK_FALSE(batch->encoded(0));  // nothing reads robot 0's encoders: not updated
-  // Every robot's encoders updated, to compare them all (what a caller that records them asks).
-  REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N), /*every_encoder=*/true));
+  // Every robot's encoders updated, to compare them all (the default: what a caller that records them needs).
+  REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N)));
   CHECK(batch->encoded(0));
   std::vector<MobileManipulator<double>> robots;
   for (int i = 0; i < N; ++i) {
@@ -136,7 +136,7 @@ TEST_CASE("batched loops: encoder feedback at the setpoints level equals N Mobil
     batch->reset(i, q.pose, q.joint_angle);
     robots[i].command().level = CommandLevel::kSetpoints;
   }
-  typename BatchedRobot<double, N>::Setpoints r;
+  typename BatchedManipulator<double, N>::Setpoints r;
   double worst = 0;
   std::int64_t edges = 0;
   for (long k = 0; k < 20'000; ++k) {
@@ -175,7 +175,7 @@ TEST_CASE("batched loops: configure names the robot whose scenario is invalid") 
   constexpr int N = 5;
   auto s = scenarios(N, 5);
   s[2].robot.supervisor.settle_time_s = -1.0;
-  auto batch = std::make_unique<BatchedRobot<double, N>>();
+  auto batch = std::make_unique<BatchedManipulator<double, N>>();
   auto e = batch->configure(std::span<const Scenario, N>(s.data(), N));
   REQUIRE(e);
   CHECK(batch->failed_robot() == 2);

@@ -144,7 +144,7 @@ TEST_CASE("batched manipulator: every instruction level agrees with the referenc
     INFO("level " << mobarm::lanes::name(level));
     auto batch = std::make_unique<BatchedManipulator<double, kN>>();
     REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
-    REQUIRE_FALSE(batch->robots().plant().select_instruction_level(level));
+    REQUIRE_FALSE(batch->plant().select_instruction_level(level));
     std::vector<MobileManipulator<double>> robots(s.begin(), s.end());
     double worst = 0;
     for (int k = 0; k < 140'000; ++k) {
@@ -169,7 +169,7 @@ TEST_CASE("batched manipulator: reset starts every run over, the same records ag
   for (int k = 0; k < 70'000; ++k) batch->step();
   for (int i = 0; i < kN; ++i) first.push_back(batch->record(i));
   batch->reset();
-  CHECK(batch->tick() == 0);
+  for (int i = 0; i < kN; ++i) CHECK(batch->tick(i) == 0);
   for (int k = 0; k < 70'000; ++k) batch->step();
   for (int i = 0; i < kN; ++i) {
     CHECK(batch->record(i).pose == first[i].pose);

@@ -22,6 +22,7 @@
 #include <cstring>
 #include <numbers>
 #include <type_traits>
+#include <utility>
 
 #include "mobarm/core/numeric.hpp"
 
@@ -172,9 +173,11 @@ struct Lanes {
   /// sqrt of every lane (libm's, lane by lane: GCC's vector extensions have no square root; the
   /// compiler keeps each a single instruction for the non-negative finite values it is given).
   [[gnu::always_inline]] static Vector sqrt(const Vector& x) noexcept {
-    Vector out;
-    for (int k = 0; k < W; ++k) out[k] = std::sqrt(x[k]);
-    return out;
+    // Built in registers: lanes stored one by one and read back as one vector stall the load
+    // (store-to-load forwarding fails), which cost the batched base law a tenth of its time.
+    return [&]<int... K>(std::integer_sequence<int, K...>) MOBARM_INLINE_LAMBDA {
+      return Vector{std::sqrt(x[K])...};
+    }(std::make_integer_sequence<int, W>{});
   }
   /// std::max(a, b) lane by lane: a unless a < b (so a where either is NaN).
   [[gnu::always_inline]] static Vector max(const Vector& a, const Vector& b) noexcept { return select(a < b, b, a); }
@@ -589,9 +592,13 @@ struct Columns {
   /// The records of robots i .. i + width(V) - 1.
   template <typename V>
   [[nodiscard, gnu::always_inline]] Record<V> load(int i) const noexcept {
+    // One assignment per field, unrolled at compile time: through a loop over member pointers GCC
+    // keeps the record's zero-initialisation (a memset per load) in front of the stores.
     constexpr auto fields = Record<V>::fields();
     Record<V> r;
-    for (std::size_t f = 0; f < kFields; ++f) r.*fields[f] = lanes::load<V>(column[f].data() + i);
+    [&]<std::size_t... F>(std::index_sequence<F...>) MOBARM_INLINE_LAMBDA {
+      ((r.*fields[F] = lanes::load<V>(column[F].data() + i)), ...);
+    }(std::make_index_sequence<kFields>{});
     return r;
   }
 };

@@ -6,7 +6,7 @@
 //              one of two engines (host/engine.hpp):
 //                kExact    one MobileManipulator per run (instances share nothing, so results do
 //                          not depend on the number of threads);
-//                kBatched  16 runs at a time in one robot::BatchedManipulator.  Runs are grouped
+//                kBatched  robot::kBatchRobots runs at a time in one robot::BatchedManipulator.  Runs are grouped
 //                          by what a batch must share (dt, discretisation, delays), then by arm
 //                          geometry and length, so that few lanes idle (encoder feedback
 //                          included: the batch runs each robot's encoders).
@@ -22,11 +22,11 @@
 #include <memory>
 #include <optional>
 #include <span>
-#include <thread>
 #include <tuple>
 #include <vector>
 
 #include "mobarm/host/engine.hpp"
+#include "mobarm/host/parallel.hpp"
 #include "mobarm/host/run_summary.hpp"
 #include "mobarm/robot/batched_manipulator.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
@@ -39,9 +39,6 @@ using robot::Recorder;
 using robot::Scenario;
 using robot::Signals;
 
-/// Runs per robot::BatchedManipulator of the batched engine: four AVX2 vectors of doubles.
-inline constexpr int kRunBlock = 16;
-
 namespace detail {
 
 /// What runs share in one batch, and then what keeps a batch's lanes alike: the arm geometry
@@ -51,14 +48,12 @@ namespace detail {
   return std::tuple{p.dt, static_cast<int>(p.discretization), p.wheel.delay_s, p.servo.delay_s};
 }
 [[nodiscard]] inline auto lane_key(const Scenario& s) noexcept {
-  const auto& a = s.robot.arm;
-  return std::tuple{batch_key(s), a.l0, a.l1, a.l2, a.l3, a.l3_inner, a.l3_outer, a.l4, a.d5, a.h1, a.l5,
-                    s.duration_s};
+  return std::tuple{batch_key(s), s.robot.arm.geometry(), s.duration_s};
 }
 
-/// One work item: a run stepped exactly, or up to kRunBlock runs stepped as one batch.
+/// One work item: a run stepped exactly, or up to robot::kBatchRobots runs stepped as one batch.
 struct WorkItem {
-  std::array<std::size_t, kRunBlock> runs{};
+  std::array<std::size_t, robot::kBatchRobots> runs{};
   int count = 0;
   bool batched = false;
 };
@@ -102,14 +97,14 @@ template <typename Scalar = double, class Sink, class Stop>
       detail::WorkItem item;
       item.batched = true;
       const auto key = detail::batch_key(scenarios[lanes[k]]);
-      while (k < lanes.size() && item.count < kRunBlock && detail::batch_key(scenarios[lanes[k]]) == key)
+      while (k < lanes.size() && item.count < robot::kBatchRobots && detail::batch_key(scenarios[lanes[k]]) == key)
         item.runs[std::size_t(item.count++)] = lanes[k++];
       items.push_back(item);
     }
   }
 
-  std::atomic<std::size_t> next{0};
   std::atomic<bool> stopped{false};
+  const auto halt = [&](unsigned worker) { return stopped || (stopped = stop(worker)); };
   const auto run_exact = [&](std::size_t i, unsigned worker) {
     auto robot = MobileManipulator<Scalar>::create(scenarios[i]);
     if (!robot) {
@@ -118,49 +113,35 @@ template <typename Scalar = double, class Sink, class Stop>
     }
     const std::int64_t ticks = MobileManipulator<Scalar>::run_ticks(scenarios[i]).value();
     for (std::int64_t k = 0; k < ticks; ++k) {
-      if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && (stopped || stop(worker))) {
-        stopped = true;
-        return;
-      }
+      if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && halt(worker)) return;
       sink(i, robot->step());
     }
   };
   const auto run_block = [&](const detail::WorkItem& item, unsigned worker) {
-    using Batch = robot::BatchedManipulator<Scalar, kRunBlock>;
+    using Batch = robot::BatchedManipulator<Scalar, robot::kBatchRobots>;
     auto batch = std::make_unique<Batch>();
-    // Heap-held: 16 scenarios with their waypoint and target tables are too large for a stack.
-    auto lanes = std::make_unique<std::array<Scenario, kRunBlock>>();
-    for (int l = 0; l < kRunBlock; ++l) (*lanes)[std::size_t(l)] = scenarios[item.runs[std::size_t(std::min(l, item.count - 1))]];
-    if (batch->configure(*lanes)) {  // not reached after the checks above; kept exact if it were
+    // Heap-held: a batch's scenarios with their waypoint and target tables are too large for a stack.
+    auto lanes = std::make_unique<std::array<Scenario, robot::kBatchRobots>>();
+    for (int l = 0; l < robot::kBatchRobots; ++l) (*lanes)[std::size_t(l)] = scenarios[item.runs[std::size_t(std::min(l, item.count - 1))]];
+    if (batch->configure(*lanes, /*every_encoder=*/true)) {  // not reached after the checks above; kept exact if it were
       for (int l = 0; l < item.count; ++l) run_exact(item.runs[std::size_t(l)], worker);
       return;
     }
     std::int64_t ticks = 0;
     for (int l = 0; l < item.count; ++l) ticks = std::max(ticks, batch->run_ticks(l));
     for (std::int64_t k = 0; k < ticks; ++k) {
-      if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && (stopped || stop(worker))) {
-        stopped = true;
-        return;
-      }
+      if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && halt(worker)) return;
       batch->step();
       for (int l = 0; l < item.count; ++l)
         if (k < batch->run_ticks(l)) sink(item.runs[std::size_t(l)], batch->record(l));
     }
   };
-  const auto worker = [&](unsigned w) {
-    for (std::size_t k = next++; k < items.size() && !stopped; k = next++) {
-      const auto& item = items[k];
-      if (item.batched) run_block(item, w);
-      else run_exact(item.runs[0], w);
-    }
-  };
-  const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
-  const unsigned count =
-      static_cast<unsigned>(std::max<std::size_t>(1, std::min<std::size_t>(threads != 0 ? threads : hardware, items.size())));
-  std::vector<std::thread> pool;
-  for (unsigned t = 1; t < count; ++t) pool.emplace_back(worker, t);
-  worker(0);
-  for (auto& t : pool) t.join();
+  // Items already running see the stop at their next check; the rest are not started.
+  parallel_for(items.size(), 1, threads, halt, [&](std::size_t k, unsigned w) {
+    const auto& item = items[k];
+    if (item.batched) run_block(item, w);
+    else run_exact(item.runs[0], w);
+  });
   return errors;
 }
 

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// How many robots are stepped: one loop object per robot (exact), or 16 at a time in vector
-// lanes (batched).  Shared by the task environments (host/tasks.hpp) and the run batches
+// How many robots are stepped: one loop object per robot (exact), or robot::kBatchRobots at a
+// time in vector lanes (batched).  Shared by the task environments (host/tasks.hpp) and the run batches
 // (host/batch.hpp), and spelled the same in Python.
 
 #include <array>
@@ -19,8 +19,8 @@ inline constexpr std::int64_t kTicksPerStopCheck = 1024;
 enum class Engine : std::uint8_t {
   /// One MobileManipulator per robot: every run is the single robot's, bit for bit.
   kExact,
-  /// 16 robots at a time: their plants and PI loops in vector lanes (robot/batched_loops.hpp),
-  /// the discrete logic per robot.  The same trajectories within rounding (fused multiply-adds
+  /// 16 robots at a time in one robot::BatchedManipulator: their laws and plants in vector
+  /// lanes, the discrete logic per robot.  The same trajectories within rounding (fused multiply-adds
   /// at x86-64-v3 and v4, the lanes' sine), so tests bound the difference instead of asking for
   /// bit equality.
   kBatched,

@@ -4,11 +4,23 @@
 // and the arm started, when each waypoint was reached, how close the tool came to each target and
 // when, peak wheel voltages, and where the base ended up after the pushes.  No allocation; feed it
 // as the sink of MobileManipulator::run (or from a loop over step()).
+//
+// Its schema, summary_fields(), declares every figure once (name, unit, description, how many
+// entries); the Python dict, the sweep store's columns, the stubs' field list, the text the demo
+// and `mobarm run` print (format_summary) and the docs' table are derived from it.  A new figure is
+// a member, its fold in operator() and one line in summary_fields().
 
 #include <array>
+#include <cinttypes>
 #include <cmath>
 #include <cstddef>
+#include <cstdio>
+#include <cstdint>
 #include <limits>
+#include <string>
+#include <string_view>
+#include <tuple>
+#include <type_traits>
 
 #include "mobarm/control/base_controller.hpp"
 #include "mobarm/core/numeric.hpp"
@@ -40,8 +52,8 @@ struct RunSummary {
   /// arm targets in the scenario (entries of target_error_m and target_reached_s in use)
   std::size_t target_count = 0;
   std::array<double, 2> peak_voltage_v{};   ///< |u| right, left
-  /// The base position at the last record [m].
-  double final_x = 0.0, final_y = 0.0;      ///< [m]
+  std::array<double, 2> peak_wheel_speed_rad_s{};  ///< |omega| right, left (against the wheel-speed limit)
+  std::array<double, 2> final_position_m{};  ///< the base position x, y at the last record [m]
   double final_distance_to_goal_m = 0.0;  ///< distance from the last waypoint at the last record [m]
   control::Mode final_mode = control::Mode::kDriving;  ///< the supervisor's mode at the last record
   std::uint32_t faults = 0;  ///< the union of every record's fault bits (FAULT_*)
@@ -61,8 +73,11 @@ struct RunSummary {
   void operator()(const Signals<Scalar>& r) noexcept {
     duration_s = r.time;
     const double x = static_cast<double>(r.pose[0]), y = static_cast<double>(r.pose[1]);
-    for (int side = 0; side < 2; ++side)
+    for (int side = 0; side < 2; ++side) {
       peak_voltage_v[side] = std::max(peak_voltage_v[side], std::abs(static_cast<double>(r.wheel_voltage[side])));
+      peak_wheel_speed_rad_s[side] =
+          std::max(peak_wheel_speed_rad_s[side], std::abs(static_cast<double>(r.wheel_speed[side])));
+    }
     for (std::size_t i = 1; i < r.waypoint && i < waypoint_count; ++i)
       if (std::isnan(waypoint_time_s[i])) waypoint_time_s[i] = r.time;
     if (r.mode == control::Mode::kBraking && std::isnan(braking_time_s)) {
@@ -81,8 +96,7 @@ struct RunSummary {
         target_reached_s[r.target] = r.time;
       }
     }
-    final_x = x;
-    final_y = y;
+    final_position_m = {x, y};
     const auto& goal = scenario_->waypoints.back();
     final_distance_to_goal_m = norm_of(x - goal.x, y - goal.y);
     final_mode = r.mode;
@@ -92,5 +106,117 @@ struct RunSummary {
  private:
   const Scenario* scenario_;
 };
+
+/// How many entries a figure of the summary has: its array's size, or one per element of a
+/// scenario list (the entries in use).
+enum class SummaryLength : std::uint8_t {
+  kFixed,      ///< a number, or every entry of its array
+  kWaypoints,  ///< one per waypoint (waypoint_count)
+  kTargets,    ///< one per arm target (target_count)
+};
+
+/// The scenario list a SummaryLength counts ("" for kFixed), in the order of SummaryLength.
+inline constexpr std::array<std::string_view, 3> kSummaryLengthLists{"", "waypoints", "arm_targets"};
+
+/// One figure of the summary: a member of RunSummary and how it is named and described everywhere else.
+template <class Member>
+struct SummaryField {
+  std::string_view name;         ///< the member's name, the Python key, the sweep store's column
+  std::string_view unit;         ///< "" for a mode, fault bits or a count
+  std::string_view description;  ///< what it means, as the summary text prints it
+  SummaryLength length;          ///< how many entries
+  Member member;                 ///< the member of RunSummary it reads
+};
+
+/// Every figure, declared once, in the order they are printed and stored.
+[[nodiscard]] constexpr auto summary_fields() noexcept {
+  using R = RunSummary;
+  using L = SummaryLength;
+  return std::tuple{
+      SummaryField{"duration_s", "s", "simulated time of the last record", L::kFixed, &R::duration_s},
+      SummaryField{"braking_time_s", "s", "last waypoint accepted (braking)", L::kFixed, &R::braking_time_s},
+      SummaryField{"switch_time_s", "s", "base at rest, arm switched on", L::kFixed, &R::switch_time_s},
+      SummaryField{"done_time_s", "s", "every arm target reached", L::kFixed, &R::done_time_s},
+      SummaryField{"waypoint_time_s", "s", "each waypoint first steered past or reached", L::kWaypoints,
+                   &R::waypoint_time_s},
+      SummaryField{"target_error_m", "m", "closest approach of the tool to each arm target", L::kTargets,
+                   &R::target_error_m},
+      SummaryField{"target_reached_s", "s", "time of each closest approach", L::kTargets, &R::target_reached_s},
+      SummaryField{"peak_voltage_v", "V", "peak wheel voltage right, left", L::kFixed, &R::peak_voltage_v},
+      SummaryField{"peak_wheel_speed_rad_s", "rad/s", "peak wheel speed right, left", L::kFixed,
+                   &R::peak_wheel_speed_rad_s},
+      SummaryField{"final_position_m", "m", "final base position x, y", L::kFixed, &R::final_position_m},
+      SummaryField{"final_distance_to_goal_m", "m", "final distance from the last waypoint", L::kFixed,
+                   &R::final_distance_to_goal_m},
+      SummaryField{"final_mode", "", "final supervisor mode", L::kFixed, &R::final_mode},
+      SummaryField{"faults", "", "fault bits raised (FAULT_*)", L::kFixed, &R::faults},
+      SummaryField{"recovering_ticks", "", "ticks spent re-engaging the base (robust supervisor)", L::kFixed,
+                   &R::recovering_ticks},
+  };
+}
+
+/// Calls `f(field)` for every figure, in schema order.
+template <class F>
+constexpr void for_each_summary_field(F&& f) {
+  std::apply([&](const auto&... field) { (f(field), ...); }, summary_fields());
+}
+
+/// The entries of `field` in use in `r`: 1 for a number, the array's size or the list's count.
+template <class Field>
+[[nodiscard]] std::size_t summary_entries(const Field& field, const RunSummary& r) noexcept {
+  using Value = std::remove_cvref_t<decltype(r.*(field.member))>;
+  if constexpr (std::is_arithmetic_v<Value> || std::is_enum_v<Value>) {
+    return 1;
+  } else {
+    switch (field.length) {
+      case SummaryLength::kWaypoints: return r.waypoint_count;
+      case SummaryLength::kTargets: return r.target_count;
+      case SummaryLength::kFixed: break;
+    }
+    return std::tuple_size_v<Value>;
+  }
+}
+
+/// The run's summary as text, one line per figure of summary_fields() after a line naming the
+/// scenario: what `mobarm run` and the C++ demo print.
+[[nodiscard]] inline std::string format_summary(const Scenario& s, const RunSummary& r) {
+  char limit[64] = "none";
+  if (!std::isinf(s.robot.voltage_limit_v)) std::snprintf(limit, sizeof limit, "%g V", s.robot.voltage_limit_v);
+  char line[512];
+  std::snprintf(line, sizeof line, "scenario '%s': %.1f s at dt = %g s, voltage limit %s, v_max %g m/s, supervisor %s\n",
+                s.name, s.duration_s, s.robot.plant.dt, limit, s.robot.base.v_max,
+                s.robot.supervisor.robust ? "robust" : "paper");
+  std::string out = line;
+  for_each_summary_field([&](const auto& field) {
+    const auto& value = r.*(field.member);
+    using Value = std::remove_cvref_t<decltype(value)>;
+    std::string values;
+    const auto number = [&](auto v) {
+      char text[64];
+      using T = std::remove_cvref_t<decltype(v)>;
+      if constexpr (std::is_enum_v<T>) {
+        std::snprintf(text, sizeof text, "%s", control::mode_name(v));
+      } else if constexpr (std::is_same_v<T, std::uint32_t>) {
+        std::snprintf(text, sizeof text, "0x%" PRIx32, v);
+      } else if constexpr (std::is_integral_v<T>) {
+        std::snprintf(text, sizeof text, "%llu", static_cast<unsigned long long>(v));
+      } else {
+        std::snprintf(text, sizeof text, "%.6g", v);
+      }
+      if (!values.empty()) values += ", ";
+      values += text;
+    };
+    if constexpr (std::is_arithmetic_v<Value> || std::is_enum_v<Value>) {
+      number(value);
+    } else {
+      for (std::size_t i = 0; i < summary_entries(field, r); ++i) number(value[i]);
+      if (values.empty()) values = "none";
+    }
+    out.append("  ").append(field.description).append(": ").append(values);
+    if (!field.unit.empty()) out.append(" ").append(field.unit);
+    out += '\n';
+  });
+  return out;
+}
 
 }  // namespace mobarm::host

@@ -25,7 +25,6 @@
 #include <algorithm>
 #include <array>
 #include <atomic>
-#include <chrono>
 #include <cmath>
 #include <cstdint>
 #include <memory>
@@ -33,12 +32,12 @@
 #include <optional>
 #include <span>
 #include <string_view>
-#include <thread>
 #include <vector>
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/host/engine.hpp"
-#include "mobarm/robot/batched_loops.hpp"
+#include "mobarm/host/parallel.hpp"
+#include "mobarm/robot/batched_manipulator.hpp"
 #include "mobarm/robot/command.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 
@@ -157,7 +156,7 @@ struct TaskMeasurement {
 
 /// One environment's task, without its robot: the goal, the episode's counters and generator, how
 /// an action becomes a command, the reward's integrand, the goal logic and the observation.
-/// TaskEnv runs it on a MobileManipulator, TaskBatch's batched engine on lanes of a BatchedRobot;
+/// TaskEnv runs it on a MobileManipulator, TaskBatch's batched engine on lanes of a BatchedManipulator;
 /// both hand it the tick's measurement (anything with TaskMeasurement's fields).
 class TaskEpisode {
  public:
@@ -513,9 +512,9 @@ class TaskEnv {
 
 /// Which engine a TaskBatch steps its environments with (host/engine.hpp).  kExact: the same
 /// trajectories, bit for bit, as N TaskEnvs (as Gymnasium's SyncVectorEnv over the single
-/// environment).  kBatched: the inner loops and plants of 16 environments in one BatchedRobot,
+/// environment).  kBatched: the inner loops and plants of 16 environments in one BatchedManipulator,
 /// the tasks' logic per environment as TaskEnv's; within 1e-9 relative over episodes
-/// (tests/host/test_tasks.cpp); the plant_inputs and setpoints levels.
+/// (tests/host/test_tasks.cpp); every command level.
 using TaskEngine = Engine;
 
 /// What render and inspection read of one environment.
@@ -536,8 +535,8 @@ struct TaskState {
 /// returns the first observation with reward 0 and both flags false, ignoring its action.
 class TaskBatch {
  public:
-  /// Robots per BatchedRobot of the batched engine: four AVX2 vectors, little padding for small N.
-  static constexpr int kBlock = 16;
+  /// Robots per BatchedManipulator of the batched engine.
+  static constexpr int kBlock = robot::kBatchRobots;
 
   /// `count` environments (1 .. 2^20) of the same scenario and options; `autoreset` selects next-step
   /// autoreset, `engine` how they are stepped (kBatched: every command level, each lane's command
@@ -559,14 +558,12 @@ class TaskBatch {
       const std::vector<robot::Scenario> scenarios(kBlock, o.scenario(s));
       for (std::size_t k = 0; k < (count + kBlock - 1) / kBlock; ++k) {
         auto block = std::make_unique<Block>();
-        if (auto e = block->robot.configure(std::span<const robot::Scenario, kBlock>(scenarios.data(), kBlock)))
+        if (auto e = block->robot.configure(std::span<const robot::Scenario, kBlock>(scenarios.data(), kBlock),
+                                            /*every_encoder=*/false))
           return *e;
         b.blocks_.push_back(std::move(block));
       }
       const auto& robot = first.value().robot();
-      b.home_ = robot.controller().home();
-      b.arm_ = robot.controller().arm();
-      b.start_ = kinematics::Pose<double>::at(s.waypoints[0].x, s.waypoints[0].y, s.initial_heading_rad);
       b.mount_ = {s.robot.mount_m[0], s.robot.mount_m[1], s.robot.mount_m[2]};
       b.dt_ = s.robot.plant.dt;
       b.last_.assign(count, TaskMeasurement{});
@@ -628,9 +625,9 @@ class TaskBatch {
       return true;
     };
     if (engine_ == TaskEngine::kExact) {
-      parallel(count_, 8, threads, halt, [&](std::size_t i, unsigned w) { step_exact(i, actions, halt, w); });
+      parallel_for(count_, 8, threads, halt, [&](std::size_t i, unsigned w) { step_exact(i, actions, halt, w); });
     } else {
-      parallel(blocks_.size(), 1, threads, halt, [&](std::size_t k, unsigned w) { step_block(k, actions, halt, w); });
+      parallel_for(blocks_.size(), 1, threads, halt, [&](std::size_t k, unsigned w) { step_block(k, actions, halt, w); });
     }
     return !stopped;
   }
@@ -650,19 +647,16 @@ class TaskBatch {
     const int lane = int(i % kBlock);
     TaskMeasurement m = last_[i];
     if (!episodes_[i].uses_tool()) {  // goto: not kept up tick by tick, computed now
-      measure_tools(b);
-      m.tool_arm = {b.tool[0][lane], b.tool[1][lane], b.tool[2][lane]};
+      b.robot.measure_tool_points();
+      m.tool_arm = b.robot.tool_point(lane);
     }
     const auto world = kinematics::tool_in_world(kinematics::Pose<double>::at(m.pose[0], m.pose[1], m.pose[2]),
                                                  mount_, Eigen::Vector3d(m.tool_arm[0], m.tool_arm[1], m.tool_arm[2]));
     out.pose = m.pose, out.joint_angle = m.joint_angle, out.tool_arm = m.tool_arm;
     out.tool_world = {world.x(), world.y(), world.z()};
-    // theta3_0 of the angles the tool point is from: the tick's, or the last that closed the four-bar.
-    auto elbow = arm_.elbow_from_servo(m.joint_angle[1], m.joint_angle[2]);
-    if (!elbow) elbow = arm_.elbow_from_servo(b.fk_angles[1][lane], b.fk_angles[2][lane]);
-    out.elbow = elbow ? elbow.value() : home_.theta3_0;
+    out.elbow = b.robot.elbow(lane);  // theta3_0 of the angles the tool point is from
     out.time_s = double(ticks_[i] - 1) * dt_;
-    out.faults = b.robot.plant().faults(lane) | b.tool_faults[lane];
+    out.faults = b.robot.faults(lane);
     return out;
   }
 
@@ -678,44 +672,16 @@ class TaskBatch {
   std::vector<std::uint8_t>& truncated() noexcept { return truncated_; }
 
  private:
-  /// kBlock robots of the batched engine and what each lane's environment keeps between ticks:
-  /// the tool point from the last servo angles it was computed for (as MobileManipulator).
+  /// kBlock robots of the batched engine and the commands each lane's environment holds for its
+  /// control period, at the setpoints or the plant-inputs level.
   struct Block {
-    using Robots = robot::BatchedRobot<double, kBlock>;
-    using Lane = typename Robots::Lane;
+    using Robots = robot::BatchedManipulator<double, kBlock>;
     Robots robot;
     typename Robots::Setpoints setpoints;
     typename Robots::Plant::Inputs inputs;
-    /// The tool point (x, y, z) and the servo angles it was last computed from, one lane per robot.
-    alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> tool{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-    alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> fk_angles{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-    std::array<std::uint32_t, kBlock> tool_faults{};
   };
 
   TaskBatch() = default;
-
-  /// Runs `one(k, worker)` for k in [0, n) on `threads` threads (0: one per core), at most one
-  /// thread per `grain` items, until `halt(worker)` says stop.  Items are taken one at a time, so
-  /// the calling thread (worker 0) is busy to the end and then asks halt(0) every 10 ms until the
-  /// others are done: an interruption seen only there is never left waiting for a long item.
-  template <class Halt, class One>
-  static void parallel(std::size_t n, std::size_t grain, unsigned threads, Halt&& halt, One&& one) {
-    const unsigned hardware = std::max(1u, std::thread::hardware_concurrency());
-    const std::size_t count =
-        std::max<std::size_t>(1, std::min<std::size_t>({threads ? threads : hardware, (n + grain - 1) / grain, n}));
-    std::atomic<std::size_t> next{0};
-    std::atomic<std::size_t> busy{count};
-    const auto work = [&](unsigned w) {
-      for (std::size_t i = next++; i < n && !halt(w); i = next++) one(i, w);
-      --busy;
-    };
-    std::vector<std::thread> pool;
-    pool.reserve(count - 1);
-    for (std::size_t t = 1; t < count; ++t) pool.emplace_back(work, static_cast<unsigned>(t));
-    work(0);
-    while (busy.load() != 0 && !halt(0)) std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    for (auto& t : pool) t.join();
-  }
 
   /// What the outcome of a step does to environment `i`'s flags.
   void publish(std::size_t i, const TaskOutcome& out) noexcept {
@@ -735,44 +701,18 @@ class TaskBatch {
 
   /// The steady servo command of robot `lane` of block `b` for an angle.
   static auto hold(const Block& b, int lane) noexcept {
-    return [&b, lane](int, double angle) { return b.robot.plant().servo_command_for(lane, angle); };
-  }
-
-  /// Every lane's tool point from its measured servo angles, in vectors (elbow_angle, tool_point); where the
-  /// four-bar cannot be assembled a lane keeps its last point and raises
-  /// kFaultToolPointUnavailable, as MobileManipulator::step (which recomputes only when the angles
-  /// moved: the same points).
-  void measure_tools(Block& b) const noexcept {
-    lanes::dispatch(b.robot.plant().instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
-      using L = lanes::Lanes<double, lanes::batch_width<double>(kBytes, kBlock)>;
-      const auto& o = b.robot.plant().outputs();
-      for (int i = 0; i < kBlock; i += L::kWidth) {
-        const typename L::Vector q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
-                                         L::load(o.joint_angle[2].data() + i)};
-        const auto elbow = arm_.elbow_angle<typename L::Vector>(q[1], q[2]);
-        const auto p = arm_.tool_point<typename L::Vector>(q[0], q[1], elbow.theta3_0);
-        const typename L::Vector point[3] = {p.x, p.y, p.z};
-        for (int c = 0; c < 3; ++c) {
-          L::store(b.tool[c].data() + i, L::select(elbow.ok, point[c], L::load(b.tool[c].data() + i)));
-          L::store(b.fk_angles[c].data() + i, L::select(elbow.ok, q[c], L::load(b.fk_angles[c].data() + i)));
-        }
-        if (!L::all(elbow.ok)) [[unlikely]] {
-          for (int k = 0; k < L::kWidth; ++k)
-            if (!elbow.ok[k]) b.tool_faults[std::size_t(i + k)] |= robot::kFaultToolPointUnavailable;
-        }
-      }
-    });
+    return [&b, lane](int, double angle) { return b.robot.servo_command_for(lane, angle); };
   }
 
   /// Lane `lane`'s measurement now (before its tick's step, as the record is); the tool point as
-  /// measure_tools() left it.
+  /// the last measure_tool_points() left it.
   static void measure(const Block& b, int lane, TaskMeasurement& m) noexcept {
-    const auto& o = b.robot.plant().outputs();
-    m.pose = {o.x[lane], o.y[lane], o.theta[lane], o.heading[lane]};
-    m.twist = {o.v[lane], o.omega[lane]};
-    m.wheel_speed = {o.wheel_speed_right[lane], o.wheel_speed_left[lane]};
-    for (int j = 0; j < robot::kServos; ++j) m.joint_angle[j] = o.joint_angle[j][lane];
-    m.tool_arm = {b.tool[0][lane], b.tool[1][lane], b.tool[2][lane]};
+    const auto o = b.robot.measurement(lane);
+    m.pose = {o.pose.x, o.pose.y, o.pose.theta, o.pose.heading};
+    m.twist = {o.twist.v, o.twist.omega};
+    m.wheel_speed = {o.wheel_speed_right, o.wheel_speed_left};
+    m.joint_angle = o.joint_angle;
+    m.tool_arm = b.robot.tool_point(lane);
   }
 
   /// Environment `i`'s command `c` into its lane `lane`, taken as RobotController::step(m, c) takes
@@ -793,7 +733,7 @@ class TaskBatch {
       b.setpoints.wheel_reference_left[lane] = wheel.left;
       for (int j = 0; j < robot::kServos; ++j) b.setpoints.joint_reference[j][lane] = joint[j];
     }
-    if (commands_[i].faults != 0) b.robot.plant().raise(lane, commands_[i].faults);
+    if (commands_[i].faults != 0) b.robot.raise(lane, commands_[i].faults);
   }
 
   /// The batched engine's reset of environment `i`: its lane at rest at the start with the arm
@@ -803,15 +743,11 @@ class TaskBatch {
     Block& b = *blocks_[i / kBlock];
     const int lane = int(i % kBlock);
     const auto& joints = prototype_joints();
-    b.robot.reset(lane, start_, joints, 1);
-    const auto tool = arm_.forward_joint(home_.theta1, home_.theta2, home_.theta3_0);
-    const double angles[3] = {home_.theta1, home_.theta2, home_.theta3};
-    for (int c = 0; c < 3; ++c) b.tool[c][lane] = tool[c], b.fk_angles[c][lane] = angles[c];
-    b.tool_faults[std::size_t(lane)] = 0;
+    b.robot.reset(lane, 1);
     robot::Command<double> c;
     episodes_[i].begin(c, hold(b, lane));
     robot::RobotController<double>::Joints servo_hold{};
-    for (int j = 0; j < robot::kServos; ++j) servo_hold[j] = b.robot.plant().servo_command_for(lane, joints[j]);
+    for (int j = 0; j < robot::kServos; ++j) servo_hold[j] = b.robot.servo_command_for(lane, joints[j]);
     commands_[i] = envs_[0].robot().controller().command_state(servo_hold);
     put(b, lane, i, c);
     measure(b, lane, last_[i]);
@@ -848,7 +784,7 @@ class TaskBatch {
     for (std::int64_t t = 0; t < prototype().options().control_ticks; ++t) {
       if (std::none_of(running.begin(), running.end(), [](bool r) { return r; })) break;
       if (t % kTicksPerStopCheck == kTicksPerStopCheck - 1 && halt(worker)) return;
-      if (tool) measure_tools(b);
+      if (tool) b.robot.measure_tool_points();
       for (int lane = 0; lane < lanes; ++lane)
         if (running[lane]) measure(b, lane, m[lane]);
       if (setpoints) b.robot.step(b.setpoints);
@@ -881,9 +817,6 @@ class TaskBatch {
   std::vector<TaskMeasurement> last_;  // kBatched: each environment's last tick
   std::vector<std::int64_t> ticks_;    // kBatched: ticks since each environment's reset
   std::vector<robot::RobotController<double>::CommandState> commands_;  // kBatched: each environment's command state
-  kinematics::ArmAngles<double> home_{};
-  kinematics::ArmKinematics<double> arm_;
-  kinematics::Pose<double> start_{};
   Eigen::Vector3d mount_ = Eigen::Vector3d::Zero();
   double dt_ = 0;
   std::size_t observation_size_ = 0;

@@ -38,6 +38,7 @@
 #include <numbers>
 #include <optional>
 #include <string_view>
+#include <tuple>
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/lanes.hpp"
@@ -70,6 +71,12 @@ struct ArmParameters {
   /// The first invalid field, named as its scenario key (`arm.l2`, ...), or nothing: lengths finite and
   /// positive (h1, l5 finite), limits ordered, a four-bar that can close.
   [[nodiscard]] std::optional<Error> validate() const noexcept;
+
+  /// The lengths the forward kinematics reads (the servo limits and the home pose do not enter
+  /// it): two arms whose geometry() are equal place the tool at the same point for the same angles.
+  [[nodiscard]] auto geometry() const noexcept { return std::tuple{l0, l1, l2, l3, l3_inner, l3_outer, l4, d5, h1, l5}; }
+  /// Every field equal.
+  friend bool operator==(const ArmParameters&, const ArmParameters&) = default;
 };
 
 /// The named parameter sets of docs/model.md section 8 (they differ in h1 and l5 only).

@@ -1,59 +1,75 @@
 // SPDX-License-Identifier: BSD-3-Clause
-// N closed loops at the scenario level stepped together: what MobileManipulator::step does for one
-// robot, for N robots with their own scenarios.  Per robot, in scalar code, the discrete logic
-// that branches: the waypoint law, the supervisor, the setpoint in force (RobotController::update
-// and the setpoint in force: RobotController::update, the same object MobileManipulator runs), and
-// the wheel encoders.  In vector lanes, the same laws MobileManipulator runs: the base law's twist
-// (control::base_twist), eq. 5 and the curvature-keeping limiter (kinematics::wheel_speeds,
-// limit_wheel_speeds_in_place), the PI loops and plants (BatchedRobot), the four-bar's elbow and
-// the tool point (ArmKinematics::elbow_angle, tool_point) and its world position.  Each tick writes every robot's full Signals record, as
-// MobileManipulator::step returns it.
+// N robots' closed loops stepped together, each with its own scenario: what MobileManipulator does
+// for one robot, for a vector of robots, at every command level.  The one batched engine: run
+// batches and sweeps (host/batch.hpp), the task environments (host/tasks.hpp) and the Python
+// bindings' BatchedRobot all step this class.
 //
-//   pushes due -> measure -> per robot: update, joint references -> lanes: base laws, wheel
-//   references, tool points of the arms whose servos moved -> PI laws and plants (lanes) -> per
-//   robot: encoders, the record's inputs and faults
+//   step()            the scenario level: every robot's waypoint law, supervisor and arm
+//                     targets, with its full Signals record each tick (record(i))
+//   step(setpoints)   the setpoints level: wheel-speed and joint references in, the PI laws
+//   step(inputs)      the plant-inputs level: voltages and servo commands straight to the plants
+//   (the task level)  RobotController::apply_command per robot turns a task command into
+//                     setpoints (TaskBatch does so once per control period), then step(setpoints)
+//
+// Per robot, in scalar code, the discrete logic that branches: the supervisor and the waypoint
+// law (RobotController::update: the same object MobileManipulator runs), the pushes and the wheel
+// encoders (they count edges).  In vector lanes, the same laws MobileManipulator runs: the base
+// law's twist (control::base_twist), eq. 5 and the curvature-keeping limiter
+// (kinematics::wheel_speeds, limit_wheel_speeds_in_place), the PI laws (control::pi_step), the
+// plants (BatchedRobotPlant), the four-bar's elbow and the tool point (ArmKinematics::elbow_angle,
+// tool_point) and its world position.
+//
+//   scenario tick: pushes due -> measure -> per robot: update, joint references -> lanes: base
+//   laws, wheel references, tool points of the arms whose servos moved -> PI laws and plants
+//   (lanes) -> per robot: encoders, the record's inputs and faults
 //
 // What the batch shares is what BatchedRobotPlant shares (dt, the discretisation, the delays in
 // samples); everything else is each robot's own, arm geometry included.  The forward kinematics
 // runs in lanes when every robot has the same arm, else per robot as MobileManipulator runs it.
-// Encoder wheel feedback as MobileManipulator's: the robot's laws and its supervisor read its
-// encoders' estimates (BatchedRobot keeps and updates every robot's encoders).
+// Under encoder wheel feedback a robot's laws and its supervisor read its encoders' estimates.
 //
 // Agrees with N MobileManipulators within rounding, not bit for bit (the lanes' fused
-// multiply-adds and sine): tests/robot/test_batched_manipulator.cpp bounds the difference.
-// step() is noexcept and allocates nothing; configure() validates each scenario as
-// MobileManipulator::create does.
+// multiply-adds and sine): tests/robot/test_batched_manipulator.cpp and test_batched_loops.cpp
+// bound the difference.  Every step is noexcept and allocates nothing; configure() validates each
+// scenario as MobileManipulator::create does.  The delay rings make the object large (about
+// 256 KiB at N = 16 in double): construct it once, on the heap or statically.
 #pragma once
 
 #include <algorithm>
 #include <array>
-#include <bit>
 #include <cmath>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/kinematics/arm.hpp"
-#include "mobarm/robot/batched_loops.hpp"
+#include "mobarm/robot/batched_plant.hpp"
 #include "mobarm/robot/encoder.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
+#include "mobarm/robot/push_schedule.hpp"
 #include "mobarm/robot/robot_controller.hpp"
 #include "mobarm/robot/signals.hpp"
 
 namespace mobarm::robot {
 
-/// N robots' closed loops at the scenario level (see the file's header).
+/// Robots per batch wherever the library forms batches (run batches, sweeps, task environments,
+/// the Python batched classes): four AVX2 or two AVX-512 vectors of doubles, little padding for a
+/// small batch, and the batch's state (its delay rings) within a core's L2 cache.
+inline constexpr int kBatchRobots = 16;
+
+/// N robots' closed loops (see the file's header).
 template <typename ScalarT, int N>
 class BatchedManipulator {
  public:
   /// Arithmetic type.
   using Scalar = ScalarT;
-  /// The inner loops and plants.
-  using Robots = BatchedRobot<Scalar, N>;
+  /// The plants.
+  using Plant = BatchedRobotPlant<Scalar, N>;
   /// One value per robot.
-  using Lane = typename Robots::Lane;
+  using Lane = typename Plant::Lane;
   /// The per-tick record of one robot (MobileManipulator's).
   using Record = Signals<Scalar>;
   /// Each robot's controller.
@@ -61,36 +77,61 @@ class BatchedManipulator {
   /// Robots per batch.
   static constexpr int kRobots = N;
 
-  /// Takes each robot's scenario, validated as MobileManipulator::create validates it, and puts
+  /// The setpoints level's references, one lane per robot.
+  struct Setpoints {
+    alignas(Plant::kLaneBytes) Lane wheel_reference_right = Lane::Zero();  ///< [rad/s]
+    alignas(Plant::kLaneBytes) Lane wheel_reference_left = Lane::Zero();   ///< [rad/s]
+    /// Servo angle references [rad].
+    alignas(Plant::kLaneBytes) std::array<Lane, kServos> joint_reference{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  };
+
+  /// Takes each robot's scenario (validated whole, as MobileManipulator::create does) and puts
   /// every robot at its start (reset()); the first error, with the robot in failed_robot().
-  [[nodiscard]] std::optional<Error> configure(std::span<const Scenario, N> scenarios) noexcept {
+  /// `every_encoder`: every robot's encoders are updated each step, as the scenario level's
+  /// records need; false updates only those whose wheel laws read them (a caller at the setpoints
+  /// or plant-inputs level that does not record the counts).
+  [[nodiscard]] std::optional<Error> configure(std::span<const Scenario, N> scenarios,
+                                               bool every_encoder = true) noexcept {
+    std::array<RobotPlantParameters, N> plants;
     for (int i = 0; i < N; ++i) {
       failed_robot_ = i;
       const Scenario& s = scenarios[i];
-      auto controller = Controller::create(s);
+      auto controller = Controller::create(s);  // validates the whole scenario
       if (!controller) return controller.error();
       controllers_[i] = std::move(controller).value();
+      const Controller& c = *controllers_[i];
       auto ticks = MobileManipulator<Scalar>::run_ticks(s);
       if (!ticks) return ticks.error();
       ticks_[i] = ticks.value();
-      for (int c = 0; c < 3; ++c) mount_[c][i] = Scalar(s.robot.mount_m[c]);
-      base_law_.set(i, controllers_[i]->base().law());
-      drive_.set(i, controllers_[i]->drive().geometry());
-      wheel_limit_[i] = Scalar(controllers_[i]->wheel_speed_limit());
-      start_[i] = kinematics::Pose<Scalar>::at(Scalar(s.waypoints[0].x), Scalar(s.waypoints[0].y),
-                                               Scalar(s.initial_heading_rad));
+      auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
+      if (!encoder) return encoder.error();
+      encoders_[i] = {encoder.value(), encoder.value()};
+      const bool feedback = s.robot.sensors.wheel_feedback == WheelFeedback::kEncoder;
+      encoder_feedback_[i] = feedback ? Scalar(1) : Scalar(0);
+      encoded_[i] = feedback || every_encoder;
+      auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
+      if (!pushes) return pushes.error();
+      pushes_[i] = pushes.value();
+      // The laws RobotController runs, from the controller itself (one place that tunes them).
+      wheel_law_.set(i, c.wheel_controller(0).law());
+      servo_law_.set(i, c.joint_controller(0).law());
+      base_law_.set(i, c.base().law());
+      drive_.set(i, c.drive().geometry());
+      wheel_limit_[i] = Scalar(c.wheel_speed_limit());
+      outer_loop_[i] = s.robot.servo_reading == ServoReading::kOuterLoop ? Scalar(1) : Scalar(0);
+      for (int k = 0; k < 3; ++k) mount_[k][i] = Scalar(s.robot.mount_m[k]);
+      start_pose_[i] = kinematics::Pose<Scalar>::at(Scalar(s.waypoints[0].x), Scalar(s.waypoints[0].y),
+                                                    Scalar(s.initial_heading_rad));
+      plants[i] = MobileManipulator<Scalar>::plant_parameters(s);
     }
-    if (auto e = robots_.configure(scenarios, /*every_encoder=*/true)) {
-      failed_robot_ = robots_.failed_robot();
+    if (auto e = plant_.configure(plants)) {
+      failed_robot_ = plant_.failed_robot();
       return e;
     }
     failed_robot_ = -1;
-    const auto& arm = scenarios[0].robot.arm;
-    same_arm_ = std::all_of(scenarios.begin(), scenarios.end(), [&](const Scenario& s) {
-      const auto& a = s.robot.arm;
-      return a.l0 == arm.l0 && a.l1 == arm.l1 && a.l2 == arm.l2 && a.l3 == arm.l3 && a.l3_inner == arm.l3_inner &&
-             a.l3_outer == arm.l3_outer && a.l4 == arm.l4 && a.d5 == arm.d5 && a.h1 == arm.h1 && a.l5 == arm.l5;
-    });
+    any_encoded_ = std::any_of(encoded_.begin(), encoded_.end(), [](bool e) { return e; });
+    same_arm_ = std::all_of(scenarios.begin(), scenarios.end(),
+                            [&](const Scenario& s) { return s.robot.arm.geometry() == scenarios[0].robot.arm.geometry(); });
     dt_ = scenarios[0].robot.plant.dt;
     reset();
     return std::nullopt;
@@ -99,41 +140,76 @@ class BatchedManipulator {
   /// The robot whose scenario the last configure() refused (-1: none).
   [[nodiscard]] int failed_robot() const noexcept { return failed_robot_; }
 
-  /// Every robot back to t = 0, as MobileManipulator::reset: at its first waypoint with its
-  /// initial heading, wheels at rest, arm at home.  Precondition: configure() succeeded.
+  /// Every robot back to t = 0 (reset(i) for each).  Precondition: configure() succeeded.
   void reset() noexcept {
-    tick_ = 0;
-    for (int i = 0; i < N; ++i) {
-      Controller& c = *controllers_[i];
-      const auto home = c.home_joints();
-      robots_.reset(i, start_[i], home);
-      typename Controller::Joints hold{};
-      for (int j = 0; j < kServos; ++j) hold[j] = robots_.plant().servo_command_for(i, home[j]);
-      c.reset(hold);
-      const auto& h = c.home();
-      const auto tool = c.arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
-      const Scalar angles[3] = {h.theta1, h.theta2, h.theta3};
-      for (int k = 0; k < 3; ++k) tool_[k][i] = tool[k], fk_angles_[k][i] = angles[k];
-      elbow_[i] = h.theta3_0;
-      tool_faults_[i] = kFaultNone;
-      records_[i] = Record{};
-    }
+    for (int i = 0; i < N; ++i) reset(i);
   }
 
-  /// One tick of every robot; each one's record is then record(i).  Returns true when any robot
-  /// has raised a fault since reset().
+  /// Robot `i` back to its start, as MobileManipulator::reset: at its first waypoint with its
+  /// initial heading, wheels at rest, arm at home, its controller at its start; robot i's tick
+  /// `tick` is the next step (0: a fresh start; 1: as a MobileManipulator after reset() and one
+  /// tick at rest, its pushes due at tick 0 applied now).  Precondition: tick >= 0.
+  void reset(int i, std::int64_t tick = 0) noexcept {
+    const Controller& c = *controllers_[i];
+    reset(i, start_pose_[i], c.home_joints(), tick);
+    // The home tool point from the home pose's own theta3_0, as MobileManipulator::reset takes it
+    // (not re-solved from the servo angle: the same point to the last bit).
+    const auto& h = c.home();
+    const auto tool = c.arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
+    const Scalar angles[3] = {h.theta1, h.theta2, h.theta3};
+    for (int k = 0; k < 3; ++k) tool_[k][i] = tool[k], fk_angles_[k][i] = angles[k];
+    elbow_[i] = h.theta3_0;
+  }
+
+  /// Robot `i` at rest at `pose` with its servos holding `joint_angles`, the joint integrators
+  /// holding the steady commands (a bumpless start, as RobotController::reset), the wheel
+  /// integrators at 0, its controller at its start, its tool point that of `joint_angles`; ticks
+  /// as reset(i, tick).  Precondition: tick >= 0.
+  void reset(int i, const kinematics::Pose<Scalar>& pose, const std::array<Scalar, kServos>& joint_angles,
+             std::int64_t tick = 0) noexcept {
+    plant_.reset(i, pose, joint_angles);
+    for (auto& e : encoders_[i]) {
+      e->reset();
+      // The ticks taken as done were at rest: the encoders saw them (their edge timers ran).
+      if (encoded_[i])
+        for (std::int64_t t = 0; t < tick; ++t) e->update(Scalar(0), Scalar(0));
+    }
+    wheel_speed_estimate_[0][i] = encoders_[i][0]->speed();
+    wheel_speed_estimate_[1][i] = encoders_[i][1]->speed();
+    pushes_[i].reset();
+    start_[i] = steps_ - tick;
+    if (tick > 0) pushes_[i].apply_due(tick - 1, [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
+    schedule(i);
+    typename Controller::Joints hold{};
+    for (int j = 0; j < kServos; ++j) hold[j] = plant_.servo_command_for(i, joint_angles[j]);
+    controllers_[i]->reset(hold);
+    wheel_integral_[0][i] = wheel_integral_[1][i] = 0;
+    for (int j = 0; j < kServos; ++j) servo_integral_[j][i] = hold[j];
+    // Until a finite setpoint arrives: at rest, holding the servos where they are.
+    accepted_.wheel_reference_right[i] = accepted_.wheel_reference_left[i] = 0;
+    for (int j = 0; j < kServos; ++j) accepted_.joint_reference[j][i] = joint_angles[j];
+    tool_faults_[i] = kFaultNone;
+    // The tool point of the angles, computed now as the scenario level's first tick would; where
+    // the four-bar cannot close, the angles are marked unseen so that the next pass raises the fault.
+    for (int k = 0; k < 3; ++k) tool_[k][i] = 0;
+    for (int k = 0; k < 3; ++k) fk_angles_[k][i] = std::numeric_limits<Scalar>::quiet_NaN();
+    elbow_[i] = 0;
+    measure_tool(i, joint_angles[0], joint_angles[1], joint_angles[2], /*raise=*/false);
+    records_[i] = Record{};
+  }
+
+  /// One tick of every robot at the scenario level; each one's record is then record(i).
+  /// Returns true when any robot has raised a fault since its reset.
   bool step() noexcept {
-    robots_.apply_due_pushes();
-    const auto& o = robots_.plant().outputs();
-    const double time = static_cast<double>(tick_) * dt_;
+    apply_due_pushes();
     // Per robot: the discrete logic (waypoints, supervisor, setpoint) and what the record measures.
     for (int i = 0; i < N; ++i) {
-      const PlantOutputs<Scalar> m = measurement(o, i);
-      const auto& right = robots_.encoder(i, 0);
-      const auto& left = robots_.encoder(i, 1);
+      const PlantOutputs<Scalar> m = measurement(i);
+      const auto& right = *encoders_[i][0];
+      const auto& left = *encoders_[i][1];
       Controller& c = *controllers_[i];
       // Under encoder feedback the supervisor reads the encoders' estimates, as the wheel laws do.
-      if (robots_.encoder_feedback(i)) {
+      if (encoder_feedback_[i] != Scalar(0)) {
         PlantOutputs<Scalar> sensed = m;
         sensed.wheel_speed_right = right.speed();
         sensed.wheel_speed_left = left.speed();
@@ -147,9 +223,9 @@ class BatchedManipulator {
       goal_x_[i] = point[0], goal_y_[i] = point[1], goal_heading_[i] = base.goal_heading(goal);
       drives_[i] = c.supervisor().base_should_drive() ? Scalar(1) : Scalar(0);
       const auto& joints = c.joint_reference();
-      for (int j = 0; j < kServos; ++j) setpoints_.joint_reference[j][i] = joints[j];
+      for (int j = 0; j < kServos; ++j) scenario_setpoints_.joint_reference[j][i] = joints[j];
       Record& r = records_[i];
-      r.time = time;
+      r.time = static_cast<double>(steps_ - start_[i]) * dt_;
       r.pose = {m.pose.x, m.pose.y, m.pose.theta, m.pose.heading};
       r.twist = {m.twist.v, m.twist.omega};
       r.wheel_speed = {m.wheel_speed_right, m.wheel_speed_left};
@@ -162,47 +238,81 @@ class BatchedManipulator {
       r.waypoint = static_cast<std::uint8_t>(goal);
       r.target = static_cast<std::uint8_t>(c.supervisor().target_index());
     }
-    // In lanes: the base laws' wheel references, the tool points.
-    vector_pass();
-    robots_.step(setpoints_);
-    const auto& in = robots_.inputs();
+    // In lanes: the base laws' wheel references, the tool points, then the PI laws and plants.
+    lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>([&]<int W>(int i) MOBARM_INLINE_LAMBDA {
+        base_law_chunk<W>(i);
+        tool_point_chunk<W>(i);
+        laws_chunk<W>(i, scenario_setpoints_);
+      });
+    });
+    advance();
+    const auto& in = plant_.applied_inputs();
     bool any = false;
     for (int i = 0; i < N; ++i) {
       Record& r = records_[i];
-      r.wheel_reference = {setpoints_.wheel_reference_right[i], setpoints_.wheel_reference_left[i]};
+      r.wheel_reference = {scenario_setpoints_.wheel_reference_right[i], scenario_setpoints_.wheel_reference_left[i]};
       r.elbow = {controllers_[i]->elbow_reference(), elbow_[i]};
       r.tool_arm = {tool_[0][i], tool_[1][i], tool_[2][i]};
       r.tool_world = {world_[0][i], world_[1][i], world_[2][i]};
       r.wheel_voltage = {in.voltage_right[i], in.voltage_left[i]};
       for (int j = 0; j < kServos; ++j) r.servo_command[j] = in.servo_command[j][i];
-      r.faults = robots_.plant().faults(i) | tool_faults_[i] | controllers_[i]->faults();
+      r.faults = faults(i);
       any |= r.faults != kFaultNone;
     }
-    ++tick_;
     return any;
   }
 
-  /// Robot `i`'s record of the last tick (precondition: 0 <= i < N).
-  [[nodiscard]] const Record& record(int i) const noexcept { return records_[i]; }
-  /// The ticks of robot `i`'s scenario (its duration_s at dt).
-  [[nodiscard]] std::int64_t run_ticks(int i) const noexcept { return ticks_[i]; }
-  /// Ticks taken since reset.
-  [[nodiscard]] std::int64_t tick() const noexcept { return tick_; }
-  /// The tick [s].
-  [[nodiscard]] double dt() const noexcept { return dt_; }
-  /// Robot `i`'s controller.
-  [[nodiscard]] const Controller& controller(int i) const noexcept { return *controllers_[i]; }
-  /// Robot `i`'s wheel encoder of `side` (0 right, 1 left).
-  [[nodiscard]] const Encoder<Scalar>& encoder(int i, int side) const noexcept { return robots_.encoder(i, side); }
-  /// The inner loops and plants (the instruction level is the plants').
-  [[nodiscard]] Robots& robots() noexcept { return robots_; }
-  /// The inner loops and plants, read-only.
-  [[nodiscard]] const Robots& robots() const noexcept { return robots_; }
-  /// True when the tool points are computed in lanes (every robot has the same arm geometry).
-  [[nodiscard]] bool tool_points_vectorised() const noexcept { return same_arm_; }
+  /// One tick at the setpoints level: the PI laws on the references against the current
+  /// measurements, then the plants.  Returns true when any robot raised a fault this step.
+  /// A robot's wheel or joint references that are not all finite are not taken: its last finite
+  /// ones hold and kFaultNonFiniteCommand is raised for it, as RobotController::step(m, c) does.
+  bool step(const Setpoints& r) noexcept {
+    apply_due_pushes();
+    const Setpoints& taken = accept(r);
+    lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>(
+          [&]<int W>(int i) MOBARM_INLINE_LAMBDA { laws_chunk<W>(i, taken); });
+    });
+    return advance();
+  }
 
- private:
-  [[nodiscard]] static PlantOutputs<Scalar> measurement(const typename Robots::Plant::Outputs& o, int i) noexcept {
+  /// One tick at the plant-inputs level.  Returns true when any robot raised a fault this step.
+  bool step(const typename Plant::Inputs& in) noexcept {
+    apply_due_pushes();
+    inputs_ = in;
+    return advance();
+  }
+
+  /// Applies the pushes due at the coming tick; step() calls it first, so a caller calls it only
+  /// to read the pushed poses before the step (a loop that measures after the pushes, as
+  /// MobileManipulator does).  Calling it again before the step applies nothing twice.
+  void apply_due_pushes() noexcept {
+    if (steps_ < next_due_) return;
+    for (int i = 0; i < N; ++i) {
+      if (due_[i] > steps_) continue;
+      pushes_[i].apply_due(steps_ - start_[i], [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
+      schedule(i);
+    }
+  }
+
+  /// Every robot's tool point from its measured servo angles, recomputed only where they moved
+  /// since it was last computed (as MobileManipulator: the arm is still for most of a run); where
+  /// the four-bar cannot be assembled a robot keeps its last point and raises
+  /// kFaultToolPointUnavailable.  step() does this each tick; a caller at another level calls it
+  /// before reading tool_point().
+  void measure_tool_points() noexcept {
+    lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>(
+          [&]<int W>(int i) MOBARM_INLINE_LAMBDA { tool_point_chunk<W>(i); });
+    });
+  }
+
+  /// Robot `i`'s record of the last scenario-level tick (precondition: 0 <= i < N).
+  [[nodiscard]] const Record& record(int i) const noexcept { return records_[i]; }
+  /// Robot `i`'s measurements now, as RobotPlant::outputs gives them.
+  [[nodiscard]] PlantOutputs<Scalar> measurement(int i) const noexcept {
+    const auto& o = plant_.outputs();
     PlantOutputs<Scalar> m;
     m.wheel_speed_right = o.wheel_speed_right[i];
     m.wheel_speed_left = o.wheel_speed_left[i];
@@ -212,83 +322,157 @@ class BatchedManipulator {
     m.twist = {o.v[i], o.omega[i]};
     return m;
   }
+  /// Robot `i`'s tool point in the arm frame [m], as the last measure_tool_points() left it.
+  [[nodiscard]] std::array<Scalar, 3> tool_point(int i) const noexcept { return {tool_[0][i], tool_[1][i], tool_[2][i]}; }
+  /// theta3_0 of robot `i`'s tool point [rad].
+  [[nodiscard]] Scalar elbow(int i) const noexcept { return elbow_[i]; }
+  /// Robot `i`'s fault bits since its reset (FAULT_*): its plant's, its tool point's, its controller's.
+  [[nodiscard]] std::uint32_t faults(int i) const noexcept {
+    return plant_.faults(i) | tool_faults_[i] | controllers_[i]->faults();
+  }
+  /// Raises `bits` for robot `i` (a command it was given at another level).
+  void raise(int i, std::uint32_t bits) noexcept { plant_.raise(i, bits); }
+  /// The steady servo command of robot `i` for a servo angle.
+  [[nodiscard]] Scalar servo_command_for(int i, Scalar angle) const noexcept { return plant_.servo_command_for(i, angle); }
+  /// The ticks of robot `i`'s scenario (its duration_s at dt).
+  [[nodiscard]] std::int64_t run_ticks(int i) const noexcept { return ticks_[i]; }
+  /// Robot `i`'s ticks since its reset.
+  [[nodiscard]] std::int64_t tick(int i) const noexcept { return steps_ - start_[i]; }
+  /// The tick [s].
+  [[nodiscard]] double dt() const noexcept { return dt_; }
+  /// Robot `i`'s controller.
+  [[nodiscard]] const Controller& controller(int i) const noexcept { return *controllers_[i]; }
+  /// The references the last setpoints step used (after the non-finite hold).
+  [[nodiscard]] const Setpoints& accepted_setpoints() const noexcept { return accepted_; }
+  /// The plants (outputs, faults, pushes, the instruction level).
+  [[nodiscard]] Plant& plant() noexcept { return plant_; }
+  /// The plants, read-only.
+  [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
+  /// The plant inputs of the last step, as the plants applied them (a non-finite one held).
+  [[nodiscard]] const typename Plant::Inputs& inputs() const noexcept { return plant_.applied_inputs(); }
+  /// Robot `i`'s wheel encoder of `side` (0 right, 1 left): updated each step where it is encoded(i).
+  [[nodiscard]] const Encoder<Scalar>& encoder(int i, int side) const noexcept { return *encoders_[i][side]; }
+  /// Whether robot `i`'s encoders are updated each step.
+  [[nodiscard]] bool encoded(int i) const noexcept { return encoded_[i]; }
+  /// Whether robot `i`'s wheel laws read its encoders' estimates (sensors.wheel_feedback = "encoder").
+  [[nodiscard]] bool encoder_feedback(int i) const noexcept { return encoder_feedback_[i] != Scalar(0); }
+  /// True when the tool points are computed in lanes (every robot has the same arm geometry).
+  [[nodiscard]] bool tool_points_vectorised() const noexcept { return same_arm_; }
 
-  /// In vectors of robots: the wheel references of the base laws (zero where the supervisor holds
-  /// the base), and every robot's tool point from its measured servo angles, recomputed only where
-  /// they moved (as MobileManipulator: the arm is still for most of a run); where the four-bar
-  /// cannot be assembled a robot keeps its last point and raises kFaultToolPointUnavailable.
-  /// Then every tool point in the world.
-  void vector_pass() noexcept {
-    lanes::dispatch(robots_.plant().instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
-      vector_pass_at<lanes::batch_width<Scalar>(kBytes, N)>();
-    });
+ private:
+  /// chunk<W>(i) for robots kFirst .. N - 1, W at a time, the remainder with narrower vectors.
+  template <int W, int kFirst = 0, class Chunk>
+  [[gnu::always_inline]] static void for_chunks(Chunk&& chunk) noexcept {
+    constexpr int kCount = (N - kFirst) / W, kNext = kFirst + kCount * W;
+    for (int i = kFirst; i < kNext; i += W) chunk.template operator()<W>(i);
+    if constexpr (kNext < N) for_chunks<W / 2, kNext>(chunk);
   }
 
+  /// The six laws of robots i .. i + W - 1: control::pi_step, as RobotController runs it (the
+  /// joints' bypassed where the servos are read at unit gain).
   template <int W>
-  [[gnu::always_inline]] void vector_pass_at() noexcept {
+  [[gnu::always_inline]] void laws_chunk(int i, const Setpoints& r) noexcept {
     using L = lanes::Lanes<Scalar, W>;
-    static_assert(N % L::kWidth == 0, "whole vectors");
     using V = typename L::Vector;
-    const auto& o = robots_.plant().outputs();
-    for (int i = 0; i < N; i += L::kWidth) {
-      const V x = L::load(o.x.data() + i), y = L::load(o.y.data() + i), theta = L::load(o.theta.data() + i);
-      const auto drives = L::load(drives_.data() + i) != Scalar(0);
-      kinematics::WheelSpeeds<V> wheels{};
-      if (L::any(drives)) {
-        const auto twist = control::base_twist(base_law_.template load<V>(i), L::load(goal_x_.data() + i) - x,
-                                               L::load(goal_y_.data() + i) - y, theta,
-                                               L::load(goal_heading_.data() + i));
-        const auto g = drive_.template load<V>(i);
-        wheels = kinematics::wheel_speeds(twist, g.radius_right, g.radius_left, g.half_track);
-        kinematics::limit_wheel_speeds_in_place(wheels, L::load(wheel_limit_.data() + i));
-        wheels.right = L::select(drives, wheels.right, L::splat(0));
-        wheels.left = L::select(drives, wheels.left, L::splat(0));
-      }
-      L::store(setpoints_.wheel_reference_right.data() + i, wheels.right);
-      L::store(setpoints_.wheel_reference_left.data() + i, wheels.left);
-
-      const V q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
-                      L::load(o.joint_angle[2].data() + i)};
-      const V fk[3] = {L::load(fk_angles_[0].data() + i), L::load(fk_angles_[1].data() + i),
-                       L::load(fk_angles_[2].data() + i)};
-      const auto moved = L::either(L::either(q[0] != fk[0], q[1] != fk[1]), q[2] != fk[2]);
-      if (L::any(moved)) [[unlikely]] {
-        if (same_arm_) {
-          const auto& arm = controllers_[0]->arm();
-          const auto elbow = arm.template elbow_angle<V>(q[1], q[2]);
-          const auto p = arm.template tool_point<V>(q[0], q[1], elbow.theta3_0);
-          const V point[3] = {p.x, p.y, p.z};
-          const auto renewed = L::both(moved, elbow.ok);
-          for (int c = 0; c < 3; ++c) {
-            L::store(tool_[c].data() + i, L::select(renewed, point[c], L::load(tool_[c].data() + i)));
-            L::store(fk_angles_[c].data() + i, L::select(renewed, q[c], fk[c]));
-          }
-          L::store(elbow_.data() + i, L::select(renewed, elbow.theta3_0, L::load(elbow_.data() + i)));
-          if (!L::all(L::either(renewed, L::negate(moved)))) [[unlikely]] {
-            for (int k = 0; k < L::kWidth; ++k)
-              if (moved[k] && !renewed[k]) tool_faults_[i + k] |= kFaultToolPointUnavailable;
-          }
-        } else {
-          for (int k = 0; k < L::kWidth; ++k)
-            if (moved[k]) measure_tool(i + k, q[0][k], q[1][k], q[2][k]);
-        }
-      }
-      // The world point: the pose plus the chassis point (mount + tool) turned by theta.
-      const kinematics::Point3<V> mount{L::load(mount_[0].data() + i), L::load(mount_[1].data() + i),
-                                        L::load(mount_[2].data() + i)};
-      const kinematics::Point3<V> tool{L::load(tool_[0].data() + i), L::load(tool_[1].data() + i),
-                                       L::load(tool_[2].data() + i)};
-      const auto world = kinematics::tool_point_in_world(x, y, theta, mount, tool);
-      for (int c = 0; c < 3; ++c) L::store(world_[c].data() + i, world[c]);
+    const auto& m = plant_.outputs();
+    const auto wheel = wheel_law_.template load<V>(i);
+    const auto pi = [&](const control::PiLaw<V>& law, Scalar* integral, const V& e) MOBARM_INLINE_LAMBDA {
+      V state = L::load(integral);
+      const V u = control::pi_step(law, state, e);
+      L::store(integral, state);
+      return u;
+    };
+    // The wheel speed a robot's laws read: its encoders' estimate under encoder feedback, else the plant's.
+    const auto encoded = L::load(encoder_feedback_.data() + i) != Scalar(0);
+    const V speed_right = L::select(encoded, L::load(wheel_speed_estimate_[0].data() + i), L::load(m.wheel_speed_right.data() + i));
+    const V speed_left = L::select(encoded, L::load(wheel_speed_estimate_[1].data() + i), L::load(m.wheel_speed_left.data() + i));
+    L::store(inputs_.voltage_right.data() + i,
+             pi(wheel, wheel_integral_[0].data() + i, L::load(r.wheel_reference_right.data() + i) - speed_right));
+    L::store(inputs_.voltage_left.data() + i,
+             pi(wheel, wheel_integral_[1].data() + i, L::load(r.wheel_reference_left.data() + i) - speed_left));
+    const auto servo = servo_law_.template load<V>(i);
+    const auto outer = L::load(outer_loop_.data() + i) != Scalar(0);
+    for (int j = 0; j < kServos; ++j) {
+      const V reference = L::load(r.joint_reference[j].data() + i);
+      const V law = pi(servo, servo_integral_[j].data() + i, reference - L::load(m.joint_angle[j].data() + i));
+      L::store(inputs_.servo_command[j].data() + i, L::select(outer, law, reference));
     }
   }
 
-  /// Robot i's tool point from its servo angles, as MobileManipulator::step computes it.
-  void measure_tool(int i, Scalar theta1, Scalar theta2, Scalar theta3) noexcept {
+  /// The scenario level's wheel references of robots i .. i + W - 1: the base laws toward each
+  /// robot's goal (zero where the supervisor holds the base), through eq. 5 and the limiter.
+  template <int W>
+  [[gnu::always_inline]] void base_law_chunk(int i) noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    using V = typename L::Vector;
+    const auto& o = plant_.outputs();
+    const auto drives = L::load(drives_.data() + i) != Scalar(0);
+    kinematics::WheelSpeeds<V> wheels{};
+    if (L::any(drives)) {
+      const V x = L::load(o.x.data() + i), y = L::load(o.y.data() + i), theta = L::load(o.theta.data() + i);
+      const auto twist = control::base_twist(base_law_.template load<V>(i), L::load(goal_x_.data() + i) - x,
+                                             L::load(goal_y_.data() + i) - y, theta,
+                                             L::load(goal_heading_.data() + i));
+      const auto g = drive_.template load<V>(i);
+      wheels = kinematics::wheel_speeds(twist, g.radius_right, g.radius_left, g.half_track);
+      kinematics::limit_wheel_speeds_in_place(wheels, L::load(wheel_limit_.data() + i));
+      wheels.right = L::select(drives, wheels.right, L::splat(0));
+      wheels.left = L::select(drives, wheels.left, L::splat(0));
+    }
+    L::store(scenario_setpoints_.wheel_reference_right.data() + i, wheels.right);
+    L::store(scenario_setpoints_.wheel_reference_left.data() + i, wheels.left);
+  }
+
+  /// The tool points of robots i .. i + W - 1 where their servos moved (measure_tool_points()),
+  /// then their world points.
+  template <int W>
+  [[gnu::always_inline]] void tool_point_chunk(int i) noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    using V = typename L::Vector;
+    const auto& o = plant_.outputs();
+    const V q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
+                    L::load(o.joint_angle[2].data() + i)};
+    const V fk[3] = {L::load(fk_angles_[0].data() + i), L::load(fk_angles_[1].data() + i),
+                     L::load(fk_angles_[2].data() + i)};
+    const auto moved = L::either(L::either(q[0] != fk[0], q[1] != fk[1]), q[2] != fk[2]);
+    if (L::any(moved)) [[unlikely]] {
+      if (same_arm_) {
+        const auto& arm = controllers_[0]->arm();
+        const auto elbow = arm.template elbow_angle<V>(q[1], q[2]);
+        const auto p = arm.template tool_point<V>(q[0], q[1], elbow.theta3_0);
+        const V point[3] = {p.x, p.y, p.z};
+        const auto renewed = L::both(moved, elbow.ok);
+        for (int c = 0; c < 3; ++c) {
+          L::store(tool_[c].data() + i, L::select(renewed, point[c], L::load(tool_[c].data() + i)));
+          L::store(fk_angles_[c].data() + i, L::select(renewed, q[c], fk[c]));
+        }
+        L::store(elbow_.data() + i, L::select(renewed, elbow.theta3_0, L::load(elbow_.data() + i)));
+        if (!L::all(L::either(renewed, L::negate(moved)))) [[unlikely]] {
+          for (int k = 0; k < L::kWidth; ++k)
+            if (moved[k] && !renewed[k]) tool_faults_[i + k] |= kFaultToolPointUnavailable;
+        }
+      } else {
+        for (int k = 0; k < L::kWidth; ++k)
+          if (moved[k]) measure_tool(i + k, q[0][k], q[1][k], q[2][k], /*raise=*/true);
+      }
+    }
+    // The world point: the pose plus the chassis point (mount + tool) turned by theta.
+    const kinematics::Point3<V> mount{L::load(mount_[0].data() + i), L::load(mount_[1].data() + i),
+                                      L::load(mount_[2].data() + i)};
+    const kinematics::Point3<V> tool{L::load(tool_[0].data() + i), L::load(tool_[1].data() + i),
+                                     L::load(tool_[2].data() + i)};
+    const auto world = kinematics::tool_point_in_world(L::load(o.x.data() + i), L::load(o.y.data() + i),
+                                                       L::load(o.theta.data() + i), mount, tool);
+    for (int c = 0; c < 3; ++c) L::store(world_[c].data() + i, world[c]);
+  }
+
+  /// Robot i's tool point from its servo angles, as MobileManipulator::step computes it; where the
+  /// four-bar does not close the last point stays (and the fault is raised when `raise`).
+  void measure_tool(int i, Scalar theta1, Scalar theta2, Scalar theta3, bool raise) noexcept {
     const auto& arm = controllers_[i]->arm();
     auto elbow = arm.elbow_from_servo(theta2, theta3);
     if (!elbow) {
-      tool_faults_[i] |= kFaultToolPointUnavailable;
+      if (raise) tool_faults_[i] |= kFaultToolPointUnavailable;
       return;
     }
     elbow_[i] = elbow.value();
@@ -297,33 +481,101 @@ class BatchedManipulator {
     for (int c = 0; c < 3; ++c) tool_[c][i] = tool[c], fk_angles_[c][i] = angles[c];
   }
 
-  Robots robots_;
-  typename Robots::Setpoints setpoints_;
+  /// r's fields that are finite for a robot, the last accepted ones elsewhere (see step(r)).
+  const Setpoints& accept(const Setpoints& r) noexcept {
+    // The common case is one pass of (x - x) == 0 over each field: finite x only.
+    using Mask = Eigen::Array<bool, N, 1>;
+    const Mask wheels_finite = ((r.wheel_reference_right - r.wheel_reference_right) == Scalar(0)) &&
+                               ((r.wheel_reference_left - r.wheel_reference_left) == Scalar(0));
+    Mask joints_finite = (r.joint_reference[0] - r.joint_reference[0]) == Scalar(0);
+    for (int j = 1; j < kServos; ++j)
+      joints_finite = joints_finite && ((r.joint_reference[j] - r.joint_reference[j]) == Scalar(0));
+    if (wheels_finite.all() && joints_finite.all()) {
+      accepted_ = r;
+      return accepted_;
+    }
+    for (int i = 0; i < N; ++i) {
+      if (wheels_finite[i]) {
+        accepted_.wheel_reference_right[i] = r.wheel_reference_right[i];
+        accepted_.wheel_reference_left[i] = r.wheel_reference_left[i];
+      }
+      if (joints_finite[i])
+        for (int j = 0; j < kServos; ++j) accepted_.joint_reference[j][i] = r.joint_reference[j][i];
+      if (!wheels_finite[i] || !joints_finite[i]) plant_.raise(i, kFaultNonFiniteCommand);
+    }
+    return accepted_;
+  }
+
+  /// The plants' step, then the encoders from the new wheel angles and the voltages just applied
+  /// (as MobileManipulator::step).
+  bool advance() noexcept {
+    ++steps_;
+    const bool any = plant_.step(inputs_);
+    if (any_encoded_) {
+      const auto& after = plant_.outputs();
+      const auto& applied = plant_.applied_inputs();
+      for (int i = 0; i < N; ++i) {
+        if (!encoded_[i]) continue;
+        encoders_[i][0]->update(after.wheel_angle[0][i], applied.voltage_right[i]);
+        encoders_[i][1]->update(after.wheel_angle[1][i], applied.voltage_left[i]);
+        wheel_speed_estimate_[0][i] = encoders_[i][0]->speed();
+        wheel_speed_estimate_[1][i] = encoders_[i][1]->speed();
+      }
+    }
+    return any;
+  }
+
+  /// Robot i's next push as a step count of the batch (pushes are rare: one compare per step
+  /// decides that none is due).
+  void schedule(int i) noexcept {
+    const std::int64_t next = pushes_[i].next_tick();
+    due_[i] = next == std::numeric_limits<std::int64_t>::max() ? next : start_[i] + next;
+    next_due_ = *std::min_element(due_.begin(), due_.end());
+  }
+
+  Plant plant_;
   std::array<std::optional<Controller>, N> controllers_{};
-  std::array<kinematics::Pose<Scalar>, N> start_{};
+  std::array<PushSchedule<Scalar>, N> pushes_{};
+  std::array<std::array<std::optional<Encoder<Scalar>>, 2>, N> encoders_{};
+  std::array<kinematics::Pose<Scalar>, N> start_pose_{};
   std::array<std::int64_t, N> ticks_{};
+  std::int64_t steps_ = 0;               // steps of the batch since configure()
+  std::array<std::int64_t, N> start_{};  // steps_ at each robot's reset: its tick 0
+  std::array<std::int64_t, N> due_{};
+  std::int64_t next_due_ = std::numeric_limits<std::int64_t>::max();
   std::array<std::uint32_t, N> tool_faults_{};
-  /// The tool point in the arm frame and in the world, the mount, and the servo angles the tool
-  /// point was last computed from, one lane per robot.
-  alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> tool_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> world_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> mount_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  alignas(Robots::Plant::kLaneBytes) std::array<Lane, 3> fk_angles_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  alignas(Robots::Plant::kLaneBytes) Lane elbow_ = Lane::Zero();
-  /// The base laws: each robot's goal (its waypoint in progress), whether it drives, its gains
-  /// and drive geometry.
-  alignas(Robots::Plant::kLaneBytes) Lane goal_x_ = Lane::Zero();
-  alignas(Robots::Plant::kLaneBytes) Lane goal_y_ = Lane::Zero();
-  alignas(Robots::Plant::kLaneBytes) Lane goal_heading_ = Lane::Zero();
-  alignas(Robots::Plant::kLaneBytes) Lane drives_ = Lane::Zero();
-  lanes::Columns<control::BaseLaw, Scalar, N> base_law_;
-  lanes::Columns<kinematics::DriveGeometry, Scalar, N> drive_;
-  alignas(Robots::Plant::kLaneBytes) Lane wheel_limit_ = Lane::Zero();
-  std::array<Record, N> records_{};
-  std::int64_t tick_ = 0;
-  double dt_ = 0;
+  std::array<bool, N> encoded_{};
+  bool any_encoded_ = false;
   bool same_arm_ = true;
   int failed_robot_ = -1;
+  double dt_ = 0;
+  // Gains and geometry, listed once per record type, as columns.
+  lanes::Columns<control::PiLaw, Scalar, N> wheel_law_, servo_law_;
+  lanes::Columns<control::BaseLaw, Scalar, N> base_law_;
+  lanes::Columns<kinematics::DriveGeometry, Scalar, N> drive_;
+  alignas(Plant::kLaneBytes) Lane wheel_limit_ = Lane::Zero();
+  alignas(Plant::kLaneBytes) Lane outer_loop_ = Lane::Zero();
+  alignas(Plant::kLaneBytes) Lane encoder_feedback_ = Lane::Zero();  // 1 where the wheel laws read the encoders
+  alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_speed_estimate_{Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_integral_{Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) typename Plant::Inputs inputs_{};
+  alignas(Plant::kLaneBytes) Setpoints accepted_{};
+  // The scenario level: each robot's goal (its waypoint in progress) and whether it drives, the
+  // setpoints its laws produce.
+  alignas(Plant::kLaneBytes) Lane goal_x_ = Lane::Zero();
+  alignas(Plant::kLaneBytes) Lane goal_y_ = Lane::Zero();
+  alignas(Plant::kLaneBytes) Lane goal_heading_ = Lane::Zero();
+  alignas(Plant::kLaneBytes) Lane drives_ = Lane::Zero();
+  alignas(Plant::kLaneBytes) Setpoints scenario_setpoints_{};
+  // The tool point in the arm frame and in the world, the mount, the servo angles the tool point
+  // was last computed from and its theta3_0, one lane per robot.
+  alignas(Plant::kLaneBytes) std::array<Lane, 3> tool_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) std::array<Lane, 3> world_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) std::array<Lane, 3> mount_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) std::array<Lane, 3> fk_angles_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) Lane elbow_ = Lane::Zero();
+  std::array<Record, N> records_{};
 };
 
 }  // namespace mobarm::robot
