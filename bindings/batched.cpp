@@ -9,6 +9,7 @@
 #include <cstring>
 #include <limits>
 #include <memory>
+#include <optional>
 #include <type_traits>
 #include <vector>
 
@@ -32,10 +33,14 @@ constexpr std::int64_t kStepsPerSignalCheck = 2000;
 
 template <class Core>
 constexpr bool kWithLoops = std::is_same_v<Core, Loops>;
-// Doubles recorded per robot and step: wheel speeds 2, wheel angles 2, joints 4, pose 4, and the
-// plant inputs 6 the loops computed.
+// What simulate() records, from the plant's schemas: every output, and the inputs the loops computed.
+using OutputColumns = PlantColumns<robot::PlantOutputs<double>, decltype(robot::plant_output_fields<double>())>;
+using InputColumns = PlantColumns<robot::PlantInputs<double>, decltype(robot::plant_input_fields<double>())>;
+// Doubles recorded per robot and step.
 template <class Core>
-constexpr double kRecordDoubles = kWithLoops<Core> ? 18.0 : 12.0;
+constexpr double kRecordDoubles =
+    double(plant_width<robot::PlantOutputs<double>>(robot::plant_output_fields<double>()) +
+           (kWithLoops<Core> ? plant_width<robot::PlantInputs<double>>(robot::plant_input_fields<double>()) : 0));
 
 Plants& plants_of(Plants& b) { return b; }
 Plants& plants_of(Loops& b) { return b.plant(); }
@@ -122,12 +127,8 @@ struct Records {
   const Block* wheel = nullptr;  // voltages or wheel-speed references
   const Block* joint = nullptr;  // servo commands or joint references
   std::int64_t decimation = 1;   // outputs after steps 0, d, 2d, ...
-  double* speeds = nullptr;
-  double* angles = nullptr;
-  double* joints = nullptr;
-  double* pose = nullptr;
-  double* voltages = nullptr;        // the loops' plant inputs (BatchedRobot only)
-  double* servo_commands = nullptr;  // idem
+  OutputColumns* outputs = nullptr;
+  InputColumns* inputs = nullptr;  // the loops' plant inputs (BatchedRobot only)
 };
 
 /// Steps `steps` ticks of batch `b`, reading and writing `io`; stops early when `halt()` says so.
@@ -154,24 +155,11 @@ void run_batch(PyBatched<Core>& self, std::size_t b, std::int64_t steps, const R
     }
     batch.step(in);
     if (k % io.decimation != 0) continue;
-    const auto& o = plants_of(batch).outputs();
+    const auto& plants = plants_of(batch);
     for (int l = 0; l < used; ++l) {
       const std::int64_t row = (k / io.decimation) * n + base + l;
-      io.speeds[2 * row] = o.wheel_speed_right[l];
-      io.speeds[2 * row + 1] = o.wheel_speed_left[l];
-      io.angles[2 * row] = o.wheel_angle[0][l];
-      io.angles[2 * row + 1] = o.wheel_angle[1][l];
-      for (int j = 0; j < robot::kServos; ++j) io.joints[4 * row + j] = o.joint_angle[j][l];
-      io.pose[4 * row] = o.x[l];
-      io.pose[4 * row + 1] = o.y[l];
-      io.pose[4 * row + 2] = o.theta[l];
-      io.pose[4 * row + 3] = o.heading[l];
-      if constexpr (kWithLoops<Core>) {
-        const auto& u = batch.inputs();
-        io.voltages[2 * row] = u.voltage_right[l];
-        io.voltages[2 * row + 1] = u.voltage_left[l];
-        for (int j = 0; j < robot::kServos; ++j) io.servo_commands[4 * row + j] = u.servo_command[j][l];
-      }
+      io.outputs->write(row, plants.measurement(l));
+      if constexpr (kWithLoops<Core>) io.inputs->write(row, plants.applied_input(l));
     }
   }
 }
@@ -254,17 +242,10 @@ py::dict simulate(PyBatched<Core>& self, const py::object& wheel_arg, const char
   const py::ssize_t rows = steps == 0 ? 0 : (steps - 1) / decimation + 1;
   Interruption interruption(cancel);
   const auto hold = self.hold();
-  const auto block = [&](py::ssize_t k) { return py::array_t<double>({rows, py::ssize_t(n), k}); };
-  auto speeds = block(2), angles = block(2), joints = block(4), pose = block(4);
-  py::array_t<double> voltages, servo_commands;
-  Records io{&wheel, &joint, decimation, speeds.mutable_data(), angles.mutable_data(), joints.mutable_data(),
-             pose.mutable_data()};
-  if constexpr (kWithLoops<Core>) {
-    voltages = block(2);
-    servo_commands = block(4);
-    io.voltages = voltages.mutable_data();
-    io.servo_commands = servo_commands.mutable_data();
-  }
+  OutputColumns outputs(robot::plant_output_fields<double>(), {rows, py::ssize_t(n)});
+  std::optional<InputColumns> inputs;
+  Records io{&wheel, &joint, decimation, &outputs};
+  if constexpr (kWithLoops<Core>) io.inputs = &inputs.emplace(robot::plant_input_fields<double>(), std::vector<py::ssize_t>{rows, py::ssize_t(n)});
   std::atomic<bool> interrupted{false};
   {
     py::gil_scoped_release release;
@@ -282,15 +263,8 @@ py::dict simulate(PyBatched<Core>& self, const py::object& wheel_arg, const char
   if (interrupted) interruption.raise((std::string(PyBatched<Core>::kName) + ".simulate").c_str());
   py::array_t<std::uint32_t> faults(static_cast<py::ssize_t>(n));
   for (std::int64_t i = 0; i < n; ++i) faults.mutable_at(i) = self.faults(i);
-  py::dict out;
-  out["wheel_speeds"] = speeds;
-  out["wheel_angles"] = angles;
-  out["joint_angles"] = joints;
-  out["pose"] = pose;
-  if constexpr (kWithLoops<Core>) {
-    out["voltages"] = voltages;
-    out["servo_commands"] = servo_commands;
-  }
+  py::dict out = outputs.dict();
+  if (inputs) inputs->dict(out);
   out["faults"] = faults;
   return out;
 }
@@ -364,14 +338,17 @@ void bind_batched(py::module_& m) {
       },
       py::arg("voltages"), py::arg("servo_commands"), py::arg("threads") = 1, py::arg("decimation") = 1,
       py::arg("cancel") = py::none(),
-      "Open-loop run of every robot (RobotPlant.simulate for n robots): voltages[k, i] (T, n, 2) [V]\n"
-      "and servo_commands[k, i] (T, n, 4) are robot i's inputs at step k; returns the outputs after\n"
-      "each step as wheel_speeds (T, n, 2), wheel_angles (T, n, 2), joint_angles (T, n, 4), pose\n"
-      "(T, n, 4: x, y, theta, heading) and every robot's fault bits since its reset, faults (n,).\n"
-      "`threads` (1 .. 256) step disjoint batches of 16 robots in parallel; `decimation` d keeps the\n"
-      "outputs after steps 0, d, 2d, ... (ceil(T / d) rows). The inputs are read in place (a\n"
-      "broadcast view of one row costs no copy). Runs in C++ with the GIL released; Ctrl-C or\n"
-      "setting `cancel` stops it.");
+      ("Open-loop run of every robot (RobotPlant.simulate for n robots): voltages[k, i] (T, n, 2) [V]\n"
+       "and servo_commands[k, i] (T, n, 4) are robot i's inputs at step k; returns the outputs after\n"
+       "each step, one (T, n, k) array per plant output (" +
+       plant_fields_text<robot::PlantOutputs<double>>(robot::plant_output_fields<double>(), "T, n") +
+       "), and every robot's fault bits since its reset, faults (n,).\n"
+       "`threads` (1 .. 256) step disjoint batches of " + std::to_string(kLanes) +
+       " robots in parallel; `decimation` d keeps the\n"
+       "outputs after steps 0, d, 2d, ... (ceil(T / d) rows). The inputs are read in place (a\n"
+       "broadcast view of one row costs no copy). Runs in C++ with the GIL released; Ctrl-C or\n"
+       "setting `cancel` stops it.")
+          .c_str());
 
   py::class_<PyBatched<Loops>> loops(
       m, "BatchedRobot",
@@ -393,13 +370,15 @@ void bind_batched(py::module_& m) {
       },
       py::arg("wheel_reference"), py::arg("joint_reference"), py::arg("threads") = 1, py::arg("decimation") = 1,
       py::arg("cancel") = py::none(),
-      "Every robot tracking its references: wheel_reference[k, i] (T, n, 2: right, left) [rad/s] and\n"
-      "joint_reference[k, i] (T, n, 4) [rad] are robot i's setpoints at step k; returns the outputs\n"
-      "after each step as BatchedRobotPlant.simulate does, plus the plant inputs the laws applied,\n"
-      "voltages (T, n, 2) and servo_commands (T, n, 4). A non-finite reference reaches the laws as\n"
-      "in MobileManipulator: the plant holds its last valid input and raises FAULT_NON_FINITE_INPUT\n"
-      "(a PI integrator that took the NaN keeps it until reset). `threads`, `decimation`, Ctrl-C and\n"
-      "`cancel` as in BatchedRobotPlant.simulate.");
+      ("Every robot tracking its references: wheel_reference[k, i] (T, n, 2: right, left) [rad/s] and\n"
+       "joint_reference[k, i] (T, n, 4) [rad] are robot i's setpoints at step k; returns the outputs\n"
+       "after each step as BatchedRobotPlant.simulate does, plus the plant inputs the laws applied (" +
+       plant_fields_text<robot::PlantInputs<double>>(robot::plant_input_fields<double>(), "T, n") +
+       "). A non-finite reference reaches the laws as\n"
+       "in MobileManipulator: the plant holds its last valid input and raises FAULT_NON_FINITE_INPUT\n"
+       "(a PI integrator that took the NaN keeps it until reset). `threads`, `decimation`, Ctrl-C and\n"
+       "`cancel` as in BatchedRobotPlant.simulate.")
+          .c_str());
 }
 
 }  // namespace mobarm::bindings

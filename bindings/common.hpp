@@ -14,6 +14,7 @@
 #include <vector>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/robot/robot_plant.hpp"
 #include "mobarm/robot/scenario.hpp"
 
 namespace mobarm::bindings {
@@ -259,5 +260,81 @@ inline std::vector<double> one_row(const py::handle& values, const char* name, p
   if (a.shape(0) != 1) throw ParameterError(Error{ErrorCode::kWrongSize, name, static_cast<double>(a.size()), double(k)});
   return {a.data(), a.data() + k};
 }
+
+// ---------------------------------------------------------------------------------------------
+// The plant's records in Python, from their schemas (robot::plant_input_fields,
+// plant_output_fields): the views' sizes and descriptions and the simulate() results.
+
+/// The components of every field of `fields` read from a `Record`.
+template <class Record, class Fields>
+constexpr std::size_t plant_width(const Fields& fields) {
+  std::size_t n = 0;
+  robot::for_each_plant_field(fields, [&](const auto& f) { n += robot::plant_width_v<decltype(f), Record>; });
+  return n;
+}
+
+/// "name (rows, k): description [unit]" for every field of a `Record` schema, joined (rows ""
+/// gives "name: ...").
+template <class Record, class Fields>
+std::string plant_fields_text(const Fields& fields, const std::string& rows) {
+  std::string out;
+  robot::for_each_plant_field(fields, [&](const auto& f) {
+    if (!out.empty()) out += "; ";
+    out.append(f.name);
+    if (!rows.empty())
+      out.append(" (").append(rows).append(", ").append(std::to_string(robot::plant_width_v<decltype(f), Record>)).append(")");
+    out.append(": ").append(f.description).append(" [").append(f.unit).append("]");
+  });
+  return out;
+}
+
+/// One float64 array per field of a plant schema, shaped (prefix..., k), written row by row with
+/// the GIL released (write() touches only the arrays' memory); dict() hands them to Python by
+/// name.  A row is the flat index over the prefix dimensions.
+template <class Record, class Fields>
+class PlantColumns {
+ public:
+  PlantColumns(const Fields& fields, std::vector<py::ssize_t> prefix) : fields_(fields) {
+    robot::for_each_plant_field(fields_, [&](const auto& f) {
+      const auto k = static_cast<py::ssize_t>(robot::plant_width_v<decltype(f), Record>);
+      std::vector<py::ssize_t> shape = prefix;
+      shape.push_back(k);
+      py::array_t<double> a(shape);
+      data_.push_back(a.mutable_data());
+      arrays_.push_back(std::move(a));
+      names_.emplace_back(f.name);
+    });
+  }
+  PlantColumns(const Fields& fields, py::ssize_t rows) : PlantColumns(fields, std::vector<py::ssize_t>{rows}) {}
+
+  /// Row `row` from `record`.
+  void write(std::int64_t row, const Record& record) noexcept {
+    std::size_t c = 0;
+    robot::for_each_plant_field(fields_, [&](const auto& f) {
+      const auto values = f.get(record);
+      double* out = data_[c++] + row * static_cast<std::int64_t>(values.size());
+      for (std::size_t i = 0; i < values.size(); ++i) out[i] = static_cast<double>(values[i]);
+    });
+  }
+
+  /// Doubles per row, over every field.
+  [[nodiscard]] double doubles_per_row() const noexcept {
+    double n = 0;
+    for (const auto& a : arrays_) n += double(a.shape(a.ndim() - 1));
+    return n;
+  }
+
+  /// The arrays by field name, added to `out`.
+  py::dict dict(py::dict out = py::dict()) const {
+    for (std::size_t i = 0; i < arrays_.size(); ++i) out[names_[i].c_str()] = arrays_[i];
+    return out;
+  }
+
+ private:
+  Fields fields_;
+  std::vector<double*> data_;
+  std::vector<py::array_t<double>> arrays_;
+  std::vector<std::string> names_;
+};
 
 }  // namespace mobarm::bindings

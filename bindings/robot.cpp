@@ -221,9 +221,12 @@ struct PyPlant {
   BusyFlag::Hold hold() { return {busy, "RobotPlant"}; }
 };
 
-// The zero-copy views below read these structs as arrays of doubles.
-static_assert(sizeof(robot::PlantInputs<double>) == 6 * sizeof(double));
-static_assert(sizeof(robot::PlantOutputs<double>) == 14 * sizeof(double));
+// The zero-copy views below read these structs as arrays of doubles, the components of their
+// schemas in order (tests/robot/test_robot_plant.cpp checks the order).
+constexpr py::ssize_t kInputWidth = py::ssize_t(plant_width<robot::PlantInputs<double>>(robot::plant_input_fields<double>()));
+constexpr py::ssize_t kOutputWidth = py::ssize_t(plant_width<robot::PlantOutputs<double>>(robot::plant_output_fields<double>()));
+static_assert(sizeof(robot::PlantInputs<double>) == std::size_t(kInputWidth) * sizeof(double));
+static_assert(sizeof(robot::PlantOutputs<double>) == std::size_t(kOutputWidth) * sizeof(double));
 
 /// A writable or read-only float64 view of `n` doubles at `data`, kept alive by `owner`.
 py::array double_view(const py::object& owner, const double* data, py::ssize_t n, bool writable) {
@@ -937,13 +940,12 @@ void bind_robot(py::module_& m) {
             const py::ssize_t n = u.shape(0);
             if (c.shape(0) != n)
               throw ParameterError(Error{ErrorCode::kWrongSize, "servo_commands rows", double(c.shape(0)), double(n)});
-            py::array_t<double> speeds({n, py::ssize_t(2)}), wheel_angles({n, py::ssize_t(2)}),
-                angles({n, py::ssize_t(4)}), pose({n, py::ssize_t(4)});
+            // One (N, k) array per field of the plant's output schema, filled from each step's outputs.
+            PlantColumns<robot::PlantOutputs<double>, decltype(robot::plant_output_fields<double>())> columns(
+                robot::plant_output_fields<double>(), n);
             py::array_t<std::uint32_t> faults(n);
             const double* pu = u.data();
             const double* pc = c.data();
-            double *ps = speeds.mutable_data(), *pw = wheel_angles.mutable_data(), *pa = angles.mutable_data(),
-                   *pp = pose.mutable_data();
             std::uint32_t* pf = faults.mutable_data();
             bool interrupted = false;
             {
@@ -958,33 +960,20 @@ void bind_robot(py::module_& m) {
                 in.voltage_left = pu[2 * k + 1];
                 for (int j = 0; j < robot::kServos; ++j) in.servo_command[j] = pc[4 * k + j];
                 pf[k] = plant.step(in);
-                const auto& o = plant.outputs();
-                ps[2 * k] = o.wheel_speed_right;
-                ps[2 * k + 1] = o.wheel_speed_left;
-                pw[2 * k] = o.wheel_angle[0];
-                pw[2 * k + 1] = o.wheel_angle[1];
-                for (int j = 0; j < robot::kServos; ++j) pa[4 * k + j] = o.joint_angle[j];
-                pp[4 * k] = o.pose.x;
-                pp[4 * k + 1] = o.pose.y;
-                pp[4 * k + 2] = o.pose.theta;
-                pp[4 * k + 3] = o.pose.heading;
+                columns.write(k, plant.outputs());
               }
             }
             if (interrupted) interruption.raise("simulate");
-            py::dict out;
-            out["wheel_speeds"] = speeds;
-            out["wheel_angles"] = wheel_angles;
-            out["joint_angles"] = angles;
-            out["pose"] = pose;
+            py::dict out = columns.dict();
             out["faults"] = faults;
             return out;
           },
           py::arg("voltages"), py::arg("servo_commands"), py::arg("cancel") = py::none(),
-          "Open-loop run (python-control's forced_response for the robot): row k of voltages (N, 2) [V]\n"
-          "and servo_commands (N, 4) is applied at step k; returns the outputs after each step as\n"
-          "wheel_speeds (N, 2), wheel_angles (N, 2), joint_angles (N, 4), pose (N, 4: x, y, theta,\n"
-          "heading) and faults (N,).\n"
-          "Runs in C++ with the GIL released; Ctrl-C or setting `cancel` stops it.")
+          ("Open-loop run (python-control's forced_response for the robot): row k of voltages (N, 2) [V]\n"
+           "and servo_commands (N, 4) is applied at step k; returns the outputs after each step, one\n"
+           "(N, k) array per plant output (" + plant_fields_text<robot::PlantOutputs<double>>(robot::plant_output_fields<double>(), "N") +
+           "), and faults (N,).\nRuns in C++ with the GIL released; Ctrl-C or setting `cancel` stops it.")
+              .c_str())
       .def(
           "stepper",
           [](const py::object& self) { return make_stepper(self, &self.cast<PyPlant&>(), step_plant); },
@@ -995,18 +984,21 @@ void bind_robot(py::module_& m) {
           "inputs",
           [](py::object self) {
             auto& p = self.cast<PyPlant&>();
-            return double_view(self, &p.inputs.voltage_right, 6, true);
+            return double_view(self, &p.inputs.voltage_right, kInputWidth, true);
           },
-          "Writable float64 view (6,) of what step() applies: voltage right, left [V], four servo commands.")
+          ("Writable float64 view (" + std::to_string(kInputWidth) + ",) of what step() applies: " +
+           plant_fields_text<robot::PlantInputs<double>>(robot::plant_input_fields<double>(), "") + ".")
+              .c_str())
       .def_property_readonly(
           "outputs",
           [](py::object self) {
             auto& p = self.cast<PyPlant&>();
-            return double_view(self, &p.plant.outputs().wheel_speed_right, 14, false);
+            return double_view(self, &p.plant.outputs().wheel_speed_right, kOutputWidth, false);
           },
-          "Read-only float64 view (14,) of the measurements, updated in place by every step: wheel speed\n"
-          "right, left [rad/s], wheel angle right, left [rad], four servo angles [rad], x, y [m], theta,\n"
-          "heading [rad], v [m/s], omega [rad/s].")
+          ("Read-only float64 view (" + std::to_string(kOutputWidth) +
+           ",) of the measurements, updated in place by every step: " +
+           plant_fields_text<robot::PlantOutputs<double>>(robot::plant_output_fields<double>(), "") + ".")
+              .c_str())
       .def_property_readonly("wheel_speeds",
                              [](PyPlant& self) {
                                const auto hold = self.hold();
@@ -1047,6 +1039,23 @@ void bind_robot(py::module_& m) {
         "Every figure of the run summary as (name, unit, description, entries, dtype), in the\n"
         "summary's order: entries is 0 for a number, the size of a fixed vector, or the scenario\n"
         "list ('waypoints', 'arm_targets') it has one entry per element of.");
+  const auto plant_fields = [](const auto& fields) {
+    py::list out;
+    robot::for_each_plant_field(fields, [&](const auto& f) {
+      py::list labels;
+      for (auto l : f.labels)
+        if (!l.empty()) labels.append(std::string(l));
+      out.append(py::make_tuple(std::string(f.name), std::string(f.signal), std::string(f.unit),
+                                std::string(f.description), labels));
+    });
+    return out;
+  };
+  m.def("plant_input_fields", [plant_fields] { return plant_fields(robot::plant_input_fields<double>()); },
+        "The plant's inputs as (name, signal, unit, description, component labels), in the order of\n"
+        "RobotPlant.inputs.");
+  m.def("plant_output_fields", [plant_fields] { return plant_fields(robot::plant_output_fields<double>()); },
+        "The plant's outputs as (name, signal, unit, description, component labels), in the order of\n"
+        "RobotPlant.outputs; RobotPlant.simulate returns one (N, k) array per field by name.");
   m.attr("FAULT_NON_FINITE_INPUT") = static_cast<unsigned>(robot::kFaultNonFiniteInput);
   m.attr("FAULT_TOOL_POINT_UNAVAILABLE") = static_cast<unsigned>(robot::kFaultToolPointUnavailable);
   m.attr("FAULT_NON_FINITE_STATE") = static_cast<unsigned>(robot::kFaultNonFiniteState);

@@ -74,7 +74,12 @@ def _schema_tables() -> dict[str, str]:
     for name, unit, description, entries, _ in mobarm.summary_fields():
         count = f"one per element of `{entries}`" if isinstance(entries, str) else (str(entries) if entries else "1")
         summary.append(f"| `{name}` | {cell(unit)} | {count} | {cell(description)} |")
-    return {"signal_fields": "\n".join(signals), "summary_fields": "\n".join(summary)}
+    plant = ["| record | field | unit | components | meaning |", "|---|---|---|---|---|"]
+    for record, fields in (("inputs", mobarm.plant_input_fields()), ("outputs", mobarm.plant_output_fields())):
+        for name, signal, unit, description, labels in fields:
+            plant.append(f"| {record} | `{name}` (signal `{signal}`) | {cell(unit)} | {', '.join(labels)} | "
+                         f"{cell(description)} |")
+    return {"signal_fields": "\n".join(signals), "summary_fields": "\n".join(summary), "plant_fields": "\n".join(plant)}
 
 
 def _fill_tables(app, docname, source):

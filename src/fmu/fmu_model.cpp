@@ -18,14 +18,16 @@ namespace {
 using Loop = robot::MobileManipulator<double>;
 using Record = robot::Signals<double>;
 
-// The plant FMU's outputs: the signals a plant alone measures (the closed loop outputs all).
-constexpr std::array<std::string_view, 8> kPlantSignals{"pose",        "twist",    "wheel_speed", "wheel_angle",
-                                                        "joint_angle", "tool_arm", "tool_world",  "faults"};
+// The plant FMU's outputs (the closed loop outputs every signal): the plant's own outputs
+// (robot::plant_output_fields, as the signals that record them), and what the FMU works out from
+// them, the tool point in the arm frame and the world, and the fault bits.
+constexpr std::array<std::string_view, 3> kPlantDerivedSignals{"tool_arm", "tool_world", "faults"};
 
 bool is_plant_signal(std::string_view name) {
-  for (auto s : kPlantSignals)
-    if (s == name) return true;
-  return false;
+  bool found = false;
+  robot::for_each_plant_field(robot::plant_output_fields<double>(), [&](const auto& f) { found |= f.signal == name; });
+  for (auto s : kPlantDerivedSignals) found |= s == name;
+  return found;
 }
 
 std::string number_text(double x) {
@@ -611,12 +613,21 @@ void Instance::update_outputs(const Record* record) {
     faults |= robot::kFaultToolPointUnavailable;
   }
   const Eigen::Vector3d world = kinematics::tool_in_world(o.pose, mount_, tool);
-  // In the order of kPlantSignals as the signal list orders them (variables() walks that list).
-  const double values[] = {o.pose.x, o.pose.y, o.pose.theta, o.pose.heading, o.twist.v, o.twist.omega,
-                           o.wheel_speed_right, o.wheel_speed_left, o.wheel_angle[0], o.wheel_angle[1],
-                           o.joint_angle[0], o.joint_angle[1], o.joint_angle[2], o.joint_angle[3],
-                           tool.x(), tool.y(), tool.z(), world.x(), world.y(), world.z(), static_cast<double>(faults)};
-  for (double v : values) state_.outputs[slot++] = v;
+  // In the signal list's order, as variables() lays the outputs out.
+  robot::for_each_signal<double>([&](const auto& signal) {
+    if (signal.name == "time" || !is_plant_signal(signal.name)) return;
+    if (signal.name == "tool_arm" || signal.name == "tool_world") {
+      const Eigen::Vector3d& point = signal.name == "tool_arm" ? tool : world;
+      for (int c = 0; c < 3; ++c) state_.outputs[slot++] = point[c];
+    } else if (signal.name == "faults") {
+      state_.outputs[slot++] = static_cast<double>(faults);
+    } else {
+      robot::for_each_plant_field(robot::plant_output_fields<double>(), [&](const auto& f) {
+        if (f.signal != signal.name) return;
+        for (double v : f.get(o)) state_.outputs[slot++] = v;
+      });
+    }
+  });
 }
 
 Status Instance::exit_initialization() {

@@ -311,17 +311,7 @@ class BatchedManipulator {
   /// Robot `i`'s record of the last scenario-level tick (precondition: 0 <= i < N).
   [[nodiscard]] const Record& record(int i) const noexcept { return records_[i]; }
   /// Robot `i`'s measurements now, as RobotPlant::outputs gives them.
-  [[nodiscard]] PlantOutputs<Scalar> measurement(int i) const noexcept {
-    const auto& o = plant_.outputs();
-    PlantOutputs<Scalar> m;
-    m.wheel_speed_right = o.wheel_speed_right[i];
-    m.wheel_speed_left = o.wheel_speed_left[i];
-    m.wheel_angle = {o.wheel_angle[0][i], o.wheel_angle[1][i]};
-    for (int j = 0; j < kServos; ++j) m.joint_angle[j] = o.joint_angle[j][i];
-    m.pose = {o.x[i], o.y[i], o.theta[i], o.heading[i]};
-    m.twist = {o.v[i], o.omega[i]};
-    return m;
-  }
+  [[nodiscard]] PlantOutputs<Scalar> measurement(int i) const noexcept { return plant_.measurement(i); }
   /// Robot `i`'s tool point in the arm frame [m], as the last measure_tool_points() left it.
   [[nodiscard]] std::array<Scalar, 3> tool_point(int i) const noexcept { return {tool_[0][i], tool_[1][i], tool_[2][i]}; }
   /// theta3_0 of robot `i`'s tool point [rad].

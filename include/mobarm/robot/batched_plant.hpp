@@ -203,6 +203,25 @@ class BatchedRobotPlant {
   [[nodiscard]] const Outputs& outputs() const noexcept { return out_; }
   /// The inputs the last step applied (after the non-finite hold).
   [[nodiscard]] const Inputs& applied_inputs() const noexcept { return last_; }
+  /// Robot `i`'s outputs now, as RobotPlant::outputs gives them.
+  [[nodiscard]] PlantOutputs<Scalar> measurement(int i) const noexcept {
+    PlantOutputs<Scalar> m;
+    m.wheel_speed_right = out_.wheel_speed_right[i];
+    m.wheel_speed_left = out_.wheel_speed_left[i];
+    m.wheel_angle = {out_.wheel_angle[0][i], out_.wheel_angle[1][i]};
+    for (int j = 0; j < kServos; ++j) m.joint_angle[j] = out_.joint_angle[j][i];
+    m.pose = {out_.x[i], out_.y[i], out_.theta[i], out_.heading[i]};
+    m.twist = {out_.v[i], out_.omega[i]};
+    return m;
+  }
+  /// Robot `i`'s inputs as the last step applied them, as RobotPlant::applied_inputs gives them.
+  [[nodiscard]] PlantInputs<Scalar> applied_input(int i) const noexcept {
+    PlantInputs<Scalar> u;
+    u.voltage_right = last_.voltage_right[i];
+    u.voltage_left = last_.voltage_left[i];
+    for (int j = 0; j < kServos; ++j) u.servo_command[j] = last_.servo_command[j][i];
+    return u;
+  }
   /// Robot `i`'s fault bits since its reset (FAULT_*).
   [[nodiscard]] std::uint32_t faults(int i) const noexcept { return faults_[i]; }
   /// Adds `bits` to robot `i`'s faults (a fault its controller found, e.g. a non-finite command).

@@ -18,7 +18,11 @@
 #include <array>
 #include <cmath>
 #include <concepts>
+#include <cstddef>
 #include <cstdint>
+#include <string_view>
+#include <tuple>
+#include <utility>
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/lanes.hpp"
@@ -69,6 +73,61 @@ struct PlantOutputs {
   kinematics::Pose<Scalar> pose;  ///< the base pose
   kinematics::BodyTwist<Scalar> twist;      ///< mean over the last step
 };
+
+/// One signal of the plant's inputs or outputs, declared once (as Signals declares a record's):
+/// its name (the key of RobotPlant.simulate's and the batched classes' results), the Signals field
+/// the closed loop records it as, its unit and meaning, its components' labels, and how it is read
+/// from the record (`get(record)`: a std::array of its components, in the record's memory order).
+template <class Get>
+struct PlantField {
+  std::string_view name;                   ///< plural, as a response's outputs are named
+  std::string_view signal;                 ///< the Signals field that records it
+  std::string_view unit;                   ///< per component where they differ
+  std::string_view description;            ///< what it means
+  std::array<std::string_view, 4> labels;  ///< each component
+  Get get;                                 ///< record -> std::array of the components
+};
+
+/// The number of components of a plant field of `Record`.
+template <class Field, class Record>
+inline constexpr std::size_t plant_width_v = std::tuple_size_v<decltype(std::declval<Field>().get(std::declval<Record>()))>;
+
+/// The plant's inputs, field by field, in PlantInputs' order.
+template <typename Scalar>
+[[nodiscard]] constexpr auto plant_input_fields() noexcept {
+  using In = PlantInputs<Scalar>;
+  return std::tuple{
+      PlantField{"voltages", "wheel_voltage", "V", "wheel voltages right, left", {"right", "left"},
+                 [](const In& u) { return std::array{u.voltage_right, u.voltage_left}; }},
+      PlantField{"servo_commands", "servo_command", "1", "servo plant inputs theta1, theta2, theta3, gripper",
+                 {"theta1", "theta2", "theta3", "gripper"}, [](const In& u) { return u.servo_command; }},
+  };
+}
+
+/// The plant's outputs, field by field, in PlantOutputs' order.
+template <typename Scalar>
+[[nodiscard]] constexpr auto plant_output_fields() noexcept {
+  using Out = PlantOutputs<Scalar>;
+  return std::tuple{
+      PlantField{"wheel_speeds", "wheel_speed", "rad/s", "wheel speeds right, left", {"right", "left"},
+                 [](const Out& o) { return std::array{o.wheel_speed_right, o.wheel_speed_left}; }},
+      PlantField{"wheel_angles", "wheel_angle", "rad", "wheel angles right, left since the reset", {"right", "left"},
+                 [](const Out& o) { return o.wheel_angle; }},
+      PlantField{"joint_angles", "joint_angle", "rad", "servo angles theta1, theta2, theta3, gripper",
+                 {"theta1", "theta2", "theta3", "gripper"}, [](const Out& o) { return o.joint_angle; }},
+      PlantField{"pose", "pose", "m, m, rad, rad", "x, y, heading wrapped to (-pi, pi], heading continuous",
+                 {"x", "y", "theta", "heading"},
+                 [](const Out& o) { return std::array{o.pose.x, o.pose.y, o.pose.theta, o.pose.heading}; }},
+      PlantField{"twist", "twist", "m/s, rad/s", "body twist v, omega, mean over the last step", {"v", "omega"},
+                 [](const Out& o) { return std::array{o.twist.v, o.twist.omega}; }},
+  };
+}
+
+/// Calls `f(field)` for every field of `fields` (plant_input_fields() or plant_output_fields()).
+template <class Fields, class F>
+constexpr void for_each_plant_field(const Fields& fields, F&& f) {
+  std::apply([&](const auto&... field) { (f(field), ...); }, fields);
+}
 
 /// The plant's sample time, discretisation, drive geometry, wheel and servo models (the scenario's `dt`,
 /// `drive`, `wheel` and `servo` tables).
