@@ -44,6 +44,26 @@ void bind_tasks(py::module_& m) {
   m.attr("TASK_NAMES") = py::make_tuple("reach", "goto", "paper");
   m.attr("COMMAND_LEVELS") = py::make_tuple("scenario", "plant_inputs", "setpoints", "task");
   m.attr("ACTION_SIZE") = TaskEnv::kActionSize;
+  m.def(
+      "task_state_fields",
+      [] {
+        py::list out;
+        std::apply(
+            [&](const auto&... f) {
+              const auto one = [&](const auto& field) {
+                py::list labels;
+                for (auto l : field.labels)
+                  if (!l.empty()) labels.append(std::string(l));
+                out.append(py::make_tuple(std::string(field.name), std::string(field.unit),
+                                          std::string(field.description), labels));
+              };
+              (one(f), ...);
+            },
+            host::task_state_fields());
+        return out;
+      },
+      "The fields of a task environment's state (TaskBatch.state) as (name, unit, description,\n"
+      "component labels).");
   // The task options TaskBatch takes beyond the scenario, task, level, size and engine (the
   // keyword arguments below): what mobarm.gym's **options may name.
   m.attr("TASK_OPTIONS") = py::make_tuple("max_steps", "max_voltage_v", "max_wheel_speed_rad_s", "max_speed_m_s",
@@ -194,18 +214,13 @@ void bind_tasks(py::module_& m) {
             const auto hold = b.hold();
             const auto r = b.batch.state(env);
             py::dict d;
-            d["pose"] = r.pose;
-            d["joint_angle"] = r.joint_angle;
-            d["tool_arm"] = r.tool_arm;
-            d["tool_world"] = r.tool_world;
-            d["elbow"] = r.elbow;
-            d["goal"] = r.goal;
-            d["steps"] = r.steps;
-            d["time_s"] = r.time_s;
-            d["faults"] = r.faults;
+            std::apply([&](const auto&... f) { ((d[std::string(f.name).c_str()] = r.*(f.member)), ...); },
+                       host::task_state_fields());
             return d;
           },
-          py::arg("env"), "The robot's state in environment `env` (for rendering and inspection).");
+          py::arg("env"),
+          "The robot's state in environment `env` (for rendering and inspection): one key per field of\n"
+          "host::task_state_fields() (task_state_fields()).");
 }
 
 }  // namespace mobarm::bindings

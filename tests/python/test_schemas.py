@@ -85,3 +85,19 @@ def test_batched_results_follow_the_plant_schema():
     # The loops' recorded inputs drive the open-loop batch to the same outputs.
     for name in ("wheel_speeds", "pose", "twist"):
         np.testing.assert_allclose(open_loop[name], out[name], rtol=1e-12, atol=1e-15)
+
+
+@pytest.mark.parametrize("engine", ["exact", "batched"])
+def test_task_state_follows_its_schema(engine):
+    batch = mobarm._core.TaskBatch("paper", task="reach", num_envs=3, engine=engine)
+    batch.reset(0)
+    state = batch.state(2)
+    fields = mobarm._core.task_state_fields()
+    assert list(state) == [f[0] for f in fields]
+    for name, unit, description, labels in fields:
+        value = state[name]
+        assert description
+        if len(labels) > 1:
+            assert len(value) == len(labels), name
+        else:
+            assert isinstance(value, (int, float)), name

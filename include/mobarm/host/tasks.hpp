@@ -530,6 +530,26 @@ struct TaskState {
   std::uint32_t faults = 0;                          ///< FAULT_* bits since the reset
 };
 
+/// TaskState's schema, as Signals has one: what the Python `state()` dict holds, in this order.
+[[nodiscard]] constexpr auto task_state_fields() noexcept {
+  using S = TaskState;
+  using robot::SignalField;
+  return std::tuple{
+      SignalField{"pose", "m, m, rad, rad", "x, y, heading wrapped to (-pi, pi], heading continuous, the last tick",
+                  {"x", "y", "theta", "heading"}, &S::pose},
+      SignalField{"joint_angle", "rad", "measured servo angles theta1, theta2, theta3, gripper",
+                  {"theta1", "theta2", "theta3", "gripper"}, &S::joint_angle},
+      SignalField{"tool_arm", "m", "tool point in the arm frame", {"x", "y", "z"}, &S::tool_arm},
+      SignalField{"tool_world", "m", "tool point in the world frame", {"x", "y", "z"}, &S::tool_world},
+      SignalField{"elbow", "rad", "theta3_0 measured (12F)", {"elbow"}, &S::elbow},
+      SignalField{"goal", "m", "the task's goal (a point on the floor or in the arm frame)", {"x", "y", "z"},
+                  &S::goal},
+      SignalField{"steps", "", "actions taken in this episode", {"steps"}, &S::steps},
+      SignalField{"time_s", "s", "the last tick's time since the reset", {"time_s"}, &S::time_s},
+      SignalField{"faults", "", "FAULT_* bits since the reset", {"faults"}, &S::faults},
+  };
+}
+
 /// N environments in one call, split over worker threads, with next-step autoreset (Gymnasium
 /// 1.x's default): after an episode ends, the next step() of that environment resets it and
 /// returns the first observation with reward 0 and both flags false, ignoring its action.
