@@ -16,7 +16,7 @@ using Rows = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 kinematics::ArmParameters arm_set(const std::string& name) {
   const auto set = kinematics::arm_parameter_set(name);
-  if (!set) throw py::value_error("parameter_set = '" + name + "': expected one of default, h60, fig30, arme, mearm_lib");
+  if (!set) throw BadArgument("parameter_set = '" + name + "': expected one of default, h60, fig30, arme, mearm_lib");
   return kinematics::arm_parameters(*set);
 }
 
@@ -98,7 +98,8 @@ void bind_kinematics(py::module_& m) {
                double* field = k == "l0" ? &p.l0 : k == "l1" ? &p.l1 : k == "l2" ? &p.l2 : k == "l3" ? &p.l3
                              : k == "l3_inner" ? &p.l3_inner : k == "l3_outer" ? &p.l3_outer : k == "l4" ? &p.l4
                              : k == "d5" ? &p.d5 : k == "h1" ? &p.h1 : k == "l5" ? &p.l5 : nullptr;
-               if (!field) throw py::value_error("unknown arm parameter '" + k + "'");
+               if (!field)
+                 throw BadArgument("arm parameter '" + k + "': expected one of l0, l1, l2, l3, l3_inner, l3_outer, l4, d5, h1, l5");
                *field = real_arg(k.c_str(), value);
              }
              return unwrap(ArmKinematics<double>::create(p));
@@ -108,7 +109,9 @@ void bind_kinematics(py::module_& m) {
           "inverse",
           [](const ArmKinematics<double>& arm, const py::object& tool) {
             const Rows p = rows_of(tool, "tool", 3);
-            if (p.shape(0) != 1) throw py::value_error("inverse takes one point; use inverse_batch for (N, 3)");
+            if (p.shape(0) != 1)
+              throw ParameterError(Error{ErrorCode::kWrongSize, "tool rows (inverse takes one point; inverse_batch takes (N, 3))",
+                                         double(p.shape(0)), 1.0});
             const auto q = unwrap(arm.inverse({p.at(0, 0), p.at(0, 1), p.at(0, 2)}));
             return py::make_tuple(q.theta1, q.theta2, q.theta3, q.theta3_0);
           },

@@ -467,7 +467,11 @@ void bind_robot(py::module_& m) {
       .def(
           "to_csv",
           [](const RunResult& r, const std::string& path) {
-            if (auto e = r.table.write_csv(path); !e.empty()) throw py::value_error(e);
+            if (auto e = r.table.write_csv(path); !e.empty()) {
+              // A file that could not be written is the file system's refusal, not a bad parameter.
+              PyErr_SetString(PyExc_OSError, e.c_str());
+              throw py::error_already_set();
+            }
           },
           py::arg("path"), "Writes the CSV (whole or not at all).");
   std::size_t index = 0;

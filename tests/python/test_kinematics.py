@@ -58,3 +58,12 @@ def test_diff_drive_round_trip_and_arc():
     assert (x, y, theta) == (0.2, 0.0, 0.0)
     x, y, theta, heading = mobarm.propagate([0, 0, 3.0], 0.0, 1.0, 1.0)
     assert heading == 4.0 and theta == pytest.approx(4.0 - 2 * math.pi)
+
+
+def test_arm_argument_errors_are_parameter_errors():
+    with pytest.raises(mobarm.ParameterError, match="parameter_set = 'nope'"):
+        mobarm.ArmKinematics("nope")
+    with pytest.raises(mobarm.ParameterError, match="arm parameter 'l9'"):
+        mobarm.ArmKinematics("default", l9=0.1)
+    with pytest.raises(mobarm.ParameterError, match="tool rows"):
+        mobarm.ArmKinematics("default").inverse([[0.1, 0.05, 0.1], [0.1, 0.05, 0.1]])

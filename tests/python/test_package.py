@@ -2,6 +2,9 @@
 """The package surface: version in one place, stubs that match the extension."""
 import ast
 import re
+import shutil
+import subprocess
+import sys
 from pathlib import Path
 
 import mobarm
@@ -65,3 +68,16 @@ def test_every_source_file_carries_the_licence_identifier():
     from importlib.metadata import metadata
 
     assert metadata("mobarm")["License"] == "BSD-3-Clause"
+
+
+def test_python_sources_pass_the_lint_of_pyproject():
+    """pyproject.toml's [tool.ruff] over the package, the tests, the examples, the benchmarks and
+    the docs' configuration: no undefined or unused name, no syntax error."""
+    ruff = shutil.which("ruff") or str(Path(sys.executable).with_name("ruff"))
+    if not Path(ruff).exists():
+        import pytest
+
+        pytest.fail("ruff is missing: make test installs it into .venv")
+    done = subprocess.run([ruff, "check", "--no-cache", "python", "tests/python", "examples", "bench", "docs/conf.py"],
+                          cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stdout + done.stderr

@@ -41,6 +41,7 @@ namespace mobarm::robot {
 
 /// What the loop needs of a plant: measurements, a noexcept step returning fault bits, a reset to
 /// rest, a push, and the steady servo command for an angle.
+// clang-format off
 template <class P>
 concept RobotPlantModel = requires(P plant, const P& cplant, const typename P::Inputs& in,
                                    const kinematics::Pose<typename P::Scalar>& pose,
@@ -53,6 +54,7 @@ concept RobotPlantModel = requires(P plant, const P& cplant, const typename P::I
   { cplant.servo_command_for(0, a) } noexcept -> std::convertible_to<typename P::Scalar>;
   requires std::same_as<typename P::Inputs, PlantInputs<typename P::Scalar>>;
 };
+// clang-format on
 
 /// The closed loop of the paper's Fig. 12 stepped at a fixed dt (see the file's header): create() from a
 /// scenario, then step() per tick or run() for a whole run.

@@ -47,6 +47,7 @@ enum Fault : std::uint32_t {
 
 /// What a servo realisation offers the plant: a noexcept step of the command, the measured angle,
 /// a rest state holding an angle, and the steady command for an angle.
+// clang-format off
 template <class S>
 concept ServoPlantModel = requires(S servo, const S& cservo, typename S::Scalar u) {
   { servo.step(u) } noexcept;
@@ -54,6 +55,7 @@ concept ServoPlantModel = requires(S servo, const S& cservo, typename S::Scalar 
   { servo.hold(u) } noexcept;
   { cservo.command_for(u) } noexcept -> std::convertible_to<typename S::Scalar>;
 };
+// clang-format on
 
 template <typename Scalar>
 /// What the plant is driven with: the wheel voltages and the servo commands.
