@@ -144,7 +144,9 @@ int main(int argc, char** argv) {
     scalar_loops.controllers.push_back(mobarm::robot::RobotController<double>::create(scenarios[i]).value());
     scalar_loops.plants.push_back(RobotPlant<double>::create(p[i]).value());
   }
-  if (auto e = batched_loops.batch->configure(std::span<const mobarm::robot::Scenario, kRobots>(scenarios.data(), kRobots))) {
+  // No encoders: the scalar loops run none either (what the Python BatchedRobot configures).
+  if (auto e = batched_loops.batch->configure(std::span<const mobarm::robot::Scenario, kRobots>(scenarios.data(), kRobots),
+                                              /*every_encoder=*/false)) {
     std::printf("FAILED: %s\n", mobarm::describe(*e).c_str());
     return 1;
   }
