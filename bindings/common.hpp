@@ -261,6 +261,14 @@ inline std::vector<double> one_row(const py::handle& values, const char* name, p
   return {a.data(), a.data() + k};
 }
 
+/// A C++ table of names (an enum's, in its order) as a Python tuple of str.
+template <class Names>
+py::tuple names_tuple(const Names& names) {
+  py::tuple out(names.size());
+  for (std::size_t i = 0; i < names.size(); ++i) out[i] = py::str(std::string(names[i]));
+  return out;
+}
+
 // ---------------------------------------------------------------------------------------------
 // The plant's records in Python, from their schemas (robot::plant_input_fields,
 // plant_output_fields): the views' sizes and descriptions and the simulate() results.

@@ -16,7 +16,11 @@ using Rows = py::array_t<double, py::array::c_style | py::array::forcecast>;
 
 kinematics::ArmParameters arm_set(const std::string& name) {
   const auto set = kinematics::arm_parameter_set(name);
-  if (!set) throw BadArgument("parameter_set = '" + name + "': expected one of default, h60, fig30, arme, mearm_lib");
+  if (!set) {
+    std::string names;
+    for (auto n : kinematics::kArmParameterSetNames) names.append(names.empty() ? "" : ", ").append(n);
+    throw BadArgument("parameter_set = '" + name + "': expected one of " + names);
+  }
   return kinematics::arm_parameters(*set);
 }
 
@@ -180,8 +184,7 @@ void bind_kinematics(py::module_& m) {
                              },
                              "Range of the shoulder-to-wrist distance s over which the four-bar closes [m].");
 
-  m.attr("ARM_PARAMETER_SETS") =
-      py::make_tuple("default", "h60", "fig30", "arme", "mearm_lib");
+  m.attr("ARM_PARAMETER_SETS") = names_tuple(kinematics::kArmParameterSetNames);
 }
 
 }  // namespace mobarm::bindings

@@ -370,12 +370,9 @@ void bind_robot(py::module_& m) {
   if (!stepper_type) throw py::error_already_set();
   m.attr("Stepper") = py::reinterpret_borrow<py::object>(reinterpret_cast<PyObject*>(stepper_type));
 
-  py::enum_<control::Mode>(m, "Mode", "Supervisor mode (the `mode` signal).")
-      .value("driving", control::Mode::kDriving)
-      .value("braking", control::Mode::kBraking)
-      .value("arm", control::Mode::kArm)
-      .value("recovering", control::Mode::kRecovering)
-      .value("done", control::Mode::kDone);
+  py::enum_<control::Mode> mode(m, "Mode", "Supervisor mode (the `mode` signal).");
+  for (std::size_t i = 0; i < control::kModeNames.size(); ++i)
+    mode.value(control::kModeNames[i], static_cast<control::Mode>(i));
 
   m.def("scenario_dict", [](const std::string& name) { return to_dict(scenario_arg(py::str(name))); },
         py::arg("name"), "The preset `name` ('paper', 'battery') as a flat dict of dotted keys (SI units).");

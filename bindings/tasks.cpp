@@ -41,8 +41,8 @@ std::size_t env_index(const PyBatch& b, const py::object& i) {
 }  // namespace
 
 void bind_tasks(py::module_& m) {
-  m.attr("TASK_NAMES") = py::make_tuple("reach", "goto", "paper");
-  m.attr("COMMAND_LEVELS") = py::make_tuple("scenario", "plant_inputs", "setpoints", "task");
+  m.attr("TASK_NAMES") = names_tuple(host::kTaskNames);
+  m.attr("COMMAND_LEVELS") = names_tuple(robot::kCommandLevelNames);
   m.attr("ACTION_SIZE") = TaskEnv::kActionSize;
   m.def(
       "task_state_fields",

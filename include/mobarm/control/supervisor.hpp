@@ -16,7 +16,9 @@
 // dwell_s.  Without robust mode a push at rest is ignored: the base stays displaced (the paper's
 // reported behaviour).
 
+#include <array>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <numbers>
 
@@ -28,16 +30,13 @@ namespace mobarm::control {
 /// The supervisor's modes (see the file's header); the numbers are the `mode` signal's values.
 enum class Mode : std::uint8_t { kDriving = 0, kBraking = 1, kArm = 2, kRecovering = 3, kDone = 4 };
 
-/// The mode's name as the signals and Python spell it ("driving", ...).
+/// The modes' names as the signals and Python spell them, in the order of Mode's values.
+inline constexpr std::array<const char*, 5> kModeNames{"driving", "braking", "arm", "recovering", "done"};
+
+/// The mode's name ("driving", ...), "?" for a value outside Mode.
 [[nodiscard]] constexpr const char* mode_name(Mode m) noexcept {
-  switch (m) {
-    case Mode::kDriving: return "driving";
-    case Mode::kBraking: return "braking";
-    case Mode::kArm: return "arm";
-    case Mode::kRecovering: return "recovering";
-    case Mode::kDone: return "done";
-  }
-  return "?";
+  const auto i = static_cast<std::size_t>(m);
+  return i < kModeNames.size() ? kModeNames[i] : "?";
 }
 
 /// When an arm target counts as reached: settled within the joint tolerance for settle_time_s, or after a
