@@ -92,8 +92,12 @@ def test_robust_tuning_scores_the_monte_carlo_plants(short, tmp_path):
 
 
 def _complete(db):
-    with sqlite3.connect(db) as c:
-        return c.execute("select count(*) from trials where state = 'COMPLETE'").fetchone()[0]
+    """Trials stored as complete; 0 while optuna has created the file but not yet its tables."""
+    try:
+        with sqlite3.connect(db) as c:
+            return c.execute("select count(*) from trials where state = 'COMPLETE'").fetchone()[0]
+    except sqlite3.OperationalError:
+        return 0
 
 
 def test_a_killed_study_continues_from_its_stored_trials(tmp_path):
@@ -102,11 +106,13 @@ def test_a_killed_study_continues_from_its_stored_trials(tmp_path):
             "--set", "waypoints=[[0.0, 0.0], [0.5, 0.3]]", "--objective", "switch_time_s", "--trials", "40",
             "--population", "8", "--seed", "2", "--storage", str(storage), "--out", str(out), "--threads", "1"]
     first = subprocess.Popen(args, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    deadline = time.monotonic() + 300
-    while time.monotonic() < deadline and (not storage.exists() or _complete(storage) < 16):
-        time.sleep(0.2)
-    first.send_signal(signal.SIGKILL)
-    first.wait()
+    try:
+        deadline = time.monotonic() + 300
+        while time.monotonic() < deadline and (not storage.exists() or _complete(storage) < 16):
+            time.sleep(0.2)
+    finally:  # killed and reaped whatever happened above
+        first.send_signal(signal.SIGKILL)
+        first.wait()
     stored = _complete(storage)
     assert 16 <= stored < 40
     with sqlite3.connect(storage) as c:
