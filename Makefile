@@ -33,7 +33,7 @@ DOCS_PY := sphinx breathe myst-parser
 # Drake is a peer in the benchmark only (a large wheel no test needs).
 BENCH_PY := drake
 # ruff runs the Python lint of pyproject.toml's [tool.ruff] (tests/python/test_package.py).
-TEST_PY := $(DEMO_PY) pytest ruff scipy control hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(ROS_PY) $(TUNE_PY) $(VIEW_PY) $(DOCS_PY)
+TEST_PY := $(DEMO_PY) pytest ruff scipy control ruckig toppra hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(ROS_PY) $(TUNE_PY) $(VIEW_PY) $(DOCS_PY)
 
 .PHONY: demo test bench docs demo-deps test-deps build-demo build python-demo python firmware clean
 

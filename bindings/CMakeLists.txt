@@ -7,6 +7,7 @@ pybind11_add_module(_core MODULE WITH_SOABI
   lti.cpp
   kinematics.cpp
   control.cpp
+  path.cpp
   robot.cpp
   verify.cpp
   tasks.cpp

@@ -24,6 +24,7 @@ namespace py = pybind11;
 void bind_lti(py::module_& m);
 void bind_kinematics(py::module_& m);
 void bind_control(py::module_& m);
+void bind_path(py::module_& m);
 void bind_robot(py::module_& m);
 void bind_verify(py::module_& m);
 void bind_tasks(py::module_& m);

@@ -31,6 +31,7 @@ PYBIND11_MODULE(_core, m) {
   mobarm::bindings::bind_lti(m);
   mobarm::bindings::bind_kinematics(m);
   mobarm::bindings::bind_control(m);
+  mobarm::bindings::bind_path(m);
   mobarm::bindings::bind_robot(m);
   mobarm::bindings::bind_verify(m);
   mobarm::bindings::bind_tasks(m);

@@ -87,13 +87,20 @@ py::dict to_dict(const Scenario& s) {
   for (const auto& f : robot::kScenarioFields) d[py::str(std::string(f.key))] = field_to_python(f, f.get(s));
   for (const auto& l : robot::kScenarioLists) {
     py::list rows;
-    double row[4];
+    double row[robot::kMaxListWidth];
     for (std::size_t i = 0; i < l.size(s); ++i) {
       l.row(s, i, row);
       py::list r;
-      for (std::size_t j = 0; j < l.width; ++j)
-        r.append(l.last_optional && j + 1 == l.width && std::isnan(row[j]) ? py::object(py::none())
-                                                                           : py::object(py::float_(row[j])));
+      if (!l.kinds.empty()) {
+        // The kind's name, then the numbers it takes.
+        const auto& kind = l.kinds[static_cast<std::size_t>(row[0])];
+        r.append(py::str(std::string(kind.name)));
+        for (std::size_t j = 1; j <= kind.values; ++j) r.append(py::float_(row[j]));
+      } else {
+        for (std::size_t j = 0; j < l.width; ++j)
+          r.append(l.last_optional && j + 1 == l.width && std::isnan(row[j]) ? py::object(py::none())
+                                                                             : py::object(py::float_(row[j])));
+      }
       rows.append(r);
     }
     d[py::str(std::string(l.key))] = rows;

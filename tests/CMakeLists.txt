@@ -33,7 +33,8 @@ mobarm_add_test(NAME test_kinematics SOURCES
 
 mobarm_add_test(NAME test_control SOURCES
   control/test_pi_controller.cpp
-  control/test_base_controller.cpp)
+  control/test_base_controller.cpp
+  control/test_arm_path.cpp)
 
 mobarm_add_test(NAME test_robot SOURCES
   robot/test_wheel_plant.cpp

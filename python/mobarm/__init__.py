@@ -6,12 +6,14 @@ The C++ core (header-only, fixed 0.1 ms step) with numpy in and out. SI units th
 from . import _core
 from ._core import (
     ArmKinematics,
+    ArmPath,
     BatchedRobot,
     BatchedRobotPlant,
     Cancelled,
     DelayLine,
     DiffDrive,
     Encoder,
+    JerkLimitedProfile,
     MobileManipulator,
     Mode,
     ParameterError,
@@ -64,6 +66,9 @@ BATCH_ROBOTS = _core.BATCH_ROBOTS
 ENGINES = _core.ENGINES
 #: Fault bit: a task-level tool point was outside the workspace; the last reachable one is held.
 FAULT_COMMAND_UNREACHABLE = _core.FAULT_COMMAND_UNREACHABLE
+#: The kinds of an ``arm_path`` row as (name, numbers after it, what they are): move, line, arc,
+#: via, dwell, grip (C++ ``control::kPathSegmentKinds``).
+PATH_SEGMENT_KINDS = _core.PATH_SEGMENT_KINDS
 #: Fault bit: a command of the level in force was NaN or inf; the field's last finite value is held.
 FAULT_NON_FINITE_COMMAND = _core.FAULT_NON_FINITE_COMMAND
 
@@ -78,12 +83,15 @@ __all__ = [
     "FAULT_NON_FINITE_STATE",
     "FAULT_TOOL_POINT_UNAVAILABLE",
     "BATCH_ROBOTS",
+    "PATH_SEGMENT_KINDS",
     "ArmKinematics",
+    "ArmPath",
     "Cancelled",
     "DelayLine",
     "DiffDrive",
     "Encoder",
     "Identification",
+    "JerkLimitedProfile",
     "LogError",
     "MobileManipulator",
     "Mode",

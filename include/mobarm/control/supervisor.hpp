@@ -11,7 +11,8 @@
 //   done       every target reached; setpoints held
 //
 // The paper's "wheel speeds are 0" is already true at t = 0, hence the latch on "final waypoint
-// accepted AND wheels still".  A target is reached when every |theta*_j - theta_j| <
+// accepted AND wheels still".  An arm path counts as one target after the others, its setpoint
+// moving until the path's time is up (reference_moving).  A target is reached when every |theta*_j - theta_j| <
 // joint_tolerance_rad has held for settle_time_s (Q6), or, with the fixed-dwell rule, after
 // dwell_s.  Without robust mode a push at rest is ignored: the base stays displaced (the paper's
 // reported behaviour).
@@ -72,6 +73,8 @@ struct SupervisorInputs {
   Scalar distance_to_goal = 0;      ///< [m]
   Scalar goal_radius = 0;           ///< [m]
   Scalar peak_joint_error = 0;      ///< max_j |theta*_j - theta_j| [rad]
+  /// the target's setpoint still moves (an arm path under way): it cannot count as reached yet
+  bool reference_moving = false;
 };
 
 template <typename ScalarT>
@@ -114,6 +117,10 @@ class Supervisor {
       case Mode::kArm:
         if (pushed_away(in)) {
           mode_ = Mode::kRecovering;
+          break;
+        }
+        if (in.reference_moving) {
+          ticks_in_target_ = ticks_settled_ = 0;
           break;
         }
         ++ticks_in_target_;

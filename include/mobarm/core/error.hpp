@@ -13,6 +13,7 @@
 #include <cstdint>
 #include <cstdio>
 #include <cstdlib>
+#include <limits>
 #include <optional>
 #include <string_view>
 #include <utility>
@@ -72,6 +73,7 @@ enum class ErrorCode : std::uint8_t {
   // Added after the arm's codes, whose numbers the batched IK returns.
   kUnsupported,          ///< value: the choice this CPU or build cannot run (an instruction level)
   kNotBatched,           ///< value: the index of a scenario choice the batched robots do not model (none today: every command level and the encoders run batched; the code keeps its number)
+  kCollinear,            ///< value: |b x c| [m^2] of the three points that should span a circle
 };
 
 /// A validation error as a value: what went wrong, with which parameter and value; `format_error` writes the
@@ -83,6 +85,9 @@ struct Error {
   double value = 0.0;  ///< the offending value
   double bound = 0.0;  ///< the bound it violates (meaning depends on `code`)
   double bound2 = 0.0;  ///< the second bound of a range (meaning depends on `code`)
+  /// where along a path the limit is violated: the first unreachable point [m] (NaN: not a path's)
+  double at[3] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN(),
+                  std::numeric_limits<double>::quiet_NaN()};
 
   /// True for the workspace limits that arm IK reports (an unreachable target, not a bad parameter).
   [[nodiscard]] constexpr bool is_unreachable() const noexcept {
@@ -104,9 +109,8 @@ struct Number {
 };
 }  // namespace detail
 
-/// Writes the message into `out` (always NUL-terminated) and returns its length.  No allocation,
-/// so it is usable on firmware too.
-inline int describe(const Error& e, char* out, std::size_t size) noexcept {
+/// The message of the code and its numbers alone (describe() adds the place along a path).
+inline int describe_limit(const Error& e, char* out, std::size_t size) noexcept {
   const char* p = e.parameter;
   const detail::Number value(e.value), bound(e.bound), bound2(e.bound2);
   const char* v = value.text;
@@ -180,12 +184,24 @@ inline int describe(const Error& e, char* out, std::size_t size) noexcept {
                            "%s: the four-bar cannot be assembled: f = %.6g m outside [%.6g, %.6g] m or "
                            "crank angle outside (0, pi)",
                            p, e.value, e.bound, e.bound2);
+    case ErrorCode::kCollinear:
+      return std::snprintf(out, size, "%s: the arc's three points are collinear (|b x c| = %s m^2): no circle passes through them", p, v);
     case ErrorCode::kServoRange:
       return std::snprintf(out, size,
                            "%s: unreachable, servo range: %.6g rad (%.4g deg) outside [%.6g, %.6g] rad",
                            p, e.value, e.value * 57.29577951308232, e.bound, e.bound2);
   }
   return std::snprintf(out, size, "%s: unknown error", p);
+}
+
+/// Writes the message into `out` (always NUL-terminated) and returns its length: the limit, and
+/// for a path the first point along it that violates the limit.  No allocation.
+inline int describe(const Error& e, char* out, std::size_t size) noexcept {
+  int n = describe_limit(e, out, size);
+  if (n < 0 || std::isnan(e.at[0]) || static_cast<std::size_t>(n) >= size) return n;
+  const detail::Number x(e.at[0]), y(e.at[1]), z(e.at[2]);
+  return n + std::snprintf(out + n, size - static_cast<std::size_t>(n), ", first at (%s, %s, %s) m", x.text, y.text,
+                           z.text);
 }
 
 /// A value or the first validation error.  Minimal stand-in for C++23 std::expected.

@@ -108,19 +108,37 @@ inline void apply_list(robot::Scenario& s, const robot::ScenarioList& l, const t
   if (!rows) reject(l.key, value, "a list of rows");
   if (rows->size() > l.capacity)
     throw_error(Error{ErrorCode::kExceedsCapacity, l.key.data(), double(rows->size()), double(l.capacity)});
-  std::vector<std::array<double, 4>> parsed;
+  std::vector<std::array<double, robot::kMaxListWidth>> parsed;
   for (std::size_t i = 0; i < rows->size(); ++i) {
     const std::string at = std::string(l.key) + "[" + std::to_string(i) + "]";
     const auto* row = rows->get(i)->as_array();
-    const std::size_t n = row ? row->size() : 0;
-    if (!row || !(n == l.width || (l.last_optional && n + 1 == l.width))) {
-      const std::string count = l.last_optional ? std::to_string(l.width - 1) + " or " + std::to_string(l.width)
-                                                : std::to_string(l.width);
-      reject(at, *rows->get(i), count + " numbers");
-    }
-    std::array<double, 4> r{};
+    std::array<double, robot::kMaxListWidth> r{};
     r.fill(std::numeric_limits<double>::quiet_NaN());
-    for (std::size_t j = 0; j < n; ++j) r[j] = number(at, *row->get(j));
+    std::size_t first = 0;
+    std::size_t wanted = l.width;
+    std::string count = l.last_optional ? std::to_string(l.width - 1) + " or " + std::to_string(l.width)
+                                        : std::to_string(l.width);
+    if (!l.kinds.empty()) {
+      // The kind's name first, then its numbers.
+      std::string names;
+      for (const auto& k : l.kinds) names += (names.empty() ? "" : ", ") + std::string(k.name);
+      const auto* name = row && !row->empty() ? row->get(0)->as_string() : nullptr;
+      if (!name) reject(at, *rows->get(i), "a row starting with a kind (" + names + ")");
+      std::size_t kind = l.kinds.size();
+      for (std::size_t k = 0; k < l.kinds.size(); ++k)
+        if (l.kinds[k].name == name->get()) kind = k;
+      if (kind == l.kinds.size())
+        throw ScenarioError(at + " = '" + name->get() + "': unknown kind (the kinds are " + names + ")");
+      r[0] = double(kind);
+      first = 1;
+      wanted = 1 + l.kinds[kind].values;
+      count = std::to_string(l.kinds[kind].values) + " numbers after '" + name->get() + "' (" +
+              std::string(l.kinds[kind].meaning) + "), so " + std::to_string(wanted) + " elements";
+    }
+    const std::size_t n = row ? row->size() : 0;
+    const bool fits = l.kinds.empty() ? (n == l.width || (l.last_optional && n + 1 == l.width)) : n == wanted;
+    if (!row || !fits) reject(at, *rows->get(i), l.kinds.empty() ? count + " numbers" : count);
+    for (std::size_t j = first; j < n; ++j) r[j] = number(at, *row->get(j));
     parsed.push_back(r);
   }
   l.clear(s);

@@ -12,6 +12,7 @@
 
 #include "mobarm/control/base_controller.hpp"
 #include "mobarm/control/pi_controller.hpp"
+#include "mobarm/control/arm_path.hpp"
 #include "mobarm/control/supervisor.hpp"
 #include "mobarm/core/error.hpp"
 #include "mobarm/kinematics/arm.hpp"
@@ -46,12 +47,13 @@ struct RobotParameters {
   control::BaseControllerParameters base;  ///< the base controller
   control::SupervisorParameters supervisor;  ///< the supervisor
   SensorParameters sensors;  ///< the sensors
+  control::PathParameters path;  ///< the limits arm paths are time-scaled within
 
   /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.merge(plant.validate()).merge(arm.validate()).merge(base.validate()).merge(supervisor.validate());
-    checks.merge(sensors.validate());
+    checks.merge(sensors.validate()).merge(path.validate());
     if (!std::isinf(voltage_limit_v) || voltage_limit_v < 0) checks.positive("voltage_limit_v", voltage_limit_v);
     if (wheel_gains) checks.positive("wheel_gains.kc", wheel_gains->kc).positive("wheel_gains.ti_s", wheel_gains->ti_s);
     if (servo_gains) checks.positive("servo_gains.kc", servo_gains->kc).positive("servo_gains.ti_s", servo_gains->ti_s);

@@ -23,6 +23,7 @@
 #include <cstdint>
 #include <limits>
 
+#include "mobarm/control/arm_path.hpp"
 #include "mobarm/control/base_controller.hpp"
 #include "mobarm/control/pi_controller.hpp"
 #include "mobarm/control/supervisor.hpp"
@@ -66,7 +67,9 @@ class RobotController {
     if (!drive) return drive.error();
     auto base = control::BaseController<Scalar>::create(s.robot.base, s.waypoints);
     if (!base) return base.error();
-    auto supervisor = control::Supervisor<Scalar>::create(s.robot.supervisor, s.robot.plant.dt, s.arm_targets.size());
+    const bool has_path = !s.arm_path.empty();
+    auto supervisor = control::Supervisor<Scalar>::create(s.robot.supervisor, s.robot.plant.dt,
+                                                          s.arm_targets.size() + (has_path ? 1 : 0));
     if (!supervisor) return supervisor.error();
     auto wheel_gains = s.robot.wheel_pi_gains();
     if (!wheel_gains) return wheel_gains.error();
@@ -103,6 +106,17 @@ class RobotController {
     auto theta3 = c.arm_.servo_from_elbow(c.home_.theta2, c.home_.theta3_0);
     if (!theta3) return theta3.error();
     c.home_.theta3 = theta3.value();
+    if (has_path) {
+      // The path starts where the targets leave the arm.
+      const bool after_targets = c.target_count_ > 0;
+      const Angles& start = after_targets ? c.targets_[c.target_count_ - 1] : c.home_;
+      const Scalar gripper = after_targets ? c.target_gripper_[c.target_count_ - 1] : c.gripper_home_;
+      auto path = control::ArmPath<Scalar>::create(s.arm_path, s.robot.path, c.arm_, start, double(gripper));
+      if (!path) return path.error();
+      c.path_ = path.value();
+      c.has_path_ = true;
+      if (s.robot.path.preview) c.path_lead_s_ = servo_velocity_lag(s.robot, servo_gains.value());
+    }
     c.reset(c.home_joints());
     return c;
   }
@@ -117,6 +131,8 @@ class RobotController {
   void reset(const Joints& servo_hold) noexcept {
     base_ = base_initial_;
     supervisor_ = supervisor_initial_;
+    path_ticks_ = 0;
+    path_reference_ = path_.start();
     for (auto& pi : wheel_pi_) pi.reset();
     for (int j = 0; j < kServos; ++j) servo_pi_[j].hold(servo_hold[j]);
     select_setpoint();
@@ -149,7 +165,8 @@ class RobotController {
     const control::Mode mode = supervisor_.update(
         {was_driving ? base_.arrived() : distance < base_.final_accept_radius(),
          std::max(std::abs(m.wheel_speed_right), std::abs(m.wheel_speed_left)), distance,
-         base_.final_accept_radius(), peak_joint_error});
+         base_.final_accept_radius(), peak_joint_error, on_path() && double(path_ticks_) * dt_ < path_.duration()});
+    if (mode == control::Mode::kArm && on_path()) advance_path();
     select_setpoint();
     return mode;
   }
@@ -311,6 +328,27 @@ class RobotController {
   [[nodiscard]] const Angles& home() const noexcept { return home_; }
   /// The number of arm targets.
   [[nodiscard]] std::size_t target_count() const noexcept { return target_count_; }
+  /// The arm path, when the scenario has one (has_path()).
+  [[nodiscard]] const control::ArmPath<Scalar>& path() const noexcept { return path_; }
+  /// Whether the scenario has an arm path.
+  [[nodiscard]] bool has_path() const noexcept { return has_path_; }
+  /// How far ahead of the path's clock the joint setpoints are taken [s] (0 without preview).
+  [[nodiscard]] double path_lead() const noexcept { return path_lead_s_; }
+  /// Time since the path started, by the ticks in arm mode on it [s].
+  [[nodiscard]] double path_time() const noexcept { return double(path_ticks_) * dt_; }
+  /// The path's reference in force (its start until the path begins).
+  [[nodiscard]] const typename control::ArmPath<Scalar>::Reference& path_reference() const noexcept {
+    return path_reference_;
+  }
+
+  /// The time by which the joint loop's output trails a ramp in its reference: 1/K_v of the PI
+  /// loop around K/(1 + tau s) e^{-theta s} (T_i / (K_c K)), or tau + theta for a servo commanded
+  /// directly.  What the preview leads the setpoints by.
+  [[nodiscard]] static double servo_velocity_lag(const RobotParameters& r, const control::PiGains& g) noexcept {
+    const auto& servo = r.plant.servo;
+    if (r.servo_reading != ServoReading::kOuterLoop) return servo.time_constant_s + servo.delay_s;
+    return g.ti_s / (g.kc * servo.gain);
+  }
   /// The wheel-speed PI of `side` (0 right, 1 left).
   [[nodiscard]] const control::PiController<Scalar>& wheel_controller(int side) const noexcept {
     return wheel_pi_[side];
@@ -338,7 +376,19 @@ class RobotController {
         outer_loop_(s.robot.servo_reading == ServoReading::kOuterLoop),
         wheel_speed_limit_(static_cast<Scalar>(s.robot.wheel_speed_limit())),
         gripper_home_(Scalar(s.robot.gripper_home_rad)),
-        target_count_(s.arm_targets.size()) {}
+        target_count_(s.arm_targets.size()),
+        dt_(s.robot.plant.dt) {}
+
+  /// True once every arm target is reached and the path is in force.
+  [[nodiscard]] bool on_path() const noexcept {
+    return has_path_ && supervisor_.latched() && supervisor_.target_index() >= target_count_;
+  }
+  /// One tick along the path; an IK failure between the checked samples holds the last angles.
+  void advance_path() noexcept {
+    ++path_ticks_;
+    const auto r = path_.at(double(path_ticks_) * dt_ + path_lead_s_, arm_);
+    if (r.reachable) path_reference_ = r;
+  }
 
   /// Takes each field of `c`'s level that is finite throughout into state.accepted.
   static void accept(const Command<Scalar>& c, CommandState& state) noexcept {
@@ -366,16 +416,18 @@ class RobotController {
     return inputs_;
   }
 
-  /// Home until the switch; then the target in progress (the last one once done).
+  /// Home until the switch; then the target in progress (the last one once done), then the path.
   [[nodiscard]] const Angles& setpoint() const noexcept {
+    if (on_path()) return path_reference_.angles;
     if (!supervisor_.latched() || target_count_ == 0) return home_;
     return targets_[std::min(supervisor_.target_index(), target_count_ - 1)];
   }
   void select_setpoint() noexcept {
     const Angles& a = setpoint();
     const bool home = !supervisor_.latched() || target_count_ == 0;
-    const Scalar gripper =
-        home ? gripper_home_ : target_gripper_[std::min(supervisor_.target_index(), target_count_ - 1)];
+    const Scalar gripper = on_path() ? path_reference_.gripper
+                           : home    ? gripper_home_
+                                     : target_gripper_[std::min(supervisor_.target_index(), target_count_ - 1)];
     joint_reference_ = {a.theta1, a.theta2, a.theta3, gripper};
   }
 
@@ -397,6 +449,12 @@ class RobotController {
   Joints joint_reference_{};
   kinematics::WheelSpeeds<Scalar> wheel_reference_{};
   Inputs inputs_{};
+  double dt_;
+  control::ArmPath<Scalar> path_{};
+  bool has_path_ = false;
+  double path_lead_s_ = 0.0;
+  std::uint64_t path_ticks_ = 0;
+  typename control::ArmPath<Scalar>::Reference path_reference_{};
   CommandState command_{};  // step(m, c)'s: the last finite command fields, the IK latch, the faults
 };
 

@@ -1,7 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
 // A scenario is data: the robot's parameters, the waypoints (the first is the start), the arm
-// targets (arm frame, visited in order after the switch), the pushes and the duration.  The two
+// targets (arm frame, visited in order after the switch), the arm path that follows them, the pushes and the duration.  The two
 // presets of docs/model.md section 13 are `paper` and `battery`.
 
 #include <array>
@@ -9,6 +9,7 @@
 #include <optional>
 #include <string_view>
 
+#include "mobarm/control/arm_path.hpp"
 #include "mobarm/control/base_controller.hpp"
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/static_vector.hpp"
@@ -45,6 +46,8 @@ struct Scenario {
   double initial_heading_rad = 0.0;  ///< the heading at the start [rad]
   /// tool points to reach in order once the base stands still
   StaticVector<ArmTarget, kMaxArmTargets> arm_targets;
+  /// the path the tool follows after the arm targets (control/arm_path.hpp)
+  control::PathSegments arm_path;
   StaticVector<Push, kMaxPushes> pushes;  ///< disturbances
   double duration_s = 0.0;  ///< simulated time of a run [s]
 
@@ -61,6 +64,7 @@ struct Scenario {
       checks.finite("arm_targets[].x", t.x).finite("arm_targets[].y", t.y).finite("arm_targets[].z", t.z);
       if (!std::isnan(t.gripper_rad)) checks.finite("arm_targets[].gripper_rad", t.gripper_rad);
     }
+    checks.merge(control::validate_path(arm_path));
     for (const auto& p : pushes)
       checks.non_negative("pushes[].time_s", p.time_s).finite("pushes[].dx_m", p.dx_m).finite("pushes[].dy_m", p.dy_m);
     return checks.result();

@@ -89,7 +89,12 @@ struct ScenarioField {
   }
 };
 
-/// A list field: rows of `width` numbers (the last optional when `last_optional`).
+/// The most numbers a list row holds (an arc segment: its kind and six coordinates).
+inline constexpr std::size_t kMaxListWidth = 7;
+
+/// A list field: rows of `width` numbers (the last optional when `last_optional`).  A list with
+/// `kinds` has a kind's name as each row's first element (stored as its index) and as many
+/// numbers after it as that kind takes (the rest of the row NaN).
 struct ScenarioList {
   std::string_view key;  ///< the key (`waypoints`)
   std::string_view unit;  ///< the unit of the numbers
@@ -106,6 +111,8 @@ struct ScenarioList {
   void (*clear)(Scenario&) noexcept;
   /// Appends a row of `width` numbers.
   void (*append)(Scenario&, const double* row) noexcept;
+  /// The kinds a row's first element names (empty: every element is a number).
+  std::span<const control::PathSegmentKindInfo> kinds{};
 };
 
 namespace schema_detail {
@@ -332,6 +339,22 @@ inline constexpr auto kScenarioFields = [] {
              [](auto& s) -> auto& { return s.robot.supervisor.dwell_s; }),
     flag("supervisor.robust", "re-engage the base after a push at rest", "model s13",
          [](auto& s) -> auto& { return s.robot.supervisor.robust; }),
+    positive("path.speed_m_s", "m/s", "tool speed limit along lines and arcs", "assumed (MeArm drawing speed)",
+             [](auto& s) -> auto& { return s.robot.path.speed_m_s; }),
+    positive("path.acceleration_m_s2", "m/s^2", "tool acceleration limit, along the path and centripetal on arcs",
+             "assumed", [](auto& s) -> auto& { return s.robot.path.acceleration_m_s2; }),
+    positive("path.jerk_m_s3", "m/s^3", "tool jerk limit along the path", "assumed",
+             [](auto& s) -> auto& { return s.robot.path.jerk_m_s3; }),
+    positive("path.joint_speed_rad_s", "rad/s", "every servo's speed limit along paths and moves",
+             "SG90 datasheet: 0.1 s/60 deg at 4.8 V", [](auto& s) -> auto& { return s.robot.path.joint_speed_rad_s; }),
+    positive("path.joint_acceleration_rad_s2", "rad/s^2", "servo acceleration limit of moves and grips", "assumed",
+             [](auto& s) -> auto& { return s.robot.path.joint_acceleration_rad_s2; }),
+    positive("path.joint_jerk_rad_s3", "rad/s^3", "servo jerk limit of moves and grips", "assumed",
+             [](auto& s) -> auto& { return s.robot.path.joint_jerk_rad_s3; }),
+    positive("path.gripper_speed_rad_s", "rad/s", "the gripper servo's speed limit",
+             "SG90 datasheet: 0.1 s/60 deg at 4.8 V", [](auto& s) -> auto& { return s.robot.path.gripper_speed_rad_s; }),
+    flag("path.preview", "lead the joint setpoints by the servo loop's dead time and velocity lag", "model s15",
+         [](auto& s) -> auto& { return s.robot.path.preview; }),
     choice("sensors.wheel_feedback", "what the wheel PI and the supervisor read: exact speed or the encoder estimate",
            "model s14", kWheelFeedbacks, [](auto& s) -> auto& { return s.robot.sensors.wheel_feedback; }),
     integer("sensors.encoder.slots", "1", "slots per revolution of the encoder disk", "paper s3: 20", 1,
@@ -352,8 +375,8 @@ inline constexpr auto kScenarioFields = [] {
   // clang-format on
 }();
 
-/// The list fields: waypoints, arm targets, pushes.
-inline constexpr std::array<ScenarioList, 3> kScenarioLists{{
+/// The list fields: waypoints, arm targets, the arm path, pushes.
+inline constexpr std::array<ScenarioList, 4> kScenarioLists{{
     {"waypoints", "m", "rows (x, y) in the world; the first is the start", "Table 3", 2, false,
      control::kMaxWaypoints, [](const Scenario& s) noexcept { return s.waypoints.size(); },
      [](const Scenario& s, std::size_t i, double* out) noexcept {
@@ -370,6 +393,25 @@ inline constexpr std::array<ScenarioList, 3> kScenarioLists{{
      },
      [](Scenario& s) noexcept { s.arm_targets.clear(); },
      [](Scenario& s, const double* r) noexcept { s.arm_targets.push_back({r[0], r[1], r[2], r[3]}); }},
+    {"arm_path", "m, s, rad", "rows (kind, numbers...) in the arm frame: move, line, arc, via, dwell, grip; after the targets",
+     "model s15", kMaxListWidth, false, control::kMaxPathSegments,
+     [](const Scenario& s) noexcept { return s.arm_path.size(); },
+     [](const Scenario& s, std::size_t i, double* out) noexcept {
+       const auto& seg = s.arm_path[i];
+       const std::size_t n = control::kPathSegmentKinds[static_cast<std::size_t>(seg.kind)].values;
+       out[0] = double(static_cast<std::size_t>(seg.kind));
+       for (std::size_t j = 0; j < seg.values.size(); ++j)
+         out[1 + j] = j < n ? seg.values[j] : std::numeric_limits<double>::quiet_NaN();
+     },
+     [](Scenario& s) noexcept { s.arm_path.clear(); },
+     [](Scenario& s, const double* r) noexcept {
+       control::PathSegment seg;
+       seg.kind = static_cast<control::PathSegmentKind>(static_cast<std::uint8_t>(r[0]));
+       const std::size_t n = control::kPathSegmentKinds[static_cast<std::size_t>(seg.kind)].values;
+       for (std::size_t j = 0; j < n; ++j) seg.values[j] = r[1 + j];
+       s.arm_path.push_back(seg);
+     },
+     control::kPathSegmentKinds},
     {"pushes", "s, m, m", "rows (time, dx, dy): the base displaced in the world frame", "model Q7", 3, false,
      kMaxPushes, [](const Scenario& s) noexcept { return s.pushes.size(); },
      [](const Scenario& s, std::size_t i, double* out) noexcept {
@@ -385,7 +427,7 @@ inline constexpr std::array<ScenarioList, 3> kScenarioLists{{
     if (f.key == key) return &f;
   return nullptr;
 }
-/// The list field `key` ("waypoints", "arm_targets", "pushes"), or nullptr.
+/// The list field `key` ("waypoints", "arm_targets", "arm_path", "pushes"), or nullptr.
 [[nodiscard]] constexpr const ScenarioList* find_list(std::string_view key) noexcept {
   for (const auto& l : kScenarioLists)
     if (l.key == key) return &l;

@@ -1,0 +1,601 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// The arm along a spatial path (docs/model.md section 15): a sequence of segments in the arm frame,
+// each time-scaled by a jerk-limited profile (control/motion_profile.hpp), evaluated by closed-form
+// IK at any time.  The path starts where the arm stands when it begins (the last arm target, or
+// home) and is worked through after the arm targets.
+//
+//   move  x y z        to the point with the servos interpolated linearly (joint space)
+//   line  x y z        a straight line to the point
+//   arc   xm ym zm x y z   the circle through (xm, ym, zm) to (x, y, z)
+//   via   x y z r      a line toward the point without stopping: the corner into the next line or
+//                      via is rounded by the circle tangent to both lines r before and r after it;
+//                      a via followed by anything else ends at rest, as a line does
+//   dwell t            hold still for t seconds
+//   grip  angle        the gripper servo to the angle, the arm holding still
+//
+// A motion is one rest-to-rest profile: a line, an arc, a run of vias with the line or via that
+// ends it, a move or a grip.  Its path parameter follows the double-S profile bounded by the tool
+// speed, acceleration and jerk; on lines and arcs also by every servo's speed (the limit
+// omega_j / |dtheta_j/ds| along the path, from the dense samples below) and, on arcs, by the
+// centripetal acceleration (v <= sqrt(a R)).  Where those bind, the speed follows a limit curve
+// along the path (scale_cartesian), so a path is not slowed throughout by its worst point.
+//
+// create() samples every motion at most kSampleSpacingM apart (kMaxSamples at most) and solves the IK at each sample, so
+// a path that leaves the workspace between reachable ends is refused with the segment, the first
+// unreachable point (Error::at) and the limit.  The evaluation at() allocates nothing and runs the
+// closed-form IK once.
+
+#include <Eigen/Core>
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <numbers>
+#include <string_view>
+
+#include "mobarm/control/motion_profile.hpp"
+#include "mobarm/core/error.hpp"
+#include "mobarm/core/static_vector.hpp"
+#include "mobarm/kinematics/arm.hpp"
+
+namespace mobarm::control {
+
+/// The most segments a path holds.
+inline constexpr std::size_t kMaxPathSegments = 32;
+
+/// What a path segment does (the names and the numbers each takes: kPathSegmentKinds).
+enum class PathSegmentKind : std::uint8_t { kMove, kLine, kArc, kVia, kDwell, kGrip };
+
+/// A segment kind as the scenario files and Python spell it, with the numbers after its name.
+struct PathSegmentKindInfo {
+  std::string_view name;     ///< the row's first element ("line")
+  std::size_t values;        ///< the numbers that follow it
+  std::string_view meaning;  ///< what the numbers are
+};
+
+/// Every kind, in the order of PathSegmentKind.
+inline constexpr std::array<PathSegmentKindInfo, 6> kPathSegmentKinds{{
+    {"move", 3, "x, y, z [m]: to the point, the servos interpolated"},
+    {"line", 3, "x, y, z [m]: a straight line to the point"},
+    {"arc", 6, "xm, ym, zm, x, y, z [m]: the circle through the first point to the second"},
+    {"via", 4, "x, y, z, r [m]: toward the point without stopping, the corner rounded from r before to r after"},
+    {"dwell", 1, "t [s]: hold still"},
+    {"grip", 1, "angle [rad]: the gripper servo to the angle"},
+}};
+
+/// One segment of a path: its kind and its numbers (kPathSegmentKinds[kind].values of them).
+struct PathSegment {
+  PathSegmentKind kind = PathSegmentKind::kLine;  ///< what it does
+  std::array<double, 6> values{};                 ///< its numbers, the unused ones 0
+  /// Equal kinds and numbers.
+  friend bool operator==(const PathSegment&, const PathSegment&) = default;
+};
+
+/// A path: its segments in order.
+using PathSegments = StaticVector<PathSegment, kMaxPathSegments>;
+
+/// The limits the path is time-scaled within (the scenario's `path` table).
+struct PathParameters {
+  double speed_m_s = 0.05;          ///< tool speed along lines and arcs [m/s]
+  double acceleration_m_s2 = 0.5;   ///< tool acceleration along the path, and centripetal on arcs [m/s^2]
+  double jerk_m_s3 = 20.0;          ///< tool jerk along the path [m/s^3]
+  /// every servo's speed limit [rad/s]: SG90 datasheet, 0.1 s per 60 deg at 4.8 V
+  double joint_speed_rad_s = std::numbers::pi / 3 / 0.1;
+  double joint_acceleration_rad_s2 = 100.0;  ///< servo acceleration in moves and grips [rad/s^2]
+  double joint_jerk_rad_s3 = 5000.0;         ///< servo jerk in moves and grips [rad/s^3]
+  double gripper_speed_rad_s = std::numbers::pi / 3 / 0.1;  ///< the gripper servo's speed limit [rad/s]
+  /// lead the joint setpoints by the servo loop's dead time and velocity lag (the path is known)
+  bool preview = true;
+
+  /// The first invalid field, named as its scenario key, or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    checks.positive("path.speed_m_s", speed_m_s)
+        .positive("path.acceleration_m_s2", acceleration_m_s2)
+        .positive("path.jerk_m_s3", jerk_m_s3)
+        .positive("path.joint_speed_rad_s", joint_speed_rad_s)
+        .positive("path.joint_acceleration_rad_s2", joint_acceleration_rad_s2)
+        .positive("path.joint_jerk_rad_s3", joint_jerk_rad_s3)
+        .positive("path.gripper_speed_rad_s", gripper_speed_rad_s);
+    return checks.result();
+  }
+};
+
+/// "arm_path[i]", a static string per index (Error::parameter keeps a pointer).
+[[nodiscard]] constexpr const char* path_segment_name(std::size_t i) noexcept {
+  constexpr std::array<const char*, kMaxPathSegments> kNames{
+      "arm_path[0]", "arm_path[1]", "arm_path[2]",  "arm_path[3]",  "arm_path[4]",  "arm_path[5]",
+      "arm_path[6]", "arm_path[7]", "arm_path[8]",  "arm_path[9]",  "arm_path[10]", "arm_path[11]",
+      "arm_path[12]", "arm_path[13]", "arm_path[14]", "arm_path[15]", "arm_path[16]", "arm_path[17]",
+      "arm_path[18]", "arm_path[19]", "arm_path[20]", "arm_path[21]", "arm_path[22]", "arm_path[23]",
+      "arm_path[24]", "arm_path[25]", "arm_path[26]", "arm_path[27]", "arm_path[28]", "arm_path[29]",
+      "arm_path[30]", "arm_path[31]"};
+  return i < kNames.size() ? kNames[i] : "arm_path";
+}
+
+/// The numbers of each segment: finite, a dwell >= 0, a via's radius > 0 (reachability is ArmPath's).
+[[nodiscard]] inline std::optional<Error> validate_path(const PathSegments& path) noexcept {
+  Checks checks;
+  if (path.overflowed())
+    checks.fail(Error{ErrorCode::kExceedsCapacity, "arm_path", double(kMaxPathSegments + 1), double(kMaxPathSegments)});
+  for (std::size_t i = 0; i < path.size() && !checks.failed(); ++i) {
+    const PathSegment& s = path[i];
+    const auto kind = static_cast<std::size_t>(s.kind);
+    if (kind >= kPathSegmentKinds.size()) {
+      checks.fail(Error{ErrorCode::kOutOfRange, path_segment_name(i), double(kind), 0.0, double(kPathSegmentKinds.size() - 1)});
+      break;
+    }
+    for (std::size_t j = 0; j < kPathSegmentKinds[kind].values; ++j) checks.finite(path_segment_name(i), s.values[j]);
+    if (s.kind == PathSegmentKind::kDwell) checks.non_negative(path_segment_name(i), s.values[0]);
+    if (s.kind == PathSegmentKind::kVia) checks.positive(path_segment_name(i), s.values[3]);
+  }
+  return checks.result();
+}
+
+template <typename ScalarT>
+/// A validated, time-scaled path and its evaluation at any time (see the file's header).
+class ArmPath {
+ public:
+  /// Arithmetic type of the angles.
+  using Scalar = ScalarT;
+  /// The arm kinematics the path is solved with.
+  using Kinematics = kinematics::ArmKinematics<Scalar>;
+  /// The arm's angles.
+  using Angles = kinematics::ArmAngles<Scalar>;
+  /// A point in the arm frame [m]; the geometry is kept in double whatever Scalar is.
+  using Point = Eigen::Vector3d;
+
+  /// Samples of a motion are at most this far apart along it when create() checks reachability and
+  /// measures dtheta/ds [m].
+  static constexpr double kSampleSpacingM = 2.5e-4;
+  /// The knots of a motion's speed-limit curve (where the servos or an arc limit its speed).
+  static constexpr std::size_t kKnotsPerMotion = 24;
+  /// The most samples of one motion (a 1 m path at kSampleSpacingM; longer ones are sampled
+  /// less densely).
+  static constexpr std::size_t kMaxSamples = 4000;
+
+  /// The reference at one time: the servo angles, the gripper, the tool point [m].
+  struct Reference {
+    Angles angles{};     ///< servo angles and theta3_0 [rad]
+    Scalar gripper = 0;  ///< gripper servo [rad]
+    Point tool = Point::Zero();  ///< tool point in the arm frame [m]
+    bool reachable = true;  ///< false if the IK failed here (between two checked samples)
+  };
+
+  /// Validates and time-scales `path` starting from `start` (angles) and `start_gripper` [rad]; the
+  /// first error otherwise: a segment's numbers, an unreachable point (the segment, the point in
+  /// Error::at, the limit) or a limit of `p`.
+  [[nodiscard]] static Expected<ArmPath> create(const PathSegments& path, const PathParameters& p,
+                                                const Kinematics& arm, const Angles& start,
+                                                double start_gripper) noexcept {
+    if (auto e = validate_path(path)) return *e;
+    if (auto e = p.validate()) return *e;
+    ArmPath out;
+    out.start_ = {start, Scalar(start_gripper),
+                  to_point(arm.forward_joint(start.theta1, start.theta2, start.theta3_0)), true};
+    Reference cursor = out.start_;
+    double t = 0.0;
+    for (std::size_t i = 0; i < path.size();) {
+      const PathSegment& seg = path[i];
+      Motion m;
+      m.start_time = t;
+      m.from = cursor;
+      m.segment = i;
+      std::size_t next = i + 1;
+      switch (seg.kind) {
+        case PathSegmentKind::kLine:
+        case PathSegmentKind::kArc:
+        case PathSegmentKind::kVia: {
+          m.kind = MotionKind::kCartesian;
+          m.first_piece = out.pieces_.size();
+          auto e = out.add_pieces(path, i, cursor.tool, next);
+          if (e) return *e;
+          m.piece_count = out.pieces_.size() - m.first_piece;
+          if (auto scaled = out.scale_cartesian(m, p, arm)) return *scaled;
+          break;
+        }
+        case PathSegmentKind::kMove: {
+          m.kind = MotionKind::kJoint;
+          auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(Scalar(seg.values[0]), Scalar(seg.values[1]),
+                                                           Scalar(seg.values[2])));
+          if (!q) return located(q.error(), i, {seg.values[0], seg.values[1], seg.values[2]});
+          m.to_angles = q.value();
+          double distance = 0.0;
+          for (int j = 0; j < kinematics::kArmServos; ++j)
+            distance = std::max(distance, std::abs(double(servo(m.to_angles, j) - servo(cursor.angles, j))));
+          if (auto e = check_joint_move(m, arm, distance)) return *e;
+          auto profile = JerkLimitedProfile::create(
+              distance, {p.joint_speed_rad_s, p.joint_acceleration_rad_s2, p.joint_jerk_rad_s3});
+          if (!profile) return profile.error();
+          m.profile = profile.value();
+          break;
+        }
+        case PathSegmentKind::kDwell: {
+          m.kind = MotionKind::kDwell;
+          m.dwell_s = seg.values[0];
+          break;
+        }
+        case PathSegmentKind::kGrip: {
+          m.kind = MotionKind::kGrip;
+          m.to_gripper = seg.values[0];
+          auto profile = JerkLimitedProfile::create(std::abs(seg.values[0] - double(cursor.gripper)),
+                                                    {p.gripper_speed_rad_s, p.joint_acceleration_rad_s2,
+                                                     p.joint_jerk_rad_s3});
+          if (!profile) return profile.error();
+          m.profile = profile.value();
+          break;
+        }
+      }
+      m.duration = m.kind == MotionKind::kDwell ? m.dwell_s : m.profile.duration();
+      out.motions_.push_back(m);
+      cursor = out.motion_at(out.motions_.size() - 1, m.duration, arm);
+      t += m.duration;
+      i = next;
+    }
+    out.end_ = cursor;
+    out.duration_ = t;
+    return out;
+  }
+
+  /// The time the whole path takes [s].
+  [[nodiscard]] double duration() const noexcept { return duration_; }
+  /// Motions (rest-to-rest profiles, dwells) the segments make.
+  [[nodiscard]] std::size_t motion_count() const noexcept { return motions_.size(); }
+  /// When motion `i` starts [s after the path starts].
+  [[nodiscard]] double motion_start(std::size_t i) const noexcept { return motions_[i].start_time; }
+  /// The first segment of motion `i`.
+  [[nodiscard]] std::size_t motion_segment(std::size_t i) const noexcept { return motions_[i].segment; }
+  /// The profile of motion `i` (a dwell's is empty).
+  [[nodiscard]] const JerkLimitedProfile& motion_profile(std::size_t i) const noexcept { return motions_[i].profile; }
+  /// Where the path starts and where it ends.
+  [[nodiscard]] const Reference& start() const noexcept { return start_; }
+  /// Where the path ends.
+  [[nodiscard]] const Reference& end() const noexcept { return end_; }
+
+  /// The reference `t` seconds after the path starts (the start before 0, the end after duration()).
+  [[nodiscard]] Reference at(double t, const Kinematics& arm) const noexcept {
+    if (!(t > 0.0) || motions_.empty()) return start_;
+    if (t >= duration_) return end_;
+    std::size_t k = 0;
+    while (k + 1 < motions_.size() && t >= motions_[k + 1].start_time) ++k;
+    return motion_at(k, t - motions_[k].start_time, arm);
+  }
+
+ private:
+  enum class MotionKind : std::uint8_t { kCartesian, kJoint, kDwell, kGrip };
+
+  /// A line or a circular arc, parameterised by arc length from its start.
+  struct Piece {
+    Point origin = Point::Zero();  ///< a line's start; an arc's centre
+    Point u = Point::Zero();       ///< a line's direction; an arc's unit vector to its start
+    Point w = Point::Zero();       ///< an arc's unit tangent at its start (zero for a line)
+    double radius = 0.0;           ///< an arc's radius (0 for a line) [m]
+    double length = 0.0;           ///< [m]
+    double s0 = 0.0;               ///< arc length of the motion at the piece's start [m]
+    std::size_t segment = 0;       ///< the segment it belongs to
+    [[nodiscard]] Point point(double s) const noexcept {
+      if (radius == 0.0) return origin + s * u;
+      const double angle = s / radius;
+      return origin + radius * (std::cos(angle) * u + std::sin(angle) * w);
+    }
+  };
+
+  struct Motion {
+    MotionKind kind = MotionKind::kDwell;
+    double start_time = 0.0;
+    double duration = 0.0;
+    double dwell_s = 0.0;
+    JerkLimitedProfile profile{};
+    Reference from{};
+    Angles to_angles{};
+    double to_gripper = 0.0;
+    std::size_t first_piece = 0;
+    std::size_t piece_count = 0;
+    std::size_t segment = 0;
+    /// A Cartesian motion whose speed limit varies along it: the profile runs on tau and the
+    /// knots map it to the arc length (knot_count 0: the profile runs on the arc length itself).
+    std::size_t first_knot = 0;
+    std::size_t knot_count = 0;
+    double length = 0.0;
+  };
+
+  /// A point of a motion's speed-limit curve: arc length s [m], the speed v there [m/s], and
+  /// tau = integral of ds / v from the motion's start [s].
+  struct Knot {
+    double s = 0.0;
+    double v = 0.0;
+    double tau = 0.0;
+  };
+
+  // Written out: Eigen's cross() lives in <Eigen/Geometry>, which nothing else needs.
+  static Point cross(const Point& a, const Point& b) noexcept {
+    return {a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(), a.x() * b.y() - a.y() * b.x()};
+  }
+  static Point to_point(const Eigen::Matrix<Scalar, 3, 1>& v) noexcept { return v.template cast<double>(); }
+  static Scalar servo(const Angles& q, int j) noexcept { return j == 0 ? q.theta1 : j == 1 ? q.theta2 : q.theta3; }
+  static Error located(Error e, std::size_t segment, const Point& at) noexcept {
+    e.parameter = path_segment_name(segment);
+    e.at[0] = at.x(), e.at[1] = at.y(), e.at[2] = at.z();
+    return e;
+  }
+
+  /// The pieces of the motion that starts at segment `i` from `from`; `next` is set to the segment
+  /// after the motion.  Fails on a degenerate arc or a blend that does not fit.
+  std::optional<Error> add_pieces(const PathSegments& path, std::size_t i, Point from, std::size_t& next) noexcept {
+    double s = 0.0;
+    auto add = [&](Piece piece) {
+      piece.s0 = s;
+      s += piece.length;
+      pieces_.push_back(piece);
+    };
+    auto line = [&](const Point& a, const Point& b, std::size_t segment) {
+      Piece piece;
+      piece.origin = a;
+      piece.length = (b - a).norm();
+      piece.u = piece.length > 0.0 ? Point((b - a) / piece.length) : Point::Zero();
+      piece.segment = segment;
+      add(piece);
+    };
+    const PathSegment& first = path[i];
+    if (first.kind == PathSegmentKind::kArc) {
+      const Point m(first.values[0], first.values[1], first.values[2]);
+      const Point e(first.values[3], first.values[4], first.values[5]);
+      const Point b = m - from, c = e - from, normal = cross(b, c);
+      const double n2 = normal.squaredNorm();
+      // Collinear (or coincident) points define no circle.
+      if (!(n2 > 1e-24 * b.squaredNorm() * c.squaredNorm()) || !(n2 > 0.0))
+        return located(Error{ErrorCode::kCollinear, path_segment_name(i), std::sqrt(n2)}, i, m);
+      const Point centre = from + (b.squaredNorm() * cross(c, normal) - c.squaredNorm() * cross(b, normal)) / (2 * n2);
+      Piece piece;
+      piece.origin = centre;
+      piece.radius = (from - centre).norm();
+      piece.u = (from - centre) / piece.radius;
+      piece.w = cross(normal.normalized(), piece.u);
+      const Point to_end = e - centre;
+      double angle = std::atan2(to_end.dot(piece.w), to_end.dot(piece.u));
+      if (angle <= 0.0) angle += 2 * std::numbers::pi;
+      piece.length = piece.radius * angle;
+      piece.segment = i;
+      add(piece);
+      next = i + 1;
+      return std::nullopt;
+    }
+    // A line, or a run of vias ended by the first segment that is not a via or a line.
+    Point start = from;
+    std::size_t k = i;
+    while (true) {
+      const PathSegment& seg = path[k];
+      const Point corner(seg.values[0], seg.values[1], seg.values[2]);
+      const bool blends = seg.kind == PathSegmentKind::kVia && k + 1 < path.size() &&
+                          (path[k + 1].kind == PathSegmentKind::kLine || path[k + 1].kind == PathSegmentKind::kVia);
+      if (!blends) {
+        line(start, corner, k);
+        next = k + 1;
+        return std::nullopt;
+      }
+      const Point after(path[k + 1].values[0], path[k + 1].values[1], path[k + 1].values[2]);
+      const double r = seg.values[3];
+      const double in_length = (corner - start).norm(), out_length = (after - corner).norm();
+      // The blend takes r of each line; the outgoing line may be shared with the next corner.
+      const double room = std::min(in_length, out_length / 2);
+      if (!(r <= room)) return located(Error{ErrorCode::kOutOfRange, path_segment_name(k), r, 0.0, room}, k, corner);
+      const Point d_in = (corner - start) / in_length, d_out = (after - corner) / out_length;
+      const double turn = std::acos(std::clamp(d_in.dot(d_out), -1.0, 1.0));
+      const Point a = corner - r * d_in;
+      line(start, a, k);
+      if (turn > 1e-9) {
+        // Reversing (turn -> pi) leaves no circle that is tangent to both lines.
+        if (!(turn < std::numbers::pi - 1e-6))
+          return located(Error{ErrorCode::kOutOfRange, path_segment_name(k), turn, 0.0, std::numbers::pi - 1e-6}, k,
+                         corner);
+        Piece arc;
+        arc.radius = r / std::tan(turn / 2);
+        const Point towards = (d_out - d_out.dot(d_in) * d_in).normalized();
+        arc.origin = a + arc.radius * towards;
+        arc.u = -towards;
+        arc.w = d_in;
+        arc.length = arc.radius * turn;
+        arc.segment = k;
+        add(arc);
+      } else {
+        line(a, corner + r * d_out, k);
+      }
+      start = corner + r * d_out;
+      ++k;
+    }
+  }
+
+  /// The point at arc length `s` of the motion's pieces.
+  [[nodiscard]] Point cartesian_point(const Motion& m, double s) const noexcept {
+    const std::size_t k = piece_at(m, s);
+    return pieces_[k].point(s - pieces_[k].s0);
+  }
+
+  /// The motion's time scaling.  IK at samples at most kSampleSpacingM apart (the first failure
+  /// refused with its segment and point) gives the speed limit of each sample interval: the tool's,
+  /// omega_max / max_j |dtheta_j/ds|, and sqrt(A R) on arcs.  Where it is the tool's throughout,
+  /// the profile runs on the arc length.  Otherwise the limit becomes a curve of kKnotsPerMotion
+  /// knots (each the lowest limit of the intervals beside it, so the line between two knots stays
+  /// below the limit), with |v v'| <= (1 - alpha) A so that following it costs at most that, and
+  /// the profile runs on tau = integral ds / v(s) with speed 1 and alpha A / v_max: the tool's
+  /// speed v(s) dtau/dt never exceeds v(s), its acceleration v tau'' + v v' tau'^2 never exceeds
+  /// A.  Or the whole motion at the lowest limit, if that is faster (a motion too short to cruise).
+  [[nodiscard]] std::optional<Error> scale_cartesian(Motion& m, const PathParameters& p,
+                                                     const Kinematics& arm) noexcept {
+    const Piece& last = pieces_[m.first_piece + m.piece_count - 1];
+    const double length = last.s0 + last.length;
+    m.length = length;
+    // Counted in double: a hostile length (1e308) must not overflow the cast.
+    const auto n = static_cast<std::size_t>(std::clamp(std::ceil(length / kSampleSpacingM), 16.0, double(kMaxSamples)));
+    // The speed limit of each sample interval, pooled into the knots' neighbourhoods on the way.
+    std::array<double, kKnotsPerMotion> lowest;
+    lowest.fill(p.speed_m_s);
+    const double knot_spacing = length / double(kKnotsPerMotion - 1);
+    Angles previous = m.from.angles;
+    bool varies = false;
+    for (std::size_t k = 1; k <= n; ++k) {
+      const double s0 = length * double(k - 1) / double(n), s1 = length * double(k) / double(n);
+      const Point x = cartesian_point(m, s1);
+      const std::size_t piece = piece_at(m, s1);
+      auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(x.template cast<Scalar>()));
+      if (!q) return located(q.error(), pieces_[piece].segment, x);
+      double rate = 0.0;  // max_j |dtheta_j/ds| [rad/m]
+      for (int j = 0; j < kinematics::kArmServos; ++j)
+        rate = std::max(rate, std::abs(double(servo(q.value(), j) - servo(previous, j))) / (s1 - s0));
+      previous = q.value();
+      double limit = p.speed_m_s;
+      if (rate > 0.0) limit = std::min(limit, p.joint_speed_rad_s / rate);
+      if (pieces_[piece].radius > 0.0) limit = std::min(limit, std::sqrt(p.acceleration_m_s2 * pieces_[piece].radius));
+      if (limit < p.speed_m_s) varies = true;
+      // Knot i's neighbourhood is [s_{i-1}, s_{i+1}].
+      if (knot_spacing > 0.0) {
+        const auto first = static_cast<std::size_t>(std::max(0.0, std::floor(s0 / knot_spacing)));
+        const auto last_knot = std::min(kKnotsPerMotion - 1, static_cast<std::size_t>(std::ceil(s1 / knot_spacing)));
+        for (std::size_t i = first; i <= last_knot; ++i) lowest[i] = std::min(lowest[i], limit);
+      }
+    }
+    const MotionNames names{path_segment_name(m.segment), "path.speed_m_s", "path.acceleration_m_s2", "path.jerk_m_s3"};
+    if (!varies || !(length > 0.0)) {
+      auto profile = JerkLimitedProfile::create(length, {p.speed_m_s, p.acceleration_m_s2, p.jerk_m_s3}, names);
+      if (!profile) return profile.error();
+      m.profile = profile.value();
+      return std::nullopt;
+    }
+    // Two ways to stay within the limits, the faster taken.  The whole motion at its lowest
+    // limit with the full acceleration (best when the motion is too short to cruise); or the
+    // speed along the limit curve, the acceleration shared between the profile (a fraction
+    // alpha) and following the curve (|v v'| <= (1 - alpha) A, the curve's slope limited so).
+    double lowest_limit = p.speed_m_s;
+    for (double v : lowest) lowest_limit = std::min(lowest_limit, v);
+    auto flat = JerkLimitedProfile::create(length, {lowest_limit, p.acceleration_m_s2, p.jerk_m_s3}, names);
+    if (!flat) return flat.error();
+    m.profile = flat.value();
+    std::array<Knot, kKnotsPerMotion> best{};
+    bool curve = false;
+    for (double alpha : {0.5, 0.7, 0.85, 0.95}) {
+      std::array<double, kKnotsPerMotion> v = lowest;
+      const double slope = 2 * (1 - alpha) * p.acceleration_m_s2 * knot_spacing;  // |v_{i+1}^2 - v_i^2|
+      for (std::size_t i = 1; i < kKnotsPerMotion; ++i) v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + slope));
+      for (std::size_t i = kKnotsPerMotion - 1; i-- > 0;) v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + slope));
+      std::array<Knot, kKnotsPerMotion> knots{};
+      double tau = 0.0, peak = 0.0;
+      for (std::size_t i = 0; i < kKnotsPerMotion; ++i) {
+        if (i > 0) tau += interval_time(v[i - 1], v[i], knot_spacing);
+        knots[i] = {knot_spacing * double(i), v[i], tau};
+        peak = std::max(peak, v[i]);
+      }
+      auto profile = JerkLimitedProfile::create(tau, {1.0, alpha * p.acceleration_m_s2 / peak, p.jerk_m_s3 / peak}, names);
+      if (!profile) return profile.error();
+      if (profile.value().duration() < m.profile.duration()) {
+        m.profile = profile.value();
+        best = knots;
+        curve = true;
+      }
+    }
+    if (curve) {
+      m.first_knot = knots_.size();
+      m.knot_count = kKnotsPerMotion;
+      for (const Knot& k : best) knots_.push_back(k);
+    }
+    return std::nullopt;
+  }
+
+  /// The time to cover `ds` with v linear from `va` to `vb`: ds ln(vb / va) / (vb - va).
+  static double interval_time(double va, double vb, double ds) noexcept {
+    const double d = vb - va;
+    if (std::abs(d) <= 1e-9 * va) return ds * 2 / (va + vb);
+    return ds * std::log(vb / va) / d;
+  }
+
+  /// The arc length at `tau` of a motion with knots: ds/dtau = v(s) linear between two knots,
+  /// so s = s_i + (v_i / g)(e^{g (tau - tau_i)} - 1) with g the slope dv/ds.
+  [[nodiscard]] double arc_length_at(const Motion& m, double tau) const noexcept {
+    std::size_t i = m.first_knot;
+    const std::size_t end = m.first_knot + m.knot_count - 1;
+    while (i + 1 < end && tau >= knots_[i + 1].tau) ++i;
+    const Knot& a = knots_[i];
+    const Knot& b = knots_[i + 1];
+    const double g = (b.v - a.v) / (b.s - a.s), dtau = tau - a.tau;
+    const double s = std::abs(g * dtau) < 1e-9 ? a.s + a.v * dtau : a.s + a.v / g * std::expm1(g * dtau);
+    return std::clamp(s, a.s, b.s);
+  }
+
+  /// The piece of motion `m` that holds arc length `s`.
+  [[nodiscard]] std::size_t piece_at(const Motion& m, double s) const noexcept {
+    std::size_t k = m.first_piece;
+    while (k + 1 < m.first_piece + m.piece_count && s >= pieces_[k + 1].s0) ++k;
+    return k;
+  }
+
+  /// A move's intermediate servo angles, sampled as densely, must assemble the four-bar.
+  [[nodiscard]] static std::optional<Error> check_joint_move(const Motion& m, const Kinematics& arm,
+                                                             double distance) noexcept {
+    const auto n = std::max<std::size_t>(16, static_cast<std::size_t>(std::ceil(distance / 1e-3)));
+    for (std::size_t k = 1; k < n; ++k) {
+      const Angles q = interpolate(m.from.angles, m.to_angles, double(k) / double(n));
+      auto tool = arm.forward(q.theta1, q.theta2, q.theta3);
+      if (!tool) {
+        const auto before = interpolate(m.from.angles, m.to_angles, double(k - 1) / double(n));
+        return located(tool.error(), m.segment,
+                       to_point(arm.forward_joint(before.theta1, before.theta2, before.theta3_0)));
+      }
+    }
+    return std::nullopt;
+  }
+
+  /// Servo angles a fraction `f` of the way from `a` to `b` (theta3_0 interpolated too; the caller
+  /// recomputes it where it matters).
+  static Angles interpolate(const Angles& a, const Angles& b, double f) noexcept {
+    const auto mix = [f](Scalar x, Scalar y) { return Scalar(double(x) + f * (double(y) - double(x))); };
+    return {mix(a.theta1, b.theta1), mix(a.theta2, b.theta2), mix(a.theta3, b.theta3), mix(a.theta3_0, b.theta3_0)};
+  }
+
+  /// The reference `t` seconds into motion `k`.
+  [[nodiscard]] Reference motion_at(std::size_t k, double t, const Kinematics& arm) const noexcept {
+    const Motion& m = motions_[k];
+    Reference r = m.from;
+    switch (m.kind) {
+      case MotionKind::kDwell: break;
+      case MotionKind::kGrip: {
+        const double s = m.profile.sample(t).position;
+        r.gripper = Scalar(double(m.from.gripper) + (m.to_gripper >= double(m.from.gripper) ? s : -s));
+        if (t >= m.duration) r.gripper = Scalar(m.to_gripper);
+        break;
+      }
+      case MotionKind::kJoint: {
+        const double d = m.profile.distance();
+        const double f = t >= m.duration || !(d > 0.0) ? 1.0 : m.profile.sample(t).position / d;
+        r.angles = f >= 1.0 ? m.to_angles : interpolate(m.from.angles, m.to_angles, f);
+        auto elbow = arm.elbow_from_servo(r.angles.theta2, r.angles.theta3);
+        r.reachable = elbow.has_value();
+        if (elbow) r.angles.theta3_0 = elbow.value();
+        r.tool = to_point(arm.forward_joint(r.angles.theta1, r.angles.theta2, r.angles.theta3_0));
+        break;
+      }
+      case MotionKind::kCartesian: {
+        double s = m.length;
+        if (t < m.duration) {
+          const double x = m.profile.sample(t).position;
+          s = m.knot_count > 0 ? arc_length_at(m, x) : x;
+        }
+        r.tool = cartesian_point(m, s);
+        auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(r.tool.template cast<Scalar>()));
+        r.reachable = q.has_value();
+        if (q) r.angles = q.value();
+        break;
+      }
+    }
+    return r;
+  }
+
+  StaticVector<Motion, kMaxPathSegments> motions_;
+  StaticVector<Piece, 2 * kMaxPathSegments> pieces_;
+  StaticVector<Knot, kMaxPathSegments * kKnotsPerMotion> knots_;
+  Reference start_{};
+  Reference end_{};
+  double duration_ = 0.0;
+};
+
+}  // namespace mobarm::control

@@ -1,0 +1,226 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""The arm along spatial paths: the profile against ruckig, the path's duration against toppra,
+the closed loop on a line with and without the dead-time preview, the servo speed limit on every
+tick, refusals at load, and the batched engine against the exact one."""
+import math
+
+import numpy as np
+import pytest
+
+import mobarm
+
+DT = 1e-4
+A = (0.100, 0.050, 0.100)  # the paper's first target: where the line below starts
+B = (0.100, -0.050, 0.100)  # 100 mm from it along -Y_a
+
+
+def short_route(**overrides):
+    """The paper robot with a 0.3 m drive, so that the arm starts after about 3 s."""
+    s = mobarm.load_scenario("paper")
+    s.update({"waypoints": [[0.0, 0.0], [0.3, 0.0]], "pushes": [], "duration_s": 8.0})
+    s.update(overrides)
+    return s
+
+
+def test_profile_equals_ruckig_over_random_limits():
+    ruckig = pytest.importorskip("ruckig")
+    rng = np.random.default_rng(35)
+    otg = ruckig.Ruckig(1)
+    worst = 0.0
+    for _ in range(1000):
+        distance = 10 ** rng.uniform(-4, 0.5)
+        v, a, j = 10 ** rng.uniform(-2, 1), 10 ** rng.uniform(-1, 2), 10 ** rng.uniform(0, 4)
+        ours = mobarm.JerkLimitedProfile(distance, v, a, j)
+        inp = ruckig.InputParameter(1)
+        inp.current_position, inp.target_position = [0.0], [distance]
+        inp.max_velocity, inp.max_acceleration, inp.max_jerk = [v], [a], [j]
+        trajectory = ruckig.Trajectory(1)
+        assert otg.calculate(inp, trajectory) in (ruckig.Result.Working, ruckig.Result.Finished)
+        worst = max(worst, abs(ours.duration - trajectory.duration))
+        # The same peaks: sampled on both, at the same times.
+        times = np.linspace(0.0, ours.duration, 101)
+        theirs = np.array([trajectory.at_time(t) for t in times])[:, :, 0]
+        mine = ours.sample(times)
+        assert np.max(np.abs(mine[:, 1])) == pytest.approx(np.max(np.abs(theirs[:, 1])), rel=1e-6, abs=1e-12)
+        assert ours.peak_speed == pytest.approx(np.max(np.abs(theirs[:, 1])), rel=1e-3)
+        assert np.max(np.abs(mine[:, 0] - theirs[:, 0])) <= 1e-9 * max(1.0, distance)
+    assert worst <= DT  # within one tick (in fact to rounding)
+    assert worst < 1e-9
+
+
+def line_path(start, end, speed, acceleration, jerk):
+    s = short_route()
+    s.update({"arm_targets": [list(start)], "arm_path": [["line", *end]], "path.speed_m_s": speed,
+              "path.acceleration_m_s2": acceleration, "path.jerk_m_s3": jerk})
+    return s
+
+
+def test_path_durations_against_toppra():
+    toppra = pytest.importorskip("toppra")
+    import toppra.algorithm
+    import toppra.constraint
+
+    toppra.setup_logging("WARNING")
+    rng = np.random.default_rng(7)
+    arm = mobarm.ArmKinematics()
+    omega = mobarm.load_scenario("paper")["path.joint_speed_rad_s"]
+    ratios = []
+    while len(ratios) < 200:
+        start, end = rng.uniform([0.06, -0.1, 0.0], [0.16, 0.1, 0.14], size=(2, 3))
+        if not 0.03 < np.linalg.norm(end - start) < 0.15:
+            continue
+        speed, acceleration = 10 ** rng.uniform(-1.5, 0), 10 ** rng.uniform(-0.5, 1)
+        try:
+            path = mobarm.ArmPath(line_path(start, end, speed, acceleration, 1e5))
+        except mobarm.UnreachableError:
+            continue
+        # The same path for toppra: the servo angles along it and the arc length as a fourth
+        # coordinate, with the servos' speed limit and the tool's speed and acceleration limits.
+        length = np.linalg.norm(end - start)
+        grid = np.linspace(0.0, length, 400)
+        points = start + np.outer(grid / length, end - start)
+        angles, codes = arm.inverse_batch(points)
+        assert np.all(codes == -1)
+        coordinates = np.column_stack([angles[:, :3], grid])
+        spline = toppra.SplineInterpolator(grid, coordinates)
+        velocity = np.array([[-omega, omega]] * 3 + [[-speed, speed]])
+        accel = np.array([[-1e6, 1e6]] * 3 + [[-acceleration, acceleration]])
+        instance = toppra.algorithm.TOPPRA(
+            [toppra.constraint.JointVelocityConstraint(velocity), toppra.constraint.JointAccelerationConstraint(accel)],
+            spline, gridpoints=np.linspace(0.0, length, 1001))
+        optimal = instance.compute_trajectory(0, 0)
+        ratios.append(path.duration / optimal.duration)
+    ratios = np.array(ratios)
+    # Never shorter than the optimum (to toppra's discretisation), within 20 % of it.
+    assert ratios.min() >= 0.995, ratios.min()
+    assert ratios.max() <= 1.2, (ratios.max(), np.percentile(ratios, [50, 90, 99]))
+
+
+def tool_error_on_line(preview):
+    s = line_path(A, B, 0.05, 0.5, 20.0)
+    s["path.preview"] = preview
+    path = mobarm.ArmPath(s)
+    result = mobarm.run(s)
+    on_path = (result.mode == 2) & (result.target == 1)
+    first = int(np.argmax(on_path))
+    # The controller's path clock: one tick on the first tick of the path.
+    t = result.time[on_path] - result.time[first] + DT
+    reference = path.sample(t[t <= path.duration])
+    tool = result.tool_arm[on_path][: len(reference["tool"])]
+    direction = (np.array(B) - np.array(A)) / np.linalg.norm(np.subtract(B, A))
+    offset = tool - np.array(A)
+    perpendicular = np.linalg.norm(offset - np.outer(offset @ direction, direction), axis=1)
+    behind = np.linalg.norm(tool - reference["tool"], axis=1)
+    return path, perpendicular, behind
+
+
+def test_a_line_at_50_mm_s_with_and_without_preview():
+    path, perpendicular, behind = tool_error_on_line(preview=False)
+    assert path.lead_s == 0.0
+    # The joint loops' velocity lag alone (tau_c + theta = 25.6 ms at 50 mm/s) puts the tool over a
+    # millimetre behind the reference point.
+    assert behind.max() > 1e-3
+    path, perpendicular, behind = tool_error_on_line(preview=True)
+    assert path.lead_s == pytest.approx(2 * 0.0128, rel=1e-9)
+    assert behind.max() <= 0.2e-3, behind.max()
+    assert perpendicular.max() <= 0.2e-3
+
+
+def test_no_servo_exceeds_its_speed_limit_on_the_paper_scenario_with_paths():
+    s = mobarm.load_scenario("paper")
+    targets = s["arm_targets"]
+    s["arm_targets"] = []
+    s["arm_path"] = [["move", *t[:3]] for t in targets] + [["grip", 0.6], ["line", 0.02, 0.1, 0.09]]
+    limit = s["path.joint_speed_rad_s"]
+    result = mobarm.run(s)
+    assert result.summary["final_mode"] == "done"
+    speeds = np.abs(np.diff(result.joint_reference, axis=0)) / DT
+    assert speeds.max() <= limit * (1 + 1e-9), speeds.max()
+    # The servos' measured angles follow at the same speeds (the loop neither overshoots nor rings).
+    measured = np.abs(np.diff(result.joint_angle, axis=0)) / DT
+    assert measured.max() <= limit * 1.05, measured.max()
+    # And the tool ends where the path does.
+    assert np.linalg.norm(result.tool_arm[-1] - np.array([0.02, 0.1, 0.09])) < 1e-3
+
+
+@pytest.mark.parametrize("rows, expected", [
+    ([["line", 0.04, -0.09, 0.05]], ["arm_path[0]", "unreachable", "first at ("]),
+    ([["arc", 0.035, 0.0, 0.05, 0.04, -0.09, 0.05]], ["arm_path[0]", "unreachable"]),
+    ([["line", 0.1, 0.0, 0.1], ["via", 0.1, 0.0, 0.05, 0.2], ["line", 0.1, 0.05, 0.05]], ["arm_path[1] = 0.2"]),
+    ([["arc", 0.05, 0.09, 0.05, 0.06, 0.09, 0.05]], ["collinear"]),
+])
+def test_an_unreachable_or_malformed_path_is_refused_at_load(rows, expected):
+    s = mobarm.load_scenario("paper")
+    s.update({"arm_targets": [[0.04, 0.09, 0.05]], "arm_path": rows})
+    with pytest.raises(mobarm.ParameterError) as e:
+        mobarm.load_scenario(_toml(s))
+    for text in expected:
+        assert text in str(e.value)
+
+
+@pytest.mark.parametrize("row, expected", [
+    (["spiral", 0.1, 0.0, 0.1], "unknown kind"),
+    (["line", 0.1, 0.0], "3 numbers after 'line'"),
+    ([0.1, 0.0, 0.1], "a row starting with a kind"),
+    (["line", 0.1, "x", 0.1], "arm_path[0]"),
+    (["dwell", -1.0], "arm_path[0] = -1"),
+    (["line", 0.1, float("nan"), 0.1], "arm_path[0] = nan"),
+])
+def test_bad_rows_are_refused_naming_the_row(row, expected):
+    with pytest.raises((mobarm.ScenarioError, mobarm.ParameterError)) as e:
+        mobarm.load_scenario("paper", f"arm_path=[{_toml_row(row)}]")
+    assert expected in str(e.value)
+
+
+def _toml_row(row):
+    def value(v):
+        if isinstance(v, str):
+            return f'"{v}"'
+        return "nan" if isinstance(v, float) and math.isnan(v) else repr(v)
+    return "[" + ", ".join(value(v) for v in row) + "]"
+
+
+def _toml(s):
+    import tempfile
+
+    lines = ['preset = "paper"', f"arm_targets = [{', '.join(_toml_row(r) for r in s['arm_targets'])}]",
+             f"arm_path = [{', '.join(_toml_row(r) for r in s['arm_path'])}]"]
+    f = tempfile.NamedTemporaryFile("w", suffix=".toml", delete=False)
+    f.write("\n".join(lines) + "\n")
+    f.close()
+    return f.name
+
+
+def test_paths_round_trip_through_dicts_and_files():
+    s = mobarm.load_scenario("paper", 'arm_path=[["line", 0.1, 0.0, 0.1], ["dwell", 0.5], ["grip", 0.3], '
+                                      '["arc", 0.11, 0.02, 0.1, 0.1, 0.04, 0.1], ["via", 0.1, 0.0, 0.08, 0.005], '
+                                      '["line", 0.08, 0.0, 0.08], ["move", 0.1, 0.05, 0.1]]')
+    assert s["arm_path"][0] == ["line", 0.1, 0.0, 0.1]
+    assert s["arm_path"][3] == ["arc", 0.11, 0.02, 0.1, 0.1, 0.04, 0.1]
+    again = mobarm.load_scenario(_toml(s))
+    assert again["arm_path"] == s["arm_path"]
+    assert mobarm.PATH_SEGMENT_KINDS[1][:2] == ("line", 3)
+
+
+def test_batched_engine_equals_the_exact_one_on_random_paths():
+    rng = np.random.default_rng(64)
+    scenarios = []
+    while len(scenarios) < 64:
+        end = rng.uniform([0.06, -0.08, 0.02], [0.14, 0.08, 0.12])
+        via = rng.uniform([0.06, -0.08, 0.02], [0.14, 0.08, 0.12])
+        s = short_route(duration_s=6.0)
+        s["arm_path"] = [["via", *via, 0.004], ["line", *end], ["grip", float(rng.uniform(0.3, 1.5))]]
+        try:
+            mobarm.ArmPath(s)
+        except (mobarm.UnreachableError, mobarm.ParameterError):
+            continue
+        scenarios.append(s)
+    exact = mobarm.run_batch(scenarios, engine="exact", decimation=10)
+    batched = mobarm.run_batch(scenarios, engine="batched", decimation=10)
+    for name in ("joint_reference", "joint_angle", "tool_arm"):
+        x, y = exact[name], batched[name]
+        assert x.shape == y.shape and x.shape[0] == 64
+        assert np.allclose(x, y, rtol=1e-12, atol=1e-15), (name, np.max(np.abs(x - y)))
+    # The paths ran: every robot's gripper reached its grip.
+    grips = np.array([s["arm_path"][2][1] for s in scenarios])
+    assert np.allclose(exact["joint_reference"][:, -1, 3], grips, atol=1e-12)
