@@ -63,33 +63,38 @@ def main() -> None:
     rows = []
     for label, scenario in (("100 mm line at 50 mm/s, no preview", line_run(False)),
                             ("100 mm line at 50 mm/s, preview", line_run(True)),
-                            ("square and \"MO\", preview", drawing())):
+                            ("square and \"MO\", preview: the strokes (pen down)", drawing())):
         tracking = path_tracking(mobarm.run(scenario))
         rows.append((label, tracking))
+    drawn = rows[2][1]
+    pen_down = drawn.reference[:, 2] < SHEET_Z + 1e-6
     print("| run | path time [s] | lead [ms] | peak deviation from the path [mm] | peak distance from the reference point [mm] |")
     print("|---|---|---|---|---|")
-    for label, t in rows:
-        print(f"| {label} | {t.duration_s:.3f} | {t.lead_s * 1e3:.1f} | {t.deviation.max() * 1e3:.4f} | "
-              f"{t.behind.max() * 1e3:.4f} |")
+    for label, t, keep in ((*rows[0], slice(None)), (*rows[1], slice(None)), (*rows[2], pen_down),
+                           ("square and \"MO\", preview: the pen's moves between strokes", drawn, ~pen_down)):
+        print(f"| {label} | {t.duration_s:.3f} | {t.lead_s * 1e3:.1f} | {t.deviation[keep].max() * 1e3:.4f} | "
+              f"{t.behind[keep].max() * 1e3:.4f} |")
 
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    t = rows[2][1]
-    fig, ax = plt.subplots(figsize=(6, 6))
-    down = t.reference[:, 2] < SHEET_Z + 1e-4
-    ax.plot(t.reference[:, 1] * 1e3, t.reference[:, 0] * 1e3, color="0.75", lw=4, label="commanded (pen down)")
-    pen = np.where(t.tool[:, 2] < SHEET_Z + 5e-4, t.tool[:, 0], np.nan)
-    ax.plot(t.tool[:, 1] * 1e3, pen * 1e3, color="C0", lw=1, label="tool")
-    ax.plot(t.reference[~down, 1] * 1e3, t.reference[~down, 0] * 1e3, color="C1", lw=0.5, ls=":", label="pen up")
+    t = drawn
+    fig, ax = plt.subplots(figsize=(7, 4.5))
+    commanded = np.where(pen_down[:, None], t.reference, np.nan)
+    moves = np.where(pen_down[:, None], np.nan, t.reference)
+    tool = np.where((t.tool[:, 2] < SHEET_Z + 5e-4)[:, None], t.tool, np.nan)
+    ax.plot(commanded[:, 1] * 1e3, commanded[:, 0] * 1e3, color="0.75", lw=4, label="commanded, pen down")
+    ax.plot(tool[:, 1] * 1e3, tool[:, 0] * 1e3, color="C0", lw=1, label="tool on the sheet")
+    ax.plot(moves[:, 1] * 1e3, moves[:, 0] * 1e3, color="C1", lw=0.6, ls=":", label="pen up (moves)")
     ax.invert_xaxis()  # Y_a points left: seen from above and behind the robot
     ax.set_xlabel("y_a [mm]")
     ax.set_ylabel("x_a [mm]")
     ax.set_aspect("equal")
-    ax.legend(loc="lower right")
-    ax.set_title(f"drawing on the sheet (z = {SHEET_Z * 1e3:.0f} mm): peak deviation {t.deviation.max() * 1e3:.3f} mm")
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.22), ncol=3, fontsize=8)
+    ax.set_title(f"drawing on the sheet (z = {SHEET_Z * 1e3:.0f} mm): peak deviation "
+                 f"{t.deviation[pen_down].max() * 1e3:.3f} mm while the pen is down")
     fig.savefig(out / "drawing.png", dpi=120, bbox_inches="tight")
     print(f"\nwrote {out / 'drawing.png'}")
 

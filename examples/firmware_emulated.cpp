@@ -145,8 +145,37 @@ namespace {
   return double(total) * insn_per_tick / 20000.0;
 }
 
+/// The closed loop with an arm path in force (one IK per step): a 0.3 m drive, then a joint-space
+/// move to the paper's first target and a 100 mm line at 50 mm/s; mean over 10,000 steps of the line.
+[[gnu::noinline]] double path_cost(double insn_per_tick) {
+  using mobarm::control::PathSegment;
+  using mobarm::control::PathSegmentKind;
+  static mobarm::robot::Scenario scenario = [] {
+    auto s = mobarm::robot::paper_scenario();
+    s.waypoints = {{0, 0}, {0.3, 0}};
+    s.pushes.clear();
+    s.arm_targets.clear();
+    s.arm_path = {PathSegment{PathSegmentKind::kMove, {0.100, 0.050, 0.100}},
+                  PathSegment{PathSegmentKind::kLine, {0.100, -0.050, 0.100}}};
+    return s;
+  }();
+  static std::optional<Robot> robot;
+  robot.emplace(Robot::create(scenario).value());
+  // To the line: the drive, the switch, the move.
+  while (!(robot->controller().on_path() && robot->controller().path_time() > robot->controller().path().motion_start(1)))
+    robot->step();
+  std::uint64_t total = 0;
+  for (int w = 0; w < 10; ++w) {
+    const std::uint32_t before = systick();
+    for (int k = 0; k < 1000; ++k) robot->step();
+    total += ticks_since(before);
+  }
+  return double(total) * insn_per_tick / 10000.0;
+}
+
 struct Cost {
-  double closed_loop = 0, closed_loop_worst = 0, plant = 0, double_closed_loop = 0, float_first_2s = 0, encoders = 0;
+  double closed_loop = 0, closed_loop_worst = 0, plant = 0, double_closed_loop = 0, float_first_2s = 0, encoders = 0,
+         on_path = 0;
 };
 #endif
 
@@ -230,6 +259,7 @@ int main() {
   cost.plant = plant_cost(scenario, insn_per_tick);
   cost.double_closed_loop = double_cost(scenario, insn_per_tick);
   cost.encoders = encoder_cost(scenario, insn_per_tick);
+  cost.on_path = path_cost(insn_per_tick);
 #endif
 
   std::uint64_t checksum = 0xcbf29ce484222325ull;
@@ -256,6 +286,7 @@ int main() {
                                                   {"closed_loop_first_2s", cost.float_first_2s},
                                                   {"plant", cost.plant},
                                                   {"encoders", cost.encoders},
+                                                  {"closed_loop_on_path", cost.on_path},
                                                   {"double_closed_loop_first_2s", cost.double_closed_loop}};
   for (const auto& [name, value] : costs) {
     std::printf("insn %s", name);

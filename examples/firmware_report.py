@@ -141,6 +141,7 @@ def tables(r: dict[str, Run]) -> list[str]:
                        (f"closed loop, worst 1000-step window (ending at {t['worst_window_end_tick'] * STEP_S:.1f} s)",
                         "closed_loop_worst"),
                        ("closed loop, first 2 s (driving)", "closed_loop_first_2s"),
+                       ("closed loop on an arm path (a line at 50 mm/s: one IK per step)", "closed_loop_on_path"),
                        ("plant only (`RobotPlant<float>`)", "plant"),
                        ("the two wheel encoders' updates (inside the closed loop's figure)", "encoders"),
                        ("closed loop in double (software), first 2 s", "double_closed_loop_first_2s")):

@@ -20,7 +20,7 @@ _SEARCH_WINDOW_S = 0.1
 
 @dataclass(frozen=True)
 class PathTracking:
-    """The path part of a run: `time` since the path started [s], the tool and the time-indexed
+    """The path part of a run: `time` along the path's schedule [s], the tool and the time-indexed
     reference point (N, 3) [m] in the arm frame, `behind` the distance between them and
     `deviation` the tool's distance from the commanded path (its nearest point) [m]."""
 
@@ -47,10 +47,11 @@ def path_tracking(result: Any, until_s: float | None = None) -> PathTracking:
         raise ValueError("the run never reached its arm path (lengthen duration_s)")
     first = int(np.argmax(on_path))
     dt = result.scenario["dt"]
-    # The controller's path clock reads one tick on the path's first tick.
-    t = time[first:] - time[first] + dt
+    # The controller's path clock reads one tick on the path's first tick; the schedule starts
+    # `lead_s` later (the joints lag by as much).
+    t = time[first:] - time[first] + dt - path.lead_s
     end = min(path.duration, until_s) if until_s is not None else path.duration
-    keep = t <= end + 0.5 * dt
+    keep = (t >= 0.0) & (t <= end + 0.5 * dt)
     t = t[keep]
     tool = np.asarray(result.tool_arm)[first:][keep]
     reference = path.sample(t)["tool"]

@@ -12,7 +12,7 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from . import urdf, view  # noqa: E402
+from . import _core, urdf, view  # noqa: E402
 from ._checks import real  # noqa: E402
 from ._files import atomic_path  # noqa: E402
 from .result import MODES, Result  # noqa: E402
@@ -131,11 +131,16 @@ def base_path(result: Result, path: Path) -> Path:
 
 
 def tool_path(result: Result, path: Path) -> Path:
-    """The tool point in 3D (arm frame) with the targets."""
+    """The tool point in 3D (arm frame) with the targets and the commanded arm path."""
     fig = plt.figure(figsize=(7, 6))
     ax = fig.add_subplot(projection="3d")
     p = result.tool_arm * 1e3
     ax.plot(p[:, 0], p[:, 1], p[:, 2], lw=1.2, label="tool point")
+    if result.scenario.get("arm_path"):
+        # The commanded path beside the tool's, sampled every millisecond.
+        commanded = _core.ArmPath(result.scenario)
+        c = commanded.sample(np.arange(0.0, commanded.duration + 1e-3, 1e-3))["tool"] * 1e3
+        ax.plot(c[:, 0], c[:, 1], c[:, 2], lw=0.8, ls="--", color="0.4", label="commanded path")
     targets = np.asarray([t[:3] for t in result.scenario["arm_targets"]], dtype=float) * 1e3
     if len(targets):
         ax.scatter(targets[:, 0], targets[:, 1], targets[:, 2], color="tab:red", label="targets")

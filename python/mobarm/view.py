@@ -19,7 +19,7 @@ from typing import Any
 
 import numpy as np
 
-from . import urdf
+from . import _core, urdf
 from ._files import output_file, write_text
 from .result import MODES, Result
 
@@ -74,6 +74,8 @@ def arm_intervals(result: Result) -> list[tuple[float, float]]:
 MAX_DRIVE_KEYFRAMES = 6000
 #: The most keyframes the replay keeps in the arm phase (60 s at ARM_STEP_S).
 MAX_ARM_KEYFRAMES = 30000
+# Points of the commanded arm path's line (a polyline: 2,000 is finer than the replay can show).
+_COMMANDED_PATH_POINTS = 2000
 #: The most keyframes of each wheel's own turn (a keyframe per radian, up to 3 rad beyond).
 MAX_WHEEL_KEYFRAMES = 12000
 # Below this change of every pose coordinate [m, rad] a keyframe adds nothing to the page.
@@ -293,8 +295,14 @@ def scene_commands(result: Result) -> tuple[list[dict[str, Any]], dict[str, Any]
         scene.add(f"/meshcat/robot/arm_frame/targets/{i}", {"type": "SphereGeometry", "radius": 0.006,
                                                             "widthSegments": 16, "heightSegments": 12},
                   _lambert(0xd62728), matrix=_translation(*target[:3]))
+    if s.get("arm_path"):
+        # The commanded arm path rides with the arm frame, beside the tool's path.
+        commanded = _core.ArmPath(s)
+        samples = commanded.sample(np.linspace(0.0, commanded.duration, _COMMANDED_PATH_POINTS))["tool"]
+        scene.line("/meshcat/robot/arm_frame/commanded_path", samples, 0x7f7f7f)
     wheels = {j.child: j for j in model.joints if j.name.startswith("wheel_")}
-    animated = [name for name in drawn if name not in wheels] + (["arm_frame"] if s["arm_targets"] else [])
+    has_arm_frame = bool(s["arm_targets"]) or bool(s.get("arm_path"))
+    animated = [name for name in drawn if name not in wheels] + (["arm_frame"] if has_arm_frame else [])
     animations = [{"path": f"/meshcat/robot/{name}", "clip": _track(times, poses[name])} for name in animated]
     # A wheel rides on the chassis (a child node) and only turns: its own, denser keyframes.
     for side, (name, joint) in enumerate(wheels.items()):

@@ -133,17 +133,26 @@ TEST_CASE("a fast line is capped by the servos' speed, which the path then keeps
   auto p = ArmPath<double>::create({segment(PathSegmentKind::kLine, {b.x(), b.y(), b.z()})}, limits, arm,
                                    start_at(arm, a), 1.5);
   REQUIRE(p);
-  CHECK(p.value().motion_profile(0).peak_speed() < 2.0);
-  double peak = 0.0;
+  double peak = 0.0, peak_acceleration = 0.0, peak_jerk = 0.0;
   auto previous = p.value().at(0.0, arm);
   const double h = 1e-4;
-  for (double t = h; t <= p.value().duration(); t += h) {
+  // Arc length from the start (a line): its differences are speed, acceleration and jerk.
+  std::array<double, 4> s{};
+  for (double t = h; t <= p.value().duration() + 4 * h; t += h) {
     const auto r = p.value().at(t, arm);
     peak = std::max({peak, std::abs(r.angles.theta1 - previous.angles.theta1) / h,
                      std::abs(r.angles.theta2 - previous.angles.theta2) / h,
                      std::abs(r.angles.theta3 - previous.angles.theta3) / h});
     previous = r;
+    s = {s[1], s[2], s[3], (r.tool - a).norm()};
+    if (t > 4 * h) {
+      peak_acceleration = std::max(peak_acceleration, std::abs(s[3] - 2 * s[2] + s[1]) / (h * h));
+      peak_jerk = std::max(peak_jerk, std::abs(s[3] - 3 * s[2] + 3 * s[1] - s[0]) / (h * h * h));
+    }
   }
+  CHECK((p.value().end().tool - b).norm() < 1e-12);
+  CHECK(peak_acceleration <= limits.acceleration_m_s2 * 1.001);
+  CHECK(peak_jerk <= limits.jerk_m_s3 * 1.01);
   // The limit is binding (within 10 %: the curve's knots take the lowest limit around them) and
   // kept (up to the samples' spacing).
   CHECK(peak <= limits.joint_speed_rad_s * 1.001);

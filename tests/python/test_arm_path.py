@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from mobarm.paths import path_tracking
 
 DT = 1e-4
 A = (0.100, 0.050, 0.100)  # the paper's first target: where the line below starts
@@ -17,7 +18,7 @@ B = (0.100, -0.050, 0.100)  # 100 mm from it along -Y_a
 def short_route(**overrides):
     """The paper robot with a 0.3 m drive, so that the arm starts after about 3 s."""
     s = mobarm.load_scenario("paper")
-    s.update({"waypoints": [[0.0, 0.0], [0.3, 0.0]], "pushes": [], "duration_s": 8.0})
+    s.update({"waypoints": [[0.0, 0.0], [0.3, 0.0]], "pushes": [], "duration_s": 12.0})
     s.update(overrides)
     return s
 
@@ -57,8 +58,7 @@ def line_path(start, end, speed, acceleration, jerk):
 
 def test_path_durations_against_toppra():
     toppra = pytest.importorskip("toppra")
-    import toppra.algorithm
-    import toppra.constraint
+    from toppra import algorithm, constraint
 
     toppra.setup_logging("WARNING")
     rng = np.random.default_rng(7)
@@ -85,8 +85,8 @@ def test_path_durations_against_toppra():
         spline = toppra.SplineInterpolator(grid, coordinates)
         velocity = np.array([[-omega, omega]] * 3 + [[-speed, speed]])
         accel = np.array([[-1e6, 1e6]] * 3 + [[-acceleration, acceleration]])
-        instance = toppra.algorithm.TOPPRA(
-            [toppra.constraint.JointVelocityConstraint(velocity), toppra.constraint.JointAccelerationConstraint(accel)],
+        instance = algorithm.TOPPRA(
+            [constraint.JointVelocityConstraint(velocity), constraint.JointAccelerationConstraint(accel)],
             spline, gridpoints=np.linspace(0.0, length, 1001))
         optimal = instance.compute_trajectory(0, 0)
         ratios.append(path.duration / optimal.duration)
@@ -99,24 +99,14 @@ def test_path_durations_against_toppra():
 def tool_error_on_line(preview):
     s = line_path(A, B, 0.05, 0.5, 20.0)
     s["path.preview"] = preview
-    path = mobarm.ArmPath(s)
-    result = mobarm.run(s)
-    on_path = (result.mode == 2) & (result.target == 1)
-    first = int(np.argmax(on_path))
-    # The controller's path clock: one tick on the first tick of the path.
-    t = result.time[on_path] - result.time[first] + DT
-    reference = path.sample(t[t <= path.duration])
-    tool = result.tool_arm[on_path][: len(reference["tool"])]
-    direction = (np.array(B) - np.array(A)) / np.linalg.norm(np.subtract(B, A))
-    offset = tool - np.array(A)
-    perpendicular = np.linalg.norm(offset - np.outer(offset @ direction, direction), axis=1)
-    behind = np.linalg.norm(tool - reference["tool"], axis=1)
-    return path, perpendicular, behind
+    t = path_tracking(mobarm.run(s))
+    return t, t.deviation, t.behind
 
 
 def test_a_line_at_50_mm_s_with_and_without_preview():
     path, perpendicular, behind = tool_error_on_line(preview=False)
     assert path.lead_s == 0.0
+    assert path.time[-1] == pytest.approx(path.duration_s, abs=DT)
     # The joint loops' velocity lag alone (tau_c + theta = 25.6 ms at 50 mm/s) puts the tool over a
     # millimetre behind the reference point.
     assert behind.max() > 1e-3
@@ -173,6 +163,8 @@ def test_bad_rows_are_refused_naming_the_row(row, expected):
 
 
 def _toml_row(row):
+    row = [v for v in row if v is not None]  # a target's gripper left out
+
     def value(v):
         if isinstance(v, str):
             return f'"{v}"'
@@ -208,7 +200,7 @@ def test_batched_engine_equals_the_exact_one_on_random_paths():
     while len(scenarios) < 64:
         end = rng.uniform([0.06, -0.08, 0.02], [0.14, 0.08, 0.12])
         via = rng.uniform([0.06, -0.08, 0.02], [0.14, 0.08, 0.12])
-        s = short_route(duration_s=6.0)
+        s = short_route(duration_s=16.0, arm_targets=[])
         s["arm_path"] = [["via", *via, 0.004], ["line", *end], ["grip", float(rng.uniform(0.3, 1.5))]]
         try:
             mobarm.ArmPath(s)
@@ -224,3 +216,23 @@ def test_batched_engine_equals_the_exact_one_on_random_paths():
     # The paths ran: every robot's gripper reached its grip.
     grips = np.array([s["arm_path"][2][1] for s in scenarios])
     assert np.allclose(exact["joint_reference"][:, -1, 3], grips, atol=1e-12)
+
+
+def test_the_paths_page_table_is_the_example_output(tmp_path):
+    """docs/guide/paths.md's tracking table is the output of examples/draw_on_paper.py, and the
+    line meets the issue's bars: over 1 mm behind without the preview, within 0.2 mm with it."""
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    root = Path(__file__).resolve().parents[2]
+    out = subprocess.run([sys.executable, str(root / "examples" / "draw_on_paper.py"), "--out", str(tmp_path)],
+                         check=True, capture_output=True, text=True).stdout
+    page = (root / "docs" / "guide" / "paths.md").read_text()
+    rows = [line for line in out.splitlines() if line.startswith("|")]
+    assert len(rows) == 6
+    for line in rows:
+        assert line in page, f"docs/guide/paths.md out of date (run examples/draw_on_paper.py): {line}"
+    no_preview, preview = (float(rows[k].split("|")[5]) for k in (2, 3))
+    assert no_preview > 1.0 and preview <= 0.2
+    assert (tmp_path / "drawing.png").stat().st_size > 10_000

@@ -150,8 +150,11 @@ class ArmPath {
   /// Samples of a motion are at most this far apart along it when create() checks reachability and
   /// measures dtheta/ds [m].
   static constexpr double kSampleSpacingM = 2.5e-4;
-  /// The knots of a motion's speed-limit curve (where the servos or an arc limit its speed).
-  static constexpr std::size_t kKnotsPerMotion = 24;
+  /// Intervals of a motion's speed-limit curve (where the servos or an arc limit its speed).
+  static constexpr std::size_t kKnotsPerMotion = 16;
+  /// Constant-acceleration pieces of every limited motion's timing together (three per interval
+  /// at most); a motion that finds the pool full runs at its lowest limit throughout.
+  static constexpr std::size_t kMaxTimingPieces = 384;
   /// The most samples of one motion (a 1 m path at kSampleSpacingM; longer ones are sampled
   /// less densely).
   static constexpr std::size_t kMaxSamples = 4000;
@@ -228,7 +231,9 @@ class ArmPath {
           break;
         }
       }
-      m.duration = m.kind == MotionKind::kDwell ? m.dwell_s : m.profile.duration();
+      m.duration = m.kind == MotionKind::kDwell ? m.dwell_s
+                   : m.timing_count > 0              ? m.duration_override
+                                                     : m.profile.duration();
       out.motions_.push_back(m);
       cursor = out.motion_at(out.motions_.size() - 1, m.duration, arm);
       t += m.duration;
@@ -294,19 +299,23 @@ class ArmPath {
     std::size_t first_piece = 0;
     std::size_t piece_count = 0;
     std::size_t segment = 0;
-    /// A Cartesian motion whose speed limit varies along it: the profile runs on tau and the
-    /// knots map it to the arc length (knot_count 0: the profile runs on the arc length itself).
-    std::size_t first_knot = 0;
-    std::size_t knot_count = 0;
+    /// A Cartesian motion whose speed limit varies along it: its arc length follows the timing
+    /// pieces, smoothed over `smoothing` seconds (timing_count 0: the profile's position).
+    std::size_t first_timing = 0;
+    std::size_t timing_count = 0;
+    double smoothing = 0.0;
+    double duration_override = 0.0;
     double length = 0.0;
   };
 
-  /// A point of a motion's speed-limit curve: arc length s [m], the speed v there [m/s], and
-  /// tau = integral of ds / v from the motion's start [s].
-  struct Knot {
+  /// A constant-acceleration piece of a motion's timing: from time t [s], at arc length s [m]
+  /// and speed v [m/s], acceleration a [m/s^2]; area = the integral of s over time up to t [m s].
+  struct Timing {
+    double t = 0.0;
     double s = 0.0;
     double v = 0.0;
-    double tau = 0.0;
+    double a = 0.0;
+    double area = 0.0;
   };
 
   // Written out: Eigen's cross() lives in <Eigen/Geometry>, which nothing else needs.
@@ -416,12 +425,14 @@ class ArmPath {
   /// The motion's time scaling.  IK at samples at most kSampleSpacingM apart (the first failure
   /// refused with its segment and point) gives the speed limit of each sample interval: the tool's,
   /// omega_max / max_j |dtheta_j/ds|, and sqrt(A R) on arcs.  Where it is the tool's throughout,
-  /// the profile runs on the arc length.  Otherwise the limit becomes a curve of kKnotsPerMotion
-  /// knots (each the lowest limit of the intervals beside it, so the line between two knots stays
-  /// below the limit), with |v v'| <= (1 - alpha) A so that following it costs at most that, and
-  /// the profile runs on tau = integral ds / v(s) with speed 1 and alpha A / v_max: the tool's
-  /// speed v(s) dtau/dt never exceeds v(s), its acceleration v tau'' + v v' tau'^2 never exceeds
-  /// A.  Or the whole motion at the lowest limit, if that is faster (a motion too short to cruise).
+  /// the double-S profile runs on the arc length.  Otherwise the limit is pooled into
+  /// kKnotsPerMotion intervals (at equal shares of the time the limit itself would take: short
+  /// where the path is slow), each capped at the lowest limit within reach of it; the speeds at
+  /// the interval ends come from a forward and a backward pass under |a| <= A (the time-optimal
+  /// timing for those caps), each interval is accelerate-cruise-decelerate, and the arc length is
+  /// that timing's moving average over T_s = 2A/J: speed and acceleration stay within the
+  /// unsmoothed ones', the jerk within J, for T_s more time.  Where the motion at its lowest
+  /// limit throughout is faster (too short to cruise), that double-S is taken.
   [[nodiscard]] std::optional<Error> scale_cartesian(Motion& m, const PathParameters& p,
                                                      const Kinematics& arm) noexcept {
     const Piece& last = pieces_[m.first_piece + m.piece_count - 1];
@@ -429,97 +440,124 @@ class ArmPath {
     m.length = length;
     // Counted in double: a hostile length (1e308) must not overflow the cast.
     const auto n = static_cast<std::size_t>(std::clamp(std::ceil(length / kSampleSpacingM), 16.0, double(kMaxSamples)));
-    // The speed limit of each sample interval, pooled into the knots' neighbourhoods on the way.
-    std::array<double, kKnotsPerMotion> lowest;
-    lowest.fill(p.speed_m_s);
-    const double knot_spacing = length / double(kKnotsPerMotion - 1);
+    const double ds = length / double(n);
+    // limit[k]: the speed limit over (s_k, s_{k+1}) [m/s], float to keep the stack small.
+    std::array<float, kMaxSamples> limit;
     Angles previous = m.from.angles;
-    bool varies = false;
-    for (std::size_t k = 1; k <= n; ++k) {
-      const double s0 = length * double(k - 1) / double(n), s1 = length * double(k) / double(n);
+    double lowest_limit = p.speed_m_s;
+    for (std::size_t k = 0; k < n; ++k) {
+      const double s1 = length * double(k + 1) / double(n);
       const Point x = cartesian_point(m, s1);
       const std::size_t piece = piece_at(m, s1);
       auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(x.template cast<Scalar>()));
       if (!q) return located(q.error(), pieces_[piece].segment, x);
       double rate = 0.0;  // max_j |dtheta_j/ds| [rad/m]
       for (int j = 0; j < kinematics::kArmServos; ++j)
-        rate = std::max(rate, std::abs(double(servo(q.value(), j) - servo(previous, j))) / (s1 - s0));
+        rate = std::max(rate, std::abs(double(servo(q.value(), j) - servo(previous, j))) / ds);
       previous = q.value();
-      double limit = p.speed_m_s;
-      if (rate > 0.0) limit = std::min(limit, p.joint_speed_rad_s / rate);
-      if (pieces_[piece].radius > 0.0) limit = std::min(limit, std::sqrt(p.acceleration_m_s2 * pieces_[piece].radius));
-      if (limit < p.speed_m_s) varies = true;
-      // Knot i's neighbourhood is [s_{i-1}, s_{i+1}].
-      if (knot_spacing > 0.0) {
-        const auto first = static_cast<std::size_t>(std::max(0.0, std::floor(s0 / knot_spacing)));
-        const auto last_knot = std::min(kKnotsPerMotion - 1, static_cast<std::size_t>(std::ceil(s1 / knot_spacing)));
-        for (std::size_t i = first; i <= last_knot; ++i) lowest[i] = std::min(lowest[i], limit);
-      }
+      double v = p.speed_m_s;
+      if (rate > 0.0) v = std::min(v, p.joint_speed_rad_s / rate);
+      if (pieces_[piece].radius > 0.0) v = std::min(v, std::sqrt(p.acceleration_m_s2 * pieces_[piece].radius));
+      // Rounded down to a float: the curve stays below the double limit.
+      limit[k] = std::nextafter(static_cast<float>(v), 0.0f);
+      lowest_limit = std::min(lowest_limit, v);
     }
     const MotionNames names{path_segment_name(m.segment), "path.speed_m_s", "path.acceleration_m_s2", "path.jerk_m_s3"};
-    if (!varies || !(length > 0.0)) {
-      auto profile = JerkLimitedProfile::create(length, {p.speed_m_s, p.acceleration_m_s2, p.jerk_m_s3}, names);
-      if (!profile) return profile.error();
-      m.profile = profile.value();
-      return std::nullopt;
-    }
-    // Two ways to stay within the limits, the faster taken.  The whole motion at its lowest
-    // limit with the full acceleration (best when the motion is too short to cruise); or the
-    // speed along the limit curve, the acceleration shared between the profile (a fraction
-    // alpha) and following the curve (|v v'| <= (1 - alpha) A, the curve's slope limited so).
-    double lowest_limit = p.speed_m_s;
-    for (double v : lowest) lowest_limit = std::min(lowest_limit, v);
     auto flat = JerkLimitedProfile::create(length, {lowest_limit, p.acceleration_m_s2, p.jerk_m_s3}, names);
     if (!flat) return flat.error();
     m.profile = flat.value();
-    std::array<Knot, kKnotsPerMotion> best{};
-    bool curve = false;
-    for (double alpha : {0.5, 0.7, 0.85, 0.95}) {
-      std::array<double, kKnotsPerMotion> v = lowest;
-      const double slope = 2 * (1 - alpha) * p.acceleration_m_s2 * knot_spacing;  // |v_{i+1}^2 - v_i^2|
-      for (std::size_t i = 1; i < kKnotsPerMotion; ++i) v[i] = std::min(v[i], std::sqrt(v[i - 1] * v[i - 1] + slope));
-      for (std::size_t i = kKnotsPerMotion - 1; i-- > 0;) v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + slope));
-      std::array<Knot, kKnotsPerMotion> knots{};
-      double tau = 0.0, peak = 0.0;
-      for (std::size_t i = 0; i < kKnotsPerMotion; ++i) {
-        if (i > 0) tau += interval_time(v[i - 1], v[i], knot_spacing);
-        knots[i] = {knot_spacing * double(i), v[i], tau};
-        peak = std::max(peak, v[i]);
-      }
-      auto profile = JerkLimitedProfile::create(tau, {1.0, alpha * p.acceleration_m_s2 / peak, p.jerk_m_s3 / peak}, names);
-      if (!profile) return profile.error();
-      if (profile.value().duration() < m.profile.duration()) {
-        m.profile = profile.value();
-        best = knots;
-        curve = true;
-      }
+    if (!(lowest_limit < p.speed_m_s) || !(length > 0.0)) return std::nullopt;
+
+    // The intervals: sample boundaries at equal shares of sum ds / limit (short where the path is
+    // slow), strictly increasing.  The smoothing below averages the speed over T_s = 2A/J, so the
+    // tool may be up to v_max T_s either side of where the unsmoothed timing puts it: each
+    // interval takes the lowest limit within that much of it.
+    const double smoothing = 2 * p.acceleration_m_s2 / p.jerk_m_s3;
+    const auto reach = static_cast<std::size_t>(std::min(double(n), std::ceil(p.speed_m_s * smoothing / ds)));
+    double total = 0.0;
+    for (std::size_t k = 0; k < n; ++k) total += ds / double(limit[k]);
+    constexpr std::size_t kK = kKnotsPerMotion;
+    std::array<std::size_t, kK + 1> at{};
+    at[kK] = n;
+    double elapsed = 0.0;
+    std::size_t k = 0;
+    for (std::size_t i = 1; i < kK; ++i) {
+      const double share = total * double(i) / double(kK);
+      while (k < n && elapsed + ds / double(limit[k]) <= share) elapsed += ds / double(limit[k++]);
+      at[i] = std::clamp(k, at[i - 1] + 1, n - (kK - i));
+      while (k < at[i]) elapsed += ds / double(limit[k++]);
     }
-    if (curve) {
-      m.first_knot = knots_.size();
-      m.knot_count = kKnotsPerMotion;
-      for (const Knot& k : best) knots_.push_back(k);
+    std::array<double, kK> cap{};  // each interval's speed limit
+    for (std::size_t i = 0; i < kK; ++i) {
+      const std::size_t from = at[i] > reach ? at[i] - reach : 0, to = std::min(n, at[i + 1] + reach);
+      double v = p.speed_m_s;
+      for (std::size_t j = from; j < to; ++j) v = std::min(v, double(limit[j]));
+      cap[i] = v;
     }
+    // The time-optimal speeds at the interval ends under |a| <= A: forward, then backward.
+    std::array<double, kK + 1> v{};
+    const auto span = [&](std::size_t i) { return ds * double(at[i + 1] - at[i]); };
+    for (std::size_t i = 1; i < kK; ++i) v[i] = std::min({cap[i - 1], cap[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * p.acceleration_m_s2 * span(i - 1))});
+    for (std::size_t i = kK - 1; i > 0; --i) v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2 * p.acceleration_m_s2 * span(i)));
+    // Each interval: up to its cap, cruise, down to the next end's speed.
+    std::array<Timing, 3 * kK + 1> pieces{};
+    std::size_t count = 0;
+    double t = 0.0, s = 0.0;
+    const double a_max = p.acceleration_m_s2;
+    auto add = [&](double duration, double v0, double a) {
+      if (!(duration > 0.0)) return;
+      pieces[count++] = {t, s, v0, a, 0.0};
+      s += v0 * duration + a * duration * duration / 2;
+      t += duration;
+    };
+    for (std::size_t i = 0; i < kK; ++i) {
+      const double length_i = span(i), va = v[i], vb = v[i + 1];
+      const double peak = std::min(cap[i], std::sqrt((2 * a_max * length_i + va * va + vb * vb) / 2));
+      const double up = (peak - va) / a_max, down = (peak - vb) / a_max;
+      const double cruise = (length_i - (peak * peak - va * va) / (2 * a_max) - (peak * peak - vb * vb) / (2 * a_max)) / peak;
+      add(up, va, a_max);
+      add(cruise, peak, 0.0);
+      add(down, peak, -a_max);
+    }
+    // The smoothed timing takes T_s longer; keep it only if it is faster than the flat profile.
+    if (!(t + smoothing < m.profile.duration()) || count + 1 > kMaxTimingPieces - timings_.size()) return std::nullopt;
+    pieces[count++] = {t, length, 0.0, 0.0, 0.0};  // at rest at the end
+    double area = 0.0;
+    for (std::size_t i = 0; i < count; ++i) {
+      pieces[i].area = area;
+      if (i + 1 < count) {
+        const double d = pieces[i + 1].t - pieces[i].t;
+        area += pieces[i].s * d + pieces[i].v * d * d / 2 + pieces[i].a * d * d * d / 6;
+      }
+      // The pieces' ends meet up to rounding; the exact end of the last is the motion's length.
+    }
+    m.first_timing = timings_.size();
+    m.timing_count = count;
+    m.smoothing = smoothing;
+    for (std::size_t i = 0; i < count; ++i) timings_.push_back(pieces[i]);
+    m.profile = JerkLimitedProfile{};
+    m.duration_override = t + smoothing;
     return std::nullopt;
   }
 
-  /// The time to cover `ds` with v linear from `va` to `vb`: ds ln(vb / va) / (vb - va).
-  static double interval_time(double va, double vb, double ds) noexcept {
-    const double d = vb - va;
-    if (std::abs(d) <= 1e-9 * va) return ds * 2 / (va + vb);
-    return ds * std::log(vb / va) / d;
+  /// The integral of the unsmoothed arc length from 0 to t [m s] (0 before the start, the length
+  /// times the time past the end after it).
+  [[nodiscard]] double timing_area(const Motion& m, double t) const noexcept {
+    if (!(t > 0.0)) return 0.0;
+    const Timing* first = &timings_[m.first_timing];
+    const Timing* last = first + m.timing_count - 1;
+    if (t >= last->t) return last->area + m.length * (t - last->t);
+    const Timing* p = std::upper_bound(first, last, t, [](double x, const Timing& q) { return x < q.t; }) - 1;
+    const double u = t - p->t;
+    return p->area + p->s * u + p->v * u * u / 2 + p->a * u * u * u / 6;
   }
 
-  /// The arc length at `tau` of a motion with knots: ds/dtau = v(s) linear between two knots,
-  /// so s = s_i + (v_i / g)(e^{g (tau - tau_i)} - 1) with g the slope dv/ds.
-  [[nodiscard]] double arc_length_at(const Motion& m, double tau) const noexcept {
-    std::size_t i = m.first_knot;
-    const std::size_t end = m.first_knot + m.knot_count - 1;
-    while (i + 1 < end && tau >= knots_[i + 1].tau) ++i;
-    const Knot& a = knots_[i];
-    const Knot& b = knots_[i + 1];
-    const double g = (b.v - a.v) / (b.s - a.s), dtau = tau - a.tau;
-    const double s = std::abs(g * dtau) < 1e-9 ? a.s + a.v * dtau : a.s + a.v / g * std::expm1(g * dtau);
-    return std::clamp(s, a.s, b.s);
+  /// The arc length at time t of a motion with timing pieces: the unsmoothed arc length averaged
+  /// over the last T_s (a moving average: acceleration steps of at most 2A become ramps of slope
+  /// at most J, speed and acceleration stay within the unsmoothed ones').
+  [[nodiscard]] double smoothed_arc_length(const Motion& m, double t) const noexcept {
+    const double s = (timing_area(m, t) - timing_area(m, t - m.smoothing)) / m.smoothing;
+    return std::clamp(s, 0.0, m.length);
   }
 
   /// The piece of motion `m` that holds arc length `s`.
@@ -577,8 +615,8 @@ class ArmPath {
       case MotionKind::kCartesian: {
         double s = m.length;
         if (t < m.duration) {
-          const double x = m.profile.sample(t).position;
-          s = m.knot_count > 0 ? arc_length_at(m, x) : x;
+          const double x = m.timing_count > 0 ? 0.0 : m.profile.sample(t).position;
+          s = m.timing_count > 0 ? smoothed_arc_length(m, t) : x;
         }
         r.tool = cartesian_point(m, s);
         auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(r.tool.template cast<Scalar>()));
@@ -592,7 +630,7 @@ class ArmPath {
 
   StaticVector<Motion, kMaxPathSegments> motions_;
   StaticVector<Piece, 2 * kMaxPathSegments> pieces_;
-  StaticVector<Knot, kMaxPathSegments * kKnotsPerMotion> knots_;
+  StaticVector<Timing, kMaxTimingPieces> timings_;
   Reference start_{};
   Reference end_{};
   double duration_ = 0.0;

@@ -332,10 +332,18 @@ class RobotController {
   [[nodiscard]] const control::ArmPath<Scalar>& path() const noexcept { return path_; }
   /// Whether the scenario has an arm path.
   [[nodiscard]] bool has_path() const noexcept { return has_path_; }
-  /// How far ahead of the path's clock the joint setpoints are taken [s] (0 without preview).
+  /// True once every arm target is reached and the path is in force (to its end and after).
+  [[nodiscard]] bool on_path() const noexcept {
+    return has_path_ && supervisor_.latched() && supervisor_.target_index() >= target_count_;
+  }
+  /// How far the joint setpoints lead the path's schedule [s] (0 without preview): the path is
+  /// commanded from its first tick, and scheduled to start this much later, when the joints,
+  /// lagging by as much, begin to move.
   [[nodiscard]] double path_lead() const noexcept { return path_lead_s_; }
-  /// Time since the path started, by the ticks in arm mode on it [s].
+  /// Time along the path commanded so far: ticks in arm mode on it [s].
   [[nodiscard]] double path_time() const noexcept { return double(path_ticks_) * dt_; }
+  /// Where the schedule is: path_time() - path_lead() [s] (negative during the lead).
+  [[nodiscard]] double path_schedule_time() const noexcept { return path_time() - path_lead_s_; }
   /// The path's reference in force (its start until the path begins).
   [[nodiscard]] const typename control::ArmPath<Scalar>::Reference& path_reference() const noexcept {
     return path_reference_;
@@ -379,14 +387,10 @@ class RobotController {
         target_count_(s.arm_targets.size()),
         dt_(s.robot.plant.dt) {}
 
-  /// True once every arm target is reached and the path is in force.
-  [[nodiscard]] bool on_path() const noexcept {
-    return has_path_ && supervisor_.latched() && supervisor_.target_index() >= target_count_;
-  }
   /// One tick along the path; an IK failure between the checked samples holds the last angles.
   void advance_path() noexcept {
     ++path_ticks_;
-    const auto r = path_.at(double(path_ticks_) * dt_ + path_lead_s_, arm_);
+    const auto r = path_.at(double(path_ticks_) * dt_, arm_);
     if (r.reachable) path_reference_ = r;
   }
 
