@@ -159,7 +159,7 @@ class Signals:
     tool_world: list[float]  # tool point in the world frame [m]
     mode: Mode  # supervisor mode (Mode: 0 driving, 1 braking, 2 arm, 3 recovering, 4 done) []
     waypoint: int  # waypoint being steered to []
-    target: int  # arm target in progress (== count when done) []
+    target: int  # arm target in progress (== count on the arm path, count + 1 when done with one; == count when done without) []
     faults: int  # Fault bits raised so far []
 
 class _RunSummary(TypedDict):

@@ -9,6 +9,7 @@ from typing import Any
 import numpy as np
 
 from . import _core
+from ._checks import real
 
 __all__ = ["PathTracking", "path_tracking"]
 
@@ -36,15 +37,19 @@ class PathTracking:
 def path_tracking(result: Any, until_s: float | None = None) -> PathTracking:
     """The tracking of `result`'s arm path (a Result or RunResult of a scenario with ``arm_path``),
     over the path's duration (or its first `until_s` seconds).  Needs every tick recorded
-    (decimation 1): the path's clock counts ticks."""
+    (decimation 1): the path's clock counts ticks.  Raises ParameterError for a decimated run or
+    one that never reached its path, and for a scenario without a path."""
     path = _core.ArmPath(result.scenario)
+    if until_s is not None:
+        until_s = real("until_s", until_s, positive=True, allow_zero=True, error=_core.ParameterError)
     time = np.asarray(result.time)
     if len(time) > 1 and not np.isclose(time[1] - time[0], result.scenario["dt"], rtol=1e-9):
-        raise ValueError("path_tracking needs every tick recorded (decimation=1)")
+        raise _core.ParameterError(f"result: recorded every {(time[1] - time[0]) / result.scenario['dt']:.6g} ticks; "
+                                   "path_tracking needs every tick (run with decimation=1)")
     targets = len(result.scenario["arm_targets"])
     on_path = (np.asarray(result.mode) == _ARM_MODE) & (np.asarray(result.target) == targets)
     if not on_path.any():
-        raise ValueError("the run never reached its arm path (lengthen duration_s)")
+        raise _core.ParameterError("result: the run never reached its arm path (lengthen duration_s)")
     first = int(np.argmax(on_path))
     dt = result.scenario["dt"]
     # The controller's path clock reads one tick on the path's first tick; the schedule starts

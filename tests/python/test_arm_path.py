@@ -236,3 +236,55 @@ def test_the_paths_page_table_is_the_example_output(tmp_path):
     no_preview, preview = (float(rows[k].split("|")[5]) for k in (2, 3))
     assert no_preview > 1.0 and preview <= 0.2
     assert (tmp_path / "drawing.png").stat().st_size > 10_000
+
+
+def test_continuous_verification_of_a_path_run_converges_at_first_order():
+    """The SUNDIALS reference runs the same path law (the controller's update between the
+    continuous stretches): the fixed-step error still halves with the step."""
+    s = short_route(waypoints=[[0.0, 0.0], [0.3, 0.2]], arm_targets=[], duration_s=10.0,
+                    arm_path=[["move", 0.1, 0.05, 0.1], ["line", 0.1, -0.05, 0.1]])
+    path = mobarm.ArmPath(s)
+    report = mobarm.verify(s)
+    lines = report[report.index("Convergence of the fixed-step error"):].splitlines()[2:6]
+    orders = [float(line.split()[2]) for line in lines[1:]]
+    assert all(0.9 <= order <= 1.1 for order in orders), report
+    # The horizon reaches into the line (the switch at about 7.1 s, the move, then the line).
+    switch = float(report[report.index("fixed-step core: ", report.index("Verification 3")):].split()[2])
+    assert switch + path.motions[1]["start_s"] < s["duration_s"]
+
+
+@pytest.mark.parametrize("value", [float("nan"), float("inf"), 1e308, -1e308])
+@pytest.mark.parametrize("column", [1, 2, 3])
+def test_hostile_coordinates_in_every_kind_are_refused_or_unreachable(value, column):
+    for kind in ("move", "line", "arc", "via"):
+        count = dict((k, n) for k, n, _ in mobarm.PATH_SEGMENT_KINDS)[kind]
+        row = [kind] + [0.1, 0.0, 0.1, 0.1, 0.02, 0.1][:count]
+        if kind == "via":
+            row[4] = 0.002
+        row[column] = value
+        rows = [row] + ([["line", 0.1, 0.05, 0.1]] if kind == "via" else [])
+        s = mobarm.load_scenario("paper")
+        s["arm_path"] = rows
+        with pytest.raises((mobarm.ParameterError, mobarm.ScenarioError)) as e:
+            mobarm.ArmPath(s)
+        assert "arm_path[0]" in str(e.value), (kind, str(e.value))
+
+
+@pytest.mark.parametrize("key, value", [("path.speed_m_s", 0.0), ("path.acceleration_m_s2", -1.0),
+                                        ("path.jerk_m_s3", float("inf")), ("path.joint_speed_rad_s", float("nan")),
+                                        ("path.gripper_speed_rad_s", 5e-324 * 0)])
+def test_hostile_path_limits_are_refused_naming_the_key(key, value):
+    with pytest.raises((mobarm.ParameterError, mobarm.ScenarioError)) as e:
+        mobarm.load_scenario("paper", f"{key}={value!r}")
+    assert key in str(e.value)
+
+
+def test_tiny_and_huge_but_valid_numbers_give_a_finite_path():
+    s = short_route(arm_targets=[[0.1, 0.05, 0.1]])
+    s["arm_path"] = [["dwell", 5e-324], ["grip", 1.0], ["line", 0.1, 0.05 - 5e-324, 0.1]]
+    s["path.jerk_m_s3"] = 1e308
+    path = mobarm.ArmPath(s)
+    assert math.isfinite(path.duration) and path.duration > 0
+    # A path tracked from a decimated run is refused, naming the result.
+    with pytest.raises(mobarm.ParameterError, match="decimation=1"):
+        path_tracking(mobarm.run(s, decimation=10))

@@ -116,6 +116,35 @@ TEST_CASE("the closed loop allocates nothing over the whole paper scenario", "[r
   CHECK(std::isfinite(sink));
 }
 
+TEST_CASE("the closed loop along an arm path allocates nothing (one IK per step)", "[realtime][allocation]") {
+  using mobarm::control::PathSegment;
+  using mobarm::control::PathSegmentKind;
+  auto scenario = mobarm::robot::paper_scenario();
+  scenario.waypoints = {{0, 0}, {0.3, 0.1}};
+  scenario.pushes.clear();
+  scenario.duration_s = 20.0;
+  // Every kind: the servo-limited line exercises the smoothed timing.
+  scenario.robot.path.speed_m_s = 2.0;
+  scenario.robot.path.acceleration_m_s2 = 5.0;
+  scenario.arm_path = {PathSegment{PathSegmentKind::kMove, {0.100, 0.050, 0.100}},
+                       PathSegment{PathSegmentKind::kLine, {0.100, -0.050, 0.100}},
+                       PathSegment{PathSegmentKind::kArc, {0.110, 0.0, 0.100, 0.100, 0.050, 0.100}},
+                       PathSegment{PathSegmentKind::kVia, {0.100, 0.050, 0.060, 0.005}},
+                       PathSegment{PathSegmentKind::kLine, {0.080, 0.020, 0.060}},
+                       PathSegment{PathSegmentKind::kDwell, {0.2}},
+                       PathSegment{PathSegmentKind::kGrip, {0.5}}};
+  mobarm::robot::MobileManipulator<float> robot(scenario);
+  const auto ticks = std::llround(scenario.duration_s / scenario.robot.plant.dt);
+  double sink = 0.0;
+  const long count = allocations_during([&] {
+    for (long long k = 0; k < ticks; ++k) sink += static_cast<double>(robot.step().joint_reference[0]);
+  });
+  CHECK(count == 0);
+  CHECK(robot.last().mode == mobarm::control::Mode::kDone);
+  CHECK(robot.last().joint_reference[3] == 0.5f);
+  CHECK(std::isfinite(sink));
+}
+
 TEST_CASE("the closed loop on encoder feedback allocates nothing", "[realtime][allocation]") {
   auto scenario = mobarm::robot::paper_scenario();
   scenario.robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;

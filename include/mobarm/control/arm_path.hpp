@@ -43,7 +43,7 @@
 namespace mobarm::control {
 
 /// The most segments a path holds.
-inline constexpr std::size_t kMaxPathSegments = 32;
+inline constexpr std::size_t kMaxPathSegments = 24;
 
 /// What a path segment does (the names and the numbers each takes: kPathSegmentKinds).
 enum class PathSegmentKind : std::uint8_t { kMove, kLine, kArc, kVia, kDwell, kGrip };
@@ -109,9 +109,7 @@ struct PathParameters {
       "arm_path[0]", "arm_path[1]", "arm_path[2]",  "arm_path[3]",  "arm_path[4]",  "arm_path[5]",
       "arm_path[6]", "arm_path[7]", "arm_path[8]",  "arm_path[9]",  "arm_path[10]", "arm_path[11]",
       "arm_path[12]", "arm_path[13]", "arm_path[14]", "arm_path[15]", "arm_path[16]", "arm_path[17]",
-      "arm_path[18]", "arm_path[19]", "arm_path[20]", "arm_path[21]", "arm_path[22]", "arm_path[23]",
-      "arm_path[24]", "arm_path[25]", "arm_path[26]", "arm_path[27]", "arm_path[28]", "arm_path[29]",
-      "arm_path[30]", "arm_path[31]"};
+      "arm_path[18]", "arm_path[19]", "arm_path[20]", "arm_path[21]", "arm_path[22]", "arm_path[23]"};
   return i < kNames.size() ? kNames[i] : "arm_path";
 }
 
@@ -153,8 +151,11 @@ class ArmPath {
   /// Intervals of a motion's speed-limit curve (where the servos or an arc limit its speed).
   static constexpr std::size_t kKnotsPerMotion = 16;
   /// Constant-acceleration pieces of every limited motion's timing together (three per interval
-  /// at most); a motion that finds the pool full runs at its lowest limit throughout.
-  static constexpr std::size_t kMaxTimingPieces = 384;
+  /// at most, two or three dozen in practice); a motion that finds the pool full runs at its
+  /// lowest limit throughout (slower, never faster than allowed).  Sized for the firmware's RAM.
+  static constexpr std::size_t kMaxTimingPieces = 160;
+  /// The shortest moving average worth taking [s] (2A/J below it: the position is used).
+  static constexpr double kShortestSmoothingS = 1e-7;
   /// The most samples of one motion (a 1 m path at kSampleSpacingM; longer ones are sampled
   /// less densely).
   static constexpr std::size_t kMaxSamples = 4000;
@@ -193,7 +194,7 @@ class ArmPath {
         case PathSegmentKind::kVia: {
           m.kind = MotionKind::kCartesian;
           m.first_piece = out.pieces_.size();
-          auto e = out.add_pieces(path, i, cursor.tool, next);
+          auto e = out.add_pieces(path, i, cursor.tool, next, arm);
           if (e) return *e;
           m.piece_count = out.pieces_.size() - m.first_piece;
           if (auto scaled = out.scale_cartesian(m, p, arm)) return *scaled;
@@ -332,7 +333,24 @@ class ArmPath {
 
   /// The pieces of the motion that starts at segment `i` from `from`; `next` is set to the segment
   /// after the motion.  Fails on a degenerate arc or a blend that does not fit.
-  std::optional<Error> add_pieces(const PathSegments& path, std::size_t i, Point from, std::size_t& next) noexcept {
+  std::optional<Error> add_pieces(const PathSegments& path, std::size_t i, Point from, std::size_t& next,
+                                  const Kinematics& arm) noexcept {
+    // A point so far away that its distance overflows is out of reach: the IK says why, before
+    // the geometry below turns it into NaN.
+    for (std::size_t k = i; k < path.size(); ++k) {
+      const PathSegment& seg = path[k];
+      const std::size_t points = seg.kind == PathSegmentKind::kArc ? 2 : 1;
+      for (std::size_t j = 0; j < points; ++j) {
+        const Point x(seg.values[3 * j], seg.values[3 * j + 1], seg.values[3 * j + 2]);
+        if (std::isfinite((x - from).squaredNorm())) continue;
+        auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(x.template cast<Scalar>()));
+        return located(q ? Error{ErrorCode::kNonFinite, "", (x - from).squaredNorm()} : q.error(), k, x);
+      }
+      // Only the segments this motion takes in: a run of vias and the line or via that ends it.
+      const bool blends = seg.kind == PathSegmentKind::kVia && k + 1 < path.size() &&
+                          (path[k + 1].kind == PathSegmentKind::kLine || path[k + 1].kind == PathSegmentKind::kVia);
+      if (!blends) break;
+    }
     double s = 0.0;
     auto add = [&](Piece piece) {
       piece.s0 = s;
@@ -556,8 +574,22 @@ class ArmPath {
   /// over the last T_s (a moving average: acceleration steps of at most 2A become ramps of slope
   /// at most J, speed and acceleration stay within the unsmoothed ones').
   [[nodiscard]] double smoothed_arc_length(const Motion& m, double t) const noexcept {
+    // Below a tenth of a microsecond the average is the position itself to far less than the
+    // difference of the two areas can resolve (a jerk limit of 1e308 must not read as no motion).
+    if (m.smoothing < kShortestSmoothingS) return std::clamp(timing_position(m, t), 0.0, m.length);
     const double s = (timing_area(m, t) - timing_area(m, t - m.smoothing)) / m.smoothing;
     return std::clamp(s, 0.0, m.length);
+  }
+
+  /// The unsmoothed arc length at time t [m].
+  [[nodiscard]] double timing_position(const Motion& m, double t) const noexcept {
+    if (!(t > 0.0)) return 0.0;
+    const Timing* first = &timings_[m.first_timing];
+    const Timing* last = first + m.timing_count - 1;
+    if (t >= last->t) return m.length;
+    const Timing* p = std::upper_bound(first, last, t, [](double x, const Timing& q) { return x < q.t; }) - 1;
+    const double u = t - p->t;
+    return p->s + p->v * u + p->a * u * u / 2;
   }
 
   /// The piece of motion `m` that holds arc length `s`.

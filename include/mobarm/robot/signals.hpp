@@ -40,7 +40,7 @@ struct Signals {
   std::array<Scalar, 3> tool_world{};             ///< tool point, world frame [m]
   control::Mode mode = control::Mode::kDriving;  ///< the supervisor's mode
   std::uint8_t waypoint = 0;                      ///< waypoint being steered to
-  std::uint8_t target = 0;                        ///< arm target in progress (== count when done)
+  std::uint8_t target = 0;                        ///< arm target in progress (== count on the arm path; see the field)
   std::uint32_t faults = kFaultNone;              ///< Fault bits raised so far
 };
 
@@ -136,7 +136,7 @@ template <typename Scalar>
       SignalField{"mode", "", "supervisor mode (Mode: 0 driving, 1 braking, 2 arm, 3 recovering, 4 done)", {"mode"},
                   &R::mode},
       SignalField{"waypoint", "", "waypoint being steered to", {"waypoint"}, &R::waypoint},
-      SignalField{"target", "", "arm target in progress (== count when done)", {"target"}, &R::target},
+      SignalField{"target", "", "arm target in progress (== count on the arm path, count + 1 when done with one; == count when done without)", {"target"}, &R::target},
       SignalField{"faults", "", "Fault bits raised so far", {"faults"}, &R::faults},
   };
 }
