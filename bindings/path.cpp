@@ -47,7 +47,7 @@ void bind_path(py::module_& m) {
       .def_property_readonly("duration", &Profile::duration, "The total time [s].")
       .def_property_readonly("distance", &Profile::distance, "The distance covered.")
       .def_property_readonly("peak_speed", &Profile::peak_speed, "The highest speed reached.")
-      .def_property_readonly("peak_acceleration", &Profile::peak_acceleration, "The highest |acceleration| reached.")
+      .def_property_readonly("peak_acceleration", &Profile::peak_acceleration, "The largest magnitude of the acceleration reached.")
       .def_property_readonly("jerk_time", &Profile::jerk_time, "Each jerk phase T_j [s].")
       .def_property_readonly("acceleration_time", &Profile::acceleration_time, "The acceleration phase T_a [s].")
       .def_property_readonly("cruise_time", &Profile::cruise_time, "The cruise T_v [s].")
