@@ -103,12 +103,20 @@ docs: python
 
 # The Cortex-M4F build comes first: the Python suite runs it under QEMU against the host build; the
 # docs come before it too (tests/python/test_docs.py reads the built site).
+# The release suites leave a core idle most of the time (pytest is mostly one process), so the
+# sanitizer build of the C++ tests runs beside them at a lower priority, its output in a log that is
+# printed if it fails; a failing suite stops it (its own process group).
 test: build firmware python docs
-	ctest --preset $(PRESET)
-	MOBARM_DEMO=$(CURDIR)/build/$(PRESET)/src/mobarm_demo $(PY) -m pytest -q tests/python
-	@echo "== the C++ suite again under AddressSanitizer + UndefinedBehaviorSanitizer"
 	cmake --preset sanitize
-	cmake --build --preset sanitize
+	@echo "== the sanitizer build runs beside the release suites (build/sanitize/build.log)"
+	@set -m; nice -n 10 cmake --build --preset sanitize > build/sanitize/build.log 2>&1 & sanitize=$$!; set +m; \
+	  ctest --preset $(PRESET) && \
+	  MOBARM_DEMO=$(CURDIR)/build/$(PRESET)/src/mobarm_demo $(PY) -m pytest -q tests/python; \
+	  status=$$?; \
+	  if [ $$status != 0 ]; then kill -- -$$sanitize 2>/dev/null; wait $$sanitize; exit $$status; fi; \
+	  echo "== waiting for the sanitizer build"; \
+	  wait $$sanitize || { tail -n 80 build/sanitize/build.log; exit 1; }
+	@echo "== the C++ suite again under AddressSanitizer + UndefinedBehaviorSanitizer"
 	ctest --preset sanitize
 	@echo "== libFuzzer: short bounded runs"
 	cmake --preset fuzz

@@ -79,18 +79,28 @@ inline bool is_array_of_values(const py::handle& value) {
   }
 }
 
-/// A number as the README promises them: int (any size that fits a double), float, numpy
-/// scalars, anything with __float__; not bool, str, None or an array of any shape.  Range checks
+/// "A number from Python", the one definition (the Python layer asks it through
+/// _core.is_real_number): int, float, numpy integer and floating scalars, anything else with
+/// __float__ (Fraction, Decimal); not bool or numpy bool, not complex (a numpy complex scalar has
+/// a __float__ that drops the imaginary part), not str, bytes, None or an array of any shape.
+inline bool is_real_number(const py::handle& value) {
+  if (py::isinstance<py::bool_>(value) || py::isinstance<py::str>(value) || py::isinstance<py::bytes>(value) ||
+      value.is_none() || !py::hasattr(value, "__float__") || is_array_of_values(value))
+    return false;
+  if (py::hasattr(py::type::of(value), "dtype")) {
+    const auto kind = py::str(value.attr("dtype").attr("kind")).cast<std::string>();
+    if (kind == "b" || kind == "c") return false;
+  }
+  return true;
+}
+
+/// A number (is_real_number) as a double; otherwise a ParameterError naming `name`.  Range checks
 /// are the callee's.
 inline double real_arg(const char* name, const py::handle& value) {
-  if (py::isinstance<py::bool_>(value) || py::isinstance<py::str>(value) || py::isinstance<py::bytes>(value) ||
-      value.is_none() || !py::hasattr(value, "__float__"))
-    reject_argument(name, value, "a number");
   if (is_array_of_values(value))
     reject_argument(name, value, ("one number (got an array of shape " + py::str(value.attr("shape")).cast<std::string>() +
                                   ")").c_str());
-  if (py::hasattr(py::type::of(value), "dtype") && py::str(value.attr("dtype").attr("kind")).cast<std::string>() == "b")
-    reject_argument(name, value, "a number");
+  if (!is_real_number(value)) reject_argument(name, value, "a number");
   try {
     return py::float_(py::reinterpret_borrow<py::object>(value)).cast<double>();
   } catch (py::error_already_set&) {  // OverflowError: an int beyond the double range

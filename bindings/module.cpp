@@ -28,6 +28,11 @@ PYBIND11_MODULE(_core, m) {
       py::set_error(parameter_error, e.what());
     }
   });
+  m.def(
+      "is_real_number", [](const py::handle& value) { return mobarm::bindings::is_real_number(value); },
+      py::arg("value"),
+      "Whether `value` is a number as every mobarm function takes one: int, float, numpy integer and\n"
+      "floating scalars, anything else with __float__; not bool, complex, str, None or an array.");
   mobarm::bindings::bind_lti(m);
   mobarm::bindings::bind_kinematics(m);
   mobarm::bindings::bind_control(m);

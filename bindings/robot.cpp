@@ -56,16 +56,19 @@ void append_as_toml(toml::array& out, const std::string& key, const py::handle& 
     out.push_back(value.cast<std::string>());
   } else if (value.is_none()) {
     out.push_back(kNaN);
-  } else if (py::isinstance<py::sequence>(value) || py::isinstance<py::array>(value)) {
-    toml::array inner;
-    for (const auto& item : py::reinterpret_borrow<py::iterable>(value)) append_as_toml(inner, key, item);
-    out.push_back(std::move(inner));
-  } else if (py::hasattr(value, "__float__")) {
+  } else if (is_real_number(value)) {  // the one definition: a numpy scalar or a 0-d array is one
     try {
       out.push_back(py::float_(py::reinterpret_borrow<py::object>(value)).cast<double>());
     } catch (const py::error_already_set&) {
       reject(key, value, "a number that fits a double");
     }
+  } else if (py::isinstance<py::array>(value) && py::reinterpret_borrow<py::array>(value).ndim() == 0) {
+    reject(key, value, "a number, a bool, a string or a list (got a 0-d array of " +
+                           py::str(value.attr("dtype")).cast<std::string>() + ")");
+  } else if (py::isinstance<py::sequence>(value) || py::isinstance<py::array>(value)) {
+    toml::array inner;
+    for (const auto& item : py::reinterpret_borrow<py::iterable>(value)) append_as_toml(inner, key, item);
+    out.push_back(std::move(inner));
   } else {
     reject(key, value, "a number, a bool, a string or a list");
   }

@@ -9,11 +9,14 @@ from typing import Any
 
 import numpy as np
 
+from . import _core
+
 
 def real(name: str, value: Any, *, positive: bool = False, allow_zero: bool = False,
          error: type[ValueError] = ValueError) -> float:
     """A finite real number, and > 0 (or >= 0 with `allow_zero`) when `positive`."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+    # The one definition of a number from Python is the bindings' (bindings/common.hpp).
+    if not _core.is_real_number(value):
         raise error(f"{name} = {value!r}: expected a number")
     try:
         x = float(value)
@@ -37,9 +40,16 @@ def whole(name: str, value: Any, low: int, high: int, *, error: type[ValueError]
 
 
 def round_ticks(seconds: float, dt: float) -> int:
-    """round(seconds / dt), halves away from zero, as the core rounds (core/ticks.hpp)."""
+    """round(seconds / dt), halves away from zero, as the core rounds (core/ticks.hpp); Python's
+    round() and numpy's rint round halves to even, and are not used for ticks."""
     q = seconds / dt
     return int(math.floor(q)) + (q - math.floor(q) >= 0.5)
+
+
+def round_ticks_array(seconds: Any, dt: float) -> Any:
+    """round_ticks of every element of an array (int64)."""
+    q = np.asarray(seconds, dtype=float) / dt
+    return (np.floor(q) + (q - np.floor(q) >= 0.5)).astype(np.int64)
 
 
 def ticks(name: str, seconds: Any, dt: float, *, max_ticks: int = 2**53, error: type[ValueError] = ValueError) -> int:

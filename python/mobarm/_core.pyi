@@ -35,6 +35,7 @@ class _Event(Protocol):
 Matrix = npt.NDArray[np.float64]
 ArrayLike = npt.ArrayLike
 
+def is_real_number(value: object) -> bool: ...
 def tf2ss(num: Sequence[float], den: Sequence[float]) -> tuple[Matrix, Matrix, Matrix, Matrix]: ...
 def c2d(
     A: ArrayLike, B: ArrayLike, C: ArrayLike, D: ArrayLike, dt: float, method: str = "zoh",

@@ -44,6 +44,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ._checks import round_ticks
+
 __all__ = ["Loop", "Margins", "LoopAnalysis", "loops", "margins", "analyse", "pade", "KINDS", "LOOPS"]
 
 #: The three forms of each loop.
@@ -193,7 +195,7 @@ def loops(scenario: Any = "paper") -> dict[str, Loop]:
         return kc + kc * dt / ti / (z - 1)
 
     def ticks(seconds: float) -> int:
-        return int(round(seconds / dt))
+        return round_ticks(seconds, dt)
 
     # The wheel loop.
     b0, a1, a0, tw = sc["wheel.b0"], sc["wheel.a1"], sc["wheel.a0"], sc["wheel.delay_s"]

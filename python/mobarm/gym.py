@@ -34,7 +34,7 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from . import _core
-from ._checks import whole
+from ._checks import round_ticks, whole
 from .scenario import load_scenario
 
 #: The registered Gymnasium ids, by task (``gymnasium.make(ENV_IDS["reach"])``).
@@ -92,7 +92,7 @@ def _batch(task: str, scenario: Any, command_level: str, control_period_s: float
         period = float(control_period_s)
     except (TypeError, ValueError):
         period = math.nan
-    ticks = round(period / dt) if math.isfinite(period) and period > 0 else 0
+    ticks = round_ticks(period, dt) if math.isfinite(period) and 0 < period / dt < 2**53 else 0
     if ticks < 1 or abs(ticks * dt - period) > 1e-9 * period:
         raise mobarm_error(f"control_period_s = {control_period_s!r}: must be a positive whole number of "
                            f"ticks of dt = {dt} s")

@@ -26,6 +26,7 @@ from typing import Any, Callable
 import numpy as np
 
 from . import bags
+from ._checks import round_ticks, round_ticks_array
 from .ros import JOINT_NAMES
 
 __all__ = ["ReplayError", "SignalError", "Replay", "replay", "TWIST_TOPIC", "ARM_TOPIC"]
@@ -169,7 +170,7 @@ def replay(bag: str | Path, scenario: Any = "paper", *, twist: str | None = TWIS
     if not span / dt <= MAX_TICKS:
         raise ReplayError(f"bag {str(path)!r}: {span:.6g} s is {span / dt:.3g} ticks of {dt:g} s; a replay "
                           f"covers at most {MAX_TICKS:.0e}")
-    ticks = int(round(span / dt))
+    ticks = round_ticks(span, dt)
     if ticks < 1:
         raise ReplayError(f"bag {str(path)!r}: the log spans {span:.3g} s, less than one tick of {dt:g} s")
 
@@ -197,7 +198,7 @@ def replay(bag: str | Path, scenario: Any = "paper", *, twist: str | None = TWIS
         tarm = signals[f"{_SERVOS[0]}_cmd"].time_s
         arm_values = np.column_stack([signals[f"{j}_cmd"].value for j in _SERVOS])
     # The model's state after each tick, at the stamps the log has: tick k ends at start + (k + 1) dt.
-    wanted = {name: np.clip(np.rint((s.time_s - start) / dt).astype(np.int64), 0, ticks) for name, s in logged.items()}
+    wanted = {name: np.clip(round_ticks_array(s.time_s - start, dt), 0, ticks) for name, s in logged.items()}
     model = {name: np.empty(s.time_s.size) for name, s in logged.items()}
     for name in model:  # at tick 0: where the robot starts ("qz" holds the model's heading)
         model[name][wanted[name] == 0] = {
@@ -233,7 +234,7 @@ def replay(bag: str | Path, scenario: Any = "paper", *, twist: str | None = TWIS
     # A record at t shows the state after the events at t (a push moves the base at its instant);
     # the model's state at the end of the tick before is before them.
     for t_push, dx, dy in pushes:
-        k = int(round(t_push / dt))
+        k = round_ticks(t_push, dt)
         for name, d in (("x", dx), ("y", dy)):
             if name in wanted:
                 model[name][wanted[name] == k] += d

@@ -190,7 +190,7 @@ decltype(auto) with_pade_order(int order, F&& f) {
     case 3: return f(std::integral_constant<int, 3>{});
     case 4: return f(std::integral_constant<int, 4>{});
     case 5: return f(std::integral_constant<int, 5>{});
-    default: throw std::invalid_argument("pade_order must lie in [1, 5], got " + std::to_string(order));
+    default: throw ParameterError(Error{ErrorCode::kOutOfRange, "pade_order", double(order), 1.0, 5.0});
   }
 }
 

@@ -457,3 +457,37 @@ def test_the_fmu_refuses_calls_out_of_sequence_and_steps_past_the_stop_time(tmp_
         with pytest.raises(fmpy.fmi1.FMICallException):
             slave.step(0.01, 1)
         slave.fmu.reset()
+
+
+@pytest.mark.parametrize("value", [np.complex128(0.5 + 2j), np.complex64(0.5), np.bool_(True), np.array(0.5j), "0.5"])
+def test_a_number_is_one_definition_in_the_bindings_and_the_python_layer(value):
+    """A numpy complex scalar has a __float__ that drops its imaginary part: refused, as a bool and
+    a string are, by the bindings (an argument, a scenario value) and by the Python layer
+    (mobarm.paths' until_s goes through _checks.real) alike; a numpy scalar or a 0-d real array
+    is one number in all three."""
+    import decimal
+    import fractions
+    import warnings
+
+    from mobarm._checks import real
+
+    assert not mobarm._core.is_real_number(value)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # a ComplexWarning would mean the value was taken
+        with pytest.raises(mobarm.ParameterError, match="kc"):
+            mobarm.PiController(value, 1.0, 1e-4)
+        s = mobarm.load_scenario("paper")
+        s["base.v_max"] = value
+        with pytest.raises((mobarm.ParameterError, mobarm.ScenarioError), match="base.v_max"):
+            mobarm.MobileManipulator(s)
+        with pytest.raises(ValueError, match="until_s"):
+            real("until_s", value)
+    for number in (decimal.Decimal("0.25"), fractions.Fraction(1, 4), np.float32(0.25), np.int16(2), 2**60,
+                   np.array(0.25)):
+        assert mobarm._core.is_real_number(number)
+        assert real("x", number) == float(number)
+        assert mobarm.PiController(number, 1.0, 1e-4).integral == 0.0
+        if float(number) < 1e3:  # a duration the tick count holds
+            s = mobarm.load_scenario("paper")
+            s["duration_s"] = number
+            assert mobarm.MobileManipulator(s).scenario["duration_s"] == float(number)
