@@ -17,6 +17,7 @@ struct ScenarioPath {
   control::ArmPath<double> path;
   kinematics::ArmKinematics<double> arm;
   double lead_s = 0.0;
+  kinematics::GripperParameters gripper;
 };
 
 /// The times of `values` (a sequence of finite numbers), or a ParameterError naming `times`.
@@ -74,7 +75,7 @@ void bind_path(py::module_& m) {
              auto controller = unwrap(robot::RobotController<double>::create(s));
              if (!controller.has_path())
                throw ParameterError(Error{ErrorCode::kTooFewPoints, "arm_path", 0.0, 1.0});
-             return ScenarioPath{controller.path(), controller.arm(), controller.path_lead()};
+             return ScenarioPath{controller.path(), controller.arm(), controller.path_lead(), s.robot.gripper};
            }),
            py::arg("scenario"))
       .def_property_readonly("duration", [](const ScenarioPath& p) { return p.path.duration(); },
@@ -103,25 +104,42 @@ void bind_path(py::module_& m) {
           [](const ScenarioPath& p, const py::object& times) {
             const auto t = times_of(times);
             const py::ssize_t n = t.size();
-            py::array_t<double> tool({n, py::ssize_t(3)}), joints({n, py::ssize_t(robot::kServos)}), elbow(n);
+            py::array_t<double> tool({n, py::ssize_t(3)}), joints({n, py::ssize_t(robot::kServos)}), elbow(n), jaw(n);
             py::array_t<bool> reachable(n);
             auto x = tool.mutable_unchecked<2>();
             auto q = joints.mutable_unchecked<2>();
             auto e = elbow.mutable_unchecked<1>();
+            auto w = jaw.mutable_unchecked<1>();
             auto ok = reachable.mutable_unchecked<1>();
             for (py::ssize_t i = 0; i < n; ++i) {
               const auto r = p.path.at(t.data()[i], p.arm);
               for (int k = 0; k < 3; ++k) x(i, k) = r.tool(k);
               q(i, 0) = r.angles.theta1, q(i, 1) = r.angles.theta2, q(i, 2) = r.angles.theta3, q(i, 3) = r.gripper;
               e(i) = r.angles.theta3_0;
+              w(i) = p.gripper.width(double(r.gripper));
               ok(i) = r.reachable;
             }
             return py::dict(py::arg("tool") = tool, py::arg("joint_reference") = joints, py::arg("elbow") = elbow,
-                            py::arg("reachable") = reachable);
+                            py::arg("jaw_width") = jaw, py::arg("reachable") = reachable);
           },
           py::arg("times"),
           "The reference at each time [s]: tool (N, 3) [m] in the arm frame, joint_reference (N, 4)\n"
-          "(theta1, theta2, theta3, gripper) [rad], elbow theta3_0 (N,) [rad], reachable (N,).");
+          "(theta1, theta2, theta3, gripper) [rad], elbow theta3_0 (N,) [rad], jaw_width (N,) [m] of the\n"
+          "gripper's setpoint, reachable (N,).");
+
+  m.def(
+      "jaw_width",
+      [](const py::object& angles, const py::object& scenario) {
+        const auto gripper = scenario_arg(scenario).robot.gripper;
+        const auto q = array_of(angles, "angles", 1);
+        py::array_t<double> out(q.size());
+        auto w = out.mutable_unchecked<1>();
+        for (py::ssize_t i = 0; i < q.size(); ++i) w(i) = gripper.width(q.data()[i]);
+        return out;
+      },
+      py::arg("angles"), py::arg("scenario") = "paper",
+      "The jaw opening [m] at each gripper servo angle [rad] (N,), through the claw's geometry of\n"
+      "`scenario` (its gripper table; docs/model.md section 15): 0 where the jaws meet or press.");
 
   py::tuple kinds(control::kPathSegmentKinds.size());
   for (std::size_t i = 0; i < control::kPathSegmentKinds.size(); ++i) {

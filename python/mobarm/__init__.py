@@ -26,6 +26,7 @@ from ._core import (
     __version__,
     c2d,
     delay_samples,
+    jaw_width,
     modulus_optimum,
     pade,
     plant_input_fields,
@@ -67,7 +68,7 @@ ENGINES = _core.ENGINES
 #: Fault bit: a task-level tool point was outside the workspace; the last reachable one is held.
 FAULT_COMMAND_UNREACHABLE = _core.FAULT_COMMAND_UNREACHABLE
 #: The kinds of an ``arm_path`` row as (name, numbers after it, what they are): move, line, arc,
-#: via, dwell, grip (C++ ``control::kPathSegmentKinds``).
+#: arc_centre, via, dwell, grip, grip_width (C++ ``control::kPathSegmentKinds``).
 PATH_SEGMENT_KINDS = _core.PATH_SEGMENT_KINDS
 #: Fault bit: a command of the level in force was NaN or inf; the field's last finite value is held.
 FAULT_NON_FINITE_COMMAND = _core.FAULT_NON_FINITE_COMMAND
@@ -109,6 +110,7 @@ __all__ = [
     "__version__",
     "c2d",
     "delay_samples",
+    "jaw_width",
     "identify",
     "load_scenario",
     "load_sweep",

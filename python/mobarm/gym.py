@@ -2,7 +2,7 @@
 """Gymnasium environments on the C++ closed loop, registered on import.
 
     import gymnasium as gym
-    import mobarm.gym  # registers mobarm/Reach-v0, mobarm/GoTo-v0, mobarm/Paper-v0
+    import mobarm.gym  # registers mobarm/Reach-v0, mobarm/GoTo-v0, mobarm/Paper-v0, mobarm/Path-v0
 
     env = gym.make("mobarm/Reach-v0", command_level="setpoints", control_period_s=0.02)
     envs = gym.make_vec("mobarm/Reach-v0", num_envs=64, vectorization_mode="vector_entry_point")
@@ -38,7 +38,7 @@ from ._checks import round_ticks, whole
 from .scenario import load_scenario
 
 #: The registered Gymnasium ids, by task (``gymnasium.make(ENV_IDS["reach"])``).
-ENV_IDS = {"reach": "mobarm/Reach-v0", "goto": "mobarm/GoTo-v0", "paper": "mobarm/Paper-v0"}
+ENV_IDS = {"reach": "mobarm/Reach-v0", "goto": "mobarm/GoTo-v0", "paper": "mobarm/Paper-v0", "path": "mobarm/Path-v0"}
 _SEED_LIMIT = 2**63
 #: The keys ``reset(options=...)`` takes: ``scenario`` (a preset name, a TOML file or a dict of fields
 #: over the constructor's scenario), applied from this episode on, as Gymnasium's vector envs pass it.
@@ -145,7 +145,7 @@ class _Renderer:
         draw.line([side(0.0, 0.0), side(r_tool, tool[2])], fill=(230, 120, 0), width=4)
         draw.ellipse([*(v - 4 for v in side(r_tool, tool[2])), *(v + 4 for v in side(r_tool, tool[2]))],
                      fill=(230, 120, 0))
-        if task in ("reach", "paper"):
+        if task in ("reach", "paper", "path"):
             goal = state["goal"]
             gr, gz = side(math.hypot(goal[0], goal[1]), goal[2])
             draw.ellipse([gr - 5, gz - 5, gr + 5, gz + 5], outline=(0, 150, 0), width=2)
@@ -154,7 +154,7 @@ class _Renderer:
 
 
 class MobarmEnv(gymnasium.Env):
-    """One robot on a task ('reach', 'goto', 'paper'); see the module docstring."""
+    """One robot on a task ('reach', 'goto', 'paper', 'path'); see the module docstring."""
 
     metadata = {"render_modes": ["rgb_array"], "render_fps": 50}
 

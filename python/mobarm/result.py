@@ -37,6 +37,12 @@ class Result:
         return self._core.rows
 
     @property
+    def jaw_width(self) -> np.ndarray:
+        """The jaw opening [m] of the measured gripper angle (``joint_angle[:, 3]``), through the
+        claw's geometry of the run's scenario (``mobarm.jaw_width``; docs/model.md section 15)."""
+        return _core.jaw_width(self.joint_angle[:, 3], self.scenario)
+
+    @property
     def summary_text(self) -> str:
         """The summary as `mobarm run` and the C++ demo print it: a line naming the scenario, then
         one line per figure of ``mobarm.summary_fields()``."""

@@ -81,7 +81,7 @@ std::vector<Variable> make_variables(Kind kind) {
   std::vector<Variable> out;
   const robot::Scenario paper = robot::paper_scenario();
   out.push_back(variable_of("scenario_file", "", "scenario TOML file read first (empty: the paper preset); its lists "
-                            "(waypoints, arm targets, pushes) and every field not set here",
+                            "(waypoints, arm targets, arm path, pushes) and every field not set here",
                             Causality::kParameter, Type::kString));
   if (kind == Kind::kClosedLoop) {
     Variable level = variable_of("command_level", "", "what drives the robot: scenario (the paper's controllers), "

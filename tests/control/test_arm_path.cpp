@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <numbers>
 #include <random>
 
 #include "mobarm/control/motion_profile.hpp"
@@ -97,7 +98,7 @@ TEST_CASE("a line stays on the line, within the tool and servo speed limits", "[
   const Point a(0.100, 0.050, 0.100), b(0.100, -0.050, 0.100);
   PathSegments path{segment(PathSegmentKind::kLine, {b.x(), b.y(), b.z()})};
   PathParameters limits;
-  auto p = ArmPath<double>::create(path, limits, arm, start_at(arm, a), 1.5);
+  auto p = ArmPath<double>::create(path, limits, arm, start_at(arm, a), 1.5, {});
   REQUIRE(p);
   const auto& profile = p.value().motion_profile(0);
   CHECK(profile.distance() == Approx(0.1).epsilon(1e-12));
@@ -131,7 +132,7 @@ TEST_CASE("a fast line is capped by the servos' speed, which the path then keeps
   limits.acceleration_m_s2 = 50.0;
   limits.jerk_m_s3 = 5e4;
   auto p = ArmPath<double>::create({segment(PathSegmentKind::kLine, {b.x(), b.y(), b.z()})}, limits, arm,
-                                   start_at(arm, a), 1.5);
+                                   start_at(arm, a), 1.5, {});
   REQUIRE(p);
   double peak = 0.0, peak_acceleration = 0.0, peak_jerk = 0.0;
   auto previous = p.value().at(0.0, arm);
@@ -164,7 +165,7 @@ TEST_CASE("an arc passes through its middle point; a via corner is rounded, cont
   const Arm arm;
   const Point a(0.100, 0.050, 0.100), m(0.110, 0.0, 0.100), e(0.100, -0.050, 0.100);
   auto arc = ArmPath<double>::create({segment(PathSegmentKind::kArc, {m.x(), m.y(), m.z(), e.x(), e.y(), e.z()})}, {},
-                                     arm, start_at(arm, a), 1.5);
+                                     arm, start_at(arm, a), 1.5, {});
   REQUIRE(arc);
   double closest = 1.0;
   for (double t = 0; t <= arc.value().duration(); t += 1e-4) closest = std::min(closest, (arc.value().at(t, arm).tool - m).norm());
@@ -174,7 +175,7 @@ TEST_CASE("an arc passes through its middle point; a via corner is rounded, cont
   const Point corner(0.100, 0.0, 0.100), end(0.100, 0.0, 0.050);
   auto via = ArmPath<double>::create({segment(PathSegmentKind::kVia, {corner.x(), corner.y(), corner.z(), 0.01}),
                                       segment(PathSegmentKind::kLine, {end.x(), end.y(), end.z()})},
-                                     {}, arm, start_at(arm, a), 1.5);
+                                     {}, arm, start_at(arm, a), 1.5, {});
   REQUIRE(via);
   CHECK(via.value().motion_count() == 1);  // one motion: no stop at the corner
   const double h = 1e-4;
@@ -204,7 +205,7 @@ TEST_CASE("a path unreachable between reachable ends is refused with its segment
   REQUIRE(arm.inverse(b));
   REQUIRE_FALSE(arm.inverse(near));
   PathSegments path{segment(PathSegmentKind::kDwell, {0.1}), segment(PathSegmentKind::kLine, {b.x(), b.y(), b.z()})};
-  auto p = ArmPath<double>::create(path, {}, arm, start_at(arm, a), 1.5);
+  auto p = ArmPath<double>::create(path, {}, arm, start_at(arm, a), 1.5, {});
   REQUIRE_FALSE(p);
   const auto& e = p.error();
   CHECK(e.is_unreachable());
@@ -220,19 +221,19 @@ TEST_CASE("a path unreachable between reachable ends is refused with its segment
   const Point inner(0.035, 0.0, 0.050);
   REQUIRE_FALSE(arm.inverse(inner));
   PathSegments arc{segment(PathSegmentKind::kArc, {inner.x(), inner.y(), inner.z(), b.x(), b.y(), b.z()})};
-  CHECK_THAT(message_of(ArmPath<double>::create(arc, {}, arm, start_at(arm, a), 1.5).error()),
+  CHECK_THAT(message_of(ArmPath<double>::create(arc, {}, arm, start_at(arm, a), 1.5, {}).error()),
              Contains("arm_path[0]") && Contains("unreachable"));
   // Collinear arc points; a blend radius that does not fit; a NaN.
   const Point step(0.01, -0.02, 0.0);
   PathSegments flat{segment(PathSegmentKind::kArc, {a.x() + step.x(), a.y() + step.y(), a.z(), a.x() + 2 * step.x(),
                                                     a.y() + 2 * step.y(), a.z()})};
-  CHECK_THAT(message_of(ArmPath<double>::create(flat, {}, arm, start_at(arm, a), 1.5).error()),
+  CHECK_THAT(message_of(ArmPath<double>::create(flat, {}, arm, start_at(arm, a), 1.5, {}).error()),
              Contains("arm_path[0]") && Contains("collinear"));
   PathSegments wide{segment(PathSegmentKind::kVia, {0.1, 0.0, 0.1, 0.2}), segment(PathSegmentKind::kLine, {0.1, 0.0, 0.05})};
-  CHECK_THAT(message_of(ArmPath<double>::create(wide, {}, arm, start_at(arm, a), 1.5).error()),
+  CHECK_THAT(message_of(ArmPath<double>::create(wide, {}, arm, start_at(arm, a), 1.5, {}).error()),
              Contains("arm_path[0] = 0.2"));
   PathSegments bad{segment(PathSegmentKind::kLine, {0.1, std::numeric_limits<double>::quiet_NaN(), 0.1})};
-  CHECK_THAT(message_of(ArmPath<double>::create(bad, {}, arm, start_at(arm, a), 1.5).error()),
+  CHECK_THAT(message_of(ArmPath<double>::create(bad, {}, arm, start_at(arm, a), 1.5, {}).error()),
              Contains("arm_path[0] = nan"));
 }
 
@@ -242,7 +243,7 @@ TEST_CASE("moves, dwells and grips: the servos interpolated, the gripper at its 
   PathParameters limits;
   PathSegments path{segment(PathSegmentKind::kMove, {b.x(), b.y(), b.z()}), segment(PathSegmentKind::kDwell, {0.5}),
                     segment(PathSegmentKind::kGrip, {0.3})};
-  auto p = ArmPath<double>::create(path, limits, arm, start_at(arm, a), 1.5);
+  auto p = ArmPath<double>::create(path, limits, arm, start_at(arm, a), 1.5, {});
   REQUIRE(p);
   REQUIRE(p.value().motion_count() == 3);
   const double move_end = p.value().motion_start(1), grip_start = p.value().motion_start(2);
@@ -259,4 +260,101 @@ TEST_CASE("moves, dwells and grips: the servos interpolated, the gripper at its 
   auto grip = JerkLimitedProfile::create(1.2, {limits.gripper_speed_rad_s, limits.joint_acceleration_rad_s2,
                                                limits.joint_jerk_rad_s3});
   CHECK(p.value().duration() - grip_start == Approx(grip.value().duration()).epsilon(1e-12));
+}
+
+TEST_CASE("an arc about a centre and an axis: a circle of the start's distance from the axis, by the angle",
+          "[control][path]") {
+  const Arm arm;
+  const Point a(0.100, 0.050, 0.100), on_axis(0.100, 0.0, 0.200), axis(0.0, 0.0, 3.0);  // any length of axis
+  for (const double angle : {std::numbers::pi / 2, -std::numbers::pi / 6}) {
+    auto p = ArmPath<double>::create(
+        {segment(PathSegmentKind::kArcCentre, {on_axis.x(), on_axis.y(), on_axis.z(), axis.x(), axis.y(), axis.z(), angle})},
+        {}, arm, start_at(arm, a), 1.5, {});
+    REQUIRE(p);
+    // The centre is the start's projection on the axis, (0.1, 0, 0.1); the radius 50 mm.
+    const Point centre(0.100, 0.0, 0.100);
+    double worst = 0.0;
+    for (double t = 0; t <= p.value().duration(); t += 1e-3) {
+      const Point x = p.value().at(t, arm).tool;
+      worst = std::max({worst, std::abs((x - centre).norm() - 0.05), std::abs(x.z() - 0.100)});
+    }
+    CHECK(worst < 1e-12);
+    // Right-handed about +z: from +y, a positive angle turns toward -x.
+    const Point end = p.value().end().tool;
+    const Point expected = centre + 0.05 * Point(-std::sin(angle), std::cos(angle), 0.0);
+    CHECK((end - expected).norm() < 1e-12);
+    CHECK(p.value().motion_profile(0).distance() == Approx(0.05 * std::abs(angle)).epsilon(1e-12));
+  }
+  // A start on the axis, no axis, more than a turn.
+  const auto refused = [&](std::initializer_list<double> v) {
+    return message_of(ArmPath<double>::create({segment(PathSegmentKind::kArcCentre, v)}, {}, arm, start_at(arm, a), 1.5, {})
+                          .error());
+  };
+  CHECK_THAT(refused({0.1, 0.05, 0.0, 0.0, 0.0, 1.0, 1.0}), Contains("arm_path[0]") && Contains("starts on its axis"));
+  CHECK_THAT(refused({0.1, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0}), Contains("arm_path[0]") && Contains("zero vector"));
+  CHECK_THAT(refused({0.1, 0.0, 0.1, 0.0, 0.0, 1.0, 7.0}), Contains("arm_path[0] = 7"));
+  CHECK_THAT(refused({0.1, 0.0, 0.1, 0.0, 0.0, 1e300, 1.0}), !Contains("nan"));
+}
+
+TEST_CASE("the claw: jaw width from the servo angle and back, grips by width, the servo's range",
+          "[control][path][gripper]") {
+  const mobarm::kinematics::GripperParameters g;
+  const double L = g.finger_length_m, d = g.jaw_offset_m;
+  CHECK(g.width(g.parallel_angle_rad) == Approx(2 * d));
+  CHECK(g.width(g.open_angle()) == Approx(g.max_width()));
+  CHECK(g.width(g.closed_angle()) == 0.0);
+  CHECK(g.width(g.closed_angle() - 0.2) == 0.0);  // pressed shut
+  // Closed where the faces meet: d + L sin(phi) = 0.
+  CHECK(d + L * std::sin(g.closed_angle() - g.parallel_angle_rad) == Approx(0.0).margin(1e-15));
+  for (double w = 0.0; w <= g.max_width(); w += g.max_width() / 37) {
+    auto q = g.angle_for_width(w, "w");
+    REQUIRE(q);
+    CHECK(g.width(q.value()) == Approx(w).margin(1e-12));
+  }
+  CHECK_THAT(message_of(g.angle_for_width(g.max_width() * 1.01, "arm_path[2]").error()), Contains("arm_path[2]"));
+  CHECK_THAT(message_of(g.angle_for_width(std::numeric_limits<double>::quiet_NaN(), "w").error()), Contains("w = nan"));
+  CHECK(mobarm::kinematics::GripperParameters{0.02, 0.03}.validate());  // faces that cannot meet
+
+  const Arm arm;
+  const Point a(0.100, 0.050, 0.100);
+  auto p = ArmPath<double>::create({segment(PathSegmentKind::kGripWidth, {0.02})}, {}, arm, start_at(arm, a), 1.5, {});
+  REQUIRE(p);
+  CHECK(g.width(double(p.value().end().gripper)) == Approx(0.02).epsilon(1e-12));
+  CHECK_THAT(message_of(ArmPath<double>::create({segment(PathSegmentKind::kGrip, {3.5})}, {}, arm, start_at(arm, a),
+                                                1.5, {})
+                            .error()),
+             Contains("arm_path[0] = 3.5"));
+}
+
+TEST_CASE("a world-frame path is the arm-frame path of the stand pose", "[control][path]") {
+  // p_world = (x, y, 0) + Rz(theta) (mount + p_arm): the conversion inverts it for every kind.
+  const double x = 1.5, y = -0.7, heading = 2.2;
+  const std::array<double, 3> mount{0.03, -0.01, 0.05};
+  const auto world = [&](const Point& p) {
+    const auto w = mobarm::kinematics::tool_point_in_world<double>(x, y, heading, mount, {p.x(), p.y(), p.z()});
+    return Point(w[0], w[1], w[2]);
+  };
+  const Point p(0.1, 0.05, 0.1), q(0.11, 0.0, 0.1), axis(0.0, 0.6, 0.8);
+  const double c = std::cos(heading), s = std::sin(heading);
+  const Point axis_world(c * axis.x() - s * axis.y(), s * axis.x() + c * axis.y(), axis.z());
+  PathSegments in_world{segment(PathSegmentKind::kLine, {world(p).x(), world(p).y(), world(p).z()}),
+                        segment(PathSegmentKind::kArc, {world(q).x(), world(q).y(), world(q).z(), world(p).x(),
+                                                        world(p).y(), world(p).z()}),
+                        segment(PathSegmentKind::kArcCentre, {world(q).x(), world(q).y(), world(q).z(), axis_world.x(),
+                                                              axis_world.y(), axis_world.z(), 0.5}),
+                        segment(PathSegmentKind::kVia, {world(q).x(), world(q).y(), world(q).z(), 0.01}),
+                        segment(PathSegmentKind::kDwell, {0.3}), segment(PathSegmentKind::kGripWidth, {0.01})};
+  const auto arm_frame = mobarm::control::path_in_arm_frame(in_world, x, y, heading, mount);
+  const auto near = [](const PathSegment& a, std::initializer_list<double> b) {
+    double worst = 0.0;
+    std::size_t j = 0;
+    for (double v : b) worst = std::max(worst, std::abs(a.values[j++] - v));
+    return worst < 1e-14;
+  };
+  CHECK(near(arm_frame[0], {p.x(), p.y(), p.z()}));
+  CHECK(near(arm_frame[1], {q.x(), q.y(), q.z(), p.x(), p.y(), p.z()}));
+  CHECK(near(arm_frame[2], {q.x(), q.y(), q.z(), axis.x(), axis.y(), axis.z(), 0.5}));
+  CHECK(near(arm_frame[3], {q.x(), q.y(), q.z(), 0.01}));
+  CHECK(near(arm_frame[4], {0.3}));
+  CHECK(near(arm_frame[5], {0.01}));
 }

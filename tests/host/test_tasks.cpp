@@ -12,7 +12,7 @@ using mobarm::robot::CommandLevel;
 using mobarm::robot::paper_scenario;
 
 TEST_CASE("a seeded task environment repeats its episodes bit for bit", "[tasks]") {
-  for (Task task : {Task::kReach, Task::kGoTo, Task::kPaper}) {
+  for (Task task : {Task::kReach, Task::kGoTo, Task::kPaper, Task::kPath}) {
     TaskOptions o;
     o.task = task;
     TaskEnv a = mobarm::value_or_throw(TaskEnv::create(paper_scenario(), o)), b = a;
@@ -168,7 +168,7 @@ void sweeping(int k, std::size_t i, double* a) {
 }  // namespace
 
 TEST_CASE("the batched engine follows the exact one within rounding: every task, every level, autoresets", "[tasks]") {
-  for (Task task : {Task::kReach, Task::kGoTo, Task::kPaper}) {
+  for (Task task : {Task::kReach, Task::kGoTo, Task::kPaper, Task::kPath}) {
     for (CommandLevel level : {CommandLevel::kSetpoints, CommandLevel::kPlantInputs, CommandLevel::kTask}) {
       INFO("task " << kTaskNames[std::size_t(task)] << ", level " << int(level));
       TaskOptions o;
@@ -267,4 +267,56 @@ TEST_CASE("the batched engine with encoder feedback follows the exact one within
     CHECK(exact_against_batched(s, o, 18, 40, sweeping) < 1e-9);
   }
   CHECK_FALSE(TaskBatch::create(paper_scenario(), TaskOptions{}, 0, true, TaskEngine::kBatched));
+}
+
+TEST_CASE("the path task: the reward is -∫ 100 |tool - path(t)| dt along the episode's path", "[tasks]") {
+  TaskOptions o;
+  o.task = Task::kPath;
+  o.control_ticks = 50;
+  for (const bool from_scenario : {false, true}) {
+    auto s = paper_scenario();
+    if (from_scenario) {
+      s.arm_path = {mobarm::control::PathSegment{mobarm::control::PathSegmentKind::kLine, {0.100, 0.0, 0.080}},
+                    mobarm::control::PathSegment{mobarm::control::PathSegmentKind::kGripWidth, {0.02}}};
+    }
+    TaskEnv env = mobarm::value_or_throw(TaskEnv::create(s, o));
+    env.seed(5);
+    std::vector<float> obs(env.observation_size());
+    REQUIRE(obs.size() == 14);
+    env.reset(obs.data());
+    const auto& path = env.episode().path();
+    REQUIRE(path.duration() > 0.1);
+    const auto home = env.episode().home_tool();
+    // The path starts at home, where the arm stands at the reset.
+    CHECK((path.start().tool - Eigen::Vector3d(home[0], home[1], home[2])).norm() < 1e-12);
+    if (from_scenario) CHECK((path.end().tool - Eigen::Vector3d(0.100, 0.0, 0.080)).norm() < 1e-12);
+    // The zero action (the servos at mid-range): the reward is the distance from the moving reference.
+    auto robot = env.robot();
+    const double pi = std::numbers::pi;
+    robot.command().level = CommandLevel::kSetpoints;
+    robot.command().wheel_reference = {0.0, 0.0};
+    robot.command().joint_reference = {pi / 2, pi / 2, pi / 2, 0.5 * o.gripper_max_rad};
+    const double act[TaskEnv::kActionSize] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+    const auto arm = robot.controller().arm();
+    double expected = 0.0, t = 0.0;
+    for (int step = 0; step < 4; ++step) {
+      for (int k = 0; k < 50; ++k) {
+        const auto& r = robot.step();
+        t += robot.dt();
+        const Eigen::Vector3d goal = path.at(std::round(t / robot.dt()) * robot.dt(), arm).tool;
+        expected -= 100.0 * (Eigen::Vector3d(r.tool_arm[0], r.tool_arm[1], r.tool_arm[2]) - goal).norm() * robot.dt();
+      }
+      (void)step;
+    }
+    double got = 0.0;
+    for (int step = 0; step < 4; ++step) got += env.step(act, obs.data()).reward;
+    CHECK(got == Approx(expected).epsilon(1e-9));
+    CHECK(got < 0.0);
+    // The last entry is the share of the path done.
+    CHECK(obs.back() == Approx(std::min(1.0, 200 * robot.dt() / path.duration())).epsilon(1e-6));
+  }
+  // A scenario path out of reach from home is refused when the environment is built.
+  auto far = paper_scenario();
+  far.arm_path = {mobarm::control::PathSegment{mobarm::control::PathSegmentKind::kLine, {0.5, 0.0, 0.1}}};
+  CHECK_FALSE(TaskEnv::create(far, o));
 }

@@ -186,9 +186,12 @@ def _toml(s):
 def test_paths_round_trip_through_dicts_and_files():
     s = mobarm.load_scenario("paper", 'arm_path=[["line", 0.1, 0.0, 0.1], ["dwell", 0.5], ["grip", 0.3], '
                                       '["arc", 0.11, 0.02, 0.1, 0.1, 0.04, 0.1], ["via", 0.1, 0.0, 0.08, 0.005], '
-                                      '["line", 0.08, 0.0, 0.08], ["move", 0.1, 0.05, 0.1]]')
+                                      '["line", 0.08, 0.0, 0.08], ["move", 0.1, 0.05, 0.1], '
+                                      '["arc_centre", 0.1, 0.0, 0.2, 0.0, 0.0, 1.0, -0.5], ["grip_width", 0.02]]')
     assert s["arm_path"][0] == ["line", 0.1, 0.0, 0.1]
     assert s["arm_path"][3] == ["arc", 0.11, 0.02, 0.1, 0.1, 0.04, 0.1]
+    assert s["arm_path"][7] == ["arc_centre", 0.1, 0.0, 0.2, 0.0, 0.0, 1.0, -0.5]
+    assert s["arm_path"][8] == ["grip_width", 0.02]
     again = mobarm.load_scenario(_toml(s))
     assert again["arm_path"] == s["arm_path"]
     assert mobarm.PATH_SEGMENT_KINDS[1][:2] == ("line", 3)
@@ -254,17 +257,28 @@ def test_continuous_verification_of_a_path_run_converges_at_first_order():
 
 
 @pytest.mark.parametrize("value", [float("nan"), float("inf"), 1e308, -1e308])
-@pytest.mark.parametrize("column", [1, 2, 3])
+@pytest.mark.parametrize("column", [1, 2, 3, 4, 5, 6, 7])
 def test_hostile_coordinates_in_every_kind_are_refused_or_unreachable(value, column):
-    for kind in ("move", "line", "arc", "via"):
+    for kind in ("move", "line", "arc", "arc_centre", "via", "grip", "grip_width"):
         count = dict((k, n) for k, n, _ in mobarm.PATH_SEGMENT_KINDS)[kind]
         row = [kind] + [0.1, 0.0, 0.1, 0.1, 0.02, 0.1][:count]
         if kind == "via":
             row[4] = 0.002
+        if kind == "arc_centre":
+            row = [kind, 0.1, 0.0, 0.2, 0.0, 0.0, 1.0, 0.5]
+        if column >= len(row):
+            continue
         row[column] = value
         rows = [row] + ([["line", 0.1, 0.05, 0.1]] if kind == "via" else [])
         s = mobarm.load_scenario("paper")
         s["arm_path"] = rows
+        if kind == "arc_centre" and column in (4, 5, 6) and math.isfinite(value):
+            # Any finite axis is a direction (scaled before it is normalised): a circle or a refusal.
+            try:
+                assert math.isfinite(mobarm.ArmPath(s).duration)
+            except (mobarm.ParameterError, mobarm.ScenarioError) as e:
+                assert "arm_path[0]" in str(e)
+            continue
         with pytest.raises((mobarm.ParameterError, mobarm.ScenarioError)) as e:
             mobarm.ArmPath(s)
         assert "arm_path[0]" in str(e.value), (kind, str(e.value))
@@ -272,10 +286,14 @@ def test_hostile_coordinates_in_every_kind_are_refused_or_unreachable(value, col
 
 @pytest.mark.parametrize("key, value", [("path.speed_m_s", 0.0), ("path.acceleration_m_s2", -1.0),
                                         ("path.jerk_m_s3", float("inf")), ("path.joint_speed_rad_s", float("nan")),
-                                        ("path.gripper_speed_rad_s", 5e-324 * 0)])
+                                        ("path.gripper_speed_rad_s", 5e-324 * 0),
+                                        ("gripper.finger_length_m", 0.0), ("gripper.jaw_offset_m", -1e-3),
+                                        ("gripper.jaw_offset_m", 0.025), ("gripper.parallel_angle_rad", float("inf")),
+                                        ("gripper.servo_min_rad", float("nan")), ("gripper.servo_max_rad", -1.0),
+                                        ("path.frame", "'floor'")])
 def test_hostile_path_limits_are_refused_naming_the_key(key, value):
     with pytest.raises((mobarm.ParameterError, mobarm.ScenarioError)) as e:
-        mobarm.load_scenario("paper", f"{key}={value!r}")
+        mobarm.load_scenario("paper", f"{key}={value if isinstance(value, str) else repr(value)}")
     assert key in str(e.value)
 
 
@@ -288,3 +306,86 @@ def test_tiny_and_huge_but_valid_numbers_give_a_finite_path():
     # A path tracked from a decimated run is refused, naming the result.
     with pytest.raises(mobarm.ParameterError, match="decimation=1"):
         path_tracking(mobarm.run(s, decimation=10))
+
+
+def test_an_arc_about_an_axis_keeps_its_radius_and_ends_at_the_angle():
+    s = short_route(arm_targets=[list(A)])
+    s["arm_path"] = [["arc_centre", 0.1, 0.0, 0.3, 0.0, 0.0, 2.0, math.pi / 2]]  # about the vertical through x = 0.1
+    path = mobarm.ArmPath(s)
+    tool = path.sample(np.linspace(0.0, path.duration, 400))["tool"]
+    centre = np.array([0.1, 0.0, 0.1])
+    assert np.max(np.abs(np.linalg.norm(tool - centre, axis=1) - 0.05)) < 1e-12
+    np.testing.assert_allclose(tool[-1], [0.05, 0.0, 0.1], atol=1e-12)
+    # The same quarter circle as the three-point arc through its middle.
+    middle = centre + 0.05 * np.array([-math.sin(math.pi / 4), math.cos(math.pi / 4), 0.0])
+    s["arm_path"] = [["arc", *middle, 0.05, 0.0, 0.1]]
+    other = mobarm.ArmPath(s)
+    assert other.duration == pytest.approx(path.duration, rel=1e-9)
+    np.testing.assert_allclose(other.sample(np.linspace(0.0, path.duration, 400))["tool"], tool, atol=1e-9)
+
+
+def claw_width(angle, s):
+    """The jaw opening from the claw's geometry, written out independently of the C++."""
+    phi = np.asarray(angle) - s["gripper.parallel_angle_rad"]
+    w = 2 * (s["gripper.jaw_offset_m"] + s["gripper.finger_length_m"] * np.sin(phi))
+    closed = -math.asin(s["gripper.jaw_offset_m"] / s["gripper.finger_length_m"])
+    return np.where(phi <= closed, 0.0, np.maximum(w, 0.0))
+
+
+def test_open_approach_close_and_lift_as_one_motion():
+    """A pick: the jaws open to 30 mm, the tool goes down 40 mm, the jaws close to 12 mm (the
+    part's width), the tool lifts; the jaw opening follows the claw's geometry on every tick."""
+    s = short_route(arm_targets=[[0.1, 0.0, 0.1]], duration_s=14.0)
+    s["arm_path"] = [["grip_width", 0.030], ["line", 0.1, 0.0, 0.06], ["grip_width", 0.012], ["line", 0.1, 0.0, 0.1]]
+    result = mobarm.run(s)
+    assert result.summary["final_mode"] == "done"
+    np.testing.assert_allclose(result.jaw_width, claw_width(result.joint_angle[:, 3], s), rtol=0, atol=1e-15)
+    track = path_tracking(result)
+    path = mobarm.ArmPath(s)
+    reference = path.sample(track.time)
+    starts = [m["start_s"] for m in path.motions] + [path.duration]
+    # Each motion in turn: the jaws move only while the arm stands, the arm only while they hold.
+    for k, (a, b) in enumerate(zip(starts, starts[1:])):
+        inside = (track.time > a) & (track.time < b)
+        width, tool = reference["jaw_width"][inside], reference["tool"][inside]
+        if k in (0, 2):
+            assert np.ptp(tool, axis=0).max() < 1e-12 and np.ptp(width) > 0.005
+        else:
+            assert np.ptp(width) < 1e-12 and np.ptp(tool[:, 2]) > 0.039
+    assert reference["jaw_width"][-1] == pytest.approx(0.012, abs=1e-12)
+    # The servo follows: the measured opening ends at the part's width.
+    assert result.jaw_width[-1] == pytest.approx(0.012, abs=2e-4)
+    # A width the claw cannot open to is refused, naming the row and the range.
+    s["arm_path"][2] = ["grip_width", 0.07]
+    with pytest.raises(mobarm.ParameterError, match=r"arm_path\[2\] = 0.07.*0.06"):
+        mobarm.ArmPath(s)
+
+
+def test_a_world_frame_path_is_the_arm_frame_path_of_the_stand_pose():
+    s = short_route(arm_targets=[list(A)])
+    s["mount_m"] = [0.02, -0.01, 0.03]
+    x, y = s["waypoints"][-1]
+    heading = math.atan2(s["waypoints"][-1][1] - s["waypoints"][-2][1], s["waypoints"][-1][0] - s["waypoints"][-2][0])
+    c, si = math.cos(heading), math.sin(heading)
+    m = np.array(s["mount_m"])
+
+    def world(p):
+        q = m + np.asarray(p)
+        return [x + c * q[0] - si * q[1], y + si * q[0] + c * q[1], q[2]]
+
+    arm_rows = [["line", *B], ["arc", 0.11, 0.0, 0.1, *A], ["grip_width", 0.02]]
+    world_rows = [["line", *world(B)], ["arc", *world([0.11, 0.0, 0.1]), *world(A)], ["grip_width", 0.02]]
+    in_arm = mobarm.ArmPath({**s, "arm_path": arm_rows})
+    in_world = mobarm.ArmPath({**s, "arm_path": world_rows, "path.frame": "world"})
+    times = np.linspace(0.0, in_arm.duration, 300)
+    assert in_world.duration == pytest.approx(in_arm.duration, rel=1e-12)
+    np.testing.assert_allclose(in_world.sample(times)["tool"], in_arm.sample(times)["tool"], atol=1e-12)
+    # In the loop the tool draws at the world points, up to where the base stopped.
+    result = mobarm.run({**s, "arm_path": world_rows, "path.frame": "world"})
+    assert result.summary["final_mode"] == "done"
+    stop = result.pose[np.argmax(result.mode >= 2)]
+    stand_error = math.hypot(stop[0] - x, stop[1] - y) + abs(stop[2] - heading) * 0.2
+    assert np.linalg.norm(result.tool_world[-1] - np.array(world(A))) < stand_error + 1e-3
+    # A world point out of the stand pose's reach is refused at load, in the arm frame's words.
+    with pytest.raises(mobarm.UnreachableError, match=r"arm_path\[0\]"):
+        mobarm.ArmPath({**s, "arm_path": [["line", x + 1.0, y, 0.1]], "path.frame": "world"})

@@ -282,3 +282,24 @@ def test_the_cli_packs_the_same_fmus_from_the_package(tmp_path):
     result = fmpy.simulate_fmu(str(tmp_path / "mobarm_closed_loop-fmi3.fmu"), stop_time=1.0, step_size=0.01,
                                output_interval=0.01)
     assert len(result) == 101
+
+
+@pytest.mark.parametrize("version", [2, 3])
+def test_the_closed_loop_fmu_runs_a_scenario_files_arm_path(tmp_path, version):
+    """The FMU builds its robot from the scenario file as the library does: an arm path (here in
+    the world frame, with a claw width) and the path's parameters as FMU parameters."""
+    path = tmp_path / "path.toml"
+    path.write_text('waypoints = [[0.0, 0.0], [0.3, 0.0]]\npushes = []\narm_targets = [[0.1, 0.05, 0.1]]\n'
+                    'arm_path = [["line", 0.4, -0.05, 0.1], ["grip_width", 0.02], ["arc_centre", 0.4, 0.0, 0.2, '
+                    '0.0, 0.0, 1.0, 0.5]]\n[path]\nframe = "world"\n')
+    slave = Slave(fmu_path("closed_loop", version), tmp_path).initialize(scenario_file=str(path),
+                                                                         **{"path.speed_m_s": 0.04})
+    rows = slave.step(0.01, 1200)
+    ref = mobarm.run(mobarm.load_scenario(str(path), path__speed_m_s=0.04), duration_s=12.05, decimation=100)
+    assert ref.summary["final_mode"] == "done"
+    columns = ref.columns()
+    for name in ("ref_theta1_rad", "ref_gripper_rad", "tool_world_x_m", "tool_world_y_m", "tool_z_m"):
+        np.testing.assert_allclose(rows[:, slave.outputs.index(name)], columns[name][1:1201], rtol=0, atol=1e-12,
+                                   err_msg=name)
+    # The path ran within the horizon: the gripper at the width's angle, the tool off the line's end.
+    assert mobarm.jaw_width([rows[-1, slave.outputs.index("ref_gripper_rad")]])[0] == pytest.approx(0.02, abs=1e-12)

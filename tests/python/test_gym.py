@@ -69,7 +69,7 @@ def test_native_vector_env_equals_sync_vector_env(task):
         assert resets >= n * 2
 
 
-@pytest.mark.parametrize("task", ["reach", "goto", "paper"])
+@pytest.mark.parametrize("task", ["reach", "goto", "paper", "path"])
 @pytest.mark.parametrize("level", ["plant_inputs", "setpoints", "task"])
 def test_batched_vector_env_follows_sync_vector_env_within_rounding(task, level):
     # 20 robots: a block of 16 lanes and one of 4; reach autoresets on the way (100 actions).
@@ -144,7 +144,7 @@ def test_bad_actions_get_clear_errors(action, message):
 def test_bad_construction_and_seed_arguments():
     with pytest.raises(mobarm.ParameterError, match="task = 'fly'"):
         mobarm.gym.MobarmEnv("fly")
-    with pytest.raises(mobarm.ParameterError, match="task = 5: expected 'reach', 'goto' or 'paper'"):
+    with pytest.raises(mobarm.ParameterError, match="task = 5: expected 'reach', 'goto', 'paper' or 'path'"):
         mobarm.gym.MobarmEnv(5)
     with pytest.raises(mobarm.ParameterError, match="command_level = None"):
         mobarm.gym.MobarmEnv("reach", command_level=None)
@@ -194,3 +194,35 @@ def test_cross_entropy_search_improves_the_reach_policy():
     history = example.train(seed=0)  # seeded: the same search on every run
     # The cost (-∫ distance dt) at least 40 % below the home pose's, on held-out goals.
     assert history[-1] > 0.6 * history[0], history
+
+
+def test_the_path_task_follows_the_scenarios_path_or_a_random_line():
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(mobarm.gym.ENV_IDS["path"])
+    check_env(env.unwrapped, skip_render_check=True)
+    obs, _ = env.reset(seed=3)
+    assert obs.shape == (14,) and obs[-1] == 0.0
+    # The scenario's path, from home: a policy that commands the reference ahead earns more than
+    # one that holds the arm at home.
+    s = mobarm.load_scenario("paper")
+    s["arm_path"] = [["line", 0.1, 0.0, 0.08], ["dwell", 0.3]]
+    returns = {}
+    for policy in ("hold", "follow"):
+        env = mobarm.gym.MobarmEnv("path", scenario=s, command_level="task")
+        obs, _ = env.reset(seed=0)
+        home = np.asarray(obs[4:7], np.float64)  # the arm at home at the reset: the zero action's point
+        total, done = 0.0, False
+        while not done:
+            action = np.zeros(6, np.float32)
+            if policy == "follow":
+                # The tool point commanded where the reference will be (obs[7:10] is the goal
+                # now minus the tool; obs[10:13] the goal one period on minus the tool).
+                target = np.asarray(obs[4:7], np.float64) + np.asarray(obs[10:13], np.float64)
+                action[2:5] = (target - home) / 0.1
+            obs, reward, terminated, truncated, _ = env.step(action)
+            total += reward
+            done = terminated or truncated
+        returns[policy] = (total, terminated)
+    assert returns["follow"][0] > 5 * returns["hold"][0]  # rewards are negative: five times closer
+    assert returns["follow"][1] and not returns["hold"][1]  # following ends at the path's end

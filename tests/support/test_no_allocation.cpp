@@ -131,7 +131,9 @@ TEST_CASE("the closed loop along an arm path allocates nothing (one IK per step)
                        PathSegment{PathSegmentKind::kArc, {0.110, 0.0, 0.100, 0.100, 0.050, 0.100}},
                        PathSegment{PathSegmentKind::kVia, {0.100, 0.050, 0.060, 0.005}},
                        PathSegment{PathSegmentKind::kLine, {0.080, 0.020, 0.060}},
+                       PathSegment{PathSegmentKind::kArcCentre, {0.100, 0.0, 0.0, 0.0, 0.0, 1.0, 0.4}},
                        PathSegment{PathSegmentKind::kDwell, {0.2}},
+                       PathSegment{PathSegmentKind::kGripWidth, {0.03}},
                        PathSegment{PathSegmentKind::kGrip, {0.5}}};
   mobarm::robot::MobileManipulator<float> robot(scenario);
   const auto ticks = std::llround(scenario.duration_s / scenario.robot.plant.dt);

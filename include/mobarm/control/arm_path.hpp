@@ -8,12 +8,19 @@
 //   move  x y z        to the point with the servos interpolated linearly (joint space)
 //   line  x y z        a straight line to the point
 //   arc   xm ym zm x y z   the circle through (xm, ym, zm) to (x, y, z)
+//   arc_centre cx cy cz ax ay az angle
+//                      about the axis through (cx, cy, cz) along (ax, ay, az) by angle (right-handed,
+//                      |angle| <= 2 pi): the circle's centre is the start's projection on the axis
 //   via   x y z r      a line toward the point without stopping: the corner into the next line or
 //                      via is rounded by the circle tangent to both lines r before and r after it;
 //                      a via followed by anything else ends at rest, as a line does
 //   dwell t            hold still for t seconds
 //   grip  angle        the gripper servo to the angle, the arm holding still
+//   grip_width w       the jaws to an opening of w (kinematics/gripper.hpp), the arm holding still
 //
+// The points are in the arm frame, or with `path.frame = world` in the world frame: then they are
+// moved into the arm frame of the stand pose (the last waypoint, the base's goal heading there)
+// when the controller is built, so every check below sees them as the arm will.
 // A motion is one rest-to-rest profile: a line, an arc, a run of vias with the line or via that
 // ends it, a move or a grip.  Its path parameter follows the double-S profile bounded by the tool
 // speed, acceleration and jerk; on lines and arcs also by every servo's speed (the limit
@@ -39,6 +46,7 @@
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/static_vector.hpp"
 #include "mobarm/kinematics/arm.hpp"
+#include "mobarm/kinematics/gripper.hpp"
 
 namespace mobarm::control {
 
@@ -46,7 +54,7 @@ namespace mobarm::control {
 inline constexpr std::size_t kMaxPathSegments = 24;
 
 /// What a path segment does (the names and the numbers each takes: kPathSegmentKinds).
-enum class PathSegmentKind : std::uint8_t { kMove, kLine, kArc, kVia, kDwell, kGrip };
+enum class PathSegmentKind : std::uint8_t { kMove, kLine, kArc, kArcCentre, kVia, kDwell, kGrip, kGripWidth };
 
 /// A segment kind as the scenario files and Python spell it, with the numbers after its name.
 struct PathSegmentKindInfo {
@@ -56,25 +64,35 @@ struct PathSegmentKindInfo {
 };
 
 /// Every kind, in the order of PathSegmentKind.
-inline constexpr std::array<PathSegmentKindInfo, 6> kPathSegmentKinds{{
+inline constexpr std::array<PathSegmentKindInfo, 8> kPathSegmentKinds{{
     {"move", 3, "x, y, z [m]: to the point, the servos interpolated"},
     {"line", 3, "x, y, z [m]: a straight line to the point"},
     {"arc", 6, "xm, ym, zm, x, y, z [m]: the circle through the first point to the second"},
+    {"arc_centre", 7,
+     "cx, cy, cz [m], ax, ay, az, angle [rad]: about the axis through the point along the direction, by the angle "
+     "(right-handed, at most one turn)"},
     {"via", 4, "x, y, z, r [m]: toward the point without stopping, the corner rounded from r before to r after"},
     {"dwell", 1, "t [s]: hold still"},
     {"grip", 1, "angle [rad]: the gripper servo to the angle"},
+    {"grip_width", 1, "w [m]: the jaws to the opening"},
 }};
+
+/// The most numbers a segment takes.
+inline constexpr std::size_t kMaxSegmentValues = 7;
 
 /// One segment of a path: its kind and its numbers (kPathSegmentKinds[kind].values of them).
 struct PathSegment {
   PathSegmentKind kind = PathSegmentKind::kLine;  ///< what it does
-  std::array<double, 6> values{};                 ///< its numbers, the unused ones 0
+  std::array<double, kMaxSegmentValues> values{};  ///< its numbers, the unused ones 0
   /// Equal kinds and numbers.
   friend bool operator==(const PathSegment&, const PathSegment&) = default;
 };
 
 /// A path: its segments in order.
 using PathSegments = StaticVector<PathSegment, kMaxPathSegments>;
+
+/// The frame a path's points are given in.
+enum class PathFrame : std::uint8_t { kArm, kWorld };
 
 /// The limits the path is time-scaled within (the scenario's `path` table).
 struct PathParameters {
@@ -88,6 +106,7 @@ struct PathParameters {
   double gripper_speed_rad_s = std::numbers::pi / 3 / 0.1;  ///< the gripper servo's speed limit [rad/s]
   /// lead the joint setpoints by the servo loop's dead time and velocity lag (the path is known)
   bool preview = true;
+  PathFrame frame = PathFrame::kArm;  ///< the frame of the path's points
 
   /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
@@ -128,8 +147,46 @@ struct PathParameters {
     for (std::size_t j = 0; j < kPathSegmentKinds[kind].values; ++j) checks.finite(path_segment_name(i), s.values[j]);
     if (s.kind == PathSegmentKind::kDwell) checks.non_negative(path_segment_name(i), s.values[0]);
     if (s.kind == PathSegmentKind::kVia) checks.positive(path_segment_name(i), s.values[3]);
+    if (s.kind == PathSegmentKind::kArcCentre)
+      checks.in_range(path_segment_name(i), s.values[6], -2 * std::numbers::pi, 2 * std::numbers::pi);
+    if (s.kind == PathSegmentKind::kGripWidth) checks.non_negative(path_segment_name(i), s.values[0]);
   }
   return checks.result();
+}
+
+/// `path` with its points moved from the world frame into the arm frame of a base standing at
+/// (x, y, heading) with the arm's origin at `mount` in the chassis frame: the inverse of
+/// kinematics::tool_point_in_world, p_arm = Rz(-heading) (p - (x, y, 0)) - mount; an arc's axis
+/// is turned, a radius, a dwell or a grip kept.
+[[nodiscard]] inline PathSegments path_in_arm_frame(const PathSegments& path, double x, double y, double heading,
+                                                    const std::array<double, 3>& mount) noexcept {
+  const double c = std::cos(heading), s = std::sin(heading);
+  PathSegments out = path;
+  for (auto& seg : out) {
+    auto point = [&](std::size_t k) {
+      const double dx = seg.values[k] - x, dy = seg.values[k + 1] - y;
+      seg.values[k] = c * dx + s * dy - mount[0];
+      seg.values[k + 1] = -s * dx + c * dy - mount[1];
+      seg.values[k + 2] -= mount[2];
+    };
+    switch (seg.kind) {
+      case PathSegmentKind::kMove:
+      case PathSegmentKind::kLine:
+      case PathSegmentKind::kVia: point(0); break;
+      case PathSegmentKind::kArc: point(0), point(3); break;
+      case PathSegmentKind::kArcCentre: {
+        point(0);
+        const double ax = seg.values[3], ay = seg.values[4];
+        seg.values[3] = c * ax + s * ay;
+        seg.values[4] = -s * ax + c * ay;
+        break;
+      }
+      case PathSegmentKind::kDwell:
+      case PathSegmentKind::kGrip:
+      case PathSegmentKind::kGripWidth: break;
+    }
+  }
+  return out;
 }
 
 template <typename ScalarT>
@@ -168,14 +225,17 @@ class ArmPath {
     bool reachable = true;  ///< false if the IK failed here (between two checked samples)
   };
 
-  /// Validates and time-scales `path` starting from `start` (angles) and `start_gripper` [rad]; the
-  /// first error otherwise: a segment's numbers, an unreachable point (the segment, the point in
-  /// Error::at, the limit) or a limit of `p`.
+  /// Validates and time-scales `path` (in the arm frame) starting from `start` (angles) and
+  /// `start_gripper` [rad], the claw's `gripper`; the first error otherwise: a segment's numbers, an
+  /// unreachable point (the segment, the point in Error::at, the limit), a grip out of the gripper
+  /// servo's range or a limit of `p`.
   [[nodiscard]] static Expected<ArmPath> create(const PathSegments& path, const PathParameters& p,
                                                 const Kinematics& arm, const Angles& start,
-                                                double start_gripper) noexcept {
+                                                double start_gripper,
+                                                const kinematics::GripperParameters& gripper) noexcept {
     if (auto e = validate_path(path)) return *e;
     if (auto e = p.validate()) return *e;
+    if (auto e = gripper.validate()) return *e;
     ArmPath out;
     out.start_ = {start, Scalar(start_gripper),
                   to_point(arm.forward_joint(start.theta1, start.theta2, start.theta3_0)), true};
@@ -191,6 +251,7 @@ class ArmPath {
       switch (seg.kind) {
         case PathSegmentKind::kLine:
         case PathSegmentKind::kArc:
+        case PathSegmentKind::kArcCentre:
         case PathSegmentKind::kVia: {
           m.kind = MotionKind::kCartesian;
           m.first_piece = out.pieces_.size();
@@ -221,10 +282,18 @@ class ArmPath {
           m.dwell_s = seg.values[0];
           break;
         }
-        case PathSegmentKind::kGrip: {
+        case PathSegmentKind::kGrip:
+        case PathSegmentKind::kGripWidth: {
           m.kind = MotionKind::kGrip;
-          m.to_gripper = seg.values[0];
-          auto profile = JerkLimitedProfile::create(std::abs(seg.values[0] - double(cursor.gripper)),
+          if (seg.kind == PathSegmentKind::kGripWidth) {
+            auto angle = gripper.angle_for_width(seg.values[0], path_segment_name(i));
+            if (!angle) return angle.error();
+            m.to_gripper = angle.value();
+          } else {
+            if (auto e = gripper.check_angle(seg.values[0], path_segment_name(i))) return *e;
+            m.to_gripper = seg.values[0];
+          }
+          auto profile = JerkLimitedProfile::create(std::abs(m.to_gripper - double(cursor.gripper)),
                                                     {p.gripper_speed_rad_s, p.joint_acceleration_rad_s2,
                                                      p.joint_jerk_rad_s3});
           if (!profile) return profile.error();
@@ -366,6 +435,29 @@ class ArmPath {
       add(piece);
     };
     const PathSegment& first = path[i];
+    if (first.kind == PathSegmentKind::kArcCentre) {
+      const Point on_axis(first.values[0], first.values[1], first.values[2]);
+      Point axis(first.values[3], first.values[4], first.values[5]);
+      // Scaled first: an axis of 1e200 must not overflow its norm.
+      const double scale = axis.cwiseAbs().maxCoeff();
+      if (!(scale > 0.0)) return located(Error{ErrorCode::kNoDirection, path_segment_name(i), scale}, i, on_axis);
+      axis = (axis / scale).normalized();
+      const double angle = first.values[6];
+      const Point centre = on_axis + (from - on_axis).dot(axis) * axis;
+      const double radius = (from - centre).norm();
+      // A start on the axis turns in place: no circle.
+      if (!(radius > 1e-9)) return located(Error{ErrorCode::kOnAxis, path_segment_name(i), radius}, i, from);
+      Piece piece;
+      piece.origin = centre;
+      piece.radius = radius;
+      piece.u = (from - centre) / radius;
+      piece.w = (angle < 0.0 ? -1.0 : 1.0) * cross(axis, piece.u);
+      piece.length = radius * std::abs(angle);
+      piece.segment = i;
+      add(piece);
+      next = i + 1;
+      return std::nullopt;
+    }
     if (first.kind == PathSegmentKind::kArc) {
       const Point m(first.values[0], first.values[1], first.values[2]);
       const Point e(first.values[3], first.values[4], first.values[5]);

@@ -74,6 +74,8 @@ enum class ErrorCode : std::uint8_t {
   kUnsupported,          ///< value: the choice this CPU or build cannot run (an instruction level)
   kNotBatched,           ///< value: the index of a scenario choice the batched robots do not model (none today: every command level and the encoders run batched; the code keeps its number)
   kCollinear,            ///< value: |b x c| [m^2] of the three points that should span a circle
+  kOnAxis,               ///< value: the start's distance from an arc's axis [m] (0: no circle)
+  kNoDirection,          ///< value: the largest component of a direction that is zero
 };
 
 /// A validation error as a value: what went wrong, with which parameter and value; `format_error` writes the
@@ -186,6 +188,10 @@ inline int describe_limit(const Error& e, char* out, std::size_t size) noexcept 
                            p, e.value, e.bound, e.bound2);
     case ErrorCode::kCollinear:
       return std::snprintf(out, size, "%s: the arc's three points are collinear (|b x c| = %s m^2): no circle passes through them", p, v);
+    case ErrorCode::kOnAxis:
+      return std::snprintf(out, size, "%s: the arc starts on its axis (%s m from it): no circle turns about it", p, v);
+    case ErrorCode::kNoDirection:
+      return std::snprintf(out, size, "%s: the axis is the zero vector (largest component %s): no direction", p, v);
     case ErrorCode::kServoRange:
       return std::snprintf(out, size,
                            "%s: unreachable, servo range: %.6g rad (%.4g deg) outside [%.6g, %.6g] rad",

@@ -5,6 +5,8 @@
 //   reach   the base parked, the tool to a random reachable point in the arm frame
 //   goto    the base to a random pose (x, y, heading) within goal_radius_m of the start
 //   paper   the paper's task: through the scenario's waypoints, then the arm targets in order
+//   path    the base parked, the tool along a time-scaled arm path (control/arm_path.hpp) from
+//           home: the scenario's arm_path if it has one, else a random reachable line each episode
 //
 // An action is six numbers in [-1, 1], read at the chosen command level (robot/command.hpp):
 //   plant_inputs  wheel voltages (x max_voltage_v), then the four servos' angles over their range
@@ -17,7 +19,9 @@
 // time integrals over the control period, so that they do not depend on it: reach -∫ distance
 // [cm] dt; goto -∫ (distance [m] + 0.1 |heading error| [rad]) dt, +10 on arrival (terminates);
 // paper -∫ distance to the current waypoint, then to the current target [cm], +1 per target,
-// terminating after the last.  Episodes are truncated after max_steps actions.
+// terminating after the last; path -∫ distance [cm] from the path's time-indexed reference point,
+// terminating once the path has ended with the tool within 2 mm of its end.  Episodes are
+// truncated after max_steps actions.
 //
 // Every episode's randomness comes from the environment's own generator (xoshiro256**, seeded by
 // seed(): the same seed gives bit-identical episodes on every platform).  TaskBatch steps N
@@ -44,11 +48,11 @@
 namespace mobarm::host {
 
 /// The learning tasks (see the file's header).
-enum class Task : std::uint8_t { kReach, kGoTo, kPaper };
+enum class Task : std::uint8_t { kReach, kGoTo, kPaper, kPath };
 /// The tasks' names, in Task's order.
-inline constexpr std::array<std::string_view, 3> kTaskNames{"reach", "goto", "paper"};
+inline constexpr std::array<std::string_view, 4> kTaskNames{"reach", "goto", "paper", "path"};
 
-/// The task named `name` ("reach", "goto", "paper"), or nothing.
+/// The task named `name` ("reach", "goto", "paper", "path"), or nothing.
 [[nodiscard]] constexpr std::optional<Task> task_by_name(std::string_view name) noexcept {
   for (std::size_t i = 0; i < kTaskNames.size(); ++i)
     if (kTaskNames[i] == name) return static_cast<Task>(i);
@@ -57,7 +61,7 @@ inline constexpr std::array<std::string_view, 3> kTaskNames{"reach", "goto", "pa
 
 /// What a learning task asks and how an action is read (see the file's header).
 struct TaskOptions {
-  Task task = Task::kReach;  ///< the task: reach, goto or paper
+  Task task = Task::kReach;  ///< the task: reach, goto, paper or path
   /// the command level actions are read at (not kScenario)
   robot::CommandLevel level = robot::CommandLevel::kSetpoints;
   std::int64_t control_ticks = 200;     ///< ticks per action (20 ms at 0.1 ms)
@@ -163,12 +167,29 @@ class TaskEpisode {
   static constexpr std::size_t kActionSize = 6;       ///< numbers in an action
   static constexpr std::size_t kMaxObservation = 19;  ///< the largest observation (the paper task's)
 
-  /// The task of options `o` on scenario `s` driven by `controller` (its arm and home pose).
-  /// Preconditions: both validated (TaskEnv::create).
+  /// The task of options `o` on scenario `s` driven by `controller` (its arm and home pose); the
+  /// path task's path from home, when the scenario has one, is checked here (the first error otherwise).
+  [[nodiscard]] static Expected<TaskEpisode> create(const robot::Scenario& s, const TaskOptions& o,
+                                                    const robot::RobotController<double>& controller,
+                                                    const control::BaseController<double>& base) noexcept {
+    TaskEpisode episode(s, o, controller, base);
+    if (o.task == Task::kPath && !s.arm_path.empty()) {
+      auto path = control::ArmPath<double>::create(s.arm_path, s.robot.path, controller.arm(), controller.home(),
+                                                   s.robot.gripper_home_rad, s.robot.gripper);
+      if (!path) return path.error();
+      episode.path_ = path.value();
+      episode.fixed_path_ = true;
+      episode.max_steps_ = o.max_steps > 0 ? o.max_steps : episode.steps_for(episode.path_.duration() + 1.0);
+    }
+    return episode;
+  }
+
+ private:
   TaskEpisode(const robot::Scenario& s, const TaskOptions& o, const robot::RobotController<double>& controller,
               const control::BaseController<double>& base) noexcept
       : options_(o), arm_(controller.arm()), waypoints_(base), waypoints_initial_(base),
-        scenario_targets_(s.arm_targets), home_joints_(controller.home_joints()), dt_(s.robot.plant.dt) {
+        scenario_targets_(s.arm_targets), home_joints_(controller.home_joints()), home_angles_(controller.home()),
+        path_limits_(s.robot.path), gripper_(s.robot.gripper), dt_(s.robot.plant.dt) {
     const auto& a = s.robot.arm;
     for (int j = 0; j < 3; ++j) {
       servo_lo_[j] = a.servo_min[std::size_t(j)];
@@ -179,17 +200,22 @@ class TaskEpisode {
     const auto& h = controller.home();
     const auto tool = arm_.forward_joint(h.theta1, h.theta2, h.theta3_0);
     home_tool_ = {tool.x(), tool.y(), tool.z()};
-    const double period = double(o.control_ticks) * dt_;
-    const double seconds = o.task == Task::kReach ? 2.0 : o.task == Task::kGoTo ? 10.0 : s.duration_s;
-    max_steps_ = o.max_steps > 0 ? o.max_steps : std::max<std::int64_t>(1, std::llround(seconds / period));
+    const double seconds = o.task == Task::kReach  ? 2.0
+                           : o.task == Task::kGoTo ? 10.0
+                           : o.task == Task::kPath ? kRandomPathSeconds
+                                                   : s.duration_s;
+    max_steps_ = o.max_steps > 0 ? o.max_steps : steps_for(seconds);
   }
 
-  /// The number of observation values for the task (13 reach, 12 goto, 19 paper).
+ public:
+
+  /// The number of observation values for the task (13 reach, 12 goto, 19 paper, 14 path).
   [[nodiscard]] std::size_t observation_size() const noexcept {
     switch (options_.task) {
       case Task::kReach: return 13;
       case Task::kGoTo: return 12;
       case Task::kPaper: return 19;
+      case Task::kPath: return 14;
     }
     return 0;
   }
@@ -218,6 +244,11 @@ class TaskEpisode {
         arm();
         low[i] = 0.0f, high[i] = 1.0f, ++i;
         break;
+      case Task::kPath:
+        arm();
+        for (int k = 0; k < 3; ++k) put(2.0f);
+        low[i] = 0.0f, high[i] = 1.0f, ++i;
+        break;
     }
   }
   /// Actions per episode before truncation.
@@ -226,7 +257,7 @@ class TaskEpisode {
   [[nodiscard]] double control_period_s() const noexcept { return double(options_.control_ticks) * dt_; }
   /// Reseeds the episode generator (the same seed gives the same episodes).
   void seed(std::uint64_t seed) noexcept { random_.seed(seed); }
-  /// Whether the task reads the tool point (reach, paper): the goto task never does.
+  /// Whether the task reads the tool point (reach, paper, path): the goto task never does.
   [[nodiscard]] bool uses_tool() const noexcept { return options_.task != Task::kGoTo; }
 
   /// A new episode: counters cleared, the neutral command in `c` (zero wheel action, the arm held
@@ -253,6 +284,11 @@ class TaskEpisode {
                random_.uniform(-std::numbers::pi, std::numbers::pi)};
     }
     if (options_.task == Task::kPaper) goal_ = arm_target(0);
+    if (options_.task == Task::kPath) {
+      if (!fixed_path_) path_ = random_path();
+      path_ticks_ = 0;
+      goal_ = reference(0);
+    }
   }
 
   /// Action `a` (kActionSize values in [-1, 1], checked by the caller) as the command level's
@@ -290,6 +326,7 @@ class TaskEpisode {
         const auto w = waypoints_.waypoint(waypoints_.waypoint_index());
         return base_distance(r, w[0], w[1]);
       }
+      case Task::kPath: return 100.0 * tool_distance(r);
     }
     return 0.0;
   }
@@ -298,7 +335,12 @@ class TaskEpisode {
   /// episode terminated.
   template <class M>
   bool tick(const M& r, TaskOutcome& out) noexcept {
+    if (options_.task == Task::kPath) goal_ = reference(++path_ticks_);
     out.reward -= cost(r) * dt_;
+    if (options_.task == Task::kPath && double(path_ticks_) * dt_ >= path_.duration() && tool_distance(r) < 0.002) {
+      out.reward += 1.0;
+      out.terminated = true;
+    }
     if (options_.task == Task::kGoTo && base_distance(r, goal_[0], goal_[1]) < 0.05 &&
         std::abs(kinematics::wrap_angle(goal_[2] - r.pose[2])) < 0.1) {
       out.reward += 10.0;
@@ -357,10 +399,22 @@ class TaskEpisode {
         put(phase_arm_ ? 1.0 : 0.0);
         break;
       }
+      case Task::kPath: {
+        arm();
+        // Where the reference will be one control period on, from the tool: the path is known,
+        // so a policy may lead it as the controller's preview does.
+        const auto ahead = reference(path_ticks_ + std::uint64_t(options_.control_ticks));
+        for (int i = 0; i < 3; ++i) put(ahead[i] - r.tool_arm[i]);
+        const double duration = path_.duration();
+        put(duration > 0.0 ? std::min(1.0, double(path_ticks_) * dt_ / duration) : 1.0);
+        break;
+      }
     }
   }
 
-  /// The goal: reach/paper a tool point in the arm frame, goto (x, y, heading).
+  /// The path task's path this episode (empty for the other tasks).
+  [[nodiscard]] const control::ArmPath<double>& path() const noexcept { return path_; }
+  /// The goal: reach/paper/path a tool point in the arm frame (path: the reference now), goto (x, y, heading).
   [[nodiscard]] const std::array<double, 3>& goal() const noexcept { return goal_; }
   /// Actions taken in this episode.
   [[nodiscard]] std::int64_t steps() const noexcept { return steps_; }
@@ -370,7 +424,39 @@ class TaskEpisode {
   [[nodiscard]] const std::array<double, 3>& home_tool() const noexcept { return home_tool_; }
 
  private:
+  /// Truncation of the path task's random lines [s]: the longest (80 mm) takes under 3 s.
+  static constexpr double kRandomPathSeconds = 6.0;
+
   static double scaled(double a, double lo, double hi) noexcept { return lo + 0.5 * (a + 1.0) * (hi - lo); }
+
+  [[nodiscard]] std::int64_t steps_for(double seconds) const noexcept {
+    const double period = double(options_.control_ticks) * dt_;
+    return std::max<std::int64_t>(1, std::llround(seconds / period));
+  }
+
+  /// The path's tool point `ticks` ticks after the episode started.
+  [[nodiscard]] std::array<double, 3> reference(std::uint64_t ticks) const noexcept {
+    const auto p = path_.at(double(ticks) * dt_, arm_).tool;
+    return {p.x(), p.y(), p.z()};
+  }
+
+  /// A straight line from home to a reachable point 20 to 80 mm away, every point of it in reach
+  /// (ArmPath's checks); a dwell at home after 1000 misses.
+  control::ArmPath<double> random_path() noexcept {
+    for (int attempt = 0; attempt < 1000; ++attempt) {
+      const auto end = sample_reachable();
+      const double d = distance3(end, home_tool_);
+      if (!(d >= 0.02 && d <= 0.08)) continue;
+      control::PathSegment line{control::PathSegmentKind::kLine, {end[0], end[1], end[2]}};
+      auto path = control::ArmPath<double>::create(control::PathSegments{line}, path_limits_, arm_, home_angles_,
+                                                   home_joints_[3], gripper_);
+      if (path) return path.value();
+    }
+    control::PathSegment dwell{control::PathSegmentKind::kDwell, {1.0}};
+    return control::ArmPath<double>::create(control::PathSegments{dwell}, path_limits_, arm_, home_angles_,
+                                            home_joints_[3], gripper_)
+        .value();
+  }
 
   [[nodiscard]] std::array<double, 3> arm_target(std::size_t i) const noexcept {
     if (scenario_targets_.size() == 0) return {0.0, 0.0, 0.0};
@@ -411,6 +497,9 @@ class TaskEpisode {
   control::BaseController<double> waypoints_initial_;
   StaticVector<robot::ArmTarget, robot::kMaxArmTargets> scenario_targets_;
   std::array<double, robot::kServos> home_joints_{};
+  kinematics::ArmAngles<double> home_angles_{};
+  control::PathParameters path_limits_{};
+  kinematics::GripperParameters gripper_{};
   double dt_ = 0;
   Random random_;
   std::array<double, robot::kServos> servo_lo_{}, servo_hi_{};
@@ -420,6 +509,9 @@ class TaskEpisode {
   std::size_t target_index_ = 0;
   bool phase_arm_ = false;
   std::array<double, 3> goal_{};
+  control::ArmPath<double> path_{};
+  bool fixed_path_ = false;
+  std::uint64_t path_ticks_ = 0;
 };
 
 /// One learning-task environment on the closed loop (the file's header): reset() starts an episode, step()
@@ -442,8 +534,9 @@ class TaskEnv {
     if (!r) return r.error();
     auto base = control::BaseController<double>::create(s.robot.base, s.waypoints);
     if (!base) return base.error();
-    TaskEpisode episode(s, o, r.value().controller(), base.value());
-    return Expected<TaskEnv>(TaskEnv(std::move(episode), std::move(r).value()));
+    auto episode = TaskEpisode::create(s, o, r.value().controller(), base.value());
+    if (!episode) return episode.error();
+    return Expected<TaskEnv>(TaskEnv(std::move(episode).value(), std::move(r).value()));
   }
 
   /// The task (goal, counters, observation layout).

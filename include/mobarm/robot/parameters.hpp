@@ -16,6 +16,7 @@
 #include "mobarm/control/supervisor.hpp"
 #include "mobarm/core/error.hpp"
 #include "mobarm/kinematics/arm.hpp"
+#include "mobarm/kinematics/gripper.hpp"
 #include "mobarm/robot/encoder.hpp"
 #include "mobarm/robot/robot_plant.hpp"
 
@@ -44,6 +45,7 @@ struct RobotParameters {
   kinematics::ArmParameters arm;  ///< the arm's lengths, limits and home pose
   std::array<double, 3> mount_m{0.0, 0.0, 0.0};  ///< arm-frame origin in the chassis frame [m] (Q9)
   double gripper_home_rad = std::numbers::pi / 2;  ///< gripper servo setpoint when a target sets none
+  kinematics::GripperParameters gripper;  ///< the claw's geometry and its servo's range (Q12)
   control::BaseControllerParameters base;  ///< the base controller
   control::SupervisorParameters supervisor;  ///< the supervisor
   SensorParameters sensors;  ///< the sensors
@@ -53,7 +55,7 @@ struct RobotParameters {
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
     checks.merge(plant.validate()).merge(arm.validate()).merge(base.validate()).merge(supervisor.validate());
-    checks.merge(sensors.validate()).merge(path.validate());
+    checks.merge(sensors.validate()).merge(path.validate()).merge(gripper.validate());
     if (!std::isinf(voltage_limit_v) || voltage_limit_v < 0) checks.positive("voltage_limit_v", voltage_limit_v);
     if (wheel_gains) checks.positive("wheel_gains.kc", wheel_gains->kc).positive("wheel_gains.ti_s", wheel_gains->ti_s);
     if (servo_gains) checks.positive("servo_gains.kc", servo_gains->kc).positive("servo_gains.ti_s", servo_gains->ti_s);

@@ -111,7 +111,17 @@ class RobotController {
       const bool after_targets = c.target_count_ > 0;
       const Angles& start = after_targets ? c.targets_[c.target_count_ - 1] : c.home_;
       const Scalar gripper = after_targets ? c.target_gripper_[c.target_count_ - 1] : c.gripper_home_;
-      auto path = control::ArmPath<Scalar>::create(s.arm_path, s.robot.path, c.arm_, start, double(gripper));
+      // A world-frame path is moved into the arm frame where the base will stand: the last
+      // waypoint, at the base law's goal heading there (a single waypoint: the start heading).
+      const std::size_t last = s.waypoints.size() - 1;
+      const double heading = last > 0 ? double(c.base_.goal_heading(last)) : s.initial_heading_rad;
+      const control::PathSegments segments =
+          s.robot.path.frame == control::PathFrame::kWorld
+              ? control::path_in_arm_frame(s.arm_path, s.waypoints[last].x, s.waypoints[last].y, heading,
+                                           s.robot.mount_m)
+              : s.arm_path;
+      auto path = control::ArmPath<Scalar>::create(segments, s.robot.path, c.arm_, start, double(gripper),
+                                                   s.robot.gripper);
       if (!path) return path.error();
       c.path_ = path.value();
       c.has_path_ = true;

@@ -89,8 +89,8 @@ struct ScenarioField {
   }
 };
 
-/// The most numbers a list row holds (an arc segment: its kind and six coordinates).
-inline constexpr std::size_t kMaxListWidth = 7;
+/// The most numbers a list row holds (an arc_centre segment: its kind and seven numbers).
+inline constexpr std::size_t kMaxListWidth = 1 + control::kMaxSegmentValues;
 
 /// A list field: rows of `width` numbers (the last optional when `last_optional`).  A list with
 /// `kinds` has a kind's name as each row's first element (stored as its index) and as many
@@ -251,6 +251,7 @@ inline constexpr std::string_view kAdvanceRules[] = {"settled", "fixed_dwell"};
 inline constexpr std::string_view kWheelFeedbacks[] = {"exact", "encoder"};
 inline constexpr std::string_view kEncoderChannels[] = {"single", "quadrature"};
 inline constexpr std::string_view kSpeedEstimators[] = {"counts_per_sample", "edge_timing"};
+inline constexpr std::string_view kPathFrames[] = {"arm", "world"};
 
 }  // namespace schema_detail
 
@@ -355,6 +356,18 @@ inline constexpr auto kScenarioFields = [] {
              "SG90 datasheet: 0.1 s/60 deg at 4.8 V", [](auto& s) -> auto& { return s.robot.path.gripper_speed_rad_s; }),
     flag("path.preview", "lead the joint setpoints by the servo loop's dead time and velocity lag", "model s15",
          [](auto& s) -> auto& { return s.robot.path.preview; }),
+    choice("path.frame", "the frame of arm_path's points: arm, or world (moved into the arm frame of the stand pose)",
+           "model s15", kPathFrames, [](auto& s) -> auto& { return s.robot.path.frame; }),
+    positive("gripper.finger_length_m", "m", "finger pivot to jaw face", "model Q12 (assumed)",
+             [](auto& s) -> auto& { return s.robot.gripper.finger_length_m; }),
+    non_negative("gripper.jaw_offset_m", "m", "a jaw face's distance from the claw's centre line, fingers straight",
+                 "model Q12 (assumed)", [](auto& s) -> auto& { return s.robot.gripper.jaw_offset_m; }),
+    any("gripper.parallel_angle_rad", "rad", "gripper servo angle with the fingers straight ahead", "model Q12 (assumed)",
+        [](auto& s) -> auto& { return s.robot.gripper.parallel_angle_rad; }),
+    any("gripper.servo_min_rad", "rad", "the gripper servo's range, low end", "SG90 datasheet: 180 deg",
+        [](auto& s) -> auto& { return s.robot.gripper.servo_min_rad; }),
+    any("gripper.servo_max_rad", "rad", "the gripper servo's range, high end", "SG90 datasheet: 180 deg",
+        [](auto& s) -> auto& { return s.robot.gripper.servo_max_rad; }),
     choice("sensors.wheel_feedback", "what the wheel PI and the supervisor read: exact speed or the encoder estimate",
            "model s14", kWheelFeedbacks, [](auto& s) -> auto& { return s.robot.sensors.wheel_feedback; }),
     integer("sensors.encoder.slots", "1", "slots per revolution of the encoder disk", "paper s3: 20", 1,
@@ -393,7 +406,7 @@ inline constexpr std::array<ScenarioList, 4> kScenarioLists{{
      },
      [](Scenario& s) noexcept { s.arm_targets.clear(); },
      [](Scenario& s, const double* r) noexcept { s.arm_targets.push_back({r[0], r[1], r[2], r[3]}); }},
-    {"arm_path", "m, s, rad", "rows (kind, numbers...) in the arm frame: move, line, arc, via, dwell, grip; after the targets",
+    {"arm_path", "m, s, rad", "rows (kind, numbers...) in path.frame: move, line, arc, arc_centre, via, dwell, grip, grip_width; after the targets",
      "model s15", kMaxListWidth, false, control::kMaxPathSegments,
      [](const Scenario& s) noexcept { return s.arm_path.size(); },
      [](const Scenario& s, std::size_t i, double* out) noexcept {

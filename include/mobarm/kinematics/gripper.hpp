@@ -1,0 +1,87 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// The gripper's jaw opening from its servo angle (docs/model.md section 15, Q12).
+//
+// The MeArm's claw is two fingers on meshed spur gears of equal size: the servo turns one gear,
+// the mesh turns the other the opposite way, so the fingers open symmetrically about the claw's
+// centre line.  Each finger pivots on its gear's axis; its jaw face lies `jaw_offset` from the
+// centre line when the finger points straight ahead (servo at `parallel_angle`) and moves on a
+// circle of radius `finger_length` about the pivot.  At servo angle q the finger has turned
+// phi = q - parallel_angle outward, and the faces are
+//
+//     w(q) = 2 (d + L sin phi)      apart,  0 where the faces meet (phi_closed = -asin(d / L)),
+//
+// widest (2 (d + L)) with the fingers square to the centre line (phi = pi/2).  A servo commanded
+// past phi_closed presses the closed jaws (w = 0); past pi/2 the fingers would fold back, so the
+// grip's range of angles is [closed_angle, open_angle].
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <numbers>
+#include <optional>
+
+#include "mobarm/core/error.hpp"
+
+namespace mobarm::kinematics {
+
+/// The claw's geometry (section 15, Q12; the scenario's `gripper` table).
+struct GripperParameters {
+  double finger_length_m = 0.025;  ///< finger pivot to jaw face [m]
+  double jaw_offset_m = 0.005;     ///< a jaw face's distance from the centre line, fingers straight [m]
+  double parallel_angle_rad = std::numbers::pi / 2;  ///< servo angle with the fingers straight ahead [rad]
+  double servo_min_rad = 0.0;               ///< the gripper servo's range, low end [rad]
+  double servo_max_rad = std::numbers::pi;  ///< the gripper servo's range, high end [rad]
+
+  /// The first invalid field, named as its scenario key, or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept {
+    Checks checks;
+    checks.positive("gripper.finger_length_m", finger_length_m)
+        .non_negative("gripper.jaw_offset_m", jaw_offset_m)
+        .finite("gripper.parallel_angle_rad", parallel_angle_rad)
+        .finite("gripper.servo_min_rad", servo_min_rad)
+        .finite("gripper.servo_max_rad", servo_max_rad);
+    if (!checks.failed() && !(servo_min_rad < servo_max_rad))
+      checks.fail(Error{ErrorCode::kOutOfRange, "gripper.servo_max_rad", servo_max_rad, servo_min_rad,
+                        std::numeric_limits<double>::infinity()});
+    // The faces must be able to meet: the offset within a finger's reach of the centre line.
+    if (!checks.failed() && !(jaw_offset_m < finger_length_m))
+      checks.fail(Error{ErrorCode::kOutOfRange, "gripper.jaw_offset_m", jaw_offset_m, 0.0, finger_length_m});
+    return checks.result();
+  }
+
+  /// The servo angle at which the jaw faces meet [rad].
+  [[nodiscard]] double closed_angle() const noexcept {
+    return parallel_angle_rad - std::asin(jaw_offset_m / finger_length_m);
+  }
+  /// The servo angle of the widest opening, fingers square to the centre line [rad].
+  [[nodiscard]] double open_angle() const noexcept { return parallel_angle_rad + std::numbers::pi / 2; }
+  /// The widest opening [m].
+  [[nodiscard]] double max_width() const noexcept { return 2 * (jaw_offset_m + finger_length_m); }
+
+  /// The jaw opening at servo angle `angle` [m]: 0 at and below closed_angle() (the jaws pressed).
+  template <typename Scalar>
+  [[nodiscard]] Scalar width(Scalar angle) const noexcept {
+    using std::sin;
+    const Scalar w = Scalar(2) * (Scalar(jaw_offset_m) + Scalar(finger_length_m) * sin(angle - Scalar(parallel_angle_rad)));
+    return angle <= Scalar(closed_angle()) || w < Scalar(0) ? Scalar(0) : w;
+  }
+  /// The servo angle that opens the jaws to `width_m`, within [0, max_width()] and the servo's
+  /// range; the error names `parameter` with the range otherwise.
+  [[nodiscard]] Expected<double> angle_for_width(double width_m, const char* parameter) const noexcept {
+    if (!(width_m >= 0.0 && width_m <= max_width()))
+      return Error{ErrorCode::kOutOfRange, parameter, width_m, 0.0, max_width()};
+    // Within the range the ratio is in [-d/L, 1]; the clamp only absorbs the last bit of rounding.
+    const double s = std::clamp((width_m / 2 - jaw_offset_m) / finger_length_m, -1.0, 1.0);
+    const double angle = parallel_angle_rad + std::asin(s);
+    if (auto e = check_angle(angle, parameter)) return *e;
+    return angle;
+  }
+  /// Nothing if the servo can reach `angle`; otherwise the error naming `parameter` and the range.
+  [[nodiscard]] std::optional<Error> check_angle(double angle, const char* parameter) const noexcept {
+    if (angle >= servo_min_rad && angle <= servo_max_rad) return std::nullopt;
+    return Error{ErrorCode::kOutOfRange, parameter, angle, servo_min_rad, servo_max_rad};
+  }
+};
+
+}  // namespace mobarm::kinematics
