@@ -402,6 +402,31 @@ void bind_robot(py::module_& m) {
       },
       "Every scenario key as (key, unit, description, source).");
   m.def(
+      "scenario_field_kinds",
+      [] {
+        static constexpr const char* kKinds[] = {"real", "optional_real", "bool", "choice", "triple", "gain", "integer"};
+        py::list out;
+        for (const auto& f : robot::kScenarioFields) {
+          py::list choices;
+          for (auto c : f.choices) choices.append(std::string(c));
+          out.append(py::make_tuple(std::string(f.key), kKinds[static_cast<std::size_t>(f.type)], py::tuple(choices)));
+        }
+        for (const auto& l : robot::kScenarioLists) {
+          py::list kinds;
+          for (const auto& k : l.kinds) kinds.append(std::string(k.name));
+          out.append(py::make_tuple(std::string(l.key), l.kinds.empty() ? "rows" : "kind_rows", py::tuple(kinds)));
+        }
+        return out;
+      },
+      "Every scenario key as (key, kind, choices): kind one of real, optional_real (none: derived),\n"
+      "bool, choice (one of choices), triple, gain (none: the tuning rule's), integer, rows (a list of\n"
+      "number rows), kind_rows (rows led by one of choices).");
+  m.def(
+      "normalize_scenario", [](const py::object& scenario) { return to_dict(scenario_arg(scenario)); },
+      py::arg("scenario"),
+      "The scenario's fields read as the loader reads them (each checked on its own, the robot not\n"
+      "built), as a dict; ScenarioError naming the key otherwise.");
+  m.def(
       "load_scenario_file",
       [](const std::string& source, const std::vector<std::string>& sets, const std::vector<std::string>& foreign) {
         auto named = host::load_scenario(source, sets, foreign);

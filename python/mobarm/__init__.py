@@ -43,7 +43,7 @@ from ._core import (
 from .batch import run_batch, run_group, run_one
 from .sysid import Identification, LogError, identify, read_bag, read_log, simulate_log
 from .result import Result, run, run_realtime
-from .scenario import load_scenario
+from .scenario import Scenario, ScenarioGroup, load_scenario
 from .sweeps import SweepError, load_sweep, open_sweep, sweep
 
 # The core's constants, with the documentation the reference shows (values from C++).
@@ -103,7 +103,9 @@ __all__ = [
     "BatchedRobot",
     "BatchedRobotPlant",
     "RunResult",
+    "Scenario",
     "ScenarioError",
+    "ScenarioGroup",
     "Signals",
     "SweepError",
     "UnreachableError",

@@ -40,6 +40,7 @@ from typing import Any, Callable, Sequence
 import numpy as np
 
 from ._checks import real, whole
+from .scenario import scenario_toml
 
 __all__ = ["TERMS", "PARAMETERS", "TuneError", "TuneResult", "tune", "evaluate", "monte_carlo_plants",
            "scenario_toml"]
@@ -233,41 +234,6 @@ class TuneResult:
         header = (f"# tuned by mobarm tune: objective {self.objective:.6g} (baseline {self.baseline_objective:.6g}), "
                   f"{self.trials} trials")
         return write_text(Path(path), scenario_toml(self.tuned_scenario, header))
-
-
-def _toml_value(value: Any) -> str:
-    if isinstance(value, bool):
-        return "true" if value else "false"
-    if isinstance(value, (int, float)):
-        if isinstance(value, float) and not math.isfinite(value):
-            return "inf" if value > 0 else ("-inf" if value < 0 else "nan")
-        return repr(value)
-    if isinstance(value, str):
-        return '"' + value.replace("\\", "\\\\").replace('"', '\\"') + '"'
-    if isinstance(value, (list, tuple)):
-        items = list(value)
-        while items and items[-1] is None:  # a trailing optional entry (a target's gripper) left out
-            items.pop()
-        return "[" + ", ".join(_toml_value(v) for v in items) + "]"
-    raise TuneError(f"cannot write {value!r} to TOML")
-
-
-def scenario_toml(scenario: dict[str, Any], header: str = "") -> str:
-    """A scenario file for `scenario`: ``preset = "paper"`` and every key that differs from the
-    paper preset (a key set to none there and here is left out)."""
-    from .scenario import load_scenario
-
-    paper = load_scenario("paper")
-    lines = [header] if header else []
-    lines.append('preset = "paper"')
-    for key, value in scenario.items():
-        if key == "name" or value == paper.get(key):
-            continue
-        if value is None:
-            raise TuneError(f"{key} = none where the paper preset has {paper.get(key)!r}: a scenario file cannot "
-                            f"reset it")
-        lines.append(f"{key} = {_toml_value(value)}")
-    return "\n".join(lines) + "\n"
 
 
 def _check_parameters(scenario: dict[str, Any], parameters: Any) -> dict[str, tuple[float, float]]:
