@@ -71,7 +71,7 @@ void bind_tasks(py::module_& m) {
                                           "pushes");
   py::class_<PyBatch>(m, "TaskBatch",
                       "N task environments stepped in one call in C++ (the GIL released, split over threads),\n"
-                      "next-step autoreset; what mobarm.gym wraps. See host/tasks.hpp for tasks, actions and\n"
+                      "next-step autoreset; what mobarm.gym wraps. See host/task_episode.hpp for tasks, actions and\n"
                       "rewards.")
       .def(py::init([](const py::object& scenario, const py::object& task, const py::object& command_level,
                        const py::object& num_envs, const py::object& control_ticks, const py::object& max_steps,

@@ -7,7 +7,7 @@
     env = gym.make("mobarm/Reach-v0", command_level="setpoints", control_period_s=0.02)
     envs = gym.make_vec("mobarm/Reach-v0", num_envs=64, vectorization_mode="vector_entry_point")
 
-Tasks, actions, observations and rewards are defined once, in C++ (``mobarm/host/tasks.hpp``);
+Tasks, actions, observations and rewards are defined once, in C++ (``mobarm/host/task_episode.hpp``);
 the single environment is that batch with one robot, the vector environment the same batch with
 N, stepped in one call with the GIL released and split over threads. Actions are six numbers in
 [-1, 1] read at the command level chosen (``plant_inputs``, ``setpoints`` or ``task``), held for

@@ -8,6 +8,7 @@
 #include <vector>
 
 using namespace mobarm::host;
+using mobarm::Random;
 using mobarm::robot::CommandLevel;
 using mobarm::robot::paper_scenario;
 
