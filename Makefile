@@ -15,7 +15,7 @@ export CCACHE_NOHASHDIR := 1
 DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
 # The vector maths libraries the lanes are measured against (bench/bench_vector_maths.cpp).
 BENCH_APT := libxsimd-dev libsleef-dev libhwy-dev
-TEST_APT := $(DEMO_APT) catch2 clang libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools chromium doxygen
+TEST_APT := $(DEMO_APT) catch2 clang clang-format libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools chromium doxygen
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv
@@ -35,7 +35,7 @@ BENCH_PY := drake
 # ruff runs the Python lint of pyproject.toml's [tool.ruff] (tests/python/test_package.py).
 TEST_PY := $(DEMO_PY) pytest ruff scipy control ruckig toppra hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(ROS_PY) $(TUNE_PY) $(VIEW_PY) $(DOCS_PY)
 
-.PHONY: demo test bench docs demo-deps test-deps build-demo build python-demo python firmware clean
+.PHONY: demo test bench docs demo-deps test-deps build-demo build python-demo python firmware clean format format-check
 
 # apt-get only for the packages that are missing.
 define apt_install
@@ -106,7 +106,18 @@ docs: python
 # The release suites leave a core idle most of the time (pytest is mostly one process), so the
 # sanitizer build of the C++ tests runs beside them at a lower priority, its output in a log that is
 # printed if it fails; a failing suite stops it (its own process group).
-test: build firmware python docs
+# The formatters in check mode: clang-format (.clang-format) over the C++ tree, ruff
+# ([tool.ruff] in pyproject.toml) over the Python; `make format` applies clang-format.
+CXX_SOURCES = $(shell git ls-files '*.cpp' '*.hpp' '*.h')
+format-check: test-deps $(VENV)/.test-ready
+	@echo "== clang-format and ruff, check mode"
+	@clang-format --dry-run --Werror $(CXX_SOURCES) && echo "clang-format: $(words $(CXX_SOURCES)) files as formatted"
+	$(PY) -m ruff check --no-cache python tests/python examples bench docs/conf.py
+
+format: test-deps
+	clang-format -i $(CXX_SOURCES)
+
+test: format-check build firmware python docs
 	cmake --preset sanitize
 	@echo "== the sanitizer build runs beside the release suites (build/sanitize/build.log)"
 	@set -m; nice -n 10 cmake --build --preset sanitize > build/sanitize/build.log 2>&1 & sanitize=$$!; set +m; \

@@ -145,8 +145,9 @@ int main(int argc, char** argv) {
     scalar_loops.plants.push_back(RobotPlant<double>::create(p[i]).value());
   }
   // No encoders: the scalar loops run none either (what the Python BatchedRobot configures).
-  if (auto e = batched_loops.batch->configure(std::span<const mobarm::robot::Scenario, kRobots>(scenarios.data(), kRobots),
-                                              /*every_encoder=*/false)) {
+  if (auto e =
+          batched_loops.batch->configure(std::span<const mobarm::robot::Scenario, kRobots>(scenarios.data(), kRobots),
+                                         /*every_encoder=*/false)) {
     std::printf("FAILED: %s\n", mobarm::describe(*e).c_str());
     return 1;
   }
@@ -173,22 +174,26 @@ int main(int argc, char** argv) {
     t_scalar_loops.push_back(mobarm::bench::seconds([&] { scalar_loops.run(); }) / robot_steps * 1e9);
     t_batched_loops.push_back(mobarm::bench::seconds([&] { batched_loops.run(); }) / robot_steps * 1e9);
     t_batch.push_back(mobarm::bench::seconds([&] { batched[0].run(); }) / robot_steps * 1e9);
-    t_one_thread.push_back(mobarm::bench::seconds([&] { batched[0].run(), batched[1].run(); }) / (2 * robot_steps) * 1e9);
+    t_one_thread.push_back(mobarm::bench::seconds([&] { batched[0].run(), batched[1].run(); }) / (2 * robot_steps) *
+                           1e9);
     t_two_threads.push_back(mobarm::bench::seconds([&] {
-      std::thread other([&] { batched[1].run(); });
-      batched[0].run();
-      other.join();
-    }) / (2 * robot_steps) * 1e9);
+                              std::thread other([&] { batched[1].run(); });
+                              batched[0].run();
+                              other.join();
+                            }) /
+                            (2 * robot_steps) * 1e9);
   }
-  const double difference = std::abs(scalars.checksum - batched[0].checksum) / std::max(1.0, std::abs(scalars.checksum));
+  const double difference =
+      std::abs(scalars.checksum - batched[0].checksum) / std::max(1.0, std::abs(scalars.checksum));
   std::printf("batched plant: robot 64's x %.15g (batch) vs %.15g (RobotPlant), relative %.2e\n", batched[0].checksum,
               scalars.checksum, difference);
   std::printf("every instruction level: robot 64's x within %.2e of RobotPlant's\n", worst_level_difference);
   const double loops_difference =
       std::abs(scalar_loops.checksum - batched_loops.checksum) / std::max(1.0, std::abs(scalar_loops.checksum));
-  std::printf("batched loops: robot 64's x + joint 2 %.15g (batch) vs %.15g (RobotController + RobotPlant), "
-              "relative %.2e\n",
-              batched_loops.checksum, scalar_loops.checksum, loops_difference);
+  std::printf(
+      "batched loops: robot 64's x + joint 2 %.15g (batch) vs %.15g (RobotController + RobotPlant), "
+      "relative %.2e\n",
+      batched_loops.checksum, scalar_loops.checksum, loops_difference);
   if (!(difference < 1e-12) || !(worst_level_difference < 1e-12 * std::max(1.0, std::abs(scalars.checksum))) ||
       !(loops_difference < 1e-12)) {
     std::printf("FAILED: the batch and the scalar plants do not compute the same thing\n");
@@ -200,8 +205,9 @@ int main(int argc, char** argv) {
   log.add("64 RobotPlants, one thread (ns per robot-step)", scalar, "ns");
   for (std::size_t l = 0; l < levels.size(); ++l) {
     const auto level = mobarm::bench::distribution(t_level[l]);
-    log.add(std::string("BatchedRobotPlant<double, 64>, ") + mobarm::lanes::name(levels[l]) + " code (ns per robot-step)",
-            level, "ns", scalar.median / level.median, "speed-up over RobotPlant");
+    log.add(
+        std::string("BatchedRobotPlant<double, 64>, ") + mobarm::lanes::name(levels[l]) + " code (ns per robot-step)",
+        level, "ns", scalar.median / level.median, "speed-up over RobotPlant");
   }
   log.add(std::string("BatchedRobotPlant<double, 64>, as configured (") + mobarm::lanes::name(widest) +
               "), one thread (ns per robot-step)",

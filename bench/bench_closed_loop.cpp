@@ -106,12 +106,14 @@ int main(int argc, char** argv) {
   for (int r = 0; r < 5; ++r) {
     robot.reset();
     t_ours.push_back(mobarm::bench::seconds([&] {
-      for (long k = 0; k < steps; ++k) mobarm::bench::keep(robot.step());
-    }) / double(steps) * 1e9);
+                       for (long k = 0; k < steps; ++k) mobarm::bench::keep(robot.step());
+                     }) /
+                     double(steps) * 1e9);
     hand->reset();
     t_hand.push_back(mobarm::bench::seconds([&] {
-      for (long k = 0; k < steps; ++k) mobarm::bench::keep(hand->step());
-    }) / double(steps) * 1e9);
+                       for (long k = 0; k < steps; ++k) mobarm::bench::keep(hand->step());
+                     }) /
+                     double(steps) * 1e9);
   }
   const auto run_ours = distribution(t_ours), run_hand = distribution(t_hand);
   log.add("closed loop, hand-written, paper scenario (ns/step, whole runs)", run_hand, "ns");
@@ -167,7 +169,8 @@ int main(int argc, char** argv) {
     return std::vector<double>(v.begin() + from, v.begin() + to);
   };
   const long drive_end = arm_start * 8 / 10;
-  const auto drive_ours = distribution(slice(ours, 0, drive_end)), drive_hand = distribution(slice(theirs, 0, drive_end));
+  const auto drive_ours = distribution(slice(ours, 0, drive_end)),
+             drive_hand = distribution(slice(theirs, 0, drive_end));
   const auto arm_ours = distribution(slice(ours, arm_start, arm_end)),
              arm_hand = distribution(slice(theirs, arm_start, arm_end));
   log.add("driving: MobileManipulator::step (ns/step)", drive_ours, "ns", drive_ours.median / drive_hand.median,

@@ -76,7 +76,8 @@ void sleef_sse2_sincos(const double* x, double* s, double* c, int n) {
   }
 }
 void sleef_sse2_atan2(const double* y, const double* x, double* out, int n) {
-  for (int i = 0; i < n; i += 2) _mm_storeu_pd(out + i, Sleef_atan2d2_u10sse2(_mm_loadu_pd(y + i), _mm_loadu_pd(x + i)));
+  for (int i = 0; i < n; i += 2)
+    _mm_storeu_pd(out + i, Sleef_atan2d2_u10sse2(_mm_loadu_pd(y + i), _mm_loadu_pd(x + i)));
 }
 
 double ulps(double value, double reference) {
@@ -135,10 +136,12 @@ int main(int argc, char** argv) {
         if (pass == 1 && is_ours) continue;
         std::vector<double> sincos_ns, atan2_ns;
         for (int k = 0; k < kRepeats; ++k) {
-          sincos_ns.push_back(1e9 * mobarm::bench::seconds([&] { m.sincos(a.angle.data(), s.data(), c.data(), kValues); }) / kValues);
+          sincos_ns.push_back(
+              1e9 * mobarm::bench::seconds([&] { m.sincos(a.angle.data(), s.data(), c.data(), kValues); }) / kValues);
           mobarm::bench::keep(s), mobarm::bench::keep(c);
           if (m.atan2) {
-            atan2_ns.push_back(1e9 * mobarm::bench::seconds([&] { m.atan2(a.y.data(), a.x.data(), r.data(), kValues); }) / kValues);
+            atan2_ns.push_back(
+                1e9 * mobarm::bench::seconds([&] { m.atan2(a.y.data(), a.x.data(), r.data(), kValues); }) / kValues);
             mobarm::bench::keep(r);
           }
         }

@@ -5,8 +5,8 @@
 #include <immintrin.h>
 #include <sleef.h>
 
-#include <hwy/highway.h>
 #include <hwy/contrib/math/math-inl.h>
+#include <hwy/highway.h>
 #include <xsimd/xsimd.hpp>
 
 #include "vector_maths.hpp"
@@ -35,7 +35,8 @@ void sleef_sincos(const double* x, double* s, double* c, int n) {
   }
 }
 void sleef_atan2(const double* y, const double* x, double* out, int n) {
-  for (int i = 0; i < n; i += 4) _mm256_storeu_pd(out + i, Sleef_atan2d4_u10avx2(_mm256_loadu_pd(y + i), _mm256_loadu_pd(x + i)));
+  for (int i = 0; i < n; i += 4)
+    _mm256_storeu_pd(out + i, Sleef_atan2d4_u10avx2(_mm256_loadu_pd(y + i), _mm256_loadu_pd(x + i)));
 }
 
 namespace hn = hwy::HWY_NAMESPACE;

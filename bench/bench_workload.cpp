@@ -136,9 +136,24 @@ int main(int argc, char** argv) {
   probe.set_state({0.0, 1.0});
   const double g1 = probe.step(0.0).angle_increment;
   const auto dA = wheel.a_minus_identity();
-  HandWritten hand{dA(0, 0), dA(0, 1), dA(1, 0), dA(1, 1), wheel.b()(0), wheel.b()(1), wheel.c()(0), wheel.c()(1),
-                   g0, g1, h, servo.lag().a_minus_identity()(0, 0), servo.lag().b()(0, 0), servo.lag().c()(0, 0),
-                   0.0095, 0.24, 1e-4, servo.delay().samples()};
+  HandWritten hand{dA(0, 0),
+                   dA(0, 1),
+                   dA(1, 0),
+                   dA(1, 1),
+                   wheel.b()(0),
+                   wheel.b()(1),
+                   wheel.c()(0),
+                   wheel.c()(1),
+                   g0,
+                   g1,
+                   h,
+                   servo.lag().a_minus_identity()(0, 0),
+                   servo.lag().b()(0, 0),
+                   servo.lag().c()(0, 0),
+                   0.0095,
+                   0.24,
+                   1e-4,
+                   servo.delay().samples()};
 
   std::vector<double> ours(kSteps * kColumns), theirs(kSteps * kColumns);
   std::vector<double> t_ours, t_hand;

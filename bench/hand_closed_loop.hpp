@@ -74,9 +74,8 @@ class HandClosedLoop {
     const auto& c = reference.controller();
     for (int i = 0; i < h.targets_; ++i) {
       const auto& q = c.target_setpoint(i);
-      h.target_[i] = {q.theta1, q.theta2, q.theta3, std::isnan(s.arm_targets[i].gripper_rad)
-                                                        ? r.gripper_home_rad
-                                                        : s.arm_targets[i].gripper_rad};
+      h.target_[i] = {q.theta1, q.theta2, q.theta3,
+                      std::isnan(s.arm_targets[i].gripper_rad) ? r.gripper_home_rad : s.arm_targets[i].gripper_rad};
       h.target_elbow_[i] = q.theta3_0;
     }
     h.home_ = {c.home().theta1, c.home().theta2, c.home().theta3, r.gripper_home_rad};

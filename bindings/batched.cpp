@@ -114,10 +114,11 @@ std::vector<double> per_robot(const py::handle& values, const char* name, std::i
 }
 
 lanes::InstructionLevel level_arg(const py::handle& value) {
-  if (!py::isinstance<py::str>(value)) reject_argument("instruction_level", value, "'build', 'x86-64-v3' or 'x86-64-v4'");
+  if (!py::isinstance<py::str>(value))
+    reject_argument("instruction_level", value, "'build', 'x86-64-v3' or 'x86-64-v4'");
   const auto text = value.cast<std::string>();
-  for (auto level : {lanes::InstructionLevel::kBuild, lanes::InstructionLevel::kX86_64_V3,
-                     lanes::InstructionLevel::kX86_64_V4})
+  for (auto level :
+       {lanes::InstructionLevel::kBuild, lanes::InstructionLevel::kX86_64_V3, lanes::InstructionLevel::kX86_64_V4})
     if (text == lanes::name(level)) return level;
   reject_argument("instruction_level", value, "'build', 'x86-64-v3' or 'x86-64-v4'");
 }
@@ -245,7 +246,8 @@ py::dict simulate(PyBatched<Core>& self, const py::object& wheel_arg, const char
   OutputColumns outputs(robot::plant_output_fields<double>(), {rows, py::ssize_t(n)});
   std::optional<InputColumns> inputs;
   Records io{&wheel, &joint, decimation, &outputs};
-  if constexpr (kWithLoops<Core>) io.inputs = &inputs.emplace(robot::plant_input_fields<double>(), std::vector<py::ssize_t>{rows, py::ssize_t(n)});
+  if constexpr (kWithLoops<Core>)
+    io.inputs = &inputs.emplace(robot::plant_input_fields<double>(), std::vector<py::ssize_t>{rows, py::ssize_t(n)});
   std::atomic<bool> interrupted{false};
   {
     py::gil_scoped_release release;
@@ -256,9 +258,8 @@ py::dict simulate(PyBatched<Core>& self, const py::object& wheel_arg, const char
       if (worker == 0 && interruption.poll()) interrupted = true;
       return interrupted.load(std::memory_order_relaxed);
     };
-    host::parallel_for(self.batches.size(), 1, unsigned(threads), halt, [&](std::size_t b, unsigned w) {
-      run_batch(self, b, steps, io, [&] { return halt(w); });
-    });
+    host::parallel_for(self.batches.size(), 1, unsigned(threads), halt,
+                       [&](std::size_t b, unsigned w) { run_batch(self, b, steps, io, [&] { return halt(w); }); });
   }
   if (interrupted) interruption.raise((std::string(PyBatched<Core>::kName) + ".simulate").c_str());
   py::array_t<std::uint32_t> faults(static_cast<py::ssize_t>(n));
@@ -343,7 +344,8 @@ void bind_batched(py::module_& m) {
        "each step, one (T, n, k) array per plant output (" +
        plant_fields_text<robot::PlantOutputs<double>>(robot::plant_output_fields<double>(), "T, n") +
        "), and every robot's fault bits since its reset, faults (n,).\n"
-       "`threads` (1 .. 256) step disjoint batches of " + std::to_string(kLanes) +
+       "`threads` (1 .. 256) step disjoint batches of " +
+       std::to_string(kLanes) +
        " robots in parallel; `decimation` d keeps the\n"
        "outputs after steps 0, d, 2d, ... (ceil(T / d) rows). The inputs are read in place (a\n"
        "broadcast view of one row costs no copy). Runs in C++ with the GIL released; Ctrl-C or\n"

@@ -98,8 +98,9 @@ inline bool is_real_number(const py::handle& value) {
 /// are the callee's.
 inline double real_arg(const char* name, const py::handle& value) {
   if (is_array_of_values(value))
-    reject_argument(name, value, ("one number (got an array of shape " + py::str(value.attr("shape")).cast<std::string>() +
-                                  ")").c_str());
+    reject_argument(
+        name, value,
+        ("one number (got an array of shape " + py::str(value.attr("shape")).cast<std::string>() + ")").c_str());
   if (!is_real_number(value)) reject_argument(name, value, "a number");
   try {
     return py::float_(py::reinterpret_borrow<py::object>(value)).cast<double>();
@@ -127,8 +128,8 @@ inline std::int64_t count_arg(const char* name, const py::handle& value, std::in
   if (!i) throw py::error_already_set();
   const py::int_ low(lo), high(hi);
   if (i < low || i > high)
-    throw BadArgument(std::string(name) + " = " + shown(value) + ": must lie in [" +
-                      std::to_string(lo) + ", " + std::to_string(hi) + "]");
+    throw BadArgument(std::string(name) + " = " + shown(value) + ": must lie in [" + std::to_string(lo) + ", " +
+                      std::to_string(hi) + "]");
   return i.cast<std::int64_t>();
 }
 
@@ -207,13 +208,13 @@ T unwrap(Expected<T>&& r) {
 inline void require_real_numbers(const py::array& raw, const py::handle& values, const char* name) {
   const char kind = raw.dtype().kind();
   if (kind != 'f' && kind != 'i' && kind != 'u')
-    reject_argument(name, values, ("an array of real numbers (got dtype " +
-                                   py::str(raw.dtype()).cast<std::string>() + ")").c_str());
+    reject_argument(name, values,
+                    ("an array of real numbers (got dtype " + py::str(raw.dtype()).cast<std::string>() + ")").c_str());
 }
 
 /// A (N, k) C-contiguous float64 array from any array-like, or a ParameterError naming `name`.
 inline py::array_t<double, py::array::c_style | py::array::forcecast> rows_of(const py::handle& values,
-                                                                           const char* name, py::ssize_t k) {
+                                                                              const char* name, py::ssize_t k) {
   // Casting is for numbers only: a complex array would lose its imaginary part, strings and
   // objects ("1.5", None) would be parsed or fail half-way, booleans are masks given by mistake.
   if (const auto raw = py::array::ensure(values)) {
@@ -235,7 +236,7 @@ inline py::array_t<double, py::array::c_style | py::array::forcecast> rows_of(co
 
 /// A column of N numbers (shape (N,) or (N, 1)) as an (N, 1) float64 array, checked as rows_of does.
 inline py::array_t<double, py::array::c_style | py::array::forcecast> column_of(const py::handle& values,
-                                                                             const char* name) {
+                                                                                const char* name) {
   if (const auto raw = py::array::ensure(values); raw && raw.ndim() == 1)
     return rows_of(raw.attr("reshape")(-1, 1), name, 1);
   PyErr_Clear();
@@ -245,8 +246,8 @@ inline py::array_t<double, py::array::c_style | py::array::forcecast> column_of(
 /// A float64 array of real numbers from any array-like with exactly `ndim` dimensions (1: a
 /// vector, 2: a matrix), or a ParameterError naming `name`: a scalar, a string, a complex or
 /// boolean array, or an array of another dimension is refused, never reshaped.
-inline py::array_t<double, py::array::c_style | py::array::forcecast> array_of(const py::handle& values, const char* name,
-                                                                            int ndim) {
+inline py::array_t<double, py::array::c_style | py::array::forcecast> array_of(const py::handle& values,
+                                                                               const char* name, int ndim) {
   if (py::isinstance<py::str>(values) || py::isinstance<py::bytes>(values) || values.is_none())
     reject_argument(name, values, ndim == 1 ? "a sequence of numbers" : "a matrix of numbers");
   if (const auto raw = py::array::ensure(values)) {
@@ -260,15 +261,18 @@ inline py::array_t<double, py::array::c_style | py::array::forcecast> array_of(c
     reject_argument(name, values, ndim == 1 ? "a sequence of numbers" : "a matrix of numbers");
   }
   if (a.ndim() != ndim)
-    reject_argument(name, values, (std::string(ndim == 1 ? "one dimension" : "two dimensions") + " (got " +
-                                   std::to_string(a.ndim()) + ")").c_str());
+    reject_argument(
+        name, values,
+        (std::string(ndim == 1 ? "one dimension" : "two dimensions") + " (got " + std::to_string(a.ndim()) + ")")
+            .c_str());
   return a;
 }
 
 /// One row of k numbers (a list, tuple or array of shape (k,) or (1, k)).
 inline std::vector<double> one_row(const py::handle& values, const char* name, py::ssize_t k) {
   const auto a = rows_of(values, name, k);
-  if (a.shape(0) != 1) throw ParameterError(Error{ErrorCode::kWrongSize, name, static_cast<double>(a.size()), double(k)});
+  if (a.shape(0) != 1)
+    throw ParameterError(Error{ErrorCode::kWrongSize, name, static_cast<double>(a.size()), double(k)});
   return {a.data(), a.data() + k};
 }
 
@@ -301,7 +305,11 @@ std::string plant_fields_text(const Fields& fields, const std::string& rows) {
     if (!out.empty()) out += "; ";
     out.append(f.name);
     if (!rows.empty())
-      out.append(" (").append(rows).append(", ").append(std::to_string(robot::plant_width_v<decltype(f), Record>)).append(")");
+      out.append(" (")
+          .append(rows)
+          .append(", ")
+          .append(std::to_string(robot::plant_width_v<decltype(f), Record>))
+          .append(")");
     out.append(": ").append(f.description).append(" [").append(f.unit).append("]");
   });
   return out;

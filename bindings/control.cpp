@@ -13,10 +13,12 @@ void bind_control(py::module_& m) {
   py::class_<Pi>(m, "PiController",
                  "Discrete PI at dt [s] with output limits and conditional-integration anti-windup:\n"
                  "u = clamp(kc e + I), I += kc dt / ti e unless clamped and e pushes further.")
-      .def(py::init([](const py::object& kc, const py::object& ti_s, const py::object& dt,
-                       const py::object& output_min, const py::object& output_max) {
-             return unwrap(Pi::create({{real_arg("kc", kc), real_arg("ti_s", ti_s)}, real_arg("dt", dt),
-                                       real_arg("output_min", output_min), real_arg("output_max", output_max)}));
+      .def(py::init([](const py::object& kc, const py::object& ti_s, const py::object& dt, const py::object& output_min,
+                       const py::object& output_max) {
+             return unwrap(Pi::create({{real_arg("kc", kc), real_arg("ti_s", ti_s)},
+                                       real_arg("dt", dt),
+                                       real_arg("output_min", output_min),
+                                       real_arg("output_max", output_max)}));
            }),
            py::arg("kc"), py::arg("ti_s"), py::arg("dt"), py::arg("output_min") = -kInf, py::arg("output_max") = kInf)
       .def("step", &Pi::step, py::arg("error"), "One sample: the command for the error.")

@@ -99,11 +99,20 @@ void bind_kinematics(py::module_& m) {
              ArmParameters p = arm_set(parameter_set);
              for (const auto& [key, value] : overrides) {
                const auto k = key.cast<std::string>();
-               double* field = k == "l0" ? &p.l0 : k == "l1" ? &p.l1 : k == "l2" ? &p.l2 : k == "l3" ? &p.l3
-                             : k == "l3_inner" ? &p.l3_inner : k == "l3_outer" ? &p.l3_outer : k == "l4" ? &p.l4
-                             : k == "d5" ? &p.d5 : k == "h1" ? &p.h1 : k == "l5" ? &p.l5 : nullptr;
+               double* field = k == "l0"         ? &p.l0
+                               : k == "l1"       ? &p.l1
+                               : k == "l2"       ? &p.l2
+                               : k == "l3"       ? &p.l3
+                               : k == "l3_inner" ? &p.l3_inner
+                               : k == "l3_outer" ? &p.l3_outer
+                               : k == "l4"       ? &p.l4
+                               : k == "d5"       ? &p.d5
+                               : k == "h1"       ? &p.h1
+                               : k == "l5"       ? &p.l5
+                                                 : nullptr;
                if (!field)
-                 throw BadArgument("arm parameter '" + k + "': expected one of l0, l1, l2, l3, l3_inner, l3_outer, l4, d5, h1, l5");
+                 throw BadArgument("arm parameter '" + k +
+                                   "': expected one of l0, l1, l2, l3, l3_inner, l3_outer, l4, d5, h1, l5");
                *field = real_arg(k.c_str(), value);
              }
              return unwrap(ArmKinematics<double>::create(p));
@@ -114,7 +123,8 @@ void bind_kinematics(py::module_& m) {
           [](const ArmKinematics<double>& arm, const py::object& tool) {
             const Rows p = rows_of(tool, "tool", 3);
             if (p.shape(0) != 1)
-              throw ParameterError(Error{ErrorCode::kWrongSize, "tool rows (inverse takes one point; inverse_batch takes (N, 3))",
+              throw ParameterError(Error{ErrorCode::kWrongSize,
+                                         "tool rows (inverse takes one point; inverse_batch takes (N, 3))",
                                          double(p.shape(0)), 1.0});
             const auto q = unwrap(arm.inverse({p.at(0, 0), p.at(0, 1), p.at(0, 2)}));
             return py::make_tuple(q.theta1, q.theta2, q.theta3, q.theta3_0);
@@ -168,21 +178,22 @@ void bind_kinematics(py::module_& m) {
                             });
           },
           py::arg("joint_angles"), "FK (7)-(9): rows (theta1, theta2, theta3_0) [rad] -> tool rows (x, y, z) [m].")
-      .def("elbow_from_servo",
-           [](const ArmKinematics<double>& arm, const py::object& theta2, const py::object& theta3) {
-             return unwrap(arm.elbow_from_servo(real_arg("theta2", theta2), real_arg("theta3", theta3)));
-           },
-           py::arg("theta2"), py::arg("theta3"), "(12F): elbow joint theta3_0 [rad] from the servo angles.")
-      .def("servo_from_elbow",
-           [](const ArmKinematics<double>& arm, const py::object& theta2, const py::object& theta3_0) {
-             return unwrap(arm.servo_from_elbow(real_arg("theta2", theta2), real_arg("theta3_0", theta3_0)));
-           },
-           py::arg("theta2"), py::arg("theta3_0"), "(12): elbow servo theta3 [rad] from (theta2, theta3_0).")
-      .def_property_readonly("four_bar_s_range",
-                             [](const ArmKinematics<double>& arm) {
-                               return py::make_tuple(arm.four_bar_s_min(), arm.four_bar_s_max());
-                             },
-                             "Range of the shoulder-to-wrist distance s over which the four-bar closes [m].");
+      .def(
+          "elbow_from_servo",
+          [](const ArmKinematics<double>& arm, const py::object& theta2, const py::object& theta3) {
+            return unwrap(arm.elbow_from_servo(real_arg("theta2", theta2), real_arg("theta3", theta3)));
+          },
+          py::arg("theta2"), py::arg("theta3"), "(12F): elbow joint theta3_0 [rad] from the servo angles.")
+      .def(
+          "servo_from_elbow",
+          [](const ArmKinematics<double>& arm, const py::object& theta2, const py::object& theta3_0) {
+            return unwrap(arm.servo_from_elbow(real_arg("theta2", theta2), real_arg("theta3_0", theta3_0)));
+          },
+          py::arg("theta2"), py::arg("theta3_0"), "(12): elbow servo theta3 [rad] from (theta2, theta3_0).")
+      .def_property_readonly(
+          "four_bar_s_range",
+          [](const ArmKinematics<double>& arm) { return py::make_tuple(arm.four_bar_s_min(), arm.four_bar_s_max()); },
+          "Range of the shoulder-to-wrist distance s over which the four-bar closes [m].");
 
   m.attr("ARM_PARAMETER_SETS") = names_tuple(kinematics::kArmParameterSetNames);
 }

@@ -100,7 +100,8 @@ void bind_lti(py::module_& m) {
   m.def(
       "pade",
       [](const py::object& delay_s, const py::object& order) {
-        const auto p = unwrap(lti::pade(real_arg("delay_s", delay_s), static_cast<int>(count_arg("order", order, 1, 10))));
+        const auto p =
+            unwrap(lti::pade(real_arg("delay_s", delay_s), static_cast<int>(count_arg("order", order, 1, 10))));
         const auto n = p.numerator(), d = p.denominator();
         return py::make_tuple(std::vector<double>(n.begin(), n.end()), std::vector<double>(d.begin(), d.end()));
       },

@@ -25,8 +25,7 @@ py::array_t<double, py::array::c_style | py::array::forcecast> times_of(const py
   auto t = array_of(values, "times", 1);
   const double* p = t.data();
   for (py::ssize_t i = 0; i < t.size(); ++i)
-    if (!std::isfinite(p[i]))
-      throw ParameterError(Error{ErrorCode::kNonFinite, "times", p[i]});
+    if (!std::isfinite(p[i])) throw ParameterError(Error{ErrorCode::kNonFinite, "times", p[i]});
   return t;
 }
 
@@ -40,15 +39,16 @@ void bind_path(py::module_& m) {
                       "acceleration: no such limit).")
       .def(py::init([](const py::object& distance, const py::object& speed, const py::object& acceleration,
                        const py::object& jerk) {
-             return unwrap(Profile::create(real_arg("distance", distance),
-                                           {real_arg("speed", speed), real_arg("acceleration", acceleration),
-                                            real_arg("jerk", jerk)}));
+             return unwrap(Profile::create(
+                 real_arg("distance", distance),
+                 {real_arg("speed", speed), real_arg("acceleration", acceleration), real_arg("jerk", jerk)}));
            }),
            py::arg("distance"), py::arg("speed"), py::arg("acceleration"), py::arg("jerk"))
       .def_property_readonly("duration", &Profile::duration, "The total time [s].")
       .def_property_readonly("distance", &Profile::distance, "The distance covered.")
       .def_property_readonly("peak_speed", &Profile::peak_speed, "The highest speed reached.")
-      .def_property_readonly("peak_acceleration", &Profile::peak_acceleration, "The largest magnitude of the acceleration reached.")
+      .def_property_readonly("peak_acceleration", &Profile::peak_acceleration,
+                             "The largest magnitude of the acceleration reached.")
       .def_property_readonly("jerk_time", &Profile::jerk_time, "Each jerk phase T_j [s].")
       .def_property_readonly("acceleration_time", &Profile::acceleration_time, "The acceleration phase T_a [s].")
       .def_property_readonly("cruise_time", &Profile::cruise_time, "The cruise T_v [s].")
@@ -73,15 +73,15 @@ void bind_path(py::module_& m) {
       .def(py::init([](const py::object& scenario) {
              const auto s = scenario_arg(scenario);
              auto controller = unwrap(robot::RobotController<double>::create(s));
-             if (!controller.has_path())
-               throw ParameterError(Error{ErrorCode::kTooFewPoints, "arm_path", 0.0, 1.0});
+             if (!controller.has_path()) throw ParameterError(Error{ErrorCode::kTooFewPoints, "arm_path", 0.0, 1.0});
              return ScenarioPath{controller.path(), controller.arm(), controller.path_lead(), s.robot.gripper};
            }),
            py::arg("scenario"))
-      .def_property_readonly("duration", [](const ScenarioPath& p) { return p.path.duration(); },
-                             "The time the whole path takes [s].")
-      .def_property_readonly("lead_s", [](const ScenarioPath& p) { return p.lead_s; },
-                             "How far ahead the controller takes its setpoints [s] (0 without path.preview).")
+      .def_property_readonly(
+          "duration", [](const ScenarioPath& p) { return p.path.duration(); }, "The time the whole path takes [s].")
+      .def_property_readonly(
+          "lead_s", [](const ScenarioPath& p) { return p.lead_s; },
+          "How far ahead the controller takes its setpoints [s] (0 without path.preview).")
       .def_property_readonly(
           "motions",
           [](const ScenarioPath& p) {
@@ -89,11 +89,10 @@ void bind_path(py::module_& m) {
             for (std::size_t i = 0; i < p.path.motion_count(); ++i) {
               const auto& profile = p.path.motion_profile(i);
               const double end = i + 1 < p.path.motion_count() ? p.path.motion_start(i + 1) : p.path.duration();
-              out.append(py::dict(py::arg("segment") = p.path.motion_segment(i),
-                                  py::arg("start_s") = p.path.motion_start(i),
-                                  py::arg("duration_s") = end - p.path.motion_start(i),
-                                  py::arg("distance") = profile.distance(),
-                                  py::arg("peak_speed") = profile.peak_speed()));
+              out.append(
+                  py::dict(py::arg("segment") = p.path.motion_segment(i), py::arg("start_s") = p.path.motion_start(i),
+                           py::arg("duration_s") = end - p.path.motion_start(i),
+                           py::arg("distance") = profile.distance(), py::arg("peak_speed") = profile.peak_speed()));
             }
             return out;
           },

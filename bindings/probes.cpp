@@ -13,7 +13,8 @@ namespace mobarm::bindings {
 void bind_probes(py::module_& m) {
   using Manipulator = robot::MobileManipulator<double>;
   using Plant = robot::RobotPlant<double>;
-  m.def("_noop", [] {}, "A trivial function: the cost of a bare pybind11 call.");
+  m.def(
+      "_noop", [] {}, "A trivial function: the cost of a bare pybind11 call.");
   m.def(
       "_time_core_run",
       [](const py::object& scenario, std::optional<double> duration_s) {
@@ -22,7 +23,8 @@ void bind_probes(py::module_& m) {
         py::gil_scoped_release release;
         const auto start = std::chrono::steady_clock::now();
         double sink = 0.0;
-        robot.run(duration_s.value_or(s.duration_s), [&](const robot::Signals<double>& r) noexcept { sink += r.pose[0]; });
+        robot.run(duration_s.value_or(s.duration_s),
+                  [&](const robot::Signals<double>& r) noexcept { sink += r.pose[0]; });
         const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
         return sink == sink ? wall : -wall;
       },

@@ -49,7 +49,8 @@ bool is_json_infinity(const std::string& text) { return text == "inf" || text ==
 /// A Python value as the TOML value the loader checks: bools, strings, numbers (int, float, numpy
 /// scalars), sequences as arrays; None inside a row as NaN (an optional value left out).
 void append_as_toml(toml::array& out, const std::string& key, const py::handle& value) {
-  static const py::handle numpy_bool = py::object(py::module_::import("numpy").attr("bool_")).release();  // kept for the process
+  static const py::handle numpy_bool =
+      py::object(py::module_::import("numpy").attr("bool_")).release();  // kept for the process
   if (py::isinstance<py::bool_>(value) || py::isinstance(value, numpy_bool)) {
     out.push_back(value.cast<bool>());
   } else if (py::isinstance<py::str>(value)) {
@@ -63,8 +64,9 @@ void append_as_toml(toml::array& out, const std::string& key, const py::handle& 
       reject(key, value, "a number that fits a double");
     }
   } else if (py::isinstance<py::array>(value) && py::reinterpret_borrow<py::array>(value).ndim() == 0) {
-    reject(key, value, "a number, a bool, a string or a list (got a 0-d array of " +
-                           py::str(value.attr("dtype")).cast<std::string>() + ")");
+    reject(key, value,
+           "a number, a bool, a string or a list (got a 0-d array of " +
+               py::str(value.attr("dtype")).cast<std::string>() + ")");
   } else if (py::isinstance<py::sequence>(value) || py::isinstance<py::array>(value)) {
     toml::array inner;
     for (const auto& item : py::reinterpret_borrow<py::iterable>(value)) append_as_toml(inner, key, item);
@@ -169,9 +171,12 @@ py::dict summary_entries() {
 /// The numpy dtype a summary figure is stored as (a mode as its name).
 template <class Value>
 const char* summary_dtype() {
-  if constexpr (std::is_enum_v<Value>) return "<U16";
-  else if constexpr (std::is_integral_v<Value>) return "i8";
-  else return "f8";
+  if constexpr (std::is_enum_v<Value>)
+    return "<U16";
+  else if constexpr (std::is_integral_v<Value>)
+    return "i8";
+  else
+    return "f8";
 }
 
 /// Every figure of the summary as (name, unit, description, entries, dtype): entries is the
@@ -186,8 +191,10 @@ py::list summary_fields() {
       out.append(py::make_tuple(std::string(f.name), std::string(f.unit), std::string(f.description), entries,
                                 summary_dtype<Value>()));
     } else {
-      if (f.length == host::SummaryLength::kFixed) entries = py::int_(std::tuple_size_v<Value>);
-      else entries = py::str(std::string(host::kSummaryLengthLists[static_cast<std::size_t>(f.length)]));
+      if (f.length == host::SummaryLength::kFixed)
+        entries = py::int_(std::tuple_size_v<Value>);
+      else
+        entries = py::str(std::string(host::kSummaryLengthLists[static_cast<std::size_t>(f.length)]));
       out.append(py::make_tuple(std::string(f.name), std::string(f.unit), std::string(f.description), entries,
                                 summary_dtype<typename Value::value_type>()));
     }
@@ -233,8 +240,10 @@ struct PyPlant {
 
 // The zero-copy views below read these structs as arrays of doubles, the components of their
 // schemas in order (tests/robot/test_robot_plant.cpp checks the order).
-constexpr py::ssize_t kInputWidth = py::ssize_t(plant_width<robot::PlantInputs<double>>(robot::plant_input_fields<double>()));
-constexpr py::ssize_t kOutputWidth = py::ssize_t(plant_width<robot::PlantOutputs<double>>(robot::plant_output_fields<double>()));
+constexpr py::ssize_t kInputWidth =
+    py::ssize_t(plant_width<robot::PlantInputs<double>>(robot::plant_input_fields<double>()));
+constexpr py::ssize_t kOutputWidth =
+    py::ssize_t(plant_width<robot::PlantOutputs<double>>(robot::plant_output_fields<double>()));
 static_assert(sizeof(robot::PlantInputs<double>) == std::size_t(kInputWidth) * sizeof(double));
 static_assert(sizeof(robot::PlantOutputs<double>) == std::size_t(kOutputWidth) * sizeof(double));
 
@@ -254,8 +263,7 @@ constexpr std::int64_t kTicksPerSignalCheck = 1 << 17;
 // arguments generically, is what a per-step loop would otherwise pay for).
 
 struct Stepper {
-  PyObject_HEAD
-  vectorcallfunc vectorcall;
+  PyObject_HEAD vectorcallfunc vectorcall;
   PyObject* owner;  // the RobotPlant / MobileManipulator, kept alive
   void* target;     // its PyPlant / PyRobot
 };
@@ -326,9 +334,8 @@ void stepper_dealloc(PyObject* self) {
   Py_DECREF(type);
 }
 
-PyMemberDef stepper_members[] = {
-    {"__vectorcalloffset__", T_PYSSIZET, offsetof(Stepper, vectorcall), READONLY, nullptr},
-    {nullptr, 0, 0, 0, nullptr}};
+PyMemberDef stepper_members[] = {{"__vectorcalloffset__", T_PYSSIZET, offsetof(Stepper, vectorcall), READONLY, nullptr},
+                                 {nullptr, 0, 0, 0, nullptr}};
 
 PyType_Slot stepper_slots[] = {
     {Py_tp_dealloc, reinterpret_cast<void*>(stepper_dealloc)},
@@ -337,8 +344,8 @@ PyType_Slot stepper_slots[] = {
     {Py_tp_doc, const_cast<char*>("The step of one object as a native callable (see RobotPlant.stepper).")},
     {0, nullptr}};
 
-PyType_Spec stepper_spec = {"mobarm._core.Stepper", sizeof(Stepper), 0,
-                            Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_VECTORCALL, stepper_slots};
+PyType_Spec stepper_spec = {"mobarm._core.Stepper", sizeof(Stepper), 0, Py_TPFLAGS_DEFAULT | Py_TPFLAGS_HAVE_VECTORCALL,
+                            stepper_slots};
 
 PyTypeObject* stepper_type = nullptr;
 
@@ -384,10 +391,13 @@ void bind_robot(py::module_& m) {
   for (std::size_t i = 0; i < control::kModeNames.size(); ++i)
     mode.value(control::kModeNames[i], static_cast<control::Mode>(i));
 
-  m.def("scenario_dict", [](const std::string& name) { return to_dict(scenario_arg(py::str(name))); },
-        py::arg("name"), "The preset `name` ('paper', 'battery') as a flat dict of dotted keys (SI units).");
-  m.def("scenario_names", [] { return std::vector<std::string>(robot::kScenarioNames.begin(), robot::kScenarioNames.end()); },
-        "The presets' names (\"paper\", \"battery\").");
+  m.def(
+      "scenario_dict", [](const std::string& name) { return to_dict(scenario_arg(py::str(name))); }, py::arg("name"),
+      "The preset `name` ('paper', 'battery') as a flat dict of dotted keys (SI units).");
+  m.def(
+      "scenario_names",
+      [] { return std::vector<std::string>(robot::kScenarioNames.begin(), robot::kScenarioNames.end()); },
+      "The presets' names (\"paper\", \"battery\").");
   m.def(
       "scenario_fields",
       [] {
@@ -404,7 +414,8 @@ void bind_robot(py::module_& m) {
   m.def(
       "scenario_field_kinds",
       [] {
-        static constexpr const char* kKinds[] = {"real", "optional_real", "bool", "choice", "triple", "gain", "integer"};
+        static constexpr const char* kKinds[] = {"real",   "optional_real", "bool",   "choice",
+                                                 "triple", "gain",          "integer"};
         py::list out;
         for (const auto& f : robot::kScenarioFields) {
           py::list choices;
@@ -433,13 +444,13 @@ void bind_robot(py::module_& m) {
         py::dict d = to_dict(named.scenario);
         return py::make_tuple(named.name, d);
       },
-      py::arg("source"), py::arg("sets") = std::vector<std::string>{},
-      py::arg("foreign") = std::vector<std::string>{},
+      py::arg("source"), py::arg("sets") = std::vector<std::string>{}, py::arg("foreign") = std::vector<std::string>{},
       "The C++ loader: a preset name or a TOML file, then `key=value` assignments; (name, dict).\n"
       "Top-level tables named in `foreign` belong to another reader of the file and are skipped.");
   m.def(
-      "describe_parameters", [](const py::object& scenario) { return host::describe_parameters(scenario_arg(scenario)); },
-      py::arg("scenario"), "The parameter table `mobarm params` prints.");
+      "describe_parameters",
+      [](const py::object& scenario) { return host::describe_parameters(scenario_arg(scenario)); }, py::arg("scenario"),
+      "The parameter table `mobarm params` prints.");
   m.def(
       "controller_gains",
       [](const py::object& scenario) {
@@ -465,11 +476,13 @@ void bind_robot(py::module_& m) {
       "Builds the robot once to check every parameter and target; returns the scenario as a dict.\n"
       "Raises ParameterError / UnreachableError naming the parameter and the value.");
 
-  auto signals = py::class_<Record>(m, "Signals", "One tick of the closed loop (SI units; wheel pairs are (right, left)).");
+  auto signals =
+      py::class_<Record>(m, "Signals", "One tick of the closed loop (SI units; wheel pairs are (right, left)).");
   robot::for_each_signal<double>([&](const auto& field) {
     const auto member = field.member;
-    signals.def_property_readonly(std::string(field.name).c_str(), [member](const Record& r) { return r.*member; },
-                                  (std::string(field.description) + " [" + std::string(field.unit) + "]").c_str());
+    signals.def_property_readonly(
+        std::string(field.name).c_str(), [member](const Record& r) { return r.*member; },
+        (std::string(field.description) + " [" + std::string(field.unit) + "]").c_str());
   });
   m.def(
       "signal_fields",
@@ -488,14 +501,18 @@ void bind_robot(py::module_& m) {
   auto result = py::class_<RunResult>(m, "RunResult",
                                       "Signals of a run as read-only numpy views on C++-owned columns (no copy), one\n"
                                       "row per recorded tick; plus the run summary.");
-  result.def_property_readonly("rows", [](const RunResult& r) { return r.table.rows(); }, "Recorded ticks.")
-      .def_property_readonly("summary", [](const RunResult& r) { return summary_dict(*r.summary); },
-                             "The run summary (dict: switch, braking and done times, target errors, ...).")
+  result
+      .def_property_readonly(
+          "rows", [](const RunResult& r) { return r.table.rows(); }, "Recorded ticks.")
+      .def_property_readonly(
+          "summary", [](const RunResult& r) { return summary_dict(*r.summary); },
+          "The run summary (dict: switch, braking and done times, target errors, ...).")
       .def_property_readonly(
           "summary_text", [](const RunResult& r) { return host::format_summary(r.scenario, *r.summary); },
           "The run summary as the text `mobarm run` and the C++ demo print (one line per figure).")
-      .def_property_readonly("scenario", [](const RunResult& r) { return to_dict(r.scenario); },
-                             "The scenario that ran, as a dict (mobarm.load_scenario's form).")
+      .def_property_readonly(
+          "scenario", [](const RunResult& r) { return to_dict(r.scenario); },
+          "The scenario that ran, as a dict (mobarm.load_scenario's form).")
       .def(
           "to_csv",
           [](const RunResult& r, const std::string& path) {
@@ -516,7 +533,8 @@ void bind_robot(py::module_& m) {
           py::array out;
           std::size_t at = 0;
           table.for_each_column([&](const auto& f, const auto& column) {
-            if (at++ == i) out = view(self, column, table.rows(), robot::signal_width_v<std::remove_cvref_t<decltype(f)>>);
+            if (at++ == i)
+              out = view(self, column, table.rows(), robot::signal_width_v<std::remove_cvref_t<decltype(f)>>);
           });
           return out;
         },
@@ -561,13 +579,11 @@ void bind_robot(py::module_& m) {
           },
           py::arg("n"), "n ticks in C++ (the GIL released; Ctrl-C stops it).")
       .def(
-          "stepper",
-          [](const py::object& self) { return make_stepper(self, &self.cast<PyRobot&>(), step_robot); },
+          "stepper", [](const py::object& self) { return make_stepper(self, &self.cast<PyRobot&>(), step_robot); },
           "The step as a native callable for per-step loops: step = robot.stepper(); step() costs about\n"
           "one bare call more than the C++ tick (set the `command` views between calls).")
       .def_property(
-          "command_level",
-          [](PyRobot& r) { return std::string(robot::command_level_name(r.robot.command().level)); },
+          "command_level", [](PyRobot& r) { return std::string(robot::command_level_name(r.robot.command().level)); },
           [](PyRobot& r, const std::string& name) {
             const auto level = robot::command_level_by_name(name);
             if (!level)
@@ -585,7 +601,8 @@ void bind_robot(py::module_& m) {
             auto& c = self.cast<PyRobot&>().robot.command();
             py::dict views;
             robot::for_each_command_field<double>([&](const auto& f) {
-              views[py::str(std::string(f.name))] = double_view(self, (c.*(f.member)).data(), py::ssize_t(f.width), true);
+              views[py::str(std::string(f.name))] =
+                  double_view(self, (c.*(f.member)).data(), py::ssize_t(f.width), true);
             });
             return py::module_::import("types").attr("SimpleNamespace")(**views);
           },
@@ -607,7 +624,8 @@ void bind_robot(py::module_& m) {
              const py::object& max_record_bytes_arg, const py::object& cancel) {
             const auto hold = self.hold();
             Interruption interruption(cancel);
-            const double duration = duration_s.is_none() ? self.scenario.duration_s : real_arg("duration_s", duration_s);
+            const double duration =
+                duration_s.is_none() ? self.scenario.duration_s : real_arg("duration_s", duration_s);
             const std::int64_t decimation =
                 count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
             const double max_record_bytes = real_arg("max_record_bytes", max_record_bytes_arg);
@@ -647,30 +665,32 @@ void bind_robot(py::module_& m) {
           "threading.Event; mobarm.Cancelled), each within about 10 ms.")
       .def(
           "run_realtime",
-          [](PyRobot& self, const py::object& duration_s, const py::object& decimation_arg, const py::object& period_arg,
-             const py::object& overrun_arg, const py::object& priority_arg, const py::object& lock_arg,
-             const py::object& cpu_arg, const py::object& max_record_bytes_arg, const py::object& cancel,
-             const py::object& progress) {
+          [](PyRobot& self, const py::object& duration_s, const py::object& decimation_arg,
+             const py::object& period_arg, const py::object& overrun_arg, const py::object& priority_arg,
+             const py::object& lock_arg, const py::object& cpu_arg, const py::object& max_record_bytes_arg,
+             const py::object& cancel, const py::object& progress) {
             const auto hold = self.hold();
             Interruption interruption(cancel);
             const double dt = self.robot.dt();
-            const double duration = duration_s.is_none() ? self.scenario.duration_s : real_arg("duration_s", duration_s);
+            const double duration =
+                duration_s.is_none() ? self.scenario.duration_s : real_arg("duration_s", duration_s);
             const std::int64_t decimation =
                 count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
             const double max_record_bytes = real_arg("max_record_bytes", max_record_bytes_arg);
             if (!(duration > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, "duration_s", duration});
             const auto ticks = unwrap(ticks_for("duration_s", duration, dt));
             if (ticks == 0)
-              throw ParameterError(Error{ErrorCode::kOutOfRange, "duration_s", duration, dt,
-                                         std::numeric_limits<double>::infinity()});
+              throw ParameterError(
+                  Error{ErrorCode::kOutOfRange, "duration_s", duration, dt, std::numeric_limits<double>::infinity()});
             host::RealtimeOptions options;
             const double period = period_arg.is_none() ? dt : real_arg("period_s", period_arg);
             // The period is whole ticks (the deadlines fall on ticks), from one tick to an hour.
             const auto period_ticks = unwrap(ticks_for("period_s", period, dt));
-            if (!(period > 0.0) || period_ticks < 1 || period_ticks > static_cast<std::int64_t>(std::llround(3600.0 / dt)) ||
+            if (!(period > 0.0) || period_ticks < 1 ||
+                period_ticks > static_cast<std::int64_t>(std::llround(3600.0 / dt)) ||
                 std::abs(static_cast<double>(period_ticks) * dt - period) > 1e-9 * period)
-              reject_argument("period_s", period_arg, ("a whole number of ticks of dt = " + std::to_string(dt) +
-                                                       " s, up to 3600 s").c_str());
+              reject_argument("period_s", period_arg,
+                              ("a whole number of ticks of dt = " + std::to_string(dt) + " s, up to 3600 s").c_str());
             options.period_s = static_cast<double>(period_ticks) * dt;
             options.overrun = choice_arg("overrun", overrun_arg, host::kOverrunNames) == "skip"
                                   ? host::OverrunPolicy::kSkip
@@ -773,22 +793,32 @@ void bind_robot(py::module_& m) {
           "real-time factor, what was granted). Ctrl-C or `cancel` stops it within 10 ms of simulated time\n"
           "and returns what ran, with `interrupted` True; `progress(statistics)` is called every simulated\n"
           "second.")
-      .def_property_readonly("time_s", [](PyRobot& r) {
-        const auto hold = r.hold();
-        return r.robot.time_s();
-      }, "Simulated time [s] (tick x dt).")
-      .def_property_readonly("tick", [](PyRobot& r) {
-        const auto hold = r.hold();
-        return r.robot.tick();
-      }, "Ticks taken since reset.")
-      .def_property_readonly("dt", [](const PyRobot& r) { return r.robot.dt(); }, "The tick [s].")
-      .def_property_readonly("scenario", [](const PyRobot& r) { return to_dict(r.scenario); },
-                             "The scenario it was built from, as a dict.")
-      .def_property_readonly("last", [](PyRobot& r) -> const Record& {
-        const auto hold = r.hold();
-        return r.robot.last();
-      },
-                             py::return_value_policy::reference_internal, "The record of the last tick.");
+      .def_property_readonly(
+          "time_s",
+          [](PyRobot& r) {
+            const auto hold = r.hold();
+            return r.robot.time_s();
+          },
+          "Simulated time [s] (tick x dt).")
+      .def_property_readonly(
+          "tick",
+          [](PyRobot& r) {
+            const auto hold = r.hold();
+            return r.robot.tick();
+          },
+          "Ticks taken since reset.")
+      .def_property_readonly(
+          "dt", [](const PyRobot& r) { return r.robot.dt(); }, "The tick [s].")
+      .def_property_readonly(
+          "scenario", [](const PyRobot& r) { return to_dict(r.scenario); },
+          "The scenario it was built from, as a dict.")
+      .def_property_readonly(
+          "last",
+          [](PyRobot& r) -> const Record& {
+            const auto hold = r.hold();
+            return r.robot.last();
+          },
+          py::return_value_policy::reference_internal, "The record of the last tick.");
 
   m.attr("BATCH_ROBOTS") = robot::kBatchRobots;
   m.attr("ENGINES") = py::make_tuple(std::string(host::kEngineNames[0]), std::string(host::kEngineNames[1]));
@@ -876,7 +906,8 @@ void bind_robot(py::module_& m) {
             const auto a = column_of(wheel_angle, "wheel_angle (N,)");
             const auto u = column_of(voltage, "voltage (N,)");
             const py::ssize_t n = a.shape(0);
-            if (u.shape(0) != n) throw ParameterError(Error{ErrorCode::kWrongSize, "voltage rows", double(u.shape(0)), double(n)});
+            if (u.shape(0) != n)
+              throw ParameterError(Error{ErrorCode::kWrongSize, "voltage rows", double(u.shape(0)), double(n)});
             const double *pa = a.data(), *pu = u.data();
             // 1e12 rad is 1.6e11 turns: beyond it a double no longer resolves an edge of any disk.
             constexpr double kMaxAngle = 1e12;
@@ -907,26 +938,27 @@ void bind_robot(py::module_& m) {
           "Ticks k = 1..N: the wheel at wheel_angle[k] [rad] after voltage[k] [V] was applied over the\n"
           "tick (its sign is a single channel's direction); returns count (N,) and speed (N,) [rad/s].\n"
           "A non-finite angle, or one beyond +-1e12 rad, is refused.")
-      .def("reset",
-           [](PyEncoder& self, const py::object& angle_arg) {
-             const double angle = real_arg("angle", angle_arg);
-             if (!(std::abs(angle) <= 1e12)) reject_argument("angle", angle_arg, "a finite angle within +-1e12 rad");
-             self.reset(angle);
-           },
-           py::arg("angle") = 0.0, "At rest at `angle` [rad]: count and estimate zero.")
+      .def(
+          "reset",
+          [](PyEncoder& self, const py::object& angle_arg) {
+            const double angle = real_arg("angle", angle_arg);
+            if (!(std::abs(angle) <= 1e12)) reject_argument("angle", angle_arg, "a finite angle within +-1e12 rad");
+            self.reset(angle);
+          },
+          py::arg("angle") = 0.0, "At rest at `angle` [rad]: count and estimate zero.")
       .def_property_readonly("count", &PyEncoder::count, "Edges counted since reset.")
       .def_property_readonly("speed", &PyEncoder::speed, "The speed estimate in force [rad/s].")
-      .def_property_readonly("resolution", &PyEncoder::resolution,
-                             "The counts-per-sample step 2 pi / (E Ts) [rad/s].")
+      .def_property_readonly("resolution", &PyEncoder::resolution, "The counts-per-sample step 2 pi / (E Ts) [rad/s].")
       .def_property_readonly("edges_per_revolution", &PyEncoder::edges_per_revolution,
                              "Edges per revolution E = slots x edges_per_slot.")
       .def_property_readonly("sample_ticks", &PyEncoder::sample_ticks, "The speed estimate's sample period in ticks.");
 
   py::class_<PyPlant>(m, "RobotPlant",
-                    "The robot without controllers: wheel voltages [V] and servo commands in; wheel speeds\n"
-                    "[rad/s], servo angles [rad] and pose out. Close the loop with your own controller.")
+                      "The robot without controllers: wheel voltages [V] and servo commands in; wheel speeds\n"
+                      "[rad/s], servo angles [rad] and pose out. Close the loop with your own controller.")
       .def(py::init([](const py::object& scenario) {
-             return std::make_unique<PyPlant>(unwrap(Plant::create(Manipulator::plant_parameters(scenario_arg(scenario)))));
+             return std::make_unique<PyPlant>(
+                 unwrap(Plant::create(Manipulator::plant_parameters(scenario_arg(scenario)))));
            }),
            py::arg("scenario") = "paper")
       .def(
@@ -1007,12 +1039,12 @@ void bind_robot(py::module_& m) {
           py::arg("voltages"), py::arg("servo_commands"), py::arg("cancel") = py::none(),
           ("Open-loop run (python-control's forced_response for the robot): row k of voltages (N, 2) [V]\n"
            "and servo_commands (N, 4) is applied at step k; returns the outputs after each step, one\n"
-           "(N, k) array per plant output (" + plant_fields_text<robot::PlantOutputs<double>>(robot::plant_output_fields<double>(), "N") +
+           "(N, k) array per plant output (" +
+           plant_fields_text<robot::PlantOutputs<double>>(robot::plant_output_fields<double>(), "N") +
            "), and faults (N,).\nRuns in C++ with the GIL released; Ctrl-C or setting `cancel` stops it.")
               .c_str())
       .def(
-          "stepper",
-          [](const py::object& self) { return make_stepper(self, &self.cast<PyPlant&>(), step_plant); },
+          "stepper", [](const py::object& self) { return make_stepper(self, &self.cast<PyPlant&>(), step_plant); },
           "The step as a native callable for per-step loops: step = plant.stepper(); then step(vr, vl,\n"
           "c0, c1, c2, c3) with six numbers, or step() with the `inputs` view; returns the fault bits.\n"
           "Costs about one bare call more than the C++ step.")
@@ -1035,26 +1067,32 @@ void bind_robot(py::module_& m) {
            ",) of the measurements, updated in place by every step: " +
            plant_fields_text<robot::PlantOutputs<double>>(robot::plant_output_fields<double>(), "") + ".")
               .c_str())
-      .def_property_readonly("wheel_speeds",
-                             [](PyPlant& self) {
-                               const auto hold = self.hold();
-                               const auto& p = self.plant;
-                               return Eigen::Vector2d(p.outputs().wheel_speed_right, p.outputs().wheel_speed_left);
-                             }, "Wheel speeds (right, left) [rad/s].")
-      .def_property_readonly("joint_angles",
-                             [](PyPlant& self) {
-                               const auto hold = self.hold();
-                               const auto& p = self.plant;
-                               const auto& a = p.outputs().joint_angle;
-                               return Eigen::Vector4d(a[0], a[1], a[2], a[3]);
-                             }, "Servo angles (theta1, theta2, theta3, gripper) [rad].")
-      .def_property_readonly("pose",
-                             [](PyPlant& self) {
-                               const auto hold = self.hold();
-                               const auto& p = self.plant;
-                               const auto& q = p.outputs().pose;
-                               return Eigen::Vector4d(q.x, q.y, q.theta, q.heading);
-                             }, "Pose (x [m], y [m], theta wrapped [rad], heading continuous [rad]).")
+      .def_property_readonly(
+          "wheel_speeds",
+          [](PyPlant& self) {
+            const auto hold = self.hold();
+            const auto& p = self.plant;
+            return Eigen::Vector2d(p.outputs().wheel_speed_right, p.outputs().wheel_speed_left);
+          },
+          "Wheel speeds (right, left) [rad/s].")
+      .def_property_readonly(
+          "joint_angles",
+          [](PyPlant& self) {
+            const auto hold = self.hold();
+            const auto& p = self.plant;
+            const auto& a = p.outputs().joint_angle;
+            return Eigen::Vector4d(a[0], a[1], a[2], a[3]);
+          },
+          "Servo angles (theta1, theta2, theta3, gripper) [rad].")
+      .def_property_readonly(
+          "pose",
+          [](PyPlant& self) {
+            const auto hold = self.hold();
+            const auto& p = self.plant;
+            const auto& q = p.outputs().pose;
+            return Eigen::Vector4d(q.x, q.y, q.theta, q.heading);
+          },
+          "Pose (x [m], y [m], theta wrapped [rad], heading continuous [rad]).")
       .def(
           "servo_command_for",
           [](PyPlant& self, const py::object& joint, const py::object& angle) {
@@ -1064,10 +1102,13 @@ void bind_robot(py::module_& m) {
             return self.plant.servo_command_for(joint_index, value);
           },
           py::arg("joint"), py::arg("angle"), "Steady servo command that holds `angle` [rad] on joint 0..3.")
-      .def_property_readonly("faults", [](PyPlant& self) {
-        const auto hold = self.hold();
-        return self.plant.faults();
-      }, "Fault bits raised so far (FAULT_*).");
+      .def_property_readonly(
+          "faults",
+          [](PyPlant& self) {
+            const auto hold = self.hold();
+            return self.plant.faults();
+          },
+          "Fault bits raised so far (FAULT_*).");
 
   m.attr("DEFAULT_MAX_RECORD_BYTES") = host::kDefaultMaxRecordBytes;
   m.attr("SUMMARY_ENTRIES") = summary_entries();
@@ -1086,12 +1127,14 @@ void bind_robot(py::module_& m) {
     });
     return out;
   };
-  m.def("plant_input_fields", [plant_fields] { return plant_fields(robot::plant_input_fields<double>()); },
-        "The plant's inputs as (name, signal, unit, description, component labels), in the order of\n"
-        "RobotPlant.inputs.");
-  m.def("plant_output_fields", [plant_fields] { return plant_fields(robot::plant_output_fields<double>()); },
-        "The plant's outputs as (name, signal, unit, description, component labels), in the order of\n"
-        "RobotPlant.outputs; RobotPlant.simulate returns one (N, k) array per field by name.");
+  m.def(
+      "plant_input_fields", [plant_fields] { return plant_fields(robot::plant_input_fields<double>()); },
+      "The plant's inputs as (name, signal, unit, description, component labels), in the order of\n"
+      "RobotPlant.inputs.");
+  m.def(
+      "plant_output_fields", [plant_fields] { return plant_fields(robot::plant_output_fields<double>()); },
+      "The plant's outputs as (name, signal, unit, description, component labels), in the order of\n"
+      "RobotPlant.outputs; RobotPlant.simulate returns one (N, k) array per field by name.");
   m.attr("FAULT_NON_FINITE_INPUT") = static_cast<unsigned>(robot::kFaultNonFiniteInput);
   m.attr("FAULT_TOOL_POINT_UNAVAILABLE") = static_cast<unsigned>(robot::kFaultToolPointUnavailable);
   m.attr("FAULT_NON_FINITE_STATE") = static_cast<unsigned>(robot::kFaultNonFiniteState);

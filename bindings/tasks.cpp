@@ -66,9 +66,9 @@ void bind_tasks(py::module_& m) {
       "component labels).");
   // The task options TaskBatch takes beyond the scenario, task, level, size and engine (the
   // keyword arguments below): what mobarm.gym's **options may name.
-  m.attr("TASK_OPTIONS") = py::make_tuple("max_steps", "max_voltage_v", "max_wheel_speed_rad_s", "max_speed_m_s",
-                                          "max_turn_rad_s", "gripper_max_rad", "goal_radius_m", "tool_range_m",
-                                          "pushes");
+  m.attr("TASK_OPTIONS") =
+      py::make_tuple("max_steps", "max_voltage_v", "max_wheel_speed_rad_s", "max_speed_m_s", "max_turn_rad_s",
+                     "gripper_max_rad", "goal_radius_m", "tool_range_m", "pushes");
   py::class_<PyBatch>(m, "TaskBatch",
                       "N task environments stepped in one call in C++ (the GIL released, split over threads),\n"
                       "next-step autoreset; what mobarm.gym wraps. See host/task_episode.hpp for tasks, actions and\n"
@@ -108,8 +108,7 @@ void bind_tasks(py::module_& m) {
            py::arg("engine") = "exact")
       .def_property_readonly("num_envs", [](const PyBatch& b) { return b.batch.size(); })
       .def_property_readonly(
-          "engine",
-          [](const PyBatch& b) { return std::string(host::engine_name(b.batch.engine())); },
+          "engine", [](const PyBatch& b) { return std::string(host::engine_name(b.batch.engine())); },
           "'exact' (one MobileManipulator per environment) or 'batched' (16 at a time in vector lanes).")
       .def_property_readonly("observation_size", [](const PyBatch& b) { return b.batch.observation_size(); })
       .def_property_readonly("observation_bounds",
@@ -120,7 +119,8 @@ void bind_tasks(py::module_& m) {
                                return py::make_tuple(low, high);
                              })
       .def_property_readonly("max_steps", [](const PyBatch& b) { return b.batch.prototype().max_steps(); })
-      .def_property_readonly("control_period_s", [](const PyBatch& b) { return b.batch.prototype().control_period_s(); })
+      .def_property_readonly("control_period_s",
+                             [](const PyBatch& b) { return b.batch.prototype().control_period_s(); })
       .def(
           "seed",
           [](PyBatch& b, const py::object& i, const py::object& seed) {
@@ -148,7 +148,8 @@ void bind_tasks(py::module_& m) {
             const auto a = rows_of(actions, "actions (num_envs, 6)", TaskEnv::kActionSize);
             const auto n = static_cast<py::ssize_t>(b.batch.size());
             if (a.shape(0) != n)
-              throw ParameterError(Error{ErrorCode::kWrongSize, "actions rows (num_envs)", double(a.shape(0)), double(n)});
+              throw ParameterError(
+                  Error{ErrorCode::kWrongSize, "actions rows (num_envs)", double(a.shape(0)), double(n)});
             const double* p = a.data();
             for (py::ssize_t k = 0; k < n * py::ssize_t(TaskEnv::kActionSize); ++k)
               if (!(p[k] >= -1.0 && p[k] <= 1.0))  // NaN fails too
@@ -158,8 +159,10 @@ void bind_tasks(py::module_& m) {
             const auto count = static_cast<unsigned>(count_arg("threads", threads, 0, 4096));
             const auto hold = b.hold();
             if (b.interrupted_count != 0)
-              throw BadArgument("TaskBatch.step: the last step was interrupted part-way; reset every environment "
-                                "first (" + std::to_string(b.interrupted_count) + " not reset yet)");
+              throw BadArgument(
+                  "TaskBatch.step: the last step was interrupted part-way; reset every environment "
+                  "first (" +
+                  std::to_string(b.interrupted_count) + " not reset yet)");
             Interruption interruption;
             auto last_poll = std::chrono::steady_clock::now();
             bool finished = false;

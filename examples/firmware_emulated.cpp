@@ -162,7 +162,8 @@ namespace {
   static std::optional<Robot> robot;
   robot.emplace(Robot::create(scenario).value());
   // To the line: the drive, the switch, the move.
-  while (!(robot->controller().on_path() && robot->controller().path_time() > robot->controller().path().motion_start(1)))
+  while (
+      !(robot->controller().on_path() && robot->controller().path_time() > robot->controller().path().motion_start(1)))
     robot->step();
   std::uint64_t total = 0;
   for (int w = 0; w < 10; ++w) {
@@ -241,8 +242,9 @@ int main() {
       closest[s.target] = std::fmin(closest[s.target], std::sqrt(dx * dx + dy * dy + dz * dz));
     }
     if (k % kTraceEvery == 0 && rows < kMaxTraceRows) {
-      g_trace[rows++] = {s.pose[0], s.pose[1], s.pose[3], s.wheel_speed[0], s.wheel_speed[1], s.joint_angle[0],
-                         s.joint_angle[1], s.joint_angle[2], s.tool_arm[0], s.tool_arm[1], s.tool_arm[2]};
+      g_trace[rows++] = {s.pose[0],        s.pose[1],        s.pose[3],        s.wheel_speed[0],
+                         s.wheel_speed[1], s.joint_angle[0], s.joint_angle[1], s.joint_angle[2],
+                         s.tool_arm[0],    s.tool_arm[1],    s.tool_arm[2]};
     }
 #if defined(__arm__)
     if ((k + 1) % kTraceEvery == 0) window_start = systick();
@@ -297,8 +299,7 @@ int main() {
   std::printf("worst_window_end_tick %ld\n", worst_window_end);
   std::printf("stack_bytes_startup %lu\nstack_bytes_loop %lu\nram_bytes %lu\nrobot_bytes %lu\nheap_calls_in_loop %u\n",
               static_cast<unsigned long>(stack_startup), static_cast<unsigned long>(stack_loop),
-              static_cast<unsigned long>(ram),
-              static_cast<unsigned long>(sizeof(Robot)), g_heap_calls_in_loop);
+              static_cast<unsigned long>(ram), static_cast<unsigned long>(sizeof(Robot)), g_heap_calls_in_loop);
 #endif
   return g_robot->last().faults == 0 ? 0 : 1;
 }

@@ -49,8 +49,8 @@ int main() {
                   mobarm::control::mode_name(s.mode));
   }
   const auto& last = g_robot->last();
-  std::printf("targets reached: %u, faults 0x%x, tool (%.2f, %.2f, %.2f) mm\n", targets_reached, static_cast<unsigned>(last.faults),
-              static_cast<double>(last.tool_arm[0]) * 1e3, static_cast<double>(last.tool_arm[1]) * 1e3,
-              static_cast<double>(last.tool_arm[2]) * 1e3);
+  std::printf("targets reached: %u, faults 0x%x, tool (%.2f, %.2f, %.2f) mm\n", targets_reached,
+              static_cast<unsigned>(last.faults), static_cast<double>(last.tool_arm[0]) * 1e3,
+              static_cast<double>(last.tool_arm[1]) * 1e3, static_cast<double>(last.tool_arm[2]) * 1e3);
   return last.faults == 0 && targets_reached == 3 ? 0 : 1;
 }

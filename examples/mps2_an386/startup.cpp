@@ -29,8 +29,13 @@ using Vector = void (*)();
 
 // Initial stack pointer, reset, then NMI, HardFault, MemManage, BusFault, UsageFault.
 __attribute__((section(".isr_vector"), used)) const Vector g_vectors[7] = {
-    reinterpret_cast<Vector>(&__StackTop), Reset_Handler, fault_handler, fault_handler,
-    fault_handler, fault_handler, fault_handler,
+    reinterpret_cast<Vector>(&__StackTop),
+    Reset_Handler,
+    fault_handler,
+    fault_handler,
+    fault_handler,
+    fault_handler,
+    fault_handler,
 };
 
 extern "C" void Reset_Handler() {

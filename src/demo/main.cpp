@@ -17,12 +17,12 @@
 #include <string>
 #include <vector>
 
-#include "mobarm/kinematics/angles.hpp"
-#include "mobarm/robot/mobile_manipulator.hpp"
-#include "mobarm/robot/recorder.hpp"
 #include "mobarm/host/run_summary.hpp"
 #include "mobarm/host/scenario_file.hpp"
 #include "mobarm/host/signal_table.hpp"
+#include "mobarm/kinematics/angles.hpp"
+#include "mobarm/robot/mobile_manipulator.hpp"
+#include "mobarm/robot/recorder.hpp"
 #include "mobarm/robot/scenario.hpp"
 #include "mobarm/robot/servo_plant.hpp"
 #include "mobarm/robot/wheel_plant.hpp"
@@ -30,8 +30,8 @@
 
 namespace {
 
-using mobarm::robot::MobileManipulator;
 using mobarm::host::RunSummary;
+using mobarm::robot::MobileManipulator;
 using mobarm::robot::Scenario;
 using Record = mobarm::robot::Signals<double>;
 
@@ -54,8 +54,8 @@ void print_plant_tables(double dt) {
   }
   const mobarm::robot::ServoPlantParameters sp;
   auto servo = mobarm::robot::ServoPlant<double>::create(sp, dt).value();
-  std::printf("\nServo plant %g e^{-%g s}/(1 + %g s): lag by ZOH, then a %zu-sample delay line\n", sp.gain,
-              sp.delay_s, sp.time_constant_s, servo.delay().samples());
+  std::printf("\nServo plant %g e^{-%g s}/(1 + %g s): lag by ZOH, then a %zu-sample delay line\n", sp.gain, sp.delay_s,
+              sp.time_constant_s, servo.delay().samples());
   std::printf("%10s %8s %16s\n", "t [ms]", "k", "y/K");
   double y = 0.0;
   k = 0;
@@ -83,9 +83,12 @@ int run(int argc, char** argv) {
       if (i + 1 >= argc) throw mobarm::host::ScenarioError(arg + " needs a value");
       return argv[++i];
     };
-    if (arg == "--scenario") source = value();
-    else if (arg == "--set") sets.push_back(value());
-    else if (arg == "--out") out_dir = value();
+    if (arg == "--scenario")
+      source = value();
+    else if (arg == "--set")
+      sets.push_back(value());
+    else if (arg == "--out")
+      out_dir = value();
     else if (arg == "--decimation") {
       const std::string text = value();
       char* end = nullptr;
@@ -94,11 +97,17 @@ int run(int argc, char** argv) {
       if (text.empty() || *end != '\0' || errno == ERANGE || n == 0 || text[0] == '-')
         return fail("--decimation = '" + text + "': expected a positive integer");
       decimation = static_cast<std::size_t>(n);
-    } else if (arg == "--robust") robust = true;
-    else if (arg == "--plants") plants = true;
-    else if (arg == "--params") params = true;
-    else if (arg == "--verify") verify = true;
-    else return fail("unknown argument '" + arg + "' (use --scenario, --set, --out, --decimation, --robust, --plants, --params, --verify)");
+    } else if (arg == "--robust")
+      robust = true;
+    else if (arg == "--plants")
+      plants = true;
+    else if (arg == "--params")
+      params = true;
+    else if (arg == "--verify")
+      verify = true;
+    else
+      return fail("unknown argument '" + arg +
+                  "' (use --scenario, --set, --out, --decimation, --robust, --plants, --params, --verify)");
   }
   if (robust) sets.push_back("supervisor.robust=true");
   auto named = mobarm::host::load_scenario(source, sets);
@@ -112,11 +121,11 @@ int run(int argc, char** argv) {
 
   auto robot = MobileManipulator<double>::create(scenario);
   if (!robot) return fail(mobarm::describe(robot.error()));
-  const auto ticks = static_cast<std::size_t>(mobarm::value_or_throw(
-      mobarm::ticks_for("duration_s", scenario.duration_s, scenario.robot.plant.dt)));
+  const auto ticks = static_cast<std::size_t>(
+      mobarm::value_or_throw(mobarm::ticks_for("duration_s", scenario.duration_s, scenario.robot.plant.dt)));
   mobarm::host::SignalTable<double> table;
-  table.reserve(mobarm::value_or_throw(
-      mobarm::host::SignalTable<double>::plan_rows(static_cast<std::int64_t>(ticks), static_cast<std::int64_t>(decimation))));
+  table.reserve(mobarm::value_or_throw(mobarm::host::SignalTable<double>::plan_rows(
+      static_cast<std::int64_t>(ticks), static_cast<std::int64_t>(decimation))));
   // The output folder before the run (after the memory plan, which may still refuse it): an
   // unusable --out is reported at once, not after the simulation.
   std::error_code ec;
@@ -137,9 +146,8 @@ int run(int argc, char** argv) {
   if (auto error = table.write_csv(path); !error.empty()) return fail(error);
   std::printf("  signals (every %zu ticks, %zu rows): %s\n", decimation, table.rows(), path.c_str());
   if (verify) {
-    const auto report = mobarm::verify::full_report(scenario, [](const char* stage) {
-      std::fprintf(stderr, "  ... %s\n", stage);
-    });
+    const auto report =
+        mobarm::verify::full_report(scenario, [](const char* stage) { std::fprintf(stderr, "  ... %s\n", stage); });
     std::printf("\n%s", report.c_str());
   }
   return 0;

@@ -54,8 +54,8 @@ fmi2Status unsupported(fmi2Component c, const char* function) {
 // The FMI 2 logger is printf-like: a message goes through "%s", never as the format.
 void log_to(const fmi2CallbackFunctions& cb, const std::string& name, Status s, std::string_view category,
             const std::string& message) {
-  if (cb.logger) cb.logger(cb.componentEnvironment, name.c_str(), to_fmi2(s), std::string(category).c_str(), "%s",
-                           message.c_str());
+  if (cb.logger)
+    cb.logger(cb.componentEnvironment, name.c_str(), to_fmi2(s), std::string(category).c_str(), "%s", message.c_str());
 }
 
 }  // namespace
@@ -86,13 +86,14 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
       return refuse(std::string("fmuGUID '") + (fmuGUID ? fmuGUID : "NULL") + "' is not one of this binary's (" +
                     mobarm::fmu::token(mobarm::fmu::Kind::kPlant) + ", " +
                     mobarm::fmu::token(mobarm::fmu::Kind::kClosedLoop) + ")");
-    return new (std::nothrow) Fmi2Instance{
-        Instance(*kind, name,
-                 [cb, name](Status s, std::string_view category, const std::string& message) {
-                   log_to(cb, name, s, category, message);
-                 },
-                 loggingOn != 0),
-        cb};
+    return new (std::nothrow)
+        Fmi2Instance{Instance(
+                         *kind, name,
+                         [cb, name](Status s, std::string_view category, const std::string& message) {
+                           log_to(cb, name, s, category, message);
+                         },
+                         loggingOn != 0),
+                     cb};
   } catch (const std::exception& e) {
     return refuse(std::string("fmi2Instantiate: ") + e.what());
   }
@@ -109,7 +110,8 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean, fmi2Real, fmi2Real 
   });
 }
 fmi2Status fmi2EnterInitializationMode(fmi2Component c) {
-  return guarded(c, "fmi2EnterInitializationMode", [&](Fmi2Instance& i) { return i.model.enter_initialization(i.start_time); });
+  return guarded(c, "fmi2EnterInitializationMode",
+                 [&](Fmi2Instance& i) { return i.model.enter_initialization(i.start_time); });
 }
 fmi2Status fmi2ExitInitializationMode(fmi2Component c) {
   return guarded(c, "fmi2ExitInitializationMode", [&](Fmi2Instance& i) { return i.model.exit_initialization(); });
@@ -200,7 +202,9 @@ fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real[], size_t) {
   return unsupported(c, "fmi2SetContinuousStates");
 }
 fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real[], size_t) { return unsupported(c, "fmi2GetDerivatives"); }
-fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real[], size_t) { return unsupported(c, "fmi2GetEventIndicators"); }
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real[], size_t) {
+  return unsupported(c, "fmi2GetEventIndicators");
+}
 fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real[], size_t) {
   return unsupported(c, "fmi2GetContinuousStates");
 }
@@ -216,7 +220,8 @@ fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReferenc
                                         fmi2Real[]) {
   return unsupported(c, "fmi2GetRealOutputDerivatives");
 }
-fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize, fmi2Boolean) {
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean) {
   return guarded(c, "fmi2DoStep", [&](Fmi2Instance& i) {
     const Status s = i.model.do_step(currentCommunicationPoint, communicationStepSize);
     i.last_successful_time = i.model.time();
@@ -240,7 +245,8 @@ fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind, fmi2Integ
 }
 fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean* value) {
   return guarded(c, "fmi2GetBooleanStatus", [&](Fmi2Instance& i) {
-    if (s != fmi2Terminated || value == nullptr) return i.model.fail("fmi2GetBooleanStatus: only fmi2Terminated is available");
+    if (s != fmi2Terminated || value == nullptr)
+      return i.model.fail("fmi2GetBooleanStatus: only fmi2Terminated is available");
     *value = fmi2False;
     return Status::kOk;
   });

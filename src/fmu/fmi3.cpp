@@ -106,13 +106,14 @@ fmi3Instance fmi3InstantiateCoSimulation(fmi3String instanceName, fmi3String ins
                     mobarm::fmu::token(mobarm::fmu::Kind::kClosedLoop) + ")");
     if (eventModeUsed) return refuse("eventModeUsed: the FMU has no event mode");
     (void)earlyReturnAllowed;  // it never returns early
-    auto* p = new (std::nothrow) Fmi3Instance{
-        Instance(*kind, instanceName ? instanceName : "",
-                 [environment, log](Status s, std::string_view category, const std::string& message) {
-                   if (log) log(environment, to_fmi3(s), std::string(category).c_str(), message.c_str());
-                 },
-                 loggingOn),
-        environment, log};
+    auto* p = new (std::nothrow)
+        Fmi3Instance{Instance(
+                         *kind, instanceName ? instanceName : "",
+                         [environment, log](Status s, std::string_view category, const std::string& message) {
+                           if (log) log(environment, to_fmi3(s), std::string(category).c_str(), message.c_str());
+                         },
+                         loggingOn),
+                     environment, log};
     return p;
   } catch (const std::exception& e) {
     return refuse(std::string("fmi3InstantiateCoSimulation: ") + e.what());
@@ -165,10 +166,10 @@ fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference vr[], s
 
 #define MOBARM_NO_TYPE(Name, T)                                                                              \
   fmi3Status fmi3Get##Name(fmi3Instance instance, const fmi3ValueReference[], size_t n, T[], size_t) {       \
-    return no_variables(instance, "fmi3Get" #Name, n);                                                     \
-  }                                                                                                         \
+    return no_variables(instance, "fmi3Get" #Name, n);                                                       \
+  }                                                                                                          \
   fmi3Status fmi3Set##Name(fmi3Instance instance, const fmi3ValueReference[], size_t n, const T[], size_t) { \
-    return no_variables(instance, "fmi3Set" #Name, n);                                                     \
+    return no_variables(instance, "fmi3Set" #Name, n);                                                       \
   }
 MOBARM_NO_TYPE(Float32, fmi3Float32)
 MOBARM_NO_TYPE(Int8, fmi3Int8)
@@ -184,8 +185,8 @@ MOBARM_NO_TYPE(UInt64, fmi3UInt64)
 fmi3Status fmi3GetBinary(fmi3Instance instance, const fmi3ValueReference[], size_t n, size_t[], fmi3Binary[], size_t) {
   return no_variables(instance, "fmi3GetBinary", n);
 }
-fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference[], size_t n, const size_t[], const fmi3Binary[],
-                         size_t) {
+fmi3Status fmi3SetBinary(fmi3Instance instance, const fmi3ValueReference[], size_t n, const size_t[],
+                         const fmi3Binary[], size_t) {
   return no_variables(instance, "fmi3SetBinary", n);
 }
 fmi3Status fmi3GetClock(fmi3Instance instance, const fmi3ValueReference[], size_t n, fmi3Clock[]) {
@@ -198,8 +199,8 @@ fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueReference[], size_
 fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference, size_t*) {
   return unsupported(instance, "fmi3GetNumberOfVariableDependencies");
 }
-fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference, size_t[], fmi3ValueReference[], size_t[],
-                                       fmi3DependencyKind[], size_t) {
+fmi3Status fmi3GetVariableDependencies(fmi3Instance instance, fmi3ValueReference, size_t[], fmi3ValueReference[],
+                                       size_t[], fmi3DependencyKind[], size_t) {
   return unsupported(instance, "fmi3GetVariableDependencies");
 }
 
@@ -220,26 +221,34 @@ fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState, size_
 fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState state, fmi3Byte serialized[], size_t size) {
   return guarded(instance, "fmi3SerializeFMUState", [&](Instance& m) { return m.serialize(state, serialized, size); });
 }
-fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serialized[], size_t size, fmi3FMUState* state) {
-  return guarded(instance, "fmi3DeserializeFMUState", [&](Instance& m) { return m.deserialize(serialized, size, state); });
+fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serialized[], size_t size,
+                                   fmi3FMUState* state) {
+  return guarded(instance, "fmi3DeserializeFMUState",
+                 [&](Instance& m) { return m.deserialize(serialized, size, state); });
 }
 
-fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference[], size_t, const fmi3ValueReference[],
-                                        size_t, const fmi3Float64[], size_t, fmi3Float64[], size_t) {
+fmi3Status fmi3GetDirectionalDerivative(fmi3Instance instance, const fmi3ValueReference[], size_t,
+                                        const fmi3ValueReference[], size_t, const fmi3Float64[], size_t, fmi3Float64[],
+                                        size_t) {
   return unsupported(instance, "fmi3GetDirectionalDerivative");
 }
-fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference[], size_t, const fmi3ValueReference[],
-                                    size_t, const fmi3Float64[], size_t, fmi3Float64[], size_t) {
+fmi3Status fmi3GetAdjointDerivative(fmi3Instance instance, const fmi3ValueReference[], size_t,
+                                    const fmi3ValueReference[], size_t, const fmi3Float64[], size_t, fmi3Float64[],
+                                    size_t) {
   return unsupported(instance, "fmi3GetAdjointDerivative");
 }
-fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) { return unsupported(instance, "fmi3EnterConfigurationMode"); }
-fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) { return unsupported(instance, "fmi3ExitConfigurationMode"); }
+fmi3Status fmi3EnterConfigurationMode(fmi3Instance instance) {
+  return unsupported(instance, "fmi3EnterConfigurationMode");
+}
+fmi3Status fmi3ExitConfigurationMode(fmi3Instance instance) {
+  return unsupported(instance, "fmi3ExitConfigurationMode");
+}
 fmi3Status fmi3GetIntervalDecimal(fmi3Instance instance, const fmi3ValueReference[], size_t, fmi3Float64[],
                                   fmi3IntervalQualifier[]) {
   return unsupported(instance, "fmi3GetIntervalDecimal");
 }
-fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference[], size_t, fmi3UInt64[], fmi3UInt64[],
-                                   fmi3IntervalQualifier[]) {
+fmi3Status fmi3GetIntervalFraction(fmi3Instance instance, const fmi3ValueReference[], size_t, fmi3UInt64[],
+                                   fmi3UInt64[], fmi3IntervalQualifier[]) {
   return unsupported(instance, "fmi3GetIntervalFraction");
 }
 fmi3Status fmi3GetShiftDecimal(fmi3Instance instance, const fmi3ValueReference[], size_t, fmi3Float64[]) {
@@ -262,12 +271,16 @@ fmi3Status fmi3SetShiftFraction(fmi3Instance instance, const fmi3ValueReference[
                                 const fmi3UInt64[]) {
   return unsupported(instance, "fmi3SetShiftFraction");
 }
-fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) { return unsupported(instance, "fmi3EvaluateDiscreteStates"); }
+fmi3Status fmi3EvaluateDiscreteStates(fmi3Instance instance) {
+  return unsupported(instance, "fmi3EvaluateDiscreteStates");
+}
 fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boolean*, fmi3Boolean*, fmi3Boolean*, fmi3Boolean*,
                                     fmi3Boolean*, fmi3Float64*) {
   return unsupported(instance, "fmi3UpdateDiscreteStates");
 }
-fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) { return unsupported(instance, "fmi3EnterContinuousTimeMode"); }
+fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance) {
+  return unsupported(instance, "fmi3EnterContinuousTimeMode");
+}
 fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Boolean, fmi3Boolean*, fmi3Boolean*) {
   return unsupported(instance, "fmi3CompletedIntegratorStep");
 }

@@ -80,11 +80,13 @@ Variable variable_of(std::string name, std::string unit, std::string description
 std::vector<Variable> make_variables(Kind kind) {
   std::vector<Variable> out;
   const robot::Scenario paper = robot::paper_scenario();
-  out.push_back(variable_of("scenario_file", "", "scenario TOML file read first (empty: the paper preset); its lists "
+  out.push_back(variable_of("scenario_file", "",
+                            "scenario TOML file read first (empty: the paper preset); its lists "
                             "(waypoints, arm targets, arm path, pushes) and every field not set here",
                             Causality::kParameter, Type::kString));
   if (kind == Kind::kClosedLoop) {
-    Variable level = variable_of("command_level", "", "what drives the robot: scenario (the paper's controllers), "
+    Variable level = variable_of("command_level", "",
+                                 "what drives the robot: scenario (the paper's controllers), "
                                  "setpoints (command.wheel_ref_*, command.ref_*), task (command.v_m_s, ..., "
                                  "command.tool_point_*), plant_inputs (command.voltage_*, command.cmd_*)",
                                  Causality::kParameter, Type::kString);
@@ -106,8 +108,8 @@ std::vector<Variable> make_variables(Kind kind) {
       }
       continue;
     }
-    Variable v = variable_of(std::string(f.key), std::string(f.unit), description, Causality::kParameter,
-                             Type::kFloat64);
+    Variable v =
+        variable_of(std::string(f.key), std::string(f.unit), description, Causality::kParameter, Type::kFloat64);
     v.field = &f;
     switch (f.type) {
       case robot::FieldType::kBool:
@@ -126,15 +128,16 @@ std::vector<Variable> make_variables(Kind kind) {
         v.start = value.none ? std::numeric_limits<double>::quiet_NaN() : value.numbers[0];
         v.description += " (NaN: derived)";
         break;
-      default:
-        v.start = value.numbers[0];
+      default: v.start = value.numbers[0];
     }
     out.push_back(v);
   }
   std::size_t slot = 0;
   if (kind == Kind::kClosedLoop) {
-    out.push_back(variable_of("push_dx_m", "m", "base pushed along world x by this much in total so far (each change "
-                              "is a push)", Causality::kInput, Type::kFloat64, slot++));
+    out.push_back(variable_of("push_dx_m", "m",
+                              "base pushed along world x by this much in total so far (each change "
+                              "is a push)",
+                              Causality::kInput, Type::kFloat64, slot++));
     out.push_back(variable_of("push_dy_m", "m", "base pushed along world y by this much in total so far",
                               Causality::kInput, Type::kFloat64, slot++));
   }
@@ -143,11 +146,11 @@ std::vector<Variable> make_variables(Kind kind) {
   robot::for_each_command_field<double>([&](const auto& f) {
     if (kind == Kind::kPlant && f.level != robot::CommandLevel::kPlantInputs) return;
     for (std::size_t i = 0; i < f.width; ++i) {
-      Variable v = variable_of("command." + std::string(f.labels[i]), component_unit(f.unit, i, f.width),
-                               std::string(f.name) + " (command level " +
-                                   std::string(robot::command_level_name(f.level)) +
-                                   "; unset: the scenario's value at rest in the home pose)",
-                               Causality::kInput, Type::kFloat64, slot++);
+      Variable v =
+          variable_of("command." + std::string(f.labels[i]), component_unit(f.unit, i, f.width),
+                      std::string(f.name) + " (command level " + std::string(robot::command_level_name(f.level)) +
+                          "; unset: the scenario's value at rest in the home pose)",
+                      Causality::kInput, Type::kFloat64, slot++);
       v.start = (rest.*(f.member))[i];
       out.push_back(v);
     }
@@ -158,8 +161,7 @@ std::vector<Variable> make_variables(Kind kind) {
     if (f.name == "time" || (kind == Kind::kPlant && !is_plant_signal(f.name))) return;
     for (std::size_t i = 0; i < robot::signal_width_v<F>; ++i)
       out.push_back(variable_of(std::string(f.labels[i]), component_unit(f.unit, i, robot::signal_width_v<F>),
-                                std::string(f.description),
-                                Causality::kOutput, Type::kFloat64, slot++));
+                                std::string(f.description), Causality::kOutput, Type::kFloat64, slot++));
   });
   return out;
 }
@@ -186,8 +188,8 @@ const std::string& token(Kind kind) {
     std::uint64_t h = fnv1a(model_identifier(k));
     for (const auto& v : variables(k)) h = fnv1a(v.name, fnv1a(v.unit, h ^ static_cast<std::uint64_t>(v.causality)));
     char buffer[96];
-    std::snprintf(buffer, sizeof buffer, "{mobarm-%s-%s-%016llx}", MOBARM_VERSION, std::string(model_identifier(k)).c_str(),
-                  static_cast<unsigned long long>(h));
+    std::snprintf(buffer, sizeof buffer, "{mobarm-%s-%s-%016llx}", MOBARM_VERSION,
+                  std::string(model_identifier(k)).c_str(), static_cast<unsigned long long>(h));
     return std::string(buffer);
   };
   static const std::string plant = make(Kind::kPlant);
@@ -206,15 +208,15 @@ std::string model_description(Kind kind, int version) {
   const std::string id(model_identifier(kind));
   const bool v3 = version == 3;
   std::string x = "<?xml version=\"1.0\" encoding=\"UTF-8\"?>\n";
-  const std::string what = kind == Kind::kPlant
-                               ? "the mobarm plant alone: wheel voltages and servo commands in, what the plant measures out"
-                               : "the mobarm closed loop: the paper's controllers, supervisor and plant; a push and "
-                                 "commands in, every signal out";
+  const std::string what =
+      kind == Kind::kPlant ? "the mobarm plant alone: wheel voltages and servo commands in, what the plant measures out"
+                           : "the mobarm closed loop: the paper's controllers, supervisor and plant; a push and "
+                             "commands in, every signal out";
   x += std::string("<fmiModelDescription fmiVersion=\"") + (v3 ? "3.0" : "2.0") + "\" modelName=\"" + id + "\" " +
        (v3 ? "instantiationToken" : "guid") + "=\"" + token(kind) + "\" description=\"" + xml_escaped(what) +
        "\" generationTool=\"mobarm " MOBARM_VERSION "\" version=\"" MOBARM_VERSION
-       "\" license=\"BSD-3-Clause\" variableNamingConvention=\"flat\"" + (v3 ? "" : " numberOfEventIndicators=\"0\"") +
-       ">\n";
+       "\" license=\"BSD-3-Clause\" variableNamingConvention=\"flat\"" +
+       (v3 ? "" : " numberOfEventIndicators=\"0\"") + ">\n";
   if (v3) {
     x += "  <CoSimulation modelIdentifier=\"" + id +
          "\" canHandleVariableCommunicationStepSize=\"true\" canGetAndSetFMUState=\"true\" "
@@ -233,7 +235,8 @@ std::string model_description(Kind kind, int version) {
   x += "  </UnitDefinitions>\n";
   x += "  <DefaultExperiment startTime=\"0\" stopTime=\"120\" stepSize=\"0.01\"/>\n";
   x += "  <ModelVariables>\n";
-  if (v3) x += "    <Float64 name=\"time\" valueReference=\"0\" causality=\"independent\" variability=\"continuous\"/>\n";
+  if (v3)
+    x += "    <Float64 name=\"time\" valueReference=\"0\" causality=\"independent\" variability=\"continuous\"/>\n";
   for (std::size_t i = 0; i < vars.size(); ++i) {
     const auto& v = vars[i];
     const std::string vr = std::to_string(i + 1);
@@ -241,15 +244,16 @@ std::string model_description(Kind kind, int version) {
                             : v.causality == Causality::kInput   ? "input"
                                                                  : "output";
     const char* variability = v.causality == Causality::kParameter ? "fixed"
-                              : v.type == Type::kFloat64          ? "continuous"
-                                                                  : "discrete";
+                              : v.type == Type::kFloat64           ? "continuous"
+                                                                   : "discrete";
     std::string start;
     if (v.causality != Causality::kOutput) {
       start = v.type == Type::kFloat64   ? number_text(v.start)
               : v.type == Type::kBoolean ? (v.start_flag ? "true" : "false")
                                          : v.start_text;
     }
-    const std::string unit = (v.type == Type::kFloat64 && !v.unit.empty()) ? " unit=\"" + xml_escaped(v.unit) + "\"" : "";
+    const std::string unit =
+        (v.type == Type::kFloat64 && !v.unit.empty()) ? " unit=\"" + xml_escaped(v.unit) + "\"" : "";
     const std::string common = "name=\"" + xml_escaped(v.name) + "\" valueReference=\"" + vr + "\" causality=\"" +
                                causality + "\" variability=\"" + variability + "\" description=\"" +
                                xml_escaped(v.description) + "\"";
@@ -276,7 +280,8 @@ std::string model_description(Kind kind, int version) {
   x += "  </ModelVariables>\n  <ModelStructure>\n";
   if (v3) {
     for (std::size_t i = 0; i < vars.size(); ++i)
-      if (vars[i].causality == Causality::kOutput) x += "    <Output valueReference=\"" + std::to_string(i + 1) + "\"/>\n";
+      if (vars[i].causality == Causality::kOutput)
+        x += "    <Output valueReference=\"" + std::to_string(i + 1) + "\"/>\n";
     for (std::size_t i = 0; i < vars.size(); ++i)
       if (vars[i].causality == Causality::kOutput)
         x += "    <InitialUnknown valueReference=\"" + std::to_string(i + 1) + "\"/>\n";
@@ -296,7 +301,10 @@ std::string model_description(Kind kind, int version) {
 // ---------------------------------------------------------------------------------------------
 
 Instance::Instance(Kind kind, std::string name, Logger logger, bool logging_on)
-    : kind_(kind), name_(std::move(name)), logger_(std::move(logger)), logging_on_(logging_on),
+    : kind_(kind),
+      name_(std::move(name)),
+      logger_(std::move(logger)),
+      logging_on_(logging_on),
       variables_(variables(kind)) {
   numbers_.resize(variables_.size());
   flags_.resize(variables_.size());
@@ -320,16 +328,16 @@ constexpr unsigned kInstantiatedBit = bit(0), kInitializationBit = bit(1), kStep
                    kErrorBit = bit(4);
 constexpr unsigned kAnyLive = kInstantiatedBit | kInitializationBit | kStepBit | kTerminatedBit | kErrorBit;
 constexpr std::array<unsigned, 10> kAllowed{
-    kInstantiatedBit,                                                 // SetupExperiment
-    kInstantiatedBit,                                                 // EnterInitializationMode
-    kInitializationBit,                                               // ExitInitializationMode
-    kStepBit,                                                         // DoStep
-    kStepBit,                                                         // Terminate
-    kAnyLive,                                                         // Reset
-    kInitializationBit | kStepBit | kTerminatedBit | kErrorBit,       // Get<Type>
-    kInstantiatedBit | kInitializationBit,                            // Set<Type> of a fixed parameter
-    kInstantiatedBit | kInitializationBit | kStepBit,                 // Set<Type> of an input
-    kAnyLive,                                                         // Get/Set/Free/(De)Serialize FMU state
+    kInstantiatedBit,                                            // SetupExperiment
+    kInstantiatedBit,                                            // EnterInitializationMode
+    kInitializationBit,                                          // ExitInitializationMode
+    kStepBit,                                                    // DoStep
+    kStepBit,                                                    // Terminate
+    kAnyLive,                                                    // Reset
+    kInitializationBit | kStepBit | kTerminatedBit | kErrorBit,  // Get<Type>
+    kInstantiatedBit | kInitializationBit,                       // Set<Type> of a fixed parameter
+    kInstantiatedBit | kInitializationBit | kStepBit,            // Set<Type> of an input
+    kAnyLive,                                                    // Get/Set/Free/(De)Serialize FMU state
 };
 }  // namespace
 
@@ -503,7 +511,8 @@ Status Instance::setup_experiment(double start_time, bool stop_time_defined, dou
   if (admit(Call::kSetupExperiment, "SetupExperiment") != Status::kOk) return Status::kError;
   if (!std::isfinite(start_time)) return fail("startTime = " + number_text(start_time) + ": must be finite");
   if (stop_time_defined && !(stop_time >= start_time))
-    return fail("stopTime = " + number_text(stop_time) + ": must be finite and >= startTime = " + number_text(start_time));
+    return fail("stopTime = " + number_text(stop_time) +
+                ": must be finite and >= startTime = " + number_text(start_time));
   start_time_ = start_time;
   stop_time_defined_ = stop_time_defined;
   stop_time_ = stop_time;
@@ -514,7 +523,8 @@ Status Instance::enter_initialization(double start_time, bool stop_time_defined,
   if (admit(Call::kEnterInitialization, "EnterInitializationMode") != Status::kOk) return Status::kError;
   if (!std::isfinite(start_time)) return fail("startTime = " + number_text(start_time) + ": must be finite");
   if (stop_time_defined && !(stop_time >= start_time && std::isfinite(stop_time)))
-    return fail("stopTime = " + number_text(stop_time) + ": must be finite and >= startTime = " + number_text(start_time));
+    return fail("stopTime = " + number_text(stop_time) +
+                ": must be finite and >= startTime = " + number_text(start_time));
   start_time_ = start_time;
   if (stop_time_defined) {  // FMI 3.0 gives the stop time here; FMI 2.0 gave it to SetupExperiment
     stop_time_defined_ = true;
@@ -543,7 +553,8 @@ Status Instance::build() {
       for (std::size_t c = 0; c < f.choices.size(); ++c)
         if (f.choices[c] == texts_[i]) value.choice = c;
     } else {
-      value.none = std::isnan(numbers_[i]) && (f.type == robot::FieldType::kOptionalReal || f.type == robot::FieldType::kGain);
+      value.none =
+          std::isnan(numbers_[i]) && (f.type == robot::FieldType::kOptionalReal || f.type == robot::FieldType::kGain);
       value.numbers[v.component] = numbers_[i];
     }
     if (auto e = f.check(value)) return fail(describe(*e));
@@ -653,7 +664,8 @@ Status Instance::exit_initialization() {
 
 Status Instance::do_step(double current_time, double step) {
   if (admit(Call::kDoStep, "DoStep") != Status::kOk) return Status::kError;
-  if (!std::isfinite(step) || !(step > 0)) return fail("communicationStepSize = " + number_text(step) + ": must be > 0");
+  if (!std::isfinite(step) || !(step > 0))
+    return fail("communicationStepSize = " + number_text(step) + ": must be > 0");
   if (stop_time_defined_ && current_time + step > stop_time_ + 1e-3 * dt_ + 1e-12 * std::abs(stop_time_))
     return fail("communicationStepSize = " + number_text(step) + ": the step would end at " +
                 number_text(current_time + step) + " s, past the stopTime " + number_text(stop_time_) +
@@ -661,8 +673,8 @@ Status Instance::do_step(double current_time, double step) {
   const double ratio = step / dt_;
   const double ticks = std::round(ratio);
   if (!(std::abs(ratio - ticks) <= 1e-6 * std::max(1.0, ticks)) || !(ticks >= 1.0) || !(ticks < 9007199254740992.0))
-    return fail("communicationStepSize = " + number_text(step) + ": must be a whole number of the internal step dt = " +
-                number_text(dt_) + " s");
+    return fail("communicationStepSize = " + number_text(step) +
+                ": must be a whole number of the internal step dt = " + number_text(dt_) + " s");
   if (!(std::abs(current_time - time()) <= 1e-3 * dt_ + 1e-12 * std::abs(current_time)))
     return fail("currentCommunicationPoint = " + number_text(current_time) + ": the FMU is at " + number_text(time()) +
                 " s (a rolled-back master must restore a state first)");

@@ -118,8 +118,17 @@ class Instance {
   enum class Phase : std::uint8_t { kInstantiated, kInitialization, kStep, kTerminated, kError };
   /// The calls whose states the standards restrict (fmu_model.cpp's kAllowed says which).
   enum class Call : std::uint8_t {
-    kSetupExperiment, kEnterInitialization, kExitInitialization, kDoStep, kTerminate, kReset,
-    kGetValue, kSetParameter, kSetInput, kFmuState, kCount
+    kSetupExperiment,
+    kEnterInitialization,
+    kExitInitialization,
+    kDoStep,
+    kTerminate,
+    kReset,
+    kGetValue,
+    kSetParameter,
+    kSetInput,
+    kFmuState,
+    kCount
   };
   /// kOk when `call` is allowed in the current state; otherwise logged ("illegal call sequence")
   /// and kError, the state unchanged.

@@ -37,8 +37,10 @@ class ContinuousLoop {
   static constexpr int kServoStates = 1 + PadeOrder;
   enum : std::size_t {
     kWheel = 0,  // 2 x 2
-    kX = 4, kY = 5, kHeading = 6,
-    kServo = 7,  // 4 x kServoStates
+    kX = 4,
+    kY = 5,
+    kHeading = 6,
+    kServo = 7,                        // 4 x kServoStates
     kIntegral = 7 + 4 * kServoStates,  // the controller's integrators, in its order
     kSize = kIntegral + Controller::kIntegrals,
   };
@@ -52,8 +54,9 @@ class ContinuousLoop {
         drive_(value_or_throw(kinematics::DiffDrive<double>::create(s.robot.plant.drive))),
         controller_(value_or_throw(Controller::create(s))),
         pushes_(value_or_throw(robot::PushSchedule<double>::create(s.pushes, dt_))),
-        integrator_(method, kSize, [this](double, const double* y, double* dy) { rhs(y, dy); }, tol,
-                    exact_switch ? 3 : 0, [this](double, const double* y, double* g) { roots(y, g); }) {
+        integrator_(
+            method, kSize, [this](double, const double* y, double* dy) { rhs(y, dy); }, tol, exact_switch ? 3 : 0,
+            [this](double, const double* y, double* g) { roots(y, g); }) {
     y_.fill(0.0);
     y_[kX] = s.waypoints[0].x;
     y_[kY] = s.waypoints[0].y;

@@ -79,8 +79,10 @@ struct Integrator::Impl {
 
   ~Impl() {
     if (memory) {
-      if (cvode()) CVodeFree(&memory);
-      else ERKStepFree(&memory);
+      if (cvode())
+        CVodeFree(&memory);
+      else
+        ERKStepFree(&memory);
     }
     if (nonlinear) SUNNonlinSolFree(nonlinear);
     if (linear) SUNLinSolFree(linear);

@@ -2,24 +2,24 @@
 // The three verifications of the fixed-step core against SUNDIALS (see verification.hpp).
 #include "mobarm/verify/verification.hpp"
 
+#include <atomic>
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <atomic>
 #include <exception>
 #include <functional>
 #include <mutex>
-#include <thread>
 #include <sstream>
-#include <string_view>
 #include <stdexcept>
+#include <string_view>
+#include <thread>
 #include <type_traits>
 
+#include "continuous_loop.hpp"
 #include "mobarm/host/parallel.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
-#include "mobarm/verify/sampled_data_plant.hpp"
 #include "mobarm/robot/signals.hpp"
-#include "continuous_loop.hpp"
+#include "mobarm/verify/sampled_data_plant.hpp"
 
 namespace mobarm::verify {
 
@@ -133,8 +133,8 @@ Report sampled_data(const robot::Scenario& scenario, Method method, Tolerances t
   using Core = robot::MobileManipulator<double>;
   using Reference = robot::MobileManipulator<double, robot::ServoPlant<double>, SampledDataPlant>;
   const SampledDataPlant::Options options{method, tolerances,
-                                         instantaneous_twist ? SampledDataPlant::PoseModel::kInstantaneousTwist
-                                                             : SampledDataPlant::PoseModel::kHeldMeanTwist};
+                                          instantaneous_twist ? SampledDataPlant::PoseModel::kInstantaneousTwist
+                                                              : SampledDataPlant::PoseModel::kHeldMeanTwist};
   Core core = value_or_throw(Core::create(scenario));
   Reference reference = value_or_throw(
       Reference::create(scenario, value_or_throw(SampledDataPlant::create(Core::plant_parameters(scenario), options))));
@@ -283,8 +283,8 @@ std::vector<ConvergenceRow> convergence(const robot::Scenario& scenario, const C
   const Reference ref = continuous_reference(scenario, Method::kCvodeBdf, o, horizon);
   std::vector<ConvergenceRow> rows;
   for (double dt : dts) {
-    const auto errors = compare(ref, run_core_pade_order(o.pade_order, with_dt(scenario, dt), horizon,
-                                                         o.compare_every_s, nullptr, o.stop));
+    const auto errors = compare(
+        ref, run_core_pade_order(o.pade_order, with_dt(scenario, dt), horizon, o.compare_every_s, nullptr, o.stop));
     // The base signals carry the sampling error; the arm ones are exact zeros while it is at home.
     double worst = 0.0;
     for (std::size_t i = 0; i < 7; ++i) worst = std::max(worst, errors[i].relative());
@@ -309,8 +309,9 @@ SwitchEvent switch_event(const robot::Scenario& scenario, const ContinuousOption
     }
   }
   IntegratorStats stats;
-  e.continuous_s = run_continuous_order(o.pade_order, scenario, Method::kCvodeBdf, o.tolerances, true,
-                                        horizon_of(scenario, o.horizon_s), 1e9, [](const Record&) {}, &stats, o.stop);
+  e.continuous_s = run_continuous_order(
+      o.pade_order, scenario, Method::kCvodeBdf, o.tolerances, true, horizon_of(scenario, o.horizon_s), 1e9,
+      [](const Record&) {}, &stats, o.stop);
   e.difference_samples = (e.fixed_step_s - e.continuous_s) / scenario.robot.plant.dt;
   e.integrator = {Method::kCvodeBdf, o.tolerances, stats};
   return e;
@@ -355,17 +356,29 @@ std::string full_report(const robot::Scenario& scenario, const Progress& progres
   };
   const std::vector<Stage> stages = {
       {"verification 1: sampled-data exactness, ARKODE Dormand-Prince, whole run",
-       [&] { return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, false, stop)); }},
-      {"verification 1: CVODE BDF, first 5 s", [&] { return format(sampled_data(s, Method::kCvodeBdf, {1e-14, 1e-16}, 5.0, false, stop)); }},
+       [&] {
+         return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, false, stop));
+       }},
+      {"verification 1: CVODE BDF, first 5 s",
+       [&] {
+         return format(sampled_data(s, Method::kCvodeBdf, {1e-14, 1e-16}, 5.0, false, stop));
+       }},
       {"verification 1: CVODE Adams, first 5 s",
-       [&] { return format(sampled_data(s, Method::kCvodeAdams, {1e-14, 1e-16}, 5.0, false, stop)); }},
+       [&] {
+         return format(sampled_data(s, Method::kCvodeAdams, {1e-14, 1e-16}, 5.0, false, stop));
+       }},
       {"verification 1: instantaneous-twist pose model, whole run",
-       [&] { return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, true, stop)); }},
+       [&] {
+         return format(sampled_data(s, Method::kArkodeDormandPrince, {1e-14, 1e-16}, 0.0, true, stop));
+       }},
       {"verification 2: continuous fidelity, ARKODE Dormand-Prince",
        [&] { return format(continuous(s, Method::kArkodeDormandPrince, o, s.robot.plant.dt)); }},
       {"verification 2: continuous fidelity, CVODE BDF",
        [&] { return format(continuous(s, Method::kCvodeBdf, o, s.robot.plant.dt)); }},
-      {"verification 2: convergence over dt", [&] { return format(convergence(s, driving, {1e-3, 5e-4, 2e-4, 1e-4})); }},
+      {"verification 2: convergence over dt",
+       [&] {
+         return format(convergence(s, driving, {1e-3, 5e-4, 2e-4, 1e-4}));
+       }},
       {"verification 3: switch event by CVODE root finding", [&] { return format(switch_event(s, o)); }},
   };
   // The stages are independent: workers take the next one in turn.  `progress` is called (on the
@@ -373,14 +386,15 @@ std::string full_report(const robot::Scenario& scenario, const Progress& progres
   // rethrown here.
   std::vector<std::string> parts(stages.size());
   std::mutex guard;
-  host::parallel_for(stages.size(), 1, threads, [&](unsigned) { return stop.stop_requested(); },
-                     [&](std::size_t i, unsigned) {
-                       if (progress) {
-                         const std::lock_guard<std::mutex> lock(guard);
-                         progress(stages[i].what);
-                       }
-                       parts[i] = stages[i].run();
-                     });
+  host::parallel_for(
+      stages.size(), 1, threads, [&](unsigned) { return stop.stop_requested(); },
+      [&](std::size_t i, unsigned) {
+        if (progress) {
+          const std::lock_guard<std::mutex> lock(guard);
+          progress(stages[i].what);
+        }
+        parts[i] = stages[i].run();
+      });
   if (stop.stop_requested()) throw Cancelled();
   std::string out;
   for (std::size_t i = 0; i < parts.size(); ++i) out += (i ? "\n" : "") + parts[i];

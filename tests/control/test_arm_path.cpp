@@ -13,6 +13,7 @@
 #include "mobarm/control/motion_profile.hpp"
 #include "support/tolerances.hpp"
 
+using Catch::Matchers::Contains;
 using mobarm::control::ArmPath;
 using mobarm::control::JerkLimitedProfile;
 using mobarm::control::MotionLimits;
@@ -21,7 +22,6 @@ using mobarm::control::PathSegment;
 using mobarm::control::PathSegmentKind;
 using mobarm::control::PathSegments;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 namespace {
 
@@ -64,8 +64,9 @@ mobarm::kinematics::ArmAngles<double> start_at(const Arm& arm, const Point& p) {
 
 TEST_CASE("the double-S profile keeps every limit and covers the distance, in each of its cases", "[control][path]") {
   // Cruise with A reached; cruise without (V J < A^2); no cruise with A reached; neither.
-  for (const auto& [distance, l] : {std::pair{0.1, MotionLimits{0.05, 0.5, 20.0}}, std::pair{0.1, MotionLimits{0.05, 0.5, 2.0}},
-                                    std::pair{0.01, MotionLimits{1.0, 0.5, 50.0}}, std::pair{1e-4, MotionLimits{1.0, 0.5, 5.0}}}) {
+  for (const auto& [distance, l] :
+       {std::pair{0.1, MotionLimits{0.05, 0.5, 20.0}}, std::pair{0.1, MotionLimits{0.05, 0.5, 2.0}},
+        std::pair{0.01, MotionLimits{1.0, 0.5, 50.0}}, std::pair{1e-4, MotionLimits{1.0, 0.5, 5.0}}}) {
     CAPTURE(distance, l.speed, l.acceleration, l.jerk);
     auto p = JerkLimitedProfile::create(distance, l);
     REQUIRE(p);
@@ -168,7 +169,8 @@ TEST_CASE("an arc passes through its middle point; a via corner is rounded, cont
                                      arm, start_at(arm, a), 1.5, {});
   REQUIRE(arc);
   double closest = 1.0;
-  for (double t = 0; t <= arc.value().duration(); t += 1e-4) closest = std::min(closest, (arc.value().at(t, arm).tool - m).norm());
+  for (double t = 0; t <= arc.value().duration(); t += 1e-4)
+    closest = std::min(closest, (arc.value().at(t, arm).tool - m).norm());
   CHECK(closest < 1e-5);  // the 0.1 ms samples of a <= 50 mm/s motion are 5 um apart
   CHECK((arc.value().end().tool - e).norm() < 1e-12);
 
@@ -185,7 +187,8 @@ TEST_CASE("an arc passes through its middle point; a via corner is rounded, cont
     const Point x = via.value().at(t, arm).tool;
     const Point step = x - before;
     peak_step = std::max(peak_step, step.norm());
-    if (step.norm() > 1e-7 && direction.norm() > 0) peak_turn = std::max(peak_turn, std::acos(std::clamp(step.normalized().dot(direction), -1.0, 1.0)));
+    if (step.norm() > 1e-7 && direction.norm() > 0)
+      peak_turn = std::max(peak_turn, std::acos(std::clamp(step.normalized().dot(direction), -1.0, 1.0)));
     if (step.norm() > 1e-7) direction = step.normalized();
     closest_to_corner = std::min(closest_to_corner, (x - corner).norm());
     before = x;
@@ -229,7 +232,8 @@ TEST_CASE("a path unreachable between reachable ends is refused with its segment
                                                     a.y() + 2 * step.y(), a.z()})};
   CHECK_THAT(message_of(ArmPath<double>::create(flat, {}, arm, start_at(arm, a), 1.5, {}).error()),
              Contains("arm_path[0]") && Contains("collinear"));
-  PathSegments wide{segment(PathSegmentKind::kVia, {0.1, 0.0, 0.1, 0.2}), segment(PathSegmentKind::kLine, {0.1, 0.0, 0.05})};
+  PathSegments wide{segment(PathSegmentKind::kVia, {0.1, 0.0, 0.1, 0.2}),
+                    segment(PathSegmentKind::kLine, {0.1, 0.0, 0.05})};
   CHECK_THAT(message_of(ArmPath<double>::create(wide, {}, arm, start_at(arm, a), 1.5, {}).error()),
              Contains("arm_path[0] = 0.2"));
   PathSegments bad{segment(PathSegmentKind::kLine, {0.1, std::numeric_limits<double>::quiet_NaN(), 0.1})};
@@ -257,8 +261,8 @@ TEST_CASE("moves, dwells and grips: the servos interpolated, the gripper at its 
   CHECK(p.value().at(grip_start, arm).gripper == Approx(1.5));
   CHECK(p.value().end().gripper == 0.3);
   // The grip: |1.5 - 0.3| at the gripper's limits.
-  auto grip = JerkLimitedProfile::create(1.2, {limits.gripper_speed_rad_s, limits.joint_acceleration_rad_s2,
-                                               limits.joint_jerk_rad_s3});
+  auto grip = JerkLimitedProfile::create(
+      1.2, {limits.gripper_speed_rad_s, limits.joint_acceleration_rad_s2, limits.joint_jerk_rad_s3});
   CHECK(p.value().duration() - grip_start == Approx(grip.value().duration()).epsilon(1e-12));
 }
 
@@ -267,9 +271,9 @@ TEST_CASE("an arc about a centre and an axis: a circle of the start's distance f
   const Arm arm;
   const Point a(0.100, 0.050, 0.100), on_axis(0.100, 0.0, 0.200), axis(0.0, 0.0, 3.0);  // any length of axis
   for (const double angle : {std::numbers::pi / 2, -std::numbers::pi / 6}) {
-    auto p = ArmPath<double>::create(
-        {segment(PathSegmentKind::kArcCentre, {on_axis.x(), on_axis.y(), on_axis.z(), axis.x(), axis.y(), axis.z(), angle})},
-        {}, arm, start_at(arm, a), 1.5, {});
+    auto p = ArmPath<double>::create({segment(PathSegmentKind::kArcCentre, {on_axis.x(), on_axis.y(), on_axis.z(),
+                                                                            axis.x(), axis.y(), axis.z(), angle})},
+                                     {}, arm, start_at(arm, a), 1.5, {});
     REQUIRE(p);
     // The centre is the start's projection on the axis, (0.1, 0, 0.1); the radius 50 mm.
     const Point centre(0.100, 0.0, 0.100);
@@ -287,8 +291,8 @@ TEST_CASE("an arc about a centre and an axis: a circle of the start's distance f
   }
   // A start on the axis, no axis, more than a turn.
   const auto refused = [&](std::initializer_list<double> v) {
-    return message_of(ArmPath<double>::create({segment(PathSegmentKind::kArcCentre, v)}, {}, arm, start_at(arm, a), 1.5, {})
-                          .error());
+    return message_of(
+        ArmPath<double>::create({segment(PathSegmentKind::kArcCentre, v)}, {}, arm, start_at(arm, a), 1.5, {}).error());
   };
   CHECK_THAT(refused({0.1, 0.05, 0.0, 0.0, 0.0, 1.0, 1.0}), Contains("arm_path[0]") && Contains("starts on its axis"));
   CHECK_THAT(refused({0.1, 0.0, 0.1, 0.0, 0.0, 0.0, 1.0}), Contains("arm_path[0]") && Contains("zero vector"));
@@ -320,10 +324,10 @@ TEST_CASE("the claw: jaw width from the servo angle and back, grips by width, th
   auto p = ArmPath<double>::create({segment(PathSegmentKind::kGripWidth, {0.02})}, {}, arm, start_at(arm, a), 1.5, {});
   REQUIRE(p);
   CHECK(g.width(double(p.value().end().gripper)) == Approx(0.02).epsilon(1e-12));
-  CHECK_THAT(message_of(ArmPath<double>::create({segment(PathSegmentKind::kGrip, {3.5})}, {}, arm, start_at(arm, a),
-                                                1.5, {})
-                            .error()),
-             Contains("arm_path[0] = 3.5"));
+  CHECK_THAT(
+      message_of(ArmPath<double>::create({segment(PathSegmentKind::kGrip, {3.5})}, {}, arm, start_at(arm, a), 1.5, {})
+                     .error()),
+      Contains("arm_path[0] = 3.5"));
 }
 
 TEST_CASE("a world-frame path is the arm-frame path of the stand pose", "[control][path]") {
@@ -338,12 +342,13 @@ TEST_CASE("a world-frame path is the arm-frame path of the stand pose", "[contro
   const double c = std::cos(heading), s = std::sin(heading);
   const Point axis_world(c * axis.x() - s * axis.y(), s * axis.x() + c * axis.y(), axis.z());
   PathSegments in_world{segment(PathSegmentKind::kLine, {world(p).x(), world(p).y(), world(p).z()}),
-                        segment(PathSegmentKind::kArc, {world(q).x(), world(q).y(), world(q).z(), world(p).x(),
-                                                        world(p).y(), world(p).z()}),
+                        segment(PathSegmentKind::kArc,
+                                {world(q).x(), world(q).y(), world(q).z(), world(p).x(), world(p).y(), world(p).z()}),
                         segment(PathSegmentKind::kArcCentre, {world(q).x(), world(q).y(), world(q).z(), axis_world.x(),
                                                               axis_world.y(), axis_world.z(), 0.5}),
                         segment(PathSegmentKind::kVia, {world(q).x(), world(q).y(), world(q).z(), 0.01}),
-                        segment(PathSegmentKind::kDwell, {0.3}), segment(PathSegmentKind::kGripWidth, {0.01})};
+                        segment(PathSegmentKind::kDwell, {0.3}),
+                        segment(PathSegmentKind::kGripWidth, {0.01})};
   const auto arm_frame = mobarm::control::path_in_arm_frame(in_world, x, y, heading, mount);
   const auto near = [](const PathSegment& a, std::initializer_list<double> b) {
     double worst = 0.0;

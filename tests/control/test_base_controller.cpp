@@ -10,9 +10,9 @@
 #include "support/tolerances.hpp"
 
 using namespace mobarm::control;
+using Catch::Matchers::Contains;
 using mobarm::kinematics::Pose;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 namespace {
 /// Drives an ideal unicycle with the controller until it arrives or time runs out.
@@ -30,8 +30,7 @@ Pose<double> drive(BaseController<double>& c, Pose<double> q, double t_max, doub
 }
 }  // namespace
 
-TEST_CASE("move-to-point visits the waypoints in order and stops inside the final radius",
-          "[control][base]") {
+TEST_CASE("move-to-point visits the waypoints in order and stops inside the final radius", "[control][base]") {
   const WaypointList w{{0, 0}, {2, 3}, {10, 3}, {12, 2}};
   auto c = BaseController<double>::create({}, w).value();
   std::size_t last_index = c.waypoint_index();
@@ -76,7 +75,8 @@ TEST_CASE("base controller parameters and waypoints are validated", "[control][b
              Contains("waypoints[].x = nan"));
   BaseControllerParameters p;
   p.v_max = 0;
-  CHECK_THAT(message_of(BaseController<double>::create(p, WaypointList{{0, 0}, {1, 1}}).error()), Contains("base.v_max = 0"));
+  CHECK_THAT(message_of(BaseController<double>::create(p, WaypointList{{0, 0}, {1, 1}}).error()),
+             Contains("base.v_max = 0"));
   p = {};
   p.law = BaseControlLaw::kPolarPose;
   p.polar_k_beta = 0.5;
@@ -88,8 +88,7 @@ TEST_CASE("base controller parameters and waypoints are validated", "[control][b
              Contains("base.polar_k_rho"));
 }
 
-TEST_CASE("supervisor latches on arrival AND still wheels, then steps through the targets",
-          "[control][supervisor]") {
+TEST_CASE("supervisor latches on arrival AND still wheels, then steps through the targets", "[control][supervisor]") {
   const double dt = 1e-4;
   auto s = Supervisor<double>::create({}, dt, 2).value();
   SupervisorInputs<double> in;
@@ -161,7 +160,8 @@ TEST_CASE("the base law on lanes gives twist_toward's twist to a few ulp, each r
     for (int i = 0; i < kN; ++i) {
       BaseControllerParameters p;
       p.law = (rep + i) % 2 ? BaseControlLaw::kPolarPose : BaseControlLaw::kMoveToPoint;
-      p.k_rho = gain(rng), p.k_alpha = gain(rng), p.polar_k_rho = gain(rng), p.polar_k_alpha = p.polar_k_rho + gain(rng);
+      p.k_rho = gain(rng), p.k_alpha = gain(rng), p.polar_k_rho = gain(rng),
+      p.polar_k_alpha = p.polar_k_rho + gain(rng);
       p.polar_k_beta = -gain(rng), p.v_max = 0.1 * gain(rng), p.omega_max = 0.5 * gain(rng);
       // A goal heading given in several turns: beyond the lanes' one-turn wrap.
       if (i == 5 && rep % 4 == 0) p.final_heading_rad = rep % 8 == 0 ? 7.0 : 500.0 * u(rng);

@@ -11,13 +11,13 @@
 #include "support/step_metrics.hpp"
 #include "support/tolerances.hpp"
 
+using Catch::Matchers::Contains;
 using mobarm::control::PiController;
 using mobarm::control::PiParameters;
 using mobarm::test::close_relative;
 using mobarm::test::message_of;
 using mobarm::test::same_two_digits;
 using mobarm::test::step_metrics;
-using Catch::Matchers::Contains;
 
 namespace {
 constexpr double kDt = 1e-4;
@@ -64,8 +64,7 @@ TEST_CASE("tuning rules give the docs/model.md section 11 gains", "[control][pi]
   CHECK(close_relative(half.ti_s, 0.588179, 1e-6));
 }
 
-TEST_CASE("wheel loop: a 10 rad/s step gives 4.33 % overshoot, 1.240 s settling, 6.04 V peak",
-          "[control][pi][wheel]") {
+TEST_CASE("wheel loop: a 10 rad/s step gives 4.33 % overshoot, 1.240 s settling, 6.04 V peak", "[control][pi][wheel]") {
   const auto run = wheel_loop({{6.0, 10.0}}, std::numeric_limits<double>::infinity());
   const auto m = step_metrics(run.speed, kDt, 10.0);
   INFO("overshoot " << m.overshoot << " settling " << m.settling_time << " peak " << run.peak_voltage);
@@ -94,8 +93,7 @@ TEST_CASE("servo loop: unit step with the 128-sample delay gives 4.20 % overshoo
   CHECK(std::abs(at_100ms - 1.000225) < 5e-6);
 }
 
-TEST_CASE("conditional integration: a long saturation does not wind the integrator up",
-          "[control][pi][antiwindup]") {
+TEST_CASE("conditional integration: a long saturation does not wind the integrator up", "[control][pi][antiwindup]") {
   // 0 -> 25 rad/s asks Kc * 25 = 13.8 V at first, so the 8.4 V clamp holds for about a second;
   // the steady 7.7 V is inside the limit.  With conditional integration the overshoot stays
   // within the unclamped design's 4.33 %; a plain clamp (integrating throughout) overshoots far
@@ -129,8 +127,7 @@ TEST_CASE("PI validates its parameters and is noexcept", "[control][pi][errors]"
   CHECK_THAT(message_of(PiController<double>::create({{-1.0, 1.0}, kDt}).error()), Contains("kc = -1"));
   CHECK_THAT(message_of(PiController<double>::create({{1.0, 0.0}, kDt}).error()), Contains("ti_s = 0"));
   CHECK_THAT(message_of(PiController<double>::create({{1.0, 1.0}, 0.0}).error()), Contains("dt = 0"));
-  CHECK_THAT(message_of(PiController<double>::create({{1.0, 1.0}, kDt, 2.0, 1.0}).error()),
-             Contains("output_limits"));
+  CHECK_THAT(message_of(PiController<double>::create({{1.0, 1.0}, kDt, 2.0, 1.0}).error()), Contains("output_limits"));
   CHECK_THAT(message_of(mobarm::control::modulus_optimum(0.0, 1.0, 0.1).error()), Contains("gain = 0"));
   CHECK_THAT(message_of(mobarm::control::modulus_optimum(1.0, 1e308, 1e-308).error()),
              Contains("kc (modulus optimum) = inf") && Contains("not representable"));

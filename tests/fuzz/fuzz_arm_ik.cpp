@@ -14,16 +14,21 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   const auto set = static_cast<mobarm::kinematics::ArmParameterSet>(data[sizeof p] % 5);
   static const auto arms = [] {
     std::array<mobarm::kinematics::ArmKinematics<double>, 5> a{
-        mobarm::kinematics::ArmKinematics<double>::create(mobarm::kinematics::arm_parameters(
-            mobarm::kinematics::ArmParameterSet::kDefault)).value(),
-        mobarm::kinematics::ArmKinematics<double>::create(mobarm::kinematics::arm_parameters(
-            mobarm::kinematics::ArmParameterSet::kH60)).value(),
-        mobarm::kinematics::ArmKinematics<double>::create(mobarm::kinematics::arm_parameters(
-            mobarm::kinematics::ArmParameterSet::kFig30)).value(),
-        mobarm::kinematics::ArmKinematics<double>::create(mobarm::kinematics::arm_parameters(
-            mobarm::kinematics::ArmParameterSet::kArme)).value(),
-        mobarm::kinematics::ArmKinematics<double>::create(mobarm::kinematics::arm_parameters(
-            mobarm::kinematics::ArmParameterSet::kMearmLib)).value()};
+        mobarm::kinematics::ArmKinematics<double>::create(
+            mobarm::kinematics::arm_parameters(mobarm::kinematics::ArmParameterSet::kDefault))
+            .value(),
+        mobarm::kinematics::ArmKinematics<double>::create(
+            mobarm::kinematics::arm_parameters(mobarm::kinematics::ArmParameterSet::kH60))
+            .value(),
+        mobarm::kinematics::ArmKinematics<double>::create(
+            mobarm::kinematics::arm_parameters(mobarm::kinematics::ArmParameterSet::kFig30))
+            .value(),
+        mobarm::kinematics::ArmKinematics<double>::create(
+            mobarm::kinematics::arm_parameters(mobarm::kinematics::ArmParameterSet::kArme))
+            .value(),
+        mobarm::kinematics::ArmKinematics<double>::create(
+            mobarm::kinematics::arm_parameters(mobarm::kinematics::ArmParameterSet::kMearmLib))
+            .value()};
     return a;
   }();
   const auto& arm = arms[static_cast<std::size_t>(set)];
@@ -33,7 +38,8 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
     if (!std::isfinite(q.error().value) && q.error().code != mobarm::ErrorCode::kTriangle) __builtin_trap();
     return 0;
   }
-  if (!std::isfinite(q->theta1) || !std::isfinite(q->theta2) || !std::isfinite(q->theta3) || !std::isfinite(q->theta3_0))
+  if (!std::isfinite(q->theta1) || !std::isfinite(q->theta2) || !std::isfinite(q->theta3) ||
+      !std::isfinite(q->theta3_0))
     __builtin_trap();
   const auto back = arm.forward(q->theta1, q->theta2, q->theta3);
   if (!back) __builtin_trap();

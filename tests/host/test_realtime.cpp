@@ -68,7 +68,7 @@ TEST_CASE("realtime: a stall of 50 ms is caught up (every deadline kept) or skip
     CHECK(s.lateness_p999_s <= s.lateness_max_s);
     if (policy == OverrunPolicy::kCatchUp) {
       CHECK(s.skipped == 0);
-      CHECK(s.misses >= 40);   // the stalled period and the ones run back to back after it
+      CHECK(s.misses >= 40);      // the stalled period and the ones run back to back after it
       CHECK(wall >= 0.2 - 1e-3);  // 200 deadlines of 1 ms, none early
     } else {
       CHECK(s.skipped >= 48);  // the deadlines the stall passed

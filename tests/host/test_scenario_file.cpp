@@ -117,13 +117,13 @@ TEST_CASE("bad files and assignments name the key and the value", "[host][errors
 }
 
 TEST_CASE("a table another reader owns is skipped only when named, and only at the top level", "[host]") {
-  const auto path = write_file("with_sweep.toml",
-                               "duration_s = 7.0\n[sweep]\nsamples = 3\n[base]\nv_max = 0.3\n");
+  const auto path = write_file("with_sweep.toml", "duration_s = 7.0\n[sweep]\nsamples = 3\n[base]\nv_max = 0.3\n");
   const std::vector<std::string> sweep{"sweep"};
   const auto named = host::load_scenario(path.string(), {}, sweep);
   CHECK(named.scenario.duration_s == 7.0);
   CHECK(named.scenario.robot.base.v_max == 0.3);
-  CHECK_THAT(error_of([&] { (void)host::load_scenario(path.string()); }), Contains("unknown scenario key 'sweep.samples'"));
+  CHECK_THAT(error_of([&] { (void)host::load_scenario(path.string()); }),
+             Contains("unknown scenario key 'sweep.samples'"));
   const auto nested = write_file("nested_sweep.toml", "[base.sweep]\nsamples = 3\n");
   CHECK_THAT(error_of([&] { (void)host::load_scenario(nested.string(), {}, sweep); }),
              Contains("unknown scenario key 'base.sweep.samples'"));

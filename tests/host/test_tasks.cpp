@@ -59,8 +59,10 @@ TEST_CASE("the reach reward is -∫ 100 |tool - goal| dt over the control period
   double expected = 0.0;
   for (int k = 0; k < 50; ++k) {
     const auto& r = robot.step();
-    expected -= 100.0 * std::sqrt(std::pow(r.tool_arm[0] - goal[0], 2) + std::pow(r.tool_arm[1] - goal[1], 2) +
-                                  std::pow(r.tool_arm[2] - goal[2], 2)) * dt;
+    expected -= 100.0 *
+                std::sqrt(std::pow(r.tool_arm[0] - goal[0], 2) + std::pow(r.tool_arm[1] - goal[1], 2) +
+                          std::pow(r.tool_arm[2] - goal[2], 2)) *
+                dt;
   }
   const auto out = env.step(act, obs.data());
   CHECK(out.reward == Approx(expected).epsilon(1e-12));
@@ -84,7 +86,7 @@ TEST_CASE("a batch autoresets on the step after an episode ends, the same on 1 a
     for (int k = 0; k < 4; ++k) {
       b.step(actions.data(), threads);
       if (k == 2) CHECK(b.truncated()[5]);  // the third action ends the episode
-      if (k == 3) {                          // the fourth resets it: reward 0, flags clear
+      if (k == 3) {                         // the fourth resets it: reward 0, flags clear
         CHECK(b.rewards()[5] == 0.0);
         CHECK_FALSE(b.truncated()[5]);
         CHECK(b.env(5).steps() == 0);
@@ -121,7 +123,9 @@ double exact_against_batched(const mobarm::robot::Scenario& s, const TaskOptions
   TaskBatch batched = mobarm::value_or_throw(TaskBatch::create(s, o, n, true, TaskEngine::kBatched));
   REQUIRE(batched.engine() == TaskEngine::kBatched);
   double worst = 0;
-  const auto compare = [&](double a, double b) { worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(a))); };
+  const auto compare = [&](double a, double b) {
+    worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(a)));
+  };
   for (std::size_t i = 0; i < n; ++i) {
     exact.seed(i, 100 + i), batched.seed(i, 100 + i);
     exact.reset(i), batched.reset(i);
@@ -201,7 +205,8 @@ TEST_CASE("the batched engine ends an episode inside the control period as the e
   CHECK(ends >= 20);  // 8 s at about 1.1 rad/s: every robot's heading passes its goal's
 }
 
-TEST_CASE("the batched engine applies the scenario's pushes on the exact engine's ticks, one at tick 0 too", "[tasks]") {
+TEST_CASE("the batched engine applies the scenario's pushes on the exact engine's ticks, one at tick 0 too",
+          "[tasks]") {
   auto s = paper_scenario();
   s.pushes.clear();
   s.pushes.push_back({0.0, 0.05, -0.02});
@@ -320,4 +325,46 @@ TEST_CASE("the path task: the reward is -∫ 100 |tool - path(t)| dt along the e
   auto far = paper_scenario();
   far.arm_path = {mobarm::control::PathSegment{mobarm::control::PathSegmentKind::kLine, {0.5, 0.0, 0.1}}};
   CHECK_FALSE(TaskEnv::create(far, o));
+}
+
+TEST_CASE("TaskMeasurement's schema: every member once, in order, each named as the Signals member it mirrors",
+          "[tasks][schema]") {
+  using mobarm::robot::Signals;
+  TaskMeasurement m{};
+  std::size_t offset = 0;
+  std::apply(
+      [&](const auto&... f) {
+        (
+            [&] {
+              using T = std::remove_cvref_t<decltype(m.*f.member)>;
+              const auto at =
+                  std::size_t(reinterpret_cast<const char*>(&(m.*f.member)) - reinterpret_cast<const char*>(&m));
+              CHECK(at == offset);
+              offset += sizeof(T);
+              int found = 0;
+              mobarm::robot::for_each_signal<double>([&](const auto& s) {
+                if (s.name != f.name) return;
+                ++found;
+                using S = std::remove_cvref_t<decltype(std::declval<const Signals<double>&>().*s.member)>;
+                CHECK(std::is_same_v<S, T>);
+              });
+              CHECK(found == 1);
+            }(),
+            ...);
+      },
+      task_measurement_fields());
+  CHECK(offset == sizeof(TaskMeasurement));
+
+  // Read from the plant's outputs and the tool point, it is the record's fields of the same names.
+  mobarm::robot::MobileManipulator<double> robot(paper_scenario());
+  for (int k = 0; k < 20000; ++k) robot.step();
+  const auto before = robot.plant().outputs();
+  const auto& r = robot.step();
+  TaskMeasurement read;
+  read_task_measurement(before, r.tool_arm, read);
+  CHECK(read.pose == r.pose);
+  CHECK(read.twist == r.twist);
+  CHECK(read.wheel_speed == r.wheel_speed);
+  CHECK(read.joint_angle == r.joint_angle);
+  CHECK(read.tool_arm == r.tool_arm);
 }

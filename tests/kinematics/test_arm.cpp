@@ -9,9 +9,9 @@
 #include "support/tolerances.hpp"
 
 using namespace mobarm::kinematics;
+using Catch::Matchers::Contains;
 using mobarm::ErrorCode;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 namespace {
 constexpr double kPi = std::numbers::pi;
@@ -50,9 +50,9 @@ TEST_CASE("FIG30, ARME and MEARM_LIB report the failing limit of docs/model.md s
     int target;
     double s_mm;
   };
-  const Expect fails[] = {{ArmParameterSet::kFig30, 0, 62.5},   {ArmParameterSet::kFig30, 1, 65.0},
-                          {ArmParameterSet::kFig30, 2, 47.9},   {ArmParameterSet::kArme, 0, 43.4},
-                          {ArmParameterSet::kArme, 1, 41.7},    {ArmParameterSet::kArme, 2, 14.5},
+  const Expect fails[] = {{ArmParameterSet::kFig30, 0, 62.5},    {ArmParameterSet::kFig30, 1, 65.0},
+                          {ArmParameterSet::kFig30, 2, 47.9},    {ArmParameterSet::kArme, 0, 43.4},
+                          {ArmParameterSet::kArme, 1, 41.7},     {ArmParameterSet::kArme, 2, 14.5},
                           {ArmParameterSet::kMearmLib, 1, 39.5}, {ArmParameterSet::kMearmLib, 2, 59.7}};
   for (const auto& f : fails) {
     const ArmKinematics<double> arm(arm_parameters(f.set));

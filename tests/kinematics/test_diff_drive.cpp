@@ -12,10 +12,11 @@
 #include "support/tolerances.hpp"
 
 using namespace mobarm::kinematics;
-using mobarm::test::message_of;
 using Catch::Matchers::Contains;
+using mobarm::test::message_of;
 
-TEST_CASE("wrap_angle maps into (-pi, pi) plus pi itself, and sinc is finite and accurate near 0", "[kinematics][angles]") {
+TEST_CASE("wrap_angle maps into (-pi, pi) plus pi itself, and sinc is finite and accurate near 0",
+          "[kinematics][angles]") {
   constexpr double kPi = std::numbers::pi;
   CHECK(wrap_angle(kPi) == kPi);
   CHECK(wrap_angle(-kPi) == kPi);
@@ -107,7 +108,8 @@ TEST_CASE("wrapped theta stays within pi of zero while heading is continuous", "
   CHECK(pose.theta <= std::numbers::pi);
 }
 
-TEST_CASE("the integrated theta stays in (-pi, pi] when one step turns by more than a turn", "[kinematics][diff_drive]") {
+TEST_CASE("the integrated theta stays in (-pi, pi] when one step turns by more than a turn",
+          "[kinematics][diff_drive]") {
   // |omega| h beyond 2 pi (a spin past 6e4 rad/s at 0.1 ms, or a hostile twist of 1e290 rad/s):
   // one subtraction of 2 pi is not enough, the rest is wrapped at once.
   for (const double omega : {7e4, -7e4, 1e6, -3e8, 1e290, -1e300}) {
@@ -160,8 +162,7 @@ TEST_CASE("wheel-speed limiting keeps the curvature", "[kinematics][diff_drive]"
 
 TEST_CASE("diff-drive parameters are validated", "[kinematics][diff_drive][errors]") {
   CHECK_THAT(message_of(DiffDrive<double>::create({0.0, 0.0095, 0.0095}).error()), Contains("half_track_m = 0"));
-  CHECK_THAT(message_of(DiffDrive<float>::create({0.24, -1.0, 0.0095}).error()),
-             Contains("wheel_radius_right_m = -1"));
+  CHECK_THAT(message_of(DiffDrive<float>::create({0.24, -1.0, 0.0095}).error()), Contains("wheel_radius_right_m = -1"));
   CHECK_THAT(message_of(DiffDrive<double>::create({0.24, 0.0095, std::nan("")}).error()),
              Contains("wheel_radius_left_m = nan"));
   CHECK_THROWS_AS(DiffDrive<double>({-0.24, 0.0095, 0.0095}), mobarm::ParameterError);
@@ -212,7 +213,8 @@ TEST_CASE("compensated sums keep the exact rounding error: Neumaier's sum bit fo
   CHECK(std::abs(plain - exact) > 0.1);  // what the compensation is there for
 }
 
-TEST_CASE("the wheel speeds and their limit in lanes equal wheel_speeds and limit_wheel_speeds", "[kinematics][diff_drive][lanes]") {
+TEST_CASE("the wheel speeds and their limit in lanes equal wheel_speeds and limit_wheel_speeds",
+          "[kinematics][diff_drive][lanes]") {
   using L = mobarm::lanes::Lanes<double, 4>;
   std::mt19937_64 rng(8);
   std::uniform_real_distribution<double> u(-1.0, 1.0), size(0.5, 1.5);
@@ -231,7 +233,8 @@ TEST_CASE("the wheel speeds and their limit in lanes equal wheel_speeds and limi
     mobarm::kinematics::limit_wheel_speeds_in_place(speeds, limit);
     right = speeds.right, left = speeds.left;
     for (int i = 0; i < 4; ++i) {
-      const auto want = mobarm::kinematics::limit_wheel_speeds(drives[i].wheel_speeds({v[i], omega[i]}), limit[i]).speeds;
+      const auto want =
+          mobarm::kinematics::limit_wheel_speeds(drives[i].wheel_speeds({v[i], omega[i]}), limit[i]).speeds;
       if (std::isnan(want.right)) {
         REQUIRE(std::isnan(right[i]));
         continue;

@@ -7,11 +7,11 @@
 
 #include "support/tolerances.hpp"
 
+using Catch::Matchers::Contains;
 using mobarm::ErrorCode;
 using mobarm::lti::delay_samples;
 using mobarm::lti::DelayLine;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 TEST_CASE("delay_samples rounds exact ratios and refuses the others", "[lti][delay]") {
   CHECK(delay_samples(0.0128, 1e-4).value() == 128);
@@ -20,8 +20,7 @@ TEST_CASE("delay_samples rounds exact ratios and refuses the others", "[lti][del
   auto r = delay_samples(0.01285, 1e-4);
   REQUIRE_FALSE(r);
   CHECK(r.error().code == ErrorCode::kNotIntegerSamples);
-  CHECK_THAT(message_of(r.error()),
-             Contains("delay_s = 0.01285") && Contains("dt = 0.0001") && Contains("128.5"));
+  CHECK_THAT(message_of(r.error()), Contains("delay_s = 0.01285") && Contains("dt = 0.0001") && Contains("128.5"));
   CHECK_THAT(message_of(delay_samples(-0.001, 1e-4).error()), Contains("delay_s = -0.001"));
   CHECK_THAT(message_of(delay_samples(0.01, 0.0).error()), Contains("dt = 0"));
   CHECK_THAT(message_of(delay_samples(std::numeric_limits<double>::infinity(), 1e-4).error()),
@@ -37,8 +36,7 @@ TEST_CASE("delay_samples rounds exact ratios and refuses the others", "[lti][del
   CHECK(delay_samples(5e-324, 1e-4).error().code == ErrorCode::kNotIntegerSamples);
 }
 
-TEMPLATE_TEST_CASE("DelayLine delays by exactly N samples on a ring buffer", "[lti][delay]", float,
-                   double) {
+TEMPLATE_TEST_CASE("DelayLine delays by exactly N samples on a ring buffer", "[lti][delay]", float, double) {
   static_assert(noexcept(std::declval<DelayLine<TestType, 16>&>().step(TestType(0))));
   std::mt19937 rng(11u);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);

@@ -20,8 +20,7 @@ StateSpace<2, 1, 1> lightly_damped() {
 }
 }  // namespace
 
-TEMPLATE_TEST_CASE("DiscretePlant step is noexcept and returns y_k before advancing", "[lti][plant]",
-                   float, double) {
+TEMPLATE_TEST_CASE("DiscretePlant step is noexcept and returns y_k before advancing", "[lti][plant]", float, double) {
   using Plant = DiscretePlant<TestType, 2, 1, 1>;
   static_assert(noexcept(std::declval<Plant&>().step(TestType(1))));
   static_assert(noexcept(std::declval<Plant&>().step(std::declval<const typename Plant::Input&>())));

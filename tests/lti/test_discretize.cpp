@@ -11,13 +11,13 @@
 
 #include "support/tolerances.hpp"
 
+using Catch::Matchers::Contains;
 using mobarm::ErrorCode;
 using mobarm::lti::c2d;
 using mobarm::lti::Discretization;
 using mobarm::lti::StateSpace;
 using mobarm::test::kMatrixTol;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 namespace {
 
@@ -46,8 +46,8 @@ StateSpace<N, 1, 1> random_stable(std::mt19937& rng) {
 
 /// Classical RK4 over one sample with the input held, in `substeps` substeps: the reference.
 template <int N>
-Eigen::Matrix<double, N, 1> rk4_hold(const StateSpace<N, 1, 1>& s, Eigen::Matrix<double, N, 1> x,
-                                     double u, double dt, int substeps) {
+Eigen::Matrix<double, N, 1> rk4_hold(const StateSpace<N, 1, 1>& s, Eigen::Matrix<double, N, 1> x, double u, double dt,
+                                     int substeps) {
   const double h = dt / substeps;
   const Eigen::Matrix<double, 1, 1> uu(u);
   for (int i = 0; i < substeps; ++i) {
@@ -61,11 +61,9 @@ Eigen::Matrix<double, N, 1> rk4_hold(const StateSpace<N, 1, 1>& s, Eigen::Matrix
 }
 
 template <int N>
-std::complex<double> frequency_response(const mobarm::lti::DiscreteStateSpace<N, 1, 1>& d,
-                                        std::complex<double> z) {
+std::complex<double> frequency_response(const mobarm::lti::DiscreteStateSpace<N, 1, 1>& d, std::complex<double> z) {
   using C = std::complex<double>;
-  const Eigen::Matrix<C, N, N> resolvent =
-      (z * Eigen::Matrix<C, N, N>::Identity() - d.a.template cast<C>()).inverse();
+  const Eigen::Matrix<C, N, N> resolvent = (z * Eigen::Matrix<C, N, N>::Identity() - d.a.template cast<C>()).inverse();
   return (d.c.template cast<C>() * resolvent * d.b.template cast<C>())(0, 0) + d.d(0, 0);
 }
 
@@ -84,8 +82,8 @@ TEST_CASE("ZOH of the wheel plant at 0.1 ms equals docs/model.md section 4", "[l
   CHECK(d->dt == 1e-4);
 }
 
-TEMPLATE_TEST_CASE_SIG("ZOH of random stable systems matches a fine-step integration",
-                       "[lti][c2d][zoh]", ((int N), N), 1, 2, 3, 4, 5, 6) {
+TEMPLATE_TEST_CASE_SIG("ZOH of random stable systems matches a fine-step integration", "[lti][c2d][zoh]", ((int N), N),
+                       1, 2, 3, 4, 5, 6) {
   std::mt19937 rng(20261212u + N);
   std::uniform_real_distribution<double> uniform(-1.0, 1.0);
   constexpr double kDt = 0.05;
@@ -142,8 +140,7 @@ TEST_CASE("Tustin of a first-order lag equals its bilinear closed form", "[lti][
   CHECK(worst < 1e-13);
 }
 
-TEST_CASE("Tustin with prewarp matches the continuous response at the prewarp frequency",
-          "[lti][c2d][tustin]") {
+TEST_CASE("Tustin with prewarp matches the continuous response at the prewarp frequency", "[lti][c2d][tustin]") {
   StateSpace<2, 1, 1> s = wheel();
   const double dt = 0.05, w = 20.0;
   auto warped = c2d(s, dt, Discretization::kTustin, w);

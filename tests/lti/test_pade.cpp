@@ -6,10 +6,10 @@
 
 #include "support/tolerances.hpp"
 
+using Catch::Matchers::Contains;
 using mobarm::lti::pade;
 using mobarm::test::close_relative;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 TEST_CASE("Padé coefficients equal docs/model.md section 11 for n = 1..3", "[lti][pade]") {
   const double lambda = 0.0128;
@@ -39,8 +39,8 @@ TEST_CASE("Padé coefficients for n = 1..10 follow the factorial formula", "[lti
   for (int n = 1; n <= 10; ++n) {
     auto p = pade(lambda, n).value();
     const auto c = [n](int k) {
-      return std::exp(std::lgamma(2 * n - k + 1) + std::lgamma(n + 1) - std::lgamma(2 * n + 1) -
-                      std::lgamma(k + 1) - std::lgamma(n - k + 1));
+      return std::exp(std::lgamma(2 * n - k + 1) + std::lgamma(n + 1) - std::lgamma(2 * n + 1) - std::lgamma(k + 1) -
+                      std::lgamma(n - k + 1));
     };
     const double lead = c(n) * std::pow(lambda, n);
     for (int k = 0; k <= n; ++k) {
@@ -64,8 +64,8 @@ TEST_CASE("Padé state space has unit DC gain and the Padé frequency response",
     }
     const Eigen::Matrix4cd resolvent =
         (s * Eigen::Matrix4cd::Identity() - sys.a.cast<std::complex<double>>()).inverse();
-    const auto g = (sys.c.cast<std::complex<double>>() * resolvent * sys.b.cast<std::complex<double>>())(0, 0) +
-                   sys.d(0, 0);
+    const auto g =
+        (sys.c.cast<std::complex<double>>() * resolvent * sys.b.cast<std::complex<double>>())(0, 0) + sys.d(0, 0);
     CHECK(std::abs(g - num / den) < 1e-10);
     CHECK(std::abs(std::abs(g) - 1.0) < 1e-10);  // all-pass
   }

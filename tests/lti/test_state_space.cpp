@@ -3,18 +3,18 @@
 
 #include <Eigen/LU>
 #include <array>
-#include <complex>
 #include <catch2/catch.hpp>
 #include <cmath>
+#include <complex>
 #include <limits>
 
 #include "support/tolerances.hpp"
 
+using Catch::Matchers::Contains;
 using mobarm::ErrorCode;
 using mobarm::lti::StateSpace;
 using mobarm::lti::tf2ss;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 TEST_CASE("tf2ss gives the controllable canonical form of docs/model.md section 4", "[lti][tf2ss]") {
   const std::array<double, 1> num{41.83};

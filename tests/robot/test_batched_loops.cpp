@@ -28,7 +28,7 @@ std::vector<Scenario> scenarios(int n, unsigned seed) {
     s.robot.plant.servo.time_constant_s *= f(rng);
     s.robot.plant.drive.half_track_m *= f(rng);
   }
-  out[1].robot.voltage_limit_v = 6.0;  // the wheel PI saturates: the anti-windup path
+  out[1].robot.voltage_limit_v = 6.0;                                   // the wheel PI saturates: the anti-windup path
   out[2].robot.servo_reading = mobarm::robot::ServoReading::kUnitGain;  // references straight to the servos
   // Pushes on their own ticks (robot 3 twice in one tick, robot 4 at tick 0), the others none.
   for (auto& x : out) x.pushes = {};
@@ -73,7 +73,9 @@ TEST_CASE("batched loops: N robots at the setpoints level equal N MobileManipula
     const auto& o = batch->plant().outputs();
     for (int i = 0; i < N; ++i) {
       const auto& m = robots[i].plant().outputs();
-      const auto cmp = [&](double a, double b) { worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(b))); };
+      const auto cmp = [&](double a, double b) {
+        worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(b)));
+      };
       cmp(o.wheel_speed_right[i], m.wheel_speed_right);
       cmp(o.wheel_speed_left[i], m.wheel_speed_left);
       for (int j = 0; j < 4; ++j) cmp(o.joint_angle[j][i], m.joint_angle[j]);
@@ -154,7 +156,9 @@ TEST_CASE("batched loops: encoder feedback at the setpoints level equals N Mobil
     const auto& o = batch->plant().outputs();
     for (int i = 0; i < N; ++i) {
       const auto& m = robots[i].plant().outputs();
-      const auto cmp = [&](double a, double b) { worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(b))); };
+      const auto cmp = [&](double a, double b) {
+        worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(b)));
+      };
       cmp(o.wheel_speed_right[i], m.wheel_speed_right);
       cmp(o.wheel_speed_left[i], m.wheel_speed_left);
       cmp(batch->inputs().voltage_right[i], robots[i].plant().applied_inputs().voltage_right);

@@ -38,17 +38,17 @@ std::vector<Scenario> scenarios(unsigned seed) {
     s.pushes = {};
     s.duration_s = 14.0;
   }
-  out[1].robot.voltage_limit_v = 6.0;                                   // the wheel PI saturates
-  out[2].robot.servo_reading = mobarm::robot::ServoReading::kUnitGain;  // references straight to the servos
+  out[1].robot.voltage_limit_v = 6.0;                                        // the wheel PI saturates
+  out[2].robot.servo_reading = mobarm::robot::ServoReading::kUnitGain;       // references straight to the servos
   out[3].pushes = {{0.0, 0.05, 0.02}, {1.0, 0.1, -0.05}, {1.0, 0.0, 0.03}};  // at tick 0, two in one tick
   out[4].robot.supervisor.robust = true;  // pushed away at rest: recovers, then the arm resumes
   out[4].pushes = {{10.0, 0.08, 0.0}};
   out[5].robot.base.law = mobarm::control::BaseControlLaw::kPolarPose;
   out[6].robot.supervisor.advance = mobarm::control::AdvanceRule::kFixedDwell;
   out[6].robot.supervisor.dwell_s = 0.3;
-  out[7].arm_targets = {};                                  // straight to done
+  out[7].arm_targets = {};                                                 // straight to done
   out[8].waypoints = {{0, 0}, {0.3, 0}, {0.3, 0.3}, {0, 0.3}, {0, 0.05}};  // more waypoints
-  out[9].duration_s = 4.0;                                  // a shorter run
+  out[9].duration_s = 4.0;                                                 // a shorter run
   out[10].robot.mount_m = {0.02, -0.01, 0.07};
   // Encoder feedback: the wheel laws and the supervisor read the encoders' estimates.
   out[11].robot.sensors.wheel_feedback = mobarm::robot::WheelFeedback::kEncoder;
@@ -80,7 +80,8 @@ void compare(const std::vector<Scenario>& s, double tolerance) {
       const Signals<double>& want = robots[i].step();
       const Signals<double>& got = batch->record(i);
       if (i == 4 && want.mode == mobarm::control::Mode::kRecovering) recovered = true;
-      reached_arm[i] = reached_arm[i] || want.mode == mobarm::control::Mode::kArm || want.mode == mobarm::control::Mode::kDone;
+      reached_arm[i] =
+          reached_arm[i] || want.mode == mobarm::control::Mode::kArm || want.mode == mobarm::control::Mode::kDone;
       mobarm::robot::for_each_signal<double>([&](const auto& field) {
         using Field = std::remove_cvref_t<decltype(field)>;
         for (std::size_t c = 0; c < mobarm::robot::signal_width_v<Field>; ++c) {
@@ -90,8 +91,8 @@ void compare(const std::vector<Scenario>& s, double tolerance) {
             const double d = std::abs(double(a) - double(b)) / std::max(1.0, std::abs(double(b)));
             if (!(d <= worst)) {  // NaN against a number is the worst of all
               worst = std::isnan(d) ? INFINITY : d;
-              worst_at = std::string(field.name) + "[" + std::to_string(c) + "] robot " + std::to_string(i) +
-                         " tick " + std::to_string(k);
+              worst_at = std::string(field.name) + "[" + std::to_string(c) + "] robot " + std::to_string(i) + " tick " +
+                         std::to_string(k);
             }
           } else if (a != b) {
             if (discrete_mismatches++ == 0)

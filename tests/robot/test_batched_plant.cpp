@@ -98,7 +98,7 @@ double worst_difference(long steps, double spread, Hostile hostile = Hostile::kN
   const auto compare = [&](double a, double b) {
     worst = std::max(worst, std::abs(a - b) / std::max(1.0, std::abs(b)));
   };
-  long fast_turns = 0;  // steps of robot 1 past the sinc's series branch
+  long fast_turns = 0;                           // steps of robot 1 past the sinc's series branch
   std::optional<Scalar> frozen_x, frozen_speed;  // robot 3's outputs when it froze
   for (long k = 0; k < steps; ++k) {
     for (int i = 0; i < N; ++i) {
@@ -189,7 +189,8 @@ TEST_CASE("lanes: sincos beyond 1e4 rad, at inf and NaN is libm's, lane by lane 
   std::uniform_real_distribution<double> exponent(4.0, 308.0), near(-3.0, 3.0);
   for (int rep = 0; rep < 2000; ++rep) {
     // Two lanes far out (either sign), two reduced; the far ones at 1e4 exactly, inf and NaN too.
-    L::Vector x{std::pow(10.0, exponent(rng)) * (rep % 2 ? -1 : 1), near(rng), near(rng), -std::pow(10.0, exponent(rng))};
+    L::Vector x{std::pow(10.0, exponent(rng)) * (rep % 2 ? -1 : 1), near(rng), near(rng),
+                -std::pow(10.0, exponent(rng))};
     if (rep == 0) x[0] = 1e4, x[3] = -1e4;
     if (rep == 1) x[0] = INFINITY, x[3] = NAN;
     L::Vector s, c;
@@ -233,15 +234,17 @@ TEST_CASE("lanes: atan2 is within 2 ulp of libm over every quadrant and 600 deca
   CHECK(worst <= 2.0);
   // Signed zeros, the axes, subnormals, infinities and NaN: libm's values exactly.
   const double inf = INFINITY, tiny = 5e-324;
-  const double cases[][2] = {{0.0, 0.0},   {-0.0, 0.0}, {0.0, -0.0},  {-0.0, -0.0},  {1.0, 0.0},   {-1.0, -0.0},
-                             {0.0, -1.0},  {-0.0, -1.0}, {tiny, 1.0},  {1.0, tiny},    {tiny, -tiny}, {1e308, -1e308},
-                             {inf, 1.0},   {1.0, -inf},  {-inf, inf},  {inf, -inf},   {NAN, 1.0},    {1.0, NAN}};
+  const double cases[][2] = {{0.0, 0.0},  {-0.0, 0.0},  {0.0, -0.0}, {-0.0, -0.0}, {1.0, 0.0},    {-1.0, -0.0},
+                             {0.0, -1.0}, {-0.0, -1.0}, {tiny, 1.0}, {1.0, tiny},  {tiny, -tiny}, {1e308, -1e308},
+                             {inf, 1.0},  {1.0, -inf},  {-inf, inf}, {inf, -inf},  {NAN, 1.0},    {1.0, NAN}};
   for (const auto& c : cases) {
     INFO("atan2(" << c[0] << ", " << c[1] << ")");
     const L::Vector r = L::atan2(L::splat(c[0]), L::splat(c[1]));
     const double want = std::atan2(c[0], c[1]);
-    if (std::isnan(want)) CHECK(std::isnan(r[0]));
-    else CHECK(ulps(r[0], want) <= 1.0);
+    if (std::isnan(want))
+      CHECK(std::isnan(r[0]));
+    else
+      CHECK(ulps(r[0], want) <= 1.0);
   }
   // Float lanes: within 2 float ulp.
   using F = mobarm::lanes::Lanes<float, 8>;
@@ -252,28 +255,27 @@ TEST_CASE("lanes: atan2 is within 2 ulp of libm over every quadrant and 600 deca
     const F::Vector r = F::atan2(y, x);
     for (int k = 0; k < 8; ++k) {
       const float want = std::atan2(y[k], x[k]);
-      worst_float = std::max(worst_float, std::abs(r[k] - want) / (std::nextafter(std::abs(want), INFINITY) - std::abs(want)));
+      worst_float =
+          std::max(worst_float, std::abs(r[k] - want) / (std::nextafter(std::abs(want), INFINITY) - std::abs(want)));
     }
   }
   CHECK(worst_float <= 2.0f);
 }
 
-TEST_CASE("batched plant: 16 robots with their own parameters equal 16 RobotPlants within 1e-12 (double, every level)") {
-  at_every_level([](InstructionLevel level) {
-    CHECK(worst_difference<double, 16>(100'000, 0.2, Hostile::kNone, level) < 1e-12);
-  });
+TEST_CASE(
+    "batched plant: 16 robots with their own parameters equal 16 RobotPlants within 1e-12 (double, every level)") {
+  at_every_level(
+      [](InstructionLevel level) { CHECK(worst_difference<double, 16>(100'000, 0.2, Hostile::kNone, level) < 1e-12); });
 }
 
 TEST_CASE("batched plant: 64 robots equal 64 RobotPlants within 1e-12 (double, 2 s, every level)") {
-  at_every_level([](InstructionLevel level) {
-    CHECK(worst_difference<double, 64>(20'000, 0.1, Hostile::kNone, level) < 1e-12);
-  });
+  at_every_level(
+      [](InstructionLevel level) { CHECK(worst_difference<double, 64>(20'000, 0.1, Hostile::kNone, level) < 1e-12); });
 }
 
 TEST_CASE("batched plant: a batch that is no multiple of the vector width (13 robots: 8 + 4 + 1) at every level") {
-  at_every_level([](InstructionLevel level) {
-    CHECK(worst_difference<double, 13>(20'000, 0.2, Hostile::kNone, level) < 1e-12);
-  });
+  at_every_level(
+      [](InstructionLevel level) { CHECK(worst_difference<double, 13>(20'000, 0.2, Hostile::kNone, level) < 1e-12); });
 }
 
 TEST_CASE("batched plant: float lanes follow RobotPlant<float> (pose within 1e-5 relative, every level)") {

@@ -158,8 +158,13 @@ TEST_CASE("a non-finite command at any level is held for its tick, flagged, and 
   const double nan = std::numeric_limits<double>::quiet_NaN(), inf = std::numeric_limits<double>::infinity();
   SECTION("task: a NaN twist (the base must stop when the twist is 0 again)") {
     check_non_finite_command_is_held(
-        CommandLevel::kTask, [](Command<double>& c) { c.twist = {0.2, 0.0}; },
-        [&](Command<double>& c) { c.twist = {nan, 0.0}; });
+        CommandLevel::kTask,
+        [](Command<double>& c) {
+          c.twist = {0.2, 0.0};
+        },
+        [&](Command<double>& c) {
+          c.twist = {nan, 0.0};
+        });
     MobileManipulator<double> robot(parked());
     auto& c = robot.command();
     c.level = CommandLevel::kTask;
@@ -172,8 +177,13 @@ TEST_CASE("a non-finite command at any level is held for its tick, flagged, and 
   }
   SECTION("task: an infinite tool point or gripper") {
     check_non_finite_command_is_held(
-        CommandLevel::kTask, [](Command<double>& c) { c.tool_point = {0.10, 0.05, 0.10}; },
-        [&](Command<double>& c) { c.tool_point = {0.10, inf, 0.10}; });
+        CommandLevel::kTask,
+        [](Command<double>& c) {
+          c.tool_point = {0.10, 0.05, 0.10};
+        },
+        [&](Command<double>& c) {
+          c.tool_point = {0.10, inf, 0.10};
+        });
     check_non_finite_command_is_held(
         CommandLevel::kTask, [](Command<double>& c) { c.gripper = {0.3}; },
         [&](Command<double>& c) { c.gripper = {-inf}; });
@@ -185,15 +195,27 @@ TEST_CASE("a non-finite command at any level is held for its tick, flagged, and 
           c.wheel_reference = {5.0, 4.0};
           c.joint_reference = {1.4, 1.6, 1.5, 0.2};
         },
-        [&](Command<double>& c) { c.wheel_reference = {nan, 4.0}; });
+        [&](Command<double>& c) {
+          c.wheel_reference = {nan, 4.0};
+        });
     check_non_finite_command_is_held(
-        CommandLevel::kSetpoints, [](Command<double>& c) { c.joint_reference = {1.4, 1.6, 1.5, 0.2}; },
-        [&](Command<double>& c) { c.joint_reference = {1.4, 1.6, nan, 0.2}; });
+        CommandLevel::kSetpoints,
+        [](Command<double>& c) {
+          c.joint_reference = {1.4, 1.6, 1.5, 0.2};
+        },
+        [&](Command<double>& c) {
+          c.joint_reference = {1.4, 1.6, nan, 0.2};
+        });
   }
   SECTION("plant inputs: a NaN voltage or servo command") {
     check_non_finite_command_is_held(
-        CommandLevel::kPlantInputs, [](Command<double>& c) { c.wheel_voltage = {2.0, 1.0}; },
-        [&](Command<double>& c) { c.wheel_voltage = {2.0, nan}; });
+        CommandLevel::kPlantInputs,
+        [](Command<double>& c) {
+          c.wheel_voltage = {2.0, 1.0};
+        },
+        [&](Command<double>& c) {
+          c.wheel_voltage = {2.0, nan};
+        });
   }
 }
 

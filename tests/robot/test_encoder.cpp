@@ -9,18 +9,20 @@
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "support/tolerances.hpp"
 
+using Catch::Matchers::Contains;
 using mobarm::robot::Encoder;
 using mobarm::robot::EncoderChannels;
 using mobarm::robot::EncoderParameters;
 using mobarm::robot::SpeedEstimator;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 namespace {
 constexpr double kDt = 1e-4;
 constexpr double kTwoPi = 2.0 * std::numbers::pi;
 
-std::int64_t exact_index(double angle, int edges) { return static_cast<std::int64_t>(std::floor(angle * edges / kTwoPi)); }
+std::int64_t exact_index(double angle, int edges) {
+  return static_cast<std::int64_t>(std::floor(angle * edges / kTwoPi));
+}
 }  // namespace
 
 TEMPLATE_TEST_CASE("the count stays within one edge of floor(angle E / 2 pi) over 10 s at constant speed",
@@ -150,7 +152,10 @@ TEST_CASE("bad encoder parameters name the key", "[robot][encoder][errors]") {
   };
   CHECK_THAT(error_for([](auto& p) { p.slots = 0; }), Contains("sensors.encoder.slots = 0"));
   CHECK_THAT(error_for([](auto& p) { p.edges_per_slot = 4; }), Contains("sensors.encoder.edges_per_slot"));
-  CHECK_THAT(error_for([](auto& p) { p.edges_per_slot = 3; p.channels = EncoderChannels::kQuadrature; }),
+  CHECK_THAT(error_for([](auto& p) {
+               p.edges_per_slot = 3;
+               p.channels = EncoderChannels::kQuadrature;
+             }),
              Contains("quadrature: 1, 2 or 4"));
   CHECK_THAT(error_for([](auto& p) { p.sample_period_s = 1.5e-4; }), Contains("sensors.encoder.sample_period_s"));
   CHECK_THAT(error_for([](auto& p) { p.sample_period_s = 1e-6; }), Contains("sensors.encoder.sample_period_s"));

@@ -9,21 +9,21 @@
 #include "support/tolerances.hpp"
 
 using namespace mobarm::robot;
+using Catch::Matchers::Contains;
 using mobarm::control::Mode;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 namespace {
 
 /// What a run shows, gathered tick by tick without storing the whole run.
 struct Summary {
-  double switch_time = -1.0;          // first tick in arm mode
+  double switch_time = -1.0;  // first tick in arm mode
   double braking_time = -1.0;
   double peak_voltage = 0.0;
   std::size_t last_waypoint = 0;
   bool waypoints_in_order = true;
   double closest_waypoint[kMaxArmTargets + 16];
-  double max_home_deviation = 0.0;    // joints vs home before the switch
+  double max_home_deviation = 0.0;  // joints vs home before the switch
   double closest_target[kMaxArmTargets];
   int target_order_violations = 0;
   bool reference_moved_while_recovering = false;
@@ -46,11 +46,13 @@ Summary run(Manipulator& m, const Scenario& s) {
   const auto ticks = std::llround(s.duration_s / m.dt());
   for (long long k = 0; k < ticks; ++k) {
     const auto& r = m.step();
-    out.peak_voltage = std::max({out.peak_voltage, std::abs(double(r.wheel_voltage[0])), std::abs(double(r.wheel_voltage[1]))});
+    out.peak_voltage =
+        std::max({out.peak_voltage, std::abs(double(r.wheel_voltage[0])), std::abs(double(r.wheel_voltage[1]))});
     if (r.waypoint < out.last_waypoint) out.waypoints_in_order = false;
     out.last_waypoint = r.waypoint;
     for (std::size_t i = 1; i < s.waypoints.size(); ++i)
-      out.closest_waypoint[i] = std::min(out.closest_waypoint[i], std::hypot(double(r.pose[0]) - s.waypoints[i].x, double(r.pose[1]) - s.waypoints[i].y));
+      out.closest_waypoint[i] = std::min(out.closest_waypoint[i], std::hypot(double(r.pose[0]) - s.waypoints[i].x,
+                                                                             double(r.pose[1]) - s.waypoints[i].y));
     if (r.mode == Mode::kBraking && out.braking_time < 0) out.braking_time = r.time;
     if (r.mode == Mode::kArm && out.switch_time < 0) out.switch_time = r.time;
     if (out.switch_time < 0) {
@@ -60,7 +62,8 @@ Summary run(Manipulator& m, const Scenario& s) {
     }
     if (r.mode == Mode::kArm && r.target < s.arm_targets.size()) {
       const auto& t = s.arm_targets[r.target];
-      const double d = std::hypot(double(r.tool_arm[0]) - t.x, double(r.tool_arm[1]) - t.y, double(r.tool_arm[2]) - t.z);
+      const double d =
+          std::hypot(double(r.tool_arm[0]) - t.x, double(r.tool_arm[1]) - t.y, double(r.tool_arm[2]) - t.z);
       out.closest_target[r.target] = std::min(out.closest_target[r.target], d);
       for (std::size_t later = r.target + 1; later < s.arm_targets.size(); ++later)
         if (out.closest_target[later] < 1e9) ++out.target_order_violations;
@@ -207,7 +210,8 @@ TEST_CASE("an unreachable target is refused at construction, naming it and the l
   CHECK_THROWS_AS(MobileManipulator<double>(s), mobarm::UnreachableError);
   s = paper_scenario();
   s.robot.arm = mobarm::kinematics::arm_parameters(mobarm::kinematics::ArmParameterSet::kFig30);
-  CHECK_THAT(message_of(MobileManipulator<double>::create(s).error()), Contains("arm_targets[0]") && Contains("four-bar"));
+  CHECK_THAT(message_of(MobileManipulator<double>::create(s).error()),
+             Contains("arm_targets[0]") && Contains("four-bar"));
   s = paper_scenario();
   s.waypoints = {{0, 0}};
   CHECK_THAT(message_of(MobileManipulator<double>::create(s).error()), Contains("waypoints has 1 points"));
@@ -222,8 +226,7 @@ TEST_CASE("an unreachable target is refused at construction, naming it and the l
   CHECK_THAT(message_of(MobileManipulator<double>::create(s).error()), Contains("voltage_limit_v = 0"));
 }
 
-TEST_CASE("RobotPlant: a non-finite input raises a fault and holds the last valid input",
-          "[robot][plant][faults]") {
+TEST_CASE("RobotPlant: a non-finite input raises a fault and holds the last valid input", "[robot][plant][faults]") {
   RobotPlant<double> plant;
   plant.reset(mobarm::kinematics::Pose<double>::at(0, 0, 0), {1.5, 1.5, 1.5, 1.5});
   PlantInputs<double> in;
@@ -241,8 +244,7 @@ TEST_CASE("RobotPlant: a non-finite input raises a fault and holds the last vali
   CHECK(plant.outputs().joint_angle[0] == Approx(1.5).epsilon(1e-12));
 }
 
-TEST_CASE("Recorder keeps every n-th tick in caller storage and counts what does not fit",
-          "[robot][recorder]") {
+TEST_CASE("Recorder keeps every n-th tick in caller storage and counts what does not fit", "[robot][recorder]") {
   Scenario s = paper_scenario();
   MobileManipulator<double> m(s);
   std::vector<Signals<double>> storage(Recorder<Signals<double>>::capacity_for(1000, 100));

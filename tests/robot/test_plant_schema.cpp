@@ -45,7 +45,8 @@ std::vector<double> flattened(const Fields& fields, const Record& r, std::set<st
 }  // namespace
 
 TEST_CASE("plant schemas read every component once, in memory order", "[robot][schema]") {
-  static_assert(sizeof(PlantInputs<double>) % sizeof(double) == 0 && sizeof(PlantOutputs<double>) % sizeof(double) == 0);
+  static_assert(sizeof(PlantInputs<double>) % sizeof(double) == 0 &&
+                sizeof(PlantOutputs<double>) % sizeof(double) == 0);
   std::set<std::string> names;
   PlantInputs<double> in;
   const auto in_memory = numbered(in);

@@ -113,7 +113,6 @@ TEST_CASE("1e7 steps driving a circle: heading well defined, no drift off the ci
   CHECK(plant.faults() == 0);
 }
 
-
 TEST_CASE("run_batch on threads returns each run as the serial run would", "[reliability][batch]") {
   std::vector<Scenario> sweep;
   for (double v : {0.3, 0.4, 0.5}) {

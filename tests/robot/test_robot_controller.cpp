@@ -12,8 +12,7 @@
 
 using namespace mobarm::robot;
 
-TEMPLATE_TEST_CASE("evaluate() gives the inputs step() applies, for any measurements", "[controller]", double,
-                   float) {
+TEMPLATE_TEST_CASE("evaluate() gives the inputs step() applies, for any measurements", "[controller]", double, float) {
   using Controller = RobotController<TestType>;
   Scenario s = paper_scenario();
   s.robot.voltage_limit_v = 8.4;  // the clamp and the anti-windup branch are exercised too

@@ -6,14 +6,12 @@
 
 #include "support/tolerances.hpp"
 
-
-
+using Catch::Matchers::Contains;
 using mobarm::robot::ServoPlant;
 using mobarm::robot::ServoPlantPade;
 using mobarm::robot::ServoPlantParameters;
 using mobarm::test::close_relative;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 namespace {
 constexpr double kDt = 1e-4;
@@ -77,8 +75,8 @@ TEMPLATE_TEST_CASE("servo step values of docs/model.md section 6", "[robot][serv
 
 TEST_CASE("Padé(n) servo step error against the exact delay matches docs/model.md Q8 and decreases",
           "[robot][servo][pade]") {
-  const double errors[] = {pade_step_error<1>(), pade_step_error<2>(), pade_step_error<3>(),
-                           pade_step_error<4>(), pade_step_error<5>()};
+  const double errors[] = {pade_step_error<1>(), pade_step_error<2>(), pade_step_error<3>(), pade_step_error<4>(),
+                           pade_step_error<5>()};
   const double quoted[] = {7.46e-2, 3.85e-2, 2.60e-2, 1.96e-2, 1.57e-2};
   for (int n = 0; n < 5; ++n) {
     INFO("order " << n + 1 << ": " << errors[n]);

@@ -8,13 +8,12 @@
 
 #include "support/tolerances.hpp"
 
-
+using Catch::Matchers::Contains;
 using mobarm::robot::WheelPair;
 using mobarm::robot::WheelPlant;
 using mobarm::robot::WheelPlantParameters;
 using mobarm::test::close_relative;
 using mobarm::test::message_of;
-using Catch::Matchers::Contains;
 
 namespace {
 /// docs/model.md section 4: y(t) = K_s [1 - (p2 e^{-p1 t} - p1 e^{-p2 t}) / (p2 - p1)].
@@ -25,8 +24,7 @@ double analytic_step(double t) {
 }
 }  // namespace
 
-TEST_CASE("wheel plant parameters: gain, frequency, damping and poles of docs/model.md section 11",
-          "[robot][wheel]") {
+TEST_CASE("wheel plant parameters: gain, frequency, damping and poles of docs/model.md section 11", "[robot][wheel]") {
   const WheelPlantParameters p;
   CHECK(close_relative(p.static_gain(), 3.240123934934, 1e-12));
   CHECK(close_relative(p.natural_frequency(), 3.593048844644, 1e-12));
@@ -61,8 +59,7 @@ TEST_CASE("wheel plant parameters are validated, naming the field", "[robot][whe
   CHECK_THAT(message_of(WheelPlant<double>::create({}, 0.0).error()), Contains("dt = 0"));
 }
 
-TEST_CASE("a wheel dead time shifts the step response by whole ticks, angle increments included",
-          "[robot][wheel]") {
+TEST_CASE("a wheel dead time shifts the step response by whole ticks, angle increments included", "[robot][wheel]") {
   WheelPlantParameters p;
   p.delay_s = 0.0035;  // 35 ticks
   auto delayed = WheelPlant<double>::create(p, 1e-4).value();

@@ -66,10 +66,10 @@ class ArmPath {
 
   /// The reference at one time: the servo angles, the gripper, the tool point [m].
   struct Reference {
-    Angles angles{};     ///< servo angles and theta3_0 [rad]
-    Scalar gripper = 0;  ///< gripper servo [rad]
+    Angles angles{};             ///< servo angles and theta3_0 [rad]
+    Scalar gripper = 0;          ///< gripper servo [rad]
     Point tool = Point::Zero();  ///< tool point in the arm frame [m]
-    bool reachable = true;  ///< false if the IK failed here (between two checked samples)
+    bool reachable = true;       ///< false if the IK failed here (between two checked samples)
   };
 
   /// Validates and time-scales `path` (in the arm frame) starting from `start` (angles) and
@@ -77,15 +77,14 @@ class ArmPath {
   /// unreachable point (the segment, the point in Error::at, the limit), a grip out of the gripper
   /// servo's range or a limit of `p`.
   [[nodiscard]] static Expected<ArmPath> create(const PathSegments& path, const PathParameters& p,
-                                                const Kinematics& arm, const Angles& start,
-                                                double start_gripper,
+                                                const Kinematics& arm, const Angles& start, double start_gripper,
                                                 const kinematics::GripperParameters& gripper) noexcept {
     if (auto e = validate_path(path)) return *e;
     if (auto e = p.validate()) return *e;
     if (auto e = gripper.validate()) return *e;
     ArmPath out;
-    out.start_ = {start, Scalar(start_gripper),
-                  to_point(arm.forward_joint(start.theta1, start.theta2, start.theta3_0)), true};
+    out.start_ = {start, Scalar(start_gripper), to_point(arm.forward_joint(start.theta1, start.theta2, start.theta3_0)),
+                  true};
     Reference cursor = out.start_;
     double t = 0.0;
     for (std::size_t i = 0; i < path.size();) {
@@ -110,8 +109,8 @@ class ArmPath {
         }
         case PathSegmentKind::kMove: {
           m.kind = MotionKind::kJoint;
-          auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(Scalar(seg.values[0]), Scalar(seg.values[1]),
-                                                           Scalar(seg.values[2])));
+          auto q = arm.inverse(
+              Eigen::Matrix<Scalar, 3, 1>(Scalar(seg.values[0]), Scalar(seg.values[1]), Scalar(seg.values[2])));
           if (!q) return located(q.error(), i, {seg.values[0], seg.values[1], seg.values[2]});
           m.to_angles = q.value();
           double distance = 0.0;
@@ -140,17 +139,17 @@ class ArmPath {
             if (auto e = gripper.check_angle(seg.values[0], path_segment_name(i))) return *e;
             m.to_gripper = seg.values[0];
           }
-          auto profile = JerkLimitedProfile::create(std::abs(m.to_gripper - double(cursor.gripper)),
-                                                    {p.gripper_speed_rad_s, p.joint_acceleration_rad_s2,
-                                                     p.joint_jerk_rad_s3});
+          auto profile =
+              JerkLimitedProfile::create(std::abs(m.to_gripper - double(cursor.gripper)),
+                                         {p.gripper_speed_rad_s, p.joint_acceleration_rad_s2, p.joint_jerk_rad_s3});
           if (!profile) return profile.error();
           m.profile = profile.value();
           break;
         }
       }
       m.duration = m.kind == MotionKind::kDwell ? m.dwell_s
-                   : m.timing_count > 0              ? m.duration_override
-                                                     : m.profile.duration();
+                   : m.timing_count > 0         ? m.duration_override
+                                                : m.profile.duration();
       out.motions_.push_back(m);
       cursor = out.motion_at(out.motions_.size() - 1, m.duration, arm);
       t += m.duration;
@@ -454,8 +453,10 @@ class ArmPath {
     // The time-optimal speeds at the interval ends under |a| <= A: forward, then backward.
     std::array<double, kK + 1> v{};
     const auto span = [&](std::size_t i) { return ds * double(at[i + 1] - at[i]); };
-    for (std::size_t i = 1; i < kK; ++i) v[i] = std::min({cap[i - 1], cap[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * p.acceleration_m_s2 * span(i - 1))});
-    for (std::size_t i = kK - 1; i > 0; --i) v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2 * p.acceleration_m_s2 * span(i)));
+    for (std::size_t i = 1; i < kK; ++i)
+      v[i] = std::min({cap[i - 1], cap[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * p.acceleration_m_s2 * span(i - 1))});
+    for (std::size_t i = kK - 1; i > 0; --i)
+      v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2 * p.acceleration_m_s2 * span(i)));
     // Each interval: up to its cap, cruise, down to the next end's speed.
     std::array<Timing, 3 * kK + 1> pieces{};
     std::size_t count = 0;
@@ -471,7 +472,8 @@ class ArmPath {
       const double length_i = span(i), va = v[i], vb = v[i + 1];
       const double peak = std::min(cap[i], std::sqrt((2 * a_max * length_i + va * va + vb * vb) / 2));
       const double up = (peak - va) / a_max, down = (peak - vb) / a_max;
-      const double cruise = (length_i - (peak * peak - va * va) / (2 * a_max) - (peak * peak - vb * vb) / (2 * a_max)) / peak;
+      const double cruise =
+          (length_i - (peak * peak - va * va) / (2 * a_max) - (peak * peak - vb * vb) / (2 * a_max)) / peak;
       add(up, va, a_max);
       add(cruise, peak, 0.0);
       add(down, peak, -a_max);

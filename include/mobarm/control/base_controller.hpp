@@ -20,8 +20,8 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
-#include <limits>
 #include <cstdint>
+#include <limits>
 #include <numbers>
 #include <type_traits>
 
@@ -51,22 +51,24 @@ using WaypointList = StaticVector<Waypoint, kMaxWaypoints>;
 struct BaseControllerParameters {
   /// which law steers the base (move-to-point or polar pose)
   BaseControlLaw law = BaseControlLaw::kMoveToPoint;
-  double k_rho = 0.5;       ///< move-to-point distance gain [1/s]
-  double k_alpha = 2.0;     ///< move-to-point heading gain [1/s]
-  double polar_k_rho = 3.0;     ///< polar law [1/s]
-  double polar_k_alpha = 8.0;   ///< polar law [1/s]
-  double polar_k_beta = -1.5;   ///< polar law [1/s]
+  double k_rho = 0.5;                                                   ///< move-to-point distance gain [1/s]
+  double k_alpha = 2.0;                                                 ///< move-to-point heading gain [1/s]
+  double polar_k_rho = 3.0;                                             ///< polar law [1/s]
+  double polar_k_alpha = 8.0;                                           ///< polar law [1/s]
+  double polar_k_beta = -1.5;                                           ///< polar law [1/s]
   double final_heading_rad = std::numeric_limits<double>::quiet_NaN();  ///< polar only; NaN: last segment's
-  double v_max = 0.2;       ///< [m/s]
-  double omega_max = 1.0;   ///< [rad/s]
-  double accept_radius_m = 0.05;  ///< an intermediate waypoint is accepted inside this distance [m]
+  double v_max = 0.2;                                                   ///< [m/s]
+  double omega_max = 1.0;                                               ///< [rad/s]
+  double accept_radius_m = 0.05;        ///< an intermediate waypoint is accepted inside this distance [m]
   double final_accept_radius_m = 0.01;  ///< the last waypoint is accepted inside this distance [m]
 
   /// The first invalid field, named as its scenario key (`base.k_rho`, ...), or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
-    checks.positive("base.k_rho", k_rho).positive("base.k_alpha", k_alpha)
-        .positive("base.v_max", v_max).positive("base.omega_max", omega_max)
+    checks.positive("base.k_rho", k_rho)
+        .positive("base.k_alpha", k_alpha)
+        .positive("base.v_max", v_max)
+        .positive("base.omega_max", omega_max)
         .positive("base.accept_radius_m", accept_radius_m)
         .positive("base.final_accept_radius_m", final_accept_radius_m);
     if (law == BaseControlLaw::kPolarPose) {
@@ -110,15 +112,19 @@ struct BaseLaw {
 
   /// Every field, in order (lanes::Columns stores a batch's laws by them).
   static constexpr auto fields() noexcept {
-    return std::array{&BaseLaw::polar, &BaseLaw::k_rho, &BaseLaw::k_alpha, &BaseLaw::polar_k_rho,
-                      &BaseLaw::polar_k_alpha, &BaseLaw::polar_k_beta, &BaseLaw::v_max, &BaseLaw::omega_max};
+    return std::array{&BaseLaw::polar,         &BaseLaw::k_rho,        &BaseLaw::k_alpha, &BaseLaw::polar_k_rho,
+                      &BaseLaw::polar_k_alpha, &BaseLaw::polar_k_beta, &BaseLaw::v_max,   &BaseLaw::omega_max};
   }
   /// The law of (validated) parameters `p`.
-  static BaseLaw of(const BaseControllerParameters& p) noexcept
-    requires std::is_floating_point_v<V>
-  {
-    return {p.law == BaseControlLaw::kPolarPose ? V(1) : V(0), V(p.k_rho), V(p.k_alpha), V(p.polar_k_rho),
-            V(p.polar_k_alpha), V(p.polar_k_beta), V(p.v_max), V(p.omega_max)};
+  static BaseLaw of(const BaseControllerParameters& p) noexcept requires std::is_floating_point_v<V> {
+    return {p.law == BaseControlLaw::kPolarPose ? V(1) : V(0),
+            V(p.k_rho),
+            V(p.k_alpha),
+            V(p.polar_k_rho),
+            V(p.polar_k_alpha),
+            V(p.polar_k_beta),
+            V(p.v_max),
+            V(p.omega_max)};
   }
 };
 
@@ -215,7 +221,10 @@ class BaseController {
 
  private:
   BaseController(const BaseControllerParameters& p, const WaypointList& w) noexcept
-      : law_(BaseLaw<Scalar>::of(p)), accept_(Scalar(p.accept_radius_m)), accept_final_(Scalar(p.final_accept_radius_m)), count_(w.size()) {
+      : law_(BaseLaw<Scalar>::of(p)),
+        accept_(Scalar(p.accept_radius_m)),
+        accept_final_(Scalar(p.final_accept_radius_m)),
+        count_(w.size()) {
     for (std::size_t i = 0; i < count_; ++i) {
       goals_x_[i] = Scalar(w[i].x);
       goals_y_[i] = Scalar(w[i].y);

@@ -66,7 +66,7 @@ inline constexpr std::size_t kMaxSegmentValues = 7;
 
 /// One segment of a path: its kind and its numbers (kPathSegmentKinds[kind].values of them).
 struct PathSegment {
-  PathSegmentKind kind = PathSegmentKind::kLine;  ///< what it does
+  PathSegmentKind kind = PathSegmentKind::kLine;   ///< what it does
   std::array<double, kMaxSegmentValues> values{};  ///< its numbers, the unused ones 0
   /// Equal kinds and numbers.
   friend bool operator==(const PathSegment&, const PathSegment&) = default;
@@ -80,13 +80,13 @@ enum class PathFrame : std::uint8_t { kArm, kWorld };
 
 /// The limits the path is time-scaled within (the scenario's `path` table).
 struct PathParameters {
-  double speed_m_s = 0.05;          ///< tool speed along lines and arcs [m/s]
-  double acceleration_m_s2 = 0.5;   ///< tool acceleration along the path, and centripetal on arcs [m/s^2]
-  double jerk_m_s3 = 20.0;          ///< tool jerk along the path [m/s^3]
+  double speed_m_s = 0.05;         ///< tool speed along lines and arcs [m/s]
+  double acceleration_m_s2 = 0.5;  ///< tool acceleration along the path, and centripetal on arcs [m/s^2]
+  double jerk_m_s3 = 20.0;         ///< tool jerk along the path [m/s^3]
   /// every servo's speed limit [rad/s]: SG90 datasheet, 0.1 s per 60 deg at 4.8 V
   double joint_speed_rad_s = std::numbers::pi / 3 / 0.1;
-  double joint_acceleration_rad_s2 = 100.0;  ///< servo acceleration in moves and grips [rad/s^2]
-  double joint_jerk_rad_s3 = 5000.0;         ///< servo jerk in moves and grips [rad/s^3]
+  double joint_acceleration_rad_s2 = 100.0;                 ///< servo acceleration in moves and grips [rad/s^2]
+  double joint_jerk_rad_s3 = 5000.0;                        ///< servo jerk in moves and grips [rad/s^3]
   double gripper_speed_rad_s = std::numbers::pi / 3 / 0.1;  ///< the gripper servo's speed limit [rad/s]
   /// lead the joint setpoints by the servo loop's dead time and velocity lag (the path is known)
   bool preview = true;
@@ -109,8 +109,8 @@ struct PathParameters {
 /// "arm_path[i]", a static string per index (Error::parameter keeps a pointer).
 [[nodiscard]] constexpr const char* path_segment_name(std::size_t i) noexcept {
   constexpr std::array<const char*, kMaxPathSegments> kNames{
-      "arm_path[0]", "arm_path[1]", "arm_path[2]",  "arm_path[3]",  "arm_path[4]",  "arm_path[5]",
-      "arm_path[6]", "arm_path[7]", "arm_path[8]",  "arm_path[9]",  "arm_path[10]", "arm_path[11]",
+      "arm_path[0]",  "arm_path[1]",  "arm_path[2]",  "arm_path[3]",  "arm_path[4]",  "arm_path[5]",
+      "arm_path[6]",  "arm_path[7]",  "arm_path[8]",  "arm_path[9]",  "arm_path[10]", "arm_path[11]",
       "arm_path[12]", "arm_path[13]", "arm_path[14]", "arm_path[15]", "arm_path[16]", "arm_path[17]",
       "arm_path[18]", "arm_path[19]", "arm_path[20]", "arm_path[21]", "arm_path[22]", "arm_path[23]"};
   return i < kNames.size() ? kNames[i] : "arm_path";
@@ -125,7 +125,8 @@ struct PathParameters {
     const PathSegment& s = path[i];
     const auto kind = static_cast<std::size_t>(s.kind);
     if (kind >= kPathSegmentKinds.size()) {
-      checks.fail(Error{ErrorCode::kOutOfRange, path_segment_name(i), double(kind), 0.0, double(kPathSegmentKinds.size() - 1)});
+      checks.fail(
+          Error{ErrorCode::kOutOfRange, path_segment_name(i), double(kind), 0.0, double(kPathSegmentKinds.size() - 1)});
       break;
     }
     for (std::size_t j = 0; j < kPathSegmentKinds[kind].values; ++j) checks.finite(path_segment_name(i), s.values[j]);

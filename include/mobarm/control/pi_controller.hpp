@@ -32,14 +32,13 @@ struct PiGains {
 
 /// A PI controller's gains, sample time and output limits.
 struct PiParameters {
-  PiGains gains;  ///< proportional gain and integral time
-  double dt = 1e-4;                                          ///< [s]
+  PiGains gains;                                                 ///< proportional gain and integral time
+  double dt = 1e-4;                                              ///< [s]
   double output_min = -std::numeric_limits<double>::infinity();  ///< [u]
   double output_max = std::numeric_limits<double>::infinity();   ///< [u]
 
   /// The first invalid field (named `kc_name`, `ti_name`, `dt`, `output_limits`), or nothing.
-  [[nodiscard]] std::optional<Error> validate(const char* kc_name = "kc",
-                                              const char* ti_name = "ti_s") const noexcept {
+  [[nodiscard]] std::optional<Error> validate(const char* kc_name = "kc", const char* ti_name = "ti_s") const noexcept {
     Checks checks;
     checks.positive(kc_name, gains.kc).positive(ti_name, gains.ti_s).positive("dt", dt);
     if (std::isnan(output_min) || std::isnan(output_max) || !(output_min < output_max))
@@ -76,8 +75,7 @@ struct PiParameters {
   if (checks.failed()) return *checks.result();
   const double horizon = closed_loop_time_constant_s + dead_time_s;
   const double kc = time_constant_s / (gain * horizon);
-  if (!std::isfinite(kc) || kc == 0.0 || !std::isfinite(horizon))
-    return Error{ErrorCode::kOverflow, "kc (SIMC)", kc};
+  if (!std::isfinite(kc) || kc == 0.0 || !std::isfinite(horizon)) return Error{ErrorCode::kOverflow, "kc (SIMC)", kc};
   return PiGains{kc, std::min(time_constant_s, 4.0 * horizon)};
 }
 

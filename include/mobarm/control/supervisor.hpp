@@ -46,13 +46,13 @@ enum class AdvanceRule : std::uint8_t { kSettled, kFixedDwell };
 
 /// The supervisor's thresholds and rules (the scenario's `supervisor` table).
 struct SupervisorParameters {
-  double wheel_still_rad_s = 1e-3;                     ///< epsilon_w [rad/s]
+  double wheel_still_rad_s = 1e-3;                              ///< epsilon_w [rad/s]
   double joint_tolerance_rad = 0.5 * std::numbers::pi / 180.0;  ///< [rad]
-  double settle_time_s = 0.1;                          ///< [s]
+  double settle_time_s = 0.1;                                   ///< [s]
   /// when an arm target counts as reached: settled within tolerance, or after a fixed dwell
   AdvanceRule advance = AdvanceRule::kSettled;
-  double dwell_s = 1.0;                                ///< fixed-dwell rule [s]
-  bool robust = false;                                 ///< re-engage the base after a push at rest
+  double dwell_s = 1.0;  ///< fixed-dwell rule [s]
+  bool robust = false;   ///< re-engage the base after a push at rest
 
   /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
@@ -68,11 +68,11 @@ struct SupervisorParameters {
 /// What the supervisor reads each tick.
 template <typename Scalar>
 struct SupervisorInputs {
-  bool base_arrived = false;        ///< last waypoint inside its radius
-  Scalar peak_wheel_speed = 0;      ///< max(|phi_R|, |phi_L|) [rad/s]
-  Scalar distance_to_goal = 0;      ///< [m]
-  Scalar goal_radius = 0;           ///< [m]
-  Scalar peak_joint_error = 0;      ///< max_j |theta*_j - theta_j| [rad]
+  bool base_arrived = false;    ///< last waypoint inside its radius
+  Scalar peak_wheel_speed = 0;  ///< max(|phi_R|, |phi_L|) [rad/s]
+  Scalar distance_to_goal = 0;  ///< [m]
+  Scalar goal_radius = 0;       ///< [m]
+  Scalar peak_joint_error = 0;  ///< max_j |theta*_j - theta_j| [rad]
   /// the target's setpoint still moves (an arm path under way): it cannot count as reached yet
   bool reference_moving = false;
 };

@@ -47,35 +47,35 @@ namespace detail {
 
 /// What went wrong.  The comment gives the meaning of (value, bound, bound2) for each code.
 enum class ErrorCode : std::uint8_t {
-  kNonFinite,            ///< value: the offending value (NaN or inf)
-  kNotPositive,          ///< value must be > 0
-  kNegative,             ///< value must be >= 0
-  kOutOfRange,           ///< value must lie in [bound, bound2]
-  kNotLess,              ///< value must be < bound
-  kNotIntegerSamples,    ///< value: delay [s]; bound: dt [s]; bound2: delay/dt
-  kExceedsCapacity,      ///< value: required samples; bound: compile-time capacity
+  kNonFinite,               ///< value: the offending value (NaN or inf)
+  kNotPositive,             ///< value must be > 0
+  kNegative,                ///< value must be >= 0
+  kOutOfRange,              ///< value must lie in [bound, bound2]
+  kNotLess,                 ///< value must be < bound
+  kNotIntegerSamples,       ///< value: delay [s]; bound: dt [s]; bound2: delay/dt
+  kExceedsCapacity,         ///< value: required samples; bound: compile-time capacity
   kLeadingCoefficientZero,  ///< value: the coefficient (zero)
-  kImproper,             ///< value: numerator degree; bound: denominator degree
-  kWrongSize,            ///< value: given size; bound: expected size
-  kTooFewPoints,         ///< value: given count; bound: minimum count
-  kUnordered,            ///< value: lower end; bound: upper end
-  kSingular,             ///< value: dt [s] at which the named matrix is singular
-  kFourBarNeverCloses,   ///< value: l4 [m]; bound: smallest |l4 - l3I| reachable
-  kOverflow,             ///< value: the input whose result (a coefficient, a gain) is not a finite double
-  kNotWhole,             ///< value must be a whole number (a count)
+  kImproper,                ///< value: numerator degree; bound: denominator degree
+  kWrongSize,               ///< value: given size; bound: expected size
+  kTooFewPoints,            ///< value: given count; bound: minimum count
+  kUnordered,               ///< value: lower end; bound: upper end
+  kSingular,                ///< value: dt [s] at which the named matrix is singular
+  kFourBarNeverCloses,      ///< value: l4 [m]; bound: smallest |l4 - l3I| reachable
+  kOverflow,                ///< value: the input whose result (a coefficient, a gain) is not a finite double
+  kNotWhole,                ///< value must be a whole number (a count)
   // Arm workspace limits (docs/model.md section 5), in the order arm_ik checks them.
-  kAsinDomain,           ///< value: rho_xy [m]; bound: d5 [m]  (needs rho_xy >= d5)
-  kBehindYawAxis,        ///< value: r + l1 + l5 [m]; bound: 0  (needs > 0)
-  kTriangle,             ///< value: s [m]; bound, bound2: |l2 - l3|, l2 + l3
-  kFourBarClosure,       ///< value: s [m]; bound, bound2: the s range over which the four-bar closes
-  kFourBarAssembly,      ///< (servo angles) value: f [m]; bound, bound2: |l4 - l3O|, l4 + l3O
-  kServoRange,           ///< value: the servo angle [rad]; bound, bound2: the servo's range
+  kAsinDomain,       ///< value: rho_xy [m]; bound: d5 [m]  (needs rho_xy >= d5)
+  kBehindYawAxis,    ///< value: r + l1 + l5 [m]; bound: 0  (needs > 0)
+  kTriangle,         ///< value: s [m]; bound, bound2: |l2 - l3|, l2 + l3
+  kFourBarClosure,   ///< value: s [m]; bound, bound2: the s range over which the four-bar closes
+  kFourBarAssembly,  ///< (servo angles) value: f [m]; bound, bound2: |l4 - l3O|, l4 + l3O
+  kServoRange,       ///< value: the servo angle [rad]; bound, bound2: the servo's range
   // Added after the arm's codes, whose numbers the batched IK returns.
-  kUnsupported,          ///< value: the choice this CPU or build cannot run (an instruction level)
-  kNotBatched,           ///< value: the index of a scenario choice the batched robots do not model (none today: every command level and the encoders run batched; the code keeps its number)
-  kCollinear,            ///< value: |b x c| [m^2] of the three points that should span a circle
-  kOnAxis,               ///< value: the start's distance from an arc's axis [m] (0: no circle)
-  kNoDirection,          ///< value: the largest component of a direction that is zero
+  kUnsupported,  ///< value: the choice this CPU or build cannot run (an instruction level)
+  kNotBatched,  ///< value: the index of a scenario choice the batched robots do not model (none today: every command level and the encoders run batched; the code keeps its number)
+  kCollinear,   ///< value: |b x c| [m^2] of the three points that should span a circle
+  kOnAxis,      ///< value: the start's distance from an arc's axis [m] (0: no circle)
+  kNoDirection,  ///< value: the largest component of a direction that is zero
 };
 
 /// A validation error as a value: what went wrong, with which parameter and value; `format_error` writes the
@@ -84,8 +84,8 @@ struct Error {
   ErrorCode code{};  ///< what went wrong
   /// the parameter's name, as the user spells it (a scenario key where there is one)
   const char* parameter = "";
-  double value = 0.0;  ///< the offending value
-  double bound = 0.0;  ///< the bound it violates (meaning depends on `code`)
+  double value = 0.0;   ///< the offending value
+  double bound = 0.0;   ///< the bound it violates (meaning depends on `code`)
   double bound2 = 0.0;  ///< the second bound of a range (meaning depends on `code`)
   /// where along a path the limit is violated: the first unreachable point [m] (NaN: not a path's)
   double at[3] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN(),
@@ -119,42 +119,29 @@ inline int describe_limit(const Error& e, char* out, std::size_t size) noexcept 
   const char* b = bound.text;
   const char* b2 = bound2.text;
   switch (e.code) {
-    case ErrorCode::kNonFinite:
-      return std::snprintf(out, size, "%s = %s: must be finite", p, v);
-    case ErrorCode::kNotPositive:
-      return std::snprintf(out, size, "%s = %s: must be > 0", p, v);
-    case ErrorCode::kNegative:
-      return std::snprintf(out, size, "%s = %s: must be >= 0", p, v);
-    case ErrorCode::kOutOfRange:
-      return std::snprintf(out, size, "%s = %s: must lie in [%s, %s]", p, v, b, b2);
-    case ErrorCode::kNotLess:
-      return std::snprintf(out, size, "%s = %s: must be < %s", p, v, b);
+    case ErrorCode::kNonFinite: return std::snprintf(out, size, "%s = %s: must be finite", p, v);
+    case ErrorCode::kNotPositive: return std::snprintf(out, size, "%s = %s: must be > 0", p, v);
+    case ErrorCode::kNegative: return std::snprintf(out, size, "%s = %s: must be >= 0", p, v);
+    case ErrorCode::kOutOfRange: return std::snprintf(out, size, "%s = %s: must lie in [%s, %s]", p, v, b, b2);
+    case ErrorCode::kNotLess: return std::snprintf(out, size, "%s = %s: must be < %s", p, v, b);
     case ErrorCode::kNotIntegerSamples:
-      return std::snprintf(out, size,
-                           "%s = %s s is not a whole number of samples of dt = %s s (delay/dt = %s)", p, v, b,
-                           b2);
+      return std::snprintf(out, size, "%s = %s s is not a whole number of samples of dt = %s s (delay/dt = %s)", p, v,
+                           b, b2);
     case ErrorCode::kExceedsCapacity:
-      return std::snprintf(out, size, "%s needs %.0f samples, more than the capacity %.0f", p,
-                           e.value, e.bound);
+      return std::snprintf(out, size, "%s needs %.0f samples, more than the capacity %.0f", p, e.value, e.bound);
     case ErrorCode::kLeadingCoefficientZero:
-      return std::snprintf(out, size, "%s = %g: the leading denominator coefficient must be non-zero",
-                           p, e.value);
+      return std::snprintf(out, size, "%s = %g: the leading denominator coefficient must be non-zero", p, e.value);
     case ErrorCode::kImproper:
-      return std::snprintf(out, size,
-                           "%s: numerator degree %.0f exceeds denominator degree %.0f (improper)", p,
+      return std::snprintf(out, size, "%s: numerator degree %.0f exceeds denominator degree %.0f (improper)", p,
                            e.value, e.bound);
-    case ErrorCode::kWrongSize:
-      return std::snprintf(out, size, "%s has size %.0f, expected %.0f", p, e.value, e.bound);
+    case ErrorCode::kWrongSize: return std::snprintf(out, size, "%s has size %.0f, expected %.0f", p, e.value, e.bound);
     case ErrorCode::kTooFewPoints:
       return std::snprintf(out, size, "%s has %.0f points, needs at least %.0f", p, e.value, e.bound);
     case ErrorCode::kUnordered:
       return std::snprintf(out, size, "%s = [%s, %s]: lower end must be below upper end", p, v, b);
-    case ErrorCode::kSingular:
-      return std::snprintf(out, size, "%s is singular at dt = %s s", p, v);
-    case ErrorCode::kNotWhole:
-      return std::snprintf(out, size, "%s = %s: must be a whole number", p, v);
-    case ErrorCode::kUnsupported:
-      return std::snprintf(out, size, "%s = %s: not supported by this CPU or build", p, v);
+    case ErrorCode::kSingular: return std::snprintf(out, size, "%s is singular at dt = %s s", p, v);
+    case ErrorCode::kNotWhole: return std::snprintf(out, size, "%s = %s: must be a whole number", p, v);
+    case ErrorCode::kUnsupported: return std::snprintf(out, size, "%s = %s: not supported by this CPU or build", p, v);
     case ErrorCode::kNotBatched:
       return std::snprintf(out, size,
                            "%s: choice %s (counting from 0) is not modelled by the batched robots (step a "
@@ -163,23 +150,17 @@ inline int describe_limit(const Error& e, char* out, std::size_t size) noexcept 
     case ErrorCode::kOverflow:
       return std::snprintf(out, size, "%s = %s: the result is not representable (overflows a double)", p, v);
     case ErrorCode::kFourBarNeverCloses:
-      return std::snprintf(out, size, "%s: the four-bar can never close (l4 = %g m, gap %g m)", p,
-                           e.value, e.bound);
+      return std::snprintf(out, size, "%s: the four-bar can never close (l4 = %g m, gap %g m)", p, e.value, e.bound);
     case ErrorCode::kAsinDomain:
-      return std::snprintf(out, size,
-                           "%s: unreachable, asin domain: rho_xy = %.6g m < d5 = %.6g m", p, e.value,
+      return std::snprintf(out, size, "%s: unreachable, asin domain: rho_xy = %.6g m < d5 = %.6g m", p, e.value,
                            e.bound);
     case ErrorCode::kBehindYawAxis:
-      return std::snprintf(out, size,
-                           "%s: unreachable, behind the yaw axis: r + l1 + l5 = %.6g m <= 0", p,
-                           e.value);
+      return std::snprintf(out, size, "%s: unreachable, behind the yaw axis: r + l1 + l5 = %.6g m <= 0", p, e.value);
     case ErrorCode::kTriangle:
-      return std::snprintf(out, size,
-                           "%s: unreachable, triangle: s = %.6g m outside [%.6g, %.6g] m", p, e.value,
+      return std::snprintf(out, size, "%s: unreachable, triangle: s = %.6g m outside [%.6g, %.6g] m", p, e.value,
                            e.bound, e.bound2);
     case ErrorCode::kFourBarClosure:
-      return std::snprintf(out, size,
-                           "%s: unreachable, four-bar closure: s = %.6g m outside [%.6g, %.6g] m", p,
+      return std::snprintf(out, size, "%s: unreachable, four-bar closure: s = %.6g m outside [%.6g, %.6g] m", p,
                            e.value, e.bound, e.bound2);
     case ErrorCode::kFourBarAssembly:
       return std::snprintf(out, size,
@@ -187,15 +168,16 @@ inline int describe_limit(const Error& e, char* out, std::size_t size) noexcept 
                            "crank angle outside (0, pi)",
                            p, e.value, e.bound, e.bound2);
     case ErrorCode::kCollinear:
-      return std::snprintf(out, size, "%s: the arc's three points are collinear (|b x c| = %s m^2): no circle passes through them", p, v);
+      return std::snprintf(out, size,
+                           "%s: the arc's three points are collinear (|b x c| = %s m^2): no circle passes through them",
+                           p, v);
     case ErrorCode::kOnAxis:
       return std::snprintf(out, size, "%s: the arc starts on its axis (%s m from it): no circle turns about it", p, v);
     case ErrorCode::kNoDirection:
       return std::snprintf(out, size, "%s: the axis is the zero vector (largest component %s): no direction", p, v);
     case ErrorCode::kServoRange:
-      return std::snprintf(out, size,
-                           "%s: unreachable, servo range: %.6g rad (%.4g deg) outside [%.6g, %.6g] rad",
-                           p, e.value, e.value * 57.29577951308232, e.bound, e.bound2);
+      return std::snprintf(out, size, "%s: unreachable, servo range: %.6g rad (%.4g deg) outside [%.6g, %.6g] rad", p,
+                           e.value, e.value * 57.29577951308232, e.bound, e.bound2);
   }
   return std::snprintf(out, size, "%s: unknown error", p);
 }
@@ -285,8 +267,7 @@ class Checks {
   template <class Derived>
   /// Fails with kNotFinite unless every coefficient of `m` is finite.
   constexpr Checks& all_finite(const char* name, const Derived& m) noexcept {
-    for (decltype(m.size()) i = 0; i < m.size() && !failed(); ++i)
-      finite(name, static_cast<double>(m.data()[i]));
+    for (decltype(m.size()) i = 0; i < m.size() && !failed(); ++i) finite(name, static_cast<double>(m.data()[i]));
     return *this;
   }
   /// Records `e` unless an earlier check failed.

@@ -15,8 +15,8 @@
 // beyond 1e4 rad.
 #pragma once
 
-#include <cmath>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
@@ -56,7 +56,7 @@ namespace mobarm::lanes {
 /// doubles) and x86-64-v4 (AVX-512: 8 doubles) versions are compiled beside it and chosen at run
 /// time when the CPU has them, so one binary (the Python wheel) runs everywhere and uses what it finds.
 enum class InstructionLevel : int {
-  kBuild = 0,  ///< The build's own flags.
+  kBuild = 0,      ///< The build's own flags.
   kX86_64_V3 = 3,  ///< AVX2 + FMA (Haswell, Zen and later).
   kX86_64_V4 = 4,  ///< AVX-512 F/BW/CD/DQ/VL (Skylake-SP, Zen 4 and later).
 };
@@ -175,9 +175,8 @@ struct Lanes {
   [[gnu::always_inline]] static Vector sqrt(const Vector& x) noexcept {
     // Built in registers: lanes stored one by one and read back as one vector stall the load
     // (store-to-load forwarding fails), which cost the batched base law a tenth of its time.
-    return [&]<int... K>(std::integer_sequence<int, K...>) MOBARM_INLINE_LAMBDA {
-      return Vector{std::sqrt(x[K])...};
-    }(std::make_integer_sequence<int, W>{});
+    return [&]<int... K>(std::integer_sequence<int, K...>) MOBARM_INLINE_LAMBDA { return Vector{std::sqrt(x[K])...}; }
+    (std::make_integer_sequence<int, W>{});
   }
   /// std::max(a, b) lane by lane: a unless a < b (so a where either is NaN).
   [[gnu::always_inline]] static Vector max(const Vector& a, const Vector& b) noexcept { return select(a < b, b, a); }
@@ -215,21 +214,31 @@ struct Lanes {
     const Vector sin_z =
         z + z * zz *
                 (((((Scalar(1.58962301576546568060e-10) * zz + Scalar(-2.50507477628578072866e-8)) * zz +
-                    Scalar(2.75573136213857245213e-6)) * zz + Scalar(-1.98412698295895385996e-4)) * zz +
-                  Scalar(8.33333333332211858878e-3)) * zz + Scalar(-1.66666666666666307295e-1));
-    const Vector cos_z =
-        Scalar(1) - Scalar(0.5) * zz +
-        zz * zz *
-            (((((Scalar(-1.13585365213876817300e-11) * zz + Scalar(2.08757008419747316778e-9)) * zz +
-                Scalar(-2.75573141792967388112e-7)) * zz + Scalar(2.48015872888517045348e-5)) * zz +
-              Scalar(-1.38888888888730564116e-3)) * zz + Scalar(4.16666666666665929218e-2));
+                    Scalar(2.75573136213857245213e-6)) *
+                       zz +
+                   Scalar(-1.98412698295895385996e-4)) *
+                      zz +
+                  Scalar(8.33333333332211858878e-3)) *
+                     zz +
+                 Scalar(-1.66666666666666307295e-1));
+    const Vector cos_z = Scalar(1) - Scalar(0.5) * zz +
+                         zz * zz *
+                             (((((Scalar(-1.13585365213876817300e-11) * zz + Scalar(2.08757008419747316778e-9)) * zz +
+                                 Scalar(-2.75573141792967388112e-7)) *
+                                    zz +
+                                Scalar(2.48015872888517045348e-5)) *
+                                   zz +
+                               Scalar(-1.38888888888730564116e-3)) *
+                                  zz +
+                              Scalar(4.16666666666665929218e-2));
     // Which quarter turn (j mod 8 is 0, 2, 4 or 6) as lane masks: sine and cosine swapped in the
     // odd ones, signs flipped as bits (exactly what multiplying by -1 does, in two operations).
     const Int q = j & 7;
     const Mask swap = __builtin_convertvector(-((q >> 1) & 1), Mask);
     constexpr int kSignShift = 8 * sizeof(Scalar) - 1;
-    const Unsigned sin_flip = ((Unsigned)__builtin_convertvector((q >> 2) & 1, Mask) << kSignShift) ^ ((Unsigned)x & kSignBit);
-    const Unsigned cos_flip = (Unsigned)__builtin_convertvector(((q + 2) >> 2) & 1, Mask) << kSignShift;
+    const Unsigned sin_flip =
+        ((Unsigned) __builtin_convertvector((q >> 2) & 1, Mask) << kSignShift) ^ ((Unsigned)x & kSignBit);
+    const Unsigned cos_flip = (Unsigned) __builtin_convertvector(((q + 2) >> 2) & 1, Mask) << kSignShift;
     s = (Vector)((Unsigned)select(swap, cos_z, sin_z) ^ sin_flip);
     c = (Vector)((Unsigned)select(swap, sin_z, cos_z) ^ cos_flip);
     // Past the reduction's range, and for NaN and inf, libm's, lane by lane (rare: a heading
@@ -261,10 +270,16 @@ struct Lanes {
     const Vector den = select(reduce, small + large, select(large == Scalar(0), splat(1), large));
     const Vector t = num / den, z = t * t;
     const Vector p = (((Scalar(-8.750608600031904122785e-1) * z + Scalar(-1.615753718733365076637e1)) * z +
-                       Scalar(-7.500855792314704667340e1)) * z + Scalar(-1.228866684490136173410e2)) * z +
+                       Scalar(-7.500855792314704667340e1)) *
+                          z +
+                      Scalar(-1.228866684490136173410e2)) *
+                         z +
                      Scalar(-6.485021904942025371773e1);
     const Vector q = ((((z + Scalar(2.485846490142306297962e1)) * z + Scalar(1.650270098316988542046e2)) * z +
-                       Scalar(4.328810604912902668951e2)) * z + Scalar(4.853903996359136964868e2)) * z +
+                       Scalar(4.328810604912902668951e2)) *
+                          z +
+                      Scalar(4.853903996359136964868e2)) *
+                         z +
                      Scalar(1.945506571482613964425e2);
     const Vector atan_t = t + t * (z * p / q);
     Vector r = select(reduce, kPiOver4 + (atan_t + Scalar(0.5) * kMoreBits), atan_t);
@@ -372,24 +387,26 @@ template <typename Kernel>
 /// A vector of lanes (a GCC vector of float or double): indexable, neither a class, an array nor a
 /// pointer.
 template <typename V>
-concept LaneVector = requires(const V& v) { v[0]; } && !std::is_class_v<V> && !std::is_array_v<V> &&
-                     !std::is_pointer_v<V> && !std::is_arithmetic_v<V>;
+concept LaneVector = requires(const V& v) {
+  v[0];
+}
+&&!std::is_class_v<V> && !std::is_array_v<V> && !std::is_pointer_v<V> && !std::is_arithmetic_v<V>;
 
 /// What a value type is: its scalar, its width, its truth values.
 template <typename V>
 struct ValueTraits {
   static_assert(std::is_floating_point_v<V>, "a scalar value type is a floating-point type");
-  using Scalar = V;  ///< the arithmetic type
-  using Mask = bool;  ///< its truth value
+  using Scalar = V;                 ///< the arithmetic type
+  using Mask = bool;                ///< its truth value
   static constexpr int kWidth = 1;  ///< robots per value
 };
 /// A vector of lanes.
 template <LaneVector V>
 struct ValueTraits<V> {
   using Scalar = std::remove_cvref_t<decltype(std::declval<V>()[0])>;  ///< the arithmetic type
-  static constexpr int kWidth = int(sizeof(V) / sizeof(Scalar));  ///< robots per value
-  using Ops = Lanes<Scalar, kWidth>;  ///< its operations
-  using Mask = typename Ops::Mask;  ///< its truth values
+  static constexpr int kWidth = int(sizeof(V) / sizeof(Scalar));       ///< robots per value
+  using Ops = Lanes<Scalar, kWidth>;                                   ///< its operations
+  using Mask = typename Ops::Mask;                                     ///< its truth values
 };
 /// The scalar of a value type.
 template <typename V>
@@ -401,21 +418,29 @@ using MaskOf = typename ValueTraits<V>::Mask;
 /// `s` in every lane.
 template <typename V>
 [[gnu::always_inline]] inline V splat(ScalarOf<V> s) noexcept {
-  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::splat(s);
-  else return s;
+  if constexpr (LaneVector<V>)
+    return ValueTraits<V>::Ops::splat(s);
+  else
+    return s;
 }
 /// `a` where `m` holds, else `b` (both evaluated).
 template <typename V>
 [[gnu::always_inline]] inline V select(const MaskOf<V>& m, const V& a, const V& b) noexcept {
-  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::select(m, a, b);
-  else return m ? a : b;
+  if constexpr (LaneVector<V>)
+    return ValueTraits<V>::Ops::select(m, a, b);
+  else
+    return m ? a : b;
 }
 /// std::min(a, b): b where b < a, else a.
 template <typename V>
-[[gnu::always_inline]] inline V min(const V& a, const V& b) noexcept { return select<V>(b < a, b, a); }
+[[gnu::always_inline]] inline V min(const V& a, const V& b) noexcept {
+  return select<V>(b < a, b, a);
+}
 /// std::max(a, b): b where a < b, else a.
 template <typename V>
-[[gnu::always_inline]] inline V max(const V& a, const V& b) noexcept { return select<V>(a < b, b, a); }
+[[gnu::always_inline]] inline V max(const V& a, const V& b) noexcept {
+  return select<V>(a < b, b, a);
+}
 /// std::clamp(x, lo, hi).
 template <typename V>
 [[gnu::always_inline]] inline V clamp(const V& x, const V& lo, const V& hi) noexcept {
@@ -424,14 +449,18 @@ template <typename V>
 /// |x|.
 template <typename V>
 [[gnu::always_inline]] inline V abs(const V& x) noexcept {
-  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::abs(x);
-  else return std::abs(x);
+  if constexpr (LaneVector<V>)
+    return ValueTraits<V>::Ops::abs(x);
+  else
+    return std::abs(x);
 }
 /// sqrt(x).
 template <typename V>
 [[gnu::always_inline]] inline V sqrt(const V& x) noexcept {
-  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::sqrt(x);
-  else return std::sqrt(x);
+  if constexpr (LaneVector<V>)
+    return ValueTraits<V>::Ops::sqrt(x);
+  else
+    return std::sqrt(x);
 }
 /// sin(x) and cos(x).
 template <typename V>
@@ -468,20 +497,26 @@ template <typename V>
 /// atan2(y, x).
 template <typename V>
 [[gnu::always_inline]] inline V atan2(const V& y, const V& x) noexcept {
-  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::atan2(y, x);
-  else return std::atan2(y, x);
+  if constexpr (LaneVector<V>)
+    return ValueTraits<V>::Ops::atan2(y, x);
+  else
+    return std::atan2(y, x);
 }
 /// 0 where |v| < kFlushBelow, else v.
 template <typename V>
 [[gnu::always_inline]] inline V flush_tiny(const V& v) noexcept {
-  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::flush_tiny(v);
-  else return mobarm::flush_tiny(v);
+  if constexpr (LaneVector<V>)
+    return ValueTraits<V>::Ops::flush_tiny(v);
+  else
+    return mobarm::flush_tiny(v);
 }
 /// True where x is finite.
 template <typename V>
 [[gnu::always_inline]] inline MaskOf<V> finite(const V& x) noexcept {
-  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::finite(x);
-  else return std::isfinite(x);
+  if constexpr (LaneVector<V>)
+    return ValueTraits<V>::Ops::finite(x);
+  else
+    return std::isfinite(x);
 }
 /// Adds `v` to `sum + compensation`, its rounding error kept (Lanes::compensated_add).
 template <typename V>
@@ -502,29 +537,25 @@ template <typename V>
 [[gnu::always_inline]] inline bool all(bool m) noexcept { return m; }
 /// True where both are.
 template <typename M>
-  requires(!std::is_same_v<M, bool>)
-[[gnu::always_inline]] inline M both(const M& a, const M& b) noexcept {
+requires(!std::is_same_v<M, bool>) [[gnu::always_inline]] inline M both(const M& a, const M& b) noexcept {
   using U [[gnu::vector_size(sizeof(M))]] = std::make_unsigned_t<std::remove_cvref_t<decltype(a[0])>>;
   return (M)((U)a & (U)b);
 }
 /// True where either is.
 template <typename M>
-  requires(!std::is_same_v<M, bool>)
-[[gnu::always_inline]] inline M either(const M& a, const M& b) noexcept {
+requires(!std::is_same_v<M, bool>) [[gnu::always_inline]] inline M either(const M& a, const M& b) noexcept {
   using U [[gnu::vector_size(sizeof(M))]] = std::make_unsigned_t<std::remove_cvref_t<decltype(a[0])>>;
   return (M)((U)a | (U)b);
 }
 /// True where `m` is not.
 template <typename M>
-  requires(!std::is_same_v<M, bool>)
-[[gnu::always_inline]] inline M negate(const M& m) noexcept {
+requires(!std::is_same_v<M, bool>) [[gnu::always_inline]] inline M negate(const M& m) noexcept {
   using U [[gnu::vector_size(sizeof(M))]] = std::make_unsigned_t<std::remove_cvref_t<decltype(m[0])>>;
   return (M)(~(U)m);
 }
 /// True when any lane of `m` is.
 template <typename M>
-  requires(!std::is_same_v<M, bool>)
-[[gnu::always_inline]] inline bool any(const M& m) noexcept {
+requires(!std::is_same_v<M, bool>) [[gnu::always_inline]] inline bool any(const M& m) noexcept {
   using Bits = std::make_unsigned_t<std::remove_cvref_t<decltype(m[0])>>;
   Bits found = 0;
   for (int k = 0; k < int(sizeof(M) / sizeof(Bits)); ++k) found |= static_cast<Bits>(m[k]);
@@ -532,8 +563,9 @@ template <typename M>
 }
 /// True when every lane of `m` is.
 template <typename M>
-  requires(!std::is_same_v<M, bool>)
-[[gnu::always_inline]] inline bool all(const M& m) noexcept { return !any(negate(m)); }
+requires(!std::is_same_v<M, bool>) [[gnu::always_inline]] inline bool all(const M& m) noexcept {
+  return !any(negate(m));
+}
 /// `value` with f(value[k]) in the lanes where `m` holds (f(value) for a scalar where `m` does):
 /// a law's rare path, one lane at a time.
 template <typename V, typename F>
@@ -550,26 +582,34 @@ template <typename V, typename F>
 /// Lane `k` of `v` (`v` itself for a scalar).
 template <typename V>
 [[gnu::always_inline]] inline ScalarOf<V> lane(const V& v, int k) noexcept {
-  if constexpr (LaneVector<V>) return v[k];
-  else return (void)k, v;
+  if constexpr (LaneVector<V>)
+    return v[k];
+  else
+    return (void)k, v;
 }
 /// Lane `k` of `m` (`m` itself for a scalar).
 template <typename M>
 [[gnu::always_inline]] inline bool lane_true(const M& m, int k) noexcept {
-  if constexpr (std::is_same_v<M, bool>) return (void)k, m;
-  else return m[k] != 0;
+  if constexpr (std::is_same_v<M, bool>)
+    return (void)k, m;
+  else
+    return m[k] != 0;
 }
 /// `V` loaded from `p` (W values, any alignment; *p for a scalar).
 template <typename V>
 [[gnu::always_inline]] inline V load(const ScalarOf<V>* p) noexcept {
-  if constexpr (LaneVector<V>) return ValueTraits<V>::Ops::load(p);
-  else return *p;
+  if constexpr (LaneVector<V>)
+    return ValueTraits<V>::Ops::load(p);
+  else
+    return *p;
 }
 /// `v` stored at `p`.
 template <typename V>
 [[gnu::always_inline]] inline void store(ScalarOf<V>* p, const V& v) noexcept {
-  if constexpr (LaneVector<V>) ValueTraits<V>::Ops::store(p, v);
-  else *p = v;
+  if constexpr (LaneVector<V>)
+    ValueTraits<V>::Ops::store(p, v);
+  else
+    *p = v;
 }
 
 /// N robots' copies of a record of values (a law's gains, a plant's coefficients), structure of
@@ -598,7 +638,8 @@ struct Columns {
     Record<V> r;
     [&]<std::size_t... F>(std::index_sequence<F...>) MOBARM_INLINE_LAMBDA {
       ((r.*fields[F] = lanes::load<V>(column[F].data() + i)), ...);
-    }(std::make_index_sequence<kFields>{});
+    }
+    (std::make_index_sequence<kFields>{});
     return r;
   }
 };

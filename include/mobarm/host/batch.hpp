@@ -122,8 +122,10 @@ template <typename Scalar = double, class Sink, class Stop>
     auto batch = std::make_unique<Batch>();
     // Heap-held: a batch's scenarios with their waypoint and target tables are too large for a stack.
     auto lanes = std::make_unique<std::array<Scenario, robot::kBatchRobots>>();
-    for (int l = 0; l < robot::kBatchRobots; ++l) (*lanes)[std::size_t(l)] = scenarios[item.runs[std::size_t(std::min(l, item.count - 1))]];
-    if (batch->configure(*lanes, /*every_encoder=*/true)) {  // not reached after the checks above; kept exact if it were
+    for (int l = 0; l < robot::kBatchRobots; ++l)
+      (*lanes)[std::size_t(l)] = scenarios[item.runs[std::size_t(std::min(l, item.count - 1))]];
+    if (batch->configure(*lanes,
+                         /*every_encoder=*/true)) {  // not reached after the checks above; kept exact if it were
       for (int l = 0; l < item.count; ++l) run_exact(item.runs[std::size_t(l)], worker);
       return;
     }
@@ -139,8 +141,10 @@ template <typename Scalar = double, class Sink, class Stop>
   // Items already running see the stop at their next check; the rest are not started.
   parallel_for(items.size(), 1, threads, halt, [&](std::size_t k, unsigned w) {
     const auto& item = items[k];
-    if (item.batched) run_block(item, w);
-    else run_exact(item.runs[0], w);
+    if (item.batched)
+      run_block(item, w);
+    else
+      run_exact(item.runs[0], w);
   });
   return errors;
 }
@@ -149,9 +153,9 @@ template <typename Scalar = double>
 /// One scenario's outcome in run_batch: its records and summary, or the error that refused it.
 struct BatchRun {
   std::vector<Signals<Scalar>> records;  ///< every `decimation`-th tick
-  RunSummary summary;  ///< the run's summary (RunSummary)
+  RunSummary summary;                    ///< the run's summary (RunSummary)
   Error error{};                         ///< when the scenario was rejected (records empty)
-  bool ok = false;  ///< true when the scenario was accepted and ran
+  bool ok = false;                       ///< true when the scenario was accepted and ran
 };
 
 /// Runs every scenario for its own duration on `threads` threads (0: one per core) with `engine`,
@@ -166,7 +170,8 @@ template <typename Scalar = double>
   for (const auto& s : scenarios) {
     runs.push_back({{}, RunSummary(s), {}, false});
     const auto ticks = MobileManipulator<Scalar>::run_ticks(s);
-    if (ticks) runs.back().records.resize(Recorder<Signals<Scalar>>::capacity_for(std::size_t(ticks.value()), decimation));
+    if (ticks)
+      runs.back().records.resize(Recorder<Signals<Scalar>>::capacity_for(std::size_t(ticks.value()), decimation));
     recorders.emplace_back(runs.back().records, decimation);
   }
   const auto errors = run_each<Scalar>(

@@ -27,7 +27,8 @@ namespace mobarm::host {
 [[nodiscard]] inline unsigned worker_count(std::size_t n, std::size_t grain, unsigned threads) noexcept {
   const unsigned cores = std::max(1u, std::thread::hardware_concurrency());
   const std::size_t by_grain = (n + std::max<std::size_t>(grain, 1) - 1) / std::max<std::size_t>(grain, 1);
-  return static_cast<unsigned>(std::max<std::size_t>(1, std::min<std::size_t>({threads ? threads : cores, by_grain, n})));
+  return static_cast<unsigned>(
+      std::max<std::size_t>(1, std::min<std::size_t>({threads ? threads : cores, by_grain, n})));
 }
 
 /// Runs `one(k, worker)` for every k in [0, n) on worker_count(n, grain, threads) threads.
@@ -66,7 +67,8 @@ void parallel_for(std::size_t n, std::size_t grain, unsigned threads, Halt&& hal
 /// parallel_for without a stop request.
 template <class One>
 void parallel_for(std::size_t n, std::size_t grain, unsigned threads, One&& one) {
-  parallel_for(n, grain, threads, [](unsigned) noexcept { return false; }, std::forward<One>(one));
+  parallel_for(
+      n, grain, threads, [](unsigned) noexcept { return false; }, std::forward<One>(one));
 }
 
 }  // namespace mobarm::host

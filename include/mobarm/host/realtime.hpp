@@ -42,36 +42,36 @@ inline constexpr std::array<std::string_view, 2> kOverrunNames{"catch_up", "skip
 
 /// How a loop is paced.
 struct RealtimeOptions {
-  double period_s = 1e-4;        ///< the pacing period: a whole number of ticks of dt [s]
+  double period_s = 1e-4;                           ///< the pacing period: a whole number of ticks of dt [s]
   OverrunPolicy overrun = OverrunPolicy::kCatchUp;  ///< after an overrun
-  int priority = 0;              ///< SCHED_FIFO priority to ask for (1..99); 0: stay SCHED_OTHER
-  bool lock_memory = false;      ///< mlockall(MCL_CURRENT | MCL_FUTURE): no page faults while running
-  int cpu = -1;                  ///< pin to this CPU; -1: leave the affinity alone
-  long timer_slack_ns = 1;       ///< prctl(PR_SET_TIMERSLACK): how late the kernel may wake the loop
+  int priority = 0;                                 ///< SCHED_FIFO priority to ask for (1..99); 0: stay SCHED_OTHER
+  bool lock_memory = false;  ///< mlockall(MCL_CURRENT | MCL_FUTURE): no page faults while running
+  int cpu = -1;              ///< pin to this CPU; -1: leave the affinity alone
+  long timer_slack_ns = 1;   ///< prctl(PR_SET_TIMERSLACK): how late the kernel may wake the loop
 };
 
 /// What the process was granted: each request and, when refused, the errno text.
 struct RealtimeSetup {
-  bool fifo = false;          ///< SCHED_FIFO in force
-  bool memory_locked = false; ///< mlockall succeeded
-  bool pinned = false;        ///< the affinity set
-  bool slack_set = false;     ///< the timer slack set
-  std::string refused;        ///< "; "-separated: what was asked and refused, and why
+  bool fifo = false;           ///< SCHED_FIFO in force
+  bool memory_locked = false;  ///< mlockall succeeded
+  bool pinned = false;         ///< the affinity set
+  bool slack_set = false;      ///< the timer slack set
+  std::string refused;         ///< "; "-separated: what was asked and refused, and why
 };
 
 /// Lateness statistics of a paced run so far.
 struct RealtimeStats {
-  std::int64_t periods = 0;            ///< deadlines reached
-  std::int64_t misses = 0;             ///< periods whose compute ended after their deadline
-  std::int64_t skipped = 0;            ///< deadlines dropped (kSkip)
-  double lateness_p50_s = 0;           ///< median lateness [s]
-  double lateness_p99_s = 0;           ///< 99th percentile [s]
-  double lateness_p999_s = 0;          ///< 99.9th percentile [s]
-  double lateness_max_s = 0;           ///< the largest [s]
-  double longest_overrun_s = 0;        ///< the longest compute past its deadline [s]
-  double wall_s = 0;                   ///< wall time since start() [s]
-  double simulated_s = 0;              ///< periods x period [s]
-  double real_time_factor = 0;         ///< simulated / wall time
+  std::int64_t periods = 0;      ///< deadlines reached
+  std::int64_t misses = 0;       ///< periods whose compute ended after their deadline
+  std::int64_t skipped = 0;      ///< deadlines dropped (kSkip)
+  double lateness_p50_s = 0;     ///< median lateness [s]
+  double lateness_p99_s = 0;     ///< 99th percentile [s]
+  double lateness_p999_s = 0;    ///< 99.9th percentile [s]
+  double lateness_max_s = 0;     ///< the largest [s]
+  double longest_overrun_s = 0;  ///< the longest compute past its deadline [s]
+  double wall_s = 0;             ///< wall time since start() [s]
+  double simulated_s = 0;        ///< periods x period [s]
+  double real_time_factor = 0;   ///< simulated / wall time
 };
 
 /// A histogram of lateness: 1 ns to 100 s, 64 bins per decade (3.7 % wide), the rest in the first

@@ -14,8 +14,8 @@
 #include <cinttypes>
 #include <cmath>
 #include <cstddef>
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <limits>
 #include <string>
 #include <string_view>
@@ -34,30 +34,29 @@ using robot::kMaxArmTargets;
 using robot::Scenario;
 using robot::Signals;
 
-
 /// The figures the paper reports, folded from a run's records (see the file's header); use it as the sink of
 /// MobileManipulator::run.
 struct RunSummary {
   /// the value of a time that never happened (NaN)
   static constexpr double kNever = std::numeric_limits<double>::quiet_NaN();
 
-  double duration_s = 0.0;  ///< simulated time of the last record [s]
-  double braking_time_s = kNever;  ///< last waypoint first accepted
-  double switch_time_s = kNever;   ///< base -> arm latch (the base "comes to rest")
-  double done_time_s = kNever;     ///< every target reached
+  double duration_s = 0.0;                                       ///< simulated time of the last record [s]
+  double braking_time_s = kNever;                                ///< last waypoint first accepted
+  double switch_time_s = kNever;                                 ///< base -> arm latch (the base "comes to rest")
+  double done_time_s = kNever;                                   ///< every target reached
   std::array<double, control::kMaxWaypoints> waypoint_time_s{};  ///< first time steered past / reached
   std::size_t waypoint_count = 0;  ///< waypoints in the scenario (entries of waypoint_time_s in use)
-  std::array<double, kMaxArmTargets> target_error_m{};     ///< closest tool approach while active
-  std::array<double, kMaxArmTargets> target_reached_s{};   ///< time of the closest approach
+  std::array<double, kMaxArmTargets> target_error_m{};    ///< closest tool approach while active
+  std::array<double, kMaxArmTargets> target_reached_s{};  ///< time of the closest approach
   /// arm targets in the scenario (entries of target_error_m and target_reached_s in use)
   std::size_t target_count = 0;
-  std::array<double, 2> peak_voltage_v{};   ///< |u| right, left
-  std::array<double, 2> peak_wheel_speed_rad_s{};  ///< |omega| right, left (against the wheel-speed limit)
-  std::array<double, 2> final_position_m{};  ///< the base position x, y at the last record [m]
-  double final_distance_to_goal_m = 0.0;  ///< distance from the last waypoint at the last record [m]
+  std::array<double, 2> peak_voltage_v{};              ///< |u| right, left
+  std::array<double, 2> peak_wheel_speed_rad_s{};      ///< |omega| right, left (against the wheel-speed limit)
+  std::array<double, 2> final_position_m{};            ///< the base position x, y at the last record [m]
+  double final_distance_to_goal_m = 0.0;               ///< distance from the last waypoint at the last record [m]
   control::Mode final_mode = control::Mode::kDriving;  ///< the supervisor's mode at the last record
-  std::uint32_t faults = 0;  ///< the union of every record's fault bits (FAULT_*)
-  std::size_t recovering_ticks = 0;         ///< ticks spent re-engaging the base (robust mode)
+  std::uint32_t faults = 0;                            ///< the union of every record's fault bits (FAULT_*)
+  std::size_t recovering_ticks = 0;                    ///< ticks spent re-engaging the base (robust mode)
 
   /// Prepares the summary of a run of `s`, which must outlive it.
   explicit RunSummary(const Scenario& s) noexcept
@@ -90,7 +89,7 @@ struct RunSummary {
     if (r.mode == control::Mode::kArm && r.target < target_count) {
       const ArmTarget& t = scenario_->arm_targets[r.target];
       const double d = norm_of(static_cast<double>(r.tool_arm[0]) - t.x, static_cast<double>(r.tool_arm[1]) - t.y,
-                                  static_cast<double>(r.tool_arm[2]) - t.z);
+                               static_cast<double>(r.tool_arm[2]) - t.z);
       if (d < target_error_m[r.target]) {
         target_error_m[r.target] = d;
         target_reached_s[r.target] = r.time;
@@ -183,9 +182,9 @@ template <class Field>
   char limit[64] = "none";
   if (!std::isinf(s.robot.voltage_limit_v)) std::snprintf(limit, sizeof limit, "%g V", s.robot.voltage_limit_v);
   char line[512];
-  std::snprintf(line, sizeof line, "scenario '%s': %.1f s at dt = %g s, voltage limit %s, v_max %g m/s, supervisor %s\n",
-                s.name, s.duration_s, s.robot.plant.dt, limit, s.robot.base.v_max,
-                s.robot.supervisor.robust ? "robust" : "paper");
+  std::snprintf(
+      line, sizeof line, "scenario '%s': %.1f s at dt = %g s, voltage limit %s, v_max %g m/s, supervisor %s\n", s.name,
+      s.duration_s, s.robot.plant.dt, limit, s.robot.base.v_max, s.robot.supervisor.robust ? "robust" : "paper");
   std::string out = line;
   for_each_summary_field([&](const auto& field) {
     const auto& value = r.*(field.member);

@@ -18,9 +18,9 @@
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <limits>
 #include <span>
+#include <sstream>
 #include <string>
 #include <string_view>
 #include <vector>
@@ -42,7 +42,7 @@ class ScenarioError : public std::invalid_argument {
 
 /// A scenario with the name its results are filed under (the preset's, or the file's stem).
 struct NamedScenario {
-  std::string name;  ///< the name results are filed under
+  std::string name;          ///< the name results are filed under
   robot::Scenario scenario;  ///< the validated scenario
 };
 
@@ -116,8 +116,8 @@ inline void apply_list(robot::Scenario& s, const robot::ScenarioList& l, const t
     r.fill(std::numeric_limits<double>::quiet_NaN());
     std::size_t first = 0;
     std::size_t wanted = l.width;
-    std::string count = l.last_optional ? std::to_string(l.width - 1) + " or " + std::to_string(l.width)
-                                        : std::to_string(l.width);
+    std::string count =
+        l.last_optional ? std::to_string(l.width - 1) + " or " + std::to_string(l.width) : std::to_string(l.width);
     if (!l.kinds.empty()) {
       // The kind's name first, then its numbers.
       std::string names;
@@ -286,8 +286,10 @@ inline std::string describe_parameters(const robot::Scenario& s) {
         std::snprintf(value, sizeof value, "[%.6g, %.6g, %.6g]", v.numbers[0], v.numbers[1], v.numbers[2]);
         break;
       default:
-        if (v.none) std::snprintf(value, sizeof value, "none");
-        else std::snprintf(value, sizeof value, "%.9g", v.numbers[0]);
+        if (v.none)
+          std::snprintf(value, sizeof value, "none");
+        else
+          std::snprintf(value, sizeof value, "%.9g", v.numbers[0]);
     }
     std::snprintf(line, sizeof line, "%-36s %24s  %-12s %s (%s)\n", std::string(f.key).c_str(), value,
                   std::string(f.unit).c_str(), std::string(f.description).c_str(), std::string(f.source).c_str());

@@ -94,9 +94,8 @@ class SignalTable {
   /// Calls f(field, column) for every signal; column is a std::vector of signal_storage_t.
   template <class F>
   void for_each_column(F&& f) const {
-    [&]<std::size_t... I>(std::index_sequence<I...>) {
-      (f(std::get<I>(fields_), std::get<I>(columns_)), ...);
-    }(std::make_index_sequence<kSignals>{});
+    [&]<std::size_t... I>(std::index_sequence<I...>) { (f(std::get<I>(fields_), std::get<I>(columns_)), ...); }
+    (std::make_index_sequence<kSignals>{});
   }
 
   /// One row per record, one column per component, labelled with its unit; numbers in the shortest
@@ -157,9 +156,8 @@ class SignalTable {
   }
   template <class F>
   void each(F&& f) {
-    [&]<std::size_t... I>(std::index_sequence<I...>) {
-      (f(std::get<I>(fields_), std::get<I>(columns_)), ...);
-    }(std::make_index_sequence<kSignals>{});
+    [&]<std::size_t... I>(std::index_sequence<I...>) { (f(std::get<I>(fields_), std::get<I>(columns_)), ...); }
+    (std::make_index_sequence<kSignals>{});
   }
   template <class Tuple>
   struct ColumnsOf;

@@ -22,7 +22,7 @@ class TaskEnv {
   using Robot = robot::MobileManipulator<double>;
   /// What step() returns.
   using Outcome = TaskOutcome;
-  static constexpr std::size_t kActionSize = TaskEpisode::kActionSize;        ///< numbers in an action
+  static constexpr std::size_t kActionSize = TaskEpisode::kActionSize;          ///< numbers in an action
   static constexpr std::size_t kMaxObservation = TaskEpisode::kMaxObservation;  ///< the largest observation
 
   /// Validates the options and the scenario and builds the environment; the first error otherwise. Call

@@ -74,9 +74,16 @@ class TaskEpisode {
  private:
   TaskEpisode(const robot::Scenario& s, const TaskOptions& o, const robot::RobotController<double>& controller,
               const control::BaseController<double>& base) noexcept
-      : options_(o), arm_(controller.arm()), waypoints_(base), waypoints_initial_(base),
-        scenario_targets_(s.arm_targets), home_joints_(controller.home_joints()), home_angles_(controller.home()),
-        path_limits_(s.robot.path), gripper_(s.robot.gripper), dt_(s.robot.plant.dt) {
+      : options_(o),
+        arm_(controller.arm()),
+        waypoints_(base),
+        waypoints_initial_(base),
+        scenario_targets_(s.arm_targets),
+        home_joints_(controller.home_joints()),
+        home_angles_(controller.home()),
+        path_limits_(s.robot.path),
+        gripper_(s.robot.gripper),
+        dt_(s.robot.plant.dt) {
     const auto& a = s.robot.arm;
     for (int j = 0; j < 3; ++j) {
       servo_lo_[j] = a.servo_min[std::size_t(j)];
@@ -95,7 +102,6 @@ class TaskEpisode {
   }
 
  public:
-
   /// The number of observation values for the task (13 reach, 12 goto, 19 paper, 14 path).
   [[nodiscard]] std::size_t observation_size() const noexcept {
     switch (options_.task) {
@@ -186,7 +192,8 @@ class TaskEpisode {
     switch (options_.level) {
       case robot::CommandLevel::kPlantInputs:
         c.wheel_voltage = {a[0] * options_.max_voltage_v, a[1] * options_.max_voltage_v};
-        for (int j = 0; j < robot::kServos; ++j) c.servo_command[j] = hold(j, scaled(a[2 + j], servo_lo_[j], servo_hi_[j]));
+        for (int j = 0; j < robot::kServos; ++j)
+          c.servo_command[j] = hold(j, scaled(a[2 + j], servo_lo_[j], servo_hi_[j]));
         break;
       case robot::CommandLevel::kSetpoints:
         c.wheel_reference = {a[0] * options_.max_wheel_speed_rad_s, a[1] * options_.max_wheel_speed_rad_s};

@@ -50,15 +50,20 @@ struct TaskState {
   using S = TaskState;
   using robot::SignalField;
   return std::tuple{
-      SignalField{"pose", "m, m, rad, rad", "x, y, heading wrapped to (-pi, pi], heading continuous, the last tick",
-                  {"x", "y", "theta", "heading"}, &S::pose},
-      SignalField{"joint_angle", "rad", "measured servo angles theta1, theta2, theta3, gripper",
-                  {"theta1", "theta2", "theta3", "gripper"}, &S::joint_angle},
+      SignalField{"pose",
+                  "m, m, rad, rad",
+                  "x, y, heading wrapped to (-pi, pi], heading continuous, the last tick",
+                  {"x", "y", "theta", "heading"},
+                  &S::pose},
+      SignalField{"joint_angle",
+                  "rad",
+                  "measured servo angles theta1, theta2, theta3, gripper",
+                  {"theta1", "theta2", "theta3", "gripper"},
+                  &S::joint_angle},
       SignalField{"tool_arm", "m", "tool point in the arm frame", {"x", "y", "z"}, &S::tool_arm},
       SignalField{"tool_world", "m", "tool point in the world frame", {"x", "y", "z"}, &S::tool_world},
       SignalField{"elbow", "rad", "theta3_0 measured (12F)", {"elbow"}, &S::elbow},
-      SignalField{"goal", "m", "the task's goal (a point on the floor or in the arm frame)", {"x", "y", "z"},
-                  &S::goal},
+      SignalField{"goal", "m", "the task's goal (a point on the floor or in the arm frame)", {"x", "y", "z"}, &S::goal},
       SignalField{"steps", "", "actions taken in this episode", {"steps"}, &S::steps},
       SignalField{"time_s", "s", "the last tick's time since the reset", {"time_s"}, &S::time_s},
       SignalField{"faults", "", "FAULT_* bits since the reset", {"faults"}, &S::faults},
@@ -130,13 +135,17 @@ class TaskBatch {
   }
   /// Reseeds environment `i`.
   void seed(std::size_t i, std::uint64_t seed) noexcept {
-    if (engine_ == TaskEngine::kExact) envs_[i].seed(seed);
-    else episodes_[i].seed(seed);
+    if (engine_ == TaskEngine::kExact)
+      envs_[i].seed(seed);
+    else
+      episodes_[i].seed(seed);
   }
   /// Starts a new episode in environment `i` and writes its first observation.
   void reset(std::size_t i) noexcept {
-    if (engine_ == TaskEngine::kExact) envs_[i].reset(observations_.data() + i * observation_size_);
-    else restart(i);
+    if (engine_ == TaskEngine::kExact)
+      envs_[i].reset(observations_.data() + i * observation_size_);
+    else
+      restart(i);
     rewards_[i] = 0.0;
     terminated_[i] = truncated_[i] = 0;
     pending_reset_[i] = 0;
@@ -162,7 +171,8 @@ class TaskBatch {
     if (engine_ == TaskEngine::kExact) {
       parallel_for(count_, 8, threads, halt, [&](std::size_t i, unsigned w) { step_exact(i, actions, halt, w); });
     } else {
-      parallel_for(blocks_.size(), 1, threads, halt, [&](std::size_t k, unsigned w) { step_block(k, actions, halt, w); });
+      parallel_for(blocks_.size(), 1, threads, halt,
+                   [&](std::size_t k, unsigned w) { step_block(k, actions, halt, w); });
     }
     return !stopped;
   }
@@ -185,8 +195,8 @@ class TaskBatch {
       b.robot.measure_tool_points();
       m.tool_arm = b.robot.tool_point(lane);
     }
-    const auto world = kinematics::tool_in_world(kinematics::Pose<double>::at(m.pose[0], m.pose[1], m.pose[2]),
-                                                 mount_, Eigen::Vector3d(m.tool_arm[0], m.tool_arm[1], m.tool_arm[2]));
+    const auto world = kinematics::tool_in_world(kinematics::Pose<double>::at(m.pose[0], m.pose[1], m.pose[2]), mount_,
+                                                 Eigen::Vector3d(m.tool_arm[0], m.tool_arm[1], m.tool_arm[2]));
     out.pose = m.pose, out.joint_angle = m.joint_angle, out.tool_arm = m.tool_arm;
     out.tool_world = {world.x(), world.y(), world.z()};
     out.elbow = b.robot.elbow(lane);  // theta3_0 of the angles the tool point is from
@@ -242,12 +252,7 @@ class TaskBatch {
   /// Lane `lane`'s measurement now (before its tick's step, as the record is); the tool point as
   /// the last measure_tool_points() left it.
   static void measure(const Block& b, int lane, TaskMeasurement& m) noexcept {
-    const auto o = b.robot.measurement(lane);
-    m.pose = {o.pose.x, o.pose.y, o.pose.theta, o.pose.heading};
-    m.twist = {o.twist.v, o.twist.omega};
-    m.wheel_speed = {o.wheel_speed_right, o.wheel_speed_left};
-    m.joint_angle = o.joint_angle;
-    m.tool_arm = b.robot.tool_point(lane);
+    read_task_measurement(b.robot.measurement(lane), b.robot.tool_point(lane), m);
   }
 
   /// Environment `i`'s command `c` into its lane `lane`, taken as RobotController::step(m, c) takes
@@ -322,8 +327,10 @@ class TaskBatch {
       if (tool) b.robot.measure_tool_points();
       for (int lane = 0; lane < lanes; ++lane)
         if (running[lane]) measure(b, lane, m[lane]);
-      if (setpoints) b.robot.step(b.setpoints);
-      else b.robot.step(b.inputs);
+      if (setpoints)
+        b.robot.step(b.setpoints);
+      else
+        b.robot.step(b.inputs);
       for (int lane = 0; lane < lanes; ++lane) {
         if (!running[lane]) continue;
         const std::size_t i = first + std::size_t(lane);
@@ -346,7 +353,7 @@ class TaskBatch {
 
   TaskEngine engine_ = TaskEngine::kExact;
   std::size_t count_ = 0;
-  std::vector<TaskEnv> envs_;  // kExact: one per environment; kBatched: the prototype
+  std::vector<TaskEnv> envs_;          // kExact: one per environment; kBatched: the prototype
   std::vector<TaskEpisode> episodes_;  // kBatched: one per environment
   std::vector<std::unique_ptr<Block>> blocks_;
   std::vector<TaskMeasurement> last_;  // kBatched: each environment's last tick

@@ -19,7 +19,8 @@ template <typename V>
   using Scalar = lanes::ScalarOf<V>;
   constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
   constexpr Scalar kTwoPi = 2 * std::numbers::pi_v<Scalar>;
-  if (lanes::all(lanes::both(a > -kPi, a <= kPi))) [[likely]] return a;
+  if (lanes::all(lanes::both(a > -kPi, a <= kPi))) [[likely]]
+    return a;
   const V turned = lanes::select<V>(a > kPi, a - kTwoPi, lanes::select<V>(a <= -kPi, a + kTwoPi, a));
   const auto inside = lanes::both(turned > -kPi, turned <= kPi);
   if (lanes::all(inside)) return turned;
@@ -41,18 +42,15 @@ template <typename V>
   const auto series = lanes::abs(x) < kSeriesBelow;
   const V x2 = x * x;
   const V near_zero = Scalar(1) - x2 / Scalar(6) * (Scalar(1) - x2 / Scalar(20));
-  if (lanes::all(series)) [[likely]] return near_zero;
+  if (lanes::all(series)) [[likely]]
+    return near_zero;
   // The division is by 1 in the series lanes.
   return lanes::select<V>(series, near_zero, lanes::sin(x) / lanes::select<V>(series, lanes::splat<V>(1), x));
 }
 
 /// `radians` in degrees.
-[[nodiscard]] constexpr double degrees(double radians) noexcept {
-  return radians * (180.0 / std::numbers::pi);
-}
+[[nodiscard]] constexpr double degrees(double radians) noexcept { return radians * (180.0 / std::numbers::pi); }
 /// `degrees` in radians.
-[[nodiscard]] constexpr double radians(double degrees) noexcept {
-  return degrees * (std::numbers::pi / 180.0);
-}
+[[nodiscard]] constexpr double radians(double degrees) noexcept { return degrees * (std::numbers::pi / 180.0); }
 
 }  // namespace mobarm::kinematics

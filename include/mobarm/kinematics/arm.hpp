@@ -53,16 +53,16 @@ inline constexpr int kArmServos = 3;
 /// The arm's lengths, servo limits and home pose (the scenario's `arm` table; the named sets of docs/model.md
 /// section 8).
 struct ArmParameters {
-  double l0 = 0.005;         ///< arm-frame origin to the joint-1 axis, along X_a [m]
-  double l1 = 0.0151;        ///< joint-1 axis to the shoulder axis [m]
-  double l2 = 0.080;         ///< shoulder to elbow (link 2) [m]
-  double l3 = 0.080;         ///< elbow to wrist (link 3) [m]
-  double l3_inner = 0.0239;  ///< crank l3I of the elbow servo, at the shoulder [m]
-  double l3_outer = 0.035;   ///< rear lever l3O of link 3, behind the elbow [m]
-  double l4 = 0.080;         ///< rod from the crank tip to the rear lever [m]
-  double d5 = 0.0107;        ///< lateral tool offset along n [m]
-  double h1 = 0.0;           ///< shoulder axis height above the arm-frame origin [m]
-  double l5 = 0.0;           ///< wrist to tool point along u [m]
+  double l0 = 0.005;                                        ///< arm-frame origin to the joint-1 axis, along X_a [m]
+  double l1 = 0.0151;                                       ///< joint-1 axis to the shoulder axis [m]
+  double l2 = 0.080;                                        ///< shoulder to elbow (link 2) [m]
+  double l3 = 0.080;                                        ///< elbow to wrist (link 3) [m]
+  double l3_inner = 0.0239;                                 ///< crank l3I of the elbow servo, at the shoulder [m]
+  double l3_outer = 0.035;                                  ///< rear lever l3O of link 3, behind the elbow [m]
+  double l4 = 0.080;                                        ///< rod from the crank tip to the rear lever [m]
+  double d5 = 0.0107;                                       ///< lateral tool offset along n [m]
+  double h1 = 0.0;                                          ///< shoulder axis height above the arm-frame origin [m]
+  double l5 = 0.0;                                          ///< wrist to tool point along u [m]
   std::array<double, kArmServos> servo_min{0.0, 0.0, 0.0};  ///< theta1..3 lower limits [rad]
   std::array<double, kArmServos> servo_max{std::numbers::pi, std::numbers::pi, std::numbers::pi};  ///< [rad]
   /// Home pose as joint angles (theta1, theta2, theta3_0) [rad] (docs/model.md Q6: 90 deg each).
@@ -74,7 +74,9 @@ struct ArmParameters {
 
   /// The lengths the forward kinematics reads (the servo limits and the home pose do not enter
   /// it): two arms whose geometry() are equal place the tool at the same point for the same angles.
-  [[nodiscard]] auto geometry() const noexcept { return std::tuple{l0, l1, l2, l3, l3_inner, l3_outer, l4, d5, h1, l5}; }
+  [[nodiscard]] auto geometry() const noexcept {
+    return std::tuple{l0, l1, l2, l3, l3_inner, l3_outer, l4, d5, h1, l5};
+  }
   /// Every field equal.
   friend bool operator==(const ArmParameters&, const ArmParameters&) = default;
 };
@@ -88,8 +90,14 @@ enum class ArmParameterSet : std::uint8_t { kDefault, kH60, kFig30, kArme, kMear
   switch (set) {
     case ArmParameterSet::kDefault: break;
     case ArmParameterSet::kH60: p.h1 = 0.060; break;
-    case ArmParameterSet::kFig30: p.h1 = 0.065; p.l5 = 0.040; break;
-    case ArmParameterSet::kArme: p.h1 = 0.060; p.l5 = 0.075; break;
+    case ArmParameterSet::kFig30:
+      p.h1 = 0.065;
+      p.l5 = 0.040;
+      break;
+    case ArmParameterSet::kArme:
+      p.h1 = 0.060;
+      p.l5 = 0.075;
+      break;
     case ArmParameterSet::kMearmLib: p.l5 = 0.0529; break;
   }
   return p;
@@ -106,8 +114,7 @@ enum class ArmParameterSet : std::uint8_t { kDefault, kH60, kFig30, kArme, kMear
 }
 
 /// The parameter sets' names, in ArmParameterSet's order.
-inline constexpr std::array<std::string_view, 5> kArmParameterSetNames{"default", "h60", "fig30", "arme",
-                                                                      "mearm_lib"};
+inline constexpr std::array<std::string_view, 5> kArmParameterSetNames{"default", "h60", "fig30", "arme", "mearm_lib"};
 
 template <typename Scalar>
 /// The arm's angles: the three servos and the elbow joint the four-bar gives.
@@ -188,9 +195,9 @@ class ArmKinematics {
   /// elbow_angle()'s result: theta3_0 where `ok`, and f = |E - C| (the value an error reports).
   template <typename V>
   struct Elbow {
-    V theta3_0{};              ///< [rad], meaningless where !ok
-    lanes::MaskOf<V> ok{};     ///< the four-bar assembles in the +phi branch
-    V f{};                     ///< |E - C| [m]
+    V theta3_0{};           ///< [rad], meaningless where !ok
+    lanes::MaskOf<V> ok{};  ///< the four-bar assembles in the +phi branch
+    V f{};                  ///< |E - C| [m]
   };
 
   /// (12F) for one arm's Scalar or a vector of arms' lanes (core/lanes.hpp), each lane its own
@@ -271,8 +278,8 @@ class ArmKinematics {
     const Scalar e = detail::opposite_side(l3_outer_, l2_, theta3_0);
     if (!(e >= e_min_ && e <= e_max_ && e > 0)) {
       const Scalar s = detail::opposite_side(l2_, l3_, kPi - theta3_0);
-      return Error{ErrorCode::kFourBarClosure, "theta3_0", static_cast<double>(s),
-                   static_cast<double>(s_min_), static_cast<double>(s_max_)};
+      return Error{ErrorCode::kFourBarClosure, "theta3_0", static_cast<double>(s), static_cast<double>(s_min_),
+                   static_cast<double>(s_max_)};
     }
     const Scalar rho = std::atan2(l3_outer_ * std::sin(theta3_0), l2_ - l3_outer_ * std::cos(theta3_0));
     const Scalar phi = detail::acos_clamped((e * e + l3_inner_ * l3_inner_ - l4_ * l4_) / (2 * e * l3_inner_));
@@ -296,8 +303,9 @@ class ArmKinematics {
     constexpr Scalar kPi = std::numbers::pi_v<Scalar>;
     if (!tool.allFinite())
       return Error{ErrorCode::kNonFinite, "target",
-                   static_cast<double>(!std::isfinite(tool.x()) ? tool.x()
-                                       : !std::isfinite(tool.y()) ? tool.y() : tool.z())};
+                   static_cast<double>(!std::isfinite(tool.x())   ? tool.x()
+                                       : !std::isfinite(tool.y()) ? tool.y()
+                                                                  : tool.z())};
     const Scalar dx = tool.x() - l0_, dy = tool.y();
     const Scalar rho_xy = std::hypot(dx, dy);
     if (!(rho_xy >= d5_))
@@ -347,18 +355,26 @@ class ArmKinematics {
   struct Unchecked {};
   ArmKinematics(const ArmParameters& p, Unchecked) noexcept
       : parameters_(p),
-        l0_(Scalar(p.l0)), l1_(Scalar(p.l1)), l2_(Scalar(p.l2)), l3_(Scalar(p.l3)),
-        l3_inner_(Scalar(p.l3_inner)), l3_outer_(Scalar(p.l3_outer)), l4_(Scalar(p.l4)),
-        d5_(Scalar(p.d5)), h1_(Scalar(p.h1)), l5_(Scalar(p.l5)),
-        e_min_(Scalar(std::abs(p.l4 - p.l3_inner))), e_max_(Scalar(p.l4 + p.l3_inner)) {
+        l0_(Scalar(p.l0)),
+        l1_(Scalar(p.l1)),
+        l2_(Scalar(p.l2)),
+        l3_(Scalar(p.l3)),
+        l3_inner_(Scalar(p.l3_inner)),
+        l3_outer_(Scalar(p.l3_outer)),
+        l4_(Scalar(p.l4)),
+        d5_(Scalar(p.d5)),
+        h1_(Scalar(p.h1)),
+        l5_(Scalar(p.l5)),
+        e_min_(Scalar(std::abs(p.l4 - p.l3_inner))),
+        e_max_(Scalar(p.l4 + p.l3_inner)) {
     for (int j = 0; j < kArmServos; ++j) {
       servo_min_[j] = Scalar(p.servo_min[static_cast<std::size_t>(j)]);
       servo_max_[j] = Scalar(p.servo_max[static_cast<std::size_t>(j)]);
     }
     // e grows with theta3_0 on [0, pi] and s shrinks, so the e limits map to s limits in reverse.
     const auto elbow_at = [&p](double e) {
-      return std::acos(std::clamp((p.l3_outer * p.l3_outer + p.l2 * p.l2 - e * e) / (2 * p.l3_outer * p.l2),
-                                  -1.0, 1.0));
+      return std::acos(
+          std::clamp((p.l3_outer * p.l3_outer + p.l2 * p.l2 - e * e) / (2 * p.l3_outer * p.l2), -1.0, 1.0));
     };
     const auto s_at = [&p](double theta3_0) {
       return std::sqrt(p.l2 * p.l2 + p.l3 * p.l3 + 2 * p.l2 * p.l3 * std::cos(theta3_0));
@@ -377,9 +393,16 @@ class ArmKinematics {
 
 inline std::optional<Error> ArmParameters::validate() const noexcept {
   Checks checks;
-  checks.non_negative("arm.l0", l0).positive("arm.l1", l1).positive("arm.l2", l2).positive("arm.l3", l3)
-      .positive("arm.l3_inner", l3_inner).positive("arm.l3_outer", l3_outer).positive("arm.l4", l4)
-      .non_negative("arm.d5", d5).finite("arm.h1", h1).non_negative("arm.l5", l5);
+  checks.non_negative("arm.l0", l0)
+      .positive("arm.l1", l1)
+      .positive("arm.l2", l2)
+      .positive("arm.l3", l3)
+      .positive("arm.l3_inner", l3_inner)
+      .positive("arm.l3_outer", l3_outer)
+      .positive("arm.l4", l4)
+      .non_negative("arm.d5", d5)
+      .finite("arm.h1", h1)
+      .non_negative("arm.l5", l5);
   static constexpr const char* kRangeNames[kArmServos] = {"arm.servo_range[theta1]", "arm.servo_range[theta2]",
                                                           "arm.servo_range[theta3]"};
   for (std::size_t j = 0; j < kArmServos; ++j) checks.ordered(kRangeNames[j], servo_min[j], servo_max[j]);
@@ -390,7 +413,8 @@ inline std::optional<Error> ArmParameters::validate() const noexcept {
   const double e_lo = std::abs(l2 - l3_outer), e_hi = l2 + l3_outer;
   const double closure_lo = std::abs(l4 - l3_inner), closure_hi = l4 + l3_inner;
   if (e_hi < closure_lo || e_lo > closure_hi)
-    return Error{ErrorCode::kFourBarNeverCloses, "arm.l4", l4, e_hi < closure_lo ? closure_lo - e_hi : e_lo - closure_hi};
+    return Error{ErrorCode::kFourBarNeverCloses, "arm.l4", l4,
+                 e_hi < closure_lo ? closure_lo - e_hi : e_lo - closure_hi};
   // The home pose must be a pose the arm can hold: four-bar closed, servos in range.
   const ArmKinematics<double> kinematics(*this, ArmKinematics<double>::Unchecked{});
   auto theta3 = kinematics.servo_from_elbow(home[1], home[2]);
@@ -402,8 +426,7 @@ inline std::optional<Error> ArmParameters::validate() const noexcept {
   const double servo[kArmServos] = {home[0], home[1], theta3.value()};
   static constexpr const char* kHomeNames[kArmServos] = {"arm.home[theta1]", "arm.home[theta2]",
                                                          "arm.home (elbow servo theta3)"};
-  for (std::size_t j = 0; j < kArmServos; ++j)
-    checks.in_range(kHomeNames[j], servo[j], servo_min[j], servo_max[j]);
+  for (std::size_t j = 0; j < kArmServos; ++j) checks.in_range(kHomeNames[j], servo[j], servo_min[j], servo_max[j]);
   return checks.result();
 }
 

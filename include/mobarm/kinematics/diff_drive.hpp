@@ -32,9 +32,9 @@ namespace mobarm::kinematics {
 
 /// The drive's geometry (the scenario's `drive` table).
 struct DiffDriveParameters {
-  double half_track_m = 0.24;  ///< L: half the distance between the wheels [m]
+  double half_track_m = 0.24;            ///< L: half the distance between the wheels [m]
   double wheel_radius_right_m = 0.0095;  ///< R_R [m]
-  double wheel_radius_left_m = 0.0095;  ///< R_L [m]
+  double wheel_radius_left_m = 0.0095;   ///< R_L [m]
 
   /// The first invalid field, named as its scenario key, or nothing (all finite and > 0).
   [[nodiscard]] std::optional<Error> validate() const noexcept {
@@ -87,7 +87,8 @@ template <typename V>
 /// Eq. 5 (inverse kinematics), the exact inverse of body_twist().
 template <typename V>
 [[nodiscard, gnu::always_inline]] inline WheelSpeeds<V> wheel_speeds(const BodyTwist<V>& t, const V& radius_right,
-                                                                     const V& radius_left, const V& half_track) noexcept {
+                                                                     const V& radius_left,
+                                                                     const V& half_track) noexcept {
   return {(t.v + half_track * t.omega) / radius_right, (t.v - half_track * t.omega) / radius_left};
 }
 
@@ -99,7 +100,8 @@ template <typename V>
 [[gnu::always_inline]] inline V limit_wheel_speeds_in_place(WheelSpeeds<V>& w, const V& max_speed) noexcept {
   const V peak = lanes::max(lanes::abs(w.right), lanes::abs(w.left));
   const auto over = peak > max_speed;
-  if (!lanes::any(over)) [[likely]] return lanes::splat<V>(1);
+  if (!lanes::any(over)) [[likely]]
+    return lanes::splat<V>(1);
   const V one = lanes::splat<V>(1);
   const V factor = lanes::select<V>(over, max_speed / lanes::select<V>(over, peak, one), one);
   w.right = lanes::select<V>(over, w.right * factor, w.right);
@@ -140,9 +142,11 @@ template <typename V>
       static_cast<Scalar>(2 * std::numbers::pi_v<long double> - static_cast<long double>(kTwoPiHigh));
   const V theta = sum + compensation;
   // A wrap is rare (once a turn, thousands of steps).
-  if (lanes::all(lanes::both(theta > -kPi, theta <= kPi))) [[likely]] return;
+  if (lanes::all(lanes::both(theta > -kPi, theta <= kPi))) [[likely]]
+    return;
   const V zero = lanes::splat<V>(0);
-  const V turn = lanes::select<V>(theta > kPi, lanes::splat<V>(-1), lanes::select<V>(theta <= -kPi, lanes::splat<V>(1), zero));
+  const V turn =
+      lanes::select<V>(theta > kPi, lanes::splat<V>(-1), lanes::select<V>(theta <= -kPi, lanes::splat<V>(1), zero));
   lanes::compensated_add(sum, compensation, turn * kTwoPiHigh);
   lanes::compensated_add(sum, compensation, turn * kTwoPiLow);
   const V rest = sum + compensation;
@@ -188,8 +192,7 @@ template <typename Scalar>
 
 /// Exact pose update for (v, w) held over `h` [s].
 template <typename Scalar>
-[[nodiscard]] Pose<Scalar> propagate(const Pose<Scalar>& q, const BodyTwist<Scalar>& twist,
-                                     Scalar h) noexcept {
+[[nodiscard]] Pose<Scalar> propagate(const Pose<Scalar>& q, const BodyTwist<Scalar>& twist, Scalar h) noexcept {
   const auto d = arc_increment(q.theta, twist, h);
   return Pose<Scalar>{q.x + d.x(), q.y + d.y(), wrap_angle(q.theta + d.z()), q.heading + d.z()};
 }
@@ -222,7 +225,9 @@ class CompensatedSums {
   /// Sum `i` as its running total and the rounding error it has shed.
   [[nodiscard]] std::array<Scalar, 2> parts(std::size_t i) const noexcept { return {sum_[i], compensation_[i]}; }
   /// Sets sum `i` to `sum` + `compensation`.
-  void set_parts(std::size_t i, Scalar sum, Scalar compensation) noexcept { sum_[i] = sum, compensation_[i] = compensation; }
+  void set_parts(std::size_t i, Scalar sum, Scalar compensation) noexcept {
+    sum_[i] = sum, compensation_[i] = compensation;
+  }
   /// The compensated total of sum `i`.
   [[nodiscard]] Scalar value(std::size_t i) const noexcept { return sum_[i] + compensation_[i]; }
   /// Every compensated total.
@@ -294,8 +299,7 @@ class PoseIntegrator {
 
 /// Rz(theta) of eq. 3: chassis-frame vector (point offset or velocity) into world axes.
 template <typename Scalar>
-[[nodiscard]] Eigen::Matrix<Scalar, 2, 1> rotate_to_world(Scalar theta,
-                                                          const Eigen::Matrix<Scalar, 2, 1>& v) noexcept {
+[[nodiscard]] Eigen::Matrix<Scalar, 2, 1> rotate_to_world(Scalar theta, const Eigen::Matrix<Scalar, 2, 1>& v) noexcept {
   const Scalar c = std::cos(theta), s = std::sin(theta);
   return {c * v.x() - s * v.y(), s * v.x() + c * v.y()};
 }
@@ -325,7 +329,7 @@ template <typename Scalar>
 template <typename Scalar>
 struct LimitedWheelSpeeds {
   WheelSpeeds<Scalar> speeds;  ///< the scaled wheel speeds
-  Scalar factor = 1;  ///< the common factor applied, in (0, 1]
+  Scalar factor = 1;           ///< the common factor applied, in (0, 1]
 };
 
 /// limit_wheel_speeds_in_place() on a copy: the scaled speeds and the factor.

@@ -30,8 +30,8 @@ struct GripperParameters {
   double finger_length_m = 0.025;  ///< finger pivot to jaw face [m]
   double jaw_offset_m = 0.005;     ///< a jaw face's distance from the centre line, fingers straight [m]
   double parallel_angle_rad = std::numbers::pi / 2;  ///< servo angle with the fingers straight ahead [rad]
-  double servo_min_rad = 0.0;               ///< the gripper servo's range, low end [rad]
-  double servo_max_rad = std::numbers::pi;  ///< the gripper servo's range, high end [rad]
+  double servo_min_rad = 0.0;                        ///< the gripper servo's range, low end [rad]
+  double servo_max_rad = std::numbers::pi;           ///< the gripper servo's range, high end [rad]
 
   /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
@@ -63,7 +63,8 @@ struct GripperParameters {
   template <typename Scalar>
   [[nodiscard]] Scalar width(Scalar angle) const noexcept {
     using std::sin;
-    const Scalar w = Scalar(2) * (Scalar(jaw_offset_m) + Scalar(finger_length_m) * sin(angle - Scalar(parallel_angle_rad)));
+    const Scalar w =
+        Scalar(2) * (Scalar(jaw_offset_m) + Scalar(finger_length_m) * sin(angle - Scalar(parallel_angle_rad)));
     return angle <= Scalar(closed_angle()) || w < Scalar(0) ? Scalar(0) : w;
   }
   /// The servo angle that opens the jaws to `width_m`, within [0, max_width()] and the servo's

@@ -41,8 +41,8 @@ class DiscretePlant {
  public:
   /// Arithmetic type of the state, inputs and outputs.
   using Scalar = ScalarT;
-  static constexpr int kStates = NumStates;  ///< Nx
-  static constexpr int kInputs = NumInputs;  ///< Nu
+  static constexpr int kStates = NumStates;    ///< Nx
+  static constexpr int kInputs = NumInputs;    ///< Nu
   static constexpr int kOutputs = NumOutputs;  ///< Ny
   /// The state x.
   using State = Eigen::Matrix<Scalar, NumStates, 1>;
@@ -74,8 +74,7 @@ class DiscretePlant {
 
   /// Firmware factory: discretizes `sys` at `dt` [s] and reports a bad dt or matrix as a value.
   [[nodiscard]] static Expected<DiscretePlant> create(const Continuous& sys, double dt,
-                                                      Discretization method =
-                                                          Discretization::kZeroOrderHold,
+                                                      Discretization method = Discretization::kZeroOrderHold,
                                                       double prewarp_frequency = 0.0) noexcept {
     auto discrete = c2d(sys, dt, method, prewarp_frequency);
     if (!discrete) return discrete.error();
@@ -84,8 +83,7 @@ class DiscretePlant {
 
 #if MOBARM_HAS_EXCEPTIONS
   /// Host constructor: as create(), throwing mobarm::ParameterError on bad input.
-  DiscretePlant(const Continuous& sys, double dt,
-                Discretization method = Discretization::kZeroOrderHold,
+  DiscretePlant(const Continuous& sys, double dt, Discretization method = Discretization::kZeroOrderHold,
                 double prewarp_frequency = 0.0)
       : DiscretePlant(value_or_throw(c2d(sys, dt, method, prewarp_frequency))) {}
 #endif
@@ -99,9 +97,7 @@ class DiscretePlant {
   }
 
   /// SISO convenience.
-  Scalar step(Scalar u) noexcept
-    requires(NumInputs == 1 && NumOutputs == 1)
-  {
+  Scalar step(Scalar u) noexcept requires(NumInputs == 1 && NumOutputs == 1) {
     const Scalar y = (c_ * x_)(0) + d_(0, 0) * u;
     x_ += a_minus_identity_ * x_ + b_ * u;
     flush_subnormals();
@@ -109,9 +105,7 @@ class DiscretePlant {
   }
 
   /// y[k] for the current state without advancing it (the measurement a controller reads).
-  [[nodiscard]] Output output(const Input& u = Input::Zero()) const noexcept {
-    return c_ * x_ + d_ * u;
-  }
+  [[nodiscard]] Output output(const Input& u = Input::Zero()) const noexcept { return c_ * x_ + d_ * u; }
 
   /// The state x[k].
   [[nodiscard]] const State& state() const noexcept { return x_; }

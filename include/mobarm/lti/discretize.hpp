@@ -45,8 +45,8 @@ namespace detail {
 /// alike.  Writes (Ad, Bd, Cd, Dd) or returns the first error.
 template <class A, class B, class C, class D>
 [[nodiscard]] std::optional<Error> discretize(const A& a, const B& b, const C& c, const D& d, double dt,
-                                              Discretization method, double prewarp_frequency, A& ad, B& bd,
-                                              C& cd, D& dd) noexcept {
+                                              Discretization method, double prewarp_frequency, A& ad, B& bd, C& cd,
+                                              D& dd) noexcept {
   Checks checks;
   checks.positive("dt", dt).all_finite("A", a).all_finite("B", b).all_finite("C", c).all_finite("D", d);
   if (method == Discretization::kTustin && prewarp_frequency != 0.0)
@@ -96,14 +96,13 @@ template <class A, class B, class C, class D>
 /// The discretisation of `sys` at the sample period `dt` [s] by `method` (Tustin optionally prewarped at
 /// `prewarp_frequency` [rad/s]); an error for a bad dt or a singular matrix.
 template <int Nx, int Nu, int Ny>
-[[nodiscard]] Expected<DiscreteStateSpace<Nx, Nu, Ny>> c2d(const StateSpace<Nx, Nu, Ny>& sys,
-                                                           double dt,
+[[nodiscard]] Expected<DiscreteStateSpace<Nx, Nu, Ny>> c2d(const StateSpace<Nx, Nu, Ny>& sys, double dt,
                                                            Discretization method,
                                                            double prewarp_frequency = 0.0) noexcept {
   DiscreteStateSpace<Nx, Nu, Ny> out;
   out.dt = dt;
-  if (auto e = detail::discretize(sys.a, sys.b, sys.c, sys.d, dt, method, prewarp_frequency, out.a, out.b, out.c,
-                                  out.d))
+  if (auto e =
+          detail::discretize(sys.a, sys.b, sys.c, sys.d, dt, method, prewarp_frequency, out.a, out.b, out.c, out.d))
     return *e;
   return out;
 }

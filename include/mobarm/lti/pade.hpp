@@ -14,9 +14,9 @@
 // time-domain simulation uses the exact DelayLine (docs/model.md Q8).
 // Errors: "delay_s" not finite or <= 0; "order" outside [1, 10].
 
-#include <cmath>
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstddef>
 
 #include "mobarm/core/error.hpp"

@@ -19,8 +19,7 @@ class Series {
   using Scalar = typename First::Scalar;
 
   /// The composition of `first` then `second`.
-  Series(First first, Second second) noexcept
-      : first_(std::move(first)), second_(std::move(second)) {}
+  Series(First first, Second second) noexcept : first_(std::move(first)), second_(std::move(second)) {}
 
   template <class Input>
   /// One sample through both blocks.

@@ -18,10 +18,10 @@
 // Built from matrices (`make_state_space`, all entries must be finite) or from a transfer function
 // (`tf2ss`, controllable canonical form).  `series()` connects two systems output-to-input.
 
-#include <cmath>
 #include <Eigen/Core>
 #include <Eigen/LU>
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <span>
 
@@ -34,8 +34,8 @@ template <int NumStates, int NumInputs, int NumOutputs>
 /// header).
 struct StateSpace {
   static_assert(NumStates >= 1 && NumInputs >= 1 && NumOutputs >= 1, "sizes must be positive");
-  static constexpr int kStates = NumStates;  ///< Nx
-  static constexpr int kInputs = NumInputs;  ///< Nu
+  static constexpr int kStates = NumStates;    ///< Nx
+  static constexpr int kInputs = NumInputs;    ///< Nu
   static constexpr int kOutputs = NumOutputs;  ///< Ny
 
   /// A's type.
@@ -53,23 +53,17 @@ struct StateSpace {
   /// The output y.
   using Output = Eigen::Matrix<double, NumOutputs, 1>;
 
-  StateMatrix a = StateMatrix::Zero();  ///< A
-  InputMatrix b = InputMatrix::Zero();  ///< B
-  OutputMatrix c = OutputMatrix::Zero();  ///< C
+  StateMatrix a = StateMatrix::Zero();              ///< A
+  InputMatrix b = InputMatrix::Zero();              ///< B
+  OutputMatrix c = OutputMatrix::Zero();            ///< C
   FeedthroughMatrix d = FeedthroughMatrix::Zero();  ///< D
 
   /// The plant's right-hand side dx/dt, used by discretization and by the variable-step reference.
-  [[nodiscard]] State derivative(const State& x, const Input& u) const noexcept {
-    return a * x + b * u;
-  }
+  [[nodiscard]] State derivative(const State& x, const Input& u) const noexcept { return a * x + b * u; }
   /// The output y = C x + D u.
-  [[nodiscard]] Output output(const State& x, const Input& u) const noexcept {
-    return c * x + d * u;
-  }
+  [[nodiscard]] Output output(const State& x, const Input& u) const noexcept { return c * x + d * u; }
   /// Static gain -C A^-1 B + D.  Precondition: A is invertible (no pole at s = 0).
-  [[nodiscard]] FeedthroughMatrix dc_gain() const noexcept {
-    return d - c * a.partialPivLu().solve(b);
-  }
+  [[nodiscard]] FeedthroughMatrix dc_gain() const noexcept { return d - c * a.partialPivLu().solve(b); }
 };
 
 /// A first-order SISO state space.
@@ -80,8 +74,7 @@ using SisoStateSpace2 = StateSpace<2, 1, 1>;
 /// Validates that every matrix entry is finite.  Errors name "A", "B", "C" or "D".
 template <int Nx, int Nu, int Ny>
 [[nodiscard]] Expected<StateSpace<Nx, Nu, Ny>> make_state_space(
-    const typename StateSpace<Nx, Nu, Ny>::StateMatrix& a,
-    const typename StateSpace<Nx, Nu, Ny>::InputMatrix& b,
+    const typename StateSpace<Nx, Nu, Ny>::StateMatrix& a, const typename StateSpace<Nx, Nu, Ny>::InputMatrix& b,
     const typename StateSpace<Nx, Nu, Ny>::OutputMatrix& c,
     const typename StateSpace<Nx, Nu, Ny>::FeedthroughMatrix& d) noexcept {
   Checks checks;
@@ -104,8 +97,7 @@ template <int Nx, int Nu, int Ny>
 /// x1 = y/41.83, x2 = y'/41.83 for the wheel).
 /// Errors: "num"/"den" non-finite; "den" wrong size; "den[0]" zero; "num" improper.
 template <int N>
-[[nodiscard]] Expected<StateSpace<N, 1, 1>> tf2ss(std::span<const double> num,
-                                                  std::span<const double> den) noexcept {
+[[nodiscard]] Expected<StateSpace<N, 1, 1>> tf2ss(std::span<const double> num, std::span<const double> den) noexcept {
   using System = StateSpace<N, 1, 1>;
   constexpr std::size_t kLength = static_cast<std::size_t>(N) + 1;
   Checks checks;
@@ -113,16 +105,14 @@ template <int N>
   for (double v : den) checks.finite("den", v);
   if (checks.failed()) return *checks.result();
   if (den.size() != kLength)
-    return Error{ErrorCode::kWrongSize, "den", static_cast<double>(den.size()),
-                 static_cast<double>(kLength)};
+    return Error{ErrorCode::kWrongSize, "den", static_cast<double>(den.size()), static_cast<double>(kLength)};
   if (den[0] == 0.0) return Error{ErrorCode::kLeadingCoefficientZero, "den[0]", den[0]};
   if (num.empty()) return Error{ErrorCode::kWrongSize, "num", 0.0, static_cast<double>(kLength)};
   std::size_t first_nonzero = 0;
   while (first_nonzero + 1 < num.size() && num[first_nonzero] == 0.0) ++first_nonzero;
   const std::size_t num_degree = num.size() - 1 - first_nonzero;
   if (num_degree > static_cast<std::size_t>(N))
-    return Error{ErrorCode::kImproper, "num", static_cast<double>(num_degree),
-                 static_cast<double>(N)};
+    return Error{ErrorCode::kImproper, "num", static_cast<double>(num_degree), static_cast<double>(N)};
 
   // a_low[i], b_low[i]: coefficient of s^i after normalising by den[0].
   std::array<double, kLength> a_low{};

@@ -82,7 +82,8 @@ class BatchedManipulator {
     alignas(Plant::kLaneBytes) Lane wheel_reference_right = Lane::Zero();  ///< [rad/s]
     alignas(Plant::kLaneBytes) Lane wheel_reference_left = Lane::Zero();   ///< [rad/s]
     /// Servo angle references [rad].
-    alignas(Plant::kLaneBytes) std::array<Lane, kServos> joint_reference{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+    alignas(Plant::kLaneBytes) std::array<Lane, kServos> joint_reference{Lane::Zero(), Lane::Zero(), Lane::Zero(),
+                                                                         Lane::Zero()};
   };
 
   /// Takes each robot's scenario (validated whole, as MobileManipulator::create does) and puts
@@ -130,8 +131,9 @@ class BatchedManipulator {
     }
     failed_robot_ = -1;
     any_encoded_ = std::any_of(encoded_.begin(), encoded_.end(), [](bool e) { return e; });
-    same_arm_ = std::all_of(scenarios.begin(), scenarios.end(),
-                            [&](const Scenario& s) { return s.robot.arm.geometry() == scenarios[0].robot.arm.geometry(); });
+    same_arm_ = std::all_of(scenarios.begin(), scenarios.end(), [&](const Scenario& s) {
+      return s.robot.arm.geometry() == scenarios[0].robot.arm.geometry();
+    });
     dt_ = scenarios[0].robot.plant.dt;
     reset();
     return std::nullopt;
@@ -271,8 +273,8 @@ class BatchedManipulator {
     apply_due_pushes();
     const Setpoints& taken = accept(r);
     lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
-      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>(
-          [&]<int W>(int i) MOBARM_INLINE_LAMBDA { laws_chunk<W>(i, taken); });
+      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>([&]<int W>(int i)
+                                                            MOBARM_INLINE_LAMBDA { laws_chunk<W>(i, taken); });
     });
     return advance();
   }
@@ -303,8 +305,8 @@ class BatchedManipulator {
   /// before reading tool_point().
   void measure_tool_points() noexcept {
     lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
-      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>(
-          [&]<int W>(int i) MOBARM_INLINE_LAMBDA { tool_point_chunk<W>(i); });
+      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>([&]<int W>(int i)
+                                                            MOBARM_INLINE_LAMBDA { tool_point_chunk<W>(i); });
     });
   }
 
@@ -313,7 +315,9 @@ class BatchedManipulator {
   /// Robot `i`'s measurements now, as RobotPlant::outputs gives them.
   [[nodiscard]] PlantOutputs<Scalar> measurement(int i) const noexcept { return plant_.measurement(i); }
   /// Robot `i`'s tool point in the arm frame [m], as the last measure_tool_points() left it.
-  [[nodiscard]] std::array<Scalar, 3> tool_point(int i) const noexcept { return {tool_[0][i], tool_[1][i], tool_[2][i]}; }
+  [[nodiscard]] std::array<Scalar, 3> tool_point(int i) const noexcept {
+    return {tool_[0][i], tool_[1][i], tool_[2][i]};
+  }
   /// theta3_0 of robot `i`'s tool point [rad].
   [[nodiscard]] Scalar elbow(int i) const noexcept { return elbow_[i]; }
   /// Robot `i`'s fault bits since its reset (FAULT_*): its plant's, its tool point's, its controller's.
@@ -323,7 +327,9 @@ class BatchedManipulator {
   /// Raises `bits` for robot `i` (a command it was given at another level).
   void raise(int i, std::uint32_t bits) noexcept { plant_.raise(i, bits); }
   /// The steady servo command of robot `i` for a servo angle.
-  [[nodiscard]] Scalar servo_command_for(int i, Scalar angle) const noexcept { return plant_.servo_command_for(i, angle); }
+  [[nodiscard]] Scalar servo_command_for(int i, Scalar angle) const noexcept {
+    return plant_.servo_command_for(i, angle);
+  }
   /// The ticks of robot `i`'s scenario (its duration_s at dt).
   [[nodiscard]] std::int64_t run_ticks(int i) const noexcept { return ticks_[i]; }
   /// Robot `i`'s ticks since its reset.
@@ -374,8 +380,10 @@ class BatchedManipulator {
     };
     // The wheel speed a robot's laws read: its encoders' estimate under encoder feedback, else the plant's.
     const auto encoded = L::load(encoder_feedback_.data() + i) != Scalar(0);
-    const V speed_right = L::select(encoded, L::load(wheel_speed_estimate_[0].data() + i), L::load(m.wheel_speed_right.data() + i));
-    const V speed_left = L::select(encoded, L::load(wheel_speed_estimate_[1].data() + i), L::load(m.wheel_speed_left.data() + i));
+    const V speed_right =
+        L::select(encoded, L::load(wheel_speed_estimate_[0].data() + i), L::load(m.wheel_speed_right.data() + i));
+    const V speed_left =
+        L::select(encoded, L::load(wheel_speed_estimate_[1].data() + i), L::load(m.wheel_speed_left.data() + i));
     L::store(inputs_.voltage_right.data() + i,
              pi(wheel, wheel_integral_[0].data() + i, L::load(r.wheel_reference_right.data() + i) - speed_right));
     L::store(inputs_.voltage_left.data() + i,
@@ -401,8 +409,7 @@ class BatchedManipulator {
     if (L::any(drives)) {
       const V x = L::load(o.x.data() + i), y = L::load(o.y.data() + i), theta = L::load(o.theta.data() + i);
       const auto twist = control::base_twist(base_law_.template load<V>(i), L::load(goal_x_.data() + i) - x,
-                                             L::load(goal_y_.data() + i) - y, theta,
-                                             L::load(goal_heading_.data() + i));
+                                             L::load(goal_y_.data() + i) - y, theta, L::load(goal_heading_.data() + i));
       const auto g = drive_.template load<V>(i);
       wheels = kinematics::wheel_speeds(twist, g.radius_right, g.radius_left, g.half_track);
       kinematics::limit_wheel_speeds_in_place(wheels, L::load(wheel_limit_.data() + i));
@@ -548,7 +555,8 @@ class BatchedManipulator {
   alignas(Plant::kLaneBytes) Lane encoder_feedback_ = Lane::Zero();  // 1 where the wheel laws read the encoders
   alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_speed_estimate_{Lane::Zero(), Lane::Zero()};
   alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_integral_{Lane::Zero(), Lane::Zero()};
-  alignas(Plant::kLaneBytes) std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  alignas(Plant::kLaneBytes) std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(),
+                                                                       Lane::Zero()};
   alignas(Plant::kLaneBytes) typename Plant::Inputs inputs_{};
   alignas(Plant::kLaneBytes) Setpoints accepted_{};
   // The scenario level: each robot's goal (its waypoint in progress) and whether it drives, the

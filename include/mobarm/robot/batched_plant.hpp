@@ -103,8 +103,8 @@ class BatchedRobotPlant {
         if (p[i].dt != p[0].dt)
           return Error{ErrorCode::kOutOfRange, "dt (one for the whole batch)", p[i].dt, p[0].dt, p[0].dt};
         if (p[i].discretization != method_)
-          return Error{ErrorCode::kOutOfRange, "discretization (one for the whole batch)",
-                       double(p[i].discretization), double(method_), double(method_)};
+          return Error{ErrorCode::kOutOfRange, "discretization (one for the whole batch)", double(p[i].discretization),
+                       double(method_), double(method_)};
         if (servo_delay != servo_delay_)
           return Error{ErrorCode::kOutOfRange, "servo.delay_s [samples] (one for the whole batch)", double(servo_delay),
                        double(servo_delay_), double(servo_delay_)};
@@ -281,8 +281,10 @@ class BatchedRobotPlant {
   template <int W>
   [[gnu::always_inline]] std::uint32_t step_chunk(int i, const Inputs& in, const Rings& rings) noexcept {
     using L = lanes::Lanes<Scalar, W>;
-    Mask<L> finite_in = L::both(L::finite(L::load(in.voltage_right.data() + i)), L::finite(L::load(in.voltage_left.data() + i)));
-    for (int j = 0; j < kServos; ++j) finite_in = L::both(finite_in, L::finite(L::load(in.servo_command[j].data() + i)));
+    Mask<L> finite_in =
+        L::both(L::finite(L::load(in.voltage_right.data() + i)), L::finite(L::load(in.voltage_left.data() + i)));
+    for (int j = 0; j < kServos; ++j)
+      finite_in = L::both(finite_in, L::finite(L::load(in.servo_command[j].data() + i)));
     if (!L::any(L::either(L::negate(finite_in), L::load(frozen_.data() + i) != Scalar(0)))) [[likely]] {
       if (const auto done = step_kernel<W, false>(i, in, rings)) return *done;
     }
@@ -299,7 +301,8 @@ class BatchedRobotPlant {
   /// and every state advanced, and when any result is not finite nothing is stored and the result
   /// is empty, for the holding kernel to run.
   template <int W, bool kHolding>
-  [[gnu::always_inline]] std::optional<std::uint32_t> step_kernel(int i, const Inputs& in, const Rings& rings) noexcept {
+  [[gnu::always_inline]] std::optional<std::uint32_t> step_kernel(int i, const Inputs& in,
+                                                                  const Rings& rings) noexcept {
     using L = lanes::Lanes<Scalar, W>;
     using V = typename L::Vector;
     const V zero = L::splat(0), one = L::splat(1);
@@ -368,12 +371,16 @@ class BatchedRobotPlant {
     }
     // The value a frozen robot keeps (the holding kernel), else the step's.
     const auto next = [&](const Scalar* held, const V& value) MOBARM_INLINE_LAMBDA {
-      if constexpr (kHolding) return L::select(frozen, L::load(held), value);
-      else return value;
+      if constexpr (kHolding)
+        return L::select(frozen, L::load(held), value);
+      else
+        return value;
     };
     const auto moved = [&](const V& value) MOBARM_INLINE_LAMBDA {
-      if constexpr (kHolding) return L::select(frozen, zero, value);
-      else return value;
+      if constexpr (kHolding)
+        return L::select(frozen, zero, value);
+      else
+        return value;
     };
     L::store(last_.voltage_right.data() + i, voltage[0]);
     L::store(last_.voltage_left.data() + i, voltage[1]);
@@ -442,7 +449,8 @@ class BatchedRobotPlant {
   alignas(kLaneBytes) Lane x_ = Lane::Zero(), cx_ = Lane::Zero(), y_ = Lane::Zero(), cy_ = Lane::Zero();
   alignas(kLaneBytes) Lane theta_ = Lane::Zero(), ct_ = Lane::Zero(), heading_ = Lane::Zero(), ch_ = Lane::Zero();
   alignas(kLaneBytes) std::array<Lane, 2> angle_{Lane::Zero(), Lane::Zero()}, cangle_{Lane::Zero(), Lane::Zero()};
-  alignas(kLaneBytes) Lane frozen_ = Lane::Zero();  // 1 where the robot froze (a lane, so that the step loads it as a vector)
+  alignas(kLaneBytes) Lane frozen_ =
+      Lane::Zero();  // 1 where the robot froze (a lane, so that the step loads it as a vector)
   std::array<std::uint32_t, N> faults_{};
   alignas(kLaneBytes) Inputs last_{};
   alignas(kLaneBytes) Outputs out_{};

@@ -47,13 +47,13 @@ template <typename Scalar>
 struct Command {
   /// the level whose values are read (kScenario: the scenario's own controllers drive)
   CommandLevel level = CommandLevel::kScenario;
-  std::array<Scalar, 2> wheel_voltage{};           ///< plant_inputs: right, left [V]
-  std::array<Scalar, kServos> servo_command{};     ///< plant_inputs: theta1, theta2, theta3, gripper
-  std::array<Scalar, 2> wheel_reference{};         ///< setpoints: right, left [rad/s]
-  std::array<Scalar, kServos> joint_reference{};   ///< setpoints: servo angles [rad]
-  std::array<Scalar, 2> twist{};                   ///< task: v [m/s], omega [rad/s]
-  std::array<Scalar, 3> tool_point{};              ///< task: x, y, z in the arm frame [m]
-  std::array<Scalar, 1> gripper{};                 ///< task: gripper angle [rad]
+  std::array<Scalar, 2> wheel_voltage{};          ///< plant_inputs: right, left [V]
+  std::array<Scalar, kServos> servo_command{};    ///< plant_inputs: theta1, theta2, theta3, gripper
+  std::array<Scalar, 2> wheel_reference{};        ///< setpoints: right, left [rad/s]
+  std::array<Scalar, kServos> joint_reference{};  ///< setpoints: servo angles [rad]
+  std::array<Scalar, 2> twist{};                  ///< task: v [m/s], omega [rad/s]
+  std::array<Scalar, 3> tool_point{};             ///< task: x, y, z in the arm frame [m]
+  std::array<Scalar, 1> gripper{};                ///< task: gripper angle [rad]
 };
 
 template <typename Scalar, std::size_t N>
@@ -62,10 +62,10 @@ template <typename Scalar, std::size_t N>
 struct CommandField {
   std::string_view name;  ///< the member's name (as in Python and the FMU's `command.<label>` inputs)
   std::string_view unit;  ///< its unit
-  CommandLevel level;  ///< the level at which it is read
+  CommandLevel level;     ///< the level at which it is read
   /// A pointer to a member of Command holding N values.
   using Member = std::array<Scalar, N> Command<Scalar>::*;
-  Member member;  ///< the member of Command it names
+  Member member;                           ///< the member of Command it names
   std::array<std::string_view, N> labels;  ///< each component's name with its unit (as the signals' CSV labels)
   static constexpr std::size_t width = N;  ///< components
 };
@@ -74,17 +74,26 @@ struct CommandField {
 template <typename Scalar, class F>
 constexpr void for_each_command_field(F&& f) {
   using C = Command<Scalar>;
-  f(CommandField<Scalar, 2>{"wheel_voltage", "V", CommandLevel::kPlantInputs, &C::wheel_voltage,
-                            {"voltage_right_v", "voltage_left_v"}});
-  f(CommandField<Scalar, kServos>{"servo_command", "servo input", CommandLevel::kPlantInputs, &C::servo_command,
+  f(CommandField<Scalar, 2>{
+      "wheel_voltage", "V", CommandLevel::kPlantInputs, &C::wheel_voltage, {"voltage_right_v", "voltage_left_v"}});
+  f(CommandField<Scalar, kServos>{"servo_command",
+                                  "servo input",
+                                  CommandLevel::kPlantInputs,
+                                  &C::servo_command,
                                   {"cmd_theta1", "cmd_theta2", "cmd_theta3", "cmd_gripper"}});
-  f(CommandField<Scalar, 2>{"wheel_reference", "rad/s", CommandLevel::kSetpoints, &C::wheel_reference,
+  f(CommandField<Scalar, 2>{"wheel_reference",
+                            "rad/s",
+                            CommandLevel::kSetpoints,
+                            &C::wheel_reference,
                             {"wheel_ref_right_rad_s", "wheel_ref_left_rad_s"}});
-  f(CommandField<Scalar, kServos>{"joint_reference", "rad", CommandLevel::kSetpoints, &C::joint_reference,
+  f(CommandField<Scalar, kServos>{"joint_reference",
+                                  "rad",
+                                  CommandLevel::kSetpoints,
+                                  &C::joint_reference,
                                   {"ref_theta1_rad", "ref_theta2_rad", "ref_theta3_rad", "ref_gripper_rad"}});
   f(CommandField<Scalar, 2>{"twist", "m/s, rad/s", CommandLevel::kTask, &C::twist, {"v_m_s", "omega_rad_s"}});
-  f(CommandField<Scalar, 3>{"tool_point", "m", CommandLevel::kTask, &C::tool_point,
-                            {"tool_point_x_m", "tool_point_y_m", "tool_point_z_m"}});
+  f(CommandField<Scalar, 3>{
+      "tool_point", "m", CommandLevel::kTask, &C::tool_point, {"tool_point_x_m", "tool_point_y_m", "tool_point_z_m"}});
   f(CommandField<Scalar, 1>{"gripper", "rad", CommandLevel::kTask, &C::gripper, {"gripper_rad"}});
 }
 

@@ -43,7 +43,7 @@ enum class SpeedEstimator : std::uint8_t { kCountsPerSample, kEdgeTiming };
 
 /// A wheel encoder's disk, channels and speed estimator (the scenario's `sensors.encoder` table).
 struct EncoderParameters {
-  int slots = 20;  ///< slots per revolution of the disk
+  int slots = 20;                                       ///< slots per revolution of the disk
   EncoderChannels channels = EncoderChannels::kSingle;  ///< one channel or two in quadrature
   /// Edges counted per slot: 1 (one edge of each slot) or 2 (both) on one channel; 1, 2 or 4 in quadrature.
   int edges_per_slot = 2;
@@ -64,8 +64,9 @@ struct EncoderParameters {
     const bool quadrature = channels == EncoderChannels::kQuadrature;
     const bool edges_ok = edges_per_slot == 1 || edges_per_slot == 2 || (quadrature && edges_per_slot == 4);
     if (!edges_ok)
-      checks.fail(Error{ErrorCode::kOutOfRange, quadrature ? "sensors.encoder.edges_per_slot (quadrature: 1, 2 or 4)"
-                                                           : "sensors.encoder.edges_per_slot (one channel: 1 or 2)",
+      checks.fail(Error{ErrorCode::kOutOfRange,
+                        quadrature ? "sensors.encoder.edges_per_slot (quadrature: 1, 2 or 4)"
+                                   : "sensors.encoder.edges_per_slot (one channel: 1 or 2)",
                         double(edges_per_slot), 1.0, quadrature ? 4.0 : 2.0});
     checks.positive("sensors.encoder.sample_period_s", sample_period_s)
         .positive("sensors.encoder.timer_resolution_s", timer_resolution_s)

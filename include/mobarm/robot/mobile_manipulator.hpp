@@ -59,7 +59,7 @@ concept RobotPlantModel = requires(P plant, const P& cplant, const typename P::I
 /// The closed loop of the paper's Fig. 12 stepped at a fixed dt (see the file's header): create() from a
 /// scenario, then step() per tick or run() for a whole run.
 template <typename ScalarT, class ServoT = ServoPlant<ScalarT>, class PlantT = RobotPlant<ScalarT, ServoT>>
-  requires RobotPlantModel<PlantT> && std::same_as<typename PlantT::Scalar, ScalarT>
+requires RobotPlantModel<PlantT> && std::same_as<typename PlantT::Scalar, ScalarT>
 class MobileManipulator {
  public:
   /// Arithmetic type (double on a host, float on a Cortex-M4F).
@@ -95,10 +95,11 @@ class MobileManipulator {
 
   /// Validates the whole scenario (every parameter, every arm target by IK, the pushes, the tick counts) and
   /// builds the loop at rest in its initial pose; the first error otherwise.
-  [[nodiscard]] static Expected<MobileManipulator> create(const Scenario& s) noexcept
-    requires requires(const RobotPlantParameters& p) {
-      { Plant::create(p) } noexcept;
-    }
+  [[nodiscard]] static Expected<MobileManipulator> create(const Scenario& s) noexcept requires
+      requires(const RobotPlantParameters& p) {
+    { Plant::create(p) }
+    noexcept;
+  }
   {
     if (auto e = s.validate()) return *e;
     auto plant = Plant::create(plant_parameters(s));

@@ -5,14 +5,14 @@
 
 #include <array>
 #include <cmath>
-#include <string_view>
 #include <limits>
 #include <numbers>
 #include <optional>
+#include <string_view>
 
+#include "mobarm/control/arm_path.hpp"
 #include "mobarm/control/base_controller.hpp"
 #include "mobarm/control/pi_controller.hpp"
-#include "mobarm/control/arm_path.hpp"
 #include "mobarm/control/supervisor.hpp"
 #include "mobarm/core/error.hpp"
 #include "mobarm/kinematics/arm.hpp"
@@ -42,14 +42,14 @@ struct RobotParameters {
   double servo_closed_loop_time_constant_s = std::numeric_limits<double>::quiet_NaN();
   /// Wheel references are scaled (curvature kept) to at most this fraction of K_s u_max (Q1).
   double wheel_reference_margin = 0.9;
-  kinematics::ArmParameters arm;  ///< the arm's lengths, limits and home pose
-  std::array<double, 3> mount_m{0.0, 0.0, 0.0};  ///< arm-frame origin in the chassis frame [m] (Q9)
+  kinematics::ArmParameters arm;                   ///< the arm's lengths, limits and home pose
+  std::array<double, 3> mount_m{0.0, 0.0, 0.0};    ///< arm-frame origin in the chassis frame [m] (Q9)
   double gripper_home_rad = std::numbers::pi / 2;  ///< gripper servo setpoint when a target sets none
-  kinematics::GripperParameters gripper;  ///< the claw's geometry and its servo's range (Q12)
-  control::BaseControllerParameters base;  ///< the base controller
-  control::SupervisorParameters supervisor;  ///< the supervisor
-  SensorParameters sensors;  ///< the sensors
-  control::PathParameters path;  ///< the limits arm paths are time-scaled within
+  kinematics::GripperParameters gripper;           ///< the claw's geometry and its servo's range (Q12)
+  control::BaseControllerParameters base;          ///< the base controller
+  control::SupervisorParameters supervisor;        ///< the supervisor
+  SensorParameters sensors;                        ///< the sensors
+  control::PathParameters path;                    ///< the limits arm paths are time-scaled within
 
   /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
@@ -93,21 +93,27 @@ struct RobotParameters {
     const bool derived = std::isnan(servo_closed_loop_time_constant_s);
     // tau_c = lambda by default: a delay-free servo then needs its closed-loop time constant given.
     if (derived && !(plant.servo.delay_s > 0.0))
-      return Error{ErrorCode::kNotPositive, "servo.delay_s (servo_closed_loop_time_constant_s follows it; set that "
-                   "for a servo without delay)", plant.servo.delay_s};
+      return Error{ErrorCode::kNotPositive,
+                   "servo.delay_s (servo_closed_loop_time_constant_s follows it; set that "
+                   "for a servo without delay)",
+                   plant.servo.delay_s};
     const double tau_c = derived ? plant.servo.delay_s : servo_closed_loop_time_constant_s;
-    auto gains = control::simc_first_order_dead_time(plant.servo.gain, plant.servo.time_constant_s,
-                                                     plant.servo.delay_s, tau_c);
+    auto gains =
+        control::simc_first_order_dead_time(plant.servo.gain, plant.servo.time_constant_s, plant.servo.delay_s, tau_c);
     if (gains) return gains;
     // The rule's inputs by their scenario keys; an overflow of Kc = tau / (K (tau_c + lambda)) is
     // named by the input furthest from 1 in magnitude.
     Error e = gains.error();
     const std::string_view name = e.parameter;
     const char* tau_c_key = derived ? "servo.delay_s" : "servo_closed_loop_time_constant_s";
-    if (name == "gain") e.parameter = "servo.gain";
-    else if (name == "time_constant_s") e.parameter = "servo.time_constant_s";
-    else if (name == "dead_time_s") e.parameter = "servo.delay_s";
-    else if (name == "closed_loop_time_constant_s") e.parameter = tau_c_key;
+    if (name == "gain")
+      e.parameter = "servo.gain";
+    else if (name == "time_constant_s")
+      e.parameter = "servo.time_constant_s";
+    else if (name == "dead_time_s")
+      e.parameter = "servo.delay_s";
+    else if (name == "closed_loop_time_constant_s")
+      e.parameter = tau_c_key;
     if (e.code != ErrorCode::kOverflow) return e;
     const double k = std::abs(std::log(std::abs(plant.servo.gain))),
                  tau = std::abs(std::log(plant.servo.time_constant_s)),

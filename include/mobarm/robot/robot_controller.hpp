@@ -84,9 +84,8 @@ class RobotController {
     RobotController c(s, arm.value(), drive.value(), base.value(), supervisor.value(), wheel_pi.value(),
                       servo_pi.value());
     static constexpr const char* kTargetNames[kMaxArmTargets] = {
-        "arm_targets[0]",  "arm_targets[1]",  "arm_targets[2]",  "arm_targets[3]",
-        "arm_targets[4]",  "arm_targets[5]",  "arm_targets[6]",  "arm_targets[7]",
-        "arm_targets[8]",  "arm_targets[9]",  "arm_targets[10]", "arm_targets[11]",
+        "arm_targets[0]",  "arm_targets[1]",  "arm_targets[2]",  "arm_targets[3]", "arm_targets[4]",  "arm_targets[5]",
+        "arm_targets[6]",  "arm_targets[7]",  "arm_targets[8]",  "arm_targets[9]", "arm_targets[10]", "arm_targets[11]",
         "arm_targets[12]", "arm_targets[13]", "arm_targets[14]", "arm_targets[15]"};
     for (std::size_t i = 0; i < s.arm_targets.size(); ++i) {
       const ArmTarget& t = s.arm_targets[i];
@@ -120,8 +119,8 @@ class RobotController {
               ? control::path_in_arm_frame(s.arm_path, s.waypoints[last].x, s.waypoints[last].y, heading,
                                            s.robot.mount_m)
               : s.arm_path;
-      auto path = control::ArmPath<Scalar>::create(segments, s.robot.path, c.arm_, start, double(gripper),
-                                                   s.robot.gripper);
+      auto path =
+          control::ArmPath<Scalar>::create(segments, s.robot.path, c.arm_, start, double(gripper), s.robot.gripper);
       if (!path) return path.error();
       c.path_ = path.value();
       c.has_path_ = true;
@@ -174,8 +173,8 @@ class RobotController {
     const Scalar distance = base_.distance_to_final(m.pose);
     const control::Mode mode = supervisor_.update(
         {was_driving ? base_.arrived() : distance < base_.final_accept_radius(),
-         std::max(std::abs(m.wheel_speed_right), std::abs(m.wheel_speed_left)), distance,
-         base_.final_accept_radius(), peak_joint_error, on_path() && double(path_ticks_) * dt_ < path_.duration()});
+         std::max(std::abs(m.wheel_speed_right), std::abs(m.wheel_speed_left)), distance, base_.final_accept_radius(),
+         peak_joint_error, on_path() && double(path_ticks_) * dt_ < path_.duration()});
     if (mode == control::Mode::kArm && on_path()) advance_path();
     select_setpoint();
     return mode;
@@ -234,11 +233,11 @@ class RobotController {
   /// task level's IK latch (the point it last solved and its angles), and the faults commands
   /// raised.  One per robot: a batch of robots driven at a command level keeps one per lane.
   struct CommandState {
-    Command<Scalar> accepted{};  ///< the last finite value of each field (the rest command after a reset)
+    Command<Scalar> accepted{};          ///< the last finite value of each field (the rest command after a reset)
     std::array<Scalar, 3> task_point{};  ///< the tool point the task level's IK last solved [m]
-    Angles task_angles{};  ///< its angles (the home pose until one is solved)
-    bool task_reachable = true;  ///< whether task_point was reachable
-    std::uint32_t faults = 0;  ///< kFaultNonFiniteCommand, kFaultCommandUnreachable since the reset
+    Angles task_angles{};                ///< its angles (the home pose until one is solved)
+    bool task_reachable = true;          ///< whether task_point was reachable
+    std::uint32_t faults = 0;            ///< kFaultNonFiniteCommand, kFaultCommandUnreachable since the reset
   };
 
   /// A command state at rest: the rest command with the servos' steady commands `servo_hold`, the
@@ -258,8 +257,8 @@ class RobotController {
   /// limiter and its tool point through the IK when it moves (kFaultCommandUnreachable while it
   /// cannot be reached, the last reachable angles held).  Returns the level applied.
   /// Precondition: command.level is not kScenario.
-  CommandLevel apply_command(const Command<Scalar>& command, CommandState& state, kinematics::WheelSpeeds<Scalar>& wheel,
-                             Joints& joint, Inputs& inputs) const noexcept {
+  CommandLevel apply_command(const Command<Scalar>& command, CommandState& state,
+                             kinematics::WheelSpeeds<Scalar>& wheel, Joints& joint, Inputs& inputs) const noexcept {
     accept(command, state);
     const Command<Scalar>& c = state.accepted;
     switch (c.level) {
@@ -274,8 +273,8 @@ class RobotController {
         joint = c.joint_reference;
         break;
       case CommandLevel::kTask:
-        wheel = kinematics::limit_wheel_speeds(drive_.wheel_speeds(kinematics::BodyTwist<Scalar>{c.twist[0], c.twist[1]}),
-                                               wheel_speed_limit_)
+        wheel = kinematics::limit_wheel_speeds(
+                    drive_.wheel_speeds(kinematics::BodyTwist<Scalar>{c.twist[0], c.twist[1]}), wheel_speed_limit_)
                     .speeds;
         // IK only when the point moves (half a dozen transcendental calls).
         if (c.tool_point != state.task_point) {

@@ -37,11 +37,12 @@ inline constexpr int kServos = 4;  ///< base (theta1), shoulder (theta2), elbow 
 /// Fault flags (bit mask), shared by RobotPlant and MobileManipulator.
 enum Fault : std::uint32_t {
   kFaultNone = 0,
-  kFaultNonFiniteInput = 1u << 0,   ///< a step input was NaN or inf; the last valid one was held
+  kFaultNonFiniteInput = 1u << 0,        ///< a step input was NaN or inf; the last valid one was held
   kFaultToolPointUnavailable = 1u << 1,  ///< the four-bar could not be assembled at the measured angles
-  kFaultNonFiniteState = 1u << 2,   ///< a state left the finite range (or was reset to one); outputs are frozen
-  kFaultIntegratorFailed = 1u << 3,  ///< the reference integrator failed (verification plants); outputs are frozen
-  kFaultCommandUnreachable = 1u << 4,  ///< a task-level tool point was outside the workspace; the last reachable one is held
+  kFaultNonFiniteState = 1u << 2,        ///< a state left the finite range (or was reset to one); outputs are frozen
+  kFaultIntegratorFailed = 1u << 3,      ///< the reference integrator failed (verification plants); outputs are frozen
+  kFaultCommandUnreachable =
+      1u << 4,  ///< a task-level tool point was outside the workspace; the last reachable one is held
   kFaultNonFiniteCommand = 1u << 5,  ///< a command of the level in force was NaN or inf; its last finite value was held
 };
 
@@ -60,20 +61,20 @@ concept ServoPlantModel = requires(S servo, const S& cservo, typename S::Scalar 
 template <typename Scalar>
 /// What the plant is driven with: the wheel voltages and the servo commands.
 struct PlantInputs {
-  Scalar voltage_right = 0;                 ///< [V]
-  Scalar voltage_left = 0;                  ///< [V]
+  Scalar voltage_right = 0;                     ///< [V]
+  Scalar voltage_left = 0;                      ///< [V]
   std::array<Scalar, kServos> servo_command{};  ///< servo plant input
 };
 
 template <typename Scalar>
 /// What the plant's sensors read.
 struct PlantOutputs {
-  Scalar wheel_speed_right = 0;             ///< [rad/s]
-  Scalar wheel_speed_left = 0;              ///< [rad/s]
-  std::array<Scalar, 2> wheel_angle{};      ///< right, left, from the exact per-step increments [rad]
+  Scalar wheel_speed_right = 0;               ///< [rad/s]
+  Scalar wheel_speed_left = 0;                ///< [rad/s]
+  std::array<Scalar, 2> wheel_angle{};        ///< right, left, from the exact per-step increments [rad]
   std::array<Scalar, kServos> joint_angle{};  ///< servo angles [rad]
-  kinematics::Pose<Scalar> pose;  ///< the base pose
-  kinematics::BodyTwist<Scalar> twist;      ///< mean over the last step
+  kinematics::Pose<Scalar> pose;              ///< the base pose
+  kinematics::BodyTwist<Scalar> twist;        ///< mean over the last step
 };
 
 /// One signal of the plant's inputs or outputs, declared once (as Signals declares a record's):
@@ -92,17 +93,28 @@ struct PlantField {
 
 /// The number of components of a plant field of `Record`.
 template <class Field, class Record>
-inline constexpr std::size_t plant_width_v = std::tuple_size_v<decltype(std::declval<Field>().get(std::declval<Record>()))>;
+inline constexpr std::size_t plant_width_v =
+    std::tuple_size_v<decltype(std::declval<Field>().get(std::declval<Record>()))>;
 
 /// The plant's inputs, field by field, in PlantInputs' order.
 template <typename Scalar>
 [[nodiscard]] constexpr auto plant_input_fields() noexcept {
   using In = PlantInputs<Scalar>;
   return std::tuple{
-      PlantField{"voltages", "wheel_voltage", "V", "wheel voltages right, left", {"right", "left"},
-                 [](const In& u) { return std::array{u.voltage_right, u.voltage_left}; }},
-      PlantField{"servo_commands", "servo_command", "1", "servo plant inputs theta1, theta2, theta3, gripper",
-                 {"theta1", "theta2", "theta3", "gripper"}, [](const In& u) { return u.servo_command; }},
+      PlantField{"voltages",
+                 "wheel_voltage",
+                 "V",
+                 "wheel voltages right, left",
+                 {"right", "left"},
+                 [](const In& u) {
+                   return std::array{u.voltage_right, u.voltage_left};
+                 }},
+      PlantField{"servo_commands",
+                 "servo_command",
+                 "1",
+                 "servo plant inputs theta1, theta2, theta3, gripper",
+                 {"theta1", "theta2", "theta3", "gripper"},
+                 [](const In& u) { return u.servo_command; }},
   };
 }
 
@@ -111,17 +123,42 @@ template <typename Scalar>
 [[nodiscard]] constexpr auto plant_output_fields() noexcept {
   using Out = PlantOutputs<Scalar>;
   return std::tuple{
-      PlantField{"wheel_speeds", "wheel_speed", "rad/s", "wheel speeds right, left", {"right", "left"},
-                 [](const Out& o) { return std::array{o.wheel_speed_right, o.wheel_speed_left}; }},
-      PlantField{"wheel_angles", "wheel_angle", "rad", "wheel angles right, left since the reset", {"right", "left"},
+      PlantField{"wheel_speeds",
+                 "wheel_speed",
+                 "rad/s",
+                 "wheel speeds right, left",
+                 {"right", "left"},
+                 [](const Out& o) {
+                   return std::array{o.wheel_speed_right, o.wheel_speed_left};
+                 }},
+      PlantField{"wheel_angles",
+                 "wheel_angle",
+                 "rad",
+                 "wheel angles right, left since the reset",
+                 {"right", "left"},
                  [](const Out& o) { return o.wheel_angle; }},
-      PlantField{"joint_angles", "joint_angle", "rad", "servo angles theta1, theta2, theta3, gripper",
-                 {"theta1", "theta2", "theta3", "gripper"}, [](const Out& o) { return o.joint_angle; }},
-      PlantField{"pose", "pose", "m, m, rad, rad", "x, y, heading wrapped to (-pi, pi], heading continuous",
+      PlantField{"joint_angles",
+                 "joint_angle",
+                 "rad",
+                 "servo angles theta1, theta2, theta3, gripper",
+                 {"theta1", "theta2", "theta3", "gripper"},
+                 [](const Out& o) { return o.joint_angle; }},
+      PlantField{"pose",
+                 "pose",
+                 "m, m, rad, rad",
+                 "x, y, heading wrapped to (-pi, pi], heading continuous",
                  {"x", "y", "theta", "heading"},
-                 [](const Out& o) { return std::array{o.pose.x, o.pose.y, o.pose.theta, o.pose.heading}; }},
-      PlantField{"twist", "twist", "m/s, rad/s", "body twist v, omega, mean over the last step", {"v", "omega"},
-                 [](const Out& o) { return std::array{o.twist.v, o.twist.omega}; }},
+                 [](const Out& o) {
+                   return std::array{o.pose.x, o.pose.y, o.pose.theta, o.pose.heading};
+                 }},
+      PlantField{"twist",
+                 "twist",
+                 "m/s, rad/s",
+                 "body twist v, omega, mean over the last step",
+                 {"v", "omega"},
+                 [](const Out& o) {
+                   return std::array{o.twist.v, o.twist.omega};
+                 }},
   };
 }
 
@@ -138,8 +175,8 @@ struct RobotPlantParameters {
   /// ZOH is exact for held inputs (default); Tustin is offered for comparison with other tools.
   lti::Discretization discretization = lti::Discretization::kZeroOrderHold;
   kinematics::DiffDriveParameters drive;  ///< the drive's geometry
-  WheelPlantParameters wheel;  ///< the identified wheel plant
-  ServoPlantParameters servo;  ///< the servo model
+  WheelPlantParameters wheel;             ///< the identified wheel plant
+  ServoPlantParameters servo;             ///< the servo model
 
   /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
@@ -152,7 +189,7 @@ struct RobotPlantParameters {
 /// The robot without its controllers (see the file's header): step() advances both wheels, the four servos
 /// and the pose by one tick.
 template <typename ScalarT, class ServoT = ServoPlant<ScalarT>>
-  requires ServoPlantModel<ServoT>
+requires ServoPlantModel<ServoT>
 class RobotPlant {
  public:
   /// Arithmetic type.
@@ -275,10 +312,7 @@ class RobotPlant {
  private:
   RobotPlant(double dt, const WheelPlant<Scalar>& wheel, const Servo& servo,
              const kinematics::DiffDrive<Scalar>& drive) noexcept
-      : dt_(static_cast<Scalar>(dt)),
-        wheels_(wheel),
-        servos_(servo),
-        drive_(drive) {}
+      : dt_(static_cast<Scalar>(dt)), wheels_(wheel), servos_(servo), drive_(drive) {}
 
   static bool all_finite(const Inputs& in) noexcept {
     return std::isfinite(in.voltage_right) && std::isfinite(in.voltage_left) &&

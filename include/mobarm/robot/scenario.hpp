@@ -24,32 +24,32 @@ inline constexpr std::size_t kMaxPushes = 16;
 
 /// A point for the tool, in the arm frame, with an optional gripper angle.
 struct ArmTarget {
-  double x = 0.0;  ///< tool point in the arm frame [m]
-  double y = 0.0;  ///< [m]
-  double z = 0.0;  ///< [m]
+  double x = 0.0;                                                 ///< tool point in the arm frame [m]
+  double y = 0.0;                                                 ///< [m]
+  double z = 0.0;                                                 ///< [m]
   double gripper_rad = std::numeric_limits<double>::quiet_NaN();  ///< NaN: gripper_home_rad
 };
 
 /// A disturbance (docs/model.md Q7): at time_s the base is displaced by (dx, dy) in the world frame.
 struct Push {
   double time_s = 0.0;  ///< when [s]
-  double dx_m = 0.0;  ///< displacement along X_I [m]
-  double dy_m = 0.0;  ///< displacement along Y_I [m]
+  double dx_m = 0.0;    ///< displacement along X_I [m]
+  double dy_m = 0.0;    ///< displacement along Y_I [m]
 };
 
 /// A whole scenario: the robot's parameters, the waypoints, the arm targets, the pushes and the duration; a
 /// plain value (no heap), as the TOML files and presets give it.
 struct Scenario {
-  const char* name = "custom";  ///< the name its results are filed under
-  RobotParameters robot;  ///< every parameter of the robot
-  control::WaypointList waypoints;  ///< the base path, waypoint 0 the start
+  const char* name = "custom";       ///< the name its results are filed under
+  RobotParameters robot;             ///< every parameter of the robot
+  control::WaypointList waypoints;   ///< the base path, waypoint 0 the start
   double initial_heading_rad = 0.0;  ///< the heading at the start [rad]
   /// tool points to reach in order once the base stands still
   StaticVector<ArmTarget, kMaxArmTargets> arm_targets;
   /// the path the tool follows after the arm targets (control/arm_path.hpp)
   control::PathSegments arm_path;
   StaticVector<Push, kMaxPushes> pushes;  ///< disturbances
-  double duration_s = 0.0;  ///< simulated time of a run [s]
+  double duration_s = 0.0;                ///< simulated time of a run [s]
 
   /// Everything but the targets' reachability (MobileManipulator::create checks that with IK).
   [[nodiscard]] std::optional<Error> validate() const noexcept {
@@ -57,7 +57,8 @@ struct Scenario {
     checks.merge(robot.validate()).merge(control::validate_waypoints(waypoints));
     checks.finite("initial_heading_rad", initial_heading_rad).positive("duration_s", duration_s);
     if (arm_targets.overflowed())
-      checks.fail(Error{ErrorCode::kExceedsCapacity, "arm_targets", double(kMaxArmTargets + 1), double(kMaxArmTargets)});
+      checks.fail(
+          Error{ErrorCode::kExceedsCapacity, "arm_targets", double(kMaxArmTargets + 1), double(kMaxArmTargets)});
     if (pushes.overflowed())
       checks.fail(Error{ErrorCode::kExceedsCapacity, "pushes", double(kMaxPushes + 1), double(kMaxPushes)});
     for (const auto& t : arm_targets) {

@@ -30,10 +30,10 @@ enum class FieldType : std::uint8_t {
   kReal,          ///< a number
   kOptionalReal,  ///< a number, or none: derived (stored as NaN)
   kBool,
-  kChoice,        ///< one of `choices` (an enum)
-  kTriple,        ///< three numbers
-  kGain,          ///< one member of an optional PI gain pair; none: derived by the tuning rule
-  kInteger,       ///< a whole number (a count), in [min, max]
+  kChoice,   ///< one of `choices` (an enum)
+  kTriple,   ///< three numbers
+  kGain,     ///< one member of an optional PI gain pair; none: derived by the tuning rule
+  kInteger,  ///< a whole number (a count), in [min, max]
 };
 
 /// A field's value, whatever its type.
@@ -47,16 +47,16 @@ struct FieldValue {
 /// One scalar scenario field: key, unit, description, valid range and accessors, declared once for the TOML
 /// loader, the CLI, Python and the FMU.
 struct ScenarioField {
-  std::string_view key;  ///< the dotted key (`base.v_max`)
-  std::string_view unit;  ///< its unit
-  std::string_view description;  ///< what it means
-  std::string_view source;  ///< where the default comes from (docs/model.md sections)
-  FieldType type;  ///< how its value is stored and checked
+  std::string_view key;                                   ///< the dotted key (`base.v_max`)
+  std::string_view unit;                                  ///< its unit
+  std::string_view description;                           ///< what it means
+  std::string_view source;                                ///< where the default comes from (docs/model.md sections)
+  FieldType type;                                         ///< how its value is stored and checked
   double min = -std::numeric_limits<double>::infinity();  ///< valid range of each number
-  double max = std::numeric_limits<double>::infinity();  ///< upper end of the valid range
-  bool min_exclusive = false;  ///< (min, max] instead of [min, max]
-  bool infinity_allowed = false;  ///< +inf is a value ("none"), not an error
-  std::span<const std::string_view> choices{};  ///< the names of a kChoice field's values
+  double max = std::numeric_limits<double>::infinity();   ///< upper end of the valid range
+  bool min_exclusive = false;                             ///< (min, max] instead of [min, max]
+  bool infinity_allowed = false;                          ///< +inf is a value ("none"), not an error
+  std::span<const std::string_view> choices{};            ///< the names of a kChoice field's values
   FieldValue (*get)(const Scenario&) noexcept = nullptr;  ///< reads the field from a scenario
   /// writes the field into a scenario (after check())
   void (*set)(Scenario&, const FieldValue&) noexcept = nullptr;
@@ -83,7 +83,8 @@ struct ScenarioField {
       if (std::isinf(x) && x > 0 && infinity_allowed) continue;
       if (!std::isfinite(x)) return Error{ErrorCode::kNonFinite, key.data(), x};
       if (min_exclusive && min == 0.0 && !(x > 0.0)) return Error{ErrorCode::kNotPositive, key.data(), x};
-      if (!(min_exclusive ? x > min : x >= min) || !(x <= max)) return Error{ErrorCode::kOutOfRange, key.data(), x, min, max};
+      if (!(min_exclusive ? x > min : x >= min) || !(x <= max))
+        return Error{ErrorCode::kOutOfRange, key.data(), x, min, max};
     }
     return std::nullopt;
   }
@@ -96,13 +97,13 @@ inline constexpr std::size_t kMaxListWidth = 1 + control::kMaxSegmentValues;
 /// `kinds` has a kind's name as each row's first element (stored as its index) and as many
 /// numbers after it as that kind takes (the rest of the row NaN).
 struct ScenarioList {
-  std::string_view key;  ///< the key (`waypoints`)
-  std::string_view unit;  ///< the unit of the numbers
+  std::string_view key;          ///< the key (`waypoints`)
+  std::string_view unit;         ///< the unit of the numbers
   std::string_view description;  ///< what a row means
-  std::string_view source;  ///< where the default comes from
-  std::size_t width;  ///< numbers per row
-  bool last_optional;  ///< whether the last number of a row may be left out
-  std::size_t capacity;  ///< the most rows
+  std::string_view source;       ///< where the default comes from
+  std::size_t width;             ///< numbers per row
+  bool last_optional;            ///< whether the last number of a row may be left out
+  std::size_t capacity;          ///< the most rows
   /// Rows in `s`.
   std::size_t (*size)(const Scenario&) noexcept;
   /// Row `i` into `out` (width numbers; an absent optional last one as NaN).
@@ -390,14 +391,16 @@ inline constexpr auto kScenarioFields = [] {
 
 /// The list fields: waypoints, arm targets, the arm path, pushes.
 inline constexpr std::array<ScenarioList, 4> kScenarioLists{{
-    {"waypoints", "m", "rows (x, y) in the world; the first is the start", "Table 3", 2, false,
-     control::kMaxWaypoints, [](const Scenario& s) noexcept { return s.waypoints.size(); },
+    {"waypoints", "m", "rows (x, y) in the world; the first is the start", "Table 3", 2, false, control::kMaxWaypoints,
+     [](const Scenario& s) noexcept { return s.waypoints.size(); },
      [](const Scenario& s, std::size_t i, double* out) noexcept {
        out[0] = s.waypoints[i].x;
        out[1] = s.waypoints[i].y;
      },
      [](Scenario& s) noexcept { s.waypoints.clear(); },
-     [](Scenario& s, const double* r) noexcept { s.waypoints.push_back({r[0], r[1]}); }},
+     [](Scenario& s, const double* r) noexcept {
+       s.waypoints.push_back({r[0], r[1]});
+     }},
     {"arm_targets", "m, rad", "rows (x, y, z[, gripper]) in the arm frame; visited in order after the switch",
      "Table 3", 4, true, kMaxArmTargets, [](const Scenario& s) noexcept { return s.arm_targets.size(); },
      [](const Scenario& s, std::size_t i, double* out) noexcept {
@@ -405,8 +408,12 @@ inline constexpr std::array<ScenarioList, 4> kScenarioLists{{
        out[0] = t.x, out[1] = t.y, out[2] = t.z, out[3] = t.gripper_rad;
      },
      [](Scenario& s) noexcept { s.arm_targets.clear(); },
-     [](Scenario& s, const double* r) noexcept { s.arm_targets.push_back({r[0], r[1], r[2], r[3]}); }},
-    {"arm_path", "m, s, rad", "rows (kind, numbers...) in path.frame: move, line, arc, arc_centre, via, dwell, grip, grip_width; after the targets",
+     [](Scenario& s, const double* r) noexcept {
+       s.arm_targets.push_back({r[0], r[1], r[2], r[3]});
+     }},
+    {"arm_path", "m, s, rad",
+     "rows (kind, numbers...) in path.frame: move, line, arc, arc_centre, via, dwell, grip, grip_width; after the "
+     "targets",
      "model s15", kMaxListWidth, false, control::kMaxPathSegments,
      [](const Scenario& s) noexcept { return s.arm_path.size(); },
      [](const Scenario& s, std::size_t i, double* out) noexcept {
@@ -431,7 +438,9 @@ inline constexpr std::array<ScenarioList, 4> kScenarioLists{{
        out[0] = s.pushes[i].time_s, out[1] = s.pushes[i].dx_m, out[2] = s.pushes[i].dy_m;
      },
      [](Scenario& s) noexcept { s.pushes.clear(); },
-     [](Scenario& s, const double* r) noexcept { s.pushes.push_back({r[0], r[1], r[2]}); }},
+     [](Scenario& s, const double* r) noexcept {
+       s.pushes.push_back({r[0], r[1], r[2]});
+     }},
 }};
 
 /// The field named `key`, or nullptr.

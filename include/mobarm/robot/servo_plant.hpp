@@ -38,14 +38,15 @@ inline constexpr std::size_t kServoDelayCapacity = 256;
 
 /// The servo model K/(1 + tau s) e^{-lambda s} (the scenario's `servo` table).
 struct ServoPlantParameters {
-  double gain = 0.001;            ///< K [rad per command unit]
+  double gain = 0.001;              ///< K [rad per command unit]
   double time_constant_s = 0.0271;  ///< tau [s]
-  double delay_s = 0.0128;        ///< lambda [s]
+  double delay_s = 0.0128;          ///< lambda [s]
 
   /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
-    checks.finite("servo.gain", gain).positive("servo.time_constant_s", time_constant_s)
+    checks.finite("servo.gain", gain)
+        .positive("servo.time_constant_s", time_constant_s)
         .non_negative("servo.delay_s", delay_s);
     if (!checks.failed() && gain == 0.0) checks.fail(Error{ErrorCode::kNotPositive, "servo.gain", gain});
     return checks.result();
@@ -64,8 +65,7 @@ struct ServoPlantParameters {
 }
 
 /// The delay-free part K / (1 + tau s).
-[[nodiscard]] inline Expected<lti::StateSpace<1, 1, 1>> servo_lag_model(
-    const ServoPlantParameters& p) noexcept {
+[[nodiscard]] inline Expected<lti::StateSpace<1, 1, 1>> servo_lag_model(const ServoPlantParameters& p) noexcept {
   if (auto e = p.validate()) return *e;
   const std::array<double, 1> num{p.gain};
   const std::array<double, 2> den{p.time_constant_s, 1.0};
@@ -76,8 +76,7 @@ struct ServoPlantParameters {
 
 /// Lag in series with the order-N Padé delay (continuous; the lag's state comes first).
 template <int N>
-[[nodiscard]] Expected<lti::StateSpace<1 + N, 1, 1>> servo_pade_model(
-    const ServoPlantParameters& p) noexcept {
+[[nodiscard]] Expected<lti::StateSpace<1 + N, 1, 1>> servo_pade_model(const ServoPlantParameters& p) noexcept {
   auto lag = servo_lag_model(p);
   if (!lag) return lag.error();
   auto delay = lti::pade_state_space<N>(p.delay_s);
@@ -293,9 +292,8 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
 };
 
 template <typename ScalarT, std::size_t Capacity>
-Expected<ServoPlant<ScalarT, Capacity>> ServoPlant<ScalarT, Capacity>::create(const ServoPlantParameters& p,
-                                                                             double dt,
-                                                                             lti::Discretization method) noexcept {
+Expected<ServoPlant<ScalarT, Capacity>> ServoPlant<ScalarT, Capacity>::create(const ServoPlantParameters& p, double dt,
+                                                                              lti::Discretization method) noexcept {
   auto lag_model = servo_lag_model(p);
   if (!lag_model) return lag_model.error();
   auto lag = Lag::create(lag_model.value(), dt, method);

@@ -16,8 +16,8 @@
 
 #include <array>
 #include <cmath>
-#include <string_view>
 #include <cstddef>
+#include <string_view>
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/lanes.hpp"
@@ -33,35 +33,33 @@ inline constexpr std::size_t kWheelDelayCapacity = 512;
 /// The identified wheel plant b0/(s^2 + a1 s + a0) from voltage [V] to wheel speed [rad/s], with an optional
 /// dead time (the scenario's `wheel` table).
 struct WheelPlantParameters {
-  double b0 = 41.83;   ///< numerator [rad/s / (V s^2)]
-  double a1 = 8.699;   ///< denominator s^1 coefficient [1/s]
-  double a0 = 12.91;   ///< denominator s^0 coefficient [1/s^2]
+  double b0 = 41.83;     ///< numerator [rad/s / (V s^2)]
+  double a1 = 8.699;     ///< denominator s^1 coefficient [1/s]
+  double a0 = 12.91;     ///< denominator s^0 coefficient [1/s^2]
   double delay_s = 0.0;  ///< input dead time [s], a whole number of ticks
 
   /// The first invalid field, named as its scenario key, or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     Checks checks;
-    checks.positive("wheel.b0", b0).positive("wheel.a1", a1).positive("wheel.a0", a0)
-        .non_negative("wheel.delay_s", delay_s).finite("wheel.delay_s", delay_s);
+    checks.positive("wheel.b0", b0)
+        .positive("wheel.a1", a1)
+        .positive("wheel.a0", a0)
+        .non_negative("wheel.delay_s", delay_s)
+        .finite("wheel.delay_s", delay_s);
     return checks.result();
   }
-  [[nodiscard]] double static_gain() const noexcept { return b0 / a0; }          ///< [(rad/s)/V]
+  [[nodiscard]] double static_gain() const noexcept { return b0 / a0; }              ///< [(rad/s)/V]
   [[nodiscard]] double natural_frequency() const noexcept { return std::sqrt(a0); }  ///< [rad/s]
   /// zeta = a1 / (2 sqrt(a0)).
   [[nodiscard]] double damping_ratio() const noexcept { return a1 / (2.0 * std::sqrt(a0)); }
   /// Time constants of the two real poles [s], slow first.  Precondition: damping_ratio() >= 1.
-  [[nodiscard]] double slow_time_constant() const noexcept {
-    return 2.0 / (a1 - std::sqrt(a1 * a1 - 4.0 * a0));
-  }
+  [[nodiscard]] double slow_time_constant() const noexcept { return 2.0 / (a1 - std::sqrt(a1 * a1 - 4.0 * a0)); }
   /// The fast pole's time constant [s].
-  [[nodiscard]] double fast_time_constant() const noexcept {
-    return 2.0 / (a1 + std::sqrt(a1 * a1 - 4.0 * a0));
-  }
+  [[nodiscard]] double fast_time_constant() const noexcept { return 2.0 / (a1 + std::sqrt(a1 * a1 - 4.0 * a0)); }
 };
 
 /// The continuous wheel plant b0/(s^2 + a1 s + a0) as a state space; the first invalid field otherwise.
-[[nodiscard]] inline Expected<lti::StateSpace<2, 1, 1>> wheel_plant_model(
-    const WheelPlantParameters& p) noexcept {
+[[nodiscard]] inline Expected<lti::StateSpace<2, 1, 1>> wheel_plant_model(const WheelPlantParameters& p) noexcept {
   if (auto e = p.validate()) return *e;
   const std::array<double, 1> num{p.b0};
   const std::array<double, 3> den{1.0, p.a1, p.a0};
@@ -138,8 +136,9 @@ class WheelPlant {
   };
 
   /// `method` is ZOH (exact for the held voltage, the default) or Tustin (for comparison).
-  [[nodiscard]] static Expected<WheelPlant> create(const WheelPlantParameters& p, double dt,
-                                                   lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
+  [[nodiscard]] static Expected<WheelPlant> create(
+      const WheelPlantParameters& p, double dt,
+      lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
     auto model = wheel_plant_model(p);
     if (!model) return blamed(model.error(), p, dt);
     auto discrete = lti::c2d(model.value(), dt, method);

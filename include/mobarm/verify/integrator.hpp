@@ -30,10 +30,10 @@ struct Tolerances {
 
 /// What an integrator did.
 struct IntegratorStats {
-  long steps = 0;  ///< internal steps taken
-  long rhs_evaluations = 0;  ///< right-hand side evaluations
+  long steps = 0;              ///< internal steps taken
+  long rhs_evaluations = 0;    ///< right-hand side evaluations
   long reinitialisations = 0;  ///< restarts (one per discontinuity)
-  double wall_s = 0.0;  ///< wall time spent integrating [s]
+  double wall_s = 0.0;         ///< wall time spent integrating [s]
 };
 
 /// A variable-step SUNDIALS integrator (CVODE BDF or Adams, ARKODE Dormand-Prince; see the file's header)

@@ -55,8 +55,8 @@ class SampledDataPlant {
   /// The integrator's method and tolerances, and the pose model.
   struct Options {
     Method method = Method::kArkodeDormandPrince;  ///< the integrator
-    Tolerances tolerances{1e-13, 1e-15};  ///< its tolerances
-    PoseModel pose = PoseModel::kHeldMeanTwist;  ///< the pose model
+    Tolerances tolerances{1e-13, 1e-15};           ///< its tolerances
+    PoseModel pose = PoseModel::kHeldMeanTwist;    ///< the pose model
   };
 
   /// Host only: allocates the integrator (throws std::runtime_error if SUNDIALS cannot be set up).
@@ -179,8 +179,8 @@ class SampledDataPlant {
     void rhs(const double* y, double* dy) const noexcept;
   };
 
-  SampledDataPlant(double dt, const Options& o, const lti::StateSpace<2, 1, 1>& wheel, const lti::StateSpace<1, 1, 1>& lag,
-                   const kinematics::DiffDrive<double>& drive,
+  SampledDataPlant(double dt, const Options& o, const lti::StateSpace<2, 1, 1>& wheel,
+                   const lti::StateSpace<1, 1, 1>& lag, const kinematics::DiffDrive<double>& drive,
                    const lti::DelayLine<double, robot::kServoDelayCapacity>& delay, const WheelDelay& wheel_delay)
       : dt_(dt),
         model_(std::make_unique<Model>(Model{wheel, lag, drive, o.pose})),
@@ -246,7 +246,7 @@ inline void SampledDataPlant::Model::rhs(const double* y, double* dy) const noex
   dy[kY] = dq(1);
   dy[kHeading] = dq(2);
   for (int j = 0; j < robot::kServos; ++j)
-    dy[kLag + j] = lag.derivative(Eigen::Matrix<double, 1, 1>(y[kLag + j]),
-                                   Eigen::Matrix<double, 1, 1>(held.servo_command[j]))(0);
+    dy[kLag + j] =
+        lag.derivative(Eigen::Matrix<double, 1, 1>(y[kLag + j]), Eigen::Matrix<double, 1, 1>(held.servo_command[j]))(0);
 }
 }  // namespace mobarm::verify

@@ -35,29 +35,29 @@ struct Cancelled : std::runtime_error {
 
 /// One signal's error, core against the reference.
 struct SignalError {
-  std::string name;  ///< the signal compared
-  double max_abs = 0.0;   ///< max_k |core - reference|
-  double rms = 0.0;       ///< sqrt(mean_k (core - reference)^2)
-  double at_s = 0.0;      ///< time of the maximum
-  double scale = 0.0;     ///< max_k |reference|
+  std::string name;      ///< the signal compared
+  double max_abs = 0.0;  ///< max_k |core - reference|
+  double rms = 0.0;      ///< sqrt(mean_k (core - reference)^2)
+  double at_s = 0.0;     ///< time of the maximum
+  double scale = 0.0;    ///< max_k |reference|
   /// max_abs / scale (max_abs when the reference is 0 throughout).
   [[nodiscard]] double relative() const noexcept { return scale > 0 ? max_abs / scale : max_abs; }
 };
 
 /// One integrator's part in a verification: method, tolerances and what it did.
 struct IntegratorReport {
-  Method method{};  ///< the method
+  Method method{};          ///< the method
   Tolerances tolerances{};  ///< its tolerances
   IntegratorStats stats{};  ///< its statistics
 };
 
 /// A verification's result: the setup, the integrators used and each signal's error.
 struct Report {
-  std::string title;  ///< which verification
-  std::string setup;  ///< horizon, dt, model choices
+  std::string title;                          ///< which verification
+  std::string setup;                          ///< horizon, dt, model choices
   std::vector<IntegratorReport> integrators;  ///< the integrators used
-  std::vector<SignalError> signals;  ///< each compared signal's error
-  double core_wall_s = 0.0;  ///< wall time of the fixed-step core's run [s]
+  std::vector<SignalError> signals;           ///< each compared signal's error
+  double core_wall_s = 0.0;                   ///< wall time of the fixed-step core's run [s]
   /// The largest relative error over the signals.
   [[nodiscard]] double worst_relative() const noexcept;
 };
@@ -66,16 +66,15 @@ struct Report {
 /// the reference pose follows the continuous wheels (the report then includes the odometry model
 /// error); without, it uses the core's held step-mean twist, so the check is of the implementation.
 [[nodiscard]] Report sampled_data(const robot::Scenario& scenario, Method method, Tolerances tolerances,
-                                  double horizon_s = 0.0, bool instantaneous_twist = false,
-                                  std::stop_token stop = {});
+                                  double horizon_s = 0.0, bool instantaneous_twist = false, std::stop_token stop = {});
 
 /// Options of verifications 2 and 3 (the continuous closed loop).
 struct ContinuousOptions {
-  int pade_order = 3;  ///< order of the Padé servo delay in the continuous model
-  double horizon_s = 0.0;   ///< <= 0: the scenario's duration
-  double compare_every_s = 1e-3;  ///< time between compared samples [s]
+  int pade_order = 3;                   ///< order of the Padé servo delay in the continuous model
+  double horizon_s = 0.0;               ///< <= 0: the scenario's duration
+  double compare_every_s = 1e-3;        ///< time between compared samples [s]
   Tolerances tolerances{1e-10, 1e-12};  ///< the integrator's tolerances
-  std::stop_token stop;  ///< stop_requested(): the study throws Cancelled
+  std::stop_token stop;                 ///< stop_requested(): the study throws Cancelled
 };
 
 /// Verification 2 with one integrator: the continuous closed loop against the core at dt.
@@ -84,8 +83,8 @@ struct ContinuousOptions {
 
 /// One row of the convergence study.
 struct ConvergenceRow {
-  double dt = 0.0;  ///< the core's step [s]
-  double max_error = 0.0;   ///< worst relative error over the compared signals
+  double dt = 0.0;              ///< the core's step [s]
+  double max_error = 0.0;       ///< worst relative error over the compared signals
   double observed_order = 0.0;  ///< log(e_prev / e) / log(dt_prev / dt); 0 on the first row
 };
 
@@ -95,10 +94,10 @@ struct ConvergenceRow {
 
 /// Verification 3's result: the base -> arm switch in the fixed-step core and as the continuous model's root.
 struct SwitchEvent {
-  double fixed_step_s = 0.0;   ///< first tick in arm mode
-  double continuous_s = 0.0;   ///< CVODE root of the switch condition
+  double fixed_step_s = 0.0;        ///< first tick in arm mode
+  double continuous_s = 0.0;        ///< CVODE root of the switch condition
   double difference_samples = 0.0;  ///< their difference in ticks
-  IntegratorReport integrator;  ///< the integrator that found the root
+  IntegratorReport integrator;      ///< the integrator that found the root
 };
 
 /// Verification 3.
