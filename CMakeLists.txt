@@ -115,11 +115,23 @@ if(MOBARM_BUILD_APPS)
   add_subdirectory(src)
 endif()
 
+# The interpreter that is asked for FMPy's FMI headers and runs the Python benchmarks: MOBARM_PYTHON
+# (the Makefile passes the repository's virtual environment), else the one find_package finds.
+if(NOT MOBARM_PYTHON)
+  if(Python_EXECUTABLE)  # a Python package build (scikit-build-core) names its interpreter
+    set(MOBARM_PYTHON "${Python_EXECUTABLE}")
+  else()
+    find_package(Python3 COMPONENTS Interpreter QUIET)
+    set(MOBARM_PYTHON "${Python3_EXECUTABLE}")
+  endif()
+endif()
+set(MOBARM_PYTHON "${MOBARM_PYTHON}" CACHE FILEPATH "Python of the FMI header lookup and the Python benchmarks")
+
 # The co-simulation FMUs (src/fmu), when FMPy's FMI headers are found (pip install fmpy).
 option(MOBARM_BUILD_FMU "Build the FMI 2.0 / 3.0 co-simulation FMUs" ON)
 if(MOBARM_BUILD_FMU AND MOBARM_BUILD_HOST)
   if(NOT MOBARM_FMI_INCLUDE_DIR)
-    foreach(_python ${PROJECT_SOURCE_DIR}/.venv/bin/python ${Python_EXECUTABLE} ${Python3_EXECUTABLE} python3)
+    foreach(_python ${MOBARM_PYTHON} ${Python_EXECUTABLE})
       execute_process(COMMAND ${_python} -c "import fmpy, os; print(os.path.join(os.path.dirname(fmpy.__file__), 'c-code'))"
         OUTPUT_VARIABLE _fmi OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET RESULT_VARIABLE _found)
       if(_found EQUAL 0 AND EXISTS "${_fmi}/fmi3Functions.h")

@@ -20,6 +20,8 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv
 PY := $(VENV)/bin/python
+# CMake is told which interpreter to ask for the FMI headers and to run the Python benchmarks in.
+CMAKE_PYTHON := -DMOBARM_PYTHON=$(CURDIR)/$(PY)
 DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow meshcat
 SWEEP_PY := dask distributed xarray zarr tqdm
 FMU_PY := fmpy
@@ -74,11 +76,11 @@ $(VENV)/.bench-ready: Makefile | $(VENV)/.test-ready
 # same build directory, so nothing is compiled twice.
 build-demo: demo-deps
 	@echo "== configure and build mobarm_demo"
-	cmake --preset $(PRESET) -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF
+	cmake --preset $(PRESET) $(CMAKE_PYTHON) -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF
 	cmake --build --preset $(PRESET) --target mobarm_demo
 
 build: test-deps $(VENV)/.test-ready
-	cmake --preset $(PRESET) -DMOBARM_BUILD_TESTS=ON -DMOBARM_BUILD_BENCHMARKS=ON
+	cmake --preset $(PRESET) $(CMAKE_PYTHON) -DMOBARM_BUILD_TESTS=ON -DMOBARM_BUILD_BENCHMARKS=ON
 	cmake --build --preset $(PRESET)
 
 python-demo: $(VENV)/.demo-ready
@@ -118,7 +120,7 @@ format: test-deps
 	clang-format -i $(CXX_SOURCES)
 
 test: format-check build firmware python docs
-	cmake --preset sanitize
+	cmake --preset sanitize $(CMAKE_PYTHON)
 	@echo "== the sanitizer build runs beside the release suites (build/sanitize/build.log)"
 	@set -m; nice -n 10 cmake --build --preset sanitize > build/sanitize/build.log 2>&1 & sanitize=$$!; set +m; \
 	  ctest --preset $(PRESET) && \
@@ -130,7 +132,7 @@ test: format-check build firmware python docs
 	@echo "== the C++ suite again under AddressSanitizer + UndefinedBehaviorSanitizer"
 	ctest --preset sanitize
 	@echo "== libFuzzer: short bounded runs"
-	cmake --preset fuzz
+	cmake --preset fuzz $(CMAKE_PYTHON)
 	cmake --build --preset fuzz
 	ctest --preset fuzz
 	@echo "== Cortex-M4F sizes (the emulated run was checked by tests/python/test_firmware.py)"
@@ -140,7 +142,7 @@ test: format-check build firmware python docs
 # time) and the same C++ benchmarks built with -march=native, side by side in one table.
 bench: $(VENV)/.bench-ready build python
 	rm -f build/$(PRESET)/bench_results.jsonl build/native/bench_results.jsonl
-	cmake --preset native
+	cmake --preset native $(CMAKE_PYTHON)
 	cmake --build --preset native
 	ctest --preset bench
 	ctest --preset bench-native

@@ -35,13 +35,12 @@ if(CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64" AND CMAKE_CXX_COMPILER_ID STREQ
   target_include_directories(bench_vector_maths SYSTEM PRIVATE ${MOBARM_XSIMD_INCLUDE} ${MOBARM_HWY_INCLUDE})
 endif()
 
-# The Python benchmarks run in the repository's virtual environment (make bench builds it), against
+# The Python benchmarks run in MOBARM_PYTHON (make bench passes the repository's virtual environment), against
 # the package built from the release preset; other presets run only the C++ benchmarks.
 option(MOBARM_BENCH_PYTHON "Run the Python benchmarks in this build's ctest" ON)
 if(NOT MOBARM_BENCH_PYTHON)
   return()
 endif()
-set(MOBARM_VENV_PYTHON ${PROJECT_SOURCE_DIR}/.venv/bin/python)
-add_test(NAME bench_python COMMAND ${MOBARM_VENV_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/bench_python.py)
+add_test(NAME bench_python COMMAND ${MOBARM_PYTHON} ${CMAKE_CURRENT_SOURCE_DIR}/bench_python.py)
 set_tests_properties(bench_python PROPERTIES LABELS bench RUN_SERIAL TRUE TIMEOUT 1800
   ENVIRONMENT "MOBARM_BENCH_JSON=${PROJECT_BINARY_DIR}/bench_results.jsonl")

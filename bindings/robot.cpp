@@ -282,30 +282,50 @@ bool read_number(PyObject* value, const char* name, double& out) {
   return false;
 }
 
+/// The plant inputs component by component as the schema names them ("voltages[right]", ...,
+/// "servo_commands[gripper]"), in PlantInputs' memory order (what the inputs view relies on).
+const std::array<std::string, kInputWidth>& plant_input_names() {
+  static const auto names = [] {
+    std::array<std::string, kInputWidth> out;
+    std::size_t i = 0;
+    std::apply(
+        [&](const auto&... f) {
+          (
+              [&] {
+                constexpr std::size_t n = robot::plant_width_v<decltype(f), robot::PlantInputs<double>>;
+                for (std::size_t k = 0; k < n; ++k)
+                  out[i++] = std::string(f.name) + "[" + std::string(f.labels[k]) + "]";
+              }(),
+              ...);
+        },
+        robot::plant_input_fields<double>());
+    return out;
+  }();
+  return names;
+}
+
 PyObject* step_plant(PyObject* self, PyObject* const* args, size_t nargsf, PyObject* kwnames) {
   auto& s = *reinterpret_cast<Stepper*>(self);
   auto& p = *static_cast<PyPlant*>(s.target);
   const Py_ssize_t n = PyVectorcall_NARGS(nargsf);
-  if ((kwnames && PyTuple_GET_SIZE(kwnames)) || (n != 0 && n != 6)) {
-    PyErr_SetString(PyExc_TypeError,
-                    "step(): expected no arguments (the inputs view) or six numbers (voltage_right, "
-                    "voltage_left, servo_command 0..3)");
+  const auto& names = plant_input_names();
+  if ((kwnames && PyTuple_GET_SIZE(kwnames)) || (n != 0 && n != kInputWidth)) {
+    std::string listed;
+    for (const auto& name : names) listed += (listed.empty() ? "" : ", ") + name;
+    PyErr_SetString(PyExc_TypeError, ("step(): expected no arguments (the inputs view) or " +
+                                      std::to_string(kInputWidth) + " numbers (" + listed + ")")
+                                         .c_str());
     return nullptr;
   }
-  static constexpr const char* kNames[6] = {"voltage_right",    "voltage_left",     "servo_command[0]",
-                                            "servo_command[1]", "servo_command[2]", "servo_command[3]"};
-  double v[6];
+  double v[kInputWidth];
   for (Py_ssize_t i = 0; i < n; ++i)
-    if (!read_number(args[i], kNames[i], v[i])) return nullptr;
+    if (!read_number(args[i], names[std::size_t(i)].c_str(), v[i])) return nullptr;
   if (!p.busy.try_acquire()) {
     PyErr_SetString(PyExc_RuntimeError, BusyFlag::in_use_message("RobotPlant").c_str());
     return nullptr;
   }
-  if (n == 6) {
-    p.inputs.voltage_right = v[0];
-    p.inputs.voltage_left = v[1];
-    for (int j = 0; j < robot::kServos; ++j) p.inputs.servo_command[j] = v[2 + j];
-  }
+  // Written as the inputs view writes them: the record is kInputWidth doubles in schema order.
+  if (n == kInputWidth) std::copy(v, v + kInputWidth, reinterpret_cast<double*>(&p.inputs));
   const std::uint32_t faults = p.plant.step(p.inputs);
   p.busy.release();
   return PyLong_FromUnsignedLong(faults);

@@ -29,9 +29,9 @@ def test_plant_stepper_equals_step_with_arrays():
 
 
 @pytest.mark.parametrize("args, error, message", [
-    ((True, 0, 0, 0, 0, 0), mobarm.ParameterError, "voltage_right = True: expected a number"),
-    ((0, "x", 0, 0, 0, 0), mobarm.ParameterError, "voltage_left = 'x'"),
-    ((0, 0, 0, 0, 0, None), mobarm.ParameterError, "servo_command[3] = None"),
+    ((True, 0, 0, 0, 0, 0), mobarm.ParameterError, "voltages[right] = True: expected a number"),
+    ((0, "x", 0, 0, 0, 0), mobarm.ParameterError, "voltages[left] = 'x'"),
+    ((0, 0, 0, 0, 0, None), mobarm.ParameterError, "servo_commands[gripper] = None"),
     ((0, 0), TypeError, "expected no arguments"),
 ])
 def test_plant_stepper_bad_arguments(args, error, message):

@@ -390,7 +390,7 @@ def test_a_store_of_ten_million_runs_is_created_in_bounded_memory(tmp_path):
     tracemalloc.start()
     sw = sweeps.load_sweep(d)
     assert sw.runs == 10**7
-    sweeps._create_store(sw, sweeps.layout(sw), tmp_path / "big.zarr")
+    sweeps.store._create_store(sw, sweeps.layout(sw), tmp_path / "big.zarr")
     _, top = tracemalloc.get_traced_memory()
     tracemalloc.stop()
     assert top < 64 * 2**20, top / 2**20  # a few blocks of runs, never one array of all of them

@@ -2,7 +2,7 @@
 // Arithmetic on lanes: one value per robot of a batch, a vector of W of them at a time, in GCC's
 // vector extensions.  Written against vectors explicitly rather than left to the auto-vectoriser:
 // GCC 12 does not if-convert a compensated sum under -ftrapping-math nor a conditional store, so a
-// plain loop over robots stays scalar (measured 0.7x the scalar plants).  Every branch is a select.
+// plain loop over robots stays scalar (slower than the scalar plants: docs/performance.md).  Every branch is a select.
 //
 // Why vector extensions and not std::experimental::simd: the same source compiles for any width on
 // any instruction level, including inside a function that carries its own target attribute (the
@@ -41,7 +41,7 @@
 /// lambdas must be inlined into the instruction level's entry point to get its vectors, and only
 /// the GNU spelling reaches the call operator there (`[[gnu::always_inline]]` in that position
 /// appertains to its type and is dropped without a word: the x86-64-v3 kernel then ran baseline
-/// code, 1.3x instead of 3.8x the scalar plants).  Clang has no such entry points here and warns
+/// code; docs/performance.md has the figures).  Clang has no such entry points here and warns
 /// about the attribute's position.
 #if defined(__clang__)
 #define MOBARM_INLINE_LAMBDA

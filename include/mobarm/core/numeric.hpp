@@ -34,7 +34,7 @@ template <typename Scalar>
 
 /// The Euclidean norm of (a, b, ...) as std::hypot gives it, to an ulp: the plain square root of
 /// the sum of squares where that sum is a normal number, hypot's scaling only where it would
-/// overflow or underflow.  glibc's hypot costs some 20 ns a call, paid every tick by a summary.
+/// overflow or underflow.  glibc's hypot is far slower (docs/performance.md), paid every tick by a summary.
 template <typename Scalar, typename... Rest>
 [[nodiscard]] inline Scalar norm_of(Scalar a, Rest... rest) noexcept {
   const Scalar sum = ((a * a) + ... + (Scalar(rest) * Scalar(rest)));

@@ -239,8 +239,8 @@ class ServoBank {
 };
 
 /// The four exact servos share one delay ring: their delays are equal (one robot, one servo model),
-/// so one index moves for all four where four delay lines would each test and move their own (a
-/// fifth of the plant step's instructions, measured by callgrind on workload W).  The arithmetic is
+/// so one index moves for all four where four delay lines would each test and move their own (what
+/// that saves: docs/performance.md, "Figures behind design choices").  The arithmetic is
 /// lag_step(), ServoPlant's operation for operation.
 template <typename ScalarT, std::size_t Capacity>
 class ServoBank<ServoPlant<ScalarT, Capacity>> {
