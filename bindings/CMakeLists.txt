@@ -8,6 +8,7 @@ pybind11_add_module(_core MODULE WITH_SOABI
   kinematics.cpp
   control.cpp
   path.cpp
+  scenario.cpp
   robot.cpp
   verify.cpp
   tasks.cpp

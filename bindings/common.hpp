@@ -25,6 +25,7 @@ void bind_lti(py::module_& m);
 void bind_kinematics(py::module_& m);
 void bind_control(py::module_& m);
 void bind_path(py::module_& m);
+void bind_scenario(py::module_& m);
 void bind_robot(py::module_& m);
 void bind_verify(py::module_& m);
 void bind_tasks(py::module_& m);
@@ -32,6 +33,8 @@ void bind_probes(py::module_& m);
 void bind_batched(py::module_& m);
 /// The scenario argument every robot-level binding takes: a preset name or a scenario dict.
 robot::Scenario scenario_arg(const py::object& scenario);
+/// A scenario as the flat dict of dotted keys Python holds (bindings/scenario.cpp).
+py::dict scenario_to_dict(const robot::Scenario& s);
 
 /// Raised as mobarm.ParameterError: an argument of the wrong kind (a string for a number, an
 /// integer beyond 64 bits), named with its value.

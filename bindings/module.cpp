@@ -36,6 +36,7 @@ PYBIND11_MODULE(_core, m) {
   mobarm::bindings::bind_lti(m);
   mobarm::bindings::bind_kinematics(m);
   mobarm::bindings::bind_control(m);
+  mobarm::bindings::bind_scenario(m);
   mobarm::bindings::bind_path(m);
   mobarm::bindings::bind_robot(m);
   mobarm::bindings::bind_verify(m);
