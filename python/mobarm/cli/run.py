@@ -1,0 +1,135 @@
+# SPDX-License-Identifier: BSD-3-Clause
+"""`mobarm run`, `mobarm params` and `mobarm verify`: the scenario, its parameters and its verification."""
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+from typing import Any
+
+from .. import _core
+from .._files import to_json, write_text
+from ..result import Result
+from ..scenario import ScenarioError, load_scenario
+from .common import _check_output, _progress, _wrote
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    scenario = load_scenario(args.scenario, *args.set)
+    if args.verify and scenario["duration_s"] > _core.VERIFY_MAX_HORIZON_S:
+        raise ScenarioError(f"duration_s = {scenario['duration_s']}: the verification covers at most "
+                            f"{_core.VERIFY_MAX_HORIZON_S} s (run without --verify)")
+    out = Path(args.out)
+    name = scenario["name"]
+    pacing = [flag for flag, given in (("--period", args.period is not None), ("--overrun", args.overrun != "catch_up"),
+                                       ("--priority", args.priority != 0), ("--lock-memory", args.lock_memory),
+                                       ("--cpu", args.cpu is not None)) if given]
+    if pacing and not args.realtime:
+        raise ScenarioError(f"{', '.join(pacing)}: pacing options, for --realtime")
+    if args.realtime and args.stream:
+        raise ScenarioError("--realtime with --stream: a paced run is recorded in memory; run it without --stream")
+    if args.stream:
+        return _run_streamed(args, scenario, out)
+    _check_output(out, name, scenario, {"--animate": (args.animate, ".gif"), "--view": (args.view, ".html"),
+                                        "--mcap": (args.mcap, ".mcap")}, args.force)
+    if args.mcap:
+        from .. import ros
+
+        try:
+            ros._dependencies()
+        except ImportError as e:
+            raise ScenarioError(f"--mcap: {e}") from None
+    if args.view:
+        from .. import view
+
+        try:
+            view.viewer_bundle()
+        except ImportError as e:
+            raise ScenarioError(f"--view: {e}") from None
+    _progress("loading matplotlib")
+    from .. import plots  # matplotlib only when figures are made
+
+    start = time.perf_counter()
+    robot = _core.MobileManipulator(scenario)
+    if args.realtime:
+        from ..result import realtime_text
+
+        _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s, paced to the wall clock")
+        core, stats = robot.run_realtime(
+            decimation=args.decimation, period_s=args.period, overrun=args.overrun, priority=args.priority,
+            lock_memory=args.lock_memory, cpu=args.cpu,
+            progress=lambda s: _progress(f"{s['simulated_s']:.0f} s, real-time factor {s['real_time_factor']:.4f}, "
+                                         f"lateness max {s['lateness_max_s'] * 1e6:.0f} us, {s['misses']} missed"))
+        print(realtime_text(stats))
+        if stats["interrupted"]:
+            print("mobarm: interrupted (nothing written)", file=sys.stderr)
+            return 130
+        result = Result(core, stats)
+    else:
+        _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s")
+        result = Result(robot.run(decimation=args.decimation))
+    wall = time.perf_counter() - start
+    print(result.summary_text, end="")
+    print(f"  {len(result)} records (every {args.decimation} ticks), {wall:.2f} s wall")
+    out.mkdir(parents=True, exist_ok=True)
+    # The summary first: it names the scenario the folder's files belong to.
+    written = [write_text(out / f"{name}_summary.json",
+                          to_json({"summary": result.summary, "scenario": scenario}))]
+    written += [result.to_csv(out / f"{name}_signals.csv"), result.to_npz(out / f"{name}_signals.npz")]
+    written += plots.all_figures(result, out, progress=_progress)
+    if args.animate:
+        written.append(plots.animate(result, out / args.animate, progress=_progress))
+    if args.view:
+        _progress("writing the 3D replay")
+        written.append(result.to_html(out / args.view, title=f"mobarm replay: {name}"))
+    if args.mcap:
+        _progress("writing the MCAP log")
+        written.append(result.to_mcap(out / args.mcap))
+    if args.verify:
+        report = _core.verify(scenario, progress=_progress)
+        written.append(write_text(out / f"{name}_verification.txt", report))
+        print("\n" + report)
+    _wrote(written)
+    return 0
+
+
+def _run_streamed(args: argparse.Namespace, scenario: dict[str, Any], out: Path) -> int:
+    """run --stream: only the MCAP, written while the run goes (memory bounded whatever its length)."""
+    from .. import ros
+
+    others = [flag for flag, given in (("--animate", args.animate), ("--view", args.view), ("--verify", args.verify))
+              if given]
+    if not args.mcap:
+        raise ScenarioError("--stream writes the run as it goes into --mcap FILE.mcap: give --mcap")
+    if others:
+        raise ScenarioError(f"--stream keeps no run in memory, so {', '.join(others)} cannot be made from it: "
+                            f"run without --stream for those")
+    try:
+        ros._dependencies()
+    except ImportError as e:
+        raise ScenarioError(f"--mcap: {e}") from None
+    # The folder and the file name as a full run checks them; no summary is written, none compared.
+    _check_output(out, scenario["name"], scenario, {"--mcap": (args.mcap, ".mcap")}, force=True)
+    target = out / args.mcap
+    if target.exists() and not args.force:
+        raise ScenarioError(f"{target} exists; use another --out or name, or --force to overwrite it")
+    _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s into {target}")
+    start = time.perf_counter()
+    out.mkdir(parents=True, exist_ok=True)
+    ros.stream_mcap(scenario, target, decimation=args.decimation, progress=_progress)
+    print(f"scenario {scenario['name']!r}: {scenario['duration_s']} s streamed, a record every {args.decimation} "
+          f"ticks, {time.perf_counter() - start:.2f} s wall")
+    _wrote([target])
+    return 0
+
+
+def cmd_params(args: argparse.Namespace) -> int:
+    # The C++ table, the same text as `mobarm_demo --params`.
+    print(_core.describe_parameters(load_scenario(args.scenario, *args.set)), end="")
+    return 0
+
+
+def cmd_verify(args: argparse.Namespace) -> int:
+    print(_core.verify(load_scenario(args.scenario, *args.set), progress=_progress))
+    return 0
