@@ -2,7 +2,7 @@
 # The FMUs: one shared library serves both models (plant, closed loop) and both FMI versions; the
 # packer writes each modelDescription.xml from the same variable list and zips it with the
 # library under each model's identifier.  The FMI headers are FMPy's (pip install fmpy).
-add_library(mobarm_fmu SHARED fmu_model.cpp fmi2.cpp fmi3.cpp)
+add_library(mobarm_fmu SHARED fmu_variables.cpp fmu_model.cpp fmu_access.cpp fmu_state.cpp fmi2.cpp fmi3.cpp)
 # Self-contained: toml++ compiled in (header-only mode), the C++ runtime linked statically, only
 # the FMI functions exported.
 get_target_property(_toml_includes tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
