@@ -181,7 +181,7 @@ def _messages(path):
 def test_a_streamed_run_is_the_whole_run_message_for_message(tmp_path, monkeypatch, decimation):
     """Chunks of 1,000 records (monkeypatched from 32,768): mode changes, a push and the arm's
     targets fall in different chunks, and the stream is the same bytes as the run written whole."""
-    monkeypatch.setattr(ros, "CHUNK_RECORDS", 1000)
+    monkeypatch.setattr(ros.records, "CHUNK_RECORDS", 1000)
     scenario = mobarm.load_scenario("paper", waypoints=[[0.0, 0.0], [0.02, 0.0]], duration_s=4.5,
                                     pushes=[[0.3, 0.02, -0.01]])
     whole = mobarm.run(scenario, decimation=decimation).to_mcap(tmp_path / "whole.mcap")
@@ -216,7 +216,7 @@ def test_stream_arguments_are_checked_by_name_and_nothing_is_written(tmp_path, k
 def test_a_cancelled_stream_leaves_nothing(tmp_path, monkeypatch):
     import threading
 
-    monkeypatch.setattr(ros, "CHUNK_RECORDS", 1000)
+    monkeypatch.setattr(ros.records, "CHUNK_RECORDS", 1000)
     stop = threading.Event()
     with pytest.raises(mobarm.Cancelled):
         ros.stream_mcap("paper", tmp_path / "x.mcap", progress=lambda _: stop.set(), cancel=stop)
