@@ -10,9 +10,13 @@ import matplotlib
 
 matplotlib.use("Agg")  # before any part imports pyplot
 
-from .animation import ARM_SHARE, animate, arm_phase_3d, frame_records, robot_polygons  # noqa: E402
+from . import animation as _animation  # noqa: E402
+from .animation import animate, arm_phase_3d, frame_records, robot_polygons  # noqa: E402
 from .figures import base_path, disturbance, joint_angles, tool_path, wheel_speeds  # noqa: E402
 from .studies import all_figures, identification, loop_analysis, replay, sweep  # noqa: E402, F401
+
+#: The share of the animation's frames spent in the arm phase (which lasts about a second).
+ARM_SHARE = _animation.ARM_SHARE
 
 __all__ = [
     "ARM_SHARE", "wheel_speeds", "joint_angles", "disturbance", "base_path", "tool_path", "arm_phase_3d",

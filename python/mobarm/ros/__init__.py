@@ -30,7 +30,13 @@ from __future__ import annotations
 # files (the MCAP and bag files).
 from .files import stream_mcap, write_mcap, write_rosbag2
 from .log import McapLog
-from .topics import JOINT_NAMES, TOPICS, _dependencies, _quaternions  # noqa: F401 (the CLI and tests use these two)
+from . import topics as _topics
+from .topics import _dependencies, _quaternions  # noqa: F401 (the CLI and the tests use them)
+
+#: Topic -> ROS 2 message type, in the order the file lists them.
+TOPICS = _topics.TOPICS
+#: The joint names of /joint_states, in the order of its arrays.
+JOINT_NAMES = _topics.JOINT_NAMES
 
 __all__ = ["TOPICS", "JOINT_NAMES", "McapLog", "write_mcap", "stream_mcap", "write_rosbag2"]
 
