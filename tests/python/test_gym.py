@@ -224,5 +224,7 @@ def test_the_path_task_follows_the_scenarios_path_or_a_random_line():
             total += reward
             done = terminated or truncated
         returns[policy] = (total, terminated)
-    assert returns["follow"][0] > 5 * returns["hold"][0]  # rewards are negative: five times closer
-    assert returns["follow"][1] and not returns["hold"][1]  # following ends at the path's end
+    assert returns["follow"][1] and not returns["hold"][1]  # following ends at the path's end (+1)
+    # The tracking cost (the return without the +1 at the end) is under a fifth of holding still's.
+    follow_cost, hold_cost = returns["follow"][0] - 1.0, returns["hold"][0]
+    assert hold_cost < 0 and follow_cost > hold_cost / 5
