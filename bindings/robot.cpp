@@ -951,6 +951,7 @@ void bind_robot(py::module_& m) {
   m.attr("FAULT_INTEGRATOR_FAILED") = static_cast<unsigned>(robot::kFaultIntegratorFailed);
   m.attr("FAULT_COMMAND_UNREACHABLE") = static_cast<unsigned>(robot::kFaultCommandUnreachable);
   m.attr("FAULT_NON_FINITE_COMMAND") = static_cast<unsigned>(robot::kFaultNonFiniteCommand);
+  m.attr("FAULT_CONTROLLER_SILENT") = static_cast<unsigned>(robot::kFaultControllerSilent);
 }
 
 }  // namespace mobarm::bindings

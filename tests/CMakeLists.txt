@@ -68,3 +68,7 @@ set_tests_properties(install_and_consume PROPERTIES LABELS "unit;install" TIMEOU
 if(TARGET mobarm_verify)
   mobarm_add_test(NAME test_verify SOURCES verify/test_verification.cpp LABELS verify LIBRARIES mobarm::verify)
 endif()
+
+if(TARGET mobarm_host)
+  mobarm_add_test(NAME test_hil SOURCES hil/test_protocol.cpp hil/test_split_loop.cpp LIBRARIES mobarm::host)
+endif()

@@ -72,12 +72,15 @@ FAULT_COMMAND_UNREACHABLE = _core.FAULT_COMMAND_UNREACHABLE
 PATH_SEGMENT_KINDS = _core.PATH_SEGMENT_KINDS
 #: Fault bit: a command of the level in force was NaN or inf; the field's last finite value is held.
 FAULT_NON_FINITE_COMMAND = _core.FAULT_NON_FINITE_COMMAND
+#: Fault bit: a controller over the link (mobarm.hil) fell silent; the safe state holds.
+FAULT_CONTROLLER_SILENT = _core.FAULT_CONTROLLER_SILENT
 
 __all__ = [
     "ARM_PARAMETER_SETS",
     "DEFAULT_MAX_RECORD_BYTES",
     "ENGINES",
     "FAULT_COMMAND_UNREACHABLE",
+    "FAULT_CONTROLLER_SILENT",
     "FAULT_INTEGRATOR_FAILED",
     "FAULT_NON_FINITE_COMMAND",
     "FAULT_NON_FINITE_INPUT",

@@ -210,6 +210,9 @@ class Pacer {
     deadline_ns_ += period_ns_;
   }
 
+  /// The deadline the next wait() sleeps to [ns, CLOCK_MONOTONIC].
+  [[nodiscard]] std::int64_t next_deadline_ns() const noexcept { return deadline_ns_; }
+
   /// The statistics so far.
   [[nodiscard]] RealtimeStats stats() const noexcept {
     RealtimeStats s;

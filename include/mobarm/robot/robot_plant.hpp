@@ -44,6 +44,8 @@ enum Fault : std::uint32_t {
   kFaultCommandUnreachable =
       1u << 4,  ///< a task-level tool point was outside the workspace; the last reachable one is held
   kFaultNonFiniteCommand = 1u << 5,  ///< a command of the level in force was NaN or inf; its last finite value was held
+  kFaultControllerSilent =
+      1u << 6,  ///< a controller over the link fell silent; the safe state holds (host/hil_simulator.hpp)
 };
 
 /// What a servo realisation offers the plant: a noexcept step of the command, the measured angle,
