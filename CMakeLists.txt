@@ -189,6 +189,18 @@ if(MOBARM_BUILD_FIRMWARE)
       LINK_DEPENDS ${PROJECT_SOURCE_DIR}/examples/mps2_an386/mps2_an386.ld)
   endforeach()
   target_compile_options(firmware_emulated_nofma PRIVATE -ffp-contract=off)
+  # The controller board speaking the link protocol (examples/firmware_hil.cpp).
+  foreach(t firmware_hil)
+    add_executable(${t} examples/firmware_hil.cpp examples/mps2_an386/startup.cpp)
+    target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/examples)
+    target_link_libraries(${t} PRIVATE mobarm mobarm_warnings)
+    target_compile_options(${t} PRIVATE -Os -Wno-psabi)
+    target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC NDEBUG)
+    target_link_options(${t} PRIVATE -nostartfiles --specs=rdimon.specs
+      -T${PROJECT_SOURCE_DIR}/examples/mps2_an386/mps2_an386.ld -Wl,--wrap=malloc)
+    set_target_properties(${t} PROPERTIES SUFFIX .elf
+      LINK_DEPENDS ${PROJECT_SOURCE_DIR}/examples/mps2_an386/mps2_an386.ld)
+  endforeach()
   # The reset handler calls main(), which ISO C++ reserves to the implementation: it is the implementation here.
   set_source_files_properties(examples/mps2_an386/startup.cpp PROPERTIES COMPILE_OPTIONS -Wno-pedantic)
   add_custom_command(TARGET firmware_loop POST_BUILD

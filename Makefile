@@ -29,13 +29,15 @@ FMU_PY := fmpy
 # is the tests' independent decoder.
 ROS_PY := mcap rosbags mcap-ros2-support
 TUNE_PY := optuna
+# The controller link's serial ports (mobarm.hil).
+HIL_PY := pyserial
 # yourdfpy is the independent URDF reader; Playwright drives Debian's chromium (it downloads no browser).
 VIEW_PY := yourdfpy playwright
 DOCS_PY := sphinx breathe myst-parser
 # Drake is a peer in the benchmark only (a large wheel no test needs).
 BENCH_PY := drake
 # ruff runs the Python lint of pyproject.toml's [tool.ruff] (tests/python/test_package.py).
-TEST_PY := $(DEMO_PY) pytest ruff scipy control ruckig toppra hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(ROS_PY) $(TUNE_PY) $(VIEW_PY) $(DOCS_PY)
+TEST_PY := $(DEMO_PY) pytest ruff scipy control ruckig toppra hypothesis gymnasium build auditwheel $(SWEEP_PY) $(FMU_PY) $(ROS_PY) $(TUNE_PY) $(HIL_PY) $(VIEW_PY) $(DOCS_PY)
 
 .PHONY: demo test bench docs demo-deps test-deps build-demo build python-demo python firmware clean format format-check
 

@@ -31,6 +31,7 @@ void bind_verify(py::module_& m);
 void bind_tasks(py::module_& m);
 void bind_probes(py::module_& m);
 void bind_batched(py::module_& m);
+void bind_hil(py::module_& m);
 /// The scenario argument every robot-level binding takes: a preset name or a scenario dict.
 robot::Scenario scenario_arg(const py::object& scenario);
 /// A scenario as the flat dict of dotted keys Python holds (bindings/scenario.cpp).

@@ -43,4 +43,5 @@ PYBIND11_MODULE(_core, m) {
   mobarm::bindings::bind_tasks(m);
   mobarm::bindings::bind_probes(m);
   mobarm::bindings::bind_batched(m);
+  mobarm::bindings::bind_hil(m);
 }

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "common.hpp"
+#include "runs.hpp"
 
 #include <structmember.h>  // after Python.h (through pybind11)
 #include "mobarm/host/batch.hpp"
@@ -32,12 +33,6 @@ using Plant = robot::RobotPlant<double>;
 
 // ---------------------------------------------------------------------------------------------
 // Run results: the table's columns as read-only numpy views.
-
-struct RunResult {
-  Scenario scenario;
-  host::SignalTable<double> table;
-  std::unique_ptr<host::RunSummary> summary;
-};
 
 template <class T>
 py::array view(const py::object& owner, const std::vector<T>& v, std::size_t rows, std::size_t k) {
@@ -434,16 +429,11 @@ void bind_robot(py::module_& m) {
              const py::object& max_record_bytes_arg, const py::object& cancel) {
             const auto hold = self.hold();
             Interruption interruption(cancel);
-            const double duration =
-                duration_s.is_none() ? self.scenario.duration_s : real_arg("duration_s", duration_s);
+            const auto ticks = run_ticks_arg(duration_s, self.scenario.duration_s, self.robot.dt());
+            const double duration = static_cast<double>(ticks) * self.robot.dt();
             const std::int64_t decimation =
                 count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
             const double max_record_bytes = real_arg("max_record_bytes", max_record_bytes_arg);
-            if (!(duration > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, "duration_s", duration});
-            const auto ticks = unwrap(ticks_for("duration_s", duration, self.robot.dt()));
-            if (ticks == 0)
-              throw ParameterError(Error{ErrorCode::kOutOfRange, "duration_s", duration, self.robot.dt(),
-                                         std::numeric_limits<double>::infinity()});
             auto out = std::make_unique<RunResult>();
             out->scenario = self.scenario;
             out->summary = std::make_unique<host::RunSummary>(out->scenario);
@@ -482,32 +472,13 @@ void bind_robot(py::module_& m) {
             const auto hold = self.hold();
             Interruption interruption(cancel);
             const double dt = self.robot.dt();
-            const double duration =
-                duration_s.is_none() ? self.scenario.duration_s : real_arg("duration_s", duration_s);
+            const auto ticks = run_ticks_arg(duration_s, self.scenario.duration_s, dt);
             const std::int64_t decimation =
                 count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
             const double max_record_bytes = real_arg("max_record_bytes", max_record_bytes_arg);
-            if (!(duration > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, "duration_s", duration});
-            const auto ticks = unwrap(ticks_for("duration_s", duration, dt));
-            if (ticks == 0)
-              throw ParameterError(
-                  Error{ErrorCode::kOutOfRange, "duration_s", duration, dt, std::numeric_limits<double>::infinity()});
-            host::RealtimeOptions options;
-            const double period = period_arg.is_none() ? dt : real_arg("period_s", period_arg);
-            // The period is whole ticks (the deadlines fall on ticks), from one tick to an hour.
-            const auto period_ticks = unwrap(ticks_for("period_s", period, dt));
-            if (!(period > 0.0) || period_ticks < 1 ||
-                period_ticks > static_cast<std::int64_t>(std::llround(3600.0 / dt)) ||
-                std::abs(static_cast<double>(period_ticks) * dt - period) > 1e-9 * period)
-              reject_argument("period_s", period_arg,
-                              ("a whole number of ticks of dt = " + std::to_string(dt) + " s, up to 3600 s").c_str());
-            options.period_s = static_cast<double>(period_ticks) * dt;
-            options.overrun = choice_arg("overrun", overrun_arg, host::kOverrunNames) == "skip"
-                                  ? host::OverrunPolicy::kSkip
-                                  : host::OverrunPolicy::kCatchUp;
-            options.priority = static_cast<int>(count_arg("priority", priority_arg, 0, 99));
-            options.lock_memory = bool_arg("lock_memory", lock_arg);
-            options.cpu = cpu_arg.is_none() ? -1 : static_cast<int>(count_arg("cpu", cpu_arg, 0, CPU_SETSIZE - 1));
+            const host::RealtimeOptions options =
+                pacing_arg(dt, period_arg, overrun_arg, priority_arg, lock_arg, cpu_arg);
+            const auto period_ticks = static_cast<std::int64_t>(std::llround(options.period_s / dt));
             if (!progress.is_none() && !PyCallable_Check(progress.ptr()))
               reject_argument("progress", progress, "a callable taking the statistics so far (a dict)");
             auto out = std::make_unique<RunResult>();
@@ -519,28 +490,7 @@ void bind_robot(py::module_& m) {
             host::RealtimeStats stats;
             bool interrupted = false;
             bool progress_failed = false;
-            auto stats_dict = [&](const host::RealtimeStats& st) {
-              py::dict d;
-              d["periods"] = st.periods;
-              d["misses"] = st.misses;
-              d["skipped"] = st.skipped;
-              d["lateness_p50_s"] = st.lateness_p50_s;
-              d["lateness_p99_s"] = st.lateness_p99_s;
-              d["lateness_p999_s"] = st.lateness_p999_s;
-              d["lateness_max_s"] = st.lateness_max_s;
-              d["longest_overrun_s"] = st.longest_overrun_s;
-              d["wall_s"] = st.wall_s;
-              d["simulated_s"] = st.simulated_s;
-              d["real_time_factor"] = st.real_time_factor;
-              d["period_s"] = options.period_s;
-              d["overrun"] = std::string(host::kOverrunNames[static_cast<std::size_t>(options.overrun)]);
-              d["fifo"] = setup.fifo;
-              d["memory_locked"] = setup.memory_locked;
-              d["pinned"] = setup.pinned;
-              d["timer_slack_set"] = setup.slack_set;
-              d["refused"] = setup.refused;
-              return d;
-            };
+            auto stats_dict = [&](const host::RealtimeStats& st) { return realtime_stats_dict(st, options, setup); };
             {
               py::gil_scoped_release release;
               setup = pacer.prepare();

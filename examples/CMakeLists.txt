@@ -35,3 +35,11 @@ if(MOBARM_BUILD_FIRMWARE_TRACES)
     target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC)
   endforeach()
 endif()
+
+# A controller board on the host, over a serial port or a pseudo-terminal (mobarm hil's other end;
+# tests/python/test_hil.py).
+if(TARGET mobarm_host)
+  add_executable(hil_controller hil_controller.cpp)
+  target_link_libraries(hil_controller PRIVATE mobarm::host mobarm_warnings)
+  target_compile_options(hil_controller PRIVATE -fno-exceptions)
+endif()

@@ -24,10 +24,13 @@ class Result:
 
     SIGNALS = tuple(_COLUMNS)
 
-    def __init__(self, core: _core.RunResult, realtime: dict[str, Any] | None = None) -> None:
+    def __init__(self, core: _core.RunResult, realtime: dict[str, Any] | None = None,
+                 link: dict[str, Any] | None = None) -> None:
         self._core = core
         #: run_realtime()'s statistics (None for a run as fast as the CPU allows).
         self.realtime = realtime
+        #: mobarm.hil.run()'s link statistics (None for a run of the whole robot in this process).
+        self.link = link
         for name in self.SIGNALS:
             setattr(self, name, getattr(core, name))
         self.summary: dict[str, Any] = core.summary

@@ -10,7 +10,7 @@ from typing import Sequence
 from .. import _core
 from .._files import output_file, output_folder
 from .common import _MAX_COUNT, _path_type
-from .run import cmd_params, cmd_run, cmd_verify
+from .run import cmd_hil, cmd_params, cmd_run, cmd_verify
 from .study import cmd_analyse, cmd_identify, cmd_log, cmd_sweep, cmd_tune
 from .export import cmd_bench, cmd_fmu, cmd_replay, cmd_urdf
 
@@ -45,6 +45,33 @@ def build_parser() -> argparse.ArgumentParser:
     run.add_argument("--force", action="store_true",
                      help="overwrite results of a different scenario with the same name in --out")
     run.set_defaults(func=cmd_run)
+    hil = sub.add_parser("hil", help="run the plant here against a controller board on a serial port (the link "
+                         "protocol), in lockstep or on the wall clock")
+    hil.add_argument("scenario", help="paper, battery, or a .toml file: the one the board was built with")
+    hil.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field (repeatable)")
+    hil.add_argument("--port", required=True, metavar="PORT",
+                     help="the board's serial port (/dev/ttyACM0, a pseudo-terminal such as QEMU's -serial pty), "
+                     "unix:PATH or tcp:HOST:PORT for a socket (QEMU's -serial unix:PATH,server), or loopback "
+                     "(the float controller in this process)")
+    hil.add_argument("--mode", choices=_core.HIL_MODES, default="lockstep",
+                     help="lockstep: the plant waits for every answer (deterministic); wall_clock: paced to the "
+                     "wall clock, late answers counted and the last command held")
+    hil.add_argument("--baud", type=int, default=1_000_000, help="a serial port's rate in bit/s (default 1000000)")
+    hil.add_argument("--timeout", type=float, metavar="S",
+                     help="silence after which the safe state holds (default 2 s lockstep, 0.1 s wall_clock)")
+    hil.add_argument("--retry", type=float, default=0.02, metavar="S",
+                     help="lockstep: send an unanswered frame again after S seconds (default 0.02)")
+    hil.add_argument("--handshake", type=float, default=5.0, metavar="S",
+                     help="how long the board may take to answer the hello (default 5 s)")
+    hil.add_argument("--priority", type=int, default=0, help="wall_clock: SCHED_FIFO priority 1..99 (0: not asked)")
+    hil.add_argument("--lock-memory", action="store_true", help="wall_clock: mlockall, where permitted")
+    hil.add_argument("--cpu", type=int, help="wall_clock: pin the run to this CPU")
+    hil.add_argument("--out", default="results", type=_path_type("--out", output_folder),
+                     help="output folder (default: results)")
+    hil.add_argument("--decimation", type=int, default=10, help="record every N-th tick (default 10)")
+    hil.add_argument("--force", action="store_true",
+                     help="overwrite results of a different scenario with the same name in --out")
+    hil.set_defaults(func=cmd_hil)
     verify = sub.add_parser("verify", help="print the SUNDIALS verification report")
     verify.add_argument("scenario")
     verify.add_argument("--set", action="append", default=[], metavar="KEY=VALUE", help="override a field")

@@ -69,15 +69,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s")
         result = Result(robot.run(decimation=args.decimation))
-    wall = time.perf_counter() - start
-    print(result.summary_text, end="")
-    print(f"  {len(result)} records (every {args.decimation} ticks), {wall:.2f} s wall")
-    out.mkdir(parents=True, exist_ok=True)
-    # The summary first: it names the scenario the folder's files belong to.
-    written = [write_text(out / f"{name}_summary.json",
-                          to_json({"summary": result.summary, "scenario": scenario}))]
-    written += [result.to_csv(out / f"{name}_signals.csv"), result.to_npz(out / f"{name}_signals.npz")]
-    written += plots.all_figures(result, out, progress=_progress)
+    written = _write_run(result, scenario, out, args.decimation, time.perf_counter() - start, plots)
     if args.animate:
         written.append(plots.animate(result, out / args.animate, progress=_progress))
     if args.view:
@@ -92,6 +84,51 @@ def cmd_run(args: argparse.Namespace) -> int:
         print("\n" + report)
     _wrote(written)
     return 0
+
+
+def _write_run(result: Result, scenario: dict[str, Any], out: Path, decimation: int, wall: float,
+               plots: Any) -> list[Path]:
+    """What every run writes into `out`: the summary (first: it names the scenario the folder's
+    files belong to), the signals as CSV and NPZ, and the figures; returns the paths."""
+    name = scenario["name"]
+    print(result.summary_text, end="")
+    print(f"  {len(result)} records (every {decimation} ticks), {wall:.2f} s wall")
+    out.mkdir(parents=True, exist_ok=True)
+    written = [write_text(out / f"{name}_summary.json", to_json({"summary": result.summary, "scenario": scenario}))]
+    written += [result.to_csv(out / f"{name}_signals.csv"), result.to_npz(out / f"{name}_signals.npz")]
+    written += plots.all_figures(result, out, progress=_progress)
+    return written
+
+
+def cmd_hil(args: argparse.Namespace) -> int:
+    """`mobarm hil`: the plant here, the controller on the board behind --port."""
+    from .. import hil
+
+    scenario = load_scenario(args.scenario, *args.set)
+    out = Path(args.out)
+    _check_output(out, scenario["name"], scenario, {}, args.force)
+    _progress("loading matplotlib")
+    from .. import plots
+
+    where = "in this process" if args.port == "loopback" else f"on {args.port}"
+    _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s against the controller {where} "
+              f"({args.mode})")
+    start = time.perf_counter()
+    try:
+        result = hil.run(scenario, args.port, mode=args.mode, decimation=args.decimation, timeout_s=args.timeout,
+                         retry_s=args.retry, handshake_s=args.handshake, baudrate=args.baud, priority=args.priority,
+                         lock_memory=args.lock_memory, cpu=args.cpu,
+                         progress=lambda k: _progress(f"{k * scenario['dt']:.0f} s"))
+    except hil.LinkError as e:
+        raise ScenarioError(f"--port {args.port}: {e}") from None
+    print(hil.link_text(result.link))
+    if result.link["interrupted"]:
+        print("mobarm: interrupted (nothing written)", file=sys.stderr)
+        return 130
+    written = _write_run(result, scenario, out, args.decimation, time.perf_counter() - start, plots)
+    written.append(write_text(out / f"{scenario['name']}_link.json", to_json(result.link)))
+    _wrote(written)
+    return 0 if result.link["end"] == "completed" else 1
 
 
 def _run_streamed(args: argparse.Namespace, scenario: dict[str, Any], out: Path) -> int:
