@@ -168,7 +168,8 @@ endif()
 if(MOBARM_BUILD_FIRMWARE)
   add_executable(firmware_loop examples/firmware_loop.cpp)
   add_library(firmware_step OBJECT examples/firmware_step.cpp)
-  foreach(t firmware_loop firmware_step)
+  add_library(firmware_link OBJECT examples/firmware_link.cpp)
+  foreach(t firmware_loop firmware_step firmware_link)
     target_link_libraries(${t} PRIVATE mobarm mobarm_warnings)
     target_compile_options(${t} PRIVATE -Os -Wno-psabi)
     target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC NDEBUG)
@@ -203,10 +204,13 @@ if(MOBARM_BUILD_FIRMWARE)
   endforeach()
   # The reset handler calls main(), which ISO C++ reserves to the implementation: it is the implementation here.
   set_source_files_properties(examples/mps2_an386/startup.cpp PROPERTIES COMPILE_OPTIONS -Wno-pedantic)
-  add_custom_command(TARGET firmware_loop POST_BUILD
-    COMMAND arm-none-eabi-size $<TARGET_FILE:firmware_loop> $<TARGET_OBJECTS:firmware_step> > ${PROJECT_BINARY_DIR}/size.txt
+  # The sizes, rewritten whenever one of the three changes.
+  add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/size.txt
+    COMMAND arm-none-eabi-size $<TARGET_FILE:firmware_loop> $<TARGET_OBJECTS:firmware_step>
+            $<TARGET_OBJECTS:firmware_link> > ${PROJECT_BINARY_DIR}/size.txt
+    DEPENDS firmware_loop $<TARGET_OBJECTS:firmware_step> $<TARGET_OBJECTS:firmware_link>
     COMMAND_EXPAND_LISTS VERBATIM)
-  add_dependencies(firmware_loop firmware_step)
+  add_custom_target(firmware_sizes ALL DEPENDS ${PROJECT_BINARY_DIR}/size.txt)
 endif()
 
 if(MOBARM_BUILD_BENCHMARKS)

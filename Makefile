@@ -15,7 +15,7 @@ export CCACHE_NOHASHDIR := 1
 DEMO_APT := cmake ninja-build g++ ccache libeigen3-dev libsundials-dev libtomlplusplus-dev python3 python3-venv python3-dev
 # The vector maths libraries the lanes are measured against (bench/bench_vector_maths.cpp).
 BENCH_APT := libxsimd-dev libsleef-dev libhwy-dev
-TEST_APT := $(DEMO_APT) catch2 clang clang-format libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools chromium doxygen
+TEST_APT := $(DEMO_APT) catch2 clang clang-format socat libclang-rt-14-dev gcc-arm-none-eabi libstdc++-arm-none-eabi-newlib qemu-system-arm liburdfdom-tools chromium doxygen
 SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv

@@ -84,11 +84,11 @@ std::uint32_t u32_arg(const char* name, const py::handle& value) {
   return static_cast<std::uint32_t>(count_arg(name, value, 0, std::numeric_limits<std::uint32_t>::max()));
 }
 
-/// A finite number of seconds in (0, hi].
-double seconds_arg(const char* name, const py::handle& value, double hi) {
+/// A finite number of seconds in [lo, hi] (lo > 0).
+double seconds_arg(const char* name, const py::handle& value, double lo, double hi) {
   const double v = real_arg(name, value);
   if (!(v > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, name, v});
-  if (!(v <= hi)) throw ParameterError(Error{ErrorCode::kOutOfRange, name, v, 0.0, hi});
+  if (!(v >= lo && v <= hi)) throw ParameterError(Error{ErrorCode::kOutOfRange, name, v, lo, hi});
   return v;
 }
 
@@ -168,12 +168,13 @@ void bind_hil(py::module_& m) {
           reject_argument("duration_s", duration_s, "at most 2^32 - 1 ticks (the frames' tick is 32 bits)");
         const std::int64_t decimation =
             count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
-        // A day bounds every wait: beyond it a number is a mistake, not a timeout.
+        // A day bounds every wait (beyond it a number is a mistake, not a timeout), a microsecond
+        // every resend (below it a silent line would only be flooded) and the timeouts (a tick).
         constexpr double kDay = 86400.0;
         options.timeout_s = timeout_arg.is_none() ? (options.mode == host::HilMode::kWallClock ? 0.1 : 2.0)
-                                                  : seconds_arg("timeout_s", timeout_arg, kDay);
-        options.retry_s = seconds_arg("retry_s", retry_arg, kDay);
-        options.handshake_s = seconds_arg("handshake_s", handshake_arg, kDay);
+                                                  : seconds_arg("timeout_s", timeout_arg, dt, kDay);
+        options.retry_s = seconds_arg("retry_s", retry_arg, 1e-6, kDay);
+        options.handshake_s = seconds_arg("handshake_s", handshake_arg, 1e-3, kDay);
         options.pacing = pacing_arg(dt, period_arg, overrun_arg, priority_arg, lock_arg, cpu_arg);
         if (options.mode == host::HilMode::kWallClock && options.pacing.period_s != dt)
           reject_argument("period_s", period_arg, "the scenario's dt in wall-clock mode (a frame every tick)");

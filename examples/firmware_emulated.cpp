@@ -21,6 +21,7 @@
 #include <cstring>
 #include <optional>
 
+#include "mobarm/hil/protocol.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #if defined(__arm__)
 #include "mps2_an386/board.hpp"
@@ -174,9 +175,37 @@ namespace {
   return double(total) * insn_per_tick / 10000.0;
 }
 
+/// The link's work on the board per tick (hil/protocol.hpp), the controller's step apart: a sensor
+/// frame's bytes through the receiver (COBS, CRC, checks) and the actuator frame encoded.  Mean
+/// over 1000 frames: 100 numbered ones, ten times over (the receiver restarted between).
+[[gnu::noinline]] double link_cost(double insn_per_tick) {
+  static std::array<mobarm::hil::WireFrame, 100> frames;
+  mobarm::robot::PlantOutputs<float> m{};
+  for (std::size_t i = 0; i < frames.size(); ++i) {
+    m.pose.x = 0.001f * static_cast<float>(i);
+    m.joint_angle = {0.1f, 1.2f, 0.9f, 1.5f};
+    frames[i] = mobarm::hil::encode_sensor<float>(static_cast<std::uint32_t>(i), 0, {0, 0}, m,
+                                                  static_cast<std::uint32_t>(i + 1));
+  }
+  static mobarm::hil::FrameReader reader;
+  const mobarm::robot::PlantInputs<float> in{1.5f, -0.5f, {1.0f, 1.2f, 0.9f, 1.5f}};
+  volatile std::size_t sink = 0;
+  const std::uint32_t before = systick();
+  for (int round = 0; round < 10; ++round) {
+    reader.restart();
+    for (const auto& f : frames)
+      for (std::size_t b = 0; b < f.size; ++b)
+        if (reader.push(f.bytes[b]) == mobarm::hil::Received::kFrame)
+          sink = mobarm::hil::encode_actuator<float>(reader.frame().sensor.tick, in, 0, 0, 0, 0, 1).size;
+  }
+  const std::uint32_t ticks = ticks_since(before);
+  (void)sink;
+  return reader.counters().accepted == 10 * frames.size() ? double(ticks) * insn_per_tick / 1000.0 : -1.0;
+}
+
 struct Cost {
   double closed_loop = 0, closed_loop_worst = 0, plant = 0, double_closed_loop = 0, float_first_2s = 0, encoders = 0,
-         on_path = 0;
+         on_path = 0, link = 0;
 };
 #endif
 
@@ -262,6 +291,9 @@ int main() {
   cost.double_closed_loop = double_cost(scenario, insn_per_tick);
   cost.encoders = encoder_cost(scenario, insn_per_tick);
   cost.on_path = path_cost(insn_per_tick);
+  g_in_loop = true;  // the link allocates nothing either
+  cost.link = link_cost(insn_per_tick);
+  g_in_loop = false;
 #endif
 
   std::uint64_t checksum = 0xcbf29ce484222325ull;
@@ -289,6 +321,7 @@ int main() {
                                                   {"plant", cost.plant},
                                                   {"encoders", cost.encoders},
                                                   {"closed_loop_on_path", cost.on_path},
+                                                  {"link_frame", cost.link},
                                                   {"double_closed_loop_first_2s", cost.double_closed_loop}};
   for (const auto& [name, value] : costs) {
     std::printf("insn %s", name);

@@ -123,7 +123,9 @@ def max_difference(a: Run, b: Run) -> np.ndarray:
 def size_table() -> list[str]:
     """The sizes `arm-none-eabi-size` wrote when the cortex-m4f preset was built."""
     labels = {"firmware_loop.elf": "`firmware_loop.elf` (newlib-nano, printf, the paper scenario, expm at start-up)",
-              "firmware_step.cpp.obj": "`MobileManipulator<float>::step()` alone (`examples/firmware_step.cpp`)"}
+              "firmware_step.cpp.obj": "`MobileManipulator<float>::step()` alone (`examples/firmware_step.cpp`)",
+              "firmware_link.cpp.obj": "the link's controller end alone (`examples/firmware_link.cpp`: receiver, "
+                                       "COBS, CRC table, frames; the step apart)"}
     lines = ["| object | text | data | bss |", "|---|---|---|---|"]
     for row in (TARGET / "size.txt").read_text().splitlines()[1:]:
         text, data, bss, _, _, name = row.split()
@@ -144,6 +146,8 @@ def tables(r: dict[str, Run]) -> list[str]:
                        ("closed loop on an arm path (a line at 50 mm/s: one IK per step)", "closed_loop_on_path"),
                        ("plant only (`RobotPlant<float>`)", "plant"),
                        ("the two wheel encoders' updates (inside the closed loop's figure)", "encoders"),
+                       ("the link on the board per tick: a sensor frame received, an actuator frame encoded "
+                        "(`docs/guide/hil.md`)", "link_frame"),
                        ("closed loop in double (software), first 2 s", "double_closed_loop_first_2s")):
         insn = t[key]
         lo, hi = (insn * c / budget * 100 for c in CPI_RANGE)
@@ -153,7 +157,7 @@ def tables(r: dict[str, Run]) -> list[str]:
               f"| `MobileManipulator<float>` (static) | {t['robot_bytes']:,} |",
               f"| stack of the loop (below its caller's frame) | {t['stack_bytes_loop']:,} |",
               f"| stack at start-up (`create()` and its `Expected` temporaries) | {t['stack_bytes_startup']:,} |",
-              f"| .data + .bss of the whole program (robot, 1200-row trace, the double robot and plant it also measures) "
+              f"| .data + .bss of the whole program (robot, 1200-row trace, the double robot and plant and the link frames it also measures) "
               f"| {t['ram_bytes']:,} |",
               f"| heap allocations once the loop runs | {t['heap_calls_in_loop']} |",
               "", "| trace (every 0.1 s) against the host float build | switch tick | worst target error [m] "

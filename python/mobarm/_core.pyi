@@ -316,3 +316,20 @@ class TaskBatch:
     terminated: npt.NDArray[np.bool_]
     truncated: npt.NDArray[np.bool_]
     def state(self, env: int) -> dict[str, Any]: ...
+
+HIL_PROTOCOL_VERSION: int
+HIL_MODES: tuple[str, ...]
+HIL_MAX_FRAME_BYTES: int
+
+class HilFrameReader:
+    def __init__(self) -> None: ...
+    def feed(self, data: bytes) -> list[dict[str, Any]]: ...
+    counters: dict[str, int]
+
+def hil_encode_hello(version: int = ..., tick_ns: int = 100000, sequence: int = 0) -> bytes: ...
+def hil_encode_sensor(tick: int, sequence: int, measurements: ArrayLike) -> bytes: ...
+def hil_run(scenario: str | dict[str, Any], line: int | str, mode: str = "lockstep", duration_s: float | None = None,
+            decimation: int = 1, timeout_s: float | None = None, retry_s: float = 0.02, handshake_s: float = 5.0,
+            period_s: float | None = None, overrun: str = "catch_up", priority: int = 0, lock_memory: bool = False,
+            cpu: int | None = None, max_record_bytes: float = ..., cancel: _Event | None = None,
+            progress: Callable[[int], Any] | None = None) -> tuple[RunResult, dict[str, Any]]: ...

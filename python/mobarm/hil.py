@@ -21,6 +21,7 @@ fails ends the run with what was recorded.  A controller of another protocol ver
 refused (``LinkError``, naming both)."""
 from __future__ import annotations
 
+import operator
 import os
 import socket
 from typing import Any
@@ -50,9 +51,7 @@ def open_port(port: str | os.PathLike[str], baudrate: int = 1_000_000) -> Any:
     ``-serial unix:PATH,server``), anything else as a serial device with pyserial, 8N1 without
     flow control at `baudrate` (a pseudo-terminal ignores the rate), exclusive where the
     platform allows it."""
-    if isinstance(baudrate, bool) or not isinstance(baudrate, int) or not 50 <= baudrate <= 100_000_000:
-        raise _core.ParameterError(f"baudrate = {baudrate!r}: expected a whole number of bits per second in "
-                                   f"[50, 1e8]")
+    baudrate = _baudrate(baudrate)
     if not isinstance(port, (str, os.PathLike)) or not os.fspath(port):
         raise _core.ParameterError(f"port = {port!r}: expected a device path, unix:PATH, tcp:HOST:PORT, 'loopback' "
                                    f"or an object with fileno()")
@@ -67,6 +66,17 @@ def open_port(port: str | os.PathLike[str], baudrate: int = 1_000_000) -> Any:
         return serial.Serial(os.fspath(port), baudrate=baudrate, timeout=0, exclusive=True)
     except serial.SerialException as e:
         raise OSError(f"port = {os.fspath(port)!r}: {e}") from None
+
+
+def _baudrate(value: Any) -> int:
+    """A serial rate: a whole number of bits per second in [50, 1e8] (numpy integers too)."""
+    try:
+        rate = None if isinstance(value, bool) else operator.index(value)
+    except TypeError:
+        rate = None
+    if rate is None or not 50 <= rate <= 100_000_000:
+        raise _core.ParameterError(f"baudrate = {value!r}: expected a whole number of bits per second in [50, 1e8]")
+    return rate
 
 
 def _connect(name: str) -> socket.socket:
@@ -100,6 +110,7 @@ def run(scenario: str | dict[str, Any] = "paper", port: Any = "loopback", mode: 
     sent again, received by kind, late, held, the safe-stop tick, frames per second; a wall-clock run's pacer
     statistics are the result's ``realtime``); Ctrl-C or `cancel` returns the run so far with ``link["interrupted"]`` True.
     `progress(ticks)` hears every simulated second."""
+    baudrate = _baudrate(baudrate)
     if mode not in MODES:
         raise _core.ParameterError(f"mode = {mode!r}: expected one of {', '.join(repr(m) for m in MODES)}")
     opened = None

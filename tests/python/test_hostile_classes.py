@@ -100,7 +100,8 @@ def test_every_file_writer_checks_its_path_first(tmp_path, short_run):
 # What each subcommand needs besides the path under test (every subcommand with a path option must
 # be here: a new one without an entry fails the test below).
 _CLI_REQUIRED = {"run": ["paper"], "log": ["--model", "wheel"], "urdf": [], "fmu": [], "identify": ["x.csv"],
-                 "sweep": ["x.toml"], "replay": ["--bag", "x.mcap"], "analyse": [], "tune": []}
+                 "sweep": ["x.toml"], "replay": ["--bag", "x.mcap"], "analyse": [], "tune": [],
+                 "hil": ["paper", "--port", "loopback"]}
 
 
 def _cli_path_options():

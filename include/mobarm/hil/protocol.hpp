@@ -131,19 +131,25 @@ void get_record(const std::uint8_t*& p, Record& record, std::size_t values) noex
 
 }  // namespace detail
 
-/// Bytes of a payload of each type (type byte and sequence number included, the CRC excluded).
+/// Bytes of every payload's header: the type byte and the sequence number.
 inline constexpr std::size_t kHeaderBytes = 1 + 4;
+/// The measurements' binary32 values: the plant outputs' schema components.
 inline constexpr std::size_t kMeasurementValues =
     detail::schema_values<decltype(robot::plant_output_fields<float>()), robot::PlantOutputs<float>>(
         robot::plant_output_fields<float>());
+/// The plant inputs' binary32 values: their schema's components.
 inline constexpr std::size_t kInputValues =
     detail::schema_values<decltype(robot::plant_input_fields<float>()), robot::PlantInputs<float>>(
         robot::plant_input_fields<float>());
+/// Bytes of a hello's payload (header included, the CRC excluded).
 inline constexpr std::size_t kHelloBytes = kHeaderBytes + 4 + 2 + 4 + 4 * robot::kServos;
+/// Bytes of a sensor frame's payload (header included, the CRC excluded).
 inline constexpr std::size_t kSensorBytes = kHeaderBytes + 4 + 1 + 8 + 4 * kMeasurementValues;
+/// Bytes of an actuator frame's payload (header included, the CRC excluded).
 inline constexpr std::size_t kActuatorBytes = kHeaderBytes + 4 + 4 * kInputValues + 3 + 4;
-/// The longest payload, and the longest frame on the line (CRC, COBS overhead and delimiter).
+/// The longest payload.
 inline constexpr std::size_t kMaxPayloadBytes = kSensorBytes > kHelloBytes ? kSensorBytes : kHelloBytes;
+/// The longest frame on the line (CRC, COBS overhead and delimiter included).
 inline constexpr std::size_t kMaxFrameBytes = cobs_encoded_size(kMaxPayloadBytes + 4) + 1;
 
 /// The payload length of frame type byte `type`, 0 for no type.
@@ -158,8 +164,8 @@ inline constexpr std::size_t kMaxFrameBytes = cobs_encoded_size(kMaxPayloadBytes
 
 /// One frame ready for the line.
 struct WireFrame {
-  std::array<std::uint8_t, kMaxFrameBytes> bytes{};  ///< COBS, then the zero delimiter
-  std::size_t size = 0;                              ///< bytes used
+  std::array<std::uint8_t, kMaxFrameBytes> bytes;  ///< COBS, then the zero delimiter (size of them written)
+  std::size_t size = 0;                            ///< bytes used
 };
 
 static_assert(sizeof(robot::PlantOutputs<float>) == kMeasurementValues * sizeof(float) &&
@@ -243,11 +249,11 @@ struct LinkCounters {
 
 /// One decoded, checked frame.
 struct Frame {
-  FrameType type{};
-  std::uint32_t sequence = 0;
-  Hello hello;
-  SensorFrame sensor;
-  ActuatorFrame actuator;
+  FrameType type{};            ///< which of the bodies below holds the frame
+  std::uint32_t sequence = 0;  ///< the sender's number
+  Hello hello;                 ///< a hello's body
+  SensorFrame sensor;          ///< a sensor frame's body
+  ActuatorFrame actuator;      ///< an actuator frame's body
 };
 
 /// What a byte completed.
@@ -278,11 +284,12 @@ class FrameReader {
   }
 
   /// The last frame push() returned true for.
-  [[nodiscard]] const Frame& frame() const noexcept { return frame_; }
+  [[nodiscard]] const Frame& frame() const noexcept { return slots_[current_]; }
   /// The counts so far.
   [[nodiscard]] const LinkCounters& counters() const noexcept { return counters_; }
   /// The last good frame refused as a duplicate (a frame sent again: its sender lost the answer).
-  [[nodiscard]] const Frame& last_duplicate() const noexcept { return last_duplicate_; }
+  /// Valid until the next push().
+  [[nodiscard]] const Frame& last_duplicate() const noexcept { return slots_[duplicate_]; }
   /// Forgets the partial chunk and the sequence (the counts stay).
   void restart() noexcept {
     size_ = 0;
@@ -305,15 +312,17 @@ class FrameReader {
       ++counters_.truncated;
       return Received::kNothing;
     }
-    std::array<std::uint8_t, kMaxPayloadBytes + 4> payload{};
-    const std::ptrdiff_t decoded = cobs_decode(chunk_.data(), n, payload.data(), payload.size());
+    // Decoded in place (COBS never writes ahead of what it reads), into the frame slot not in
+    // force: a frame refused leaves frame() as it was, and a duplicate stays readable.
+    std::uint8_t* payload = chunk_.data();
+    const std::ptrdiff_t decoded = cobs_decode(chunk_.data(), n, payload, chunk_.size());
     if (decoded < 0 || decoded < static_cast<std::ptrdiff_t>(kHeaderBytes + 4)) {
       ++counters_.corrupted;
       return Received::kNothing;
     }
     const auto m = static_cast<std::size_t>(decoded);
-    const std::uint8_t* c = payload.data() + m - 4;
-    if (detail::get_u32(c) != crc32(payload.data(), m - 4)) {
+    const std::uint8_t* c = payload + m - 4;
+    if (detail::get_u32(c) != crc32(payload, m - 4)) {
       ++counters_.corrupted;
       return Received::kNothing;
     }
@@ -321,8 +330,8 @@ class FrameReader {
       ++counters_.malformed;
       return Received::kNothing;
     }
-    const std::uint8_t* p = payload.data();
-    Frame f;
+    const std::uint8_t* p = payload;
+    Frame& f = slots_[1 - current_];
     f.type = static_cast<FrameType>(detail::get_u8(p));
     f.sequence = detail::get_u32(p);
     switch (f.type) {
@@ -359,22 +368,22 @@ class FrameReader {
       const auto ahead = static_cast<std::int32_t>(f.sequence - last_sequence_);
       if (ahead <= 0) {
         ++counters_.duplicated;
-        last_duplicate_ = f;
+        duplicate_ = 1 - current_;
         return Received::kDuplicate;
       }
       counters_.missing += static_cast<std::uint64_t>(ahead - 1);
     }
     have_sequence_ = true;
     last_sequence_ = f.sequence;
-    frame_ = f;
+    current_ = 1 - current_;
     ++counters_.accepted;
     return Received::kFrame;
   }
 
   std::array<std::uint8_t, kMaxFrameBytes - 1> chunk_{};
   std::size_t size_ = 0;
-  Frame frame_{};
-  Frame last_duplicate_{};
+  std::array<Frame, 2> slots_{};  // the frame in force, and the one being decoded
+  int current_ = 0, duplicate_ = 1;
   LinkCounters counters_{};
   std::uint32_t last_sequence_ = 0;
   bool have_sequence_ = false;

@@ -12,6 +12,7 @@
 #include <cstdint>
 #include <cstring>
 
+#include <fcntl.h>
 #include <poll.h>
 #include <termios.h>
 #include <unistd.h>
@@ -20,13 +21,22 @@
 
 namespace mobarm::host {
 
-/// A file descriptor as a line (not owned).
+/// A file descriptor as a line (not owned).  Non-blocking while the line holds it (the flags are
+/// restored after), so that a peer that stops reading cannot stall the plant: a frame that finds
+/// no room within a second is the line failing.
 class FdLine {
  public:
   /// Over `fd`.
-  explicit FdLine(int fd) noexcept : fd_(fd) {}
+  explicit FdLine(int fd) noexcept : fd_(fd), flags_(::fcntl(fd, F_GETFL)) {
+    if (flags_ >= 0) ::fcntl(fd_, F_SETFL, flags_ | O_NONBLOCK);
+  }
+  ~FdLine() {
+    if (flags_ >= 0) ::fcntl(fd_, F_SETFL, flags_);
+  }
+  FdLine(const FdLine&) = delete;
+  FdLine& operator=(const FdLine&) = delete;
 
-  /// Writes all of `data[0, n)`; false when the line failed.
+  /// Writes all of `data[0, n)`; false when the line failed or took none of it for a second.
   bool write(const std::uint8_t* data, std::size_t n) noexcept {
     while (n > 0) {
       const ssize_t w = ::write(fd_, data, n);
@@ -34,7 +44,10 @@ class FdLine {
         if (errno == EINTR) continue;
         if (errno == EAGAIN) {
           pollfd p{fd_, POLLOUT, 0};
-          if (::poll(&p, 1, 1000) <= 0 || (p.revents & (POLLERR | POLLHUP | POLLNVAL))) return false;
+          int ready;
+          do ready = ::poll(&p, 1, 1000);
+          while (ready < 0 && errno == EINTR);
+          if (ready <= 0 || (p.revents & (POLLERR | POLLHUP | POLLNVAL))) return false;
           continue;
         }
         return false;
@@ -69,6 +82,7 @@ class FdLine {
 
  private:
   int fd_;
+  int flags_;
 };
 
 /// Puts a terminal in raw mode (no echo, no line editing, no translation of any byte), 8 data

@@ -14,7 +14,8 @@
 //
 // Either way a controller silent for timeout_s (no good actuator frame) brings the plant to its
 // safe state, latched for the rest of the run: no wheel voltage, every servo held at the angle it
-// had, kFaultControllerSilent in the record; the sensor frames go on, flagged kSensorSafeStop.
+// had, kFaultControllerSilent in the record; one more sensor frame goes out, flagged
+// kSensorSafeStop, and no other (a controller that reads nothing must not stall the plant).
 // A line that fails (a write or read error: the port disappeared) ends the run; the records so
 // far are the caller's.  The handshake refuses a peer of another version or tick, naming both.
 //
@@ -90,6 +91,7 @@ class HilSimulator {
  public:
   /// The per-tick record.
   using Record = robot::Signals<double>;
+  /// The plant it steps.
   using Plant = robot::RobotPlant<double>;
 
   /// Validates the scenario and builds the plant at rest in its initial pose.
@@ -153,19 +155,26 @@ class HilSimulator {
           static_cast<std::uint8_t>((k == 0 ? hil::kSensorReset : 0) | (safe_ ? hil::kSensorSafeStop : 0));
       const hil::WireFrame frame =
           hil::encode_sensor(static_cast<std::uint32_t>(k), flags, counts(), measured, sequence_++);
-      if (!send(line, frame, st)) break;
+      // In the safe state only the first frame goes out (flagged, for a controller that comes back
+      // to read): a controller that reads nothing must not fill the line and stall the plant.
+      if (!safe_ && !send(line, frame, st)) break;
+      if (safe_ && !safe_announced_) {
+        safe_announced_ = true;
+        if (line.write(frame.bytes.data(), frame.size)) ++st.sent;
+      }
       if (!safe_) {
         bool answered = false;
         if (paced) {
           // Whatever arrives by this tick's deadline; the newest answer wins.
-          std::int64_t left;
-          while ((left = pacer.next_deadline_ns() - now_ns()) > 0) {
-            if (receive(line, left, k, st) < 0) {
+          // At least one look, even when the tick is already late (catching up).
+          std::int64_t left = 0;
+          do {
+            if (receive(line, std::max<std::int64_t>(0, left), k, st) < 0) {
               lost = true;
               break;
             }
             if (answered_tick_ == k) break;
-          }
+          } while ((left = pacer.next_deadline_ns() - now_ns()) > 0);
           answered = answered_tick_ == k;
           if (last_answer_ns_ > last_heard) last_heard = last_answer_ns_;
           if (!answered) ++st.held;
@@ -248,6 +257,7 @@ class HilSimulator {
     controller_faults_ = 0;
     faults_ = robot::kFaultNone;
     safe_ = false;
+    safe_announced_ = false;
     sequence_ = 0;
     reader_.restart();
     const auto& h = reference_.home();
@@ -337,12 +347,20 @@ class HilSimulator {
         st.message = "the line failed during the hello";
         return false;
       }
+      // Every byte read goes through the reader, those after the hello too (another hello, the
+      // answer to a hello sent again): none may be lost to it.
+      bool heard = false;
+      hil::Hello peer{};
       for (std::ptrdiff_t i = 0; i < n; ++i) {
-        if (reader_.push(buffer[i]) != hil::Received::kFrame || reader_.frame().type != hil::FrameType::kHello)
-          continue;
-        const hil::Hello& peer = reader_.frame().hello;
+        if (reader_.push(buffer[i]) == hil::Received::kFrame && reader_.frame().type == hil::FrameType::kHello &&
+            !heard) {
+          heard = true;
+          peer = reader_.frame().hello;
+        }
+      }
+      st.received = reader_.counters();
+      if (heard) {
         st.peer_version = peer.version;
-        st.received = reader_.counters();
         if (peer.version != hil::kProtocolVersion) {
           st.end = HilEnd::kRefused;
           st.message = "protocol version: the simulator speaks " + std::to_string(hil::kProtocolVersion) +
@@ -452,6 +470,7 @@ class HilSimulator {
   std::uint32_t controller_faults_ = 0;
   std::uint32_t faults_ = robot::kFaultNone;
   bool safe_ = false;
+  bool safe_announced_ = false;
   Eigen::Vector3d last_tool_ = Eigen::Vector3d::Zero();
   double last_elbow_ = 0;
   std::array<double, 3> fk_angles_{};
