@@ -176,10 +176,15 @@ if(MOBARM_BUILD_FIRMWARE)
   endforeach()
   set_target_properties(firmware_loop PROPERTIES SUFFIX .elf)
   target_link_options(firmware_loop PRIVATE --specs=nosys.specs)
-  # The paper scenario on the emulated board (QEMU mps2-an386, semihosted output), as built and
-  # with fused multiply-add contraction off (to tell its effect from the maths library's).
-  foreach(t firmware_emulated firmware_emulated_nofma)
-    add_executable(${t} examples/firmware_emulated.cpp examples/mps2_an386/startup.cpp)
+  # The emulated board's programs (QEMU mps2-an386, semihosted start-up): the paper scenario as
+  # built and with fused multiply-add contraction off (to tell its effect from the maths
+  # library's), and the controller board speaking the link protocol (examples/firmware_hil.cpp).
+  foreach(t firmware_emulated firmware_emulated_nofma firmware_hil)
+    set(_source examples/firmware_emulated.cpp)
+    if(t STREQUAL "firmware_hil")
+      set(_source examples/firmware_hil.cpp)
+    endif()
+    add_executable(${t} ${_source} examples/mps2_an386/startup.cpp)
     target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/examples)
     target_link_libraries(${t} PRIVATE mobarm mobarm_warnings)
     target_compile_options(${t} PRIVATE -Os -Wno-psabi)
@@ -190,18 +195,6 @@ if(MOBARM_BUILD_FIRMWARE)
       LINK_DEPENDS ${PROJECT_SOURCE_DIR}/examples/mps2_an386/mps2_an386.ld)
   endforeach()
   target_compile_options(firmware_emulated_nofma PRIVATE -ffp-contract=off)
-  # The controller board speaking the link protocol (examples/firmware_hil.cpp).
-  foreach(t firmware_hil)
-    add_executable(${t} examples/firmware_hil.cpp examples/mps2_an386/startup.cpp)
-    target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/examples)
-    target_link_libraries(${t} PRIVATE mobarm mobarm_warnings)
-    target_compile_options(${t} PRIVATE -Os -Wno-psabi)
-    target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC NDEBUG)
-    target_link_options(${t} PRIVATE -nostartfiles --specs=rdimon.specs
-      -T${PROJECT_SOURCE_DIR}/examples/mps2_an386/mps2_an386.ld -Wl,--wrap=malloc)
-    set_target_properties(${t} PROPERTIES SUFFIX .elf
-      LINK_DEPENDS ${PROJECT_SOURCE_DIR}/examples/mps2_an386/mps2_an386.ld)
-  endforeach()
   # The reset handler calls main(), which ISO C++ reserves to the implementation: it is the implementation here.
   set_source_files_properties(examples/mps2_an386/startup.cpp PROPERTIES COMPILE_OPTIONS -Wno-pedantic)
   # The sizes, rewritten whenever one of the three changes.

@@ -133,6 +133,8 @@ def run(scenario: str | dict[str, Any] = "paper", port: Any = "loopback", mode: 
             opened.close()
     if stats["end"] == "refused":
         raise LinkError(stats["message"])
+    if stats["end"] == "port_lost" and stats["ticks"] == 0:  # nothing ran: nothing to keep
+        raise OSError(f"port = {port!r}: {stats['message']}")
     return Result(core, stats.pop("pacing"), stats)
 
 

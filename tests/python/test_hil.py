@@ -294,6 +294,14 @@ def test_hostile_ports_are_refused_naming_them(port, message):
         hil.run(short(), port)
 
 
+def test_a_port_that_fails_before_the_first_tick_is_an_os_error():
+    r, w = os.pipe()
+    os.close(r)  # writing to a pipe nobody reads fails at once
+    with pytest.raises(OSError, match="the line failed"):
+        hil.run(short(), w)
+    os.close(w)
+
+
 def test_numpy_scalars_are_numbers():
     r = hil.run(short(duration_s=np.float64(0.01)), "loopback", timeout_s=np.float32(1.0), decimation=np.int64(2),
                 retry_s=np.float64(0.01))

@@ -37,6 +37,7 @@
 #include "mobarm/robot/push_schedule.hpp"
 #include "mobarm/robot/robot_controller.hpp"
 #include "mobarm/robot/signals.hpp"
+#include "mobarm/robot/tool_point.hpp"
 
 namespace mobarm::host {
 
@@ -260,10 +261,7 @@ class HilSimulator {
     safe_announced_ = false;
     sequence_ = 0;
     reader_.restart();
-    const auto& h = reference_.home();
-    last_tool_ = reference_.arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
-    last_elbow_ = h.theta3_0;
-    fk_angles_ = {h.theta1, h.theta2, h.theta3};
+    tool_.reset(reference_.arm(), reference_.home());
   }
 
   std::array<std::int32_t, 2> counts() const noexcept {
@@ -409,18 +407,9 @@ class HilSimulator {
   template <class Sink>
   void step_plant(std::int64_t k, Sink& sink) noexcept {
     const auto meas = plant_.outputs();
-    const std::array<double, 3> servo_angles{meas.joint_angle[0], meas.joint_angle[1], meas.joint_angle[2]};
-    if (servo_angles != fk_angles_) {
-      auto elbow = reference_.arm().elbow_from_servo(servo_angles[1], servo_angles[2]);
-      if (elbow) {
-        last_elbow_ = elbow.value();
-        last_tool_ = reference_.arm().forward_joint(servo_angles[0], servo_angles[1], last_elbow_);
-        fk_angles_ = servo_angles;
-      } else {
-        faults_ |= robot::kFaultToolPointUnavailable;
-      }
-    }
-    const Eigen::Vector3d world = kinematics::tool_in_world(meas.pose, mount_, last_tool_);
+    if (!tool_.update(reference_.arm(), {meas.joint_angle[0], meas.joint_angle[1], meas.joint_angle[2]}))
+      faults_ |= robot::kFaultToolPointUnavailable;
+    const Eigen::Vector3d world = kinematics::tool_in_world(meas.pose, mount_, tool_.tool());
     constexpr double nan = std::numeric_limits<double>::quiet_NaN();
     Record& r = record_;
     r.time = static_cast<double>(k) * dt_;
@@ -433,8 +422,8 @@ class HilSimulator {
     r.wheel_speed_estimate = {encoders_[0].speed(), encoders_[1].speed()};
     r.joint_reference = {nan, nan, nan, nan};
     r.joint_angle = meas.joint_angle;
-    r.elbow = {nan, last_elbow_};
-    r.tool_arm = {last_tool_.x(), last_tool_.y(), last_tool_.z()};
+    r.elbow = {nan, tool_.elbow()};
+    r.tool_arm = {tool_.tool().x(), tool_.tool().y(), tool_.tool().z()};
     r.tool_world = {world.x(), world.y(), world.z()};
     r.mode = static_cast<control::Mode>(mode_);
     r.waypoint = waypoint_;
@@ -471,9 +460,7 @@ class HilSimulator {
   std::uint32_t faults_ = robot::kFaultNone;
   bool safe_ = false;
   bool safe_announced_ = false;
-  Eigen::Vector3d last_tool_ = Eigen::Vector3d::Zero();
-  double last_elbow_ = 0;
-  std::array<double, 3> fk_angles_{};
+  robot::MeasuredToolPoint<double> tool_{};
   Record record_{};
 };
 

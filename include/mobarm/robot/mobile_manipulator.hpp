@@ -36,6 +36,7 @@
 #include "mobarm/robot/robot_plant.hpp"
 #include "mobarm/robot/scenario.hpp"
 #include "mobarm/robot/signals.hpp"
+#include "mobarm/robot/tool_point.hpp"
 
 namespace mobarm::robot {
 
@@ -140,10 +141,7 @@ class MobileManipulator {
     controller_.reset(hold);
     for (auto& e : encoders_) e.reset();
     faults_ = kFaultNone;
-    const Angles& h = controller_.home();
-    last_tool_ = controller_.arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
-    last_elbow_ = h.theta3_0;
-    fk_angles_ = {h.theta1, h.theta2, h.theta3};
+    tool_.reset(controller_.arm(), controller_.home());
     record_ = Record{};
   }
 
@@ -157,20 +155,9 @@ class MobileManipulator {
     const auto& meas = plant_.outputs();
     const auto& in = controller_.step(encoder_feedback_ ? sensed(meas) : meas, command_);
 
-    // The tool point from what the servos measure now; recomputed only when they moved (the arm is
-    // still for most of a run, and FK costs half a dozen transcendental calls).
-    const std::array<Scalar, 3> servo_angles{meas.joint_angle[0], meas.joint_angle[1], meas.joint_angle[2]};
-    if (servo_angles != fk_angles_) {
-      auto elbow = controller_.arm().elbow_from_servo(servo_angles[1], servo_angles[2]);
-      if (elbow) {
-        last_elbow_ = elbow.value();
-        last_tool_ = controller_.arm().forward_joint(servo_angles[0], servo_angles[1], last_elbow_);
-        fk_angles_ = servo_angles;
-      } else {
-        faults_ |= kFaultToolPointUnavailable;
-      }
-    }
-    const Eigen::Matrix<Scalar, 3, 1> world = kinematics::tool_in_world(meas.pose, mount_, last_tool_);
+    if (!tool_.update(controller_.arm(), {meas.joint_angle[0], meas.joint_angle[1], meas.joint_angle[2]}))
+      faults_ |= kFaultToolPointUnavailable;
+    const Eigen::Matrix<Scalar, 3, 1> world = kinematics::tool_in_world(meas.pose, mount_, tool_.tool());
 
     Record& r = record_;
     r.time = static_cast<double>(tick_) * dt_;
@@ -183,8 +170,8 @@ class MobileManipulator {
     r.wheel_speed_estimate = {encoders_[0].speed(), encoders_[1].speed()};
     r.joint_reference = controller_.joint_reference();
     r.joint_angle = meas.joint_angle;
-    r.elbow = {controller_.elbow_reference(command_.level), last_elbow_};
-    r.tool_arm = {last_tool_.x(), last_tool_.y(), last_tool_.z()};
+    r.elbow = {controller_.elbow_reference(command_.level), tool_.elbow()};
+    r.tool_arm = {tool_.tool().x(), tool_.tool().y(), tool_.tool().z()};
     r.tool_world = {world.x(), world.y(), world.z()};
     r.mode = controller_.mode();
     r.waypoint = static_cast<std::uint8_t>(controller_.base().waypoint_index());
@@ -302,9 +289,7 @@ class MobileManipulator {
   std::array<Scalar, 2> pending_push_{};
   std::int64_t tick_ = 0;
   std::uint32_t faults_ = kFaultNone;
-  Eigen::Matrix<Scalar, 3, 1> last_tool_ = Eigen::Matrix<Scalar, 3, 1>::Zero();
-  Scalar last_elbow_ = 0;
-  std::array<Scalar, 3> fk_angles_{};  // servo angles last_tool_ was computed from
+  MeasuredToolPoint<Scalar> tool_{};
   Record record_{};
   Command<Scalar> command_{};
 };

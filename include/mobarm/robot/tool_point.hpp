@@ -1,0 +1,49 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// The tool point from what the servos measure (eq. 12F, then the forward kinematics), kept between
+// ticks: recomputed only when the measured angles moved (the arm is still for most of a run, and
+// FK costs half a dozen transcendental calls), and held at its last value when the four-bar
+// cannot be assembled at the measured angles (the caller raises kFaultToolPointUnavailable).
+// What the closed loop (MobileManipulator) and the simulator's end of the link (HilSimulator)
+// record.  Firmware-safe: noexcept, no allocation.
+#include <array>
+
+#include <Eigen/Core>
+
+#include "mobarm/kinematics/arm.hpp"
+
+namespace mobarm::robot {
+
+template <typename Scalar>
+/// The tool point from the measured servo angles (see the file's header).
+class MeasuredToolPoint {
+ public:
+  /// At the arm's pose `home`.
+  void reset(const kinematics::ArmKinematics<Scalar>& arm, const kinematics::ArmAngles<Scalar>& home) noexcept {
+    tool_ = arm.forward_joint(home.theta1, home.theta2, home.theta3_0);
+    elbow_ = home.theta3_0;
+    angles_ = {home.theta1, home.theta2, home.theta3};
+  }
+  /// From the servo angles theta1, theta2, theta3 measured now; false when the four-bar cannot be
+  /// assembled there (the last point holds).
+  bool update(const kinematics::ArmKinematics<Scalar>& arm, const std::array<Scalar, 3>& servo_angles) noexcept {
+    if (servo_angles == angles_) return true;
+    auto elbow = arm.elbow_from_servo(servo_angles[1], servo_angles[2]);
+    if (!elbow) return false;
+    elbow_ = elbow.value();
+    tool_ = arm.forward_joint(servo_angles[0], servo_angles[1], elbow_);
+    angles_ = servo_angles;
+    return true;
+  }
+  /// The tool point in the arm frame [m].
+  [[nodiscard]] const Eigen::Matrix<Scalar, 3, 1>& tool() const noexcept { return tool_; }
+  /// theta3_0 of the measured angles (12F) [rad].
+  [[nodiscard]] Scalar elbow() const noexcept { return elbow_; }
+
+ private:
+  Eigen::Matrix<Scalar, 3, 1> tool_ = Eigen::Matrix<Scalar, 3, 1>::Zero();
+  Scalar elbow_ = 0;
+  std::array<Scalar, 3> angles_{};  // the servo angles tool_ was computed from
+};
+
+}  // namespace mobarm::robot
