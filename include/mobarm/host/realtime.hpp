@@ -116,13 +116,32 @@ class LatenessHistogram {
   double max_ = 0.0;
 };
 
-/// Paces a loop to absolute deadlines (see the file's header).  wait() is noexcept and does not
-/// allocate.
-class Pacer {
+/// The clock a pacer reads and sleeps on: CLOCK_MONOTONIC, slept on with absolute deadlines.  A
+/// test gives the pacer a clock of its own (now_ns, sleep_until_ns) to check its bookkeeping
+/// against times it chose.
+struct MonotonicClock {
+  /// Now [ns].
+  [[nodiscard]] std::int64_t now_ns() const noexcept {
+    timespec t{};
+    clock_gettime(CLOCK_MONOTONIC, &t);
+    return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
+  }
+  /// Sleeps until `deadline_ns` (absolute: no drift however long the call takes).
+  void sleep_until_ns(std::int64_t deadline_ns) const noexcept {
+    const timespec at{static_cast<time_t>(deadline_ns / 1'000'000'000), static_cast<long>(deadline_ns % 1'000'000'000)};
+    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, nullptr) == EINTR) {
+    }
+  }
+};
+
+/// Paces a loop to absolute deadlines on `Clock` (see the file's header).  wait() is noexcept and
+/// does not allocate.
+template <class Clock = MonotonicClock>
+class BasicPacer {
  public:
-  /// Takes the options (validated by the caller: period_s > 0 and finite).
-  explicit Pacer(const RealtimeOptions& options) noexcept
-      : options_(options), period_ns_(static_cast<std::int64_t>(std::llround(options.period_s * 1e9))) {}
+  /// Takes the options (validated by the caller: period_s > 0 and finite) and the clock.
+  explicit BasicPacer(const RealtimeOptions& options, Clock clock = Clock{}) noexcept
+      : options_(options), period_ns_(static_cast<std::int64_t>(std::llround(options.period_s * 1e9))), clock_(clock) {}
 
   /// Asks for what the options ask for; returns what was granted.  Call before start(), from the
   /// thread that will run the loop.
@@ -201,10 +220,7 @@ class Pacer {
       }
       return;
     }
-    const timespec at{static_cast<time_t>(deadline_ns_ / 1'000'000'000),
-                      static_cast<long>(deadline_ns_ % 1'000'000'000)};
-    while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &at, nullptr) == EINTR) {
-    }
+    clock_.sleep_until_ns(deadline_ns_);
     now = now_ns();
     lateness_.add(static_cast<double>(std::max<std::int64_t>(0, now - deadline_ns_)) * 1e-9);
     deadline_ns_ += period_ns_;
@@ -231,14 +247,11 @@ class Pacer {
   }
 
  private:
-  static std::int64_t now_ns() noexcept {
-    timespec t{};
-    clock_gettime(CLOCK_MONOTONIC, &t);
-    return static_cast<std::int64_t>(t.tv_sec) * 1'000'000'000 + t.tv_nsec;
-  }
+  [[nodiscard]] std::int64_t now_ns() const noexcept { return clock_.now_ns(); }
 
   RealtimeOptions options_;
   std::int64_t period_ns_ = 0;
+  Clock clock_;
   std::int64_t start_ns_ = 0;
   std::int64_t deadline_ns_ = 0;
   std::int64_t periods_ = 0;
@@ -247,5 +260,8 @@ class Pacer {
   std::int64_t longest_overrun_ns_ = 0;
   LatenessHistogram lateness_;
 };
+
+/// The pacer on the wall clock.
+using Pacer = BasicPacer<>;
 
 }  // namespace mobarm::host
