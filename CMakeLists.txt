@@ -163,47 +163,9 @@ elseif(MOBARM_BUILD_TESTS)
   add_subdirectory(examples)
 endif()
 
-# The firmware loop for a Cortex-M4F (preset cortex-m4f): float, no exceptions, no RTTI, Eigen
-# forbidden to allocate; the sizes land in size.txt.
+# The programs for the Cortex-M4F (preset cortex-m4f): examples/target/CMakeLists.txt.
 if(MOBARM_BUILD_FIRMWARE)
-  add_executable(firmware_loop examples/firmware_loop.cpp)
-  add_library(firmware_step OBJECT examples/firmware_step.cpp)
-  add_library(firmware_link OBJECT examples/firmware_link.cpp)
-  foreach(t firmware_loop firmware_step firmware_link)
-    target_link_libraries(${t} PRIVATE mobarm mobarm_warnings)
-    target_compile_options(${t} PRIVATE -Os -Wno-psabi)
-    target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC NDEBUG)
-  endforeach()
-  set_target_properties(firmware_loop PROPERTIES SUFFIX .elf)
-  target_link_options(firmware_loop PRIVATE --specs=nosys.specs)
-  # The emulated board's programs (QEMU mps2-an386, semihosted start-up): the paper scenario as
-  # built and with fused multiply-add contraction off (to tell its effect from the maths
-  # library's), and the controller board speaking the link protocol (examples/firmware_hil.cpp).
-  foreach(t firmware_emulated firmware_emulated_nofma firmware_hil)
-    set(_source examples/firmware_emulated.cpp)
-    if(t STREQUAL "firmware_hil")
-      set(_source examples/firmware_hil.cpp)
-    endif()
-    add_executable(${t} ${_source} examples/mps2_an386/startup.cpp)
-    target_include_directories(${t} PRIVATE ${PROJECT_SOURCE_DIR}/examples)
-    target_link_libraries(${t} PRIVATE mobarm mobarm_warnings)
-    target_compile_options(${t} PRIVATE -Os -Wno-psabi)
-    target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC NDEBUG)
-    target_link_options(${t} PRIVATE -nostartfiles --specs=rdimon.specs
-      -T${PROJECT_SOURCE_DIR}/examples/mps2_an386/mps2_an386.ld -Wl,--wrap=malloc)
-    set_target_properties(${t} PROPERTIES SUFFIX .elf
-      LINK_DEPENDS ${PROJECT_SOURCE_DIR}/examples/mps2_an386/mps2_an386.ld)
-  endforeach()
-  target_compile_options(firmware_emulated_nofma PRIVATE -ffp-contract=off)
-  # The reset handler calls main(), which ISO C++ reserves to the implementation: it is the implementation here.
-  set_source_files_properties(examples/mps2_an386/startup.cpp PROPERTIES COMPILE_OPTIONS -Wno-pedantic)
-  # The sizes, rewritten whenever one of the three changes.
-  add_custom_command(OUTPUT ${PROJECT_BINARY_DIR}/size.txt
-    COMMAND arm-none-eabi-size $<TARGET_FILE:firmware_loop> $<TARGET_OBJECTS:firmware_step>
-            $<TARGET_OBJECTS:firmware_link> > ${PROJECT_BINARY_DIR}/size.txt
-    DEPENDS firmware_loop $<TARGET_OBJECTS:firmware_step> $<TARGET_OBJECTS:firmware_link>
-    COMMAND_EXPAND_LISTS VERBATIM)
-  add_custom_target(firmware_sizes ALL DEPENDS ${PROJECT_BINARY_DIR}/size.txt)
+  add_subdirectory(examples/target)
 endif()
 
 if(MOBARM_BUILD_BENCHMARKS)

@@ -122,7 +122,8 @@ def max_difference(a: Run, b: Run) -> np.ndarray:
 
 def size_table() -> list[str]:
     """The sizes `arm-none-eabi-size` wrote when the cortex-m4f preset was built."""
-    labels = {"firmware_loop.elf": "`firmware_loop.elf` (newlib-nano, printf, the paper scenario, expm at start-up)",
+    labels = {"firmware_loop_m4f.elf": "`firmware_loop_m4f.elf` (newlib-nano, printf, the paper scenario, expm at "
+                                       "start-up)",
               "firmware_step.cpp.obj": "`MobileManipulator<float>::step()` alone (`examples/firmware_step.cpp`)",
               "firmware_link.cpp.obj": "the link's controller end alone (`examples/firmware_link.cpp`: receiver, "
                                        "COBS, CRC table, frames; the step apart)"}
