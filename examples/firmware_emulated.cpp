@@ -103,7 +103,7 @@ namespace {
 /// The plant alone, inputs held (W of the benchmarks): instructions per step.
 [[gnu::noinline]] double plant_cost(const mobarm::robot::Scenario& scenario, double insn_per_tick) {
   static std::optional<mobarm::robot::RobotPlant<float>> plant;
-  plant.emplace(mobarm::robot::RobotPlant<float>::create(Robot::plant_parameters(scenario)).value());
+  plant.emplace(mobarm::robot::RobotPlant<float>::parts(Robot::plant_parameters(scenario)).value());
   const mobarm::robot::PlantInputs<float> in{1.0f, 0.8f, {1000.0f, 1000.0f, 1000.0f, 1000.0f}};
   std::uint64_t total = 0;
   for (int w = 0; w < 100; ++w) {
@@ -136,7 +136,7 @@ namespace {
 /// Software double: the same closed loop over its first 2 s (the driving phase).
 [[gnu::noinline]] double double_cost(const mobarm::robot::Scenario& scenario, double insn_per_tick) {
   static std::optional<mobarm::robot::MobileManipulator<double>> robot;
-  robot.emplace(mobarm::robot::MobileManipulator<double>::create(scenario).value());
+  if (mobarm::robot::MobileManipulator<double>::create_in(robot, scenario)) return -1.0;
   std::uint64_t total = 0;
   for (int w = 0; w < 20; ++w) {
     const std::uint32_t before = systick();
@@ -161,7 +161,7 @@ namespace {
     return s;
   }();
   static std::optional<Robot> robot;
-  robot.emplace(Robot::create(scenario).value());
+  if (Robot::create_in(robot, scenario)) return -1.0;
   // To the line: the drive, the switch, the move.
   while (
       !(robot->controller().on_path() && robot->controller().path_time() > robot->controller().path().motion_start(1)))
@@ -209,17 +209,15 @@ struct Cost {
 };
 #endif
 
-/// Construction in a frame of its own: its stack (the Expected<Robot> it returns through) is the
-/// start-up's, and is gone when the loop runs.
+/// Construction in a frame of its own, in place into the static robot: its stack (the robot's
+/// parts and the planning's frames) is the start-up's, and is gone when the loop runs.
 [[gnu::noinline]] bool construct(const mobarm::robot::Scenario& scenario) {
-  auto created = Robot::create(scenario);
-  if (!created) {
+  if (auto refused = Robot::create_in(g_robot, scenario)) {
     char message[192];
-    mobarm::describe(created.error(), message, sizeof message);
+    mobarm::describe(*refused, message, sizeof message);
     std::printf("configuration rejected: %s\n", message);
     return false;
   }
-  g_robot.emplace(static_cast<Robot&&>(created.value()));
   return true;
 }
 
@@ -229,9 +227,8 @@ int main() {
 #if defined(__arm__)
   systick_start();
   const double insn_per_tick = calibrate();
-  std::uint64_t window_ticks = 0, first_2s_ticks = 0, worst_window = 0;
+  std::uint64_t window_ticks = 0, first_2s_ticks = 0, worst_window = 0, window = 0;
   long worst_window_end = 0;
-  std::uint32_t window_start = 0;
 #endif
   static const mobarm::robot::Scenario scenario = mobarm::robot::paper_scenario();
   if (!construct(scenario)) return 1;
@@ -249,19 +246,26 @@ int main() {
   closest.fill(1e9);
 #if defined(__arm__)
   g_in_loop = true;
-  window_start = systick();
 #endif
   for (long k = 0; k < ticks; ++k) {
+#if defined(__arm__)
+    const std::uint32_t before = systick();
+#endif
     const auto& s = g_robot->step();
 #if defined(__arm__)
-    if ((k + 1) % kTraceEvery == 0) {  // a window of 1000 steps (the bookkeeping below is outside it)
-      const std::uint32_t w = ticks_since(window_start);
-      window_ticks += w;
-      if (k < 20000) first_2s_ticks += w;
-      if (w > worst_window) {
-        worst_window = w;
+    // The step alone is timed: this program's own bookkeeping below (the closest approach in
+    // double, which the M4F computes in software) is no part of the loop's cost.  A step's time is
+    // read to one SysTick tick (40 instructions); over a window of 1000 the reading errors average
+    // out, and the two reads around the call add a few instructions per step.
+    window += ticks_since(before);
+    if ((k + 1) % kTraceEvery == 0) {
+      window_ticks += window;
+      if (k < 20000) first_2s_ticks += window;
+      if (window > worst_window) {
+        worst_window = window;
         worst_window_end = k + 1;
       }
+      window = 0;
     }
 #endif
     if (switch_tick < 0 && s.mode == mobarm::control::Mode::kArm) switch_tick = k;
@@ -275,9 +279,6 @@ int main() {
                          s.wheel_speed[1], s.joint_angle[0], s.joint_angle[1], s.joint_angle[2],
                          s.tool_arm[0],    s.tool_arm[1],    s.tool_arm[2]};
     }
-#if defined(__arm__)
-    if ((k + 1) % kTraceEvery == 0) window_start = systick();
-#endif
   }
 #if defined(__arm__)
   g_in_loop = false;

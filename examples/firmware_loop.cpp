@@ -26,15 +26,14 @@ int main() {
   // A bad configuration comes back as an error value, never as an exception or an abort.
   mobarm::robot::Scenario bad = mobarm::robot::paper_scenario();
   bad.arm_targets = {{0.30, 0.0, 0.0}};
-  if (auto rejected = Robot::create(bad); !rejected) report(rejected.error());
+  if (auto rejected = Robot::create_in(g_robot, bad)) report(*rejected);
 
   const mobarm::robot::Scenario scenario = mobarm::robot::paper_scenario();
-  auto created = Robot::create(scenario);
-  if (!created) {
-    report(created.error());
+  // Built in place: the start-up stack holds the robot's parts, not a copy of the robot.
+  if (auto rejected = Robot::create_in(g_robot, scenario)) {
+    report(*rejected);
     return 1;
   }
-  g_robot.emplace(static_cast<Robot&&>(created.value()));
 
   // The fixed-rate loop: on a target this body runs from a 10 kHz timer interrupt.
   const long ticks = static_cast<long>(scenario.duration_s / scenario.robot.plant.dt + 0.5);

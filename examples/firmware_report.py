@@ -138,7 +138,7 @@ def size_table() -> list[str]:
 def tables(r: dict[str, Run]) -> list[str]:
     t = r["target"].values
     budget = CLOCK_HZ * STEP_S
-    lines = ["| step on the emulated Cortex-M4F (float, -Os) | instructions | est. cycles at 168 MHz | share of 0.1 ms |",
+    lines = ["| step on the emulated Cortex-M4F (float, -O2) | instructions | est. cycles at 168 MHz | share of 0.1 ms |",
              "|---|---|---|---|"]
     for label, key in (("closed loop, mean over the paper scenario", "closed_loop"),
                        (f"closed loop, worst 1000-step window (ending at {t['worst_window_end_tick'] * STEP_S:.1f} s)",
@@ -157,7 +157,7 @@ def tables(r: dict[str, Run]) -> list[str]:
     lines += ["", "| memory on the target | bytes |", "|---|---|",
               f"| `MobileManipulator<float>` (static) | {t['robot_bytes']:,} |",
               f"| stack of the loop (below its caller's frame) | {t['stack_bytes_loop']:,} |",
-              f"| stack at start-up (`create()` and its `Expected` temporaries) | {t['stack_bytes_startup']:,} |",
+              f"| stack at start-up (`create_in()`: the robot built in place) | {t['stack_bytes_startup']:,} |",
               f"| .data + .bss of the whole program (robot, 1200-row trace, the double robot and plant and the link frames it also measures) "
               f"| {t['ram_bytes']:,} |",
               f"| heap allocations once the loop runs | {t['heap_calls_in_loop']} |",

@@ -40,12 +40,10 @@ struct Board {
 /// Builds the board's controller; false (with the reason in `message`) when the scenario is refused.
 [[gnu::noinline]] inline bool start(Board& b, bool short_drive, char* message, std::size_t size) {
   const auto s = scenario(short_drive);
-  auto created = Controller::create(s);
-  if (!created) {
-    mobarm::describe(created.error(), message, size);
+  if (auto refused = Controller::create_in(b.controller, s)) {
+    mobarm::describe(*refused, message, size);
     return false;
   }
-  b.controller.emplace(static_cast<Controller&&>(created.value()));
   b.link.emplace(*b.controller, static_cast<std::uint32_t>(s.robot.plant.dt * 1e9 + 0.5));
   return true;
 }

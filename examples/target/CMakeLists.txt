@@ -5,6 +5,9 @@
 # examples/firmware_report.py, examples/hil_emulated.py and the tests run under QEMU), the sizes in
 # its size.txt.
 set(EXAMPLES ${PROJECT_SOURCE_DIR}/examples)
+# -O2 over the preset's -Os: a 10 kHz step is worth a few KB of flash (what it saves and costs,
+# and -O3 beside it: docs/guide/firmware.md).
+set(TARGET_OPTIMISATION -O2)
 set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR})
 
 # The firmware loop (examples/firmware_loop.cpp, newlib-nano's system calls stubbed), and the
@@ -14,7 +17,7 @@ add_library(firmware_step OBJECT ${EXAMPLES}/firmware_step.cpp)
 add_library(firmware_link OBJECT ${EXAMPLES}/firmware_link.cpp)
 foreach(t firmware_loop_m4f firmware_step firmware_link)
   target_link_libraries(${t} PRIVATE mobarm mobarm_warnings)
-  target_compile_options(${t} PRIVATE -Os -Wno-psabi)
+  target_compile_options(${t} PRIVATE ${TARGET_OPTIMISATION} -Wno-psabi)
   target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC NDEBUG)
 endforeach()
 set_target_properties(firmware_loop_m4f PROPERTIES SUFFIX .elf)
@@ -30,7 +33,7 @@ foreach(t firmware_emulated firmware_emulated_nofma firmware_hil)
   add_executable(${t} ${_source} ${EXAMPLES}/mps2_an386/startup.cpp)
   target_include_directories(${t} PRIVATE ${EXAMPLES})
   target_link_libraries(${t} PRIVATE mobarm mobarm_warnings)
-  target_compile_options(${t} PRIVATE -Os -Wno-psabi)
+  target_compile_options(${t} PRIVATE ${TARGET_OPTIMISATION} -Wno-psabi)
   target_compile_definitions(${t} PRIVATE EIGEN_NO_MALLOC NDEBUG)
   target_link_options(${t} PRIVATE -nostartfiles --specs=rdimon.specs
     -T${EXAMPLES}/mps2_an386/mps2_an386.ld -Wl,--wrap=malloc)

@@ -37,6 +37,17 @@ def test_target_runs_from_static_storage_with_a_small_loop_stack(runs):
     assert t["double_closed_loop_first_2s"] > 5 * t["closed_loop_first_2s"]
 
 
+def test_it_fits_a_small_board(runs):
+    """Built in place, the robot's start-up needs no more stack than a small part has; at the
+    estimated cycles per instruction the step leaves most of the 0.1 ms budget free (instruction
+    counts under QEMU's -icount are deterministic: no clock is read)."""
+    t = runs["target"].values
+    assert t["stack_bytes_startup"] <= 8 * 1024
+    budget = report.CLOCK_HZ * report.STEP_S
+    assert t["closed_loop"] * report.CPI <= 0.15 * budget
+    assert t["closed_loop_worst"] * report.CPI <= 0.30 * budget
+
+
 def test_switch_and_targets_match_the_host_float_build(runs):
     host = runs["host"]
     for name in ("target", "target_nofma"):

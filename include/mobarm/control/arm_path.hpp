@@ -79,85 +79,28 @@ class ArmPath {
   [[nodiscard]] static Expected<ArmPath> create(const PathSegments& path, const PathParameters& p,
                                                 const Kinematics& arm, const Angles& start, double start_gripper,
                                                 const kinematics::GripperParameters& gripper) noexcept {
-    if (auto e = validate_path(path)) return *e;
-    if (auto e = p.validate()) return *e;
-    if (auto e = gripper.validate()) return *e;
     ArmPath out;
-    out.start_ = {start, Scalar(start_gripper), to_point(arm.forward_joint(start.theta1, start.theta2, start.theta3_0)),
-                  true};
-    Reference cursor = out.start_;
-    double t = 0.0;
-    for (std::size_t i = 0; i < path.size();) {
-      const PathSegment& seg = path[i];
-      Motion m;
-      m.start_time = t;
-      m.from = cursor;
-      m.segment = i;
-      std::size_t next = i + 1;
-      switch (seg.kind) {
-        case PathSegmentKind::kLine:
-        case PathSegmentKind::kArc:
-        case PathSegmentKind::kArcCentre:
-        case PathSegmentKind::kVia: {
-          m.kind = MotionKind::kCartesian;
-          m.first_piece = out.pieces_.size();
-          auto e = out.add_pieces(path, i, cursor.tool, next, arm);
-          if (e) return *e;
-          m.piece_count = out.pieces_.size() - m.first_piece;
-          if (auto scaled = out.scale_cartesian(m, p, arm)) return *scaled;
-          break;
-        }
-        case PathSegmentKind::kMove: {
-          m.kind = MotionKind::kJoint;
-          auto q = arm.inverse(
-              Eigen::Matrix<Scalar, 3, 1>(Scalar(seg.values[0]), Scalar(seg.values[1]), Scalar(seg.values[2])));
-          if (!q) return located(q.error(), i, {seg.values[0], seg.values[1], seg.values[2]});
-          m.to_angles = q.value();
-          double distance = 0.0;
-          for (int j = 0; j < kinematics::kArmServos; ++j)
-            distance = std::max(distance, std::abs(double(servo(m.to_angles, j) - servo(cursor.angles, j))));
-          if (auto e = check_joint_move(m, arm, distance)) return *e;
-          auto profile = JerkLimitedProfile::create(
-              distance, {p.joint_speed_rad_s, p.joint_acceleration_rad_s2, p.joint_jerk_rad_s3});
-          if (!profile) return profile.error();
-          m.profile = profile.value();
-          break;
-        }
-        case PathSegmentKind::kDwell: {
-          m.kind = MotionKind::kDwell;
-          m.dwell_s = seg.values[0];
-          break;
-        }
-        case PathSegmentKind::kGrip:
-        case PathSegmentKind::kGripWidth: {
-          m.kind = MotionKind::kGrip;
-          if (seg.kind == PathSegmentKind::kGripWidth) {
-            auto angle = gripper.angle_for_width(seg.values[0], path_segment_name(i));
-            if (!angle) return angle.error();
-            m.to_gripper = angle.value();
-          } else {
-            if (auto e = gripper.check_angle(seg.values[0], path_segment_name(i))) return *e;
-            m.to_gripper = seg.values[0];
-          }
-          auto profile =
-              JerkLimitedProfile::create(std::abs(m.to_gripper - double(cursor.gripper)),
-                                         {p.gripper_speed_rad_s, p.joint_acceleration_rad_s2, p.joint_jerk_rad_s3});
-          if (!profile) return profile.error();
-          m.profile = profile.value();
-          break;
-        }
-      }
-      m.duration = m.kind == MotionKind::kDwell ? m.dwell_s
-                   : m.timing_count > 0         ? m.duration_override
-                                                : m.profile.duration();
-      out.motions_.push_back(m);
-      cursor = out.motion_at(out.motions_.size() - 1, m.duration, arm);
-      t += m.duration;
-      i = next;
-    }
-    out.end_ = cursor;
-    out.duration_ = t;
+    if (auto e = out.plan(path, p, arm, start, start_gripper, gripper)) return *e;
     return out;
+  }
+
+  /// As create(), into this object (whose storage is the caller's: no copy of the path on the
+  /// stack, which a board's start-up could not afford); on an error it is left empty.
+  [[nodiscard]] std::optional<Error> plan(const PathSegments& path, const PathParameters& p, const Kinematics& arm,
+                                          const Angles& start, double start_gripper,
+                                          const kinematics::GripperParameters& gripper) noexcept {
+    auto e = plan_motions(path, p, arm, start, start_gripper, gripper);
+    if (e) clear();
+    return e;
+  }
+
+  /// The empty path: no motion, every state zero.
+  void clear() noexcept {
+    motions_.clear();
+    pieces_.clear();
+    timings_.clear();
+    start_ = end_ = Reference{};
+    duration_ = 0.0;
   }
 
   /// The time the whole path takes [s].
@@ -185,6 +128,91 @@ class ArmPath {
   }
 
  private:
+  /// plan()'s work, from an empty path.
+  [[nodiscard]] std::optional<Error> plan_motions(const PathSegments& path, const PathParameters& p,
+                                                  const Kinematics& arm, const Angles& start, double start_gripper,
+                                                  const kinematics::GripperParameters& gripper) noexcept {
+    clear();
+    if (auto e = validate_path(path)) return e;
+    if (auto e = p.validate()) return e;
+    if (auto e = gripper.validate()) return e;
+    start_ = {start, Scalar(start_gripper), to_point(arm.forward_joint(start.theta1, start.theta2, start.theta3_0)),
+              true};
+    Reference cursor = start_;
+    double t = 0.0;
+    for (std::size_t i = 0; i < path.size();) {
+      const PathSegment& seg = path[i];
+      Motion m;
+      m.start_time = t;
+      m.from = cursor;
+      m.segment = i;
+      std::size_t next = i + 1;
+      switch (seg.kind) {
+        case PathSegmentKind::kLine:
+        case PathSegmentKind::kArc:
+        case PathSegmentKind::kArcCentre:
+        case PathSegmentKind::kVia: {
+          m.kind = MotionKind::kCartesian;
+          m.first_piece = pieces_.size();
+          auto e = add_pieces(path, i, cursor.tool, next, arm);
+          if (e) return e;
+          m.piece_count = pieces_.size() - m.first_piece;
+          if (auto scaled = scale_cartesian(m, p, arm)) return scaled;
+          break;
+        }
+        case PathSegmentKind::kMove: {
+          m.kind = MotionKind::kJoint;
+          auto q = arm.inverse(
+              Eigen::Matrix<Scalar, 3, 1>(Scalar(seg.values[0]), Scalar(seg.values[1]), Scalar(seg.values[2])));
+          if (!q) return located(q.error(), i, {seg.values[0], seg.values[1], seg.values[2]});
+          m.to_angles = q.value();
+          double distance = 0.0;
+          for (int j = 0; j < kinematics::kArmServos; ++j)
+            distance = std::max(distance, std::abs(double(servo(m.to_angles, j) - servo(cursor.angles, j))));
+          if (auto e = check_joint_move(m, arm, distance)) return e;
+          auto profile = JerkLimitedProfile::create(
+              distance, {p.joint_speed_rad_s, p.joint_acceleration_rad_s2, p.joint_jerk_rad_s3});
+          if (!profile) return profile.error();
+          m.profile = profile.value();
+          break;
+        }
+        case PathSegmentKind::kDwell: {
+          m.kind = MotionKind::kDwell;
+          m.dwell_s = seg.values[0];
+          break;
+        }
+        case PathSegmentKind::kGrip:
+        case PathSegmentKind::kGripWidth: {
+          m.kind = MotionKind::kGrip;
+          if (seg.kind == PathSegmentKind::kGripWidth) {
+            auto angle = gripper.angle_for_width(seg.values[0], path_segment_name(i));
+            if (!angle) return angle.error();
+            m.to_gripper = angle.value();
+          } else {
+            if (auto e = gripper.check_angle(seg.values[0], path_segment_name(i))) return e;
+            m.to_gripper = seg.values[0];
+          }
+          auto profile =
+              JerkLimitedProfile::create(std::abs(m.to_gripper - double(cursor.gripper)),
+                                         {p.gripper_speed_rad_s, p.joint_acceleration_rad_s2, p.joint_jerk_rad_s3});
+          if (!profile) return profile.error();
+          m.profile = profile.value();
+          break;
+        }
+      }
+      m.duration = m.kind == MotionKind::kDwell ? m.dwell_s
+                   : m.timing_count > 0         ? m.duration_override
+                                                : m.profile.duration();
+      motions_.push_back(m);
+      cursor = motion_at(motions_.size() - 1, m.duration, arm);
+      t += m.duration;
+      i = next;
+    }
+    end_ = cursor;
+    duration_ = t;
+    return std::nullopt;
+  }
+
   enum class MotionKind : std::uint8_t { kCartesian, kJoint, kDwell, kGrip };
 
   /// A line or a circular arc, parameterised by arc length from its start.
@@ -397,26 +425,16 @@ class ArmPath {
     // Counted in double: a hostile length (1e308) must not overflow the cast.
     const auto n = static_cast<std::size_t>(std::clamp(std::ceil(length / kSampleSpacingM), 16.0, double(kMaxSamples)));
     const double ds = length / double(n);
-    // limit[k]: the speed limit over (s_k, s_{k+1}) [m/s], float to keep the stack small.
-    std::array<float, kMaxSamples> limit;
-    Angles previous = m.from.angles;
+    // The speed limit over each sample interval (s_k, s_{k+1}), in order, recomputed by each of
+    // the three passes below rather than held: up to kMaxSamples of them would take 16 KB of
+    // stack, more than a board's start-up has, for three times the IK at load time.
+    SpeedLimits limits(*this, m, p, arm, n, ds);
     double lowest_limit = p.speed_m_s;
-    for (std::size_t k = 0; k < n; ++k) {
-      const double s1 = length * double(k + 1) / double(n);
-      const Point x = cartesian_point(m, s1);
-      const std::size_t piece = piece_at(m, s1);
-      auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(x.template cast<Scalar>()));
-      if (!q) return located(q.error(), pieces_[piece].segment, x);
-      double rate = 0.0;  // max_j |dtheta_j/ds| [rad/m]
-      for (int j = 0; j < kinematics::kArmServos; ++j)
-        rate = std::max(rate, std::abs(double(servo(q.value(), j) - servo(previous, j))) / ds);
-      previous = q.value();
-      double v = p.speed_m_s;
-      if (rate > 0.0) v = std::min(v, p.joint_speed_rad_s / rate);
-      if (pieces_[piece].radius > 0.0) v = std::min(v, std::sqrt(p.acceleration_m_s2 * pieces_[piece].radius));
-      // Rounded down to a float: the curve stays below the double limit.
-      limit[k] = std::nextafter(static_cast<float>(v), 0.0f);
-      lowest_limit = std::min(lowest_limit, v);
+    double total = 0.0;  // sum ds / limit: the time the limit itself would take
+    for (; limits.k < n; limits.next()) {
+      if (limits.error) return limits.error;
+      lowest_limit = std::min(lowest_limit, limits.v);
+      total += ds / double(limits.limit);
     }
     const MotionNames names{path_segment_name(m.segment), "path.speed_m_s", "path.acceleration_m_s2", "path.jerk_m_s3"};
     auto flat = JerkLimitedProfile::create(length, {lowest_limit, p.acceleration_m_s2, p.jerk_m_s3}, names);
@@ -430,26 +448,31 @@ class ArmPath {
     // interval takes the lowest limit within that much of it.
     const double smoothing = 2 * p.acceleration_m_s2 / p.jerk_m_s3;
     const auto reach = static_cast<std::size_t>(std::min(double(n), std::ceil(p.speed_m_s * smoothing / ds)));
-    double total = 0.0;
-    for (std::size_t k = 0; k < n; ++k) total += ds / double(limit[k]);
     constexpr std::size_t kK = kKnotsPerMotion;
     std::array<std::size_t, kK + 1> at{};
     at[kK] = n;
     double elapsed = 0.0;
-    std::size_t k = 0;
+    limits.restart();
     for (std::size_t i = 1; i < kK; ++i) {
       const double share = total * double(i) / double(kK);
-      while (k < n && elapsed + ds / double(limit[k]) <= share) elapsed += ds / double(limit[k++]);
-      at[i] = std::clamp(k, at[i - 1] + 1, n - (kK - i));
-      while (k < at[i]) elapsed += ds / double(limit[k++]);
+      while (limits.k < n && elapsed + ds / double(limits.limit) <= share) {
+        elapsed += ds / double(limits.limit);
+        limits.next();
+      }
+      at[i] = std::clamp(limits.k, at[i - 1] + 1, n - (kK - i));
+      while (limits.k < at[i]) {
+        elapsed += ds / double(limits.limit);
+        limits.next();
+      }
     }
     std::array<double, kK> cap{};  // each interval's speed limit
-    for (std::size_t i = 0; i < kK; ++i) {
-      const std::size_t from = at[i] > reach ? at[i] - reach : 0, to = std::min(n, at[i + 1] + reach);
-      double v = p.speed_m_s;
-      for (std::size_t j = from; j < to; ++j) v = std::min(v, double(limit[j]));
-      cap[i] = v;
-    }
+    cap.fill(p.speed_m_s);
+    limits.restart();
+    for (; limits.k < n; limits.next())
+      for (std::size_t i = 0; i < kK; ++i) {
+        const std::size_t from = at[i] > reach ? at[i] - reach : 0, to = std::min(n, at[i + 1] + reach);
+        if (limits.k >= from && limits.k < to) cap[i] = std::min(cap[i], double(limits.limit));
+      }
     // The time-optimal speeds at the interval ends under |a| <= A: forward, then backward.
     std::array<double, kK + 1> v{};
     const auto span = [&](std::size_t i) { return ds * double(at[i + 1] - at[i]); };
@@ -457,14 +480,19 @@ class ArmPath {
       v[i] = std::min({cap[i - 1], cap[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * p.acceleration_m_s2 * span(i - 1))});
     for (std::size_t i = kK - 1; i > 0; --i)
       v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2 * p.acceleration_m_s2 * span(i)));
-    // Each interval: up to its cap, cruise, down to the next end's speed.
-    std::array<Timing, 3 * kK + 1> pieces{};
-    std::size_t count = 0;
+    // Each interval: up to its cap, cruise, down to the next end's speed; the pieces go straight
+    // into the pool and are taken back if the motion does not keep them.
+    const std::size_t first = timings_.size();
+    bool fits = true;
     double t = 0.0, s = 0.0;
     const double a_max = p.acceleration_m_s2;
+    const auto push = [&](const Timing& piece) {
+      fits = fits && timings_.size() < kMaxTimingPieces;
+      if (fits) timings_.push_back(piece);
+    };
     auto add = [&](double duration, double v0, double a) {
       if (!(duration > 0.0)) return;
-      pieces[count++] = {t, s, v0, a, 0.0};
+      push({t, s, v0, a, 0.0});
       s += v0 * duration + a * duration * duration / 2;
       t += duration;
     };
@@ -478,26 +506,85 @@ class ArmPath {
       add(cruise, peak, 0.0);
       add(down, peak, -a_max);
     }
-    // The smoothed timing takes T_s longer; keep it only if it is faster than the flat profile.
-    if (!(t + smoothing < m.profile.duration()) || count + 1 > kMaxTimingPieces - timings_.size()) return std::nullopt;
-    pieces[count++] = {t, length, 0.0, 0.0, 0.0};  // at rest at the end
+    push({t, length, 0.0, 0.0, 0.0});  // at rest at the end
+    // The smoothed timing takes T_s longer; keep it only if it is faster than the flat profile
+    // (and if the pool had room for it).
+    if (!fits || !(t + smoothing < m.profile.duration())) {
+      timings_.truncate(first);
+      return std::nullopt;
+    }
+    const std::size_t count = timings_.size() - first;
     double area = 0.0;
-    for (std::size_t i = 0; i < count; ++i) {
-      pieces[i].area = area;
-      if (i + 1 < count) {
-        const double d = pieces[i + 1].t - pieces[i].t;
-        area += pieces[i].s * d + pieces[i].v * d * d / 2 + pieces[i].a * d * d * d / 6;
+    for (std::size_t i = first; i < first + count; ++i) {
+      timings_[i].area = area;
+      if (i + 1 < first + count) {
+        const double d = timings_[i + 1].t - timings_[i].t;
+        area += timings_[i].s * d + timings_[i].v * d * d / 2 + timings_[i].a * d * d * d / 6;
       }
       // The pieces' ends meet up to rounding; the exact end of the last is the motion's length.
     }
-    m.first_timing = timings_.size();
+    m.first_timing = first;
     m.timing_count = count;
     m.smoothing = smoothing;
-    for (std::size_t i = 0; i < count; ++i) timings_.push_back(pieces[i]);
     m.profile = JerkLimitedProfile{};
     m.duration_override = t + smoothing;
     return std::nullopt;
   }
+
+  /// The speed limits of a Cartesian motion's sample intervals, one after the other (see
+  /// scale_cartesian()): the tool's, omega_max / max_j |dtheta_j/ds| from the IK at the interval's
+  /// end, and sqrt(A R) on an arc; `error` where the IK fails.
+  class SpeedLimits {
+   public:
+    SpeedLimits(const ArmPath& path, const Motion& m, const PathParameters& p, const Kinematics& arm, std::size_t n,
+                double ds) noexcept
+        : path_(path), m_(m), p_(p), arm_(arm), n_(n), ds_(ds) {
+      restart();
+    }
+    /// Back to the first interval.
+    void restart() noexcept {
+      k = 0;
+      previous_ = m_.from.angles;
+      error.reset();
+      evaluate();
+    }
+    /// On to the next interval.
+    void next() noexcept {
+      ++k;
+      if (k < n_) evaluate();
+    }
+    std::size_t k = 0;           ///< the interval
+    double v = 0.0;              ///< its limit [m/s]
+    float limit = 0.0f;          ///< v rounded down to a float: the curve stays below the double limit
+    std::optional<Error> error;  ///< the IK's failure at the interval's end
+
+   private:
+    void evaluate() noexcept {
+      const double s1 = double(m_.length) * double(k + 1) / double(n_);
+      const Point x = path_.cartesian_point(m_, s1);
+      const Piece& piece = path_.pieces_[path_.piece_at(m_, s1)];
+      auto q = arm_.inverse(Eigen::Matrix<Scalar, 3, 1>(x.template cast<Scalar>()));
+      if (!q) {
+        error = located(q.error(), piece.segment, x);
+        return;
+      }
+      double rate = 0.0;  // max_j |dtheta_j/ds| [rad/m]
+      for (int j = 0; j < kinematics::kArmServos; ++j)
+        rate = std::max(rate, std::abs(double(servo(q.value(), j) - servo(previous_, j))) / ds_);
+      previous_ = q.value();
+      v = p_.speed_m_s;
+      if (rate > 0.0) v = std::min(v, p_.joint_speed_rad_s / rate);
+      if (piece.radius > 0.0) v = std::min(v, std::sqrt(p_.acceleration_m_s2 * piece.radius));
+      limit = std::nextafter(static_cast<float>(v), 0.0f);
+    }
+    const ArmPath& path_;
+    const Motion& m_;
+    const PathParameters& p_;
+    const Kinematics& arm_;
+    std::size_t n_;
+    double ds_;
+    Angles previous_{};
+  };
 
   /// The integral of the unsmoothed arc length from 0 to t [m s] (0 before the start, the length
   /// times the time past the end after it).

@@ -32,6 +32,10 @@ class StaticVector {
     items_[size_++] = item;
     return true;
   }
+  /// Keeps the first `n` elements (all of them when n >= size()).
+  constexpr void truncate(std::size_t n) noexcept {
+    if (n < size_) size_ = n;
+  }
   /// Removes every element and the overflow flag.
   constexpr void clear() noexcept {
     size_ = 0;

@@ -198,21 +198,23 @@ class ArmKinematics {
     V theta3_0{};           ///< [rad], meaningless where !ok
     lanes::MaskOf<V> ok{};  ///< the four-bar assembles in the +phi branch
     V f{};                  ///< |E - C| [m]
+    V sin2{}, cos2{};       ///< sin and cos of theta2, which the tool point needs again
   };
 
   /// (12F) for one arm's Scalar or a vector of arms' lanes (core/lanes.hpp), each lane its own
   /// servo angles, this arm's geometry (see elbow_from_servo()).
   template <typename V>
   [[nodiscard, gnu::always_inline]] Elbow<V> elbow_angle(const V& theta2, const V& theta3) const noexcept {
-    V s2, c2, s3, c3;
-    lanes::sincos<V>(theta2, s2, c2);
+    Elbow<V> out;
+    lanes::sincos<V>(theta2, out.sin2, out.cos2);
+    const V s2 = out.sin2, c2 = out.cos2;
+    V s3, c3;
     lanes::sincos<V>(theta3, s3, c3);
     // (r, z) plane with the shoulder S at the origin: link 2, the elbow E, the crank C.
     const V link2_r = -c2, link2_z = s2;
     const V elbow_r = l2_ * link2_r, elbow_z = l2_ * link2_z;
     const V crank_r = l3_inner_ * -s3, crank_z = l3_inner_ * c3;
     const V ec_r = crank_r - elbow_r, ec_z = crank_z - elbow_z;
-    Elbow<V> out;
     out.f = lanes::sqrt<V>(ec_r * ec_r + ec_z * ec_z);
     const V f = out.f;
     const Scalar f_lo = std::abs(l4_ - l3_outer_), f_hi = l4_ + l3_outer_;
@@ -261,9 +263,24 @@ class ArmKinematics {
   template <typename V>
   [[nodiscard, gnu::always_inline]] Point<V> tool_point(const V& theta1, const V& theta2,
                                                         const V& theta3_0) const noexcept {
-    V s1, c1, s2, c2, s_sum, c_sum;
-    lanes::sincos<V>(theta1, s1, c1);
+    V s2, c2;
     lanes::sincos<V>(theta2, s2, c2);
+    return tool_point_from(theta1, theta2, s2, c2, theta3_0);
+  }
+  /// The tool point from the servo angles theta1, theta2 and their `elbow` (elbow_angle(theta2,
+  /// theta3)), which has theta2's sine and cosine already.
+  template <typename V>
+  [[nodiscard, gnu::always_inline]] Point<V> tool_point(const V& theta1, const V& theta2,
+                                                        const Elbow<V>& elbow) const noexcept {
+    return tool_point_from(theta1, theta2, elbow.sin2, elbow.cos2, elbow.theta3_0);
+  }
+
+ private:
+  template <typename V>
+  [[nodiscard, gnu::always_inline]] Point<V> tool_point_from(const V& theta1, const V& theta2, const V& s2, const V& c2,
+                                                             const V& theta3_0) const noexcept {
+    V s1, c1, s_sum, c_sum;
+    lanes::sincos<V>(theta1, s1, c1);
     lanes::sincos<V>(theta2 + theta3_0, s_sum, c_sum);
     const V r = -l2_ * c2 - l3_ * c_sum;
     const V z = h1_ + l2_ * s2 + l3_ * s_sum;
@@ -271,6 +288,7 @@ class ArmKinematics {
     return {l0_ + reach * s1 - d5_ * c1, -reach * c1 - d5_ * s1, z};
   }
 
+ public:
   /// (12): elbow servo angle theta3 from (theta2, theta3_0).  Fails (kFourBarClosure on
   /// "theta3_0", value s, bounds the s range of closure) where the four-bar cannot close.
   [[nodiscard]] Expected<Scalar> servo_from_elbow(Scalar theta2, Scalar theta3_0) const noexcept {

@@ -41,6 +41,11 @@ namespace mobarm::lti {
   return static_cast<std::size_t>(samples);
 }
 
+/// Tags a constructor whose argument the caller has checked (DelayLine::fits).
+struct Checked {
+  explicit Checked() = default;
+};
+
 template <typename ScalarT, std::size_t Capacity>
 /// Exact delay of a whole number of samples (at most `Capacity`) on a ring buffer (see the file's header).
 class DelayLine {
@@ -66,6 +71,14 @@ class DelayLine {
                    static_cast<double>(Capacity)};
     return DelayLine(n.value(), Unchecked{});
   }
+
+  /// A delay of `samples` samples that the caller checked against Capacity (fits()): built in
+  /// place, where a member cannot take a returned copy.
+  DelayLine(Checked, std::size_t samples) noexcept : DelayLine(samples, Unchecked{}) {
+    MOBARM_ASSERT(fits(samples), "DelayLine: more samples than its capacity");
+  }
+  /// True when a delay of `samples` samples fits.
+  [[nodiscard]] static constexpr bool fits(std::size_t samples) noexcept { return samples <= Capacity; }
 
 #if MOBARM_HAS_EXCEPTIONS
   /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of

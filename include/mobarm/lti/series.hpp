@@ -20,6 +20,10 @@ class Series {
 
   /// The composition of `first` then `second`.
   Series(First first, Second second) noexcept : first_(std::move(first)), second_(std::move(second)) {}
+  /// `first`, then a second block built in place from `args` (a delay line is too large to pass).
+  template <class... Args>
+  Series(First first, std::in_place_t, Args&&... args) noexcept
+      : first_(std::move(first)), second_(std::forward<Args>(args)...) {}
 
   template <class Input>
   /// One sample through both blocks.

@@ -436,7 +436,7 @@ class BatchedManipulator {
       if (same_arm_) {
         const auto& arm = controllers_[0]->arm();
         const auto elbow = arm.template elbow_angle<V>(q[1], q[2]);
-        const auto p = arm.template tool_point<V>(q[0], q[1], elbow.theta3_0);
+        const auto p = arm.template tool_point<V>(q[0], q[1], elbow);
         const V point[3] = {p.x, p.y, p.z};
         const auto renewed = L::both(moved, elbow.ok);
         for (int c = 0; c < 3; ++c) {

@@ -22,6 +22,7 @@
 #include <concepts>
 #include <cstdint>
 #include <limits>
+#include <optional>
 #include <utility>
 
 #include "mobarm/core/error.hpp"
@@ -98,30 +99,38 @@ class MobileManipulator {
   /// builds the loop at rest in its initial pose; the first error otherwise.
   [[nodiscard]] static Expected<MobileManipulator> create(const Scenario& s) noexcept requires
       requires(const RobotPlantParameters& p) {
-    { Plant::create(p) }
+    { Plant::parts(p) }
     noexcept;
   }
   {
-    if (auto e = s.validate()) return *e;
-    auto plant = Plant::create(plant_parameters(s));
+    std::optional<MobileManipulator> built;
+    if (auto e = create_in(built, s)) return *e;
+    return std::move(*built);
+  }
+
+  /// As create(), built in `slot` (the caller's storage: static on a board) with no copy of the
+  /// robot, its plant, its controller or its path on the stack, so that start-up needs a few KB of
+  /// stack, not several times the robot's size; the first error otherwise, with `slot` empty.
+  [[nodiscard]] static std::optional<Error> create_in(std::optional<MobileManipulator>& slot,
+                                                      const Scenario& s) noexcept requires
+      requires(const RobotPlantParameters& p) {
+    { Plant::parts(p) }
+    noexcept;
+  }
+  {
+    slot.reset();
+    if (auto e = s.validate()) return e;
+    auto plant = Plant::parts(plant_parameters(s));
     if (!plant) return plant.error();
-    return create(s, std::move(plant).value());
+    return build_in(slot, s, plant.value());
   }
 
   /// With a plant built by the caller (from plant_parameters(s)).
   [[nodiscard]] static Expected<MobileManipulator> create(const Scenario& s, Plant plant) noexcept {
-    auto controller = Controller::create(s);
-    if (!controller) return controller.error();
-    auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
-    if (!pushes) return pushes.error();
-    auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
-    if (!encoder) return encoder.error();
-    auto ticks = run_ticks(s);
-    if (!ticks) return ticks.error();
-    MobileManipulator m(s, std::move(plant), std::move(controller).value(), pushes.value(), encoder.value());
-    m.reset();
-    m.command_ = m.rest_command();
-    return Expected<MobileManipulator>(std::move(m));
+    if (auto e = s.validate()) return *e;
+    std::optional<MobileManipulator> built;
+    if (auto e = build_in(built, s, std::move(plant))) return *e;
+    return std::move(*built);
   }
 #if MOBARM_HAS_EXCEPTIONS
   /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
@@ -255,11 +264,20 @@ class MobileManipulator {
   [[nodiscard]] const Encoder<Scalar>& encoder(int side) const noexcept { return encoders_[side]; }
 
  private:
-  MobileManipulator(const Scenario& s, Plant&& plant, Controller&& controller, const PushSchedule<Scalar>& pushes,
-                    const Encoder<Scalar>& encoder) noexcept
+  /// Only build_in() makes one: the constructor below leaves the object to be discarded on an error.
+  struct Key {
+    explicit Key() = default;
+  };
+
+ public:
+  /// build_in()'s: every member in place, the plant from `plant` (its parts, or a plant).
+  template <class PlantSource>
+  MobileManipulator(Key, const Scenario& s, PlantSource&& plant, const typename Controller::Parts& controller,
+                    const PushSchedule<Scalar>& pushes, const Encoder<Scalar>& encoder,
+                    std::optional<Error>& error) noexcept
       : dt_(s.robot.plant.dt),
-        plant_(std::move(plant)),
-        controller_(std::move(controller)),
+        plant_(std::forward<PlantSource>(plant)),
+        controller_(controller, s, error),
         pushes_(pushes),
         encoders_{encoder, encoder},
         encoder_feedback_(s.robot.sensors.wheel_feedback == WheelFeedback::kEncoder),
@@ -267,6 +285,32 @@ class MobileManipulator {
         start_x_(Scalar(s.waypoints[0].x)),
         start_y_(Scalar(s.waypoints[0].y)),
         initial_heading_(Scalar(s.initial_heading_rad)) {}
+
+ private:
+  /// The loop of `s` (validated) into `slot`, its plant from `plant`; the first error, `slot` empty.
+  template <class PlantSource>
+  [[nodiscard]] static std::optional<Error> build_in(std::optional<MobileManipulator>& slot, const Scenario& s,
+                                                     PlantSource&& plant) noexcept {
+    slot.reset();
+    auto controller = Controller::parts(s);
+    if (!controller) return controller.error();
+    auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
+    if (!pushes) return pushes.error();
+    auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
+    if (!encoder) return encoder.error();
+    auto ticks = run_ticks(s);
+    if (!ticks) return ticks.error();
+    std::optional<Error> error;
+    slot.emplace(Key{}, s, std::forward<PlantSource>(plant), controller.value(), pushes.value(), encoder.value(),
+                 error);
+    if (error) {
+      slot.reset();
+      return error;
+    }
+    slot->reset();
+    slot->command_ = slot->rest_command();
+    return std::nullopt;
+  }
 
   /// The measurements with the encoders' estimates in place of the exact wheel speeds.
   const PlantOutputs<Scalar>& sensed(const PlantOutputs<Scalar>& exact) noexcept {

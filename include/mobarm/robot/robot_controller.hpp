@@ -22,6 +22,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <limits>
+#include <optional>
 
 #include "mobarm/control/arm_path.hpp"
 #include "mobarm/control/base_controller.hpp"
@@ -58,18 +59,28 @@ class RobotController {
   /// The integrator states, kIntegrals of them.
   using Integrals = std::array<Scalar, kIntegrals>;
 
-  /// Validates the scenario, computes every target's IK and tunes the PI laws; the first error otherwise.
-  [[nodiscard]] static Expected<RobotController> create(const Scenario& s) noexcept {
-    if (auto e = s.validate()) return *e;
+  /// What the controller is built from that is checked before it is built: the kinematics, the
+  /// base law, the supervisor and the tuned PI laws (small, unlike the path it plans).
+  struct Parts {
+    kinematics::ArmKinematics<Scalar> arm;   ///< the arm's kinematics
+    kinematics::DiffDrive<Scalar> drive;     ///< the drive's kinematics
+    control::BaseController<Scalar> base;    ///< the waypoint law
+    control::Supervisor<Scalar> supervisor;  ///< the modes
+    control::PiController<Scalar> wheel_pi;  ///< both wheels' law
+    control::PiController<Scalar> servo_pi;  ///< every joint's law
+  };
+
+  /// The parts of the controller of `s`, a scenario that passed Scenario::validate(); the first
+  /// error otherwise.
+  [[nodiscard]] static Expected<Parts> parts(const Scenario& s) noexcept {
     auto arm = kinematics::ArmKinematics<Scalar>::create(s.robot.arm);
     if (!arm) return arm.error();
     auto drive = kinematics::DiffDrive<Scalar>::create(s.robot.plant.drive);
     if (!drive) return drive.error();
     auto base = control::BaseController<Scalar>::create(s.robot.base, s.waypoints);
     if (!base) return base.error();
-    const bool has_path = !s.arm_path.empty();
     auto supervisor = control::Supervisor<Scalar>::create(s.robot.supervisor, s.robot.plant.dt,
-                                                          s.arm_targets.size() + (has_path ? 1 : 0));
+                                                          s.arm_targets.size() + (s.arm_path.empty() ? 0 : 1));
     if (!supervisor) return supervisor.error();
     auto wheel_gains = s.robot.wheel_pi_gains();
     if (!wheel_gains) return wheel_gains.error();
@@ -80,54 +91,48 @@ class RobotController {
     if (!wheel_pi) return wheel_pi.error();
     auto servo_pi = control::PiController<Scalar>::create({servo_gains.value(), s.robot.plant.dt});
     if (!servo_pi) return servo_pi.error();
+    return Parts{arm.value(), drive.value(), base.value(), supervisor.value(), wheel_pi.value(), servo_pi.value()};
+  }
 
-    RobotController c(s, arm.value(), drive.value(), base.value(), supervisor.value(), wheel_pi.value(),
-                      servo_pi.value());
-    static constexpr const char* kTargetNames[kMaxArmTargets] = {
-        "arm_targets[0]",  "arm_targets[1]",  "arm_targets[2]",  "arm_targets[3]", "arm_targets[4]",  "arm_targets[5]",
-        "arm_targets[6]",  "arm_targets[7]",  "arm_targets[8]",  "arm_targets[9]", "arm_targets[10]", "arm_targets[11]",
-        "arm_targets[12]", "arm_targets[13]", "arm_targets[14]", "arm_targets[15]"};
-    for (std::size_t i = 0; i < s.arm_targets.size(); ++i) {
-      const ArmTarget& t = s.arm_targets[i];
-      auto q = c.arm_.inverse(Eigen::Matrix<Scalar, 3, 1>(Scalar(t.x), Scalar(t.y), Scalar(t.z)));
-      if (!q) {
-        Error e = q.error();
-        e.parameter = kTargetNames[i];
-        return e;
-      }
-      c.targets_[i] = q.value();
-      c.target_gripper_[i] = Scalar(std::isnan(t.gripper_rad) ? s.robot.gripper_home_rad : t.gripper_rad);
-    }
-    const auto& home = s.robot.arm.home;
-    c.home_.theta1 = Scalar(home[0]);
-    c.home_.theta2 = Scalar(home[1]);
-    c.home_.theta3_0 = Scalar(home[2]);
-    auto theta3 = c.arm_.servo_from_elbow(c.home_.theta2, c.home_.theta3_0);
-    if (!theta3) return theta3.error();
-    c.home_.theta3 = theta3.value();
-    if (has_path) {
-      // The path starts where the targets leave the arm.
-      const bool after_targets = c.target_count_ > 0;
-      const Angles& start = after_targets ? c.targets_[c.target_count_ - 1] : c.home_;
-      const Scalar gripper = after_targets ? c.target_gripper_[c.target_count_ - 1] : c.gripper_home_;
-      // A world-frame path is moved into the arm frame where the base will stand: the last
-      // waypoint, at the base law's goal heading there (a single waypoint: the start heading).
-      const std::size_t last = s.waypoints.size() - 1;
-      const double heading = last > 0 ? double(c.base_.goal_heading(last)) : s.initial_heading_rad;
-      const control::PathSegments segments =
-          s.robot.path.frame == control::PathFrame::kWorld
-              ? control::path_in_arm_frame(s.arm_path, s.waypoints[last].x, s.waypoints[last].y, heading,
-                                           s.robot.mount_m)
-              : s.arm_path;
-      auto path =
-          control::ArmPath<Scalar>::create(segments, s.robot.path, c.arm_, start, double(gripper), s.robot.gripper);
-      if (!path) return path.error();
-      c.path_ = path.value();
-      c.has_path_ = true;
-      if (s.robot.path.preview) c.path_lead_s_ = servo_velocity_lag(s.robot, servo_gains.value());
-    }
-    c.reset(c.home_joints());
-    return c;
+  /// Validates the scenario, computes every target's IK and tunes the PI laws; the first error otherwise.
+  [[nodiscard]] static Expected<RobotController> create(const Scenario& s) noexcept {
+    std::optional<RobotController> built;
+    if (auto e = create_in(built, s)) return *e;
+    return std::move(*built);
+  }
+
+  /// As create(), built in `slot` (the caller's storage: static on a board), with no copy of the
+  /// controller on the stack; the first error otherwise, with `slot` empty.
+  [[nodiscard]] static std::optional<Error> create_in(std::optional<RobotController>& slot,
+                                                      const Scenario& s) noexcept {
+    slot.reset();
+    if (auto e = s.validate()) return e;
+    auto p = parts(s);
+    if (!p) return p.error();
+    std::optional<Error> error;
+    slot.emplace(p.value(), s, error);
+    if (error) slot.reset();
+    return error;
+  }
+
+  /// Builds the controller of `s` (validated) from its `parts` in place: the targets' IK and the
+  /// path, which can still fail.  On failure `error` holds the first error and the object must
+  /// be discarded (create_in() and MobileManipulator do).
+  RobotController(const Parts& parts, const Scenario& s, std::optional<Error>& error) noexcept
+      : arm_(parts.arm),
+        drive_(parts.drive),
+        base_(parts.base),
+        base_initial_(parts.base),
+        supervisor_(parts.supervisor),
+        supervisor_initial_(parts.supervisor),
+        wheel_pi_{parts.wheel_pi, parts.wheel_pi},
+        servo_pi_{parts.servo_pi, parts.servo_pi, parts.servo_pi, parts.servo_pi},
+        outer_loop_(s.robot.servo_reading == ServoReading::kOuterLoop),
+        wheel_speed_limit_(static_cast<Scalar>(s.robot.wheel_speed_limit())),
+        gripper_home_(Scalar(s.robot.gripper_home_rad)),
+        target_count_(s.arm_targets.size()),
+        dt_(s.robot.plant.dt) {
+    error = plan(s);
   }
 #if MOBARM_HAS_EXCEPTIONS
   /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
@@ -378,23 +383,58 @@ class RobotController {
   [[nodiscard]] double wheel_speed_limit() const noexcept { return static_cast<double>(wheel_speed_limit_); }
 
  private:
-  RobotController(const Scenario& s, const kinematics::ArmKinematics<Scalar>& arm,
-                  const kinematics::DiffDrive<Scalar>& drive, const control::BaseController<Scalar>& base,
-                  const control::Supervisor<Scalar>& supervisor, const control::PiController<Scalar>& wheel_pi,
-                  const control::PiController<Scalar>& servo_pi) noexcept
-      : arm_(arm),
-        drive_(drive),
-        base_(base),
-        base_initial_(base),
-        supervisor_(supervisor),
-        supervisor_initial_(supervisor),
-        wheel_pi_{wheel_pi, wheel_pi},
-        servo_pi_{servo_pi, servo_pi, servo_pi, servo_pi},
-        outer_loop_(s.robot.servo_reading == ServoReading::kOuterLoop),
-        wheel_speed_limit_(static_cast<Scalar>(s.robot.wheel_speed_limit())),
-        gripper_home_(Scalar(s.robot.gripper_home_rad)),
-        target_count_(s.arm_targets.size()),
-        dt_(s.robot.plant.dt) {}
+  /// The targets' IK, the home pose and the path, planned into this object; the first error.
+  [[nodiscard]] std::optional<Error> plan(const Scenario& s) noexcept {
+    static constexpr const char* kTargetNames[kMaxArmTargets] = {
+        "arm_targets[0]",  "arm_targets[1]",  "arm_targets[2]",  "arm_targets[3]", "arm_targets[4]",  "arm_targets[5]",
+        "arm_targets[6]",  "arm_targets[7]",  "arm_targets[8]",  "arm_targets[9]", "arm_targets[10]", "arm_targets[11]",
+        "arm_targets[12]", "arm_targets[13]", "arm_targets[14]", "arm_targets[15]"};
+    for (std::size_t i = 0; i < s.arm_targets.size(); ++i) {
+      const ArmTarget& t = s.arm_targets[i];
+      auto q = arm_.inverse(Eigen::Matrix<Scalar, 3, 1>(Scalar(t.x), Scalar(t.y), Scalar(t.z)));
+      if (!q) {
+        Error e = q.error();
+        e.parameter = kTargetNames[i];
+        return e;
+      }
+      targets_[i] = q.value();
+      target_gripper_[i] = Scalar(std::isnan(t.gripper_rad) ? s.robot.gripper_home_rad : t.gripper_rad);
+    }
+    const auto& home = s.robot.arm.home;
+    home_.theta1 = Scalar(home[0]);
+    home_.theta2 = Scalar(home[1]);
+    home_.theta3_0 = Scalar(home[2]);
+    auto theta3 = arm_.servo_from_elbow(home_.theta2, home_.theta3_0);
+    if (!theta3) return theta3.error();
+    home_.theta3 = theta3.value();
+    if (!s.arm_path.empty()) {
+      // The path starts where the targets leave the arm.
+      const bool after_targets = target_count_ > 0;
+      const Angles& start = after_targets ? targets_[target_count_ - 1] : home_;
+      const Scalar gripper = after_targets ? target_gripper_[target_count_ - 1] : gripper_home_;
+      // A world-frame path is moved into the arm frame where the base will stand: the last
+      // waypoint, at the base law's goal heading there (a single waypoint: the start heading).
+      const std::size_t last = s.waypoints.size() - 1;
+      const double heading = last > 0 ? double(base_.goal_heading(last)) : s.initial_heading_rad;
+      std::optional<Error> e;
+      if (s.robot.path.frame == control::PathFrame::kWorld) {
+        const control::PathSegments segments =
+            control::path_in_arm_frame(s.arm_path, s.waypoints[last].x, s.waypoints[last].y, heading, s.robot.mount_m);
+        e = path_.plan(segments, s.robot.path, arm_, start, double(gripper), s.robot.gripper);
+      } else {
+        e = path_.plan(s.arm_path, s.robot.path, arm_, start, double(gripper), s.robot.gripper);
+      }
+      if (e) return e;
+      has_path_ = true;
+      if (s.robot.path.preview) {
+        auto servo_gains = s.robot.servo_pi_gains();
+        if (!servo_gains) return servo_gains.error();
+        path_lead_s_ = servo_velocity_lag(s.robot, servo_gains.value());
+      }
+    }
+    reset(home_joints());
+    return std::nullopt;
+  }
 
   /// One tick along the path; an IK failure between the checked samples holds the last angles.
   void advance_path() noexcept {

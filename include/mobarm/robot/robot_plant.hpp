@@ -208,15 +208,33 @@ class RobotPlant {
   /// Validates `p`, discretises the plants and builds the robot at rest at the origin; the first error
   /// otherwise.
   [[nodiscard]] static Expected<RobotPlant> create(const RobotPlantParameters& p) noexcept {
+    auto checked = parts(p);
+    if (!checked) return checked.error();
+    return RobotPlant(checked.value());
+  }
+
+  /// What the plant is built from, discretised and checked: the wheels' and the servos' models
+  /// and the drive; small (no delay line: the plant builds its own in place).
+  struct Parts {
+    double dt;                                 ///< the tick [s]
+    typename WheelPlant<Scalar>::Model wheel;  ///< both wheels' model
+    typename Servo::Model servo;               ///< every servo's model
+    kinematics::DiffDrive<Scalar> drive;       ///< the drive's kinematics
+  };
+  /// Validates `p` and discretises the plants; the first error otherwise.
+  [[nodiscard]] static Expected<Parts> parts(const RobotPlantParameters& p) noexcept {
     if (auto e = p.validate()) return *e;
-    auto wheel = WheelPlant<Scalar>::create(p.wheel, p.dt, p.discretization);
+    auto wheel = WheelPlant<Scalar>::model(p.wheel, p.dt, p.discretization);
     if (!wheel) return wheel.error();
-    auto servo = Servo::create(p.servo, p.dt, p.discretization);
+    auto servo = Servo::model(p.servo, p.dt, p.discretization);
     if (!servo) return servo.error();
     auto drive = kinematics::DiffDrive<Scalar>::create(p.drive);
     if (!drive) return drive.error();
-    return RobotPlant(p.dt, wheel.value(), servo.value(), drive.value());
+    return Parts{p.dt, wheel.value(), servo.value(), drive.value()};
   }
+  /// The robot at rest at the origin, built in place from checked parts (MobileManipulator::create_in).
+  explicit RobotPlant(const Parts& parts) noexcept
+      : dt_(static_cast<Scalar>(parts.dt)), wheels_(parts.wheel), servos_(parts.servo), drive_(parts.drive) {}
 #if MOBARM_HAS_EXCEPTIONS
   /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of
   /// returning the error.
@@ -312,10 +330,6 @@ class RobotPlant {
   [[nodiscard]] Scalar dt() const noexcept { return dt_; }
 
  private:
-  RobotPlant(double dt, const WheelPlant<Scalar>& wheel, const Servo& servo,
-             const kinematics::DiffDrive<Scalar>& drive) noexcept
-      : dt_(static_cast<Scalar>(dt)), wheels_(wheel), servos_(servo), drive_(drive) {}
-
   static bool all_finite(const Inputs& in) noexcept {
     return std::isfinite(in.voltage_right) && std::isfinite(in.voltage_left) &&
            lanes::all_finite<Scalar, kServos>(in.servo_command.data());

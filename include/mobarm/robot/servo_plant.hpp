@@ -131,7 +131,23 @@ class ServoPlant {
   /// the first error otherwise.
   [[nodiscard]] static Expected<ServoPlant> create(
       const ServoPlantParameters& p, double dt,
-      lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept;
+      lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
+    auto m = model(p, dt, method);
+    if (!m) return m.error();
+    return ServoPlant(m.value());
+  }
+
+  /// The servo without its state: the discretised lag and the delay in ticks (small: the delay
+  /// line it sizes is built in place by ServoPlant(model)).
+  struct Model {
+    Lag lag;                    ///< the discretised lag
+    std::size_t delay_samples;  ///< the delay [ticks], within the delay line's capacity
+  };
+  /// Validates `p`, discretises the lag at `dt` [s] with `method`; the first error otherwise.
+  [[nodiscard]] static Expected<Model> model(const ServoPlantParameters& p, double dt,
+                                             lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept;
+  /// The servo of `m` at rest, built in place.
+  explicit ServoPlant(const Model& m) noexcept : chain_(m.lag, std::in_place, lti::Checked{}, m.delay_samples) {}
 
   /// One step with the command `u`; returns the delayed lag output.
   Scalar step(Scalar u) noexcept { return chain_.step(u); }
@@ -186,6 +202,15 @@ class ServoPlantPade {
     auto plant = Plant::create(model.value(), dt, method);
     if (!plant) return servo_blamed(plant.error(), p);
     return ServoPlantPade(plant.value());
+  }
+
+  /// What ServoBank builds from: the servo itself (it holds no delay line).
+  using Model = ServoPlantPade;
+  /// As create().
+  [[nodiscard]] static Expected<Model> model(
+      const ServoPlantParameters& p, double dt,
+      lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
+    return create(p, dt, method);
   }
 
   /// One step with the command `u`; returns the angle.
@@ -250,6 +275,9 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
   /// Four servos of `model` (its coefficients and delay length; its own state is not used).
   explicit ServoBank(const ServoPlant<Scalar, Capacity>& model) noexcept
       : model_(model), law_(model.lag_law()), samples_(model.delay().samples()) {}
+  /// Four servos of `model`, built in place.
+  explicit ServoBank(const typename ServoPlant<Scalar, Capacity>::Model& model) noexcept
+      : model_(model), law_(model_.lag_law()), samples_(model.delay_samples) {}
   /// One step of every servo: the lag's output enters the delay, the lag advances.
   void step(const std::array<Scalar, 4>& command) noexcept {
     auto& slot = ring_[head_];  // written only when there is a delay (slot 0 is then scratch)
@@ -292,20 +320,22 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
 };
 
 template <typename ScalarT, std::size_t Capacity>
-Expected<ServoPlant<ScalarT, Capacity>> ServoPlant<ScalarT, Capacity>::create(const ServoPlantParameters& p, double dt,
-                                                                              lti::Discretization method) noexcept {
+Expected<typename ServoPlant<ScalarT, Capacity>::Model> ServoPlant<ScalarT, Capacity>::model(
+    const ServoPlantParameters& p, double dt, lti::Discretization method) noexcept {
   auto lag_model = servo_lag_model(p);
   if (!lag_model) return lag_model.error();
   auto lag = Lag::create(lag_model.value(), dt, method);
   if (!lag) return servo_blamed(lag.error(), p);
   auto samples = lti::delay_samples(p.delay_s, dt);
-  auto delay = samples ? Delay::create(samples.value()) : Expected<Delay>(samples.error());
-  if (!delay) {
-    Error e = delay.error();
+  if (!samples) {
+    Error e = samples.error();
     e.parameter = "servo.delay_s";
     return e;
   }
-  return ServoPlant(std::move(lag).value(), std::move(delay).value());
+  if (!Delay::fits(samples.value()))
+    return Error{ErrorCode::kExceedsCapacity, "servo.delay_s", static_cast<double>(samples.value()),
+                 static_cast<double>(Capacity)};
+  return Model{lag.value(), samples.value()};
 }
 
 }  // namespace mobarm::robot

@@ -27,13 +27,7 @@ class MeasuredToolPoint {
   /// From the servo angles theta1, theta2, theta3 measured now; false when the four-bar cannot be
   /// assembled there (the last point holds).
   bool update(const kinematics::ArmKinematics<Scalar>& arm, const std::array<Scalar, 3>& servo_angles) noexcept {
-    if (servo_angles == angles_) return true;
-    auto elbow = arm.elbow_from_servo(servo_angles[1], servo_angles[2]);
-    if (!elbow) return false;
-    elbow_ = elbow.value();
-    tool_ = arm.forward_joint(servo_angles[0], servo_angles[1], elbow_);
-    angles_ = servo_angles;
-    return true;
+    return servo_angles == angles_ || recompute(arm, servo_angles);
   }
   /// The tool point in the arm frame [m].
   [[nodiscard]] const Eigen::Matrix<Scalar, 3, 1>& tool() const noexcept { return tool_; }
@@ -41,6 +35,18 @@ class MeasuredToolPoint {
   [[nodiscard]] Scalar elbow() const noexcept { return elbow_; }
 
  private:
+  // Out of line: the step's common path (the arm still) stays small around it.
+  [[gnu::noinline]] bool recompute(const kinematics::ArmKinematics<Scalar>& arm,
+                                   const std::array<Scalar, 3>& servo_angles) noexcept {
+    const auto elbow = arm.template elbow_angle<Scalar>(servo_angles[1], servo_angles[2]);
+    if (!elbow.ok) return false;
+    elbow_ = elbow.theta3_0;
+    const auto p = arm.template tool_point<Scalar>(servo_angles[0], servo_angles[1], elbow);
+    tool_ = {p.x, p.y, p.z};
+    angles_ = servo_angles;
+    return true;
+  }
+
   Eigen::Matrix<Scalar, 3, 1> tool_ = Eigen::Matrix<Scalar, 3, 1>::Zero();
   Scalar elbow_ = 0;
   std::array<Scalar, 3> angles_{};  // the servo angles tool_ was computed from

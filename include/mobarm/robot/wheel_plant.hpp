@@ -139,6 +139,23 @@ class WheelPlant {
   [[nodiscard]] static Expected<WheelPlant> create(
       const WheelPlantParameters& p, double dt,
       lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
+    auto m = model(p, dt, method);
+    if (!m) return m.error();
+    return WheelPlant(m.value());
+  }
+
+  /// The wheel without its state: the discrete plant, the angle's row and the dead time in ticks
+  /// (small: the delay line it sizes is built in place by WheelPlant(model)).
+  struct Model {
+    Plant plant;                            ///< the discrete plant
+    Eigen::Matrix<Scalar, 1, 2> angle_row;  ///< g of dphi[k] = g x[k] + h u[k]
+    Scalar angle_input;                     ///< h [rad/V]
+    std::size_t delay_samples;              ///< the dead time [ticks], within the delay line's capacity
+  };
+  /// Validates `p`, discretises the plant at `dt` [s] with `method`; the first error otherwise.
+  [[nodiscard]] static Expected<Model> model(
+      const WheelPlantParameters& p, double dt,
+      lti::Discretization method = lti::Discretization::kZeroOrderHold) noexcept {
     auto model = wheel_plant_model(p);
     if (!model) return blamed(model.error(), p, dt);
     auto discrete = lti::c2d(model.value(), dt, method);
@@ -152,14 +169,16 @@ class WheelPlant {
     auto augmented = lti::c2d(with_angle, dt, method);
     if (!augmented) return blamed(augmented.error(), p, dt);
     auto samples = lti::delay_samples(p.delay_s, dt);
-    auto delay = samples ? Delay::create(samples.value()) : Expected<Delay>(samples.error());
-    if (!delay) {
-      Error e = delay.error();
+    if (!samples) {
+      Error e = samples.error();
       e.parameter = "wheel.delay_s";
       return e;
     }
-    return WheelPlant(Plant(discrete.value()), augmented->a.template block<1, 2>(2, 0).template cast<Scalar>(),
-                      static_cast<Scalar>(augmented->b(2, 0)), delay.value());
+    if (!Delay::fits(samples.value()))
+      return Error{ErrorCode::kExceedsCapacity, "wheel.delay_s", static_cast<double>(samples.value()),
+                   static_cast<double>(Delay::kCapacity)};
+    return Model{Plant(discrete.value()), augmented->a.template block<1, 2>(2, 0).template cast<Scalar>(),
+                 static_cast<Scalar>(augmented->b(2, 0)), samples.value()};
   }
   /// An error of the derived model or its discretisation, named by the coefficient that drives
   /// it: the largest of |a1| dt, |a0| dt^2 and |b0| dt^2 (the entries of A dt and of the angle's
@@ -210,13 +229,19 @@ class WheelPlant {
   /// The step's coefficients (the discrete plant's and the increment row).
   [[nodiscard]] const WheelLaw<Scalar>& law() const noexcept { return law_; }
 
- private:
-  WheelPlant(const Plant& plant, const Eigen::Matrix<Scalar, 1, 2>& g, Scalar h, const Delay& delay) noexcept
-      : plant_(plant), increment_state_(g), increment_input_(h), delay_(delay) {
-    const auto& a = plant.a_minus_identity();
-    law_ = {a(0, 0), a(0, 1), a(1, 0), a(1, 1), plant.b()(0), plant.b()(1), plant.c()(0), plant.c()(1), g(0), g(1), h};
+  /// The wheel of `m` at rest, built in place.
+  explicit WheelPlant(const Model& m) noexcept
+      : plant_(m.plant),
+        increment_state_(m.angle_row),
+        increment_input_(m.angle_input),
+        delay_(lti::Checked{}, m.delay_samples) {
+    const auto& a = m.plant.a_minus_identity();
+    const auto& g = m.angle_row;
+    law_ = {a(0, 0),        a(0, 1),        a(1, 0), a(1, 1), m.plant.b()(0), m.plant.b()(1),
+            m.plant.c()(0), m.plant.c()(1), g(0),    g(1),    m.angle_input};
   }
 
+ private:
   WheelLaw<Scalar> law_;
   Plant plant_;
   Eigen::Matrix<Scalar, 1, 2> increment_state_;
@@ -238,6 +263,9 @@ class WheelPair {
   /// Two wheels of `model` (its coefficients and dead time; its own state is not used).
   explicit WheelPair(const WheelPlant<Scalar>& model) noexcept
       : model_(model), law_(model.law()), samples_(model.delay().samples()) {}
+  /// Two wheels of `model`, built in place.
+  explicit WheelPair(const typename WheelPlant<Scalar>::Model& model) noexcept
+      : model_(model), law_(model_.law()), samples_(model.delay_samples) {}
 
   /// Applies `voltage` [V] to each wheel for one step (seen after the dead time); returns each
   /// wheel's exact angle increment over the step [rad].
