@@ -42,6 +42,7 @@ mobarm_add_test(NAME test_robot SOURCES
   robot/test_mobile_manipulator.cpp
   robot/test_robot_controller.cpp
   robot/test_in_place.cpp
+  robot/test_tool_point.cpp
   robot/test_command_levels.cpp
   robot/test_reliability.cpp
   robot/test_encoder.cpp

@@ -409,7 +409,7 @@ class HilSimulator {
     const auto meas = plant_.outputs();
     if (!tool_.update(reference_.arm(), {meas.joint_angle[0], meas.joint_angle[1], meas.joint_angle[2]}))
       faults_ |= robot::kFaultToolPointUnavailable;
-    const Eigen::Vector3d world = kinematics::tool_in_world(meas.pose, mount_, tool_.tool());
+    const Eigen::Vector3d world = tool_.world(meas.pose, mount_);
     constexpr double nan = std::numeric_limits<double>::quiet_NaN();
     Record& r = record_;
     r.time = static_cast<double>(k) * dt_;

@@ -166,7 +166,7 @@ class MobileManipulator {
 
     if (!tool_.update(controller_.arm(), {meas.joint_angle[0], meas.joint_angle[1], meas.joint_angle[2]}))
       faults_ |= kFaultToolPointUnavailable;
-    const Eigen::Matrix<Scalar, 3, 1> world = kinematics::tool_in_world(meas.pose, mount_, tool_.tool());
+    const Eigen::Matrix<Scalar, 3, 1> world = tool_.world(meas.pose, mount_);
 
     Record& r = record_;
     r.time = static_cast<double>(tick_) * dt_;
