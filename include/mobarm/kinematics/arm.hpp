@@ -198,7 +198,8 @@ class ArmKinematics {
     V theta3_0{};           ///< [rad], meaningless where !ok
     lanes::MaskOf<V> ok{};  ///< the four-bar assembles in the +phi branch
     V f{};                  ///< |E - C| [m]
-    V sin2{}, cos2{};       ///< sin and cos of theta2, which the tool point needs again
+    V sin2{};               ///< sin(theta2), which the tool point needs again
+    V cos2{};               ///< cos(theta2), which the tool point needs again
   };
 
   /// (12F) for one arm's Scalar or a vector of arms' lanes (core/lanes.hpp), each lane its own
