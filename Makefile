@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: BSD-3-Clause
-# Thin driver: installs what is missing, then configures, builds and acts through CMake presets.
+# Thin driver: installs what is missing, then runs CMake's workflow presets (CMakePresets.json:
+# configure, build and test in one command each: test, sanitize, fuzz, firmware, bench).
 #   make demo    the main job: the paper scenario on the embedded defaults -> results/ (signals, figures,
 #                the animation, the 3D replay)
 #   make test    every test (C++ through ctest, Python through pytest, sanitizers, fuzzers, firmware)
@@ -20,8 +21,9 @@ SUDO := $(shell [ "$$(id -u)" = 0 ] || echo sudo)
 PRESET := release
 VENV := .venv
 PY := $(VENV)/bin/python
-# CMake is told which interpreter to ask for the FMI headers and to run the Python benchmarks in.
-CMAKE_PYTHON := -DMOBARM_PYTHON=$(CURDIR)/$(PY)
+# The interpreter CMake asks for the FMI headers and runs the Python benchmarks in: the presets read
+# it from the environment (unset, CMake finds one itself).
+export MOBARM_PYTHON := $(CURDIR)/$(PY)
 DEMO_PY := pybind11 scikit-build-core numpy matplotlib pillow meshcat
 SWEEP_PY := dask distributed xarray zarr tqdm
 FMU_PY := fmpy
@@ -78,11 +80,11 @@ $(VENV)/.bench-ready: Makefile | $(VENV)/.test-ready
 # same build directory, so nothing is compiled twice.
 build-demo: demo-deps
 	@echo "== configure and build mobarm_demo"
-	cmake --preset $(PRESET) $(CMAKE_PYTHON) -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF
+	cmake --preset $(PRESET) -DMOBARM_BUILD_TESTS=OFF -DMOBARM_BUILD_BENCHMARKS=OFF
 	cmake --build --preset $(PRESET) --target mobarm_demo
 
 build: test-deps $(VENV)/.test-ready
-	cmake --preset $(PRESET) $(CMAKE_PYTHON) -DMOBARM_BUILD_TESTS=ON -DMOBARM_BUILD_BENCHMARKS=ON
+	cmake --preset $(PRESET)
 	cmake --build --preset $(PRESET)
 
 python-demo: $(VENV)/.demo-ready
@@ -105,11 +107,12 @@ docs: python
 	doxygen docs/Doxyfile
 	$(PY) -m sphinx -E -W --keep-going -q -b html docs build/docs/html
 
-# The Cortex-M4F build comes first: the Python suite runs it under QEMU against the host build; the
-# docs come before it too (tests/python/test_docs.py reads the built site).
-# The release suites leave a core idle most of the time (pytest is mostly one process), so the
-# sanitizer build of the C++ tests runs beside them at a lower priority, its output in a log that is
-# printed if it fails; a failing suite stops it (its own process group).
+# The release build and its C++ suite (workflow "test"), the Cortex-M4F programs, the package and the
+# docs come first: the Python suite runs the firmware under QEMU against the host build and reads
+# the built site (tests/python/test_docs.py).
+# pytest leaves a core idle most of the time (it is mostly one process), so the sanitizer workflow
+# (build and C++ suite) runs beside it at a lower priority, its output in a log that is printed if
+# it fails; a failing pytest stops it (its own process group).
 # The formatters in check mode: clang-format (.clang-format) over the C++ tree, ruff
 # ([tool.ruff] in pyproject.toml) over the Python; `make format` applies clang-format.
 CXX_SOURCES = $(shell git ls-files '*.cpp' '*.hpp' '*.h')
@@ -121,39 +124,34 @@ format-check: test-deps $(VENV)/.test-ready
 format: test-deps
 	clang-format -i $(CXX_SOURCES)
 
-test: format-check build firmware python docs
-	cmake --preset sanitize $(CMAKE_PYTHON)
-	@echo "== the sanitizer build runs beside the release suites (build/sanitize/build.log)"
-	@set -m; nice -n 10 cmake --build --preset sanitize > build/sanitize/build.log 2>&1 & sanitize=$$!; set +m; \
-	  ctest --preset $(PRESET) && \
+test: format-check test-deps $(VENV)/.test-ready
+	cmake --workflow --preset test
+	$(MAKE) --no-print-directory firmware python docs
+	@mkdir -p build
+	@echo "== the sanitizer workflow runs beside pytest (build/sanitize.log)"
+	@set -m; nice -n 10 cmake --workflow --preset sanitize > build/sanitize.log 2>&1 & sanitize=$$!; set +m; \
 	  MOBARM_DEMO=$(CURDIR)/build/$(PRESET)/src/mobarm_demo $(PY) -m pytest -q tests/python; \
 	  status=$$?; \
 	  if [ $$status != 0 ]; then kill -- -$$sanitize 2>/dev/null; wait $$sanitize; exit $$status; fi; \
-	  echo "== waiting for the sanitizer build"; \
-	  wait $$sanitize || { tail -n 80 build/sanitize/build.log; exit 1; }
-	@echo "== the C++ suite again under AddressSanitizer + UndefinedBehaviorSanitizer"
-	ctest --preset sanitize
+	  echo "== waiting for the sanitizer workflow"; \
+	  wait $$sanitize || { tail -n 120 build/sanitize.log; exit 1; }
+	@echo "== the C++ suite under AddressSanitizer + UndefinedBehaviorSanitizer:"; tail -n 3 build/sanitize.log
 	@echo "== libFuzzer: short bounded runs"
-	cmake --preset fuzz $(CMAKE_PYTHON)
-	cmake --build --preset fuzz
-	ctest --preset fuzz
+	cmake --workflow --preset fuzz
 	@echo "== Cortex-M4F sizes (the emulated run was checked by tests/python/test_firmware.py)"
 	cat build/cortex-m4f/size.txt
 
 # The portable build (x86-64 baseline, the batched kernels' AVX2 and AVX-512 versions chosen at run
 # time) and the same C++ benchmarks built with -march=native, side by side in one table.
-bench: $(VENV)/.bench-ready build python
+bench: $(VENV)/.bench-ready python
 	rm -f build/$(PRESET)/bench_results.jsonl build/native/bench_results.jsonl
-	cmake --preset native $(CMAKE_PYTHON)
-	cmake --build --preset native
-	ctest --preset bench
-	ctest --preset bench-native
+	cmake --workflow --preset bench
+	cmake --workflow --preset bench-native
 	$(PY) bench/update_performance.py build/$(PRESET)/bench_results.jsonl build/native/bench_results.jsonl
 
 firmware: test-deps
 	@echo "== Cortex-M4F cross-compile: the firmware loop and the emulated paper scenario"
-	cmake --preset cortex-m4f
-	cmake --build --preset cortex-m4f
+	cmake --workflow --preset firmware
 
 clean:
 	rm -rf build

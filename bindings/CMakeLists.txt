@@ -9,7 +9,10 @@ pybind11_add_module(_core MODULE WITH_SOABI
   control.cpp
   path.cpp
   scenario.cpp
+  records.cpp
   robot.cpp
+  encoder.cpp
+  plant.cpp
   verify.cpp
   tasks.cpp
   probes.cpp

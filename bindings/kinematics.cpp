@@ -5,6 +5,7 @@
 
 #include "common.hpp"
 #include "mobarm/kinematics/arm.hpp"
+#include "mobarm/kinematics/arm_parameter_sets.hpp"
 #include "mobarm/kinematics/diff_drive.hpp"
 
 namespace mobarm::bindings {

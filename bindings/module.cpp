@@ -38,7 +38,10 @@ PYBIND11_MODULE(_core, m) {
   mobarm::bindings::bind_control(m);
   mobarm::bindings::bind_scenario(m);
   mobarm::bindings::bind_path(m);
+  mobarm::bindings::bind_records(m);
   mobarm::bindings::bind_robot(m);
+  mobarm::bindings::bind_encoder(m);
+  mobarm::bindings::bind_plant(m);
   mobarm::bindings::bind_verify(m);
   mobarm::bindings::bind_tasks(m);
   mobarm::bindings::bind_probes(m);

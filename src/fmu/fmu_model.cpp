@@ -12,6 +12,7 @@
 #include <limits>
 
 #include "mobarm/host/scenario_file.hpp"
+#include "mobarm/kinematics/world_frame.hpp"
 #include "mobarm/robot/command.hpp"
 #include "mobarm/robot/signals.hpp"
 

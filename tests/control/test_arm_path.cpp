@@ -11,6 +11,7 @@
 #include <random>
 
 #include "mobarm/control/motion_profile.hpp"
+#include "mobarm/kinematics/world_frame.hpp"
 #include "support/tolerances.hpp"
 
 using Catch::Matchers::Contains;

@@ -6,6 +6,7 @@
 #include <cstring>
 
 #include "mobarm/kinematics/arm.hpp"
+#include "mobarm/kinematics/arm_parameter_sets.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size) {
   if (size < 3 * sizeof(double) + 1) return 0;

@@ -1,5 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #include "mobarm/kinematics/arm.hpp"
+#include "mobarm/kinematics/arm_parameter_sets.hpp"
+#include "mobarm/kinematics/world_frame.hpp"
 
 #include <catch2/catch.hpp>
 #include <cmath>

@@ -5,6 +5,7 @@
 #include <limits>
 #include <vector>
 
+#include "mobarm/kinematics/arm_parameter_sets.hpp"
 #include "mobarm/robot/recorder.hpp"
 #include "support/tolerances.hpp"
 

@@ -2,6 +2,7 @@
 // MeasuredToolPoint keeps work between ticks (the four-bar's sine and cosine of theta2 reused by
 // the forward kinematics, the heading's kept while it holds); what it returns is the plain
 // formulas' result bit for bit, whatever the sequence of angles and headings.
+#include "mobarm/kinematics/world_frame.hpp"
 #include "mobarm/robot/tool_point.hpp"
 
 #include <catch2/catch.hpp>

@@ -19,6 +19,7 @@
 #include "mobarm/host/task_env.hpp"
 #include "mobarm/host/task_episode.hpp"
 #include "mobarm/host/task_options.hpp"
+#include "mobarm/kinematics/world_frame.hpp"
 #include "mobarm/robot/batched_manipulator.hpp"
 #include "mobarm/robot/command.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"

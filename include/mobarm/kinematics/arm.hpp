@@ -81,41 +81,6 @@ struct ArmParameters {
   friend bool operator==(const ArmParameters&, const ArmParameters&) = default;
 };
 
-/// The named parameter sets of docs/model.md section 8 (they differ in h1 and l5 only).
-enum class ArmParameterSet : std::uint8_t { kDefault, kH60, kFig30, kArme, kMearmLib };
-
-/// The named parameter set `set` (docs/model.md section 8).
-[[nodiscard]] inline ArmParameters arm_parameters(ArmParameterSet set) noexcept {
-  ArmParameters p;
-  switch (set) {
-    case ArmParameterSet::kDefault: break;
-    case ArmParameterSet::kH60: p.h1 = 0.060; break;
-    case ArmParameterSet::kFig30:
-      p.h1 = 0.065;
-      p.l5 = 0.040;
-      break;
-    case ArmParameterSet::kArme:
-      p.h1 = 0.060;
-      p.l5 = 0.075;
-      break;
-    case ArmParameterSet::kMearmLib: p.l5 = 0.0529; break;
-  }
-  return p;
-}
-
-/// "default", "h60", "fig30", "arme", "mearm_lib".
-[[nodiscard]] inline std::optional<ArmParameterSet> arm_parameter_set(std::string_view name) noexcept {
-  if (name == "default") return ArmParameterSet::kDefault;
-  if (name == "h60") return ArmParameterSet::kH60;
-  if (name == "fig30") return ArmParameterSet::kFig30;
-  if (name == "arme") return ArmParameterSet::kArme;
-  if (name == "mearm_lib") return ArmParameterSet::kMearmLib;
-  return std::nullopt;
-}
-
-/// The parameter sets' names, in ArmParameterSet's order.
-inline constexpr std::array<std::string_view, 5> kArmParameterSetNames{"default", "h60", "fig30", "arme", "mearm_lib"};
-
 template <typename Scalar>
 /// The arm's angles: the three servos and the elbow joint the four-bar gives.
 struct ArmAngles {
@@ -447,40 +412,6 @@ inline std::optional<Error> ArmParameters::validate() const noexcept {
                                                          "arm.home (elbow servo theta3)"};
   for (std::size_t j = 0; j < kArmServos; ++j) checks.in_range(kHomeNames[j], servo[j], servo_min[j], servo_max[j]);
   return checks.result();
-}
-
-/// A point in three axes [m], one robot's Scalar or a vector of robots' lanes.
-template <typename V>
-using Point3 = std::array<V, 3>;
-
-/// tool_point_in_world() below with the heading's sine and cosine given (a caller that keeps them).
-template <typename V>
-[[nodiscard, gnu::always_inline]] inline Point3<V> tool_point_in_world(const V& x, const V& y, const V& sin_theta,
-                                                                       const V& cos_theta, const Point3<V>& mount,
-                                                                       const Point3<V>& tool) noexcept {
-  const V px = mount[0] + tool[0], py = mount[1] + tool[1];
-  return {x + (cos_theta * px - sin_theta * py), y + (sin_theta * px + cos_theta * py), mount[2] + tool[2]};
-}
-
-/// Tool point in the world: p_world = [x, y, 0] + Rz(theta) (p_mount + p_T)  (docs/model.md
-/// section 2), for the base at (x, y, theta); one robot's Scalar or a vector of robots' lanes.
-template <typename V>
-[[nodiscard, gnu::always_inline]] inline Point3<V> tool_point_in_world(const V& x, const V& y, const V& theta,
-                                                                       const Point3<V>& mount,
-                                                                       const Point3<V>& tool) noexcept {
-  V s, c;
-  lanes::sincos<V>(theta, s, c);
-  return tool_point_in_world(x, y, s, c, mount, tool);
-}
-
-/// tool_point_in_world() of one robot in Eigen's vectors.
-template <typename Scalar>
-[[nodiscard]] Eigen::Matrix<Scalar, 3, 1> tool_in_world(const Pose<Scalar>& base,
-                                                        const Eigen::Matrix<Scalar, 3, 1>& mount,
-                                                        const Eigen::Matrix<Scalar, 3, 1>& tool) noexcept {
-  const auto p = tool_point_in_world<Scalar>(base.x, base.y, base.theta, {mount.x(), mount.y(), mount.z()},
-                                             {tool.x(), tool.y(), tool.z()});
-  return {p[0], p[1], p[2]};
 }
 
 }  // namespace mobarm::kinematics

@@ -46,6 +46,7 @@
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/kinematics/arm.hpp"
+#include "mobarm/kinematics/world_frame.hpp"
 #include "mobarm/robot/batched_plant.hpp"
 #include "mobarm/robot/encoder.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"

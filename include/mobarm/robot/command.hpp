@@ -15,11 +15,13 @@
 // The fields are declared once here (command_fields): the Python views and the Gymnasium action
 // scaling are derived from this list.
 #include <array>
+#include <cmath>
 #include <cstddef>
 #include <cstdint>
 #include <optional>
 #include <string_view>
 
+#include "mobarm/kinematics/arm.hpp"
 #include "mobarm/robot/robot_plant.hpp"
 
 namespace mobarm::robot {
@@ -95,6 +97,82 @@ constexpr void for_each_command_field(F&& f) {
   f(CommandField<Scalar, 3>{
       "tool_point", "m", CommandLevel::kTask, &C::tool_point, {"tool_point_x_m", "tool_point_y_m", "tool_point_z_m"}});
   f(CommandField<Scalar, 1>{"gripper", "rad", CommandLevel::kTask, &C::gripper, {"gripper_rad"}});
+}
+
+/// What a command level keeps between ticks: the last finite value of each command field, the
+/// task level's IK latch (the point it last solved and its angles), and the faults commands
+/// raised.  One per robot: a batch of robots driven at a command level keeps one per lane.
+template <typename Scalar>
+struct CommandState {
+  Command<Scalar> accepted{};          ///< the last finite value of each field (the rest command after a reset)
+  std::array<Scalar, 3> task_point{};  ///< the tool point the task level's IK last solved [m]
+  kinematics::ArmAngles<Scalar> task_angles{};  ///< its angles (the home pose until one is solved)
+  bool task_reachable = true;                   ///< whether task_point was reachable
+  std::uint32_t faults = 0;                     ///< kFaultNonFiniteCommand, kFaultCommandUnreachable since the reset
+};
+
+/// Takes each field of `c`'s level that is finite throughout into state.accepted; a field that is
+/// not raises kFaultNonFiniteCommand in state.faults and its last finite value holds.
+template <typename Scalar>
+void accept_command(const Command<Scalar>& c, CommandState<Scalar>& state) noexcept {
+  state.accepted.level = c.level;
+  for_each_command_field<Scalar>([&](const auto& f) {
+    if (f.level != c.level) return;
+    const auto& values = c.*(f.member);
+    bool finite = true;
+    for (Scalar v : values) finite = finite && std::isfinite(v);
+    if (finite) {
+      state.accepted.*(f.member) = values;
+    } else {
+      state.faults |= kFaultNonFiniteCommand;
+    }
+  });
+}
+
+/// Command `command` at its level (not kScenario) as a robot's controller takes it, `state` its
+/// command state: a field not finite in every component is not taken (accept_command()); the
+/// setpoints into `wheel` and `joint`, the plant inputs into `inputs`, the task level's twist
+/// through eq. 5 (`drive`) and the limiter (`wheel_speed_limit`) and its tool point through the IK
+/// (`arm`) when it moves (kFaultCommandUnreachable while it cannot be reached, the last reachable
+/// angles held).  Returns the level applied.
+template <typename Scalar>
+CommandLevel apply_command(const Command<Scalar>& command, CommandState<Scalar>& state,
+                           const kinematics::DiffDrive<Scalar>& drive, Scalar wheel_speed_limit,
+                           const kinematics::ArmKinematics<Scalar>& arm, kinematics::WheelSpeeds<Scalar>& wheel,
+                           std::array<Scalar, kServos>& joint, PlantInputs<Scalar>& inputs) noexcept {
+  accept_command(command, state);
+  const Command<Scalar>& c = state.accepted;
+  switch (c.level) {
+    case CommandLevel::kScenario: break;
+    case CommandLevel::kPlantInputs:
+      inputs.voltage_right = c.wheel_voltage[0];
+      inputs.voltage_left = c.wheel_voltage[1];
+      inputs.servo_command = c.servo_command;
+      break;
+    case CommandLevel::kSetpoints:
+      wheel = {c.wheel_reference[0], c.wheel_reference[1]};
+      joint = c.joint_reference;
+      break;
+    case CommandLevel::kTask:
+      wheel = kinematics::limit_wheel_speeds(drive.wheel_speeds(kinematics::BodyTwist<Scalar>{c.twist[0], c.twist[1]}),
+                                             wheel_speed_limit)
+                  .speeds;
+      // IK only when the point moves (half a dozen transcendental calls).
+      if (c.tool_point != state.task_point) {
+        state.task_point = c.tool_point;
+        auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(c.tool_point[0], c.tool_point[1], c.tool_point[2]));
+        if (q) {
+          state.task_angles = q.value();
+          state.task_reachable = true;
+        } else {
+          state.task_reachable = false;
+        }
+      }
+      if (!state.task_reachable) state.faults |= kFaultCommandUnreachable;
+      joint = {state.task_angles.theta1, state.task_angles.theta2, state.task_angles.theta3, c.gripper[0]};
+      break;
+  }
+  return c.level;
 }
 
 }  // namespace mobarm::robot

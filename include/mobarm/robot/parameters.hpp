@@ -87,6 +87,13 @@ struct RobotParameters {
     if (b0 >= a1 && b0 >= a0) return blamed_on(gains.error(), "wheel.b0", w.b0);
     return a1 >= a0 ? blamed_on(gains.error(), "wheel.a1", w.a1) : blamed_on(gains.error(), "wheel.a0", w.a0);
   }
+  /// The time by which the joint loop's output trails a ramp in its reference, with the joint PI
+  /// gains `g`: 1/K_v of the PI loop around K/(1 + tau s) e^{-theta s} (T_i / (K_c K)), or
+  /// tau + theta for a servo commanded directly.  What an arm path's preview leads the setpoints by.
+  [[nodiscard]] double servo_velocity_lag(const control::PiGains& g) const noexcept {
+    if (servo_reading != ServoReading::kOuterLoop) return plant.servo.time_constant_s + plant.servo.delay_s;
+    return g.ti_s / (g.kc * plant.servo.gain);
+  }
   /// The joint PI gains in force (Q2: SIMC, tau_c = lambda: Kc = tau / (K 2 lambda), Ti = tau).
   [[nodiscard]] Expected<control::PiGains> servo_pi_gains() const noexcept {
     if (servo_gains) return *servo_gains;

@@ -234,16 +234,8 @@ class RobotController {
     return track(m);
   }
 
-  /// What a command level keeps between ticks: the last finite value of each command field, the
-  /// task level's IK latch (the point it last solved and its angles), and the faults commands
-  /// raised.  One per robot: a batch of robots driven at a command level keeps one per lane.
-  struct CommandState {
-    Command<Scalar> accepted{};          ///< the last finite value of each field (the rest command after a reset)
-    std::array<Scalar, 3> task_point{};  ///< the tool point the task level's IK last solved [m]
-    Angles task_angles{};                ///< its angles (the home pose until one is solved)
-    bool task_reachable = true;          ///< whether task_point was reachable
-    std::uint32_t faults = 0;            ///< kFaultNonFiniteCommand, kFaultCommandUnreachable since the reset
-  };
+  /// What a command level keeps between ticks (command.hpp).
+  using CommandState = robot::CommandState<Scalar>;
 
   /// A command state at rest: the rest command with the servos' steady commands `servo_hold`, the
   /// IK latch at home (its point never equal to a command's, so the first task point is solved).
@@ -264,39 +256,7 @@ class RobotController {
   /// Precondition: command.level is not kScenario.
   CommandLevel apply_command(const Command<Scalar>& command, CommandState& state,
                              kinematics::WheelSpeeds<Scalar>& wheel, Joints& joint, Inputs& inputs) const noexcept {
-    accept(command, state);
-    const Command<Scalar>& c = state.accepted;
-    switch (c.level) {
-      case CommandLevel::kScenario: break;
-      case CommandLevel::kPlantInputs:
-        inputs.voltage_right = c.wheel_voltage[0];
-        inputs.voltage_left = c.wheel_voltage[1];
-        inputs.servo_command = c.servo_command;
-        break;
-      case CommandLevel::kSetpoints:
-        wheel = {c.wheel_reference[0], c.wheel_reference[1]};
-        joint = c.joint_reference;
-        break;
-      case CommandLevel::kTask:
-        wheel = kinematics::limit_wheel_speeds(
-                    drive_.wheel_speeds(kinematics::BodyTwist<Scalar>{c.twist[0], c.twist[1]}), wheel_speed_limit_)
-                    .speeds;
-        // IK only when the point moves (half a dozen transcendental calls).
-        if (c.tool_point != state.task_point) {
-          state.task_point = c.tool_point;
-          auto q = arm_.inverse(Eigen::Matrix<Scalar, 3, 1>(c.tool_point[0], c.tool_point[1], c.tool_point[2]));
-          if (q) {
-            state.task_angles = q.value();
-            state.task_reachable = true;
-          } else {
-            state.task_reachable = false;
-          }
-        }
-        if (!state.task_reachable) state.faults |= kFaultCommandUnreachable;
-        joint = {state.task_angles.theta1, state.task_angles.theta2, state.task_angles.theta3, c.gripper[0]};
-        break;
-    }
-    return c.level;
+    return robot::apply_command(command, state, drive_, wheel_speed_limit_, arm_, wheel, joint, inputs);
   }
 
   /// Faults raised by commands (kFaultCommandUnreachable); cleared by reset().
@@ -363,14 +323,6 @@ class RobotController {
     return path_reference_;
   }
 
-  /// The time by which the joint loop's output trails a ramp in its reference: 1/K_v of the PI
-  /// loop around K/(1 + tau s) e^{-theta s} (T_i / (K_c K)), or tau + theta for a servo commanded
-  /// directly.  What the preview leads the setpoints by.
-  [[nodiscard]] static double servo_velocity_lag(const RobotParameters& r, const control::PiGains& g) noexcept {
-    const auto& servo = r.plant.servo;
-    if (r.servo_reading != ServoReading::kOuterLoop) return servo.time_constant_s + servo.delay_s;
-    return g.ti_s / (g.kc * servo.gain);
-  }
   /// The wheel-speed PI of `side` (0 right, 1 left).
   [[nodiscard]] const control::PiController<Scalar>& wheel_controller(int side) const noexcept {
     return wheel_pi_[side];
@@ -385,16 +337,12 @@ class RobotController {
  private:
   /// The targets' IK, the home pose and the path, planned into this object; the first error.
   [[nodiscard]] std::optional<Error> plan(const Scenario& s) noexcept {
-    static constexpr const char* kTargetNames[kMaxArmTargets] = {
-        "arm_targets[0]",  "arm_targets[1]",  "arm_targets[2]",  "arm_targets[3]", "arm_targets[4]",  "arm_targets[5]",
-        "arm_targets[6]",  "arm_targets[7]",  "arm_targets[8]",  "arm_targets[9]", "arm_targets[10]", "arm_targets[11]",
-        "arm_targets[12]", "arm_targets[13]", "arm_targets[14]", "arm_targets[15]"};
     for (std::size_t i = 0; i < s.arm_targets.size(); ++i) {
       const ArmTarget& t = s.arm_targets[i];
       auto q = arm_.inverse(Eigen::Matrix<Scalar, 3, 1>(Scalar(t.x), Scalar(t.y), Scalar(t.z)));
       if (!q) {
         Error e = q.error();
-        e.parameter = kTargetNames[i];
+        e.parameter = arm_target_name(i);
         return e;
       }
       targets_[i] = q.value();
@@ -429,7 +377,7 @@ class RobotController {
       if (s.robot.path.preview) {
         auto servo_gains = s.robot.servo_pi_gains();
         if (!servo_gains) return servo_gains.error();
-        path_lead_s_ = servo_velocity_lag(s.robot, servo_gains.value());
+        path_lead_s_ = s.robot.servo_velocity_lag(servo_gains.value());
       }
     }
     reset(home_joints());
@@ -441,22 +389,6 @@ class RobotController {
     ++path_ticks_;
     const auto r = path_.at(double(path_ticks_) * dt_, arm_);
     if (r.reachable) path_reference_ = r;
-  }
-
-  /// Takes each field of `c`'s level that is finite throughout into state.accepted.
-  static void accept(const Command<Scalar>& c, CommandState& state) noexcept {
-    state.accepted.level = c.level;
-    for_each_command_field<Scalar>([&](const auto& f) {
-      if (f.level != c.level) return;
-      const auto& values = c.*(f.member);
-      bool finite = true;
-      for (Scalar v : values) finite = finite && std::isfinite(v);
-      if (finite) {
-        state.accepted.*(f.member) = values;
-      } else {
-        state.faults |= kFaultNonFiniteCommand;
-      }
-    });
   }
 
   /// The wheel and joint PI laws on the references in force, integrators advanced by one sample.

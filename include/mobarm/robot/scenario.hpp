@@ -19,6 +19,14 @@ namespace mobarm::robot {
 
 /// The most arm targets a scenario holds.
 inline constexpr std::size_t kMaxArmTargets = 16;
+/// "arm_targets[i]", a static string per index (Error::parameter keeps a pointer).
+[[nodiscard]] constexpr const char* arm_target_name(std::size_t i) noexcept {
+  constexpr std::array<const char*, kMaxArmTargets> kNames{
+      "arm_targets[0]",  "arm_targets[1]",  "arm_targets[2]",  "arm_targets[3]", "arm_targets[4]",  "arm_targets[5]",
+      "arm_targets[6]",  "arm_targets[7]",  "arm_targets[8]",  "arm_targets[9]", "arm_targets[10]", "arm_targets[11]",
+      "arm_targets[12]", "arm_targets[13]", "arm_targets[14]", "arm_targets[15]"};
+  return i < kNames.size() ? kNames[i] : "arm_targets";
+}
 /// The most pushes a scenario holds.
 inline constexpr std::size_t kMaxPushes = 16;
 

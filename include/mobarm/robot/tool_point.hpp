@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "mobarm/kinematics/arm.hpp"
+#include "mobarm/kinematics/world_frame.hpp"
 
 namespace mobarm::robot {
 
