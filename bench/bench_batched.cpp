@@ -15,8 +15,8 @@
 #include <vector>
 
 #include "harness.hpp"
-#include "mobarm/robot/batched_manipulator.hpp"
-#include "mobarm/robot/batched_plant.hpp"
+#include "mobarm/robot/batched/batched_manipulator.hpp"
+#include "mobarm/robot/batched/batched_plant.hpp"
 #include "mobarm/robot/robot_controller.hpp"
 
 namespace {

@@ -1,6 +1,6 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // mobarm.BatchedRobotPlant and mobarm.BatchedRobot: many robots stepped together
-// (robot/batched_plant.hpp; robot/batched_manipulator.hpp at the setpoints level) in batches of
+// (robot/batched/batched_plant.hpp; robot/batched/batched_manipulator.hpp at the setpoints level) in batches of
 // robot::kBatchRobots; the last batch is filled with copies of the last robot, whose lanes are
 // stepped and never shown.  One template serves both classes: they differ only in what a step
 // reads (plant inputs, or the setpoints the inner PI laws track) and in the plant inputs the loops
@@ -15,8 +15,8 @@
 
 #include "common.hpp"
 #include "mobarm/host/parallel.hpp"
-#include "mobarm/robot/batched_manipulator.hpp"
-#include "mobarm/robot/batched_plant.hpp"
+#include "mobarm/robot/batched/batched_manipulator.hpp"
+#include "mobarm/robot/batched/batched_plant.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 
 namespace mobarm::bindings {

@@ -8,7 +8,7 @@
 #include <random>
 #include <vector>
 
-#include "mobarm/robot/batched_manipulator.hpp"
+#include "mobarm/robot/batched/batched_manipulator.hpp"
 
 namespace {
 
@@ -124,13 +124,13 @@ TEST_CASE("batched loops: encoder feedback at the setpoints level equals N Mobil
   s[3].robot.sensors.encoder.slots = 64;
   auto batch = std::make_unique<BatchedManipulator<double, N>>();
   REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N), /*every_encoder=*/false));
-  CHECK(batch->encoder_feedback(1));
-  CHECK_FALSE(batch->encoder_feedback(0));
-  CHECK(batch->encoded(1));
-  CHECK_FALSE(batch->encoded(0));  // nothing reads robot 0's encoders: not updated
+  CHECK(batch->encoders().feedback(1));
+  CHECK_FALSE(batch->encoders().feedback(0));
+  CHECK(batch->encoders().updated(1));
+  CHECK_FALSE(batch->encoders().updated(0));  // nothing reads robot 0's encoders: not updated
   // Every robot's encoders updated, to compare them all (the default: what a caller that records them needs).
   REQUIRE_FALSE(batch->configure(std::span<const Scenario, N>(s.data(), N)));
-  CHECK(batch->encoded(0));
+  CHECK(batch->encoders().updated(0));
   std::vector<MobileManipulator<double>> robots;
   for (int i = 0; i < N; ++i) {
     robots.emplace_back(s[i]);
@@ -164,11 +164,11 @@ TEST_CASE("batched loops: encoder feedback at the setpoints level equals N Mobil
       cmp(batch->inputs().voltage_right[i], robots[i].plant().applied_inputs().voltage_right);
       cmp(o.x[i], m.pose.x);
       for (int side = 0; side < 2; ++side) {
-        REQUIRE(batch->encoder(i, side).count() == robots[i].encoder(side).count());
-        cmp(batch->encoder(i, side).speed(), robots[i].encoder(side).speed());
+        REQUIRE(batch->encoders().encoder(i, side).count() == robots[i].encoder(side).count());
+        cmp(batch->encoders().encoder(i, side).speed(), robots[i].encoder(side).speed());
       }
     }
-    edges += batch->encoder(1, 0).count() != 0;
+    edges += batch->encoders().encoder(1, 0).count() != 0;
   }
   INFO("worst " << worst);
   CHECK(worst <= 1e-12);

@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "mobarm/robot/batched_manipulator.hpp"
+#include "mobarm/robot/batched/batched_manipulator.hpp"
 
 namespace {
 
@@ -122,7 +122,7 @@ TEST_CASE("batched manipulator: 16 scenarios equal 16 MobileManipulators within 
   const auto s = scenarios(5);
   auto batch = std::make_unique<BatchedManipulator<double, kN>>();
   REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
-  CHECK(batch->tool_points_vectorised());
+  CHECK(batch->tool_points().vectorised());
   compare(s, 1e-9);
 }
 
@@ -133,7 +133,7 @@ TEST_CASE("batched manipulator: robots with different arms compute their tool po
   s[12].robot.arm.h1 = 0.01;
   auto batch = std::make_unique<BatchedManipulator<double, kN>>();
   REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
-  CHECK_FALSE(batch->tool_points_vectorised());
+  CHECK_FALSE(batch->tool_points().vectorised());
   compare(s, 1e-9);
 }
 

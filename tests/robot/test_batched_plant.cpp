@@ -13,7 +13,7 @@
 #include <vector>
 
 #include "mobarm/core/lanes.hpp"
-#include "mobarm/robot/batched_plant.hpp"
+#include "mobarm/robot/batched/batched_plant.hpp"
 
 namespace {
 

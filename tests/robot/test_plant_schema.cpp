@@ -9,7 +9,7 @@
 #include <string>
 #include <vector>
 
-#include "mobarm/robot/batched_plant.hpp"
+#include "mobarm/robot/batched/batched_plant.hpp"
 #include "mobarm/robot/robot_plant.hpp"
 
 using mobarm::robot::PlantInputs;

@@ -13,7 +13,7 @@
 #include <array>
 #include <memory>
 
-#include "mobarm/robot/batched_manipulator.hpp"
+#include "mobarm/robot/batched/batched_manipulator.hpp"
 #include "mobarm/robot/servo_plant.hpp"
 #include "mobarm/robot/wheel_plant.hpp"
 

@@ -25,10 +25,14 @@
 #include <cstddef>
 #include <cstdint>
 #include <numbers>
+#include <span>
 #include <string_view>
 
 #include "mobarm/control/motion_profile.hpp"
+#include "mobarm/control/path_pieces.hpp"
 #include "mobarm/control/path_segments.hpp"
+#include "mobarm/control/path_speed_limits.hpp"
+#include "mobarm/control/path_timing.hpp"
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/static_vector.hpp"
 #include "mobarm/kinematics/arm.hpp"
@@ -58,8 +62,6 @@ class ArmPath {
   /// at most, two or three dozen in practice); a motion that finds the pool full runs at its
   /// lowest limit throughout (slower, never faster than allowed).  Sized for the firmware's RAM.
   static constexpr std::size_t kMaxTimingPieces = 160;
-  /// The shortest moving average worth taking [s] (2A/J below it: the position is used).
-  static constexpr double kShortestSmoothingS = 1e-7;
   /// The most samples of one motion (a 1 m path at kSampleSpacingM; longer ones are sampled
   /// less densely).
   static constexpr std::size_t kMaxSamples = 4000;
@@ -164,7 +166,7 @@ class ArmPath {
           m.kind = MotionKind::kJoint;
           auto q = arm.inverse(
               Eigen::Matrix<Scalar, 3, 1>(Scalar(seg.values[0]), Scalar(seg.values[1]), Scalar(seg.values[2])));
-          if (!q) return located(q.error(), i, {seg.values[0], seg.values[1], seg.values[2]});
+          if (!q) return located_on_segment(q.error(), i, {seg.values[0], seg.values[1], seg.values[2]});
           m.to_angles = q.value();
           double distance = 0.0;
           for (int j = 0; j < kinematics::kArmServos; ++j)
@@ -215,22 +217,6 @@ class ArmPath {
 
   enum class MotionKind : std::uint8_t { kCartesian, kJoint, kDwell, kGrip };
 
-  /// A line or a circular arc, parameterised by arc length from its start.
-  struct Piece {
-    Point origin = Point::Zero();  ///< a line's start; an arc's centre
-    Point u = Point::Zero();       ///< a line's direction; an arc's unit vector to its start
-    Point w = Point::Zero();       ///< an arc's unit tangent at its start (zero for a line)
-    double radius = 0.0;           ///< an arc's radius (0 for a line) [m]
-    double length = 0.0;           ///< [m]
-    double s0 = 0.0;               ///< arc length of the motion at the piece's start [m]
-    std::size_t segment = 0;       ///< the segment it belongs to
-    [[nodiscard]] Point point(double s) const noexcept {
-      if (radius == 0.0) return origin + s * u;
-      const double angle = s / radius;
-      return origin + radius * (std::cos(angle) * u + std::sin(angle) * w);
-    }
-  };
-
   struct Motion {
     MotionKind kind = MotionKind::kDwell;
     double start_time = 0.0;
@@ -252,27 +238,8 @@ class ArmPath {
     double length = 0.0;
   };
 
-  /// A constant-acceleration piece of a motion's timing: from time t [s], at arc length s [m]
-  /// and speed v [m/s], acceleration a [m/s^2]; area = the integral of s over time up to t [m s].
-  struct Timing {
-    double t = 0.0;
-    double s = 0.0;
-    double v = 0.0;
-    double a = 0.0;
-    double area = 0.0;
-  };
-
-  // Written out: Eigen's cross() lives in <Eigen/Geometry>, which nothing else needs.
-  static Point cross(const Point& a, const Point& b) noexcept {
-    return {a.y() * b.z() - a.z() * b.y(), a.z() * b.x() - a.x() * b.z(), a.x() * b.y() - a.y() * b.x()};
-  }
   static Point to_point(const Eigen::Matrix<Scalar, 3, 1>& v) noexcept { return v.template cast<double>(); }
   static Scalar servo(const Angles& q, int j) noexcept { return j == 0 ? q.theta1 : j == 1 ? q.theta2 : q.theta3; }
-  static Error located(Error e, std::size_t segment, const Point& at) noexcept {
-    e.parameter = path_segment_name(segment);
-    e.at[0] = at.x(), e.at[1] = at.y(), e.at[2] = at.z();
-    return e;
-  }
 
   /// The pieces of the motion that starts at segment `i` from `from`; `next` is set to the segment
   /// after the motion.  Fails on a degenerate arc or a blend that does not fit.
@@ -287,123 +254,19 @@ class ArmPath {
         const Point x(seg.values[3 * j], seg.values[3 * j + 1], seg.values[3 * j + 2]);
         if (std::isfinite((x - from).squaredNorm())) continue;
         auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(x.template cast<Scalar>()));
-        return located(q ? Error{ErrorCode::kNonFinite, "", (x - from).squaredNorm()} : q.error(), k, x);
+        return located_on_segment(q ? Error{ErrorCode::kNonFinite, "", (x - from).squaredNorm()} : q.error(), k, x);
       }
       // Only the segments this motion takes in: a run of vias and the line or via that ends it.
       const bool blends = seg.kind == PathSegmentKind::kVia && k + 1 < path.size() &&
                           (path[k + 1].kind == PathSegmentKind::kLine || path[k + 1].kind == PathSegmentKind::kVia);
       if (!blends) break;
     }
-    double s = 0.0;
-    auto add = [&](Piece piece) {
-      piece.s0 = s;
-      s += piece.length;
-      pieces_.push_back(piece);
-    };
-    auto line = [&](const Point& a, const Point& b, std::size_t segment) {
-      Piece piece;
-      piece.origin = a;
-      piece.length = (b - a).norm();
-      piece.u = piece.length > 0.0 ? Point((b - a) / piece.length) : Point::Zero();
-      piece.segment = segment;
-      add(piece);
-    };
-    const PathSegment& first = path[i];
-    if (first.kind == PathSegmentKind::kArcCentre) {
-      const Point on_axis(first.values[0], first.values[1], first.values[2]);
-      Point axis(first.values[3], first.values[4], first.values[5]);
-      // Scaled first: an axis of 1e200 must not overflow its norm.
-      const double scale = axis.cwiseAbs().maxCoeff();
-      if (!(scale > 0.0)) return located(Error{ErrorCode::kNoDirection, path_segment_name(i), scale}, i, on_axis);
-      axis = (axis / scale).normalized();
-      const double angle = first.values[6];
-      const Point centre = on_axis + (from - on_axis).dot(axis) * axis;
-      const double radius = (from - centre).norm();
-      // A start on the axis turns in place: no circle.
-      if (!(radius > 1e-9)) return located(Error{ErrorCode::kOnAxis, path_segment_name(i), radius}, i, from);
-      Piece piece;
-      piece.origin = centre;
-      piece.radius = radius;
-      piece.u = (from - centre) / radius;
-      piece.w = (angle < 0.0 ? -1.0 : 1.0) * cross(axis, piece.u);
-      piece.length = radius * std::abs(angle);
-      piece.segment = i;
-      add(piece);
-      next = i + 1;
-      return std::nullopt;
-    }
-    if (first.kind == PathSegmentKind::kArc) {
-      const Point m(first.values[0], first.values[1], first.values[2]);
-      const Point e(first.values[3], first.values[4], first.values[5]);
-      const Point b = m - from, c = e - from, normal = cross(b, c);
-      const double n2 = normal.squaredNorm();
-      // Collinear (or coincident) points define no circle.
-      if (!(n2 > 1e-24 * b.squaredNorm() * c.squaredNorm()) || !(n2 > 0.0))
-        return located(Error{ErrorCode::kCollinear, path_segment_name(i), std::sqrt(n2)}, i, m);
-      const Point centre = from + (b.squaredNorm() * cross(c, normal) - c.squaredNorm() * cross(b, normal)) / (2 * n2);
-      Piece piece;
-      piece.origin = centre;
-      piece.radius = (from - centre).norm();
-      piece.u = (from - centre) / piece.radius;
-      piece.w = cross(normal.normalized(), piece.u);
-      const Point to_end = e - centre;
-      double angle = std::atan2(to_end.dot(piece.w), to_end.dot(piece.u));
-      if (angle <= 0.0) angle += 2 * std::numbers::pi;
-      piece.length = piece.radius * angle;
-      piece.segment = i;
-      add(piece);
-      next = i + 1;
-      return std::nullopt;
-    }
-    // A line, or a run of vias ended by the first segment that is not a via or a line.
-    Point start = from;
-    std::size_t k = i;
-    while (true) {
-      const PathSegment& seg = path[k];
-      const Point corner(seg.values[0], seg.values[1], seg.values[2]);
-      const bool blends = seg.kind == PathSegmentKind::kVia && k + 1 < path.size() &&
-                          (path[k + 1].kind == PathSegmentKind::kLine || path[k + 1].kind == PathSegmentKind::kVia);
-      if (!blends) {
-        line(start, corner, k);
-        next = k + 1;
-        return std::nullopt;
-      }
-      const Point after(path[k + 1].values[0], path[k + 1].values[1], path[k + 1].values[2]);
-      const double r = seg.values[3];
-      const double in_length = (corner - start).norm(), out_length = (after - corner).norm();
-      // The blend takes r of each line; the outgoing line may be shared with the next corner.
-      const double room = std::min(in_length, out_length / 2);
-      if (!(r <= room)) return located(Error{ErrorCode::kOutOfRange, path_segment_name(k), r, 0.0, room}, k, corner);
-      const Point d_in = (corner - start) / in_length, d_out = (after - corner) / out_length;
-      const double turn = std::acos(std::clamp(d_in.dot(d_out), -1.0, 1.0));
-      const Point a = corner - r * d_in;
-      line(start, a, k);
-      if (turn > 1e-9) {
-        // Reversing (turn -> pi) leaves no circle that is tangent to both lines.
-        if (!(turn < std::numbers::pi - 1e-6))
-          return located(Error{ErrorCode::kOutOfRange, path_segment_name(k), turn, 0.0, std::numbers::pi - 1e-6}, k,
-                         corner);
-        Piece arc;
-        arc.radius = r / std::tan(turn / 2);
-        const Point towards = (d_out - d_out.dot(d_in) * d_in).normalized();
-        arc.origin = a + arc.radius * towards;
-        arc.u = -towards;
-        arc.w = d_in;
-        arc.length = arc.radius * turn;
-        arc.segment = k;
-        add(arc);
-      } else {
-        line(a, corner + r * d_out, k);
-      }
-      start = corner + r * d_out;
-      ++k;
-    }
+    return append_path_pieces(path, i, from, next, pieces_);
   }
 
-  /// The point at arc length `s` of the motion's pieces.
-  [[nodiscard]] Point cartesian_point(const Motion& m, double s) const noexcept {
-    const std::size_t k = piece_at(m, s);
-    return pieces_[k].point(s - pieces_[k].s0);
+  /// The motion's pieces.
+  [[nodiscard]] std::span<const PathPiece> pieces(const Motion& m) const noexcept {
+    return {pieces_.begin() + m.first_piece, m.piece_count};
   }
 
   /// The motion's time scaling.  IK at samples at most kSampleSpacingM apart (the first failure
@@ -419,7 +282,7 @@ class ArmPath {
   /// limit throughout is faster (too short to cruise), that double-S is taken.
   [[nodiscard]] std::optional<Error> scale_cartesian(Motion& m, const PathParameters& p,
                                                      const Kinematics& arm) noexcept {
-    const Piece& last = pieces_[m.first_piece + m.piece_count - 1];
+    const PathPiece& last = pieces_[m.first_piece + m.piece_count - 1];
     const double length = last.s0 + last.length;
     m.length = length;
     // Counted in double: a hostile length (1e308) must not overflow the cast.
@@ -428,7 +291,7 @@ class ArmPath {
     // The speed limit over each sample interval (s_k, s_{k+1}), in order, recomputed by each of
     // the three passes below rather than held: up to kMaxSamples of them would take 16 KB of
     // stack, more than a board's start-up has, for three times the IK at load time.
-    SpeedLimits limits(*this, m, p, arm, n, ds);
+    PathSpeedLimits<Kinematics> limits(pieces(m), m.length, m.from.angles, p, arm, n, ds);
     double lowest_limit = p.speed_m_s;
     double total = 0.0;  // sum ds / limit: the time the limit itself would take
     for (; limits.k < n; limits.next()) {
@@ -473,158 +336,29 @@ class ArmPath {
         const std::size_t from = at[i] > reach ? at[i] - reach : 0, to = std::min(n, at[i + 1] + reach);
         if (limits.k >= from && limits.k < to) cap[i] = std::min(cap[i], double(limits.limit));
       }
-    // The time-optimal speeds at the interval ends under |a| <= A: forward, then backward.
-    std::array<double, kK + 1> v{};
-    const auto span = [&](std::size_t i) { return ds * double(at[i + 1] - at[i]); };
-    for (std::size_t i = 1; i < kK; ++i)
-      v[i] = std::min({cap[i - 1], cap[i], std::sqrt(v[i - 1] * v[i - 1] + 2 * p.acceleration_m_s2 * span(i - 1))});
-    for (std::size_t i = kK - 1; i > 0; --i)
-      v[i] = std::min(v[i], std::sqrt(v[i + 1] * v[i + 1] + 2 * p.acceleration_m_s2 * span(i)));
-    // Each interval: up to its cap, cruise, down to the next end's speed; the pieces go straight
-    // into the pool and are taken back if the motion does not keep them.
+    std::array<double, kK> span{};  // each interval's arc length
+    for (std::size_t i = 0; i < kK; ++i) span[i] = ds * double(at[i + 1] - at[i]);
     const std::size_t first = timings_.size();
-    bool fits = true;
-    double t = 0.0, s = 0.0;
-    const double a_max = p.acceleration_m_s2;
-    const auto push = [&](const Timing& piece) {
-      fits = fits && timings_.size() < kMaxTimingPieces;
-      if (fits) timings_.push_back(piece);
-    };
-    auto add = [&](double duration, double v0, double a) {
-      if (!(duration > 0.0)) return;
-      push({t, s, v0, a, 0.0});
-      s += v0 * duration + a * duration * duration / 2;
-      t += duration;
-    };
-    for (std::size_t i = 0; i < kK; ++i) {
-      const double length_i = span(i), va = v[i], vb = v[i + 1];
-      const double peak = std::min(cap[i], std::sqrt((2 * a_max * length_i + va * va + vb * vb) / 2));
-      const double up = (peak - va) / a_max, down = (peak - vb) / a_max;
-      const double cruise =
-          (length_i - (peak * peak - va * va) / (2 * a_max) - (peak * peak - vb * vb) / (2 * a_max)) / peak;
-      add(up, va, a_max);
-      add(cruise, peak, 0.0);
-      add(down, peak, -a_max);
-    }
-    push({t, length, 0.0, 0.0, 0.0});  // at rest at the end
+    const auto end = append_capped_timing(span, cap, p.acceleration_m_s2, length, timings_);
     // The smoothed timing takes T_s longer; keep it only if it is faster than the flat profile
     // (and if the pool had room for it).
-    if (!fits || !(t + smoothing < m.profile.duration())) {
+    if (!end || !(*end + smoothing < m.profile.duration())) {
       timings_.truncate(first);
       return std::nullopt;
     }
     const std::size_t count = timings_.size() - first;
-    double area = 0.0;
-    for (std::size_t i = first; i < first + count; ++i) {
-      timings_[i].area = area;
-      if (i + 1 < first + count) {
-        const double d = timings_[i + 1].t - timings_[i].t;
-        area += timings_[i].s * d + timings_[i].v * d * d / 2 + timings_[i].a * d * d * d / 6;
-      }
-      // The pieces' ends meet up to rounding; the exact end of the last is the motion's length.
-    }
+    integrate_timing_areas({timings_.begin() + first, count});
     m.first_timing = first;
     m.timing_count = count;
     m.smoothing = smoothing;
     m.profile = JerkLimitedProfile{};
-    m.duration_override = t + smoothing;
+    m.duration_override = *end + smoothing;
     return std::nullopt;
   }
 
-  /// The speed limits of a Cartesian motion's sample intervals, one after the other (see
-  /// scale_cartesian()): the tool's, omega_max / max_j |dtheta_j/ds| from the IK at the interval's
-  /// end, and sqrt(A R) on an arc; `error` where the IK fails.
-  class SpeedLimits {
-   public:
-    SpeedLimits(const ArmPath& path, const Motion& m, const PathParameters& p, const Kinematics& arm, std::size_t n,
-                double ds) noexcept
-        : path_(path), m_(m), p_(p), arm_(arm), n_(n), ds_(ds) {
-      restart();
-    }
-    /// Back to the first interval.
-    void restart() noexcept {
-      k = 0;
-      previous_ = m_.from.angles;
-      error.reset();
-      evaluate();
-    }
-    /// On to the next interval.
-    void next() noexcept {
-      ++k;
-      if (k < n_) evaluate();
-    }
-    std::size_t k = 0;           ///< the interval
-    double v = 0.0;              ///< its limit [m/s]
-    float limit = 0.0f;          ///< v rounded down to a float: the curve stays below the double limit
-    std::optional<Error> error;  ///< the IK's failure at the interval's end
-
-   private:
-    void evaluate() noexcept {
-      const double s1 = double(m_.length) * double(k + 1) / double(n_);
-      const Point x = path_.cartesian_point(m_, s1);
-      const Piece& piece = path_.pieces_[path_.piece_at(m_, s1)];
-      auto q = arm_.inverse(Eigen::Matrix<Scalar, 3, 1>(x.template cast<Scalar>()));
-      if (!q) {
-        error = located(q.error(), piece.segment, x);
-        return;
-      }
-      double rate = 0.0;  // max_j |dtheta_j/ds| [rad/m]
-      for (int j = 0; j < kinematics::kArmServos; ++j)
-        rate = std::max(rate, std::abs(double(servo(q.value(), j) - servo(previous_, j))) / ds_);
-      previous_ = q.value();
-      v = p_.speed_m_s;
-      if (rate > 0.0) v = std::min(v, p_.joint_speed_rad_s / rate);
-      if (piece.radius > 0.0) v = std::min(v, std::sqrt(p_.acceleration_m_s2 * piece.radius));
-      limit = std::nextafter(static_cast<float>(v), 0.0f);
-    }
-    const ArmPath& path_;
-    const Motion& m_;
-    const PathParameters& p_;
-    const Kinematics& arm_;
-    std::size_t n_;
-    double ds_;
-    Angles previous_{};
-  };
-
-  /// The integral of the unsmoothed arc length from 0 to t [m s] (0 before the start, the length
-  /// times the time past the end after it).
-  [[nodiscard]] double timing_area(const Motion& m, double t) const noexcept {
-    if (!(t > 0.0)) return 0.0;
-    const Timing* first = &timings_[m.first_timing];
-    const Timing* last = first + m.timing_count - 1;
-    if (t >= last->t) return last->area + m.length * (t - last->t);
-    const Timing* p = std::upper_bound(first, last, t, [](double x, const Timing& q) { return x < q.t; }) - 1;
-    const double u = t - p->t;
-    return p->area + p->s * u + p->v * u * u / 2 + p->a * u * u * u / 6;
-  }
-
-  /// The arc length at time t of a motion with timing pieces: the unsmoothed arc length averaged
-  /// over the last T_s (a moving average: acceleration steps of at most 2A become ramps of slope
-  /// at most J, speed and acceleration stay within the unsmoothed ones').
-  [[nodiscard]] double smoothed_arc_length(const Motion& m, double t) const noexcept {
-    // Below a tenth of a microsecond the average is the position itself to far less than the
-    // difference of the two areas can resolve (a jerk limit of 1e308 must not read as no motion).
-    if (m.smoothing < kShortestSmoothingS) return std::clamp(timing_position(m, t), 0.0, m.length);
-    const double s = (timing_area(m, t) - timing_area(m, t - m.smoothing)) / m.smoothing;
-    return std::clamp(s, 0.0, m.length);
-  }
-
-  /// The unsmoothed arc length at time t [m].
-  [[nodiscard]] double timing_position(const Motion& m, double t) const noexcept {
-    if (!(t > 0.0)) return 0.0;
-    const Timing* first = &timings_[m.first_timing];
-    const Timing* last = first + m.timing_count - 1;
-    if (t >= last->t) return m.length;
-    const Timing* p = std::upper_bound(first, last, t, [](double x, const Timing& q) { return x < q.t; }) - 1;
-    const double u = t - p->t;
-    return p->s + p->v * u + p->a * u * u / 2;
-  }
-
-  /// The piece of motion `m` that holds arc length `s`.
-  [[nodiscard]] std::size_t piece_at(const Motion& m, double s) const noexcept {
-    std::size_t k = m.first_piece;
-    while (k + 1 < m.first_piece + m.piece_count && s >= pieces_[k + 1].s0) ++k;
-    return k;
+  /// The motion's timing pieces.
+  [[nodiscard]] std::span<const TimingPiece> timing(const Motion& m) const noexcept {
+    return {timings_.begin() + m.first_timing, m.timing_count};
   }
 
   /// A move's intermediate servo angles, sampled as densely, must assemble the four-bar.
@@ -636,8 +370,8 @@ class ArmPath {
       auto tool = arm.forward(q.theta1, q.theta2, q.theta3);
       if (!tool) {
         const auto before = interpolate(m.from.angles, m.to_angles, double(k - 1) / double(n));
-        return located(tool.error(), m.segment,
-                       to_point(arm.forward_joint(before.theta1, before.theta2, before.theta3_0)));
+        return located_on_segment(tool.error(), m.segment,
+                                  to_point(arm.forward_joint(before.theta1, before.theta2, before.theta3_0)));
       }
     }
     return std::nullopt;
@@ -676,9 +410,9 @@ class ArmPath {
         double s = m.length;
         if (t < m.duration) {
           const double x = m.timing_count > 0 ? 0.0 : m.profile.sample(t).position;
-          s = m.timing_count > 0 ? smoothed_arc_length(m, t) : x;
+          s = m.timing_count > 0 ? smoothed_arc_length(timing(m), m.length, m.smoothing, t) : x;
         }
-        r.tool = cartesian_point(m, s);
+        r.tool = path_point(pieces(m), s);
         auto q = arm.inverse(Eigen::Matrix<Scalar, 3, 1>(r.tool.template cast<Scalar>()));
         r.reachable = q.has_value();
         if (q) r.angles = q.value();
@@ -689,8 +423,8 @@ class ArmPath {
   }
 
   StaticVector<Motion, kMaxPathSegments> motions_;
-  StaticVector<Piece, 2 * kMaxPathSegments> pieces_;
-  StaticVector<Timing, kMaxTimingPieces> timings_;
+  StaticVector<PathPiece, 2 * kMaxPathSegments> pieces_;
+  StaticVector<TimingPiece, kMaxTimingPieces> timings_;
   Reference start_{};
   Reference end_{};
   double duration_ = 0.0;

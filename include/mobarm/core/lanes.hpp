@@ -312,6 +312,10 @@ template <typename Scalar, int N>
   return L::all(ok);
 }
 
+/// The alignment of a batched engine's columns (one value per robot): each starts on a cache line,
+/// since a vector load that straddles two lines costs two, and the widest vector (AVX-512) is one.
+inline constexpr std::size_t kColumnBytes = 64;
+
 /// How many lanes of `Scalar` a kernel over a batch of `robots` runs with vectors of `bytes`: as
 /// many as a vector holds, but no more than the largest power of two the batch fills (the rest is
 /// run with narrower vectors).  The one lane-width rule of every batched engine.
@@ -321,6 +325,16 @@ template <typename Scalar>
   int floor = 1;
   while (floor * 2 <= robots) floor *= 2;
   return fit < floor ? fit : floor;
+}
+
+/// `chunk.template operator()<W>(i)` for robots kFirst .. kRobots - 1, W at a time, the remainder
+/// with narrower vectors (only the widths the batch's size needs are compiled): how every batched
+/// engine walks its robots, W from batch_width().
+template <int W, int kRobots, int kFirst = 0, class Chunk>
+[[gnu::always_inline]] inline void for_chunks(Chunk&& chunk) noexcept {
+  constexpr int kCount = (kRobots - kFirst) / W, kNext = kFirst + kCount * W;
+  for (int i = kFirst; i < kNext; i += W) chunk.template operator()<W>(i);
+  if constexpr (kNext < kRobots) for_chunks<W / 2, kRobots, kNext>(chunk);
 }
 
 namespace detail {
@@ -620,8 +634,8 @@ template <template <typename> class Record, typename Scalar, int N>
 struct Columns {
   /// How many fields a record has.
   static constexpr std::size_t kFields = Record<Scalar>::fields().size();
-  /// One column per field (a cache line apart: a vector load never straddles two).
-  alignas(64) std::array<std::array<Scalar, N>, kFields> column{};
+  /// One column per field.
+  alignas(kColumnBytes) std::array<std::array<Scalar, N>, kFields> column{};
   /// Robot i's record.
   void set(int i, const Record<Scalar>& r) noexcept {
     constexpr auto fields = Record<Scalar>::fields();

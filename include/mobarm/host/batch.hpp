@@ -28,7 +28,7 @@
 #include "mobarm/host/engine.hpp"
 #include "mobarm/host/parallel.hpp"
 #include "mobarm/host/run_summary.hpp"
-#include "mobarm/robot/batched_manipulator.hpp"
+#include "mobarm/robot/batched/batched_manipulator.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/recorder.hpp"
 

@@ -20,7 +20,7 @@
 #include "mobarm/host/task_episode.hpp"
 #include "mobarm/host/task_options.hpp"
 #include "mobarm/kinematics/world_frame.hpp"
-#include "mobarm/robot/batched_manipulator.hpp"
+#include "mobarm/robot/batched/batched_manipulator.hpp"
 #include "mobarm/robot/command.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 
@@ -194,13 +194,13 @@ class TaskBatch {
     TaskMeasurement m = last_[i];
     if (!episodes_[i].uses_tool()) {  // goto: not kept up tick by tick, computed now
       b.robot.measure_tool_points();
-      m.tool_arm = b.robot.tool_point(lane);
+      m.tool_arm = b.robot.tool_points().tool(lane);
     }
     const auto world = kinematics::tool_in_world(kinematics::Pose<double>::at(m.pose[0], m.pose[1], m.pose[2]), mount_,
                                                  Eigen::Vector3d(m.tool_arm[0], m.tool_arm[1], m.tool_arm[2]));
     out.pose = m.pose, out.joint_angle = m.joint_angle, out.tool_arm = m.tool_arm;
     out.tool_world = {world.x(), world.y(), world.z()};
-    out.elbow = b.robot.elbow(lane);  // theta3_0 of the angles the tool point is from
+    out.elbow = b.robot.tool_points().elbow(lane);  // theta3_0 of the angles the tool point is from
     out.time_s = double(ticks_[i] - 1) * dt_;
     out.faults = b.robot.faults(lane);
     return out;
@@ -253,7 +253,7 @@ class TaskBatch {
   /// Lane `lane`'s measurement now (before its tick's step, as the record is); the tool point as
   /// the last measure_tool_points() left it.
   static void measure(const Block& b, int lane, TaskMeasurement& m) noexcept {
-    read_task_measurement(b.robot.measurement(lane), b.robot.tool_point(lane), m);
+    read_task_measurement(b.robot.measurement(lane), b.robot.tool_points().tool(lane), m);
   }
 
   /// Environment `i`'s command `c` into its lane `lane`, taken as RobotController::step(m, c) takes

@@ -13,31 +13,22 @@
 //
 // Per robot, in scalar code, the discrete logic that branches: the supervisor and the waypoint
 // law (RobotController::update: the same object MobileManipulator runs), the pushes and the wheel
-// encoders (they count edges).  In vector lanes, the same laws MobileManipulator runs: the base
-// law's twist (control::base_twist), eq. 5 and the curvature-keeping limiter
-// (kinematics::wheel_speeds, limit_wheel_speeds_in_place), the PI laws (control::pi_step), the
-// plants (BatchedRobotPlant), the four-bar's elbow and the tool point (ArmKinematics::elbow_angle,
-// tool_point) and its world position.
-//
-//   scenario tick: pushes due -> measure -> per robot: update, joint references -> lanes: base
-//   laws, wheel references, tool points of the arms whose servos moved -> PI laws and plants
-//   (lanes) -> per robot: encoders, the record's inputs and faults
+// encoders (BatchedEncoders).  In vector lanes, the same laws MobileManipulator runs: the base
+// law's twist (control::base_twist), eq. 5 and its limiter (kinematics::wheel_speeds,
+// limit_wheel_speeds_in_place), the PI laws (control::pi_step), the plants (BatchedRobotPlant)
+// and the measured tool points (BatchedToolPoints).
 //
 // What the batch shares is what BatchedRobotPlant shares (dt, the discretisation, the delays in
-// samples); everything else is each robot's own, arm geometry included.  The forward kinematics
-// runs in lanes when every robot has the same arm, else per robot as MobileManipulator runs it.
-// Under encoder wheel feedback a robot's laws and its supervisor read its encoders' estimates.
-//
-// Agrees with N MobileManipulators within rounding, not bit for bit (the lanes' fused
-// multiply-adds and sine): tests/robot/test_batched_manipulator.cpp and test_batched_loops.cpp
-// bound the difference.  Every step is noexcept and allocates nothing; configure() validates each
-// scenario as MobileManipulator::create does.  The delay rings make the object large (about
-// 256 KiB at N = 16 in double): construct it once, on the heap or statically.
+// samples); everything else is each robot's own, arm geometry included.  Agrees with N
+// MobileManipulators within rounding, not bit for bit (the lanes' fused multiply-adds and sine):
+// tests/robot/test_batched_manipulator.cpp and test_batched_loops.cpp bound the difference.
+// Every step is noexcept and allocates nothing; configure() validates each scenario as
+// MobileManipulator::create does.  The delay rings make the object large (about 256 KiB at
+// N = 16 in double): construct it once, on the heap or statically.
 #pragma once
 
 #include <algorithm>
 #include <array>
-#include <cmath>
 #include <cstdint>
 #include <limits>
 #include <optional>
@@ -45,10 +36,9 @@
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/lanes.hpp"
-#include "mobarm/kinematics/arm.hpp"
-#include "mobarm/kinematics/world_frame.hpp"
-#include "mobarm/robot/batched_plant.hpp"
-#include "mobarm/robot/encoder.hpp"
+#include "mobarm/robot/batched/batched_encoders.hpp"
+#include "mobarm/robot/batched/batched_plant.hpp"
+#include "mobarm/robot/batched/batched_tool_points.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/push_schedule.hpp"
 #include "mobarm/robot/robot_controller.hpp"
@@ -80,11 +70,11 @@ class BatchedManipulator {
 
   /// The setpoints level's references, one lane per robot.
   struct Setpoints {
-    alignas(Plant::kLaneBytes) Lane wheel_reference_right = Lane::Zero();  ///< [rad/s]
-    alignas(Plant::kLaneBytes) Lane wheel_reference_left = Lane::Zero();   ///< [rad/s]
+    alignas(lanes::kColumnBytes) Lane wheel_reference_right = Lane::Zero();  ///< [rad/s]
+    alignas(lanes::kColumnBytes) Lane wheel_reference_left = Lane::Zero();   ///< [rad/s]
     /// Servo angle references [rad].
-    alignas(Plant::kLaneBytes) std::array<Lane, kServos> joint_reference{Lane::Zero(), Lane::Zero(), Lane::Zero(),
-                                                                         Lane::Zero()};
+    alignas(lanes::kColumnBytes) std::array<Lane, kServos> joint_reference{Lane::Zero(), Lane::Zero(), Lane::Zero(),
+                                                                           Lane::Zero()};
   };
 
   /// Takes each robot's scenario (validated whole, as MobileManipulator::create does) and puts
@@ -107,10 +97,7 @@ class BatchedManipulator {
       ticks_[i] = ticks.value();
       auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
       if (!encoder) return encoder.error();
-      encoders_[i] = {encoder.value(), encoder.value()};
-      const bool feedback = s.robot.sensors.wheel_feedback == WheelFeedback::kEncoder;
-      encoder_feedback_[i] = feedback ? Scalar(1) : Scalar(0);
-      encoded_[i] = feedback || every_encoder;
+      encoders_.configure(i, encoder.value(), s.robot.sensors.wheel_feedback == WheelFeedback::kEncoder, every_encoder);
       auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
       if (!pushes) return pushes.error();
       pushes_[i] = pushes.value();
@@ -121,7 +108,7 @@ class BatchedManipulator {
       drive_.set(i, c.drive().geometry());
       wheel_limit_[i] = Scalar(c.wheel_speed_limit());
       outer_loop_[i] = s.robot.servo_reading == ServoReading::kOuterLoop ? Scalar(1) : Scalar(0);
-      for (int k = 0; k < 3; ++k) mount_[k][i] = Scalar(s.robot.mount_m[k]);
+      tool_points_.configure(i, c.arm(), s.robot.mount_m);
       start_pose_[i] = kinematics::Pose<Scalar>::at(Scalar(s.waypoints[0].x), Scalar(s.waypoints[0].y),
                                                     Scalar(s.initial_heading_rad));
       plants[i] = MobileManipulator<Scalar>::plant_parameters(s);
@@ -131,10 +118,7 @@ class BatchedManipulator {
       return e;
     }
     failed_robot_ = -1;
-    any_encoded_ = std::any_of(encoded_.begin(), encoded_.end(), [](bool e) { return e; });
-    same_arm_ = std::all_of(scenarios.begin(), scenarios.end(), [&](const Scenario& s) {
-      return s.robot.arm.geometry() == scenarios[0].robot.arm.geometry();
-    });
+    tool_points_.share_arm_if_same();
     dt_ = scenarios[0].robot.plant.dt;
     reset();
     return std::nullopt;
@@ -145,7 +129,7 @@ class BatchedManipulator {
 
   /// Every robot back to t = 0 (reset(i) for each).  Precondition: configure() succeeded.
   void reset() noexcept {
-    for (int i = 0; i < N; ++i) reset(i);
+    std::for_each_n(controllers_.begin(), N, [&, i = 0](auto&) mutable { reset(i++); });
   }
 
   /// Robot `i` back to its start, as MobileManipulator::reset: at its first waypoint with its
@@ -155,13 +139,7 @@ class BatchedManipulator {
   void reset(int i, std::int64_t tick = 0) noexcept {
     const Controller& c = *controllers_[i];
     reset(i, start_pose_[i], c.home_joints(), tick);
-    // The home tool point from the home pose's own theta3_0, as MobileManipulator::reset takes it
-    // (not re-solved from the servo angle: the same point to the last bit).
-    const auto& h = c.home();
-    const auto tool = c.arm().forward_joint(h.theta1, h.theta2, h.theta3_0);
-    const Scalar angles[3] = {h.theta1, h.theta2, h.theta3};
-    for (int k = 0; k < 3; ++k) tool_[k][i] = tool[k], fk_angles_[k][i] = angles[k];
-    elbow_[i] = h.theta3_0;
+    tool_points_.reset_home(i, c.home());
   }
 
   /// Robot `i` at rest at `pose` with its servos holding `joint_angles`, the joint integrators
@@ -171,14 +149,7 @@ class BatchedManipulator {
   void reset(int i, const kinematics::Pose<Scalar>& pose, const std::array<Scalar, kServos>& joint_angles,
              std::int64_t tick = 0) noexcept {
     plant_.reset(i, pose, joint_angles);
-    for (auto& e : encoders_[i]) {
-      e->reset();
-      // The ticks taken as done were at rest: the encoders saw them (their edge timers ran).
-      if (encoded_[i])
-        for (std::int64_t t = 0; t < tick; ++t) e->update(Scalar(0), Scalar(0));
-    }
-    wheel_speed_estimate_[0][i] = encoders_[i][0]->speed();
-    wheel_speed_estimate_[1][i] = encoders_[i][1]->speed();
+    encoders_.reset(i, tick);
     pushes_[i].reset();
     start_[i] = steps_ - tick;
     if (tick > 0) pushes_[i].apply_due(tick - 1, [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
@@ -191,13 +162,7 @@ class BatchedManipulator {
     // Until a finite setpoint arrives: at rest, holding the servos where they are.
     accepted_.wheel_reference_right[i] = accepted_.wheel_reference_left[i] = 0;
     for (int j = 0; j < kServos; ++j) accepted_.joint_reference[j][i] = joint_angles[j];
-    tool_faults_[i] = kFaultNone;
-    // The tool point of the angles, computed now as the scenario level's first tick would; where
-    // the four-bar cannot close, the angles are marked unseen so that the next pass raises the fault.
-    for (int k = 0; k < 3; ++k) tool_[k][i] = 0;
-    for (int k = 0; k < 3; ++k) fk_angles_[k][i] = std::numeric_limits<Scalar>::quiet_NaN();
-    elbow_[i] = 0;
-    measure_tool(i, joint_angles[0], joint_angles[1], joint_angles[2], /*raise=*/false);
+    tool_points_.reset(i, joint_angles[0], joint_angles[1], joint_angles[2]);
     records_[i] = Record{};
   }
 
@@ -208,11 +173,11 @@ class BatchedManipulator {
     // Per robot: the discrete logic (waypoints, supervisor, setpoint) and what the record measures.
     for (int i = 0; i < N; ++i) {
       const PlantOutputs<Scalar> m = measurement(i);
-      const auto& right = *encoders_[i][0];
-      const auto& left = *encoders_[i][1];
+      const auto& right = encoders_.encoder(i, 0);
+      const auto& left = encoders_.encoder(i, 1);
       Controller& c = *controllers_[i];
       // Under encoder feedback the supervisor reads the encoders' estimates, as the wheel laws do.
-      if (encoder_feedback_[i] != Scalar(0)) {
+      if (encoders_.feedback(i)) {
         PlantOutputs<Scalar> sensed = m;
         sensed.wheel_speed_right = right.speed();
         sensed.wheel_speed_left = left.speed();
@@ -243,9 +208,9 @@ class BatchedManipulator {
     }
     // In lanes: the base laws' wheel references, the tool points, then the PI laws and plants.
     lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
-      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>([&]<int W>(int i) MOBARM_INLINE_LAMBDA {
+      lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>([&]<int W>(int i) MOBARM_INLINE_LAMBDA {
         base_law_chunk<W>(i);
-        tool_point_chunk<W>(i);
+        tool_points_.template update<W>(i, plant_.outputs());
         laws_chunk<W>(i, scenario_setpoints_);
       });
     });
@@ -255,9 +220,9 @@ class BatchedManipulator {
     for (int i = 0; i < N; ++i) {
       Record& r = records_[i];
       r.wheel_reference = {scenario_setpoints_.wheel_reference_right[i], scenario_setpoints_.wheel_reference_left[i]};
-      r.elbow = {controllers_[i]->elbow_reference(), elbow_[i]};
-      r.tool_arm = {tool_[0][i], tool_[1][i], tool_[2][i]};
-      r.tool_world = {world_[0][i], world_[1][i], world_[2][i]};
+      r.elbow = {controllers_[i]->elbow_reference(), tool_points_.elbow(i)};
+      r.tool_arm = tool_points_.tool(i);
+      r.tool_world = tool_points_.world(i);
       r.wheel_voltage = {in.voltage_right[i], in.voltage_left[i]};
       for (int j = 0; j < kServos; ++j) r.servo_command[j] = in.servo_command[j][i];
       r.faults = faults(i);
@@ -274,8 +239,8 @@ class BatchedManipulator {
     apply_due_pushes();
     const Setpoints& taken = accept(r);
     lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
-      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>([&]<int W>(int i)
-                                                            MOBARM_INLINE_LAMBDA { laws_chunk<W>(i, taken); });
+      lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>(
+          [&]<int W>(int i) MOBARM_INLINE_LAMBDA { laws_chunk<W>(i, taken); });
     });
     return advance();
   }
@@ -306,8 +271,8 @@ class BatchedManipulator {
   /// before reading tool_point().
   void measure_tool_points() noexcept {
     lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
-      for_chunks<lanes::batch_width<Scalar>(kBytes, N)>([&]<int W>(int i)
-                                                            MOBARM_INLINE_LAMBDA { tool_point_chunk<W>(i); });
+      lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>(
+          [&]<int W>(int i) MOBARM_INLINE_LAMBDA { tool_points_.template update<W>(i, plant_.outputs()); });
     });
   }
 
@@ -315,15 +280,11 @@ class BatchedManipulator {
   [[nodiscard]] const Record& record(int i) const noexcept { return records_[i]; }
   /// Robot `i`'s measurements now, as RobotPlant::outputs gives them.
   [[nodiscard]] PlantOutputs<Scalar> measurement(int i) const noexcept { return plant_.measurement(i); }
-  /// Robot `i`'s tool point in the arm frame [m], as the last measure_tool_points() left it.
-  [[nodiscard]] std::array<Scalar, 3> tool_point(int i) const noexcept {
-    return {tool_[0][i], tool_[1][i], tool_[2][i]};
-  }
-  /// theta3_0 of robot `i`'s tool point [rad].
-  [[nodiscard]] Scalar elbow(int i) const noexcept { return elbow_[i]; }
+  /// The tool points (arm frame, world, elbow), as the last measure_tool_points() left them.
+  [[nodiscard]] const BatchedToolPoints<Scalar, N>& tool_points() const noexcept { return tool_points_; }
   /// Robot `i`'s fault bits since its reset (FAULT_*): its plant's, its tool point's, its controller's.
   [[nodiscard]] std::uint32_t faults(int i) const noexcept {
-    return plant_.faults(i) | tool_faults_[i] | controllers_[i]->faults();
+    return plant_.faults(i) | tool_points_.faults(i) | controllers_[i]->faults();
   }
   /// Raises `bits` for robot `i` (a command it was given at another level).
   void raise(int i, std::uint32_t bits) noexcept { plant_.raise(i, bits); }
@@ -347,24 +308,10 @@ class BatchedManipulator {
   [[nodiscard]] const Plant& plant() const noexcept { return plant_; }
   /// The plant inputs of the last step, as the plants applied them (a non-finite one held).
   [[nodiscard]] const typename Plant::Inputs& inputs() const noexcept { return plant_.applied_inputs(); }
-  /// Robot `i`'s wheel encoder of `side` (0 right, 1 left): updated each step where it is encoded(i).
-  [[nodiscard]] const Encoder<Scalar>& encoder(int i, int side) const noexcept { return *encoders_[i][side]; }
-  /// Whether robot `i`'s encoders are updated each step.
-  [[nodiscard]] bool encoded(int i) const noexcept { return encoded_[i]; }
-  /// Whether robot `i`'s wheel laws read its encoders' estimates (sensors.wheel_feedback = "encoder").
-  [[nodiscard]] bool encoder_feedback(int i) const noexcept { return encoder_feedback_[i] != Scalar(0); }
-  /// True when the tool points are computed in lanes (every robot has the same arm geometry).
-  [[nodiscard]] bool tool_points_vectorised() const noexcept { return same_arm_; }
+  /// The wheel encoders (updated each step where updated(i)).
+  [[nodiscard]] const BatchedEncoders<Scalar, N>& encoders() const noexcept { return encoders_; }
 
  private:
-  /// chunk<W>(i) for robots kFirst .. N - 1, W at a time, the remainder with narrower vectors.
-  template <int W, int kFirst = 0, class Chunk>
-  [[gnu::always_inline]] static void for_chunks(Chunk&& chunk) noexcept {
-    constexpr int kCount = (N - kFirst) / W, kNext = kFirst + kCount * W;
-    for (int i = kFirst; i < kNext; i += W) chunk.template operator()<W>(i);
-    if constexpr (kNext < N) for_chunks<W / 2, kNext>(chunk);
-  }
-
   /// The six laws of robots i .. i + W - 1: control::pi_step, as RobotController runs it (the
   /// joints' bypassed where the servos are read at unit gain).
   template <int W>
@@ -380,11 +327,11 @@ class BatchedManipulator {
       return u;
     };
     // The wheel speed a robot's laws read: its encoders' estimate under encoder feedback, else the plant's.
-    const auto encoded = L::load(encoder_feedback_.data() + i) != Scalar(0);
+    const auto encoded = L::load(encoders_.feedback_lane().data() + i) != Scalar(0);
     const V speed_right =
-        L::select(encoded, L::load(wheel_speed_estimate_[0].data() + i), L::load(m.wheel_speed_right.data() + i));
+        L::select(encoded, L::load(encoders_.estimate(0).data() + i), L::load(m.wheel_speed_right.data() + i));
     const V speed_left =
-        L::select(encoded, L::load(wheel_speed_estimate_[1].data() + i), L::load(m.wheel_speed_left.data() + i));
+        L::select(encoded, L::load(encoders_.estimate(1).data() + i), L::load(m.wheel_speed_left.data() + i));
     L::store(inputs_.voltage_right.data() + i,
              pi(wheel, wheel_integral_[0].data() + i, L::load(r.wheel_reference_right.data() + i) - speed_right));
     L::store(inputs_.voltage_left.data() + i,
@@ -421,64 +368,6 @@ class BatchedManipulator {
     L::store(scenario_setpoints_.wheel_reference_left.data() + i, wheels.left);
   }
 
-  /// The tool points of robots i .. i + W - 1 where their servos moved (measure_tool_points()),
-  /// then their world points.
-  template <int W>
-  [[gnu::always_inline]] void tool_point_chunk(int i) noexcept {
-    using L = lanes::Lanes<Scalar, W>;
-    using V = typename L::Vector;
-    const auto& o = plant_.outputs();
-    const V q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
-                    L::load(o.joint_angle[2].data() + i)};
-    const V fk[3] = {L::load(fk_angles_[0].data() + i), L::load(fk_angles_[1].data() + i),
-                     L::load(fk_angles_[2].data() + i)};
-    const auto moved = L::either(L::either(q[0] != fk[0], q[1] != fk[1]), q[2] != fk[2]);
-    if (L::any(moved)) [[unlikely]] {
-      if (same_arm_) {
-        const auto& arm = controllers_[0]->arm();
-        const auto elbow = arm.template elbow_angle<V>(q[1], q[2]);
-        const auto p = arm.template tool_point<V>(q[0], q[1], elbow);
-        const V point[3] = {p.x, p.y, p.z};
-        const auto renewed = L::both(moved, elbow.ok);
-        for (int c = 0; c < 3; ++c) {
-          L::store(tool_[c].data() + i, L::select(renewed, point[c], L::load(tool_[c].data() + i)));
-          L::store(fk_angles_[c].data() + i, L::select(renewed, q[c], fk[c]));
-        }
-        L::store(elbow_.data() + i, L::select(renewed, elbow.theta3_0, L::load(elbow_.data() + i)));
-        if (!L::all(L::either(renewed, L::negate(moved)))) [[unlikely]] {
-          for (int k = 0; k < L::kWidth; ++k)
-            if (moved[k] && !renewed[k]) tool_faults_[i + k] |= kFaultToolPointUnavailable;
-        }
-      } else {
-        for (int k = 0; k < L::kWidth; ++k)
-          if (moved[k]) measure_tool(i + k, q[0][k], q[1][k], q[2][k], /*raise=*/true);
-      }
-    }
-    // The world point: the pose plus the chassis point (mount + tool) turned by theta.
-    const kinematics::Point3<V> mount{L::load(mount_[0].data() + i), L::load(mount_[1].data() + i),
-                                      L::load(mount_[2].data() + i)};
-    const kinematics::Point3<V> tool{L::load(tool_[0].data() + i), L::load(tool_[1].data() + i),
-                                     L::load(tool_[2].data() + i)};
-    const auto world = kinematics::tool_point_in_world(L::load(o.x.data() + i), L::load(o.y.data() + i),
-                                                       L::load(o.theta.data() + i), mount, tool);
-    for (int c = 0; c < 3; ++c) L::store(world_[c].data() + i, world[c]);
-  }
-
-  /// Robot i's tool point from its servo angles, as MobileManipulator::step computes it; where the
-  /// four-bar does not close the last point stays (and the fault is raised when `raise`).
-  void measure_tool(int i, Scalar theta1, Scalar theta2, Scalar theta3, bool raise) noexcept {
-    const auto& arm = controllers_[i]->arm();
-    auto elbow = arm.elbow_from_servo(theta2, theta3);
-    if (!elbow) {
-      if (raise) tool_faults_[i] |= kFaultToolPointUnavailable;
-      return;
-    }
-    elbow_[i] = elbow.value();
-    const auto tool = arm.forward_joint(theta1, theta2, elbow_[i]);
-    const Scalar angles[3] = {theta1, theta2, theta3};
-    for (int c = 0; c < 3; ++c) tool_[c][i] = tool[c], fk_angles_[c][i] = angles[c];
-  }
-
   /// r's fields that are finite for a robot, the last accepted ones elsewhere (see step(r)).
   const Setpoints& accept(const Setpoints& r) noexcept {
     // The common case is one pass of (x - x) == 0 over each field: finite x only.
@@ -509,17 +398,8 @@ class BatchedManipulator {
   bool advance() noexcept {
     ++steps_;
     const bool any = plant_.step(inputs_);
-    if (any_encoded_) {
-      const auto& after = plant_.outputs();
-      const auto& applied = plant_.applied_inputs();
-      for (int i = 0; i < N; ++i) {
-        if (!encoded_[i]) continue;
-        encoders_[i][0]->update(after.wheel_angle[0][i], applied.voltage_right[i]);
-        encoders_[i][1]->update(after.wheel_angle[1][i], applied.voltage_left[i]);
-        wheel_speed_estimate_[0][i] = encoders_[i][0]->speed();
-        wheel_speed_estimate_[1][i] = encoders_[i][1]->speed();
-      }
-    }
+    const auto& applied = plant_.applied_inputs();
+    encoders_.update(plant_.outputs().wheel_angle, applied.voltage_right, applied.voltage_left);
     return any;
   }
 
@@ -534,46 +414,34 @@ class BatchedManipulator {
   Plant plant_;
   std::array<std::optional<Controller>, N> controllers_{};
   std::array<PushSchedule<Scalar>, N> pushes_{};
-  std::array<std::array<std::optional<Encoder<Scalar>>, 2>, N> encoders_{};
+  BatchedEncoders<Scalar, N> encoders_;
   std::array<kinematics::Pose<Scalar>, N> start_pose_{};
   std::array<std::int64_t, N> ticks_{};
   std::int64_t steps_ = 0;               // steps of the batch since configure()
   std::array<std::int64_t, N> start_{};  // steps_ at each robot's reset: its tick 0
   std::array<std::int64_t, N> due_{};
   std::int64_t next_due_ = std::numeric_limits<std::int64_t>::max();
-  std::array<std::uint32_t, N> tool_faults_{};
-  std::array<bool, N> encoded_{};
-  bool any_encoded_ = false;
-  bool same_arm_ = true;
   int failed_robot_ = -1;
   double dt_ = 0;
   // Gains and geometry, listed once per record type, as columns.
   lanes::Columns<control::PiLaw, Scalar, N> wheel_law_, servo_law_;
   lanes::Columns<control::BaseLaw, Scalar, N> base_law_;
   lanes::Columns<kinematics::DriveGeometry, Scalar, N> drive_;
-  alignas(Plant::kLaneBytes) Lane wheel_limit_ = Lane::Zero();
-  alignas(Plant::kLaneBytes) Lane outer_loop_ = Lane::Zero();
-  alignas(Plant::kLaneBytes) Lane encoder_feedback_ = Lane::Zero();  // 1 where the wheel laws read the encoders
-  alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_speed_estimate_{Lane::Zero(), Lane::Zero()};
-  alignas(Plant::kLaneBytes) std::array<Lane, 2> wheel_integral_{Lane::Zero(), Lane::Zero()};
-  alignas(Plant::kLaneBytes) std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(),
-                                                                       Lane::Zero()};
-  alignas(Plant::kLaneBytes) typename Plant::Inputs inputs_{};
-  alignas(Plant::kLaneBytes) Setpoints accepted_{};
+  alignas(lanes::kColumnBytes) Lane wheel_limit_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) Lane outer_loop_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) std::array<Lane, 2> wheel_integral_{Lane::Zero(), Lane::Zero()};
+  alignas(lanes::kColumnBytes) std::array<Lane, kServos> servo_integral_{Lane::Zero(), Lane::Zero(), Lane::Zero(),
+                                                                         Lane::Zero()};
+  alignas(lanes::kColumnBytes) typename Plant::Inputs inputs_{};
+  alignas(lanes::kColumnBytes) Setpoints accepted_{};
   // The scenario level: each robot's goal (its waypoint in progress) and whether it drives, the
   // setpoints its laws produce.
-  alignas(Plant::kLaneBytes) Lane goal_x_ = Lane::Zero();
-  alignas(Plant::kLaneBytes) Lane goal_y_ = Lane::Zero();
-  alignas(Plant::kLaneBytes) Lane goal_heading_ = Lane::Zero();
-  alignas(Plant::kLaneBytes) Lane drives_ = Lane::Zero();
-  alignas(Plant::kLaneBytes) Setpoints scenario_setpoints_{};
-  // The tool point in the arm frame and in the world, the mount, the servo angles the tool point
-  // was last computed from and its theta3_0, one lane per robot.
-  alignas(Plant::kLaneBytes) std::array<Lane, 3> tool_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  alignas(Plant::kLaneBytes) std::array<Lane, 3> world_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  alignas(Plant::kLaneBytes) std::array<Lane, 3> mount_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  alignas(Plant::kLaneBytes) std::array<Lane, 3> fk_angles_{Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  alignas(Plant::kLaneBytes) Lane elbow_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) Lane goal_x_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) Lane goal_y_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) Lane goal_heading_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) Lane drives_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) Setpoints scenario_setpoints_{};
+  BatchedToolPoints<Scalar, N> tool_points_;
   std::array<Record, N> records_{};
 };
 

@@ -1,21 +1,18 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // N robots' plants stepped together, structure of arrays: each state, input and output is an
 // Eigen array with one lane per robot, so one step is a few dozen SIMD instructions for the whole
-// batch instead of N scalar steps.  What a reinforcement-learning batch, a Monte Carlo study or a
-// sweep steps: many robots with the same structure and their own parameters.
+// batch instead of N scalar steps (a learning batch, a Monte Carlo study, a sweep).
 //
 // Per robot: the wheel plant's and the servo's coefficients (from the scalar RobotPlant's own
-// discretisation, so there is one place that discretises), the drive geometry, the inputs, the
-// outputs, the faults.  Shared by the batch: dt, the discretisation method, and the delays in
-// samples (one ring index serves every lane); configure() refuses a batch whose delays differ.
+// discretisation, the one place that discretises), the drive geometry, the inputs, the outputs,
+// the faults.  Shared by the batch: dt, the discretisation method, and the delays in samples (one
+// ring index serves every lane); configure() refuses a batch whose delays differ.
 //
-// The scalar RobotPlant stays the reference: the same arithmetic per lane, except sin and cos,
-// which are core/lanes.hpp's (2 ulp, and vectorisable) instead of libm's; tests/robot/test_batched_plant.cpp checks
-// the batch against N RobotPlants within 1e-12 relative over the paper's inputs.
-//
-// Storage: the delay rings are fixed arrays (Capacity lanes per sample), about 1 MiB at N = 64 in
-// double with the default capacities: construct the batch once, statically or on the heap, then
-// configure() it.  step() is noexcept and allocates nothing.
+// The same arithmetic per lane as RobotPlant, except sin and cos, core/lanes.hpp's (2 ulp,
+// vectorisable) instead of libm's: tests/robot/test_batched_plant.cpp checks the batch against N
+// RobotPlants within 1e-12 relative.  The delay rings are fixed arrays, about 1 MiB at N = 64 in
+// double: construct the batch once, statically or on the heap.  step() is noexcept and allocates
+// nothing.
 #pragma once
 
 #include <Eigen/Core>
@@ -48,32 +45,31 @@ class BatchedRobotPlant {
   using Lane = Eigen::Array<Scalar, N, 1>;
   /// The number of robots.
   static constexpr int kRobots = N;
-  /// Every lane starts on a cache line: a vector load that straddles two lines costs two, and the
-  /// widest vector (AVX-512) is one line.
-  static constexpr std::size_t kLaneBytes = 64;
 
   /// Every robot's plant inputs, as RobotPlant's (PlantInputs), one lane per robot.
   struct Inputs {
-    alignas(kLaneBytes) Lane voltage_right = Lane::Zero();  ///< [V]
-    alignas(kLaneBytes) Lane voltage_left = Lane::Zero();   ///< [V]
+    alignas(lanes::kColumnBytes) Lane voltage_right = Lane::Zero();  ///< [V]
+    alignas(lanes::kColumnBytes) Lane voltage_left = Lane::Zero();   ///< [V]
     /// Servo plant inputs, per servo.
-    alignas(kLaneBytes) std::array<Lane, kServos> servo_command{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+    alignas(lanes::kColumnBytes) std::array<Lane, kServos> servo_command{Lane::Zero(), Lane::Zero(), Lane::Zero(),
+                                                                         Lane::Zero()};
   };
 
   /// Every robot's outputs, as RobotPlant's (PlantOutputs), one lane per robot.
   struct Outputs {
-    alignas(kLaneBytes) Lane wheel_speed_right = Lane::Zero();  ///< [rad/s]
-    alignas(kLaneBytes) Lane wheel_speed_left = Lane::Zero();   ///< [rad/s]
+    alignas(lanes::kColumnBytes) Lane wheel_speed_right = Lane::Zero();  ///< [rad/s]
+    alignas(lanes::kColumnBytes) Lane wheel_speed_left = Lane::Zero();   ///< [rad/s]
     /// Wheel angles right, left [rad].
-    alignas(kLaneBytes) std::array<Lane, 2> wheel_angle{Lane::Zero(), Lane::Zero()};
+    alignas(lanes::kColumnBytes) std::array<Lane, 2> wheel_angle{Lane::Zero(), Lane::Zero()};
     /// Servo angles [rad].
-    alignas(kLaneBytes) std::array<Lane, kServos> joint_angle{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
-    alignas(kLaneBytes) Lane x = Lane::Zero();        ///< [m]
-    alignas(kLaneBytes) Lane y = Lane::Zero();        ///< [m]
-    alignas(kLaneBytes) Lane theta = Lane::Zero();    ///< heading wrapped to (-pi, pi] [rad]
-    alignas(kLaneBytes) Lane heading = Lane::Zero();  ///< heading, continuous [rad]
-    alignas(kLaneBytes) Lane v = Lane::Zero();        ///< forward speed, mean over the last step [m/s]
-    alignas(kLaneBytes) Lane omega = Lane::Zero();    ///< yaw rate, mean over the last step [rad/s]
+    alignas(lanes::kColumnBytes) std::array<Lane, kServos> joint_angle{Lane::Zero(), Lane::Zero(), Lane::Zero(),
+                                                                       Lane::Zero()};
+    alignas(lanes::kColumnBytes) Lane x = Lane::Zero();        ///< [m]
+    alignas(lanes::kColumnBytes) Lane y = Lane::Zero();        ///< [m]
+    alignas(lanes::kColumnBytes) Lane theta = Lane::Zero();    ///< heading wrapped to (-pi, pi] [rad]
+    alignas(lanes::kColumnBytes) Lane heading = Lane::Zero();  ///< heading, continuous [rad]
+    alignas(lanes::kColumnBytes) Lane v = Lane::Zero();        ///< forward speed, mean over the last step [m/s]
+    alignas(lanes::kColumnBytes) Lane omega = Lane::Zero();    ///< yaw rate, mean over the last step [rad/s]
   };
 
   /// Takes each robot's parameters (its scalar RobotPlant's); the first error, with the robot in
@@ -258,18 +254,11 @@ class BatchedRobotPlant {
         rings.servo_read[j] = servo_ring_[j][servo_next].data();
       }
     }
-    return step_from<lanes::batch_width<Scalar>(kBytes, N), 0>(in, rings);
-  }
-
-  /// Robots `kFirst` .. N - 1: W at a time, then the remainder with narrower vectors (only the
-  /// widths the batch's size needs are compiled).  The delays are tested per vector, not compiled
-  /// into variants: a predictable branch costs less than four copies of every kernel.
-  template <int W, int kFirst>
-  [[gnu::always_inline]] std::uint32_t step_from(const Inputs& in, const Rings& rings) noexcept {
-    constexpr int kCount = (N - kFirst) / W, kNext = kFirst + kCount * W;
+    // The delays are tested per vector, not compiled into variants: a predictable branch costs
+    // less than four copies of every kernel.
     std::uint32_t any = 0;
-    for (int i = kFirst; i < kNext; i += W) any |= step_chunk<W>(i, in, rings);
-    if constexpr (kNext < N) any |= step_from<W / 2, kNext>(in, rings);
+    lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>(
+        [&]<int W>(int i) MOBARM_INLINE_LAMBDA { any |= step_chunk<W>(i, in, rings); });
     return any;
   }
 
@@ -441,19 +430,21 @@ class BatchedRobotPlant {
   lanes::Columns<LagLaw, Scalar, N> lag_law_;
   lanes::Columns<kinematics::DriveGeometry, Scalar, N> drive_;
   // States.
-  alignas(kLaneBytes) std::array<Lane, 2> wx0_{Lane::Zero(), Lane::Zero()}, wx1_{Lane::Zero(), Lane::Zero()};
-  alignas(kLaneBytes) std::array<Lane, kServos> lx_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
-  alignas(kLaneBytes) std::array<std::array<Lane, WheelDelayCapacity>, 2> wheel_ring_{};
-  alignas(kLaneBytes) std::array<std::array<Lane, ServoDelayCapacity>, kServos> servo_ring_{};
+  alignas(lanes::kColumnBytes) std::array<Lane, 2> wx0_{Lane::Zero(), Lane::Zero()}, wx1_{Lane::Zero(), Lane::Zero()};
+  alignas(lanes::kColumnBytes) std::array<Lane, kServos> lx_{Lane::Zero(), Lane::Zero(), Lane::Zero(), Lane::Zero()};
+  alignas(lanes::kColumnBytes) std::array<std::array<Lane, WheelDelayCapacity>, 2> wheel_ring_{};
+  alignas(lanes::kColumnBytes) std::array<std::array<Lane, ServoDelayCapacity>, kServos> servo_ring_{};
   // Compensated sums: value = sum + compensation (x, y, wrapped and continuous heading, wheel angles).
-  alignas(kLaneBytes) Lane x_ = Lane::Zero(), cx_ = Lane::Zero(), y_ = Lane::Zero(), cy_ = Lane::Zero();
-  alignas(kLaneBytes) Lane theta_ = Lane::Zero(), ct_ = Lane::Zero(), heading_ = Lane::Zero(), ch_ = Lane::Zero();
-  alignas(kLaneBytes) std::array<Lane, 2> angle_{Lane::Zero(), Lane::Zero()}, cangle_{Lane::Zero(), Lane::Zero()};
-  alignas(kLaneBytes) Lane frozen_ =
+  alignas(lanes::kColumnBytes) Lane x_ = Lane::Zero(), cx_ = Lane::Zero(), y_ = Lane::Zero(), cy_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) Lane theta_ = Lane::Zero(), ct_ = Lane::Zero(), heading_ = Lane::Zero(),
+                                    ch_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) std::array<Lane, 2> angle_{Lane::Zero(), Lane::Zero()}, cangle_{Lane::Zero(),
+                                                                                               Lane::Zero()};
+  alignas(lanes::kColumnBytes) Lane frozen_ =
       Lane::Zero();  // 1 where the robot froze (a lane, so that the step loads it as a vector)
   std::array<std::uint32_t, N> faults_{};
-  alignas(kLaneBytes) Inputs last_{};
-  alignas(kLaneBytes) Outputs out_{};
+  alignas(lanes::kColumnBytes) Inputs last_{};
+  alignas(lanes::kColumnBytes) Outputs out_{};
 };
 
 }  // namespace mobarm::robot
