@@ -56,6 +56,11 @@ if(TARGET mobarm_host)
                   LIBRARIES mobarm::host)
 endif()
 
+# Counts validations and builds (core/counters.hpp): every translation unit of it compiled with the
+# counters, none of another test's.
+mobarm_add_test(NAME test_construction_counts SOURCES robot/test_construction_counts.cpp)
+target_compile_definitions(test_construction_counts PRIVATE MOBARM_COUNT_CONSTRUCTIONS=1)
+
 # Counts every heap allocation in the process, so it must not share a binary with other tests.
 mobarm_add_test(NAME test_no_allocation SOURCES support/test_no_allocation.cpp LABELS realtime)
 

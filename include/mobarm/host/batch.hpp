@@ -31,6 +31,7 @@
 #include "mobarm/robot/batched/batched_manipulator.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/recorder.hpp"
+#include "mobarm/robot/valid_scenario.hpp"
 
 namespace mobarm::host {
 
@@ -70,35 +71,37 @@ template <typename Scalar = double, class Sink, class Stop>
 [[nodiscard]] std::vector<std::optional<Error>> run_each(std::span<const Scenario> scenarios, Engine engine,
                                                          unsigned threads, Sink&& sink, Stop&& stop) {
   std::vector<std::optional<Error>> errors(scenarios.size());
-  std::vector<detail::WorkItem> items;
-  const auto exact = [&](std::size_t i) {
-    detail::WorkItem item;
-    item.runs[0] = i;
-    item.count = 1;
-    items.push_back(item);
-  };
-  if (engine == Engine::kExact) {
-    for (std::size_t i = 0; i < scenarios.size(); ++i) exact(i);
-  } else {
-    std::vector<std::size_t> lanes;
-    for (std::size_t i = 0; i < scenarios.size(); ++i) {
-      const Scenario& s = scenarios[i];
-      // Refused runs are known before any batch is formed: a batch then never fails for one lane.
-      if (auto robot = MobileManipulator<Scalar>::create(s); !robot) {
-        errors[i] = robot.error();
-        continue;
-      }
-      lanes.push_back(i);
+  // Each scenario validated once, here; the engines below take the validated ones and build each
+  // run once (tests/robot/test_construction_counts.cpp holds them to it).
+  std::vector<std::optional<robot::ValidScenario>> valid(scenarios.size());
+  std::vector<std::size_t> runs;
+  for (std::size_t i = 0; i < scenarios.size(); ++i) {
+    auto v = robot::ValidScenario::check(scenarios[i]);
+    if (!v) {
+      errors[i] = v.error();
+      continue;
     }
-    std::stable_sort(lanes.begin(), lanes.end(), [&](std::size_t a, std::size_t b) {
+    valid[i] = v.value();
+    runs.push_back(i);
+  }
+  std::vector<detail::WorkItem> items;
+  if (engine == Engine::kExact) {
+    for (std::size_t i : runs) {
+      detail::WorkItem item;
+      item.runs[0] = i;
+      item.count = 1;
+      items.push_back(item);
+    }
+  } else {
+    std::stable_sort(runs.begin(), runs.end(), [&](std::size_t a, std::size_t b) {
       return detail::lane_key(scenarios[a]) < detail::lane_key(scenarios[b]);
     });
-    for (std::size_t k = 0; k < lanes.size();) {
+    for (std::size_t k = 0; k < runs.size();) {
       detail::WorkItem item;
       item.batched = true;
-      const auto key = detail::batch_key(scenarios[lanes[k]]);
-      while (k < lanes.size() && item.count < robot::kBatchRobots && detail::batch_key(scenarios[lanes[k]]) == key)
-        item.runs[std::size_t(item.count++)] = lanes[k++];
+      const auto key = detail::batch_key(scenarios[runs[k]]);
+      while (k < runs.size() && item.count < robot::kBatchRobots && detail::batch_key(scenarios[runs[k]]) == key)
+        item.runs[std::size_t(item.count++)] = runs[k++];
       items.push_back(item);
     }
   }
@@ -106,7 +109,7 @@ template <typename Scalar = double, class Sink, class Stop>
   std::atomic<bool> stopped{false};
   const auto halt = [&](unsigned worker) { return stopped || (stopped = stop(worker)); };
   const auto run_exact = [&](std::size_t i, unsigned worker) {
-    auto robot = MobileManipulator<Scalar>::create(scenarios[i]);
+    auto robot = MobileManipulator<Scalar>::create(*valid[i]);
     if (!robot) {
       errors[i] = robot.error();
       return;
@@ -120,22 +123,30 @@ template <typename Scalar = double, class Sink, class Stop>
   const auto run_block = [&](const detail::WorkItem& item, unsigned worker) {
     using Batch = robot::BatchedManipulator<Scalar, robot::kBatchRobots>;
     auto batch = std::make_unique<Batch>();
-    // Heap-held: a batch's scenarios with their waypoint and target tables are too large for a stack.
-    auto lanes = std::make_unique<std::array<Scenario, robot::kBatchRobots>>();
-    for (int l = 0; l < robot::kBatchRobots; ++l)
-      (*lanes)[std::size_t(l)] = scenarios[item.runs[std::size_t(std::min(l, item.count - 1))]];
-    if (batch->configure(*lanes,
-                         /*every_encoder=*/true)) {  // not reached after the checks above; kept exact if it were
-      for (int l = 0; l < item.count; ++l) run_exact(item.runs[std::size_t(l)], worker);
+    std::vector<robot::ValidScenario> lanes;
+    for (int l = 0; l < item.count; ++l) lanes.push_back(*valid[item.runs[std::size_t(l)]]);
+    (void)batch->configure(lanes, /*every_encoder=*/true);
+    // A run the batch could not build is refused alone, with MobileManipulator::create's error.
+    std::array<bool, robot::kBatchRobots> runs_here{};
+    for (int l = 0; l < item.count; ++l) {
+      if (const auto& refused = batch->refused(l))
+        errors[item.runs[std::size_t(l)]] = refused;
+      else
+        runs_here[std::size_t(l)] = true;
+    }
+    if (!batch->plant().configured()) {  // not reached for runs grouped by batch_key; kept exact if it were
+      for (int l = 0; l < item.count; ++l)
+        if (runs_here[std::size_t(l)]) run_exact(item.runs[std::size_t(l)], worker);
       return;
     }
     std::int64_t ticks = 0;
-    for (int l = 0; l < item.count; ++l) ticks = std::max(ticks, batch->run_ticks(l));
+    for (int l = 0; l < item.count; ++l)
+      if (runs_here[std::size_t(l)]) ticks = std::max(ticks, batch->run_ticks(l));
     for (std::int64_t k = 0; k < ticks; ++k) {
       if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && halt(worker)) return;
       batch->step();
       for (int l = 0; l < item.count; ++l)
-        if (k < batch->run_ticks(l)) sink(item.runs[std::size_t(l)], batch->record(l));
+        if (runs_here[std::size_t(l)] && k < batch->run_ticks(l)) sink(item.runs[std::size_t(l)], batch->record(l));
     }
   };
   // Items already running see the stop at their next check; the rest are not started.

@@ -103,6 +103,17 @@ class MobileManipulator {
     noexcept;
   }
   {
+    auto valid = ValidScenario::check(s);
+    if (!valid) return valid.error();
+    return create(valid.value());
+  }
+  /// As create(), of a scenario already validated (the rest of the checks, IK included, still run).
+  [[nodiscard]] static Expected<MobileManipulator> create(const ValidScenario& s) noexcept requires
+      requires(const RobotPlantParameters& p) {
+    { Plant::parts(p) }
+    noexcept;
+  }
+  {
     std::optional<MobileManipulator> built;
     if (auto e = create_in(built, s)) return *e;
     return std::move(*built);
@@ -119,17 +130,31 @@ class MobileManipulator {
   }
   {
     slot.reset();
-    if (auto e = s.validate()) return e;
+    auto valid = ValidScenario::check(s);
+    if (!valid) return valid.error();
+    return create_in(slot, valid.value());
+  }
+  /// As create_in(), of a scenario already validated.
+  [[nodiscard]] static std::optional<Error> create_in(std::optional<MobileManipulator>& slot,
+                                                      const ValidScenario& valid) noexcept requires
+      requires(const RobotPlantParameters& p) {
+    { Plant::parts(p) }
+    noexcept;
+  }
+  {
+    slot.reset();
+    const Scenario& s = valid.get();
     auto plant = Plant::parts(plant_parameters(s));
     if (!plant) return plant.error();
-    return build_in(slot, s, plant.value());
+    return build_in(slot, valid, plant.value());
   }
 
   /// With a plant built by the caller (from plant_parameters(s)).
   [[nodiscard]] static Expected<MobileManipulator> create(const Scenario& s, Plant plant) noexcept {
-    if (auto e = s.validate()) return *e;
+    auto valid = ValidScenario::check(s);
+    if (!valid) return valid.error();
     std::optional<MobileManipulator> built;
-    if (auto e = build_in(built, s, std::move(plant))) return *e;
+    if (auto e = build_in(built, valid.value(), std::move(plant))) return *e;
     return std::move(*built);
   }
 #if MOBARM_HAS_EXCEPTIONS
@@ -289,9 +314,10 @@ class MobileManipulator {
  private:
   /// The loop of `s` (validated) into `slot`, its plant from `plant`; the first error, `slot` empty.
   template <class PlantSource>
-  [[nodiscard]] static std::optional<Error> build_in(std::optional<MobileManipulator>& slot, const Scenario& s,
+  [[nodiscard]] static std::optional<Error> build_in(std::optional<MobileManipulator>& slot, const ValidScenario& valid,
                                                      PlantSource&& plant) noexcept {
     slot.reset();
+    const Scenario& s = valid.get();
     auto controller = Controller::parts(s);
     if (!controller) return controller.error();
     auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);

@@ -35,6 +35,7 @@
 #include "mobarm/robot/parameters.hpp"
 #include "mobarm/robot/robot_plant.hpp"
 #include "mobarm/robot/scenario.hpp"
+#include "mobarm/robot/valid_scenario.hpp"
 
 namespace mobarm::robot {
 
@@ -96,6 +97,12 @@ class RobotController {
 
   /// Validates the scenario, computes every target's IK and tunes the PI laws; the first error otherwise.
   [[nodiscard]] static Expected<RobotController> create(const Scenario& s) noexcept {
+    auto valid = ValidScenario::check(s);
+    if (!valid) return valid.error();
+    return create(valid.value());
+  }
+  /// As create(), of a scenario already validated.
+  [[nodiscard]] static Expected<RobotController> create(const ValidScenario& s) noexcept {
     std::optional<RobotController> built;
     if (auto e = create_in(built, s)) return *e;
     return std::move(*built);
@@ -106,7 +113,15 @@ class RobotController {
   [[nodiscard]] static std::optional<Error> create_in(std::optional<RobotController>& slot,
                                                       const Scenario& s) noexcept {
     slot.reset();
-    if (auto e = s.validate()) return e;
+    auto valid = ValidScenario::check(s);
+    if (!valid) return valid.error();
+    return create_in(slot, valid.value());
+  }
+  /// As create_in(), of a scenario already validated.
+  [[nodiscard]] static std::optional<Error> create_in(std::optional<RobotController>& slot,
+                                                      const ValidScenario& valid) noexcept {
+    slot.reset();
+    const Scenario& s = valid.get();
     auto p = parts(s);
     if (!p) return p.error();
     std::optional<Error> error;
@@ -132,6 +147,7 @@ class RobotController {
         gripper_home_(Scalar(s.robot.gripper_home_rad)),
         target_count_(s.arm_targets.size()),
         dt_(s.robot.plant.dt) {
+    MOBARM_COUNT(controller_builds);
     error = plan(s);
   }
 #if MOBARM_HAS_EXCEPTIONS

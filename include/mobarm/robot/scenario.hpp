@@ -11,6 +11,7 @@
 
 #include "mobarm/control/arm_path.hpp"
 #include "mobarm/control/base_controller.hpp"
+#include "mobarm/core/counters.hpp"
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/static_vector.hpp"
 #include "mobarm/robot/parameters.hpp"
@@ -61,6 +62,7 @@ struct Scenario {
 
   /// Everything but the targets' reachability (MobileManipulator::create checks that with IK).
   [[nodiscard]] std::optional<Error> validate() const noexcept {
+    MOBARM_COUNT(scenario_validations);
     Checks checks;
     checks.merge(robot.validate()).merge(control::validate_waypoints(waypoints));
     checks.finite("initial_heading_rad", initial_heading_rad).positive("duration_s", duration_s);

@@ -11,26 +11,18 @@
 //   (the task level)  RobotController::apply_command per robot turns a task command into
 //                     setpoints (TaskBatch does so once per control period), then step(setpoints)
 //
-// Per robot, in scalar code, the discrete logic that branches: the supervisor and the waypoint
-// law (RobotController::update: the same object MobileManipulator runs), the pushes and the wheel
-// encoders (BatchedEncoders).  In vector lanes, the same laws MobileManipulator runs: the base
-// law's twist (control::base_twist), eq. 5 and its limiter (kinematics::wheel_speeds,
-// limit_wheel_speeds_in_place), the PI laws (control::pi_step), the plants (BatchedRobotPlant)
-// and the measured tool points (BatchedToolPoints).
-//
-// What the batch shares is what BatchedRobotPlant shares (dt, the discretisation, the delays in
-// samples); everything else is each robot's own, arm geometry included.  Agrees with N
-// MobileManipulators within rounding, not bit for bit (the lanes' fused multiply-adds and sine):
-// tests/robot/test_batched_manipulator.cpp and test_batched_loops.cpp bound the difference.
-// Every step is noexcept and allocates nothing; configure() validates each scenario as
-// MobileManipulator::create does.  The delay rings make the object large (about 256 KiB at
-// N = 16 in double): construct it once, on the heap or statically.
+// Per robot, in scalar code, what branches: the supervisor and the waypoint law
+// (RobotController::update, the object MobileManipulator runs), the pushes (BatchedPushes), the
+// encoders (BatchedEncoders).  In lanes, MobileManipulator's laws: control::base_twist,
+// kinematics::wheel_speeds and its limiter, control::pi_step, the plants (BatchedRobotPlant), the
+// tool points (BatchedToolPoints).  The batch shares BatchedRobotPlant's dt, discretisation and
+// delays; all else is each robot's own.  Equal to N MobileManipulators within rounding (the lanes'
+// fused multiply-adds and sine: test_batched_manipulator.cpp, test_batched_loops.cpp).  Steps are
+// noexcept and allocate nothing; about 256 KiB at N = 16 in double: build it once, off the stack.
 #pragma once
 
-#include <algorithm>
 #include <array>
 #include <cstdint>
-#include <limits>
 #include <optional>
 #include <span>
 
@@ -38,11 +30,13 @@
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/robot/batched/batched_encoders.hpp"
 #include "mobarm/robot/batched/batched_plant.hpp"
+#include "mobarm/robot/batched/batched_pushes.hpp"
+#include "mobarm/robot/batched/batched_setpoints.hpp"
 #include "mobarm/robot/batched/batched_tool_points.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
-#include "mobarm/robot/push_schedule.hpp"
 #include "mobarm/robot/robot_controller.hpp"
 #include "mobarm/robot/signals.hpp"
+#include "mobarm/robot/valid_scenario.hpp"
 
 namespace mobarm::robot {
 
@@ -69,67 +63,48 @@ class BatchedManipulator {
   static constexpr int kRobots = N;
 
   /// The setpoints level's references, one lane per robot.
-  struct Setpoints {
-    alignas(lanes::kColumnBytes) Lane wheel_reference_right = Lane::Zero();  ///< [rad/s]
-    alignas(lanes::kColumnBytes) Lane wheel_reference_left = Lane::Zero();   ///< [rad/s]
-    /// Servo angle references [rad].
-    alignas(lanes::kColumnBytes) std::array<Lane, kServos> joint_reference{Lane::Zero(), Lane::Zero(), Lane::Zero(),
-                                                                           Lane::Zero()};
-  };
+  using Setpoints = BatchedSetpoints<Scalar, N>;
 
-  /// Takes each robot's scenario (validated whole, as MobileManipulator::create does) and puts
-  /// every robot at its start (reset()); the first error, with the robot in failed_robot().
-  /// `every_encoder`: every robot's encoders are updated each step, as the scenario level's
-  /// records need; false updates only those whose wheel laws read them (a caller at the setpoints
-  /// or plant-inputs level that does not record the counts).
+  /// As configure() of the scenarios validated, each once; the first invalid one's error.
   [[nodiscard]] std::optional<Error> configure(std::span<const Scenario, N> scenarios,
                                                bool every_encoder = true) noexcept {
-    std::array<RobotPlantParameters, N> plants;
+    std::array<std::optional<ValidScenario>, N> valid;
     for (int i = 0; i < N; ++i) {
-      failed_robot_ = i;
-      const Scenario& s = scenarios[i];
-      auto controller = Controller::create(s);  // validates the whole scenario
-      if (!controller) return controller.error();
-      controllers_[i] = std::move(controller).value();
-      const Controller& c = *controllers_[i];
-      auto ticks = MobileManipulator<Scalar>::run_ticks(s);
-      if (!ticks) return ticks.error();
-      ticks_[i] = ticks.value();
-      auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
-      if (!encoder) return encoder.error();
-      encoders_.configure(i, encoder.value(), s.robot.sensors.wheel_feedback == WheelFeedback::kEncoder, every_encoder);
-      auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
-      if (!pushes) return pushes.error();
-      pushes_[i] = pushes.value();
-      // The laws RobotController runs, from the controller itself (one place that tunes them).
-      wheel_law_.set(i, c.wheel_controller(0).law());
-      servo_law_.set(i, c.joint_controller(0).law());
-      base_law_.set(i, c.base().law());
-      drive_.set(i, c.drive().geometry());
-      wheel_limit_[i] = Scalar(c.wheel_speed_limit());
-      outer_loop_[i] = s.robot.servo_reading == ServoReading::kOuterLoop ? Scalar(1) : Scalar(0);
-      tool_points_.configure(i, c.arm(), s.robot.mount_m);
-      start_pose_[i] = kinematics::Pose<Scalar>::at(Scalar(s.waypoints[0].x), Scalar(s.waypoints[0].y),
-                                                    Scalar(s.initial_heading_rad));
-      plants[i] = MobileManipulator<Scalar>::plant_parameters(s);
+      auto v = ValidScenario::check(scenarios[i]);
+      if (!v) {
+        failed_robot_ = i;
+        return v.error();
+      }
+      valid[i] = v.value();
     }
-    if (auto e = plant_.configure(plants)) {
-      failed_robot_ = plant_.failed_robot();
-      return e;
-    }
-    failed_robot_ = -1;
-    tool_points_.share_arm_if_same();
-    dt_ = scenarios[0].robot.plant.dt;
-    reset();
-    return std::nullopt;
+    return configure_lanes(
+        N, [&](int i) -> const ValidScenario& { return *valid[i]; }, every_encoder);
   }
+
+  /// Builds each of 1 to N robots once and puts every robot at its start (reset()); robots from
+  /// scenarios.size() on, and any that cannot be built (a target out of reach; refused(i) says
+  /// why), step as copies of a built one, never to be read.  Returns the first refusal (robot
+  /// failed_robot()).  `every_encoder`: every robot's encoders are updated each step, as the
+  /// scenario level's records need; false: only those its wheel laws read.
+  [[nodiscard]] std::optional<Error> configure(std::span<const ValidScenario> scenarios,
+                                               bool every_encoder = true) noexcept {
+    if (scenarios.empty() || scenarios.size() > std::size_t(N)) {
+      failed_robot_ = -1;
+      return Error{ErrorCode::kOutOfRange, "scenarios", double(scenarios.size()), 1.0, double(N)};
+    }
+    return configure_lanes(
+        int(scenarios.size()), [&](int i) -> const ValidScenario& { return scenarios[std::size_t(i)]; }, every_encoder);
+  }
+
+  /// Robot `i`'s refusal by the last configure() (nothing: it was built).
+  [[nodiscard]] const std::optional<Error>& refused(int i) const noexcept { return refused_[i]; }
 
   /// The robot whose scenario the last configure() refused (-1: none).
   [[nodiscard]] int failed_robot() const noexcept { return failed_robot_; }
 
   /// Every robot back to t = 0 (reset(i) for each).  Precondition: configure() succeeded.
   void reset() noexcept {
-    std::for_each_n(controllers_.begin(), N, [&, i = 0](auto&) mutable { reset(i++); });
+    for (int i = 0; i < N; ++i) reset(i);
   }
 
   /// Robot `i` back to its start, as MobileManipulator::reset: at its first waypoint with its
@@ -150,10 +125,8 @@ class BatchedManipulator {
              std::int64_t tick = 0) noexcept {
     plant_.reset(i, pose, joint_angles);
     encoders_.reset(i, tick);
-    pushes_[i].reset();
     start_[i] = steps_ - tick;
-    if (tick > 0) pushes_[i].apply_due(tick - 1, [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
-    schedule(i);
+    pushes_.reset(i, start_[i], tick, [this](int r, Scalar dx, Scalar dy) { plant_.push(r, dx, dy); });
     typename Controller::Joints hold{};
     for (int j = 0; j < kServos; ++j) hold[j] = plant_.servo_command_for(i, joint_angles[j]);
     controllers_[i]->reset(hold);
@@ -256,12 +229,7 @@ class BatchedManipulator {
   /// to read the pushed poses before the step (a loop that measures after the pushes, as
   /// MobileManipulator does).  Calling it again before the step applies nothing twice.
   void apply_due_pushes() noexcept {
-    if (steps_ < next_due_) return;
-    for (int i = 0; i < N; ++i) {
-      if (due_[i] > steps_) continue;
-      pushes_[i].apply_due(steps_ - start_[i], [this, i](Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
-      schedule(i);
-    }
+    pushes_.apply_due(steps_, start_, [this](int i, Scalar dx, Scalar dy) { plant_.push(i, dx, dy); });
   }
 
   /// Every robot's tool point from its measured servo angles, recomputed only where they moved
@@ -312,6 +280,66 @@ class BatchedManipulator {
   [[nodiscard]] const BatchedEncoders<Scalar, N>& encoders() const noexcept { return encoders_; }
 
  private:
+  /// configure()'s work: robots 0 .. count - 1 from scenario(i), then the padding and the refused.
+  template <class ScenarioOf>
+  [[nodiscard]] std::optional<Error> configure_lanes(int count, ScenarioOf&& scenario, bool every_encoder) noexcept {
+    std::optional<Error> first;
+    failed_robot_ = -1;
+    int built = -1;
+    for (int i = 0; i < N; ++i) refused_[i].reset();
+    for (int i = 0; i < count; ++i) {
+      if (auto e = build_lane(i, scenario(i), every_encoder, nullptr)) {
+        refused_[i] = e;
+        if (!first) first = e, failed_robot_ = i;
+      } else if (built < 0) {
+        built = i;
+      }
+    }
+    if (built < 0) return first;
+    for (int i = 0; i < N; ++i)
+      if (i >= count || refused_[i]) (void)build_lane(i, scenario(built), every_encoder, &*controllers_[built]);
+    if (auto e = plant_.configure(plants_)) {
+      failed_robot_ = plant_.failed_robot();
+      return e;
+    }
+    tool_points_.share_arm_if_same();
+    dt_ = scenario(built)->robot.plant.dt;
+    reset();
+    return first;
+  }
+
+  /// Robot i from `valid`, its controller built (or copied from `controller`, which cannot fail).
+  [[nodiscard]] std::optional<Error> build_lane(int i, const ValidScenario& valid, bool every_encoder,
+                                                const Controller* controller) noexcept {
+    const Scenario& s = valid.get();
+    if (controller != nullptr)
+      controllers_[i] = *controller;
+    else if (auto e = Controller::create_in(controllers_[i], valid))
+      return e;
+    const Controller& c = *controllers_[i];
+    auto ticks = MobileManipulator<Scalar>::run_ticks(s);
+    if (!ticks) return ticks.error();
+    auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
+    if (!encoder) return encoder.error();
+    auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
+    if (!pushes) return pushes.error();
+    ticks_[i] = ticks.value();
+    encoders_.configure(i, encoder.value(), s.robot.sensors.wheel_feedback == WheelFeedback::kEncoder, every_encoder);
+    pushes_.set(i, pushes.value());
+    // The laws RobotController runs, from the controller itself (one place that tunes them).
+    wheel_law_.set(i, c.wheel_controller(0).law());
+    servo_law_.set(i, c.joint_controller(0).law());
+    base_law_.set(i, c.base().law());
+    drive_.set(i, c.drive().geometry());
+    wheel_limit_[i] = Scalar(c.wheel_speed_limit());
+    outer_loop_[i] = s.robot.servo_reading == ServoReading::kOuterLoop ? Scalar(1) : Scalar(0);
+    tool_points_.configure(i, c.arm(), s.robot.mount_m);
+    start_pose_[i] =
+        kinematics::Pose<Scalar>::at(Scalar(s.waypoints[0].x), Scalar(s.waypoints[0].y), Scalar(s.initial_heading_rad));
+    plants_[i] = MobileManipulator<Scalar>::plant_parameters(s);
+    return std::nullopt;
+  }
+
   /// The six laws of robots i .. i + W - 1: control::pi_step, as RobotController runs it (the
   /// joints' bypassed where the servos are read at unit gain).
   template <int W>
@@ -370,26 +398,7 @@ class BatchedManipulator {
 
   /// r's fields that are finite for a robot, the last accepted ones elsewhere (see step(r)).
   const Setpoints& accept(const Setpoints& r) noexcept {
-    // The common case is one pass of (x - x) == 0 over each field: finite x only.
-    using Mask = Eigen::Array<bool, N, 1>;
-    const Mask wheels_finite = ((r.wheel_reference_right - r.wheel_reference_right) == Scalar(0)) &&
-                               ((r.wheel_reference_left - r.wheel_reference_left) == Scalar(0));
-    Mask joints_finite = (r.joint_reference[0] - r.joint_reference[0]) == Scalar(0);
-    for (int j = 1; j < kServos; ++j)
-      joints_finite = joints_finite && ((r.joint_reference[j] - r.joint_reference[j]) == Scalar(0));
-    if (wheels_finite.all() && joints_finite.all()) {
-      accepted_ = r;
-      return accepted_;
-    }
-    for (int i = 0; i < N; ++i) {
-      if (wheels_finite[i]) {
-        accepted_.wheel_reference_right[i] = r.wheel_reference_right[i];
-        accepted_.wheel_reference_left[i] = r.wheel_reference_left[i];
-      }
-      if (joints_finite[i])
-        for (int j = 0; j < kServos; ++j) accepted_.joint_reference[j][i] = r.joint_reference[j][i];
-      if (!wheels_finite[i] || !joints_finite[i]) plant_.raise(i, kFaultNonFiniteCommand);
-    }
+    accepted_.take_finite(r, [&](int i) { plant_.raise(i, kFaultNonFiniteCommand); });
     return accepted_;
   }
 
@@ -403,24 +412,16 @@ class BatchedManipulator {
     return any;
   }
 
-  /// Robot i's next push as a step count of the batch (pushes are rare: one compare per step
-  /// decides that none is due).
-  void schedule(int i) noexcept {
-    const std::int64_t next = pushes_[i].next_tick();
-    due_[i] = next == std::numeric_limits<std::int64_t>::max() ? next : start_[i] + next;
-    next_due_ = *std::min_element(due_.begin(), due_.end());
-  }
-
   Plant plant_;
   std::array<std::optional<Controller>, N> controllers_{};
-  std::array<PushSchedule<Scalar>, N> pushes_{};
+  std::array<std::optional<Error>, N> refused_{};
+  std::array<RobotPlantParameters, N> plants_{};  // configure()'s, kept for the plants' configure
+  BatchedPushes<Scalar, N> pushes_;
   BatchedEncoders<Scalar, N> encoders_;
   std::array<kinematics::Pose<Scalar>, N> start_pose_{};
   std::array<std::int64_t, N> ticks_{};
   std::int64_t steps_ = 0;               // steps of the batch since configure()
   std::array<std::int64_t, N> start_{};  // steps_ at each robot's reset: its tick 0
-  std::array<std::int64_t, N> due_{};
-  std::int64_t next_due_ = std::numeric_limits<std::int64_t>::max();
   int failed_robot_ = -1;
   double dt_ = 0;
   // Gains and geometry, listed once per record type, as columns.
