@@ -211,6 +211,13 @@ T unwrap(Expected<T>&& r) {
   return value_or_throw(std::move(r));
 }
 
+/// The error as the Python exception it raises (mobarm.ParameterError or UnreachableError), not
+/// raised: an entry of a result that holds each run's outcome.
+inline py::object error_object(const Error& e) {
+  const py::module_ core = py::module_::import("mobarm._core");
+  return core.attr(e.is_unreachable() ? "UnreachableError" : "ParameterError")(describe(e));
+}
+
 /// Refuses an array that is not of real numbers, naming `name` and the dtype.
 inline void require_real_numbers(const py::array& raw, const py::handle& values, const char* name) {
   const char kind = raw.dtype().kind();

@@ -27,6 +27,9 @@ using robot::Scenario;
 using Manipulator = robot::MobileManipulator<double>;
 using Record = robot::Signals<double>;
 
+/// run_scenarios' `refused`: what a refused scenario does.
+constexpr std::array<std::string_view, 2> kRefusedChoices{"raise", "record"};
+
 /// The robot with the scenario it was built from (the summary reads the targets).
 struct PyRobot {
   Scenario scenario;
@@ -292,12 +295,13 @@ void bind_robot(py::module_& m) {
           py::return_value_policy::reference_internal, "The record of the last tick.");
 
   m.attr("BATCH_ROBOTS") = robot::kBatchRobots;
+  m.attr("REFUSED_CHOICES") = py::make_tuple(std::string(kRefusedChoices[0]), std::string(kRefusedChoices[1]));
   m.attr("ENGINES") = py::make_tuple(std::string(host::kEngineNames[0]), std::string(host::kEngineNames[1]));
   m.def(
       "run_scenarios",
       [](const py::object& scenarios, const py::object& duration_s, const py::object& decimation_arg,
          const py::object& engine_arg, const py::object& threads_arg, const py::object& max_record_bytes_arg,
-         const py::object& cancel) {
+         const py::object& cancel, const py::object& refused_arg) {
         if (py::isinstance<py::str>(scenarios) || py::isinstance<py::dict>(scenarios) ||
             !py::isinstance<py::sequence>(scenarios))
           reject_argument("scenarios", scenarios, "a list of scenarios (preset names or dicts)");
@@ -306,6 +310,9 @@ void bind_robot(py::module_& m) {
         const std::int64_t decimation =
             count_arg("decimation", decimation_arg, 1, std::numeric_limits<std::int64_t>::max());
         const double max_record_bytes = real_arg("max_record_bytes", max_record_bytes_arg);
+        // 'raise': every run built before any starts, the first refused raising its error (each
+        // run built twice); 'record': each built once, as it starts, a refused one's entry its error.
+        const bool record_refused = choice_arg("refused", refused_arg, kRefusedChoices) == "record";
         const auto list = py::reinterpret_borrow<py::sequence>(scenarios);
         std::vector<Scenario> parsed;
         parsed.reserve(py::len(list));
@@ -315,27 +322,40 @@ void bind_robot(py::module_& m) {
           if (!(duration > 0.0)) throw ParameterError(Error{ErrorCode::kNotPositive, "duration_s", duration});
           for (auto& s : parsed) s.duration_s = duration;
         }
-        // Everything checked before any run starts: the first refused scenario raises its error.
-        std::vector<std::unique_ptr<RunResult>> results;
+        std::vector<std::unique_ptr<RunResult>> results(parsed.size());
         std::vector<RunResult*> out(parsed.size());
+        std::vector<std::optional<Error>> refused(parsed.size());
+        std::vector<std::size_t> planned;  // the runs handed to run_each, in order
         for (std::size_t i = 0; i < parsed.size(); ++i) {
-          (void)unwrap(Manipulator::create(parsed[i]));
-          const auto ticks = unwrap(Manipulator::run_ticks(parsed[i]));
+          if (!record_refused) (void)unwrap(Manipulator::create(parsed[i]));
+          const auto ticks = Manipulator::run_ticks(parsed[i]);
+          auto rows = ticks ? host::SignalTable<double>::plan_rows(ticks.value(), decimation, max_record_bytes)
+                            : Expected<std::size_t>(ticks.error());
+          if (!rows) {
+            if (!record_refused) throw_error(rows.error());
+            refused[i] = rows.error();
+            continue;
+          }
+          planned.push_back(i);
           auto r = std::make_unique<RunResult>();
           r->scenario = parsed[i];
           r->summary = std::make_unique<host::RunSummary>(r->scenario);
-          r->table.reserve(unwrap(host::SignalTable<double>::plan_rows(ticks, decimation, max_record_bytes)));
+          r->table.reserve(rows.value());
           out[i] = r.get();
-          results.push_back(std::move(r));
+          results[i] = std::move(r);
         }
         Interruption interruption(cancel);
         std::atomic<bool> interrupted{false};
         std::vector<std::int64_t> ticks(parsed.size(), 0);
         {
           py::gil_scoped_release release;
+          std::vector<Scenario> runnable;
+          runnable.reserve(planned.size());
+          for (std::size_t i : planned) runnable.push_back(std::move(parsed[i]));
           const auto errors = host::run_each<double>(
-              parsed, engine, threads,
-              [&](std::size_t i, const Record& r) {
+              runnable, engine, threads,
+              [&](std::size_t k, const Record& r) {
+                const std::size_t i = planned[k];
                 out[i]->summary->operator()(r);
                 if (ticks[i]++ % decimation == 0) out[i]->table.append(r);  // reserved: never reallocates
               },
@@ -346,21 +366,30 @@ void bind_robot(py::module_& m) {
                   interrupted = true;
                 return interrupted.load();
               });
-          (void)errors;  // every scenario was accepted above
+          for (std::size_t k = 0; k < errors.size(); ++k) refused[planned[k]] = errors[k];
         }
         if (interrupted) interruption.raise("run_scenarios");
         py::list runs;
-        for (auto& r : results) runs.append(py::cast(std::move(r)));
+        for (std::size_t i = 0; i < results.size(); ++i) {
+          if (refused[i]) {
+            if (!record_refused) throw_error(*refused[i]);  // not reached: every run was built above
+            runs.append(error_object(*refused[i]));
+          } else {
+            runs.append(py::cast(std::move(results[i])));
+          }
+        }
         return runs;
       },
       py::arg("scenarios"), py::kw_only(), py::arg("duration_s") = py::none(), py::arg("decimation") = 1,
       py::arg("engine") = "exact", py::arg("threads") = 1, py::arg("max_record_bytes") = host::kDefaultMaxRecordBytes,
-      py::arg("cancel") = py::none(),
+      py::arg("cancel") = py::none(), py::arg("refused") = "raise",
       "Runs every scenario (each for its own duration, or duration_s) in C++ with the GIL released, on\n"
       "`threads` threads, and returns a RunResult per scenario, in order. engine='exact' steps one\n"
       "MobileManipulator per run; 'batched' steps BATCH_ROBOTS runs at a time in vector lanes (the same\n"
       "results within rounding; encoder wheel feedback runs exactly). Every scenario is checked before\n"
-      "any runs: the first refused raises its error. Ctrl-C or `cancel` stops it within about 10 ms.");
+      "any runs (refused='raise'): the first refused raises its error; with refused='record' each run is\n"
+      "built once, as it starts, and a refused run's entry is its error (a ParameterError or\n"
+      "UnreachableError instance) instead of a RunResult. Ctrl-C or `cancel` stops it within about 10 ms.");
 
   m.attr("FAULT_NON_FINITE_INPUT") = static_cast<unsigned>(robot::kFaultNonFiniteInput);
   m.attr("FAULT_TOOL_POINT_UNAVAILABLE") = static_cast<unsigned>(robot::kFaultToolPointUnavailable);

@@ -124,3 +124,56 @@ def test_cancel_stops_the_runs():
     cancel.set()
     with pytest.raises(mobarm.Cancelled):
         _core.run_scenarios(["paper"] * 20, engine="batched", threads=2, cancel=cancel)
+
+
+@pytest.mark.parametrize("engine", _core.ENGINES)
+def test_refused_record_builds_each_run_once_and_puts_a_refusal_in_its_place(engine):
+    runs = short_runs(4, duration_s=0.05)
+    runs[1]["arm_targets"] = [[0.5, 0.5, 0.5, None]]  # refused by its IK, when it is built
+    runs[2]["duration_s"] = 1e-9                         # under half a tick: refused before it runs
+    got = _core.run_scenarios(runs, decimation=5, engine=engine, refused="record")
+    assert isinstance(got[1], mobarm.UnreachableError) and "arm_targets" in str(got[1])
+    assert isinstance(got[2], _core.ParameterError) and "duration_s" in str(got[2])
+    alone = _core.run_scenarios([runs[0], runs[3]], decimation=5, engine=engine)
+    for result, reference in zip([got[0], got[3]], alone):
+        np.testing.assert_array_equal(result.pose, reference.pose)
+        np.testing.assert_array_equal(result.joint_angle, reference.joint_angle)
+    with pytest.raises(ValueError, match="refused = 'later': expected 'raise' or 'record'"):
+        _core.run_scenarios(runs, refused="later")
+    assert _core.REFUSED_CHOICES == ("raise", "record")
+
+
+@pytest.mark.parametrize("engine", _core.ENGINES)
+def test_a_sweep_chunk_builds_each_run_once(engine, monkeypatch):
+    """The sweep's chunk hands each scenario to the core once: a MobileManipulator per run (exact)
+    or one run_scenarios call that records refusals (batched), and never validates beforehand; the
+    core then validates and builds each run once (tests/robot/test_construction_counts.cpp)."""
+    from mobarm import sweeps
+    from mobarm.sweeps import run as sweep_run
+
+    calls = {"validate_scenario": 0, "MobileManipulator": 0, "run_scenarios": 0}
+
+    class Counting:
+        def __getattr__(self, name):
+            target = getattr(_core, name)
+            if name not in calls:
+                return target
+
+            def counted(*args, **kwargs):
+                calls[name] += 1
+                return target(*args, **kwargs)
+            return counted
+
+    monkeypatch.setattr(sweep_run, "_core", Counting())
+    sw = sweeps.load_sweep({"scenario": mobarm.load_scenario("paper", duration_s=0.05), "signals": [],
+                            "axes": [{"field": "base.v_max", "values": [0.2, 0.25, 0.3, 0.35, 0.4]}]})
+    runs = [sw.scenario(i) for i in range(5)]
+    runs[3]["arm_targets"] = [[0.5, 0.5, 0.5, None]]
+    out = sweep_run.run_chunk(runs, sw.decimation, sweeps.layout(sw), engine)
+    assert calls["validate_scenario"] == 0
+    if engine == "exact":
+        assert calls == {"validate_scenario": 0, "MobileManipulator": 5, "run_scenarios": 0}
+    else:
+        assert calls == {"validate_scenario": 0, "MobileManipulator": 0, "run_scenarios": 1}
+    assert list(out["status"] != sweep_run.OK) == [False, False, False, True, False]
+    assert "arm_targets" in str(out["error"][3])

@@ -17,24 +17,25 @@ def run_chunk(scenarios: Sequence[dict[str, Any]], decimation: int, shape: Layou
     out: dict[str, Any] = shape.empty(len(scenarios))
     # With no signal recorded the run keeps only its first row (the summary sees every tick).
     every = decimation if shape.signals else 2**63 - 1
-    accepted: list[int] = []
-    for j, s in enumerate(scenarios):
-        try:
-            if engine == "exact":
+    # Each run's scenario is validated and built once, as it starts: by MobileManipulator, or by
+    # run_scenarios with refused runs recorded rather than raised.
+    if engine == "exact":
+        for j, s in enumerate(scenarios):
+            try:
                 _store_run(out, j, _core.MobileManipulator(s).run(decimation=every), shape)
-            else:
-                _core.validate_scenario(s)
-                accepted.append(j)
-        except _DETERMINISTIC as e:
-            _refused(out, j, e)
-    if accepted:
+            except _DETERMINISTIC as e:
+                _refused(out, j, e)
+    elif scenarios:
         try:
-            runs = _core.run_scenarios([scenarios[j] for j in accepted], decimation=every, engine=engine)
+            runs = _core.run_scenarios(list(scenarios), decimation=every, engine=engine, refused="record")
         except _DETERMINISTIC:
-            # One run the batch refuses as a whole (its recording too large): each on its own, so
+            # A scenario the call refuses as a whole (one that cannot be read): each on its own, so
             # that only that one is recorded as FAILED.
             return run_chunk(scenarios, decimation, shape, "exact")
-        for j, result in zip(accepted, runs):
+        for j, result in enumerate(runs):
+            if isinstance(result, BaseException):
+                _refused(out, j, result)
+                continue
             try:
                 _store_run(out, j, result, shape)
             except _DETERMINISTIC as e:  # the same on every rerun: recorded, never raised to the client
