@@ -26,6 +26,7 @@ using mobarm::test::message_of;
 
 namespace {
 
+using mobarm::test::kClosedFormRel;
 using Arm = mobarm::kinematics::ArmKinematics<double>;
 using Point = Eigen::Vector3d;
 
@@ -75,9 +76,9 @@ TEST_CASE("the double-S profile keeps every limit and covers the distance, in ea
   }
   // The cruise case in closed form: T = L/V + V/A + A/J.
   auto p = JerkLimitedProfile::create(0.1, {0.05, 0.5, 20.0}).value();
-  CHECK(p.duration() == Approx(0.1 / 0.05 + 0.05 / 0.5 + 0.5 / 20.0).epsilon(1e-12));
-  CHECK(p.peak_speed() == Approx(0.05).epsilon(1e-12));
-  CHECK(p.peak_acceleration() == Approx(0.5).epsilon(1e-12));
+  CHECK(p.duration() == Approx(0.1 / 0.05 + 0.05 / 0.5 + 0.5 / 20.0).epsilon(kClosedFormRel));
+  CHECK(p.peak_speed() == Approx(0.05).epsilon(kClosedFormRel));
+  CHECK(p.peak_acceleration() == Approx(0.5).epsilon(kClosedFormRel));
   // No distance: no time.
   CHECK(JerkLimitedProfile::create(0.0, {1, 1, 1}).value().duration() == 0.0);
 }
@@ -92,7 +93,7 @@ TEST_CASE("the profile refuses a bad distance or limit, naming it", "[control][p
   // No speed or acceleration limit: the jerk alone bounds the motion, T = 4 (L / 2J)^(1/3).
   auto p = JerkLimitedProfile::create(2.0, {inf, inf, 1.0});
   REQUIRE(p);
-  CHECK(p.value().duration() == Approx(4 * std::cbrt(2.0 / 2.0)).epsilon(1e-12));
+  CHECK(p.value().duration() == Approx(4 * std::cbrt(2.0 / 2.0)).epsilon(kClosedFormRel));
 }
 
 TEST_CASE("a line stays on the line, within the tool and servo speed limits", "[control][path]") {
@@ -103,8 +104,8 @@ TEST_CASE("a line stays on the line, within the tool and servo speed limits", "[
   auto p = ArmPath<double>::create(path, limits, arm, start_at(arm, a), 1.5, {});
   REQUIRE(p);
   const auto& profile = p.value().motion_profile(0);
-  CHECK(profile.distance() == Approx(0.1).epsilon(1e-12));
-  CHECK(profile.peak_speed() <= limits.speed_m_s * (1 + 1e-12));
+  CHECK(profile.distance() == Approx(0.1).epsilon(kClosedFormRel));
+  CHECK(profile.peak_speed() <= limits.speed_m_s * (1 + kClosedFormRel));
   double peak_off_line = 0.0, peak_joint_speed = 0.0;
   auto previous = p.value().at(0.0, arm);
   const double h = 1e-3;
@@ -114,16 +115,16 @@ TEST_CASE("a line stays on the line, within the tool and servo speed limits", "[
     const Point d = r.tool - a;
     peak_off_line = std::max(peak_off_line, (d - d.dot((b - a).normalized()) * (b - a).normalized()).norm());
     // The tool point from the IK angles is the path's point: the angles are the path's.
-    CHECK((arm.forward_joint(r.angles.theta1, r.angles.theta2, r.angles.theta3_0) - r.tool).norm() < 1e-12);
+    CHECK((arm.forward_joint(r.angles.theta1, r.angles.theta2, r.angles.theta3_0) - r.tool).norm() < kClosedFormRel);
     peak_joint_speed = std::max({peak_joint_speed, std::abs(r.angles.theta1 - previous.angles.theta1) / h,
                                  std::abs(r.angles.theta2 - previous.angles.theta2) / h,
                                  std::abs(r.angles.theta3 - previous.angles.theta3) / h});
     CHECK(r.gripper == 1.5);
     previous = r;
   }
-  CHECK(peak_off_line < 1e-12);
+  CHECK(peak_off_line < kClosedFormRel);
   CHECK(peak_joint_speed <= limits.joint_speed_rad_s);
-  CHECK((p.value().end().tool - b).norm() < 1e-12);
+  CHECK((p.value().end().tool - b).norm() < kClosedFormRel);
 }
 
 TEST_CASE("a fast line is capped by the servos' speed, which the path then keeps", "[control][path]") {
@@ -153,7 +154,7 @@ TEST_CASE("a fast line is capped by the servos' speed, which the path then keeps
       peak_jerk = std::max(peak_jerk, std::abs(s[3] - 3 * s[2] + 3 * s[1] - s[0]) / (h * h * h));
     }
   }
-  CHECK((p.value().end().tool - b).norm() < 1e-12);
+  CHECK((p.value().end().tool - b).norm() < kClosedFormRel);
   CHECK(peak_acceleration <= limits.acceleration_m_s2 * 1.001);
   CHECK(peak_jerk <= limits.jerk_m_s3 * 1.01);
   // The limit is binding (within 10 %: the curve's knots take the lowest limit around them) and
@@ -173,7 +174,7 @@ TEST_CASE("an arc passes through its middle point; a via corner is rounded, cont
   for (double t = 0; t <= arc.value().duration(); t += 1e-4)
     closest = std::min(closest, (arc.value().at(t, arm).tool - m).norm());
   CHECK(closest < 1e-5);  // the 0.1 ms samples of a <= 50 mm/s motion are 5 um apart
-  CHECK((arc.value().end().tool - e).norm() < 1e-12);
+  CHECK((arc.value().end().tool - e).norm() < kClosedFormRel);
 
   const Point corner(0.100, 0.0, 0.100), end(0.100, 0.0, 0.050);
   auto via = ArmPath<double>::create({segment(PathSegmentKind::kVia, {corner.x(), corner.y(), corner.z(), 0.01}),
@@ -217,7 +218,7 @@ TEST_CASE("a path unreachable between reachable ends is refused with its segment
   // The point named is on the segment, before its middle, and the IK refuses it.
   const Point at(e.at[0], e.at[1], e.at[2]);
   const Point d = at - a;
-  CHECK((d - d.dot((b - a).normalized()) * (b - a).normalized()).norm() < 1e-12);
+  CHECK((d - d.dot((b - a).normalized()) * (b - a).normalized()).norm() < kClosedFormRel);
   CHECK(at.y() > 0.0);
   CHECK_FALSE(arm.inverse(at));
 
@@ -252,7 +253,7 @@ TEST_CASE("moves, dwells and grips: the servos interpolated, the gripper at its 
   REQUIRE(p);
   REQUIRE(p.value().motion_count() == 3);
   const double move_end = p.value().motion_start(1), grip_start = p.value().motion_start(2);
-  CHECK(grip_start - move_end == Approx(0.5).epsilon(1e-12));
+  CHECK(grip_start - move_end == Approx(0.5).epsilon(kClosedFormRel));
   const auto mid = p.value().at(move_end / 2, arm);
   // Halfway in time is halfway in every servo (the profile is symmetric).
   const auto qa = arm.inverse(a).value(), qb = arm.inverse(b).value();
@@ -264,7 +265,7 @@ TEST_CASE("moves, dwells and grips: the servos interpolated, the gripper at its 
   // The grip: |1.5 - 0.3| at the gripper's limits.
   auto grip = JerkLimitedProfile::create(
       1.2, {limits.gripper_speed_rad_s, limits.joint_acceleration_rad_s2, limits.joint_jerk_rad_s3});
-  CHECK(p.value().duration() - grip_start == Approx(grip.value().duration()).epsilon(1e-12));
+  CHECK(p.value().duration() - grip_start == Approx(grip.value().duration()).epsilon(kClosedFormRel));
 }
 
 TEST_CASE("an arc about a centre and an axis: a circle of the start's distance from the axis, by the angle",
@@ -283,12 +284,12 @@ TEST_CASE("an arc about a centre and an axis: a circle of the start's distance f
       const Point x = p.value().at(t, arm).tool;
       worst = std::max({worst, std::abs((x - centre).norm() - 0.05), std::abs(x.z() - 0.100)});
     }
-    CHECK(worst < 1e-12);
+    CHECK(worst < kClosedFormRel);
     // Right-handed about +z: from +y, a positive angle turns toward -x.
     const Point end = p.value().end().tool;
     const Point expected = centre + 0.05 * Point(-std::sin(angle), std::cos(angle), 0.0);
-    CHECK((end - expected).norm() < 1e-12);
-    CHECK(p.value().motion_profile(0).distance() == Approx(0.05 * std::abs(angle)).epsilon(1e-12));
+    CHECK((end - expected).norm() < kClosedFormRel);
+    CHECK(p.value().motion_profile(0).distance() == Approx(0.05 * std::abs(angle)).epsilon(kClosedFormRel));
   }
   // A start on the axis, no axis, more than a turn.
   const auto refused = [&](std::initializer_list<double> v) {
@@ -324,7 +325,7 @@ TEST_CASE("the claw: jaw width from the servo angle and back, grips by width, th
   const Point a(0.100, 0.050, 0.100);
   auto p = ArmPath<double>::create({segment(PathSegmentKind::kGripWidth, {0.02})}, {}, arm, start_at(arm, a), 1.5, {});
   REQUIRE(p);
-  CHECK(g.width(double(p.value().end().gripper)) == Approx(0.02).epsilon(1e-12));
+  CHECK(g.width(double(p.value().end().gripper)) == Approx(0.02).epsilon(kClosedFormRel));
   CHECK_THAT(
       message_of(ArmPath<double>::create({segment(PathSegmentKind::kGrip, {3.5})}, {}, arm, start_at(arm, a), 1.5, {})
                      .error()),

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "mobarm/robot/batched/batched_manipulator.hpp"
+#include "support/tolerances.hpp"
 
 namespace {
 
@@ -16,6 +17,7 @@ using mobarm::robot::BatchedManipulator;
 using mobarm::robot::CommandLevel;
 using mobarm::robot::MobileManipulator;
 using mobarm::robot::Scenario;
+using mobarm::test::kEnginesAgreeRel;
 
 /// n >= 5 robots of the paper's scenario with spread parameters; robots 1 to 4 each exercise one path.
 std::vector<Scenario> scenarios(int n, unsigned seed) {
@@ -86,14 +88,14 @@ TEST_CASE("batched loops: N robots at the setpoints level equal N MobileManipula
       for (int j = 0; j < 4; ++j) cmp(batch->inputs().servo_command[j][i], robots[i].last().servo_command[j]);
     }
   }
-  CHECK(worst < 1e-12);
+  CHECK(worst < kEnginesAgreeRel);
   for (int i = 0; i < N; ++i) {
     const bool bad = i == 2 || i == 4;
     CHECK(((batch->plant().faults(i) & mobarm::robot::kFaultNonFiniteCommand) != 0) == bad);
     CHECK(((robots[i].faults() & mobarm::robot::kFaultNonFiniteCommand) != 0) == bad);
   }
   CHECK(std::abs(batch->inputs().voltage_right[1]) <= 6.0);
-  CHECK(std::abs(batch->plant().outputs().y[3] - robots[3].plant().outputs().pose.y) < 1e-12);
+  CHECK(std::abs(batch->plant().outputs().y[3] - robots[3].plant().outputs().pose.y) < kEnginesAgreeRel);
 }
 
 TEST_CASE("batched loops: a robot reset later starts its own pushes over at its tick 0") {
@@ -171,7 +173,7 @@ TEST_CASE("batched loops: encoder feedback at the setpoints level equals N Mobil
     edges += batch->encoders().encoder(1, 0).count() != 0;
   }
   INFO("worst " << worst);
-  CHECK(worst <= 1e-12);
+  CHECK(worst <= kEnginesAgreeRel);
   CHECK(edges > 1000);  // the encoders counted
 }
 

@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "mobarm/robot/batched/batched_manipulator.hpp"
+#include "support/tolerances.hpp"
 
 namespace {
 
@@ -18,6 +19,7 @@ using mobarm::robot::BatchedManipulator;
 using mobarm::robot::MobileManipulator;
 using mobarm::robot::Scenario;
 using mobarm::robot::Signals;
+using mobarm::test::kClosedLoopEnginesAgreeRel;
 
 constexpr int kN = 16;
 
@@ -123,7 +125,7 @@ TEST_CASE("batched manipulator: 16 scenarios equal 16 MobileManipulators within 
   auto batch = std::make_unique<BatchedManipulator<double, kN>>();
   REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
   CHECK(batch->tool_points().vectorised());
-  compare(s, 1e-9);
+  compare(s, kClosedLoopEnginesAgreeRel);
 }
 
 TEST_CASE("batched manipulator: robots with different arms compute their tool points one by one, as the reference",
@@ -134,7 +136,7 @@ TEST_CASE("batched manipulator: robots with different arms compute their tool po
   auto batch = std::make_unique<BatchedManipulator<double, kN>>();
   REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
   CHECK_FALSE(batch->tool_points().vectorised());
-  compare(s, 1e-9);
+  compare(s, kClosedLoopEnginesAgreeRel);
 }
 
 TEST_CASE("batched manipulator: every instruction level agrees with the reference", "[robot][batched]") {
@@ -158,7 +160,7 @@ TEST_CASE("batched manipulator: every instruction level agrees with the referenc
         REQUIRE(got.mode == want.mode);
       }
     }
-    CHECK(worst < 1e-9);
+    CHECK(worst < kClosedLoopEnginesAgreeRel);
   }
 }
 

@@ -14,12 +14,15 @@
 
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/robot/batched/batched_plant.hpp"
+#include "support/tolerances.hpp"
 
 namespace {
 
 using mobarm::robot::BatchedRobotPlant;
 using mobarm::robot::RobotPlant;
 using mobarm::robot::RobotPlantParameters;
+using mobarm::test::kEnginesAgreeRel;
+using mobarm::test::kFloatEnginesAgreeRel;
 
 /// The paper's robot with each coefficient spread by up to +-`spread` (relative), robot by robot.
 std::vector<RobotPlantParameters> spread_parameters(int n, double spread, unsigned seed) {
@@ -264,25 +267,28 @@ TEST_CASE("lanes: atan2 is within 2 ulp of libm over every quadrant and 600 deca
 
 TEST_CASE(
     "batched plant: 16 robots with their own parameters equal 16 RobotPlants within 1e-12 (double, every level)") {
-  at_every_level(
-      [](InstructionLevel level) { CHECK(worst_difference<double, 16>(100'000, 0.2, Hostile::kNone, level) < 1e-12); });
+  at_every_level([](InstructionLevel level) {
+    CHECK(worst_difference<double, 16>(100'000, 0.2, Hostile::kNone, level) < kEnginesAgreeRel);
+  });
 }
 
 TEST_CASE("batched plant: 64 robots equal 64 RobotPlants within 1e-12 (double, 2 s, every level)") {
-  at_every_level(
-      [](InstructionLevel level) { CHECK(worst_difference<double, 64>(20'000, 0.1, Hostile::kNone, level) < 1e-12); });
+  at_every_level([](InstructionLevel level) {
+    CHECK(worst_difference<double, 64>(20'000, 0.1, Hostile::kNone, level) < kEnginesAgreeRel);
+  });
 }
 
 TEST_CASE("batched plant: a batch that is no multiple of the vector width (13 robots: 8 + 4 + 1) at every level") {
-  at_every_level(
-      [](InstructionLevel level) { CHECK(worst_difference<double, 13>(20'000, 0.2, Hostile::kNone, level) < 1e-12); });
+  at_every_level([](InstructionLevel level) {
+    CHECK(worst_difference<double, 13>(20'000, 0.2, Hostile::kNone, level) < kEnginesAgreeRel);
+  });
 }
 
 TEST_CASE("batched plant: float lanes follow RobotPlant<float> (pose within 1e-5 relative, every level)") {
   // float's sin and cos here and in libm differ by an ulp, and the pose integrates them.
   at_every_level([](InstructionLevel level) {
-    CHECK(worst_difference<float, 16>(50'000, 0.2, Hostile::kNone, level) < 1e-5);
-    CHECK(worst_difference<float, 7>(20'000, 0.2, Hostile::kNone, level) < 1e-5);
+    CHECK(worst_difference<float, 16>(50'000, 0.2, Hostile::kNone, level) < kFloatEnginesAgreeRel);
+    CHECK(worst_difference<float, 7>(20'000, 0.2, Hostile::kNone, level) < kFloatEnginesAgreeRel);
   });
 }
 
@@ -305,7 +311,7 @@ TEST_CASE("batched plant: an instruction level outside the enumeration is refuse
 
 TEST_CASE("batched plant: a non-finite input holds that robot's last input and flags that robot only") {
   at_every_level([](InstructionLevel level) {
-    CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kNanInput, level) < 1e-12);
+    CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kNanInput, level) < kEnginesAgreeRel);
   });
 }
 
@@ -314,14 +320,14 @@ TEST_CASE("batched plant: a robot whose state overflows mid-run freezes alone, i
   // in a step (past the lanes' sine reduction: libm's there; theta wrapped whole); 1.8e308 V held
   // then overflows the state.  The other seven robots stay RobotPlant's to 1e-12.
   at_every_level([](InstructionLevel level) {
-    CHECK(worst_difference<double, 8>(10'000, 0.1, Hostile::kOverflow, level) < 1e-12);
-    CHECK(worst_difference<float, 8>(10'000, 0.1, Hostile::kOverflow, level) < 1e-5);
+    CHECK(worst_difference<double, 8>(10'000, 0.1, Hostile::kOverflow, level) < kEnginesAgreeRel);
+    CHECK(worst_difference<float, 8>(10'000, 0.1, Hostile::kOverflow, level) < kFloatEnginesAgreeRel);
   });
 }
 
 TEST_CASE("batched plant: a robot turning on the spot (past the sinc's series) beside robots driving") {
   at_every_level([](InstructionLevel level) {
-    CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kSpin, level) < 1e-12);
+    CHECK(worst_difference<double, 8>(20'000, 0.1, Hostile::kSpin, level) < kEnginesAgreeRel);
     // float: robot 1 turns up to 0.12 rad a step (1,240 rad/s); an ulp of that (7e-9 rad), which
     // the two round apart (fused multiply-adds), 20,000 times over is 1e-4 rad of theta.
     CHECK(worst_difference<float, 8>(20'000, 0.1, Hostile::kSpin, level) < 1e-3);

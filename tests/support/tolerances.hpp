@@ -15,6 +15,21 @@ inline constexpr double kMachineEps = std::numeric_limits<double>::epsilon();
 /// docs/model.md section 12 item 2: ZOH matrices "to about 1e-15 absolute".
 inline constexpr double kMatrixTol = 1e-15;
 
+/// Two engines running the same laws in double whose arithmetic differs in rounding only (the
+/// vector lanes' fused multiply-adds and sine against scalar libm), per signal and tick:
+/// relative agreement, some 4,500 ulps at 1 (a run's states grow it from a few ulps per step).
+inline constexpr double kEnginesAgreeRel = 1e-12;
+/// The same in float (2^-23 = 1.2e-7 per rounding, grown over the run's 5e4 steps).
+inline constexpr double kFloatEnginesAgreeRel = 1e-5;
+/// The batched closed loop against N MobileManipulators at the scenario level: kEnginesAgreeRel
+/// on the laws, widened by the discrete logic they feed (an accept radius or a switch threshold
+/// crossed a rounding apart moves a waypoint's or a target's step by no tick, but its continuous
+/// states by up to this much).
+inline constexpr double kClosedLoopEnginesAgreeRel = 1e-9;
+/// A double computation against its closed form a few dozen roundings away (durations, points on
+/// a line or an arc, profile peaks).
+inline constexpr double kClosedFormRel = 1e-12;
+
 /// |a - b| <= rel * max(|a|, |b|).
 inline bool close_relative(double a, double b, double rel) {
   return std::abs(a - b) <= rel * std::max(std::abs(a), std::abs(b));
