@@ -77,7 +77,7 @@ class BatchedManipulator {
       }
       valid[i] = v.value();
     }
-    return configure_lanes(
+    return configure_robots(
         N, [&](int i) -> const ValidScenario& { return *valid[i]; }, every_encoder);
   }
 
@@ -92,7 +92,7 @@ class BatchedManipulator {
       failed_robot_ = -1;
       return Error{ErrorCode::kOutOfRange, "scenarios", double(scenarios.size()), 1.0, double(N)};
     }
-    return configure_lanes(
+    return configure_robots(
         int(scenarios.size()), [&](int i) -> const ValidScenario& { return scenarios[std::size_t(i)]; }, every_encoder);
   }
 
@@ -282,7 +282,7 @@ class BatchedManipulator {
  private:
   /// configure()'s work: robots 0 .. count - 1 from scenario(i), then the padding and the refused.
   template <class ScenarioOf>
-  [[nodiscard]] std::optional<Error> configure_lanes(int count, ScenarioOf&& scenario, bool every_encoder) noexcept {
+  [[nodiscard]] std::optional<Error> configure_robots(int count, ScenarioOf&& scenario, bool every_encoder) noexcept {
     std::optional<Error> first;
     failed_robot_ = -1;
     int built = -1;
