@@ -16,7 +16,7 @@ void bind_encoder(py::module_& m) {
                         "scenario's dt: the count from the continuous wheel angle and the speed estimate.")
       .def(py::init([](const py::object& scenario) {
              const Scenario s = scenario_arg(scenario);
-             return unwrap(PyEncoder::create(s.robot.sensors.encoder, s.robot.plant.dt));
+             return unwrap(PyEncoder::create(s.robot.sensors, s.robot.plant.dt));
            }),
            py::arg("scenario") = "paper")
       .def(

@@ -47,6 +47,7 @@ mobarm_add_test(NAME test_robot SOURCES
   robot/test_reliability.cpp
   robot/test_encoder.cpp
   robot/test_plant_schema.cpp
+  robot/test_scenario_fields.cpp
   robot/test_batched_plant.cpp
   robot/test_batched_loops.cpp
   robot/test_batched_manipulator.cpp)

@@ -5,7 +5,7 @@ scenario schema.
 
 ``python -m mobarm._stubgen`` rewrites the stubs in place; ``--check`` exits 1 if one is stale
 (the test suite runs that), so the stubs cannot drift from mobarm/robot/signals.hpp,
-mobarm/host/run_summary.hpp and mobarm/robot/scenario_schema.hpp.
+mobarm/host/run_summary.hpp and the scenario fields' declarations (robot/scenario_schema.hpp).
 """
 from __future__ import annotations
 

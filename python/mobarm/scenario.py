@@ -2,8 +2,8 @@
 """Scenarios: a preset, optionally overridden by a TOML file, as a `Scenario` (a dict of dotted
 keys with an attribute for every field).
 
-The file format, the keys and their checks are the C++ core's (``mobarm/robot/scenario_schema.hpp``
-and ``mobarm/host/scenario_file.hpp``): the same file gives the same scenario in C++ and Python.
+The file format, the keys and their checks are the C++ core's (each field declared beside its struct,
+composed by ``mobarm/robot/scenario_schema.hpp``, and ``mobarm/host/scenario_file.hpp``): the same file gives the same scenario in C++ and Python.
 """
 from __future__ import annotations
 

@@ -61,6 +61,7 @@ class _PathFields(ScenarioGroup):
     joint_jerk_rad_s3: float  # servo jerk limit of moves and grips [rad/s^3]
     gripper_speed_rad_s: float  # the gripper servo's speed limit [rad/s]
     preview: bool  # lead the joint setpoints by the servo loop's dead time and velocity lag
+    preview_extra_s: float  # added to the preview's lead: for joints lagging by more than the model's velocity lag [s]
     frame: Literal['arm', 'world']  # the frame of arm_path's points: arm, or world (moved into the arm frame of the stand pose)
 
 class _SensorsFields(ScenarioGroup):
@@ -116,6 +117,9 @@ class Scenario(dict[str, Any]):
     initial_heading_rad: float  # heading at the first waypoint [rad]
     dt: float  # fixed step [s]
     discretization: Literal['zoh', 'tustin']  # plants discretized by zoh (exact) or tustin
+    drive: _DriveFields  # the drive.* fields
+    wheel: _WheelFields  # the wheel.* fields
+    servo: _ServoFields  # the servo.* fields
     voltage_limit_v: float  # |u| limit of the wheel voltages; inf: none [V]
     wheel_reference_margin: float  # wheel references <= margin K_s u_max [1]
     servo_reading: Literal['outer_loop', 'unit_gain']  # outer_loop (b): identified plant under an outer PI; unit_gain (a)
@@ -124,9 +128,6 @@ class Scenario(dict[str, Any]):
     servo_gains: _ServoGainsFields  # the servo_gains.* fields
     gripper_home_rad: float  # gripper setpoint where a target sets none [rad]
     mount_m: tuple[float, float, float]  # arm-frame origin in the chassis frame [m]
-    drive: _DriveFields  # the drive.* fields
-    wheel: _WheelFields  # the wheel.* fields
-    servo: _ServoFields  # the servo.* fields
     arm: _ArmFields  # the arm.* fields
     base: _BaseFields  # the base.* fields
     supervisor: _SupervisorFields  # the supervisor.* fields

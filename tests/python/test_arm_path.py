@@ -116,6 +116,19 @@ def test_a_line_at_50_mm_s_with_and_without_preview():
     assert perpendicular.max() <= 0.2e-3
 
 
+def test_the_preview_extra_lengthens_the_lead_and_the_tool_runs_ahead_by_it():
+    s = line_path(A, B, 0.05, 0.5, 20.0)
+    s["path.preview_extra_s"] = 0.01
+    path = path_tracking(mobarm.run(s))
+    assert path.lead_s == pytest.approx(2 * 0.0128 + 0.01, rel=1e-12)
+    # The model's joints lag by exactly the model's lag, so the extra 10 ms puts the tool ahead of
+    # the schedule by 0.01 s x 50 mm/s = 0.5 mm while it cruises.
+    direction = (np.asarray(B) - np.asarray(A)) / np.linalg.norm(np.asarray(B) - np.asarray(A))
+    ahead = (path.tool - path.reference) @ direction
+    cruising = ahead[len(ahead) // 3: 2 * len(ahead) // 3]
+    assert np.median(cruising) == pytest.approx(0.5e-3, abs=0.1e-3)
+
+
 def test_no_servo_exceeds_its_speed_limit_on_the_paper_scenario_with_paths():
     s = mobarm.load_scenario("paper")
     targets = s["arm_targets"]

@@ -10,6 +10,7 @@
 #include "support/tolerances.hpp"
 
 using Catch::Matchers::Contains;
+using Catch::Matchers::StartsWith;
 using mobarm::robot::Encoder;
 using mobarm::robot::EncoderChannels;
 using mobarm::robot::EncoderParameters;
@@ -143,6 +144,30 @@ TEST_CASE("a single channel takes the direction from the voltage; quadrature see
 }
 
 TEST_CASE("bad encoder parameters name the key", "[robot][encoder][errors]") {
+  // An encoder made from its own parameters names the keys of its table; one made from the
+  // sensors names the scenario keys, annotated messages included.
+  {
+    mobarm::robot::SensorParameters sensors;
+    sensors.encoder.slots = 0;
+    auto e = Encoder<double>::create(sensors, kDt);
+    REQUIRE_FALSE(e);
+    CHECK_THAT(message_of(e.error()), StartsWith("sensors.encoder.slots = 0"));
+    sensors.encoder.slots = 20;
+    sensors.encoder.edges_per_slot = 4;
+    e = Encoder<double>::create(sensors, kDt);
+    REQUIRE_FALSE(e);
+    CHECK_THAT(message_of(e.error()), StartsWith("sensors.encoder.edges_per_slot (one channel"));
+    sensors.encoder.edges_per_slot = 2;
+    sensors.encoder.sample_period_s = 1.5e-4;
+    e = Encoder<double>::create(sensors, kDt);
+    REQUIRE_FALSE(e);
+    CHECK_THAT(message_of(e.error()), StartsWith("sensors.encoder.sample_period_s"));
+    sensors.encoder.sample_period_s = 0.01;
+    sensors.encoder.timeout_s = 1e-9;
+    e = Encoder<double>::create(sensors, kDt);
+    REQUIRE_FALSE(e);
+    CHECK_THAT(message_of(e.error()), StartsWith("sensors.encoder.timeout_s (at least the timer resolution)"));
+  }
   const auto error_for = [](auto change) {
     EncoderParameters p;
     change(p);
@@ -150,19 +175,18 @@ TEST_CASE("bad encoder parameters name the key", "[robot][encoder][errors]") {
     REQUIRE_FALSE(e);
     return message_of(e.error());
   };
-  CHECK_THAT(error_for([](auto& p) { p.slots = 0; }), Contains("sensors.encoder.slots = 0"));
-  CHECK_THAT(error_for([](auto& p) { p.edges_per_slot = 4; }), Contains("sensors.encoder.edges_per_slot"));
+  CHECK_THAT(error_for([](auto& p) { p.slots = 0; }), Contains("encoder.slots = 0"));
+  CHECK_THAT(error_for([](auto& p) { p.edges_per_slot = 4; }), Contains("encoder.edges_per_slot"));
   CHECK_THAT(error_for([](auto& p) {
                p.edges_per_slot = 3;
                p.channels = EncoderChannels::kQuadrature;
              }),
              Contains("quadrature: 1, 2 or 4"));
-  CHECK_THAT(error_for([](auto& p) { p.sample_period_s = 1.5e-4; }), Contains("sensors.encoder.sample_period_s"));
-  CHECK_THAT(error_for([](auto& p) { p.sample_period_s = 1e-6; }), Contains("sensors.encoder.sample_period_s"));
-  CHECK_THAT(error_for([](auto& p) { p.timer_resolution_s = std::nan(""); }),
-             Contains("sensors.encoder.timer_resolution_s"));
-  CHECK_THAT(error_for([](auto& p) { p.timeout_s = -1; }), Contains("sensors.encoder.timeout_s"));
-  CHECK_THAT(error_for([](auto& p) { p.timeout_s = 1e300; }), Contains("sensors.encoder.timeout_s"));
+  CHECK_THAT(error_for([](auto& p) { p.sample_period_s = 1.5e-4; }), Contains("encoder.sample_period_s"));
+  CHECK_THAT(error_for([](auto& p) { p.sample_period_s = 1e-6; }), Contains("encoder.sample_period_s"));
+  CHECK_THAT(error_for([](auto& p) { p.timer_resolution_s = std::nan(""); }), Contains("encoder.timer_resolution_s"));
+  CHECK_THAT(error_for([](auto& p) { p.timeout_s = -1; }), Contains("encoder.timeout_s"));
+  CHECK_THAT(error_for([](auto& p) { p.timeout_s = 1e300; }), Contains("encoder.timeout_s"));
   CHECK_THAT(error_for([](auto& p) { p.timeout_s = 1e-9; }), Contains("at least the timer resolution"));
   EncoderParameters four;
   four.channels = EncoderChannels::kQuadrature;

@@ -26,6 +26,7 @@
 #include <type_traits>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/core/static_vector.hpp"
 #include "mobarm/kinematics/angles.hpp"
@@ -38,6 +39,8 @@ inline constexpr std::size_t kMaxWaypoints = 32;
 
 /// The base's steering law: move-to-point (Corke) or polar pose (Astolfi); see the file's header.
 enum class BaseControlLaw : std::uint8_t { kMoveToPoint, kPolarPose };
+/// The BaseControlLaw values' names, in order (the scenario's `base.law`).
+inline constexpr std::array<std::string_view, 2> kBaseControlLawNames{"move_to_point", "polar_pose"};
 
 /// A point the base steers to.
 struct Waypoint {
@@ -62,27 +65,52 @@ struct BaseControllerParameters {
   double accept_radius_m = 0.05;        ///< an intermediate waypoint is accepted inside this distance [m]
   double final_accept_radius_m = 0.01;  ///< the last waypoint is accepted inside this distance [m]
 
-  /// The first invalid field, named as its scenario key (`base.k_rho`, ...), or nothing.
-  [[nodiscard]] std::optional<Error> validate() const noexcept {
-    Checks checks;
-    checks.positive("base.k_rho", k_rho)
-        .positive("base.k_alpha", k_alpha)
-        .positive("base.v_max", v_max)
-        .positive("base.omega_max", omega_max)
-        .positive("base.accept_radius_m", accept_radius_m)
-        .positive("base.final_accept_radius_m", final_accept_radius_m);
-    if (law == BaseControlLaw::kPolarPose) {
-      checks.positive("base.polar_k_rho", polar_k_rho);
-      checks.finite("base.polar_k_beta", polar_k_beta);
-      if (!checks.failed() && !(polar_k_beta < 0.0))
-        checks.fail(Error{ErrorCode::kNotLess, "base.polar_k_beta", polar_k_beta, 0.0});
-      checks.finite("base.polar_k_alpha", polar_k_alpha);
-      if (!checks.failed() && !(polar_k_alpha > polar_k_rho))
-        checks.fail(Error{ErrorCode::kNotLess, "base.polar_k_rho", polar_k_rho, polar_k_alpha});
-      if (!std::isnan(final_heading_rad)) checks.finite("base.final_heading_rad", final_heading_rad);
-    }
-    return checks.result();
+  /// The scenario table these fields are read from.
+  static constexpr std::string_view kTable = "base";
+  /// Each field's key, unit, range and source (core/fields.hpp).
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        choice(
+            "law", "move_to_point (Corke) or polar_pose (Astolfi)", "model Q1", kBaseControlLawNames,
+            [](auto& p) -> auto& { return p.law; }),
+        positive(
+            "k_rho", "1/s", "move-to-point distance gain", "model Q1", [](auto& p) -> auto& { return p.k_rho; }),
+        positive(
+            "k_alpha", "1/s", "move-to-point heading gain", "model Q1", [](auto& p) -> auto& { return p.k_alpha; }),
+        positive(
+            "polar_k_rho", "1/s", "polar law k_rho", "model Q1", [](auto& p) -> auto& { return p.polar_k_rho; }),
+        any(
+            "polar_k_alpha", "1/s", "polar law k_alpha (> k_rho)", "model Q1",
+            [](auto& p) -> auto& { return p.polar_k_alpha; }),
+        any(
+            "polar_k_beta", "1/s", "polar law k_beta (< 0)", "model Q1",
+            [](auto& p) -> auto& { return p.polar_k_beta; }),
+        optional_real(
+            "final_heading_rad", "rad", "polar law goal heading; none: the last segment's", "model Q1", -kInf, false,
+            [](auto& p) -> auto& { return p.final_heading_rad; }),
+        positive(
+            "v_max", "m/s", "speed limit", "model Q1 (0.2); paper preset 0.4 for 95 s (s13)",
+            [](auto& p) -> auto& { return p.v_max; }),
+        positive(
+            "omega_max", "rad/s", "yaw-rate limit", "model Q1", [](auto& p) -> auto& { return p.omega_max; }),
+        positive(
+            "accept_radius_m", "m", "intermediate waypoint accept radius", "model Q1",
+            [](auto& p) -> auto& { return p.accept_radius_m; }),
+        positive(
+            "final_accept_radius_m", "m", "final waypoint accept radius", "model Q1",
+            [](auto& p) -> auto& { return p.final_accept_radius_m; }),
+    };
   }
+  /// What ranges cannot say: the polar law's stability conditions (k_beta < 0 < k_rho < k_alpha).
+  [[nodiscard]] std::optional<Error> check_relations() const noexcept {
+    if (law != BaseControlLaw::kPolarPose) return std::nullopt;
+    if (!(polar_k_beta < 0.0)) return Error{ErrorCode::kNotLess, "polar_k_beta", polar_k_beta, 0.0};
+    if (!(polar_k_alpha > polar_k_rho)) return Error{ErrorCode::kNotLess, "polar_k_rho", polar_k_rho, polar_k_alpha};
+    return std::nullopt;
+  }
+  /// The first invalid field, named by its key (`base.k_rho`, ...), or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
 };
 
 /// Validates a waypoint list: at least a start and one goal, all finite.

@@ -24,6 +24,7 @@
 #include <numbers>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/core/ticks.hpp"
 
 namespace mobarm::control {
@@ -43,6 +44,8 @@ inline constexpr std::array<const char*, 5> kModeNames{"driving", "braking", "ar
 /// When an arm target counts as reached: settled within the joint tolerance for settle_time_s, or after a
 /// fixed dwell.
 enum class AdvanceRule : std::uint8_t { kSettled, kFixedDwell };
+/// The AdvanceRule values' names, in order (the scenario's `supervisor.advance`).
+inline constexpr std::array<std::string_view, 2> kAdvanceRuleNames{"settled", "fixed_dwell"};
 
 /// The supervisor's thresholds and rules (the scenario's `supervisor` table).
 struct SupervisorParameters {
@@ -54,15 +57,33 @@ struct SupervisorParameters {
   double dwell_s = 1.0;  ///< fixed-dwell rule [s]
   bool robust = false;   ///< re-engage the base after a push at rest
 
-  /// The first invalid field, named as its scenario key, or nothing.
-  [[nodiscard]] std::optional<Error> validate() const noexcept {
-    Checks checks;
-    checks.positive("supervisor.wheel_still_rad_s", wheel_still_rad_s)
-        .positive("supervisor.joint_tolerance_rad", joint_tolerance_rad)
-        .non_negative("supervisor.settle_time_s", settle_time_s)
-        .positive("supervisor.dwell_s", dwell_s);
-    return checks.result();
+  /// The scenario table these fields are read from.
+  static constexpr std::string_view kTable = "supervisor";
+  /// Each field's key, unit, range and source (core/fields.hpp).
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        positive(
+            "wheel_still_rad_s", "rad/s", "epsilon_w of the switch", "model s7",
+            [](auto& p) -> auto& { return p.wheel_still_rad_s; }),
+        positive(
+            "joint_tolerance_rad", "rad", "target reached within", "model Q6: 0.5 deg",
+            [](auto& p) -> auto& { return p.joint_tolerance_rad; }),
+        non_negative(
+            "settle_time_s", "s", "held for", "model Q6: 0.1 s", [](auto& p) -> auto& { return p.settle_time_s; }),
+        choice(
+            "advance", "settled or fixed_dwell", "model Q6", kAdvanceRuleNames,
+            [](auto& p) -> auto& { return p.advance; }),
+        positive(
+            "dwell_s", "s", "fixed-dwell time", "model Q6 alternative: 1 s",
+            [](auto& p) -> auto& { return p.dwell_s; }),
+        flag(
+            "robust", "re-engage the base after a push at rest", "model s13",
+            [](auto& p) -> auto& { return p.robust; }),
+    };
   }
+  /// The first invalid field, named by its key (`supervisor.dwell_s`), or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
 };
 
 /// What the supervisor reads each tick.

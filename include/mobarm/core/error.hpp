@@ -90,6 +90,9 @@ struct Error {
   /// where along a path the limit is violated: the first unreachable point [m] (NaN: not a path's)
   double at[3] = {std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN(),
                   std::numeric_limits<double>::quiet_NaN()};
+  /// The struct the parameter belongs to ("arm" for "home[theta1]"), when `parameter` is not a
+  /// dotted key of its own: describe() prints "scope.parameter".
+  const char* scope = "";
 
   /// True for the workspace limits that arm IK reports (an unreachable target, not a bad parameter).
   [[nodiscard]] constexpr bool is_unreachable() const noexcept {
@@ -113,6 +116,15 @@ struct Number {
 
 /// The message of the code and its numbers alone (describe() adds the place along a path).
 inline int describe_limit(const Error& e, char* out, std::size_t size) noexcept {
+  if (*e.scope != '\0') {
+    // "scope." first, then the message of the unscoped error after it (no buffer of its own).
+    const int n = std::snprintf(out, size, "%s.", e.scope);
+    if (n < 0 || std::size_t(n) >= size) return n;
+    Error unscoped = e;
+    unscoped.scope = "";
+    const int rest = describe_limit(unscoped, out + n, size - std::size_t(n));
+    return rest < 0 ? rest : n + rest;
+  }
   const char* p = e.parameter;
   const detail::Number value(e.value), bound(e.bound), bound2(e.bound2);
   const char* v = value.text;

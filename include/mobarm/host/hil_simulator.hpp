@@ -70,7 +70,7 @@ class HilSimulator {
     if (!reference) return reference.error();
     auto pushes = robot::PushSchedule<double>::create(s.pushes, s.robot.plant.dt);
     if (!pushes) return pushes.error();
-    auto encoder = robot::Encoder<double>::create(s.robot.sensors.encoder, s.robot.plant.dt);
+    auto encoder = robot::Encoder<double>::create(s.robot.sensors, s.robot.plant.dt);
     if (!encoder) return encoder.error();
     const double tick_ns = s.robot.plant.dt * 1e9;
     if (!(tick_ns >= 1.0 && tick_ns <= 4e9) || std::abs(tick_ns - std::round(tick_ns)) > 1e-6 * tick_ns)

@@ -41,6 +41,7 @@
 #include <tuple>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/kinematics/angles.hpp"
 #include "mobarm/kinematics/diff_drive.hpp"
@@ -68,9 +69,47 @@ struct ArmParameters {
   /// Home pose as joint angles (theta1, theta2, theta3_0) [rad] (docs/model.md Q6: 90 deg each).
   std::array<double, 3> home{std::numbers::pi / 2, std::numbers::pi / 2, std::numbers::pi / 2};
 
-  /// The first invalid field, named as its scenario key (`arm.l2`, ...), or nothing: lengths finite and
-  /// positive (h1, l5 finite), limits ordered, a four-bar that can close.
-  [[nodiscard]] std::optional<Error> validate() const noexcept;
+  /// The scenario table these fields are read from.
+  static constexpr std::string_view kTable = "arm";
+  /// Each field's key, unit, range and source (core/fields.hpp).
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        non_negative(
+            "l0", "m", "arm origin to joint-1 axis", "Table 2", [](auto& p) -> auto& { return p.l0; }),
+        positive(
+            "l1", "m", "joint-1 axis to shoulder", "Table 2", [](auto& p) -> auto& { return p.l1; }),
+        positive(
+            "l2", "m", "link 2", "Table 2", [](auto& p) -> auto& { return p.l2; }),
+        positive(
+            "l3", "m", "link 3", "Table 2", [](auto& p) -> auto& { return p.l3; }),
+        positive(
+            "l3_inner", "m", "crank l3I", "Table 2", [](auto& p) -> auto& { return p.l3_inner; }),
+        positive(
+            "l3_outer", "m", "rear lever l3O", "Table 2", [](auto& p) -> auto& { return p.l3_outer; }),
+        positive(
+            "l4", "m", "rod l4", "Table 2", [](auto& p) -> auto& { return p.l4; }),
+        non_negative(
+            "d5", "m", "lateral tool offset", "Table 2", [](auto& p) -> auto& { return p.d5; }),
+        any(
+            "h1", "m", "shoulder height", "model s8 default 0, T11", [](auto& p) -> auto& { return p.h1; }),
+        non_negative(
+            "l5", "m", "wrist to tool", "model s8 default 0, T11", [](auto& p) -> auto& { return p.l5; }),
+        triple(
+            "servo_min", "rad", "servo lower limits theta1..3", "assumed 0",
+            [](auto& p) -> auto& { return p.servo_min; }),
+        triple(
+            "servo_max", "rad", "servo upper limits theta1..3", "assumed pi",
+            [](auto& p) -> auto& { return p.servo_max; }),
+        triple(
+            "home", "rad", "home (theta1, theta2, theta3_0)", "model Q6: 90 deg each",
+            [](auto& p) -> auto& { return p.home; }),
+    };
+  }
+  /// What ranges cannot say: limits ordered, a four-bar that can close, a home pose it can hold.
+  [[nodiscard]] std::optional<Error> check_relations() const noexcept;
+  /// The first invalid field, named by its key (`arm.l2`, ...), or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
 
   /// The lengths the forward kinematics reads (the servo limits and the home pose do not enter
   /// it): two arms whose geometry() are equal place the tool at the same point for the same angles.
@@ -335,7 +374,7 @@ class ArmKinematics {
   [[nodiscard]] const ArmParameters& parameters() const noexcept { return parameters_; }
 
  private:
-  friend std::optional<Error> ArmParameters::validate() const noexcept;
+  friend std::optional<Error> ArmParameters::check_relations() const noexcept;
   struct Unchecked {};
   ArmKinematics(const ArmParameters& p, Unchecked) noexcept
       : parameters_(p),
@@ -375,41 +414,28 @@ class ArmKinematics {
   Scalar servo_max_[kArmServos]{};
 };
 
-inline std::optional<Error> ArmParameters::validate() const noexcept {
+inline std::optional<Error> ArmParameters::check_relations() const noexcept {
   Checks checks;
-  checks.non_negative("arm.l0", l0)
-      .positive("arm.l1", l1)
-      .positive("arm.l2", l2)
-      .positive("arm.l3", l3)
-      .positive("arm.l3_inner", l3_inner)
-      .positive("arm.l3_outer", l3_outer)
-      .positive("arm.l4", l4)
-      .non_negative("arm.d5", d5)
-      .finite("arm.h1", h1)
-      .non_negative("arm.l5", l5);
-  static constexpr const char* kRangeNames[kArmServos] = {"arm.servo_range[theta1]", "arm.servo_range[theta2]",
-                                                          "arm.servo_range[theta3]"};
+  static constexpr const char* kRangeNames[kArmServos] = {"servo_range[theta1]", "servo_range[theta2]",
+                                                          "servo_range[theta3]"};
   for (std::size_t j = 0; j < kArmServos; ++j) checks.ordered(kRangeNames[j], servo_min[j], servo_max[j]);
-  checks.finite("arm.home[theta1]", home[0]).finite("arm.home[theta2]", home[1]).finite("arm.home[theta3_0]", home[2]);
   if (checks.failed()) return checks.result();
   // The four-bar closes for some theta3_0 in [0, pi] iff e's range |l2 - l3O| .. l2 + l3O meets
   // the closure range |l4 - l3I| .. l4 + l3I.
   const double e_lo = std::abs(l2 - l3_outer), e_hi = l2 + l3_outer;
   const double closure_lo = std::abs(l4 - l3_inner), closure_hi = l4 + l3_inner;
   if (e_hi < closure_lo || e_lo > closure_hi)
-    return Error{ErrorCode::kFourBarNeverCloses, "arm.l4", l4,
-                 e_hi < closure_lo ? closure_lo - e_hi : e_lo - closure_hi};
+    return Error{ErrorCode::kFourBarNeverCloses, "l4", l4, e_hi < closure_lo ? closure_lo - e_hi : e_lo - closure_hi};
   // The home pose must be a pose the arm can hold: four-bar closed, servos in range.
   const ArmKinematics<double> kinematics(*this, ArmKinematics<double>::Unchecked{});
   auto theta3 = kinematics.servo_from_elbow(home[1], home[2]);
   if (!theta3) {
     Error e = theta3.error();
-    e.parameter = "arm.home[theta3_0]";
+    e.parameter = "home[theta3_0]";
     return e;
   }
   const double servo[kArmServos] = {home[0], home[1], theta3.value()};
-  static constexpr const char* kHomeNames[kArmServos] = {"arm.home[theta1]", "arm.home[theta2]",
-                                                         "arm.home (elbow servo theta3)"};
+  static constexpr const char* kHomeNames[kArmServos] = {"home[theta1]", "home[theta2]", "home (elbow servo theta3)"};
   for (std::size_t j = 0; j < kArmServos; ++j) checks.in_range(kHomeNames[j], servo[j], servo_min[j], servo_max[j]);
   return checks.result();
 }

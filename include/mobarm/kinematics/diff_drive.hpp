@@ -25,6 +25,7 @@
 #include <numbers>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/kinematics/angles.hpp"
 
@@ -36,14 +37,23 @@ struct DiffDriveParameters {
   double wheel_radius_right_m = 0.0095;  ///< R_R [m]
   double wheel_radius_left_m = 0.0095;   ///< R_L [m]
 
-  /// The first invalid field, named as its scenario key, or nothing (all finite and > 0).
-  [[nodiscard]] std::optional<Error> validate() const noexcept {
-    Checks checks;
-    checks.positive("half_track_m", half_track_m)
-        .positive("wheel_radius_right_m", wheel_radius_right_m)
-        .positive("wheel_radius_left_m", wheel_radius_left_m);
-    return checks.result();
+  /// The scenario table these fields are read from.
+  static constexpr std::string_view kTable = "drive";
+  /// Each field's key, unit, range and source (core/fields.hpp).
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        positive(
+            "half_track_m", "m", "L, half the track", "Table 2 '2b = 0.48 m', model T3",
+            [](auto& p) -> auto& { return p.half_track_m; }),
+        positive(
+            "wheel_radius_right_m", "m", "R_R", "Table 2", [](auto& p) -> auto& { return p.wheel_radius_right_m; }),
+        positive(
+            "wheel_radius_left_m", "m", "R_L", "Table 2", [](auto& p) -> auto& { return p.wheel_radius_left_m; }),
+    };
   }
+  /// The first invalid field, named by its key (`drive.half_track_m`), or nothing (all finite and > 0).
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
 };
 
 template <typename Scalar>

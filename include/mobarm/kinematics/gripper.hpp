@@ -22,6 +22,7 @@
 #include <optional>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 
 namespace mobarm::kinematics {
 
@@ -33,22 +34,41 @@ struct GripperParameters {
   double servo_min_rad = 0.0;                        ///< the gripper servo's range, low end [rad]
   double servo_max_rad = std::numbers::pi;           ///< the gripper servo's range, high end [rad]
 
-  /// The first invalid field, named as its scenario key, or nothing.
-  [[nodiscard]] std::optional<Error> validate() const noexcept {
-    Checks checks;
-    checks.positive("gripper.finger_length_m", finger_length_m)
-        .non_negative("gripper.jaw_offset_m", jaw_offset_m)
-        .finite("gripper.parallel_angle_rad", parallel_angle_rad)
-        .finite("gripper.servo_min_rad", servo_min_rad)
-        .finite("gripper.servo_max_rad", servo_max_rad);
-    if (!checks.failed() && !(servo_min_rad < servo_max_rad))
-      checks.fail(Error{ErrorCode::kOutOfRange, "gripper.servo_max_rad", servo_max_rad, servo_min_rad,
-                        std::numeric_limits<double>::infinity()});
-    // The faces must be able to meet: the offset within a finger's reach of the centre line.
-    if (!checks.failed() && !(jaw_offset_m < finger_length_m))
-      checks.fail(Error{ErrorCode::kOutOfRange, "gripper.jaw_offset_m", jaw_offset_m, 0.0, finger_length_m});
-    return checks.result();
+  /// The scenario table these fields are read from.
+  static constexpr std::string_view kTable = "gripper";
+  /// Each field's key, unit, range and source (core/fields.hpp).
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        positive(
+            "finger_length_m", "m", "finger pivot to jaw face", "model Q12 (assumed)",
+            [](auto& p) -> auto& { return p.finger_length_m; }),
+        non_negative(
+            "jaw_offset_m", "m", "a jaw face's distance from the claw's centre line, fingers straight",
+            "model Q12 (assumed)", [](auto& p) -> auto& { return p.jaw_offset_m; }),
+        any(
+            "parallel_angle_rad", "rad", "gripper servo angle with the fingers straight ahead", "model Q12 (assumed)",
+            [](auto& p) -> auto& { return p.parallel_angle_rad; }),
+        any(
+            "servo_min_rad", "rad", "the gripper servo's range, low end", "SG90 datasheet: 180 deg",
+            [](auto& p) -> auto& { return p.servo_min_rad; }),
+        any(
+            "servo_max_rad", "rad", "the gripper servo's range, high end", "SG90 datasheet: 180 deg",
+            [](auto& p) -> auto& { return p.servo_max_rad; }),
+    };
   }
+  /// What ranges cannot say: an ordered servo range, and faces that can meet.
+  [[nodiscard]] std::optional<Error> check_relations() const noexcept {
+    if (!(servo_min_rad < servo_max_rad))
+      return Error{ErrorCode::kOutOfRange, "servo_max_rad", servo_max_rad, servo_min_rad,
+                   std::numeric_limits<double>::infinity()};
+    // The offset must lie within a finger's reach of the centre line.
+    if (!(jaw_offset_m < finger_length_m))
+      return Error{ErrorCode::kOutOfRange, "jaw_offset_m", jaw_offset_m, 0.0, finger_length_m};
+    return std::nullopt;
+  }
+  /// The first invalid field, named by its key (`gripper.finger_length_m`), or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
 
   /// The servo angle at which the jaw faces meet [rad].
   [[nodiscard]] double closed_angle() const noexcept {

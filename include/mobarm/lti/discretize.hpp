@@ -21,8 +21,10 @@
 
 #include <Eigen/Core>
 #include <Eigen/LU>
+#include <array>
 #include <cmath>
 #include <numbers>
+#include <string_view>
 #include <unsupported/Eigen/MatrixFunctions>
 
 #include "mobarm/core/error.hpp"
@@ -32,6 +34,8 @@ namespace mobarm::lti {
 
 /// How a continuous model is discretised: zero-order hold (exact for held inputs) or Tustin.
 enum class Discretization : std::uint8_t { kZeroOrderHold, kTustin };
+/// The Discretization values' names, in order (the scenario's `discretization`).
+inline constexpr std::array<std::string_view, 2> kDiscretizationNames{"zoh", "tustin"};
 
 template <int NumStates, int NumInputs, int NumOutputs>
 /// A discrete-time state space (Ad, Bd, Cd, Dd) with its sample period.

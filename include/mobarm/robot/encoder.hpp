@@ -32,14 +32,19 @@
 #include <numbers>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/core/ticks.hpp"
 
 namespace mobarm::robot {
 
 /// One channel, or two in quadrature (which also counts direction).
 enum class EncoderChannels : std::uint8_t { kSingle, kQuadrature };
+/// The EncoderChannels values' names, in order.
+inline constexpr std::array<std::string_view, 2> kEncoderChannelsNames{"single", "quadrature"};
 /// How speed is estimated from the edges: counts per sample period, or the time between edges.
 enum class SpeedEstimator : std::uint8_t { kCountsPerSample, kEdgeTiming };
+/// The SpeedEstimator values' names, in order.
+inline constexpr std::array<std::string_view, 2> kSpeedEstimatorNames{"counts_per_sample", "edge_timing"};
 
 /// A wheel encoder's disk, channels and speed estimator (the scenario's `sensors.encoder` table).
 struct EncoderParameters {
@@ -56,29 +61,53 @@ struct EncoderParameters {
   /// The most slots accepted (keeps slots x 4 and the counts of any run far inside int64).
   static constexpr int kMaxSlots = 1 << 20;  // keeps slots * 4 and the counts of any run far inside int64
 
-  /// The first invalid field, named as its scenario key, or nothing.
-  [[nodiscard]] std::optional<Error> validate() const noexcept {
-    Checks checks;
-    if (!(slots >= 1 && slots <= kMaxSlots))
-      checks.fail(Error{ErrorCode::kOutOfRange, "sensors.encoder.slots", double(slots), 1.0, double(kMaxSlots)});
-    const bool quadrature = channels == EncoderChannels::kQuadrature;
-    const bool edges_ok = edges_per_slot == 1 || edges_per_slot == 2 || (quadrature && edges_per_slot == 4);
-    if (!edges_ok)
-      checks.fail(Error{ErrorCode::kOutOfRange,
-                        quadrature ? "sensors.encoder.edges_per_slot (quadrature: 1, 2 or 4)"
-                                   : "sensors.encoder.edges_per_slot (one channel: 1 or 2)",
-                        double(edges_per_slot), 1.0, quadrature ? 4.0 : 2.0});
-    checks.positive("sensors.encoder.sample_period_s", sample_period_s)
-        .positive("sensors.encoder.timer_resolution_s", timer_resolution_s)
-        .positive("sensors.encoder.timeout_s", timeout_s);
-    return checks.result();
+  /// The scenario table these fields are read from (under `sensors`).
+  static constexpr std::string_view kTable = "encoder";
+  /// Each field's key, unit, range and source (core/fields.hpp).
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        integer(
+            "slots", "1", "slots per revolution of the encoder disk", "paper s3: 20", 1, kMaxSlots,
+            [](auto& p) -> auto& { return p.slots; }),
+        choice(
+            "channels", "single (direction from the voltage sign) or quadrature", "model s14", kEncoderChannelsNames,
+            [](auto& p) -> auto& { return p.channels; }),
+        integer(
+            "edges_per_slot", "1", "edges counted per slot (single: 1, 2; quadrature: 1, 2, 4)", "model s14", 1, 4,
+            [](auto& p) -> auto& { return p.edges_per_slot; }),
+        choice(
+            "estimator", "speed from counts_per_sample or edge_timing", "model s14", kSpeedEstimatorNames,
+            [](auto& p) -> auto& { return p.estimator; }),
+        positive(
+            "sample_period_s", "s", "speed estimate period (whole ticks)", "model s14",
+            [](auto& p) -> auto& { return p.sample_period_s; }),
+        positive(
+            "timer_resolution_s", "s", "edge-timing clock resolution", "model s14 (Uno micros(): 4 us)",
+            [](auto& p) -> auto& { return p.timer_resolution_s; }),
+        positive(
+            "timeout_s", "s", "edge timing: no edge this long reads as zero speed", "model s14",
+            [](auto& p) -> auto& { return p.timeout_s; }),
+    };
   }
+  /// What a range cannot say: the edges a channel setting can count.
+  [[nodiscard]] std::optional<Error> check_relations() const noexcept {
+    const bool quadrature = channels == EncoderChannels::kQuadrature;
+    if (edges_per_slot == 1 || edges_per_slot == 2 || (quadrature && edges_per_slot == 4)) return std::nullopt;
+    return Error{ErrorCode::kOutOfRange,
+                 quadrature ? "edges_per_slot (quadrature: 1, 2 or 4)" : "edges_per_slot (one channel: 1 or 2)",
+                 double(edges_per_slot), 1.0, quadrature ? 4.0 : 2.0};
+  }
+  /// The first invalid field, named by its key (`encoder.slots`), or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
   /// Edges per revolution E = slots x edges_per_slot.
   [[nodiscard]] int edges_per_revolution() const noexcept { return slots * edges_per_slot; }
 };
 
 /// What the wheel PI and the supervisor read as the wheel speeds.
 enum class WheelFeedback : std::uint8_t { kExact, kEncoder };
+/// The WheelFeedback values' names, in order.
+inline constexpr std::array<std::string_view, 2> kWheelFeedbackNames{"exact", "encoder"};
 
 /// The robot's sensors.  The encoders always run (their counts and estimates are signals); the
 /// feedback choice only decides what the loop reads.
@@ -86,8 +115,21 @@ struct SensorParameters {
   /// what the wheel PI and the supervisor read: the exact speeds or the encoders' estimates
   WheelFeedback wheel_feedback = WheelFeedback::kExact;
   EncoderParameters encoder;  ///< both wheels' encoders
-  /// The first invalid field, named as its scenario key, or nothing.
-  [[nodiscard]] std::optional<Error> validate() const noexcept { return encoder.validate(); }
+
+  /// The scenario table these fields are read from.
+  static constexpr std::string_view kTable = "sensors";
+  /// Each field's key, unit, range and source (core/fields.hpp).
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        choice(
+            "wheel_feedback", "what the wheel PI and the supervisor read: exact speed or the encoder estimate",
+            "model s14", kWheelFeedbackNames, [](auto& p) -> auto& { return p.wheel_feedback; }),
+        nested([](auto& p) -> auto& { return p.encoder; }),
+    };
+  }
+  /// The first invalid field, named by its key (`sensors.encoder.slots`), or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
 };
 
 template <typename ScalarT>
@@ -98,21 +140,32 @@ class Encoder {
   /// Arithmetic type of the angles and estimates.
   using Scalar = ScalarT;
 
-  /// `dt` is the tick at which update() is called [s].
+  /// `dt` is the tick at which update() is called [s].  Errors name the keys under `encoder`.
   [[nodiscard]] static Expected<Encoder> create(const EncoderParameters& p, double dt) noexcept {
     if (auto e = p.validate()) return *e;
-    auto sample = ticks_for("sensors.encoder.sample_period_s", p.sample_period_s, dt);
+    constexpr const char* kSamplePeriod = declared_key<EncoderParameters>("sample_period_s");
+    constexpr const char* kTimeout = declared_key<EncoderParameters>("timeout_s");
+    auto sample = ticks_for(kSamplePeriod, p.sample_period_s, dt);
     if (!sample) return sample.error();
     const double ratio = p.sample_period_s / dt;
     if (sample.value() == 0 || std::abs(ratio - double(sample.value())) > 1e-9 * ratio)
-      return Error{ErrorCode::kNotIntegerSamples, "sensors.encoder.sample_period_s", p.sample_period_s, dt, ratio};
-    auto timeout = ticks_for("sensors.encoder.timeout_s", p.timeout_s, p.timer_resolution_s);
+      return Error{ErrorCode::kNotIntegerSamples, kSamplePeriod, p.sample_period_s, dt, ratio};
+    auto timeout = ticks_for(kTimeout, p.timeout_s, p.timer_resolution_s);
     if (!timeout) return timeout.error();
     // A timeout shorter than one timer tick would read every wheel as standing still.
-    if (timeout.value() == 0)
-      return Error{ErrorCode::kOutOfRange, "sensors.encoder.timeout_s (at least the timer resolution)", p.timeout_s,
-                   p.timer_resolution_s, std::numeric_limits<double>::infinity()};
+    if (timeout.value() == 0) {
+      Error e{ErrorCode::kOutOfRange, "timeout_s (at least the timer resolution)", p.timeout_s, p.timer_resolution_s,
+              std::numeric_limits<double>::infinity()};
+      e.scope = EncoderParameters::kTable.data();
+      return e;
+    }
     return Encoder(p, dt, sample.value(), timeout.value());
+  }
+  /// The encoder of `sensors`; errors name the scenario keys (`sensors.encoder.timeout_s`).
+  [[nodiscard]] static Expected<Encoder> create(const SensorParameters& sensors, double dt) noexcept {
+    auto encoder = create(sensors.encoder, dt);
+    if (!encoder) return composed_error<SensorParameters>(encoder.error(), SensorParameters::kTable);
+    return encoder;
   }
 #if MOBARM_HAS_EXCEPTIONS
   /// Host builds: as create(), throwing ParameterError (UnreachableError for an arm target) instead of

@@ -322,7 +322,7 @@ class MobileManipulator {
     if (!controller) return controller.error();
     auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
     if (!pushes) return pushes.error();
-    auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
+    auto encoder = Encoder<Scalar>::create(s.robot.sensors, s.robot.plant.dt);
     if (!encoder) return encoder.error();
     auto ticks = run_ticks(s);
     if (!ticks) return ticks.error();

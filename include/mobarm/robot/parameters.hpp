@@ -15,6 +15,7 @@
 #include "mobarm/control/pi_controller.hpp"
 #include "mobarm/control/supervisor.hpp"
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/kinematics/arm.hpp"
 #include "mobarm/kinematics/gripper.hpp"
 #include "mobarm/robot/encoder.hpp"
@@ -25,6 +26,35 @@ namespace mobarm::robot {
 /// docs/model.md Q2: (b) the identified plant K/(1 + tau s) under an outer PI (default), or (a) the
 /// servo's own closed loop, unit gain, commanded with the reference directly.
 enum class ServoReading : std::uint8_t { kOuterLoop, kUnitGain };
+/// The ServoReading values' names, in order.
+inline constexpr std::array<std::string_view, 2> kServoReadingNames{"outer_loop", "unit_gain"};
+
+/// One member of an optional PI gain pair (`wheel_gains.kc`, ...) as a field.  Setting one member
+/// of an unset pair starts from the gains the tuning rule derives, so that the other member keeps
+/// its derived value; none sets nothing (the full listing of a preset carries none for both).
+template <bool kServo, double control::PiGains::*kMember>
+struct GainAccess {
+  /// The gain in `r`, none when the pair is unset.
+  template <class Robot>
+  static FieldValue get(const Robot& r) noexcept {
+    const auto& g = kServo ? r.servo_gains : r.wheel_gains;
+    FieldValue v;
+    v.none = !g.has_value();
+    if (g) v.numbers[0] = (*g).*kMember;
+    return v;
+  }
+  /// Sets the gain in `r` (the pair derived first when unset); none sets nothing.
+  template <class Robot>
+  static void set(Robot& r, const FieldValue& v) noexcept {
+    if (v.none) return;
+    auto& g = kServo ? r.servo_gains : r.wheel_gains;
+    if (!g) {
+      auto derived = kServo ? r.servo_pi_gains() : r.wheel_pi_gains();
+      g = derived ? derived.value() : control::PiGains{};
+    }
+    (*g).*kMember = v.numbers[0];
+  }
+};
 
 /// Every parameter of the robot: plant, controllers, arm, mount, supervisor, sensors (the scenario's `robot`
 /// part).
@@ -51,23 +81,57 @@ struct RobotParameters {
   SensorParameters sensors;                        ///< the sensors
   control::PathParameters path;                    ///< the limits arm paths are time-scaled within
 
-  /// The first invalid field, named as its scenario key, or nothing.
-  [[nodiscard]] std::optional<Error> validate() const noexcept {
-    Checks checks;
-    checks.merge(plant.validate()).merge(arm.validate()).merge(base.validate()).merge(supervisor.validate());
-    checks.merge(sensors.validate()).merge(path.validate()).merge(gripper.validate());
-    if (!std::isinf(voltage_limit_v) || voltage_limit_v < 0) checks.positive("voltage_limit_v", voltage_limit_v);
-    if (wheel_gains) checks.positive("wheel_gains.kc", wheel_gains->kc).positive("wheel_gains.ti_s", wheel_gains->ti_s);
-    if (servo_gains) checks.positive("servo_gains.kc", servo_gains->kc).positive("servo_gains.ti_s", servo_gains->ti_s);
-    if (!std::isnan(servo_closed_loop_time_constant_s))
-      checks.positive("servo_closed_loop_time_constant_s", servo_closed_loop_time_constant_s);
-    checks.in_range("wheel_reference_margin", wheel_reference_margin, 1e-3, 1.0);
-    checks.finite("mount_m", mount_m[0]).finite("mount_m", mount_m[1]).finite("mount_m", mount_m[2]);
-    checks.finite("gripper_home_rad", gripper_home_rad);
-    if (!checks.failed() && servo_reading == ServoReading::kOuterLoop && plant.servo.gain < 0)
-      checks.fail(Error{ErrorCode::kNotPositive, "servo.gain", plant.servo.gain});
-    return checks.result();
+  /// Each field's key, unit, range and source (core/fields.hpp); the plant's fields are flattened
+  /// into the robot's, the other structs keep their tables' names.
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    using control::PiGains;
+    constexpr double kInf = std::numeric_limits<double>::infinity();
+    return std::tuple{
+        nested([](auto& r) -> auto& { return r.plant; }),
+        positive_or_inf(
+            "voltage_limit_v", "V", "|u| limit of the wheel voltages; inf: none", "model Q3",
+            [](auto& r) -> auto& { return r.voltage_limit_v; }),
+        real(
+            "wheel_reference_margin", "1", "wheel references <= margin K_s u_max", "model Q1", 1e-3, 1.0, false,
+            [](auto& r) -> auto& { return r.wheel_reference_margin; }),
+        choice(
+            "servo_reading", "outer_loop (b): identified plant under an outer PI; unit_gain (a)", "model Q2",
+            kServoReadingNames, [](auto& r) -> auto& { return r.servo_reading; }),
+        optional_real(
+            "servo_closed_loop_time_constant_s", "s", "SIMC tau_c; none: the servo dead time", "model Q2", 0.0, true,
+            [](auto& r) -> auto& { return r.servo_closed_loop_time_constant_s; }),
+        custom<GainAccess<false, &PiGains::kc>>({"wheel_gains.kc", "V/(rad/s)", "wheel PI gain; none: modulus optimum",
+                                                 "model Q4", FieldType::kGain, 0.0, kInf, true}),
+        custom<GainAccess<false, &PiGains::ti_s>>({"wheel_gains.ti_s", "s",
+                                                   "wheel PI integral time; none: modulus optimum", "model Q4",
+                                                   FieldType::kGain, 0.0, kInf, true}),
+        custom<GainAccess<true, &PiGains::kc>>(
+            {"servo_gains.kc", "1/rad", "joint PI gain; none: SIMC", "model Q2", FieldType::kGain, 0.0, kInf, true}),
+        custom<GainAccess<true, &PiGains::ti_s>>({"servo_gains.ti_s", "s", "joint PI integral time; none: SIMC",
+                                                  "model Q2", FieldType::kGain, 0.0, kInf, true}),
+        any(
+            "gripper_home_rad", "rad", "gripper setpoint where a target sets none", "model Q6",
+            [](auto& r) -> auto& { return r.gripper_home_rad; }),
+        triple(
+            "mount_m", "m", "arm-frame origin in the chassis frame", "model Q9",
+            [](auto& r) -> auto& { return r.mount_m; }),
+        nested([](auto& r) -> auto& { return r.arm; }),
+        nested([](auto& r) -> auto& { return r.base; }),
+        nested([](auto& r) -> auto& { return r.supervisor; }),
+        nested([](auto& r) -> auto& { return r.path; }),
+        nested([](auto& r) -> auto& { return r.gripper; }),
+        nested([](auto& r) -> auto& { return r.sensors; }),
+    };
   }
+  /// What ranges cannot say: under an outer loop the servo's gain must be positive.
+  [[nodiscard]] std::optional<Error> check_relations() const noexcept {
+    if (servo_reading == ServoReading::kOuterLoop && plant.servo.gain < 0)
+      return Error{ErrorCode::kNotPositive, "servo.gain", plant.servo.gain};
+    return std::nullopt;
+  }
+  /// The first invalid field, named by its scenario key, or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
 
   /// The wheel-speed PI gains in force (Q4: Kc = T1 / (2 K_s Tsigma), Ti = T1).
   [[nodiscard]] Expected<control::PiGains> wheel_pi_gains() const noexcept {

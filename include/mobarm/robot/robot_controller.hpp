@@ -365,7 +365,7 @@ class RobotController {
       if (s.robot.path.preview) {
         auto servo_gains = s.robot.servo_pi_gains();
         if (!servo_gains) return servo_gains.error();
-        path_lead_s_ = s.robot.servo_velocity_lag(servo_gains.value());
+        path_lead_s_ = s.robot.servo_velocity_lag(servo_gains.value()) + s.robot.path.preview_extra_s;
       }
     }
     reset(home_joints());

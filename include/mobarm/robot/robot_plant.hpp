@@ -180,12 +180,22 @@ struct RobotPlantParameters {
   WheelPlantParameters wheel;             ///< the identified wheel plant
   ServoPlantParameters servo;             ///< the servo model
 
-  /// The first invalid field, named as its scenario key, or nothing.
-  [[nodiscard]] std::optional<Error> validate() const noexcept {
-    Checks checks;
-    checks.positive("dt", dt).merge(drive.validate()).merge(wheel.validate()).merge(servo.validate());
-    return checks.result();
+  /// Each field's key, unit, range and source (core/fields.hpp); the nested tables keep their names.
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        positive(
+            "dt", "s", "fixed step", "Table 1", [](auto& p) -> auto& { return p.dt; }),
+        choice(
+            "discretization", "plants discretized by zoh (exact) or tustin", "model s4", lti::kDiscretizationNames,
+            [](auto& p) -> auto& { return p.discretization; }),
+        nested([](auto& p) -> auto& { return p.drive; }),
+        nested([](auto& p) -> auto& { return p.wheel; }),
+        nested([](auto& p) -> auto& { return p.servo; }),
+    };
   }
+  /// The first invalid field, named by its scenario key (`dt`, `wheel.b0`), or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
 };
 
 /// The robot without its controllers (see the file's header): step() advances both wheels, the four servos

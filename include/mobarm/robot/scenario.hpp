@@ -13,6 +13,7 @@
 #include "mobarm/control/base_controller.hpp"
 #include "mobarm/core/counters.hpp"
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/core/static_vector.hpp"
 #include "mobarm/robot/parameters.hpp"
 
@@ -60,12 +61,28 @@ struct Scenario {
   StaticVector<Push, kMaxPushes> pushes;  ///< disturbances
   double duration_s = 0.0;                ///< simulated time of a run [s]
 
+  /// Each scalar field's key, unit, range and source (core/fields.hpp); the robot's fields are
+  /// flattened into the scenario's.  The lists are robot/scenario_schema.hpp's kScenarioLists.
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        positive(
+            "duration_s", "s", "simulated time", "scenario", [](auto& s) -> auto& { return s.duration_s; }),
+        any(
+            "initial_heading_rad", "rad", "heading at the first waypoint", "model s8 (assumed 0)",
+            [](auto& s) -> auto& { return s.initial_heading_rad; }),
+        nested([](auto& s) -> auto& { return s.robot; }),
+    };
+  }
   /// Everything but the targets' reachability (MobileManipulator::create checks that with IK).
   [[nodiscard]] std::optional<Error> validate() const noexcept {
     MOBARM_COUNT(scenario_validations);
+    return check_declared(*this);
+  }
+  /// The lists: sizes within capacity, every number finite, paths well formed.
+  [[nodiscard]] std::optional<Error> check_relations() const noexcept {
     Checks checks;
-    checks.merge(robot.validate()).merge(control::validate_waypoints(waypoints));
-    checks.finite("initial_heading_rad", initial_heading_rad).positive("duration_s", duration_s);
+    checks.merge(control::validate_waypoints(waypoints));
     if (arm_targets.overflowed())
       checks.fail(
           Error{ErrorCode::kExceedsCapacity, "arm_targets", double(kMaxArmTargets + 1), double(kMaxArmTargets)});

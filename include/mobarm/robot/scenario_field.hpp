@@ -1,8 +1,7 @@
 // SPDX-License-Identifier: BSD-3-Clause
 #pragma once
-// What a scenario field is: its type, its value whatever the type, and its declaration (key, unit,
-// description, source, range and accessors), for one number or for a list of rows.  The fields
-// themselves are robot/scenario_schema.hpp's.  Firmware-safe: constexpr data, noexcept accessors.
+// What a scenario field is: one number (a field declared beside its struct, core/fields.hpp, under
+// its dotted scenario key) or a list of rows.  Firmware-safe: constexpr data, noexcept accessors.
 
 #include <cstddef>
 #include <cstdint>
@@ -10,74 +9,17 @@
 #include <string_view>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/robot/scenario.hpp"
 
 namespace mobarm::robot {
 
-/// How a scenario field's value is stored and checked.
-enum class FieldType : std::uint8_t {
-  kReal,          ///< a number
-  kOptionalReal,  ///< a number, or none: derived (stored as NaN)
-  kBool,
-  kChoice,   ///< one of `choices` (an enum)
-  kTriple,   ///< three numbers
-  kGain,     ///< one member of an optional PI gain pair; none: derived by the tuning rule
-  kInteger,  ///< a whole number (a count), in [min, max]
-};
+using mobarm::FieldType;
+using mobarm::FieldValue;
 
-/// A field's value, whatever its type.
-struct FieldValue {
-  std::array<double, 3> numbers{};  ///< kReal, kOptionalReal, kGain: [0]; kTriple: all three
-  bool flag = false;                ///< kBool
-  std::size_t choice = 0;           ///< kChoice: index into `choices`
-  bool none = false;                ///< kOptionalReal, kGain: derived
-};
-
-/// One scalar scenario field: key, unit, description, valid range and accessors, declared once for the TOML
-/// loader, the CLI, Python and the FMU.
-struct ScenarioField {
-  std::string_view key;                                   ///< the dotted key (`base.v_max`)
-  std::string_view unit;                                  ///< its unit
-  std::string_view description;                           ///< what it means
-  std::string_view source;                                ///< where the default comes from (docs/model.md sections)
-  FieldType type;                                         ///< how its value is stored and checked
-  double min = -std::numeric_limits<double>::infinity();  ///< valid range of each number
-  double max = std::numeric_limits<double>::infinity();   ///< upper end of the valid range
-  bool min_exclusive = false;                             ///< (min, max] instead of [min, max]
-  bool infinity_allowed = false;                          ///< +inf is a value ("none"), not an error
-  std::span<const std::string_view> choices{};            ///< the names of a kChoice field's values
-  FieldValue (*get)(const Scenario&) noexcept = nullptr;  ///< reads the field from a scenario
-  /// writes the field into a scenario (after check())
-  void (*set)(Scenario&, const FieldValue&) noexcept = nullptr;
-
-  /// The value's range check, or the error naming the key.
-  [[nodiscard]] std::optional<Error> check(const FieldValue& v) const noexcept {
-    if (type == FieldType::kBool) return std::nullopt;
-    if (type == FieldType::kChoice) {
-      if (v.choice >= choices.size())
-        return Error{ErrorCode::kOutOfRange, key.data(), double(v.choice), 0.0, double(choices.size() - 1)};
-      return std::nullopt;
-    }
-    if (v.none && (type == FieldType::kOptionalReal || type == FieldType::kGain)) return std::nullopt;
-    if (type == FieldType::kInteger) {
-      const double x = v.numbers[0];
-      if (!std::isfinite(x)) return Error{ErrorCode::kNonFinite, key.data(), x};
-      if (x != std::floor(x)) return Error{ErrorCode::kNotWhole, key.data(), x};
-      if (!(x >= min && x <= max)) return Error{ErrorCode::kOutOfRange, key.data(), x, min, max};
-      return std::nullopt;
-    }
-    const int n = type == FieldType::kTriple ? 3 : 1;
-    for (int i = 0; i < n; ++i) {
-      const double x = v.numbers[i];
-      if (std::isinf(x) && x > 0 && infinity_allowed) continue;
-      if (!std::isfinite(x)) return Error{ErrorCode::kNonFinite, key.data(), x};
-      if (min_exclusive && min == 0.0 && !(x > 0.0)) return Error{ErrorCode::kNotPositive, key.data(), x};
-      if (!(min_exclusive ? x > min : x >= min) || !(x <= max))
-        return Error{ErrorCode::kOutOfRange, key.data(), x, min, max};
-    }
-    return std::nullopt;
-  }
-};
+/// One scalar scenario field: key, unit, description, valid range and accessors, declared beside its
+/// struct (core/fields.hpp) and composed into the scenario's dotted keys.
+using ScenarioField = DeclaredField<Scenario>;
 
 /// The most numbers a list row holds (an arc_centre segment: its kind and seven numbers).
 inline constexpr std::size_t kMaxListWidth = 1 + control::kMaxSegmentValues;

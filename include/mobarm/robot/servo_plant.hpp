@@ -23,6 +23,7 @@
 #include <string_view>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/core/numeric.hpp"
 #include "mobarm/lti/delay_line.hpp"
@@ -42,15 +43,28 @@ struct ServoPlantParameters {
   double time_constant_s = 0.0271;  ///< tau [s]
   double delay_s = 0.0128;          ///< lambda [s]
 
-  /// The first invalid field, named as its scenario key, or nothing.
-  [[nodiscard]] std::optional<Error> validate() const noexcept {
-    Checks checks;
-    checks.finite("servo.gain", gain)
-        .positive("servo.time_constant_s", time_constant_s)
-        .non_negative("servo.delay_s", delay_s);
-    if (!checks.failed() && gain == 0.0) checks.fail(Error{ErrorCode::kNotPositive, "servo.gain", gain});
-    return checks.result();
+  /// The scenario table these fields are read from.
+  static constexpr std::string_view kTable = "servo";
+  /// Each field's key, unit, range and source (core/fields.hpp).
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        any(
+            "gain", "rad/unit", "servo K (nonzero)", "eq. 16", [](auto& p) -> auto& { return p.gain; }),
+        positive(
+            "time_constant_s", "s", "servo tau", "eq. 16", [](auto& p) -> auto& { return p.time_constant_s; }),
+        non_negative(
+            "delay_s", "s", "servo dead time lambda (an integer number of steps)", "eq. 16, sign corrected (model T15)",
+            [](auto& p) -> auto& { return p.delay_s; }),
+    };
   }
+  /// What a range cannot say: K is nonzero.
+  [[nodiscard]] std::optional<Error> check_relations() const noexcept {
+    if (gain == 0.0) return Error{ErrorCode::kNotPositive, "gain", gain};
+    return std::nullopt;
+  }
+  /// The first invalid field, named by its key (`servo.gain`), or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
 };
 
 /// An error of the servo's derived model or its discretisation, named by the parameter that

@@ -20,6 +20,7 @@
 #include <string_view>
 
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/fields.hpp"
 #include "mobarm/core/lanes.hpp"
 #include "mobarm/lti/delay_line.hpp"
 #include "mobarm/lti/discrete_plant.hpp"
@@ -38,16 +39,25 @@ struct WheelPlantParameters {
   double a0 = 12.91;     ///< denominator s^0 coefficient [1/s^2]
   double delay_s = 0.0;  ///< input dead time [s], a whole number of ticks
 
-  /// The first invalid field, named as its scenario key, or nothing.
-  [[nodiscard]] std::optional<Error> validate() const noexcept {
-    Checks checks;
-    checks.positive("wheel.b0", b0)
-        .positive("wheel.a1", a1)
-        .positive("wheel.a0", a0)
-        .non_negative("wheel.delay_s", delay_s)
-        .finite("wheel.delay_s", delay_s);
-    return checks.result();
+  /// The scenario table these fields are read from.
+  static constexpr std::string_view kTable = "wheel";
+  /// Each field's key, unit, range and source (core/fields.hpp).
+  static constexpr auto fields() noexcept {
+    using namespace mobarm::fields;
+    return std::tuple{
+        positive(
+            "b0", "rad/(V s^3)", "wheel plant numerator", "eq. 6", [](auto& p) -> auto& { return p.b0; }),
+        positive(
+            "a1", "1/s", "wheel plant s^1 coefficient", "eq. 6", [](auto& p) -> auto& { return p.a1; }),
+        positive(
+            "a0", "1/s^2", "wheel plant s^0 coefficient", "eq. 6", [](auto& p) -> auto& { return p.a0; }),
+        non_negative(
+            "delay_s", "s", "wheel input dead time (whole ticks; an identified motor's)", "model s14 (paper: 0)",
+            [](auto& p) -> auto& { return p.delay_s; }),
+    };
   }
+  /// The first invalid field, named by its key (`wheel.b0`), or nothing.
+  [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
   [[nodiscard]] double static_gain() const noexcept { return b0 / a0; }              ///< [(rad/s)/V]
   [[nodiscard]] double natural_frequency() const noexcept { return std::sqrt(a0); }  ///< [rad/s]
   /// zeta = a1 / (2 sqrt(a0)).

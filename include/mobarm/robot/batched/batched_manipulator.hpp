@@ -319,7 +319,7 @@ class BatchedManipulator {
     const Controller& c = *controllers_[i];
     auto ticks = MobileManipulator<Scalar>::run_ticks(s);
     if (!ticks) return ticks.error();
-    auto encoder = Encoder<Scalar>::create(s.robot.sensors.encoder, s.robot.plant.dt);
+    auto encoder = Encoder<Scalar>::create(s.robot.sensors, s.robot.plant.dt);
     if (!encoder) return encoder.error();
     auto pushes = PushSchedule<Scalar>::create(s.pushes, s.robot.plant.dt);
     if (!pushes) return pushes.error();

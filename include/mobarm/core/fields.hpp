@@ -1,0 +1,555 @@
+// SPDX-License-Identifier: BSD-3-Clause
+#pragma once
+// Fields declared beside the struct that holds them, in the manner of Drake's Serialize visitors:
+//
+//   struct SupervisorParameters {
+//     double dwell_s = 1.0;
+//     static constexpr auto fields() noexcept {
+//       using namespace mobarm::fields;
+//       return std::tuple{positive("dwell_s", "s", "fixed-dwell time", "model Q6",
+//                                  [](auto& p) -> auto& { return p.dwell_s; })};
+//     }
+//   };
+//
+// A struct that holds another declares it with `nested(ref)`: its fields then appear under the
+// nested struct's `kTable` name ("base", "sensors" then "encoder"), and a struct whose kTable is
+// empty is flattened into its parent.  From the declarations, for any root type:
+//   declared_fields<Root>   every leaf with its dotted key (static storage), unit, range and accessors;
+//   check_declared(root)    every single-field check (range, finiteness, whole numbers), keys relative
+//                           to the root and starting with the root's own kTable, then each struct's
+//                           hand-written cross-field rules (`check_relations()`), their errors renamed
+//                           to the composed key (or scoped by the struct's prefix when they name
+//                           something that is not a field, such as "home[theta1]").
+// Firmware-safe: constexpr tables of function pointers, noexcept, no allocation.
+
+#include <array>
+#include <cmath>
+#include <cstddef>
+#include <cstdint>
+#include <limits>
+#include <optional>
+#include <span>
+#include <string_view>
+#include <tuple>
+#include <type_traits>
+#include <utility>
+
+#include "mobarm/core/error.hpp"
+
+namespace mobarm {
+
+/// How a declared field's value is stored and checked.
+enum class FieldType : std::uint8_t {
+  kReal,          ///< a number
+  kOptionalReal,  ///< a number, or none: derived (stored as NaN)
+  kBool,
+  kChoice,   ///< one of `choices` (an enum)
+  kTriple,   ///< three numbers
+  kGain,     ///< one member of an optional PI gain pair; none: derived by the tuning rule
+  kInteger,  ///< a whole number (a count), in [min, max]
+};
+
+/// A field's value, whatever its type.
+struct FieldValue {
+  std::array<double, 3> numbers{};  ///< kReal, kOptionalReal, kGain: [0]; kTriple: all three
+  bool flag = false;                ///< kBool
+  std::size_t choice = 0;           ///< kChoice: index into `choices`
+  bool none = false;                ///< kOptionalReal, kGain: derived
+};
+
+/// What a field is, without how to reach it: key, unit, description, source and valid range.
+struct FieldInfo {
+  std::string_view key;                                   ///< the key (dotted once composed: `base.v_max`)
+  std::string_view unit;                                  ///< its unit
+  std::string_view description;                           ///< what it means
+  std::string_view source;                                ///< where the default comes from (docs/model.md sections)
+  FieldType type = FieldType::kReal;                      ///< how its value is stored and checked
+  double min = -std::numeric_limits<double>::infinity();  ///< valid range of each number
+  double max = std::numeric_limits<double>::infinity();   ///< upper end of the valid range
+  bool min_exclusive = false;                             ///< (min, max] instead of [min, max]
+  bool infinity_allowed = false;                          ///< +inf is a value ("none"), not an error
+  std::span<const std::string_view> choices{};            ///< the names of a kChoice field's values
+
+  /// The value's range check, or the error naming the key (which must be NUL-terminated).
+  [[nodiscard]] std::optional<Error> check(const FieldValue& v) const noexcept {
+    if (type == FieldType::kBool) return std::nullopt;
+    if (type == FieldType::kChoice) {
+      if (v.choice >= choices.size())
+        return Error{ErrorCode::kOutOfRange, key.data(), double(v.choice), 0.0, double(choices.size() - 1)};
+      return std::nullopt;
+    }
+    if (v.none && (type == FieldType::kOptionalReal || type == FieldType::kGain)) return std::nullopt;
+    if (type == FieldType::kInteger) {
+      const double x = v.numbers[0];
+      if (!std::isfinite(x)) return Error{ErrorCode::kNonFinite, key.data(), x};
+      if (x != std::floor(x)) return Error{ErrorCode::kNotWhole, key.data(), x};
+      if (!(x >= min && x <= max)) return Error{ErrorCode::kOutOfRange, key.data(), x, min, max};
+      return std::nullopt;
+    }
+    const int n = type == FieldType::kTriple ? 3 : 1;
+    for (int i = 0; i < n; ++i) {
+      const double x = v.numbers[i];
+      if (std::isinf(x) && x > 0 && infinity_allowed) continue;
+      if (!std::isfinite(x)) return Error{ErrorCode::kNonFinite, key.data(), x};
+      if (min_exclusive && min == 0.0 && !(x > 0.0)) return Error{ErrorCode::kNotPositive, key.data(), x};
+      if (!min_exclusive && min == 0.0 && max == std::numeric_limits<double>::infinity() && x < 0.0)
+        return Error{ErrorCode::kNegative, key.data(), x};
+      if (!(min_exclusive ? x > min : x >= min) || !(x <= max))
+        return Error{ErrorCode::kOutOfRange, key.data(), x, min, max};
+    }
+    return std::nullopt;
+  }
+};
+
+/// A field declared beside its struct: its description and how its value is read and written
+/// (`Access::get(const P&)`, `Access::set(P&, const FieldValue&)` for the declaring struct P).
+template <class Access>
+struct LeafField {
+  FieldInfo info;  ///< the key is the struct's own name for it
+};
+
+/// A struct held by the declaring one: `Ref` returns a reference to it.
+template <class Ref>
+struct NestedFields {};
+
+/// The declaration vocabulary.  Each factory takes an accessor, a captureless lambda returning a
+/// reference into the declaring struct (`[](auto& p) -> auto& { return p.v_max; }`), which is
+/// default-constructed where it is called.
+namespace fields {
+
+/// An unbounded end of a range.
+inline constexpr double kInf = std::numeric_limits<double>::infinity();
+
+/// A number (double).
+template <class Ref>
+struct RealAccess {
+  /// The field's value in `p`.
+  template <class P>
+  static FieldValue get(const P& p) noexcept {
+    FieldValue v;
+    v.numbers[0] = Ref{}(p);
+    return v;
+  }
+  /// Writes `v` into `p` (a value check() passed).
+  template <class P>
+  static void set(P& p, const FieldValue& v) noexcept {
+    Ref{}(p) = v.numbers[0];
+  }
+};
+/// A count held in an integer type.
+template <class Ref>
+struct IntegerAccess {
+  /// The field's value in `p`.
+  template <class P>
+  static FieldValue get(const P& p) noexcept {
+    FieldValue v;
+    v.numbers[0] = static_cast<double>(Ref{}(p));
+    return v;
+  }
+  /// Writes `v` into `p` (a value check() passed).
+  template <class P>
+  static void set(P& p, const FieldValue& v) noexcept {
+    Ref{}(p) = static_cast<std::remove_cvref_t<decltype(Ref{}(p))>>(v.numbers[0]);
+  }
+};
+/// A number where NaN means "derived"; shown as none.
+template <class Ref>
+struct OptionalRealAccess {
+  /// The field's value in `p`.
+  template <class P>
+  static FieldValue get(const P& p) noexcept {
+    FieldValue v;
+    v.numbers[0] = Ref{}(p);
+    v.none = std::isnan(v.numbers[0]);
+    return v;
+  }
+  /// Writes `v` into `p` (a value check() passed).
+  template <class P>
+  static void set(P& p, const FieldValue& v) noexcept {
+    Ref{}(p) = v.none ? std::numeric_limits<double>::quiet_NaN() : v.numbers[0];
+  }
+};
+/// A bool.
+template <class Ref>
+struct FlagAccess {
+  /// The field's value in `p`.
+  template <class P>
+  static FieldValue get(const P& p) noexcept {
+    FieldValue v;
+    v.flag = Ref{}(p);
+    return v;
+  }
+  /// Writes `v` into `p` (a value check() passed).
+  template <class P>
+  static void set(P& p, const FieldValue& v) noexcept {
+    Ref{}(p) = v.flag;
+  }
+};
+/// An enum whose values count from 0.
+template <class Ref>
+struct ChoiceAccess {
+  /// The field's value in `p`.
+  template <class P>
+  static FieldValue get(const P& p) noexcept {
+    FieldValue v;
+    v.choice = static_cast<std::size_t>(Ref{}(p));
+    return v;
+  }
+  /// Writes `v` into `p` (a value check() passed).
+  template <class P>
+  static void set(P& p, const FieldValue& v) noexcept {
+    Ref{}(p) = static_cast<std::remove_cvref_t<decltype(Ref{}(p))>>(v.choice);
+  }
+};
+/// Three numbers (a std::array<double, 3>).
+template <class Ref>
+struct TripleAccess {
+  /// The field's value in `p`.
+  template <class P>
+  static FieldValue get(const P& p) noexcept {
+    FieldValue v;
+    v.numbers = Ref{}(p);
+    return v;
+  }
+  /// Writes `v` into `p` (a value check() passed).
+  template <class P>
+  static void set(P& p, const FieldValue& v) noexcept {
+    Ref{}(p) = v.numbers;
+  }
+};
+
+/// A number in [min, max] (or (min, max] when min_exclusive).
+template <class Ref>
+constexpr LeafField<RealAccess<Ref>> real(std::string_view key, std::string_view unit, std::string_view description,
+                                          std::string_view source, double min, double max, bool min_exclusive,
+                                          Ref) noexcept {
+  return {{key, unit, description, source, FieldType::kReal, min, max, min_exclusive}};
+}
+/// A number > 0.
+template <class Ref>
+constexpr auto positive(std::string_view key, std::string_view unit, std::string_view description,
+                        std::string_view source, Ref ref) noexcept {
+  return real(key, unit, description, source, 0.0, kInf, true, ref);
+}
+/// A number >= 0.
+template <class Ref>
+constexpr auto non_negative(std::string_view key, std::string_view unit, std::string_view description,
+                            std::string_view source, Ref ref) noexcept {
+  return real(key, unit, description, source, 0.0, kInf, false, ref);
+}
+/// Any finite number.
+template <class Ref>
+constexpr auto any(std::string_view key, std::string_view unit, std::string_view description, std::string_view source,
+                   Ref ref) noexcept {
+  return real(key, unit, description, source, -kInf, kInf, false, ref);
+}
+/// A positive number or +inf (none).
+template <class Ref>
+constexpr auto positive_or_inf(std::string_view key, std::string_view unit, std::string_view description,
+                               std::string_view source, Ref ref) noexcept {
+  auto f = positive(key, unit, description, source, ref);
+  f.info.infinity_allowed = true;
+  return f;
+}
+/// A count in [min, max]; the range must fit the integer type.
+template <class Ref>
+constexpr LeafField<IntegerAccess<Ref>> integer(std::string_view key, std::string_view unit,
+                                                std::string_view description, std::string_view source, double min,
+                                                double max, Ref) noexcept {
+  return {{key, unit, description, source, FieldType::kInteger, min, max}};
+}
+/// A number above min, or none (NaN in the struct: derived).
+template <class Ref>
+constexpr LeafField<OptionalRealAccess<Ref>> optional_real(std::string_view key, std::string_view unit,
+                                                           std::string_view description, std::string_view source,
+                                                           double min, bool min_exclusive, Ref) noexcept {
+  return {{key, unit, description, source, FieldType::kOptionalReal, min, kInf, min_exclusive}};
+}
+/// A bool.
+template <class Ref>
+constexpr LeafField<FlagAccess<Ref>> flag(std::string_view key, std::string_view description, std::string_view source,
+                                          Ref) noexcept {
+  return {{key, "", description, source, FieldType::kBool}};
+}
+/// An enum, one of `choices` (its values' names, in order).
+template <class Ref>
+constexpr LeafField<ChoiceAccess<Ref>> choice(std::string_view key, std::string_view description,
+                                              std::string_view source, std::span<const std::string_view> choices,
+                                              Ref) noexcept {
+  FieldInfo info{key, "", description, source, FieldType::kChoice};
+  info.choices = choices;
+  return {info};
+}
+/// Three finite numbers.
+template <class Ref>
+constexpr LeafField<TripleAccess<Ref>> triple(std::string_view key, std::string_view unit, std::string_view description,
+                                              std::string_view source, Ref) noexcept {
+  return {{key, unit, description, source, FieldType::kTriple}};
+}
+/// A field whose reading and writing `Access` spells out (a value derived when unset).
+template <class Access>
+constexpr LeafField<Access> custom(FieldInfo info) noexcept {
+  return {info};
+}
+/// The struct `Ref` returns, its fields under its own kTable name.
+template <class Ref>
+constexpr NestedFields<Ref> nested(Ref) noexcept {
+  return {};
+}
+
+}  // namespace fields
+
+namespace field_detail {
+
+/// Two accessors in a row (outer, then inner), itself an accessor.
+template <class Outer, class Inner>
+struct Then {
+  template <class T>
+  constexpr auto& operator()(T& t) const noexcept {
+    return Inner{}(Outer{}(t));
+  }
+};
+/// The root itself.
+struct Identity {
+  template <class T>
+  constexpr T& operator()(T& t) const noexcept {
+    return t;
+  }
+};
+
+/// A struct's table name: its kTable, or empty (flattened into its parent).
+template <class T>
+constexpr std::string_view table_name() noexcept {
+  if constexpr (requires { T::kTable; })
+    return T::kTable;
+  else
+    return {};
+}
+
+/// A dotted prefix being composed during a walk.
+struct Prefix {
+  std::array<char, 96> text{};
+  std::size_t size = 0;
+  /// `prefix.name`, `name` or `prefix` (for an empty name or prefix).
+  [[nodiscard]] constexpr Prefix joined(std::string_view name) const noexcept {
+    Prefix p = *this;
+    if (name.empty()) return p;
+    if (p.size > 0) p.text[p.size++] = '.';
+    for (char c : name) p.text[p.size++] = c;
+    return p;
+  }
+  [[nodiscard]] constexpr std::string_view view() const noexcept { return {text.data(), size}; }
+};
+
+template <class T>
+using NestedType = std::remove_cvref_t<T>;
+
+template <class T, class Path, class Visitor>
+constexpr void walk(Visitor& v, const Prefix& prefix);
+template <class T, class Path, class Visitor, class Access>
+constexpr void walk_one(Visitor& v, const Prefix& prefix, const LeafField<Access>& d) {
+  v.template leaf<Path, Access>(prefix.joined(d.info.key), d.info);
+}
+template <class T, class Path, class Visitor, class Ref>
+constexpr void walk_one(Visitor& v, const Prefix& prefix, const NestedFields<Ref>&) {
+  using Child = NestedType<decltype(Ref{}(std::declval<T&>()))>;
+  walk<Child, Then<Path, Ref>>(v, prefix.joined(table_name<Child>()));
+}
+
+/// Calls v.template leaf<Path, Access>(prefix, info) for every leaf under T (pre-order) and
+/// v.template node<Path, Struct>(prefix) for every struct under T after its leaves' (post-order),
+/// T itself last.
+template <class T, class Path, class Visitor>
+constexpr void walk(Visitor& v, const Prefix& prefix) {
+  std::apply([&](const auto&... d) { (walk_one<T, Path>(v, prefix, d), ...); }, T::fields());
+  v.template node<Path, T>(prefix);
+}
+/// Counts the leaves, the structs and the characters of their keys (each NUL-terminated).
+struct Measure {
+  std::size_t leaves = 0, nodes = 0, chars = 0;
+  template <class Path, class Access>
+  constexpr void leaf(const Prefix& key, const FieldInfo&) noexcept {
+    ++leaves;
+    chars += key.size + 1;
+  }
+  template <class Path, class T>
+  constexpr void node(const Prefix& prefix) noexcept {
+    ++nodes;
+    chars += prefix.size + 1;
+  }
+};
+template <class Root>
+inline constexpr Measure kMeasure = [] {
+  Measure m;
+  walk<Root, Identity>(m, Prefix{}.joined(table_name<Root>()));
+  return m;
+}();
+
+/// Writes every key and prefix, NUL-terminated, in walk order.
+template <std::size_t N>
+struct WriteKeys {
+  std::array<char, N> text{};
+  std::size_t at = 0;
+  constexpr void put(const Prefix& p) noexcept {
+    for (std::size_t i = 0; i < p.size; ++i) text[at++] = p.text[i];
+    text[at++] = '\0';
+  }
+  template <class Path, class Access>
+  constexpr void leaf(const Prefix& key, const FieldInfo&) noexcept {
+    put(key);
+  }
+  template <class Path, class T>
+  constexpr void node(const Prefix& prefix) noexcept {
+    put(prefix);
+  }
+};
+/// Every composed key of Root, in static storage (what Error::parameter points into).
+template <class Root>
+inline constexpr auto kKeyText = [] {
+  WriteKeys<kMeasure<Root>.chars> w;
+  walk<Root, Identity>(w, Prefix{}.joined(table_name<Root>()));
+  return w.text;
+}();
+
+}  // namespace field_detail
+
+/// A field of Root: what it is, under its dotted key relative to Root, and how to read and write it.
+template <class Root>
+struct DeclaredField : FieldInfo {
+  FieldValue (*get)(const Root&) noexcept = nullptr;  ///< reads the field
+  /// writes the field (after check())
+  void (*set)(Root&, const FieldValue&) noexcept = nullptr;
+};
+
+/// A struct under Root (Root itself last): its dotted prefix and its cross-field rules.
+template <class Root>
+struct DeclaredStruct {
+  std::string_view prefix;                                            ///< its fields' common key prefix
+  std::optional<Error> (*relations)(const Root&) noexcept = nullptr;  ///< its check_relations(), if any
+};
+
+namespace field_detail {
+
+template <class Path, class Access, class Root>
+FieldValue get_through(const Root& r) noexcept {
+  return Access::get(Path{}(r));
+}
+template <class Path, class Access, class Root>
+void set_through(Root& r, const FieldValue& v) noexcept {
+  Access::set(Path{}(r), v);
+}
+template <class Path, class T, class Root>
+std::optional<Error> relations_through(const Root& r) noexcept {
+  if constexpr (requires(const T& t) { t.check_relations(); })
+    return static_cast<const T&>(Path{}(r)).check_relations();
+  else
+    return std::nullopt;
+}
+
+/// Fills the tables, pointing each key into kKeyText<Root>.
+template <class Root>
+struct BuildTables {
+  std::array<DeclaredField<Root>, kMeasure<Root>.leaves> leaves{};
+  std::array<DeclaredStruct<Root>, kMeasure<Root>.nodes> nodes{};
+  std::size_t leaves_done = 0, nodes_done = 0, at = 0;
+  template <class Path, class Access>
+  constexpr void leaf(const Prefix& key, const FieldInfo& info) noexcept {
+    DeclaredField<Root> f{info};
+    f.key = std::string_view(kKeyText<Root>.data() + at, key.size);
+    f.get = &get_through<Path, Access, Root>;
+    f.set = &set_through<Path, Access, Root>;
+    at += key.size + 1;
+    leaves[leaves_done++] = f;
+  }
+  template <class Path, class T>
+  constexpr void node(const Prefix& prefix) noexcept {
+    DeclaredStruct<Root> s;
+    s.prefix = std::string_view(kKeyText<Root>.data() + at, prefix.size);
+    s.relations = &relations_through<Path, T, Root>;
+    at += prefix.size + 1;
+    nodes[nodes_done++] = s;
+  }
+};
+template <class Root>
+inline constexpr auto kTables = [] {
+  BuildTables<Root> b;
+  walk<Root, Identity>(b, Prefix{}.joined(table_name<Root>()));
+  return b;
+}();
+
+}  // namespace field_detail
+
+/// Every field under Root, in declaration order, keys relative to Root (starting with Root's kTable).
+template <class Root>
+inline constexpr const auto& declared_fields = field_detail::kTables<Root>.leaves;
+/// Every struct under Root, each after the structs it holds, Root last.
+template <class Root>
+inline constexpr const auto& declared_structs = field_detail::kTables<Root>.nodes;
+
+/// The field of Root whose dotted key is `key`, or nullptr.
+template <class Root>
+[[nodiscard]] constexpr const DeclaredField<Root>* find_declared(std::string_view key) noexcept {
+  for (const auto& f : declared_fields<Root>)
+    if (f.key == key) return &f;
+  return nullptr;
+}
+
+namespace field_detail {
+/// Whether `key` is `prefix.name` (or `name` under an empty prefix).
+constexpr bool is_joined(std::string_view key, std::string_view prefix, std::string_view name) noexcept {
+  if (prefix.empty()) return key == name;
+  return key.size() == prefix.size() + 1 + name.size() && key.starts_with(prefix) && key[prefix.size()] == '.' &&
+         key.ends_with(name);
+}
+void not_a_declared_field();  // not constexpr: calling it makes declared_key's use ill-formed
+}  // namespace field_detail
+
+/// The composed key of Root's own field `name` ("encoder.timeout_s" for "timeout_s"), in static
+/// storage; a name Root does not declare does not compile.
+template <class Root>
+consteval const char* declared_key(std::string_view name) {
+  for (const auto& f : declared_fields<Root>)
+    if (field_detail::is_joined(f.key, field_detail::table_name<Root>(), name)) return f.key.data();
+  field_detail::not_a_declared_field();
+  return "";
+}
+
+/// `e`, raised by the struct at `prefix` under Root, as seen from Root: a name that is a field
+/// there gets its composed key, any other name (or a name already scoped) that prefix as its scope;
+/// every string it points to is static.
+template <class Root>
+[[nodiscard]] constexpr Error composed_error(Error e, std::string_view prefix) noexcept {
+  if (prefix.empty()) return e;
+  if (*e.scope != '\0') {
+    for (const auto& s : declared_structs<Root>)
+      if (field_detail::is_joined(s.prefix, prefix, e.scope)) {
+        e.scope = s.prefix.data();
+        return e;
+      }
+    return e;
+  }
+  for (const auto& f : declared_fields<Root>)
+    if (field_detail::is_joined(f.key, prefix, e.parameter)) {
+      e.parameter = f.key.data();
+      return e;
+    }
+  for (const auto& s : declared_structs<Root>)
+    if (s.prefix == prefix) {
+      e.scope = s.prefix.data();
+      return e;
+    }
+  return e;
+}
+
+/// Every single-field check of `root` (its declared ranges), then every struct's cross-field rules,
+/// nested structs first: the first failure, named by its key relative to Root.
+template <class Root>
+[[nodiscard]] std::optional<Error> check_declared(const Root& root) noexcept {
+  for (const auto& f : declared_fields<Root>)
+    if (auto e = f.check(f.get(root))) return e;
+  for (const auto& s : declared_structs<Root>)
+    if (auto e = s.relations(root)) return composed_error<Root>(*e, s.prefix);
+  return std::nullopt;
+}
+
+}  // namespace mobarm
