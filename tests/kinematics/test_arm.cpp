@@ -13,6 +13,8 @@
 using namespace mobarm::kinematics;
 using Catch::Matchers::Contains;
 using mobarm::ErrorCode;
+using mobarm::test::kClosedFormRel;
+using mobarm::test::kFewRoundings;
 using mobarm::test::message_of;
 
 namespace {
@@ -130,8 +132,8 @@ TEST_CASE("FK(IK(p)) = p on a 10 mm grid of the reachable workspace, every named
         }
     INFO(name << ": " << reachable << " reachable points");
     CHECK(reachable > 500);
-    CHECK(worst_joint <= 1e-12);
-    CHECK(worst_servo <= 1e-12);
+    CHECK(worst_joint <= kClosedFormRel);
+    CHECK(worst_servo <= kClosedFormRel);
   }
 }
 
@@ -190,7 +192,7 @@ TEST_CASE("the four-bar and the tool point on lanes equal forward() to rounding,
   }
   CHECK(closed > 10'000);
   CHECK(open > 10'000);
-  CHECK(worst < 1e-15);  // metres: a few ulps of the 0.2 m the tool reaches
+  CHECK(worst < kFewRoundings);  // metres: a few ulps of the 0.2 m the tool reaches
 }
 
 TEST_CASE("one robot's four-bar and tool point are the laws the lanes run, bit for bit", "[kinematics][arm][lanes]") {
@@ -241,7 +243,7 @@ TEST_CASE("parallelogram four-bar: theta3 = 3pi/2 - theta2 - theta3_0", "[kinema
     for (double theta3_0 = 0.2; theta3_0 < 2.9; theta3_0 += 0.2) {
       auto theta3 = arm.servo_from_elbow(theta2, theta3_0);
       REQUIRE(theta3);
-      CHECK(theta3.value() == Approx(1.5 * kPi - theta2 - theta3_0).margin(1e-12));
+      CHECK(theta3.value() == Approx(1.5 * kPi - theta2 - theta3_0).margin(kClosedFormRel));
     }
 }
 
@@ -259,7 +261,7 @@ TEST_CASE("the home pose matches docs/model.md section 8", "[kinematics][arm]") 
   const Eigen::Vector3d tool = arm.forward_joint(home[0], home[1], home[2]);
   const Eigen::Vector3d wrist = arm.wrist_point(home[0], tool);
   const Eigen::Vector3d u = ArmKinematics<double>::arm_direction(home[0]);
-  CHECK((wrist.head<2>() - wrist.head<2>().dot(u.head<2>()) * u.head<2>()).norm() < 1e-15);
+  CHECK((wrist.head<2>() - wrist.head<2>().dot(u.head<2>()) * u.head<2>()).norm() < kFewRoundings);
 }
 
 TEST_CASE("float kinematics match double within 2e-5 rad and 2e-6 m", "[kinematics][arm][float]") {

@@ -13,6 +13,7 @@
 
 using namespace mobarm::kinematics;
 using Catch::Matchers::Contains;
+using mobarm::test::kFewRoundings;
 using mobarm::test::message_of;
 
 TEST_CASE("wrap_angle maps into (-pi, pi) plus pi itself, and sinc is finite and accurate near 0",
@@ -23,7 +24,7 @@ TEST_CASE("wrap_angle maps into (-pi, pi) plus pi itself, and sinc is finite and
   CHECK(wrap_angle(3 * kPi) == Approx(kPi));
   CHECK(wrap_angle(-3 * kPi) == Approx(kPi));
   CHECK(wrap_angle(0.5) == 0.5);
-  CHECK(wrap_angle(2 * kPi + 0.5) == Approx(0.5).epsilon(1e-15));
+  CHECK(wrap_angle(2 * kPi + 0.5) == Approx(0.5).epsilon(kFewRoundings));
   for (double a = -50.0; a < 50.0; a += 0.137) {
     const double w = wrap_angle(a);
     CHECK(w > -kPi);
@@ -31,7 +32,8 @@ TEST_CASE("wrap_angle maps into (-pi, pi) plus pi itself, and sinc is finite and
     CHECK(std::abs(std::remainder(w - a, 2 * kPi)) < 1e-13);
   }
   CHECK(sinc(0.0) == 1.0);
-  for (double x : {1e-12, 1e-6, 9.99e-4, 1.001e-3, 0.1, 1.0}) CHECK(sinc(x) == Approx(std::sin(x) / x).epsilon(1e-15));
+  for (double x : {1e-12, 1e-6, 9.99e-4, 1.001e-3, 0.1, 1.0})
+    CHECK(sinc(x) == Approx(std::sin(x) / x).epsilon(kFewRoundings));
   CHECK(sinc(1e-20f) == 1.0f);
 }
 
@@ -42,14 +44,14 @@ TEST_CASE("eq. 4 -> eq. 5 round trip is the identity", "[kinematics][diff_drive]
   for (int i = 0; i < 1000; ++i) {
     const WheelSpeeds<double> w{uniform(rng), uniform(rng)};
     const auto back = drive.wheel_speeds(drive.twist(w));
-    CHECK(std::abs(back.right - w.right) <= 1e-15 * std::max(1.0, std::abs(w.right)) * 4);
-    CHECK(std::abs(back.left - w.left) <= 1e-15 * std::max(1.0, std::abs(w.left)) * 4);
+    CHECK(std::abs(back.right - w.right) <= kFewRoundings * std::max(1.0, std::abs(w.right)) * 4);
+    CHECK(std::abs(back.left - w.left) <= kFewRoundings * std::max(1.0, std::abs(w.left)) * 4);
   }
   // Wheels of different radii: the round trip still holds and a straight line needs unequal speeds.
   const DiffDrive<double> uneven({0.24, 0.0095, 0.0100});
   const auto straight = uneven.wheel_speeds({0.2, 0.0});
   CHECK(straight.right * 0.0095 == Approx(straight.left * 0.0100));
-  CHECK(uneven.twist(straight).omega == Approx(0.0).margin(1e-15));
+  CHECK(uneven.twist(straight).omega == Approx(0.0).margin(kFewRoundings));
 }
 
 TEST_CASE("eq. 4 uses the half-track: the paper's wheel speeds give w = 0.3958 rad/s, not 0.1979",
@@ -92,7 +94,7 @@ TEST_CASE("straight line, pure rotation and w = 1e-12 are exact and finite", "[k
   CHECK(spin.theta == 1.5);
   const auto tiny = propagate(start, BodyTwist<double>{0.2, 1e-12}, 1e-4);
   CHECK(std::isfinite(tiny.x));
-  CHECK(tiny.x == Approx(0.5 + 0.2e-4).epsilon(1e-15));
+  CHECK(tiny.x == Approx(0.5 + 0.2e-4).epsilon(kFewRoundings));
   CHECK(std::abs(tiny.y - 0.25 - 0.2e-4 * 0.5e-16) < 1e-20);
   const auto tiny_f = propagate(Pose<float>{}, BodyTwist<float>{0.2f, 1e-12f}, 1e-4f);
   CHECK(std::isfinite(tiny_f.x));
@@ -139,7 +141,7 @@ TEST_CASE("chassis <-> world transforms invert each other and rotate velocities"
   const auto pose = Pose<double>::at(2.0, 3.0, 0.7);
   const Eigen::Vector2d p(0.3, -0.1);
   const Eigen::Vector2d w = chassis_to_world(pose, p);
-  CHECK((world_to_chassis(pose, w) - p).norm() < 1e-15);
+  CHECK((world_to_chassis(pose, w) - p).norm() < kFewRoundings);
   const Eigen::Vector3d v = twist_to_world(0.7, BodyTwist<double>{0.5, 0.2});
   CHECK(v.x() == Approx(0.5 * std::cos(0.7)));
   CHECK(v.y() == Approx(0.5 * std::sin(0.7)));
@@ -240,8 +242,8 @@ TEST_CASE("the wheel speeds and their limit in lanes equal wheel_speeds and limi
         continue;
       }
       // Equal but for a fused multiply-add where the build contracts one.
-      REQUIRE(std::abs(right[i] - want.right) <= 1e-15 * std::abs(want.right) + 1e-300);
-      REQUIRE(std::abs(left[i] - want.left) <= 1e-15 * std::abs(want.left) + 1e-300);
+      REQUIRE(std::abs(right[i] - want.right) <= kFewRoundings * std::abs(want.right) + 1e-300);
+      REQUIRE(std::abs(left[i] - want.left) <= kFewRoundings * std::abs(want.left) + 1e-300);
     }
   }
 }

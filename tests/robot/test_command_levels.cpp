@@ -7,6 +7,10 @@
 
 #include "mobarm/robot/command.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
+#include "support/tolerances.hpp"
+
+using mobarm::test::kHeldAbs;
+using mobarm::test::kSettledAbs;
 
 using namespace mobarm::robot;
 
@@ -41,7 +45,7 @@ TEST_CASE("plant_inputs: the loop applies the user's inputs as they are, like Ro
   }
   CHECK(robot.plant().outputs().pose.x == plant.outputs().pose.x);
   CHECK(robot.plant().outputs().wheel_speed_left == plant.outputs().wheel_speed_left);
-  CHECK(robot.plant().outputs().joint_angle[1] == Approx(1.2).margin(1e-9));
+  CHECK(robot.plant().outputs().joint_angle[1] == Approx(1.2).margin(kHeldAbs));
 }
 
 TEST_CASE("setpoints: the core's PI loops track the user's references with no steady error", "[command]") {
@@ -51,9 +55,9 @@ TEST_CASE("setpoints: the core's PI loops track the user's references with no st
   c.wheel_reference = {8.0, 6.0};
   c.joint_reference = {1.4, 1.7, 1.5, 0.4};
   const auto& r = robot.step(std::int64_t{100000});  // 10 s
-  CHECK(r.wheel_speed[0] == Approx(8.0).margin(1e-6));
-  CHECK(r.wheel_speed[1] == Approx(6.0).margin(1e-6));
-  for (int j = 0; j < kServos; ++j) CHECK(r.joint_angle[j] == Approx(c.joint_reference[j]).margin(1e-6));
+  CHECK(r.wheel_speed[0] == Approx(8.0).margin(kSettledAbs));
+  CHECK(r.wheel_speed[1] == Approx(6.0).margin(kSettledAbs));
+  for (int j = 0; j < kServos; ++j) CHECK(r.joint_angle[j] == Approx(c.joint_reference[j]).margin(kSettledAbs));
   CHECK(r.wheel_reference[0] == 8.0);
   CHECK(r.joint_reference[2] == 1.5);
   CHECK(std::isnan(r.elbow[0]));  // not set at this level
@@ -68,12 +72,12 @@ TEST_CASE("task: a base twist through eq. 5 and the limiter, a tool point throug
   c.tool_point = {0.10, 0.05, 0.10};
   c.gripper = {0.3};
   const auto& r = robot.step(std::int64_t{100000});
-  CHECK(r.twist[0] == Approx(0.1).margin(1e-6));
-  CHECK(r.twist[1] == Approx(0.2).margin(1e-6));
-  for (int i = 0; i < 3; ++i) CHECK(r.tool_arm[i] == Approx(c.tool_point[i]).margin(1e-6));
+  CHECK(r.twist[0] == Approx(0.1).margin(kSettledAbs));
+  CHECK(r.twist[1] == Approx(0.2).margin(kSettledAbs));
+  for (int i = 0; i < 3; ++i) CHECK(r.tool_arm[i] == Approx(c.tool_point[i]).margin(kSettledAbs));
   const auto q = arm.inverse(Eigen::Vector3d(0.10, 0.05, 0.10)).value();
   CHECK(r.elbow[0] == q.theta3_0);
-  CHECK(r.joint_angle[3] == Approx(0.3).margin(1e-6));
+  CHECK(r.joint_angle[3] == Approx(0.3).margin(kSettledAbs));
   CHECK((r.faults & kFaultCommandUnreachable) == 0);
 
   SECTION("a twist beyond the wheel-speed limit keeps its curvature") {
@@ -172,7 +176,7 @@ TEST_CASE("a non-finite command at any level is held for its tick, flagged, and 
     robot.step();
     c.twist = {0.0, 0.0};
     const auto& r = robot.step(std::int64_t{30000});
-    CHECK(std::abs(r.twist[0]) < 1e-6);
+    CHECK(std::abs(r.twist[0]) < kSettledAbs);
     CHECK(std::isfinite(r.wheel_voltage[0]));
   }
   SECTION("task: an infinite tool point or gripper") {
@@ -227,9 +231,9 @@ TEST_CASE("the command starts as the rest command: every level holds the robot a
     held.command().level = level;
     const auto& r = held.step(std::int64_t{20000});
     INFO(command_level_name(level));
-    CHECK(r.pose[0] == Approx(start.pose[0]).margin(1e-9));
-    CHECK(r.pose[1] == Approx(start.pose[1]).margin(1e-9));
-    for (int j = 0; j < kServos; ++j) CHECK(r.joint_angle[j] == Approx(start.joint_angle[j]).margin(1e-9));
+    CHECK(r.pose[0] == Approx(start.pose[0]).margin(kHeldAbs));
+    CHECK(r.pose[1] == Approx(start.pose[1]).margin(kHeldAbs));
+    for (int j = 0; j < kServos; ++j) CHECK(r.joint_angle[j] == Approx(start.joint_angle[j]).margin(kHeldAbs));
     CHECK(r.faults == 0);
   }
 }

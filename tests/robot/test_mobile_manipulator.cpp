@@ -9,6 +9,9 @@
 #include "mobarm/robot/recorder.hpp"
 #include "support/tolerances.hpp"
 
+using mobarm::test::kHeldAbs;
+using mobarm::test::kTargetReachedM;
+
 using namespace mobarm::robot;
 using Catch::Matchers::Contains;
 using mobarm::control::Mode;
@@ -100,8 +103,8 @@ TEST_CASE("paper scenario: waypoints in order, rest at 95 +- 5 s, arm at home, t
   CHECK(r.closest_waypoint[s.waypoints.size() - 1] < 0.01);
   CHECK(r.switch_time > 90.0);
   CHECK(r.switch_time < 100.0);
-  CHECK(r.max_home_deviation <= 1e-9);
-  for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < 1e-3);
+  CHECK(r.max_home_deviation <= kHeldAbs);
+  for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < kTargetReachedM);
   CHECK(r.target_order_violations == 0);
   CHECK(r.last.mode == Mode::kDone);
   // The push at 100 s (base at rest) is not recovered: the paper's reported failure.
@@ -132,7 +135,7 @@ TEST_CASE("robust mode: a push at rest re-engages the base; the arm pauses and r
     const Summary r = run(m, s);
     CHECK(r.saw_recovering);
     CHECK_FALSE(r.reference_moved_while_recovering);
-    for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < 1e-3);
+    for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < kTargetReachedM);
     CHECK(r.target_order_violations == 0);
     CHECK(std::hypot(r.last.x - s.waypoints.back().x, r.last.y - s.waypoints.back().y) < 0.01);
     CHECK(r.last.mode == Mode::kDone);
@@ -148,7 +151,7 @@ TEST_CASE("battery preset: |u| <= 8.4 V, no wind-up, and the arrival docs/model.
   CHECK(r.peak_voltage <= 8.4);
   CHECK(r.switch_time > 100.0);
   CHECK(r.last.mode == Mode::kDone);
-  for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < 1e-3);
+  for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < kTargetReachedM);
   // Without pushes docs/model.md Q1 quotes the switch at 153.279 s, stopping at (0.0074, 1.9963) m.
   Scenario quiet = s;
   quiet.pushes.clear();
@@ -179,13 +182,13 @@ TEST_CASE("servo variants: reading (a) and the Padé delay also reach the target
     s.robot.servo_reading = ServoReading::kUnitGain;
     MobileManipulator<double> m(s);
     const Summary r = run(m, s);
-    for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < 1e-3);
+    for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < kTargetReachedM);
   }
   SECTION("Padé(3) delay") {
     MobileManipulator<double, ServoPlantPade<double, 3>> m(s);
     const Summary r = run(m, s);
-    for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < 1e-3);
-    CHECK(r.max_home_deviation <= 1e-9);
+    for (int t = 0; t < 3; ++t) CHECK(r.closest_target[t] < kTargetReachedM);
+    CHECK(r.max_home_deviation <= kHeldAbs);
   }
 }
 

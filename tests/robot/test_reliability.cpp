@@ -9,6 +9,9 @@
 
 #include "mobarm/host/batch.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
+#include "support/tolerances.hpp"
+
+using mobarm::test::kHeldAbs;
 
 using namespace mobarm::robot;
 namespace host = mobarm::host;
@@ -72,9 +75,9 @@ TEST_CASE("1e7 steps parked: the settled states do not drift", "[reliability][lo
   for (long k = 0; k < 10'000'000; ++k) m.step();  // 1000 s more
   const auto& r = m.last();
   CHECK(r.faults == 0);
-  CHECK(std::abs(r.pose[0] - settled.pose[0]) < 1e-9);
-  CHECK(std::abs(r.pose[1] - settled.pose[1]) < 1e-9);
-  CHECK(std::abs(r.pose[3] - settled.pose[3]) < 1e-9);
+  CHECK(std::abs(r.pose[0] - settled.pose[0]) < kHeldAbs);
+  CHECK(std::abs(r.pose[1] - settled.pose[1]) < kHeldAbs);
+  CHECK(std::abs(r.pose[3] - settled.pose[3]) < kHeldAbs);
   for (int j = 0; j < 4; ++j) CHECK(std::abs(r.joint_angle[j] - settled.joint_angle[j]) < 1e-12);
   // The wheels have come to rest exactly (states flushed, no subnormal tail).
   CHECK(r.wheel_speed[0] == 0.0);

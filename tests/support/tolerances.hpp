@@ -29,6 +29,21 @@ inline constexpr double kClosedLoopEnginesAgreeRel = 1e-9;
 /// A double computation against its closed form a few dozen roundings away (durations, points on
 /// a line or an arc, profile peaks).
 inline constexpr double kClosedFormRel = 1e-12;
+/// A result a few roundings from exact, for a quantity of order 1: absolute, or relative (4.5
+/// ulps at 1).
+inline constexpr double kFewRoundings = 1e-15;
+/// docs/model.md section 12 item 2: step values to 1e-9 relative; what verification 1 holds the
+/// fixed-step core to against the sampled-data SUNDIALS run.
+inline constexpr double kStepValuesRel = 1e-9;
+/// A state its loop holds (the arm at home while the base drives, a robot parked or commanded to
+/// hold): it moves by no more than rounding grown over a run [m or rad].
+inline constexpr double kHeldAbs = 1e-9;
+/// A loop settled on a constant setpoint after several of its time constants: what is left of its
+/// slowest pole [the signal's unit].
+inline constexpr double kSettledAbs = 1e-6;
+/// An arm target reached: the tool within 1 mm of it (the supervisor's 0.5 deg joint tolerance at
+/// the arm's 0.1 m reach is 0.9 mm) [m].
+inline constexpr double kTargetReachedM = 1e-3;
 
 /// |a - b| <= rel * max(|a|, |b|).
 inline bool close_relative(double a, double b, double rel) {

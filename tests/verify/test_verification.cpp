@@ -12,6 +12,9 @@
 #include <vector>
 
 #include "mobarm/robot/scenario.hpp"
+#include "support/tolerances.hpp"
+
+using namespace mobarm::test;
 
 using namespace mobarm::verify;
 using mobarm::robot::paper_scenario;
@@ -26,7 +29,7 @@ TEST_CASE("verification 1: the fixed-step core equals the sampled-data SUNDIALS 
           "[verify][sampled]") {
   const Report r = sampled_data(paper_scenario(), Method::kArkodeDormandPrince, kTight);
   INFO(format(r));
-  CHECK(r.worst_relative() < 1e-9);
+  CHECK(r.worst_relative() < kStepValuesRel);
   CHECK(r.integrators.front().stats.steps > 1'000'000);
 }
 
@@ -34,7 +37,7 @@ TEST_CASE("verification 1 with CVODE BDF and Adams agrees too (first 5 s)", "[ve
   for (Method m : {Method::kCvodeBdf, Method::kCvodeAdams}) {
     const Report r = sampled_data(paper_scenario(), m, kTight, 5.0);
     INFO(format(r));
-    CHECK(r.worst_relative() < 1e-9);
+    CHECK(r.worst_relative() < kStepValuesRel);
   }
 }
 
