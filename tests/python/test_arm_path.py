@@ -9,6 +9,7 @@ import pytest
 
 import mobarm
 from mobarm.paths import path_tracking
+from tolerances import CLOSED_FORM_REL, ENGINES_AGREE_REL, FEW_ROUNDINGS
 
 DT = 1e-4
 A = (0.100, 0.050, 0.100)  # the paper's first target: where the line below starts
@@ -120,7 +121,7 @@ def test_the_preview_extra_lengthens_the_lead_and_the_tool_runs_ahead_by_it():
     s = line_path(A, B, 0.05, 0.5, 20.0)
     s["path.preview_extra_s"] = 0.01
     path = path_tracking(mobarm.run(s))
-    assert path.lead_s == pytest.approx(2 * 0.0128 + 0.01, rel=1e-12)
+    assert path.lead_s == pytest.approx(2 * 0.0128 + 0.01, rel=CLOSED_FORM_REL)
     # The model's joints lag by exactly the model's lag, so the extra 10 ms puts the tool ahead of
     # the schedule by 0.01 s x 50 mm/s = 0.5 mm while it cruises.
     direction = (np.asarray(B) - np.asarray(A)) / np.linalg.norm(np.asarray(B) - np.asarray(A))
@@ -228,7 +229,7 @@ def test_batched_engine_equals_the_exact_one_on_random_paths():
     for name in ("joint_reference", "joint_angle", "tool_arm"):
         x, y = exact[name], batched[name]
         assert x.shape == y.shape and x.shape[0] == 64
-        assert np.allclose(x, y, rtol=1e-12, atol=1e-15), (name, np.max(np.abs(x - y)))
+        assert np.allclose(x, y, rtol=ENGINES_AGREE_REL, atol=FEW_ROUNDINGS), (name, np.max(np.abs(x - y)))
     # The paths ran: every robot's gripper reached its grip.
     grips = np.array([s["arm_path"][2][1] for s in scenarios])
     assert np.allclose(exact["joint_reference"][:, -1, 3], grips, atol=1e-12)
@@ -391,7 +392,7 @@ def test_a_world_frame_path_is_the_arm_frame_path_of_the_stand_pose():
     in_arm = mobarm.ArmPath({**s, "arm_path": arm_rows})
     in_world = mobarm.ArmPath({**s, "arm_path": world_rows, "path.frame": "world"})
     times = np.linspace(0.0, in_arm.duration, 300)
-    assert in_world.duration == pytest.approx(in_arm.duration, rel=1e-12)
+    assert in_world.duration == pytest.approx(in_arm.duration, rel=CLOSED_FORM_REL)
     np.testing.assert_allclose(in_world.sample(times)["tool"], in_arm.sample(times)["tool"], atol=1e-12)
     # In the loop the tool draws at the world points, up to where the base stopped.
     result = mobarm.run({**s, "arm_path": world_rows, "path.frame": "world"})

@@ -10,6 +10,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from tolerances import CLOSED_FORM_REL, FEW_ROUNDINGS
 
 # --------------------------------------------------------------------------------------------
 # Identification: every block identify writes runs as written; logs stream.
@@ -44,7 +45,7 @@ def test_every_identified_block_runs_with_mobarm_run_as_written(tmp_path, model,
         if key in ("offset",):
             continue
         expected = round(value / 1e-4) * 1e-4 if key == "delay_s" else value
-        assert scenario[f"{prefix}.{key}"] == pytest.approx(expected, rel=1e-12, abs=1e-15), key
+        assert scenario[f"{prefix}.{key}"] == pytest.approx(expected, rel=CLOSED_FORM_REL, abs=FEW_ROUNDINGS), key
 
 
 def test_a_servo_turning_against_its_command_is_refused_not_written(tmp_path):

@@ -5,6 +5,7 @@ import scipy.signal
 
 import control
 import mobarm
+from tolerances import CLOSED_FORM_REL, FEW_ROUNDINGS
 
 
 def random_stable(rng, n, m, p):
@@ -22,7 +23,7 @@ def test_c2d_agrees_with_scipy(n, m, p, method):
     ours = mobarm.c2d(a, b, c, d, dt, method=method)
     theirs = scipy.signal.cont2discrete((a, b, c, d), dt, method=method)[:4]
     for x, y in zip(ours, theirs):
-        np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(x, y, rtol=CLOSED_FORM_REL, atol=1e-14)
 
 
 def test_c2d_agrees_with_python_control():
@@ -32,16 +33,16 @@ def test_c2d_agrees_with_python_control():
     for method, name in (("zoh", "zoh"), ("tustin", "tustin")):
         ref = control.c2d(sys, 0.01, method=name)
         ours = mobarm.c2d(a, b, c, d, 0.01, method=method)
-        np.testing.assert_allclose(ours[0], ref.A, rtol=1e-12, atol=1e-14)
-        np.testing.assert_allclose(ours[1], ref.B, rtol=1e-12, atol=1e-14)
+        np.testing.assert_allclose(ours[0], ref.A, rtol=CLOSED_FORM_REL, atol=1e-14)
+        np.testing.assert_allclose(ours[1], ref.B, rtol=CLOSED_FORM_REL, atol=1e-14)
 
 
 def test_wheel_zoh_matches_model_md():
     a, b, c, d = mobarm.tf2ss([41.83], [1.0, 8.699, 12.91])
     ad, bd, _, _ = mobarm.c2d(a, b, c, d, 1e-4)
     np.testing.assert_allclose(ad, [[0.999999935468714, 9.995651545862682e-05],
-                                    [-0.001290438614570872, 0.9991304137407394]], rtol=0, atol=1e-15)
-    np.testing.assert_allclose(bd.ravel(), [4.99855042814137e-09, 9.99565154586268e-05], rtol=0, atol=1e-15)
+                                    [-0.001290438614570872, 0.9991304137407394]], rtol=0, atol=FEW_ROUNDINGS)
+    np.testing.assert_allclose(bd.ravel(), [4.99855042814137e-09, 9.99565154586268e-05], rtol=0, atol=FEW_ROUNDINGS)
 
 
 @pytest.mark.parametrize("order", range(1, 11))

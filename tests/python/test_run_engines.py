@@ -8,6 +8,7 @@ import pytest
 
 import mobarm
 from mobarm import _core
+from tolerances import CLOSED_LOOP_ENGINES_AGREE_REL
 
 
 def short_runs(n, seed=3, **changes):
@@ -65,7 +66,7 @@ def test_run_batch_with_the_batched_engine_stacks_the_same_runs_in_order():
                                progress=lambda done, total: seen.append((done, total)))
     assert seen[-1] == (18, 18)
     for name in mobarm.Result.SIGNALS:
-        np.testing.assert_allclose(batched[name], exact[name], rtol=1e-9, atol=1e-9, err_msg=name)
+        np.testing.assert_allclose(batched[name], exact[name], rtol=CLOSED_LOOP_ENGINES_AGREE_REL, atol=CLOSED_LOOP_ENGINES_AGREE_REL, err_msg=name)
     assert [s["final_mode"] for s in batched["summary"]] == [s["final_mode"] for s in exact["summary"]]
 
 

@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from tolerances import ENGINES_AGREE_REL, FEW_ROUNDINGS
 
 
 @pytest.fixture(scope="module")
@@ -84,7 +85,7 @@ def test_batched_results_follow_the_plant_schema():
     assert list(open_loop) == [f[0] for f in mobarm.plant_output_fields()] + ["faults"]
     # The loops' recorded inputs drive the open-loop batch to the same outputs.
     for name in ("wheel_speeds", "pose", "twist"):
-        np.testing.assert_allclose(open_loop[name], out[name], rtol=1e-12, atol=1e-15)
+        np.testing.assert_allclose(open_loop[name], out[name], rtol=ENGINES_AGREE_REL, atol=FEW_ROUNDINGS)
 
 
 @pytest.mark.parametrize("engine", ["exact", "batched"])

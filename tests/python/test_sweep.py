@@ -18,6 +18,7 @@ from conftest import interruptible_module
 from mobarm import sweeps
 from mobarm.sweeps import SweepError
 from sweep_cases import DECIMATION, definition, two_short_runs, write_sweep_file
+from tolerances import CLOSED_LOOP_ENGINES_AGREE_REL
 
 distributed = pytest.importorskip("distributed")
 xr = pytest.importorskip("xarray")
@@ -130,12 +131,12 @@ def test_a_batched_sweep_records_the_refused_runs_as_the_exact_one_does(tmp_path
     assert batched["status"].values.tolist() == exact["status"].values.tolist()
     assert batched["error"].values.tolist() == exact["error"].values.tolist()
     ok = exact["status"].values == sweeps.OK
-    np.testing.assert_allclose(batched["signal.pose"].values[ok], exact["signal.pose"].values[ok], rtol=1e-9, atol=1e-9)
+    np.testing.assert_allclose(batched["signal.pose"].values[ok], exact["signal.pose"].values[ok], rtol=CLOSED_LOOP_ENGINES_AGREE_REL, atol=CLOSED_LOOP_ENGINES_AGREE_REL)
     # Encoder feedback runs in the batch too (the laws read each robot's encoders): to rounding.
     encoder = ok & (exact["sensors.wheel_feedback"].values == "encoder")
     assert encoder.any()
     np.testing.assert_allclose(batched["signal.wheel_voltage"].values[encoder],
-                               exact["signal.wheel_voltage"].values[encoder], rtol=1e-9, atol=1e-9)
+                               exact["signal.wheel_voltage"].values[encoder], rtol=CLOSED_LOOP_ENGINES_AGREE_REL, atol=CLOSED_LOOP_ENGINES_AGREE_REL)
 
 
 def test_a_killed_worker_loses_no_completed_run_and_the_rerun_computes_only_the_missing(tmp_path, client,
