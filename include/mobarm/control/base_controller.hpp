@@ -68,39 +68,37 @@ struct BaseControllerParameters {
   /// The scenario table these fields are read from.
   static constexpr std::string_view kTable = "base";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        choice(
-            "law", "move_to_point (Corke) or polar_pose (Astolfi)", "model Q1", kBaseControlLawNames,
-            [](auto& p) -> auto& { return p.law; }),
-        positive(
-            "k_rho", "1/s", "move-to-point distance gain", "model Q1", [](auto& p) -> auto& { return p.k_rho; }),
-        positive(
-            "k_alpha", "1/s", "move-to-point heading gain", "model Q1", [](auto& p) -> auto& { return p.k_alpha; }),
-        positive(
-            "polar_k_rho", "1/s", "polar law k_rho", "model Q1", [](auto& p) -> auto& { return p.polar_k_rho; }),
-        any(
-            "polar_k_alpha", "1/s", "polar law k_alpha (> k_rho)", "model Q1",
-            [](auto& p) -> auto& { return p.polar_k_alpha; }),
-        any(
-            "polar_k_beta", "1/s", "polar law k_beta (< 0)", "model Q1",
-            [](auto& p) -> auto& { return p.polar_k_beta; }),
-        optional_real(
-            "final_heading_rad", "rad", "polar law goal heading; none: the last segment's", "model Q1", -kInf, false,
-            [](auto& p) -> auto& { return p.final_heading_rad; }),
-        positive(
-            "v_max", "m/s", "speed limit", "model Q1 (0.2); paper preset 0.4 for 95 s (s13)",
-            [](auto& p) -> auto& { return p.v_max; }),
-        positive(
-            "omega_max", "rad/s", "yaw-rate limit", "model Q1", [](auto& p) -> auto& { return p.omega_max; }),
-        positive(
-            "accept_radius_m", "m", "intermediate waypoint accept radius", "model Q1",
-            [](auto& p) -> auto& { return p.accept_radius_m; }),
-        positive(
-            "final_accept_radius_m", "m", "final waypoint accept radius", "model Q1",
-            [](auto& p) -> auto& { return p.final_accept_radius_m; }),
-    };
+    visit(choice(
+        "law", "move_to_point (Corke) or polar_pose (Astolfi)", "model Q1", kBaseControlLawNames,
+        [](auto& p) -> auto& { return p.law; }));
+    visit(positive(
+        "k_rho", "1/s", "move-to-point distance gain", "model Q1", [](auto& p) -> auto& { return p.k_rho; }));
+    visit(positive(
+        "k_alpha", "1/s", "move-to-point heading gain", "model Q1", [](auto& p) -> auto& { return p.k_alpha; }));
+    visit(positive(
+        "polar_k_rho", "1/s", "polar law k_rho", "model Q1", [](auto& p) -> auto& { return p.polar_k_rho; }));
+    visit(any(
+        "polar_k_alpha", "1/s", "polar law k_alpha (> k_rho)", "model Q1",
+        [](auto& p) -> auto& { return p.polar_k_alpha; }));
+    visit(any(
+        "polar_k_beta", "1/s", "polar law k_beta (< 0)", "model Q1", [](auto& p) -> auto& { return p.polar_k_beta; }));
+    visit(optional_real(
+        "final_heading_rad", "rad", "polar law goal heading; none: the last segment's", "model Q1", -kInf, false,
+        [](auto& p) -> auto& { return p.final_heading_rad; }));
+    visit(positive(
+        "v_max", "m/s", "speed limit", "model Q1 (0.2); paper preset 0.4 for 95 s (s13)",
+        [](auto& p) -> auto& { return p.v_max; }));
+    visit(positive(
+        "omega_max", "rad/s", "yaw-rate limit", "model Q1", [](auto& p) -> auto& { return p.omega_max; }));
+    visit(positive(
+        "accept_radius_m", "m", "intermediate waypoint accept radius", "model Q1",
+        [](auto& p) -> auto& { return p.accept_radius_m; }));
+    visit(positive(
+        "final_accept_radius_m", "m", "final waypoint accept radius", "model Q1",
+        [](auto& p) -> auto& { return p.final_accept_radius_m; }));
   }
   /// What ranges cannot say: the polar law's stability conditions (k_beta < 0 < k_rho < k_alpha).
   [[nodiscard]] std::optional<Error> check_relations() const noexcept {

@@ -101,41 +101,39 @@ struct PathParameters {
   /// The scenario table these fields are read from.
   static constexpr std::string_view kTable = "path";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        positive(
-            "speed_m_s", "m/s", "tool speed limit along lines and arcs", "assumed (MeArm drawing speed)",
-            [](auto& p) -> auto& { return p.speed_m_s; }),
-        positive(
-            "acceleration_m_s2", "m/s^2", "tool acceleration limit, along the path and centripetal on arcs", "assumed",
-            [](auto& p) -> auto& { return p.acceleration_m_s2; }),
-        positive(
-            "jerk_m_s3", "m/s^3", "tool jerk limit along the path", "assumed",
-            [](auto& p) -> auto& { return p.jerk_m_s3; }),
-        positive(
-            "joint_speed_rad_s", "rad/s", "every servo's speed limit along paths and moves",
-            "SG90 datasheet: 0.1 s/60 deg at 4.8 V", [](auto& p) -> auto& { return p.joint_speed_rad_s; }),
-        positive(
-            "joint_acceleration_rad_s2", "rad/s^2", "servo acceleration limit of moves and grips", "assumed",
-            [](auto& p) -> auto& { return p.joint_acceleration_rad_s2; }),
-        positive(
-            "joint_jerk_rad_s3", "rad/s^3", "servo jerk limit of moves and grips", "assumed",
-            [](auto& p) -> auto& { return p.joint_jerk_rad_s3; }),
-        positive(
-            "gripper_speed_rad_s", "rad/s", "the gripper servo's speed limit", "SG90 datasheet: 0.1 s/60 deg at 4.8 V",
-            [](auto& p) -> auto& { return p.gripper_speed_rad_s; }),
-        flag(
-            "preview", "lead the joint setpoints by the servo loop's dead time and velocity lag", "model s15",
-            [](auto& p) -> auto& { return p.preview; }),
-        non_negative(
-            "preview_extra_s", "s",
-            "added to the preview's lead: for joints lagging by more than the model's velocity lag", "assumed 0",
-            [](auto& p) -> auto& { return p.preview_extra_s; }),
-        choice(
-            "frame", "the frame of arm_path's points: arm, or world (moved into the arm frame of the stand pose)",
-            "model s15", kPathFrameNames, [](auto& p) -> auto& { return p.frame; }),
-    };
+    visit(positive(
+        "speed_m_s", "m/s", "tool speed limit along lines and arcs", "assumed (MeArm drawing speed)",
+        [](auto& p) -> auto& { return p.speed_m_s; }));
+    visit(positive(
+        "acceleration_m_s2", "m/s^2", "tool acceleration limit, along the path and centripetal on arcs", "assumed",
+        [](auto& p) -> auto& { return p.acceleration_m_s2; }));
+    visit(positive(
+        "jerk_m_s3", "m/s^3", "tool jerk limit along the path", "assumed",
+        [](auto& p) -> auto& { return p.jerk_m_s3; }));
+    visit(positive(
+        "joint_speed_rad_s", "rad/s", "every servo's speed limit along paths and moves",
+        "SG90 datasheet: 0.1 s/60 deg at 4.8 V", [](auto& p) -> auto& { return p.joint_speed_rad_s; }));
+    visit(positive(
+        "joint_acceleration_rad_s2", "rad/s^2", "servo acceleration limit of moves and grips", "assumed",
+        [](auto& p) -> auto& { return p.joint_acceleration_rad_s2; }));
+    visit(positive(
+        "joint_jerk_rad_s3", "rad/s^3", "servo jerk limit of moves and grips", "assumed",
+        [](auto& p) -> auto& { return p.joint_jerk_rad_s3; }));
+    visit(positive(
+        "gripper_speed_rad_s", "rad/s", "the gripper servo's speed limit", "SG90 datasheet: 0.1 s/60 deg at 4.8 V",
+        [](auto& p) -> auto& { return p.gripper_speed_rad_s; }));
+    visit(flag(
+        "preview", "lead the joint setpoints by the servo loop's dead time and velocity lag", "model s15",
+        [](auto& p) -> auto& { return p.preview; }));
+    visit(non_negative(
+        "preview_extra_s", "s", "added to the preview's lead: for joints lagging by more than the model's velocity lag",
+        "assumed 0", [](auto& p) -> auto& { return p.preview_extra_s; }));
+    visit(choice(
+        "frame", "the frame of arm_path's points: arm, or world (moved into the arm frame of the stand pose)",
+        "model s15", kPathFrameNames, [](auto& p) -> auto& { return p.frame; }));
   }
   /// The first invalid field, named by its key (`path.speed_m_s`), or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }

@@ -60,27 +60,24 @@ struct SupervisorParameters {
   /// The scenario table these fields are read from.
   static constexpr std::string_view kTable = "supervisor";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        positive(
-            "wheel_still_rad_s", "rad/s", "epsilon_w of the switch", "model s7",
-            [](auto& p) -> auto& { return p.wheel_still_rad_s; }),
-        positive(
-            "joint_tolerance_rad", "rad", "target reached within", "model Q6: 0.5 deg",
-            [](auto& p) -> auto& { return p.joint_tolerance_rad; }),
-        non_negative(
-            "settle_time_s", "s", "held for", "model Q6: 0.1 s", [](auto& p) -> auto& { return p.settle_time_s; }),
-        choice(
-            "advance", "settled or fixed_dwell", "model Q6", kAdvanceRuleNames,
-            [](auto& p) -> auto& { return p.advance; }),
-        positive(
-            "dwell_s", "s", "fixed-dwell time", "model Q6 alternative: 1 s",
-            [](auto& p) -> auto& { return p.dwell_s; }),
-        flag(
-            "robust", "re-engage the base after a push at rest", "model s13",
-            [](auto& p) -> auto& { return p.robust; }),
-    };
+    visit(positive(
+        "wheel_still_rad_s", "rad/s", "epsilon_w of the switch", "model s7",
+        [](auto& p) -> auto& { return p.wheel_still_rad_s; }));
+    visit(positive(
+        "joint_tolerance_rad", "rad", "target reached within", "model Q6: 0.5 deg",
+        [](auto& p) -> auto& { return p.joint_tolerance_rad; }));
+    visit(non_negative(
+        "settle_time_s", "s", "held for", "model Q6: 0.1 s", [](auto& p) -> auto& { return p.settle_time_s; }));
+    visit(choice(
+        "advance", "settled or fixed_dwell", "model Q6", kAdvanceRuleNames,
+        [](auto& p) -> auto& { return p.advance; }));
+    visit(positive(
+        "dwell_s", "s", "fixed-dwell time", "model Q6 alternative: 1 s", [](auto& p) -> auto& { return p.dwell_s; }));
+    visit(flag(
+        "robust", "re-engage the base after a push at rest", "model s13", [](auto& p) -> auto& { return p.robust; }));
   }
   /// The first invalid field, named by its key (`supervisor.dwell_s`), or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }

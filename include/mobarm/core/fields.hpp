@@ -4,10 +4,11 @@
 //
 //   struct SupervisorParameters {
 //     double dwell_s = 1.0;
-//     static constexpr auto fields() noexcept {
+//     template <class Visit>
+//     static constexpr void fields(Visit visit) noexcept {
 //       using namespace mobarm::fields;
-//       return std::tuple{positive("dwell_s", "s", "fixed-dwell time", "model Q6",
-//                                  [](auto& p) -> auto& { return p.dwell_s; })};
+//       visit(positive("dwell_s", "s", "fixed-dwell time", "model Q6",
+//                      [](auto& p) -> auto& { return p.dwell_s; }));
 //     }
 //   };
 //
@@ -346,71 +347,32 @@ using NestedType = std::remove_cvref_t<T>;
 
 template <class T, class Path, class Visitor>
 constexpr void walk(Visitor& v, const Prefix& prefix);
-template <class T, class Path, class Visitor, class Access>
-constexpr void walk_one(Visitor& v, const Prefix& prefix, const LeafField<Access>& d) {
-  v.template leaf<Path, Access>(prefix.joined(d.info.key), d.info);
-}
-template <class T, class Path, class Visitor, class Ref>
-constexpr void walk_one(Visitor& v, const Prefix& prefix, const NestedFields<Ref>&) {
-  using Child = NestedType<decltype(Ref{}(std::declval<T&>()))>;
-  walk<Child, Then<Path, Ref>>(v, prefix.joined(table_name<Child>()));
-}
+
+/// What T::fields() calls for each declaration: a leaf goes to the visitor under its composed
+/// key, a nested struct is walked under its table's name.
+template <class T, class Path, class Visitor>
+struct VisitDeclaration {
+  Visitor& v;
+  const Prefix& prefix;
+  template <class Access>
+  constexpr void operator()(const LeafField<Access>& d) const noexcept {
+    v.template leaf<Path, Access>(prefix.joined(d.info.key), d.info);
+  }
+  template <class Ref>
+  constexpr void operator()(const NestedFields<Ref>&) const noexcept {
+    using Child = NestedType<decltype(Ref{}(std::declval<T&>()))>;
+    walk<Child, Then<Path, Ref>>(v, prefix.joined(table_name<Child>()));
+  }
+};
 
 /// Calls v.template leaf<Path, Access>(prefix, info) for every leaf under T (pre-order) and
 /// v.template node<Path, Struct>(prefix) for every struct under T after its leaves' (post-order),
 /// T itself last.
 template <class T, class Path, class Visitor>
 constexpr void walk(Visitor& v, const Prefix& prefix) {
-  std::apply([&](const auto&... d) { (walk_one<T, Path>(v, prefix, d), ...); }, T::fields());
+  T::fields(VisitDeclaration<T, Path, Visitor>{v, prefix});
   v.template node<Path, T>(prefix);
 }
-/// Counts the leaves, the structs and the characters of their keys (each NUL-terminated).
-struct Measure {
-  std::size_t leaves = 0, nodes = 0, chars = 0;
-  template <class Path, class Access>
-  constexpr void leaf(const Prefix& key, const FieldInfo&) noexcept {
-    ++leaves;
-    chars += key.size + 1;
-  }
-  template <class Path, class T>
-  constexpr void node(const Prefix& prefix) noexcept {
-    ++nodes;
-    chars += prefix.size + 1;
-  }
-};
-template <class Root>
-inline constexpr Measure kMeasure = [] {
-  Measure m;
-  walk<Root, Identity>(m, Prefix{}.joined(table_name<Root>()));
-  return m;
-}();
-
-/// Writes every key and prefix, NUL-terminated, in walk order.
-template <std::size_t N>
-struct WriteKeys {
-  std::array<char, N> text{};
-  std::size_t at = 0;
-  constexpr void put(const Prefix& p) noexcept {
-    for (std::size_t i = 0; i < p.size; ++i) text[at++] = p.text[i];
-    text[at++] = '\0';
-  }
-  template <class Path, class Access>
-  constexpr void leaf(const Prefix& key, const FieldInfo&) noexcept {
-    put(key);
-  }
-  template <class Path, class T>
-  constexpr void node(const Prefix& prefix) noexcept {
-    put(prefix);
-  }
-};
-/// Every composed key of Root, in static storage (what Error::parameter points into).
-template <class Root>
-inline constexpr auto kKeyText = [] {
-  WriteKeys<kMeasure<Root>.chars> w;
-  walk<Root, Identity>(w, Prefix{}.joined(table_name<Root>()));
-  return w.text;
-}();
-
 }  // namespace field_detail
 
 /// A field of Root: what it is, under its dotted key relative to Root, and how to read and write it.
@@ -446,35 +408,80 @@ std::optional<Error> relations_through(const Root& r) noexcept {
     return std::nullopt;
 }
 
-/// Fills the tables, pointing each key into kKeyText<Root>.
+/// One walk of Root's declarations, three uses: it counts the leaves, the structs and the
+/// characters of their keys; with `text` it writes every key and prefix, NUL-terminated, in walk
+/// order; with `leaves` and `nodes` it fills the tables, pointing each key into `keys`.  One
+/// visitor type keeps the walk's instantiations to one per root.
 template <class Root>
-struct BuildTables {
-  std::array<DeclaredField<Root>, kMeasure<Root>.leaves> leaves{};
-  std::array<DeclaredStruct<Root>, kMeasure<Root>.nodes> nodes{};
-  std::size_t leaves_done = 0, nodes_done = 0, at = 0;
+struct Walker {
+  std::size_t leaf_count = 0, node_count = 0, chars = 0;
+  char* text = nullptr;
+  const char* keys = nullptr;
+  DeclaredField<Root>* leaves = nullptr;
+  DeclaredStruct<Root>* nodes = nullptr;
+
+  constexpr std::string_view put(const Prefix& p) noexcept {
+    if (text) {
+      for (std::size_t i = 0; i < p.size; ++i) text[chars + i] = p.text[i];
+      text[chars + p.size] = '\0';
+    }
+    const std::string_view key = keys ? std::string_view(keys + chars, p.size) : std::string_view{};
+    chars += p.size + 1;
+    return key;
+  }
   template <class Path, class Access>
   constexpr void leaf(const Prefix& key, const FieldInfo& info) noexcept {
-    DeclaredField<Root> f{info};
-    f.key = std::string_view(kKeyText<Root>.data() + at, key.size);
-    f.get = &get_through<Path, Access, Root>;
-    f.set = &set_through<Path, Access, Root>;
-    at += key.size + 1;
-    leaves[leaves_done++] = f;
+    const std::string_view composed = put(key);
+    if (leaves) {
+      DeclaredField<Root> f{info};
+      f.key = composed;
+      f.get = &get_through<Path, Access, Root>;
+      f.set = &set_through<Path, Access, Root>;
+      leaves[leaf_count] = f;
+    }
+    ++leaf_count;
   }
   template <class Path, class T>
   constexpr void node(const Prefix& prefix) noexcept {
-    DeclaredStruct<Root> s;
-    s.prefix = std::string_view(kKeyText<Root>.data() + at, prefix.size);
-    s.relations = &relations_through<Path, T, Root>;
-    at += prefix.size + 1;
-    nodes[nodes_done++] = s;
+    const std::string_view composed = put(prefix);
+    if (nodes) nodes[node_count] = DeclaredStruct<Root>{composed, &relations_through<Path, T, Root>};
+    ++node_count;
   }
 };
 template <class Root>
+constexpr void walk_root(Walker<Root>& w) {
+  walk<Root, Identity>(w, Prefix{}.joined(table_name<Root>()));
+}
+template <class Root>
+inline constexpr Walker<Root> kMeasure = [] {
+  Walker<Root> w;
+  walk_root(w);
+  return Walker<Root>{w.leaf_count, w.node_count, w.chars};
+}();
+/// Every composed key of Root, in static storage (what Error::parameter points into).
+template <class Root>
+inline constexpr auto kKeyText = [] {
+  std::array<char, kMeasure<Root>.chars> text{};
+  Walker<Root> w;
+  w.text = text.data();
+  walk_root(w);
+  return text;
+}();
+/// Root's leaves and structs.
+template <class Root>
+struct Tables {
+  std::array<DeclaredField<Root>, kMeasure<Root>.leaf_count> leaves{};
+  std::array<DeclaredStruct<Root>, kMeasure<Root>.node_count> nodes{};
+};
+template <class Root>
 inline constexpr auto kTables = [] {
-  BuildTables<Root> b;
-  walk<Root, Identity>(b, Prefix{}.joined(table_name<Root>()));
-  return b;
+  Tables<Root> t;
+  Walker<Root> w;
+  w.keys = kKeyText<Root>.data();
+  w.leaves = t.leaves.data();
+  w.nodes = t.nodes.data();
+  walk_root(w);
+  return t;
 }();
 
 }  // namespace field_detail

@@ -72,39 +72,37 @@ struct ArmParameters {
   /// The scenario table these fields are read from.
   static constexpr std::string_view kTable = "arm";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        non_negative(
-            "l0", "m", "arm origin to joint-1 axis", "Table 2", [](auto& p) -> auto& { return p.l0; }),
-        positive(
-            "l1", "m", "joint-1 axis to shoulder", "Table 2", [](auto& p) -> auto& { return p.l1; }),
-        positive(
-            "l2", "m", "link 2", "Table 2", [](auto& p) -> auto& { return p.l2; }),
-        positive(
-            "l3", "m", "link 3", "Table 2", [](auto& p) -> auto& { return p.l3; }),
-        positive(
-            "l3_inner", "m", "crank l3I", "Table 2", [](auto& p) -> auto& { return p.l3_inner; }),
-        positive(
-            "l3_outer", "m", "rear lever l3O", "Table 2", [](auto& p) -> auto& { return p.l3_outer; }),
-        positive(
-            "l4", "m", "rod l4", "Table 2", [](auto& p) -> auto& { return p.l4; }),
-        non_negative(
-            "d5", "m", "lateral tool offset", "Table 2", [](auto& p) -> auto& { return p.d5; }),
-        any(
-            "h1", "m", "shoulder height", "model s8 default 0, T11", [](auto& p) -> auto& { return p.h1; }),
-        non_negative(
-            "l5", "m", "wrist to tool", "model s8 default 0, T11", [](auto& p) -> auto& { return p.l5; }),
-        triple(
-            "servo_min", "rad", "servo lower limits theta1..3", "assumed 0",
-            [](auto& p) -> auto& { return p.servo_min; }),
-        triple(
-            "servo_max", "rad", "servo upper limits theta1..3", "assumed pi",
-            [](auto& p) -> auto& { return p.servo_max; }),
-        triple(
-            "home", "rad", "home (theta1, theta2, theta3_0)", "model Q6: 90 deg each",
-            [](auto& p) -> auto& { return p.home; }),
-    };
+    visit(non_negative(
+        "l0", "m", "arm origin to joint-1 axis", "Table 2", [](auto& p) -> auto& { return p.l0; }));
+    visit(positive(
+        "l1", "m", "joint-1 axis to shoulder", "Table 2", [](auto& p) -> auto& { return p.l1; }));
+    visit(positive(
+        "l2", "m", "link 2", "Table 2", [](auto& p) -> auto& { return p.l2; }));
+    visit(positive(
+        "l3", "m", "link 3", "Table 2", [](auto& p) -> auto& { return p.l3; }));
+    visit(positive(
+        "l3_inner", "m", "crank l3I", "Table 2", [](auto& p) -> auto& { return p.l3_inner; }));
+    visit(positive(
+        "l3_outer", "m", "rear lever l3O", "Table 2", [](auto& p) -> auto& { return p.l3_outer; }));
+    visit(positive(
+        "l4", "m", "rod l4", "Table 2", [](auto& p) -> auto& { return p.l4; }));
+    visit(non_negative(
+        "d5", "m", "lateral tool offset", "Table 2", [](auto& p) -> auto& { return p.d5; }));
+    visit(any(
+        "h1", "m", "shoulder height", "model s8 default 0, T11", [](auto& p) -> auto& { return p.h1; }));
+    visit(non_negative(
+        "l5", "m", "wrist to tool", "model s8 default 0, T11", [](auto& p) -> auto& { return p.l5; }));
+    visit(triple(
+        "servo_min", "rad", "servo lower limits theta1..3", "assumed 0", [](auto& p) -> auto& { return p.servo_min; }));
+    visit(triple(
+        "servo_max", "rad", "servo upper limits theta1..3", "assumed pi",
+        [](auto& p) -> auto& { return p.servo_max; }));
+    visit(triple(
+        "home", "rad", "home (theta1, theta2, theta3_0)", "model Q6: 90 deg each",
+        [](auto& p) -> auto& { return p.home; }));
   }
   /// What ranges cannot say: limits ordered, a four-bar that can close, a home pose it can hold.
   [[nodiscard]] std::optional<Error> check_relations() const noexcept;

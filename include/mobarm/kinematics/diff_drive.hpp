@@ -40,17 +40,16 @@ struct DiffDriveParameters {
   /// The scenario table these fields are read from.
   static constexpr std::string_view kTable = "drive";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        positive(
-            "half_track_m", "m", "L, half the track", "Table 2 '2b = 0.48 m', model T3",
-            [](auto& p) -> auto& { return p.half_track_m; }),
-        positive(
-            "wheel_radius_right_m", "m", "R_R", "Table 2", [](auto& p) -> auto& { return p.wheel_radius_right_m; }),
-        positive(
-            "wheel_radius_left_m", "m", "R_L", "Table 2", [](auto& p) -> auto& { return p.wheel_radius_left_m; }),
-    };
+    visit(positive(
+        "half_track_m", "m", "L, half the track", "Table 2 '2b = 0.48 m', model T3",
+        [](auto& p) -> auto& { return p.half_track_m; }));
+    visit(positive(
+        "wheel_radius_right_m", "m", "R_R", "Table 2", [](auto& p) -> auto& { return p.wheel_radius_right_m; }));
+    visit(positive(
+        "wheel_radius_left_m", "m", "R_L", "Table 2", [](auto& p) -> auto& { return p.wheel_radius_left_m; }));
   }
   /// The first invalid field, named by its key (`drive.half_track_m`), or nothing (all finite and > 0).
   [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }

@@ -37,25 +37,24 @@ struct GripperParameters {
   /// The scenario table these fields are read from.
   static constexpr std::string_view kTable = "gripper";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        positive(
-            "finger_length_m", "m", "finger pivot to jaw face", "model Q12 (assumed)",
-            [](auto& p) -> auto& { return p.finger_length_m; }),
-        non_negative(
-            "jaw_offset_m", "m", "a jaw face's distance from the claw's centre line, fingers straight",
-            "model Q12 (assumed)", [](auto& p) -> auto& { return p.jaw_offset_m; }),
-        any(
-            "parallel_angle_rad", "rad", "gripper servo angle with the fingers straight ahead", "model Q12 (assumed)",
-            [](auto& p) -> auto& { return p.parallel_angle_rad; }),
-        any(
-            "servo_min_rad", "rad", "the gripper servo's range, low end", "SG90 datasheet: 180 deg",
-            [](auto& p) -> auto& { return p.servo_min_rad; }),
-        any(
-            "servo_max_rad", "rad", "the gripper servo's range, high end", "SG90 datasheet: 180 deg",
-            [](auto& p) -> auto& { return p.servo_max_rad; }),
-    };
+    visit(positive(
+        "finger_length_m", "m", "finger pivot to jaw face", "model Q12 (assumed)",
+        [](auto& p) -> auto& { return p.finger_length_m; }));
+    visit(non_negative(
+        "jaw_offset_m", "m", "a jaw face's distance from the claw's centre line, fingers straight",
+        "model Q12 (assumed)", [](auto& p) -> auto& { return p.jaw_offset_m; }));
+    visit(any(
+        "parallel_angle_rad", "rad", "gripper servo angle with the fingers straight ahead", "model Q12 (assumed)",
+        [](auto& p) -> auto& { return p.parallel_angle_rad; }));
+    visit(any(
+        "servo_min_rad", "rad", "the gripper servo's range, low end", "SG90 datasheet: 180 deg",
+        [](auto& p) -> auto& { return p.servo_min_rad; }));
+    visit(any(
+        "servo_max_rad", "rad", "the gripper servo's range, high end", "SG90 datasheet: 180 deg",
+        [](auto& p) -> auto& { return p.servo_max_rad; }));
   }
   /// What ranges cannot say: an ordered servo range, and faces that can meet.
   [[nodiscard]] std::optional<Error> check_relations() const noexcept {

@@ -64,31 +64,30 @@ struct EncoderParameters {
   /// The scenario table these fields are read from (under `sensors`).
   static constexpr std::string_view kTable = "encoder";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        integer(
-            "slots", "1", "slots per revolution of the encoder disk", "paper s3: 20", 1, kMaxSlots,
-            [](auto& p) -> auto& { return p.slots; }),
-        choice(
-            "channels", "single (direction from the voltage sign) or quadrature", "model s14", kEncoderChannelsNames,
-            [](auto& p) -> auto& { return p.channels; }),
-        integer(
-            "edges_per_slot", "1", "edges counted per slot (single: 1, 2; quadrature: 1, 2, 4)", "model s14", 1, 4,
-            [](auto& p) -> auto& { return p.edges_per_slot; }),
-        choice(
-            "estimator", "speed from counts_per_sample or edge_timing", "model s14", kSpeedEstimatorNames,
-            [](auto& p) -> auto& { return p.estimator; }),
-        positive(
-            "sample_period_s", "s", "speed estimate period (whole ticks)", "model s14",
-            [](auto& p) -> auto& { return p.sample_period_s; }),
-        positive(
-            "timer_resolution_s", "s", "edge-timing clock resolution", "model s14 (Uno micros(): 4 us)",
-            [](auto& p) -> auto& { return p.timer_resolution_s; }),
-        positive(
-            "timeout_s", "s", "edge timing: no edge this long reads as zero speed", "model s14",
-            [](auto& p) -> auto& { return p.timeout_s; }),
-    };
+    visit(integer(
+        "slots", "1", "slots per revolution of the encoder disk", "paper s3: 20", 1, kMaxSlots,
+        [](auto& p) -> auto& { return p.slots; }));
+    visit(choice(
+        "channels", "single (direction from the voltage sign) or quadrature", "model s14", kEncoderChannelsNames,
+        [](auto& p) -> auto& { return p.channels; }));
+    visit(integer(
+        "edges_per_slot", "1", "edges counted per slot (single: 1, 2; quadrature: 1, 2, 4)", "model s14", 1, 4,
+        [](auto& p) -> auto& { return p.edges_per_slot; }));
+    visit(choice(
+        "estimator", "speed from counts_per_sample or edge_timing", "model s14", kSpeedEstimatorNames,
+        [](auto& p) -> auto& { return p.estimator; }));
+    visit(positive(
+        "sample_period_s", "s", "speed estimate period (whole ticks)", "model s14",
+        [](auto& p) -> auto& { return p.sample_period_s; }));
+    visit(positive(
+        "timer_resolution_s", "s", "edge-timing clock resolution", "model s14 (Uno micros(): 4 us)",
+        [](auto& p) -> auto& { return p.timer_resolution_s; }));
+    visit(positive(
+        "timeout_s", "s", "edge timing: no edge this long reads as zero speed", "model s14",
+        [](auto& p) -> auto& { return p.timeout_s; }));
   }
   /// What a range cannot say: the edges a channel setting can count.
   [[nodiscard]] std::optional<Error> check_relations() const noexcept {
@@ -119,14 +118,13 @@ struct SensorParameters {
   /// The scenario table these fields are read from.
   static constexpr std::string_view kTable = "sensors";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        choice(
-            "wheel_feedback", "what the wheel PI and the supervisor read: exact speed or the encoder estimate",
-            "model s14", kWheelFeedbackNames, [](auto& p) -> auto& { return p.wheel_feedback; }),
-        nested([](auto& p) -> auto& { return p.encoder; }),
-    };
+    visit(choice(
+        "wheel_feedback", "what the wheel PI and the supervisor read: exact speed or the encoder estimate", "model s14",
+        kWheelFeedbackNames, [](auto& p) -> auto& { return p.wheel_feedback; }));
+    visit(nested([](auto& p) -> auto& { return p.encoder; }));
   }
   /// The first invalid field, named by its key (`sensors.encoder.slots`), or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }

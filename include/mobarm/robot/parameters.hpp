@@ -83,46 +83,48 @@ struct RobotParameters {
 
   /// Each field's key, unit, range and source (core/fields.hpp); the plant's fields are flattened
   /// into the robot's, the other structs keep their tables' names.
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
     using control::PiGains;
     constexpr double kInf = std::numeric_limits<double>::infinity();
-    return std::tuple{
-        nested([](auto& r) -> auto& { return r.plant; }),
-        positive_or_inf(
-            "voltage_limit_v", "V", "|u| limit of the wheel voltages; inf: none", "model Q3",
-            [](auto& r) -> auto& { return r.voltage_limit_v; }),
-        real(
-            "wheel_reference_margin", "1", "wheel references <= margin K_s u_max", "model Q1", 1e-3, 1.0, false,
-            [](auto& r) -> auto& { return r.wheel_reference_margin; }),
-        choice(
-            "servo_reading", "outer_loop (b): identified plant under an outer PI; unit_gain (a)", "model Q2",
-            kServoReadingNames, [](auto& r) -> auto& { return r.servo_reading; }),
-        optional_real(
-            "servo_closed_loop_time_constant_s", "s", "SIMC tau_c; none: the servo dead time", "model Q2", 0.0, true,
-            [](auto& r) -> auto& { return r.servo_closed_loop_time_constant_s; }),
-        custom<GainAccess<false, &PiGains::kc>>({"wheel_gains.kc", "V/(rad/s)", "wheel PI gain; none: modulus optimum",
-                                                 "model Q4", FieldType::kGain, 0.0, kInf, true}),
-        custom<GainAccess<false, &PiGains::ti_s>>({"wheel_gains.ti_s", "s",
-                                                   "wheel PI integral time; none: modulus optimum", "model Q4",
-                                                   FieldType::kGain, 0.0, kInf, true}),
-        custom<GainAccess<true, &PiGains::kc>>(
-            {"servo_gains.kc", "1/rad", "joint PI gain; none: SIMC", "model Q2", FieldType::kGain, 0.0, kInf, true}),
-        custom<GainAccess<true, &PiGains::ti_s>>({"servo_gains.ti_s", "s", "joint PI integral time; none: SIMC",
-                                                  "model Q2", FieldType::kGain, 0.0, kInf, true}),
-        any(
-            "gripper_home_rad", "rad", "gripper setpoint where a target sets none", "model Q6",
-            [](auto& r) -> auto& { return r.gripper_home_rad; }),
-        triple(
-            "mount_m", "m", "arm-frame origin in the chassis frame", "model Q9",
-            [](auto& r) -> auto& { return r.mount_m; }),
-        nested([](auto& r) -> auto& { return r.arm; }),
-        nested([](auto& r) -> auto& { return r.base; }),
-        nested([](auto& r) -> auto& { return r.supervisor; }),
-        nested([](auto& r) -> auto& { return r.path; }),
-        nested([](auto& r) -> auto& { return r.gripper; }),
-        nested([](auto& r) -> auto& { return r.sensors; }),
-    };
+    visit(nested([](auto& r) -> auto& { return r.plant; }));
+    visit(positive_or_inf(
+        "voltage_limit_v", "V", "|u| limit of the wheel voltages; inf: none", "model Q3",
+        [](auto& r) -> auto& { return r.voltage_limit_v; }));
+    visit(real(
+        "wheel_reference_margin", "1", "wheel references <= margin K_s u_max", "model Q1", 1e-3, 1.0, false,
+        [](auto& r) -> auto& { return r.wheel_reference_margin; }));
+    visit(choice(
+        "servo_reading", "outer_loop (b): identified plant under an outer PI; unit_gain (a)", "model Q2",
+        kServoReadingNames, [](auto& r) -> auto& { return r.servo_reading; }));
+    visit(optional_real(
+        "servo_closed_loop_time_constant_s", "s", "SIMC tau_c; none: the servo dead time", "model Q2", 0.0, true,
+        [](auto& r) -> auto& { return r.servo_closed_loop_time_constant_s; }));
+    using WheelKc = GainAccess<false, &PiGains::kc>;
+    using WheelTi = GainAccess<false, &PiGains::ti_s>;
+    using ServoKc = GainAccess<true, &PiGains::kc>;
+    using ServoTi = GainAccess<true, &PiGains::ti_s>;
+    visit(custom<WheelKc>({"wheel_gains.kc", "V/(rad/s)", "wheel PI gain; none: modulus optimum", "model Q4",
+                           FieldType::kGain, 0.0, kInf, true}));
+    visit(custom<WheelTi>({"wheel_gains.ti_s", "s", "wheel PI integral time; none: modulus optimum", "model Q4",
+                           FieldType::kGain, 0.0, kInf, true}));
+    visit(custom<ServoKc>(
+        {"servo_gains.kc", "1/rad", "joint PI gain; none: SIMC", "model Q2", FieldType::kGain, 0.0, kInf, true}));
+    visit(custom<ServoTi>({"servo_gains.ti_s", "s", "joint PI integral time; none: SIMC", "model Q2", FieldType::kGain,
+                           0.0, kInf, true}));
+    visit(any(
+        "gripper_home_rad", "rad", "gripper setpoint where a target sets none", "model Q6",
+        [](auto& r) -> auto& { return r.gripper_home_rad; }));
+    visit(triple(
+        "mount_m", "m", "arm-frame origin in the chassis frame", "model Q9",
+        [](auto& r) -> auto& { return r.mount_m; }));
+    visit(nested([](auto& r) -> auto& { return r.arm; }));
+    visit(nested([](auto& r) -> auto& { return r.base; }));
+    visit(nested([](auto& r) -> auto& { return r.supervisor; }));
+    visit(nested([](auto& r) -> auto& { return r.path; }));
+    visit(nested([](auto& r) -> auto& { return r.gripper; }));
+    visit(nested([](auto& r) -> auto& { return r.sensors; }));
   }
   /// What ranges cannot say: under an outer loop the servo's gain must be positive.
   [[nodiscard]] std::optional<Error> check_relations() const noexcept {

@@ -181,18 +181,17 @@ struct RobotPlantParameters {
   ServoPlantParameters servo;             ///< the servo model
 
   /// Each field's key, unit, range and source (core/fields.hpp); the nested tables keep their names.
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        positive(
-            "dt", "s", "fixed step", "Table 1", [](auto& p) -> auto& { return p.dt; }),
-        choice(
-            "discretization", "plants discretized by zoh (exact) or tustin", "model s4", lti::kDiscretizationNames,
-            [](auto& p) -> auto& { return p.discretization; }),
-        nested([](auto& p) -> auto& { return p.drive; }),
-        nested([](auto& p) -> auto& { return p.wheel; }),
-        nested([](auto& p) -> auto& { return p.servo; }),
-    };
+    visit(positive(
+        "dt", "s", "fixed step", "Table 1", [](auto& p) -> auto& { return p.dt; }));
+    visit(choice(
+        "discretization", "plants discretized by zoh (exact) or tustin", "model s4", lti::kDiscretizationNames,
+        [](auto& p) -> auto& { return p.discretization; }));
+    visit(nested([](auto& p) -> auto& { return p.drive; }));
+    visit(nested([](auto& p) -> auto& { return p.wheel; }));
+    visit(nested([](auto& p) -> auto& { return p.servo; }));
   }
   /// The first invalid field, named by its scenario key (`dt`, `wheel.b0`), or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }

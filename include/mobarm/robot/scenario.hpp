@@ -63,16 +63,15 @@ struct Scenario {
 
   /// Each scalar field's key, unit, range and source (core/fields.hpp); the robot's fields are
   /// flattened into the scenario's.  The lists are robot/scenario_schema.hpp's kScenarioLists.
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        positive(
-            "duration_s", "s", "simulated time", "scenario", [](auto& s) -> auto& { return s.duration_s; }),
-        any(
-            "initial_heading_rad", "rad", "heading at the first waypoint", "model s8 (assumed 0)",
-            [](auto& s) -> auto& { return s.initial_heading_rad; }),
-        nested([](auto& s) -> auto& { return s.robot; }),
-    };
+    visit(positive(
+        "duration_s", "s", "simulated time", "scenario", [](auto& s) -> auto& { return s.duration_s; }));
+    visit(any(
+        "initial_heading_rad", "rad", "heading at the first waypoint", "model s8 (assumed 0)",
+        [](auto& s) -> auto& { return s.initial_heading_rad; }));
+    visit(nested([](auto& s) -> auto& { return s.robot; }));
   }
   /// Everything but the targets' reachability (MobileManipulator::create checks that with IK).
   [[nodiscard]] std::optional<Error> validate() const noexcept {

@@ -46,17 +46,16 @@ struct ServoPlantParameters {
   /// The scenario table these fields are read from.
   static constexpr std::string_view kTable = "servo";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        any(
-            "gain", "rad/unit", "servo K (nonzero)", "eq. 16", [](auto& p) -> auto& { return p.gain; }),
-        positive(
-            "time_constant_s", "s", "servo tau", "eq. 16", [](auto& p) -> auto& { return p.time_constant_s; }),
-        non_negative(
-            "delay_s", "s", "servo dead time lambda (an integer number of steps)", "eq. 16, sign corrected (model T15)",
-            [](auto& p) -> auto& { return p.delay_s; }),
-    };
+    visit(any(
+        "gain", "rad/unit", "servo K (nonzero)", "eq. 16", [](auto& p) -> auto& { return p.gain; }));
+    visit(positive(
+        "time_constant_s", "s", "servo tau", "eq. 16", [](auto& p) -> auto& { return p.time_constant_s; }));
+    visit(non_negative(
+        "delay_s", "s", "servo dead time lambda (an integer number of steps)", "eq. 16, sign corrected (model T15)",
+        [](auto& p) -> auto& { return p.delay_s; }));
   }
   /// What a range cannot say: K is nonzero.
   [[nodiscard]] std::optional<Error> check_relations() const noexcept {

@@ -42,19 +42,18 @@ struct WheelPlantParameters {
   /// The scenario table these fields are read from.
   static constexpr std::string_view kTable = "wheel";
   /// Each field's key, unit, range and source (core/fields.hpp).
-  static constexpr auto fields() noexcept {
+  template <class Visit>
+  static constexpr void fields(Visit visit) noexcept {
     using namespace mobarm::fields;
-    return std::tuple{
-        positive(
-            "b0", "rad/(V s^3)", "wheel plant numerator", "eq. 6", [](auto& p) -> auto& { return p.b0; }),
-        positive(
-            "a1", "1/s", "wheel plant s^1 coefficient", "eq. 6", [](auto& p) -> auto& { return p.a1; }),
-        positive(
-            "a0", "1/s^2", "wheel plant s^0 coefficient", "eq. 6", [](auto& p) -> auto& { return p.a0; }),
-        non_negative(
-            "delay_s", "s", "wheel input dead time (whole ticks; an identified motor's)", "model s14 (paper: 0)",
-            [](auto& p) -> auto& { return p.delay_s; }),
-    };
+    visit(positive(
+        "b0", "rad/(V s^3)", "wheel plant numerator", "eq. 6", [](auto& p) -> auto& { return p.b0; }));
+    visit(positive(
+        "a1", "1/s", "wheel plant s^1 coefficient", "eq. 6", [](auto& p) -> auto& { return p.a1; }));
+    visit(positive(
+        "a0", "1/s^2", "wheel plant s^0 coefficient", "eq. 6", [](auto& p) -> auto& { return p.a0; }));
+    visit(non_negative(
+        "delay_s", "s", "wheel input dead time (whole ticks; an identified motor's)", "model s14 (paper: 0)",
+        [](auto& p) -> auto& { return p.delay_s; }));
   }
   /// The first invalid field, named by its key (`wheel.b0`), or nothing.
   [[nodiscard]] std::optional<Error> validate() const noexcept { return check_declared(*this); }
