@@ -25,6 +25,7 @@
 
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <optional>
 #include <string_view>
 #include <type_traits>
@@ -150,25 +151,30 @@ std::optional<Error> relations_through(const Root& r) noexcept {
 /// visitor type keeps the walk's instantiations to one per root.
 template <class Root>
 struct Walker {
+  /// What a walk does besides counting.  A flag, not a test of the pointers: a sanitizer build
+  /// makes comparing a static object's address with null no constant expression.
+  enum class Mode : std::uint8_t { kMeasure, kWriteText, kFillTables };
   std::size_t leaf_count = 0, node_count = 0, chars = 0;
+  Mode mode = Mode::kMeasure;
   char* text = nullptr;
   const char* keys = nullptr;
   DeclaredField<Root>* leaves = nullptr;
   DeclaredStruct<Root>* nodes = nullptr;
 
   constexpr std::string_view put(const Prefix& p) noexcept {
-    if (text) {
+    if (mode == Mode::kWriteText) {
       for (std::size_t i = 0; i < p.size; ++i) text[chars + i] = p.text[i];
       text[chars + p.size] = '\0';
     }
-    const std::string_view key = keys ? std::string_view(keys + chars, p.size) : std::string_view{};
+    const std::string_view key =
+        mode == Mode::kFillTables ? std::string_view(keys + chars, p.size) : std::string_view{};
     chars += p.size + 1;
     return key;
   }
   template <class Path, class Access>
   constexpr void leaf(const Prefix& key, const FieldInfo& info) noexcept {
     const std::string_view composed = put(key);
-    if (leaves) {
+    if (mode == Mode::kFillTables) {
       DeclaredField<Root> f{info};
       f.key = composed;
       f.get = &get_through<Path, Access, Root>;
@@ -180,7 +186,8 @@ struct Walker {
   template <class Path, class T>
   constexpr void node(const Prefix& prefix) noexcept {
     const std::string_view composed = put(prefix);
-    if (nodes) nodes[node_count] = DeclaredStruct<Root>{composed, &relations_through<Path, T, Root>};
+    if (mode == Mode::kFillTables)
+      nodes[node_count] = DeclaredStruct<Root>{composed, &relations_through<Path, T, Root>};
     ++node_count;
   }
 };
@@ -192,13 +199,18 @@ template <class Root>
 inline constexpr Walker<Root> kMeasure = [] {
   Walker<Root> w;
   walk_root(w);
-  return Walker<Root>{w.leaf_count, w.node_count, w.chars};
+  Walker<Root> counts;
+  counts.leaf_count = w.leaf_count;
+  counts.node_count = w.node_count;
+  counts.chars = w.chars;
+  return counts;
 }();
 /// Every composed key of Root, in static storage (what Error::parameter points into).
 template <class Root>
 inline constexpr auto kKeyText = [] {
   std::array<char, kMeasure<Root>.chars> text{};
   Walker<Root> w;
+  w.mode = Walker<Root>::Mode::kWriteText;
   w.text = text.data();
   walk_root(w);
   return text;
@@ -213,6 +225,7 @@ template <class Root>
 inline constexpr auto kTables = [] {
   Tables<Root> t;
   Walker<Root> w;
+  w.mode = Walker<Root>::Mode::kFillTables;
   w.keys = kKeyText<Root>.data();
   w.leaves = t.leaves.data();
   w.nodes = t.nodes.data();
