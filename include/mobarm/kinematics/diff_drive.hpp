@@ -279,9 +279,15 @@ class PoseIntegrator {
   /// Adds increments (dx, dy, dtheta) computed by arc_increment() from pose().theta.
   void apply(const Eigen::Matrix<Scalar, 3, 1>& d) noexcept {
     sums_.add({d.x(), d.y(), d.z(), d.z()});
-    auto [sum, compensation] = sums_.parts(kTheta);
-    wrap_compensated_heading(sum, compensation);
-    sums_.set_parts(kTheta, sum, compensation);
+    // The test in range is wrap_compensated_heading's own first one, made here on the lane so that
+    // the common step writes nothing back: a scalar store into the sums followed by their vector
+    // load defeats store-to-load forwarding, which cost a fifth of a plant step.
+    if (const Scalar theta = sums_.value(kTheta);
+        !(theta > -std::numbers::pi_v<Scalar> && theta <= std::numbers::pi_v<Scalar>)) [[unlikely]] {
+      auto [sum, compensation] = sums_.parts(kTheta);
+      wrap_compensated_heading(sum, compensation);
+      sums_.set_parts(kTheta, sum, compensation);
+    }
     refresh();
   }
   /// A displacement of the base in world axes [m] (a push).
