@@ -27,6 +27,8 @@ using mobarm::test::message_of;
 namespace {
 
 using mobarm::test::kClosedFormRel;
+using mobarm::test::kDozensOfRoundings;
+using mobarm::test::kFewRoundings;
 using Arm = mobarm::kinematics::ArmKinematics<double>;
 using Point = Eigen::Vector3d;
 
@@ -311,11 +313,11 @@ TEST_CASE("the claw: jaw width from the servo angle and back, grips by width, th
   CHECK(g.width(g.closed_angle()) == 0.0);
   CHECK(g.width(g.closed_angle() - 0.2) == 0.0);  // pressed shut
   // Closed where the faces meet: d + L sin(phi) = 0.
-  CHECK(d + L * std::sin(g.closed_angle() - g.parallel_angle_rad) == Approx(0.0).margin(1e-15));
+  CHECK(d + L * std::sin(g.closed_angle() - g.parallel_angle_rad) == Approx(0.0).margin(kFewRoundings));
   for (double w = 0.0; w <= g.max_width(); w += g.max_width() / 37) {
     auto q = g.angle_for_width(w, "w");
     REQUIRE(q);
-    CHECK(g.width(q.value()) == Approx(w).margin(1e-12));
+    CHECK(g.width(q.value()) == Approx(w).margin(kClosedFormRel));
   }
   CHECK_THAT(message_of(g.angle_for_width(g.max_width() * 1.01, "arm_path[2]").error()), Contains("arm_path[2]"));
   CHECK_THAT(message_of(g.angle_for_width(std::numeric_limits<double>::quiet_NaN(), "w").error()), Contains("w = nan"));
@@ -356,7 +358,7 @@ TEST_CASE("a world-frame path is the arm-frame path of the stand pose", "[contro
     double worst = 0.0;
     std::size_t j = 0;
     for (double v : b) worst = std::max(worst, std::abs(a.values[j++] - v));
-    return worst < 1e-14;
+    return worst < kDozensOfRoundings;
   };
   CHECK(near(arm_frame[0], {p.x(), p.y(), p.z()}));
   CHECK(near(arm_frame[1], {q.x(), q.y(), q.z(), p.x(), p.y(), p.z()}));

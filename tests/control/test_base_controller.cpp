@@ -12,6 +12,7 @@
 using namespace mobarm::control;
 using Catch::Matchers::Contains;
 using mobarm::kinematics::Pose;
+using mobarm::test::kDozensOfRoundings;
 using mobarm::test::message_of;
 
 namespace {
@@ -184,10 +185,10 @@ TEST_CASE("the base law on lanes gives twist_toward's twist to a few ulp, each r
       // lanes' bearing, a few ulp from libm's, moves beta by that much; the wrap itself is exact.
       const double scale = std::max(1.0, std::abs(heading[i]));
       worst = std::max({worst, std::abs(v[i] - want.v), std::abs(omega[i] - want.omega) / scale});
-      REQUIRE(std::abs(v[i] - want.v) <= 1e-14);
-      REQUIRE(std::abs(omega[i] - want.omega) <= 1e-14 * scale);
+      REQUIRE(std::abs(v[i] - want.v) <= kDozensOfRoundings);
+      REQUIRE(std::abs(omega[i] - want.omega) <= kDozensOfRoundings * scale);
     }
   }
   INFO("worst " << worst);
-  CHECK(worst <= 1e-14);
+  CHECK(worst <= kDozensOfRoundings);
 }

@@ -12,6 +12,9 @@
 #include <vector>
 
 #include "mobarm/host/realtime.hpp"
+#include "support/tolerances.hpp"
+
+using mobarm::test::kFewRoundings;
 
 using mobarm::host::LatenessHistogram;
 using mobarm::host::OverrunPolicy;
@@ -141,9 +144,9 @@ TEST_CASE("realtime: on an injected clock the statistics are the model's, exactl
       CHECK(got >= exact);
       CHECK(got <= std::max(exact * bin * (1 + 1e-12), 1e-9));
     }
-    CHECK(st.wall_s == Approx(double(now - start) * 1e-9).epsilon(1e-15));
-    CHECK(st.simulated_s == Approx(20.0).epsilon(1e-15));
-    CHECK(st.real_time_factor == Approx(st.simulated_s / st.wall_s).epsilon(1e-15));
+    CHECK(st.wall_s == Approx(double(now - start) * 1e-9).epsilon(kFewRoundings));
+    CHECK(st.simulated_s == Approx(20.0).epsilon(kFewRoundings));
+    CHECK(st.real_time_factor == Approx(st.simulated_s / st.wall_s).epsilon(kFewRoundings));
     CHECK(misses > 40);
     if (policy == OverrunPolicy::kSkip) {
       CHECK(skipped > 40);

@@ -10,6 +10,9 @@
 #include <vector>
 
 #include "mobarm/host/run_summary.hpp"
+#include "support/tolerances.hpp"
+
+using mobarm::test::kClosedFormRel;
 
 using mobarm::control::Mode;
 using mobarm::host::format_summary;
@@ -59,7 +62,7 @@ TEST_CASE("run summary: each figure from the records", "[host][summary]") {
   r.tool_arm = {t0.x, t0.y - 0.002, t0.z};  // further again: the closest stays
   sum(r);
   CHECK(sum.switch_time_s == 3.0);
-  CHECK(sum.target_error_m[0] == Approx(0.001).epsilon(1e-12));
+  CHECK(sum.target_error_m[0] == Approx(0.001).epsilon(kClosedFormRel));
   CHECK(sum.target_reached_s[0] == 3.5);
   CHECK(std::isinf(sum.target_error_m[1]));
   r = record(4.0, Mode::kDone, 1.0, 2.0);

@@ -69,7 +69,7 @@ TEST_CASE("the reach reward is -∫ 100 |tool - goal| dt over the control period
                 dt;
   }
   const auto out = env.step(act, obs.data());
-  CHECK(out.reward == Approx(expected).epsilon(1e-12));
+  CHECK(out.reward == Approx(expected).epsilon(kClosedFormRel));
   std::vector<float> low(env.observation_size()), high(env.observation_size());
   env.observation_bounds(low.data(), high.data());
   for (std::size_t i = 0; i < obs.size(); ++i) CHECK((obs[i] >= low[i] && obs[i] <= high[i]));
@@ -153,7 +153,7 @@ double exact_against_batched(const mobarm::robot::Scenario& s, const TaskOptions
   for (std::size_t i = 0; i < n; ++i) {
     const auto a = exact.state(i), b = batched.state(i);
     for (int c = 0; c < 4; ++c) compare(a.pose[c], b.pose[c]);
-    CHECK(a.time_s == Approx(b.time_s).epsilon(1e-12));
+    CHECK(a.time_s == Approx(b.time_s).epsilon(kClosedFormRel));
     CHECK(a.goal == b.goal);
     // goto never reads the tool point: the batched engine computes it when state() asks, so where
     // the four-bar does not close there it has no earlier point to keep, and no fault to show.
@@ -298,8 +298,8 @@ TEST_CASE("the path task: the reward is -∫ 100 |tool - path(t)| dt along the e
     REQUIRE(path.duration() > 0.1);
     const auto home = env.episode().home_tool();
     // The path starts at home, where the arm stands at the reset.
-    CHECK((path.start().tool - Eigen::Vector3d(home[0], home[1], home[2])).norm() < 1e-12);
-    if (from_scenario) CHECK((path.end().tool - Eigen::Vector3d(0.100, 0.0, 0.080)).norm() < 1e-12);
+    CHECK((path.start().tool - Eigen::Vector3d(home[0], home[1], home[2])).norm() < kClosedFormRel);
+    if (from_scenario) CHECK((path.end().tool - Eigen::Vector3d(0.100, 0.0, 0.080)).norm() < kClosedFormRel);
     // The zero action (the servos at mid-range): the reward is the distance from the moving reference.
     auto robot = env.robot();
     const double pi = std::numbers::pi;

@@ -14,7 +14,13 @@ using namespace mobarm::kinematics;
 using Catch::Matchers::Contains;
 using mobarm::ErrorCode;
 using mobarm::test::kClosedFormRel;
+using mobarm::test::kDozensOfRoundings;
 using mobarm::test::kFewRoundings;
+using mobarm::test::kFloatArmM;
+using mobarm::test::kFloatArmRad;
+using mobarm::test::kPrintedThreeDecimals;
+using mobarm::test::kRoundTripAbs;
+using mobarm::test::kThreeDecimalRounding;
 using mobarm::test::message_of;
 
 namespace {
@@ -40,10 +46,10 @@ TEST_CASE("Table 3 targets give the angles of docs/model.md section 8 (DEFAULT, 
       auto q = arm.inverse(kTargetsMm[t] * 1e-3);
       REQUIRE(q);
       // The table is rounded to 1e-3 degree.
-      CHECK(std::abs(degrees(q->theta1) - row.angles_deg[t][0]) <= 1e-3 / 2 + 1e-9);
-      CHECK(std::abs(degrees(q->theta2) - row.angles_deg[t][1]) <= 1e-3 / 2 + 1e-9);
-      CHECK(std::abs(degrees(q->theta3_0) - row.angles_deg[t][2]) <= 1e-3 / 2 + 1e-9);
-      CHECK(std::abs(degrees(q->theta3) - row.angles_deg[t][3]) <= 1e-3 / 2 + 1e-9);
+      CHECK(std::abs(degrees(q->theta1) - row.angles_deg[t][0]) <= kThreeDecimalRounding);
+      CHECK(std::abs(degrees(q->theta2) - row.angles_deg[t][1]) <= kThreeDecimalRounding);
+      CHECK(std::abs(degrees(q->theta3_0) - row.angles_deg[t][2]) <= kThreeDecimalRounding);
+      CHECK(std::abs(degrees(q->theta3) - row.angles_deg[t][3]) <= kThreeDecimalRounding);
     }
   }
 }
@@ -65,15 +71,15 @@ TEST_CASE("FIG30, ARME and MEARM_LIB report the failing limit of docs/model.md s
     CHECK(q.error().code == ErrorCode::kFourBarClosure);
     // docs/model.md rounds to 0.1 mm (its 62.5 for FIG30 target 1 is 62.4496 mm, so the margin is 0.06).
     CHECK(q.error().value * 1e3 == Approx(f.s_mm).margin(0.06));
-    CHECK(q.error().bound * 1e3 == Approx(74.524).margin(1e-3));
-    CHECK(q.error().bound2 * 1e3 == Approx(151.773).margin(1e-3));
+    CHECK(q.error().bound * 1e3 == Approx(74.524).margin(kPrintedThreeDecimals));
+    CHECK(q.error().bound2 * 1e3 == Approx(151.773).margin(kPrintedThreeDecimals));
     CHECK_THAT(message_of(q.error()), Contains("four-bar closure") && Contains("s = "));
   }
   const ArmKinematics<double> lib(arm_parameters(ArmParameterSet::kMearmLib));
   auto first = lib.inverse(kTargetsMm[0] * 1e-3);
   REQUIRE(first);
-  CHECK(degrees(first->theta2) == Approx(63.317).margin(1e-3));
-  CHECK(degrees(first->theta3) == Approx(106.220).margin(1e-3));
+  CHECK(degrees(first->theta2) == Approx(63.317).margin(kPrintedThreeDecimals));
+  CHECK(degrees(first->theta3) == Approx(106.220).margin(kPrintedThreeDecimals));
 }
 
 TEST_CASE("IK reports each workspace limit, never a NaN", "[kinematics][arm][ik][errors]") {
@@ -159,7 +165,7 @@ TEST_CASE("IK(FK(q)) = q over 10,000 random admissible configurations", "[kinema
     worst = std::max({worst, std::abs(back->theta1 - q.theta1), std::abs(back->theta2 - q.theta2),
                       std::abs(back->theta3 - q.theta3), std::abs(back->theta3_0 - q.theta3_0)});
   }
-  CHECK(worst <= 1e-10);
+  CHECK(worst <= kRoundTripAbs);
 }
 
 TEST_CASE("the four-bar and the tool point on lanes equal forward() to rounding, and fail where it fails",
@@ -217,7 +223,7 @@ TEST_CASE("one robot's four-bar and tool point are the laws the lanes run, bit f
     const auto lane = arm.elbow_angle<One::Vector>(One::splat(q2), One::splat(q3));
     worst = std::max(worst, std::abs(lane.theta3_0[0] - elbow.theta3_0));
   }
-  CHECK(worst < 1e-14);
+  CHECK(worst < kDozensOfRoundings);
 }
 
 TEST_CASE("(12F) inverts (12)", "[kinematics][arm][four_bar]") {
@@ -231,7 +237,7 @@ TEST_CASE("(12F) inverts (12)", "[kinematics][arm][four_bar]") {
       REQUIRE(back);
       worst = std::max(worst, std::abs(back.value() - theta3_0));
     }
-  CHECK(worst < 1e-12);
+  CHECK(worst < kClosedFormRel);
 }
 
 TEST_CASE("parallelogram four-bar: theta3 = 3pi/2 - theta2 - theta3_0", "[kinematics][arm][four_bar]") {
@@ -252,7 +258,7 @@ TEST_CASE("the home pose matches docs/model.md section 8", "[kinematics][arm]") 
   const auto& home = arm.parameters().home;
   auto theta3 = arm.servo_from_elbow(home[1], home[2]);
   REQUIRE(theta3);
-  CHECK(degrees(theta3.value()) == Approx(88.140).margin(1e-3));
+  CHECK(degrees(theta3.value()) == Approx(88.140).margin(kPrintedThreeDecimals));
   const Eigen::Vector3d p = arm.forward_joint(home[0], home[1], home[2]) * 1e3;
   CHECK(p.x() == Approx(100.1).margin(0.05));
   CHECK(p.y() == Approx(-10.7).margin(0.05));
@@ -274,12 +280,12 @@ TEST_CASE("float kinematics match double within 2e-5 rad and 2e-6 m", "[kinemati
     auto qf = arm_f.inverse((t * 1e-3).cast<float>());
     REQUIRE(qd);
     REQUIRE(qf);
-    CHECK(std::abs(qd->theta1 - qf->theta1) < 2e-5);
-    CHECK(std::abs(qd->theta2 - qf->theta2) < 2e-5);
-    CHECK(std::abs(qd->theta3 - qf->theta3) < 2e-5);
+    CHECK(std::abs(qd->theta1 - qf->theta1) < kFloatArmRad);
+    CHECK(std::abs(qd->theta2 - qf->theta2) < kFloatArmRad);
+    CHECK(std::abs(qd->theta3 - qf->theta3) < kFloatArmRad);
     auto pf = arm_f.forward(qf->theta1, qf->theta2, qf->theta3);
     REQUIRE(pf);
-    CHECK((pf.value().cast<double>() - t * 1e-3).norm() < 2e-6);
+    CHECK((pf.value().cast<double>() - t * 1e-3).norm() < kFloatArmM);
   }
 }
 

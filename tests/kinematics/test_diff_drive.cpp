@@ -13,7 +13,10 @@
 
 using namespace mobarm::kinematics;
 using Catch::Matchers::Contains;
+using mobarm::test::kClosedFormRel;
+using mobarm::test::kDozensOfRoundings;
 using mobarm::test::kFewRoundings;
+using mobarm::test::kLongSumRel;
 using mobarm::test::message_of;
 
 TEST_CASE("wrap_angle maps into (-pi, pi) plus pi itself, and sinc is finite and accurate near 0",
@@ -104,8 +107,8 @@ TEST_CASE("wrapped theta stays within pi of zero while heading is continuous", "
   auto pose = Pose<double>::at(0.0, 0.0, 3.0);
   for (int k = 0; k < 100'000; ++k) pose = propagate(pose, BodyTwist<double>{0.1, 1.0}, 1e-4);
   // 1e5 rounded additions of 1e-4: ~1e-11 relative.
-  CHECK(pose.heading == Approx(13.0).epsilon(1e-10));
-  CHECK(pose.theta == Approx(wrap_angle(13.0)).epsilon(1e-10));
+  CHECK(pose.heading == Approx(13.0).epsilon(kLongSumRel));
+  CHECK(pose.theta == Approx(wrap_angle(13.0)).epsilon(kLongSumRel));
   CHECK(pose.theta > -std::numbers::pi);
   CHECK(pose.theta <= std::numbers::pi);
 }
@@ -125,7 +128,7 @@ TEST_CASE("the integrated theta stays in (-pi, pi] when one step turns by more t
       const auto& q = integrator.pose();
       CHECK(q.theta > -std::numbers::pi);
       CHECK(q.theta <= std::numbers::pi);
-      CHECK(q.heading == Approx(heading).epsilon(1e-12));
+      CHECK(q.heading == Approx(heading).epsilon(kClosedFormRel));
       // The wrapped value is the continuous heading's, to its rounding (an ulp of 1e290 is far
       // more than a turn: there only the range is asked of it).
       if (std::abs(heading) < 1e6) CHECK(std::abs(std::remainder(q.theta - heading, 2 * std::numbers::pi)) < 1e-9);
@@ -156,7 +159,7 @@ TEST_CASE("wheel-speed limiting keeps the curvature", "[kinematics][diff_drive]"
   CHECK(std::max(std::abs(limited.speeds.right), std::abs(limited.speeds.left)) == Approx(24.5));
   CHECK(limited.factor < 1.0);
   const auto got = drive.twist(limited.speeds);
-  CHECK(got.omega / got.v == Approx(wanted.omega / wanted.v).epsilon(1e-14));
+  CHECK(got.omega / got.v == Approx(wanted.omega / wanted.v).epsilon(kDozensOfRoundings));
   const auto untouched = limit_wheel_speeds(WheelSpeeds<double>{1.0, -2.0}, 24.5);
   CHECK(untouched.factor == 1.0);
   CHECK(untouched.speeds.left == -2.0);

@@ -16,6 +16,8 @@ using mobarm::ErrorCode;
 using mobarm::lti::c2d;
 using mobarm::lti::Discretization;
 using mobarm::lti::StateSpace;
+using mobarm::test::kClosedFormRel;
+using mobarm::test::kFewRoundings;
 using mobarm::test::kMatrixTol;
 using mobarm::test::message_of;
 
@@ -111,7 +113,7 @@ TEST_CASE("ZOH handles a pure integrator (A singular)", "[lti][c2d][zoh]") {
   auto d = c2d(integrator, 0.01, Discretization::kZeroOrderHold);
   REQUIRE(d);
   CHECK(d->a(0, 0) == 1.0);
-  CHECK(d->b(0, 0) == Approx(0.01).epsilon(1e-15));
+  CHECK(d->b(0, 0) == Approx(0.01).epsilon(kFewRoundings));
 }
 
 TEST_CASE("Tustin of a first-order lag equals its bilinear closed form", "[lti][c2d][tustin]") {
@@ -150,7 +152,7 @@ TEST_CASE("Tustin with prewarp matches the continuous response at the prewarp fr
   const std::complex<double> jw(0.0, w);
   const std::complex<double> g = 41.83 / (jw * jw + 8.699 * jw + 12.91);
   const std::complex<double> z = std::exp(jw * dt);
-  CHECK(std::abs(frequency_response<2>(warped.value(), z) - g) < 1e-12 * std::abs(g));
+  CHECK(std::abs(frequency_response<2>(warped.value(), z) - g) < kClosedFormRel * std::abs(g));
   CHECK(std::abs(frequency_response<2>(plain.value(), z) - g) > 1e-3 * std::abs(g));
 }
 

@@ -9,6 +9,8 @@
 using Catch::Matchers::Contains;
 using mobarm::lti::pade;
 using mobarm::test::close_relative;
+using mobarm::test::kClosedFormRel;
+using mobarm::test::kRoundTripAbs;
 using mobarm::test::message_of;
 
 TEST_CASE("Padé coefficients equal docs/model.md section 11 for n = 1..3", "[lti][pade]") {
@@ -53,7 +55,7 @@ TEST_CASE("Padé coefficients for n = 1..10 follow the factorial formula", "[lti
 
 TEST_CASE("Padé state space has unit DC gain and the Padé frequency response", "[lti][pade]") {
   auto sys = mobarm::lti::pade_state_space<4>(0.0128).value();
-  CHECK(sys.dc_gain()(0, 0) == Approx(1.0).epsilon(1e-12));
+  CHECK(sys.dc_gain()(0, 0) == Approx(1.0).epsilon(kClosedFormRel));
   auto p = pade(0.0128, 4).value();
   for (double w : {10.0, 100.0, 400.0}) {
     const std::complex<double> s(0.0, w);
@@ -66,8 +68,8 @@ TEST_CASE("Padé state space has unit DC gain and the Padé frequency response",
         (s * Eigen::Matrix4cd::Identity() - sys.a.cast<std::complex<double>>()).inverse();
     const auto g =
         (sys.c.cast<std::complex<double>>() * resolvent * sys.b.cast<std::complex<double>>())(0, 0) + sys.d(0, 0);
-    CHECK(std::abs(g - num / den) < 1e-10);
-    CHECK(std::abs(std::abs(g) - 1.0) < 1e-10);  // all-pass
+    CHECK(std::abs(g - num / den) < kRoundTripAbs);
+    CHECK(std::abs(std::abs(g) - 1.0) < kRoundTripAbs);  // all-pass
   }
 }
 

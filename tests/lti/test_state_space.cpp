@@ -14,6 +14,8 @@ using Catch::Matchers::Contains;
 using mobarm::ErrorCode;
 using mobarm::lti::StateSpace;
 using mobarm::lti::tf2ss;
+using mobarm::test::kDozensOfRoundings;
+using mobarm::test::kFewRoundings;
 using mobarm::test::message_of;
 
 TEST_CASE("tf2ss gives the controllable canonical form of docs/model.md section 4", "[lti][tf2ss]") {
@@ -30,7 +32,7 @@ TEST_CASE("tf2ss gives the controllable canonical form of docs/model.md section 
   CHECK(sys->c(0, 0) == 41.83);
   CHECK(sys->c(0, 1) == 0.0);
   CHECK(sys->d(0, 0) == 0.0);
-  CHECK(sys->dc_gain()(0, 0) == Approx(41.83 / 12.91).epsilon(1e-15));
+  CHECK(sys->dc_gain()(0, 0) == Approx(41.83 / 12.91).epsilon(kFewRoundings));
 }
 
 TEST_CASE("tf2ss normalises the denominator and handles a proper numerator", "[lti][tf2ss]") {
@@ -136,6 +138,6 @@ TEST_CASE("series multiplies the transfer functions", "[lti][series]") {
     const Eigen::Matrix3cd resolvent = (jw * Eigen::Matrix3cd::Identity() - s.a.cast<std::complex<double>>()).inverse();
     const std::complex<double> gw =
         (s.c.cast<std::complex<double>>() * resolvent * s.b.cast<std::complex<double>>())(0, 0) + s.d(0, 0);
-    CHECK(std::abs(gw - g1w * g2w) < 1e-14);
+    CHECK(std::abs(gw - g1w * g2w) < kDozensOfRoundings);
   }
 }

@@ -14,6 +14,7 @@ import pytest
 
 import mobarm
 from mobarm import _core, analysis
+from tolerances import MARGINS_REL
 
 PAPER = mobarm.load_scenario("paper")
 DT = PAPER["dt"]
@@ -93,10 +94,10 @@ def test_margins_equal_a_brute_force_sweep(name, make, kind, lo, hi):
     ours = analysis.margins(analysis.loops(scenario)[name], kind)
     reference = _brute_force(make(scenario, kind), lo, hi)
     for key, value in reference.items():
-        assert getattr(ours, key) == pytest.approx(value, rel=1e-6), key
+        assert getattr(ours, key) == pytest.approx(value, rel=MARGINS_REL), key
     # The delay margin is the phase margin over the crossover.
     assert ours.delay_margin_s == pytest.approx(math.radians(reference["phase_margin_deg"])
-                                                / reference["gain_crossover_rad_s"], rel=1e-6)
+                                                / reference["gain_crossover_rad_s"], rel=MARGINS_REL)
 
 
 def test_the_pade_loop_agrees_with_python_control():
@@ -109,10 +110,10 @@ def test_the_pade_loop_agrees_with_python_control():
         loop = (control.tf([kc * ti, kc], [ti, 0]) * control.tf([PAPER["servo.gain"]], [PAPER["servo.time_constant_s"], 1])
                 * control.tf(num, den))
         gm, pm, _, wpc, wgc, _ = control.stability_margins(loop)
-        assert ours.gain_margin == pytest.approx(gm, rel=1e-6)
-        assert ours.phase_margin_deg == pytest.approx(pm, rel=1e-6)
-        assert ours.phase_crossover_rad_s == pytest.approx(wpc, rel=1e-6)
-        assert ours.gain_crossover_rad_s == pytest.approx(wgc, rel=1e-6)
+        assert ours.gain_margin == pytest.approx(gm, rel=MARGINS_REL)
+        assert ours.phase_margin_deg == pytest.approx(pm, rel=MARGINS_REL)
+        assert ours.phase_crossover_rad_s == pytest.approx(wpc, rel=MARGINS_REL)
+        assert ours.gain_crossover_rad_s == pytest.approx(wgc, rel=MARGINS_REL)
     exact = analysis.margins(analysis.loops(PAPER)["joint"], "continuous")
     first = analysis.margins(analysis.loops(PAPER)["joint"], "pade", pade_order=1)
     assert first.gain_margin_db - exact.gain_margin_db > 1.0  # what a first-order Pade hides: over 1 dB of margin

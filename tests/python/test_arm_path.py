@@ -9,7 +9,7 @@ import pytest
 
 import mobarm
 from mobarm.paths import path_tracking
-from tolerances import CLOSED_FORM_REL, ENGINES_AGREE_REL, FEW_ROUNDINGS
+from tolerances import CLOSED_FORM_REL, ENGINES_AGREE_REL, FEW_ROUNDINGS, TARGET_REACHED_M
 
 DT = 1e-4
 A = (0.100, 0.050, 0.100)  # the paper's first target: where the line below starts
@@ -43,7 +43,7 @@ def test_profile_equals_ruckig_over_random_limits():
         times = np.linspace(0.0, ours.duration, 101)
         theirs = np.array([trajectory.at_time(t) for t in times])[:, :, 0]
         mine = ours.sample(times)
-        assert np.max(np.abs(mine[:, 1])) == pytest.approx(np.max(np.abs(theirs[:, 1])), rel=1e-6, abs=1e-12)
+        assert np.max(np.abs(mine[:, 1])) == pytest.approx(np.max(np.abs(theirs[:, 1])), rel=1e-6, abs=CLOSED_FORM_REL)
         assert ours.peak_speed == pytest.approx(np.max(np.abs(theirs[:, 1])), rel=1e-3)
         assert np.max(np.abs(mine[:, 0] - theirs[:, 0])) <= 1e-9 * max(1.0, distance)
     assert worst <= DT  # within one tick (in fact to rounding)
@@ -144,7 +144,7 @@ def test_no_servo_exceeds_its_speed_limit_on_the_paper_scenario_with_paths():
     measured = np.abs(np.diff(result.joint_angle, axis=0)) / DT
     assert measured.max() <= limit * 1.05, measured.max()
     # And the tool ends where the path does.
-    assert np.linalg.norm(result.tool_arm[-1] - np.array([0.02, 0.1, 0.09])) < 1e-3
+    assert np.linalg.norm(result.tool_arm[-1] - np.array([0.02, 0.1, 0.09])) < TARGET_REACHED_M
 
 
 @pytest.mark.parametrize("rows, expected", [
@@ -232,7 +232,7 @@ def test_batched_engine_equals_the_exact_one_on_random_paths():
         assert np.allclose(x, y, rtol=ENGINES_AGREE_REL, atol=FEW_ROUNDINGS), (name, np.max(np.abs(x - y)))
     # The paths ran: every robot's gripper reached its grip.
     grips = np.array([s["arm_path"][2][1] for s in scenarios])
-    assert np.allclose(exact["joint_reference"][:, -1, 3], grips, atol=1e-12)
+    assert np.allclose(exact["joint_reference"][:, -1, 3], grips, atol=CLOSED_FORM_REL)
 
 
 def test_the_paths_page_table_is_the_example_output(tmp_path):
@@ -328,8 +328,8 @@ def test_an_arc_about_an_axis_keeps_its_radius_and_ends_at_the_angle():
     path = mobarm.ArmPath(s)
     tool = path.sample(np.linspace(0.0, path.duration, 400))["tool"]
     centre = np.array([0.1, 0.0, 0.1])
-    assert np.max(np.abs(np.linalg.norm(tool - centre, axis=1) - 0.05)) < 1e-12
-    np.testing.assert_allclose(tool[-1], [0.05, 0.0, 0.1], atol=1e-12)
+    assert np.max(np.abs(np.linalg.norm(tool - centre, axis=1) - 0.05)) < CLOSED_FORM_REL
+    np.testing.assert_allclose(tool[-1], [0.05, 0.0, 0.1], atol=CLOSED_FORM_REL)
     # The same quarter circle as the three-point arc through its middle.
     middle = centre + 0.05 * np.array([-math.sin(math.pi / 4), math.cos(math.pi / 4), 0.0])
     s["arm_path"] = [["arc", *middle, 0.05, 0.0, 0.1]]
@@ -353,7 +353,7 @@ def test_open_approach_close_and_lift_as_one_motion():
     s["arm_path"] = [["grip_width", 0.030], ["line", 0.1, 0.0, 0.06], ["grip_width", 0.012], ["line", 0.1, 0.0, 0.1]]
     result = mobarm.run(s)
     assert result.summary["final_mode"] == "done"
-    np.testing.assert_allclose(result.jaw_width, claw_width(result.joint_angle[:, 3], s), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(result.jaw_width, claw_width(result.joint_angle[:, 3], s), rtol=0, atol=FEW_ROUNDINGS)
     track = path_tracking(result)
     path = mobarm.ArmPath(s)
     reference = path.sample(track.time)
@@ -363,10 +363,10 @@ def test_open_approach_close_and_lift_as_one_motion():
         inside = (track.time > a) & (track.time < b)
         width, tool = reference["jaw_width"][inside], reference["tool"][inside]
         if k in (0, 2):
-            assert np.ptp(tool, axis=0).max() < 1e-12 and np.ptp(width) > 0.005
+            assert np.ptp(tool, axis=0).max() < CLOSED_FORM_REL and np.ptp(width) > 0.005
         else:
-            assert np.ptp(width) < 1e-12 and np.ptp(tool[:, 2]) > 0.039
-    assert reference["jaw_width"][-1] == pytest.approx(0.012, abs=1e-12)
+            assert np.ptp(width) < CLOSED_FORM_REL and np.ptp(tool[:, 2]) > 0.039
+    assert reference["jaw_width"][-1] == pytest.approx(0.012, abs=CLOSED_FORM_REL)
     # The servo follows: the measured opening ends at the part's width.
     assert result.jaw_width[-1] == pytest.approx(0.012, abs=2e-4)
     # A width the claw cannot open to is refused, naming the row and the range.
@@ -393,7 +393,7 @@ def test_a_world_frame_path_is_the_arm_frame_path_of_the_stand_pose():
     in_world = mobarm.ArmPath({**s, "arm_path": world_rows, "path.frame": "world"})
     times = np.linspace(0.0, in_arm.duration, 300)
     assert in_world.duration == pytest.approx(in_arm.duration, rel=CLOSED_FORM_REL)
-    np.testing.assert_allclose(in_world.sample(times)["tool"], in_arm.sample(times)["tool"], atol=1e-12)
+    np.testing.assert_allclose(in_world.sample(times)["tool"], in_arm.sample(times)["tool"], atol=CLOSED_FORM_REL)
     # In the loop the tool draws at the world points, up to where the base stopped.
     result = mobarm.run({**s, "arm_path": world_rows, "path.frame": "world"})
     assert result.summary["final_mode"] == "done"

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from tolerances import ENGINES_AGREE_REL
 
 LEVELS = ("build", "x86-64-v3", "x86-64-v4")
 
@@ -79,7 +80,7 @@ def test_every_robot_equals_its_own_robot_plant_at_every_level_and_thread_count(
             batch.reset(pose, joints)
             out = batch.simulate(u, c, threads=threads)
             assert out["pose"].shape == (6000, 70, 4)
-            assert worst(out, ref) < 1e-12, (level, threads)
+            assert worst(out, ref) < ENGINES_AGREE_REL, (level, threads)
             assert np.all(out["faults"] == 0)
     assert "build" in tried and widest in tried
 
@@ -107,11 +108,11 @@ def test_a_non_finite_input_flags_that_robot_only_and_holds_its_last_input(case)
     assert out["faults"][5] == mobarm.FAULT_NON_FINITE_INPUT
     others = [i for i in range(70) if i != 5]
     assert worst({k: v[:, others] for k, v in out.items() if k != "faults"},
-                 {k: v[:, others] for k, v in ref.items()}) < 1e-12
+                 {k: v[:, others] for k, v in ref.items()}) < ENGINES_AGREE_REL
     plant = mobarm.RobotPlant(scens[5])
     plant.reset(pose[5], joints[5])
     alone = plant.simulate(u[:, 5], c[:, 5])
-    assert np.max(np.abs(out["pose"][:, 5] - alone["pose"])) < 1e-12
+    assert np.max(np.abs(out["pose"][:, 5] - alone["pose"])) < ENGINES_AGREE_REL
     batch.reset(pose, joints)
     assert np.all(batch.faults == 0)
 
@@ -294,7 +295,7 @@ def test_batched_loops_equal_mobile_manipulators_at_the_setpoints_level(loops_ca
             out = batch.simulate(w, q, threads=threads)
             for k, v in ref.items():
                 assert out[k].shape == v.shape
-                assert np.max(np.abs(out[k] - v) / np.maximum(1.0, np.abs(v))) < 1e-12, (k, level)
+                assert np.max(np.abs(out[k] - v) / np.maximum(1.0, np.abs(v))) < ENGINES_AGREE_REL, (k, level)
             assert np.all(out["faults"] == 0)
     assert np.max(np.abs(out["voltages"][:, 1])) <= 6.0  # the limit held (and reached: below)
     assert np.isclose(np.max(np.abs(out["voltages"][:, 1])), 6.0)
@@ -313,7 +314,7 @@ def test_a_non_finite_reference_flags_that_robot_only(loops_case):
     assert out["faults"][4] == mobarm.FAULT_NON_FINITE_COMMAND
     others = [0, 1, 2, 3, 5]
     for k in ("pose", "voltages", "wheel_speeds"):
-        assert np.max(np.abs(out[k][:, others] - ref[k][:, others]) / np.maximum(1.0, np.abs(ref[k][:, others]))) < 1e-12
+        assert np.max(np.abs(out[k][:, others] - ref[k][:, others]) / np.maximum(1.0, np.abs(ref[k][:, others]))) < ENGINES_AGREE_REL
     # Robot 4's NaN reference was not taken: its last finite references held for that tick (no
     # integrator took the NaN), exactly as if that tick had repeated the one before.
     assert np.all(np.isfinite(out["voltages"][:, 4])) and np.all(np.isfinite(out["wheel_speeds"][:, 4]))
@@ -360,7 +361,7 @@ def test_decimation_keeps_every_dth_step_and_strided_inputs_are_read_in_place(ca
     out = batch.simulate(u, c, decimation=7)
     assert out["pose"].shape == (858, 70, 4)  # steps 0, 7, ..., 5999
     for k in ("wheel_speeds", "wheel_angles", "joint_angles", "pose"):
-        assert np.max(np.abs(out[k] - ref[k][::7]) / np.maximum(1.0, np.abs(ref[k][::7]))) < 1e-12
+        assert np.max(np.abs(out[k] - ref[k][::7]) / np.maximum(1.0, np.abs(ref[k][::7]))) < ENGINES_AGREE_REL
     # The same inputs as a Fortran-ordered copy, a reversed view of a reversed copy and big-endian
     # float32-exact values: equal results.
     batch.reset(pose, joints)

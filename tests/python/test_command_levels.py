@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from tolerances import SETTLED_ABS
 
 
 def test_plant_stepper_equals_step_with_arrays():
@@ -54,8 +55,8 @@ def test_robot_stepper_and_command_views():
         step()
     assert a.last.wheel_speed == b.last.wheel_speed and a.last.pose == b.last.pose
     b.step(70000)
-    assert b.last.wheel_speed[0] == pytest.approx(6.0, abs=1e-6)
-    assert b.last.joint_angle[2] == pytest.approx(1.5, abs=1e-6)
+    assert b.last.wheel_speed[0] == pytest.approx(6.0, abs=SETTLED_ABS)
+    assert b.last.joint_angle[2] == pytest.approx(1.5, abs=SETTLED_ABS)
     with pytest.raises(mobarm.ParameterError, match="command_level = 'torque'"):
         b.command_level = "torque"
     with pytest.raises(mobarm.ParameterError, match="n = -1"):
@@ -69,8 +70,8 @@ def test_task_level_from_python_reaches_the_point_and_flags_unreachable_ones():
     cmd.twist[:] = 0.1, 0.0
     cmd.tool_point[:] = 0.10, 0.05, 0.10
     robot.step(50000)
-    assert robot.last.tool_arm == pytest.approx([0.10, 0.05, 0.10], abs=1e-6)
-    assert robot.last.twist[0] == pytest.approx(0.1, abs=1e-6)
+    assert robot.last.tool_arm == pytest.approx([0.10, 0.05, 0.10], abs=SETTLED_ABS)
+    assert robot.last.twist[0] == pytest.approx(0.1, abs=SETTLED_ABS)
     cmd.tool_point[:] = 2.0, 0.0, 0.0
     robot.step(10)
     assert robot.last.faults & mobarm.FAULT_COMMAND_UNREACHABLE

@@ -7,6 +7,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from tolerances import TARGET_REACHED_M
 
 ROOT = Path(__file__).resolve().parents[2]
 _spec = importlib.util.spec_from_file_location("firmware_report", ROOT / "examples" / "firmware_report.py")
@@ -54,7 +55,7 @@ def test_switch_and_targets_match_the_host_float_build(runs):
         run = runs[name]
         assert abs(run.switch_tick - host.switch_tick) <= 1, name
         assert np.max(np.abs(np.array(run.targets) - np.array(host.targets))) <= 1e-5, name
-        assert max(run.targets) < 1e-3, name  # every target reached
+        assert max(run.targets) < TARGET_REACHED_M, name  # every target reached
 
 
 def test_target_differs_from_host_float_far_less_than_float_from_double(runs):

@@ -14,6 +14,7 @@ import mobarm
 fmpy = pytest.importorskip("fmpy")
 from fmpy.simulation import instantiate_fmu  # noqa: E402
 from fmpy.validation import validate_fmu  # noqa: E402
+from tolerances import CLOSED_FORM_REL
 
 ROOT = Path(__file__).resolve().parents[2]
 FMU_DIR = Path(os.environ.get("MOBARM_FMU_DIR", ROOT / "build" / "release" / "fmu"))
@@ -302,4 +303,4 @@ def test_the_closed_loop_fmu_runs_a_scenario_files_arm_path(tmp_path, version):
         np.testing.assert_allclose(rows[:, slave.outputs.index(name)], columns[name][1:1201], rtol=0, atol=1e-12,
                                    err_msg=name)
     # The path ran within the horizon: the gripper at the width's angle, the tool off the line's end.
-    assert mobarm.jaw_width([rows[-1, slave.outputs.index("ref_gripper_rad")]])[0] == pytest.approx(0.02, abs=1e-12)
+    assert mobarm.jaw_width([rows[-1, slave.outputs.index("ref_gripper_rad")]])[0] == pytest.approx(0.02, abs=CLOSED_FORM_REL)

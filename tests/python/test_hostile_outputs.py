@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 import mobarm
-from tolerances import CLOSED_FORM_REL, FEW_ROUNDINGS
+from tolerances import CLOSED_FORM_REL, FEW_ROUNDINGS, HELD_ABS
 
 # --------------------------------------------------------------------------------------------
 # Identification: every block identify writes runs as written; logs stream.
@@ -166,11 +166,11 @@ def test_the_plant_fmu_starts_at_the_closed_loops_t0_and_rests_with_default_inpu
         start = dict(zip(slave.outputs, slave.get()))
         assert start["theta3_rad"] == first.joint_angle[2]
         for i, axis in enumerate("xyz"):
-            assert start[f"tool_{axis}_m"] == pytest.approx(first.tool_arm[i], abs=1e-15)
+            assert start[f"tool_{axis}_m"] == pytest.approx(first.tool_arm[i], abs=FEW_ROUNDINGS)
         rows = slave.step(0.01, 100)  # 1 s at the default inputs
         end = dict(zip(slave.outputs, rows[-1]))
         for name in ("x_m", "theta1_rad", "theta2_rad", "theta3_rad", "gripper_rad", "tool_z_m"):
-            assert end[name] == pytest.approx(start[name], abs=1e-9), name
+            assert end[name] == pytest.approx(start[name], abs=HELD_ABS), name
         assert math.isfinite(end["tool_x_m"])
         assert fmpy  # used
 

@@ -14,6 +14,7 @@ import scipy.signal
 
 import mobarm
 from mobarm.sysid import LogError, identify, read_log, simulate_log
+from tolerances import CLOSED_FORM_REL, FEW_ROUNDINGS
 
 PAPER_WHEEL = {"b0": 41.83, "a1": 8.699, "a0": 12.91}
 PAPER_SERVO = {"gain": 0.001, "time_constant_s": 0.0271, "delay_s": 0.0128}
@@ -42,7 +43,7 @@ def test_encoder_counts_from_the_angle_and_steps_of_the_resolution():
     assert np.max(np.abs(out["count"] - exact)) <= 1
     ratio = out["speed"] / encoder.resolution
     assert np.array_equal(ratio, np.round(ratio))
-    assert encoder.resolution == pytest.approx(2 * math.pi / (40 * 0.01), rel=1e-12)
+    assert encoder.resolution == pytest.approx(2 * math.pi / (40 * 0.01), rel=CLOSED_FORM_REL)
 
 
 def test_encoder_refuses_non_finite_angles_naming_the_row():
@@ -212,7 +213,7 @@ def test_wheel_with_a_dead_time_round_trips_through_wheel_delay_s(tmp_path):
     block = tmp_path / "block.toml"
     block.write_text(ident.to_toml(scenario["dt"]))
     loaded = mobarm.load_scenario(str(block))
-    assert loaded["wheel.delay_s"] == pytest.approx(round(ident.parameters["delay_s"] / 1e-4) * 1e-4, abs=1e-15)
+    assert loaded["wheel.delay_s"] == pytest.approx(round(ident.parameters["delay_s"] / 1e-4) * 1e-4, abs=FEW_ROUNDINGS)
     mobarm.MobileManipulator(loaded)
     with pytest.raises(ValueError, match="wheel.delay_s"):
         mobarm.verify(loaded)

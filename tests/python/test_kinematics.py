@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import mobarm
+from tolerances import CLOSED_FORM_REL, DOZENS_OF_ROUNDINGS
 
 TARGETS = np.array([[100, 50, 100], [80, 70, 20], [20, 100, 50]]) * 1e-3
 DEFAULT_DEG = [[123.479, 100.531, 116.474, 63.993], [139.012, 110.928, 32.162, 112.231],
@@ -26,9 +27,9 @@ def test_batch_ik_and_fk_round_trip():
     assert ok.sum() > 100
     assert np.isnan(angles[~ok]).all()
     back = arm.forward(angles[ok, :3])
-    np.testing.assert_allclose(back, grid[ok], atol=1e-12)
+    np.testing.assert_allclose(back, grid[ok], atol=CLOSED_FORM_REL)
     joint = arm.forward_joint(angles[ok][:, [0, 1, 3]])
-    np.testing.assert_allclose(joint, grid[ok], atol=1e-12)
+    np.testing.assert_allclose(joint, grid[ok], atol=CLOSED_FORM_REL)
 
 
 def test_unreachable_target_raises_with_limit():
@@ -53,7 +54,7 @@ def test_bad_shapes_and_parameters():
 def test_diff_drive_round_trip_and_arc():
     drive = mobarm.DiffDrive()
     w = np.random.default_rng(3).uniform(-30, 30, (100, 2))
-    np.testing.assert_allclose(drive.wheel_speeds(drive.twist(w)), w, rtol=1e-14)
+    np.testing.assert_allclose(drive.wheel_speeds(drive.twist(w)), w, rtol=DOZENS_OF_ROUNDINGS)
     x, y, theta, heading = mobarm.propagate([0, 0, 0], 0.2, 0.0, 1.0)
     assert (x, y, theta) == (0.2, 0.0, 0.0)
     x, y, theta, heading = mobarm.propagate([0, 0, 3.0], 0.0, 1.0, 1.0)

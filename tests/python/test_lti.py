@@ -5,7 +5,7 @@ import scipy.signal
 
 import control
 import mobarm
-from tolerances import CLOSED_FORM_REL, FEW_ROUNDINGS
+from tolerances import CLOSED_FORM_REL, DOZENS_OF_ROUNDINGS, FEW_ROUNDINGS
 
 
 def random_stable(rng, n, m, p):
@@ -23,7 +23,7 @@ def test_c2d_agrees_with_scipy(n, m, p, method):
     ours = mobarm.c2d(a, b, c, d, dt, method=method)
     theirs = scipy.signal.cont2discrete((a, b, c, d), dt, method=method)[:4]
     for x, y in zip(ours, theirs):
-        np.testing.assert_allclose(x, y, rtol=CLOSED_FORM_REL, atol=1e-14)
+        np.testing.assert_allclose(x, y, rtol=CLOSED_FORM_REL, atol=DOZENS_OF_ROUNDINGS)
 
 
 def test_c2d_agrees_with_python_control():
@@ -33,8 +33,8 @@ def test_c2d_agrees_with_python_control():
     for method, name in (("zoh", "zoh"), ("tustin", "tustin")):
         ref = control.c2d(sys, 0.01, method=name)
         ours = mobarm.c2d(a, b, c, d, 0.01, method=method)
-        np.testing.assert_allclose(ours[0], ref.A, rtol=CLOSED_FORM_REL, atol=1e-14)
-        np.testing.assert_allclose(ours[1], ref.B, rtol=CLOSED_FORM_REL, atol=1e-14)
+        np.testing.assert_allclose(ours[0], ref.A, rtol=CLOSED_FORM_REL, atol=DOZENS_OF_ROUNDINGS)
+        np.testing.assert_allclose(ours[1], ref.B, rtol=CLOSED_FORM_REL, atol=DOZENS_OF_ROUNDINGS)
 
 
 def test_wheel_zoh_matches_model_md():
@@ -59,7 +59,7 @@ def test_tf2ss_matches_transfer_function():
     for w in (0.1, 1.0, 10.0):
         s = 1j * w
         g = (c @ np.linalg.solve(s * np.eye(2) - a, b) + d)[0, 0]
-        assert abs(g - np.polyval(num, s) / np.polyval(den, s)) < 1e-12
+        assert abs(g - np.polyval(num, s) / np.polyval(den, s)) < CLOSED_FORM_REL
 
 
 @pytest.mark.parametrize(

@@ -21,6 +21,7 @@ pytest.importorskip("mcap")
 
 from rosbags.rosbag2 import StoragePlugin, Writer  # noqa: E402
 from rosbags.typesys import Stores, get_typestore  # noqa: E402
+from tolerances import CLOSED_FORM_REL
 
 STORE = get_typestore(Stores.ROS2_HUMBLE)
 # A short drive, a push, then the arm's three targets: every command and every signal moves.  The
@@ -64,7 +65,7 @@ def test_a_different_wheel_shows_in_the_wheel_signals(run_bag):
         assert wrong[name].rms_error > 1e4 * max(exact[name].rms_error, 1e-16), name
         assert wrong[name].rms_error > 1e-4 * wrong[name].log_rms, name
     for name in ("theta1.position", "theta2.position"):  # the arm is not the wheel
-        assert wrong[name].max_error <= 1e-12
+        assert wrong[name].max_error <= CLOSED_FORM_REL
 
 
 def _to_sqlite(bag, folder, drop=()):
@@ -103,7 +104,7 @@ def test_without_arm_commands_the_arm_holds_and_shows_its_error(run_bag, tmp_pat
     folder = _to_sqlite(bag, tmp_path / "no_arm", drop=("/arm_controller/commands",))
     errors = {e.name: e for e in replay(folder, scenario).errors}
     assert errors["theta2.position"].max_error > 0.05  # the log's arm moved, the replayed one held
-    assert errors["wheel_right.velocity"].max_error < 1e-12
+    assert errors["wheel_right.velocity"].max_error < CLOSED_FORM_REL
 
 
 @pytest.mark.parametrize("kwargs, drop, message", [

@@ -8,6 +8,7 @@ import pytest
 
 import mobarm
 from conftest import interruptible
+from tolerances import CLOSED_FORM_REL, TARGET_REACHED_M
 
 
 @pytest.fixture(scope="module")
@@ -18,7 +19,7 @@ def paper():
 def test_paper_run_reproduces_the_scenario(paper):
     s = paper.summary
     assert 90 < s["switch_time_s"] < 100
-    assert all(e < 1e-3 for e in s["target_error_m"])
+    assert all(e < TARGET_REACHED_M for e in s["target_error_m"])
     assert s["final_mode"] == "done"
     assert s["final_distance_to_goal_m"] == pytest.approx(1.0, abs=0.02)  # the 100 s push is not recovered
     assert len(paper) == 12000
@@ -123,7 +124,7 @@ def test_robot_plant_holds_on_nan():
         assert plant.step([2.0, 2.0], cmd) == 0
     assert plant.step([float("nan"), 2.0], cmd) == mobarm.FAULT_NON_FINITE_INPUT
     assert np.isfinite(plant.wheel_speeds).all() and plant.faults & mobarm.FAULT_NON_FINITE_INPUT
-    np.testing.assert_allclose(plant.joint_angles, 1.5, rtol=1e-12)
+    np.testing.assert_allclose(plant.joint_angles, 1.5, rtol=CLOSED_FORM_REL)
 
 
 def test_cli_run_writes_every_file(tmp_path):

@@ -16,6 +16,7 @@ from mobarm import ros, urdf
 pytest.importorskip("mcap_ros2")
 from mcap.reader import make_reader  # noqa: E402
 from mcap_ros2.decoder import DecoderFactory  # noqa: E402
+from tolerances import DOZENS_OF_ROUNDINGS, FEW_ROUNDINGS
 
 
 @pytest.fixture(scope="module")
@@ -118,12 +119,12 @@ def test_the_quaternions_are_those_of_the_rotations():
     angles[:4] = [[math.pi, 0, 0], [0, math.pi, 0], [0, 0, math.pi], [math.pi / 2, math.pi, 0]]
     rotation = np.stack([urdf._rotation_rpy(a) for a in angles])
     q = ros._quaternions(rotation)
-    assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-15)
+    assert np.allclose(np.linalg.norm(q, axis=1), 1.0, atol=FEW_ROUNDINGS)
     x, y, z, w = q.T
     back = np.stack([np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - z * w), 2 * (x * z + y * w)], -1),
                      np.stack([2 * (x * y + z * w), 1 - 2 * (x * x + z * z), 2 * (y * z - x * w)], -1),
                      np.stack([2 * (x * z - y * w), 2 * (y * z + x * w), 1 - 2 * (x * x + y * y)], -1)], 1)
-    np.testing.assert_allclose(back, rotation, atol=1e-14)
+    np.testing.assert_allclose(back, rotation, atol=DOZENS_OF_ROUNDINGS)
 
 
 def test_mobarm_run_writes_the_mcap_into_the_output_folder(tmp_path):

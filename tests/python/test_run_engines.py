@@ -52,7 +52,7 @@ def test_the_batched_engine_agrees_with_each_run_alone_and_the_exact_engine_is_i
     assert len(exact) == len(batched) == 20
     for i, (a, e, b) in enumerate(zip(alone, exact, batched)):
         assert worst_difference(e, a) == 0.0, i
-        assert worst_difference(b, a) <= 1e-9, i
+        assert worst_difference(b, a) <= CLOSED_LOOP_ENGINES_AGREE_REL, i
         assert b.summary["final_mode"] == a.summary["final_mode"]
         assert b.scenario["duration_s"] == scenarios[i]["duration_s"]
     assert batched[9].rows == alone[9].rows < batched[0].rows

@@ -62,7 +62,7 @@ def test_robot_plant_results_and_views_follow_the_plant_schema():
     # twist is the mean over the step: v from the pose's advance along the heading.
     pose, twist = out["pose"], out["twist"]
     step = np.hypot(np.diff(pose[:, 0]), np.diff(pose[:, 1]))
-    np.testing.assert_allclose(step, np.abs(twist[1:, 0]) * 1e-4, rtol=1e-6, atol=1e-15)
+    np.testing.assert_allclose(step, np.abs(twist[1:, 0]) * 1e-4, rtol=1e-6, atol=FEW_ROUNDINGS)
     # Every output field names the Signals field the closed loop records it as.
     signals = {f[0] for f in mobarm.signal_fields()}
     for f in outputs + mobarm.plant_input_fields():

@@ -15,6 +15,7 @@ import pytest
 
 import mobarm
 from mobarm import _core, analysis, tune
+from tolerances import CLOSED_FORM_REL
 
 pytest.importorskip("optuna")
 
@@ -41,7 +42,7 @@ def test_tuning_lowers_the_switch_time_within_the_margins(tuned, tmp_path):
     scenario = mobarm.load_scenario(str(path))
     # The file runs on the exact engine to the switch time the batched engine reported.
     run = mobarm.run(scenario, decimation=100_000)
-    assert run.summary["switch_time_s"] == pytest.approx(result.terms["switch_time_s"], abs=1e-12)
+    assert run.summary["switch_time_s"] == pytest.approx(result.terms["switch_time_s"], abs=CLOSED_FORM_REL)
     for name, loop in analysis.loops(scenario).items():
         m = analysis.margins(loop, "sampled")
         assert m.phase_margin_deg >= 45.0 and m.sensitivity_peak <= 1.6, (name, m)

@@ -10,6 +10,7 @@ import pytest
 
 import mobarm
 from mobarm import urdf
+from tolerances import CLOSED_FORM_REL, FEW_ROUNDINGS
 
 yourdfpy = pytest.importorskip("yourdfpy")
 
@@ -59,7 +60,7 @@ def test_the_urdf_forward_kinematics_is_the_closed_form(tmp_path, arm_set):
         done += 1
     assert worst < 1e-9, worst
     assert closure < 1e-9, closure
-    assert drawn < 1e-12, drawn
+    assert drawn < CLOSED_FORM_REL, drawn
 
 
 def test_a_different_arm_set_gives_a_different_urdf():
@@ -86,7 +87,7 @@ def test_joint_positions_take_arrays_and_name_bad_values():
     for k in (0, 17, 49):
         one = urdf.joint_positions(s, pose[k], (0.0, 0.0), q[k])
         for name, value in one.items():
-            assert many[name][k] == pytest.approx(value, abs=1e-15, nan_ok=True), name
+            assert many[name][k] == pytest.approx(value, abs=FEW_ROUNDINGS, nan_ok=True), name
     bad = q.copy()
     bad[7, 2] = np.nan
     with pytest.raises(ValueError, match=r"servo_angles\[7, 2\] = nan"):

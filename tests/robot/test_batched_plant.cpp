@@ -23,6 +23,7 @@ using mobarm::robot::RobotPlant;
 using mobarm::robot::RobotPlantParameters;
 using mobarm::test::kEnginesAgreeRel;
 using mobarm::test::kFloatEnginesAgreeRel;
+using mobarm::test::kMachineEps;
 
 /// The paper's robot with each coefficient spread by up to +-`spread` (relative), robot by robot.
 std::vector<RobotPlantParameters> spread_parameters(int n, double spread, unsigned seed) {
@@ -209,8 +210,8 @@ TEST_CASE("lanes: sincos beyond 1e4 rad, at inf and NaN is libm's, lane by lane 
       }
     }
     for (int k : {1, 2}) {
-      CHECK(std::abs(s[k] - std::sin(x[k])) <= 4e-16);
-      CHECK(std::abs(c[k] - std::cos(x[k])) <= 4e-16);
+      CHECK(std::abs(s[k] - std::sin(x[k])) <= 2 * kMachineEps);
+      CHECK(std::abs(c[k] - std::cos(x[k])) <= 2 * kMachineEps);
     }
   }
 }

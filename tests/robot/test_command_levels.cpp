@@ -11,6 +11,7 @@
 
 using mobarm::test::kHeldAbs;
 using mobarm::test::kSettledAbs;
+using mobarm::test::kTargetReachedM;
 
 using namespace mobarm::robot;
 
@@ -117,7 +118,7 @@ TEMPLATE_TEST_CASE("command levels step in float too, noexcept", "[command]", fl
   robot.command().level = CommandLevel::kTask;
   robot.command().tool_point = {TestType(0.1), TestType(0.05), TestType(0.1)};
   const auto& r = robot.step(std::int64_t{20000});
-  CHECK(r.tool_arm[0] == Approx(0.1).margin(1e-3));
+  CHECK(r.tool_arm[0] == Approx(0.1).margin(kTargetReachedM));
 }
 
 namespace {

@@ -15,6 +15,7 @@ using mobarm::test::kTargetReachedM;
 using namespace mobarm::robot;
 using Catch::Matchers::Contains;
 using mobarm::control::Mode;
+using mobarm::test::kClosedFormRel;
 using mobarm::test::message_of;
 
 namespace {
@@ -245,7 +246,7 @@ TEST_CASE("RobotPlant: a non-finite input raises a fault and holds the last vali
   CHECK(std::isfinite(plant.outputs().wheel_speed_left));
   CHECK(plant.outputs().wheel_speed_right > speed_before);
   // Servos hold 1.5 rad at the steady command 1.5 / K.
-  CHECK(plant.outputs().joint_angle[0] == Approx(1.5).epsilon(1e-12));
+  CHECK(plant.outputs().joint_angle[0] == Approx(1.5).epsilon(kClosedFormRel));
 }
 
 TEST_CASE("Recorder keeps every n-th tick in caller storage and counts what does not fit", "[robot][recorder]") {

@@ -11,6 +11,7 @@
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "support/tolerances.hpp"
 
+using mobarm::test::kClosedFormRel;
 using mobarm::test::kHeldAbs;
 
 using namespace mobarm::robot;
@@ -78,7 +79,7 @@ TEST_CASE("1e7 steps parked: the settled states do not drift", "[reliability][lo
   CHECK(std::abs(r.pose[0] - settled.pose[0]) < kHeldAbs);
   CHECK(std::abs(r.pose[1] - settled.pose[1]) < kHeldAbs);
   CHECK(std::abs(r.pose[3] - settled.pose[3]) < kHeldAbs);
-  for (int j = 0; j < 4; ++j) CHECK(std::abs(r.joint_angle[j] - settled.joint_angle[j]) < 1e-12);
+  for (int j = 0; j < 4; ++j) CHECK(std::abs(r.joint_angle[j] - settled.joint_angle[j]) < kClosedFormRel);
   // The wheels have come to rest exactly (states flushed, no subnormal tail).
   CHECK(r.wheel_speed[0] == 0.0);
   CHECK(r.wheel_speed[1] == 0.0);

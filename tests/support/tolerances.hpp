@@ -32,6 +32,26 @@ inline constexpr double kClosedFormRel = 1e-12;
 /// A result a few roundings from exact, for a quantity of order 1: absolute, or relative (4.5
 /// ulps at 1).
 inline constexpr double kFewRoundings = 1e-15;
+/// A result a few dozen roundings from exact (a chain of trigonometry, a small solve, a product
+/// of transfer functions), for a quantity of order 1: 45 ulps at 1.
+inline constexpr double kDozensOfRoundings = 1e-14;
+/// A closed-form inverse taken back to its input (IK then FK near the workspace's edge, a
+/// resolvent against the rational function it equals): its conditioning costs a few digits
+/// beyond kClosedFormRel.
+inline constexpr double kRoundTripAbs = 1e-10;
+/// A sum of some 1e5 rounded terms against its exact value (each addition rounds by up to half
+/// an ulp of the running sum): relative.
+inline constexpr double kLongSumRel = 1e-10;
+/// A figure printed with three decimals (the paper's tables, in mm or degrees): within one unit
+/// of its last digit.
+inline constexpr double kPrintedThreeDecimals = 1e-3;
+/// What printing with three decimals can change a figure by: half its last digit, with the
+/// computation's own roundings (in the printed unit) on top.
+inline constexpr double kThreeDecimalRounding = kPrintedThreeDecimals / 2 + 1e-9;
+/// The arm's inverse kinematics in float against double: float's 6e-8 relative rounding grown
+/// through acos and atan2 of link lengths near 0.1 m, in rad and in m.
+inline constexpr double kFloatArmRad = 2e-5;
+inline constexpr double kFloatArmM = 2e-6;
 /// docs/model.md section 12 item 2: step values to 1e-9 relative; what verification 1 holds the
 /// fixed-step core to against the sampled-data SUNDIALS run.
 inline constexpr double kStepValuesRel = 1e-9;
@@ -41,6 +61,9 @@ inline constexpr double kHeldAbs = 1e-9;
 /// A loop settled on a constant setpoint after several of its time constants: what is left of its
 /// slowest pole [the signal's unit].
 inline constexpr double kSettledAbs = 1e-6;
+/// A loop's margins and crossovers against an independent frequency sweep or python-control's:
+/// both find the same crossings, each to its root finder's tolerance (relative).
+inline constexpr double kMarginsRel = 1e-6;
 /// An arm target reached: the tool within 1 mm of it (the supervisor's 0.5 deg joint tolerance at
 /// the arm's 0.1 m reach is 0.9 mm) [m].
 inline constexpr double kTargetReachedM = 1e-3;

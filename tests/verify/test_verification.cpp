@@ -60,7 +60,7 @@ TEST_CASE("verification 2: continuous fidelity and first-order convergence over 
   CHECK(bdf.worst_relative() < 2e-4);
   // ... and the two integrators agree with each other far below that.
   for (std::size_t i = 0; i < bdf.signals.size(); ++i)
-    CHECK(std::abs(bdf.signals[i].max_abs - dp5.signals[i].max_abs) <= 1e-3 * bdf.signals[i].max_abs + 1e-12);
+    CHECK(std::abs(bdf.signals[i].max_abs - dp5.signals[i].max_abs) <= 1e-3 * bdf.signals[i].max_abs + kClosedFormRel);
   const auto rows = convergence(paper_scenario(), o, {1e-3, 5e-4, 2e-4, 1e-4});
   INFO(format(rows));
   for (std::size_t i = 1; i < rows.size(); ++i) {

@@ -136,8 +136,8 @@ struct BaseLaw {
   V v_max{};          ///< [m/s]
   V omega_max{};      ///< [rad/s]
 
-  /// Every field, in order (lanes::Columns stores a batch's laws by them).
-  static constexpr auto fields() noexcept {
+  /// Every member, in order (lanes::Columns stores a batch's laws by them).
+  static constexpr auto members() noexcept {
     return std::array{&BaseLaw::polar,         &BaseLaw::k_rho,        &BaseLaw::k_alpha, &BaseLaw::polar_k_rho,
                       &BaseLaw::polar_k_alpha, &BaseLaw::polar_k_beta, &BaseLaw::v_max,   &BaseLaw::omega_max};
   }

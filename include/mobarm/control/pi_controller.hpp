@@ -88,8 +88,8 @@ struct PiLaw {
   V output_min{};     ///< [u] (-inf: none)
   V output_max{};     ///< [u] (+inf: none)
 
-  /// Every field, in order (lanes::Columns stores a batch's laws by them).
-  static constexpr auto fields() noexcept {
+  /// Every member, in order (lanes::Columns stores a batch's laws by them).
+  static constexpr auto members() noexcept {
     return std::array{&PiLaw::kc, &PiLaw::integral_gain, &PiLaw::output_min, &PiLaw::output_max};
   }
 };

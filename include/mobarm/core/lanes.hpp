@@ -628,18 +628,19 @@ template <typename V>
 
 /// N robots' copies of a record of values (a law's gains, a plant's coefficients), structure of
 /// arrays: one column per field, one lane per robot, so that a kernel loads W robots' record as
-/// Record<V>.  Record<V> lists its fields once, in `static constexpr auto fields()`; the columns,
-/// set() and load() follow from it.
+/// Record<V>.  Record<V> lists its members once, in `static constexpr auto members()` (member
+/// pointers: not the scenario's `fields(visit)` declarations, which name, bound and document a
+/// parameter); the columns, set() and load() follow from it.
 template <template <typename> class Record, typename Scalar, int N>
 struct Columns {
   /// How many fields a record has.
-  static constexpr std::size_t kFields = Record<Scalar>::fields().size();
+  static constexpr std::size_t kFields = Record<Scalar>::members().size();
   /// One column per field.
   alignas(kColumnBytes) std::array<std::array<Scalar, N>, kFields> column{};
   /// Robot i's record.
   void set(int i, const Record<Scalar>& r) noexcept {
-    constexpr auto fields = Record<Scalar>::fields();
-    for (std::size_t f = 0; f < kFields; ++f) column[f][static_cast<std::size_t>(i)] = r.*fields[f];
+    constexpr auto members = Record<Scalar>::members();
+    for (std::size_t f = 0; f < kFields; ++f) column[f][static_cast<std::size_t>(i)] = r.*members[f];
   }
   /// Robot i's record alone.
   [[nodiscard]] Record<Scalar> get(int i) const noexcept { return load<Scalar>(i); }
@@ -648,10 +649,10 @@ struct Columns {
   [[nodiscard, gnu::always_inline]] Record<V> load(int i) const noexcept {
     // One assignment per field, unrolled at compile time: through a loop over member pointers GCC
     // keeps the record's zero-initialisation (a memset per load) in front of the stores.
-    constexpr auto fields = Record<V>::fields();
+    constexpr auto members = Record<V>::members();
     Record<V> r;
     [&]<std::size_t... F>(std::index_sequence<F...>) MOBARM_INLINE_LAMBDA {
-      ((r.*fields[F] = lanes::load<V>(column[F].data() + i)), ...);
+      ((r.*members[F] = lanes::load<V>(column[F].data() + i)), ...);
     }
     (std::make_index_sequence<kFields>{});
     return r;

@@ -78,8 +78,8 @@ struct DriveGeometry {
   V radius_left{};   ///< R_L [m]
   V half_track{};    ///< L [m]
 
-  /// Every field, in order (lanes::Columns stores a batch's geometries by them).
-  static constexpr auto fields() noexcept {
+  /// Every member, in order (lanes::Columns stores a batch's geometries by them).
+  static constexpr auto members() noexcept {
     return std::array{&DriveGeometry::radius_right, &DriveGeometry::radius_left, &DriveGeometry::half_track};
   }
 };

@@ -110,8 +110,8 @@ struct LagLaw {
   V c{};  ///< Cd
   V d{};  ///< Dd
 
-  /// Every field, in order (lanes::Columns stores a batch's laws by them).
-  static constexpr auto fields() noexcept { return std::array{&LagLaw::a, &LagLaw::b, &LagLaw::c, &LagLaw::d}; }
+  /// Every member, in order (lanes::Columns stores a batch's laws by them).
+  static constexpr auto members() noexcept { return std::array{&LagLaw::a, &LagLaw::b, &LagLaw::c, &LagLaw::d}; }
 };
 
 /// One step of the lag with the command `u`: returns its output y[k] and advances the state,

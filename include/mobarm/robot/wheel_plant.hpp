@@ -91,8 +91,8 @@ struct WheelLaw {
   V g1{};   ///< g(1)
   V h{};    ///< h [rad/V]
 
-  /// Every field, in order (lanes::Columns stores a batch's laws by them).
-  static constexpr auto fields() noexcept {
+  /// Every member, in order (lanes::Columns stores a batch's laws by them).
+  static constexpr auto members() noexcept {
     return std::array{&WheelLaw::a00, &WheelLaw::a01, &WheelLaw::a10, &WheelLaw::a11, &WheelLaw::b0, &WheelLaw::b1,
                       &WheelLaw::c0,  &WheelLaw::c1,  &WheelLaw::g0,  &WheelLaw::g1,  &WheelLaw::h};
   }
