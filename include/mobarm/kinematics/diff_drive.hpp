@@ -279,16 +279,16 @@ class PoseIntegrator {
   /// Adds increments (dx, dy, dtheta) computed by arc_increment() from pose().theta.
   void apply(const Eigen::Matrix<Scalar, 3, 1>& d) noexcept {
     sums_.add({d.x(), d.y(), d.z(), d.z()});
-    // The test in range is wrap_compensated_heading's own first one, made here on the lane so that
-    // the common step writes nothing back: a scalar store into the sums followed by their vector
-    // load defeats store-to-load forwarding, which cost a fifth of a plant step.
-    if (const Scalar theta = sums_.value(kTheta);
-        !(theta > -std::numbers::pi_v<Scalar> && theta <= std::numbers::pi_v<Scalar>)) [[unlikely]] {
+    refresh();
+    // The test in range is wrap_compensated_heading's own first one, made here on the refreshed
+    // heading so that the common step writes nothing back into the sums: a scalar store into them
+    // read back as a vector defeats store-to-load forwarding, which cost a fifth of a plant step.
+    if (!(pose_.theta > -std::numbers::pi_v<Scalar> && pose_.theta <= std::numbers::pi_v<Scalar>)) [[unlikely]] {
       auto [sum, compensation] = sums_.parts(kTheta);
       wrap_compensated_heading(sum, compensation);
       sums_.set_parts(kTheta, sum, compensation);
+      refresh();
     }
-    refresh();
   }
   /// A displacement of the base in world axes [m] (a push).
   void translate(Scalar dx, Scalar dy) noexcept {
