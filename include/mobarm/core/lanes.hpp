@@ -136,6 +136,14 @@ struct Lanes {
     std::memcpy(&v, p, sizeof v);
     return v;
   }
+  /// The W values from `p` on, read one by one and put together in registers: for values a caller
+  /// has just written one by one (a record filled field by field), which one wide load would read
+  /// while they are still on their way to memory, where store-to-load forwarding fails and the
+  /// load waits for them.
+  [[gnu::always_inline]] static Vector assemble(const Scalar* p) noexcept {
+    return [&]<int... K>(std::integer_sequence<int, K...>) MOBARM_INLINE_LAMBDA { return Vector{p[K]...}; }
+    (std::make_integer_sequence<int, W>{});
+  }
   /// Writes the W values to `p` on (any alignment).
   [[gnu::always_inline]] static void store(Scalar* p, const Vector& v) noexcept { std::memcpy(p, &v, sizeof v); }
   /// `a` where `m` holds, else `b`.  In bit operations: GCC 12 lowers `m ? a : b` lane by lane,

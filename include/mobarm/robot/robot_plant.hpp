@@ -255,15 +255,18 @@ class RobotPlant {
 
   /// Applies `in` for one step.  Returns the faults raised by this step (0 when none).
   std::uint32_t step(const Inputs& in) noexcept {
-    std::uint32_t raised = kFaultNone;
-    if (all_finite(in)) {
-      last_inputs_ = in;
-    } else {
-      raised |= kFaultNonFiniteInput;
-    }
-    if (frozen_) return record(raised | kFaultNonFiniteState);
-    const auto turned = wheels_.step(last_inputs_.voltage_right, last_inputs_.voltage_left);
-    servos_.step(last_inputs_.servo_command);
+    const bool taken = all_finite(in);
+    const std::uint32_t raised = taken ? kFaultNone : kFaultNonFiniteInput;
+    // The inputs are read where they are and kept (to hold against a later non-finite one) once the
+    // step is done: copied first, a record its caller has just filled field by field would be read
+    // back as vectors at the head of the step, where store-to-load forwarding fails.
+    const Inputs& u = taken ? in : last_inputs_;
+    const auto keep = [&]() noexcept {
+      if (taken) last_inputs_ = in;
+    };
+    if (frozen_) return keep(), record(raised | kFaultNonFiniteState);
+    const auto turned = wheels_.step(u.voltage_right, u.voltage_left);
+    servos_.step(u.servo_command);
     const kinematics::WheelSpeeds<Scalar> mean{turned[0] / dt_, turned[1] / dt_};
     const auto twist = drive_.twist(mean);
     const auto increment = kinematics::arc_increment(outputs_.pose.theta, twist, dt_);
@@ -274,7 +277,7 @@ class RobotPlant {
                         lanes::all_finite<Scalar, kServos>(angles.data());
     if (!finite) {
       frozen_ = true;
-      return record(raised | kFaultNonFiniteState);
+      return keep(), record(raised | kFaultNonFiniteState);
     }
     pose_.apply(increment);
     wheel_angle_.add(turned);
@@ -284,6 +287,7 @@ class RobotPlant {
     outputs_.joint_angle = angles;
     outputs_.pose = pose_.pose();
     outputs_.twist = twist;
+    keep();
     return record(raised);
   }
 

@@ -296,7 +296,7 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
     auto& slot = ring_[head_];  // written only when there is a delay (slot 0 is then scratch)
     for (int k = 0; k < 4; k += L::kWidth) {
       Vector x = L::load(state_.data() + k);
-      L::store(slot.data() + k, lag_step(law_, x, L::load(command.data() + k)));
+      L::store(slot.data() + k, lag_step(law_, x, L::assemble(command.data() + k)));
       L::store(state_.data() + k, x);
     }
     if (samples_ == 0) return;
