@@ -187,7 +187,7 @@ TEST_CASE("the batched engine follows the exact one within rounding: every task,
       o.max_steps = 15;  // episodes end and autoreset every 16 steps
       int ends = 0;
       // 21 environments: a block of 16 and one of 5 (with 11 lanes of padding).
-      CHECK(exact_against_batched(paper_scenario(), o, 21, 40, sweeping, &ends) < kClosedLoopEnginesAgreeRel);
+      CHECK(exact_against_batched(paper_scenario(), o, 21, 40, sweeping, &ends) < kEnginesAgreeRel);
       CHECK(ends == 2 * 21);
     }
   }
@@ -205,7 +205,7 @@ TEST_CASE("the batched engine ends an episode inside the control period as the e
     a[0] = 0.9 + 0.01 * double(i % 7), a[1] = -a[0];
     for (std::size_t j = 2; j < TaskEnv::kActionSize; ++j) a[j] = 0.0;
   };
-  CHECK(exact_against_batched(paper_scenario(), o, 20, 200, spin, &ends) < kClosedLoopEnginesAgreeRel);
+  CHECK(exact_against_batched(paper_scenario(), o, 20, 200, spin, &ends) < kEnginesAgreeRel);
   CHECK(ends >= 20);  // 8 s at about 1.1 rad/s: every robot's heading passes its goal's
 }
 
@@ -220,7 +220,7 @@ TEST_CASE("the batched engine applies the scenario's pushes on the exact engine'
   o.task = Task::kGoTo;
   o.control_ticks = 100;
   o.max_steps = 9;
-  CHECK(exact_against_batched(s, o, 16, 30, sweeping) < kClosedLoopEnginesAgreeRel);
+  CHECK(exact_against_batched(s, o, 16, 30, sweeping) < kEnginesAgreeRel);
 }
 
 TEST_CASE("the batched engine gives the same results on 1 and 2 threads, bit for bit", "[tasks]") {
@@ -258,7 +258,7 @@ TEST_CASE("the batched engine at the task level: unreachable and non-finite comm
     if ((k + int(i)) % 3 == 0) a[2] = a[3] = a[4] = 40.0;  // far beyond the arm's reach
     if ((k + int(i)) % 5 == 0) a[i % TaskEnv::kActionSize] = std::nan("");
   };
-  CHECK(exact_against_batched(paper_scenario(), o, 18, 30, hostile) < kClosedLoopEnginesAgreeRel);
+  CHECK(exact_against_batched(paper_scenario(), o, 18, 30, hostile) < kEnginesAgreeRel);
 }
 
 TEST_CASE("the batched engine with encoder feedback follows the exact one within rounding", "[tasks]") {
@@ -274,7 +274,7 @@ TEST_CASE("the batched engine with encoder feedback follows the exact one within
     o.task = Task::kGoTo;
     o.level = level;
     o.control_ticks = 100;
-    CHECK(exact_against_batched(s, o, 18, 40, sweeping) < kClosedLoopEnginesAgreeRel);
+    CHECK(exact_against_batched(s, o, 18, 40, sweeping) < kEnginesAgreeRel);
   }
   CHECK_FALSE(TaskBatch::create(paper_scenario(), TaskOptions{}, 0, true, TaskEngine::kBatched));
 }

@@ -10,7 +10,7 @@ from gymnasium.utils.env_checker import check_env
 
 import mobarm
 import mobarm.gym  # noqa: F401  (registers the environments)
-from tolerances import CLOSED_LOOP_ENGINES_AGREE_REL, ENGINES_AGREE_REL
+from tolerances import ENGINES_AGREE_REL
 
 LEVELS = ["plant_inputs", "setpoints", "task"]
 
@@ -91,7 +91,7 @@ def test_batched_vector_env_follows_sync_vector_env_within_rounding(task, level)
         b = sync.step(actions)
         # float32 observations: a rounding apart is one float ulp.
         np.testing.assert_allclose(a[0], b[0], rtol=1e-6, atol=1e-7)
-        np.testing.assert_allclose(a[1], b[1], rtol=CLOSED_LOOP_ENGINES_AGREE_REL, atol=ENGINES_AGREE_REL)
+        np.testing.assert_allclose(a[1], b[1], rtol=ENGINES_AGREE_REL, atol=ENGINES_AGREE_REL)
         assert np.array_equal(a[2], b[2]) and np.array_equal(a[3], b[3])
         resets += int(np.sum(a[2] | a[3]))
     if task == "reach":

@@ -8,7 +8,7 @@ import pytest
 
 import mobarm
 from mobarm import _core
-from tolerances import CLOSED_LOOP_ENGINES_AGREE_REL
+from tolerances import CLOSED_LOOP_ENGINES_AGREE_REL, ENGINES_AGREE_REL, trajectory_relative
 
 
 def short_runs(n, seed=3, **changes):
@@ -53,6 +53,9 @@ def test_the_batched_engine_agrees_with_each_run_alone_and_the_exact_engine_is_i
     for i, (a, e, b) in enumerate(zip(alone, exact, batched)):
         assert worst_difference(e, a) == 0.0, i
         assert worst_difference(b, a) <= CLOSED_LOOP_ENGINES_AGREE_REL, i
+        for name in mobarm.Result.SIGNALS:
+            if np.asarray(getattr(a, name)).dtype.kind == "f":
+                assert trajectory_relative(getattr(b, name), getattr(a, name), axis=0) <= ENGINES_AGREE_REL, (i, name)
         assert b.summary["final_mode"] == a.summary["final_mode"]
         assert b.scenario["duration_s"] == scenarios[i]["duration_s"]
     assert batched[9].rows == alone[9].rows < batched[0].rows
@@ -67,6 +70,8 @@ def test_run_batch_with_the_batched_engine_stacks_the_same_runs_in_order():
     assert seen[-1] == (18, 18)
     for name in mobarm.Result.SIGNALS:
         np.testing.assert_allclose(batched[name], exact[name], rtol=CLOSED_LOOP_ENGINES_AGREE_REL, atol=CLOSED_LOOP_ENGINES_AGREE_REL, err_msg=name)
+        if np.asarray(exact[name]).dtype.kind == "f":  # each run's signal against its own scale
+            assert trajectory_relative(batched[name], exact[name], axis=1) <= ENGINES_AGREE_REL, name
     assert [s["final_mode"] for s in batched["summary"]] == [s["final_mode"] for s in exact["summary"]]
 
 

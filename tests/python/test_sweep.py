@@ -18,7 +18,7 @@ from conftest import interruptible_module
 from mobarm import sweeps
 from mobarm.sweeps import SweepError
 from sweep_cases import DECIMATION, definition, two_short_runs, write_sweep_file
-from tolerances import CLOSED_LOOP_ENGINES_AGREE_REL
+from tolerances import CLOSED_LOOP_ENGINES_AGREE_REL, ENGINES_AGREE_REL, trajectory_relative
 
 distributed = pytest.importorskip("distributed")
 xr = pytest.importorskip("xarray")
@@ -82,7 +82,8 @@ def test_a_200_run_sweep_on_two_workers_is_bit_identical_to_the_runs_one_by_one(
 
 
 def assert_close_to_reference(ds, reference, tolerance):
-    """As assert_same_as_reference, real values within `tolerance` relative (to at least 1)."""
+    """As assert_same_as_reference, real values within `tolerance` relative (to at least 1), each
+    real signal's trajectory within ENGINES_AGREE_REL of its own scale."""
     ds = ds.compute()
     worst = 0.0
     for i, ref in enumerate(reference):
@@ -93,6 +94,7 @@ def assert_close_to_reference(ds, reference, tolerance):
             stored = ds[f"signal.{name}"].values[i]
             if stored.dtype.kind == "f":
                 worst = max(worst, float(np.max(np.abs(stored - ref[name]) / np.maximum(1.0, np.abs(ref[name])))))
+                assert trajectory_relative(stored, ref[name], axis=0) <= ENGINES_AGREE_REL, (i, name)
             else:
                 assert np.array_equal(stored, ref[name]), (i, name)
         for key, value in ref["summary"].items():
@@ -110,7 +112,7 @@ def test_a_batched_sweep_agrees_with_the_runs_one_by_one_and_is_another_store(tm
     assert sw.engine == "batched" and sw.chunk_runs % mobarm.BATCH_ROBOTS == 0
     report = mobarm.sweep(batched, tmp_path / "b.zarr", client=client, progress=False)
     assert (report.runs, report.computed, report.failed) == (200, 200, 0)
-    assert_close_to_reference(xr.open_zarr(tmp_path / "b.zarr"), reference, 1e-9)
+    assert_close_to_reference(xr.open_zarr(tmp_path / "b.zarr"), reference, CLOSED_LOOP_ENGINES_AGREE_REL)
     # The engine is part of the definition: an exact sweep does not take the batched store's runs.
     with pytest.raises(SweepError, match="engine"):
         mobarm.sweep(definition(chunk_runs=sw.chunk_runs), tmp_path / "b.zarr", client=client, progress=False)
@@ -132,11 +134,15 @@ def test_a_batched_sweep_records_the_refused_runs_as_the_exact_one_does(tmp_path
     assert batched["error"].values.tolist() == exact["error"].values.tolist()
     ok = exact["status"].values == sweeps.OK
     np.testing.assert_allclose(batched["signal.pose"].values[ok], exact["signal.pose"].values[ok], rtol=CLOSED_LOOP_ENGINES_AGREE_REL, atol=CLOSED_LOOP_ENGINES_AGREE_REL)
+    assert batched["signal.pose"].dims[:2] == ("run", "time")
+    assert trajectory_relative(batched["signal.pose"].values[ok], exact["signal.pose"].values[ok], axis=1) <= ENGINES_AGREE_REL
     # Encoder feedback runs in the batch too (the laws read each robot's encoders): to rounding.
     encoder = ok & (exact["sensors.wheel_feedback"].values == "encoder")
     assert encoder.any()
     np.testing.assert_allclose(batched["signal.wheel_voltage"].values[encoder],
                                exact["signal.wheel_voltage"].values[encoder], rtol=CLOSED_LOOP_ENGINES_AGREE_REL, atol=CLOSED_LOOP_ENGINES_AGREE_REL)
+    assert trajectory_relative(batched["signal.wheel_voltage"].values[encoder],
+                               exact["signal.wheel_voltage"].values[encoder], axis=1) <= ENGINES_AGREE_REL
 
 
 def test_a_killed_worker_loses_no_completed_run_and_the_rerun_computes_only_the_missing(tmp_path, client,

@@ -25,3 +25,18 @@ SETTLED_ABS = _T["kSettledAbs"]
 TARGET_REACHED_M = _T["kTargetReachedM"]
 DOZENS_OF_ROUNDINGS = _T["kDozensOfRoundings"]
 MARGINS_REL = _T["kMarginsRel"]
+
+
+def trajectory_relative(got, want, axis=None) -> float:
+    """max |got - want| / max |want| (along `axis`, the largest over the rest): how far a signal's
+    trajectory is from the reference, measured against the signal's own scale.  A sample near zero
+    of an ill-conditioned law (a bearing millimetres from its goal) can differ by more than 1e-12
+    of itself; the trajectory does not by more than ENGINES_AGREE_REL of its peak."""
+    import numpy as np
+
+    got, want = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
+    difference = np.max(np.abs(got - want), axis=axis)
+    peak = np.max(np.abs(want), axis=axis)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        relative = np.where(peak > 0, difference / np.where(peak > 0, peak, 1.0), difference)
+    return float(np.max(relative)) if not np.isnan(relative).any() else float("inf")

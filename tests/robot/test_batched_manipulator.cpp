@@ -5,6 +5,7 @@
 
 #include <cmath>
 #include <memory>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -20,6 +21,7 @@ using mobarm::robot::MobileManipulator;
 using mobarm::robot::Scenario;
 using mobarm::robot::Signals;
 using mobarm::test::kClosedLoopEnginesAgreeRel;
+using mobarm::test::kEnginesAgreeRel;
 
 constexpr int kN = 16;
 
@@ -60,11 +62,32 @@ std::vector<Scenario> scenarios(unsigned seed) {
   return out;
 }
 
+/// A real signal of one robot compared over a run: its largest difference from the reference
+/// and the reference's largest magnitude (the signal's scale).
+struct Trajectory {
+  double difference = 0;
+  double peak = 0;
+  void add(double got, double want) {
+    const double d = std::abs(got - want);
+    difference = std::isnan(d) ? INFINITY : std::max(difference, d);
+    peak = std::max(peak, std::abs(want));
+  }
+  /// max |got - want| / max |want| over the run (0 for a signal that is 0 in both throughout).
+  [[nodiscard]] double relative() const { return peak > 0 ? difference / peak : difference; }
+};
+
 /// Runs the batch beside kN MobileManipulators for the longest run and compares every signal:
-/// reals within `tolerance` relative (to at least 1), integers and modes equal.
-void compare(const std::vector<Scenario>& s, double tolerance) {
+/// each real signal's trajectory within kEnginesAgreeRel of its own scale (max |got - want| over
+/// max |want|), every sample within `tolerance` relative (to at least 1), integers and modes
+/// equal.  Samples are the looser measure: where a law is ill-conditioned (the move-to-point law's
+/// bearing a few millimetres from its goal, as an encoder-fed robot dithers there) the lanes'
+/// fused multiply-adds move a sample near zero by more than 1e-12 of itself, never by more than
+/// 1e-12 of the signal.
+void compare(const std::vector<Scenario>& s, double tolerance,
+             std::optional<mobarm::lanes::InstructionLevel> level = std::nullopt) {
   auto batch = std::make_unique<BatchedManipulator<double, kN>>();
   REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
+  if (level) REQUIRE_FALSE(batch->plant().select_instruction_level(*level));
   std::vector<MobileManipulator<double>> robots;
   std::int64_t ticks = 0;
   for (int i = 0; i < kN; ++i) {
@@ -74,11 +97,15 @@ void compare(const std::vector<Scenario>& s, double tolerance) {
   double worst = 0;
   std::string worst_at;
   std::int64_t discrete_mismatches = 0;
+  // By robot and real signal component, in the order for_each_signal visits them.
+  std::vector<std::vector<Trajectory>> trajectories(kN);
+  std::vector<std::string> component_names;
   std::array<bool, kN> reached_arm{};
   bool recovered = false;  // robot 4, robust, pushed at rest
   for (std::int64_t k = 0; k < ticks; ++k) {
     batch->step();
     for (int i = 0; i < kN; ++i) {
+      std::size_t q = 0;
       const Signals<double>& want = robots[i].step();
       const Signals<double>& got = batch->record(i);
       if (i == 4 && want.mode == mobarm::control::Mode::kRecovering) recovered = true;
@@ -90,6 +117,11 @@ void compare(const std::vector<Scenario>& s, double tolerance) {
           const auto a = mobarm::robot::signal_component(field, got, c);
           const auto b = mobarm::robot::signal_component(field, want, c);
           if constexpr (std::is_floating_point_v<decltype(a)>) {
+            if (q == trajectories[i].size()) {
+              trajectories[i].emplace_back();
+              if (i == 0) component_names.push_back(std::string(field.name) + "[" + std::to_string(c) + "]");
+            }
+            trajectories[i][q++].add(double(a), double(b));
             const double d = std::abs(double(a) - double(b)) / std::max(1.0, std::abs(double(b)));
             if (!(d <= worst)) {  // NaN against a number is the worst of all
               worst = std::isnan(d) ? INFINITY : d;
@@ -105,7 +137,17 @@ void compare(const std::vector<Scenario>& s, double tolerance) {
       });
     }
   }
-  INFO("worst relative difference " << worst << " at " << worst_at);
+  double worst_trajectory = 0;
+  std::string worst_trajectory_at;
+  for (int i = 0; i < kN; ++i)
+    for (std::size_t q = 0; q < trajectories[i].size(); ++q)
+      if (!(trajectories[i][q].relative() <= worst_trajectory)) {
+        worst_trajectory = trajectories[i][q].relative();
+        worst_trajectory_at = component_names[q] + " robot " + std::to_string(i);
+      }
+  INFO("worst relative difference " << worst << " at " << worst_at << "; worst trajectory " << worst_trajectory
+                                    << " of its scale, " << worst_trajectory_at);
+  CHECK(worst_trajectory <= kEnginesAgreeRel);
   CHECK(worst <= tolerance);
   CHECK(discrete_mismatches == 0);
   CHECK(recovered);
@@ -119,7 +161,7 @@ void compare(const std::vector<Scenario>& s, double tolerance) {
 
 }  // namespace
 
-TEST_CASE("batched manipulator: 16 scenarios equal 16 MobileManipulators within 1e-9, every signal, every tick",
+TEST_CASE("batched manipulator: 16 scenarios equal 16 MobileManipulators within 1e-12, every signal, every tick",
           "[robot][batched]") {
   const auto s = scenarios(5);
   auto batch = std::make_unique<BatchedManipulator<double, kN>>();
@@ -145,22 +187,7 @@ TEST_CASE("batched manipulator: every instruction level agrees with the referenc
                      mobarm::lanes::InstructionLevel::kX86_64_V4}) {
     if (!mobarm::lanes::supported(level)) continue;
     INFO("level " << mobarm::lanes::name(level));
-    auto batch = std::make_unique<BatchedManipulator<double, kN>>();
-    REQUIRE_FALSE(batch->configure(std::span<const Scenario, kN>(s.data(), kN)));
-    REQUIRE_FALSE(batch->plant().select_instruction_level(level));
-    std::vector<MobileManipulator<double>> robots(s.begin(), s.end());
-    double worst = 0;
-    for (int k = 0; k < 140'000; ++k) {
-      batch->step();
-      for (int i = 0; i < kN; ++i) {
-        const auto& want = robots[i].step();
-        const auto& got = batch->record(i);
-        for (int c = 0; c < 3; ++c) worst = std::max(worst, std::abs(got.tool_world[c] - want.tool_world[c]));
-        for (int c = 0; c < 4; ++c) worst = std::max(worst, std::abs(got.pose[c] - want.pose[c]));
-        REQUIRE(got.mode == want.mode);
-      }
-    }
-    CHECK(worst < kClosedLoopEnginesAgreeRel);
+    compare(s, kClosedLoopEnginesAgreeRel, level);
   }
 }
 

@@ -21,10 +21,11 @@ inline constexpr double kMatrixTol = 1e-15;
 inline constexpr double kEnginesAgreeRel = 1e-12;
 /// The same in float (2^-23 = 1.2e-7 per rounding, grown over the run's 5e4 steps).
 inline constexpr double kFloatEnginesAgreeRel = 1e-5;
-/// The batched closed loop against N MobileManipulators at the scenario level: kEnginesAgreeRel
-/// on the laws, widened by the discrete logic they feed (an accept radius or a switch threshold
-/// crossed a rounding apart moves a waypoint's or a target's step by no tick, but its continuous
-/// states by up to this much).
+/// The batched closed loop against N MobileManipulators, sample by sample, relative to at least 1.
+/// Each signal's trajectory agrees within kEnginesAgreeRel of its own peak; a single sample of an
+/// ill-conditioned law can move by more than 1e-12 of itself (the move-to-point law's bearing
+/// atan2(dy, dx) millimetres from its goal, as an encoder-fed robot dithers there: 1.5e-11 of a
+/// wheel reference in test_batched_manipulator.cpp, from pose differences of 1e-13).
 inline constexpr double kClosedLoopEnginesAgreeRel = 1e-9;
 /// A double computation against its closed form a few dozen roundings away (durations, points on
 /// a line or an arc, profile peaks).
