@@ -59,6 +59,14 @@ if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_L
   target_compile_options(mobarm_warnings INTERFACE -Wno-maybe-uninitialized)
 endif()
 
+# c2d at the plants' sizes, compiled once (src/lti/discretize.cpp, MOBARM_DISCRETIZED_SIZES) for
+# this project's own targets, each of which links it by name (an object library's objects go only
+# to the targets that name it); consumers of the installed headers instantiate c2d themselves.
+add_library(mobarm_discretize OBJECT EXCLUDE_FROM_ALL src/lti/discretize.cpp)
+set_target_properties(mobarm_discretize PROPERTIES POSITION_INDEPENDENT_CODE ON)
+target_link_libraries(mobarm_discretize PUBLIC mobarm PRIVATE mobarm_warnings)
+target_compile_definitions(mobarm_discretize INTERFACE MOBARM_COMPILED_DISCRETIZE=1)
+
 # ---------------------------------------------------------------------------------------------
 # The host layer: scenario files (toml++), run summaries, batch runs.  Header-only, apart from the
 # firmware headers (include/mobarm/host/).

@@ -111,4 +111,23 @@ template <int Nx, int Nu, int Ny>
   return out;
 }
 
+/// The single-input, single-output sizes the robot's plants are discretised at: the servo lag (1),
+/// the wheel (2) and the wheel with its angle (3), the lag behind a Padé delay of order 1 to 5 (2
+/// to 6).  Applied to a macro X(states).
+#define MOBARM_DISCRETIZED_SIZES(X) X(1) X(2) X(3) X(4) X(5) X(6)
+
+// A build that links the compiled conversions (the CMake target mobarm_discretize, which every
+// target of this project links and which defines MOBARM_COMPILED_DISCRETIZE) takes c2d at those
+// sizes from src/lti/discretize.cpp instead of instantiating it: the matrix exponential is most of
+// the compile time of any translation unit that builds a plant (docs/performance.md), and c2d runs
+// once per plant, at construction, so nothing is lost by not inlining it.
+// Header-only users define nothing and instantiate c2d where they use it, as before.
+#if defined(MOBARM_COMPILED_DISCRETIZE)
+#define MOBARM_DISCRETIZE_EXTERN(n)                                                                      \
+  extern template Expected<DiscreteStateSpace<n, 1, 1>> c2d<n, 1, 1>(const StateSpace<n, 1, 1>&, double, \
+                                                                     Discretization, double) noexcept;
+MOBARM_DISCRETIZED_SIZES(MOBARM_DISCRETIZE_EXTERN)
+#undef MOBARM_DISCRETIZE_EXTERN
+#endif
+
 }  // namespace mobarm::lti

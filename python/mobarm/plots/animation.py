@@ -165,8 +165,10 @@ def animate(result: Result, path: Path, frames: int = 240, fps: int = 20, progre
     w = np.asarray(result.scenario["waypoints"], dtype=float).reshape(-1, 2)
     top.plot(result.pose[:, 0], result.pose[:, 1], lw=0.8, color="0.75")
     top.plot(w[:, 0], w[:, 1], "o", color="tab:green", ms=4)
-    trail, = top.plot([], [], lw=1.2, color="tab:blue")
-    here, = top.plot([], [], "k^", ms=7)
+    # What moves is drawn per frame over a background rendered once (blitting): redrawing the two
+    # flat panels' axes, ticks and labels for every frame took half the animation's time.
+    trail, = top.plot([], [], lw=1.2, color="tab:blue", animated=True)
+    here, = top.plot([], [], "k^", ms=7, animated=True)
     top.set_aspect("equal", adjustable="datalim")
     top.set_xlabel("X_I [m]", fontsize=8)
     top.set_ylabel("Y_I [m]", fontsize=8)
@@ -175,15 +177,21 @@ def animate(result: Result, path: Path, frames: int = 240, fps: int = 20, progre
     warp.plot(np.arange(len(idx)), result.time[idx], color="tab:blue", lw=1)
     warp.fill_between(np.arange(len(idx)), 0, result.time[-1], where=in_arm, color="tab:orange", alpha=0.3,
                       label="arm phase")
-    cursor = warp.axvline(0, color="k", lw=1)
+    cursor = warp.axvline(0, color="k", lw=1, animated=True)
     warp.set_xlabel("frame", fontsize=8)
     warp.set_ylabel("t [s]", fontsize=8)
     warp.tick_params(labelsize=7)
-    warp.legend(loc="upper left", fontsize=7)
-    title = fig.suptitle("")
+    legend = warp.legend(loc="upper left", fontsize=7)
+    legend.set_animated(True)  # over the cursor, as in a full redraw
+    title = fig.suptitle("", animated=True)
     images = []
     drawn = []
     try:
+        # The background: the figure without the 3D view (it turns with the robot) or what moves.
+        robot_ax.set_visible(False)
+        fig.canvas.draw()
+        background = fig.canvas.copy_from_bbox(fig.bbox)
+        robot_ax.set_visible(True)
         for i, k in enumerate(idx):
             if progress and i % 40 == 0:
                 progress(f"animation frame {i + 1}/{len(idx)}")
@@ -208,7 +216,10 @@ def animate(result: Result, path: Path, frames: int = 240, fps: int = 20, progre
             rate = step / 2 * fps
             speed = f"{rate:.3g}x real time" if rate >= 0.01 else f"slow motion: {1 / rate:.0f}x"
             title.set_text(f"t = {result.time[k]:7.3f} s   mode: {MODES[result.mode[k]]}   ({speed})")
-            fig.canvas.draw()
+            fig.canvas.restore_region(background)
+            fig.draw_artist(robot_ax)
+            for artist in (trail, here, cursor, legend, title):
+                fig.draw_artist(artist)
             frame = Image.fromarray(np.asarray(fig.canvas.buffer_rgba())[..., :3])
             images.append(frame.quantize(colors=128, method=Image.Quantize.FASTOCTREE))
     finally:
