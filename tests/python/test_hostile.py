@@ -51,6 +51,34 @@ def test_ctrl_c_raises_keyboard_interrupt_within_a_second(label, call, delay):
     assert elapsed < 1.0, f"{label}: KeyboardInterrupt {elapsed:.3f} s after SIGINT"
 
 
+_CLI_SIGINT_CHILD = """
+import os, signal, sys, threading, time
+from mobarm import cli
+sent = []
+def fire():
+    sent.append(time.monotonic())
+    os.kill(os.getpid(), signal.SIGINT)
+threading.Timer({delay}, fire).start()
+code = cli.main({argv!r})
+print("exit", code, time.monotonic() - sent[0])
+"""
+
+
+# `run --verify` verifies on a thread of its own beside the figures: Ctrl-C while they are drawn
+# (2.5 s) and while the report is awaited (8 s) stops both, the process exits cleanly (no abort
+# from a native thread left running) and writes no report.
+@pytest.mark.parametrize("delay", [2.5, 8.0])
+def test_ctrl_c_stops_run_with_its_verification(tmp_path, delay):
+    argv = ["run", "paper", "--out", str(tmp_path), "--verify"]
+    code = interruptible(_CLI_SIGINT_CHILD.format(delay=delay, argv=argv))
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stdout + done.stderr
+    _, status, elapsed = done.stdout.split()[-3:]
+    assert status == "130" and float(elapsed) < 1.0, done.stdout + done.stderr
+    assert "mobarm: interrupted" in done.stderr
+    assert not (tmp_path / "paper_verification.txt").exists()
+
+
 def test_cancel_event_stops_a_run_from_another_thread():
     cancel = threading.Event()
     threading.Timer(0.2, cancel.set).start()

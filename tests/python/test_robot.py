@@ -127,6 +127,19 @@ def test_robot_plant_holds_on_nan():
     np.testing.assert_allclose(plant.joint_angles, 1.5, rtol=CLOSED_FORM_REL)
 
 
+# The verification runs on a thread of its own beside the figures (cli/run.py): its report still
+# comes whole, after the run's summary, and into its file.
+def test_cli_run_with_verify_writes_the_report_it_prints(tmp_path):
+    done = subprocess.run([sys.executable, "-m", "mobarm", "run", "paper", "--set", "duration_s=2", "--out",
+                           str(tmp_path), "--verify"], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr
+    report = (tmp_path / "paper_verification.txt").read_text()
+    assert report.startswith("Verification 1") and "Verification 3" in report
+    assert report in done.stdout  # printed whole, after the run's summary
+    assert done.stdout.index("scenario 'paper'") < done.stdout.index(report)
+    assert (tmp_path / "fig13_14_wheel_speeds.png").stat().st_size > 0
+
+
 def test_cli_run_writes_every_file(tmp_path):
     out = tmp_path / "out"
     done = subprocess.run([sys.executable, "-m", "mobarm", "run", "paper", "--out", str(out), "--decimation", "200",

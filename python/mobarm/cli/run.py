@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -69,19 +70,29 @@ def cmd_run(args: argparse.Namespace) -> int:
     else:
         _progress(f"simulating {scenario['duration_s']} s at dt = {scenario['dt']} s")
         result = Result(robot.run(decimation=args.decimation))
-    written = _write_run(result, scenario, out, args.decimation, time.perf_counter() - start, plots)
-    if args.animate:
-        written.append(plots.animate(result, out / args.animate, progress=_progress))
-    if args.view:
-        _progress("writing the 3D replay")
-        written.append(result.to_html(out / args.view, title=f"mobarm replay: {name}"))
-    if args.mcap:
-        _progress("writing the MCAP log")
-        written.append(result.to_mcap(out / args.mcap))
-    if args.verify:
-        report = _core.verify(scenario, progress=_progress)
-        written.append(write_text(out / f"{name}_verification.txt", report))
-        print("\n" + report)
+    # The verification (SUNDIALS, on worker threads) runs beside the figures and the animation
+    # (Python, one thread), once the run is done: a paced run is never disturbed by it.
+    verification = _InBackground(lambda cancel: _core.verify(scenario, progress=_progress, cancel=cancel)) \
+        if args.verify else None
+    try:
+        wall = time.perf_counter() - start
+        written = _write_run(result, scenario, out, args.decimation, wall, plots)
+        if args.animate:
+            written.append(plots.animate(result, out / args.animate, progress=_progress))
+        if args.view:
+            _progress("writing the 3D replay")
+            written.append(result.to_html(out / args.view, title=f"mobarm replay: {name}"))
+        if args.mcap:
+            _progress("writing the MCAP log")
+            written.append(result.to_mcap(out / args.mcap))
+        if verification is not None:
+            report = verification.result()
+            written.append(write_text(out / f"{name}_verification.txt", report))
+            print("\n" + report)
+    except BaseException:
+        if verification is not None:
+            verification.stop()
+        raise
     _wrote(written)
     return 0
 
@@ -170,3 +181,46 @@ def cmd_params(args: argparse.Namespace) -> int:
 def cmd_verify(args: argparse.Namespace) -> int:
     print(_core.verify(load_scenario(args.scenario, *args.set), progress=_progress))
     return 0
+
+
+class _InBackground:
+    """`work(cancel)` on a thread of its own while the caller goes on; `result()` waits for it
+    (Ctrl-C stays with the main thread: it stops the work and is raised) and raises its error;
+    `stop()` sets `cancel` and waits, for a caller that fails first.  The waits are on an event
+    the work sets when it ends, not on Thread.join: a join interrupted by Ctrl-C can return early
+    the next time, and an interpreter that exits under a running native thread aborts."""
+
+    def __init__(self, work: Any) -> None:
+        self._cancel = threading.Event()
+        self._done = threading.Event()
+        self._value: Any = None
+        self._error: BaseException | None = None
+        threading.Thread(target=self._run, args=(work,), name="mobarm-verify", daemon=True).start()
+
+    def _run(self, work: Any) -> None:
+        try:
+            self._value = work(self._cancel)
+        except BaseException as e:  # handed to the thread that asks for the result
+            self._error = e
+        finally:
+            self._done.set()
+
+    def result(self) -> Any:
+        try:
+            while not self._done.wait(0.05):  # a bounded wait: the main thread keeps taking Ctrl-C
+                pass
+        except BaseException:
+            self.stop()
+            raise
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+    def stop(self) -> None:
+        self._cancel.set()
+        while True:  # the work stops within milliseconds; a second Ctrl-C meanwhile waits for it too
+            try:
+                self._done.wait()
+                return
+            except KeyboardInterrupt:
+                continue
