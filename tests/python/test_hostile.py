@@ -66,17 +66,43 @@ print("exit", code, time.monotonic() - sent[0])
 
 # `run --verify` verifies on a thread of its own beside the figures: Ctrl-C while they are drawn
 # (2.5 s) and while the report is awaited (8 s) stops both, the process exits cleanly (no abort
-# from a native thread left running) and writes no report.
-@pytest.mark.parametrize("delay", [2.5, 8.0])
-def test_ctrl_c_stops_run_with_its_verification(tmp_path, delay):
+# from a native thread left running) and writes no report.  A Ctrl-C that matplotlib's teardown
+# swallowed (a weakref callback) is raised at the next progress line, one figure later: the
+# bound is the longest figure's time, not the second of the other cases.
+@pytest.mark.parametrize("delay, bound", [(2.5, 5.0), (8.0, 1.0)])
+def test_ctrl_c_stops_run_with_its_verification(tmp_path, delay, bound):
     argv = ["run", "paper", "--out", str(tmp_path), "--verify"]
     code = interruptible(_CLI_SIGINT_CHILD.format(delay=delay, argv=argv))
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert done.returncode == 0, done.stdout + done.stderr
     _, status, elapsed = done.stdout.split()[-3:]
-    assert status == "130" and float(elapsed) < 1.0, done.stdout + done.stderr
+    assert status == "130" and float(elapsed) < bound, done.stdout + done.stderr
     assert "mobarm: interrupted" in done.stderr
     assert not (tmp_path / "paper_verification.txt").exists()
+
+
+def test_a_ctrl_c_a_finaliser_swallowed_is_raised_at_the_next_progress_line():
+    code = interruptible("""
+import os, signal, sys
+from mobarm.cli import common
+class Finalised:
+    def __del__(self):  # Python drops what is raised here ("Exception ignored in"), as in a weakref callback
+        os.kill(os.getpid(), signal.SIGINT)
+        for _ in range(100000):
+            pass
+with common._ctrl_c_kept():
+    Finalised()
+    try:
+        common._progress("the next stage")
+    except KeyboardInterrupt:
+        print("raised")
+        sys.exit(0)
+print("lost")
+sys.exit(3)
+""")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.returncode == 0 and "raised" in done.stdout, done.stdout + done.stderr
+    assert "Exception ignored" in done.stderr  # the case: the first KeyboardInterrupt was dropped
 
 
 def test_cancel_event_stops_a_run_from_another_thread():

@@ -3,9 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
+import signal
 import sys
 import tempfile
+import threading
 from pathlib import Path
 from typing import Any, Sequence
 
@@ -34,7 +37,37 @@ def _report(report: Any, table: Path, figure: Path, drawing: str) -> None:
     _wrote(written)
 
 
+# A Ctrl-C taken during a command: Python drops an exception raised while a weakref callback or a
+# __del__ runs ("Exception ignored in ..."), as it can be in matplotlib's figure teardown, so the
+# command would run on; the flag keeps it for the main thread's next progress line to raise.
+_interrupted = threading.Event()
+
+
+def _on_ctrl_c(signum: int, frame: Any) -> None:
+    _interrupted.set()
+    raise KeyboardInterrupt
+
+
+@contextlib.contextmanager
+def _ctrl_c_kept():
+    """Within: Ctrl-C as Python's default handler takes it, and also kept for _progress (above).
+    A process that handles SIGINT its own way, or a command run off the main thread, is left as is."""
+    if threading.current_thread() is not threading.main_thread() or \
+            signal.getsignal(signal.SIGINT) is not signal.default_int_handler:
+        yield
+        return
+    _interrupted.clear()
+    previous = signal.signal(signal.SIGINT, _on_ctrl_c)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+        _interrupted.clear()
+
+
 def _progress(text: str) -> None:
+    if _interrupted.is_set() and threading.current_thread() is threading.main_thread():
+        raise KeyboardInterrupt
     print(f"  ... {text}", file=sys.stderr, flush=True)
 
 

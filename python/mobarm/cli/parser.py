@@ -9,7 +9,7 @@ from typing import Sequence
 
 from .. import _core
 from .._files import output_file, output_folder
-from .common import _MAX_COUNT, _path_type
+from .common import _MAX_COUNT, _ctrl_c_kept, _path_type
 from .run import cmd_hil, cmd_params, cmd_run, cmd_verify
 from .study import cmd_analyse, cmd_identify, cmd_log, cmd_sweep, cmd_tune
 from .export import cmd_bench, cmd_fmu, cmd_replay, cmd_urdf
@@ -193,7 +193,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         print(f"mobarm: error: --decimation {decimation}: must lie in [1, 2**63 - 1]", file=sys.stderr)
         return 2
     try:
-        return args.func(args)
+        with _ctrl_c_kept():
+            return args.func(args)
     except KeyboardInterrupt:
         print("mobarm: interrupted", file=sys.stderr)
         return 130
