@@ -166,7 +166,7 @@ def animate(result: Result, path: Path, frames: int = 240, fps: int = 20, progre
     top.plot(result.pose[:, 0], result.pose[:, 1], lw=0.8, color="0.75")
     top.plot(w[:, 0], w[:, 1], "o", color="tab:green", ms=4)
     # What moves is drawn per frame over a background rendered once (blitting): redrawing the two
-    # flat panels' axes, ticks and labels for every frame took half the animation's time.
+    # flat panels' axes, ticks and labels for every frame was a third of the animation's time.
     trail, = top.plot([], [], lw=1.2, color="tab:blue", animated=True)
     here, = top.plot([], [], "k^", ms=7, animated=True)
     top.set_aspect("equal", adjustable="datalim")
