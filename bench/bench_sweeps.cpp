@@ -90,7 +90,19 @@ double difference(const std::vector<RunSummary>& a, const std::vector<RunSummary
 }  // namespace
 
 // Usage: bench_sweeps [repeats]
+//        bench_sweeps profile exact|batched   the short runs once with one engine, nothing timed:
+//                                             for `valgrind --tool=callgrind` (instructions are
+//                                             what a shared machine cannot disturb)
 int main(int argc, char** argv) {
+  if (argc >= 3 && std::string(argv[1]) == "profile") {
+    Sweep sweep{short_runs(8.0), {}, 0};
+    for (const auto& s : sweep.scenarios) sweep.robot_ticks += std::round(s.duration_s / s.robot.plant.dt);
+    const bool batched = std::string(argv[2]) == "batched";
+    if (!batched && std::string(argv[2]) != "exact") return std::printf("engine: exact or batched\n"), 2;
+    (void)sweep.run(batched ? Engine::kBatched : Engine::kExact, 1);
+    std::printf("%.0f robot-ticks\n", sweep.robot_ticks);
+    return 0;
+  }
   if (argc >= 2) kRepeats = std::atoi(argv[1]);
   struct Set {
     const char* name;

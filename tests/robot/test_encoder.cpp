@@ -241,3 +241,48 @@ TEST_CASE("absurd angles neither overflow the count nor hang", "[robot][encoder]
     CHECK(std::abs(encoder.count()) <= std::numeric_limits<std::int64_t>::max() / 2);
   }
 }
+
+TEMPLATE_TEST_CASE("quiet ticks handed over at once leave the encoder as update() on each would", "[robot][encoder]",
+                   float, double) {
+  // What a batch does (batched_encoders.hpp): a tick inside the edge interval and before the
+  // sample is only noted (its angle, its voltage's sign); the next tick that counts or samples
+  // hands them over with pass_quiet() first.  The wheel accelerates, reverses and dithers about an
+  // edge, under each channel and estimator; count and speed must equal those of an encoder updated
+  // every tick, on every tick.
+  using Scalar = TestType;
+  for (auto channels : {EncoderChannels::kSingle, EncoderChannels::kQuadrature}) {
+    for (auto estimator : {SpeedEstimator::kCountsPerSample, SpeedEstimator::kEdgeTiming}) {
+      EncoderParameters p;
+      p.channels = channels;
+      p.estimator = estimator;
+      Encoder<Scalar> every(p, kDt), batched(p, kDt);
+      std::int64_t pending = 0, quiet = 0;
+      Scalar last_angle = 0;
+      int direction = 0;
+      auto window = batched.quiet_window();
+      for (int k = 1; k <= 40000; ++k) {
+        const double t = k * kDt;
+        const double angle = 3.0 * std::sin(0.7 * t) * t + (t > 3.0 ? 1e-3 * std::sin(900.0 * t) : 0.0);
+        // The voltage's sign is not always the motion's: a single channel miscounts as it would.
+        const Scalar a = Scalar(angle), u = Scalar(std::cos(0.7 * t) - 0.2);
+        const Scalar voltage = k % 53 == 0 ? Scalar(0) : u;  // now and then no sign at all
+        every.update(a, voltage);
+        const bool inside = Encoder<Scalar>::within_edge(a, window.edges_per_radian, window.lower, window.upper);
+        if (inside && window.quiet_ticks - pending >= 1) {
+          ++pending, ++quiet;
+          last_angle = a;
+          if (voltage > 0) direction = 1;
+          if (voltage < 0) direction = -1;
+        } else {
+          batched.pass_quiet(pending, last_angle, direction);
+          batched.update(a, voltage);
+          pending = 0, direction = 0;
+          window = batched.quiet_window();
+        }
+        REQUIRE(batched.count() == every.count());
+        REQUIRE(batched.speed() == every.speed());
+      }
+      CHECK(quiet > 30000);  // most ticks are quiet: the lanes' fast path is the common one
+    }
+  }
+}

@@ -89,3 +89,76 @@ TEST_CASE("times that overflow a tick count are refused, not wrapped", "[control
   REQUIRE_FALSE(r);
   CHECK(std::string(r.error().parameter) == "duration_s");
 }
+
+namespace {
+
+/// The controller's discrete state as its accessors show it: what update() may change.
+template <typename Scalar>
+void require_same_discrete_state(const RobotController<Scalar>& a, const RobotController<Scalar>& b) {
+  REQUIRE(a.mode() == b.mode());
+  REQUIRE(a.supervisor().latched() == b.supervisor().latched());
+  REQUIRE(a.supervisor().target_index() == b.supervisor().target_index());
+  REQUIRE(a.base().waypoint_index() == b.base().waypoint_index());
+  REQUIRE(a.base().arrived() == b.base().arrived());
+  REQUIRE(a.joint_reference() == b.joint_reference());
+  REQUIRE(a.path_time() == b.path_time());
+  const auto wa = a.quiet_watch(), wb = b.quiet_watch();
+  for (auto m : QuietWatch<Scalar>::members()) {
+    const bool both_nan = std::isnan(wa.*m) && std::isnan(wb.*m);
+    REQUIRE((both_nan || wa.*m == wb.*m));
+  }
+}
+
+}  // namespace
+
+TEMPLATE_TEST_CASE("a tick quiet_tick() calls quiet is one on which update() changes nothing", "[controller]", double,
+                   float) {
+  // A shadow controller skips update() on every tick its watch calls quiet and must stay in the
+  // state of the loop's controller, which runs update() on every tick, through every mode: driving
+  // past intermediate waypoints, braking, the arm's targets, done, and a push at rest that a robust
+  // supervisor recovers from.
+  using Scalar = TestType;
+  std::vector<Scenario> scenarios(5, paper_scenario());
+  for (auto& s : scenarios) {
+    s.waypoints = {{0, 0}, {0.3, 0.1}, {0.5, 0.4}};
+    s.robot.base.k_rho = 2.0, s.robot.base.k_alpha = 4.0;  // at rest within 6 s
+    s.pushes = {};
+    s.duration_s = 14.0;
+  }
+  scenarios[1].robot.supervisor.robust = true;  // the base settles outside the final radius, and is pushed when done
+  scenarios[1].pushes = {{12.5, 0.08, 0.0}};
+  scenarios[2].robot.base.law = mobarm::control::BaseControlLaw::kPolarPose;
+  scenarios[3].robot.supervisor.advance = mobarm::control::AdvanceRule::kFixedDwell;
+  scenarios[3].robot.supervisor.dwell_s = 0.3;
+  scenarios[4].arm_targets = {};
+  scenarios[4].robot.supervisor.robust = true;
+  scenarios[4].pushes = {{7.0, 0.0, 0.004}, {9.0, 0.0, 0.05}};  // inside the final radius, then out of it
+  for (std::size_t k = 0; k < scenarios.size(); ++k) {
+    INFO("scenario " << k);
+    MobileManipulator<Scalar> loop(scenarios[k]);
+    RobotController<Scalar> shadow = loop.controller();
+    const auto ticks = MobileManipulator<Scalar>::run_ticks(scenarios[k]).value();
+    std::int64_t quiet = 0;
+    std::array<bool, 5> modes{};
+    for (std::int64_t t = 0; t < ticks; ++t) {
+      const auto& r = loop.step();  // its pose, speeds and joints are what the loop's update() read
+      typename RobotController<Scalar>::Measurements m;
+      m.pose = {r.pose[0], r.pose[1], r.pose[2], r.pose[3]};
+      m.wheel_speed_right = r.wheel_speed[0], m.wheel_speed_left = r.wheel_speed[1];
+      m.joint_angle = r.joint_angle;
+      const auto goal = shadow.base().waypoint(shadow.base().waypoint_index());
+      if (quiet_tick<Scalar>(shadow.quiet_watch(), goal[0] - m.pose.x, goal[1] - m.pose.y, m.wheel_speed_right,
+                             m.wheel_speed_left))
+        ++quiet;
+      else
+        shadow.update(m);
+      require_same_discrete_state(shadow, loop.controller());
+      modes[std::size_t(r.mode)] = true;
+    }
+    CHECK(modes[std::size_t(mobarm::control::Mode::kDriving)]);
+    if (k != 2) CHECK(modes[std::size_t(mobarm::control::Mode::kDone)]);  // the polar law is still on its way
+    if (k == 1 || k == 4) CHECK(modes[std::size_t(mobarm::control::Mode::kRecovering)]);
+    // Most ticks are quiet (the arm's are not: their timers count).
+    CHECK(double(quiet) > 0.5 * double(ticks));
+  }
+}

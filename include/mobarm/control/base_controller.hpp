@@ -238,6 +238,9 @@ class BaseController {
   [[nodiscard]] std::size_t waypoint_index() const noexcept { return index_; }
   /// The last waypoint's acceptance radius [m].
   [[nodiscard]] Scalar final_accept_radius() const noexcept { return accept_final_; }
+  /// The radius inside which advance() acts on the current waypoint [m]: it moves on from an
+  /// intermediate one, or accepts the last.
+  [[nodiscard]] Scalar advance_radius() const noexcept { return index_ + 1 < count_ ? accept_ : accept_final_; }
   /// Waypoint `i` (x, y) [m].
   [[nodiscard]] std::array<Scalar, 2> waypoint(std::size_t i) const noexcept { return {goals_x_[i], goals_y_[i]}; }
   /// The polar law's goal heading at waypoint `i` [rad].

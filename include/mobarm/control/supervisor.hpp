@@ -162,6 +162,10 @@ class Supervisor {
   [[nodiscard]] bool latched() const noexcept { return latched_; }
   /// Target being worked on (== target count when done).
   [[nodiscard]] std::size_t target_index() const noexcept { return target_; }
+  /// epsilon_w: the braking base counts as still below this wheel speed [rad/s].
+  [[nodiscard]] Scalar wheel_still() const noexcept { return wheel_still_; }
+  /// Whether a push at rest re-engages the base (robust mode).
+  [[nodiscard]] bool robust() const noexcept { return robust_; }
   /// True in the modes in which the base controller steers (driving, recovering).
   [[nodiscard]] bool base_should_drive() const noexcept {
     return mode_ == Mode::kDriving || mode_ == Mode::kRecovering;

@@ -111,6 +111,29 @@ template <typename Scalar>
 
 /// W lanes of `Scalar` (float or double): the vector, its mask (all bits set where true) and the
 /// operations a batched kernel needs, every one inlined so that it takes its caller's target.
+namespace detail {
+/// Whether any lane of the mask `m` (a GCC vector of integer lanes) is set: the halves OR-ed
+/// together until two lanes are left (a shuffle and an OR per halving: 5 instructions for four
+/// lanes of AVX2, where a lane-by-lane OR takes 9).
+template <typename M>
+[[nodiscard, gnu::always_inline]] inline bool any_lane(const M& m) noexcept {
+  using Bits = std::make_unsigned_t<std::remove_cvref_t<decltype(m[0])>>;
+  constexpr int kLanes = int(sizeof(M) / sizeof(Bits));
+  if constexpr (kLanes <= 2) {
+    Bits found = 0;
+    for (int k = 0; k < kLanes; ++k) found |= static_cast<Bits>(m[k]);
+    return found != 0;
+  } else {
+    const auto half = [&]<int... K>(std::integer_sequence<int, K...>, auto offset) MOBARM_INLINE_LAMBDA {
+      return __builtin_shufflevector(m, m, (K + decltype(offset)::value)...);
+    };
+    constexpr auto kHalf = std::make_integer_sequence<int, kLanes / 2>{};
+    return any_lane(half(kHalf, std::integral_constant<int, 0>{}) |
+                    half(kHalf, std::integral_constant<int, kLanes / 2>{}));
+  }
+}
+}  // namespace detail
+
 template <typename Scalar, int W>
 struct Lanes {
   static_assert(std::is_same_v<Scalar, float> || std::is_same_v<Scalar, double>);
@@ -135,6 +158,48 @@ struct Lanes {
     Vector v;
     std::memcpy(&v, p, sizeof v);
     return v;
+  }
+  /// Lane k of the four `columns` as four consecutive values at `first` plus k `stride` bytes, for
+  /// each of the W lanes: a batch's columns written into its robots' records (four consecutive
+  /// fields of each).  A 4 x 4 transpose in registers for doubles in vectors of four or eight
+  /// (one instruction per value where a value at a time takes two), value by value otherwise.
+  [[gnu::always_inline]] static void store_rows(const Vector (&columns)[4], Scalar* first,
+                                                std::size_t stride) noexcept {
+    char* out = reinterpret_cast<char*>(first);
+    if constexpr (std::is_same_v<Scalar, double> && W == 4) {
+      const Vector& a = columns[0];
+      const Vector& b = columns[1];
+      const Vector& c = columns[2];
+      const Vector& d = columns[3];
+      const Vector ab_even = __builtin_shufflevector(a, b, 0, 4, 2, 6),
+                   ab_odd = __builtin_shufflevector(a, b, 1, 5, 3, 7);
+      const Vector cd_even = __builtin_shufflevector(c, d, 0, 4, 2, 6),
+                   cd_odd = __builtin_shufflevector(c, d, 1, 5, 3, 7);
+      // An unaligned store of four doubles into a record (as _mm256_storeu_pd's type is declared).
+      using Row [[gnu::vector_size(4 * sizeof(double)), gnu::aligned(alignof(double)), gnu::may_alias]] = double;
+      *reinterpret_cast<Row*>(out) = __builtin_shufflevector(ab_even, cd_even, 0, 1, 4, 5);
+      *reinterpret_cast<Row*>(out + stride) = __builtin_shufflevector(ab_odd, cd_odd, 0, 1, 4, 5);
+      *reinterpret_cast<Row*>(out + 2 * stride) = __builtin_shufflevector(ab_even, cd_even, 2, 3, 6, 7);
+      *reinterpret_cast<Row*>(out + 3 * stride) = __builtin_shufflevector(ab_odd, cd_odd, 2, 3, 6, 7);
+    } else if constexpr (std::is_same_v<Scalar, double> && W == 8) {
+      using Half = typename Lanes<double, 4>::Vector;
+      const Half low[4] = {__builtin_shufflevector(columns[0], columns[0], 0, 1, 2, 3),
+                           __builtin_shufflevector(columns[1], columns[1], 0, 1, 2, 3),
+                           __builtin_shufflevector(columns[2], columns[2], 0, 1, 2, 3),
+                           __builtin_shufflevector(columns[3], columns[3], 0, 1, 2, 3)};
+      const Half high[4] = {__builtin_shufflevector(columns[0], columns[0], 4, 5, 6, 7),
+                            __builtin_shufflevector(columns[1], columns[1], 4, 5, 6, 7),
+                            __builtin_shufflevector(columns[2], columns[2], 4, 5, 6, 7),
+                            __builtin_shufflevector(columns[3], columns[3], 4, 5, 6, 7)};
+      Lanes<double, 4>::store_rows(low, first, stride);
+      Lanes<double, 4>::store_rows(high, reinterpret_cast<Scalar*>(out + 4 * stride), stride);
+    } else {
+      for (int k = 0; k < W; ++k)
+        for (int f = 0; f < 4; ++f) {
+          const Scalar v = columns[f][k];
+          std::memcpy(out + std::size_t(k) * stride + std::size_t(f) * sizeof(Scalar), &v, sizeof v);
+        }
+    }
   }
   /// The W values from `p` on, read one by one and put together in registers: for values a caller
   /// has just written one by one (a record filled field by field), which one wide load would read
@@ -167,11 +232,7 @@ struct Lanes {
   /// True where `m` is not.
   [[gnu::always_inline]] static Mask negate(const Mask& m) noexcept { return (Mask)(~(Unsigned)m); }
   /// True when any lane of `m` is.
-  [[gnu::always_inline]] static bool any(const Mask& m) noexcept {
-    Bits found = 0;
-    for (int k = 0; k < W; ++k) found |= static_cast<Bits>(m[k]);
-    return found != 0;
-  }
+  [[gnu::always_inline]] static bool any(const Mask& m) noexcept { return detail::any_lane(m); }
   /// True when every lane of `m` is.
   [[gnu::always_inline]] static bool all(const Mask& m) noexcept { return !any(negate(m)); }
   /// |x| (the sign bit cleared).
@@ -578,10 +639,7 @@ requires(!std::is_same_v<M, bool>) [[gnu::always_inline]] inline M negate(const 
 /// True when any lane of `m` is.
 template <typename M>
 requires(!std::is_same_v<M, bool>) [[gnu::always_inline]] inline bool any(const M& m) noexcept {
-  using Bits = std::make_unsigned_t<std::remove_cvref_t<decltype(m[0])>>;
-  Bits found = 0;
-  for (int k = 0; k < int(sizeof(M) / sizeof(Bits)); ++k) found |= static_cast<Bits>(m[k]);
-  return found != 0;
+  return detail::any_lane(m);
 }
 /// True when every lane of `m` is.
 template <typename M>

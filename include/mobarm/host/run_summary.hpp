@@ -77,8 +77,9 @@ struct RunSummary {
       peak_wheel_speed_rad_s[side] =
           std::max(peak_wheel_speed_rad_s[side], std::abs(static_cast<double>(r.wheel_speed[side])));
     }
-    for (std::size_t i = 1; i < r.waypoint && i < waypoint_count; ++i)
-      if (std::isnan(waypoint_time_s[i])) waypoint_time_s[i] = r.time;
+    // The waypoint index only grows: each waypoint is passed once.
+    for (; next_waypoint_ < r.waypoint && next_waypoint_ < waypoint_count; ++next_waypoint_)
+      if (std::isnan(waypoint_time_s[next_waypoint_])) waypoint_time_s[next_waypoint_] = r.time;
     if (r.mode == control::Mode::kBraking && std::isnan(braking_time_s)) {
       braking_time_s = r.time;
       waypoint_time_s[waypoint_count - 1] = r.time;
@@ -104,6 +105,7 @@ struct RunSummary {
 
  private:
   const Scenario* scenario_;
+  std::size_t next_waypoint_ = 1;  // the first waypoint not yet passed
 };
 
 /// How many entries a figure of the summary has: its array's size, or one per element of a

@@ -33,6 +33,7 @@
 
 #include "mobarm/core/error.hpp"
 #include "mobarm/core/fields.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/core/ticks.hpp"
 
 namespace mobarm::robot {
@@ -197,8 +198,7 @@ class Encoder {
     if (voltage < 0) direction_ = -1;
     // Most ticks cross no edge: one multiply and two compares against the current interval's
     // ends (floor and a float-to-int64 conversion are library calls on a Cortex-M4F).
-    const Scalar edges = angle * edges_per_radian_;
-    if (!(edges >= lower_ && edges < upper_)) {
+    if (!within_edge(angle, edges_per_radian_, lower_, upper_)) {
       const std::int64_t index = index_of(angle);
       const std::int64_t moved = index - index_;
       if (moved != 0) {
@@ -228,6 +228,41 @@ class Encoder {
   [[nodiscard]] std::int64_t sample_ticks() const noexcept { return sample_ticks_; }
   /// The count as an angle [rad] (count 2 pi / E).
   [[nodiscard]] Scalar angle_of_count() const noexcept { return Scalar(count_) * edge_angle_; }
+
+  /// Whether a wheel at `angle` [rad] is inside the edge interval [lower, upper) (in edges, at
+  /// `edges_per_radian`): a tick at which update() counts nothing.  One robot's Scalar or a batch's
+  /// lanes (core/lanes.hpp); a NaN is outside.
+  template <typename V>
+  [[nodiscard, gnu::always_inline]] static auto within_edge(const V& angle, const V& edges_per_radian, const V& lower,
+                                                            const V& upper) noexcept {
+    const V edges = angle * edges_per_radian;
+    return lanes::both(edges >= lower, edges < upper);
+  }
+
+  /// What makes a tick quiet for this encoder now: its angle within_edge() of [lower, upper), and
+  /// not the tick of a speed sample.  Such a tick changes only the tick count, the direction and the
+  /// last angle, so that a batch can take runs of them in lanes and hand them over at once
+  /// (pass_quiet()).
+  struct QuietWindow {
+    Scalar lower;              ///< the edge interval, in edges
+    Scalar upper;              ///< its end, in edges
+    Scalar edges_per_radian;   ///< edges per radian of wheel angle
+    std::int64_t quiet_ticks;  ///< ticks that can still be quiet before the next sample
+  };
+  /// The encoder's window now.
+  [[nodiscard]] QuietWindow quiet_window() const noexcept {
+    return {lower_, upper_, edges_per_radian_, until_sample_ - 1};
+  }
+  /// `ticks` quiet ticks at once, as that many update() calls within the window would have left
+  /// the encoder: the wheel at `last_angle` at the last of them, the last non-zero voltage sign over
+  /// them `direction` (0: none).  Precondition: ticks <= quiet_window().quiet_ticks, each tick within the edge.
+  void pass_quiet(std::int64_t ticks, Scalar last_angle, int direction) noexcept {
+    if (ticks == 0) return;
+    tick_ += ticks;
+    until_sample_ -= ticks;
+    last_angle_ = last_angle;
+    if (direction != 0) direction_ = direction;
+  }
 
  private:
   Encoder(const EncoderParameters& p, double dt, std::int64_t sample_ticks, std::int64_t timeout_stamps) noexcept

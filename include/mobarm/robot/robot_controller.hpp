@@ -29,6 +29,7 @@
 #include "mobarm/control/pi_controller.hpp"
 #include "mobarm/control/supervisor.hpp"
 #include "mobarm/core/error.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/kinematics/arm.hpp"
 #include "mobarm/kinematics/diff_drive.hpp"
 #include "mobarm/robot/command.hpp"
@@ -39,6 +40,33 @@
 #include "mobarm/robot/valid_scenario.hpp"
 
 namespace mobarm::robot {
+
+/// When RobotController::update(m) would change nothing, as one robot's Scalar or a vector of
+/// robots' lanes (core/lanes.hpp): RobotController::quiet_watch() of the state it is in, read by
+/// quiet_tick().  A batch runs only the robots whose tick is not quiet through update().
+template <typename V>
+struct QuietWatch {
+  V far_squared{};   ///< quiet only while the squared distance to the goal is at least this [m^2] (NaN: never)
+  V near_squared{};  ///< ... and at most this [m^2]
+  V still{};         ///< ... and the faster wheel turns at least this fast [rad/s]
+
+  /// Every member, in order (lanes::Columns stores a batch's watches by them).
+  static constexpr auto members() noexcept {
+    return std::array{&QuietWatch::far_squared, &QuietWatch::near_squared, &QuietWatch::still};
+  }
+};
+
+/// Whether a robot whose goal is (dx, dy) away and whose wheels turn at (speed_right, speed_left),
+/// as update() reads them, has a quiet tick under `w`: update() would change nothing.  A NaN reads
+/// as not quiet, so that update() sees it.
+template <typename V>
+[[nodiscard, gnu::always_inline]] inline auto quiet_tick(const QuietWatch<V>& w, const V& dx, const V& dy,
+                                                         const V& speed_right, const V& speed_left) noexcept {
+  const V distance_squared = dx * dx + dy * dy;
+  const V peak = lanes::max<V>(lanes::abs(speed_right), lanes::abs(speed_left));
+  return lanes::both(lanes::both(distance_squared >= w.far_squared, distance_squared <= w.near_squared),
+                     peak >= w.still);
+}
 
 template <typename ScalarT>
 /// The robot's controller apart from the plant: measurements in, plant inputs out (see the file's header).
@@ -171,6 +199,34 @@ class RobotController {
     if (mode == control::Mode::kArm && on_path()) advance_path();
     select_setpoint();
     return mode;
+  }
+
+  /// The conditions under which the next update() changes nothing (quiet_tick()): in driving or
+  /// recovering, while the goal is outside advance_radius(); braking, while the faster wheel turns
+  /// at wheel_still() or faster; done, always (robust: while inside the final radius); never in arm
+  /// mode (its timers count every tick), nor on the first tick of recovering (its arrival is
+  /// still the one before the push).  The distances keep a margin of 1e-9 of the radius, so that a batch whose lanes
+  /// round the squared distance differently (fused multiply-adds) never calls a tick quiet that is not.
+  [[nodiscard]] QuietWatch<Scalar> quiet_watch() const noexcept {
+    constexpr Scalar kInf = std::numeric_limits<Scalar>::infinity();
+    constexpr Scalar kMargin = Scalar(1e-9);
+    QuietWatch<Scalar> w{Scalar(0), kInf, -kInf};
+    const auto squared = [](Scalar r) { return r * r; };
+    switch (supervisor_.mode()) {
+      case control::Mode::kDriving:
+      case control::Mode::kRecovering:
+        if (base_.arrived())
+          w.far_squared = std::numeric_limits<Scalar>::quiet_NaN();
+        else
+          w.far_squared = squared(base_.advance_radius() * (Scalar(1) + kMargin));
+        break;
+      case control::Mode::kBraking: w.still = supervisor_.wheel_still(); break;
+      case control::Mode::kArm: w.far_squared = std::numeric_limits<Scalar>::quiet_NaN(); break;
+      case control::Mode::kDone:
+        if (supervisor_.robust()) w.near_squared = squared(base_.final_accept_radius() * (Scalar(1) - kMargin));
+        break;
+    }
+    return w;
   }
 
   /// Wheel-speed references for the pose `q`: the base law while the supervisor lets the base

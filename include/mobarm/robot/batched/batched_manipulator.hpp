@@ -11,18 +11,24 @@
 //   (the task level)  RobotController::apply_command per robot turns a task command into
 //                     setpoints (TaskBatch does so once per control period), then step(setpoints)
 //
-// Per robot, in scalar code, what branches: the supervisor and the waypoint law
-// (RobotController::update, the object MobileManipulator runs), the pushes (BatchedPushes), the
-// encoders (BatchedEncoders).  In lanes, MobileManipulator's laws: control::base_twist,
+// Per robot, in scalar code, what branches, and only on the ticks where it acts: the supervisor
+// and the waypoint law (RobotController::update, the object MobileManipulator runs) where
+// RobotController::quiet_watch() says the tick is not quiet (a waypoint reached, the wheels come to
+// rest, the arm's timers), the encoders where they count an edge or sample (BatchedEncoders), the
+// pushes (BatchedPushes).  In lanes, MobileManipulator's laws: control::base_twist,
 // kinematics::wheel_speeds and its limiter, control::pi_step, the plants (BatchedRobotPlant), the
-// tool points (BatchedToolPoints).  The batch shares BatchedRobotPlant's dt, discretisation and
+// tool points (BatchedToolPoints), the quiet-tick tests, and the records' fields four at a time
+// (Lanes::store_rows).  The batch shares BatchedRobotPlant's dt, discretisation and
 // delays; all else is each robot's own.  Equal to N MobileManipulators within rounding (the lanes'
 // fused multiply-adds and sine: test_batched_manipulator.cpp, test_batched_loops.cpp).  Steps are
 // noexcept and allocate nothing; about 256 KiB at N = 16 in double: build it once, off the stack.
 #pragma once
 
 #include <array>
+#include <bit>
+#include <cstddef>
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <span>
 
@@ -137,67 +143,47 @@ class BatchedManipulator {
     for (int j = 0; j < kServos; ++j) accepted_.joint_reference[j][i] = joint_angles[j];
     tool_points_.reset(i, joint_angles[0], joint_angles[1], joint_angles[2]);
     records_[i] = Record{};
+    record_encoders(i);
+    // Its first tick runs update(), which fills the record's discrete fields.
+    watch_.set(i, {std::numeric_limits<Scalar>::quiet_NaN(), Scalar(0), Scalar(0)});
+    elbow_reference_[i] = controllers_[i]->elbow_reference();
   }
 
   /// One tick of every robot at the scenario level; each one's record is then record(i).
   /// Returns true when any robot has raised a fault since its reset.
   bool step() noexcept {
     apply_due_pushes();
-    // Per robot: the discrete logic (waypoints, supervisor, setpoint) and what the record measures.
+    // In lanes: which robots' discrete logic would change nothing this tick (most robots, most
+    // ticks: RobotController::quiet_watch); only the others run it, in scalar code.
+    lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+      lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>([&]<int W>(int i)
+                                                                      MOBARM_INLINE_LAMBDA { quiet_chunk<W>(i); });
+    });
     for (int i = 0; i < N; ++i) {
-      const PlantOutputs<Scalar> m = measurement(i);
-      const auto& right = encoders_.encoder(i, 0);
-      const auto& left = encoders_.encoder(i, 1);
-      Controller& c = *controllers_[i];
-      // Under encoder feedback the supervisor reads the encoders' estimates, as the wheel laws do.
-      if (encoders_.feedback(i)) {
-        PlantOutputs<Scalar> sensed = m;
-        sensed.wheel_speed_right = right.speed();
-        sensed.wheel_speed_left = left.speed();
-        c.update(sensed);
-      } else {
-        c.update(m);
-      }
-      const auto& base = c.base();
-      const std::size_t goal = base.waypoint_index();
-      const auto point = base.waypoint(goal);
-      goal_x_[i] = point[0], goal_y_[i] = point[1], goal_heading_[i] = base.goal_heading(goal);
-      drives_[i] = c.supervisor().base_should_drive() ? Scalar(1) : Scalar(0);
-      const auto& joints = c.joint_reference();
-      for (int j = 0; j < kServos; ++j) scenario_setpoints_.joint_reference[j][i] = joints[j];
-      Record& r = records_[i];
-      r.time = static_cast<double>(steps_ - start_[i]) * dt_;
-      r.pose = {m.pose.x, m.pose.y, m.pose.theta, m.pose.heading};
-      r.twist = {m.twist.v, m.twist.omega};
-      r.wheel_speed = {m.wheel_speed_right, m.wheel_speed_left};
-      r.wheel_angle = m.wheel_angle;
-      r.encoder_count = {right.count(), left.count()};
-      r.wheel_speed_estimate = {right.speed(), left.speed()};
-      r.joint_reference = joints;
-      r.joint_angle = m.joint_angle;
-      r.mode = c.mode();
-      r.waypoint = static_cast<std::uint8_t>(goal);
-      r.target = static_cast<std::uint8_t>(c.supervisor().target_index());
+      if (quiet_[i] == Scalar(0)) update_robot(i);
+      records_[i].time = static_cast<double>(steps_ - start_[i]) * dt_;
     }
-    // In lanes: the base laws' wheel references, the tool points, then the PI laws and plants.
+    // The encoders' fields only where they counted: most ticks, none did.
+    for (std::uint64_t bits = encoders_.take_counted(); bits != 0; bits &= bits - 1)
+      record_encoders(std::countr_zero(bits));
+    // In lanes: the base laws' wheel references, the tool points, the records' measured fields,
+    // then the PI laws.
     lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
       lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>([&]<int W>(int i) MOBARM_INLINE_LAMBDA {
         base_law_chunk<W>(i);
         tool_points_.template update<W>(i, plant_.outputs());
+        record_measured_chunk<W>(i);
         laws_chunk<W>(i, scenario_setpoints_);
       });
     });
     advance();
-    const auto& in = plant_.applied_inputs();
+    lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+      lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>(
+          [&]<int W>(int i) MOBARM_INLINE_LAMBDA { record_applied_chunk<W>(i); });
+    });
     bool any = false;
     for (int i = 0; i < N; ++i) {
       Record& r = records_[i];
-      r.wheel_reference = {scenario_setpoints_.wheel_reference_right[i], scenario_setpoints_.wheel_reference_left[i]};
-      r.elbow = {controllers_[i]->elbow_reference(), tool_points_.elbow(i)};
-      r.tool_arm = tool_points_.tool(i);
-      r.tool_world = tool_points_.world(i);
-      r.wheel_voltage = {in.voltage_right[i], in.voltage_left[i]};
-      for (int j = 0; j < kServos; ++j) r.servo_command[j] = in.servo_command[j][i];
       r.faults = faults(i);
       any |= r.faults != kFaultNone;
     }
@@ -340,6 +326,119 @@ class BatchedManipulator {
     return std::nullopt;
   }
 
+  /// Robot i's encoder counts and speed estimates into its record.
+  void record_encoders(int i) noexcept {
+    const auto& right = encoders_.encoder(i, 0);
+    const auto& left = encoders_.encoder(i, 1);
+    Record& r = records_[i];
+    r.encoder_count = {right.count(), left.count()};
+    r.wheel_speed_estimate = {right.speed(), left.speed()};
+  }
+
+  /// Robot i's discrete logic for this tick (RobotController::update, as MobileManipulator runs
+  /// it), then what follows from it: its goal, whether it drives, its joint references and their
+  /// record fields, the watch that says when its next tick is quiet.
+  void update_robot(int i) noexcept {
+    PlantOutputs<Scalar> m = measurement(i);
+    // Under encoder feedback the supervisor reads the encoders' estimates, as the wheel laws do.
+    if (encoders_.feedback(i)) {
+      m.wheel_speed_right = encoders_.encoder(i, 0).speed();
+      m.wheel_speed_left = encoders_.encoder(i, 1).speed();
+    }
+    Controller& c = *controllers_[i];
+    c.update(m);
+    const auto& base = c.base();
+    const std::size_t goal = base.waypoint_index();
+    const auto point = base.waypoint(goal);
+    goal_x_[i] = point[0], goal_y_[i] = point[1], goal_heading_[i] = base.goal_heading(goal);
+    drives_[i] = c.supervisor().base_should_drive() ? Scalar(1) : Scalar(0);
+    const auto& joints = c.joint_reference();
+    for (int j = 0; j < kServos; ++j) scenario_setpoints_.joint_reference[j][i] = joints[j];
+    elbow_reference_[i] = c.elbow_reference();
+    watch_.set(i, c.quiet_watch());
+    Record& r = records_[i];
+    r.joint_reference = joints;
+    r.mode = c.mode();
+    r.waypoint = static_cast<std::uint8_t>(goal);
+    r.target = static_cast<std::uint8_t>(c.supervisor().target_index());
+  }
+
+  /// The wheel speeds robots i .. i + W - 1's laws read: the encoders' estimates under encoder
+  /// feedback, else the plant's.
+  template <int W>
+  [[gnu::always_inline]] auto sensed_wheel_speeds(int i) const noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    const auto& m = plant_.outputs();
+    const auto encoded = L::load(encoders_.feedback_lane().data() + i) != Scalar(0);
+    return std::array{
+        L::select(encoded, L::load(encoders_.estimate(0).data() + i), L::load(m.wheel_speed_right.data() + i)),
+        L::select(encoded, L::load(encoders_.estimate(1).data() + i), L::load(m.wheel_speed_left.data() + i))};
+  }
+
+  /// quiet_[i .. i + W - 1]: 1 where the robot's tick is quiet (quiet_tick of its watch), else 0.
+  template <int W>
+  [[gnu::always_inline]] void quiet_chunk(int i) noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    using V = typename L::Vector;
+    const auto& o = plant_.outputs();
+    const auto speed = sensed_wheel_speeds<W>(i);
+    const auto quiet = quiet_tick(watch_.template load<V>(i), L::load(goal_x_.data() + i) - L::load(o.x.data() + i),
+                                  L::load(goal_y_.data() + i) - L::load(o.y.data() + i), speed[0], speed[1]);
+    L::store(quiet_.data() + i, L::select(quiet, L::splat(1), L::splat(0)));
+  }
+
+  /// Robots i .. i + W - 1's records: what the plants measured at the start of the tick, the
+  /// wheel references, the elbow and the tool points, four fields at a time (Lanes::store_rows).
+  template <int W>
+  [[gnu::always_inline]] void record_measured_chunk(int i) noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    using V = typename L::Vector;
+    const auto& o = plant_.outputs();
+    const auto column = [&](const auto& lane) MOBARM_INLINE_LAMBDA { return L::load(lane.data() + i); };
+    const auto rows = [&](Scalar* first, const V& a, const V& b, const V& c, const V& d) MOBARM_INLINE_LAMBDA {
+      const V columns[4] = {a, b, c, d};
+      L::store_rows(columns, first, sizeof(Record));
+    };
+    Record& r = records_[i];
+    static_assert(sizeof(Record::pose) == 4 * sizeof(Scalar) &&
+                      offsetof(Record, wheel_reference) == offsetof(Record, twist) + 2 * sizeof(Scalar) &&
+                      offsetof(Record, wheel_angle) == offsetof(Record, wheel_speed) + 2 * sizeof(Scalar) &&
+                      offsetof(Record, tool_arm) == offsetof(Record, elbow) + 2 * sizeof(Scalar) &&
+                      offsetof(Record, tool_world) == offsetof(Record, tool_arm) + 3 * sizeof(Scalar),
+                  "the fields written four at a time are consecutive");
+    rows(r.pose.data(), column(o.x), column(o.y), column(o.theta), column(o.heading));
+    rows(r.twist.data(), column(o.v), column(o.omega), column(scenario_setpoints_.wheel_reference_right),
+         column(scenario_setpoints_.wheel_reference_left));
+    rows(r.wheel_speed.data(), column(o.wheel_speed_right), column(o.wheel_speed_left), column(o.wheel_angle[0]),
+         column(o.wheel_angle[1]));
+    rows(r.joint_angle.data(), column(o.joint_angle[0]), column(o.joint_angle[1]), column(o.joint_angle[2]),
+         column(o.joint_angle[3]));
+    const auto& t = tool_points_;
+    rows(r.elbow.data(), column(elbow_reference_), column(t.elbow_column()), column(t.tool_column(0)),
+         column(t.tool_column(1)));
+    rows(r.tool_arm.data() + 2, column(t.tool_column(2)), column(t.world_column(0)), column(t.world_column(1)),
+         column(t.world_column(2)));
+  }
+
+  /// Robots i .. i + W - 1's records: the plant inputs the step applied, beside the joint
+  /// references.
+  template <int W>
+  [[gnu::always_inline]] void record_applied_chunk(int i) noexcept {
+    using L = lanes::Lanes<Scalar, W>;
+    using V = typename L::Vector;
+    const auto& in = plant_.applied_inputs();
+    const auto column = [&](const auto& lane) MOBARM_INLINE_LAMBDA { return L::load(lane.data() + i); };
+    static_assert(offsetof(Record, joint_reference) == offsetof(Record, wheel_voltage) + 2 * sizeof(Scalar),
+                  "the fields written four at a time are consecutive");
+    Record& r = records_[i];
+    const auto& joint = scenario_setpoints_.joint_reference;
+    const V voltages[4] = {column(in.voltage_right), column(in.voltage_left), column(joint[0]), column(joint[1])};
+    L::store_rows(voltages, r.wheel_voltage.data(), sizeof(Record));
+    const V servo[4] = {column(in.servo_command[0]), column(in.servo_command[1]), column(in.servo_command[2]),
+                        column(in.servo_command[3])};
+    L::store_rows(servo, r.servo_command.data(), sizeof(Record));
+  }
+
   /// The six laws of robots i .. i + W - 1: control::pi_step, as RobotController runs it (the
   /// joints' bypassed where the servos are read at unit gain).
   template <int W>
@@ -354,16 +453,11 @@ class BatchedManipulator {
       L::store(integral, state);
       return u;
     };
-    // The wheel speed a robot's laws read: its encoders' estimate under encoder feedback, else the plant's.
-    const auto encoded = L::load(encoders_.feedback_lane().data() + i) != Scalar(0);
-    const V speed_right =
-        L::select(encoded, L::load(encoders_.estimate(0).data() + i), L::load(m.wheel_speed_right.data() + i));
-    const V speed_left =
-        L::select(encoded, L::load(encoders_.estimate(1).data() + i), L::load(m.wheel_speed_left.data() + i));
+    const auto speed = sensed_wheel_speeds<W>(i);
     L::store(inputs_.voltage_right.data() + i,
-             pi(wheel, wheel_integral_[0].data() + i, L::load(r.wheel_reference_right.data() + i) - speed_right));
+             pi(wheel, wheel_integral_[0].data() + i, L::load(r.wheel_reference_right.data() + i) - speed[0]));
     L::store(inputs_.voltage_left.data() + i,
-             pi(wheel, wheel_integral_[1].data() + i, L::load(r.wheel_reference_left.data() + i) - speed_left));
+             pi(wheel, wheel_integral_[1].data() + i, L::load(r.wheel_reference_left.data() + i) - speed[1]));
     const auto servo = servo_law_.template load<V>(i);
     const auto outer = L::load(outer_loop_.data() + i) != Scalar(0);
     for (int j = 0; j < kServos; ++j) {
@@ -408,7 +502,14 @@ class BatchedManipulator {
     ++steps_;
     const bool any = plant_.step(inputs_);
     const auto& applied = plant_.applied_inputs();
-    encoders_.update(plant_.outputs().wheel_angle, applied.voltage_right, applied.voltage_left);
+    const auto& angle = plant_.outputs().wheel_angle;
+    if (encoders_.any_updated())
+      lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+        lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>([&]<int W>(int i) MOBARM_INLINE_LAMBDA {
+          encoders_.template update_quiet<W>(i, angle, applied.voltage_right, applied.voltage_left);
+        });
+      });
+    encoders_.update_counting(angle, applied.voltage_right, applied.voltage_left);
     return any;
   }
 
@@ -441,6 +542,10 @@ class BatchedManipulator {
   alignas(lanes::kColumnBytes) Lane goal_y_ = Lane::Zero();
   alignas(lanes::kColumnBytes) Lane goal_heading_ = Lane::Zero();
   alignas(lanes::kColumnBytes) Lane drives_ = Lane::Zero();
+  alignas(lanes::kColumnBytes) Lane elbow_reference_ = Lane::Zero();  // theta3_0 of each one's setpoint
+  // When each robot's discrete logic has a quiet tick, and whether this one is (1) or not (0).
+  lanes::Columns<QuietWatch, Scalar, N> watch_;
+  alignas(lanes::kColumnBytes) Lane quiet_ = Lane::Zero();
   alignas(lanes::kColumnBytes) Setpoints scenario_setpoints_{};
   BatchedToolPoints<Scalar, N> tool_points_;
   std::array<Record, N> records_{};

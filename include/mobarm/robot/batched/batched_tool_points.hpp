@@ -113,6 +113,12 @@ class BatchedToolPoints {
   [[nodiscard]] Scalar elbow(int i) const noexcept { return elbow_[i]; }
   /// Robot `i`'s tool-point fault since its reset (kFaultToolPointUnavailable or none).
   [[nodiscard]] std::uint32_t faults(int i) const noexcept { return faults_[i]; }
+  /// Coordinate `c` of the tool points in the arm frame, one lane per robot [m].
+  [[nodiscard]] const Lane& tool_column(int c) const noexcept { return tool_[c]; }
+  /// Coordinate `c` of the tool points in the world, one lane per robot [m].
+  [[nodiscard]] const Lane& world_column(int c) const noexcept { return world_[c]; }
+  /// theta3_0 of the tool points, one lane per robot [rad].
+  [[nodiscard]] const Lane& elbow_column() const noexcept { return elbow_; }
   /// True when the points are computed in lanes (every robot has the same arm).
   [[nodiscard]] bool vectorised() const noexcept { return same_arm_; }
 
