@@ -109,8 +109,6 @@ template <typename Scalar>
   return fit < most ? fit : most;
 }
 
-/// W lanes of `Scalar` (float or double): the vector, its mask (all bits set where true) and the
-/// operations a batched kernel needs, every one inlined so that it takes its caller's target.
 namespace detail {
 /// Whether any lane of the mask `m` (a GCC vector of integer lanes) is set: the halves OR-ed
 /// together until two lanes are left (a shuffle and an OR per halving: 5 instructions for four
@@ -134,6 +132,8 @@ template <typename M>
 }
 }  // namespace detail
 
+/// W lanes of `Scalar` (float or double): the vector, its mask (all bits set where true) and the
+/// operations a batched kernel needs, every one inlined so that it takes its caller's target.
 template <typename Scalar, int W>
 struct Lanes {
   static_assert(std::is_same_v<Scalar, float> || std::is_same_v<Scalar, double>);
