@@ -90,12 +90,13 @@ double difference(const std::vector<RunSummary>& a, const std::vector<RunSummary
 }  // namespace
 
 // Usage: bench_sweeps [repeats]
-//        bench_sweeps profile exact|batched   the short runs once with one engine, nothing timed:
-//                                             for `valgrind --tool=callgrind` (instructions are
-//                                             what a shared machine cannot disturb)
+//        bench_sweeps profile exact|batched [short|paper]
+//            one set (the short runs unless `paper`) once with one engine, nothing timed: for
+//            `valgrind --tool=callgrind` (instructions are what a shared machine cannot disturb)
 int main(int argc, char** argv) {
   if (argc >= 3 && std::string(argv[1]) == "profile") {
-    Sweep sweep{short_runs(8.0), {}, 0};
+    const bool paper = argc >= 4 && std::string(argv[3]) == "paper";
+    Sweep sweep{paper ? paper_runs(20.0) : short_runs(8.0), {}, 0};
     for (const auto& s : sweep.scenarios) sweep.robot_ticks += std::round(s.duration_s / s.robot.plant.dt);
     const bool batched = std::string(argv[2]) == "batched";
     if (!batched && std::string(argv[2]) != "exact") return std::printf("engine: exact or batched\n"), 2;

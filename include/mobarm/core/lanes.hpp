@@ -692,6 +692,19 @@ template <typename V>
     *p = v;
 }
 
+/// `r` in every lane: one robot's record of values (a law's gains, a plant's coefficients; Record
+/// lists its members()) as Record<V>, so that a kernel over V reads each coefficient as one
+/// vector rather than a scalar broadcast anew on every step.
+template <typename V, template <typename> class Record>
+[[nodiscard]] Record<V> splat_record(const Record<ScalarOf<V>>& r) noexcept {
+  constexpr auto from = Record<ScalarOf<V>>::members();
+  constexpr auto to = Record<V>::members();
+  Record<V> out;
+  [&]<std::size_t... F>(std::index_sequence<F...>) { ((out.*to[F] = splat<V>(r.*from[F])), ...); }
+  (std::make_index_sequence<from.size()>{});
+  return out;
+}
+
 /// N robots' copies of a record of values (a law's gains, a plant's coefficients), structure of
 /// arrays: one column per field, one lane per robot, so that a kernel loads W robots' record as
 /// Record<V>.  Record<V> lists its members once, in `static constexpr auto members()` (member
