@@ -37,6 +37,14 @@
 #define MOBARM_LANES_X86_LEVELS 0
 #endif
 
+/// 1 where a vector of 32 bytes runs only in AVX code (the x86-64-v3 and v4 kernels, or a build
+/// whose own flags reach AVX), so that Lanes::select may blend on the mask's sign bits.
+#if MOBARM_LANES_X86_LEVELS || defined(__AVX__)
+#define MOBARM_LANES_BLEND_32 1
+#else
+#define MOBARM_LANES_BLEND_32 0
+#endif
+
 /// Marks a lambda always_inline where the compiler takes the attribute there.  GCC: a kernel's
 /// lambdas must be inlined into the instruction level's entry point to get its vectors, and only
 /// the GNU spelling reaches the call operator there (`[[gnu::always_inline]]` in that position
@@ -211,11 +219,18 @@ struct Lanes {
   }
   /// Writes the W values to `p` on (any alignment).
   [[gnu::always_inline]] static void store(Scalar* p, const Vector& v) noexcept { std::memcpy(p, &v, sizeof v); }
-  /// `a` where `m` holds, else `b`.  In bit operations: GCC 12 lowers `m ? a : b` lane by lane,
-  /// with a branch per lane, when the mask is not the comparison itself (AVX-512 in particular).
+  /// `a` where `m` holds, else `b`.  On x86 a vector of 32 bytes runs only in AVX code
+  /// (MOBARM_LANES_BLEND_32), where `m < 0 ? a : b` is one blend on the mask's sign bits and the
+  /// bit form three instructions.  Elsewhere in bit operations: without SSE4.1 (the x86-64
+  /// baseline) GCC 12 lowers the blend lane by lane with a branch per lane, and at 64 bytes the
+  /// bit form is one vpternlog.  Masks are all ones or all zeros in each lane: the forms agree.
   [[gnu::always_inline]] static Vector select(const Mask& m, const Vector& a, const Vector& b) noexcept {
-    const Unsigned bits = (Unsigned)m;
-    return (Vector)(((Unsigned)a & bits) | ((Unsigned)b & ~bits));
+    if constexpr (MOBARM_LANES_BLEND_32 && sizeof(Vector) == 32) {
+      return m < 0 ? a : b;
+    } else {
+      const Unsigned bits = (Unsigned)m;
+      return (Vector)(((Unsigned)a & bits) | ((Unsigned)b & ~bits));
+    }
   }
   /// True where `x` is finite: x - x is 0 exactly then (NaN for inf and NaN).
   [[gnu::always_inline]] static Mask finite(const Vector& x) noexcept { return x - x == 0; }

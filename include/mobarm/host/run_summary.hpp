@@ -80,12 +80,16 @@ struct RunSummary {
     // The waypoint index only grows: each waypoint is passed once.
     for (; next_waypoint_ < r.waypoint && next_waypoint_ < waypoint_count; ++next_waypoint_)
       if (std::isnan(waypoint_time_s[next_waypoint_])) waypoint_time_s[next_waypoint_] = r.time;
-    if (r.mode == control::Mode::kBraking && std::isnan(braking_time_s)) {
-      braking_time_s = r.time;
-      waypoint_time_s[waypoint_count - 1] = r.time;
+    // A mode's first time can only be a record whose mode differs from the one before (the
+    // first record's "before" is driving, which has no time of its own): one test on most ticks.
+    if (r.mode != final_mode) [[unlikely]] {
+      if (r.mode == control::Mode::kBraking && std::isnan(braking_time_s)) {
+        braking_time_s = r.time;
+        waypoint_time_s[waypoint_count - 1] = r.time;
+      }
+      if (r.mode == control::Mode::kArm && std::isnan(switch_time_s)) switch_time_s = r.time;
+      if (r.mode == control::Mode::kDone && std::isnan(done_time_s)) done_time_s = r.time;
     }
-    if (r.mode == control::Mode::kArm && std::isnan(switch_time_s)) switch_time_s = r.time;
-    if (r.mode == control::Mode::kDone && std::isnan(done_time_s)) done_time_s = r.time;
     if (r.mode == control::Mode::kRecovering) ++recovering_ticks;
     if (r.mode == control::Mode::kArm && r.target < target_count) {
       const ArmTarget& t = scenario_->arm_targets[r.target];
