@@ -513,6 +513,19 @@ using ScalarOf = typename ValueTraits<V>::Scalar;
 template <typename V>
 using MaskOf = typename ValueTraits<V>::Mask;
 
+/// 1 where the build's vectors are the target's registers (x86-64, ARM NEON), 0 where GCC
+/// lowers them lane by lane (a Cortex-M4F).
+#if defined(__SSE2__) || defined(__ARM_NEON)
+inline constexpr bool kVectorRegisters = true;
+#else
+inline constexpr bool kVectorRegisters = false;
+#endif
+/// The type of a coefficient that every lane of V shares, as a kernel over V best reads it: V
+/// itself where the build has vector registers (one load, or a memory operand, where a scalar is
+/// broadcast on every use), the scalar where it has none.
+template <typename V>
+using Coefficient = std::conditional_t<kVectorRegisters, V, ScalarOf<V>>;
+
 /// `s` in every lane.
 template <typename V>
 [[gnu::always_inline]] inline V splat(ScalarOf<V> s) noexcept {
@@ -707,17 +720,22 @@ template <typename V>
     *p = v;
 }
 
-/// `r` in every lane: one robot's record of values (a law's gains, a plant's coefficients; Record
-/// lists its members()) as Record<V>, so that a kernel over V reads each coefficient as one
-/// vector rather than a scalar broadcast anew on every step.
+/// One robot's record of values (a law's gains, a plant's coefficients; Record lists its
+/// members()) as a kernel over V shared by every lane reads it (Coefficient): in every lane, so
+/// that each coefficient is one vector load rather than a scalar broadcast anew on every step;
+/// unchanged where the build has no vector registers.
 template <typename V, template <typename> class Record>
-[[nodiscard]] Record<V> splat_record(const Record<ScalarOf<V>>& r) noexcept {
-  constexpr auto from = Record<ScalarOf<V>>::members();
-  constexpr auto to = Record<V>::members();
-  Record<V> out;
-  [&]<std::size_t... F>(std::index_sequence<F...>) { ((out.*to[F] = splat<V>(r.*from[F])), ...); }
-  (std::make_index_sequence<from.size()>{});
-  return out;
+[[nodiscard]] Record<Coefficient<V>> splat_record(const Record<ScalarOf<V>>& r) noexcept {
+  if constexpr (std::is_same_v<Coefficient<V>, ScalarOf<V>>) {
+    return r;
+  } else {
+    constexpr auto from = Record<ScalarOf<V>>::members();
+    constexpr auto to = Record<V>::members();
+    Record<V> out;
+    [&]<std::size_t... F>(std::index_sequence<F...>) { ((out.*to[F] = splat<V>(r.*from[F])), ...); }
+    (std::make_index_sequence<from.size()>{});
+    return out;
+  }
 }
 
 /// N robots' copies of a record of values (a law's gains, a plant's coefficients), structure of

@@ -115,9 +115,10 @@ struct LagLaw {
 };
 
 /// One step of the lag with the command `u`: returns its output y[k] and advances the state,
-/// flushed below kFlushBelow.
-template <typename V>
-[[gnu::always_inline]] inline V lag_step(const LagLaw<V>& g, V& x, const V& u) noexcept {
+/// flushed below kFlushBelow.  The coefficients C are the values' own type (each lane its servo's)
+/// or their scalar (every lane's, lanes::Coefficient).
+template <typename C, typename V>
+[[gnu::always_inline]] inline V lag_step(const LagLaw<C>& g, V& x, const V& u) noexcept {
   const V y = g.c * x + g.d * u;
   x = lanes::flush_tiny<V>(x + (g.a * x + g.b * u));
   return y;
@@ -302,7 +303,9 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
     head_ = head_ + 1 == samples_ ? 0 : head_ + 1;
   }
   /// The angle of servo `j` [rad]: the delay's front (the lag's output without a delay).
-  [[nodiscard]] Scalar angle(int j) const noexcept { return samples_ == 0 ? law_.c[0] * state_[j] : ring_[head_][j]; }
+  [[nodiscard]] Scalar angle(int j) const noexcept {
+    return samples_ == 0 ? lanes::lane(law_.c, 0) * state_[j] : ring_[head_][j];
+  }
   /// The four angles [rad] (angle() of each, one test of the delay for all).
   [[nodiscard]] std::array<Scalar, 4> angles() const noexcept {
     if (samples_ != 0) return ring_[head_];
@@ -312,7 +315,7 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
   }
   /// Puts servo `j` at rest at `angle` [rad]: the lag's steady state, the delay full of it.
   void hold(int j, Scalar angle) noexcept {
-    state_[j] = angle / law_.c[0];
+    state_[j] = angle / lanes::lane(law_.c, 0);
     for (auto& slot : ring_) slot[j] = angle;  // every slot: the other servos' sequences stay as they are
   }
   /// The servo model of every joint (coefficients and delay; the angles are angle()'s).
@@ -324,7 +327,7 @@ class ServoBank<ServoPlant<ScalarT, Capacity>> {
   using L = lanes::Lanes<Scalar, lanes::build_width<Scalar>(4)>;
   using Vector = typename L::Vector;
   ServoPlant<Scalar, Capacity> model_;
-  LagLaw<Vector> law_;  // the model's coefficients in every lane (one load each, no broadcast per step)
+  LagLaw<lanes::Coefficient<Vector>> law_;  // the model's coefficients, for every lane
   std::size_t samples_;
   std::size_t head_ = 0;
   std::array<Scalar, 4> state_{};

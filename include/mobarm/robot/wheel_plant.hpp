@@ -100,9 +100,11 @@ struct WheelLaw {
 
 /// One step of the discrete wheel with the voltage `u` it sees (after its dead time): returns the
 /// exact angle increment over the step and advances the state (x0, x1), flushed below kFlushBelow.
-/// The increment form x += (Ad - I) x + Bd u keeps a small step's change exact.
-template <typename V>
-[[gnu::always_inline]] inline V wheel_step(const WheelLaw<V>& w, V& x0, V& x1, const V& u) noexcept {
+/// The increment form x += (Ad - I) x + Bd u keeps a small step's change exact.  The coefficients
+/// C are the values' own type (each lane its wheel's) or their scalar (every lane's,
+/// lanes::Coefficient).
+template <typename C, typename V>
+[[gnu::always_inline]] inline V wheel_step(const WheelLaw<C>& w, V& x0, V& x1, const V& u) noexcept {
   const V increment = (w.g0 * x0 + w.g1 * x1) + w.h * u;
   const V next0 = lanes::flush_tiny<V>(x0 + ((w.a00 * x0 + w.a01 * x1) + w.b0 * u));
   x1 = lanes::flush_tiny<V>(x1 + ((w.a10 * x0 + w.a11 * x1) + w.b1 * u));
@@ -111,8 +113,8 @@ template <typename V>
 }
 
 /// The wheel speed Cd x [rad/s] of the state (x0, x1).
-template <typename V>
-[[nodiscard, gnu::always_inline]] inline V wheel_speed(const WheelLaw<V>& w, const V& x0, const V& x1) noexcept {
+template <typename C, typename V>
+[[nodiscard, gnu::always_inline]] inline V wheel_speed(const WheelLaw<C>& w, const V& x0, const V& x1) noexcept {
   return w.c0 * x0 + w.c1 * x1;
 }
 
@@ -306,9 +308,7 @@ class WheelPair {
   using L = lanes::Lanes<Scalar, 2>;
   using Vector = typename L::Vector;
   WheelPlant<Scalar> model_;
-  // The model's coefficients in both lanes: a coefficient is then one load (or a memory operand)
-  // where a scalar would be loaded and broadcast on every step.
-  WheelLaw<Vector> law_;
+  WheelLaw<lanes::Coefficient<Vector>> law_;  // the model's coefficients, for both lanes
   std::size_t samples_;
   std::size_t head_ = 0;
   Vector x0_{}, x1_{};  // the state's two components, right and left in each
