@@ -45,10 +45,14 @@ target_link_libraries(mobarm INTERFACE Eigen3::Eigen)
 # pragma) never crosses a call.
 target_compile_options(mobarm INTERFACE $<$<CXX_COMPILER_ID:GNU>:-Wno-psabi>)
 
-# Warning set for mobarm's own translation units (never imposed on consumers).
-add_library(mobarm_warnings INTERFACE)
-target_compile_options(mobarm_warnings INTERFACE
+# Warnings and code generation for mobarm's own translation units (never imposed on consumers).
+# -fno-math-errno: nothing here reads errno, and without it GCC keeps a test and a call to libm
+# beside every square root, so that the lanes' sqrt (one per lane in the source) cannot become one
+# vector instruction.  Results are the same bit for bit: a square root is exact either way.
+add_library(mobarm_own_options INTERFACE)
+target_compile_options(mobarm_own_options INTERFACE
   -Wall -Wextra -Wpedantic -Wshadow -Wconversion -Wno-sign-conversion
+  $<$<CXX_COMPILER_ID:GNU,Clang>:-fno-math-errno>
   $<$<BOOL:${MOBARM_WARNINGS_AS_ERRORS}>:-Werror>)
 # GCC 12's own AVX-512 headers initialise a variable from itself (`__m512d __Y = __Y;`), which
 # -Wmaybe-uninitialized reports wherever Eigen's products inline them: GCC bug 105593, fixed in
@@ -56,7 +60,7 @@ target_compile_options(mobarm_warnings INTERFACE
 # reach it.
 if(CMAKE_CXX_COMPILER_ID STREQUAL "GNU" AND CMAKE_CXX_COMPILER_VERSION VERSION_LESS 13 AND
    CMAKE_CXX_FLAGS MATCHES "-march=")
-  target_compile_options(mobarm_warnings INTERFACE -Wno-maybe-uninitialized)
+  target_compile_options(mobarm_own_options INTERFACE -Wno-maybe-uninitialized)
 endif()
 
 # c2d at the plants' sizes, compiled once (src/lti/discretize.cpp, MOBARM_DISCRETIZED_SIZES) for
@@ -64,7 +68,7 @@ endif()
 # to the targets that name it); consumers of the installed headers instantiate c2d themselves.
 add_library(mobarm_discretize OBJECT EXCLUDE_FROM_ALL src/lti/discretize.cpp)
 set_target_properties(mobarm_discretize PROPERTIES POSITION_INDEPENDENT_CODE ON)
-target_link_libraries(mobarm_discretize PUBLIC mobarm PRIVATE mobarm_warnings)
+target_link_libraries(mobarm_discretize PUBLIC mobarm PRIVATE mobarm_own_options)
 target_compile_definitions(mobarm_discretize INTERFACE MOBARM_COMPILED_DISCRETIZE=1)
 
 # ---------------------------------------------------------------------------------------------

@@ -3,7 +3,7 @@
 # Each prints a table and appends JSON lines to $MOBARM_BENCH_JSON for bench/update_performance.py.
 function(mobarm_add_bench name)
   add_executable(${name} ${name}.cpp)
-  target_link_libraries(${name} PRIVATE mobarm::mobarm mobarm_discretize mobarm_warnings ${ARGN})
+  target_link_libraries(${name} PRIVATE mobarm::mobarm mobarm_discretize mobarm_own_options ${ARGN})
   # A build with flags of its own (the native preset's -march=native) names them in its rows.
   target_compile_definitions(${name} PRIVATE MOBARM_BENCH_FLAGS="${CMAKE_CXX_FLAGS}")
   add_test(NAME ${name} COMMAND ${name})

@@ -18,7 +18,7 @@ pybind11_add_module(_core MODULE WITH_SOABI
   probes.cpp
   batched.cpp
   hil.cpp)
-target_link_libraries(_core PRIVATE mobarm::mobarm mobarm::host mobarm::verify mobarm_discretize mobarm_warnings)
+target_link_libraries(_core PRIVATE mobarm::mobarm mobarm::host mobarm::verify mobarm_discretize mobarm_own_options)
 # The version comes from project(); scikit-build-core passes the same one as SKBUILD_PROJECT_VERSION.
 target_compile_definitions(_core PRIVATE MOBARM_VERSION="${PROJECT_VERSION}")
 install(TARGETS _core LIBRARY DESTINATION mobarm COMPONENT python)

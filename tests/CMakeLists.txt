@@ -10,7 +10,7 @@ target_link_libraries(mobarm_catch_main PUBLIC Catch2::Catch2)
 function(mobarm_add_test)
   cmake_parse_arguments(T "" "NAME" "SOURCES;LABELS;LIBRARIES" ${ARGN})
   add_executable(${T_NAME} ${T_SOURCES} $<TARGET_OBJECTS:mobarm_catch_main>)
-  target_link_libraries(${T_NAME} PRIVATE mobarm::mobarm mobarm_discretize mobarm_warnings Catch2::Catch2 ${T_LIBRARIES})
+  target_link_libraries(${T_NAME} PRIVATE mobarm::mobarm mobarm_discretize mobarm_own_options Catch2::Catch2 ${T_LIBRARIES})
   target_include_directories(${T_NAME} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   # One label per test: Catch's discovery script cannot pass a list as a property value.
   if(NOT T_LABELS)

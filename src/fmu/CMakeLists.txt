@@ -8,7 +8,7 @@ add_library(mobarm_fmu SHARED fmu_variables.cpp fmu_model.cpp fmu_access.cpp fmu
 get_target_property(_toml_includes tomlplusplus::tomlplusplus INTERFACE_INCLUDE_DIRECTORIES)
 target_include_directories(mobarm_fmu PRIVATE ${MOBARM_FMI_INCLUDE_DIR} ${_toml_includes})
 target_compile_definitions(mobarm_fmu PRIVATE TOML_HEADER_ONLY=1 MOBARM_VERSION="${PROJECT_VERSION}")
-target_link_libraries(mobarm_fmu PRIVATE mobarm mobarm_discretize mobarm_warnings)
+target_link_libraries(mobarm_fmu PRIVATE mobarm mobarm_discretize mobarm_own_options)
 # GCC 12 at -O3 reports std::string concatenation as overlapping memcpy (a known false positive).
 target_compile_options(mobarm_fmu PRIVATE -Wno-restrict)
 target_link_options(mobarm_fmu PRIVATE -static-libstdc++ -static-libgcc -Wl,--no-undefined -Wl,--exclude-libs,ALL)
@@ -16,7 +16,7 @@ set_target_properties(mobarm_fmu PROPERTIES CXX_VISIBILITY_PRESET hidden VISIBIL
 
 # The describer asks the library for its own model descriptions: the model compiles once.
 add_executable(mobarm_fmu_describe describe.cpp)
-target_link_libraries(mobarm_fmu_describe PRIVATE mobarm_fmu mobarm_warnings)
+target_link_libraries(mobarm_fmu_describe PRIVATE mobarm_fmu mobarm_own_options)
 
 set(_fmus)
 foreach(_model plant closed_loop)

@@ -6,5 +6,5 @@ add_library(mobarm::verify ALIAS mobarm_verify)
 set_target_properties(mobarm_verify PROPERTIES EXPORT_NAME verify POSITION_INDEPENDENT_CODE ON)
 target_link_libraries(mobarm_verify
   PUBLIC mobarm::mobarm
-  PRIVATE $<BUILD_INTERFACE:mobarm_warnings> $<BUILD_INTERFACE:mobarm_discretize> SUNDIALS::cvode SUNDIALS::arkode SUNDIALS::nvecserial
+  PRIVATE $<BUILD_INTERFACE:mobarm_own_options> $<BUILD_INTERFACE:mobarm_discretize> SUNDIALS::cvode SUNDIALS::arkode SUNDIALS::nvecserial
           SUNDIALS::sunmatrixdense SUNDIALS::sunlinsoldense SUNDIALS::sunnonlinsolfixedpoint)

@@ -254,8 +254,9 @@ struct Lanes {
   [[gnu::always_inline]] static Vector abs(const Vector& x) noexcept {
     return (Vector)((Unsigned)x & ~kSignBit);  // vector casts reinterpret the bits
   }
-  /// sqrt of every lane (libm's, lane by lane: GCC's vector extensions have no square root; the
-  /// compiler keeps each a single instruction for the non-negative finite values it is given).
+  /// sqrt of every lane (GCC's vector extensions have no square root: written lane by lane, one
+  /// vector instruction where errno is not kept, as in mobarm's own builds with -fno-math-errno;
+  /// elsewhere a square-root instruction per lane with libm's errno path beside it).
   [[gnu::always_inline]] static Vector sqrt(const Vector& x) noexcept {
     // Built in registers: lanes stored one by one and read back as one vector stall the load
     // (store-to-load forwarding fails), which cost the batched base law a tenth of its time.
