@@ -346,18 +346,18 @@ void bind_robot(py::module_& m) {
         }
         Interruption interruption(cancel);
         std::atomic<bool> interrupted{false};
-        std::vector<std::int64_t> ticks(parsed.size(), 0);
         {
           py::gil_scoped_release release;
           std::vector<Scenario> runnable;
           runnable.reserve(planned.size());
           for (std::size_t i : planned) runnable.push_back(std::move(parsed[i]));
-          const auto errors = host::run_each<double>(
-              runnable, engine, threads,
+          std::vector<host::RunSummary*> summaries;
+          summaries.reserve(planned.size());
+          for (std::size_t i : planned) summaries.push_back(out[i]->summary.get());
+          const auto errors = host::run_summarized<double>(
+              runnable, engine, threads, summaries, decimation,
               [&](std::size_t k, const Record& r) {
-                const std::size_t i = planned[k];
-                out[i]->summary->operator()(r);
-                if (ticks[i]++ % decimation == 0) out[i]->table.append(r);  // reserved: never reallocates
+                out[planned[k]]->table.append(r);  // every decimation-th record; reserved: never reallocates
               },
               [&, calls = std::int64_t{0}](unsigned worker) mutable {
                 // Python is asked about every kTicksPerSignalCheck ticks, by the calling thread only.

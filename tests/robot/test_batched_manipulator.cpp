@@ -1,15 +1,19 @@
 // SPDX-License-Identifier: BSD-3-Clause
 // The scenario-level batch against N MobileManipulators (the reference), each robot with its own
-// scenario: every signal of every tick, and what the batch refuses.
+// scenario: every signal of every tick, and what the batch refuses; the summaries it folds in lanes
+// (host::run_summarized) against RunSummary on its records.
 #include <catch2/catch.hpp>
 
 #include <cmath>
+#include <cstring>
 #include <memory>
 #include <optional>
 #include <random>
 #include <string>
+#include <type_traits>
 #include <vector>
 
+#include "mobarm/host/batch.hpp"
 #include "mobarm/robot/batched/batched_manipulator.hpp"
 #include "support/tolerances.hpp"
 
@@ -243,4 +247,120 @@ TEST_CASE("batched manipulator: refuses what MobileManipulator refuses, naming t
   s = scenarios(9);
   s[15].robot.plant.dt = 2e-4;  // one dt per batch
   check(s, 15, "dt (one for the whole batch)", ErrorCode::kOutOfRange);
+}
+
+namespace {
+
+/// The first figure of two summaries, through the schema, that differs: bit for bit (a NaN equal to
+/// the same NaN) but for the target distances, which lanes with fused multiply-adds round
+/// differently, within 1e-15 relative.
+std::string summary_difference(const mobarm::host::RunSummary& a, const mobarm::host::RunSummary& b) {
+  std::string out;
+  mobarm::host::for_each_summary_field([&](const auto& field) {
+    const auto& x = a.*(field.member);
+    const auto& y = b.*(field.member);
+    bool same = std::memcmp(&x, &y, sizeof x) == 0;
+    if constexpr (std::is_same_v<decltype(field.member), decltype(&mobarm::host::RunSummary::target_error_m)>) {
+      if (field.member == &mobarm::host::RunSummary::target_error_m) {
+        same = true;
+        for (std::size_t t = 0; t < a.target_count; ++t)
+          same = same && (x[t] == y[t] || std::abs(x[t] - y[t]) <= 1e-15 * std::abs(y[t]));
+      }
+    }
+    if (out.empty() && !same) out = std::string(field.name);
+  });
+  return out;
+}
+
+/// Every signal of two records, bit for bit, through the schema.
+bool same_record(const Signals<double>& a, const Signals<double>& b) {
+  bool same = true;
+  mobarm::robot::for_each_signal<double>([&](const auto& field) {
+    const auto& x = a.*(field.member);
+    const auto& y = b.*(field.member);
+    same = same && std::memcmp(&x, &y, sizeof x) == 0;
+  });
+  return same;
+}
+
+/// The summaries and the records handed to the sink of host::run_summarized (`decimation`) or,
+/// with decimation 0, of host::run_each with each record folded into a RunSummary and every
+/// record of a tick that is a multiple of `every` kept (the reference).
+struct Summarized {
+  std::vector<mobarm::host::RunSummary> summaries;
+  std::vector<std::vector<Signals<double>>> records;
+};
+Summarized summarize(const std::vector<Scenario>& runs, mobarm::host::Engine engine, std::int64_t decimation,
+                     std::int64_t every) {
+  Summarized out;
+  for (const auto& s : runs) out.summaries.emplace_back(s);
+  out.records.resize(runs.size());
+  std::vector<std::int64_t> ticks(runs.size(), 0);
+  const auto never = [](unsigned) noexcept { return false; };
+  std::vector<std::optional<mobarm::Error>> errors;
+  if (decimation == 0) {
+    errors = mobarm::host::run_each<double>(
+        runs, engine, 1,
+        [&](std::size_t i, const Signals<double>& r) {
+          out.summaries[i](r);
+          if (ticks[i]++ % every == 0) out.records[i].push_back(r);
+        },
+        never);
+  } else {
+    std::vector<mobarm::host::RunSummary*> summaries;
+    for (auto& s : out.summaries) summaries.push_back(&s);
+    errors = mobarm::host::run_summarized<double>(
+        runs, engine, 1, summaries, decimation,
+        [&](std::size_t i, const Signals<double>& r) { out.records[i].push_back(r); }, never);
+  }
+  for (const auto& e : errors) REQUIRE_FALSE(e);
+  return out;
+}
+
+}  // namespace
+
+TEST_CASE(
+    "run_summarized: the batched engine's summaries folded in lanes are RunSummary's of its records, bit for "
+    "bit; the sink is handed every decimation-th record",
+    "[robot][batched][summary]") {
+  auto runs = scenarios(7);
+  // Runs of their own lengths within one batch (each one's last tick is its own), and a second,
+  // partly filled batch.
+  runs[13].duration_s = 9.37;
+  runs[14].duration_s = 0.0003;
+  runs[15].robot.supervisor.robust = true;
+  runs[15].pushes = {{3.0, 0.06, -0.03}, {11.0, -0.05, 0.04}};  // re-engages twice
+  const auto extra = scenarios(8);
+  runs.insert(runs.end(), extra.begin(), extra.begin() + 5);
+  for (const std::int64_t decimation : {1, 7, 1000000}) {
+    CAPTURE(decimation);
+    const auto want = summarize(runs, mobarm::host::Engine::kBatched, 0, decimation);
+    const auto got = summarize(runs, mobarm::host::Engine::kBatched, decimation, 0);
+    for (std::size_t i = 0; i < runs.size(); ++i) {
+      CAPTURE(i);
+      CHECK(summary_difference(got.summaries[i], want.summaries[i]) == "");
+      REQUIRE(got.records[i].size() == want.records[i].size());
+      for (std::size_t k = 0; k < got.records[i].size(); ++k) CHECK(same_record(got.records[i][k], want.records[i][k]));
+    }
+  }
+  // What the runs went through, so that the comparison covers it.
+  const auto s = summarize(runs, mobarm::host::Engine::kBatched, 1000000, 0).summaries;
+  CHECK(s[15].recovering_ticks > 0);
+  CHECK(s[0].done_time_s > s[0].switch_time_s);
+  CHECK(std::isfinite(s[0].target_error_m[0]));
+  CHECK(std::isnan(s[14].switch_time_s));
+}
+
+TEST_CASE("run_summarized: the exact engine's summaries and records are run_each's", "[robot][summary]") {
+  auto runs = scenarios(9);
+  runs.resize(4);
+  runs[3].duration_s = 2.5;
+  const auto want = summarize(runs, mobarm::host::Engine::kExact, 0, 13);
+  const auto got = summarize(runs, mobarm::host::Engine::kExact, 13, 0);
+  for (std::size_t i = 0; i < runs.size(); ++i) {
+    CAPTURE(i);
+    CHECK(summary_difference(got.summaries[i], want.summaries[i]) == "");
+    REQUIRE(got.records[i].size() == want.records[i].size());
+    for (std::size_t k = 0; k < got.records[i].size(); ++k) CHECK(same_record(got.records[i][k], want.records[i][k]));
+  }
 }

@@ -20,6 +20,7 @@
 #include <cstddef>
 #include <cstdint>
 #include <cstring>
+#include <limits>
 #include <numbers>
 #include <type_traits>
 #include <utility>
@@ -573,6 +574,26 @@ template <typename V>
     return ValueTraits<V>::Ops::sqrt(x);
   else
     return std::sqrt(x);
+}
+/// mobarm::norm_of at any width: the square root of the sum of squares where that sum is a normal
+/// number, hypot lane by lane where it would overflow or underflow (NaN and infinity included).
+template <typename V, typename... Rest>
+[[gnu::always_inline]] inline V norm_of(const V& a, const Rest&... rest) noexcept {
+  if constexpr (LaneVector<V>) {
+    using S = ScalarOf<V>;
+    using Ops = typename ValueTraits<V>::Ops;
+    const V sum = ((a * a) + ... + (rest * rest));
+    V out = Ops::sqrt(sum);
+    const auto normal =
+        Ops::both(sum < Ops::splat(std::numeric_limits<S>::max()), sum >= Ops::splat(std::numeric_limits<S>::min()));
+    if (!Ops::all(normal)) [[unlikely]] {
+      for (int k = 0; k < ValueTraits<V>::kWidth; ++k)
+        if (!normal[k]) out[k] = std::hypot(a[k], rest[k]...);
+    }
+    return out;
+  } else {
+    return mobarm::norm_of(a, rest...);
+  }
 }
 /// sin(x) and cos(x).
 template <typename V>

@@ -19,12 +19,16 @@
 #include <atomic>
 #include <cmath>
 #include <cstddef>
+#include <limits>
 #include <memory>
 #include <optional>
 #include <span>
 #include <tuple>
+#include <type_traits>
+#include <utility>
 #include <vector>
 
+#include "mobarm/host/batched_run_summary.hpp"
 #include "mobarm/host/engine.hpp"
 #include "mobarm/host/parallel.hpp"
 #include "mobarm/host/run_summary.hpp"
@@ -61,15 +65,15 @@ struct WorkItem {
 
 }  // namespace detail
 
-/// Runs every scenario for its own duration with `engine` on `threads` threads (0: one per core),
-/// handing each tick's record to `sink(run, record)`: a run's records come in tick order from one
-/// thread, different runs' from different threads.  `stop(worker)` is called every
-/// kTicksPerStopCheck ticks on each worker (worker 0 is the calling thread); once it returns true
-/// the workers return and unfinished runs stay unfinished.  Returns each run's error (nothing: it
-/// was accepted and ran), the error being what MobileManipulator::create says of the scenario.
-template <typename Scalar = double, class Sink, class Stop>
-[[nodiscard]] std::vector<std::optional<Error>> run_each(std::span<const Scenario> scenarios, Engine engine,
-                                                         unsigned threads, Sink&& sink, Stop&& stop) {
+namespace detail {
+
+/// run_each's and run_summarized's work: with `summaries` empty every record to `sink`; else
+/// summaries[i] folds run i's every tick (in lanes on the batched engine) and `sink` is handed
+/// the records of ticks 0, decimation, 2 decimation, ...
+template <typename Scalar, class Sink, class Stop>
+[[nodiscard]] std::vector<std::optional<Error>> run_runs(std::span<const Scenario> scenarios, Engine engine,
+                                                         unsigned threads, std::span<RunSummary* const> summaries,
+                                                         std::int64_t decimation, Sink&& sink, Stop&& stop) {
   std::vector<std::optional<Error>> errors(scenarios.size());
   // Each scenario validated once, here; the engines below take the validated ones and build each
   // run once (tests/robot/test_construction_counts.cpp holds them to it).
@@ -84,28 +88,28 @@ template <typename Scalar = double, class Sink, class Stop>
     valid[i] = v.value();
     runs.push_back(i);
   }
-  std::vector<detail::WorkItem> items;
+  std::vector<WorkItem> items;
   if (engine == Engine::kExact) {
     for (std::size_t i : runs) {
-      detail::WorkItem item;
+      WorkItem item;
       item.runs[0] = i;
       item.count = 1;
       items.push_back(item);
     }
   } else {
-    std::stable_sort(runs.begin(), runs.end(), [&](std::size_t a, std::size_t b) {
-      return detail::lane_key(scenarios[a]) < detail::lane_key(scenarios[b]);
-    });
+    std::stable_sort(runs.begin(), runs.end(),
+                     [&](std::size_t a, std::size_t b) { return lane_key(scenarios[a]) < lane_key(scenarios[b]); });
     for (std::size_t k = 0; k < runs.size();) {
-      detail::WorkItem item;
+      WorkItem item;
       item.batched = true;
-      const auto key = detail::batch_key(scenarios[runs[k]]);
-      while (k < runs.size() && item.count < robot::kBatchRobots && detail::batch_key(scenarios[runs[k]]) == key)
+      const auto key = batch_key(scenarios[runs[k]]);
+      while (k < runs.size() && item.count < robot::kBatchRobots && batch_key(scenarios[runs[k]]) == key)
         item.runs[std::size_t(item.count++)] = runs[k++];
       items.push_back(item);
     }
   }
 
+  const bool summarize = !summaries.empty();
   std::atomic<bool> stopped{false};
   const auto halt = [&](unsigned worker) { return stopped || (stopped = stop(worker)); };
   const auto run_exact = [&](std::size_t i, unsigned worker) {
@@ -115,12 +119,19 @@ template <typename Scalar = double, class Sink, class Stop>
       return;
     }
     const std::int64_t ticks = MobileManipulator<Scalar>::run_ticks(scenarios[i]).value();
+    std::int64_t until_record = 0;  // ticks until the next record the sink is handed
     for (std::int64_t k = 0; k < ticks; ++k) {
       if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && halt(worker)) return;
-      sink(i, robot->step());
+      const auto& r = robot->step();
+      if (!summarize) {
+        sink(i, r);
+        continue;
+      }
+      (*summaries[i])(r);
+      if (until_record-- == 0) sink(i, r), until_record = decimation - 1;
     }
   };
-  const auto run_block = [&](const detail::WorkItem& item, unsigned worker) {
+  const auto run_block = [&](const WorkItem& item, unsigned worker) {
     using Batch = robot::BatchedManipulator<Scalar, robot::kBatchRobots>;
     auto batch = std::make_unique<Batch>();
     std::vector<robot::ValidScenario> lanes;
@@ -140,13 +151,53 @@ template <typename Scalar = double, class Sink, class Stop>
       return;
     }
     std::int64_t ticks = 0;
+    std::array<std::int64_t, robot::kBatchRobots> run_ticks{};
     for (int l = 0; l < item.count; ++l)
-      if (runs_here[std::size_t(l)]) ticks = std::max(ticks, batch->run_ticks(l));
+      if (runs_here[std::size_t(l)]) ticks = std::max(ticks, run_ticks[std::size_t(l)] = batch->run_ticks(l));
+    if (!summarize) {
+      for (std::int64_t k = 0; k < ticks; ++k) {
+        if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && halt(worker)) return;
+        batch->step();
+        for (int l = 0; l < item.count; ++l)
+          if (runs_here[std::size_t(l)] && k < run_ticks[std::size_t(l)])
+            sink(item.runs[std::size_t(l)], batch->record(l));
+      }
+      return;
+    }
+    // The summaries in lanes (double: RunSummary's type); the records written only on the ticks
+    // the sink is handed and on each run's last (the summary's final figures).
+    constexpr bool kInLanes = std::is_same_v<Scalar, double>;
+    std::conditional_t<kInLanes, std::unique_ptr<BatchedRunSummary<robot::kBatchRobots>>, std::nullptr_t> folds{};
+    std::array<RunSummary*, robot::kBatchRobots> summary{};
+    for (int l = 0; l < item.count; ++l)
+      if (runs_here[std::size_t(l)]) summary[std::size_t(l)] = summaries[item.runs[std::size_t(l)]];
+    if constexpr (kInLanes) {
+      folds = std::make_unique<BatchedRunSummary<robot::kBatchRobots>>();
+      folds->start(*batch, summary, run_ticks);
+    }
+    // The runs' last ticks, in order: the next one is where the records are written next.
+    std::array<std::int64_t, robot::kBatchRobots> ends = run_ticks;
+    std::sort(ends.begin(), ends.begin() + item.count);
+    int next_end = 0;
+    std::int64_t until_record = 0;
     for (std::int64_t k = 0; k < ticks; ++k) {
       if (k % kTicksPerStopCheck == kTicksPerStopCheck - 1 && halt(worker)) return;
-      batch->step();
-      for (int l = 0; l < item.count; ++l)
-        if (runs_here[std::size_t(l)] && k < batch->run_ticks(l)) sink(item.runs[std::size_t(l)], batch->record(l));
+      const bool recorded = until_record-- == 0;
+      if (recorded) until_record = decimation - 1;
+      while (next_end < item.count && ends[std::size_t(next_end)] <= k) ++next_end;
+      const bool last = next_end < item.count && ends[std::size_t(next_end)] == k + 1;
+      batch->step(!kInLanes || recorded || last);
+      if constexpr (kInLanes) folds->after_step(*batch);
+      if (!kInLanes || recorded || last)
+        for (int l = 0; l < item.count; ++l) {
+          if (!runs_here[std::size_t(l)] || k >= run_ticks[std::size_t(l)]) continue;
+          if constexpr (kInLanes) {
+            if (k + 1 == run_ticks[std::size_t(l)]) folds->finish(*batch, l);
+          } else {
+            (*summary[std::size_t(l)])(batch->record(l));
+          }
+          if (recorded) sink(item.runs[std::size_t(l)], batch->record(l));
+        }
     }
   };
   // Items already running see the stop at their next check; the rest are not started.
@@ -158,6 +209,34 @@ template <typename Scalar = double, class Sink, class Stop>
       run_exact(item.runs[0], w);
   });
   return errors;
+}
+
+}  // namespace detail
+
+/// Runs every scenario for its own duration with `engine` on `threads` threads (0: one per core),
+/// handing each tick's record to `sink(run, record)`: a run's records come in tick order from one
+/// thread, different runs' from different threads.  `stop(worker)` is called every
+/// kTicksPerStopCheck ticks on each worker (worker 0 is the calling thread); once it returns true
+/// the workers return and unfinished runs stay unfinished.  Returns each run's error (nothing: it
+/// was accepted and ran), the error being what MobileManipulator::create says of the scenario.
+template <typename Scalar = double, class Sink, class Stop>
+[[nodiscard]] std::vector<std::optional<Error>> run_each(std::span<const Scenario> scenarios, Engine engine,
+                                                         unsigned threads, Sink&& sink, Stop&& stop) {
+  return detail::run_runs<Scalar>(scenarios, engine, threads, {}, 1, std::forward<Sink>(sink),
+                                  std::forward<Stop>(stop));
+}
+
+/// As run_each, with `*summaries[i]` (prepared for scenarios[i], one per scenario) folding every
+/// tick of run i, and only the records of ticks 0, decimation, 2 decimation, ... handed to `sink`
+/// (precondition: decimation >= 1).  The batched engine folds the summaries in lanes and writes
+/// its records only on those ticks (BatchedRunSummary): what a sweep or a tuner that keeps a
+/// summary and few records pays for.
+template <typename Scalar = double, class Sink, class Stop>
+[[nodiscard]] std::vector<std::optional<Error>> run_summarized(std::span<const Scenario> scenarios, Engine engine,
+                                                               unsigned threads, std::span<RunSummary* const> summaries,
+                                                               std::int64_t decimation, Sink&& sink, Stop&& stop) {
+  return detail::run_runs<Scalar>(scenarios, engine, threads, summaries, decimation, std::forward<Sink>(sink),
+                                  std::forward<Stop>(stop));
 }
 
 template <typename Scalar = double>
@@ -176,21 +255,21 @@ template <typename Scalar = double>
                                                       unsigned threads = 0, Engine engine = Engine::kExact) {
   std::vector<BatchRun<Scalar>> runs;
   std::vector<Recorder<Signals<Scalar>>> recorders;
+  std::vector<RunSummary*> summaries;
   runs.reserve(scenarios.size());
   recorders.reserve(scenarios.size());
+  const std::size_t every = decimation == 0 ? 1 : decimation;
   for (const auto& s : scenarios) {
     runs.push_back({{}, RunSummary(s), {}, false});
     const auto ticks = MobileManipulator<Scalar>::run_ticks(s);
-    if (ticks)
-      runs.back().records.resize(Recorder<Signals<Scalar>>::capacity_for(std::size_t(ticks.value()), decimation));
-    recorders.emplace_back(runs.back().records, decimation);
+    if (ticks) runs.back().records.resize(Recorder<Signals<Scalar>>::capacity_for(std::size_t(ticks.value()), every));
+    recorders.emplace_back(runs.back().records, 1);  // handed every `every`-th record
   }
-  const auto errors = run_each<Scalar>(
-      scenarios, engine, threads,
-      [&](std::size_t i, const Signals<Scalar>& r) noexcept {
-        recorders[i](r);
-        runs[i].summary(r);
-      },
+  for (auto& r : runs) summaries.push_back(&r.summary);
+  const auto errors = run_summarized<Scalar>(
+      scenarios, engine, threads, summaries,
+      static_cast<std::int64_t>(std::min<std::size_t>(every, std::numeric_limits<std::int64_t>::max())),
+      [&](std::size_t i, const Signals<Scalar>& r) noexcept { recorders[i](r); },
       [](unsigned) noexcept { return false; });
   for (std::size_t i = 0; i < runs.size(); ++i) {
     runs[i].records.resize(recorders[i].size());

@@ -23,6 +23,7 @@
 #include <type_traits>
 
 #include "mobarm/control/base_controller.hpp"
+#include "mobarm/core/lanes.hpp"
 #include "mobarm/core/numeric.hpp"
 #include "mobarm/robot/mobile_manipulator.hpp"
 #include "mobarm/robot/scenario.hpp"
@@ -71,35 +72,71 @@ struct RunSummary {
   /// Folds one record in.
   void operator()(const Signals<Scalar>& r) noexcept {
     duration_s = r.time;
-    const double x = static_cast<double>(r.pose[0]), y = static_cast<double>(r.pose[1]);
     for (int side = 0; side < 2; ++side) {
-      peak_voltage_v[side] = std::max(peak_voltage_v[side], std::abs(static_cast<double>(r.wheel_voltage[side])));
-      peak_wheel_speed_rad_s[side] =
-          std::max(peak_wheel_speed_rad_s[side], std::abs(static_cast<double>(r.wheel_speed[side])));
+      fold_peak(peak_voltage_v[side], static_cast<double>(r.wheel_voltage[side]));
+      fold_peak(peak_wheel_speed_rad_s[side], static_cast<double>(r.wheel_speed[side]));
     }
+    fold_discrete(r.time, r.mode, r.waypoint);
+    if (r.mode == control::Mode::kRecovering) ++recovering_ticks;
+    if (const ArmTarget* t = active_target(r.mode, r.target)) {
+      const double d =
+          lanes::norm_of(static_cast<double>(r.tool_arm[0]) - t->x, static_cast<double>(r.tool_arm[1]) - t->y,
+                         static_cast<double>(r.tool_arm[2]) - t->z);
+      fold_closest(target_error_m[r.target], target_reached_s[r.target], d, r.time, true);
+    }
+    fold_final(r);
+  }
+
+  // The fold's laws, at any width: the batched engine folds its robots' records in vector lanes
+  // with the same ones (host/batched_run_summary.hpp).
+
+  /// A peak magnitude: |value| where it exceeds `peak` (std::max: a NaN value leaves it).
+  template <typename V>
+  [[gnu::always_inline]] static void fold_peak(V& peak, const V& value) noexcept {
+    peak = lanes::max<V>(peak, lanes::abs(value));
+  }
+  /// The closest approach to a target: `distance` at `time` where `active` and closer than `best`
+  /// (the first of equal approaches kept).
+  template <typename V, typename M>
+  [[gnu::always_inline]] static void fold_closest(V& best, V& best_time, const V& distance, const V& time,
+                                                  const M& active) noexcept {
+    const auto closer = lanes::both(active, distance < best);
+    best = lanes::select<V>(closer, distance, best);
+    best_time = lanes::select<V>(closer, time, best_time);
+  }
+
+  /// The arm target whose closest approach a record in `mode` with target index `target` folds,
+  /// or none.
+  [[nodiscard]] const ArmTarget* active_target(control::Mode mode, std::size_t target) const noexcept {
+    return mode == control::Mode::kArm && target < target_count ? &scenario_->arm_targets[target] : nullptr;
+  }
+
+  /// The discrete part of the fold, for a record at `time` whose mode or waypoint may differ from
+  /// the last record's: the waypoints passed and the modes' first times.  Both change only where
+  /// the supervisor runs, so the batched engine calls this only on its robots' updated ticks.
+  void fold_discrete(double time, control::Mode mode, std::size_t waypoint) noexcept {
     // The waypoint index only grows: each waypoint is passed once.
-    for (; next_waypoint_ < r.waypoint && next_waypoint_ < waypoint_count; ++next_waypoint_)
-      if (std::isnan(waypoint_time_s[next_waypoint_])) waypoint_time_s[next_waypoint_] = r.time;
+    for (; next_waypoint_ < waypoint && next_waypoint_ < waypoint_count; ++next_waypoint_)
+      if (std::isnan(waypoint_time_s[next_waypoint_])) waypoint_time_s[next_waypoint_] = time;
     // A mode's first time can only be a record whose mode differs from the one before (the
     // first record's "before" is driving, which has no time of its own): one test on most ticks.
-    if (r.mode != final_mode) [[unlikely]] {
-      if (r.mode == control::Mode::kBraking && std::isnan(braking_time_s)) {
-        braking_time_s = r.time;
-        waypoint_time_s[waypoint_count - 1] = r.time;
+    if (mode != final_mode) [[unlikely]] {
+      if (mode == control::Mode::kBraking && std::isnan(braking_time_s)) {
+        braking_time_s = time;
+        waypoint_time_s[waypoint_count - 1] = time;
       }
-      if (r.mode == control::Mode::kArm && std::isnan(switch_time_s)) switch_time_s = r.time;
-      if (r.mode == control::Mode::kDone && std::isnan(done_time_s)) done_time_s = r.time;
+      if (mode == control::Mode::kArm && std::isnan(switch_time_s)) switch_time_s = time;
+      if (mode == control::Mode::kDone && std::isnan(done_time_s)) done_time_s = time;
     }
-    if (r.mode == control::Mode::kRecovering) ++recovering_ticks;
-    if (r.mode == control::Mode::kArm && r.target < target_count) {
-      const ArmTarget& t = scenario_->arm_targets[r.target];
-      const double d = norm_of(static_cast<double>(r.tool_arm[0]) - t.x, static_cast<double>(r.tool_arm[1]) - t.y,
-                               static_cast<double>(r.tool_arm[2]) - t.z);
-      if (d < target_error_m[r.target]) {
-        target_error_m[r.target] = d;
-        target_reached_s[r.target] = r.time;
-      }
-    }
+    final_mode = mode;
+  }
+
+  /// What the last record decides: the time, the base's final position and distance from the
+  /// last waypoint, the mode and the faults.
+  template <typename Scalar>
+  void fold_final(const Signals<Scalar>& r) noexcept {
+    duration_s = r.time;
+    const double x = static_cast<double>(r.pose[0]), y = static_cast<double>(r.pose[1]);
     final_position_m = {x, y};
     const auto& goal = scenario_->waypoints.back();
     final_distance_to_goal_m = norm_of(x - goal.x, y - goal.y);

@@ -67,6 +67,7 @@ class BatchedManipulator {
   using Controller = RobotController<Scalar>;
   /// Robots per batch.
   static constexpr int kRobots = N;
+  static_assert(N >= 1 && N <= 64, "a batch's robots are the bits of a 64-bit word (updated_robots())");
 
   /// The setpoints level's references, one lane per robot.
   using Setpoints = BatchedSetpoints<Scalar, N>;
@@ -150,19 +151,23 @@ class BatchedManipulator {
   }
 
   /// One tick of every robot at the scenario level; each one's record is then record(i).
-  /// Returns true when any robot has raised a fault since its reset.
-  bool step() noexcept {
+  /// `write_records` false: only the records' discrete fields (mode, waypoint, target, joint
+  /// references: those of updated_robots()), the encoders' and the faults are brought up to date
+  /// (and the tool points' world frame, the records' alone, is left),
+  /// for a caller that reads the records of some ticks only (host::run_summarized folds the
+  /// summaries from the lanes).  Returns true when any robot has raised a fault since its reset.
+  bool step(bool write_records = true) noexcept {
     apply_due_pushes();
     // In lanes: which robots' discrete logic would change nothing this tick (most robots, most
     // ticks: RobotController::quiet_watch); only the others run it, in scalar code.
+    updated_ = 0;
     lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
       lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>([&]<int W>(int i)
                                                                       MOBARM_INLINE_LAMBDA { quiet_chunk<W>(i); });
     });
-    for (int i = 0; i < N; ++i) {
-      if (quiet_[i] == Scalar(0)) update_robot(i);
-      records_[i].time = static_cast<double>(steps_ - start_[i]) * dt_;
-    }
+    for (std::uint64_t bits = updated_; bits != 0; bits &= bits - 1) update_robot(std::countr_zero(bits));
+    if (write_records)
+      for (int i = 0; i < N; ++i) records_[i].time = static_cast<double>(steps_ - start_[i]) * dt_;
     // The encoders' fields only where they counted: most ticks, none did.
     for (std::uint64_t bits = encoders_.take_counted(); bits != 0; bits &= bits - 1)
       record_encoders(std::countr_zero(bits));
@@ -171,16 +176,17 @@ class BatchedManipulator {
     lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
       lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>([&]<int W>(int i) MOBARM_INLINE_LAMBDA {
         base_law_chunk<W>(i);
-        tool_points_.template update<W>(i, plant_.outputs());
-        record_measured_chunk<W>(i);
+        tool_points_.template update<W>(i, plant_.outputs(), write_records);
+        if (write_records) record_measured_chunk<W>(i);
         laws_chunk<W>(i, scenario_setpoints_);
       });
     });
     advance();
-    lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
-      lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>(
-          [&]<int W>(int i) MOBARM_INLINE_LAMBDA { record_applied_chunk<W>(i); });
-    });
+    if (write_records)
+      lanes::dispatch(plant_.instruction_level(), [&]<int kBytes>() MOBARM_INLINE_LAMBDA {
+        lanes::for_chunks<lanes::batch_width<Scalar>(kBytes, N), N>(
+            [&]<int W>(int i) MOBARM_INLINE_LAMBDA { record_applied_chunk<W>(i); });
+      });
     bool any = false;
     for (int i = 0; i < N; ++i) {
       Record& r = records_[i];
@@ -232,6 +238,9 @@ class BatchedManipulator {
 
   /// Robot `i`'s record of the last scenario-level tick (precondition: 0 <= i < N).
   [[nodiscard]] const Record& record(int i) const noexcept { return records_[i]; }
+  /// The robots (bit i: robot i) whose discrete logic ran in the last scenario-level tick: only
+  /// theirs can have changed their records' mode, waypoint, target and joint references.
+  [[nodiscard]] std::uint64_t updated_robots() const noexcept { return updated_; }
   /// Robot `i`'s measurements now, as RobotPlant::outputs gives them.
   [[nodiscard]] PlantOutputs<Scalar> measurement(int i) const noexcept { return plant_.measurement(i); }
   /// The tool points (arm frame, world, elbow), as the last measure_tool_points() left them.
@@ -375,7 +384,8 @@ class BatchedManipulator {
         L::select(encoded, L::load(encoders_.estimate(1).data() + i), L::load(m.wheel_speed_left.data() + i))};
   }
 
-  /// quiet_[i .. i + W - 1]: 1 where the robot's tick is quiet (quiet_tick of its watch), else 0.
+  /// The bits of robots i .. i + W - 1 whose tick is not quiet (quiet_tick of their watch) into
+  /// updated_.
   template <int W>
   [[gnu::always_inline]] void quiet_chunk(int i) noexcept {
     using L = lanes::Lanes<Scalar, W>;
@@ -384,7 +394,8 @@ class BatchedManipulator {
     const auto speed = sensed_wheel_speeds<W>(i);
     const auto quiet = quiet_tick(watch_.template load<V>(i), L::load(goal_x_.data() + i) - L::load(o.x.data() + i),
                                   L::load(goal_y_.data() + i) - L::load(o.y.data() + i), speed[0], speed[1]);
-    L::store(quiet_.data() + i, L::select(quiet, L::splat(1), L::splat(0)));
+    if (!L::all(quiet)) [[unlikely]]
+      for (int k = 0; k < W; ++k) updated_ |= std::uint64_t(!lanes::lane_true(quiet, k)) << (i + k);
   }
 
   /// Robots i .. i + W - 1's records: what the plants measured at the start of the tick, the
@@ -522,6 +533,7 @@ class BatchedManipulator {
   std::array<kinematics::Pose<Scalar>, N> start_pose_{};
   std::array<std::int64_t, N> ticks_{};
   std::int64_t steps_ = 0;               // steps of the batch since configure()
+  std::uint64_t updated_ = 0;            // updated_robots(): the bits of the robots whose tick is not quiet
   std::array<std::int64_t, N> start_{};  // steps_ at each robot's reset: its tick 0
   int failed_robot_ = -1;
   double dt_ = 0;
@@ -543,9 +555,8 @@ class BatchedManipulator {
   alignas(lanes::kColumnBytes) Lane goal_heading_ = Lane::Zero();
   alignas(lanes::kColumnBytes) Lane drives_ = Lane::Zero();
   alignas(lanes::kColumnBytes) Lane elbow_reference_ = Lane::Zero();  // theta3_0 of each one's setpoint
-  // When each robot's discrete logic has a quiet tick, and whether this one is (1) or not (0).
+  // When each robot's discrete logic has a quiet tick.
   lanes::Columns<QuietWatch, Scalar, N> watch_;
-  alignas(lanes::kColumnBytes) Lane quiet_ = Lane::Zero();
   alignas(lanes::kColumnBytes) Setpoints scenario_setpoints_{};
   BatchedToolPoints<Scalar, N> tool_points_;
   std::array<Record, N> records_{};

@@ -65,9 +65,10 @@ class BatchedToolPoints {
   }
 
   /// Robots i .. i + W - 1 from the plants' outputs `o` (BatchedRobotPlant::Outputs: the servo
-  /// angles and the pose): their tool points where the servos moved, then their world points.
+  /// angles and the pose): their tool points where the servos moved, then, with `world`, their
+  /// world points (the records' only: a step that writes no records leaves them).
   template <int W, class Outputs>
-  [[gnu::always_inline]] void update(int i, const Outputs& o) noexcept {
+  [[gnu::always_inline]] void update(int i, const Outputs& o, bool world_points = true) noexcept {
     using L = lanes::Lanes<Scalar, W>;
     using V = typename L::Vector;
     const V q[3] = {L::load(o.joint_angle[0].data() + i), L::load(o.joint_angle[1].data() + i),
@@ -95,6 +96,7 @@ class BatchedToolPoints {
           if (moved[k]) measure(i + k, q[0][k], q[1][k], q[2][k], /*raise=*/true);
       }
     }
+    if (!world_points) return;
     // The world point: the pose plus the chassis point (mount + tool) turned by theta.
     const kinematics::Point3<V> mount{L::load(mount_[0].data() + i), L::load(mount_[1].data() + i),
                                       L::load(mount_[2].data() + i)};
