@@ -8,7 +8,9 @@
 // both see the same machine load; the summaries must agree to 1e-9 so that the ratio compares
 // the same work.
 #include <cstdio>
+#include <cstdint>
 #include <cstdlib>
+#include <limits>
 #include <random>
 #include <string>
 #include <vector>
@@ -56,15 +58,24 @@ struct Sweep {
   std::vector<Scenario> scenarios;
   std::vector<RunSummary> summaries;
   double robot_ticks = 0;
-  /// Runs every scenario with `engine` on `threads` threads; returns ns per robot-tick.
-  double run(Engine engine, unsigned threads) {
+  /// Runs every scenario with `engine` on `threads` threads; returns ns per robot-tick.  Each
+  /// record to a sink that folds the summary (run_each), or with `summarized` the summaries alone
+  /// (run_summarized, as sweeps and the tuner run).
+  double run(Engine engine, unsigned threads, bool summarized = false) {
     summaries.clear();
     for (const auto& s : scenarios) summaries.emplace_back(s);
     const double seconds = mobarm::bench::seconds([&] {
-      const auto errors = mobarm::host::run_each<double>(
-          scenarios, engine, threads,
-          [&](std::size_t i, const mobarm::robot::Signals<double>& r) noexcept { summaries[i](r); },
-          [](unsigned) noexcept { return false; });
+      const auto never = [](unsigned) noexcept { return false; };
+      std::vector<RunSummary*> folded;
+      for (auto& s : summaries) folded.push_back(&s);
+      const auto errors =
+          summarized
+              ? mobarm::host::run_summarized<double>(
+                    scenarios, engine, threads, folded, std::numeric_limits<std::int64_t>::max(),
+                    [](std::size_t, const mobarm::robot::Signals<double>&) noexcept {}, never)
+              : mobarm::host::run_each<double>(
+                    scenarios, engine, threads,
+                    [&](std::size_t i, const mobarm::robot::Signals<double>& r) noexcept { summaries[i](r); }, never);
       for (const auto& e : errors)
         if (e) std::printf("FAILED: %s\n", mobarm::describe(*e).c_str()), std::exit(1);
     });
@@ -90,17 +101,20 @@ double difference(const std::vector<RunSummary>& a, const std::vector<RunSummary
 }  // namespace
 
 // Usage: bench_sweeps [repeats]
-//        bench_sweeps profile exact|batched [short|paper]
-//            one set (the short runs unless `paper`) once with one engine, nothing timed: for
-//            `valgrind --tool=callgrind` (instructions are what a shared machine cannot disturb)
+//        bench_sweeps profile exact|batched [short|paper|whole] [summarized]
+//            one set once with one engine, nothing timed: for `valgrind --tool=callgrind`
+//            (instructions are what a shared machine cannot disturb).  short: the short runs (the
+//            default); paper: the paper's drive, 20 s; whole: 16 runs of the whole paper scenario
+//            (120 s, as the tuner's candidates).  `summarized`: through run_summarized.
 int main(int argc, char** argv) {
   if (argc >= 3 && std::string(argv[1]) == "profile") {
-    const bool paper = argc >= 4 && std::string(argv[3]) == "paper";
-    Sweep sweep{paper ? paper_runs(20.0) : short_runs(8.0), {}, 0};
+    const std::string set = argc >= 4 ? argv[3] : "short";
+    Sweep sweep{set == "paper" ? paper_runs(20.0) : set == "whole" ? paper_runs(120.0) : short_runs(8.0), {}, 0};
+    if (set == "whole") sweep.scenarios.resize(16);
     for (const auto& s : sweep.scenarios) sweep.robot_ticks += std::round(s.duration_s / s.robot.plant.dt);
     const bool batched = std::string(argv[2]) == "batched";
     if (!batched && std::string(argv[2]) != "exact") return std::printf("engine: exact or batched\n"), 2;
-    (void)sweep.run(batched ? Engine::kBatched : Engine::kExact, 1);
+    (void)sweep.run(batched ? Engine::kBatched : Engine::kExact, 1, argc >= 5 && std::string(argv[4]) == "summarized");
     std::printf("%.0f robot-ticks\n", sweep.robot_ticks);
     return 0;
   }

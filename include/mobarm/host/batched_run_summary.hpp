@@ -140,8 +140,7 @@ class BatchedRunSummary {
     const auto next = tick + L::splat(1) < ticks;
     fold(peak_speed_[0], column(out.wheel_speed_right), next);
     fold(peak_speed_[1], column(out.wheel_speed_left), next);
-    L::store(recovering_ticks_.data() + i,
-             column(recovering_ticks_) + L::select(live, column(recovering_), zero));
+    L::store(recovering_ticks_.data() + i, column(recovering_ticks_) + L::select(live, column(recovering_), zero));
     const auto active = L::both(live, column(active_) != 0);
     if (L::any(active)) [[unlikely]] {
       const auto& t = batch.tool_points();
