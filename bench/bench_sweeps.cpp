@@ -7,8 +7,8 @@
 // goes to a RunSummary, as a sweep keeps it.  Throughput ratios in one run, interleaved so that
 // both see the same machine load; the summaries must agree to 1e-9 so that the ratio compares
 // the same work.
-#include <cstdio>
 #include <cstdint>
+#include <cstdio>
 #include <cstdlib>
 #include <limits>
 #include <random>
